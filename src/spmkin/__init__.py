@@ -1,0 +1,46 @@
+"""spmkin: kinematics of 3-RRR spherical parallel manipulators.
+
+Radians everywhere; conventions in ``docs/CONVENTIONS.md``. Importing compiles nothing: the
+numba kernels compile (or load from their on-disk cache) on first use.
+"""
+
+from .design import PRESETS, Design
+from .errors import (
+    DesignError,
+    InputError,
+    NotARotationError,
+    SpmkinError,
+    UnknownSensorError,
+)
+from .forward import FKSolution, NearestMode, eliminant, forward_kinematics
+from .inverse import IKSolution, all_working_modes, inverse_kinematics
+from .jacobians import (
+    dexterity,
+    jacobian,
+    joint_axes,
+    parallel_dexterity,
+    serial_measure,
+    velocity_matrices,
+)
+from .redundant import RedundantFKSolution, forward_kinematics_redundant
+from .rotations import (
+    euler_from_rotation,
+    geodesic_angle,
+    quaternion_from_rotation,
+    rotation_from_euler,
+    rotation_from_rotvec,
+    wrap_angle,
+)
+from .sensors import ACTUATED, ALL_SENSORS, PASSIVE
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ACTUATED", "ALL_SENSORS", "PASSIVE", "PRESETS",
+    "Design", "DesignError", "FKSolution", "IKSolution", "InputError", "NearestMode",
+    "NotARotationError", "RedundantFKSolution", "SpmkinError", "UnknownSensorError",
+    "all_working_modes", "dexterity", "eliminant", "euler_from_rotation", "forward_kinematics",
+    "forward_kinematics_redundant", "geodesic_angle", "inverse_kinematics", "jacobian",
+    "joint_axes", "parallel_dexterity", "quaternion_from_rotation", "rotation_from_euler",
+    "rotation_from_rotvec", "serial_measure", "velocity_matrices", "wrap_angle",
+]

@@ -1,0 +1,77 @@
+"""Scalar 3-vector helpers for the compiled kernels (numba, no allocation)."""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+
+@njit(cache=True, inline="always")
+def dot(a0, a1, a2, b0, b1, b2):
+    return a0 * b0 + a1 * b1 + a2 * b2
+
+
+@njit(cache=True, inline="always")
+def cross(a0, a1, a2, b0, b1, b2):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@njit(cache=True, inline="always")
+def unit(a0, a1, a2):
+    n = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    return a0 / n, a1 / n, a2 / n
+
+
+@njit(cache=True, inline="always")
+def signed_angle(a0, a1, a2, b0, b1, b2, x0, x1, x2):
+    """Angle about axis x that takes a to b; a and b need not be unit (only their direction)."""
+    c0, c1, c2 = cross(a0, a1, a2, b0, b1, b2)
+    return math.atan2(dot(c0, c1, c2, x0, x1, x2), dot(a0, a1, a2, b0, b1, b2))
+
+
+@njit(cache=True, inline="always")
+def wrap(a):
+    """Wrap an angle to (-pi, pi]."""
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+@njit(cache=True, inline="always")
+def intermediate_axis(u, m, um, link, k, t):
+    """w_K(theta1) = cos(alpha1) u_K + sin(alpha1) (cos t m_K + sin t (u_K x m_K))."""
+    ct = math.cos(t)
+    st = math.sin(t)
+    ca1 = link[0]
+    sa1 = link[1]
+    return (
+        ca1 * u[k, 0] + sa1 * (ct * m[k, 0] + st * um[k, 0]),
+        ca1 * u[k, 1] + sa1 * (ct * m[k, 1] + st * um[k, 1]),
+        ca1 * u[k, 2] + sa1 * (ct * m[k, 2] + st * um[k, 2]),
+    )
+
+
+@njit(cache=True, inline="always")
+def platform_axis(R, vp, k):
+    """v_K = R @ v_K^P."""
+    return (
+        R[0, 0] * vp[k, 0] + R[0, 1] * vp[k, 1] + R[0, 2] * vp[k, 2],
+        R[1, 0] * vp[k, 0] + R[1, 1] * vp[k, 1] + R[1, 2] * vp[k, 2],
+        R[2, 0] * vp[k, 0] + R[2, 1] * vp[k, 1] + R[2, 2] * vp[k, 2],
+    )
+
+
+@njit(cache=True, inline="always")
+def unpack(P):
+    """Views of the packed design parameters (see ``Design.kernel_params``):
+    u, m, um, v_platform (3, 3); link (4,); working_mode (3,); pairs (3, 6); frames (3, 3, 3)."""
+    return (P[0:9].reshape(3, 3), P[9:18].reshape(3, 3), P[18:27].reshape(3, 3),
+            P[27:36].reshape(3, 3), P[36:40], P[40:43], P[43:61].reshape(3, 6),
+            P[61:88].reshape(3, 3, 3))
+
+
+@njit(cache=True, inline="always")
+def all_finite(a):
+    for x in a.ravel():
+        if not math.isfinite(x):
+            return False
+    return True

@@ -1,0 +1,260 @@
+"""Inverse kinematics: actuated and passive joint angles of every leg for a platform rotation.
+
+Leg K closes when ``w_K . v_K = cos(alpha2)``. With ``w_K(t)`` on the cone about ``u_K`` this is
+``a cos t + b sin t = c`` (closed form): ``t = atan2(b, a) - s_K arccos(c / sqrt(a^2 + b^2))``,
+the sign ``s_K`` being the leg's working mode.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from ._vec3 import cross, dot, signed_angle, unpack
+from .design import Design
+from .errors import InputError, NotARotationError
+from .rotations import ROTATION_TOLERANCE, as_rotation
+
+IK_OK = 0
+IK_UNREACHABLE = 1
+IK_DEGENERATE = 2  # v_K along u_K: theta1_K undefined
+_BAD_INPUT = 3  # not finite or not a rotation: raised as an exception, never returned
+
+
+@njit(cache=True, inline="always")
+def _rotate(r, vp, k):
+    """R @ v_K^P with R given as its 9 entries (row-major)."""
+    return (r[0] * vp[k, 0] + r[1] * vp[k, 1] + r[2] * vp[k, 2],
+            r[3] * vp[k, 0] + r[4] * vp[k, 1] + r[5] * vp[k, 2],
+            r[6] * vp[k, 0] + r[7] * vp[k, 1] + r[8] * vp[k, 2])
+
+
+@njit(cache=True)
+def _ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3, tol):
+    """Sample n; fills t1[n], t2[n], t3[n] and returns (status, worst leg, reach)."""
+    r = (R[n, 0, 0], R[n, 0, 1], R[n, 0, 2], R[n, 1, 0], R[n, 1, 1], R[n, 1, 2],
+         R[n, 2, 0], R[n, 2, 1], R[n, 2, 2])
+    if not is_rotation(r, tol):
+        for k in range(3):
+            t1[n, k] = math.nan
+            t2[n, k] = math.nan
+            t3[n, k] = math.nan
+        return _BAD_INPUT, -1, math.nan
+    ca1 = link[0]
+    sa1 = link[1]
+    ca2 = link[2]
+    status = IK_OK
+    worst = -1
+    reach = 0.0
+    for k in range(3):
+        v0, v1, v2 = _rotate(r, vp, k)
+        a = sa1 * dot(m[k, 0], m[k, 1], m[k, 2], v0, v1, v2)
+        b = sa1 * dot(um[k, 0], um[k, 1], um[k, 2], v0, v1, v2)
+        c = ca2 - ca1 * dot(u[k, 0], u[k, 1], u[k, 2], v0, v1, v2)
+        rho = math.sqrt(a * a + b * b)
+        if rho < 1e-14:
+            status = IK_DEGENERATE
+            reach = math.inf
+            worst = k
+            continue
+        ratio = abs(c) / rho
+        if ratio > reach:
+            reach = ratio
+        if ratio > 1.0 + 1e-12:
+            if status == IK_OK:
+                status = IK_UNREACHABLE
+                worst = k
+            continue
+        # t = atan2(b, a) - s_K arccos(c / rho), with its cosine and sine found algebraically
+        cd = min(1.0, max(-1.0, c / rho))
+        sd = -wm[n, k] * math.sqrt(max(0.0, 1.0 - cd * cd))
+        ct = (a * cd - b * sd) / rho
+        st = (b * cd + a * sd) / rho
+        t1[n, k] = math.atan2(st, ct)
+        t2[n, k] = ct  # scratch until the second pass overwrites it
+        t3[n, k] = st
+    if status != IK_OK:
+        for k in range(3):
+            t1[n, k] = math.nan
+            t2[n, k] = math.nan
+            t3[n, k] = math.nan
+        return status, worst, reach
+    for k in range(3):
+        v0, v1, v2 = _rotate(r, vp, k)
+        n0, n1, n2 = _rotate(r, vp, (k + 1) % 3)
+        ct = t2[n, k]
+        st = t3[n, k]
+        w0 = ca1 * u[k, 0] + sa1 * (ct * m[k, 0] + st * um[k, 0])
+        w1 = ca1 * u[k, 1] + sa1 * (ct * m[k, 1] + st * um[k, 1])
+        w2 = ca1 * u[k, 2] + sa1 * (ct * m[k, 2] + st * um[k, 2])
+        uw0, uw1, uw2 = cross(u[k, 0], u[k, 1], u[k, 2], w0, w1, w2)
+        wv0, wv1, wv2 = cross(w0, w1, w2, v0, v1, v2)
+        vv0, vv1, vv2 = cross(v0, v1, v2, n0, n1, n2)
+        t2[n, k] = signed_angle(uw0, uw1, uw2, wv0, wv1, wv2, w0, w1, w2)
+        t3[n, k] = signed_angle(wv0, wv1, wv2, vv0, vv1, vv2, v0, v1, v2)
+    return IK_OK, -1, reach
+
+
+@njit(cache=True, inline="always")
+def is_rotation(r, tol):
+    """R (its 9 entries, row-major) is finite, orthonormal and of determinant +1 within tol."""
+    for x in r:
+        if not math.isfinite(x):
+            return False
+    for i in range(3):
+        for j in range(3):
+            g = r[i] * r[j] + r[3 + i] * r[3 + j] + r[6 + i] * r[6 + j]
+            if abs(g - (1.0 if i == j else 0.0)) > tol:
+                return False
+    det = (r[0] * (r[4] * r[8] - r[5] * r[7]) - r[1] * (r[3] * r[8] - r[5] * r[6])
+           + r[2] * (r[3] * r[7] - r[4] * r[6]))
+    return abs(det - 1.0) <= tol
+
+
+@njit(cache=True)
+def _ik_serial(P, R, wm, t1, t2, t3, status, worst, reach, tol):
+    u, m, um, vp, link, _wm, _pairs, _frames = unpack(P)
+    bad = 0
+    for n in range(R.shape[0]):
+        status[n], worst[n], reach[n] = _ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3,
+                                                   tol)
+        bad += status[n] == _BAD_INPUT
+    return bad
+
+
+@njit(cache=True, parallel=True)
+def _ik_parallel(P, R, wm, t1, t2, t3, status, worst, reach, tol):
+    u, m, um, vp, link, _wm, _pairs, _frames = unpack(P)
+    bad = 0
+    for n in prange(R.shape[0]):
+        status[n], worst[n], reach[n] = _ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3,
+                                                   tol)
+        bad += status[n] == _BAD_INPUT
+    return bad
+
+
+#: Batches at least this large run on all cores.
+PARALLEL_THRESHOLD = 2048
+
+
+@dataclass(slots=True)
+class IKSolution:
+    """Result of :func:`inverse_kinematics`.
+
+    Attributes
+    ----------
+    theta1, theta2, theta3 : ndarray, shape (..., 3)
+        Actuated, first passive and second passive joint angles of legs A, B, C (rad, in
+        (-pi, pi]); NaN where the sample is not ``ok``.
+    status : ndarray of int8, shape (...)
+        0 ok, 1 unreachable (a leg cannot close), 2 degenerate (``v_K`` along ``u_K``).
+    reach : ndarray, shape (...)
+        ``max_K |c_K| / sqrt(a_K^2 + b_K^2)``: below 1 reachable, 1 at a leg's serial
+        singularity, above 1 unreachable.
+    leg : ndarray of int8, shape (...)
+        The leg (0..2) that cannot close, -1 where none.
+    """
+
+    theta1: np.ndarray
+    theta2: np.ndarray
+    theta3: np.ndarray
+    status: np.ndarray
+    reach: np.ndarray
+    leg: np.ndarray
+
+    @property
+    def ok(self) -> np.ndarray:
+        """(...) bool: the pose is reachable in the requested working mode."""
+        return self.status == IK_OK
+
+    @property
+    def joints(self) -> np.ndarray:
+        """(..., 9) all joint angles in sensor order theta1A..C, theta2A..C, theta3A..C."""
+        return np.concatenate([self.theta1, self.theta2, self.theta3], axis=-1)
+
+    @property
+    def reason(self) -> np.ndarray:
+        """(...) str: why a sample failed, "" where it is ok."""
+        out = np.full(self.status.shape, "", dtype=object)
+        for idx in zip(*np.nonzero(self.status != IK_OK), strict=True):
+            st, leg, reach = self.status[idx], self.leg[idx], self.reach[idx]
+            if st == IK_UNREACHABLE:
+                out[idx] = (f"unreachable: leg {'ABC'[leg]} cannot close "
+                            f"(|c|/rho = {reach:.6g} > 1)")
+            else:
+                out[idx] = "degenerate: a platform axis lies along its base axis"
+        return out
+
+
+def inverse_kinematics(design: Design, R, working_mode=None) -> IKSolution:
+    """Joint angles of the three legs for platform rotations ``R``.
+
+    Parameters
+    ----------
+    design : Design
+    R : array_like, shape (..., 3, 3)
+        Platform rotations (platform to base frame).
+    working_mode : None, sequence of 3 ints, or array_like (..., 3)
+        The branch ``s_K`` of each leg (+1 or -1); default ``design.working_mode``.
+
+    Returns
+    -------
+    IKSolution
+        ``theta1``, ``theta2``, ``theta3`` (..., 3) in rad, ``ok`` and ``reason`` (...).
+
+    Raises
+    ------
+    InputError, NotARotationError
+        Wrong shape, a non-finite value, or a matrix that is not a rotation.
+    """
+    R = np.asarray(R, dtype=float)
+    if R.ndim < 2 or R.shape[-2:] != (3, 3):
+        raise InputError(f"rotation matrices must have shape (..., 3, 3), got {R.shape}")
+    shape = R.shape[:-2]
+    flat = np.ascontiguousarray(R.reshape(-1, 3, 3))
+    n = flat.shape[0]
+    wm = _working_mode_array(design, working_mode, shape).reshape(-1, 3)
+    t1 = np.empty((n, 3))
+    t2 = np.empty((n, 3))
+    t3 = np.empty((n, 3))
+    status = np.empty(n, np.int8)
+    worst = np.empty(n, np.int8)
+    reach = np.empty(n)
+    run = _ik_parallel if n >= PARALLEL_THRESHOLD else _ik_serial
+    bad = run(design.kernel_params.packed, flat, wm, t1, t2, t3, status, worst, reach,
+              ROTATION_TOLERANCE)
+    if bad:
+        as_rotation(R)  # raises with the index and the defect of the first bad matrix
+        idx = np.unravel_index(int(np.argmax(status == _BAD_INPUT)), shape)
+        raise NotARotationError(f"matrix at index {tuple(map(int, idx))} is not a rotation")
+    return IKSolution(
+        t1.reshape(shape + (3,)), t2.reshape(shape + (3,)), t3.reshape(shape + (3,)),
+        status.reshape(shape), reach.reshape(shape), worst.reshape(shape),
+    )
+
+
+def _working_mode_array(design: Design, working_mode, shape) -> np.ndarray:
+    if working_mode is None:
+        wm = design.kernel_params.working_mode
+    else:
+        wm = np.asarray(working_mode, dtype=float)
+        if wm.shape[-1:] != (3,) or not np.all(np.isin(wm, (-1.0, 1.0))):
+            raise InputError(
+                f"working_mode must be +1/-1 values of shape (..., 3), got {working_mode!r}")
+    try:
+        return np.ascontiguousarray(np.broadcast_to(wm, shape + (3,)))
+    except ValueError:
+        raise InputError(
+            f"working_mode of shape {wm.shape} does not broadcast to {shape + (3,)}") from None
+
+
+def all_working_modes() -> np.ndarray:
+    """(8, 3) the 2^3 working modes, in the order (+,+,+), (+,+,-), ..., (-,-,-)."""
+    return np.array([[1 - 2 * ((i >> (2 - k)) & 1) for k in range(3)] for i in range(8)],
+                    dtype=float)
+
+
+__all__ = ["IKSolution", "inverse_kinematics", "all_working_modes"]

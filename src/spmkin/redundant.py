@@ -1,0 +1,233 @@
+"""Forward kinematics with a fourth sensor on a passive joint (the paper's section 4).
+
+With ``theta2_L`` known (case 1, eqs. 10-11), the two closure equations are linear in
+``(cos theta3_L, sin theta3_L)``; with ``theta3_L`` known (case 2, eqs. 12-13) they are linear in
+``(cos theta2_L, sin theta2_L)``. Either way a 2x2 linear system and one ``atan2`` give the
+unique orientation: no polynomial, no assembly-mode choice. Legs B and C are handled by taking
+them as the leading leg (relabelling).
+
+The closed form is only as good as its 2x2 system: ``condition = |det| / (|row1| |row2|)``, the
+sine of the angle between the two equations' lines, is 1 when they cross at right angles and 0
+where the closed form breaks down (e.g. ``theta2_L`` on any design with alpha2 = 90 deg).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from ._vec3 import unpack
+from .closure import closure_residual, io_coefficients, rotation_from_leading, store_rotation
+from .design import Design
+from .errors import InputError
+from .forward import as_actuated
+from .sensors import parse_sensor
+
+RED_OK = 0
+RED_ILL_POSED = 1
+RED_INCONSISTENT = 2
+_BAD_INPUT = 3  # a non-finite reading: raised as an exception, never returned
+
+#: Default smallest accepted ``condition`` of the 2x2 system.
+MIN_CONDITION = 1e-4
+#: Default largest accepted closure residual of the estimate (readings that no pose explains).
+MAX_RESIDUAL = 0.05
+
+
+@njit(cache=True)
+def _redundant_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1, values, n,
+                      min_condition, max_residual, frame, E, R):
+    """Sample n; fills R[n]; returns (status, condition, residual)."""
+    th = (theta1[n, 0], theta1[n, 1], theta1[n, 2])
+    value = values[n]
+    if not (math.isfinite(th[0]) and math.isfinite(th[1]) and math.isfinite(th[2])
+            and math.isfinite(value)):
+        R[n] = math.nan
+        return _BAD_INPUT, math.nan, math.nan
+    io_coefficients(u, m, um, link, pairs, lead, th, frame, E)
+    c = math.cos(value)
+    s = math.sin(value)
+    # each equation as a cos(z) + b sin(z) + r = 0 in the unknown angle z
+    if joint == 2:  # x known: coefficients of (1, cos y, sin y)
+        r1 = E[0, 0, 0] + c * E[0, 1, 0] + s * E[0, 2, 0]
+        a1 = E[0, 0, 1] + c * E[0, 1, 1] + s * E[0, 2, 1]
+        b1 = E[0, 0, 2] + c * E[0, 1, 2] + s * E[0, 2, 2]
+        r2 = E[1, 0, 0] + c * E[1, 1, 0] + s * E[1, 2, 0]
+        a2 = E[1, 0, 1] + c * E[1, 1, 1] + s * E[1, 2, 1]
+        b2 = E[1, 0, 2] + c * E[1, 1, 2] + s * E[1, 2, 2]
+    else:  # y known: coefficients of (1, cos x, sin x)
+        r1 = E[0, 0, 0] + c * E[0, 0, 1] + s * E[0, 0, 2]
+        a1 = E[0, 1, 0] + c * E[0, 1, 1] + s * E[0, 1, 2]
+        b1 = E[0, 2, 0] + c * E[0, 2, 1] + s * E[0, 2, 2]
+        r2 = E[1, 0, 0] + c * E[1, 0, 1] + s * E[1, 0, 2]
+        a2 = E[1, 1, 0] + c * E[1, 1, 1] + s * E[1, 1, 2]
+        b2 = E[1, 2, 0] + c * E[1, 2, 1] + s * E[1, 2, 2]
+    det = a1 * b2 - a2 * b1
+    scale = math.sqrt((a1 * a1 + b1 * b1) * (a2 * a2 + b2 * b2))
+    condition = abs(det) / scale if scale > 0.0 else 0.0
+    if not condition >= min_condition:
+        R[n] = math.nan
+        return RED_ILL_POSED, condition, math.nan
+    cz = (b1 * r2 - b2 * r1) / det
+    sz = -(a1 * r2 - a2 * r1) / det
+    # atan2 of the paper's eqs. (11) and (13), taken as a direction in the plane
+    nz = math.sqrt(cz * cz + sz * sz)
+    if joint == 2:
+        cx, sx, cy, sy = c, s, cz / nz, sz / nz
+    else:
+        cx, sx, cy, sy = cz / nz, sz / nz, c, s
+    r = rotation_from_leading(frame, link, frames, lead, cx, sx, cy, sy)
+    store_rotation(r, R, n)
+    residual = closure_residual(r, u, m, um, vp, link, th)
+    if not residual <= max_residual:
+        return RED_INCONSISTENT, condition, residual
+    return RED_OK, condition, residual
+
+
+@njit(cache=True)
+def _redundant_serial(P, lead, joint, theta1, value, min_condition, max_residual,
+                      R, status, condition, residual):
+    u, m, um, vp, link, _wm, pairs, frames = unpack(P)
+    frame = np.empty((3, 3))
+    E = np.empty((2, 3, 3))
+    bad = 0
+    for n in range(theta1.shape[0]):
+        status[n], condition[n], residual[n] = _redundant_sample(
+            u, m, um, vp, link, pairs, frames, lead, joint, theta1, value, n, min_condition,
+            max_residual, frame, E, R)
+        bad += status[n] == _BAD_INPUT
+    return bad
+
+
+@njit(cache=True, parallel=True)
+def _redundant_parallel(P, lead, joint, theta1, value, min_condition, max_residual,
+                        R, status, condition, residual):
+    u, m, um, vp, link, _wm, pairs, frames = unpack(P)
+    n_total = theta1.shape[0]
+    chunk = 1024
+    bad = 0
+    for c in prange((n_total + chunk - 1) // chunk):
+        frame = np.empty((3, 3))
+        E = np.empty((2, 3, 3))
+        for n in range(c * chunk, min(n_total, (c + 1) * chunk)):
+            status[n], condition[n], residual[n] = _redundant_sample(
+                u, m, um, vp, link, pairs, frames, lead, joint, theta1, value, n,
+                min_condition, max_residual, frame, E, R)
+            bad += status[n] == _BAD_INPUT
+    return bad
+
+
+PARALLEL_THRESHOLD = 4096
+
+
+@dataclass(slots=True)
+class RedundantFKSolution:
+    """Result of :func:`forward_kinematics_redundant`.
+
+    Attributes
+    ----------
+    R : ndarray, shape (..., 3, 3)
+        The platform rotation; NaN where the closed form is ill-posed.
+    status : ndarray of int8, shape (...)
+        0 ok, 1 ill-posed (``condition < min_condition``), 2 inconsistent readings (the
+        estimate's closure residual exceeds ``max_residual``).
+    condition : ndarray, shape (...)
+        ``|det| / (|row1| |row2|)`` of the 2x2 system, in [0, 1].
+    residual : ndarray, shape (...)
+        Largest loop-closure error ``|w_K . v_K - cos(alpha2)|`` of the estimate over the three
+        legs (zero for exact readings; grows with sensor noise).
+    sensor : str
+        The passive-joint sensor used.
+    """
+
+    R: np.ndarray
+    status: np.ndarray
+    condition: np.ndarray
+    residual: np.ndarray
+    sensor: str
+    min_condition: float = MIN_CONDITION
+
+    @property
+    def ok(self) -> np.ndarray:
+        return self.status == RED_OK
+
+    @property
+    def reason(self) -> np.ndarray:
+        """(...) str: why a sample failed, "" where it is ok."""
+        out = np.full(self.status.shape, "", dtype=object)
+        for idx in zip(*np.nonzero(self.status != RED_OK), strict=True):
+            if self.status[idx] == RED_ILL_POSED:
+                out[idx] = (f"ill-posed: {self.sensor} closed form has condition "
+                            f"{self.condition[idx]:.3g} < {self.min_condition:g}")
+            else:
+                out[idx] = (f"inconsistent readings: closure residual "
+                            f"{self.residual[idx]:.3g} of the estimate")
+        return out
+
+
+def forward_kinematics_redundant(
+    design: Design,
+    theta1,
+    sensor: str,
+    value,
+    *,
+    min_condition: float = MIN_CONDITION,
+    max_residual: float = MAX_RESIDUAL,
+) -> RedundantFKSolution:
+    """Closed-form forward kinematics from the three actuated angles and one passive joint.
+
+    Parameters
+    ----------
+    design : Design
+    theta1 : array_like, shape (..., 3)
+        Actuated angles theta1A, theta1B, theta1C (rad).
+    sensor : str
+        The passive joint read: one of ``theta2A theta2B theta2C theta3A theta3B theta3C``
+        (``theta2A`` is the paper's case 1, ``theta3A`` its case 2).
+    value : array_like, shape (...)
+        The reading of that joint (rad); broadcast against ``theta1[..., 0]``.
+    min_condition : float
+        Samples whose 2x2 system has a smaller ``condition`` are reported ill-posed.
+    max_residual : float
+        Samples whose estimate leaves a larger closure residual are reported inconsistent.
+
+    Returns
+    -------
+    RedundantFKSolution
+    """
+    info = parse_sensor(sensor)
+    if info.joint == 1:
+        raise InputError(f"{sensor} is an actuated joint; give a passive one (theta2X, theta3X)")
+    t1 = np.asarray(theta1, dtype=float)
+    val = np.asarray(value, dtype=float)
+    if t1.ndim < 1 or t1.shape[-1] != 3:
+        raise InputError(f"theta1 must have shape (..., 3) (legs A, B, C), got {t1.shape}")
+    shape = t1.shape[:-1]
+    if val.shape != shape:
+        try:
+            shape = np.broadcast_shapes(shape, val.shape)
+        except ValueError:
+            raise InputError(f"{sensor} of shape {val.shape} does not broadcast with theta1 "
+                             f"of shape {t1.shape}") from None
+        t1 = np.broadcast_to(t1, shape + (3,))
+        val = np.broadcast_to(val, shape)
+    t1f = np.ascontiguousarray(t1.reshape(-1, 3))
+    vf = np.ascontiguousarray(val.reshape(-1))
+    n = vf.shape[0]
+    R = np.empty((n, 3, 3))
+    status = np.empty(n, np.int8)
+    condition = np.empty(n)
+    residual = np.empty(n)
+    run = _redundant_parallel if n >= PARALLEL_THRESHOLD else _redundant_serial
+    bad = run(design.kernel_params.packed, info.leg, info.joint, t1f, vf, float(min_condition),
+              float(max_residual), R, status, condition, residual)
+    if bad:
+        as_actuated(t1)  # raises, naming the first non-finite actuated angle
+        idx = tuple(int(i) for i in np.argwhere(~np.isfinite(val))[0])
+        raise InputError(f"{sensor} must be finite: value {val[idx]!r} at index {idx}")
+    return RedundantFKSolution(
+        R.reshape(shape + (3, 3)), status.reshape(shape), condition.reshape(shape),
+        residual.reshape(shape), sensor, float(min_condition))
