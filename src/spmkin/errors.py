@@ -27,3 +27,15 @@ class UnknownSensorError(SpmkinError, KeyError):
 
     def __str__(self) -> str:  # KeyError quotes its message; keep it readable
         return str(self.args[0]) if self.args else ""
+
+
+def reasons_where(failed, describe):
+    """An object array of the shape of ``failed`` with ``describe(index)`` where it is True and
+    "" elsewhere; a plain str for a single sample (0-d)."""
+    import numpy as np
+
+    failed = np.asarray(failed)
+    out = np.full(failed.shape, "", dtype=object)
+    for idx in np.argwhere(failed):
+        out[tuple(idx)] = describe(tuple(idx))
+    return out.item() if out.ndim == 0 else out

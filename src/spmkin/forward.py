@@ -390,7 +390,7 @@ def as_actuated(theta1) -> np.ndarray:
     bad = ~np.isfinite(t1)
     if bad.any():
         idx = tuple(int(i) for i in np.argwhere(bad)[0])
-        raise InputError(f"theta1 must be finite: value {t1[idx]!r} at index {idx}")
+        raise InputError(f"theta1 must be finite: value {float(t1[idx])!r} at index {idx}")
     return t1
 
 

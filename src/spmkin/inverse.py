@@ -15,7 +15,7 @@ from numba import njit, prange
 
 from ._vec3 import cross, dot, signed_angle, unpack
 from .design import Design
-from .errors import InputError, NotARotationError
+from .errors import InputError, NotARotationError, reasons_where
 from .rotations import ROTATION_TOLERANCE, as_rotation
 
 IK_OK = 0
@@ -178,15 +178,13 @@ class IKSolution:
     @property
     def reason(self) -> np.ndarray:
         """(...) str: why a sample failed, "" where it is ok."""
-        out = np.full(self.status.shape, "", dtype=object)
-        for idx in zip(*np.nonzero(self.status != IK_OK), strict=True):
-            st, leg, reach = self.status[idx], self.leg[idx], self.reach[idx]
-            if st == IK_UNREACHABLE:
-                out[idx] = (f"unreachable: leg {'ABC'[leg]} cannot close "
-                            f"(|c|/rho = {reach:.6g} > 1)")
-            else:
-                out[idx] = "degenerate: a platform axis lies along its base axis"
-        return out
+        def describe(idx):
+            if self.status[idx] == IK_UNREACHABLE:
+                return (f"unreachable: leg {'ABC'[self.leg[idx]]} cannot close "
+                        f"(|c|/rho = {self.reach[idx]:.6g} > 1)")
+            return "degenerate: a platform axis lies along its base axis"
+
+        return reasons_where(self.status != IK_OK, describe)
 
 
 def inverse_kinematics(design: Design, R, working_mode=None) -> IKSolution:

@@ -96,7 +96,7 @@ def dexterity(design: Design, R, theta1=None) -> np.ndarray:
     b = np.diagonal(B, axis1=-2, axis2=-1)
     serial = np.any(np.abs(b) < 1e-300, axis=-1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        M = A / np.where(serial, 1.0, b)[..., :, None]
+        M = A / np.where(serial[..., None], 1.0, b)[..., :, None]
     return np.where(serial, 0.0, _inverse_condition(M))
 
 

@@ -20,11 +20,11 @@ import numpy as np
 from numba import njit, prange
 
 from ._vec3 import unpack
-from .closure import closure_residual, io_coefficients, rotation_from_leading, store_rotation
+from .closure import closure_residual, io_coefficients, rotation_from_leading
 from .design import Design
-from .errors import InputError
+from .errors import InputError, reasons_where
 from .forward import as_actuated
-from .sensors import parse_sensor
+from .sensors import PASSIVE, parse_sensor
 
 RED_OK = 0
 RED_ILL_POSED = 1
@@ -39,14 +39,14 @@ MAX_RESIDUAL = 0.05
 
 @njit(cache=True)
 def _redundant_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1, values, n,
-                      min_condition, max_residual, frame, E, R):
-    """Sample n; fills R[n]; returns (status, condition, residual)."""
+                      min_condition, max_residual, frame, E, out):
+    """Sample n; fills out[n] = (R row-major, condition, residual); returns the status."""
     th = (theta1[n, 0], theta1[n, 1], theta1[n, 2])
     value = values[n]
     if not (math.isfinite(th[0]) and math.isfinite(th[1]) and math.isfinite(th[2])
             and math.isfinite(value)):
-        R[n] = math.nan
-        return _BAD_INPUT, math.nan, math.nan
+        out[n] = math.nan
+        return _BAD_INPUT
     io_coefficients(u, m, um, link, pairs, lead, th, frame, E)
     c = math.cos(value)
     s = math.sin(value)
@@ -69,8 +69,9 @@ def _redundant_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1, va
     scale = math.sqrt((a1 * a1 + b1 * b1) * (a2 * a2 + b2 * b2))
     condition = abs(det) / scale if scale > 0.0 else 0.0
     if not condition >= min_condition:
-        R[n] = math.nan
-        return RED_ILL_POSED, condition, math.nan
+        out[n] = math.nan
+        out[n, 9] = condition
+        return RED_ILL_POSED
     cz = (b1 * r2 - b2 * r1) / det
     sz = -(a1 * r2 - a2 * r1) / det
     # atan2 of the paper's eqs. (11) and (13), taken as a direction in the plane
@@ -80,31 +81,33 @@ def _redundant_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1, va
     else:
         cx, sx, cy, sy = cz / nz, sz / nz, c, s
     r = rotation_from_leading(frame, link, frames, lead, cx, sx, cy, sy)
-    store_rotation(r, R, n)
+    for i in range(9):
+        out[n, i] = r[i]
     residual = closure_residual(r, u, m, um, vp, link, th)
+    out[n, 9] = condition
+    out[n, 10] = residual
     if not residual <= max_residual:
-        return RED_INCONSISTENT, condition, residual
-    return RED_OK, condition, residual
+        return RED_INCONSISTENT
+    return RED_OK
 
 
 @njit(cache=True)
-def _redundant_serial(P, lead, joint, theta1, value, min_condition, max_residual,
-                      R, status, condition, residual):
+def _redundant_serial(P, lead, joint, theta1, value, min_condition, max_residual, out, status):
     u, m, um, vp, link, _wm, pairs, frames = unpack(P)
     frame = np.empty((3, 3))
     E = np.empty((2, 3, 3))
     bad = 0
     for n in range(theta1.shape[0]):
-        status[n], condition[n], residual[n] = _redundant_sample(
+        status[n] = _redundant_sample(
             u, m, um, vp, link, pairs, frames, lead, joint, theta1, value, n, min_condition,
-            max_residual, frame, E, R)
+            max_residual, frame, E, out)
         bad += status[n] == _BAD_INPUT
     return bad
 
 
 @njit(cache=True, parallel=True)
-def _redundant_parallel(P, lead, joint, theta1, value, min_condition, max_residual,
-                        R, status, condition, residual):
+def _redundant_parallel(P, lead, joint, theta1, value, min_condition, max_residual, out,
+                        status):
     u, m, um, vp, link, _wm, pairs, frames = unpack(P)
     n_total = theta1.shape[0]
     chunk = 1024
@@ -113,9 +116,9 @@ def _redundant_parallel(P, lead, joint, theta1, value, min_condition, max_residu
         frame = np.empty((3, 3))
         E = np.empty((2, 3, 3))
         for n in range(c * chunk, min(n_total, (c + 1) * chunk)):
-            status[n], condition[n], residual[n] = _redundant_sample(
+            status[n] = _redundant_sample(
                 u, m, um, vp, link, pairs, frames, lead, joint, theta1, value, n,
-                min_condition, max_residual, frame, E, R)
+                min_condition, max_residual, frame, E, out)
             bad += status[n] == _BAD_INPUT
     return bad
 
@@ -157,15 +160,13 @@ class RedundantFKSolution:
     @property
     def reason(self) -> np.ndarray:
         """(...) str: why a sample failed, "" where it is ok."""
-        out = np.full(self.status.shape, "", dtype=object)
-        for idx in zip(*np.nonzero(self.status != RED_OK), strict=True):
+        def describe(idx):
             if self.status[idx] == RED_ILL_POSED:
-                out[idx] = (f"ill-posed: {self.sensor} closed form has condition "
-                            f"{self.condition[idx]:.3g} < {self.min_condition:g}")
-            else:
-                out[idx] = (f"inconsistent readings: closure residual "
-                            f"{self.residual[idx]:.3g} of the estimate")
-        return out
+                return (f"ill-posed: {self.sensor} closed form has condition "
+                        f"{self.condition[idx]:.3g} < {self.min_condition:g}")
+            return f"inconsistent readings: closure residual {self.residual[idx]:.3g}"
+
+        return reasons_where(self.status != RED_OK, describe)
 
 
 def forward_kinematics_redundant(
@@ -198,9 +199,11 @@ def forward_kinematics_redundant(
     -------
     RedundantFKSolution
     """
-    info = parse_sensor(sensor)
-    if info.joint == 1:
-        raise InputError(f"{sensor} is an actuated joint; give a passive one (theta2X, theta3X)")
+    code = _PASSIVE_CODES.get(sensor)
+    if code is None:
+        info = parse_sensor(sensor)  # raises for an unknown name
+        raise InputError(f"{info.name} is an actuated joint; give a passive one "
+                         "(theta2X, theta3X)")
     t1 = np.asarray(theta1, dtype=float)
     val = np.asarray(value, dtype=float)
     if t1.ndim < 1 or t1.shape[-1] != 3:
@@ -217,17 +220,19 @@ def forward_kinematics_redundant(
     t1f = np.ascontiguousarray(t1.reshape(-1, 3))
     vf = np.ascontiguousarray(val.reshape(-1))
     n = vf.shape[0]
-    R = np.empty((n, 3, 3))
+    out = np.empty((n, 11))
     status = np.empty(n, np.int8)
-    condition = np.empty(n)
-    residual = np.empty(n)
     run = _redundant_parallel if n >= PARALLEL_THRESHOLD else _redundant_serial
-    bad = run(design.kernel_params.packed, info.leg, info.joint, t1f, vf, float(min_condition),
-              float(max_residual), R, status, condition, residual)
+    bad = run(design.kernel_params.packed, code[0], code[1], t1f, vf, float(min_condition),
+              float(max_residual), out, status)
     if bad:
         as_actuated(t1)  # raises, naming the first non-finite actuated angle
         idx = tuple(int(i) for i in np.argwhere(~np.isfinite(val))[0])
-        raise InputError(f"{sensor} must be finite: value {val[idx]!r} at index {idx}")
+        raise InputError(f"{sensor} must be finite: value {float(val[idx])!r} at index {idx}")
     return RedundantFKSolution(
-        R.reshape(shape + (3, 3)), status.reshape(shape), condition.reshape(shape),
-        residual.reshape(shape), sensor, float(min_condition))
+        out[:, :9].reshape(shape + (3, 3)), status.reshape(shape), out[:, 9].reshape(shape),
+        out[:, 10].reshape(shape), sensor, float(min_condition))
+
+
+#: sensor name -> (leading leg, joint) of the passive joints
+_PASSIVE_CODES = {name: (parse_sensor(name).leg, parse_sensor(name).joint) for name in PASSIVE}

@@ -39,8 +39,9 @@ def rotation_from_euler(psi, theta, phi) -> np.ndarray:
     psi, theta, phi = np.broadcast_arrays(
         np.asarray(psi, float), np.asarray(theta, float), np.asarray(phi, float)
     )
+    for name, a in (("psi", psi), ("theta", theta), ("phi", phi)):
+        _require_finite(a, name)
     angles = np.stack([psi, theta, phi], axis=-1)
-    _require_finite(angles, "Euler angles")
     flat = angles.reshape(-1, 3)
     if flat.shape[0] == 0:
         return np.empty(angles.shape[:-1] + (3, 3))
@@ -111,7 +112,8 @@ def _require_finite(a: np.ndarray, what: str) -> None:
     if bad.any():
         idx = np.argwhere(bad)[0]
         raise InputError(
-            f"{what} must be finite: value {a[tuple(idx)]!r} at index {tuple(int(i) for i in idx)}"
+            f"{what} must be finite: value {float(a[tuple(idx)])!r} at index "
+            f"{tuple(int(i) for i in idx)}"
         )
 
 

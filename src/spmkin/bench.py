@@ -1,0 +1,222 @@
+"""``spmkin bench``: latency and throughput of the solvers against baselines run alongside.
+
+Every figure is measured in the same run as its baseline, so the ratios hold on a noisy,
+shared machine even when the absolute times wander.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .design import Design
+from .forward import forward_kinematics
+from .inverse import inverse_kinematics
+from .redundant import forward_kinematics_redundant
+from .rotations import rotation_from_rotvec
+
+#: Targets of the core issue (single-call seconds, batch samples/s).
+TARGETS = {
+    "inverse_kinematics": {"batch_per_s": 5e6},
+    "forward_kinematics": {"single_s": 100e-6, "batch_per_s": 1e5},
+    "forward_kinematics_redundant": {"single_s": 10e-6, "batch_per_s": 2e6},
+}
+
+
+@dataclass
+class BenchRow:
+    name: str
+    single_s: float
+    batch_per_s: float
+    batch_size: int
+    baseline: str
+    baseline_single_s: float
+    baseline_batch_per_s: float
+    targets: dict = field(default_factory=dict)
+
+    @property
+    def single_speedup(self) -> float:
+        return self.baseline_single_s / self.single_s
+
+    @property
+    def batch_speedup(self) -> float:
+        return self.batch_per_s / self.baseline_batch_per_s
+
+
+def latency(fn: Callable[[], object], budget_s: float = 0.4, rounds: int = 7) -> float:
+    """Median over rounds of the mean time of one call (s)."""
+    fn()
+    t0 = time.perf_counter()
+    fn()
+    one = max(time.perf_counter() - t0, 1e-7)
+    calls = max(1, int(budget_s / rounds / one))
+    means = []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            fn()
+        means.append((time.perf_counter() - t0) / calls)
+    return statistics.median(means)
+
+
+def throughput(fn: Callable[[], object], n: int, rounds: int = 3) -> float:
+    """Best samples per second of a batch call over a few rounds."""
+    fn()
+    best = min(_timed(fn) for _ in range(rounds))
+    return n / best
+
+
+def _timed(fn: Callable[[], object]) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def sample_workspace(design: Design, n: int, seed: int = 0, spread: float = 0.3):
+    """Reachable poses around the central position (phi uniform), with their joint angles."""
+    rng = np.random.default_rng(seed)
+    R0 = design.central_rotation(rng.uniform(-np.pi, np.pi, 4 * n))
+    rv = rng.normal(scale=spread, size=(4 * n, 3))
+    R = rotation_from_rotvec(rv) @ R0
+    ik = inverse_kinematics(design, R)
+    keep = np.flatnonzero(ik.ok)[:n]
+    if keep.size < n:
+        raise RuntimeError("could not draw enough reachable poses for the benchmark")
+    return R[keep], ik.theta1[keep], ik.theta2[keep], ik.theta3[keep]
+
+
+# ------------------------------------------------------------------ baselines
+def numpy_inverse_kinematics(design: Design, R: np.ndarray) -> np.ndarray:
+    """The closed-form theta1 written in plain vectorised numpy (the IK baseline)."""
+    p = design.kernel_params
+    v = np.einsum("...ij,kj->...ki", R, p.v_platform)
+    a = p.link[1] * np.einsum("kj,...kj->...k", p.m, v)
+    b = p.link[1] * np.einsum("kj,...kj->...k", p.um, v)
+    c = p.link[2] - p.link[0] * np.einsum("kj,...kj->...k", p.u, v)
+    rho = np.hypot(a, b)
+    with np.errstate(invalid="ignore"):
+        t = np.arctan2(b, a) - p.working_mode * np.arccos(np.clip(c / rho, -1, 1))
+    return np.arctan2(np.sin(t), np.cos(t))
+
+
+def fsolve_forward_kinematics(design: Design, theta1: np.ndarray, R_start: np.ndarray):
+    """One assembly mode by ``scipy.optimize.fsolve`` on the three closure equations, started
+    at ``R_start`` (what most engineers write first)."""
+    from scipy.optimize import fsolve
+
+    w = design.intermediate_axes(theta1)
+    vp = design.platform_axes
+    ca2 = np.cos(design.alpha2)
+
+    def closure(rv):
+        R = rotation_from_rotvec(rv) @ R_start
+        return np.einsum("ki,ki->k", w, vp @ R.T) - ca2
+
+    rv = fsolve(closure, np.zeros(3), xtol=1e-12)
+    return rotation_from_rotvec(rv) @ R_start
+
+
+def run_bench(design: Design, batch: int = 100_000, seed: int = 0, quick: bool = False
+              ) -> dict:
+    """Measure the three solvers and their baselines; returns a JSON-able report."""
+    if quick:
+        batch = min(batch, 5_000)
+    R, t1, _t2, t3 = sample_workspace(design, batch, seed)
+    t3a = np.ascontiguousarray(t3[:, 0])
+    n_base = 50 if quick else 300
+    # warm starts a few degrees off the truth, as a tracking loop would have
+    rng = np.random.default_rng(seed + 1)
+    starts = rotation_from_rotvec(rng.normal(scale=np.radians(2.0), size=(n_base, 3))) @ R[:n_base]
+    budget = 0.1 if quick else 0.4
+
+    def fsolve_batch():
+        for i in range(n_base):
+            fsolve_forward_kinematics(design, t1[i], starts[i])
+
+    fsolve_single = latency(lambda: fsolve_forward_kinematics(design, t1[0], starts[0]),
+                            budget)
+    fsolve_rate = throughput(fsolve_batch, n_base, rounds=1 if quick else 2)
+
+    rows = [
+        BenchRow(
+            "inverse_kinematics",
+            latency(lambda: inverse_kinematics(design, R[0]), budget),
+            throughput(lambda: inverse_kinematics(design, R), batch),
+            batch, "numpy vectorised closed form (theta1 only)",
+            latency(lambda: numpy_inverse_kinematics(design, R[0]), budget),
+            throughput(lambda: numpy_inverse_kinematics(design, R), batch),
+        ),
+        BenchRow(
+            "forward_kinematics",
+            latency(lambda: forward_kinematics(design, t1[0]), budget),
+            throughput(lambda: forward_kinematics(design, t1), batch),
+            batch, "scipy fsolve, one mode, warm start", fsolve_single, fsolve_rate,
+        ),
+        BenchRow(
+            "forward_kinematics_redundant",
+            latency(lambda: forward_kinematics_redundant(design, t1[0], "theta3A", t3a[0]),
+                    budget),
+            throughput(lambda: forward_kinematics_redundant(design, t1, "theta3A", t3a), batch),
+            batch, "scipy fsolve, one mode, warm start", fsolve_single, fsolve_rate,
+        ),
+    ]
+    for row in rows:
+        row.targets = {k: {"target": v, "met": (getattr(row, k) <= v) if k == "single_s"
+                           else (getattr(row, k) >= v)}
+                       for k, v in TARGETS[row.name].items()}
+    return {
+        "design": design.name,
+        "machine": machine_description(),
+        "rows": [asdict(r) | {"single_speedup": r.single_speedup,
+                              "batch_speedup": r.batch_speedup} for r in rows],
+    }
+
+
+def machine_description() -> dict:
+    import numba
+    import scipy
+
+    return {
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "cpu_count": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "numba": numba.__version__,
+        "numba_threads": numba.get_num_threads(),
+    }
+
+
+def format_report(report: dict) -> str:
+    m = report["machine"]
+    lines = [
+        f"spmkin bench: design {report['design']}; {m['cpu_count']} cores, "
+        f"{m['processor']}, numba {m['numba']} ({m['numba_threads']} threads)",
+        "",
+        f"{'operation':30s} {'single call':>12s} {'batch':>14s}   baseline "
+        f"{'single':>10s} {'batch':>12s} {'x single':>9s} {'x batch':>9s}",
+    ]
+    for r in report["rows"]:
+        lines.append(
+            f"{r['name']:30s} {r['single_s'] * 1e6:9.2f} us {r['batch_per_s']:10.3g} /s   "
+            f"{'':8s} {r['baseline_single_s'] * 1e6:7.1f} us {r['baseline_batch_per_s']:9.3g} /s"
+            f" {r['single_speedup']:8.1f}x {r['batch_speedup']:8.1f}x")
+        lines.append(f"{'':30s} baseline: {r['baseline']}")
+        for key, t in r["targets"].items():
+            what = (f"single call <= {t['target'] * 1e6:g} us" if key == "single_s"
+                    else f"batch >= {t['target']:g} /s")
+            lines.append(f"{'':30s} target {what}: {'met' if t['met'] else 'NOT met'}")
+    return "\n".join(lines)
+
+
+def write_json(report: dict, path: str) -> None:
+    with open(path, "w") as fh:
+        json.dump(report, fh, indent=2)

@@ -1,0 +1,119 @@
+"""Accuracy study (paper section 4.3, Fig. 5): estimators under normal sensor noise near the
+central singularity.
+
+n orientations at the central position with phi uniform in [phi_min, phi_max]; each sensor
+reads its joint angle plus independent normal noise; the error of an estimator is its
+self-rotation error ``|wrap(phi_est - phi_true)|`` and its geodesic angle to the true pose.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..design import Design
+from ..inverse import inverse_kinematics
+from ..rotations import euler_from_rotation, geodesic_angle, wrap_angle
+from ..sensors import ALL_SENSORS
+from .estimators import ALL_PASSIVE_ESTIMATORS, FK3, Estimator, estimate
+
+DEG = math.pi / 180.0
+
+
+@dataclass
+class EstimatorErrors:
+    """Per-sample errors (rad) of one estimator; NaN where it gave no orientation."""
+
+    estimator: Estimator
+    phi_error: np.ndarray
+    geodesic_error: np.ndarray
+    ok: np.ndarray
+
+    def summary(self, threshold: float = 0.1 * DEG) -> dict:
+        return {
+            "estimator": self.estimator.key,
+            "label": self.estimator.label,
+            "n": int(self.ok.size),
+            "failures": int((~self.ok).sum()),
+            **{f"phi_{k}": v for k, v in error_stats(self.phi_error, threshold).items()},
+            **{f"geodesic_{k}": v
+               for k, v in error_stats(self.geodesic_error, threshold).items()},
+        }
+
+
+def error_stats(errors: np.ndarray, threshold: float) -> dict:
+    """p50, p90 (deg) and the fraction below ``threshold``; a failure counts as infinite."""
+    e = np.where(np.isfinite(errors), errors, np.inf)
+    return {
+        "p50_deg": float(np.degrees(np.percentile(e, 50))),
+        "p90_deg": float(np.degrees(np.percentile(e, 90))),
+        "rms_deg": float(np.degrees(np.sqrt(np.mean(e**2)))),
+        "frac_below": float(np.mean(e < threshold)),
+    }
+
+
+def empirical_cdf(errors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted finite errors and their cumulative fraction of all samples (failures never
+    arrive, so the curve ends below 1 when some failed)."""
+    e = np.sort(errors[np.isfinite(errors)])
+    return e, np.arange(1, e.size + 1) / errors.size
+
+
+@dataclass
+class AccuracyResult:
+    design: Design
+    seed: int
+    n: int
+    sigma: float
+    phi_range: tuple[float, float]
+    phi_true: np.ndarray
+    errors: dict[str, EstimatorErrors] = field(default_factory=dict)
+
+    def table(self) -> list[dict]:
+        return [e.summary() for e in self.errors.values()]
+
+
+def noisy_readings(design: Design, R: np.ndarray, sigma: float, rng: np.random.Generator,
+                   sensors=ALL_SENSORS) -> dict[str, np.ndarray]:
+    """Joint readings of poses R (n, 3, 3): exact angles plus N(0, sigma^2) noise (rad)."""
+    ik = inverse_kinematics(design, R)
+    if not ik.ok.all():
+        bad = int(np.flatnonzero(~ik.ok)[0])
+        raise ValueError(f"pose {bad} of the study is unreachable: {ik.reason[bad]}")
+    joints = ik.joints
+    noise = rng.normal(scale=sigma, size=joints.shape) if sigma > 0 else 0.0
+    noisy = wrap_angle(joints + noise)
+    return {name: noisy[:, i] for i, name in enumerate(ALL_SENSORS) if name in sensors}
+
+
+def run_accuracy(design: Design, n: int = 1000, sigma: float = 0.04 * DEG, seed: int = 0,
+                 phi_range: tuple[float, float] = (40 * DEG, 60 * DEG),
+                 estimators: tuple[Estimator, ...] = (FK3,) + ALL_PASSIVE_ESTIMATORS,
+                 extra=None) -> AccuracyResult:
+    """Run the accuracy study; ``extra(design, readings, R_true) -> {key: (label, R, ok)}``
+    adds estimators defined elsewhere (e.g. the fusion estimators)."""
+    rng = np.random.default_rng(seed)
+    phi = rng.uniform(*phi_range, size=n)
+    R = design.central_rotation(phi)
+    readings = noisy_readings(design, R, sigma, rng)
+
+    result = AccuracyResult(design, seed, n, sigma, phi_range, phi)
+    for est in estimators:
+        R_est, ok = estimate(design, est, readings, R)
+        result.errors[est.key] = _errors(est, R_est, ok, R, phi)
+    if extra is not None:
+        for key, (label, R_est, ok) in extra(design, readings, R).items():
+            result.errors[key] = _errors(Estimator(key, label), R_est, ok, R, phi)
+    return result
+
+
+def _errors(est: Estimator, R_est, ok, R_true, phi_true) -> EstimatorErrors:
+    phi_err = np.full(ok.shape, np.nan)
+    geo = np.full(ok.shape, np.nan)
+    if ok.any():
+        phi_est = euler_from_rotation(R_est[ok])[:, 2]
+        phi_err[ok] = np.abs(wrap_angle(phi_est - phi_true[ok]))
+        geo[ok] = geodesic_angle(R_est[ok], R_true[ok])
+    return EstimatorErrors(est, phi_err, geo, ok)

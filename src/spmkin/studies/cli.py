@@ -1,0 +1,182 @@
+"""Command-line front ends of the studies: ``reproduce``, ``study ...`` and ``draw``."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..design import Design
+from ..sensors import PASSIVE
+
+DEG = math.pi / 180.0
+
+
+def add_commands(sub, design_help: str) -> None:
+    p = sub.add_parser("reproduce", help="the paper's studies, figures and claims, in a report")
+    p.add_argument("--out", default="reproduce", help="output folder (default ./reproduce)")
+    p.add_argument("--design", default="haptic", help=design_help)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("-n", "--samples", type=int, default=1000, help="accuracy-study samples")
+    p.add_argument("--sigma-deg", type=float, default=0.04, help="sensor noise (deg)")
+    p.add_argument("--quick", action="store_true", help="small sizes (a smoke test, < 30 s)")
+    p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("study", help="run one study of the paper")
+    ssub = p.add_subparsers(dest="study", required=True)
+    for name, helptext in (("accuracy", "Monte Carlo accuracy under sensor noise (Fig. 5)"),
+                           ("trajectory", "phi swept through the singularity (Fig. 6b)"),
+                           ("maps", "dexterity and singularity maps (Fig. 2)")):
+        q = ssub.add_parser(name, help=helptext)
+        q.add_argument("--design", default="haptic", help=design_help)
+        q.add_argument("--out", help="folder for its figure and data (default: print only)")
+        q.add_argument("--seed", type=int, default=0)
+        q.add_argument("--sigma-deg", type=float, default=0.04, help="sensor noise (deg)")
+        if name == "accuracy":
+            q.add_argument("-n", "--samples", type=int, default=1000)
+            q.add_argument("--sensors", default=",".join(PASSIVE),
+                           help="4th-sensor placements to compare (comma separated)")
+        if name == "trajectory":
+            q.add_argument("-n", "--samples", type=int, default=401)
+        if name == "maps":
+            q.add_argument("--phi-deg", type=float, default=50.0)
+            q.add_argument("--grid", type=int, nargs=2, default=(181, 110),
+                           metavar=("N_PSI", "N_THETA"))
+        q.set_defaults(func=cmd_study)
+
+    p = sub.add_parser("draw", help="a 3D picture of the mechanism at an orientation")
+    p.add_argument("--design", default="haptic", help=design_help)
+    p.add_argument("--euler", type=float, nargs=3, metavar=("PSI", "THETA", "PHI"),
+                   required=True, help="ZXZ Euler angles (deg)")
+    p.add_argument("-o", "--output", required=True, help="image file (.png, .svg, .pdf)")
+    p.set_defaults(func=cmd_draw)
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from .reproduce import ReproduceOptions, reproduce
+
+    design = Design.from_spec(args.design)
+    options = ReproduceOptions.quick(args.seed) if args.quick else ReproduceOptions(
+        n=args.samples, seed=args.seed)
+    options.sigma = args.sigma_deg * DEG
+    if not args.quick:
+        options.n = args.samples
+    print(f"spmkin reproduce: design {design.name}, seed {options.seed}, "
+          f"n = {options.n}, sigma = {args.sigma_deg} deg -> {args.out}/")
+    bar = tqdm(total=6, unit="study", file=sys.stderr, disable=None)
+
+    def progress(msg: str) -> None:
+        bar.set_description(msg)
+        bar.update(0 if bar.n == 0 and msg.startswith("mechanism") else 1)
+
+    try:
+        summary = reproduce(design, Path(args.out), options, progress=progress,
+                            **_fusion_extras())
+    except KeyboardInterrupt:
+        bar.close()
+        print(f"interrupted: the finished studies are in {args.out}/report.md",
+              file=sys.stderr)
+        return 130
+    bar.update(bar.total - bar.n)
+    bar.close()
+    for c in summary["claims"]:
+        print(f"  [{'reproduced' if c['reproduced'] else 'NOT reproduced'}] {c['claim']}: "
+              f"{c['measured']}")
+    print(f"report: {args.out}/report.md and {args.out}/report.html "
+          f"({summary['seconds']:.1f} s)")
+    return 0
+
+
+def _fusion_extras() -> dict:
+    """Estimators of the fusion module, if present, for the studies."""
+    try:
+        from ..fusion.studies import accuracy_extra, trajectory_extra
+    except ImportError:
+        return {}
+    return {"accuracy_extra": accuracy_extra, "trajectory_extra": trajectory_extra}
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    design = Design.from_spec(args.design)
+    out = Path(args.out) if args.out else None
+    if out:
+        (out / "figures").mkdir(parents=True, exist_ok=True)
+        (out / "data").mkdir(parents=True, exist_ok=True)
+    sigma = args.sigma_deg * DEG
+    print(f"study {args.study}: design {design.name}, seed {args.seed}, sigma = "
+          f"{args.sigma_deg} deg")
+    if args.study == "accuracy":
+        from .accuracy import run_accuracy
+        from .estimators import FK3, passive_estimator
+
+        sensors = [s.strip() for s in args.sensors.split(",") if s.strip()]
+        for s in sensors:
+            if s not in PASSIVE:
+                raise SystemExit(f"spmkin: error: {s!r} is not a passive sensor")
+        acc = run_accuracy(design, n=args.samples, sigma=sigma, seed=args.seed,
+                           estimators=(FK3,) + tuple(passive_estimator(s) for s in sensors),
+                           **({"extra": _fusion_extras()["accuracy_extra"]}
+                              if _fusion_extras() else {}))
+        print(f"{'estimator':34s} {'fails':>5s} {'phi p50':>9s} {'phi p90':>9s} "
+              f"{'<0.1deg':>8s} {'geo p90':>9s}  (deg)")
+        for r in acc.table():
+            print(f"{r['label']:34s} {r['failures']:5d} {r['phi_p50_deg']:9.4f} "
+                  f"{r['phi_p90_deg']:9.4f} {100 * r['phi_frac_below']:7.1f}% "
+                  f"{r['geodesic_p90_deg']:9.4f}")
+        if out:
+            from ..plotting.figures import figure_cdf
+            from .reproduce import _write_accuracy, save_figure
+
+            _write_accuracy(out / "data", acc)
+            save_figure(figure_cdf(acc, list(acc.errors), "Self-rotation error"), out,
+                        "accuracy_cdf")
+    elif args.study == "trajectory":
+        from .reproduce import trajectory_summary
+        from .trajectory import run_trajectory
+
+        traj = run_trajectory(design, n=args.samples, sigma=sigma, seed=args.seed,
+                              **({"extra": _fusion_extras()["trajectory_extra"]}
+                                 if _fusion_extras() else {}))
+        for r in trajectory_summary(traj):
+            print(f"{r['label']:34s} median {r['median_geodesic_deg']:.4f} deg, max "
+                  f"{r['max_geodesic_deg']:.4f} deg, mode jumps {r['mode_jumps']}")
+        if out:
+            from ..plotting.figures import figure_trajectory
+            from .reproduce import _write_trajectory, save_figure
+
+            _write_trajectory(out / "data" / "trajectory.csv", traj)
+            save_figure(figure_trajectory(traj), out, "trajectory")
+    else:
+        from .maps import run_maps
+
+        maps = run_maps(design, phi=args.phi_deg * DEG, n_psi=args.grid[0],
+                        n_theta=args.grid[1])
+        print(f"reachable {100 * maps.reachable.mean():.1f} % of the grid; eta max "
+              f"{np.nanmax(maps.eta):.4f}; eta_A min {np.nanmin(maps.eta_A):.3g}; near "
+              f"parallel singular {maps.near_parallel.sum()} points")
+        if out:
+            from ..plotting.figures import figure_maps
+            from .reproduce import _write_maps, save_figure
+
+            _write_maps(out / "data" / "maps.csv", maps)
+            save_figure(figure_maps(maps), out, "maps")
+    if out:
+        print(f"wrote {out}/")
+    return 0
+
+
+def cmd_draw(args: argparse.Namespace) -> int:
+    from ..plotting.mechanism import figure_mechanism
+    from ..rotations import rotation_from_euler
+
+    design = Design.from_spec(args.design)
+    R = rotation_from_euler(*np.radians(args.euler))
+    fig = figure_mechanism(design, R)
+    fig.savefig(args.output)
+    print(f"wrote {args.output}")
+    return 0

@@ -1,0 +1,130 @@
+import csv
+import io
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import spmkin
+from spmkin.cli import main
+
+MAGIC = math.degrees(math.acos(1 / math.sqrt(3)))
+
+
+def read_csv(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+@pytest.fixture
+def poses(tmp_path):
+    path = tmp_path / "poses.csv"
+    path.write_text(f"psi,theta,phi\n135,{MAGIC},30\n150,45,60\n180,143,0\n120,65,40\n")
+    return path
+
+
+def test_ik_then_fk_round_trip(tmp_path, poses, capsys):
+    joints = tmp_path / "joints.csv"
+    assert main(["ik", "--design", "haptic", str(poses), "-o", str(joints)]) == 0
+    rows = read_csv(joints)
+    assert list(rows[0]) == list(spmkin.ALL_SENSORS) + ["ok"]
+    assert [r["ok"] for r in rows] == ["1", "1", "0", "1"]
+    assert float(rows[1]["theta1A"]) == pytest.approx(59.5230, abs=1e-4)
+    assert rows[2]["theta1A"] == ""
+    assert "line 4: unreachable" in capsys.readouterr().err
+    # FK of the reachable rows contains the poses
+    good = tmp_path / "good.csv"
+    with open(good, "w") as fh:
+        fh.write("theta1A,theta1B,theta1C,theta3A\n")
+        for r in rows:
+            if r["ok"] == "1":
+                fh.write(f"{r['theta1A']},{r['theta1B']},{r['theta1C']},{r['theta3A']}\n")
+    out = tmp_path / "modes.csv"
+    assert main(["fk", str(good), "-o", str(out)]) == 0
+    modes = read_csv(out)
+    assert list(modes[0]) == ["sample", "mode", "psi", "theta", "phi"]
+    first = [m for m in modes if m["sample"] == "0"]
+    assert len(first) == 8
+    assert any(abs(float(m["phi"]) - 30) < 1e-6 and abs(float(m["psi"]) - 135) < 1e-6
+               for m in first)
+    out4 = tmp_path / "four.csv"
+    assert main(["fk", "--sensor", "theta3A", str(good), "-o", str(out4)]) == 0
+    four = read_csv(out4)
+    assert list(four[0]) == ["sample", "psi", "theta", "phi", "ok", "condition"]
+    assert float(four[1]["psi"]) == pytest.approx(150, abs=1e-8)
+    assert float(four[1]["phi"]) == pytest.approx(60, abs=1e-8)
+    assert all(r["ok"] == "1" for r in four)
+
+
+@pytest.mark.parametrize(
+    ("text", "message", "rows_kept"),
+    [
+        ("psi,theta\n1,2\n", "line 1: missing column(s) phi", None),
+        ("psi,theta,phi\n135,50,30\n135,abc,30\n", "line 3: column theta is not a number", 1),
+        ("psi,theta,phi\n135,50,30\n150,45,60\n135,50,nan\n", "line 4: column phi is not finite",
+         2),
+        ("psi,theta,phi\n135,50,30\n135,,30\n", "line 3: column theta is empty", 1),
+        ("psi,theta,phi\n135,50\n", "line 2: column phi is empty", 0),
+        ("", "empty file", None),
+    ],
+)
+def test_bad_csv_names_the_line_and_keeps_earlier_rows(tmp_path, capsys, text, message,
+                                                       rows_kept):
+    src = tmp_path / "in.csv"
+    src.write_text(text)
+    out = tmp_path / "out.csv"
+    assert main(["ik", str(src), "-o", str(out)]) == 2
+    assert message in capsys.readouterr().err
+    if rows_kept is not None:
+        assert len(read_csv(out)) == rows_kept
+
+
+def test_bad_design_and_missing_file(tmp_path, poses, capsys):
+    assert main(["ik", "--design", "nothing", str(poses)]) == 2
+    assert "neither a preset" in capsys.readouterr().err
+    assert main(["fk", str(tmp_path / "absent.csv")]) == 2
+    assert "cannot read" in capsys.readouterr().err
+    toml = tmp_path / "d.toml"
+    toml.write_text("alpha1_deg = 90\nalpha2_deg = 90\nbeta_deg = 54.7356103172\n"
+                    "eta0_deg = 90\n")
+    assert main(["ik", "--design", str(toml), str(poses)]) == 0
+
+
+def test_fk_reports_infeasible_rows(tmp_path, capsys):
+    src = tmp_path / "j.csv"
+    src.write_text("theta1A,theta1B,theta1C\n-93.827,135.534,-158.916\n")
+    assert main(["fk", str(src), "-o", str(tmp_path / "o.csv")]) == 0
+    assert "no real assembly mode" in capsys.readouterr().err
+
+
+def test_stdin_and_stdout_through_a_real_process(poses):
+    """The installed entry point, reading stdin and writing stdout."""
+    proc = subprocess.run([sys.executable, "-m", "spmkin.cli", "ik", "-"],
+                          input=poses.read_text(), capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    rows = list(csv.DictReader(io.StringIO(proc.stdout)))
+    assert len(rows) == 4
+
+
+def test_bench_quick_writes_json(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--quick", "--json", str(out)]) == 0
+    report = json.loads(out.read_text())
+    names = [r["name"] for r in report["rows"]]
+    assert names == ["inverse_kinematics", "forward_kinematics", "forward_kinematics_redundant"]
+    for r in report["rows"]:
+        assert r["single_s"] > 0 and r["batch_per_s"] > 0 and r["baseline_single_s"] > 0
+    text = capsys.readouterr().out
+    assert "fsolve" in text and "target" in text
+
+
+def test_bench_baselines_agree_with_the_library(haptic):
+    from spmkin.bench import fsolve_forward_kinematics, numpy_inverse_kinematics, sample_workspace
+
+    R, t1, _, _ = sample_workspace(haptic, 20, seed=4)
+    np.testing.assert_allclose(numpy_inverse_kinematics(haptic, R), t1, atol=1e-12)
+    start = spmkin.rotation_from_rotvec([0.01, -0.02, 0.01]) @ R[0]
+    assert spmkin.geodesic_angle(fsolve_forward_kinematics(haptic, t1[0], start), R[0]) < 1e-8
