@@ -11,6 +11,7 @@ from .errors import (
     NotARotationError,
     SpmkinError,
     UnknownSensorError,
+    UnreachableError,
 )
 from .forward import FKSolution, NearestMode, eliminant, forward_kinematics
 from .inverse import IKSolution, all_working_modes, inverse_kinematics
@@ -39,6 +40,7 @@ __all__ = [
     "ACTUATED", "ALL_SENSORS", "PASSIVE", "PRESETS",
     "Design", "DesignError", "FKSolution", "IKSolution", "InputError", "NearestMode",
     "NotARotationError", "RedundantFKSolution", "SpmkinError", "UnknownSensorError",
+    "UnreachableError",
     "all_working_modes", "dexterity", "eliminant", "euler_from_rotation", "forward_kinematics",
     "forward_kinematics_redundant", "geodesic_angle", "inverse_kinematics", "jacobian",
     "joint_axes", "parallel_dexterity", "quaternion_from_rotation", "rotation_from_euler",

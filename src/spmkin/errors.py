@@ -22,6 +22,10 @@ class NotARotationError(InputError):
     """A matrix given as an orientation is not a proper rotation (orthonormal, det = +1)."""
 
 
+class UnreachableError(SpmkinError, ValueError):
+    """A pose that the design cannot reach (in its working mode) where one is required."""
+
+
 class UnknownSensorError(SpmkinError, KeyError):
     """A sensor name is not one of ``theta1A ... theta3C``."""
 

@@ -9,6 +9,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..design import Design
+from ..errors import UnreachableError
 from ..inverse import inverse_kinematics
 from ..jacobians import joint_axes
 from ..rotations import euler_from_rotation
@@ -30,7 +31,7 @@ def draw_mechanism(ax, design: Design, R: np.ndarray, theta1=None, color=None, a
     if theta1 is None:
         ik = inverse_kinematics(design, R)
         if not ik.ok:
-            raise ValueError(f"cannot draw an unreachable pose: {ik.reason}")
+            raise UnreachableError(f"cannot draw an unreachable pose: {ik.reason}")
         theta1 = ik.theta1
     u, w, v = (np.asarray(x) for x in joint_axes(design, R, theta1))
     for k in range(3):

@@ -44,11 +44,12 @@ class EstimatorErrors:
 
 
 def error_stats(errors: np.ndarray, threshold: float) -> dict:
-    """p50, p90 (deg) and the fraction below ``threshold``; a failure counts as infinite."""
+    """p50, p90 (deg, quantiles of the empirical CDF) and the fraction below ``threshold``; a
+    failure counts as an infinite error."""
     e = np.where(np.isfinite(errors), errors, np.inf)
     return {
-        "p50_deg": float(np.degrees(np.percentile(e, 50))),
-        "p90_deg": float(np.degrees(np.percentile(e, 90))),
+        "p50_deg": float(np.degrees(np.percentile(e, 50, method="inverted_cdf"))),
+        "p90_deg": float(np.degrees(np.percentile(e, 90, method="inverted_cdf"))),
         "rms_deg": float(np.degrees(np.sqrt(np.mean(e**2)))),
         "frac_below": float(np.mean(e < threshold)),
     }
