@@ -22,7 +22,7 @@ def test_every_passive_sensor_gives_back_the_pose(design, pose, sensor):
     assume(ik.ok)
     sol = spmkin.forward_kinematics_redundant(design, ik.theta1, sensor, reading(ik, sensor))
     assert 0.0 <= sol.condition <= 1.0
-    assume(sol.condition > 1e-4)
+    assume(sol.condition > spmkin.redundant.MIN_CONDITION)
     assert sol.ok and sol.reason == ""
     assert spmkin.geodesic_angle(sol.R, R) < 1e-10
     assert sol.residual < 1e-12

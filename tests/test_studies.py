@@ -79,7 +79,7 @@ def test_reproduce_quick_writes_every_file(tmp_path, capsys):
         assert (out / name).stat().st_size > 100, name
     for fig in ("mechanism_central", "mechanism_three_phi", "maps", "maps_closed_forms",
                 "accuracy_cdf_cases", "accuracy_cdf_with_without", "accuracy_cdf_geodesic",
-                "trajectory", "placement"):
+                "trajectory", "placement", "breakdown"):
         assert (out / "figures" / f"{fig}.png").stat().st_size > 10_000, fig
         assert (out / "figures" / f"{fig}.svg").exists()
     summary = json.loads((out / "data" / "summary.json").read_text())
@@ -90,7 +90,7 @@ def test_reproduce_quick_writes_every_file(tmp_path, capsys):
     assert rows["fk3"]["geodesic_p90_deg"] > rows["theta3A"]["geodesic_p90_deg"]
     assert len(summary["claims"]) >= 8
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == 9
+    assert html.count("data:image/png;base64,") == 10
 
 
 def test_study_and_draw_commands(tmp_path, capsys):

@@ -31,8 +31,10 @@ RED_ILL_POSED = 1
 RED_INCONSISTENT = 2
 _BAD_INPUT = 3  # a non-finite reading: raised as an exception, never returned
 
-#: Default smallest accepted ``condition`` of the 2x2 system.
-MIN_CONDITION = 1e-4
+#: Default smallest accepted ``condition`` of the 2x2 system: below it sensor noise is
+#: amplified more than about 20 times (with noisy readings an ill-posed system shows a
+#: condition of the order of the noise, not 0).
+MIN_CONDITION = 0.05
 #: Default largest accepted closure residual of the estimate (readings that no pose explains).
 MAX_RESIDUAL = 0.05
 

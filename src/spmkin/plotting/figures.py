@@ -128,3 +128,34 @@ def figure_trajectory(result: TrajectoryResult) -> Figure:
     apply_style(fig)
     fig.tight_layout()
     return fig
+
+
+def figure_breakdown(result: MapResult) -> Figure:
+    """Where each solver breaks down: the error gain of the bound (log scale) for the 3-sensor
+    FKM and for 4 sensors, and the condition of the two closed forms."""
+    from matplotlib.colors import LogNorm
+
+    fig = Figure(figsize=(11.0, 8.6), dpi=130)
+    psi = np.degrees(result.psi)
+    theta = np.degrees(result.theta)
+    panels = [("gain", "3 sensors"), ("gain", "4 sensors: theta3A"),
+              ("condition", "theta2A"), ("condition", "theta3A")]
+    for i, (kind, key) in enumerate(panels):
+        ax = fig.add_subplot(2, 2, i + 1)
+        if kind == "gain":
+            values = np.clip(result.gain[key], 1.0, 1e4)
+            mesh = ax.pcolormesh(psi, theta, values, cmap="inferno_r", shading="auto",
+                                 norm=LogNorm(1.0, 1e4))
+            fig.colorbar(mesh, ax=ax, label="RMS error / sensor sigma (bound)")
+            ax.set_title(f"error gain of the bound, {key}", fontsize=10)
+        else:
+            mesh = ax.pcolormesh(psi, theta, result.condition[key], cmap="magma", vmin=0,
+                                 vmax=1, shading="auto")
+            fig.colorbar(mesh, ax=ax, label="condition")
+            ax.set_title(f"closed form with {key}: condition of its 2x2 system", fontsize=10)
+        ax.set_xlabel("psi (deg)")
+        ax.set_ylabel("theta (deg)")
+    fig.suptitle(f"{result.design.name}: where each solver breaks down, phi = "
+                 f"{np.degrees(result.phi):.0f} deg", fontsize=11)
+    fig.tight_layout()
+    return fig

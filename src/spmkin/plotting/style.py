@@ -12,6 +12,7 @@ ESTIMATOR_COLORS = {
     "theta3C": "#9467bd",
     "mle4": "#2ca02c",     # green: maximum likelihood, 4 sensors
     "mle5": "#006400",
+    "tracker4": "#2ca02c",  # green: tracker (MLE, 4 sensors)
     "crb4": "#7f7f7f",     # grey: bound
     "truth": "#000000",
 }

@@ -93,8 +93,8 @@ def run_accuracy(design: Design, n: int = 1000, sigma: float = 0.04 * DEG, seed:
                  phi_range: tuple[float, float] = (40 * DEG, 60 * DEG),
                  estimators: tuple[Estimator, ...] = (FK3,) + ALL_PASSIVE_ESTIMATORS,
                  extra=None) -> AccuracyResult:
-    """Run the accuracy study; ``extra(design, readings, R_true) -> {key: (label, R, ok)}``
-    adds estimators defined elsewhere (e.g. the fusion estimators)."""
+    """Run the accuracy study; ``extra(design, readings, R_true, sigma) -> {key: (label, R,
+    ok)}`` adds estimators defined elsewhere (e.g. the fusion estimators)."""
     rng = np.random.default_rng(seed)
     phi = rng.uniform(*phi_range, size=n)
     R = design.central_rotation(phi)
@@ -105,7 +105,7 @@ def run_accuracy(design: Design, n: int = 1000, sigma: float = 0.04 * DEG, seed:
         R_est, ok = estimate(design, est, readings, R)
         result.errors[est.key] = _errors(est, R_est, ok, R, phi)
     if extra is not None:
-        for key, (label, R_est, ok) in extra(design, readings, R).items():
+        for key, (label, R_est, ok) in extra(design, readings, R, sigma).items():
             result.errors[key] = _errors(Estimator(key, label), R_est, ok, R, phi)
     return result
 

@@ -93,11 +93,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _fusion_extras() -> dict:
-    """Estimators of the fusion module, if present, for the studies."""
-    try:
-        from ..fusion.studies import accuracy_extra, trajectory_extra
-    except ImportError:
-        return {}
+    """The fusion estimators (MLE, tracker) added to the paper's estimators in the studies."""
+    from ..fusion.studies import accuracy_extra, trajectory_extra
+
     return {"accuracy_extra": accuracy_extra, "trajectory_extra": trajectory_extra}
 
 
@@ -120,8 +118,7 @@ def cmd_study(args: argparse.Namespace) -> int:
                 raise SystemExit(f"spmkin: error: {s!r} is not a passive sensor")
         acc = run_accuracy(design, n=args.samples, sigma=sigma, seed=args.seed,
                            estimators=(FK3,) + tuple(passive_estimator(s) for s in sensors),
-                           **({"extra": _fusion_extras()["accuracy_extra"]}
-                              if _fusion_extras() else {}))
+                           extra=_fusion_extras()["accuracy_extra"])
         print(f"{'estimator':34s} {'fails':>5s} {'phi p50':>9s} {'phi p90':>9s} "
               f"{'<0.1deg':>8s} {'geo p90':>9s}  (deg)")
         for r in acc.table():
@@ -140,8 +137,7 @@ def cmd_study(args: argparse.Namespace) -> int:
         from .trajectory import run_trajectory
 
         traj = run_trajectory(design, n=args.samples, sigma=sigma, seed=args.seed,
-                              **({"extra": _fusion_extras()["trajectory_extra"]}
-                                 if _fusion_extras() else {}))
+                              extra=_fusion_extras()["trajectory_extra"])
         for r in trajectory_summary(traj):
             print(f"{r['label']:34s} median {r['median_geodesic_deg']:.4f} deg, max "
                   f"{r['max_geodesic_deg']:.4f} deg, mode jumps {r['mode_jumps']}")

@@ -37,6 +37,9 @@ class MapResult:
     eta_A: np.ndarray
     serial: np.ndarray
     condition: dict[str, np.ndarray] = field(default_factory=dict)
+    #: sqrt(trace(CRB)) per unit sensor noise, by sensor set: the error gain of the best
+    #: estimator with those sensors (inf where they do not determine the orientation)
+    gain: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def near_parallel(self) -> np.ndarray:
@@ -72,4 +75,13 @@ def run_maps(design: Design, phi: float = 50 * DEG,
             cond[ok] = forward_kinematics_redundant(design, ik.theta1[ok], sensor, value,
                                                     min_condition=0.0).condition
         result.condition[sensor] = cond
+    from ..fusion.bound import crb
+    from ..sensors import ACTUATED
+
+    for name, sset in (("3 sensors", ACTUATED), ("4 sensors: theta2A", ACTUATED + ("theta2A",)),
+                       ("4 sensors: theta3A", ACTUATED + ("theta3A",))):
+        g = nan.copy()
+        if ok.any():
+            g[ok] = np.sqrt(np.trace(crb(design, R[ok], sset, 1.0), axis1=-2, axis2=-1))
+        result.gain[name] = g
     return result

@@ -276,6 +276,10 @@ def reproduce(design: Design, out_dir: Path, options: ReproduceOptions,
                  f"({best['geodesic_p90_deg']:.4f} deg).")
         write_csv(out_dir / "data" / "placement.csv", list(place[0]),
                   [list(r.values()) for r in place])
+
+        # 7. fusion
+        say("optimal fusion and breakdown maps")
+        _fusion_section(rep, design, acc, traj, maps, options, out_dir, summary)
     except KeyboardInterrupt:
         interrupted = True
         rep.heading("Interrupted")
@@ -289,6 +293,85 @@ def reproduce(design: Design, out_dir: Path, options: ReproduceOptions,
     if interrupted:
         raise KeyboardInterrupt
     return summary
+
+
+def _fusion_section(rep: Report, design: Design, acc: AccuracyResult, traj, maps, options,
+                    out_dir: Path, summary: dict) -> None:
+    from ..fusion.studies import accuracy_bounds
+    from ..plotting.figures import figure_breakdown
+    from .estimators import CASE1, FK3, estimate as closed_form
+
+    rep.heading("7. Optimal fusion, its bound, and where each solver breaks down "
+                "(beyond the paper)")
+    rep.para("The closed forms drop one of the equations they could use. The maximum-"
+             "likelihood estimate (Gauss-Newton on SO(3) with analytic joint derivatives) uses "
+             "every reading with its weight and reports a covariance; the Cramer-Rao bound is "
+             "the smallest covariance any unbiased estimator can reach with those sensors.")
+    bounds = accuracy_bounds(design, design.central_rotation(acc.phi_true), acc.sigma)
+    rms = {k: float(np.sqrt(np.nanmean(e.geodesic_error ** 2))) for k, e in acc.errors.items()}
+    rows = [[acc.errors[k].estimator.label, math.degrees(rms[k])] for k in
+            ("fk3", "theta2A", "theta3A", "mle4", "mle5") if k in rms]
+    rep.table(["estimator", "RMS geodesic error (deg)"], rows)
+    rep.table(["Cramer-Rao bound", "RMS geodesic error (deg)"],
+              [[k, math.degrees(v)] for k, v in bounds.items()])
+    ratio = rms["mle4"] / bounds["4 sensors (theta3A)"]
+    claims = [{"claim": "(spmkin) MLE with theta1A-C + theta3A reaches the bound within 5 %",
+               "measured": f"RMS {math.degrees(rms['mle4']):.4f} deg vs bound "
+                           f"{math.degrees(bounds['4 sensors (theta3A)']):.4f} deg "
+                           f"(x{ratio:.3f})",
+               "reproduced": abs(ratio - 1) < 0.05}]
+    fused = traj.tracks.get("tracker4")
+    if fused is not None:
+        worst = float(np.degrees(np.nanmax(fused.geodesic_error)))
+        claims.append({"claim": "(spmkin) the tracker follows the singular trajectory with no "
+                                "mode jump",
+                       "measured": f"max error {worst:.3g} deg, median "
+                                   f"{np.degrees(np.nanmedian(fused.geodesic_error)):.3g} deg",
+                       "reproduced": worst < 1.0})
+    rep.image(save_figure(figure_breakdown(maps), out_dir, "breakdown"),
+              "Error gain of the bound and condition of the closed forms")
+    rep.para("Top: the RMS error per unit sensor noise that the bound allows. The 3-sensor "
+             "gain explodes along the parallel singularity; with a passive sensor it stays "
+             "small. Bottom: the closed forms' own breakdown, where their 2x2 system loses "
+             "rank; the MLE does not depend on it.")
+    # the case where a closed form is ill-posed over the whole workspace
+    eye = Design.preset("agile_eye")
+    rng = np.random.default_rng(options.seed)
+    from ..rotations import geodesic_angle, rotation_from_rotvec
+    from .accuracy import noisy_readings
+
+    R = rotation_from_rotvec(rng.normal(scale=0.3, size=(min(options.n, 500), 3))) @ \
+        eye.central_rotation(rng.uniform(-math.pi, math.pi, min(options.n, 500)))
+    from ..inverse import inverse_kinematics
+
+    R = R[inverse_kinematics(eye, R).ok]
+    readings = noisy_readings(eye, R, options.sigma, rng)
+    _, ok_cf = closed_form(eye, CASE1, readings, R)
+    from ..fusion.mle import estimate as mle
+
+    sensors = ("theta1A", "theta1B", "theta1C", "theta2A")
+    est = mle(eye, {s: readings[s] for s in sensors}, options.sigma)
+    _, ok3 = closed_form(eye, FK3, readings, R)
+    from ..fusion.bound import crb, rms_bound
+
+    e_rms = float(np.sqrt(np.mean(geodesic_angle(est.R[est.ok], R[est.ok]) ** 2)))
+    b_rms = rms_bound(crb(eye, R, sensors, options.sigma))
+    rep.para(f"Agile Eye (alpha2 = 90 deg), {len(R)} poses about its central position: the "
+             f"case-1 closed form (theta2A) is ill-posed at {100 * (1 - ok_cf.mean()):.0f} % of "
+             f"them; the MLE with the same four sensors succeeds at {100 * est.ok.mean():.0f} "
+             f"% with RMS error {math.degrees(e_rms):.4f} deg against a bound of "
+             f"{math.degrees(b_rms):.4f} deg.")
+    claims.append({"claim": "(spmkin) where a closed form is ill-posed everywhere (Agile Eye, "
+                            "theta2A), the MLE stays at the bound",
+                   "measured": f"closed form ok {100 * ok_cf.mean():.0f} %, MLE ok "
+                               f"{100 * est.ok.mean():.0f} %, RMS/bound x{e_rms / b_rms:.3f}",
+                   "reproduced": est.ok.mean() >= 0.95 and abs(e_rms / b_rms - 1) < 0.1})
+    summary["fusion"] = {"rms_deg": {k: math.degrees(v) for k, v in rms.items()},
+                         "bound_rms_deg": {k: math.degrees(v) for k, v in bounds.items()},
+                         "agile_eye_case1_ok": float(ok_cf.mean()),
+                         "agile_eye_mle_rms_over_bound": e_rms / b_rms}
+    summary["claims"] += claims
+    _claims_table(rep, claims)
 
 
 def _claims_table(rep: Report, claims: list[dict]) -> None:

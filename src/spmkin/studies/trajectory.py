@@ -70,7 +70,7 @@ def run_trajectory(design: Design, n: int = 401, sigma: float = 0.04 * DEG, seed
                    phi_start: float = 40 * DEG, phi_turn: float = 60 * DEG,
                    estimators: tuple[Estimator, ...] = (FK3, CASE1, CASE2),
                    extra=None) -> TrajectoryResult:
-    """Run the singular-trajectory study. ``extra(design, readings, R_true)`` may add
+    """Run the singular-trajectory study. ``extra(design, readings, R_true, sigma)`` may add
     ``{key: (label, R, lost)}`` tracks (e.g. a tracking fusion estimator)."""
     rng = np.random.default_rng(seed)
     phi = sweep(phi_start, phi_turn, n)
@@ -86,7 +86,7 @@ def run_trajectory(design: Design, n: int = 401, sigma: float = 0.04 * DEG, seed
             R_est = np.where(ok[:, None, None], R_est, np.nan)
         result.tracks[est.key] = _track(est, R_est, lost, R)
     if extra is not None:
-        for key, (label, R_est, lost) in extra(design, readings, R).items():
+        for key, (label, R_est, lost) in extra(design, readings, R, sigma).items():
             result.tracks[key] = _track(Estimator(key, label), R_est, lost, R)
     return result
 

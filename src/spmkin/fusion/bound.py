@@ -1,0 +1,132 @@
+"""The Cramer-Rao bound of the orientation from a set of joint sensors, and which sensor sets
+are safe at a pose.
+
+With independent normal sensor noise ``sigma_i`` and the joint-angle derivatives ``D_i =
+d theta_i / d omega`` (:mod:`._sensitivity`), the Fisher information of the rotation error
+(base frame) is ``sum_i D_i^T D_i / sigma_i^2`` and the bound is its inverse. With the three
+actuated sensors only it blows up at a parallel singularity (``D = inv(B) A`` is singular); a
+passive sensor adds a row that is not.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from ..design import Design
+from ..errors import InputError
+from ..inverse import _working_mode_array
+from ..rotations import as_rotation
+from ..sensors import ALL_SENSORS, parse_sensor
+from ._sensitivity import sensitivities_batch
+
+
+def sensor_indices(sensors: Sequence[str]) -> np.ndarray:
+    """Positions of sensor names in ``ALL_SENSORS`` (theta1A..C, theta2A..C, theta3A..C)."""
+    out = []
+    for s in sensors:
+        info = parse_sensor(s)
+        out.append((info.joint - 1) * 3 + info.leg)
+    if len(set(out)) != len(out):
+        raise InputError(f"a sensor is named twice in {list(sensors)}")
+    return np.array(out, dtype=np.int64)
+
+
+def sigma_array(sensors: Sequence[str], sigma) -> np.ndarray:
+    """Per-sensor noise (rad) from a scalar or a mapping name -> sigma."""
+    if isinstance(sigma, Mapping):
+        missing = [s for s in sensors if s not in sigma]
+        if missing:
+            raise InputError(f"sigma gives no value for {missing}")
+        out = np.array([float(sigma[s]) for s in sensors])
+    else:
+        out = np.full(len(sensors), float(sigma))
+    if not np.all(np.isfinite(out)) or np.any(out <= 0):
+        raise InputError(f"sigma must be finite and positive, got {sigma!r}")
+    return out
+
+
+def joint_sensitivities(design: Design, R, working_mode=None):
+    """All nine joint angles and their derivatives with respect to the platform rotation.
+
+    Returns
+    -------
+    angles : ndarray (..., 9)
+        theta1A..C, theta2A..C, theta3A..C (rad).
+    D : ndarray (..., 9, 3)
+        ``d angle / d omega`` (omega in the base frame, rad/rad).
+    ok : ndarray (...) bool
+        Reachable, in the working mode.
+    """
+    R = as_rotation(R)
+    shape = R.shape[:-2]
+    flat = np.ascontiguousarray(R.reshape(-1, 3, 3))
+    n = flat.shape[0]
+    wm = _working_mode_array(design, working_mode, shape).reshape(-1, 3)
+    angles = np.empty((n, 9))
+    D = np.empty((n, 9, 3))
+    status = np.empty(n, np.int8)
+    det = np.empty(n)
+    sensitivities_batch(design.kernel_params.packed, flat, wm, angles, D, status, det)
+    ok = status == 0
+    angles[~ok] = np.nan
+    D[~ok] = np.nan
+    return angles.reshape(shape + (9,)), D.reshape(shape + (9, 3)), ok.reshape(shape)
+
+
+def crb(design: Design, R, sensors: Sequence[str], sigma) -> np.ndarray:
+    """Cramer-Rao lower bound (..., 3, 3) on the covariance of the rotation error (rad^2, base
+    frame) from the named sensors with noise ``sigma`` (rad; scalar or per-sensor mapping).
+
+    Entries are ``inf`` where the sensors do not determine the orientation to first order
+    (e.g. the three actuated sensors at a parallel singularity) and NaN where the pose is
+    unreachable.
+    """
+    idx = sensor_indices(sensors)
+    sig = sigma_array(sensors, sigma)
+    _, D, ok = joint_sensitivities(design, R)
+    Ds = D[..., idx, :] / sig[:, None]
+    info = np.einsum("...ki,...kj->...ij", Ds, Ds)
+    out = np.full(info.shape, np.nan)
+    if ok.any():
+        good_info = info[ok]
+        s = np.linalg.svd(good_info, compute_uv=False)
+        well = s[..., -1] > 1e-14 * s[..., 0]
+        inv = np.full(good_info.shape, np.inf)
+        if well.any():
+            inv[well] = np.linalg.inv(good_info[well])
+        out[ok] = inv
+    return out
+
+
+def rms_bound(cov: np.ndarray) -> float:
+    """The RMS geodesic error the bound allows over a set of poses: ``sqrt(mean(trace))``."""
+    return float(np.sqrt(np.mean(np.trace(cov, axis1=-2, axis2=-1))))
+
+
+def safe_sensors(design: Design, R, *, min_condition: float = 1e-2,
+                 max_gain: float = 50.0) -> dict[str, np.ndarray]:
+    """Which solvers are safe at poses R (...): ``{solver: (...) bool}``.
+
+    ``"fk3"``: the 3-sensor FKM, safe where its bound's RMS gain (geodesic error over sensor
+    noise) is at most ``max_gain``; each passive sensor name: its closed form, safe where its
+    2x2 condition is at least ``min_condition``; ``"mle:<sensors>"``: the maximum-likelihood
+    estimate with the three actuated sensors and that passive one, by the same gain rule.
+    """
+    from ..redundant import forward_kinematics_redundant
+    from ..sensors import ACTUATED, PASSIVE
+
+    angles, _, ok = joint_sensitivities(design, R)
+    out: dict[str, np.ndarray] = {}
+    gain3 = np.sqrt(np.trace(crb(design, R, ACTUATED, 1.0), axis1=-2, axis2=-1))
+    out["fk3"] = ok & (gain3 <= max_gain)
+    for sensor in PASSIVE:
+        i = ALL_SENSORS.index(sensor)
+        t1 = np.where(ok[..., None], angles[..., :3], 0.0)
+        cond = forward_kinematics_redundant(design, t1, sensor, np.where(ok, angles[..., i], 0),
+                                            min_condition=0.0).condition
+        out[sensor] = ok & (cond >= min_condition)
+        gain = np.sqrt(np.trace(crb(design, R, ACTUATED + (sensor,), 1.0), axis1=-2, axis2=-1))
+        out[f"mle:{sensor}"] = ok & (gain <= max_gain)
+    return out

@@ -1,0 +1,42 @@
+"""The fusion estimators in the paper's studies: maximum likelihood with 4 and 5 sensors in
+the accuracy study, their Cramer-Rao bounds, and the tracker on the singular trajectory."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..design import Design
+from ..sensors import ACTUATED
+from .bound import crb, rms_bound
+from .mle import estimate
+from .tracker import Tracker
+
+MLE4 = ACTUATED + ("theta3A",)
+MLE5 = ACTUATED + ("theta2A", "theta3A")
+LABELS = {"mle4": "MLE: theta1A-C + theta3A", "mle5": "MLE: theta1A-C + theta2A + theta3A"}
+
+
+def accuracy_extra(design: Design, readings, R_true, sigma: float):
+    out = {}
+    for key, sensors in (("mle4", MLE4), ("mle5", MLE5)):
+        est = estimate(design, {s: readings[s] for s in sensors}, sigma)
+        out[key] = (LABELS[key], est.R, est.ok)
+    return out
+
+
+def accuracy_bounds(design: Design, R_true, sigma: float) -> dict[str, float]:
+    """RMS geodesic error (rad) allowed by the bound of each sensor set over the poses."""
+    return {
+        "3 sensors": rms_bound(crb(design, R_true, ACTUATED, sigma)),
+        "4 sensors (theta3A)": rms_bound(crb(design, R_true, MLE4, sigma)),
+        "4 sensors (theta2A)": rms_bound(crb(design, R_true, ACTUATED + ("theta2A",), sigma)),
+        "5 sensors": rms_bound(crb(design, R_true, MLE5, sigma)),
+    }
+
+
+def trajectory_extra(design: Design, readings, R_true, sigma: float):
+    tracker = Tracker(design, MLE4, sigma, initial=R_true[0])
+    steps = tracker.run({s: readings[s] for s in MLE4})
+    R = np.stack([s.R for s in steps])
+    lost = np.array([s.status == "lost" for s in steps])
+    return {"tracker4": ("tracker: MLE theta1A-C + theta3A", R, lost)}
