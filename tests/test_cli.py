@@ -114,7 +114,8 @@ def test_bench_quick_writes_json(tmp_path, capsys):
     assert main(["bench", "--quick", "--json", str(out)]) == 0
     report = json.loads(out.read_text())
     names = [r["name"] for r in report["rows"]]
-    assert names == ["inverse_kinematics", "forward_kinematics", "forward_kinematics_redundant"]
+    assert names == ["inverse_kinematics", "forward_kinematics", "forward_kinematics_redundant",
+                     "estimate_mle_4_sensors"]
     for r in report["rows"]:
         assert r["single_s"] > 0 and r["batch_per_s"] > 0 and r["baseline_single_s"] > 0
     text = capsys.readouterr().out
@@ -124,7 +125,12 @@ def test_bench_quick_writes_json(tmp_path, capsys):
 def test_bench_baselines_agree_with_the_library(haptic):
     from spmkin.bench import fsolve_forward_kinematics, numpy_inverse_kinematics, sample_workspace
 
-    R, t1, _, _ = sample_workspace(haptic, 20, seed=4)
+    R, t1, _t2, t3 = sample_workspace(haptic, 20, seed=4)
     np.testing.assert_allclose(numpy_inverse_kinematics(haptic, R), t1, atol=1e-12)
     start = spmkin.rotation_from_rotvec([0.01, -0.02, 0.01]) @ R[0]
     assert spmkin.geodesic_angle(fsolve_forward_kinematics(haptic, t1[0], start), R[0]) < 1e-8
+    from spmkin.bench import least_squares_estimate
+
+    z = np.concatenate([t1[0], [t3[0, 0]]])
+    got = least_squares_estimate(haptic, z, spmkin.ACTUATED + ("theta3A",), 1e-3, start)
+    assert spmkin.geodesic_angle(got, R[0]) < 1e-8

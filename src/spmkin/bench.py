@@ -27,6 +27,7 @@ TARGETS = {
     "inverse_kinematics": {"batch_per_s": 5e6},
     "forward_kinematics": {"single_s": 100e-6, "batch_per_s": 1e5},
     "forward_kinematics_redundant": {"single_s": 10e-6, "batch_per_s": 2e6},
+    "estimate_mle_4_sensors": {"single_s": 50e-6, "batch_per_s": 2e5},
 }
 
 
@@ -123,6 +124,26 @@ def fsolve_forward_kinematics(design: Design, theta1: np.ndarray, R_start: np.nd
     return rotation_from_rotvec(rv) @ R_start
 
 
+def least_squares_estimate(design: Design, readings: np.ndarray, sensors, sigma: float,
+                           R_start: np.ndarray) -> np.ndarray:
+    """The MLE baseline: ``scipy.optimize.least_squares`` on the same weighted residuals,
+    with joint angles from the inverse kinematics and numerical derivatives."""
+    from scipy.optimize import least_squares
+
+    from .sensors import ALL_SENSORS
+
+    cols = [ALL_SENSORS.index(s) for s in sensors]
+
+    def residual(rv):
+        ik = inverse_kinematics(design, rotation_from_rotvec(rv) @ R_start)
+        if not ik.ok:
+            return np.full(len(cols), 1e3)
+        return np.angle(np.exp(1j * (ik.joints[cols] - readings))) / sigma
+
+    sol = least_squares(residual, np.zeros(3), xtol=1e-12)
+    return rotation_from_rotvec(sol.x) @ R_start
+
+
 def run_bench(design: Design, batch: int = 100_000, seed: int = 0, quick: bool = False
               ) -> dict:
     """Measure the three solvers and their baselines; returns a JSON-able report."""
@@ -167,6 +188,30 @@ def run_bench(design: Design, batch: int = 100_000, seed: int = 0, quick: bool =
             batch, "scipy fsolve, one mode, warm start", fsolve_single, fsolve_rate,
         ),
     ]
+    # maximum likelihood with the three actuated sensors and theta3A
+    from .fusion.mle import estimate
+    from .sensors import ACTUATED
+
+    sigma = np.radians(0.04)
+    noise = np.random.default_rng(seed + 2).normal(scale=sigma, size=(batch, 4))
+    z = np.column_stack([t1, t3a]) + noise
+    sensors = ACTUATED + ("theta3A",)
+    batch_readings = {s: z[:, i] for i, s in enumerate(sensors)}
+    one = {s: float(z[0, i]) for i, s in enumerate(sensors)}
+
+    def ls_batch():
+        for i in range(n_base):
+            least_squares_estimate(design, z[i], sensors, sigma, starts[i])
+
+    rows.append(BenchRow(
+        "estimate_mle_4_sensors",
+        latency(lambda: estimate(design, one, sigma), budget),
+        throughput(lambda: estimate(design, batch_readings, sigma), batch),
+        batch, "scipy least_squares on the same residuals, warm start",
+        latency(lambda: least_squares_estimate(design, z[0], sensors, sigma, starts[0]),
+                budget),
+        throughput(ls_batch, n_base, rounds=1),
+    ))
     for row in rows:
         row.targets = {k: {"target": v, "met": (getattr(row, k) <= v) if k == "single_s"
                            else (getattr(row, k) >= v)}

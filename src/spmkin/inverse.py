@@ -70,7 +70,7 @@ def _ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3, tol):
             continue
         # t = atan2(b, a) - s_K arccos(c / rho), with its cosine and sine found algebraically
         cd = min(1.0, max(-1.0, c / rho))
-        sd = -wm[n, k] * math.sqrt(max(0.0, 1.0 - cd * cd))
+        sd = -wm[n % wm.shape[0], k] * math.sqrt(max(0.0, 1.0 - cd * cd))  # (1, 3) or (N, 3)
         ct = (a * cd - b * sd) / rho
         st = (b * cd + a * sd) / rho
         t1[n, k] = math.atan2(st, ct)
@@ -242,6 +242,8 @@ def _working_mode_array(design: Design, working_mode, shape) -> np.ndarray:
         if wm.shape[-1:] != (3,) or not np.all(np.isin(wm, (-1.0, 1.0))):
             raise InputError(
                 f"working_mode must be +1/-1 values of shape (..., 3), got {working_mode!r}")
+    if wm.ndim == 1:
+        return wm.reshape(1, 3)  # one working mode for the whole batch: no copy
     try:
         return np.ascontiguousarray(np.broadcast_to(wm, shape + (3,)))
     except ValueError:

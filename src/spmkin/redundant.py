@@ -70,7 +70,7 @@ def _redundant_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1, va
     det = a1 * b2 - a2 * b1
     scale = math.sqrt((a1 * a1 + b1 * b1) * (a2 * a2 + b2 * b2))
     condition = abs(det) / scale if scale > 0.0 else 0.0
-    if not condition >= min_condition:
+    if det == 0.0 or not condition >= min_condition:
         out[n] = math.nan
         out[n, 9] = condition
         return RED_ILL_POSED
@@ -78,6 +78,10 @@ def _redundant_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1, va
     sz = -(a1 * r2 - a2 * r1) / det
     # atan2 of the paper's eqs. (11) and (13), taken as a direction in the plane
     nz = math.sqrt(cz * cz + sz * sz)
+    if nz == 0.0:  # both equations are satisfied by no direction: nothing to normalise
+        out[n] = math.nan
+        out[n, 9] = condition
+        return RED_INCONSISTENT
     if joint == 2:
         cx, sx, cy, sy = c, s, cz / nz, sz / nz
     else:

@@ -58,5 +58,5 @@ def sensitivities_batch(P, R, wm, angles, D, status, det):
     wmn = np.empty((1, 3))
     for n in range(R.shape[0]):
         Rn[0] = R[n]
-        wmn[0] = wm[n]
+        wmn[0] = wm[n % wm.shape[0]]
         status[n], det[n] = joint_model(Rn, u, m, um, vp, link, wmn, angles[n], D[n], scratch)

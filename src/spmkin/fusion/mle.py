@@ -293,9 +293,10 @@ def _plan(sensors: tuple[str, ...], sigma) -> tuple[np.ndarray, np.ndarray]:
     if isinstance(sigma, Mapping):
         return _checked_plan(sensors, sigma)
     try:
-        return _cached_plan(sensors, float(sigma))
+        value = float(sigma)
     except (TypeError, ValueError):
         raise InputError(f"sigma must be a number or a mapping, got {sigma!r}") from None
+    return _cached_plan(sensors, value)
 
 
 @lru_cache(maxsize=64)
