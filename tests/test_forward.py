@@ -2,6 +2,12 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
+from scipy.optimize import brentq
+from scipy.spatial.transform import Rotation
+
+import spmkin
 from conftest import (
     DEG,
     closure_reference,
@@ -11,12 +17,6 @@ from conftest import (
     rotations,
     unit,
 )
-from hypothesis import assume, given
-from hypothesis import strategies as st
-from scipy.optimize import brentq
-from scipy.spatial.transform import Rotation
-
-import spmkin
 from spmkin import InputError
 
 MAGIC = math.degrees(math.acos(1 / math.sqrt(3)))

@@ -2,12 +2,12 @@ import math
 
 import numpy as np
 import pytest
-from conftest import designs, pose_near_center, rotations
 from hypothesis import assume, given
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 import spmkin
+from conftest import designs, pose_near_center, rotations
 from spmkin import InputError
 from spmkin.fusion import Tracker, crb, estimate, joint_sensitivities, rms_bound, safe_sensors
 from spmkin.studies.accuracy import noisy_readings
@@ -76,8 +76,8 @@ def test_mle_covariance_matches_monte_carlo(haptic):
 
 
 def test_no_estimator_beats_the_bound_on_average(haptic):
-    from spmkin.studies.accuracy import run_accuracy
     from spmkin.fusion.studies import accuracy_bounds, accuracy_extra
+    from spmkin.studies.accuracy import run_accuracy
 
     acc = run_accuracy(haptic, n=1000, seed=2, extra=accuracy_extra)
     bounds = accuracy_bounds(haptic, haptic.central_rotation(acc.phi_true), acc.sigma)

@@ -2,6 +2,9 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import assume, given
+
+import spmkin
 from conftest import (
     DEG,
     axes_reference,
@@ -11,9 +14,6 @@ from conftest import (
     pose_near_center,
     rotations,
 )
-from hypothesis import assume, given
-
-import spmkin
 from spmkin import InputError, NotARotationError
 
 MAGIC = math.degrees(math.acos(1 / math.sqrt(3)))

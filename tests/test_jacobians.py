@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
-from conftest import axes_reference, closure_reference, designs, pose_near_center, rotations
 from hypothesis import assume, given
 from scipy.spatial.transform import Rotation
 
 import spmkin
+from conftest import axes_reference, closure_reference, designs, pose_near_center, rotations
 
 
 @given(designs(), rotations())

@@ -2,11 +2,11 @@ import math
 
 import numpy as np
 import pytest
-from conftest import designs, pose_near_center, rotations
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
 import spmkin
+from conftest import designs, pose_near_center, rotations
 from spmkin import InputError, UnknownSensorError
 
 

@@ -326,10 +326,12 @@ class Design:
 
     def describe(self) -> str:
         """One line with the parameters in degrees."""
-        base = "orthogonal" if self.base == "orthogonal" else f"cone {math.degrees(self.base[1]):.4g} deg"
+        base = ("orthogonal" if self.base == "orthogonal"
+                else f"cone {math.degrees(self.base[1]):.4g} deg")
         return (
             f"{self.name}: alpha1 = {math.degrees(self.alpha1):.4f} deg, "
-            f"alpha2 = {math.degrees(self.alpha2):.4f} deg, beta = {math.degrees(self.beta):.4f} deg, "
+            f"alpha2 = {math.degrees(self.alpha2):.4f} deg, "
+            f"beta = {math.degrees(self.beta):.4f} deg, "
             f"eta0 = {math.degrees(self.eta0):.4f} deg, base {base}, "
             f"working mode {self.working_mode}"
         )

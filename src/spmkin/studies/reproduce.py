@@ -299,7 +299,8 @@ def _fusion_section(rep: Report, design: Design, acc: AccuracyResult, traj, maps
                     out_dir: Path, summary: dict) -> None:
     from ..fusion.studies import accuracy_bounds
     from ..plotting.figures import figure_breakdown
-    from .estimators import CASE1, FK3, estimate as closed_form
+    from .estimators import CASE1, FK3
+    from .estimators import estimate as closed_form
 
     rep.heading("7. Optimal fusion, its bound, and where each solver breaks down "
                 "(beyond the paper)")

@@ -3,7 +3,6 @@ measured in the same run (paper section 5: "< 1 ms" against "100 ms")."""
 
 from __future__ import annotations
 
-
 from ..bench import latency, machine_description, sample_workspace
 from ..design import Design
 from ..forward import forward_kinematics
