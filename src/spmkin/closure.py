@@ -147,3 +147,27 @@ def store_rotation(r, out, n):
     for i in range(3):
         for j in range(3):
             out[n, i, j] = r[3 * i + j]
+
+
+@njit(cache=True, inline="always")
+def equations_at_x(E, cx, sx):
+    """With x fixed: each closure equation as ``a_k cos y + b_k sin y + r_k = 0`` (the paper's
+    L_k, M_k, N_k of eqs. 1-2); returns (a1, b1, r1, a2, b2, r2)."""
+    return (E[0, 0, 1] + cx * E[0, 1, 1] + sx * E[0, 2, 1],
+            E[0, 0, 2] + cx * E[0, 1, 2] + sx * E[0, 2, 2],
+            E[0, 0, 0] + cx * E[0, 1, 0] + sx * E[0, 2, 0],
+            E[1, 0, 1] + cx * E[1, 1, 1] + sx * E[1, 2, 1],
+            E[1, 0, 2] + cx * E[1, 1, 2] + sx * E[1, 2, 2],
+            E[1, 0, 0] + cx * E[1, 1, 0] + sx * E[1, 2, 0])
+
+
+@njit(cache=True, inline="always")
+def equations_at_y(E, cy, sy):
+    """With y fixed: each closure equation as ``a_k cos x + b_k sin x + r_k = 0`` (the paper's
+    eq. 12); returns (a1, b1, r1, a2, b2, r2)."""
+    return (E[0, 1, 0] + cy * E[0, 1, 1] + sy * E[0, 1, 2],
+            E[0, 2, 0] + cy * E[0, 2, 1] + sy * E[0, 2, 2],
+            E[0, 0, 0] + cy * E[0, 0, 1] + sy * E[0, 0, 2],
+            E[1, 1, 0] + cy * E[1, 1, 1] + sy * E[1, 1, 2],
+            E[1, 2, 0] + cy * E[1, 2, 1] + sy * E[1, 2, 2],
+            E[1, 0, 0] + cy * E[1, 0, 1] + sy * E[1, 0, 2])

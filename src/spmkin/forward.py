@@ -29,6 +29,7 @@ from numba import njit, prange
 from ._vec3 import unpack, wrap
 from .closure import (
     closure_residual,
+    equations_at_x,
     io_coefficients,
     io_residual,
     rotation_from_leading,
@@ -309,12 +310,7 @@ def _fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid
             cx = math.cos(x)
             sx = math.sin(x)
             # L_k cos y + M_k sin y + N_k = 0
-            N1 = E[0, 0, 0] + cx * E[0, 1, 0] + sx * E[0, 2, 0]
-            L1 = E[0, 0, 1] + cx * E[0, 1, 1] + sx * E[0, 2, 1]
-            M1 = E[0, 0, 2] + cx * E[0, 1, 2] + sx * E[0, 2, 2]
-            N2 = E[1, 0, 0] + cx * E[1, 1, 0] + sx * E[1, 2, 0]
-            L2 = E[1, 0, 1] + cx * E[1, 1, 1] + sx * E[1, 2, 1]
-            M2 = E[1, 0, 2] + cx * E[1, 1, 2] + sx * E[1, 2, 2]
+            L1, M1, N1, L2, M2, N2 = equations_at_x(E, cx, sx)
             D = L1 * M2 - L2 * M1
             norm = math.sqrt((L1 * L1 + M1 * M1) * (L2 * L2 + M2 * M2))
             cond = abs(D) / norm if norm > 0.0 else 0.0

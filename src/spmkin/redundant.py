@@ -20,7 +20,13 @@ import numpy as np
 from numba import njit, prange
 
 from ._vec3 import unpack
-from .closure import closure_residual, io_coefficients, rotation_from_leading
+from .closure import (
+    closure_residual,
+    equations_at_x,
+    equations_at_y,
+    io_coefficients,
+    rotation_from_leading,
+)
 from .design import Design
 from .errors import InputError, reasons_where
 from .forward import as_actuated
@@ -53,20 +59,10 @@ def _redundant_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1, va
     c = math.cos(value)
     s = math.sin(value)
     # each equation as a cos(z) + b sin(z) + r = 0 in the unknown angle z
-    if joint == 2:  # x known: coefficients of (1, cos y, sin y)
-        r1 = E[0, 0, 0] + c * E[0, 1, 0] + s * E[0, 2, 0]
-        a1 = E[0, 0, 1] + c * E[0, 1, 1] + s * E[0, 2, 1]
-        b1 = E[0, 0, 2] + c * E[0, 1, 2] + s * E[0, 2, 2]
-        r2 = E[1, 0, 0] + c * E[1, 1, 0] + s * E[1, 2, 0]
-        a2 = E[1, 0, 1] + c * E[1, 1, 1] + s * E[1, 2, 1]
-        b2 = E[1, 0, 2] + c * E[1, 1, 2] + s * E[1, 2, 2]
-    else:  # y known: coefficients of (1, cos x, sin x)
-        r1 = E[0, 0, 0] + c * E[0, 0, 1] + s * E[0, 0, 2]
-        a1 = E[0, 1, 0] + c * E[0, 1, 1] + s * E[0, 1, 2]
-        b1 = E[0, 2, 0] + c * E[0, 2, 1] + s * E[0, 2, 2]
-        r2 = E[1, 0, 0] + c * E[1, 0, 1] + s * E[1, 0, 2]
-        a2 = E[1, 1, 0] + c * E[1, 1, 1] + s * E[1, 1, 2]
-        b2 = E[1, 2, 0] + c * E[1, 2, 1] + s * E[1, 2, 2]
+    if joint == 2:  # x known (paper eqs. 1-2)
+        a1, b1, r1, a2, b2, r2 = equations_at_x(E, c, s)
+    else:  # y known (paper eq. 12)
+        a1, b1, r1, a2, b2, r2 = equations_at_y(E, c, s)
     det = a1 * b2 - a2 * b1
     scale = math.sqrt((a1 * a1 + b1 * b1) * (a2 * a2 + b2 * b2))
     condition = abs(det) / scale if scale > 0.0 else 0.0
