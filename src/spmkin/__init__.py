@@ -4,6 +4,7 @@ Radians everywhere; conventions in ``docs/CONVENTIONS.md``. Importing compiles n
 numba kernels compile (or load from their on-disk cache) on first use.
 """
 
+from . import fusion
 from .design import PRESETS, Design
 from .errors import (
     DesignError,
@@ -14,6 +15,7 @@ from .errors import (
     UnreachableError,
 )
 from .forward import FKSolution, NearestMode, eliminant, forward_kinematics
+from .fusion import Estimate, Tracker, crb, estimate, safe_sensors
 from .inverse import IKSolution, all_working_modes, inverse_kinematics
 from .jacobians import (
     dexterity,
@@ -37,12 +39,12 @@ from .sensors import ACTUATED, ALL_SENSORS, PASSIVE
 __version__ = "0.1.0"
 
 __all__ = [
-    "ACTUATED", "ALL_SENSORS", "PASSIVE", "PRESETS",
-    "Design", "DesignError", "FKSolution", "IKSolution", "InputError", "NearestMode",
-    "NotARotationError", "RedundantFKSolution", "SpmkinError", "UnknownSensorError",
-    "UnreachableError",
-    "all_working_modes", "dexterity", "eliminant", "euler_from_rotation", "forward_kinematics",
-    "forward_kinematics_redundant", "geodesic_angle", "inverse_kinematics", "jacobian",
-    "joint_axes", "parallel_dexterity", "quaternion_from_rotation", "rotation_from_euler",
-    "rotation_from_rotvec", "serial_measure", "velocity_matrices", "wrap_angle",
+    "ACTUATED", "ALL_SENSORS", "Design", "DesignError", "Estimate", "FKSolution", "IKSolution",
+    "InputError", "NearestMode", "NotARotationError", "PASSIVE", "PRESETS",
+    "RedundantFKSolution", "SpmkinError", "Tracker", "UnknownSensorError", "UnreachableError",
+    "all_working_modes", "crb", "dexterity", "eliminant", "estimate", "euler_from_rotation",
+    "forward_kinematics", "forward_kinematics_redundant", "fusion", "geodesic_angle",
+    "inverse_kinematics", "jacobian", "joint_axes", "parallel_dexterity",
+    "quaternion_from_rotation", "rotation_from_euler", "rotation_from_rotvec", "safe_sensors",
+    "serial_measure", "velocity_matrices", "wrap_angle",
 ]

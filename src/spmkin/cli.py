@@ -156,6 +156,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_bench)
 
     _add_study_commands(sub, design_help)
+    from .stream import add_command as add_stream
+
+    add_stream(sub, design_help)
     return parser
 
 

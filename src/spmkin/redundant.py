@@ -219,21 +219,19 @@ def forward_kinematics_redundant(
                              f"of shape {t1.shape}") from None
         t1 = np.broadcast_to(t1, shape + (3,))
         val = np.broadcast_to(val, shape)
-    t1f = np.ascontiguousarray(t1.reshape(-1, 3))
-    vf = np.ascontiguousarray(val.reshape(-1))
-    n = vf.shape[0]
-    out = np.empty((n, 11))
-    status = np.empty(n, np.int8)
-    run = _redundant_parallel if n >= PARALLEL_THRESHOLD else _redundant_serial
+    t1f = np.ascontiguousarray(t1).reshape(-1, 3)
+    vf = np.ascontiguousarray(val).reshape(-1)
+    out = np.empty(shape + (11,))  # R row-major, condition, residual
+    status = np.empty(shape, np.int8)
+    run = _redundant_parallel if vf.shape[0] >= PARALLEL_THRESHOLD else _redundant_serial
     bad = run(design.kernel_params.packed, code[0], code[1], t1f, vf, float(min_condition),
-              float(max_residual), out, status)
+              float(max_residual), out.reshape(-1, 11), status.reshape(-1))
     if bad:
         as_actuated(t1)  # raises, naming the first non-finite actuated angle
         idx = tuple(int(i) for i in np.argwhere(~np.isfinite(val))[0])
         raise InputError(f"{sensor} must be finite: value {float(val[idx])!r} at index {idx}")
-    return RedundantFKSolution(
-        out[:, :9].reshape(shape + (3, 3)), status.reshape(shape), out[:, 9].reshape(shape),
-        out[:, 10].reshape(shape), sensor, float(min_condition))
+    return RedundantFKSolution(out[..., :9].reshape(shape + (3, 3)), status, out[..., 9],
+                               out[..., 10], sensor, float(min_condition))
 
 
 #: sensor name -> (leading leg, joint) of the passive joints

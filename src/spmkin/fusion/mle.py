@@ -375,3 +375,56 @@ def _most_consistent_mode(design: Design, sensors, z: np.ndarray, theta1: np.nda
     k = np.argmin(cost, axis=-1)
     best = np.take_along_axis(R, k[:, None, None, None], axis=1)[:, 0]
     return best, np.isfinite(np.min(cost, axis=-1))
+
+
+class PreparedEstimator:
+    """The maximum-likelihood estimate for a fixed design, sensor set and noise, with the
+    checks and set-up done once: for real-time loops (``spmkin stream``), where a sample's
+    whole budget is a few hundred microseconds.
+
+    Needs the three actuated sensors and at least one passive one (the closed form gives the
+    start). ``solve(z)`` takes readings (n, m) in radians, in the order of ``sensors``, and
+    returns ``R (n, 3, 3), covariance (n, 3, 3), chi2 (n,), status (n,)``.
+    """
+
+    def __init__(self, design: Design, sensors, sigma: float,
+                 max_iterations: int = MAX_ITERATIONS):
+        self.design = design
+        self.sensors = tuple(sensors)
+        self.idx, self.sig = _plan(self.sensors, sigma)
+        if not all(s in self.sensors for s in ACTUATED):
+            raise InputError("a prepared estimator needs theta1A, theta1B and theta1C")
+        self.actuated = [self.sensors.index(s) for s in ACTUATED]
+        self.passive = [(s, self.sensors.index(s)) for s in PASSIVE if s in self.sensors]
+        if not self.passive:
+            raise InputError("a prepared estimator needs a passive sensor for its start")
+        self.max_iterations = int(max_iterations)
+
+    def solve(self, z: np.ndarray):
+        from ..redundant import forward_kinematics_redundant
+
+        z = np.ascontiguousarray(z, dtype=float)
+        n = z.shape[0]
+        theta1 = np.ascontiguousarray(z[:, self.actuated])
+        R0 = None
+        found = np.zeros(n, bool)
+        for name, col in self.passive:
+            sol = forward_kinematics_redundant(self.design, theta1, name, z[:, col])
+            if R0 is None:
+                R0, found = sol.R.copy(), sol.ok.copy()
+            else:
+                take = ~found & sol.ok
+                R0[take] = sol.R[take]
+                found |= take
+            if found.all():
+                break
+        R0 = np.ascontiguousarray(np.where(found[:, None, None], R0, np.eye(3)))
+        R = np.empty((n, 3, 3))
+        cov = np.empty((n, 3, 3))
+        chi2 = np.empty(n)
+        iters = np.empty(n, np.int64)
+        status = np.empty(n, np.int8)
+        run = _mle_parallel if n >= PARALLEL_THRESHOLD else _mle_serial
+        run(self.design.kernel_params.packed, R0, found, self.idx, z, self.sig,
+            self.max_iterations, R, cov, chi2, iters, status)
+        return R, cov, chi2, status

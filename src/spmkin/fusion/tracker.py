@@ -3,8 +3,9 @@
 Each sample is estimated by maximum likelihood started from the previous estimate (so the
 assembly mode stays continuous: Gauss-Newton never jumps across a singularity to another
 mode). A sample whose chi-square exceeds the noise model's quantile is flagged as a glitch;
-it is then re-estimated without its worst-fitting sensor when the others still determine the
-orientation, else the previous estimate is kept.
+with five or more sensors it is then re-estimated without its worst-fitting sensor; with four
+(one redundant reading) the glitch is detected but cannot be pinned on a sensor, and the
+flagged estimate is kept.
 """
 
 from __future__ import annotations
@@ -13,7 +14,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import chi2 as chi2_dist
 
 from ..design import Design
 from ..errors import InputError
@@ -61,6 +61,8 @@ class Tracker:
             raise InputError("a tracker needs at least three sensors")
         self.sigma = sigma
         self.previous = None if initial is None else np.asarray(initial, float)
+        from scipy.stats import chi2 as chi2_dist
+
         dof = max(len(self.sensors) - 3, 1)
         self.threshold = float(chi2_dist.ppf(1.0 - alpha, dof))
 
@@ -79,7 +81,8 @@ class Tracker:
         return TrackStep(R, np.full((3, 3), np.nan), np.nan, TRACK_LOST, dropped)
 
     def _without_worst(self, z, est):
-        if len(self.sensors) <= 3 or self.previous is None:
+        # with a single redundant sensor every drop-one subset fits exactly: no culprit
+        if len(self.sensors) < 5 or self.previous is None:
             return est, None
         best, dropped = None, None
         for s in self.sensors:

@@ -47,11 +47,12 @@ def figure_placement(table: list[dict], title: str) -> Figure:
     p50 = [row["geodesic_p50_deg"] for row in table]
     p90 = [row["geodesic_p90_deg"] for row in table]
     colors = [estimator_color(n) for n in names]
-    ax.bar(x - 0.2, p50, 0.4, color=colors, alpha=0.55, label="median")
-    ax.bar(x + 0.2, p90, 0.4, color=colors, label="90th percentile")
+    ax.bar(x - 0.2, p50, 0.4, color=colors, alpha=0.45, hatch="//", edgecolor="0.3",
+           label="median")
+    ax.bar(x + 0.2, p90, 0.4, color=colors, edgecolor="0.3", label="90th percentile")
     ax.set_xticks(x, names, rotation=30, ha="right", fontsize=8)
     ax.set_ylabel("geodesic error (deg)")
-    ax.set_yscale("log")
+    ax.set_ylim(0, None)
     ax.set_title(title, fontsize=11)
     ax.legend(fontsize=8)
     apply_style(fig)
