@@ -265,3 +265,112 @@ def format_report(report: dict) -> str:
 def write_json(report: dict, path: str) -> None:
     with open(path, "w") as fh:
         json.dump(report, fh, indent=2)
+
+
+# ------------------------------------------------------------------ the stream command
+def _stream_stats(stderr: str) -> dict:
+    import re
+
+    m = re.search(r"(\d+) records .* in ([\d.]+) s; latency read->write p50 ([\d.]+) us, "
+                  r"p99 ([\d.]+) us, max ([\d.]+) us", stderr)
+    if not m:
+        raise RuntimeError(f"spmkin stream gave no statistics: {stderr[-500:]}")
+    n, sec, p50, p99, mx = m.groups()
+    return {"records": int(n), "seconds": float(sec), "p50_us": float(p50),
+            "p99_us": float(p99), "max_us": float(mx)}
+
+
+def run_stream_bench(design: Design, quick: bool = False) -> dict:
+    """``spmkin stream`` as a real subprocess: throughput from a file, and latency at 1 kHz
+    through a pipe and through UDP on loopback (nothing may be dropped)."""
+    import socket
+    import subprocess
+    import sys
+    import tempfile
+
+    n_file = 5_000 if quick else 100_000
+    seconds = 0.5 if quick else 3.0
+    sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    _, t1, _, t3 = sample_workspace(design, n_file, seed=3)
+    rows = np.degrees(np.column_stack([t1, t3[:, 0]]))
+    lines = [",".join([f"{i / 1000:.3f}"] + [repr(float(v)) for v in r])
+             for i, r in enumerate(rows)]
+    cmd = [sys.executable, "-m", "spmkin.cli", "stream", "--design", design.name
+           if design.name in ("haptic", "agile_eye") else "haptic", "--stats",
+           "--sensors", ",".join(sensors)]
+    out: dict = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        path = f"{tmp}/in.csv"
+        with open(path, "w") as fh:
+            fh.write("t," + ",".join(sensors) + "\n" + "\n".join(lines) + "\n")
+        proc = subprocess.run(cmd + [path, "-o", f"{tmp}/out.csv"], capture_output=True,
+                              text=True, check=True)
+        s = _stream_stats(proc.stderr)
+        out["file"] = s | {"samples_per_s": s["records"] / s["seconds"], "target_per_s": 5e4}
+        # 1 kHz through a pipe
+        n_live = int(1000 * seconds)
+        proc = subprocess.Popen(cmd + ["-o", f"{tmp}/live.csv"], stdin=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        proc.stderr.readline()  # "ready": its kernels are loaded
+        _paced(lambda line: (proc.stdin.write(line + "\n"), proc.stdin.flush()),
+               lines[:n_live])
+        proc.stdin.close()
+        err = proc.stderr.read()
+        proc.wait()
+        s = _stream_stats(err)
+        with open(f"{tmp}/live.csv") as fh:
+            written = sum(1 for _ in fh) - 1
+        out["pipe_1khz"] = s | {"sent": n_live, "written": written, "target_p99_us": 200.0}
+        # 1 kHz through UDP on loopback
+        rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        rx.bind(("127.0.0.1", 0))
+        rx.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
+        probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+        probe.close()
+        proc = subprocess.Popen(cmd + ["--udp", f"127.0.0.1:{port}", "--udp-out",
+                                       f"127.0.0.1:{rx.getsockname()[1]}",
+                                       "--idle-timeout", "1.0"], stderr=subprocess.PIPE,
+                                text=True)
+        proc.stderr.readline()  # "listening on ..."
+        tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        _paced(lambda line: tx.sendto(line.encode(), ("127.0.0.1", port)), lines[:n_live])
+        err = proc.stderr.read()
+        proc.wait()
+        rx.settimeout(0.5)
+        received = 0
+        try:
+            while True:
+                rx.recv(65536)
+                received += 1
+        except TimeoutError:
+            pass
+        rx.close()
+        tx.close()
+        s = _stream_stats(err)
+        out["udp_1khz"] = s | {"sent": n_live, "received": received, "target_p99_us": 200.0}
+    return out
+
+
+def _paced(send, lines, rate: float = 1000.0) -> None:
+    start = time.perf_counter()
+    for i, line in enumerate(lines):
+        while time.perf_counter() < start + i / rate:
+            pass
+        send(line)
+
+
+def format_stream_report(s: dict) -> str:
+    f, p, u = s["file"], s["pipe_1khz"], s["udp_1khz"]
+    return "\n".join([
+        "spmkin stream (a real subprocess):",
+        f"  from a file: {f['samples_per_s']:.3g} samples/s (target >= 50000: "
+        f"{'met' if f['samples_per_s'] >= 5e4 else 'NOT met'})",
+        f"  pipe at 1 kHz: p50 {p['p50_us']:.0f} us, p99 {p['p99_us']:.0f} us, max "
+        f"{p['max_us']:.0f} us; {p['written']}/{p['sent']} written (p99 target 200 us: "
+        f"{'met' if p['p99_us'] <= 200 else 'NOT met'})",
+        f"  UDP at 1 kHz: p50 {u['p50_us']:.0f} us, p99 {u['p99_us']:.0f} us, max "
+        f"{u['max_us']:.0f} us; {u['received']}/{u['sent']} received (p99 target 200 us: "
+        f"{'met' if u['p99_us'] <= 200 else 'NOT met'})",
+    ])

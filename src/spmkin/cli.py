@@ -115,9 +115,15 @@ def cmd_fk(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from .bench import format_report, run_bench, write_json
 
-    report = run_bench(_design(args.design), batch=args.batch, seed=args.seed,
-                       quick=args.quick)
+    design = _design(args.design)
+    report = run_bench(design, batch=args.batch, seed=args.seed, quick=args.quick)
     print(format_report(report))
+    if not args.no_stream:
+        from .bench import format_stream_report, run_stream_bench
+
+        report["stream"] = run_stream_bench(design, quick=args.quick)
+        print()
+        print(format_stream_report(report["stream"]))
     if args.json:
         write_json(report, args.json)
         print(f"wrote {args.json}")
@@ -153,6 +159,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
     p.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+    p.add_argument("--no-stream", action="store_true",
+                   help="skip the spmkin stream subprocess measurements")
     p.set_defaults(func=cmd_bench)
 
     _add_study_commands(sub, design_help)

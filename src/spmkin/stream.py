@@ -568,6 +568,8 @@ def cmd_stream(args) -> int:
     latency = LatencyHistogram()
     solver.warm_up()
     install_stop_handlers()
+    if args.stats and not args.udp:
+        print("spmkin stream: ready", file=sys.stderr, flush=True)
     try:
         if args.replay:
             batches = replay_batches(args.replay, args.rate, sensors)
