@@ -280,7 +280,7 @@ def _stream_stats(stderr: str) -> dict:
             "p99_us": float(p99), "max_us": float(mx)}
 
 
-def run_stream_bench(design: Design, quick: bool = False) -> dict:
+def run_stream_bench(design: Design, quick: bool = False, busy_poll: bool = True) -> dict:
     """``spmkin stream`` as a real subprocess: throughput from a file, and latency at 1 kHz
     through a pipe and through UDP on loopback (nothing may be dropped)."""
     import socket
@@ -309,7 +309,8 @@ def run_stream_bench(design: Design, quick: bool = False) -> dict:
         out["file"] = s | {"samples_per_s": s["records"] / s["seconds"], "target_per_s": 5e4}
         # 1 kHz through a pipe
         n_live = int(1000 * seconds)
-        proc = subprocess.Popen(cmd + ["-o", f"{tmp}/live.csv"], stdin=subprocess.PIPE,
+        live = cmd + (["--busy-poll"] if busy_poll else [])
+        proc = subprocess.Popen(live + ["-o", f"{tmp}/live.csv"], stdin=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True)
         proc.stderr.readline()  # "ready": its kernels are loaded
         _paced(lambda line: (proc.stdin.write(line + "\n"), proc.stdin.flush()),
@@ -329,7 +330,7 @@ def run_stream_bench(design: Design, quick: bool = False) -> dict:
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
         probe.close()
-        proc = subprocess.Popen(cmd + ["--udp", f"127.0.0.1:{port}", "--udp-out",
+        proc = subprocess.Popen(live + ["--udp", f"127.0.0.1:{port}", "--udp-out",
                                        f"127.0.0.1:{rx.getsockname()[1]}",
                                        "--idle-timeout", "1.0"], stderr=subprocess.PIPE,
                                 text=True)
@@ -364,7 +365,7 @@ def _paced(send, lines, rate: float = 1000.0) -> None:
 def format_stream_report(s: dict) -> str:
     f, p, u = s["file"], s["pipe_1khz"], s["udp_1khz"]
     return "\n".join([
-        "spmkin stream (a real subprocess):",
+        "spmkin stream (a real subprocess; at 1 kHz with --busy-poll):",
         f"  from a file: {f['samples_per_s']:.3g} samples/s (target >= 50000: "
         f"{'met' if f['samples_per_s'] >= 5e4 else 'NOT met'})",
         f"  pipe at 1 kHz: p50 {p['p50_us']:.0f} us, p99 {p['p99_us']:.0f} us, max "

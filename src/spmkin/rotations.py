@@ -10,6 +10,7 @@ import math
 import warnings
 
 import numpy as np
+from numba import njit
 from scipy.spatial.transform import Rotation
 
 from .errors import InputError, NotARotationError
@@ -158,60 +159,49 @@ def euler_quaternion_fast(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     R = np.ascontiguousarray(R, dtype=float)
     euler = np.empty((R.shape[0], 3))
     quat = np.empty((R.shape[0], 4))
-    _euler_quaternion_kernel(R, euler, quat)
+    euler_quaternion_kernel(R, euler, quat)
     return euler, quat
 
 
-def _compile_euler_quaternion():
-    from numba import njit
-
-    @njit(cache=True)
-    def kernel(R, euler, quat):
-        for n in range(R.shape[0]):
-            r = R[n]
-            st = math.sqrt(r[2, 0] * r[2, 0] + r[2, 1] * r[2, 1])
-            theta = math.atan2(st, r[2, 2])  # accurate near 0 and pi, unlike arccos
-            if st < 1e-14:  # gimbal lock: R = Rz(psi) Rx(0 or pi), phi = 0
-                psi = math.atan2(r[1, 0], r[0, 0])
-                phi = 0.0
-            else:
-                psi = math.atan2(r[0, 2], -r[1, 2])
-                phi = math.atan2(r[2, 0], r[2, 1])
-            euler[n, 0] = math.atan2(math.sin(psi), math.cos(psi))
-            euler[n, 1] = theta
-            euler[n, 2] = math.atan2(math.sin(phi), math.cos(phi))
-            tr = r[0, 0] + r[1, 1] + r[2, 2]
-            if tr >= r[0, 0] and tr >= r[1, 1] and tr >= r[2, 2]:
-                s = 2.0 * math.sqrt(1.0 + tr)
-                w, x, y, z = 0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, \
-                    (r[1, 0] - r[0, 1]) / s
-            elif r[0, 0] >= r[1, 1] and r[0, 0] >= r[2, 2]:
-                s = 2.0 * math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
-                w, x, y, z = (r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, \
-                    (r[0, 2] + r[2, 0]) / s
-            elif r[1, 1] >= r[2, 2]:
-                s = 2.0 * math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
-                w, x, y, z = (r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, \
-                    (r[1, 2] + r[2, 1]) / s
-            else:
-                s = 2.0 * math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
-                w, x, y, z = (r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, \
-                    (r[1, 2] + r[2, 1]) / s, 0.25 * s
-            norm = math.sqrt(w * w + x * x + y * y + z * z)
-            if w < 0:
-                norm = -norm
-            quat[n, 0] = w / norm
-            quat[n, 1] = x / norm
-            quat[n, 2] = y / norm
-            quat[n, 3] = z / norm
-
-    return kernel
+@njit(cache=True)
+def euler_quaternion_kernel(R, euler, quat):
+    """Fill euler (n, 3) and quat (n, 4) from R (n, 3, 3); see :func:`euler_quaternion_fast`."""
+    for n in range(R.shape[0]):
+        r = R[n]
+        st = math.sqrt(r[2, 0] * r[2, 0] + r[2, 1] * r[2, 1])
+        theta = math.atan2(st, r[2, 2])  # accurate near 0 and pi, unlike arccos
+        if st < 1e-14:  # gimbal lock: R = Rz(psi) Rx(0 or pi), phi = 0
+            psi = math.atan2(r[1, 0], r[0, 0])
+            phi = 0.0
+        else:
+            psi = math.atan2(r[0, 2], -r[1, 2])
+            phi = math.atan2(r[2, 0], r[2, 1])
+        euler[n, 0] = math.atan2(math.sin(psi), math.cos(psi))
+        euler[n, 1] = theta
+        euler[n, 2] = math.atan2(math.sin(phi), math.cos(phi))
+        tr = r[0, 0] + r[1, 1] + r[2, 2]
+        if tr >= r[0, 0] and tr >= r[1, 1] and tr >= r[2, 2]:
+            s = 2.0 * math.sqrt(1.0 + tr)
+            w, x, y, z = 0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, \
+                (r[1, 0] - r[0, 1]) / s
+        elif r[0, 0] >= r[1, 1] and r[0, 0] >= r[2, 2]:
+            s = 2.0 * math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
+            w, x, y, z = (r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, \
+                (r[0, 2] + r[2, 0]) / s
+        elif r[1, 1] >= r[2, 2]:
+            s = 2.0 * math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
+            w, x, y, z = (r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, \
+                (r[1, 2] + r[2, 1]) / s
+        else:
+            s = 2.0 * math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
+            w, x, y, z = (r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, \
+                (r[1, 2] + r[2, 1]) / s, 0.25 * s
+        norm = math.sqrt(w * w + x * x + y * y + z * z)
+        if w < 0:
+            norm = -norm
+        quat[n, 0] = w / norm
+        quat[n, 1] = x / norm
+        quat[n, 2] = y / norm
+        quat[n, 3] = z / norm
 
 
-_kernel_cache: list = []
-
-
-def _euler_quaternion_kernel(R, euler, quat):
-    if not _kernel_cache:  # compiled (or loaded from cache) on first use, not at import
-        _kernel_cache.append(_compile_euler_quaternion())
-    _kernel_cache[0](R, euler, quat)

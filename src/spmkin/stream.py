@@ -213,8 +213,34 @@ class StreamSolver:
         if ik.ok:
             joints = np.degrees(ik.joints)
             previous = self.previous
-            self.solve(joints[[ALL_SENSORS.index(s) for s in self.sensors]][None, :])
+            z = joints[[ALL_SENSORS.index(s) for s in self.sensors]][None, :]
+            self.solve(z)
+            self.records([0.0], z)  # the one-sample compiled path
             self.previous = previous
+
+    def records(self, ts, readings_deg: np.ndarray) -> list[tuple]:
+        """Output records (FIELDS order) for samples with times ts and readings (n, m) deg."""
+        if self.closed_form and readings_deg.shape[0] == 1:
+            return [self._record_one(float(ts[0]), np.radians(readings_deg[0]))]
+        R, sig, status, error = self.solve(readings_deg)
+        return records_for(ts, R, sig, status, error)
+
+    def _record_one(self, t: float, z: np.ndarray) -> tuple:
+        """The real-time path: one sample through one compiled call when all is well."""
+        code, chi2, R, cov, euler, quat = self.prepared.solve_one(z)
+        if code != 0 or not chi2 <= self.threshold:
+            R_b, sig_b, status_b, error_b = self.solve(np.degrees(z)[None, :])
+            return records_for([t], R_b, sig_b, status_b, error_b)[0]
+        sig = math.sqrt(cov[0, 0] + cov[1, 1] + cov[2, 2])
+        self.previous = R
+        status, error = OK, ""
+        if not sig <= self.near_singular * self.sigma:
+            status = NEAR_SINGULAR
+            error = (f"uncertainty {math.degrees(sig):.3g} deg is over "
+                     f"{self.near_singular:g} x the sensor noise")
+        e = np.degrees(euler)
+        return (t, float(e[0]), float(e[1]), float(e[2]), float(quat[0]), float(quat[1]),
+                float(quat[2]), float(quat[3]), math.degrees(sig), status, error)
 
     def solve(self, readings_deg: np.ndarray):
         """Readings (n, m) in degrees -> R (n, 3, 3), sigma (n,) rad, status (n,), error (n,)."""
@@ -411,11 +437,21 @@ class _Stop(Exception):
     """SIGINT or SIGTERM: flush and stop."""
 
 
-def fd_batches(fd: int, max_bytes: int = 1 << 16) -> Iterator[tuple[list[str], float]]:
-    """Complete lines as they arrive on a file descriptor, with the time they were read."""
+def fd_batches(fd: int, max_bytes: int = 1 << 16, busy_poll: bool = False
+               ) -> Iterator[tuple[list[str], float]]:
+    """Complete lines as they arrive on a file descriptor, with the time they were read.
+
+    ``busy_poll`` spins on a non-blocking read instead of sleeping in the kernel: it keeps a
+    core busy, and the process hot, for the lowest latency at a device's pace.
+    """
     pending = b""
+    if busy_poll:
+        os.set_blocking(fd, False)
     while True:
-        chunk = os.read(fd, max_bytes)
+        try:
+            chunk = os.read(fd, max_bytes)
+        except BlockingIOError:
+            continue
         now = time.perf_counter()
         if not chunk:
             if pending.strip():
@@ -427,9 +463,10 @@ def fd_batches(fd: int, max_bytes: int = 1 << 16) -> Iterator[tuple[list[str], f
             yield [ln.decode("utf-8", "replace") for ln in lines], now
 
 
-def udp_batches(host: str, port: int, idle_timeout: float | None
+def udp_batches(host: str, port: int, idle_timeout: float | None, busy_poll: bool = False
                 ) -> Iterator[tuple[list[str], float]]:
-    """Lines of the datagrams received on host:port (each datagram one or more lines)."""
+    """Lines of the datagrams received on host:port (each datagram one or more lines);
+    ``busy_poll`` as in :func:`fd_batches`."""
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)  # absorb bursts
     sock.bind((host, port))
@@ -437,9 +474,15 @@ def udp_batches(host: str, port: int, idle_timeout: float | None
           flush=True)
     try:
         while True:
-            ready, _, _ = select.select([sock], [], [], idle_timeout)
-            if not ready:
-                return
+            if busy_poll:
+                last = time.monotonic()
+                while not select.select([sock], [], [], 0)[0]:
+                    if idle_timeout is not None and time.monotonic() - last > idle_timeout:
+                        return
+            else:
+                ready, _, _ = select.select([sock], [], [], idle_timeout)
+                if not ready:
+                    return
             lines = []
             now = time.perf_counter()
             sock.setblocking(False)
@@ -502,8 +545,7 @@ def run_stream(batches: Iterator[tuple[list[str], float]], parser: LineParser,
             lines = [ln for ln in lines if ln.strip()]
             fast = parser.parse_many(lines)
             if fast is not None:
-                R, sig, status, error = solver.solve(fast[1])
-                records_fast = records_for(fast[0], R, sig, status, error)
+                records_fast = solver.records(fast[0], fast[1])
                 writer.write(records_fast)
                 stats.samples += len(records_fast)
                 latency.add(time.perf_counter() - t_read, len(records_fast))
@@ -526,8 +568,7 @@ def run_stream(batches: Iterator[tuple[list[str], float]], parser: LineParser,
                 good_t.append(t)
                 good_v.append(values)
             if slots:
-                R, sig, status, error = solver.solve(np.array(good_v))
-                for slot, rec in zip(slots, records_for(good_t, R, sig, status, error),
+                for slot, rec in zip(slots, solver.records(good_t, np.array(good_v)),
                                      strict=True):
                     records[slot] = rec
             if records:
@@ -575,12 +616,12 @@ def cmd_stream(args) -> int:
             batches = replay_batches(args.replay, args.rate, sensors)
         elif args.udp:
             host, port = parse_address(args.udp)
-            batches = udp_batches(host, port, args.idle_timeout)
+            batches = udp_batches(host, port, args.idle_timeout, args.busy_poll)
         elif args.input and args.input != "-":
             fh = open(args.input, "rb")
             batches = fd_batches(fh.fileno())
         else:
-            batches = fd_batches(sys.stdin.fileno())
+            batches = fd_batches(sys.stdin.fileno(), busy_poll=args.busy_poll)
         stats = run_stream(batches, parser, solver, writer, latency)
     finally:
         writer.close()
@@ -623,4 +664,6 @@ def add_command(sub, design_help: str) -> None:
     p.add_argument("--initial", type=float, nargs=3, metavar=("PSI", "THETA", "PHI"),
                    help="starting orientation (deg), needed without a passive sensor")
     p.add_argument("--stats", action="store_true", help="print latency statistics at the end")
+    p.add_argument("--busy-poll", action="store_true",
+                   help="spin instead of sleeping between samples (a busy core, lower latency)")
     p.set_defaults(func=cmd_stream)

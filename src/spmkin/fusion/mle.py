@@ -25,7 +25,8 @@ from numba import njit, prange
 from .._vec3 import unpack
 from ..design import Design
 from ..errors import InputError, reasons_where
-from ..rotations import as_rotation
+from ..redundant import _redundant_sample
+from ..rotations import as_rotation, euler_quaternion_kernel
 from ..sensors import ACTUATED, PASSIVE
 from ._sensitivity import joint_model
 from .bound import sensor_indices, sigma_array
@@ -399,6 +400,27 @@ class PreparedEstimator:
         if not self.passive:
             raise InputError("a prepared estimator needs a passive sensor for its start")
         self.max_iterations = int(max_iterations)
+        from ..redundant import _PASSIVE_CODES, MIN_CONDITION
+
+        self._act = np.array(self.actuated, dtype=np.int64)
+        self._leads = np.array([_PASSIVE_CODES[s][0] for s, _ in self.passive], dtype=np.int64)
+        self._joints = np.array([_PASSIVE_CODES[s][1] for s, _ in self.passive], dtype=np.int64)
+        self._cols = np.array([c for _, c in self.passive], dtype=np.int64)
+        self._min_condition = MIN_CONDITION
+        self._work = _one_sample_workspace()
+
+    def solve_one(self, z: np.ndarray):
+        """One sample (m,) rad, all compiled: returns (status, chi2, R (3, 3), covariance
+        (3, 3), euler (3,) rad, quaternion (4,)). The arrays are fresh for each call."""
+        R = np.empty((3, 3))
+        cov = np.empty((3, 3))
+        euler = np.full((1, 3), np.nan)
+        quat = np.full((1, 4), np.nan)
+        status, chi2 = _prepared_one(self.design.kernel_params.packed, z, self.idx, self.sig,
+                                     self._act, self._leads, self._joints, self._cols,
+                                     self.max_iterations, self._min_condition, self._work, R,
+                                     cov, euler, quat)
+        return status, chi2, R, cov, euler[0], quat[0]
 
     def solve(self, z: np.ndarray):
         from ..redundant import forward_kinematics_redundant
@@ -428,3 +450,36 @@ class PreparedEstimator:
         run(self.design.kernel_params.packed, R0, found, self.idx, z, self.sig,
             self.max_iterations, R, cov, chi2, iters, status)
         return R, cov, chi2, status
+
+
+@njit(cache=True)
+def _prepared_one(P, z, idx, sig, act, leads, joints, cols, max_iter, min_condition, work,
+                  R, cov, euler, quat):
+    """One sample, all compiled: the best-conditioned closed form, Gauss-Newton, then the
+    Euler angles and quaternion of the estimate. Returns (status, chi2)."""
+    u, m, um, vp, link, wm, pairs, frames = unpack(P)
+    theta1, vals, frame, E, cf, R0, mle_work = work
+    for k in range(3):
+        theta1[0, k] = z[act[k]]
+    best = -1.0
+    for q in range(leads.shape[0]):
+        vals[0] = z[cols[q]]
+        st = _redundant_sample(u, m, um, vp, link, pairs, frames, leads[q], joints[q], theta1,
+                               vals, 0, min_condition, 0.05, frame, E, cf)
+        if st == 0 and cf[0, 9] > best:
+            best = cf[0, 9]
+            for i in range(3):
+                for j in range(3):
+                    R0[i, j] = cf[0, 3 * i + j]
+    if best < 0.0:
+        return MLE_NO_START, math.nan
+    status, chi2, _iters = _mle_sample(u, m, um, vp, link, wm.reshape(1, 3), R0, idx, z, sig,
+                                       max_iter, R, cov, mle_work)
+    if status == MLE_OK:
+        euler_quaternion_kernel(R.reshape(1, 3, 3), euler, quat)
+    return status, chi2
+
+
+def _one_sample_workspace():
+    return (np.empty((1, 3)), np.empty(1), np.empty((3, 3)), np.empty((2, 3, 3)),
+            np.empty((1, 11)), np.empty((3, 3)), _make_work())
