@@ -167,6 +167,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .stream import add_command as add_stream
 
     add_stream(sub, design_help)
+    from .sweep.cli import add_commands as add_sweep
+
+    add_sweep(sub, design_help)
     return parser
 
 

@@ -1,0 +1,155 @@
+"""Running a sweep: chunks of designs as Dask tasks, rows written to a Parquet dataset as the
+tasks finish, and ``resume`` that skips what is already stored.
+
+Each finished chunk becomes one file ``part-<hash of its design keys>.parquet``, written to a
+temporary name then renamed, so a crash never leaves half a part; on resume the designs of the
+stored parts are skipped before chunking, so a rerun never duplicates a row. Tasks are pure
+functions of their designs, so a task lost with a worker is simply run again elsewhere.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from .grid import DesignPoint
+from .metrics import SweepSpec, evaluate_design, solves_per_design
+
+
+def evaluate_chunk(points: Sequence[DesignPoint], spec: SweepSpec) -> list[dict]:
+    rows: list[dict] = []
+    for p in points:
+        rows.extend(evaluate_design(p, spec))
+    return rows
+
+
+def part_name(points: Sequence[DesignPoint]) -> str:
+    h = hashlib.sha1("\n".join(p.key for p in points).encode()).hexdigest()[:16]
+    return f"part-{h}.parquet"
+
+
+def stored_keys(out: Path) -> set[str]:
+    """Design keys already in the dataset (complete parts only)."""
+    import pyarrow.parquet as pq
+
+    keys: set[str] = set()
+    for f in sorted(out.glob("part-*.parquet")):
+        keys.update(pq.read_table(f, columns=["key"]).column("key").to_pylist())
+    return keys
+
+
+def schema():
+    """The columns of a sweep's rows, in order."""
+    import pyarrow as pa
+
+    f64, txt = pa.float64(), pa.string()
+    cols = [("key", txt), ("alpha1_deg", f64), ("alpha2_deg", f64), ("beta_deg", f64),
+            ("eta0_deg", f64), ("gamma_deg", f64), ("working_mode", txt), ("sensor", txt),
+            ("samples", pa.int64()), ("reachable_fraction", f64), ("eta_min", f64),
+            ("eta_mean", f64), ("eta_p10", f64), ("eta_max", f64), ("parallel_closest", f64),
+            ("parallel_crossed", pa.bool_()), ("serial_closest", f64), ("cf_p50_deg", f64),
+            ("cf_p90_deg", f64), ("cf_ill_posed_fraction", f64), ("mle_p50_deg", f64),
+            ("mle_p90_deg", f64)]
+    return pa.schema(cols)
+
+
+def write_part(out: Path, name: str, rows: list[dict]) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pylist(rows, schema=schema())
+    tmp = out / f".{name}.tmp-{os.getpid()}"
+    pq.write_table(table, tmp)
+    os.replace(tmp, out / name)
+
+
+def read_dataset(out: Path) -> dict[str, list]:
+    """All rows of a sweep as columns (lists), sorted by design key then sensor."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    files = sorted(Path(out).glob("part-*.parquet"))
+    if not files:
+        return {}
+    table = pa.concat_tables([pq.read_table(f) for f in files])
+    rows = sorted(table.to_pylist(), key=lambda r: (r["key"], r["sensor"]))
+    return {k: [r[k] for r in rows] for k in rows[0]} if rows else {}
+
+
+def chunk(points: list[DesignPoint], size: int) -> list[list[DesignPoint]]:
+    return [points[i:i + size] for i in range(0, len(points), size)]
+
+
+def calibrate(points: list[DesignPoint], spec: SweepSpec, target_s: float = 0.5) -> int:
+    """Designs per task so that a task takes about ``target_s`` (the scheduler's overhead per
+    task is then small)."""
+    if not points:
+        return 1
+    evaluate_design(points[0], spec)  # compile and warm up
+    t0 = time.perf_counter()
+    evaluate_design(points[0], spec)
+    per = max(time.perf_counter() - t0, 1e-4)
+    return max(1, int(target_s / per))
+
+
+def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: bool = False,
+              scheduler: str | None = None, workers: int | None = None,
+              chunk_size: int | None = None,
+              progress: Callable[[int, int, float], None] | None = None) -> dict:
+    """Evaluate ``points`` and store their rows under ``out``.
+
+    ``workers=0`` runs in this process without Dask; ``scheduler`` connects to a running Dask
+    cluster; otherwise a ``LocalCluster`` with ``workers`` processes (default: the cores).
+    ``progress(designs_done, designs_total, seconds)`` is called as chunks finish.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if not resume and any(out.glob("part-*.parquet")):
+        raise FileExistsError(f"{out} already holds a sweep; use --resume or another --out")
+    done = stored_keys(out) if resume else set()
+    todo = [p for p in points if p.key not in done]
+    size = chunk_size or calibrate(todo, spec)
+    chunks = chunk(todo, size)
+    t0 = time.perf_counter()
+    finished = 0
+
+    def record(ch, rows):
+        nonlocal finished
+        write_part(out, part_name(ch), rows)
+        finished += len(ch)
+        if progress:
+            progress(finished, len(todo), time.perf_counter() - t0)
+
+    if workers == 0:
+        for ch in chunks:
+            record(ch, evaluate_chunk(ch, spec))
+    else:
+        from dask.distributed import Client, LocalCluster, as_completed
+
+        cluster = None
+        if scheduler:
+            client = Client(scheduler)
+        else:
+            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
+                                   threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+            client = Client(cluster)
+        try:
+            futures = {}
+            for ch in chunks:
+                fut = client.submit(evaluate_chunk, ch, spec, key=part_name(ch)[:-8],
+                                    pure=True, retries=3)
+                futures[fut] = ch
+            for fut in as_completed(futures):
+                record(futures[fut], fut.result())
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    seconds = time.perf_counter() - t0
+    return {"designs": len(todo), "skipped": len(points) - len(todo), "chunks": len(chunks),
+            "chunk_size": size, "seconds": seconds,
+            "solves": len(todo) * solves_per_design(spec)}

@@ -1,0 +1,130 @@
+"""The metrics of one design over a task workspace (pure and deterministic: the same row
+whatever the machine, the worker or the order the tasks run in)."""
+
+from __future__ import annotations
+
+import math
+import zlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..inverse import inverse_kinematics
+from ..jacobians import dexterity, parallel_dexterity, serial_measure, velocity_matrices
+from ..redundant import forward_kinematics_redundant
+from ..rotations import geodesic_angle, rotation_from_euler, rotation_from_rotvec, wrap_angle
+from ..sensors import ACTUATED, ALL_SENSORS
+from .grid import DesignPoint
+
+DEG = math.pi / 180.0
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """What every design is evaluated on."""
+
+    sensors: tuple[str, ...] = ("theta2A", "theta3A")
+    cone_deg: float = 26.0
+    phi_deg: tuple[float, float] = (40.0, 60.0)
+    samples: int = 100  # orientations of the task workspace
+    draws: int = 1  # noise draws per orientation
+    sigma_deg: float = 0.04
+    seed: int = 0
+    mle: bool = True
+
+
+def task_orientations(design, spec: SweepSpec) -> np.ndarray:
+    """(samples, 3, 3): platform z axis uniform on the cap of half-angle ``cone_deg`` about
+    the design's central axis, self-rotation uniform in ``phi_deg``. The same draws for every
+    design of a sweep (seeded by the sweep's seed only)."""
+    rng = np.random.default_rng([spec.seed, 1])
+    n = spec.samples
+    cos_t = rng.uniform(math.cos(spec.cone_deg * DEG), 1.0, n)
+    tilt = np.arccos(cos_t)
+    azimuth = rng.uniform(-math.pi, math.pi, n)
+    phi = rng.uniform(spec.phi_deg[0] * DEG, spec.phi_deg[1] * DEG, n)
+    zc = np.asarray(design.symmetry_axis)
+    theta_c = math.acos(float(np.clip(zc[2], -1, 1)))
+    psi_c = math.atan2(zc[0], -zc[1]) if theta_c > 0 else 0.0
+    Rc = rotation_from_euler(psi_c, theta_c, phi)
+    # tilt about a horizontal axis of the central frame, at the drawn azimuth
+    e1 = Rc[:, :, 0]
+    e2 = Rc[:, :, 1]
+    axis = np.cos(azimuth)[:, None] * e1 + np.sin(azimuth)[:, None] * e2
+    return rotation_from_rotvec(axis * tilt[:, None]) @ Rc
+
+
+def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
+    """One row per sensor of ``spec.sensors`` for this design."""
+    design = point.design()
+    R = task_orientations(design, spec)
+    ik = inverse_kinematics(design, R)
+    ok = ik.ok
+    base = {"key": point.key, "alpha1_deg": point.alpha1_deg, "alpha2_deg": point.alpha2_deg,
+            "beta_deg": point.beta_deg, "eta0_deg": point.eta0_deg,
+            "gamma_deg": math.nan if point.gamma_deg is None else point.gamma_deg,
+            "working_mode": "".join("+" if s > 0 else "-" for s in point.working_mode),
+            "samples": int(R.shape[0]), "reachable_fraction": float(ok.mean())}
+    if ok.any():
+        Rk, t1 = R[ok], ik.theta1[ok]
+        eta = dexterity(design, Rk, t1)
+        A, _ = velocity_matrices(design, Rk, t1)
+        det = np.linalg.det(A)
+        eta_A = parallel_dexterity(design, Rk, t1)
+        # a sign change of det(A) inside the workspace means a parallel singularity crossed
+        crossed = bool((det > 0).any() and (det < 0).any())
+        base |= {"eta_min": float(eta.min()), "eta_mean": float(eta.mean()),
+                 "eta_p10": float(np.percentile(eta, 10)), "eta_max": float(eta.max()),
+                 "parallel_closest": 0.0 if crossed else float(eta_A.min()),
+                 "parallel_crossed": crossed,
+                 "serial_closest": float(serial_measure(design, Rk, t1).min())}
+    else:
+        base |= {k: math.nan for k in ("eta_min", "eta_mean", "eta_p10", "eta_max",
+                                       "parallel_closest", "serial_closest")}
+        base["parallel_crossed"] = False
+    rows = []
+    rng = np.random.default_rng([spec.seed, 2, zlib.crc32(point.key.encode())])
+    sigma = spec.sigma_deg * DEG
+    joints = ik.joints[ok]
+    R_ok = R[ok]
+    noisy = None
+    if ok.any():
+        reps = spec.draws
+        joints_r = np.repeat(joints, reps, axis=0)
+        R_r = np.repeat(R_ok, reps, axis=0)
+        noisy = wrap_angle(joints_r + rng.normal(scale=sigma, size=joints_r.shape))
+    for sensor in spec.sensors:
+        row = dict(base, sensor=sensor)
+        if noisy is None:
+            row |= {k: math.nan for k in ("cf_p50_deg", "cf_p90_deg", "cf_ill_posed_fraction",
+                                          "mle_p50_deg", "mle_p90_deg")}
+            rows.append(row)
+            continue
+        col = ALL_SENSORS.index(sensor)
+        cf = forward_kinematics_redundant(design, noisy[:, :3], sensor, noisy[:, col])
+        err = np.where(cf.ok, geodesic_angle(np.where(cf.ok[:, None, None], cf.R, np.eye(3)),
+                                             R_r), np.inf)
+        row |= {"cf_p50_deg": _q(err, 50), "cf_p90_deg": _q(err, 90),
+                "cf_ill_posed_fraction": float((cf.status == 1).mean())}
+        if spec.mle:
+            from ..fusion.mle import estimate
+
+            sensors = ACTUATED + (sensor,)
+            # started from the closed form, else the mode that best fits every reading
+            est = estimate(design, {s: noisy[:, ALL_SENSORS.index(s)] for s in sensors}, sigma)
+            e = np.where(est.ok, geodesic_angle(np.where(est.ok[:, None, None], est.R,
+                                                         np.eye(3)), R_r), np.inf)
+            row |= {"mle_p50_deg": _q(e, 50), "mle_p90_deg": _q(e, 90)}
+        else:
+            row |= {"mle_p50_deg": math.nan, "mle_p90_deg": math.nan}
+        rows.append(row)
+    return rows
+
+
+def _q(err: np.ndarray, q: float) -> float:
+    return float(np.degrees(np.percentile(err, q, method="inverted_cdf")))
+
+
+def solves_per_design(spec: SweepSpec) -> int:
+    """Forward-kinematics solves one design costs (closed form + MLE per sensor and draw)."""
+    return spec.samples * spec.draws * len(spec.sensors) * (2 if spec.mle else 1)
