@@ -10,6 +10,7 @@ functions of their designs, so a task lost with a worker is simply run again els
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -89,9 +90,11 @@ def calibrate(points: list[DesignPoint], spec: SweepSpec, target_s: float = 0.5)
     if not points:
         return 1
     evaluate_design(points[0], spec)  # compile and warm up
+    probe = points[:: max(1, len(points) // 4)][:4]
     t0 = time.perf_counter()
-    evaluate_design(points[0], spec)
-    per = max(time.perf_counter() - t0, 1e-4)
+    for p in probe:
+        evaluate_design(p, spec)
+    per = max((time.perf_counter() - t0) / len(probe), 1e-4)
     return max(1, int(target_s / per))
 
 
@@ -111,7 +114,10 @@ def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: 
         raise FileExistsError(f"{out} already holds a sweep; use --resume or another --out")
     done = stored_keys(out) if resume else set()
     todo = [p for p in points if p.key not in done]
-    size = chunk_size or calibrate(todo, spec)
+    n_workers = 1 if workers == 0 else (workers or os.cpu_count() or 1)
+    # tasks of about 0.5 s, but at least four per worker while there is work enough
+    size = chunk_size or max(1, min(calibrate(todo, spec),
+                                    math.ceil(len(todo) / (4 * n_workers))))
     chunks = chunk(todo, size)
     t0 = time.perf_counter()
     finished = 0
@@ -137,6 +143,7 @@ def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: 
                                    threads_per_worker=1, processes=True,
                                    dashboard_address=None)
             client = Client(cluster)
+        t0 = time.perf_counter()  # rates exclude the cluster's start-up
         try:
             futures = {}
             for ch in chunks:

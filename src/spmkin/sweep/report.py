@@ -55,7 +55,10 @@ def figure_pareto(data: dict) -> Figure:
     ax.set_xlabel("p90 orientation error under noise (deg)")
     ax.set_ylabel("mean dexterity eta over the task workspace")
     ax.set_title("Pareto front: dexterity against accuracy (eligible designs)", fontsize=10)
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
+    else:
+        ax.text(0.5, 0.5, "no eligible design", transform=ax.transAxes, ha="center")
     apply_style(fig)
     fig.tight_layout()
     return fig
