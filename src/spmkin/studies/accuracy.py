@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..design import Design
+from ..errors import UnreachableError
 from ..inverse import inverse_kinematics
 from ..rotations import euler_from_rotation, geodesic_angle, wrap_angle
 from ..sensors import ALL_SENSORS
@@ -82,7 +83,7 @@ def noisy_readings(design: Design, R: np.ndarray, sigma: float, rng: np.random.G
     ik = inverse_kinematics(design, R)
     if not ik.ok.all():
         bad = int(np.flatnonzero(~ik.ok)[0])
-        raise ValueError(f"pose {bad} of the study is unreachable: {ik.reason[bad]}")
+        raise UnreachableError(f"pose {bad} of the study is unreachable: {ik.reason[bad]}")
     joints = ik.joints
     noise = rng.normal(scale=sigma, size=joints.shape) if sigma > 0 else 0.0
     noisy = wrap_angle(joints + noise)

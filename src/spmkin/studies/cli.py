@@ -61,18 +61,19 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from .reproduce import ReproduceOptions, reproduce
 
     design = Design.from_spec(args.design)
-    options = ReproduceOptions.quick(args.seed) if args.quick else ReproduceOptions(
-        n=args.samples, seed=args.seed)
+    options = (ReproduceOptions.quick(args.seed) if args.quick
+               else ReproduceOptions(n=args.samples, seed=args.seed))
     options.sigma = args.sigma_deg * DEG
-    if not args.quick:
-        options.n = args.samples
     print(f"spmkin reproduce: design {design.name}, seed {options.seed}, "
           f"n = {options.n}, sigma = {args.sigma_deg} deg -> {args.out}/")
-    bar = tqdm(total=6, unit="study", file=sys.stderr, disable=None)
+    bar = tqdm(total=7, unit="study", file=sys.stderr, disable=None)
+    started = []
 
-    def progress(msg: str) -> None:
+    def progress(msg: str) -> None:  # called as each study starts
+        if started:
+            bar.update(1)
+        started.append(msg)
         bar.set_description(msg)
-        bar.update(0 if bar.n == 0 and msg.startswith("mechanism") else 1)
 
     try:
         summary = reproduce(design, Path(args.out), options, progress=progress,
