@@ -212,7 +212,7 @@ class Estimate:
     covariance : (..., 3, 3) covariance of the rotation error in the base frame (rad^2).
     chi2 : (...) weighted squared residual at the estimate: chi-square with
         ``len(sensors) - 3`` degrees of freedom when the noise model holds.
-    iterations : (...) Gauss-Newton iterations.
+    iterations : (...) Gauss-Newton iterations (-1 on the one-sample compiled path).
     status : (...) int8: 0 ok, 1 unreachable, 2 unobservable, 3 not converged, 4 no start.
     sensors : the sensors used, in order.
     """
@@ -259,7 +259,11 @@ def estimate(design: Design, readings: Mapping[str, np.ndarray], sigma, initial=
     """
     sensors = tuple(readings)
     idx, sig = _plan(sensors, sigma)
-    arrays = [np.asarray(readings[s], dtype=float) for s in sensors]
+    values = [readings[s] for s in sensors]
+    if initial is None and all(isinstance(v, float) for v in values) and \
+            _closed_form_start(sensors) and all(math.isfinite(v) for v in values):
+        return _estimate_one(design, sensors, sig, np.array(values))
+    arrays = [np.asarray(v, dtype=float) for v in values]
     shape = arrays[0].shape
     if any(a.shape != shape for a in arrays):
         try:
@@ -275,6 +279,11 @@ def estimate(design: Design, readings: Mapping[str, np.ndarray], sigma, initial=
         where = np.unravel_index(int(n), shape) if shape else ()
         raise InputError(f"{sensors[q]} must be finite: value {float(z[n, q])!r} at index "
                          f"{tuple(map(int, where))}")
+    if z.shape[0] == 1 and initial is None and _closed_form_start(sensors):
+        one = _estimate_one(design, sensors, sig, z[0])
+        return Estimate(one.R.reshape(shape + (3, 3)), one.covariance.reshape(shape + (3, 3)),
+                        one.chi2.reshape(shape), one.iterations.reshape(shape),
+                        one.status.reshape(shape), sensors)
     R0, has_start = _starting_points(design, sensors, z, shape, initial)
     n = z.shape[0]
     R = np.empty((n, 3, 3))
@@ -287,6 +296,27 @@ def estimate(design: Design, readings: Mapping[str, np.ndarray], sigma, initial=
         chi2, iters, status)
     return Estimate(R.reshape(shape + (3, 3)), cov.reshape(shape + (3, 3)), chi2.reshape(shape),
                     iters.reshape(shape), status.reshape(shape), sensors)
+
+
+def _estimate_one(design: Design, sensors, sig: np.ndarray, z: np.ndarray) -> Estimate:
+    """One sample started from a closed form: the compiled one-call path (0-d results)."""
+    prepared = _prepared(design, sensors, sig.tobytes())
+    code, chi2, R, cov, _euler, _quat = prepared.solve_one(z)
+    if code != MLE_OK:
+        R[:] = np.nan
+        cov[:] = np.nan
+    return Estimate(R, cov, np.array(chi2), np.array(-1), np.array(code, np.int8), sensors)
+
+
+def _closed_form_start(sensors) -> bool:
+    return all(s in sensors for s in ACTUATED) and any(s in sensors for s in PASSIVE)
+
+
+@lru_cache(maxsize=32)
+def _prepared(design: Design, sensors: tuple[str, ...], sigmas: bytes) -> PreparedEstimator:
+    """A prepared estimator per (design, sensors, per-sensor sigma as bytes)."""
+    sig = np.frombuffer(sigmas, dtype=float)
+    return PreparedEstimator(design, sensors, dict(zip(sensors, sig.tolist(), strict=True)))
 
 
 def _plan(sensors: tuple[str, ...], sigma) -> tuple[np.ndarray, np.ndarray]:
