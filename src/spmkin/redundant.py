@@ -94,22 +94,22 @@ def _redundant_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1, va
 
 
 @njit(cache=True)
-def _redundant_serial(P, lead, joint, theta1, value, min_condition, max_residual, out, status):
+def _redundant_serial(P, lead, joint, theta1, value, min_condition, max_residual, out):
     u, m, um, vp, link, _wm, pairs, frames = unpack(P)
     frame = np.empty((3, 3))
     E = np.empty((2, 3, 3))
     bad = 0
     for n in range(theta1.shape[0]):
-        status[n] = _redundant_sample(
+        st = _redundant_sample(
             u, m, um, vp, link, pairs, frames, lead, joint, theta1, value, n, min_condition,
             max_residual, frame, E, out)
-        bad += status[n] == _BAD_INPUT
+        out[n, 11] = st
+        bad += st == _BAD_INPUT
     return bad
 
 
 @njit(cache=True, parallel=True)
-def _redundant_parallel(P, lead, joint, theta1, value, min_condition, max_residual, out,
-                        status):
+def _redundant_parallel(P, lead, joint, theta1, value, min_condition, max_residual, out):
     u, m, um, vp, link, _wm, pairs, frames = unpack(P)
     n_total = theta1.shape[0]
     chunk = 1024
@@ -118,10 +118,11 @@ def _redundant_parallel(P, lead, joint, theta1, value, min_condition, max_residu
         frame = np.empty((3, 3))
         E = np.empty((2, 3, 3))
         for n in range(c * chunk, min(n_total, (c + 1) * chunk)):
-            status[n] = _redundant_sample(
+            st = _redundant_sample(
                 u, m, um, vp, link, pairs, frames, lead, joint, theta1, value, n,
                 min_condition, max_residual, frame, E, out)
-            bad += status[n] == _BAD_INPUT
+            out[n, 11] = st
+            bad += st == _BAD_INPUT
     return bad
 
 
@@ -130,7 +131,7 @@ PARALLEL_THRESHOLD = 4096
 
 @dataclass(slots=True)
 class RedundantFKSolution:
-    """Result of :func:`forward_kinematics_redundant`.
+    """Result of :func:`forward_kinematics_redundant` (views of one result buffer).
 
     Attributes
     ----------
@@ -148,12 +149,25 @@ class RedundantFKSolution:
         The passive-joint sensor used.
     """
 
-    R: np.ndarray
-    status: np.ndarray
-    condition: np.ndarray
-    residual: np.ndarray
+    buffer: np.ndarray  # (..., 12): R row-major, condition, residual, status
     sensor: str
     min_condition: float = MIN_CONDITION
+
+    @property
+    def R(self) -> np.ndarray:
+        return self.buffer[..., :9].reshape(self.buffer.shape[:-1] + (3, 3))
+
+    @property
+    def condition(self) -> np.ndarray:
+        return self.buffer[..., 9]
+
+    @property
+    def residual(self) -> np.ndarray:
+        return self.buffer[..., 10]
+
+    @property
+    def status(self) -> np.ndarray:
+        return self.buffer[..., 11].astype(np.int8)
 
     @property
     def ok(self) -> np.ndarray:
@@ -221,17 +235,15 @@ def forward_kinematics_redundant(
         val = np.broadcast_to(val, shape)
     t1f = np.ascontiguousarray(t1).reshape(-1, 3)
     vf = np.ascontiguousarray(val).reshape(-1)
-    out = np.empty(shape + (11,))  # R row-major, condition, residual
-    status = np.empty(shape, np.int8)
+    out = np.empty(shape + (12,))  # R row-major, condition, residual, status
     run = _redundant_parallel if vf.shape[0] >= PARALLEL_THRESHOLD else _redundant_serial
     bad = run(design.kernel_params.packed, code[0], code[1], t1f, vf, float(min_condition),
-              float(max_residual), out.reshape(-1, 11), status.reshape(-1))
+              float(max_residual), out.reshape(-1, 12))
     if bad:
         as_actuated(t1)  # raises, naming the first non-finite actuated angle
         idx = tuple(int(i) for i in np.argwhere(~np.isfinite(val))[0])
         raise InputError(f"{sensor} must be finite: value {float(val[idx])!r} at index {idx}")
-    return RedundantFKSolution(out[..., :9].reshape(shape + (3, 3)), status, out[..., 9],
-                               out[..., 10], sensor, float(min_condition))
+    return RedundantFKSolution(out, sensor, float(min_condition))
 
 
 #: sensor name -> (leading leg, joint) of the passive joints
