@@ -285,6 +285,14 @@ def estimate(design: Design, readings: Mapping[str, np.ndarray], sigma, initial=
                         one.chi2.reshape(shape), one.iterations.reshape(shape),
                         one.status.reshape(shape), sensors)
     R0, has_start = _starting_points(design, sensors, z, shape, initial)
+    R, cov, chi2, iters, status = _gauss_newton(design, R0, has_start, idx, z, sig,
+                                                int(max_iterations))
+    return Estimate(R.reshape(shape + (3, 3)), cov.reshape(shape + (3, 3)), chi2.reshape(shape),
+                    iters.reshape(shape), status.reshape(shape), sensors)
+
+
+def _gauss_newton(design: Design, R0, has_start, idx, z, sig, max_iterations: int):
+    """Run the compiled Gauss-Newton on a batch: (R, covariance, chi2, iterations, status)."""
     n = z.shape[0]
     R = np.empty((n, 3, 3))
     cov = np.empty((n, 3, 3))
@@ -292,10 +300,9 @@ def estimate(design: Design, readings: Mapping[str, np.ndarray], sigma, initial=
     iters = np.empty(n, np.int64)
     status = np.empty(n, np.int8)
     run = _mle_parallel if n >= PARALLEL_THRESHOLD else _mle_serial
-    run(design.kernel_params.packed, R0, has_start, idx, z, sig, int(max_iterations), R, cov,
-        chi2, iters, status)
-    return Estimate(R.reshape(shape + (3, 3)), cov.reshape(shape + (3, 3)), chi2.reshape(shape),
-                    iters.reshape(shape), status.reshape(shape), sensors)
+    run(design.kernel_params.packed, R0, has_start, idx, z, sig, max_iterations, R, cov, chi2,
+        iters, status)
+    return R, cov, chi2, iters, status
 
 
 def _estimate_one(design: Design, sensors, sig: np.ndarray, z: np.ndarray) -> Estimate:
@@ -471,14 +478,8 @@ class PreparedEstimator:
             if found.all():
                 break
         R0 = np.ascontiguousarray(np.where(found[:, None, None], R0, np.eye(3)))
-        R = np.empty((n, 3, 3))
-        cov = np.empty((n, 3, 3))
-        chi2 = np.empty(n)
-        iters = np.empty(n, np.int64)
-        status = np.empty(n, np.int8)
-        run = _mle_parallel if n >= PARALLEL_THRESHOLD else _mle_serial
-        run(self.design.kernel_params.packed, R0, found, self.idx, z, self.sig,
-            self.max_iterations, R, cov, chi2, iters, status)
+        R, cov, chi2, _iters, status = _gauss_newton(self.design, R0, found, self.idx, z,
+                                                     self.sig, self.max_iterations)
         return R, cov, chi2, status
 
 
