@@ -131,7 +131,7 @@ def reproduce(design: Design, out_dir: Path, options: ReproduceOptions,
                      "sigma_deg": math.degrees(options.sigma), "claims": []}
     t_start = time.perf_counter()
     rep.para(
-        f"Design **{design.name}**: {design.describe()}. The paper does not publish its link "
+        f"Design {design.describe()}. The paper does not publish its link "
         "angles; this design is the reconstruction of `docs/CONVENTIONS.md`, which keeps every "
         "fact the paper states (actuated axes along x, y, z; a central parallel singularity "
         "at phi = 50 deg; a 26 deg task cone). "
