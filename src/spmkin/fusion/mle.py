@@ -147,7 +147,7 @@ def _mle_sample(u, m, um, vp, link, wm, R0, idx, readings, sigma, max_iter, R_ou
             d0, d1, d2 = d0 * 0.2 / step, d1 * 0.2 / step, d2 * 0.2 / step
         _rotate_by(d0, d1, d2, R)
         iters = it + 1
-        if step < 1e-10:  # quadratic convergence: what remains is below rounding
+        if step < 1e-6:  # quadratic convergence: what remains is ~step^2, below 1e-12 rad
             status = MLE_OK
             break
     if status == MLE_OK:
