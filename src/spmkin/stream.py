@@ -14,6 +14,7 @@ statistics are kept in a fixed histogram).
 
 from __future__ import annotations
 
+import gc
 import json
 import math
 import os
@@ -609,6 +610,10 @@ def cmd_stream(args) -> int:
                           else None)
     latency = LatencyHistogram()
     solver.warm_up()
+    # long-lived objects out of the collector's way, and fewer collections: shorter pauses
+    gc.collect()
+    gc.freeze()
+    gc.set_threshold(50_000, 50, 100)
     install_stop_handlers()
     if args.stats and not args.udp:
         print("spmkin stream: ready", file=sys.stderr, flush=True)
