@@ -175,3 +175,20 @@ def test_metrics_where_they_are_known(tmp_path):
     assert main(["sweep-report", str(tmp_path / "h")]) == 0
     assert (tmp_path / "h" / "report.html").exists()
     assert Path(tmp_path / "h" / "figures" / "pareto.png").stat().st_size > 5000
+
+
+def test_sweep_cli_takes_fixed_parts_from_a_design(tmp_path, capsys):
+    toml = tmp_path / "d.toml"
+    toml.write_text("alpha1_deg = 55\nalpha2_deg = 100\nbeta_deg = 60\neta0_deg = 10\n"
+                    "gamma_deg = 40\nworking_mode = [1, -1, 1]\n")
+    out = tmp_path / "s"
+    assert main(["sweep", "--design", str(toml), "--alpha2", "90,100", "--samples", "10",
+                 "--workers", "0", "--out", str(out)]) == 0
+    d = read_dataset(out)
+    assert sorted(set(d["alpha2_deg"])) == [90.0, 100.0]
+    assert set(d["alpha1_deg"]) == {55.0} and set(d["gamma_deg"]) == {40.0}
+    assert set(d["working_mode"]) == {"+-+"} and set(d["eta0_deg"]) == {10.0}
+    assert main(["sweep", "--samples", "5", "--workers", "0", "--out", str(tmp_path / "x")]) == 2
+    assert "--alpha1 is needed" in capsys.readouterr().err
+    assert main(["sweep", "--alpha1", "50", "--alpha2", "100", "--sensors", "theta1A",
+                 "--workers", "0", "--out", str(tmp_path / "y")]) == 2

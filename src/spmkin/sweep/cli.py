@@ -12,12 +12,15 @@ from ..sensors import PASSIVE
 
 def add_commands(sub, design_help: str) -> None:
     p = sub.add_parser("sweep", help="scan link angles and sensors on Dask (local or cluster)")
-    p.add_argument("--alpha1", required=True, help="deg: start:stop:step or a list")
-    p.add_argument("--alpha2", required=True, help="deg: start:stop:step or a list")
-    p.add_argument("--beta", default="54.7356103172", help="deg (default arccos(1/sqrt 3))")
-    p.add_argument("--eta0", default="0", help="deg")
-    p.add_argument("--gamma", default=None, help="deg: cone bases (default orthogonal)")
-    p.add_argument("--working-mode", default="+++", help="+++, ---, a comma list, or all")
+    p.add_argument("--design", default=None,
+                   help=f"{design_help}: the fixed parts; each range below overrides one")
+    p.add_argument("--alpha1", help="deg: start:stop:step or a list")
+    p.add_argument("--alpha2", help="deg: start:stop:step or a list")
+    p.add_argument("--beta", help="deg (default: the design's, else arccos(1/sqrt 3))")
+    p.add_argument("--eta0", help="deg (default: the design's, else 0)")
+    p.add_argument("--gamma", default=None, help="deg: cone bases (default: the design's base)")
+    p.add_argument("--working-mode", default=None,
+                   help="+++, ---, a comma list, or all (write --working-mode=---)")
     p.add_argument("--sensors", default="theta2A,theta3A", help="4th-sensor placements")
     p.add_argument("--workspace", default="cone:26", help="cone:HALF_ANGLE_DEG about z_c")
     p.add_argument("--phi", default="40:60", help="self-rotation range, deg (lo:hi)")
@@ -59,11 +62,39 @@ def build_spec_and_grid(args):
     spec = SweepSpec(sensors=sensors, cone_deg=cone, phi_deg=phi, samples=args.samples,
                      draws=args.draws, sigma_deg=args.sigma_deg, seed=args.seed,
                      mle=not args.no_mle)
-    gamma = [None] if args.gamma is None else parse_values(args.gamma, "gamma")
-    points = design_grid(parse_values(args.alpha1, "alpha1"), parse_values(args.alpha2, "alpha2"),
-                         parse_values(args.beta, "beta"), parse_values(args.eta0, "eta0"),
-                         gamma, parse_working_modes(args.working_mode))
+    fixed = _fixed_parts(args.design)
+    for name in ("alpha1", "alpha2"):
+        if getattr(args, name) is None and name not in fixed:
+            raise InputError(f"--{name} is needed (or a --design that fixes it)")
+
+    def values(name):
+        given = getattr(args, name)
+        return parse_values(given, name) if given is not None else [fixed[name]]
+
+    gamma = ([fixed.get("gamma")] if args.gamma is None
+             else parse_values(args.gamma, "gamma"))
+    modes = (parse_working_modes(args.working_mode) if args.working_mode is not None
+             else [fixed.get("working_mode", (1, 1, 1))])
+    points = design_grid(values("alpha1"), values("alpha2"), values("beta"), values("eta0"),
+                         gamma, modes)
     return spec, points
+
+
+def _fixed_parts(spec) -> dict:
+    """Degrees of a design (preset or TOML) for the parts a sweep does not vary."""
+    import math
+
+    if spec is None:
+        return {"beta": math.degrees(math.acos(1 / math.sqrt(3))), "eta0": 0.0}
+    from ..design import Design
+
+    d = Design.from_spec(spec)
+    out = {"alpha1": math.degrees(d.alpha1), "alpha2": math.degrees(d.alpha2),
+           "beta": math.degrees(d.beta), "eta0": math.degrees(d.eta0),
+           "working_mode": d.working_mode}
+    if d.base != "orthogonal":
+        out["gamma"] = math.degrees(d.base[1])
+    return out
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
