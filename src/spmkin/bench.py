@@ -310,17 +310,23 @@ def run_stream_bench(design: Design, quick: bool = False, busy_poll: bool = True
         # 1 kHz through a pipe
         n_live = int(1000 * seconds)
         live = cmd + (["--busy-poll"] if busy_poll else [])
-        proc = subprocess.Popen(live + ["-o", f"{tmp}/live.csv"], stdin=subprocess.PIPE,
+        # stdin and stdout both pipes, as in a pipeline; a thread drains the output
+        import threading
+
+        proc = subprocess.Popen(live, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True)
         proc.stderr.readline()  # "ready": its kernels are loaded
+        counted = []
+        drain = threading.Thread(target=lambda: counted.append(sum(1 for _ in proc.stdout)))
+        drain.start()
         _paced(lambda line: (proc.stdin.write(line + "\n"), proc.stdin.flush()),
                lines[:n_live])
         proc.stdin.close()
         err = proc.stderr.read()
         proc.wait()
+        drain.join()
         s = _stream_stats(err)
-        with open(f"{tmp}/live.csv") as fh:
-            written = sum(1 for _ in fh) - 1
+        written = counted[0] - 1  # less the header
         out["pipe_1khz"] = s | {"sent": n_live, "written": written, "target_p99_us": 200.0}
         # 1 kHz through UDP on loopback
         rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -355,10 +361,14 @@ def run_stream_bench(design: Design, quick: bool = False, busy_poll: bool = True
 
 
 def _paced(send, lines, rate: float = 1000.0) -> None:
+    """Send lines at ``rate`` per second, sleeping between them as a device driver would
+    (a short spin only for the last 0.2 ms, so the sender leaves the cores free)."""
     start = time.perf_counter()
     for i, line in enumerate(lines):
-        while time.perf_counter() < start + i / rate:
-            pass
+        due = start + i / rate
+        while (left := due - time.perf_counter()) > 0:
+            if left > 2e-4:
+                time.sleep(left - 2e-4)
         send(line)
 
 

@@ -228,7 +228,7 @@ class StreamSolver:
 
     def _record_one(self, t: float, z: np.ndarray) -> tuple:
         """The real-time path: one sample through one compiled call when all is well."""
-        code, chi2, R, cov, euler, quat = self.prepared.solve_one(z)
+        code, chi2, R, cov, euler, quat = self.prepared.solve_one(z, self.previous)
         if code != 0 or not chi2 <= self.threshold:
             R_b, sig_b, status_b, error_b = self.solve(np.degrees(z)[None, :])
             return records_for([t], R_b, sig_b, status_b, error_b)[0]
@@ -474,27 +474,30 @@ def udp_batches(host: str, port: int, idle_timeout: float | None, busy_poll: boo
     sock.bind((host, port))
     print(f"spmkin stream: listening on {host}:{sock.getsockname()[1]}", file=sys.stderr,
           flush=True)
+    flags = socket.MSG_DONTWAIT
     try:
         while True:
-            if busy_poll:
+            if busy_poll:  # spin on a non-blocking receive; each datagram as it comes
                 last = time.monotonic()
-                while not select.select([sock], [], [], 0)[0]:
-                    if idle_timeout is not None and time.monotonic() - last > idle_timeout:
-                        return
-            else:
-                ready, _, _ = select.select([sock], [], [], idle_timeout)
-                if not ready:
-                    return
-            lines = []
-            now = time.perf_counter()
-            sock.setblocking(False)
-            try:
                 while True:
-                    data = sock.recv(65536)
-                    lines += data.decode("utf-8", "replace").splitlines()
+                    try:
+                        data = sock.recv(65536, flags)
+                        break
+                    except BlockingIOError:
+                        if idle_timeout is not None and time.monotonic() - last > idle_timeout:
+                            return
+                yield data.decode("utf-8", "replace").splitlines(), time.perf_counter()
+                continue
+            ready, _, _ = select.select([sock], [], [], idle_timeout)
+            if not ready:
+                return
+            now = time.perf_counter()
+            lines = []
+            try:  # everything that has arrived, as one batch
+                while True:
+                    lines += sock.recv(65536, flags).decode("utf-8", "replace").splitlines()
             except BlockingIOError:
                 pass
-            sock.setblocking(True)
             yield lines, now
     finally:
         sock.close()

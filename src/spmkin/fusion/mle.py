@@ -445,18 +445,21 @@ class PreparedEstimator:
         self._cols = np.array([c for _, c in self.passive], dtype=np.int64)
         self._min_condition = MIN_CONDITION
         self._work = _one_sample_workspace()
+        self._eye = np.eye(3)
 
-    def solve_one(self, z: np.ndarray):
+    def solve_one(self, z: np.ndarray, fallback: np.ndarray | None = None):
         """One sample (m,) rad, all compiled: returns (status, chi2, R (3, 3), covariance
-        (3, 3), euler (3,) rad, quaternion (4,)). The arrays are fresh for each call."""
+        (3, 3), euler (3,) rad, quaternion (4,)). The arrays are fresh for each call.
+        ``fallback`` (3, 3) is the start where no closed form is well posed."""
         R = np.empty((3, 3))
         cov = np.empty((3, 3))
         euler = np.full((1, 3), np.nan)
         quat = np.full((1, 4), np.nan)
+        use = fallback is not None
         status, chi2 = _prepared_one(self.design.kernel_params.packed, z, self.idx, self.sig,
                                      self._act, self._leads, self._joints, self._cols,
-                                     self.max_iterations, self._min_condition, self._work, R,
-                                     cov, euler, quat)
+                                     self.max_iterations, self._min_condition, self._work,
+                                     fallback if use else self._eye, use, R, cov, euler, quat)
         return status, chi2, R, cov, euler[0], quat[0]
 
     def solve(self, z: np.ndarray):
@@ -485,9 +488,10 @@ class PreparedEstimator:
 
 @njit(cache=True)
 def _prepared_one(P, z, idx, sig, act, leads, joints, cols, max_iter, min_condition, work,
-                  R, cov, euler, quat):
-    """One sample, all compiled: the best-conditioned closed form, Gauss-Newton, then the
-    Euler angles and quaternion of the estimate. Returns (status, chi2)."""
+                  fallback, use_fallback, R, cov, euler, quat):
+    """One sample, all compiled: the best-conditioned closed form (else ``fallback``, e.g.
+    the previous estimate of a stream), Gauss-Newton, then the Euler angles and quaternion
+    of the estimate. Returns (status, chi2)."""
     u, m, um, vp, link, wm, pairs, frames = unpack(P)
     theta1, vals, frame, E, cf, R0, mle_work = work
     for k in range(3):
@@ -503,7 +507,11 @@ def _prepared_one(P, z, idx, sig, act, leads, joints, cols, max_iter, min_condit
                 for j in range(3):
                     R0[i, j] = cf[0, 3 * i + j]
     if best < 0.0:
-        return MLE_NO_START, math.nan
+        if not use_fallback:
+            return MLE_NO_START, math.nan
+        for i in range(3):
+            for j in range(3):
+                R0[i, j] = fallback[i, j]
     status, chi2, _iters = _mle_sample(u, m, um, vp, link, wm.reshape(1, 3), R0, idx, z, sig,
                                        max_iter, R, cov, mle_work)
     if status == MLE_OK:
