@@ -14,6 +14,7 @@ statistics are kept in a fixed histogram).
 
 from __future__ import annotations
 
+import bisect
 import gc
 import json
 import math
@@ -94,12 +95,18 @@ class LineParser:
         if self.count == 0 or not lines or lines[0].lstrip().startswith("{"):
             return None
         try:
-            table = np.array([ln.split(",") for ln in lines], dtype=float)
+            if len(lines) == 1:  # the device's pace: plain floats are cheaper than numpy
+                cells = [float(x) for x in lines[0].split(",")]
+                if not all(map(math.isfinite, cells)):
+                    return None
+                table = np.array([cells])
+            else:
+                table = np.array([ln.split(",") for ln in lines], dtype=float)
+                if table.ndim != 2 or not np.isfinite(table).all():
+                    return None
         except ValueError:
             return None
         m = len(self.sensors)
-        if table.ndim != 2 or not np.isfinite(table).all():
-            return None
         n = table.shape[0]
         if self.columns is not None:
             if table.shape[1] != len(self.columns):
@@ -418,8 +425,10 @@ class LatencyHistogram:
         self.maximum = 0.0
         self.n = 0
 
+    _EDGE_LIST = EDGES.tolist()
+
     def add(self, seconds: float, count: int = 1) -> None:
-        self.counts[np.searchsorted(self.EDGES, seconds)] += count
+        self.counts[bisect.bisect_left(self._EDGE_LIST, seconds)] += count
         self.maximum = max(self.maximum, seconds)
         self.n += count
 
