@@ -12,10 +12,12 @@ intersections of each equation (two modes per root: the Agile Eye's case). Every
 polished by Newton's method on the two original trigonometric closure equations, checked on
 the three closure equations from first principles, and duplicates are merged.
 
-Degenerate structures handled: a root at ``x = pi`` (the leading coefficient vanishes: the
-degree drops and ``x = pi`` is tried), double roots (the roots are found by Aberth-Ehrlich
-iteration, nearly-real pairs are kept as candidates and decided by the polish), and a singular
-2x2 system at a root.
+Real roots are isolated by a derivative cascade (the roots of p' split the interval into
+pieces where p is monotone) on ``|tau| <= 1`` and on the reversed polynomial in ``1 / tau``.
+Degenerate structures handled: a root at ``x = pi`` (the leading coefficient vanishes; it is an
+ordinary root ``1 / tau = 0`` of the reverse), double roots (a critical point where p vanishes
+to rounding is kept as a candidate and decided by the polish), and a singular 2x2 system at a
+root (both circle intersections are tried).
 """
 
 from __future__ import annotations
@@ -45,8 +47,6 @@ MAX_MODES = 8
 CLOSURE_TOLERANCE = 1e-12
 #: Two polished modes closer than this in (theta2A, theta3A) (rad) are one mode.
 DUPLICATE_TOLERANCE = 1e-6
-#: Roots whose imaginary part is below this (relative) are tried as real.
-IMAG_TOLERANCE = 1e-4
 #: Below this 2x2 condition at a root, the circle intersections are tried as well.
 CIRCLE_CONDITION = 1e-2
 
