@@ -163,23 +163,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skip the spmkin stream subprocess measurements")
     p.set_defaults(func=cmd_bench)
 
-    _add_study_commands(sub, design_help)
     from .stream import add_command as add_stream
-
-    add_stream(sub, design_help)
+    from .studies.cli import add_commands as add_studies
     from .sweep.cli import add_commands as add_sweep
 
+    add_studies(sub, design_help)
+    add_stream(sub, design_help)
     add_sweep(sub, design_help)
     return parser
-
-
-def _add_study_commands(sub, design_help: str) -> None:
-    """Commands of the studies, if that part of the package is present."""
-    try:
-        from .studies.cli import add_commands
-    except ImportError:
-        return
-    add_commands(sub, design_help)
 
 
 def main(argv: list[str] | None = None) -> int:
