@@ -130,3 +130,18 @@ def test_agile_eye_isotropic_facts(agile_eye):
     sol = spmkin.inverse_kinematics(agile_eye, R)
     np.testing.assert_allclose(np.degrees(sol.theta1), -45.0, atol=1e-9)
     assert spmkin.dexterity(agile_eye, R) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_passive_angles_are_finished_on_access_and_safe_from_later_changes(haptic):
+    R = haptic.central_rotation(np.linspace(0.3, 1.2, 3000))  # parallel kernels
+    expected = spmkin.inverse_kinematics(haptic, R[:5])
+    t2_small, t3_small = expected.theta2.copy(), expected.theta3.copy()
+    sol = spmkin.inverse_kinematics(haptic, R)
+    R[:] = np.eye(3)  # the caller reuses its buffer before reading the passive angles
+    np.testing.assert_allclose(sol.theta2[:5], t2_small, atol=1e-14)
+    np.testing.assert_allclose(sol.theta3[:5], t3_small, atol=1e-14)
+    np.testing.assert_array_equal(sol.joints[:, 3:6], sol.theta2)  # idempotent
+    t2, t3 = passive_reference(haptic, haptic.central_rotation(np.linspace(0.3, 1.2, 3000)),
+                               sol.theta1)
+    np.testing.assert_allclose(np.angle(np.exp(1j * (sol.theta2 - t2))), 0, atol=1e-10)
+    np.testing.assert_allclose(np.angle(np.exp(1j * (sol.theta3 - t3))), 0, atol=1e-10)

@@ -194,17 +194,17 @@ def test_parser_and_histogram_units():
 
 
 def test_memory_stays_flat_over_a_long_stream(tmp_path):
-    """Peak memory of the process for 2e4 and for 2e5 samples: no growth with the count."""
-    import resource
+    """The command's own peak memory for 2e4 and for 2e5 samples: no growth with the count."""
+    import re
 
     lines, _, _ = sample_lines(1000)
     path = tmp_path / "in.csv"
     peaks = []
     for repeat in (20, 200):
         path.write_text("\n".join(lines * repeat) + "\n")
-        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-        proc = subprocess.run(CMD + [str(path), "-o", os.devnull], capture_output=True,
-                              text=True, timeout=300, check=False)
+        proc = subprocess.run(CMD + [str(path), "-o", os.devnull, "--stats"],
+                              capture_output=True, text=True, timeout=300, check=False)
         assert proc.returncode == 0, proc.stderr
-        peaks.append(max(before, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss))
-    assert peaks[1] - peaks[0] < 30_000  # kB: ten times the samples, no more memory
+        assert f"{1000 * repeat} records" in proc.stderr
+        peaks.append(float(re.search(r"peak memory ([\d.]+) MB", proc.stderr).group(1)))
+    assert peaks[1] - peaks[0] < 20  # MB: ten times the samples, no more memory

@@ -8,7 +8,6 @@ the sign ``s_K`` being the leg's working mode.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from numba import njit, prange
@@ -33,8 +32,11 @@ def _rotate(r, vp, k):
 
 
 @njit(cache=True)
-def _ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3, tol):
-    """Sample n; fills t1[n], t2[n], t3[n] and returns (status, worst leg, reach)."""
+def _ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3, tol, passive=True):
+    """Sample n; fills t1[n], t2[n], t3[n] and returns (status, worst leg, reach).
+
+    With ``passive`` False, t2[n] and t3[n] are left holding cos and sin of theta1 for
+    :func:`_passive_angles` to finish later."""
     r = (R[n, 0, 0], R[n, 0, 1], R[n, 0, 2], R[n, 1, 0], R[n, 1, 1], R[n, 1, 2],
          R[n, 2, 0], R[n, 2, 1], R[n, 2, 2])
     if not is_rotation(r, tol):
@@ -82,11 +84,23 @@ def _ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3, tol):
             t2[n, k] = math.nan
             t3[n, k] = math.nan
         return status, worst, reach
+    if passive:
+        _passive_angles(r, n, u, m, um, vp, link, t2, t3)
+    return IK_OK, -1, reach
+
+
+@njit(cache=True)
+def _passive_angles(r, n, u, m, um, vp, link, t2, t3):
+    """Turn (cos theta1, sin theta1) held in t2[n], t3[n] into theta2, theta3 (in place)."""
+    ca1 = link[0]
+    sa1 = link[1]
     for k in range(3):
         v0, v1, v2 = _rotate(r, vp, k)
         n0, n1, n2 = _rotate(r, vp, (k + 1) % 3)
         ct = t2[n, k]
         st = t3[n, k]
+        if math.isnan(ct):
+            continue
         w0 = ca1 * u[k, 0] + sa1 * (ct * m[k, 0] + st * um[k, 0])
         w1 = ca1 * u[k, 1] + sa1 * (ct * m[k, 1] + st * um[k, 1])
         w2 = ca1 * u[k, 2] + sa1 * (ct * m[k, 2] + st * um[k, 2])
@@ -95,7 +109,24 @@ def _ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3, tol):
         vv0, vv1, vv2 = cross(v0, v1, v2, n0, n1, n2)
         t2[n, k] = signed_angle(uw0, uw1, uw2, wv0, wv1, wv2, w0, w1, w2)
         t3[n, k] = signed_angle(wv0, wv1, wv2, vv0, vv1, vv2, v0, v1, v2)
-    return IK_OK, -1, reach
+
+
+@njit(cache=True)
+def _passive_serial(P, R, t2, t3):
+    u, m, um, vp, link, _wm, _pairs, _frames = unpack(P)
+    for n in range(R.shape[0]):
+        r = (R[n, 0, 0], R[n, 0, 1], R[n, 0, 2], R[n, 1, 0], R[n, 1, 1], R[n, 1, 2],
+             R[n, 2, 0], R[n, 2, 1], R[n, 2, 2])
+        _passive_angles(r, n, u, m, um, vp, link, t2, t3)
+
+
+@njit(cache=True, parallel=True)
+def _passive_parallel(P, R, t2, t3):
+    u, m, um, vp, link, _wm, _pairs, _frames = unpack(P)
+    for n in prange(R.shape[0]):
+        r = (R[n, 0, 0], R[n, 0, 1], R[n, 0, 2], R[n, 1, 0], R[n, 1, 1], R[n, 1, 2],
+             R[n, 2, 0], R[n, 2, 1], R[n, 2, 2])
+        _passive_angles(r, n, u, m, um, vp, link, t2, t3)
 
 
 @njit(cache=True, inline="always")
@@ -120,7 +151,7 @@ def _ik_serial(P, R, wm, t1, t2, t3, status, worst, reach, tol):
     bad = 0
     for n in range(R.shape[0]):
         status[n], worst[n], reach[n] = _ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3,
-                                                   tol)
+                                                   tol, False)
         bad += status[n] == _BAD_INPUT
     return bad
 
@@ -131,7 +162,7 @@ def _ik_parallel(P, R, wm, t1, t2, t3, status, worst, reach, tol):
     bad = 0
     for n in prange(R.shape[0]):
         status[n], worst[n], reach[n] = _ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3,
-                                                   tol)
+                                                   tol, False)
         bad += status[n] == _BAD_INPUT
     return bad
 
@@ -140,7 +171,6 @@ def _ik_parallel(P, R, wm, t1, t2, t3, status, worst, reach, tol):
 PARALLEL_THRESHOLD = 2048
 
 
-@dataclass(slots=True)
 class IKSolution:
     """Result of :func:`inverse_kinematics`.
 
@@ -148,7 +178,9 @@ class IKSolution:
     ----------
     theta1, theta2, theta3 : ndarray, shape (..., 3)
         Actuated, first passive and second passive joint angles of legs A, B, C (rad, in
-        (-pi, pi]); NaN where the sample is not ``ok``.
+        (-pi, pi]); NaN where the sample is not ``ok``. The passive angles are finished on
+        first access (a second compiled pass over the batch): callers that need only the
+        actuated angles do not pay for them.
     status : ndarray of int8, shape (...)
         0 ok, 1 unreachable (a leg cannot close), 2 degenerate (``v_K`` along ``u_K``).
     reach : ndarray, shape (...)
@@ -158,12 +190,35 @@ class IKSolution:
         The leg (0..2) that cannot close, -1 where none.
     """
 
-    theta1: np.ndarray
-    theta2: np.ndarray
-    theta3: np.ndarray
-    status: np.ndarray
-    reach: np.ndarray
-    leg: np.ndarray
+    __slots__ = ("theta1", "_theta2", "_theta3", "status", "reach", "leg", "_pending")
+
+    def __init__(self, theta1, theta2, theta3, status, reach, leg, pending=None):
+        self.theta1 = theta1
+        self._theta2 = theta2
+        self._theta3 = theta3
+        self.status = status
+        self.reach = reach
+        self.leg = leg
+        self._pending = pending  # (packed design, flat R) until the passive pass has run
+
+    def _finish(self) -> None:
+        if self._pending is not None:
+            P, R = self._pending
+            t2 = self._theta2.reshape(-1, 3)
+            t3 = self._theta3.reshape(-1, 3)
+            run = _passive_parallel if R.shape[0] >= PARALLEL_THRESHOLD else _passive_serial
+            run(P, R, t2, t3)
+            self._pending = None
+
+    @property
+    def theta2(self) -> np.ndarray:
+        self._finish()
+        return self._theta2
+
+    @property
+    def theta3(self) -> np.ndarray:
+        self._finish()
+        return self._theta3
 
     @property
     def ok(self) -> np.ndarray:
@@ -208,6 +263,7 @@ def inverse_kinematics(design: Design, R, working_mode=None) -> IKSolution:
     InputError, NotARotationError
         Wrong shape, a non-finite value, or a matrix that is not a rotation.
     """
+    given = R
     R = np.asarray(R, dtype=float)
     if R.ndim < 2 or R.shape[-2:] != (3, 3):
         raise InputError(f"rotation matrices must have shape (..., 3, 3), got {R.shape}")
@@ -228,9 +284,12 @@ def inverse_kinematics(design: Design, R, working_mode=None) -> IKSolution:
         as_rotation(R)  # raises with the index and the defect of the first bad matrix
         idx = np.unravel_index(int(np.argmax(status == _BAD_INPUT)), shape)
         raise NotARotationError(f"matrix at index {tuple(map(int, idx))} is not a rotation")
+    # the passive pass reads R later: keep a private copy unless it is already our own
+    own = flat.copy() if np.may_share_memory(flat, given) else flat
     return IKSolution(
         t1.reshape(shape + (3,)), t2.reshape(shape + (3,)), t3.reshape(shape + (3,)),
         status.reshape(shape), reach.reshape(shape), worst.reshape(shape),
+        (design.kernel_params.packed, own),
     )
 
 

@@ -649,9 +649,13 @@ def cmd_stream(args) -> int:
         signal.signal(signal.SIGINT, signal.default_int_handler)
     if args.stats:
         s = latency.summary()
+        import resource
+
+        peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         print(f"spmkin stream: {stats.samples} records ({stats.bad} bad input) in "
               f"{stats.seconds:.3f} s; latency read->write p50 {s['p50_us']:.1f} us, p99 "
-              f"{s['p99_us']:.1f} us, max {s['max_us']:.1f} us", file=sys.stderr)
+              f"{s['p99_us']:.1f} us, max {s['max_us']:.1f} us; peak memory {peak_mb:.1f} MB",
+              file=sys.stderr)
     return 0
 
 
