@@ -114,7 +114,8 @@ def test_bench_quick_writes_json(tmp_path, capsys):
     assert main(["bench", "--quick", "--json", str(out)]) == 0
     report = json.loads(out.read_text())
     names = [r["name"] for r in report["rows"]]
-    assert names == ["inverse_kinematics", "forward_kinematics", "forward_kinematics_redundant",
+    assert names == ["inverse_kinematics", "inverse_kinematics_all_joints",
+                     "forward_kinematics", "forward_kinematics_redundant",
                      "estimate_mle_4_sensors"]
     for r in report["rows"]:
         assert r["single_s"] > 0 and r["batch_per_s"] > 0 and r["baseline_single_s"] > 0

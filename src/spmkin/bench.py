@@ -175,6 +175,14 @@ def run_bench(design: Design, batch: int = 100_000, seed: int = 0, quick: bool =
             throughput(lambda: numpy_inverse_kinematics(design, R), batch),
         ),
         BenchRow(
+            "inverse_kinematics_all_joints",
+            latency(lambda: inverse_kinematics(design, R[0]).joints, budget),
+            throughput(lambda: inverse_kinematics(design, R).joints, batch),
+            batch, "numpy vectorised closed form (theta1 only)",
+            latency(lambda: numpy_inverse_kinematics(design, R[0]), budget),
+            throughput(lambda: numpy_inverse_kinematics(design, R), batch),
+        ),
+        BenchRow(
             "forward_kinematics",
             latency(lambda: forward_kinematics(design, t1[0]), budget),
             throughput(lambda: forward_kinematics(design, t1), batch),
@@ -215,7 +223,7 @@ def run_bench(design: Design, batch: int = 100_000, seed: int = 0, quick: bool =
     for row in rows:
         row.targets = {k: {"target": v, "met": (getattr(row, k) <= v) if k == "single_s"
                            else (getattr(row, k) >= v)}
-                       for k, v in TARGETS[row.name].items()}
+                       for k, v in TARGETS.get(row.name, {}).items()}
     return {
         "design": design.name,
         "machine": machine_description(),
