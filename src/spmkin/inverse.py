@@ -31,14 +31,20 @@ def _rotate(r, vp, k):
             r[6] * vp[k, 0] + r[7] * vp[k, 1] + r[8] * vp[k, 2])
 
 
+@njit(cache=True, inline="always")
+def _entries(R, n):
+    """The 9 entries of R[n] (row-major), as scalars."""
+    return (R[n, 0, 0], R[n, 0, 1], R[n, 0, 2], R[n, 1, 0], R[n, 1, 1], R[n, 1, 2],
+            R[n, 2, 0], R[n, 2, 1], R[n, 2, 2])
+
+
 @njit(cache=True)
 def _ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3, tol, passive=True):
     """Sample n; fills t1[n], t2[n], t3[n] and returns (status, worst leg, reach).
 
     With ``passive`` False, t2[n] and t3[n] are left holding cos and sin of theta1 for
     :func:`_passive_angles` to finish later."""
-    r = (R[n, 0, 0], R[n, 0, 1], R[n, 0, 2], R[n, 1, 0], R[n, 1, 1], R[n, 1, 2],
-         R[n, 2, 0], R[n, 2, 1], R[n, 2, 2])
+    r = _entries(R, n)
     if not is_rotation(r, tol):
         for k in range(3):
             t1[n, k] = math.nan
@@ -115,8 +121,7 @@ def _passive_angles(r, n, u, m, um, vp, link, t2, t3):
 def _passive_serial(P, R, t2, t3):
     u, m, um, vp, link, _wm, _pairs, _frames = unpack(P)
     for n in range(R.shape[0]):
-        r = (R[n, 0, 0], R[n, 0, 1], R[n, 0, 2], R[n, 1, 0], R[n, 1, 1], R[n, 1, 2],
-             R[n, 2, 0], R[n, 2, 1], R[n, 2, 2])
+        r = _entries(R, n)
         _passive_angles(r, n, u, m, um, vp, link, t2, t3)
 
 
@@ -124,8 +129,7 @@ def _passive_serial(P, R, t2, t3):
 def _passive_parallel(P, R, t2, t3):
     u, m, um, vp, link, _wm, _pairs, _frames = unpack(P)
     for n in prange(R.shape[0]):
-        r = (R[n, 0, 0], R[n, 0, 1], R[n, 0, 2], R[n, 1, 0], R[n, 1, 1], R[n, 1, 2],
-             R[n, 2, 0], R[n, 2, 1], R[n, 2, 2])
+        r = _entries(R, n)
         _passive_angles(r, n, u, m, um, vp, link, t2, t3)
 
 
