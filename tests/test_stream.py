@@ -199,13 +199,12 @@ def test_memory_stays_flat_over_a_long_stream(tmp_path):
 
     lines, _, _ = sample_lines(1000)
     path = tmp_path / "in.csv"
-    peaks = []
-    # a first short run compiles and caches the kernels (compilation itself takes memory)
-    for repeat in (2, 20, 200):
+    peaks = {}
+    for repeat in (20, 200):
         path.write_text("\n".join(lines * repeat) + "\n")
         proc = subprocess.run(CMD + [str(path), "-o", os.devnull, "--stats"],
                               capture_output=True, text=True, timeout=300, check=False)
         assert proc.returncode == 0, proc.stderr
         assert f"{1000 * repeat} records" in proc.stderr
-        peaks.append(float(re.search(r"peak memory ([\d.]+) MB", proc.stderr).group(1)))
-    assert peaks[2] - peaks[1] < 20  # MB: ten times the samples, no more memory
+        peaks[repeat] = float(re.search(r"peak memory ([\d.]+) MB", proc.stderr).group(1))
+    assert peaks[200] - peaks[20] < 20  # MB: ten times the samples, no more memory

@@ -649,14 +649,27 @@ def cmd_stream(args) -> int:
         signal.signal(signal.SIGINT, signal.default_int_handler)
     if args.stats:
         s = latency.summary()
-        import resource
-
-        peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        peak_mb = _peak_memory_mb()
         print(f"spmkin stream: {stats.samples} records ({stats.bad} bad input) in "
               f"{stats.seconds:.3f} s; latency read->write p50 {s['p50_us']:.1f} us, p99 "
               f"{s['p99_us']:.1f} us, max {s['max_us']:.1f} us; peak memory {peak_mb:.1f} MB",
               file=sys.stderr)
     return 0
+
+
+def _peak_memory_mb() -> float:
+    """Peak resident memory of this process image (MB): VmHWM on Linux (reset at exec,
+    unlike ru_maxrss, which a forked child inherits from its parent)."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def _initial(euler_deg) -> np.ndarray:
