@@ -108,9 +108,10 @@ def test_same_rows_in_process_on_a_local_cluster_and_on_a_real_cluster(tmp_path)
 
 def test_resume_after_a_kill_gives_every_row_once(tmp_path):
     full, part = tmp_path / "full", tmp_path / "part"
-    subprocess.run(CLI + ["--workers", "0", "--out", str(full)], check=True,
+    cli = CLI[:5] + ["40:80:5", "--alpha2", "80:120:5"] + CLI[8:]  # 81 designs: time to kill
+    subprocess.run(cli + ["--workers", "0", "--out", str(full)], check=True,
                    capture_output=True)
-    proc = subprocess.Popen(CLI + ["--workers", "0", "--out", str(part)],
+    proc = subprocess.Popen(cli + ["--workers", "0", "--out", str(part)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 60
     while len(list(part.glob("part-*.parquet"))) < 5 and time.time() < deadline:
@@ -118,13 +119,13 @@ def test_resume_after_a_kill_gives_every_row_once(tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     n_before = len(list(part.glob("part-*.parquet")))
-    assert 5 <= n_before < 25
-    assert main(CLI[3:] + ["--workers", "0", "--out", str(part)]) == 2  # exists: no clobber
-    subprocess.run(CLI + ["--workers", "0", "--out", str(part), "--resume"], check=True,
+    assert 5 <= n_before < 81
+    assert main(cli[3:] + ["--workers", "0", "--out", str(part)]) == 2  # exists: no clobber
+    subprocess.run(cli + ["--workers", "0", "--out", str(part), "--resume"], check=True,
                    capture_output=True)
     a, b = read_dataset(full), read_dataset(part)
     keys = list(zip(b["key"], b["sensor"], strict=True))
-    assert len(keys) == len(set(keys)) == 25 * 2
+    assert len(keys) == len(set(keys)) == 81 * 2
     assert same(a, b)
 
 
