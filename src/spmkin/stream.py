@@ -244,8 +244,7 @@ class StreamSolver:
         status, error = OK, ""
         if not sig <= self.near_singular * self.sigma:
             status = NEAR_SINGULAR
-            error = (f"uncertainty {math.degrees(sig):.3g} deg is over "
-                     f"{self.near_singular:g} x the sensor noise")
+            error = self._near_singular_error(sig)
         e = np.degrees(euler)
         return (t, float(e[0]), float(e[1]), float(e[2]), float(quat[0]), float(quat[1]),
                 float(quat[2]), float(quat[3]), math.degrees(sig), status, error)
@@ -305,8 +304,7 @@ class StreamSolver:
         for i in np.flatnonzero(ok & ~(sig <= limit)):
             if status[i] == OK:
                 status[i] = NEAR_SINGULAR
-                error[i] = (f"uncertainty {math.degrees(sig[i]):.3g} deg is over "
-                            f"{self.near_singular:g} x the sensor noise")
+                error[i] = self._near_singular_error(sig[i])
         if ok.any():
             self.previous = R[np.flatnonzero(ok)[-1]]
         return R, sig, status, error
@@ -314,22 +312,19 @@ class StreamSolver:
     def _drop_worst(self, z: np.ndarray, near):
         """Re-estimate without each sensor in turn (started at ``near``); the best fit, if it
         passes the chi-square test: (R, covariance, dropped sensor) or None."""
-        from .fusion.mle import estimate
+        from .fusion.tracker import best_without_one
 
-        if len(self.sensors) < 5:  # with one redundant sensor a glitch shows but cannot be
-            return None            # pinned on a sensor: every drop-one subset fits exactly
-        best = None
-        for k in range(len(self.sensors)):
-            keep = [i for i in range(len(self.sensors)) if i != k]
-            sub = {self.sensors[i]: z[i] for i in keep}
-            if near is None or not np.isfinite(near).all():
-                return None
-            est = estimate(self.design, sub, self.sigma, initial=near)
-            if est.ok and (best is None or est.chi2 < best[0]):
-                best = (float(est.chi2), est.R, est.covariance, self.sensors[k])
-        if best is None or best[0] > self.threshold:
+        if near is None or not np.isfinite(near).all():
             return None
-        return best[1], best[2], best[3]
+        best, dropped = best_without_one(self.design, dict(zip(self.sensors, z, strict=True)),
+                                         self.sigma, near)
+        if best is None or best.chi2 > self.threshold:
+            return None
+        return best.R, best.covariance, dropped
+
+    def _near_singular_error(self, sig: float) -> str:
+        return (f"uncertainty {math.degrees(sig):.3g} deg is over {self.near_singular:g} x "
+                "the sensor noise")
 
 
 # ------------------------------------------------------------------ output

@@ -37,6 +37,22 @@ class TrackStep:
     dropped: str | None
 
 
+def best_without_one(design: Design, readings: Mapping[str, float], sigma, initial):
+    """The estimate without each sensor in turn (started at ``initial``): the one that fits
+    best, as (Estimate, dropped sensor), or (None, None) when none succeeds or fewer than
+    five sensors are read (with one redundant reading every drop-one subset fits exactly, so
+    no sensor can be blamed)."""
+    if len(readings) < 5:
+        return None, None
+    best, dropped = None, None
+    for s in readings:
+        rest = {k: v for k, v in readings.items() if k != s}
+        trial = estimate(design, rest, sigma, initial=initial)
+        if trial.ok and (best is None or trial.chi2 < best.chi2):
+            best, dropped = trial, s
+    return best, dropped
+
+
 class Tracker:
     """Follows the platform orientation sample by sample.
 
@@ -81,16 +97,9 @@ class Tracker:
         return TrackStep(R, np.full((3, 3), np.nan), np.nan, TRACK_LOST, dropped)
 
     def _without_worst(self, z, est):
-        # with a single redundant sensor every drop-one subset fits exactly: no culprit
-        if len(self.sensors) < 5 or self.previous is None:
+        if len(self.sensors) < 5 or self.previous is None:  # no culprit can be named
             return est, None
-        best, dropped = None, None
-        for s in self.sensors:
-            rest = {k: v for k, v in z.items() if k != s}
-            trial = estimate(self.design, rest, self.sigma, initial=self.previous)
-            if trial.ok and (best is None or trial.chi2 < best.chi2):
-                best, dropped = trial, s
-        return best, dropped
+        return best_without_one(self.design, z, self.sigma, self.previous)
 
     def run(self, readings: Mapping[str, np.ndarray]) -> list[TrackStep]:
         """Track a batch of samples in time order: readings name -> (n,) arrays."""
