@@ -297,8 +297,13 @@ def reproduce(design: Design, out_dir: Path, options: ReproduceOptions,
 
 def _fusion_section(rep: Report, design: Design, acc: AccuracyResult, traj, maps, options,
                     out_dir: Path, summary: dict) -> None:
+    from ..fusion.bound import crb, rms_bound
+    from ..fusion.mle import estimate as mle
     from ..fusion.studies import accuracy_bounds
+    from ..inverse import inverse_kinematics
     from ..plotting.figures import figure_breakdown
+    from ..rotations import geodesic_angle, rotation_from_rotvec
+    from .accuracy import noisy_readings
     from .estimators import CASE1, FK3
     from .estimators import estimate as closed_form
 
@@ -338,23 +343,14 @@ def _fusion_section(rep: Report, design: Design, acc: AccuracyResult, traj, maps
     # the case where a closed form is ill-posed over the whole workspace
     eye = Design.preset("agile_eye")
     rng = np.random.default_rng(options.seed)
-    from ..rotations import geodesic_angle, rotation_from_rotvec
-    from .accuracy import noisy_readings
-
     R = rotation_from_rotvec(rng.normal(scale=0.3, size=(min(options.n, 500), 3))) @ \
         eye.central_rotation(rng.uniform(-math.pi, math.pi, min(options.n, 500)))
-    from ..inverse import inverse_kinematics
-
     R = R[inverse_kinematics(eye, R).ok]
     readings = noisy_readings(eye, R, options.sigma, rng)
     _, ok_cf = closed_form(eye, CASE1, readings, R)
-    from ..fusion.mle import estimate as mle
-
     sensors = ("theta1A", "theta1B", "theta1C", "theta2A")
     est = mle(eye, {s: readings[s] for s in sensors}, options.sigma)
     _, ok3 = closed_form(eye, FK3, readings, R)
-    from ..fusion.bound import crb, rms_bound
-
     e_rms = float(np.sqrt(np.mean(geodesic_angle(est.R[est.ok], R[est.ok]) ** 2)))
     b_rms = rms_bound(crb(eye, R, sensors, options.sigma))
     rep.para(f"Agile Eye (alpha2 = 90 deg), {len(R)} poses about its central position: the "
