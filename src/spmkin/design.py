@@ -76,6 +76,8 @@ class Design:
     base: str | tuple[str, float] = "orthogonal"
     working_mode: tuple[int, int, int] = (1, 1, 1)
     name: str = field(default="custom", compare=False)
+    offsets: tuple[float, ...] = (0.0,) * 9
+    directions: tuple[int, ...] = (1,) * 9
 
     def __post_init__(self) -> None:
         for fname in ("alpha1", "alpha2", "beta", "eta0"):
@@ -123,6 +125,74 @@ class Design:
                 f"working_mode must be three values of +1 or -1, got {self.working_mode!r}"
             )
         object.__setattr__(self, "working_mode", modes)
+        self._check_sensor_model()
+
+    def _check_sensor_model(self) -> None:
+        """Validate and normalise ``offsets`` (9 finite rad) and ``directions`` (9 of +-1)."""
+        from .sensors import ALL_SENSORS
+
+        try:
+            offsets = tuple(float(o) for o in self.offsets)
+        except (TypeError, ValueError):
+            raise DesignError(
+                f"offsets must be 9 numbers (rad), one per sensor, got {self.offsets!r}") from None
+        if len(offsets) != 9:
+            raise DesignError(f"offsets must be 9 numbers (rad), got {len(offsets)}")
+        for name, o in zip(ALL_SENSORS, offsets, strict=True):
+            if not math.isfinite(o):
+                raise DesignError(f"offset of {name} must be finite, got {o!r}")
+        try:
+            directions = tuple(int(d) for d in self.directions)
+        except (TypeError, ValueError):
+            raise DesignError(
+                f"directions must be 9 values of +1 or -1, got {self.directions!r}") from None
+        if len(directions) != 9:
+            raise DesignError(f"directions must be 9 values of +1 or -1, got {len(directions)}")
+        for name, d, raw in zip(ALL_SENSORS, directions, self.directions, strict=True):
+            if d not in (-1, 1) or float(raw) != float(d):
+                raise DesignError(f"direction of {name} must be +1 or -1, got {raw!r}")
+        object.__setattr__(self, "offsets", offsets)
+        object.__setattr__(self, "directions", directions)
+
+    @property
+    def has_sensor_model(self) -> bool:
+        """True when some reading differs from its joint angle (an offset or a direction)."""
+        return any(o != 0.0 for o in self.offsets) or any(d != 1 for d in self.directions)
+
+    def with_sensor_model(self, offsets=None, directions=None) -> Design:
+        """A copy with the readings' offsets and directions (``z_j = wrap(d_j theta_j + o_j)``).
+
+        Parameters
+        ----------
+        offsets, directions : mapping sensor name -> value, or 9 values in the order of
+            ``spmkin.ALL_SENSORS``; a sensor left out keeps its current value.
+
+        Examples
+        --------
+        >>> import math
+        >>> d = Design.preset("haptic").with_sensor_model(offsets={"theta3A": math.radians(1)})
+        >>> round(math.degrees(d.offsets[6]), 6)
+        1.0
+        """
+        from .sensors import ALL_SENSORS
+
+        def merged(current, given, what):
+            if given is None:
+                return current
+            if isinstance(given, dict):
+                out = list(current)
+                for key, value in given.items():
+                    if key not in ALL_SENSORS:
+                        from .errors import UnknownSensorError
+                        raise UnknownSensorError(
+                            f"{what}: unknown sensor {key!r}; expected one of "
+                            f"{', '.join(ALL_SENSORS)}")
+                    out[ALL_SENSORS.index(key)] = value
+                return tuple(out)
+            return tuple(given)
+
+        return self.replace(offsets=merged(self.offsets, offsets, "offsets"),
+                            directions=merged(self.directions, directions, "directions"))
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -242,7 +312,7 @@ class Design:
         fields = {
             "alpha1": self.alpha1, "alpha2": self.alpha2, "beta": self.beta,
             "eta0": self.eta0, "base": self.base, "working_mode": self.working_mode,
-            "name": self.name,
+            "name": self.name, "offsets": self.offsets, "directions": self.directions,
         }
         fields.update(changes)
         return Design(**fields)

@@ -36,3 +36,54 @@ def parse_sensor(name: str) -> Sensor:
             f"unknown sensor {name!r}; expected one of {', '.join(ALL_SENSORS)}"
         )
     return Sensor(int(name[5]), LEGS.index(name[6]))
+
+
+def _wrap(a):
+    import numpy as np
+
+    return np.arctan2(np.sin(a), np.cos(a))
+
+
+def joints_from_readings(design, name: str, z):
+    """Joint angle of sensor ``name`` from its reading: ``theta = wrap(d (z - o))``.
+
+    The inverse of the reading model ``z = wrap(d theta + o)`` of the conventions, with the
+    design's direction ``d`` (+-1) and offset ``o`` (rad). Identity for a design without a
+    sensor model.
+
+    Examples
+    --------
+    >>> import math
+    >>> from spmkin import Design
+    >>> d = Design.preset("haptic").with_sensor_model(offsets={"theta1A": 0.1})
+    >>> round(float(joints_from_readings(d, "theta1A", 0.3)), 12)
+    0.2
+    """
+    import numpy as np
+
+    k = ALL_SENSORS.index(parse_sensor(name).name)
+    o, d = design.offsets[k], design.directions[k]
+    z = np.asarray(z, dtype=float)
+    if o == 0.0 and d == 1:
+        return z
+    return _wrap(d * (z - o))
+
+
+def readings_from_joints(design, name: str, theta):
+    """The reading of sensor ``name`` for joint angle ``theta``: ``z = wrap(d theta + o)``.
+
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> d = Design.preset("haptic").with_sensor_model(directions={"theta2B": -1})
+    >>> float(readings_from_joints(d, "theta2B", 0.5))
+    -0.5
+    """
+    import numpy as np
+
+    k = ALL_SENSORS.index(parse_sensor(name).name)
+    o, d = design.offsets[k], design.directions[k]
+    theta = np.asarray(theta, dtype=float)
+    if o == 0.0 and d == 1:
+        return theta
+    return _wrap(d * theta + o)
