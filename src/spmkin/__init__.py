@@ -4,8 +4,8 @@ Radians everywhere; conventions in ``docs/CONVENTIONS.md``. Importing compiles n
 numba kernels compile (or load from their on-disk cache) on first use.
 """
 
-from . import fusion
-from .design import PRESETS, Design
+from . import fusion, status
+from .design import PRESETS, Design, JointLimits, Legs
 from .errors import (
     DesignError,
     InputError,
@@ -34,12 +34,21 @@ from .rotations import (
     rotation_from_rotvec,
     wrap_angle,
 )
-from .sensors import ACTUATED, ALL_SENSORS, PASSIVE
+from .sensors import (
+    ACTUATED,
+    ALL_SENSORS,
+    PASSIVE,
+    joints_from_readings,
+    readings_from_joints,
+)
+from .status import Status
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "ACTUATED", "ALL_SENSORS", "Design", "DesignError", "Estimate", "FKSolution", "IKSolution",
+    "ACTUATED", "ALL_SENSORS", "Design", "JointLimits", "Legs", "Status", "status",
+    "joints_from_readings", "readings_from_joints", "DesignError", "Estimate", "FKSolution",
+    "IKSolution",
     "InputError", "NearestMode", "NotARotationError", "PASSIVE", "PRESETS",
     "RedundantFKSolution", "SpmkinError", "Tracker", "UnknownSensorError", "UnreachableError",
     "all_working_modes", "crb", "dexterity", "eliminant", "estimate", "euler_from_rotation",

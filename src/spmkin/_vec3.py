@@ -38,11 +38,11 @@ def wrap(a):
 
 @njit(cache=True, inline="always")
 def intermediate_axis(u, m, um, link, k, t):
-    """w_K(theta1) = cos(alpha1) u_K + sin(alpha1) (cos t m_K + sin t (u_K x m_K))."""
+    """w_K(theta1) = cos(alpha1_K) u_K + sin(alpha1_K) (cos t m_K + sin t (u_K x m_K))."""
     ct = math.cos(t)
     st = math.sin(t)
-    ca1 = link[0]
-    sa1 = link[1]
+    ca1 = link[k, 0]
+    sa1 = link[k, 1]
     return (
         ca1 * u[k, 0] + sa1 * (ct * m[k, 0] + st * um[k, 0]),
         ca1 * u[k, 1] + sa1 * (ct * m[k, 1] + st * um[k, 1]),
@@ -63,10 +63,11 @@ def platform_axis(R, vp, k):
 @njit(cache=True, inline="always")
 def unpack(P):
     """Views of the packed design parameters (see ``Design.kernel_params``):
-    u, m, um, v_platform (3, 3); link (4,); working_mode (3,); pairs (3, 6); frames (3, 3, 3)."""
+    u, m, um, v_platform (3, 3); link (3, 4) per leg; working_mode (3,); pairs (3, 6);
+    frames (3, 3, 3)."""
     return (P[0:9].reshape(3, 3), P[9:18].reshape(3, 3), P[18:27].reshape(3, 3),
-            P[27:36].reshape(3, 3), P[36:40], P[40:43], P[43:61].reshape(3, 6),
-            P[61:88].reshape(3, 3, 3))
+            P[27:36].reshape(3, 3), P[36:48].reshape(3, 4), P[48:51], P[51:69].reshape(3, 6),
+            P[69:96].reshape(3, 3, 3))
 
 
 @njit(cache=True, inline="always")

@@ -98,9 +98,9 @@ def numpy_inverse_kinematics(design: Design, R: np.ndarray) -> np.ndarray:
     """The closed-form theta1 written in plain vectorised numpy (the IK baseline)."""
     p = design.kernel_params
     v = np.einsum("...ij,kj->...ki", R, p.v_platform)
-    a = p.link[1] * np.einsum("kj,...kj->...k", p.m, v)
-    b = p.link[1] * np.einsum("kj,...kj->...k", p.um, v)
-    c = p.link[2] - p.link[0] * np.einsum("kj,...kj->...k", p.u, v)
+    a = p.link[:, 1] * np.einsum("kj,...kj->...k", p.m, v)
+    b = p.link[:, 1] * np.einsum("kj,...kj->...k", p.um, v)
+    c = p.link[:, 2] - p.link[:, 0] * np.einsum("kj,...kj->...k", p.u, v)
     rho = np.hypot(a, b)
     with np.errstate(invalid="ignore"):
         t = np.arctan2(b, a) - p.working_mode * np.arccos(np.clip(c / rho, -1, 1))
@@ -114,7 +114,7 @@ def fsolve_forward_kinematics(design: Design, theta1: np.ndarray, R_start: np.nd
 
     w = design.intermediate_axes(theta1)
     vp = design.platform_axes
-    ca2 = np.cos(design.alpha2)
+    ca2 = np.cos(design.alpha2_legs)
 
     def closure(rv):
         R = rotation_from_rotvec(rv) @ R_start

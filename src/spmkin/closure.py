@@ -42,8 +42,8 @@ def leading_frame(u, m, um, link, lead, theta1, frame):
 def io_coefficients(u, m, um, link, pairs, lead, theta1, frame, E):
     """Fill E (2, 3, 3): the closure equations of legs L+1 and L+2 (see the module doc)."""
     leading_frame(u, m, um, link, lead, theta1, frame)
-    ca2 = link[2]
-    sa2 = link[3]
+    ca2 = link[lead, 2]
+    sa2 = link[lead, 3]
     for k in range(2):
         leg = (lead + 1 + k) % 3
         g0, g1, g2 = intermediate_axis(u, m, um, link, leg, theta1[leg])
@@ -58,7 +58,7 @@ def io_coefficients(u, m, um, link, pairs, lead, theta1, frame, E):
         dv0, dv1, dv2 = gw * ca2, -sa2 * gb, sa2 * ga
         dt0, dt1, dt2 = -gw * sa2, -ca2 * gb, ca2 * ga
         dp0, dp1, dp2 = 0.0, ga, gb
-        E[k, 0, 0] = cb * dv0 - ca2
+        E[k, 0, 0] = cb * dv0 - link[leg, 2]
         E[k, 1, 0] = cb * dv1
         E[k, 2, 0] = cb * dv2
         E[k, 0, 1] = sb * (cd * dt0 + sd * dp0)
@@ -91,8 +91,8 @@ def io_residual(E, k, cx, sx, cy, sy):
 @njit(cache=True)
 def rotation_from_leading(frame, link, frames, lead, cx, sx, cy, sy):
     """R (9-tuple, row-major) from the leading leg's angles x, y (given by cos and sin)."""
-    ca2 = link[2]
-    sa2 = link[3]
+    ca2 = link[lead, 2]
+    sa2 = link[lead, 3]
     p0 = cx * frame[1, 0] + sx * frame[2, 0]
     p1 = cx * frame[1, 1] + sx * frame[2, 1]
     p2 = cx * frame[1, 2] + sx * frame[2, 2]
@@ -125,7 +125,7 @@ def rotation_from_leading(frame, link, frames, lead, cx, sx, cy, sy):
 
 @njit(cache=True)
 def closure_residual(r, u, m, um, vp, link, theta1):
-    """max_K |w_K . (R v_K^P) - cos(alpha2)|, the loop-closure error from first principles.
+    """max_K |w_K . (R v_K^P) - cos(alpha2_K)|, the loop-closure error from first principles.
 
     r: R as a 9-tuple (row-major); theta1: the actuated angles as a 3-tuple.
     """
@@ -135,7 +135,7 @@ def closure_residual(r, u, m, um, vp, link, theta1):
         v0 = r[0] * vp[k, 0] + r[1] * vp[k, 1] + r[2] * vp[k, 2]
         v1 = r[3] * vp[k, 0] + r[4] * vp[k, 1] + r[5] * vp[k, 2]
         v2 = r[6] * vp[k, 0] + r[7] * vp[k, 1] + r[8] * vp[k, 2]
-        e = abs(dot(w0, w1, w2, v0, v1, v2) - link[2])
+        e = abs(dot(w0, w1, w2, v0, v1, v2) - link[k, 2])
         if e > worst or math.isnan(e):
             worst = e
     return worst

@@ -16,11 +16,14 @@ from ._vec3 import cross, dot, signed_angle, unpack
 from .design import Design
 from .errors import InputError, NotARotationError, reasons_where
 from .rotations import ROTATION_TOLERANCE, as_rotation
+from .sensors import ALL_SENSORS
+from .status import BAD_INPUT, DEGENERATE, OK, OUT_OF_LIMITS, UNREACHABLE
 
-IK_OK = 0
-IK_UNREACHABLE = 1
-IK_DEGENERATE = 2  # v_K along u_K: theta1_K undefined
-_BAD_INPUT = 3  # not finite or not a rotation: raised as an exception, never returned
+IK_OK = OK
+IK_UNREACHABLE = UNREACHABLE
+IK_DEGENERATE = DEGENERATE  # v_K along u_K: theta1_K undefined
+IK_OUT_OF_LIMITS = OUT_OF_LIMITS  # reachable, but a joint is outside the design's limits
+_BAD_INPUT = BAD_INPUT  # not finite or not a rotation: raised as an exception, never returned
 
 
 @njit(cache=True, inline="always")
@@ -51,13 +54,13 @@ def _ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3, tol, passive=True):
             t2[n, k] = math.nan
             t3[n, k] = math.nan
         return _BAD_INPUT, -1, math.nan
-    ca1 = link[0]
-    sa1 = link[1]
-    ca2 = link[2]
     status = IK_OK
     worst = -1
     reach = 0.0
     for k in range(3):
+        ca1 = link[k, 0]
+        sa1 = link[k, 1]
+        ca2 = link[k, 2]
         v0, v1, v2 = _rotate(r, vp, k)
         a = sa1 * dot(m[k, 0], m[k, 1], m[k, 2], v0, v1, v2)
         b = sa1 * dot(um[k, 0], um[k, 1], um[k, 2], v0, v1, v2)
@@ -98,9 +101,9 @@ def _ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3, tol, passive=True):
 @njit(cache=True)
 def _passive_angles(r, n, u, m, um, vp, link, t2, t3):
     """Turn (cos theta1, sin theta1) held in t2[n], t3[n] into theta2, theta3 (in place)."""
-    ca1 = link[0]
-    sa1 = link[1]
     for k in range(3):
+        ca1 = link[k, 0]
+        sa1 = link[k, 1]
         v0, v1, v2 = _rotate(r, vp, k)
         n0, n1, n2 = _rotate(r, vp, (k + 1) % 3)
         ct = t2[n, k]
@@ -186,7 +189,9 @@ class IKSolution:
         first access (a second compiled pass over the batch): callers that need only the
         actuated angles do not pay for them.
     status : ndarray of int8, shape (...)
-        0 ok, 1 unreachable (a leg cannot close), 2 degenerate (``v_K`` along ``u_K``).
+        A :class:`spmkin.status.Status` code: OK, UNREACHABLE (a leg cannot close),
+        DEGENERATE (``v_K`` along ``u_K``) or OUT_OF_LIMITS (reachable, but a joint is outside
+        the design's joint limits; the angles are kept).
     reach : ndarray, shape (...)
         ``max_K |c_K| / sqrt(a_K^2 + b_K^2)``: below 1 reachable, 1 at a leg's serial
         singularity, above 1 unreachable.
@@ -194,9 +199,12 @@ class IKSolution:
         The leg (0..2) that cannot close, -1 where none.
     """
 
-    __slots__ = ("theta1", "_theta2", "_theta3", "status", "reach", "leg", "_pending")
+    __slots__ = ("theta1", "_theta2", "_theta3", "status", "reach", "leg", "_pending",
+                 "_design", "_limit")
 
-    def __init__(self, theta1, theta2, theta3, status, reach, leg, pending=None):
+    def __init__(self, theta1, theta2, theta3, status, reach, leg, pending=None, design=None):
+        self._design = design
+        self._limit = None  # (...) int: the joint (0..8, 9 = actuator separation) out of limits
         self.theta1 = theta1
         self._theta2 = theta2
         self._theta3 = theta3
@@ -241,9 +249,54 @@ class IKSolution:
             if self.status[idx] == IK_UNREACHABLE:
                 return (f"unreachable: leg {'ABC'[self.leg[idx]]} cannot close "
                         f"(|c|/rho = {self.reach[idx]:.6g} > 1)")
+            if self.status[idx] == IK_OUT_OF_LIMITS:
+                j = int(self._limit[idx])
+                if j == 9:
+                    return "outside the joint limits: actuator separation"
+                value = math.degrees(float(self.joints[idx][j]))
+                lo, hi = (math.degrees(v) for v in self._design.limits.ranges[j])
+                return (f"outside the joint limits: {ALL_SENSORS[j]} = {value:.4f} deg not in "
+                        f"[{lo:.4f}, {hi:.4f}] deg")
             return "degenerate: a platform axis lies along its base axis"
 
         return reasons_where(self.status != IK_OK, describe)
+
+    def readings(self, design: Design | None = None, sensors=None) -> dict[str, np.ndarray]:
+        """The readings a real device would give at these joint angles.
+
+        ``z_j = wrap(d_j theta_j + o_j)`` with the design's sensor model (offsets and
+        directions), per sensor name; NaN where the sample is not reachable.
+
+        Parameters
+        ----------
+        design : Design, optional
+            The design whose sensor model is applied (default: the one solved for).
+        sensors : sequence of str, optional
+            Sensor names (default all nine).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from spmkin import Design, inverse_kinematics
+        >>> d = Design.preset("haptic").with_sensor_model(offsets={"theta1A": 0.1})
+        >>> ik = inverse_kinematics(d, d.central_rotation(0.5))
+        >>> bool(np.isclose(ik.readings()["theta1A"] - ik.theta1[..., 0], 0.1))
+        True
+        """
+        from .sensors import readings_from_joints
+
+        design = design if design is not None else self._design
+        names = ALL_SENSORS if sensors is None else tuple(sensors)
+        joints = self.joints
+        out = {}
+        for name in names:
+            j = ALL_SENSORS.index(name) if name in ALL_SENSORS else None
+            if j is None:
+                from .errors import UnknownSensorError
+                raise UnknownSensorError(f"sensors: unknown sensor {name!r}; expected one of "
+                                         f"{', '.join(ALL_SENSORS)}")
+            out[name] = readings_from_joints(design, name, joints[..., j])
+        return out
 
 
 def inverse_kinematics(design: Design, R, working_mode=None) -> IKSolution:
@@ -290,11 +343,62 @@ def inverse_kinematics(design: Design, R, working_mode=None) -> IKSolution:
         raise NotARotationError(f"matrix at index {tuple(map(int, idx))} is not a rotation")
     # the passive pass reads R later: keep a private copy unless it is already our own
     own = flat.copy() if np.may_share_memory(flat, given) else flat
-    return IKSolution(
+    sol = IKSolution(
         t1.reshape(shape + (3,)), t2.reshape(shape + (3,)), t3.reshape(shape + (3,)),
         status.reshape(shape), reach.reshape(shape), worst.reshape(shape),
-        (design.kernel_params.packed, own),
+        (design.kernel_params.packed, own), design,
     )
+    if design.limits is not None and design.limits.any:
+        _apply_limits(design, sol)
+    return sol
+
+
+def outside_limits(design: Design, joints: np.ndarray) -> np.ndarray:
+    """(...) int: the first joint (0..8 in sensor order, 9 = actuator separation) outside the
+    design's limits for joint angles (..., 9), -1 where all are inside (or NaN).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from spmkin import Design
+    >>> d = Design.preset("haptic").with_limits({"theta1B": (-0.5, 0.5)})
+    >>> int(outside_limits(d, np.array([0.0, 1.0] + [0.0] * 7)))
+    1
+    """
+    from .design import within_range
+
+    joints = np.asarray(joints, dtype=float)
+    first = np.full(joints.shape[:-1], -1, dtype=np.int8)
+    lim = design.limits
+    if lim is None:
+        return first
+    finite = np.all(np.isfinite(joints[..., :3]), axis=-1)
+    for j, r in enumerate(lim.ranges):
+        if r is None:
+            continue
+        bad = ~within_range(joints[..., j], *r) & np.isfinite(joints[..., j]) & (first < 0)
+        first[bad] = j
+    if lim.actuator_separation is not None:
+        m = design.kernel_params.m
+        u = design.kernel_params.u
+        s = np.array([math.atan2(float(np.cross(m[0], m[k]) @ u[k]), float(m[0] @ m[k]))
+                      for k in range(3)])
+        az = joints[..., :3] + s
+        sep = np.mod(np.roll(az, -1, axis=-1) - az, 2 * math.pi)
+        lo, hi = lim.actuator_separation
+        bad = (np.any((sep < lo) | (sep > hi), axis=-1)) & finite & (first < 0)
+        first[bad] = 9
+    return first
+
+
+def _apply_limits(design: Design, sol: IKSolution) -> None:
+    reachable = sol.status == IK_OK
+    if not np.any(reachable):
+        return
+    first = outside_limits(design, sol.joints)
+    bad = reachable & (first >= 0)
+    sol.status[bad] = IK_OUT_OF_LIMITS
+    sol._limit = first
 
 
 def _working_mode_array(design: Design, working_mode, shape) -> np.ndarray:

@@ -9,11 +9,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import DesignError
 from ..inverse import inverse_kinematics
 from ..jacobians import dexterity, parallel_dexterity, serial_measure, velocity_matrices
 from ..redundant import forward_kinematics_redundant
 from ..rotations import geodesic_angle, rotation_from_euler, rotation_from_rotvec, wrap_angle
 from ..sensors import ACTUATED, ALL_SENSORS
+from ..status import Status
 from .grid import DesignPoint
 
 DEG = math.pi / 180.0
@@ -56,10 +58,17 @@ def task_orientations(design, spec: SweepSpec) -> np.ndarray:
 
 def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
     """One row per sensor of ``spec.sensors`` for this design."""
-    design = point.design()
-    R = task_orientations(design, spec)
-    ik = inverse_kinematics(design, R)
-    ok = ik.ok
+    try:
+        design = point.design()
+    except DesignError:  # a geometry whose legs cannot close anywhere: nothing is reachable
+        design = None
+    if design is not None:
+        R = task_orientations(design, spec)
+        ik = inverse_kinematics(design, R)
+        ok = ik.ok
+    else:
+        R = np.broadcast_to(np.eye(3), (spec.samples, 3, 3))
+        ok = np.zeros(spec.samples, bool)
     base = {"key": point.key, "alpha1_deg": point.alpha1_deg, "alpha2_deg": point.alpha2_deg,
             "beta_deg": point.beta_deg, "eta0_deg": point.eta0_deg,
             "gamma_deg": math.nan if point.gamma_deg is None else point.gamma_deg,
@@ -85,7 +94,7 @@ def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
     rows = []
     rng = np.random.default_rng([spec.seed, 2, zlib.crc32(point.key.encode())])
     sigma = spec.sigma_deg * DEG
-    joints = ik.joints[ok]
+    joints = ik.joints[ok] if design is not None else np.empty((0, 9))
     R_ok = R[ok]
     noisy = None
     if ok.any():
@@ -105,7 +114,7 @@ def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
         err = np.where(cf.ok, geodesic_angle(np.where(cf.ok[:, None, None], cf.R, np.eye(3)),
                                              R_r), np.inf)
         row |= {"cf_p50_deg": _q(err, 50), "cf_p90_deg": _q(err, 90),
-                "cf_ill_posed_fraction": float((cf.status == 1).mean())}
+                "cf_ill_posed_fraction": float((cf.status == Status.ILL_POSED).mean())}
         if spec.mle:
             from ..fusion.mle import estimate
 
