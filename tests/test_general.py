@@ -318,3 +318,21 @@ def test_joint_limits_in_ik():
     ik2 = spmkin.inverse_kinematics(d2, R)
     assert ik2.ok[1] and not ik2.ok[0]
     assert "actuator separation" in ik2.reason[0]
+
+
+def test_yaw_unwraps_through_two_full_turns_of_a_coaxial_design():
+    from spmkin.unwrap import YawUnwrapper, twist_angle
+
+    d = Design.preset("orbita3d")
+    yaw = np.linspace(0, 4 * math.pi, 400)  # two full turns, steps of 1.8 deg
+    tilt = Rotation.from_rotvec([0.25, 0.1, 0.0]).as_matrix()
+    R = np.einsum("ij,njk->nik", tilt, Rotation.from_euler("z", yaw[:, None]).as_matrix())
+    np.testing.assert_allclose(np.angle(np.exp(1j * (twist_angle(R, d.symmetry_axis) - yaw))),
+                               0, atol=1e-12)
+    ik = spmkin.inverse_kinematics(d, R)
+    assert ik.ok.all()
+    fk = spmkin.forward_kinematics(d, ik.theta1)
+    est = fk.nearest(R).R
+    out = YawUnwrapper(d.symmetry_axis).run(est)
+    np.testing.assert_allclose(out, yaw, atol=1e-9)
+    assert np.max(np.abs(np.diff(out))) < 2 * DEG  # no jump at +-180 deg

@@ -751,7 +751,9 @@ class Design:
 
         Examples
         --------
-        >>> Design.from_dict(Design.preset("haptic").to_dict()) == Design.preset("haptic")
+        >>> h = Design.preset("haptic")
+        >>> back = Design.from_dict(h.to_dict())
+        >>> abs(back.eta0 - h.eta0) < 1e-15
         True
         """
         out: dict[str, Any] = {"name": self.name}

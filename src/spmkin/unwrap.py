@@ -1,0 +1,113 @@
+"""Unlimited yaw: a continuous rotation angle about a design's symmetry axis.
+
+A coaxial SPM (Orbita3d) turns without limit about its axis ``z_c``: a tracker must report the
+yaw as a continuous (unwrapped) angle, with no jump at +-180 deg. The yaw of an orientation
+``R`` is its *twist* about ``z_c`` in the swing-twist decomposition ``R = R_swing @ R_twist``,
+``R_twist = Rot(z_c, yaw)``, ``R_swing`` a rotation about an axis orthogonal to ``z_c``: with
+the unit quaternion ``(w, x)`` of ``R``, ``yaw = 2 atan2(x . z_c, w)`` (wrapped to (-pi, pi]).
+It is defined everywhere except where the swing is a half-turn (``w = x . z_c = 0``: the
+platform upside down, far outside any SPM's workspace).
+
+:class:`YawUnwrapper` accumulates the wrapped yaw of successive samples into a continuous
+angle: ``yaw_t = yaw_{t-1} + wrap(twist_t - twist_{t-1})``; valid as long as the platform turns
+by less than 180 deg about the axis between two samples.
+
+Examples
+--------
+>>> import numpy as np
+>>> from scipy.spatial.transform import Rotation
+>>> u = YawUnwrapper(np.array([0.0, 0.0, 1.0]))
+>>> [round(float(np.degrees(u.update(Rotation.from_euler("z", a, degrees=True).as_matrix()))))
+...  for a in (170, -170, -100, 0, 100)]
+[170, 190, 260, 360, 460]
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .errors import InputError
+
+
+def twist_angle(R, axis) -> np.ndarray:
+    """The twist (yaw) of rotations ``R`` (..., 3, 3) about the unit ``axis`` (3,), in (-pi, pi].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scipy.spatial.transform import Rotation
+    >>> R = Rotation.from_euler("zx", [0.7, 0.2]).as_matrix()  # yaw, then a tilt
+    >>> round(float(twist_angle(R, [0, 0, 1])), 12)
+    0.7
+    """
+    R = np.asarray(R, dtype=float)
+    if R.shape[-2:] != (3, 3):
+        raise InputError(f"R: expected shape (..., 3, 3), got {R.shape}")
+    a = np.asarray(axis, dtype=float)
+    if a.shape != (3,) or not np.all(np.isfinite(a)) or np.linalg.norm(a) == 0:
+        raise InputError(f"axis: expected a finite non-zero 3-vector, got {axis!r}")
+    a = a / np.linalg.norm(a)
+    # quaternion (w, x) up to a common positive factor: w ~ 1 + trace, x ~ vee(R - R^T)
+    w = 1.0 + R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
+    vx = R[..., 2, 1] - R[..., 1, 2]
+    vy = R[..., 0, 2] - R[..., 2, 0]
+    vz = R[..., 1, 0] - R[..., 0, 1]
+    proj = 0.5 * (vx * a[0] + vy * a[1] + vz * a[2])
+    # w ~ 1 + trace = 4 cos^2(angle / 2) >= 0, proj = 2 sin(angle / 2) cos(angle / 2) (n . a):
+    # the ratio is (n . a) tan(angle / 2) = the twist quaternion's x / w
+    yaw = 2.0 * np.arctan2(proj, 0.5 * w)
+    return np.arctan2(np.sin(yaw), np.cos(yaw))
+
+
+class YawUnwrapper:
+    """Accumulate the twist about ``axis`` of successive orientations into a continuous angle.
+
+    Parameters
+    ----------
+    axis : (3,) array_like
+        The symmetry axis (``design.symmetry_axis``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> u = YawUnwrapper([0, 0, 1])
+    >>> u.update(np.eye(3))
+    0.0
+    """
+
+    def __init__(self, axis) -> None:
+        self.axis = np.asarray(axis, dtype=float)
+        twist_angle(np.eye(3), self.axis)  # validates the axis
+        self._last: float | None = None
+        self._total = 0.0
+
+    def update(self, R) -> float:
+        """The unwrapped yaw (rad) after orientation ``R`` (3, 3); NaN in, NaN out (the state
+        is kept, so the next valid sample continues from the last valid one)."""
+        R = np.asarray(R, dtype=float)
+        if not np.all(np.isfinite(R)):
+            return math.nan
+        t = float(twist_angle(R, self.axis))
+        if self._last is None:
+            self._total = t
+        else:
+            d = t - self._last
+            self._total += math.atan2(math.sin(d), math.cos(d))
+        self._last = t
+        return self._total
+
+    def run(self, R) -> np.ndarray:
+        """Unwrapped yaw (n,) along a sequence of orientations (n, 3, 3).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from scipy.spatial.transform import Rotation
+        >>> yaw = np.radians(np.arange(0, 721, 30))
+        >>> R = Rotation.from_euler("z", yaw[:, None]).as_matrix()
+        >>> bool(np.allclose(YawUnwrapper([0, 0, 1]).run(R), yaw))
+        True
+        """
+        return np.array([self.update(r) for r in np.asarray(R, dtype=float)])
