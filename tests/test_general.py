@@ -336,3 +336,24 @@ def test_yaw_unwraps_through_two_full_turns_of_a_coaxial_design():
     out = YawUnwrapper(d.symmetry_axis).run(est)
     np.testing.assert_allclose(out, yaw, atol=1e-9)
     assert np.max(np.abs(np.diff(out))) < 2 * DEG  # no jump at +-180 deg
+
+
+def test_sweep_grid_varies_per_leg_link_angles_and_coaxial_bases():
+    from spmkin.sweep.grid import design_grid
+    from spmkin.sweep.metrics import SweepSpec, evaluate_design
+
+    pts = design_grid([50.0], [105.0], [54.7356], [-84.1551], working_modes=[(-1, -1, -1)],
+                      per_leg={"alpha2_B": [104.0, 106.0], "alpha1_C": [49.0]})
+    assert len(pts) == 2 and len({p.key for p in pts}) == 2
+    d = pts[0].design()
+    np.testing.assert_allclose(np.degrees(d.alpha2_legs), [105, 104, 105])
+    np.testing.assert_allclose(np.degrees(d.alpha1_legs), [50, 50, 49])
+    coax = design_grid([126.0], [90.0], [90.0], [90.0], sigma0=[0.0])
+    assert coax[0].design().is_coaxial
+    with pytest.raises(spmkin.InputError, match="alpha3_B"):
+        design_grid([50.0], [105.0], [54.7356], per_leg={"alpha3_B": [1.0]})
+    spec = SweepSpec(sensors=("theta3A",), cone_deg=10.0, phi_deg=(40.0, 60.0), samples=20,
+                     draws=2, sigma_deg=0.04, seed=0, mle=False)
+    rows = evaluate_design(pts[0], spec)
+    assert rows[0]["legs"] == "alpha1_C=49;alpha2_B=104"
+    assert rows[0]["reachable_fraction"] > 0.5

@@ -48,7 +48,8 @@ def schema():
 
     f64, txt = pa.float64(), pa.string()
     cols = [("key", txt), ("alpha1_deg", f64), ("alpha2_deg", f64), ("beta_deg", f64),
-            ("eta0_deg", f64), ("gamma_deg", f64), ("working_mode", txt), ("sensor", txt),
+            ("eta0_deg", f64), ("gamma_deg", f64), ("sigma0_deg", f64), ("legs", txt),
+            ("working_mode", txt), ("sensor", txt),
             ("samples", pa.int64()), ("reachable_fraction", f64), ("eta_min", f64),
             ("eta_mean", f64), ("eta_p10", f64), ("eta_max", f64), ("parallel_closest", f64),
             ("parallel_crossed", pa.bool_()), ("serial_closest", f64), ("cf_p50_deg", f64),

@@ -31,9 +31,20 @@ def parse_values(text: str, name: str) -> list[float]:
                          f"got {text!r}") from None
 
 
+#: Per-leg parameters a sweep can vary on top of the symmetric ones (degrees).
+PER_LEG = tuple(f"{p}_{leg}" for p in ("alpha1", "alpha2") for leg in "ABC")
+
+
 @dataclass(frozen=True)
 class DesignPoint:
-    """One design of the grid (angles in degrees) with a stable key for resuming."""
+    """One design of the grid (angles in degrees) with a stable key for resuming.
+
+    ``gamma_deg`` is the cone half-angle of a cone base (None: orthogonal), ``sigma0_deg`` the
+    first proximal azimuth of a coaxial base (then ``gamma_deg`` is None). ``legs_deg`` holds
+    per-leg overrides ``(("alpha2_B", 104.6), ...)`` of the symmetric link angles: such a
+    point is a general design (each leg its own link angles, ``w_K^0`` kept in the plane of
+    ``u_K`` and the symmetric ``w_K^0``).
+    """
 
     alpha1_deg: float
     alpha2_deg: float
@@ -41,30 +52,74 @@ class DesignPoint:
     eta0_deg: float
     gamma_deg: float | None
     working_mode: tuple[int, int, int]
+    sigma0_deg: float | None = None
+    legs_deg: tuple[tuple[str, float], ...] = ()
 
     @property
     def key(self) -> str:
-        g = "orth" if self.gamma_deg is None else f"{self.gamma_deg:.6f}"
-        return (f"a1={self.alpha1_deg:.6f};a2={self.alpha2_deg:.6f};b={self.beta_deg:.6f};"
-                f"e={self.eta0_deg:.6f};g={g};w={','.join(map(str, self.working_mode))}")
+        if self.sigma0_deg is not None:
+            g = f"coax{self.sigma0_deg:.6f}"
+        else:
+            g = "orth" if self.gamma_deg is None else f"{self.gamma_deg:.6f}"
+        key = (f"a1={self.alpha1_deg:.6f};a2={self.alpha2_deg:.6f};b={self.beta_deg:.6f};"
+               f"e={self.eta0_deg:.6f};g={g};w={','.join(map(str, self.working_mode))}")
+        if self.legs_deg:
+            key += ";" + ";".join(f"{n}={v:.6f}" for n, v in self.legs_deg)
+        return key
 
     def design(self) -> Design:
-        base = "orthogonal" if self.gamma_deg is None else ("cone", math.radians(self.gamma_deg))
-        return Design(math.radians(self.alpha1_deg), math.radians(self.alpha2_deg),
-                      math.radians(self.beta_deg), math.radians(self.eta0_deg), base,
-                      self.working_mode, name=self.key)
+        if self.sigma0_deg is not None:
+            base: str | tuple[str, float] = ("coaxial", math.radians(self.sigma0_deg))
+        elif self.gamma_deg is None:
+            base = "orthogonal"
+        else:
+            base = ("cone", math.radians(self.gamma_deg))
+        d = Design(math.radians(self.alpha1_deg), math.radians(self.alpha2_deg),
+                   math.radians(self.beta_deg), math.radians(self.eta0_deg), base,
+                   self.working_mode, name=self.key)
+        if not self.legs_deg:
+            return d
+        a1 = np.array(d.alpha1_legs)
+        a2 = np.array(d.alpha2_legs)
+        for name, value in self.legs_deg:
+            (a1 if name.startswith("alpha1") else a2)["ABC".index(name[-1])] = \
+                math.radians(value)
+        m = d.kernel_params.m
+        w0 = np.cos(a1)[:, None] * d.base_axes + np.sin(a1)[:, None] * m
+        return Design.from_axes(d.base_axes, w0, a2, d.platform_axes, d.working_mode,
+                                symmetry_axis=d.symmetry_axis, name=self.key)
 
 
-def design_grid(alpha1, alpha2, beta, eta0=(0.0,), gamma=(None,), working_modes=((1, 1, 1),)
-                ) -> list[DesignPoint]:
-    """Every combination; link angles outside (0, 180) deg are an error."""
-    for name, values in (("alpha1", alpha1), ("alpha2", alpha2), ("beta", beta)):
+def design_grid(alpha1, alpha2, beta, eta0=(0.0,), gamma=(None,), working_modes=((1, 1, 1),),
+                *, sigma0=None, per_leg=None) -> list[DesignPoint]:
+    """Every combination; link angles outside (0, 180) deg are an error.
+
+    ``sigma0`` (a list of degrees) makes every point coaxial instead of using ``gamma``;
+    ``per_leg`` maps names of :data:`PER_LEG` (``"alpha2_B"``) to lists of degrees.
+
+    Examples
+    --------
+    >>> pts = design_grid([50], [105], [54.7356], per_leg={"alpha2_B": [104, 106]})
+    >>> [p.design().alpha2_legs.round(4).tolist()[1] for p in pts]
+    [1.8151, 1.85]
+    """
+    per_leg = dict(per_leg or {})
+    for name in per_leg:
+        if name not in PER_LEG:
+            raise InputError(f"per-leg parameter {name!r}: expected one of {', '.join(PER_LEG)}")
+    for name, values in [("alpha1", alpha1), ("alpha2", alpha2), ("beta", beta),
+                         *per_leg.items()]:
         bad = [v for v in values if not 0 < v < 180]
         if bad:
             raise InputError(f"--{name}: {bad[0]} deg is outside (0, 180)")
-    return [DesignPoint(float(a1), float(a2), float(b), float(e), g, tuple(w))
-            for a1, a2, b, e, g, w in itertools.product(alpha1, alpha2, beta, eta0, gamma,
-                                                        working_modes)]
+    bases = [(None, float(s)) for s in sigma0] if sigma0 is not None else \
+        [(g, None) for g in gamma]
+    names = sorted(per_leg)
+    leg_grid = list(itertools.product(*(per_leg[n] for n in names))) if names else [()]
+    return [DesignPoint(float(a1), float(a2), float(b), float(e), g, tuple(w), s,
+                        tuple(zip(names, map(float, legs), strict=True)))
+            for a1, a2, b, e, (g, s), w, legs in itertools.product(
+                alpha1, alpha2, beta, eta0, bases, working_modes, leg_grid)]
 
 
 def parse_working_modes(text: str) -> list[tuple[int, int, int]]:

@@ -72,6 +72,8 @@ def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
     base = {"key": point.key, "alpha1_deg": point.alpha1_deg, "alpha2_deg": point.alpha2_deg,
             "beta_deg": point.beta_deg, "eta0_deg": point.eta0_deg,
             "gamma_deg": math.nan if point.gamma_deg is None else point.gamma_deg,
+            "sigma0_deg": math.nan if point.sigma0_deg is None else point.sigma0_deg,
+            "legs": ";".join(f"{n}={v:g}" for n, v in point.legs_deg),
             "working_mode": "".join("+" if s > 0 else "-" for s in point.working_mode),
             "samples": int(R.shape[0]), "reachable_fraction": float(ok.mean())}
     if ok.any():
