@@ -40,7 +40,8 @@ def check_report(design: Design) -> list[str]:
     if not np.any(ikc.ok):
         lines.append("central position: not reachable at any self-rotation phi (5 deg steps)")
         return lines
-    eta = np.where(ikc.ok, dexterity(design, Rc), -1.0)
+    eta = np.full(len(phi), -1.0)
+    eta[ikc.ok] = dexterity(design, Rc[ikc.ok])
     best = int(np.argmax(eta))
     eta_a = float(parallel_dexterity(design, Rc[best]))
     fk = forward_kinematics(design, ikc.theta1[best])
