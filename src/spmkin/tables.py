@@ -11,6 +11,7 @@ from typing import IO
 import numpy as np
 
 from .errors import InputError
+from .status import Status
 
 
 class TableError(InputError):
@@ -26,28 +27,72 @@ class Table:
     """Numeric columns read from a CSV file.
 
     ``values`` is (n, len(columns)) in the order of ``columns``; ``lines`` the file line of
-    each row; ``error`` the first malformed row (rows before it are kept), or None.
+    each row; ``error`` the first malformed row (rows before it are kept), or None;
+    ``status`` the status label of each row when the input has a status column (rows not
+    ``ok`` hold NaN), else None.
     """
 
     columns: tuple[str, ...]
     values: np.ndarray
     lines: np.ndarray
     error: TableError | None = None
+    status: list[str] | None = None
 
 
-def read_table(stream: IO[str], columns: Sequence[str], name: str = "<input>") -> Table:
+def _text_lines(stream: IO[bytes] | IO[str], name: str, failure: list) -> Iterator[str]:
+    """The lines of a byte stream, decoded one at a time (UTF-8, a leading BOM dropped).
+
+    A line that is not UTF-8 ends the iteration and leaves its :class:`TableError` in
+    ``failure``, so the lines before it are still read.
+    """
+    for number, raw in enumerate(stream, start=1):
+        if isinstance(raw, str):
+            yield raw
+            continue
+        try:
+            text = raw.decode("utf-8-sig" if number == 1 else "utf-8")
+        except UnicodeDecodeError as exc:
+            failure.append(TableError(
+                f"{name}, line {number}: not UTF-8 text (byte {raw[exc.start]:#04x} at "
+                f"column {exc.start + 1})", number))
+            return
+        yield text
+
+
+def read_table(stream: IO[bytes] | IO[str], columns: Sequence[str], name: str = "<input>",
+               status_column: str | None = None) -> Table:
     """Read the named numeric columns of a CSV stream with a header row.
 
-    Rows are read up to the first bad one (missing cell, non-number, NaN or infinity); that
-    row's problem is returned in ``Table.error`` and the rows before it in ``values``. A
-    missing column or an empty file raises :class:`TableError` at once.
+    ``stream`` is binary (decoded line by line, so a line that is not UTF-8 is one bad row)
+    or text. Rows are read up to the first bad one (missing cell, non-number, NaN or
+    infinity, not UTF-8); that row's problem is returned in ``Table.error`` and the rows
+    before it in ``values``. A missing column or an empty file raises :class:`TableError`
+    at once.
+
+    With ``status_column`` (e.g. ``"status"``, as ``spmkin ik`` writes it) and that column
+    in the header, a row whose status is not ``ok`` is kept with NaN values (its cells may
+    be empty) and its status in ``Table.status``; the status must be one of the labels of
+    :class:`spmkin.status.Status`.
+
+    Examples
+    --------
+    >>> import io
+    >>> t = read_table(io.BytesIO(b"a,b,status\\n1,2,ok\\n,,unreachable\\n"), ("a", "b"),
+    ...                status_column="status")
+    >>> t.values.tolist(), t.status, t.error
+    ([[1.0, 2.0], [nan, nan]], ['ok', 'unreachable'], None)
     """
-    reader = csv.reader(stream)
+    failure: list[TableError] = []
+    reader = csv.reader(_text_lines(stream, name, failure))
     try:
         header = next(reader)
     except StopIteration:
+        if failure:
+            raise failure[0] from None
         raise TableError(f"{name}: empty file, expected a header with {', '.join(columns)}",
                          1) from None
+    except csv.Error as exc:
+        raise TableError(f"{name}, line 1: not a CSV header: {exc}", 1) from None
     header = [h.strip() for h in header]
     missing = [c for c in columns if c not in header]
     if missing:
@@ -55,22 +100,53 @@ def read_table(stream: IO[str], columns: Sequence[str], name: str = "<input>") -
             f"{name}, line 1: missing column(s) {', '.join(missing)} (header has "
             f"{', '.join(header) or 'nothing'})", 1)
     index = [header.index(c) for c in columns]
+    status_index = (header.index(status_column)
+                    if status_column is not None and status_column in header else None)
     rows: list[list[float]] = []
     lines: list[int] = []
+    statuses: list[str] = []
     error = None
-    for row in reader:
+    while True:
+        try:
+            row = next(reader)
+        except StopIteration:
+            break
+        except csv.Error as exc:
+            error = TableError(f"{name}, line {reader.line_num}: not a CSV row: {exc}",
+                               reader.line_num)
+            break
         line = reader.line_num
         if not row or all(not cell.strip() for cell in row):
             continue
         try:
-            rows.append([_cell(row, i, c, name, line) for i, c in zip(index, columns,
-                                                                         strict=True)])
-            lines.append(line)
+            status = "ok"
+            if status_index is not None:
+                status = _status(row, status_index, status_column, name, line)
+            if status == "ok":
+                values = [_cell(row, i, c, name, line) for i, c in zip(index, columns,
+                                                                          strict=True)]
+            else:
+                values = [math.nan] * len(columns)
         except TableError as exc:
             error = exc
             break
+        rows.append(values)
+        lines.append(line)
+        statuses.append(status)
+    if error is None and failure:
+        error = failure[0]
     values = np.array(rows, dtype=float).reshape(len(rows), len(columns))
-    return Table(tuple(columns), values, np.array(lines, dtype=int), error)
+    return Table(tuple(columns), values, np.array(lines, dtype=int), error,
+                 statuses if status_index is not None else None)
+
+
+def _status(row: list[str], i: int, column: str, name: str, line: int) -> str:
+    labels = [s.label for s in Status]
+    text = row[i].strip() if i < len(row) else ""
+    if text not in labels:
+        raise TableError(f"{name}, line {line}: column {column} must be one of "
+                         f"{', '.join(labels)}, got {text!r}", line)
+    return text
 
 
 def _cell(row: list[str], i: int, column: str, name: str, line: int) -> float:

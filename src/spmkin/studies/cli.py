@@ -9,49 +9,81 @@ from pathlib import Path
 
 import numpy as np
 
-from ..design import Design
+from ..cliargs import (
+    design_arg,
+    finite_float,
+    float_in,
+    int_in,
+    name_list,
+    nonneg_int,
+    output_dir,
+    output_file,
+)
 from ..sensors import PASSIVE
 
 DEG = math.pi / 180.0
+IMAGE_SUFFIXES = (".png", ".svg", ".pdf")
+
+
+MAX_SAMPLES = 10_000_000
+MAX_GRID = 4000
+MAX_TRAJECTORY = 1_000_000
 
 
 def add_commands(sub, design_help: str) -> None:
+    seed_help = "random seed (>= 0)"
+    sigma_help = "sensor noise, 1-sigma (deg, > 0 and <= 180)"
+    sigma = float_in(0.0, 180.0)
     p = sub.add_parser("reproduce", help="the paper's studies, figures and claims, in a report")
-    p.add_argument("--out", default="reproduce", help="output folder (default ./reproduce)")
-    p.add_argument("--design", default="haptic", help=design_help)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("-n", "--samples", type=int, default=1000, help="accuracy-study samples")
-    p.add_argument("--sigma-deg", type=float, default=0.04, help="sensor noise (deg)")
+    p.add_argument("--out", type=output_dir, default="reproduce", metavar="DIR",
+                   help="output folder, created with its parents if missing")
+    p.add_argument("--design", type=design_arg, default="haptic", help=design_help)
+    p.add_argument("--seed", type=nonneg_int, default=0, help=seed_help)
+    p.add_argument("-n", "--samples", type=int_in(10, MAX_SAMPLES), default=None, metavar="N",
+                   help=f"accuracy-study samples, 10 to {MAX_SAMPLES} (default: 1000, "
+                        "or 300 with --quick)")
+    p.add_argument("--sigma-deg", type=sigma, default=0.04, help=sigma_help)
     p.add_argument("--quick", action="store_true", help="small sizes (a smoke test, < 30 s)")
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("study", help="run one study of the paper")
-    ssub = p.add_subparsers(dest="study", required=True)
+    ssub = p.add_subparsers(dest="study", required=True, metavar="STUDY")
     for name, helptext in (("accuracy", "Monte Carlo accuracy under sensor noise (Fig. 5)"),
                            ("trajectory", "phi swept through the singularity (Fig. 6b)"),
                            ("maps", "dexterity and singularity maps (Fig. 2)")):
         q = ssub.add_parser(name, help=helptext)
-        q.add_argument("--design", default="haptic", help=design_help)
-        q.add_argument("--out", help="folder for its figure and data (default: print only)")
-        q.add_argument("--seed", type=int, default=0)
-        q.add_argument("--sigma-deg", type=float, default=0.04, help="sensor noise (deg)")
+        q.add_argument("--design", type=design_arg, default="haptic", help=design_help)
+        q.add_argument("--out", type=output_dir, metavar="DIR",
+                       help="folder for its figure and data, created with its parents if "
+                            "missing (default: print only)")
+        q.add_argument("--seed", type=nonneg_int, default=0, help=seed_help)
+        q.add_argument("--sigma-deg", type=sigma, default=0.04, help=sigma_help)
         if name == "accuracy":
-            q.add_argument("-n", "--samples", type=int, default=1000)
-            q.add_argument("--sensors", default=",".join(PASSIVE),
+            q.add_argument("-n", "--samples", type=int_in(10, MAX_SAMPLES), default=1000,
+                           metavar="N",
+                           help=f"Monte Carlo samples, 10 to {MAX_SAMPLES}")
+            q.add_argument("--sensors", type=name_list(PASSIVE, "passive sensor"),
+                           default=",".join(PASSIVE),
                            help="4th-sensor placements to compare (comma separated)")
         if name == "trajectory":
-            q.add_argument("-n", "--samples", type=int, default=401)
+            q.add_argument("-n", "--samples", type=int_in(2, MAX_TRAJECTORY), default=401,
+                           metavar="N",
+                           help=f"samples along the trajectory, 2 to {MAX_TRAJECTORY}")
         if name == "maps":
-            q.add_argument("--phi-deg", type=float, default=50.0)
-            q.add_argument("--grid", type=int, nargs=2, default=(181, 110),
-                           metavar=("N_PSI", "N_THETA"))
+            q.add_argument("--phi-deg", type=finite_float, default=50.0,
+                           help="self-rotation of the maps (deg)")
+            q.add_argument("--grid", type=int_in(2, MAX_GRID), nargs=2, default=(181, 110),
+                           metavar=("N_PSI", "N_THETA"),
+                           help=f"grid points in psi and theta, each 2 to {MAX_GRID}")
         q.set_defaults(func=cmd_study)
 
     p = sub.add_parser("draw", help="a 3D picture of the mechanism at an orientation")
-    p.add_argument("--design", default="haptic", help=design_help)
-    p.add_argument("--euler", type=float, nargs=3, metavar=("PSI", "THETA", "PHI"),
-                   required=True, help="ZXZ Euler angles (deg)")
-    p.add_argument("-o", "--output", required=True, help="image file (.png, .svg, .pdf)")
+    p.add_argument("--design", type=design_arg, default="haptic", help=design_help)
+    p.add_argument("--euler", type=finite_float, nargs=3, metavar=("PSI", "THETA", "PHI"),
+                   required=True, help="ZXZ Euler angles (deg), required")
+    p.add_argument("-o", "--output", required=True, metavar="FILE",
+                   type=output_file(IMAGE_SUFFIXES, stdout=False),
+                   help="image file, required: .png, .svg or .pdf (its folder must exist)")
     p.set_defaults(func=cmd_draw)
 
 
@@ -60,9 +92,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     from .reproduce import ReproduceOptions, reproduce
 
-    design = Design.from_spec(args.design)
+    design = args.design
     options = (ReproduceOptions.quick(args.seed) if args.quick
-               else ReproduceOptions(n=args.samples, seed=args.seed))
+               else ReproduceOptions(seed=args.seed))
+    if args.samples is not None:
+        options.n = args.samples
     options.sigma = args.sigma_deg * DEG
     print(f"spmkin reproduce: design {design.name}, seed {options.seed}, "
           f"n = {options.n}, sigma = {args.sigma_deg} deg -> {args.out}/")
@@ -101,7 +135,7 @@ def _fusion_extras() -> dict:
 
 
 def cmd_study(args: argparse.Namespace) -> int:
-    design = Design.from_spec(args.design)
+    design = args.design
     out = Path(args.out) if args.out else None
     if out:
         (out / "figures").mkdir(parents=True, exist_ok=True)
@@ -113,10 +147,7 @@ def cmd_study(args: argparse.Namespace) -> int:
         from .accuracy import run_accuracy
         from .estimators import FK3, passive_estimator
 
-        sensors = [s.strip() for s in args.sensors.split(",") if s.strip()]
-        for s in sensors:
-            if s not in PASSIVE:
-                raise SystemExit(f"spmkin: error: {s!r} is not a passive sensor")
+        sensors = args.sensors
         acc = run_accuracy(design, n=args.samples, sigma=sigma, seed=args.seed,
                            estimators=(FK3,) + tuple(passive_estimator(s) for s in sensors),
                            extra=_fusion_extras()["accuracy_extra"])
@@ -171,7 +202,7 @@ def cmd_draw(args: argparse.Namespace) -> int:
     from ..plotting.mechanism import figure_mechanism
     from ..rotations import rotation_from_euler
 
-    design = Design.from_spec(args.design)
+    design = args.design
     R = rotation_from_euler(*np.radians(args.euler))
     fig = figure_mechanism(design, R)
     fig.savefig(args.output)

@@ -3,65 +3,189 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
+from ..cliargs import (
+    degree_range,
+    design_arg,
+    existing_dir,
+    finite_float,
+    float_in,
+    int_in,
+    name_list,
+    nonneg_int,
+    output_dir,
+    reject,
+)
+from ..design import Design
 from ..errors import InputError
 from ..sensors import PASSIVE
+from .grid import parse_values, parse_working_modes
+
+MAX_AXIS = 100_000  # values of one swept parameter
+MAX_DESIGNS = 1_000_000  # designs of one sweep
+MAX_SAMPLES = 1_000_000
+MAX_DRAWS = 10_000
+MAX_WORKERS = 512
+
+
+def degree_values(name: str, lo: float | None = None, hi: float | None = None):
+    """The type of a swept angle: ``START:STOP:STEP`` (``START:STOP``: step 1), a comma list
+    or one value, in degrees; finite, ``START <= STOP``, ``STEP > 0``, at most ``MAX_AXIS``
+    values, each in the open interval ``(lo, hi)`` when given.
+
+    Examples
+    --------
+    >>> degree_values("alpha1", 0, 180)("30:40:5")
+    [30.0, 35.0, 40.0]
+    """
+    def convert(text: str) -> list[float]:
+        text = str(text).strip()
+        form = "START:STOP:STEP, START:STOP or a comma list of degrees"
+        parts = text.split(":") if ":" in text else text.split(",")
+        if not text or not all(p.strip() for p in parts) or (":" in text and len(parts) > 3):
+            reject(f"expected {form}, got {text!r}")
+        try:
+            numbers = [finite_float(p) for p in parts]
+        except argparse.ArgumentTypeError:
+            reject(f"expected {form} (finite numbers), got {text!r}")
+        if ":" in text:
+            start, stop = numbers[0], numbers[1]
+            step = numbers[2] if len(numbers) == 3 else 1.0
+            if step <= 0:
+                reject(f"the step must be > 0, got {text!r}")
+            if start > stop:
+                reject(f"expected START <= STOP, got {text!r}")
+            if (stop - start) / step + 1 > MAX_AXIS:
+                reject(f"more than {MAX_AXIS} values in {text!r}")
+            values = parse_values(text, name)
+        else:
+            values = numbers
+        if lo is not None and hi is not None:
+            bad = [v for v in values if not lo < v < hi]
+            if bad:
+                reject(f"{bad[0]:g} deg is outside ({lo:g}, {hi:g})")
+        return values
+
+    convert.__name__ = "degrees"
+    return convert
+
+
+def working_modes_arg(text: str) -> list[tuple[int, int, int]]:
+    """``all``, a comma list of three-sign modes (``+++,---``), or one mode as ``-1,-1,-1``.
+
+    Examples
+    --------
+    >>> working_modes_arg("+-+,---")
+    [(1, -1, 1), (-1, -1, -1)]
+    """
+    text = str(text).strip()
+    form = "all, +++ style modes (comma separated) or -1,-1,-1"
+    if text == "all":
+        return parse_working_modes(text)
+    parts = [p.strip() for p in text.split(",")]
+    if parts and all(len(p) == 3 and set(p) <= {"+", "-"} for p in parts):
+        return parse_working_modes(",".join(parts))
+    if len(parts) == 3 and all(p in ("1", "+1", "-1") for p in parts):
+        return [tuple(int(p) for p in parts)]
+    reject(f"expected {form}, got {text!r}")
+
+
+def cone_arg(text: str) -> float:
+    """``cone:HALF_ANGLE_DEG`` with ``0 < HALF_ANGLE_DEG <= 180``; returns the half angle.
+
+    Examples
+    --------
+    >>> cone_arg("cone:26")
+    26.0
+    """
+    kind, sep, half = str(text).partition(":")
+    if kind.strip() != "cone" or not sep:
+        reject(f"expected cone:HALF_ANGLE_DEG, got {text!r}")
+    try:
+        return float_in(0.0, 180.0)(half)
+    except argparse.ArgumentTypeError as exc:
+        reject(f"cone:HALF_ANGLE_DEG: {exc}")
+
+
+def scheduler_arg(text: str) -> str:
+    """A Dask scheduler address ``PROTOCOL://HOST:PORT`` (port 1 to 65535)."""
+    proto, sep, rest = str(text).partition("://")
+    host, colon, port = rest.rpartition(":")
+    if not (sep and proto and colon and host and port.isdigit() and 0 < int(port) < 65536):
+        reject(f"expected PROTOCOL://HOST:PORT (e.g. tcp://127.0.0.1:8786), got {text!r}")
+    return text
 
 
 def add_commands(sub, design_help: str) -> None:
-    p = sub.add_parser("sweep", help="scan link angles and sensors on Dask (local or cluster)")
-    p.add_argument("--design", default=None,
-                   help=f"{design_help}: the fixed parts; each range below overrides one")
-    p.add_argument("--alpha1", help="deg: start:stop:step or a list")
-    p.add_argument("--alpha2", help="deg: start:stop:step or a list")
-    p.add_argument("--beta", help="deg (default: the design's, else arccos(1/sqrt 3))")
-    p.add_argument("--eta0", help="deg (default: the design's, else 0)")
-    p.add_argument("--gamma", default=None, help="deg: cone bases (default: the design's base)")
-    p.add_argument("--working-mode", default=None,
-                   help="+++, ---, a comma list, or all (write --working-mode=---)")
-    p.add_argument("--sensors", default="theta2A,theta3A", help="4th-sensor placements")
-    p.add_argument("--workspace", default="cone:26", help="cone:HALF_ANGLE_DEG about z_c")
-    p.add_argument("--phi", default="40:60", help="self-rotation range, deg (lo:hi)")
-    p.add_argument("--samples", type=int, default=100, help="orientations per design")
-    p.add_argument("--draws", type=int, default=1, help="noise draws per orientation")
-    p.add_argument("--sigma-deg", type=float, default=0.04)
-    p.add_argument("--seed", type=int, default=0)
+    p = sub.add_parser("sweep", help="scan link angles and sensors on Dask (local or cluster)",
+                       description="Evaluate every design of a grid over a task workspace. "
+                       "Ranges are START:STOP:STEP (STOP included when on the grid), "
+                       "START:STOP (step 1), a comma list or one value, in degrees.")
+    p.add_argument("--design", type=design_arg, default=None,
+                   help=f"{design_help}: the parts that are not swept; each option below "
+                        "overrides one (default: none: --alpha1 and --alpha2 are then "
+                        "required, beta = arccos(1/sqrt 3) = 54.7356 deg, eta0 = 0, "
+                        "orthogonal base, working mode +++)")
+    angle = degree_values
+    p.add_argument("--alpha1", type=angle("alpha1", 0, 180), metavar="RANGE",
+                   help="proximal link angles (deg, in (0, 180); default: the design's)")
+    p.add_argument("--alpha2", type=angle("alpha2", 0, 180), metavar="RANGE",
+                   help="distal link angles (deg, in (0, 180); default: the design's)")
+    p.add_argument("--beta", type=angle("beta", 0, 180), metavar="RANGE",
+                   help="platform angles (deg, in (0, 180); default: the design's, else "
+                        "arccos(1/sqrt 3) = 54.7356)")
+    p.add_argument("--eta0", type=angle("eta0"), metavar="RANGE",
+                   help="platform twists (deg; default: the design's, else 0)")
+    p.add_argument("--gamma", type=angle("gamma", 0, 180), metavar="RANGE",
+                   help="cone-base angles (deg, in (0, 180); default: the design's base, "
+                        "else orthogonal)")
+    p.add_argument("--working-mode", type=working_modes_arg, default=None, metavar="MODES",
+                   help="+++, ---, a comma list, or all (write --working-mode=--- for a "
+                        "leading '-'; default: the design's, else +++)")
+    p.add_argument("--sensors", type=name_list(PASSIVE, "passive sensor"),
+                   default="theta2A,theta3A",
+                   help="4th-sensor placements (comma separated passive joints)")
+    p.add_argument("--workspace", type=cone_arg, default="cone:26",
+                   help="task workspace: cone:HALF_ANGLE_DEG about z_c (deg, in (0, 180])")
+    p.add_argument("--phi", type=degree_range, default="40:60", metavar="LO:HI",
+                   help="self-rotation range (deg, LO <= HI)")
+    p.add_argument("--samples", type=int_in(1, MAX_SAMPLES), default=100, metavar="N",
+                   help=f"orientations per design (1 to {MAX_SAMPLES})")
+    p.add_argument("--draws", type=int_in(1, MAX_DRAWS), default=1, metavar="N",
+                   help=f"noise draws per orientation (1 to {MAX_DRAWS})")
+    p.add_argument("--sigma-deg", type=float_in(0.0, 180.0), default=0.04,
+                   help="sensor noise, 1-sigma (deg, > 0 and <= 180)")
+    p.add_argument("--seed", type=nonneg_int, default=0, help="random seed (>= 0)")
     p.add_argument("--no-mle", action="store_true", help="closed forms only (faster)")
-    p.add_argument("--out", required=True, help="output folder (Parquet dataset)")
+    p.add_argument("--out", type=output_dir, required=True, metavar="DIR",
+                   help="output folder (Parquet dataset), required; created with its parents "
+                        "if missing; it must not hold a sweep already unless --resume")
     p.add_argument("--resume", action="store_true", help="skip designs already stored")
-    p.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://HOST:PORT)")
-    p.add_argument("--workers", type=int, default=None,
-                   help="local worker processes (default: the cores; 0: no Dask)")
-    p.add_argument("--chunk", type=int, default=None, help="designs per task (default: ~0.5 s)")
+    p.add_argument("--scheduler", type=scheduler_arg, metavar="ADDRESS",
+                   help="address of a running Dask scheduler, tcp://HOST:PORT (default: none, "
+                        "a local cluster)")
+    p.add_argument("--workers", type=int_in(0, MAX_WORKERS), default=None, metavar="N",
+                   help=f"local worker processes, 0 to {MAX_WORKERS} (default: the cores; "
+                        "0: in this process, no Dask)")
+    p.add_argument("--chunk", type=int_in(1, MAX_DESIGNS), default=None, metavar="N",
+                   help="designs per task (default: about 0.5 s of work per task)")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("sweep-report", help="Pareto front, heat maps, best designs of a sweep")
-    p.add_argument("sweep_dir")
+    p.add_argument("sweep_dir", type=existing_dir, help="the --out folder of a sweep")
     p.set_defaults(func=cmd_sweep_report)
 
 
 def build_spec_and_grid(args):
-    from .grid import design_grid, parse_values, parse_working_modes
+    from .grid import design_grid
     from .metrics import SweepSpec
 
-    sensors = tuple(s.strip() for s in args.sensors.split(",") if s.strip())
-    for s in sensors:
-        if s not in PASSIVE:
-            raise InputError(f"--sensors: {s!r} is not a passive joint ({', '.join(PASSIVE)})")
-    kind, _, half = args.workspace.partition(":")
-    if kind != "cone" or not half:
-        raise InputError(f"--workspace: expected cone:HALF_ANGLE_DEG, got {args.workspace!r}")
-    lo, _, hi = args.phi.partition(":")
-    try:
-        phi = (float(lo), float(hi or lo))
-        cone = float(half)
-    except ValueError:
-        raise InputError(f"--phi / --workspace: not numbers: {args.phi!r}, {half!r}") from None
-    spec = SweepSpec(sensors=sensors, cone_deg=cone, phi_deg=phi, samples=args.samples,
-                     draws=args.draws, sigma_deg=args.sigma_deg, seed=args.seed,
-                     mle=not args.no_mle)
+    spec = SweepSpec(sensors=tuple(args.sensors), cone_deg=args.workspace,
+                     phi_deg=tuple(args.phi), samples=args.samples, draws=args.draws,
+                     sigma_deg=args.sigma_deg, seed=args.seed, mle=not args.no_mle)
     fixed = _fixed_parts(args.design)
     for name in ("alpha1", "alpha2"):
         if getattr(args, name) is None and name not in fixed:
@@ -69,25 +193,23 @@ def build_spec_and_grid(args):
 
     def values(name):
         given = getattr(args, name)
-        return parse_values(given, name) if given is not None else [fixed[name]]
+        return list(given) if given is not None else [fixed[name]]
 
-    gamma = ([fixed.get("gamma")] if args.gamma is None
-             else parse_values(args.gamma, "gamma"))
-    modes = (parse_working_modes(args.working_mode) if args.working_mode is not None
+    gamma = [fixed.get("gamma")] if args.gamma is None else list(args.gamma)
+    modes = (args.working_mode if args.working_mode is not None
              else [fixed.get("working_mode", (1, 1, 1))])
-    points = design_grid(values("alpha1"), values("alpha2"), values("beta"), values("eta0"),
-                         gamma, modes)
-    return spec, points
+    axes = [values("alpha1"), values("alpha2"), values("beta"), values("eta0"), gamma, modes]
+    count = math.prod(len(a) for a in axes)
+    if count > MAX_DESIGNS:
+        raise InputError(f"the grid has {count} designs, more than {MAX_DESIGNS}: use coarser "
+                         "ranges or several sweeps")
+    return spec, design_grid(*axes)
 
 
 def _fixed_parts(spec) -> dict:
     """Degrees of a design (preset or TOML) for the parts a sweep does not vary."""
-    import math
-
     if spec is None:
         return {"beta": math.degrees(math.acos(1 / math.sqrt(3))), "eta0": 0.0}
-    from ..design import Design
-
     d = Design.from_spec(spec)
     out = {"alpha1": math.degrees(d.alpha1), "alpha2": math.degrees(d.alpha2),
            "beta": math.degrees(d.beta), "eta0": math.degrees(d.eta0),

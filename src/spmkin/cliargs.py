@@ -1,0 +1,308 @@
+"""Argument types and the parser of the ``spmkin`` command line.
+
+Every option is checked when the command line is parsed, before any work starts: a bad value
+ends the command with one line on stderr naming the option, and exit code 2
+(``spmkin ik: error: argument -o/--output: folder 'out' does not exist``). The types below
+raise :class:`argparse.ArgumentTypeError`; :class:`Parser` prints its errors on one line.
+
+Examples
+--------
+>>> positive_int("3")
+3
+>>> finite_float("-1.5")
+-1.5
+>>> degree_range("40:60")
+(40.0, 60.0)
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import NoReturn
+
+from .errors import SpmkinError
+
+EXIT_BAD_INPUT = 2
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (``PROG: error: MESSAGE (see PROG -h)``)
+    and whose help shows every option's default (see :class:`HelpFormatter`)."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message: str):  # noqa: D102 - argparse's hook
+        message = " ".join(message.split())
+        sys.stderr.write(f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+        sys.exit(EXIT_BAD_INPUT)
+
+
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Appends ``(default: X)`` to an option's help unless the help already states its
+    default, or the default is None/False (a switch, or an option whose absence the help
+    explains)."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if "default" in text or any(action.default is x for x in (None, False, argparse.SUPPRESS)):
+            return text
+        if not action.option_strings and action.nargs not in ("?", "*"):
+            return text
+        default = action.default
+        if isinstance(default, list | tuple):
+            default = " ".join(map(str, default))
+        return f"{text} (default: {str(default).replace('%', '%%')})"
+
+
+def reject(message: str) -> NoReturn:
+    """Refuse an argument value: argparse prints ``argument OPTION: message``."""
+    raise argparse.ArgumentTypeError(message)
+
+
+# ------------------------------------------------------------------ numbers
+def _int(text: str) -> int:
+    try:
+        return int(str(text).strip())
+    except ValueError:
+        reject(f"expected an integer, got {text!r}")
+
+
+def int_in(lo: int, hi: int | None = None) -> Callable[[str], int]:
+    """An integer type accepting ``lo <= value <= hi`` (``hi`` None: no upper bound).
+
+    Examples
+    --------
+    >>> int_in(2, 10)("5")
+    5
+    """
+    def convert(text: str) -> int:
+        value = _int(text)
+        if value < lo or (hi is not None and value > hi):
+            bound = f"at least {lo}" if hi is None else f"between {lo} and {hi}"
+            reject(f"expected an integer {bound}, got {text!r}")
+        return value
+
+    convert.__name__ = "integer"
+    return convert
+
+
+def positive_int(text: str) -> int:
+    """An integer >= 1.
+
+    Examples
+    --------
+    >>> positive_int("1")
+    1
+    """
+    return int_in(1)(text)
+
+
+def nonneg_int(text: str) -> int:
+    """An integer >= 0 (a seed, a count that may be zero).
+
+    Examples
+    --------
+    >>> nonneg_int("0")
+    0
+    """
+    return int_in(0)(text)
+
+
+def finite_float(text: str) -> float:
+    """A finite number (NaN and infinities are refused).
+
+    Examples
+    --------
+    >>> finite_float("1e3")
+    1000.0
+    """
+    try:
+        value = float(str(text).strip())
+    except ValueError:
+        reject(f"expected a number, got {text!r}")
+    if not math.isfinite(value):
+        reject(f"expected a finite number, got {text!r}")
+    return value
+
+
+def float_in(lo: float, hi: float, *, lo_open: bool = True,
+             hi_open: bool = False) -> Callable[[str], float]:
+    """A finite float in ``(lo, hi]`` (by default; the ends' openness can be chosen).
+
+    Examples
+    --------
+    >>> float_in(0, 180)("0.04")
+    0.04
+    """
+    def convert(text: str) -> float:
+        value = finite_float(text)
+        if value < lo or value > hi or (lo_open and value == lo) or (hi_open and value == hi):
+            interval = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+            reject(f"expected a number in {interval}, got {text!r}")
+        return value
+
+    convert.__name__ = "number"
+    return convert
+
+
+def degree_range(text: str) -> tuple[float, float]:
+    """``LO:HI`` in degrees (finite, ``LO <= HI``) or one value ``X`` (``X:X``).
+
+    Examples
+    --------
+    >>> degree_range("50")
+    (50.0, 50.0)
+    """
+    parts = str(text).split(":")
+    if len(parts) > 2 or not all(p.strip() for p in parts):
+        reject(f"expected LO:HI in degrees, got {text!r}")
+    try:
+        values = [finite_float(p) for p in parts]
+    except argparse.ArgumentTypeError:
+        reject(f"expected LO:HI with finite numbers of degrees, got {text!r}")
+    lo, hi = values[0], values[-1]
+    if lo > hi:
+        reject(f"expected LO <= HI, got {text!r}")
+    return lo, hi
+
+
+# ------------------------------------------------------------------ files and folders
+def _describe_os_error(exc: OSError) -> str:
+    return exc.strerror or str(exc)
+
+
+def input_file(text: str) -> str:
+    """An existing, readable regular file, or ``-`` (stdin)."""
+    if text == "-":
+        return text
+    if not text.strip():
+        reject("expected a file name or '-' (stdin), got ''")
+    path = Path(text)
+    if path.is_dir():
+        reject(f"{text!r} is a folder, expected a file")
+    if not path.exists():
+        reject(f"file {text!r} does not exist")
+    if not os.access(path, os.R_OK):
+        reject(f"file {text!r} is not readable")
+    return text
+
+
+def existing_dir(text: str) -> str:
+    """An existing folder."""
+    if not text.strip():
+        reject("expected a folder, got ''")
+    path = Path(text)
+    if not path.exists():
+        reject(f"folder {text!r} does not exist")
+    if not path.is_dir():
+        reject(f"{text!r} is not a folder")
+    return text
+
+
+def output_file(suffixes: tuple[str, ...] | None = None, *, stdout: bool = True
+                ) -> Callable[[str], str]:
+    """A file to write: its folder must exist and be writable, it must not be a folder, and
+    (given ``suffixes``) its name must end with one of them; ``-`` is stdout when allowed."""
+    def convert(text: str) -> str:
+        if stdout and text == "-":
+            return text
+        if not text.strip():
+            reject("expected a file name, got ''")
+        path = Path(text)
+        if suffixes is not None and path.suffix.lower() not in suffixes:
+            reject(f"{text!r}: expected a file name ending in {', '.join(suffixes)}")
+        if path.is_dir():
+            reject(f"{text!r} is a folder, expected a file name")
+        parent = path.parent
+        if not parent.exists():
+            reject(f"folder {str(parent)!r} of {text!r} does not exist")
+        if not parent.is_dir():
+            reject(f"{str(parent)!r} (in {text!r}) is not a folder")
+        if not os.access(parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+            reject(f"{text!r} is not writable")
+        return text
+
+    convert.__name__ = "file"
+    return convert
+
+
+def output_dir(text: str) -> str:
+    """A folder to write into; created with its parents if missing (when the command runs).
+
+    It must not be an existing file, and its nearest existing ancestor must be a writable
+    folder.
+    """
+    if not text.strip():
+        reject("expected a folder, got ''")
+    path = Path(text)
+    if path.exists():
+        if not path.is_dir():
+            reject(f"{text!r} exists and is not a folder")
+        if not os.access(path, os.W_OK):
+            reject(f"folder {text!r} is not writable")
+        return text
+    ancestor = path.absolute().parent
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        reject(f"cannot create folder {text!r}: {str(ancestor)!r} is not a folder")
+    if not os.access(ancestor, os.W_OK):
+        reject(f"cannot create folder {text!r}: {str(ancestor)!r} is not writable")
+    return text
+
+
+# ------------------------------------------------------------------ spmkin values
+def design_arg(text: str):
+    """A design: a preset name or a TOML design file, loaded (a :class:`~spmkin.Design`)."""
+    from .design import PRESETS, Design
+
+    expected = f"a preset ({', '.join(PRESETS)}) or a TOML design file"
+    if not str(text).strip():
+        reject(f"expected {expected}, got ''")
+    if text not in PRESETS and Path(text).is_dir():
+        reject(f"{text!r} is a folder, expected {expected}")
+    try:
+        return Design.from_spec(text)
+    except UnicodeDecodeError as exc:
+        reject(f"{text}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset "
+              f"{exc.start}), expected a TOML design file")
+    except OSError as exc:
+        reject(f"cannot read design file {text!r}: {_describe_os_error(exc)}")
+    except (SpmkinError, ValueError) as exc:
+        reject(str(exc))
+
+
+def name_list(allowed: tuple[str, ...], what: str) -> Callable[[str], tuple[str, ...]]:
+    """A comma-separated, non-empty list of distinct names from ``allowed``.
+
+    Examples
+    --------
+    >>> name_list(("a", "b"), "sensor")("b, a")
+    ('b', 'a')
+    """
+    def convert(text: str) -> tuple[str, ...]:
+        names = tuple(s.strip() for s in str(text).split(","))
+        if not text.strip() or not all(names):
+            reject(f"expected a comma-separated list of {what}s ({', '.join(allowed)}), "
+                  f"got {text!r}")
+        for s in names:
+            if s not in allowed:
+                reject(f"{s!r} is not a {what} ({', '.join(allowed)})")
+        if len(set(names)) != len(names):
+            reject(f"a {what} is listed twice in {text!r}")
+        return names
+
+    convert.__name__ = "list"
+    return convert
+
+
+__all__ = ["Parser", "HelpFormatter", "EXIT_BAD_INPUT", "reject", "int_in", "positive_int",
+           "nonneg_int", "finite_float", "float_in", "degree_range", "input_file",
+           "existing_dir", "output_file", "output_dir", "design_arg", "name_list"]
