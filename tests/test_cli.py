@@ -30,33 +30,45 @@ def test_ik_then_fk_round_trip(tmp_path, poses, capsys):
     joints = tmp_path / "joints.csv"
     assert main(["ik", "--design", "haptic", str(poses), "-o", str(joints)]) == 0
     rows = read_csv(joints)
-    assert list(rows[0]) == list(spmkin.ALL_SENSORS) + ["ok"]
-    assert [r["ok"] for r in rows] == ["1", "1", "0", "1"]
+    assert list(rows[0]) == list(spmkin.ALL_SENSORS) + ["status"]
+    assert [r["status"] for r in rows] == ["ok", "ok", "unreachable", "ok"]
     assert float(rows[1]["theta1A"]) == pytest.approx(59.5230, abs=1e-4)
-    assert rows[2]["theta1A"] == ""
-    assert "line 4: unreachable" in capsys.readouterr().err
-    # FK of the reachable rows contains the poses
-    good = tmp_path / "good.csv"
-    with open(good, "w") as fh:
-        fh.write("theta1A,theta1B,theta1C,theta3A\n")
-        for r in rows:
-            if r["ok"] == "1":
-                fh.write(f"{r['theta1A']},{r['theta1B']},{r['theta1C']},{r['theta3A']}\n")
+    assert all(rows[2][s] == "" for s in spmkin.ALL_SENSORS)
+    err = capsys.readouterr().err
+    assert "1 of 4 row(s) not solved" in err and "line 4: unreachable" in err
+    assert len(err.strip().splitlines()) == 1
+    # fk reads ik's output as is: the unreachable row is passed through with its status
     out = tmp_path / "modes.csv"
-    assert main(["fk", str(good), "-o", str(out)]) == 0
+    assert main(["fk", str(joints), "-o", str(out)]) == 0
     modes = read_csv(out)
-    assert list(modes[0]) == ["sample", "mode", "psi", "theta", "phi"]
+    assert list(modes[0]) == ["sample", "mode", "psi", "theta", "phi", "status"]
     first = [m for m in modes if m["sample"] == "0"]
-    assert len(first) == 8
+    assert len(first) == 8 and all(m["status"] == "ok" for m in first)
     assert any(abs(float(m["phi"]) - 30) < 1e-6 and abs(float(m["psi"]) - 135) < 1e-6
                for m in first)
+    skipped = [m for m in modes if m["sample"] == "2"]
+    assert skipped == [{"sample": "2", "mode": "", "psi": "", "theta": "", "phi": "",
+                        "status": "unreachable"}]
+    assert {m["sample"] for m in modes} == {"0", "1", "2", "3"}
     out4 = tmp_path / "four.csv"
-    assert main(["fk", "--sensor", "theta3A", str(good), "-o", str(out4)]) == 0
+    assert main(["fk", "--sensor", "theta3A", str(joints), "-o", str(out4)]) == 0
     four = read_csv(out4)
-    assert list(four[0]) == ["sample", "psi", "theta", "phi", "ok", "condition"]
+    assert list(four[0]) == ["sample", "psi", "theta", "phi", "status", "condition"]
     assert float(four[1]["psi"]) == pytest.approx(150, abs=1e-8)
     assert float(four[1]["phi"]) == pytest.approx(60, abs=1e-8)
-    assert all(r["ok"] == "1" for r in four)
+    assert [r["status"] for r in four] == ["ok", "ok", "unreachable", "ok"]
+    assert four[2]["psi"] == "" and four[2]["condition"] == ""
+    # the poses come back: fk of ik is the identity on the reachable rows
+    for r, p in zip(four, read_csv(poses), strict=True):
+        if r["status"] == "ok":
+            assert float(r["theta"]) == pytest.approx(float(p["theta"]), abs=1e-8)
+
+
+def test_fk_refuses_an_unknown_status(tmp_path, capsys):
+    src = tmp_path / "j.csv"
+    src.write_text("theta1A,theta1B,theta1C,status\n10,20,30,okay\n")
+    assert main(["fk", str(src), "-o", str(tmp_path / "o.csv")]) == 2
+    assert "line 2: column status must be one of ok, unreachable" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(
@@ -86,7 +98,7 @@ def test_bad_design_and_missing_file(tmp_path, poses, capsys):
     assert main(["ik", "--design", "nothing", str(poses)]) == 2
     assert "neither a preset" in capsys.readouterr().err
     assert main(["fk", str(tmp_path / "absent.csv")]) == 2
-    assert "cannot read" in capsys.readouterr().err
+    assert "does not exist" in capsys.readouterr().err
     toml = tmp_path / "d.toml"
     toml.write_text("alpha1_deg = 90\nalpha2_deg = 90\nbeta_deg = 54.7356103172\n"
                     "eta0_deg = 90\n")
@@ -98,6 +110,8 @@ def test_fk_reports_infeasible_rows(tmp_path, capsys):
     src.write_text("theta1A,theta1B,theta1C\n-93.827,135.534,-158.916\n")
     assert main(["fk", str(src), "-o", str(tmp_path / "o.csv")]) == 0
     assert "no real assembly mode" in capsys.readouterr().err
+    assert read_csv(tmp_path / "o.csv") == [{"sample": "0", "mode": "", "psi": "", "theta": "",
+                                             "phi": "", "status": "unreachable"}]
 
 
 def test_stdin_and_stdout_through_a_real_process(poses):

@@ -57,11 +57,12 @@ def _open_out(path: str | None) -> Iterator[IO[str]]:
         sys.stdout.flush()
     else:
         try:
-            fh = open(path, "w", newline="")
+            with open(path, "w", newline="") as fh:
+                yield fh
+        except BrokenPipeError:
+            raise
         except OSError as exc:
-            raise TableError(f"cannot write {path}: {exc.strerror}") from None
-        with fh:
-            yield fh
+            raise TableError(f"cannot write {path}: {exc.strerror or exc}") from None
 
 
 def _finish(command: str, table: Table) -> int:
@@ -71,6 +72,10 @@ def _finish(command: str, table: Table) -> int:
               "processed and written)", file=sys.stderr)
         return EXIT_BAD_INPUT
     return 0
+
+
+def _name(path: str) -> str:
+    return "<stdin>" if path == "-" else path
 
 
 def _label(code) -> str:
@@ -101,7 +106,8 @@ def cmd_ik(args: argparse.Namespace) -> int:
 
     design = args.design
     with _open_in(args.input) as fh:
-        table = read_table(fh, ("psi", "theta", "phi"), args.input, status_column="status")
+        table = read_table(fh, ("psi", "theta", "phi"), _name(args.input),
+                           status_column="status")
     n = len(table.values)
     solve = _carried(table)
     labels = list(table.status) if table.status is not None else ["ok"] * n
@@ -132,7 +138,7 @@ def cmd_fk(args: argparse.Namespace) -> int:
     design = args.design
     columns = ACTUATED + ((args.sensor,) if args.sensor else ())
     with _open_in(args.input) as fh:
-        table = read_table(fh, columns, args.input, status_column="status")
+        table = read_table(fh, columns, _name(args.input), status_column="status")
     n = len(table.values)
     solve = _carried(table)
     labels = list(table.status) if table.status is not None else ["ok"] * n

@@ -69,6 +69,8 @@ def reject(message: str) -> NoReturn:
 # ------------------------------------------------------------------ numbers
 def _int(text: str) -> int:
     try:
+        if "_" in str(text):  # int() reads 1_000 as 1000
+            raise ValueError
         return int(str(text).strip())
     except ValueError:
         reject(f"expected an integer, got {text!r}")
@@ -124,6 +126,8 @@ def finite_float(text: str) -> float:
     1000.0
     """
     try:
+        if "_" in str(text):  # float() reads 1_0 as 10
+            raise ValueError
         value = float(str(text).strip())
     except ValueError:
         reject(f"expected a number, got {text!r}")

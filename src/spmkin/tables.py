@@ -154,6 +154,8 @@ def _cell(row: list[str], i: int, column: str, name: str, line: int) -> float:
         raise TableError(f"{name}, line {line}: column {column} is empty", line)
     text = row[i].strip()
     try:
+        if "_" in text:  # float() reads 1_0 as 10; a CSV number has no underscore
+            raise ValueError
         value = float(text)
     except ValueError:
         raise TableError(f"{name}, line {line}: column {column} is not a number: {text!r}",

@@ -56,8 +56,9 @@ def add_commands(sub, design_help: str) -> None:
         q.add_argument("--out", type=output_dir, metavar="DIR",
                        help="folder for its figure and data, created with its parents if "
                             "missing (default: print only)")
-        q.add_argument("--seed", type=nonneg_int, default=0, help=seed_help)
-        q.add_argument("--sigma-deg", type=sigma, default=0.04, help=sigma_help)
+        if name != "maps":  # the maps have no noise
+            q.add_argument("--seed", type=nonneg_int, default=0, help=seed_help)
+            q.add_argument("--sigma-deg", type=sigma, default=0.04, help=sigma_help)
         if name == "accuracy":
             q.add_argument("-n", "--samples", type=int_in(10, MAX_SAMPLES), default=1000,
                            metavar="N",
@@ -140,9 +141,12 @@ def cmd_study(args: argparse.Namespace) -> int:
     if out:
         (out / "figures").mkdir(parents=True, exist_ok=True)
         (out / "data").mkdir(parents=True, exist_ok=True)
-    sigma = args.sigma_deg * DEG
-    print(f"study {args.study}: design {design.name}, seed {args.seed}, sigma = "
-          f"{args.sigma_deg} deg")
+    if args.study == "maps":
+        print(f"study maps: design {design.name}")
+    else:
+        sigma = args.sigma_deg * DEG
+        print(f"study {args.study}: design {design.name}, seed {args.seed}, sigma = "
+              f"{args.sigma_deg} deg")
     if args.study == "accuracy":
         from .accuracy import run_accuracy
         from .estimators import FK3, passive_estimator
