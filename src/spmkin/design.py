@@ -169,7 +169,7 @@ class JointLimits:
         ranges = tuple(self.ranges)
         if len(ranges) != 9:
             raise DesignError(f"limits: expected 9 ranges (one per joint), got {len(ranges)}")
-        out = []
+        out: list[tuple[float, float] | None] = []
         for name, r in zip(ALL_SENSORS, ranges, strict=True):
             if r is None:
                 out.append(None)
@@ -526,7 +526,8 @@ class Design:
         except (TypeError, ValueError):
             raise DesignError(f"alpha2: expected a number or 3 numbers (rad), got "
                               f"{alpha2!r}") from None
-        a2t = tuple(_number(a, f"alpha2 of leg {LEGS[k]}") for k, a in enumerate(a2))
+        a2t = (_number(a2[0], "alpha2 of leg A"), _number(a2[1], "alpha2 of leg B"),
+               _number(a2[2], "alpha2 of leg C"))
         if symmetry_axis is None:
             s = np.sum(np.array(uu), axis=0)
             zc = s / np.linalg.norm(s) if np.linalg.norm(s) > 1e-9 else np.array([0.0, 0, 1])
@@ -591,11 +592,12 @@ class Design:
         name = data.get("name", name)
         if not isinstance(name, str):
             raise DesignError(f"name: expected a string, got {name!r}")
-        offsets = [0.0] * 9
-        directions = [1] * 9
+        offsets: list[float] = [0.0] * 9
+        directions: list[Any] = [1] * 9
         ranges: list[Any] = [None] * 9
-        for key, table in (("offsets_deg", offsets), ("directions", directions),
-                           ("limits_deg", ranges)):
+        tables: tuple[tuple[str, list[Any]], ...] = (
+            ("offsets_deg", offsets), ("directions", directions), ("limits_deg", ranges))
+        for key, table in tables:
             given = data.get(key, {})
             if not isinstance(given, dict):
                 raise DesignError(f"{key}: expected a table keyed by sensor name, got {given!r}")
@@ -636,8 +638,9 @@ class Design:
                 w0.append(_vector(leg["w0"], f"{where}.w0"))
                 vp.append(_vector(leg["v_platform"], f"{where}.v_platform"))
                 a2.append(math.radians(_deg(leg["alpha2_deg"], f"{where}.alpha2_deg")))
-                for key, table in (("offset_deg", offsets), ("direction", directions),
-                                   ("limits_deg", ranges)):
+                leg_tables: tuple[tuple[str, list[Any]], ...] = (
+                    ("offset_deg", offsets), ("direction", directions), ("limits_deg", ranges))
+                for key, table in leg_tables:
                     if key not in leg:
                         continue
                     values = leg[key]
@@ -758,9 +761,10 @@ class Design:
         """
         out: dict[str, Any] = {"name": self.name}
         if self.legs is None:
-            out.update({"alpha1_deg": math.degrees(self.alpha1),
-                        "alpha2_deg": math.degrees(self.alpha2),
-                        "beta_deg": math.degrees(self.beta),
+            a1, a2, beta = self._symmetric_angles()
+            out.update({"alpha1_deg": math.degrees(a1),
+                        "alpha2_deg": math.degrees(a2),
+                        "beta_deg": math.degrees(beta),
                         "eta0_deg": math.degrees(self.eta0)})
             if isinstance(self.base, tuple) and self.base[0] == "cone":
                 out["gamma_deg"] = math.degrees(self.base[1])
@@ -782,8 +786,8 @@ class Design:
                     "direction": [self.directions[i] for i in idx],
                 }
                 if lim is not None and any(lim.ranges[i] is not None for i in idx):
-                    leg["limits_deg"] = [[] if lim.ranges[i] is None else
-                                         [math.degrees(v) for v in lim.ranges[i]] for i in idx]
+                    leg["limits_deg"] = [[math.degrees(v) for v in r] if r is not None else []
+                                         for r in (lim.ranges[i] for i in idx)]
                 legs.append(leg)
             out["leg"] = legs
         else:
@@ -833,7 +837,7 @@ class Design:
                 raise DesignError(f"{sorted(symmetric)}: a general design has per-leg "
                                   "geometry; build a new one with Design.from_axes")
         fields.update(changes)
-        return Design(**fields)
+        return Design(**fields)  # type: ignore[arg-type]
 
     def with_sensor_model(self, offsets=None, directions=None) -> Design:
         """A copy with the readings' offsets and directions (``z_j = wrap(d_j theta_j + o_j)``).
@@ -886,6 +890,13 @@ class Design:
         return any(o != 0.0 for o in self.offsets) or any(d != 1 for d in self.directions)
 
     # ------------------------------------------------------------------ geometry
+    def _symmetric_angles(self) -> tuple[float, float, float]:
+        """(alpha1, alpha2, beta) of a symmetric design."""
+        if self.alpha1 is None or self.alpha2 is None or self.beta is None:
+            raise DesignError("a general design has no symmetric alpha1, alpha2, beta; use "
+                              "alpha1_legs, alpha2_legs, platform_axes")
+        return self.alpha1, self.alpha2, self.beta
+
     @property
     def is_symmetric(self) -> bool:
         """True for the symmetric family (one alpha1, one alpha2, platform cone)."""
@@ -933,10 +944,11 @@ class Design:
         if self.legs is not None:
             v = np.array(self.legs.v_platform)
         else:
+            beta = self._symmetric_angles()[2]
             e = self.eta0 + np.array([0.0, _TWO_PI_3, 2 * _TWO_PI_3])
             v = np.stack(
-                [np.sin(self.beta) * np.cos(e), np.sin(self.beta) * np.sin(e),
-                 np.full(3, np.cos(self.beta))], axis=-1)
+                [np.sin(beta) * np.cos(e), np.sin(beta) * np.sin(e),
+                 np.full(3, np.cos(beta))], axis=-1)
         v.setflags(write=False)
         return v
 
@@ -1058,16 +1070,17 @@ class Design:
             a2 = ", ".join(f"{math.degrees(a):.4f}" for a in self.alpha2_legs)
             return (f"{self.name}: general design, alpha1 = ({a1}) deg, alpha2 = ({a2}) deg, "
                     f"working mode {self.working_mode}")
-        if self.base == "orthogonal":
-            base = "orthogonal"
-        elif self.base[0] == "cone":
-            base = f"cone {math.degrees(self.base[1]):.4g} deg"
+        if isinstance(self.base, tuple):
+            kind, value = self.base
+            base = (f"cone {math.degrees(value):.4g} deg" if kind == "cone"
+                    else f"coaxial, sigma0 {math.degrees(value):.4g} deg")
         else:
-            base = f"coaxial, sigma0 {math.degrees(self.base[1]):.4g} deg"
+            base = self.base
+        sa1, sa2, sbeta = self._symmetric_angles()
         return (
-            f"{self.name}: alpha1 = {math.degrees(self.alpha1):.4f} deg, "
-            f"alpha2 = {math.degrees(self.alpha2):.4f} deg, "
-            f"beta = {math.degrees(self.beta):.4f} deg, "
+            f"{self.name}: alpha1 = {math.degrees(sa1):.4f} deg, "
+            f"alpha2 = {math.degrees(sa2):.4f} deg, "
+            f"beta = {math.degrees(sbeta):.4f} deg, "
             f"eta0 = {math.degrees(self.eta0):.4f} deg, base {base}, "
             f"working mode {self.working_mode}"
         )

@@ -122,7 +122,7 @@ def design_grid(alpha1, alpha2, beta, eta0=(0.0,), gamma=(None,), working_modes=
                 alpha1, alpha2, beta, eta0, bases, working_modes, leg_grid)]
 
 
-def parse_working_modes(text: str) -> list[tuple[int, int, int]]:
+def parse_working_modes(text: str) -> list[tuple[int, ...]]:
     """``"all"`` (the 8 modes), or ``"+++,---"`` / ``"-1,-1,-1"``."""
     if text == "all":
         return [tuple(int(s) for s in row) for row in
