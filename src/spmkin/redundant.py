@@ -14,12 +14,14 @@ where the closed form breaks down (e.g. ``theta2_L`` on any design with alpha2 =
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numba import njit, prange
 
-from ._vec3 import unpack
+from ._vec3 import cross, dot, intermediate_axis, unpack
 from .closure import (
     closure_residual,
     equations_at_x,
@@ -30,7 +32,12 @@ from .closure import (
 from .design import Design
 from .errors import InputError, reasons_where
 from .forward import as_actuated
-from .sensors import PASSIVE, parse_sensor
+from .sensors import ACTUATED, PASSIVE, joints_from_readings, parse_sensor
+from .status import BAD_INPUT, ILL_POSED, INCONSISTENT, OK, UNCERTAIN
+
+#: Columns of a result buffer: R (9, row-major), condition, residual, status, covariance (9),
+#: margin, sigma, consistency, nonlinearity.
+_NCOL = 25
 
 RED_OK = 0
 RED_ILL_POSED = 1
@@ -93,23 +100,220 @@ def _redundant_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1, va
     return RED_OK
 
 
+@njit(cache=True, inline="always")
+def _eqs(E, joint, c, s):
+    """The two closure equations as a_k cos z + b_k sin z + r_k in the unknown angle z."""
+    if joint == 2:
+        return equations_at_x(E, c, s)
+    return equations_at_y(E, c, s)
+
+
+@njit(cache=True, inline="always")
+def _platform_axis(r, vp, k):
+    """v_K = R v_K^P with R a 9-tuple (row-major)."""
+    return (r[0] * vp[k, 0] + r[1] * vp[k, 1] + r[2] * vp[k, 2],
+            r[3] * vp[k, 0] + r[4] * vp[k, 1] + r[5] * vp[k, 2],
+            r[6] * vp[k, 0] + r[7] * vp[k, 1] + r[8] * vp[k, 2])
+
+
+@njit(cache=True, inline="always")
+def _leg_partials(r, u, m, um, vp, link, k, tk, lead, a0, a1, a2, cu, su):
+    """d(A_k, B_k, C_k) / d theta1_k and / d theta1_L of leg k's closure equation
+    ``A_k cos z + B_k sin z + C_k = w_k . v_k(z) - cos(alpha2)``, z the unknown angle about
+    the axis a. Both are ``h . v_k(z)`` for a direction h: h = u_k x w_k (w_k turns about
+    u_k), h = w_k x u_L (the leading chain turns about u_L, i.e. w_k turns the other way
+    relative to it)."""
+    w0, w1, w2 = intermediate_axis(u, m, um, link, k, tk)
+    v0, v1, v2 = _platform_axis(r, vp, k)
+    av = dot(a0, a1, a2, v0, v1, v2)
+    p0, p1, p2 = v0 - av * a0, v1 - av * a1, v2 - av * a2
+    t0, t1, t2 = cross(a0, a1, a2, p0, p1, p2)
+    # v_k(z) = av a + cos z P + sin z Q (p turned back from the estimate's angle)
+    P0, P1, P2 = cu * p0 - su * t0, cu * p1 - su * t1, cu * p2 - su * t2
+    Q0, Q1, Q2 = su * p0 + cu * t0, su * p1 + cu * t1, su * p2 + cu * t2
+    h0, h1, h2 = cross(u[k, 0], u[k, 1], u[k, 2], w0, w1, w2)
+    g0, g1, g2 = cross(w0, w1, w2, u[lead, 0], u[lead, 1], u[lead, 2])
+    return ((dot(h0, h1, h2, P0, P1, P2), dot(h0, h1, h2, Q0, Q1, Q2),
+             dot(h0, h1, h2, a0, a1, a2) * av),
+            (dot(g0, g1, g2, P0, P1, P2), dot(g0, g1, g2, Q0, Q1, Q2),
+             dot(g0, g1, g2, a0, a1, a2) * av))
+
+
 @njit(cache=True)
-def _redundant_serial(P, lead, joint, theta1, value, min_condition, max_residual, out):
+def _extreme_eigenvalues(a00, a01, a02, a11, a12, a22):
+    """Largest and smallest eigenvalues of a symmetric 3x3 matrix (trigonometric closed form)."""
+    p1 = a01 * a01 + a02 * a02 + a12 * a12
+    q = (a00 + a11 + a22) / 3.0
+    b00 = a00 - q
+    b11 = a11 - q
+    b22 = a22 - q
+    p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1
+    if not p2 > 0.0:
+        return q, q
+    p = math.sqrt(p2 / 6.0)
+    det = (b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02)
+           + a02 * (a01 * a12 - b11 * a02))
+    r = 0.5 * det / (p * p * p)
+    r = min(1.0, max(-1.0, r))
+    phi = math.acos(r) / 3.0
+    return q + 2.0 * p * math.cos(phi), q + 2.0 * p * math.cos(phi + 2.0 * math.pi / 3.0)
+
+
+@njit(cache=True, inline="always")
+def _through_solve(da1, db1, dr1, da2, db2, dr2, a1, b1, a2, b2, det, cz, sz, nz2):
+    """One input's change of the equations' coefficients carried through ``q = -M^-1 r``
+    (implicit function: dq = -M^-1 (dM q + dr)): returns (dz, d|q| / |q|, |dM|_F^2)."""
+    g1 = da1 * cz + db1 * sz + dr1
+    g2 = da2 * cz + db2 * sz + dr2
+    dq0 = -(b2 * g1 - b1 * g2) / det
+    dq1 = -(a1 * g2 - a2 * g1) / det
+    return ((cz * dq1 - sz * dq0) / nz2, (cz * dq0 + sz * dq1) / nz2,
+            da1 * da1 + db1 * db1 + da2 * da2 + db2 * db2)
+
+
+@njit(cache=True)
+def _redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1, values, n,
+                          sig, lim, frame, E, out):
+    """Sample n with its covariance: fills out[n] (see ``_NCOL``) but the status, returns it.
+
+    sig (4,): noise of theta1A, theta1B, theta1C and the 4th reading; lim (5,): min_margin,
+    max_sigma, max_nonlinearity, min_condition, max_residual.
+frame (3, 3) and E (2, 3, 3) are work arrays.
+    """
+    min_margin, max_sigma, max_nonlinearity, min_condition, max_residual = (
+        lim[0], lim[1], lim[2], lim[3], lim[4])
+    th = (theta1[n, 0], theta1[n, 1], theta1[n, 2])
+    value = values[n]
+    for i in range(_NCOL):
+        out[n, i] = math.nan
+    if not (math.isfinite(th[0]) and math.isfinite(th[1]) and math.isfinite(th[2])
+            and math.isfinite(value)):
+        return BAD_INPUT
+    io_coefficients(u, m, um, link, pairs, lead, th, frame, E)
+    c = math.cos(value)
+    s = math.sin(value)
+    a1, b1, r1, a2, b2, r2 = _eqs(E, joint, c, s)
+    det = a1 * b2 - a2 * b1
+    f2 = a1 * a1 + b1 * b1 + a2 * a2 + b2 * b2
+    scale = math.sqrt((a1 * a1 + b1 * b1) * (a2 * a2 + b2 * b2))
+    condition = abs(det) / scale if scale > 0.0 else 0.0
+    out[n, 9] = condition
+    if det == 0.0:
+        out[n, 21] = 0.0
+        return ILL_POSED
+    cz = (b1 * r2 - b2 * r1) / det
+    sz = -(a1 * r2 - a2 * r1) / det
+    nz2 = cz * cz + sz * sz
+    if nz2 == 0.0:  # both equations are satisfied by no direction: nothing to normalise
+        return INCONSISTENT
+    nz = math.sqrt(nz2)
+    cu = cz / nz
+    su = sz / nz
+    if joint == 2:
+        cx, sx, cy, sy = c, s, cu, su
+    else:
+        cx, sx, cy, sy = cu, su, c, s
+    r = rotation_from_leading(frame, link, frames, lead, cx, sx, cy, sy)
+    l1 = (lead + 1) % 3
+    l2 = (lead + 2) % 3
+    # axis of the unknown angle: w_L (x unknown) or v_L (y unknown)
+    if joint == 2:
+        ax0, ax1, ax2 = _platform_axis(r, vp, lead)
+    else:
+        ax0, ax1, ax2 = frame[0, 0], frame[0, 1], frame[0, 2]
+    # coefficients of equation k with respect to theta1_k and theta1_L (see the module doc)
+    o1, q1 = _leg_partials(r, u, m, um, vp, link, l1, th[l1], lead, ax0, ax1, ax2, cu, su)
+    o2, q2 = _leg_partials(r, u, m, um, vp, link, l2, th[l2], lead, ax0, ax1, ax2, cu, su)
+    dl = (q1[0], q1[1], q1[2], q2[0], q2[1], q2[2])
+    do = (o1[0], o1[1], o1[2], o2[0], o2[1], o2[2])
+    # with respect to the reading: E is linear in (1, cos, sin) of the known angle
+    e0 = _eqs(E, joint, 0.0, 0.0)
+    e1 = _eqs(E, joint, -s, c)
+    dv = (e1[0] - e0[0], e1[1] - e0[1], e1[2] - e0[2], e1[3] - e0[3], e1[4] - e0[4],
+          e1[5] - e0[5])
+    # per input (theta1_L, theta1_L+1, theta1_L+2, value): d(equation k)/d input at q, the
+    # change of z through q = -M^-1 r (implicit function), and |dM|_F^2
+    s_l = sig[lead]
+    s_1 = sig[l1]
+    s_2 = sig[l2]
+    s_v = sig[3]
+    dz_l, dn_l, f_l = _through_solve(dl[0], dl[1], dl[2], dl[3], dl[4], dl[5], a1, b1, a2, b2,
+                                     det, cz, sz, nz2)
+    dz_1, dn_1, f_1 = _through_solve(do[0], do[1], do[2], 0.0, 0.0, 0.0, a1, b1, a2, b2, det,
+                                     cz, sz, nz2)
+    dz_2, dn_2, f_2 = _through_solve(0.0, 0.0, 0.0, do[3], do[4], do[5], a1, b1, a2, b2, det,
+                                     cz, sz, nz2)
+    dz_v, dn_v, f_v = _through_solve(dv[0], dv[1], dv[2], dv[3], dv[4], dv[5], a1, b1, a2, b2,
+                                     det, cz, sz, nz2)
+    dm2 = s_l * s_l * f_l + s_1 * s_1 * f_1 + s_2 * s_2 * f_2 + s_v * s_v * f_v
+    # distance of the 2x2 system to the singular set, in units of its noise
+    smax2 = 0.5 * (f2 + math.sqrt(max(f2 * f2 - 4.0 * det * det, 0.0)))
+    smin = abs(det) / math.sqrt(smax2)
+    margin = smin / math.sqrt(dm2) if dm2 > 0.0 else math.inf
+    out[n, 21] = margin
+    residual = closure_residual(r, u, m, um, vp, link, th)
+    out[n, 10] = residual
+    # rotation-vector Jacobian in {B}: e = u_L d theta1_L + w_L dx + v_L dy
+    ul0, ul1, ul2 = u[lead, 0], u[lead, 1], u[lead, 2]
+    w0, w1, w2 = frame[0, 0], frame[0, 1], frame[0, 2]
+    v0, v1, v2 = _platform_axis(r, vp, lead)
+    if joint == 2:  # z = y about v_L; the value x about w_L
+        z0, z1, z2, k0, k1, k2 = v0, v1, v2, w0, w1, w2
+    else:  # z = x about w_L; the value y about v_L
+        z0, z1, z2, k0, k1, k2 = w0, w1, w2, v0, v1, v2
+    # columns of J (theta1_L, theta1_L+1, theta1_L+2, value), each scaled by its sigma
+    j00, j01, j02 = s_l * (ul0 + z0 * dz_l), s_l * (ul1 + z1 * dz_l), s_l * (ul2 + z2 * dz_l)
+    j10, j11, j12 = s_1 * z0 * dz_1, s_1 * z1 * dz_1, s_1 * z2 * dz_1
+    j20, j21, j22 = s_2 * z0 * dz_2, s_2 * z1 * dz_2, s_2 * z2 * dz_2
+    j30, j31, j32 = s_v * (k0 + z0 * dz_v), s_v * (k1 + z1 * dz_v), s_v * (k2 + z2 * dz_v)
+    c00 = j00 * j00 + j10 * j10 + j20 * j20 + j30 * j30
+    c01 = j00 * j01 + j10 * j11 + j20 * j21 + j30 * j31
+    c02 = j00 * j02 + j10 * j12 + j20 * j22 + j30 * j32
+    c11 = j01 * j01 + j11 * j11 + j21 * j21 + j31 * j31
+    c12 = j01 * j02 + j11 * j12 + j21 * j22 + j31 * j32
+    c22 = j02 * j02 + j12 * j12 + j22 * j22 + j32 * j32
+    var_n = ((s_l * dn_l) ** 2 + (s_1 * dn_1) ** 2 + (s_2 * dn_2) ** 2 + (s_v * dn_v) ** 2)
+    out[n, 12], out[n, 13], out[n, 14] = c00, c01, c02
+    out[n, 15], out[n, 16], out[n, 17] = c01, c11, c12
+    out[n, 18], out[n, 19], out[n, 20] = c02, c12, c22
+    lmax, lmin = _extreme_eigenvalues(c00, c01, c02, c11, c12, c22)
+    sigma = math.sqrt(max(lmax, 0.0))
+    out[n, 22] = sigma
+    # second-order leak of the largest error into the best-known direction
+    nonlinearity = sigma * max(max(s_l, s_1), max(s_2, s_v)) / math.sqrt(lmin) \
+        if lmin > 0.0 else math.inf
+    out[n, 24] = nonlinearity
+    # the one redundancy: |q| = 1 for consistent readings; its normalised deviation
+    out[n, 23] = (nz - 1.0) / math.sqrt(var_n) if var_n > 0.0 else math.inf
+    if not (margin >= min_margin and condition >= min_condition):
+        return ILL_POSED
+    for i in range(9):
+        out[n, i] = r[i]
+    if not residual <= max_residual:
+        return INCONSISTENT
+    if not (sigma <= max_sigma and nonlinearity <= max_nonlinearity):
+        return UNCERTAIN
+    return OK
+
+
+
+
+@njit(cache=True)
+def _redundant_cov_serial(P, lead, joint, theta1, value, sig, lim, out):
     u, m, um, vp, link, _wm, pairs, frames = unpack(P)
     frame = np.empty((3, 3))
     E = np.empty((2, 3, 3))
     bad = 0
     for n in range(theta1.shape[0]):
-        st = _redundant_sample(
-            u, m, um, vp, link, pairs, frames, lead, joint, theta1, value, n, min_condition,
-            max_residual, frame, E, out)
+        st = _redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1,
+                                   value, n, sig, lim, frame, E, out)
         out[n, 11] = st
-        bad += st == _BAD_INPUT
+        bad += st == BAD_INPUT
     return bad
 
 
 @njit(cache=True, parallel=True)
-def _redundant_parallel(P, lead, joint, theta1, value, min_condition, max_residual, out):
+def _redundant_cov_parallel(P, lead, joint, theta1, value, sig, lim, out):
     u, m, um, vp, link, _wm, pairs, frames = unpack(P)
     n_total = theta1.shape[0]
     chunk = 1024
@@ -118,15 +322,25 @@ def _redundant_parallel(P, lead, joint, theta1, value, min_condition, max_residu
         frame = np.empty((3, 3))
         E = np.empty((2, 3, 3))
         for n in range(c * chunk, min(n_total, (c + 1) * chunk)):
-            st = _redundant_sample(
-                u, m, um, vp, link, pairs, frames, lead, joint, theta1, value, n,
-                min_condition, max_residual, frame, E, out)
+            st = _redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1,
+                                       value, n, sig, lim, frame, E, out)
             out[n, 11] = st
-            bad += st == _BAD_INPUT
+            bad += st == BAD_INPUT
     return bad
 
 
 PARALLEL_THRESHOLD = 4096
+
+#: Default noise of every reading (rad): the paper's 0.04 deg.
+DEFAULT_SIGMA = math.radians(0.04)
+#: Default largest accepted propagated 1-sigma error (rad), see the module docstring.
+MAX_SIGMA = math.radians(1.0)
+#: Default smallest accepted distance of the 2x2 system to the singular set, in units of its
+#: noise (``margin``), see the module docstring.
+MIN_MARGIN = 8.0
+#: Default largest accepted ``nonlinearity`` (see the module docstring).
+MAX_NONLINEARITY = 0.2
+
 
 
 @dataclass(slots=True)
@@ -137,11 +351,31 @@ class RedundantFKSolution:
     ----------
     R : ndarray, shape (..., 3, 3)
         The platform rotation; NaN where the closed form is ill-posed.
+    covariance : ndarray, shape (..., 3, 3)
+        First-order covariance (rad^2) of the error ``e = log(R @ R_true.T)`` (rotation vector
+        in {B}) propagated from the readings' noise through the closed form; NaN where the
+        2x2 system is exactly singular.
+    sigma : ndarray, shape (...)
+        ``sqrt`` of the largest eigenvalue of ``covariance`` (rad).
     status : ndarray of int8, shape (...)
-        0 ok, 1 ill-posed (``condition < min_condition``), 2 inconsistent readings (the
-        estimate's closure residual exceeds ``max_residual``).
+        :class:`spmkin.status.Status` codes: ``OK``; ``ILL_POSED`` (the 2x2 system is within
+        ``min_margin`` noise-sigmas of singular, or ``condition < min_condition``);
+        ``INCONSISTENT`` (the estimate's closure residual exceeds ``max_residual``);
+        ``UNCERTAIN`` (``sigma > max_sigma``).
     condition : ndarray, shape (...)
-        ``|det| / (|row1| |row2|)`` of the 2x2 system, in [0, 1].
+        ``|det| / (|row1| |row2|)`` of the 2x2 system, in [0, 1] (a diagnostic: it is blind
+        to the scale of the rows, so a condition near 1 does not mean a small error).
+    margin : ndarray, shape (...)
+        Smallest singular value of the 2x2 system over the RMS noise of its matrix: the
+        distance to the ill-posed set in noise-sigmas.
+    consistency : ndarray, shape (...)
+        ``(|q| - 1) / std(|q|)``: the one redundancy of four readings for three unknowns
+        (``q`` the solved ``(cos z, sin z)``), about a standard normal for consistent readings
+        (a diagnostic).
+    nonlinearity : ndarray, shape (...)
+        ``sigma * max(sigma_in) / sqrt(smallest eigenvalue of covariance)``: the second-order
+        error relative to the best-known direction's 1-sigma; the covariance holds where it is
+        small.
     residual : ndarray, shape (...)
         Largest loop-closure error ``|w_K . v_K - cos(alpha2)|`` of the estimate over the three
         legs (zero for exact readings; grows with sensor noise).
@@ -149,9 +383,13 @@ class RedundantFKSolution:
         The passive-joint sensor used.
     """
 
-    buffer: np.ndarray  # (..., 12): R row-major, condition, residual, status
+    buffer: np.ndarray  # (..., _NCOL)
     sensor: str
-    min_condition: float = MIN_CONDITION
+    min_condition: float = 0.0
+    min_margin: float = MIN_MARGIN
+    max_sigma: float = MAX_SIGMA
+    max_nonlinearity: float = MAX_NONLINEARITY
+    max_residual: float = MAX_RESIDUAL
 
     @property
     def R(self) -> np.ndarray:
@@ -170,19 +408,148 @@ class RedundantFKSolution:
         return self.buffer[..., 11].astype(np.int8)
 
     @property
+    def covariance(self) -> np.ndarray:
+        return self.buffer[..., 12:21].reshape(self.buffer.shape[:-1] + (3, 3))
+
+    @property
+    def margin(self) -> np.ndarray:
+        return self.buffer[..., 21]
+
+    @property
+    def sigma(self) -> np.ndarray:
+        return self.buffer[..., 22]
+
+    @property
+    def consistency(self) -> np.ndarray:
+        return self.buffer[..., 23]
+
+    @property
+    def nonlinearity(self) -> np.ndarray:
+        return self.buffer[..., 24]
+
+    @property
     def ok(self) -> np.ndarray:
-        return self.status == RED_OK
+        return self.buffer[..., 11] == OK
 
     @property
     def reason(self) -> np.ndarray:
         """(...) str: why a sample failed, "" where it is ok."""
-        def describe(idx):
-            if self.status[idx] == RED_ILL_POSED:
-                return (f"ill-posed: {self.sensor} closed form has condition "
-                        f"{self.condition[idx]:.3g} < {self.min_condition:g}")
-            return f"inconsistent readings: closure residual {self.residual[idx]:.3g}"
+        status = self.status
 
-        return reasons_where(self.status != RED_OK, describe)
+        def describe(idx):
+            st = status[idx]
+            if st == ILL_POSED:
+                cond = float(self.condition[idx])
+                if cond < self.min_condition:
+                    return (f"ill-posed: {self.sensor} closed form has condition {cond:.3g} "
+                            f"< {self.min_condition:g}")
+                return (f"ill-posed: {self.sensor} closed form is {float(self.margin[idx]):.3g}"
+                        f" noise-sigmas from singular (< {self.min_margin:g}; condition "
+                        f"{cond:.3g})")
+            if st == UNCERTAIN:
+                if not self.sigma[idx] <= self.max_sigma:
+                    return (f"uncertain: propagated 1-sigma {math.degrees(self.sigma[idx]):.3g}"
+                            f" deg > max_sigma {math.degrees(self.max_sigma):.3g} deg")
+                sig = math.degrees(self.sigma[idx])
+                return (f"uncertain: nonlinearity {float(self.nonlinearity[idx]):.3g} > "
+                        f"{self.max_nonlinearity:g} (a 1-sigma of {sig:.3g} deg is beyond the "
+                        "first-order covariance)")
+            return (f"inconsistent readings: closure residual {float(self.residual[idx]):.3g}"
+                    f" > {self.max_residual:g}")
+
+        return reasons_where(status != OK, describe)
+
+
+def _real_array(x, name: str) -> np.ndarray:
+    """``x`` as a float array, or an InputError naming ``name`` and the first bad index."""
+    if isinstance(x, Design):
+        raise InputError(f"Expected {name} to be angles (rad), got a Design (arguments are "
+                         "design, theta1, sensor, value)")
+    try:
+        arr = np.asarray(x)
+    except ValueError:
+        raise InputError(f"Expected {name} to be an array of angles (rad), got a ragged "
+                         f"sequence {x!r}") from None
+    if arr.dtype.kind in "iuf":
+        return arr.astype(float, copy=False)
+    if arr.dtype.kind == "c":  # name the first value with an imaginary part
+        where = np.argwhere(arr.imag != 0)
+        idx = tuple(int(i) for i in where[0]) if len(where) else (0,) * arr.ndim
+        at = f" at index {idx}" if arr.ndim else ""
+        raise InputError(f"Expected {name} to be real numbers (rad), got {arr[idx]!r}{at}")
+    obj = np.asarray(x, dtype=object)  # the objects as given (a list of numbers and a str)
+    for idx in np.ndindex(obj.shape):
+        v = obj[idx]
+        if isinstance(v, (bool, np.bool_, str, bytes, complex, np.complexfloating)):
+            break
+        try:
+            float(v)
+        except (TypeError, ValueError):
+            break
+    else:
+        return obj.astype(float)
+    where = f" at index {idx}" if obj.ndim else ""
+    raise InputError(f"Expected {name} to be real numbers (rad), got {v!r}{where}")
+
+
+def _sigmas(sigma, sensor: str) -> np.ndarray:
+    """Noise (rad) of theta1A, theta1B, theta1C and the 4th sensor from a scalar or a dict."""
+    if type(sigma) is float and 0.0 < sigma < math.inf:  # the common case, fast
+        return _uniform_sigma(sigma)
+    names = ACTUATED + (sensor,)
+    if isinstance(sigma, Mapping):
+        for key in sigma:
+            parse_sensor(key)  # raises UnknownSensorError naming it
+        missing = [s for s in names if s not in sigma]
+        if missing:
+            raise InputError(f"Expected sigma to give a value for each of {list(names)}, "
+                             f"missing {missing}")
+        raw = [(f"sigma[{s!r}]", sigma[s]) for s in names]
+    else:
+        raw = [("sigma", sigma)] * 4
+    out = np.empty(4)
+    for i, (label, v) in enumerate(raw):
+        ok = not isinstance(v, (bool, np.bool_, str, bytes, complex, np.complexfloating))
+        try:
+            f = float(v) if ok else math.nan
+        except (TypeError, ValueError):
+            f = math.nan
+        if not (math.isfinite(f) and f > 0.0):
+            raise InputError(f"Expected {label} to be a finite positive number (rad), "
+                             f"got {v!r}")
+        out[i] = f
+    return out
+
+
+@lru_cache(maxsize=16)
+def _uniform_sigma(sigma: float) -> np.ndarray:
+    out = np.full(4, sigma)
+    out.setflags(write=False)
+    return out
+
+
+@lru_cache(maxsize=64)
+def _limits(min_margin, max_sigma, max_nonlinearity, min_condition, max_residual) -> np.ndarray:
+    """The checked thresholds: (the kernels' ``lim`` array (read-only), the same as floats)."""
+    values = (_positive(min_margin, "min_margin", allow_zero=True),
+              _positive(max_sigma, "max_sigma", allow_inf=True),
+              _positive(max_nonlinearity, "max_nonlinearity", allow_inf=True),
+              _positive(min_condition, "min_condition", allow_zero=True),
+              _positive(max_residual, "max_residual", allow_inf=True))
+    lim = np.array(values)
+    lim.setflags(write=False)
+    return lim, values
+
+
+def _positive(x, name: str, allow_inf: bool = False, allow_zero: bool = False) -> float:
+    try:
+        f = float(x)
+    except (TypeError, ValueError):
+        f = math.nan
+    if isinstance(x, (bool, np.bool_, str, bytes)) or math.isnan(f) or f < 0.0 or (
+            f == 0.0 and not allow_zero) or (math.isinf(f) and not allow_inf):
+        raise InputError(f"Expected {name} to be a positive number, got {x!r}")
+    return f
 
 
 def forward_kinematics_redundant(
@@ -191,60 +558,122 @@ def forward_kinematics_redundant(
     sensor: str,
     value,
     *,
-    min_condition: float = MIN_CONDITION,
+    sigma=DEFAULT_SIGMA,
+    max_sigma: float = MAX_SIGMA,
+    min_margin: float = MIN_MARGIN,
+    max_nonlinearity: float = MAX_NONLINEARITY,
+    min_condition: float = 0.0,
     max_residual: float = MAX_RESIDUAL,
 ) -> RedundantFKSolution:
-    """Closed-form forward kinematics from the three actuated angles and one passive joint.
+    """Closed-form forward kinematics from the three actuated angles and one passive joint,
+    with the first-order covariance of its error.
 
     Parameters
     ----------
     design : Design
     theta1 : array_like, shape (..., 3)
-        Actuated angles theta1A, theta1B, theta1C (rad).
+        Readings of theta1A, theta1B, theta1C (rad), mapped to joint angles with
+        :func:`spmkin.sensors.joints_from_readings`.
     sensor : str
         The passive joint read: one of ``theta2A theta2B theta2C theta3A theta3B theta3C``
         (``theta2A`` is the paper's case 1, ``theta3A`` its case 2).
     value : array_like, shape (...)
         The reading of that joint (rad); broadcast against ``theta1[..., 0]``.
-    min_condition : float
-        Samples whose 2x2 system has a smaller ``condition`` are reported ill-posed.
-    max_residual : float
-        Samples whose estimate leaves a larger closure residual are reported inconsistent.
+    sigma : float or mapping, optional
+        Standard deviation of the readings' noise (rad): one for all, or a mapping sensor
+        name -> sigma covering theta1A, theta1B, theta1C and ``sensor``. Default the paper's
+        0.04 deg.
+    max_sigma : float, optional
+        Samples whose propagated 1-sigma error exceeds it are ``UNCERTAIN`` (rad, default
+        1 deg; ``inf`` accepts any).
+    min_margin : float, optional
+        Samples whose 2x2 system is closer to singular than this many noise-sigmas are
+        ``ILL_POSED``: there the first-order covariance does not describe the error.
+    max_nonlinearity : float, optional
+        Samples whose ``nonlinearity`` is larger are ``UNCERTAIN``: the second-order error is
+        no longer small against the covariance's smallest axis.
+    min_condition : float, optional
+        Samples whose 2x2 ``condition`` is smaller are ``ILL_POSED`` (default 0: the margin
+        decides).
+    max_residual : float, optional
+        Samples whose estimate leaves a larger closure residual are ``INCONSISTENT``.
 
     Returns
     -------
     RedundantFKSolution
+
+    Raises
+    ------
+    InputError
+        A non-finite, non-real or mis-shaped input, a sensor that is not a name, an actuated
+        sensor as the fourth, or a bad ``sigma``.
+    UnknownSensorError
+        ``sensor`` (or a key of ``sigma``) is not a sensor name.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+    >>> ik = spmkin.inverse_kinematics(d, R)
+    >>> sol = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0])
+    >>> bool(sol.ok), float(spmkin.geodesic_angle(sol.R, R)) < 1e-12
+    (True, True)
+    >>> round(float(np.degrees(sol.sigma)), 3)  # 1-sigma error for 0.04 deg readings
+    0.0
     """
+    if not isinstance(design, Design):
+        raise InputError(f"Expected design to be a spmkin Design, got {type(design).__name__}")
+    if not isinstance(sensor, str):
+        what = "a Design" if isinstance(sensor, Design) else repr(sensor)
+        raise InputError(f"Expected sensor to be a passive sensor name (theta2A ... theta3C), "
+                         f"got {what}")
     code = _PASSIVE_CODES.get(sensor)
     if code is None:
         info = parse_sensor(sensor)  # raises for an unknown name
-        raise InputError(f"{info.name} is an actuated joint; give a passive one "
-                         "(theta2X, theta3X)")
-    t1 = np.asarray(theta1, dtype=float)
-    val = np.asarray(value, dtype=float)
+        raise InputError(f"Expected sensor to be a passive joint (theta2A ... theta3C), got "
+                         f"the actuated {info.name}")
+    t1 = _real_array(theta1, "theta1")
+    val = _real_array(value, sensor)
+    sig = _sigmas(sigma, sensor)
+    try:
+        lim, checked = _limits(min_margin, max_sigma, max_nonlinearity, min_condition,
+                               max_residual)
+    except TypeError:  # an unhashable threshold
+        lim, checked = _limits.__wrapped__(min_margin, max_sigma, max_nonlinearity,
+                                           min_condition, max_residual)
     if t1.ndim < 1 or t1.shape[-1] != 3:
-        raise InputError(f"theta1 must have shape (..., 3) (legs A, B, C), got {t1.shape}")
+        raise InputError(f"Expected theta1 of shape (..., 3) (legs A, B, C), got {t1.shape}")
     shape = t1.shape[:-1]
     if val.shape != shape:
         try:
             shape = np.broadcast_shapes(shape, val.shape)
         except ValueError:
-            raise InputError(f"{sensor} of shape {val.shape} does not broadcast with theta1 "
-                             f"of shape {t1.shape}") from None
+            raise InputError(f"Expected {sensor} of a shape that broadcasts with theta1 of "
+                             f"shape {t1.shape}, got {val.shape}") from None
         t1 = np.broadcast_to(t1, shape + (3,))
         val = np.broadcast_to(val, shape)
+    if design.offsets != _NO_OFFSETS or design.directions != _NO_DIRECTIONS:
+        t1 = np.stack([joints_from_readings(design, s, t1[..., k])
+                       for k, s in enumerate(ACTUATED)], axis=-1)
+        val = joints_from_readings(design, sensor, val)
     t1f = np.ascontiguousarray(t1).reshape(-1, 3)
     vf = np.ascontiguousarray(val).reshape(-1)
-    out = np.empty(shape + (12,))  # R row-major, condition, residual, status
-    run = _redundant_parallel if vf.shape[0] >= PARALLEL_THRESHOLD else _redundant_serial
-    bad = run(design.kernel_params.packed, code[0], code[1], t1f, vf, float(min_condition),
-              float(max_residual), out.reshape(-1, 12))
+    out = np.empty(shape + (_NCOL,))
+    run = _redundant_cov_parallel if vf.shape[0] >= PARALLEL_THRESHOLD else _redundant_cov_serial
+    bad = run(design.kernel_params.packed, code[0], code[1], t1f, vf, sig, lim,
+              out.reshape(-1, _NCOL))
     if bad:
         as_actuated(t1)  # raises, naming the first non-finite actuated angle
         idx = tuple(int(i) for i in np.argwhere(~np.isfinite(val))[0])
         raise InputError(f"{sensor} must be finite: value {float(val[idx])!r} at index {idx}")
-    return RedundantFKSolution(out, sensor, float(min_condition))
+    return RedundantFKSolution(out, sensor, checked[3], checked[0], checked[1], checked[2],
+                               checked[4])
 
+
+_NO_OFFSETS = (0.0,) * 9
+_NO_DIRECTIONS = (1,) * 9
 
 #: sensor name -> (leading leg, joint) of the passive joints
 _PASSIVE_CODES = {name: (parse_sensor(name).leg, parse_sensor(name).joint) for name in PASSIVE}
