@@ -52,7 +52,8 @@ def _det_a(design, R):
         return np.linalg.det(A)
 
 
-def near_singular_poses(design, rng, n, max_distance=1.0 * DEG, reach=1.2, steps=40):
+def near_singular_poses(design, rng, n, max_distance=1.0 * DEG, reach=1.2, steps=40,
+                        return_singular=False):
     """Up to n reachable poses within ``max_distance`` (geodesic) of a parallel singularity.
 
     From reachable poses, walk along random directions; where det(A) changes sign between
@@ -60,7 +61,7 @@ def near_singular_poses(design, rng, n, max_distance=1.0 * DEG, reach=1.2, steps
     [-max_distance, max_distance] along the direction."""
     R0 = regular_poses(design, rng, 4 * n)
     if len(R0) == 0:
-        return R0
+        return (R0, R0) if return_singular else R0
     m = len(R0)
     axis = rng.normal(size=(m, 3))
     axis /= np.linalg.norm(axis, axis=1, keepdims=True)
@@ -81,10 +82,12 @@ def near_singular_poses(design, rng, n, max_distance=1.0 * DEG, reach=1.2, steps
         dm = _det_a(design, at(mid))
         same = np.sign(dm) == np.sign(dlo)
         lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
-    ts = 0.5 * (lo + hi) + rng.uniform(-max_distance, max_distance, m)
-    R = at(ts)
-    keep = has & _reachable(design, R)
-    return R[keep][:n]
+    t_sing = 0.5 * (lo + hi)
+    R = at(t_sing + rng.uniform(-max_distance, max_distance, m))
+    keep = np.flatnonzero(has & _reachable(design, R))[:n]
+    if return_singular:
+        return R[keep], at(t_sing)[keep]
+    return R[keep]
 
 
 def true_joints(design, R, sensor):
@@ -107,7 +110,8 @@ def mahalanobis(design, R, sensor, sigma, reps, rng, **kw):
     err = np.full(ok.shape, np.nan)
     if ok.any():
         e = Rotation.from_matrix(sol.R[ok] @ np.swapaxes(Rt[ok], -1, -2)).as_rotvec()
-        d2[ok] = np.einsum("ni,ni->n", e, np.linalg.solve(sol.covariance[ok], e[:, :, None])[:, :, 0])
+        x = np.linalg.solve(sol.covariance[ok], e[:, :, None])[:, :, 0]
+        d2[ok] = np.einsum("ni,ni->n", e, x)
         err[ok] = np.linalg.norm(e, axis=1)
     return ok, d2, err, sol.sigma
 
@@ -147,13 +151,135 @@ def campaign(seed=1, n_random=12, n_poses=40, reps=50, sigmas=(0.04 * DEG, 0.2 *
     return rows
 
 
+def summary(rows):
+    """Totals per design class and overall from :func:`campaign` rows."""
+    out = {}
+    for key in sorted({r["cls"] for r in rows}) + ["all"]:
+        sel = [r for r in rows if key in ("all", r["cls"])]
+        n = sum(r["n"] for r in sel)
+        n_ok = sum(r["n_ok"] for r in sel)
+        d2 = np.concatenate([r["d2"] for r in sel])
+        out[key] = dict(n=n, n_ok=n_ok, flagged=1 - n_ok / n,
+                        tail_1e4=float(np.mean(d2 > CHI2_1E4)),
+                        silent=sum(r["silent"] for r in sel),
+                        ks_p=stats.kstest(d2, "chi2", args=(3,)).pvalue)
+    return out
+
+
 # ----------------------------------------------------------------------------- tests
-def _pooled(design, poses, sigma, rng, reps):
-    d2s = []
-    n = n_ok = 0
+SIGMAS = (0.04 * DEG, 0.2 * DEG)
+
+
+@pytest.fixture(scope="module")
+def pose_sets():
+    """Per pose kind: [(design class, design, poses)] for haptic, agile_eye, 2 random designs."""
+    rng = np.random.default_rng(20261214)
+    classes = design_classes(rng, 2)
+    out = {"regular": [], "near-singular": []}
+    for cls, design in classes:
+        out["regular"].append((cls, design, regular_poses(design, rng, 30)))
+        out["near-singular"].append((cls, design, near_singular_poses(design, rng, 30)))
+    return out
+
+
+def test_near_singular_poses_are_within_1_deg_of_det_a_zero():
+    rng = np.random.default_rng(4)
+    for design in (spmkin.Design.preset("haptic"), random_design(np.random.default_rng(11))):
+        R, S = near_singular_poses(design, rng, 20, return_singular=True)
+        assert len(R) >= 10
+        assert np.all(spmkin.geodesic_angle(R, S) <= 1.0 * DEG + 1e-12)
+        assert _reachable(design, R).all()
+        # S is on det(A) = 0: det(A) changes sign across it within 1e-9 rad
+        A, _ = spmkin.velocity_matrices(design, S)
+        scale = np.prod(np.linalg.norm(A, axis=-1), axis=-1)
+        assert np.all(np.abs(np.linalg.det(A)) / scale < 1e-6)
+
+
+@pytest.mark.parametrize("kind", ["regular", "near-singular"])
+@pytest.mark.parametrize("sensor", spmkin.PASSIVE)
+def test_ok_samples_are_within_their_covariance(pose_sets, sensor, kind):
+    """d^2 of the ok samples is chi-square 3 (KS), with no excess in the far tail, pooled
+    over haptic, agile_eye and random designs and noise 0.04 and 0.2 deg."""
+    rng = np.random.default_rng(spmkin.PASSIVE.index(sensor) + 10 * (kind == "regular"))
+    d2s, n, n_ok = [], 0, 0
+    for _cls, design, poses in pose_sets[kind]:
+        if len(poses) == 0:
+            continue
+        for sigma in SIGMAS:
+            ok, d2, err, sig = mahalanobis(design, poses, sensor, sigma, 30, rng)
+            d2s.append(d2[ok])
+            n += ok.size
+            n_ok += int(ok.sum())
+            assert np.all(err[ok] <= 6 * sig[ok])
+    d2 = np.concatenate(d2s)
+    assert n_ok >= 2000 and n_ok / n > 0.3
+    assert stats.kstest(d2, "chi2", args=(3,)).pvalue > 1e-3
+    # the 1e-4 tail: Poisson(n_ok * 1e-4) counts, at most ~8 sigma of it
+    assert np.sum(d2 > CHI2_1E4) <= n_ok * 1e-4 + 8 * math.sqrt(n_ok * 1e-4) + 1
+    assert np.sum(d2 > CHI2_1E6) <= 1
+
+
+def _old_verdict(sol):
+    """The verdict before the covariance: condition >= 0.05 and residual <= 0.05."""
+    return (sol.condition >= 0.05) & (sol.residual <= 0.05)
+
+
+def test_old_silent_failures_are_now_flagged_or_within_sigma():
+    """Noisy haptic readings (0.04 deg) at regular poses and near its parallel singularities
+    where the old verdict said ok on an answer more than 1 deg off (the 8.8 deg case of
+    theta3A): now not ok, or within 5 stated sigmas."""
+    rng = np.random.default_rng(5)
+    design = spmkin.Design.preset("haptic")
+    poses = np.concatenate([regular_poses(design, rng, 100),
+                            near_singular_poses(design, rng, 100)])
+    caught = {}
     for sensor in spmkin.PASSIVE:
-        ok, d2, _, _ = mahalanobis(design, poses, sensor, sigma, reps, rng)
-        d2s.append(d2[ok])
-        n += ok.size
-        n_ok += int(ok.sum())
-    return np.concatenate(d2s), n, n_ok
+        t1, v = true_joints(design, poses, sensor)
+        t1, v, Rt = (np.repeat(a, 20, axis=0) for a in (t1, v, poses))
+        t1n = t1 + rng.normal(scale=0.04 * DEG, size=t1.shape)
+        vn = v + rng.normal(scale=0.04 * DEG, size=v.shape)
+        raw = spmkin.forward_kinematics_redundant(design, t1n, sensor, vn, min_margin=0,
+                                                  max_sigma=np.inf, max_nonlinearity=np.inf)
+        err = spmkin.geodesic_angle(raw.R, Rt)
+        old_bad = _old_verdict(raw) & (err > 1.0 * DEG)
+        new = spmkin.forward_kinematics_redundant(design, t1n, sensor, vn)
+        assert np.all(~new.ok[old_bad] | (err[old_bad] <= 5 * new.sigma[old_bad]))
+        caught[sensor] = int(old_bad.sum())
+    assert sum(caught.values()) >= 50 and caught["theta3A"] >= 5, caught
+
+
+def test_alpha2_90_flip_is_no_longer_ok():
+    """alpha2 = 90 deg (agile_eye), theta2A: noise lifts the condition of the singular system
+    above the old threshold and half the answers are turned by about 180 deg."""
+    rng = np.random.default_rng(6)
+    design = spmkin.Design.preset("agile_eye")
+    poses = regular_poses(design, rng, 100)
+    t1, v = true_joints(design, poses, "theta2A")
+    t1, v, Rt = (np.repeat(a, 10, axis=0) for a in (t1, v, poses))
+    t1n = t1 + rng.normal(scale=0.2 * DEG, size=t1.shape)
+    vn = v + rng.normal(scale=0.2 * DEG, size=v.shape)
+    raw = spmkin.forward_kinematics_redundant(design, t1n, "theta2A", vn, min_margin=0,
+                                              max_sigma=np.inf, max_nonlinearity=np.inf)
+    err = spmkin.geodesic_angle(raw.R, Rt)
+    assert np.sum(_old_verdict(raw) & (err > 90 * DEG)) >= 10
+    new = spmkin.forward_kinematics_redundant(design, t1n, "theta2A", vn, sigma=0.2 * DEG)
+    assert not new.ok.any()
+    assert (new.status == spmkin.status.Status.ILL_POSED).all()
+
+
+@pytest.mark.slow
+def test_campaign(request):
+    """The long campaign (run with ``-m slow``): 14 designs, 2 pose kinds, 6 sensors, 2 noise
+    levels, 60 poses x 100 draws each."""
+    expr = request.config.getoption("markexpr") or ""
+    if "slow" not in expr or "not slow" in expr:
+        pytest.skip("long campaign: run with -m slow")
+    rows = campaign(seed=3, n_random=12, n_poses=60, reps=100)
+    tot = summary(rows)
+    for key, t in tot.items():
+        print(key, t)
+    allr = tot["all"]
+    assert allr["n"] > 1_000_000
+    assert allr["ks_p"] > 1e-3
+    assert allr["tail_1e4"] < 1.5e-4
+    assert allr["silent"] <= 5
