@@ -1,14 +1,56 @@
-"""Forward kinematics with a fourth sensor on a passive joint (the paper's section 4).
+"""Forward kinematics with a fourth sensor on a passive joint (the paper's section 4), with
+the first-order covariance of its answer and checks that make ``ok`` trustworthy.
 
-With ``theta2_L`` known (case 1, eqs. 10-11), the two closure equations are linear in
-``(cos theta3_L, sin theta3_L)``; with ``theta3_L`` known (case 2, eqs. 12-13) they are linear in
-``(cos theta2_L, sin theta2_L)``. Either way a 2x2 linear system and one ``atan2`` give the
-unique orientation: no polynomial, no assembly-mode choice. Legs B and C are handled by taking
-them as the leading leg (relabelling).
+**The closed form.** With ``theta2_L`` known (case 1, eqs. 10-11), the two closure equations
+are linear in ``(cos theta3_L, sin theta3_L)``; with ``theta3_L`` known (case 2, eqs. 12-13)
+they are linear in ``(cos theta2_L, sin theta2_L)``. Either way the unknown angle z comes from
+a 2x2 linear system ``M q + r = 0`` (row k: ``a_k cos z + b_k sin z + r_k = 0``, the closure
+of leg L+1+k) and ``z = atan2(q_1, q_0)``: no polynomial, no assembly-mode choice. Legs B and
+C are handled by taking them as the leading leg (relabelling). With noisy readings ``|q| != 1``
+(four readings, three unknowns: ``|q| = 1`` is the one redundancy; ``consistency`` is
+``(|q| - 1) / std(|q|)``).
 
-The closed form is only as good as its 2x2 system: ``condition = |det| / (|row1| |row2|)``, the
-sine of the angle between the two equations' lines, is 1 when they cross at right angles and 0
-where the closed form breaks down (e.g. ``theta2_L`` on any design with alpha2 = 90 deg).
+**Covariance.** The readings are ``theta + N(0, sigma_i^2)`` (theta1A-C and the 4th). The
+error of the answer is the rotation vector ``e = log(R_est R^T)`` in {B}; to first order
+``e = J delta`` with J (3x4) the derivative of *the closed form as evaluated* (not of a fit):
+the leading chain gives ``e = u_L d theta1_L + w_L dx + v_L dy`` (x = theta2_L, y = theta3_L;
+one of them is the reading, the other is z), and z moves through the solve by the implicit
+function theorem, ``dq = -M^-1 (dM q + dr)``, ``dz = (q_0 dq_1 - q_1 dq_0) / |q|^2``. The
+coefficients' derivatives are exact: with respect to the reading they follow from E being
+linear in (1, cos, sin) of the known angle; with respect to theta1 from
+``A_k cos z + B_k sin z + C_k = w_k . v_k(z) - cos(alpha2)``, where ``v_k(z)`` turns about the
+unknown's axis and a change of theta1_k (theta1_L) turns ``w_k`` about ``u_k`` (relative to the
+leading chain, about ``-u_L``). Then ``Sigma = J diag(sigma_i^2) J^T`` and ``sigma`` is the
+square root of its largest eigenvalue. All of it is computed in the same compiled pass.
+
+**When the first order holds** (``ok`` means the answer lies within its covariance):
+
+- ``margin = s_min(M) / ||dM||_sigma``, the distance of the 2x2 system to the singular set in
+  units of its own noise (``||dM||_sigma^2 = sum_i sigma_i^2 ||dM/d input_i||_F^2``). The
+  inverse ``M^-1`` changes by about ``k / margin`` for a k-sigma draw, so a small margin means
+  the error is not linear in the noise; and where the true system is singular (theta2_L at
+  alpha2 = 90 deg) noise alone gives a margin of a few, the answer of such a system is often
+  the other orientation, turned by about 180 deg. ``margin < min_margin`` (default 8) is
+  ``ILL_POSED``.
+- ``nonlinearity = sigma * max(sigma_i) / sqrt(lambda_min(Sigma))``: the second-order term of
+  the composed rotations (a large error sigma about one axis times a reading's sigma_i) leaks
+  into the best-determined direction, whose 1-sigma is ``sqrt(lambda_min)``; above
+  ``max_nonlinearity`` (default 0.2) the covariance understates the error there and the sample
+  is ``UNCERTAIN``. ``condition = |det| / (|row1| |row2|)`` is kept as a diagnostic only: it is
+  blind to the scale of the rows, and a system with condition near 1 and small rows amplifies
+  the noise as much as a nearly singular one.
+- ``sigma > max_sigma`` is ``UNCERTAIN`` too: the caller's accuracy requirement. The default
+  1 deg is 25 times the paper's noise of 0.04 deg; it is not needed for the covariance to be
+  right (margin and nonlinearity take care of that) but it bounds the second-order bias
+  (about ``sigma^2``, 3e-4 rad at 1 deg) and rejects answers no application would use.
+- A closure residual above ``max_residual`` is ``INCONSISTENT`` (readings no pose explains).
+
+The defaults were chosen on a Monte Carlo campaign (haptic, agile_eye and random cone designs,
+regular poses and poses within 1 deg of a parallel singularity, all six sensors, noise 0.04 and
+0.2 deg; see ``tests/test_redundant_calibration.py``): for the ok samples the Mahalanobis
+``d^2 = e^T Sigma^-1 e`` follows chi-square 3 (KS p > 1e-3 in every group) and the fraction
+above the 1 - 1e-4 quantile is 1.0e-4 to 1.1e-4. Without the margin and nonlinearity checks the
+same campaign has 1.2 % of the ok samples above that quantile and errors up to 180 deg.
 """
 
 from __future__ import annotations
@@ -620,8 +662,10 @@ def forward_kinematics_redundant(
     >>> sol = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0])
     >>> bool(sol.ok), float(spmkin.geodesic_angle(sol.R, R)) < 1e-12
     (True, True)
-    >>> round(float(np.degrees(sol.sigma)), 3)  # 1-sigma error for 0.04 deg readings
-    0.0
+    >>> round(float(np.degrees(sol.sigma)), 3)  # 1-sigma error (deg) for 0.04 deg readings
+    0.056
+    >>> sol.covariance.shape
+    (3, 3)
     """
     if not isinstance(design, Design):
         raise InputError(f"Expected design to be a spmkin Design, got {type(design).__name__}")
