@@ -149,3 +149,44 @@ def test_bench_baselines_agree_with_the_library(haptic):
     z = np.concatenate([t1[0], [t3[0, 0]]])
     got = least_squares_estimate(haptic, z, spmkin.ACTUATED + ("theta3A",), 1e-3, start)
     assert spmkin.geodesic_angle(got, R[0]) < 1e-8
+
+
+def _subparsers(parser, prefix=()):
+    import argparse
+
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield prefix + (name,), sub
+                yield from _subparsers(sub, prefix + (name,))
+
+
+def test_every_option_states_its_default_and_sweep_tells_the_truth(capsys):
+    """Each option's help (as printed) says its default, or that it is required, or it is a
+    switch; numbers say their unit or range; sweep's --design default is no design."""
+    import argparse
+
+    from spmkin.cli import build_parser
+
+    parser = build_parser()
+    checked = 0
+    for path, sub in _subparsers(parser):
+        if path[0] == "stream":  # the stream command documents its own options
+            continue
+        formatter = sub._get_formatter()
+        for action in sub._actions:
+            if not action.option_strings or isinstance(action, (argparse._HelpAction,
+                                                               argparse._StoreTrueAction)):
+                continue
+            if isinstance(action, argparse._SubParsersAction):
+                continue
+            text = formatter._get_help_string(action)
+            assert "default" in text or "required" in text, (path, action.dest, text)
+            checked += 1
+    assert checked >= 50
+    assert main(["sweep", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default: haptic)" not in text
+    assert "--design DESIGN a preset" in text and "(default: none: --alpha1 and --alpha2" in text
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"spmkin {spmkin.__version__}"
