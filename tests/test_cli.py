@@ -62,6 +62,14 @@ def test_ik_then_fk_round_trip(tmp_path, poses, capsys):
     for r, p in zip(four, read_csv(poses), strict=True):
         if r["status"] == "ok":
             assert float(r["theta"]) == pytest.approx(float(p["theta"]), abs=1e-8)
+    # and ik reads fk's output back: the unreachable row passes through, the others agree
+    again = tmp_path / "again.csv"
+    assert main(["ik", str(out4), "-o", str(again)]) == 0
+    back = read_csv(again)
+    assert [r["status"] for r in back] == ["ok", "ok", "unreachable", "ok"]
+    for r, j in zip(back, rows, strict=True):
+        if r["status"] == "ok":
+            assert float(r["theta3A"]) == pytest.approx(float(j["theta3A"]), abs=1e-8)
 
 
 def test_fk_refuses_an_unknown_status(tmp_path, capsys):
