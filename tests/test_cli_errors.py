@@ -24,7 +24,10 @@ TIMEOUT = 60.0
 
 DRIVER = r"""
 import json, os, sys, time, traceback
-from spmkin.cli import main
+from spmkin.cli import build_parser, main
+
+build_parser()  # import the command modules once, before forking (no kernel runs here)
+import spmkin.sweep.report  # noqa: F401,E402 - sweep-report's imports (pyarrow, matplotlib)
 
 cases = json.load(sys.stdin)
 results = []
