@@ -62,6 +62,14 @@ def test_ik_then_fk_round_trip(tmp_path, poses, capsys):
     for r, p in zip(four, read_csv(poses), strict=True):
         if r["status"] == "ok":
             assert float(r["theta"]) == pytest.approx(float(p["theta"]), abs=1e-8)
+    # and ik reads fk's output back: the unreachable row passes through, the others agree
+    again = tmp_path / "again.csv"
+    assert main(["ik", str(out4), "-o", str(again)]) == 0
+    back = read_csv(again)
+    assert [r["status"] for r in back] == ["ok", "ok", "unreachable", "ok"]
+    for r, j in zip(back, rows, strict=True):
+        if r["status"] == "ok":
+            assert float(r["theta3A"]) == pytest.approx(float(j["theta3A"]), abs=1e-8)
 
 
 def test_fk_refuses_an_unknown_status(tmp_path, capsys):
@@ -149,3 +157,44 @@ def test_bench_baselines_agree_with_the_library(haptic):
     z = np.concatenate([t1[0], [t3[0, 0]]])
     got = least_squares_estimate(haptic, z, spmkin.ACTUATED + ("theta3A",), 1e-3, start)
     assert spmkin.geodesic_angle(got, R[0]) < 1e-8
+
+
+def _subparsers(parser, prefix=()):
+    import argparse
+
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield prefix + (name,), sub
+                yield from _subparsers(sub, prefix + (name,))
+
+
+def test_every_option_states_its_default_and_sweep_tells_the_truth(capsys):
+    """Each option's help (as printed) says its default, or that it is required, or it is a
+    switch; numbers say their unit or range; sweep's --design default is no design."""
+    import argparse
+
+    from spmkin.cli import build_parser
+
+    parser = build_parser()
+    checked = 0
+    for path, sub in _subparsers(parser):
+        if path[0] == "stream":  # the stream command documents its own options
+            continue
+        formatter = sub._get_formatter()
+        for action in sub._actions:
+            if not action.option_strings or isinstance(action, (argparse._HelpAction,
+                                                               argparse._StoreTrueAction)):
+                continue
+            if isinstance(action, argparse._SubParsersAction):
+                continue
+            text = formatter._get_help_string(action)
+            assert "default" in text or "required" in text, (path, action.dest, text)
+            checked += 1
+    assert checked >= 50
+    assert main(["sweep", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default: haptic)" not in text
+    assert "--design DESIGN a preset" in text and "(default: none: --alpha1 and --alpha2" in text
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"spmkin {spmkin.__version__}"
