@@ -118,7 +118,10 @@ def cmd_ik(args: argparse.Namespace) -> int:
         sol = inverse_kinematics(design, rotation_from_euler(rad[:, 0], rad[:, 1], rad[:, 2]))
         rows = np.flatnonzero(solve)
         ok = sol.ok
-        joints[rows[ok]] = np.degrees(sol.joints[ok])
+        # what the encoders of this design read (its sensor model; the joint angles when it
+        # has none), so that `spmkin fk` reads the file back as a device log
+        readings = np.stack([sol.readings()[s] for s in ALL_SENSORS], axis=-1)
+        joints[rows[ok]] = np.degrees(readings[ok])
         for k, i in enumerate(rows):
             labels[i] = _label(sol.status[k])
             if not ok[k]:
@@ -277,6 +280,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skip the spmkin stream subprocess measurements")
     p.set_defaults(func=cmd_bench)
 
+    from .design_cli import add_commands as add_design
     from .stream import add_command as add_stream
     from .studies.cli import add_commands as add_studies
     from .sweep.cli import add_commands as add_sweep
@@ -284,6 +288,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_studies(sub, design_help)
     add_stream(sub, design_help)
     add_sweep(sub, design_help)
+    add_design(sub, design_help)
     return parser
 
 

@@ -761,7 +761,7 @@ class Design:
         """
         out: dict[str, Any] = {"name": self.name}
         if self.legs is None:
-            a1, a2, beta = self._symmetric_angles()
+            a1, a2, beta = self.symmetric_angles()
             out.update({"alpha1_deg": math.degrees(a1),
                         "alpha2_deg": math.degrees(a2),
                         "beta_deg": math.degrees(beta),
@@ -890,7 +890,7 @@ class Design:
         return any(o != 0.0 for o in self.offsets) or any(d != 1 for d in self.directions)
 
     # ------------------------------------------------------------------ geometry
-    def _symmetric_angles(self) -> tuple[float, float, float]:
+    def symmetric_angles(self) -> tuple[float, float, float]:
         """(alpha1, alpha2, beta) of a symmetric design."""
         if self.alpha1 is None or self.alpha2 is None or self.beta is None:
             raise DesignError("a general design has no symmetric alpha1, alpha2, beta; use "
@@ -944,7 +944,7 @@ class Design:
         if self.legs is not None:
             v = np.array(self.legs.v_platform)
         else:
-            beta = self._symmetric_angles()[2]
+            beta = self.symmetric_angles()[2]
             e = self.eta0 + np.array([0.0, _TWO_PI_3, 2 * _TWO_PI_3])
             v = np.stack(
                 [np.sin(beta) * np.cos(e), np.sin(beta) * np.sin(e),
@@ -1076,7 +1076,7 @@ class Design:
                     else f"coaxial, sigma0 {math.degrees(value):.4g} deg")
         else:
             base = self.base
-        sa1, sa2, sbeta = self._symmetric_angles()
+        sa1, sa2, sbeta = self.symmetric_angles()
         return (
             f"{self.name}: alpha1 = {math.degrees(sa1):.4f} deg, "
             f"alpha2 = {math.degrees(sa2):.4f} deg, "

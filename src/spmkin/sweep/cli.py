@@ -22,7 +22,7 @@ from ..cliargs import (
 from ..design import Design
 from ..errors import InputError
 from ..sensors import PASSIVE
-from .grid import parse_values, parse_working_modes
+from .grid import PER_LEG, design_grid, parse_values, parse_working_modes
 
 MAX_AXIS = 100_000  # values of one swept parameter
 MAX_DESIGNS = 1_000_000  # designs of one sweep
@@ -142,6 +142,12 @@ def add_commands(sub, design_help: str) -> None:
     p.add_argument("--gamma", type=angle("gamma", 0, 180), metavar="RANGE",
                    help="cone-base angles (deg, in (0, 180); default: the design's base, "
                         "else orthogonal)")
+    for leg in "ABC":
+        for link in ("alpha1", "alpha2"):
+            p.add_argument(f"--{link}-{leg}", type=angle(f"{link}-{leg}", 0, 180),
+                           metavar="RANGE", dest=f"{link}_{leg}",
+                           help=f"{link} of leg {leg} alone (deg, in (0, 180)): a per-leg "
+                                "(as-built) design; default: the symmetric value")
     p.add_argument("--working-mode", type=working_modes_arg, default=None, metavar="MODES",
                    help="+++, ---, a comma list, or all (write --working-mode=--- for a "
                         "leading '-'; default: the design's, else +++)")
@@ -180,7 +186,6 @@ def add_commands(sub, design_help: str) -> None:
 
 
 def build_spec_and_grid(args):
-    from .grid import design_grid
     from .metrics import SweepSpec
 
     spec = SweepSpec(sensors=tuple(args.sensors), cone_deg=args.workspace,
@@ -199,11 +204,14 @@ def build_spec_and_grid(args):
     modes = (args.working_mode if args.working_mode is not None
              else [fixed.get("working_mode", (1, 1, 1))])
     axes = [values("alpha1"), values("alpha2"), values("beta"), values("eta0"), gamma, modes]
-    count = math.prod(len(a) for a in axes)
+    per_leg = {name: list(getattr(args, name)) for name in PER_LEG
+               if getattr(args, name, None) is not None}
+    sigma0 = [fixed["sigma0"]] if "sigma0" in fixed and args.gamma is None else None
+    count = math.prod(len(a) for a in axes) * math.prod(len(v) for v in per_leg.values())
     if count > MAX_DESIGNS:
         raise InputError(f"the grid has {count} designs, more than {MAX_DESIGNS}: use coarser "
                          "ranges or several sweeps")
-    return spec, design_grid(*axes)
+    return spec, design_grid(*axes, sigma0=sigma0, per_leg=per_leg)
 
 
 def _fixed_parts(spec) -> dict:
@@ -211,11 +219,15 @@ def _fixed_parts(spec) -> dict:
     if spec is None:
         return {"beta": math.degrees(math.acos(1 / math.sqrt(3))), "eta0": 0.0}
     d = Design.from_spec(spec)
-    out = {"alpha1": math.degrees(d.alpha1), "alpha2": math.degrees(d.alpha2),
-           "beta": math.degrees(d.beta), "eta0": math.degrees(d.eta0),
+    if not d.is_symmetric:
+        raise InputError(f"--design: {d.name!r} is a per-leg design; a sweep starts from a "
+                         "symmetric one (vary single legs with --alpha1-A ... --alpha2-C)")
+    a1, a2, beta = d.symmetric_angles()
+    out = {"alpha1": math.degrees(a1), "alpha2": math.degrees(a2),
+           "beta": math.degrees(beta), "eta0": math.degrees(d.eta0),
            "working_mode": d.working_mode}
-    if d.base != "orthogonal":
-        out["gamma"] = math.degrees(d.base[1])
+    if isinstance(d.base, tuple):
+        out["gamma" if d.base[0] == "cone" else "sigma0"] = math.degrees(d.base[1])
     return out
 
 
