@@ -1,116 +1,233 @@
-"""Figures of the studies (paper Figs. 2, 5 and 6b, and the sensor-placement chart)."""
+"""Figures of the studies (paper Figs. 2, 5 and 6b, the placement chart, the workspace maps).
+
+Rules every figure follows: legends outside the data (below or beside the axes); the
+estimator palette for estimators and the leg palette for legs (:mod:`.style`); heat maps
+rasterised (an SVG stays small); 95 % bands or error bars wherever a Monte Carlo number is
+shown.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..studies.accuracy import AccuracyResult, empirical_cdf
+from ..studies.accuracy import AccuracyResult
 from ..studies.maps import NEAR_PARALLEL, NEAR_SERIAL, MapResult
+from ..studies.stats import cdf_band
 from ..studies.trajectory import TrajectoryResult
-from .style import apply_style, estimator_color
+from .style import JOINT_HATCH, apply_style, estimator_color, leg_color
+
+TASK_CONE_DEG = 26.0
 
 
-def figure_cdf(result: AccuracyResult, keys, title: str, metric: str = "phi",
-               threshold_deg: float = 0.1) -> Figure:
-    """Empirical CDFs of an error metric ("phi" or "geodesic") for the given estimators."""
-    fig = Figure(figsize=(6.4, 4.4), dpi=130)
-    ax = fig.add_subplot()
+def _legend_below(fig, ax_or_handles, ncols: int = 2, y: float = 0.0, fontsize: int = 8):
+    if isinstance(ax_or_handles, list):
+        handles = ax_or_handles
+    else:
+        handles, _ = ax_or_handles.get_legend_handles_labels()
+    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, y), ncols=ncols,
+               fontsize=fontsize, frameon=False)
+
+
+def _cdf_panel(ax, result: AccuracyResult, keys, metric: str, threshold_deg: float | None,
+               band: bool = True) -> None:
+    x = np.logspace(-3, 2.3, 400)
     for key in keys:
         err = result.errors[key]
-        e = err.phi_error if metric == "phi" else err.geodesic_error
-        x, y = empirical_cdf(np.degrees(e))
-        ax.step(np.concatenate([[0.0], x]), np.concatenate([[0.0], y]), where="post",
-                color=estimator_color(key), lw=2, label=err.estimator.label)
-    ax.axvline(threshold_deg, color="0.3", ls=":", lw=1)
+        e = np.degrees(err.phi_error if metric == "phi" else err.geodesic_error)
+        c = estimator_color(key)
+        F, lo, hi = cdf_band(e, x)
+        if band:
+            ax.fill_between(x, lo, hi, color=c, alpha=0.22, lw=0, step="post")
+        ax.step(x, F, where="post", color=c, lw=1.8, label=err.estimator.label)
+    if threshold_deg is not None:
+        ax.axvline(threshold_deg, color="0.3", ls=":", lw=1)
     ax.axhline(0.9, color="0.3", ls=":", lw=1)
     ax.set_xscale("log")
-    ax.set_xlim(1e-3, None)
+    ax.set_xlim(3e-3, None)
     ax.set_ylim(0, 1.02)
-    what = "self-rotation error |phi_est - phi| (deg)" if metric == "phi" else \
-        "geodesic error (deg)"
-    ax.set_xlabel(what)
+    ax.set_xlabel("self-rotation error |phi_est - phi| (deg)" if metric == "phi"
+                  else "geodesic error (deg)")
     ax.set_ylabel("fraction of samples (CDF)")
-    ax.set_title(title, fontsize=11)
-    ax.legend(fontsize=8, loc="upper left")
+
+
+def figure_cdf(result: AccuracyResult, keys, title: str, metric: str = "both",
+               threshold_deg: float = 0.1) -> Figure:
+    """Empirical CDFs of the errors of the given estimators with pointwise 95 % bands (exact
+    binomial), self-rotation and geodesic side by side (``metric="both"``) or one of them."""
+    metrics = ("phi", "geodesic") if metric == "both" else (metric,)
+    fig = Figure(figsize=(5.0 * len(metrics) + 0.6, 4.6), dpi=130)
+    axes = fig.subplots(1, len(metrics), squeeze=False)[0]
+    for ax, m in zip(axes, metrics):
+        _cdf_panel(ax, result, keys, m, threshold_deg)
+        ax.set_title("self-rotation (phi) error" if m == "phi" else "geodesic error",
+                     fontsize=10)
+    fig.suptitle(title, fontsize=11)
+    _legend_below(fig, axes[0], ncols=min(3, len(keys)))
     apply_style(fig)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.06 + 0.035 * ((len(keys) - 1) // 3), 1, 1))
     return fig
 
 
-def figure_placement(table: list[dict], title: str) -> Figure:
-    """p50 and p90 geodesic error of each 4th-sensor placement (and any other estimator)."""
-    fig = Figure(figsize=(6.8, 4.0), dpi=130)
-    ax = fig.add_subplot()
-    names = [row["estimator"] for row in table]
+def figure_placement(rows: list[dict], title: str) -> Figure:
+    """p90 (and median) error of each single 4th-sensor placement with 95 % intervals:
+    geodesic (left, the deciding metric) and self-rotation phi (right). Bars coloured by leg,
+    hatched for the first passive joint.
+
+    ``rows``: dicts with "sensor", "geo_p50", "geo_p90", "phi_p90" (Intervals, deg)."""
+    from matplotlib.patches import Patch
+
+    fig = Figure(figsize=(10.0, 4.4), dpi=130)
+    axes = fig.subplots(1, 2)
+    names = [r["sensor"] for r in rows]
     x = np.arange(len(names))
-    p50 = [row["geodesic_p50_deg"] for row in table]
-    p90 = [row["geodesic_p90_deg"] for row in table]
-    colors = [estimator_color(n) for n in names]
-    ax.bar(x - 0.2, p50, 0.4, color=colors, alpha=0.45, hatch="//", edgecolor="0.3",
-           label="median")
-    ax.bar(x + 0.2, p90, 0.4, color=colors, edgecolor="0.3", label="90th percentile")
-    ax.set_xticks(x, names, rotation=30, ha="right", fontsize=8)
-    ax.set_ylabel("geodesic error (deg)")
-    ax.set_ylim(0, None)
-    ax.set_title(title, fontsize=11)
-    ax.legend(fontsize=8)
+    for ax, metric, what in ((axes[0], "geo", "geodesic error"),
+                             (axes[1], "phi", "self-rotation (phi) error")):
+        for i, r in enumerate(rows):
+            c, h = leg_color(r["sensor"]), JOINT_HATCH[int(r["sensor"][5])]
+            p90 = r[f"{metric}_p90"]
+            ax.bar(i, p90.value, 0.7, color=c, alpha=0.85, hatch=h, edgecolor="k", lw=0.6)
+            ax.errorbar(i, p90.value, yerr=[[p90.value - p90.low], [p90.high - p90.value]],
+                        color="k", capsize=4, lw=1.2)
+            p50 = r.get(f"{metric}_p50")
+            if p50 is not None:
+                ax.errorbar(i, p50.value, yerr=[[p50.value - p50.low], [p50.high - p50.value]],
+                            fmt="o", color="w", mec="k", ecolor="k", capsize=3, ms=5)
+        ax.set_xticks(x, [n + (" (case 1)" if n == "theta2A" else " (case 2)"
+                               if n == "theta3A" else "") for n in names],
+                      rotation=25, ha="right", fontsize=8)
+        ax.set_ylabel(f"{what} (deg)")
+        ax.set_ylim(0, None)
+        ax.set_title(f"{what}: p90 (bar), median (dot), 95 % intervals", fontsize=9)
+    handles = [Patch(facecolor=leg_color(k), edgecolor="k", label=f"leg {k}") for k in "ABC"]
+    handles += [Patch(facecolor="w", edgecolor="k", hatch=JOINT_HATCH[2],
+                      label="1st passive joint (theta2K)"),
+                Patch(facecolor="w", edgecolor="k", label="2nd passive joint (theta3K)")]
+    fig.suptitle(title, fontsize=11)
+    _legend_below(fig, handles, ncols=5)
     apply_style(fig)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     return fig
+
+
+def _halo():
+    from matplotlib import patheffects
+
+    return [patheffects.withStroke(linewidth=3.2, foreground="k")]
+
+
+def _cone_handle():
+    from matplotlib.lines import Line2D
+
+    return Line2D([], [], color="w", ls="--", lw=1.6, label="26 deg task cone",
+                  path_effects=_halo())
+
+
+def _mark_task(ax, psi_deg, theta_deg, tilt_deg, center) -> list:
+    from matplotlib.lines import Line2D
+
+    cs = ax.contour(psi_deg, theta_deg, tilt_deg, levels=[TASK_CONE_DEG], colors=["w"],
+                    linewidths=1.6, linestyles="--")
+    cs.set_path_effects(_halo())
+    ax.plot(*center, marker="*", color="w", mec="k", ms=13, ls="")
+    return [_cone_handle(),
+            Line2D([], [], color="w", mec="k", marker="*", ms=11, ls="",
+                   label="central position")]
+
+
+def _tilt_deg(design, psi, theta) -> np.ndarray:
+    P, T = np.meshgrid(psi, theta)
+    z = np.stack([np.sin(P) * np.sin(T), -np.cos(P) * np.sin(T), np.cos(T)], axis=-1)
+    return np.degrees(np.arccos(np.clip(z @ design.symmetry_axis, -1, 1)))
+
+
+def _center_deg(design) -> tuple[float, float]:
+    zc = design.symmetry_axis
+    return (float(np.degrees(np.arctan2(zc[0], -zc[1])) % 360),
+            float(np.degrees(np.arccos(zc[2]))))
+
+
+def _unreachable(ax, psi, theta, reachable) -> None:
+    ax.contourf(psi, theta, (~reachable).astype(float), levels=[0.5, 1.5], colors=["0.85"],
+                hatches=["//"]).set_rasterized(True)
 
 
 def figure_maps(result: MapResult) -> Figure:
-    """eta and eta_A over (psi, theta), with unreachable and near-singular regions marked."""
-    fig = Figure(figsize=(11.0, 4.6), dpi=130)
+    """The paper's Fig. 2: (a) the serial-singularity measure and (b) the parallel dexterity
+    eta_A over (psi, theta), the task cone and the central position marked."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    fig = Figure(figsize=(11.0, 5.0), dpi=130)
     psi = np.degrees(result.psi)
     theta = np.degrees(result.theta)
-    panels = ((result.eta, "dexterity eta = 1/cond(J)"),
-              (result.eta_A, "parallel dexterity eta_A = 1/cond(A)"))
-    for i, (values, name) in enumerate(panels):
+    tilt = _tilt_deg(result.design, result.psi, result.theta)
+    center = _center_deg(result.design)
+    panels = ((result.serial, "(a) serial singularity: |(u_K x w_K) . v_K|, worst leg",
+               "serial measure", NEAR_SERIAL, "orange"),
+              (result.eta_A, "(b) parallel singularity: eta_A = 1/cond(A)", "eta_A",
+               NEAR_PARALLEL, "red"))
+    handles = []
+    for i, (values, name, cbar, level, color) in enumerate(panels):
         ax = fig.add_subplot(1, 2, i + 1)
-        mesh = ax.pcolormesh(psi, theta, values, cmap="viridis", vmin=0, vmax=1, shading="auto")
-        fig.colorbar(mesh, ax=ax, label=name.split(" = ")[0])
-        ax.contourf(psi, theta, (~result.reachable).astype(float), levels=[0.5, 1.5],
-                    colors=["0.8"], hatches=["//"])
-        if result.near_parallel.any():
-            ax.contour(psi, theta, np.nan_to_num(result.eta_A, nan=1.0), levels=[NEAR_PARALLEL],
-                       colors=["red"], linewidths=1.2)
-        if result.near_serial.any():
-            ax.contour(psi, theta, np.nan_to_num(result.serial, nan=1.0), levels=[NEAR_SERIAL],
-                       colors=["orange"], linewidths=1.2, linestyles="--")
+        mesh = ax.pcolormesh(psi, theta, values, cmap="viridis", vmin=0,
+                             vmax=np.nanmax(values), shading="auto", rasterized=True)
+        fig.colorbar(mesh, ax=ax, label=cbar)
+        _unreachable(ax, psi, theta, result.reachable)
+        ax.contour(psi, theta, np.nan_to_num(values, nan=1.0), levels=[level],
+                   colors=[color], linewidths=1.4)
+        h = _mark_task(ax, psi, theta, tilt, center)
         ax.set_xlabel("psi (deg)")
         ax.set_ylabel("theta (deg)")
         ax.set_title(f"{name}\n{result.design.name}, phi = {np.degrees(result.phi):.0f} deg",
-                     fontsize=10)
-    fig.text(0.5, 0.005, "hatched grey: unreachable in the working mode; red: eta_A = "
-             f"{NEAR_PARALLEL} (near a parallel singularity); orange dashed: serial measure = "
-             f"{NEAR_SERIAL}", ha="center", fontsize=8)
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
+                     fontsize=9)
+        handles.append(Line2D([], [], color=color, lw=1.4,
+                              label=f"{cbar} = {level} (near singular)"))
+    handles += h + [Patch(facecolor="0.85", hatch="//", label="unreachable")]
+    _legend_below(fig, handles, ncols=5)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     return fig
 
 
-def figure_condition_maps(result: MapResult, sensors=("theta2A", "theta3A")) -> Figure:
-    """Where each redundant closed form is well posed: its condition over (psi, theta)."""
-    fig = Figure(figsize=(5.5 * len(sensors), 4.4), dpi=130)
+def figure_condition_maps(result: MapResult, sensors=("theta2A", "theta3A"),
+                          min_condition: float = 0.05) -> Figure:
+    """Where each redundant closed form is well posed: the condition of its 2x2 system over
+    (psi, theta), its ill-posed curve (condition < ``min_condition``) in red."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    fig = Figure(figsize=(5.4 * len(sensors), 4.9), dpi=130)
     psi = np.degrees(result.psi)
     theta = np.degrees(result.theta)
+    tilt = _tilt_deg(result.design, result.psi, result.theta)
+    center = _center_deg(result.design)
     for i, sensor in enumerate(sensors):
         ax = fig.add_subplot(1, len(sensors), i + 1)
-        mesh = ax.pcolormesh(psi, theta, result.condition[sensor], cmap="magma", vmin=0, vmax=1,
-                             shading="auto")
+        cond = result.condition[sensor]
+        mesh = ax.pcolormesh(psi, theta, cond, cmap="magma", vmin=0, vmax=1, shading="auto",
+                             rasterized=True)
         fig.colorbar(mesh, ax=ax, label="condition of the 2x2 system")
+        _unreachable(ax, psi, theta, result.reachable)
+        if np.nanmin(cond) < min_condition:
+            ax.contour(psi, theta, np.nan_to_num(cond, nan=1.0), levels=[min_condition],
+                       colors=["#00e5ff"], linewidths=1.6)
+        h = _mark_task(ax, psi, theta, tilt, center)
         ax.set_xlabel("psi (deg)")
         ax.set_ylabel("theta (deg)")
-        ax.set_title(f"closed form with {sensor}, phi = {np.degrees(result.phi):.0f} deg",
-                     fontsize=10)
-    fig.tight_layout()
+        ax.set_title(f"closed form with {sensor}, phi = {np.degrees(result.phi):.0f} deg\n"
+                     f"min condition {np.nanmin(cond):.3f}", fontsize=9)
+    handles = [Line2D([], [], color="#00e5ff", lw=1.6,
+                      label=f"condition = {min_condition} (ill-posed inside)")] + h + [
+        Patch(facecolor="0.85", hatch="//", label="unreachable")]
+    _legend_below(fig, handles, ncols=4)
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     return fig
 
 
-def figure_trajectory(result: TrajectoryResult) -> Figure:
-    """Estimated phi against the true phi along the sweep, and the geodesic error."""
-    fig = Figure(figsize=(7.5, 6.0), dpi=130)
+def figure_trajectory(result: TrajectoryResult, departure: int | None = None) -> Figure:
+    """Estimated phi against the true phi along the sweep, and the geodesic error; the sample
+    where the 3-sensor estimate leaves the true motion is marked."""
+    fig = Figure(figsize=(8.0, 6.6), dpi=130)
     ax, ax2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 2]})
     t = np.arange(result.phi_true.size)
     ax.plot(t, np.degrees(result.phi_true), color="k", lw=2.5, label="true phi")
@@ -119,44 +236,73 @@ def figure_trajectory(result: TrajectoryResult) -> Figure:
                 label=track.estimator.label)
         ax2.semilogy(t, np.degrees(np.maximum(track.geodesic_error, 1e-6)),
                      color=estimator_color(key), lw=1.0)
+    if departure is not None:
+        for a in (ax, ax2):
+            a.axvline(departure, color=estimator_color("fk3"), ls="--", lw=1)
+        ax.annotate(f"3 sensors leave the motion\nat phi = "
+                    f"{np.degrees(result.phi_true[departure]):.1f} deg",
+                    (departure, np.degrees(result.phi_true[departure])),
+                    xytext=(10, -40), textcoords="offset points", fontsize=8,
+                    arrowprops={"arrowstyle": "->", "lw": 0.8})
     ax.axhline(50, color="0.4", ls=":", lw=1)
     ax.set_ylabel("self-rotation phi (deg)")
-    ax.set_title(f"{result.design.name}: phi swept through the central singularity "
+    ax.set_title(f"{result.design.name}, simulated: phi swept through the central singularity "
                  f"(sigma = {np.degrees(result.sigma):.3g} deg)", fontsize=10)
-    ax.legend(fontsize=8, loc="best")
     ax2.set_ylabel("geodesic error (deg)")
     ax2.set_xlabel("sample")
+    _legend_below(fig, ax, ncols=3)
     apply_style(fig)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     return fig
 
 
-def figure_breakdown(result: MapResult) -> Figure:
-    """Where each solver breaks down: the error gain of the bound (log scale) for the 3-sensor
-    FKM and for 4 sensors, and the condition of the two closed forms."""
+def figure_workspace(ws, order, best: str) -> Figure:
+    """Predicted p90 geodesic error over (psi, theta) (rows: estimators, columns: phi), from the
+    propagated covariance; the task cone, the central position, the parallel-singular curve
+    and each closed form's ill-posed curve drawn."""
     from matplotlib.colors import LogNorm
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
 
-    fig = Figure(figsize=(11.0, 8.6), dpi=130)
-    psi = np.degrees(result.psi)
-    theta = np.degrees(result.theta)
-    panels = [("gain", "3 sensors"), ("gain", "4 sensors: theta3A"),
-              ("condition", "theta2A"), ("condition", "theta3A")]
-    for i, (kind, key) in enumerate(panels):
-        ax = fig.add_subplot(2, 2, i + 1)
-        if kind == "gain":
-            values = np.clip(result.gain[key], 1.0, 1e4)
-            mesh = ax.pcolormesh(psi, theta, values, cmap="inferno_r", shading="auto",
-                                 norm=LogNorm(1.0, 1e4))
-            fig.colorbar(mesh, ax=ax, label="RMS error / sensor sigma (bound)")
-            ax.set_title(f"error gain of the bound, {key}", fontsize=10)
-        else:
-            mesh = ax.pcolormesh(psi, theta, result.condition[key], cmap="magma", vmin=0,
-                                 vmax=1, shading="auto")
-            fig.colorbar(mesh, ax=ax, label="condition")
-            ax.set_title(f"closed form with {key}: condition of its 2x2 system", fontsize=10)
-        ax.set_xlabel("psi (deg)")
-        ax.set_ylabel("theta (deg)")
-    fig.suptitle(f"{result.design.name}: where each solver breaks down, phi = "
-                 f"{np.degrees(result.phi):.0f} deg", fontsize=11)
-    fig.tight_layout()
+    n_r, n_c = len(order), ws.phis.size
+    fig = Figure(figsize=(3.6 * n_c + 1.2, 2.9 * n_r + 1.0), dpi=110)
+    axes = fig.subplots(n_r, n_c, squeeze=False, sharex=True, sharey=True)
+    psi, theta = np.degrees(ws.psi), np.degrees(ws.theta)
+    tilt = np.degrees(ws.tilt)
+    center = _center_deg(ws.design)
+    norm = LogNorm(0.05, 2.0)
+    mesh = None
+    for r, key in enumerate(order):
+        for c in range(n_c):
+            ax = axes[r, c]
+            v = np.degrees(ws.p90[key][c])
+            mesh = ax.pcolormesh(psi, theta, np.clip(v, 0.05, 2.0), cmap="viridis_r",
+                                 norm=norm, shading="auto", rasterized=True)
+            _unreachable(ax, psi, theta, ws.reachable[c])
+            ax.contour(psi, theta, np.nan_to_num(ws.eta_A[c], nan=1.0), levels=[NEAR_PARALLEL],
+                       colors=["red"], linewidths=1.0)
+            sensor = key[4:] if key.startswith("mle:") else key
+            if sensor in ws.condition and not key.startswith("mle:"):
+                cond = np.nan_to_num(ws.condition[sensor][c], nan=1.0)
+                if cond.min() < 0.05:
+                    ax.contour(psi, theta, cond, levels=[0.05], colors=["#00e5ff"],
+                               linewidths=1.2)
+            _mark_task(ax, psi, theta, tilt, center)
+            if r == 0:
+                ax.set_title(f"phi = {np.degrees(ws.phis[c]):.0f} deg", fontsize=10)
+            if c == 0:
+                ax.set_ylabel(f"{ws.labels[key]}\ntheta (deg)", fontsize=8)
+            if r == n_r - 1:
+                ax.set_xlabel("psi (deg)")
+    fig.colorbar(mesh, ax=axes, label="predicted p90 geodesic error (deg)", shrink=0.6)
+    handles = [Line2D([], [], color="red", lw=1, label=f"eta_A = {NEAR_PARALLEL} "
+                      "(parallel singularity)"),
+               Line2D([], [], color="#00e5ff", lw=1.2, label="closed form ill-posed "
+                      "(condition 0.05)"),
+               _cone_handle(),
+               Line2D([], [], color="w", mec="k", marker="*", ms=10, ls="",
+                      label="central position"),
+               Patch(facecolor="0.85", hatch="//", label="unreachable")]
+    fig.legend(handles=handles, loc="lower center", ncols=3, fontsize=8, frameon=False)
+    fig.subplots_adjust(left=0.09, right=0.86, bottom=0.11, top=0.95, wspace=0.08, hspace=0.12)
     return fig

@@ -15,6 +15,9 @@ from ..jacobians import joint_axes
 from ..rotations import euler_from_rotation
 from .style import LEG_COLORS
 
+#: Markers of the joints in the drawings (actuated, first passive, second passive).
+JOINT_MARKERS = {1: "o", 2: "s", 3: "^"}
+
 
 def arc(a: np.ndarray, b: np.ndarray, radius: float = 1.0, n: int = 40) -> np.ndarray:
     """Points (n, 3) of the great-circle arc from unit vector a to unit vector b."""
@@ -26,8 +29,10 @@ def arc(a: np.ndarray, b: np.ndarray, radius: float = 1.0, n: int = 40) -> np.nd
 
 
 def draw_mechanism(ax, design: Design, R: np.ndarray, theta1=None, color=None, alpha=1.0,
-                   label=None, show_axes=True) -> None:
-    """Draw one configuration on a 3D axes. ``color`` None colours the legs A, B, C apart."""
+                   label=None, show_axes=True, sensor: str | None = None) -> None:
+    """Draw one configuration on a 3D axes. ``color`` None colours the legs A, B, C apart
+    (leg palette); joints are marked by kind (circle actuated, square first passive, triangle
+    second passive) and ``sensor`` (a passive joint name) gets a ring: the 4th sensor."""
     if theta1 is None:
         ik = inverse_kinematics(design, R)
         if not ik.ok:
@@ -43,8 +48,15 @@ def draw_mechanism(ax, design: Design, R: np.ndarray, theta1=None, color=None, a
         ax.plot(*arc(u[k], w[k], 1.0).T, color=c, lw=3.0, alpha=alpha)        # proximal
         ax.plot(*arc(w[k], v[k], 0.92).T, color=c, lw=2.0, alpha=alpha, ls="-")  # distal
         ax.plot(*np.stack([0.92 * w[k], 1.0 * w[k]]).T, color=c, lw=1.0, alpha=alpha)
-        for p, size in ((u[k], 30), (w[k], 22), (0.92 * v[k], 22)):
-            ax.scatter(*p, color=c, s=size, alpha=alpha, depthshade=False)
+        for joint, p, size in ((1, u[k], 34), (2, w[k], 34), (3, 0.92 * v[k], 40)):
+            ax.scatter(*p, color=c, s=size, alpha=alpha, depthshade=False,
+                       marker=JOINT_MARKERS[joint], edgecolors="k", linewidths=0.5)
+    if sensor is not None:
+        joint, k = int(sensor[5]), "ABC".index(sensor[6])
+        p = w[k] if joint == 2 else 0.92 * v[k]
+        ax.scatter(*p, s=260, facecolors="none", edgecolors="k", linewidths=2.0,
+                   depthshade=False)
+        ax.text(*(1.12 * p), f"4th sensor\n{sensor}", fontsize=9, color="k")
     tri = 0.92 * np.vstack([v, v[:1]])
     ax.plot(*tri.T, color=color or "0.1", lw=1.5, alpha=alpha, label=label)
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
@@ -68,24 +80,89 @@ def _sphere(ax) -> None:
     ax.set_zlabel("z")
 
 
+def _key_handles(sensor: str | None, legs: bool):
+    from matplotlib.lines import Line2D
+
+    h = []
+    if legs:
+        h += [Line2D([], [], color=c, lw=3, label=f"leg {k}") for k, c in zip("ABC", LEG_COLORS)]
+    h += [Line2D([], [], ls="", marker=JOINT_MARKERS[1], color="0.5", mec="k",
+                 label="actuated joint (theta1K, sensor)"),
+          Line2D([], [], ls="", marker=JOINT_MARKERS[2], color="0.5", mec="k",
+                 label="1st passive joint (theta2K)"),
+          Line2D([], [], ls="", marker=JOINT_MARKERS[3], color="0.5", mec="k",
+                 label="2nd passive joint (theta3K)")]
+    if sensor is not None:
+        h.append(Line2D([], [], ls="", marker="o", ms=13, mfc="none", mec="k", mew=2,
+                        label=f"4th sensor ({sensor})"))
+    return h
+
+
 def figure_mechanism(design: Design, rotations, labels=None, colors=None, title=None,
-                     elev: float = 22.0, azim: float = 35.0) -> Figure:
-    """A figure with one or several configurations of ``design`` overlaid."""
+                     elev: float = 22.0, azim: float = 35.0,
+                     sensor: str | None = None) -> Figure:
+    """A figure with one or several configurations of ``design`` overlaid, with a key of the
+    legs (leg palette) and of the joints; ``sensor`` marks the 4th sensor's joint."""
     rotations = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
-    fig = Figure(figsize=(6.4, 6.0), dpi=130)
-    ax = fig.add_subplot(projection="3d")
+    fig = Figure(figsize=(8.4, 6.0), dpi=130)
+    ax = fig.add_axes((0.0, 0.02, 0.68, 0.92), projection="3d")
     _sphere(ax)
     for i, R in enumerate(rotations):
         draw_mechanism(ax, design, R, color=None if colors is None else colors[i],
                        label=None if labels is None else labels[i], show_axes=(i == 0),
-                       alpha=1.0 if len(rotations) == 1 else 0.85)
+                       alpha=1.0 if len(rotations) == 1 else 0.85,
+                       sensor=sensor if i == 0 else None)
+    handles = _key_handles(sensor, legs=colors is None)
     if labels is not None:
-        ax.legend(loc="upper left", fontsize=9)
+        from matplotlib.lines import Line2D
+
+        handles = [Line2D([], [], color=c, lw=2, label=lab)
+                   for c, lab in zip(colors, labels)] + handles
+    fig.legend(handles=handles, loc="center left", bbox_to_anchor=(0.67, 0.5), fontsize=9,
+               frameon=False)
     if title is None:
         psi, theta, phi = np.degrees(euler_from_rotation(rotations[0]))
         title = (f"{design.name}: psi = {psi:.1f} deg, theta = {theta:.1f} deg, "
                  f"phi = {phi:.1f} deg")
     ax.set_title(title, fontsize=11)
     ax.view_init(elev=elev, azim=azim)
-    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.02, top=0.94)
+    return fig
+
+
+def figure_singular_joints(design: Design, phi_center: float = 50 * math.pi / 180,
+                           half_range: float = 10 * math.pi / 180, n: int = 201) -> Figure:
+    """The key fact of the central singularity: the actuated angles (left) hardly change while
+    phi sweeps +-``half_range`` about the singular self-rotation; the passive joints (right) do.
+    Changes are relative to their value at ``phi_center`` (deg)."""
+    phi = np.linspace(phi_center - half_range, phi_center + half_range, n)
+    ik = inverse_kinematics(design, design.central_rotation(phi))
+    ik0 = inverse_kinematics(design, design.central_rotation(phi_center))
+    fig = Figure(figsize=(9.0, 3.8), dpi=130)
+    ax1, ax2 = fig.subplots(1, 2)
+    x = np.degrees(phi)
+
+    def d(a, a0):
+        return np.degrees((a - a0 + np.pi) % (2 * np.pi) - np.pi)
+
+    for k in range(3):
+        ax1.plot(x, d(ik.theta1[:, k], ik0.theta1[k]), color=LEG_COLORS[k],
+                 lw=2.5 - 0.7 * k, ls=("-", "--", ":")[k], label=f"theta1{'ABC'[k]}")
+        ax2.plot(x, d(ik.theta2[:, k], ik0.theta2[k]), color=LEG_COLORS[k], lw=1.5, ls="--",
+                 label=f"theta2{'ABC'[k]}")
+        ax2.plot(x, d(ik.theta3[:, k], ik0.theta3[k]), color=LEG_COLORS[k], lw=1.5,
+                 label=f"theta3{'ABC'[k]}")
+    ax1.set_ylim(-12, 12)
+    ax2.set_ylim(-12, 12)
+    for ax, what in ((ax1, "actuated joints (the 3-sensor FKM's input)"),
+                     (ax2, "passive joints (where a 4th sensor can go)")):
+        ax.axvline(np.degrees(phi_center), color="0.4", ls=":", lw=1)
+        ax.set_xlabel("self-rotation phi (deg), central position")
+        ax.set_title(what, fontsize=10)
+    ax1.set_ylabel("change from phi = %.0f deg (deg)" % np.degrees(phi_center))
+    ax1.legend(fontsize=8, loc="upper center", ncols=3, frameon=False)
+    ax2.legend(fontsize=7, loc="upper center", ncols=3, frameon=False)
+    from .style import apply_style
+
+    apply_style(fig)
+    fig.tight_layout()
     return fig

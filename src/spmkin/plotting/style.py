@@ -1,4 +1,10 @@
-"""One colour per estimator and per leg, shared by every figure."""
+"""Two palettes shared by every figure: one for estimators, one for legs (never mixed).
+
+Estimators: the 3-sensor FKM red, case 1 (theta2A) orange, case 2 (theta3A) blue, maximum
+likelihood greens, the bound grey. Legs A, B, C: purple, brown, magenta; a figure that
+compares placements colours a sensor by its leg and tells the joint by hatching
+(first passive joint hatched, second plain).
+"""
 
 from __future__ import annotations
 
@@ -11,16 +17,25 @@ ESTIMATOR_COLORS = {
     "theta3B": "#17becf",
     "theta3C": "#9467bd",
     "mle4": "#2ca02c",     # green: maximum likelihood, 4 sensors
-    "mle5": "#006400",
+    "mle5": "#006400",     # dark green: 5 sensors
+    "mle9": "#7fbf7b",     # light green: every sensor
     "tracker4": "#2ca02c",  # green: tracker (MLE, 4 sensors)
     "crb4": "#7f7f7f",     # grey: bound
     "truth": "#000000",
 }
-LEG_COLORS = ("#1f77b4", "#2ca02c", "#d62728")
+#: Legs A, B, C (mechanism drawings, placement charts): disjoint from the estimator colours.
+LEG_COLORS = ("#6a3d9a", "#b15928", "#e7298a")
+#: Hatch of a placement bar by passive joint (2: first passive joint, 3: second).
+JOINT_HATCH = {2: "///", 3: ""}
 
 
 def estimator_color(key: str) -> str:
     return ESTIMATOR_COLORS.get(key, "#444444")
+
+
+def leg_color(sensor_or_leg: str) -> str:
+    """Colour of a leg "A"/"B"/"C" or of a sensor name's leg ("theta3C" -> leg C)."""
+    return LEG_COLORS["ABC".index(sensor_or_leg[-1])]
 
 
 def apply_style(fig) -> None:

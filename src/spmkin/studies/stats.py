@@ -1,0 +1,204 @@
+"""Uncertainty of the Monte Carlo studies: exact intervals on fractions and quantiles, paired
+bootstrap intervals on differences, and the three-tier verdict of a claim.
+
+- A fraction ``k / n`` (e.g. "90 % of the samples below 0.1 deg") gets the exact
+  Clopper-Pearson interval: the bounds are quantiles of Beta(k, n - k + 1) and
+  Beta(k + 1, n - k).
+- A quantile ``x_q`` gets the distribution-free order-statistic interval: with the sorted
+  sample ``x_(1) <= ... <= x_(n)``, ``P(x_(l) <= x_q <= x_(u)) = P(l <= K < u)`` with
+  ``K ~ Binomial(n, q)``, so ``l`` and ``u`` are binomial quantiles (coverage >= 95 %).
+  A failed sample counts as an infinite error, so it can only raise a quantile.
+- A difference or ratio between two estimators run on the same noisy readings gets a
+  paired percentile bootstrap (the samples are resampled jointly).
+- A claim "value > threshold" (or "<") is *reproduced* when the whole interval lies on the
+  claim's side, *not reproduced* when it lies on the other side, and *inconclusive at this n*
+  when it straddles the threshold.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+from ..errors import InputError
+
+#: Confidence level of every interval in the reports.
+LEVEL = 0.95
+
+REPRODUCED = "reproduced"
+INCONCLUSIVE = "inconclusive"
+NOT_REPRODUCED = "not reproduced"
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A point estimate with its two-sided ``LEVEL`` confidence interval."""
+
+    value: float
+    low: float
+    high: float
+
+    def scaled(self, factor: float) -> Interval:
+        return Interval(self.value * factor, self.low * factor, self.high * factor)
+
+    def format(self, fmt: str = ".4f", unit: str = "") -> str:
+        return (f"{self.value:{fmt}}{unit} [{self.low:{fmt}}, {self.high:{fmt}}]")
+
+    def overlaps(self, other: Interval) -> bool:
+        return self.low <= other.high and other.low <= self.high
+
+    def as_dict(self) -> dict:
+        return {"value": self.value, "low": self.low, "high": self.high}
+
+
+def _check_n(n: int) -> None:
+    if n < 1:
+        raise InputError(f"Expected at least one sample, got n = {n}")
+
+
+def fraction_interval(k: int, n: int, level: float = LEVEL) -> Interval:
+    """Exact (Clopper-Pearson) interval of a binomial fraction ``k / n``.
+
+    Examples
+    --------
+    >>> iv = fraction_interval(903, 1000)
+    >>> round(iv.value, 3), round(iv.low, 3), round(iv.high, 3)
+    (0.903, 0.883, 0.921)
+    """
+    _check_n(n)
+    a = (1 - level) / 2
+    low = 0.0 if k == 0 else float(stats.beta.ppf(a, k, n - k + 1))
+    high = 1.0 if k == n else float(stats.beta.ppf(1 - a, k + 1, n - k))
+    return Interval(k / n, low, high)
+
+
+def fraction_below(errors: np.ndarray, threshold: float, level: float = LEVEL) -> Interval:
+    """Fraction of samples with an error below ``threshold`` (a NaN, a failure, is not)."""
+    e = np.asarray(errors, dtype=float)
+    return fraction_interval(int(np.sum(e < threshold)), e.size, level)
+
+
+def order_statistic_ranks(n: int, q: float, level: float = LEVEL) -> tuple[int, int]:
+    """1-based ranks ``(l, u)`` of the sorted sample bracketing the q-quantile with coverage at
+    least ``level``; clipped to ``[1, n]`` (an end at the sample's edge is then open)."""
+    _check_n(n)
+    a = (1 - level) / 2
+    low = int(stats.binom.ppf(a, n, q))
+    high = int(stats.binom.ppf(1 - a, n, q)) + 1
+    return max(low, 1), min(high, n)
+
+
+def quantile_interval(errors: np.ndarray, q: float, level: float = LEVEL) -> Interval:
+    """The q-quantile of the empirical CDF (``inverted_cdf``) and its order-statistic
+    interval; failures (NaN) count as infinite errors.
+
+    Examples
+    --------
+    >>> iv = quantile_interval(np.arange(1, 1001) / 1000, 0.9)
+    >>> iv.value, iv.low, iv.high
+    (0.9, 0.881, 0.919)
+    """
+    e = np.asarray(errors, dtype=float)
+    e = np.sort(np.where(np.isfinite(e), e, np.inf))
+    n = e.size
+    _check_n(n)
+    point = float(np.percentile(e, 100 * q, method="inverted_cdf"))
+    lo, hi = order_statistic_ranks(n, q, level)
+    return Interval(point, float(e[lo - 1]), float(e[hi - 1]))
+
+
+def _bootstrap_indices(n: int, n_boot: int, seed: int) -> np.ndarray:
+    return np.random.default_rng(seed).integers(0, n, size=(n_boot, n))
+
+
+def _quantile_rows(x: np.ndarray, q: float) -> np.ndarray:
+    """Per-row ``inverted_cdf`` quantile of a (B, n) array (infinite values allowed)."""
+    n = x.shape[1]
+    k = max(int(math.ceil(q * n)) - 1, 0)
+    return np.partition(x, k, axis=1)[:, k]
+
+
+def paired_quantile_difference(a: np.ndarray, b: np.ndarray, q: float, n_boot: int = 2000,
+                               seed: int = 0, level: float = LEVEL) -> Interval:
+    """``quantile(a) - quantile(b)`` for two error samples of the same draws, with a paired
+    percentile-bootstrap interval (failures count as infinite errors).
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(1)
+    >>> x = np.abs(rng.normal(size=2000))
+    >>> paired_quantile_difference(2 * x, x, 0.5).low > 0
+    True
+    """
+    a = np.where(np.isfinite(a), a, np.inf)
+    b = np.where(np.isfinite(b), b, np.inf)
+    if a.shape != b.shape or a.ndim != 1:
+        raise InputError(f"Expected two samples of the same length, got {a.shape} and {b.shape}")
+    _check_n(a.size)
+    idx = _bootstrap_indices(a.size, n_boot, seed)
+    with np.errstate(invalid="ignore"):
+        d = _quantile_rows(a[idx], q) - _quantile_rows(b[idx], q)
+        point = (float(np.percentile(a, 100 * q, method="inverted_cdf"))
+                 - float(np.percentile(b, 100 * q, method="inverted_cdf")))
+    d = np.where(np.isnan(d), np.inf, d)
+    al = (1 - level) / 2
+    return Interval(point, float(np.quantile(d, al)), float(np.quantile(d, 1 - al)))
+
+
+def paired_quantile_ratio(a: np.ndarray, b: np.ndarray, q: float, n_boot: int = 2000,
+                          seed: int = 0, level: float = LEVEL) -> Interval:
+    """``quantile(a) / quantile(b)`` with a paired percentile-bootstrap interval."""
+    a = np.where(np.isfinite(a), a, np.inf)
+    b = np.where(np.isfinite(b), b, np.inf)
+    _check_n(a.size)
+    idx = _bootstrap_indices(a.size, n_boot, seed)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r = _quantile_rows(a[idx], q) / _quantile_rows(b[idx], q)
+        point = (float(np.percentile(a, 100 * q, method="inverted_cdf"))
+                 / float(np.percentile(b, 100 * q, method="inverted_cdf")))
+    al = (1 - level) / 2
+    return Interval(point, float(np.nanquantile(r, al)), float(np.nanquantile(r, 1 - al)))
+
+
+def cdf_band(errors: np.ndarray, x: np.ndarray, level: float = LEVEL):
+    """Pointwise exact intervals of the empirical CDF ``F(x) = P(error <= x)`` at each x:
+    (F, low, high), arrays of the shape of x."""
+    e = np.asarray(errors, dtype=float)
+    n = e.size
+    _check_n(n)
+    s = np.sort(np.where(np.isfinite(e), e, np.inf))
+    k = np.searchsorted(s, x, side="right")
+    a = (1 - level) / 2
+    with np.errstate(invalid="ignore"):
+        low = np.where(k == 0, 0.0, stats.beta.ppf(a, k, n - k + 1))
+        high = np.where(k == n, 1.0, stats.beta.ppf(1 - a, k + 1, n - k))
+    return k / n, np.nan_to_num(low), np.nan_to_num(high, nan=1.0)
+
+
+def verdict(interval: Interval, threshold: float, claim_above: bool) -> str:
+    """Three tiers: the claim "value > threshold" (``claim_above``) or "value < threshold" is
+    reproduced when the whole interval is on its side, not reproduced when the whole interval
+    is on the other side, inconclusive when the interval contains the threshold.
+
+    Examples
+    --------
+    >>> verdict(Interval(0.903, 0.885, 0.922), 0.9, claim_above=True)
+    'inconclusive'
+    >>> verdict(Interval(0.95, 0.93, 0.97), 0.9, claim_above=True)
+    'reproduced'
+    """
+    lo, hi = interval.low, interval.high
+    if claim_above:
+        return REPRODUCED if lo > threshold else NOT_REPRODUCED if hi < threshold \
+            else INCONCLUSIVE
+    return REPRODUCED if hi < threshold else NOT_REPRODUCED if lo > threshold else INCONCLUSIVE
+
+
+def spread(values) -> dict:
+    """min, median, max and standard deviation of a statistic over repeated runs (seeds)."""
+    v = np.asarray(list(values), dtype=float)
+    return {"min": float(v.min()), "median": float(np.median(v)), "max": float(v.max()),
+            "std": float(v.std(ddof=1)) if v.size > 1 else 0.0, "k": int(v.size)}
