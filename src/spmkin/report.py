@@ -1,71 +1,136 @@
 """A small report builder: the same blocks written as Markdown and as self-contained HTML
-(images embedded), so a report can be read offline in a browser."""
+(images embedded as data URIs, no script, a content-security policy that forbids any
+network request), so a report can be read offline in a browser.
+
+Figures and tables are numbered in order; each has a caption that states what to conclude.
+Sections (level-2 headings) make the table of contents. Text columns of a table are
+left-aligned, numeric columns right-aligned; wide tables scroll inside their box on a narrow
+screen.
+"""
 
 from __future__ import annotations
 
 import base64
 import html
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
+
+_NUMBER = re.compile(r"^[-+]?(\d[\d.,]*(e[-+]?\d+)?|inf|nan)( ?(%|deg|us|ms|s|x))?"
+                     r"( \[[^\]]*\])?$", re.I)
 
 
 @dataclass
 class Report:
     title: str
     blocks: list[tuple] = field(default_factory=list)
+    n_figures: int = 0
+    n_tables: int = 0
 
-    def heading(self, text: str, level: int = 2) -> None:
-        self.blocks.append(("h", level, text))
+    def heading(self, text: str, level: int = 2) -> str:
+        """Add a heading; returns its anchor id."""
+        anchor = "s-" + re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-")[:48]
+        self.blocks.append(("h", level, text, anchor))
+        return anchor
 
     def para(self, text: str) -> None:
         self.blocks.append(("p", text))
 
-    def image(self, path: Path, caption: str) -> None:
-        self.blocks.append(("img", Path(path), caption))
+    def next_figure(self) -> int:
+        """The number the next :meth:`image` will get (to refer to it before it comes)."""
+        return self.n_figures + 1
 
-    def table(self, header: list[str], rows: list[list]) -> None:
-        self.blocks.append(("table", header, [[_cell(c) for c in r] for r in rows]))
+    def next_table(self) -> int:
+        return self.n_tables + 1
+
+    def image(self, path: Path, caption: str, alt: str | None = None) -> int:
+        """Add a figure; returns its number. ``caption`` says what to conclude from it."""
+        self.n_figures += 1
+        self.blocks.append(("img", Path(path), caption, self.n_figures, alt or caption))
+        return self.n_figures
+
+    def table(self, header: list[str], rows: list[list], caption: str | None = None) -> int:
+        """Add a table (numbered when it has a caption); returns its number or 0."""
+        number = 0
+        if caption:
+            self.n_tables += 1
+            number = self.n_tables
+        self.blocks.append(("table", header, [[_cell(c) for c in r] for r in rows], caption,
+                            number))
+        return number
+
+    def _toc(self) -> list[tuple[str, str]]:
+        return [(b[2], b[3]) for b in self.blocks if b[0] == "h" and b[1] == 2]
 
     def to_markdown(self, base: Path) -> str:
         out = [f"# {self.title}", ""]
+        toc = self._toc()
+        if toc:
+            out += ["**Contents**", ""] + [f"- [{t}](#{a})" for t, a in toc] + [""]
         for b in self.blocks:
             if b[0] == "h":
-                out += ["#" * b[1] + " " + b[2], ""]
+                out += [f'<a id="{b[3]}"></a>', "", "#" * b[1] + " " + b[2], ""]
             elif b[0] == "p":
                 out += [b[1], ""]
             elif b[0] == "img":
-                out += [f"![{b[2]}]({b[1].relative_to(base).as_posix()})", "", f"*{b[2]}*", ""]
+                out += [f"![{b[4]}]({b[1].relative_to(base).as_posix()})", "",
+                        f"**Figure {b[3]}.** {b[2]}", ""]
             else:
+                if b[3]:
+                    out += [f"**Table {b[4]}.** {b[3]}", ""]
                 out.append("| " + " | ".join(b[1]) + " |")
-                out.append("|" + "---|" * len(b[1]))
+                out.append("|" + "".join("---:|" if a else "---|" for a in _numeric(b[2],
+                                                                                       len(b[1]))))
                 out += ["| " + " | ".join(r) + " |" for r in b[2]]
                 out.append("")
         return "\n".join(out)
 
     def to_html(self) -> str:
         body = [f"<h1>{html.escape(self.title)}</h1>"]
+        toc = self._toc()
+        if toc:
+            items = "".join(f'<li><a href="#{a}">{html.escape(t)}</a></li>' for t, a in toc)
+            body.append(f'<nav id="toc"><h2 class="toc">Contents</h2><ol>{items}</ol></nav>')
         for b in self.blocks:
             if b[0] == "h":
-                body.append(f"<h{b[1]}>{html.escape(b[2])}</h{b[1]}>")
+                body.append(f'<h{b[1]} id="{b[3]}">{html.escape(b[2])}</h{b[1]}>')
             elif b[0] == "p":
                 body.append(f"<p>{_inline(b[1])}</p>")
             elif b[0] == "img":
                 data = base64.b64encode(b[1].read_bytes()).decode()
-                body.append(f'<figure><img src="data:image/png;base64,{data}" '
-                            f'alt="{html.escape(b[2])}"><figcaption>{html.escape(b[2])}'
-                            "</figcaption></figure>")
+                body.append(f'<figure id="fig-{b[3]}"><img src="data:image/png;base64,{data}" '
+                            f'alt="{html.escape(b[4])}"><figcaption><b>Figure {b[3]}.</b> '
+                            f"{_inline(b[2])}</figcaption></figure>")
             else:
-                head = "".join(f"<th>{html.escape(h)}</th>" for h in b[1])
-                rows = "".join("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>"
-                               for r in b[2])
-                body.append(f"<table><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>")
-        style = ("body{font-family:sans-serif;max-width:60rem;margin:2rem auto;line-height:1.45;"
-                 "color:#222}img{max-width:100%}figure{margin:1rem 0}figcaption{font-size:.9em;"
-                 "color:#555}table{border-collapse:collapse;margin:1rem 0;font-size:.9em}"
-                 "td,th{border:1px solid #ccc;padding:.25rem .5rem;text-align:right}"
-                 "th{background:#f3f3f3}code{background:#f3f3f3;padding:0 .2rem}")
-        return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>"
-                f"{html.escape(self.title)}</title><style>{style}</style></head><body>"
+                numeric = _numeric(b[2], len(b[1]))
+                head = "".join(f'<th class="{"n" if a else "t"}">{html.escape(h)}</th>'
+                               for h, a in zip(b[1], numeric))
+                rows = "".join("<tr>" + "".join(
+                    f'<td class="{"n" if a else "t"}">{_inline(c)}</td>'
+                    for c, a in zip(r, numeric)) + "</tr>" for r in b[2])
+                cap = (f"<caption><b>Table {b[4]}.</b> {_inline(b[3])}</caption>"
+                       if b[3] else "")
+                tid = f' id="tab-{b[4]}"' if b[4] else ""
+                body.append(f'<div class="tw"><table{tid}>{cap}<thead><tr>{head}</tr></thead>'
+                            f"<tbody>{rows}</tbody></table></div>")
+        style = ("body{font-family:sans-serif;max-width:62rem;margin:1.5rem auto;padding:0 1rem;"
+                 "line-height:1.5;color:#222}img{max-width:100%;height:auto}"
+                 "figure{margin:1.2rem 0}figcaption{font-size:.92em;color:#333;margin-top:.3rem}"
+                 ".tw{overflow-x:auto;margin:1rem 0}table{border-collapse:collapse;"
+                 "font-size:.88em}caption{caption-side:top;text-align:left;padding:.3rem 0;"
+                 "font-size:.95em}td,th{border:1px solid #ccc;padding:.25rem .5rem;"
+                 "vertical-align:top}td.t,th.t{text-align:left}td.n,th.n{text-align:right;"
+                 "white-space:nowrap}th{background:#f3f3f3}code{background:#f3f3f3;"
+                 "padding:0 .2rem}nav#toc{background:#f7f7f7;border:1px solid #ddd;"
+                 "padding:.2rem 1rem;margin:1rem 0}h2.toc{font-size:1.1em;margin:.5rem 0}"
+                 "@media (max-width:700px){body{font-size:15px;padding:0 .5rem}"
+                 "table{font-size:.8em}td.n,th.n{white-space:normal}}")
+        csp = ("default-src 'none'; img-src data:; style-src 'unsafe-inline'; "
+               "script-src 'none'")
+        return (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
+                f"<meta name='viewport' content='width=device-width, initial-scale=1'>"
+                f"<meta http-equiv='Content-Security-Policy' content=\"{csp}\">"
+                f"<title>{html.escape(self.title)}</title><style>{style}</style></head><body>"
                 + "\n".join(body) + "</body></html>")
 
     def write(self, out_dir: Path) -> tuple[Path, Path]:
@@ -76,6 +141,15 @@ class Report:
         return md, page
 
 
+def _numeric(rows: list[list[str]], n_cols: int) -> list[bool]:
+    """A column is numeric when every non-empty cell of it looks like a number."""
+    out = []
+    for j in range(n_cols):
+        cells = [r[j].replace("**", "").strip() for r in rows if j < len(r) and r[j].strip()]
+        out.append(bool(cells) and all(_NUMBER.match(c) for c in cells))
+    return out
+
+
 def _cell(c) -> str:
     if isinstance(c, float):
         return f"{c:.4g}"
@@ -83,9 +157,8 @@ def _cell(c) -> str:
 
 
 def _inline(text: str) -> str:
-    """Escape, then render `code` spans and **bold** of the Markdown we write."""
-    import re
-
+    """Escape, then render `code` spans, **bold** and *italic* of the Markdown we write."""
     t = html.escape(text)
     t = re.sub(r"`([^`]+)`", r"<code>\1</code>", t)
-    return re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", t)
+    t = re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", t)
+    return re.sub(r"(?<![\w*])\*([^*\s][^*]*)\*(?![\w*])", r"<i>\1</i>", t)

@@ -1,24 +1,27 @@
-"""The fusion estimators in the paper's studies: maximum likelihood with 4 and 5 sensors in
-the accuracy study, their Cramer-Rao bounds, and the tracker on the singular trajectory."""
+"""The fusion estimators in the paper's studies: maximum likelihood with 4, 5 and all 9
+sensors in the accuracy study, their Cramer-Rao bounds, and the tracker on the singular
+trajectory."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from ..design import Design
-from ..sensors import ACTUATED
+from ..sensors import ACTUATED, ALL_SENSORS
 from .bound import crb, rms_bound
 from .mle import estimate
 from .tracker import Tracker
 
 MLE4 = ACTUATED + ("theta3A",)
 MLE5 = ACTUATED + ("theta2A", "theta3A")
-LABELS = {"mle4": "MLE: theta1A-C + theta3A", "mle5": "MLE: theta1A-C + theta2A + theta3A"}
+MLE9 = tuple(ALL_SENSORS)
+LABELS = {"mle4": "MLE: theta1A-C + theta3A", "mle5": "MLE: theta1A-C + theta2A + theta3A",
+          "mle9": "MLE: all nine joints"}
 
 
 def accuracy_extra(design: Design, readings, R_true, sigma: float):
     out = {}
-    for key, sensors in (("mle4", MLE4), ("mle5", MLE5)):
+    for key, sensors in (("mle4", MLE4), ("mle5", MLE5), ("mle9", MLE9)):
         est = estimate(design, {s: readings[s] for s in sensors}, sigma)
         out[key] = (LABELS[key], est.R, est.ok)
     return out
@@ -31,6 +34,7 @@ def accuracy_bounds(design: Design, R_true, sigma: float) -> dict[str, float]:
         "4 sensors (theta3A)": rms_bound(crb(design, R_true, MLE4, sigma)),
         "4 sensors (theta2A)": rms_bound(crb(design, R_true, ACTUATED + ("theta2A",), sigma)),
         "5 sensors": rms_bound(crb(design, R_true, MLE5, sigma)),
+        "9 sensors": rms_bound(crb(design, R_true, MLE9, sigma)),
     }
 
 

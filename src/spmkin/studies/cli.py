@@ -20,9 +20,13 @@ def add_commands(sub, design_help: str) -> None:
     p.add_argument("--out", default="reproduce", help="output folder (default ./reproduce)")
     p.add_argument("--design", default="haptic", help=design_help)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("-n", "--samples", type=int, default=1000, help="accuracy-study samples")
+    p.add_argument("-n", "--samples", type=int, default=None,
+                   help="accuracy-study samples (default 1000, 300 with --quick)")
     p.add_argument("--sigma-deg", type=float, default=0.04, help="sensor noise (deg)")
     p.add_argument("--quick", action="store_true", help="small sizes (a smoke test, < 30 s)")
+    # h-report: repeat the accuracy Monte Carlo over K seeds (seed .. seed + K - 1)
+    p.add_argument("--seeds", type=int, default=1, metavar="K",
+                   help="repeat the accuracy study over K seeds and report the spread")
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("study", help="run one study of the paper")
@@ -61,8 +65,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from .reproduce import ReproduceOptions, reproduce
 
     design = Design.from_spec(args.design)
-    options = (ReproduceOptions.quick(args.seed) if args.quick
-               else ReproduceOptions(n=args.samples, seed=args.seed))
+    # h-report: -n and --seeds honoured in both modes; ReproduceOptions refuses n, K < 1
+    n = args.samples if args.samples is not None else (300 if args.quick else 1000)
+    options = (ReproduceOptions.quick(args.seed, n=n, seeds=args.seeds) if args.quick
+               else ReproduceOptions(n=n, seed=args.seed, seeds=args.seeds,
+                                     sigma=args.sigma_deg * DEG))
     options.sigma = args.sigma_deg * DEG
     print(f"spmkin reproduce: design {design.name}, seed {options.seed}, "
           f"n = {options.n}, sigma = {args.sigma_deg} deg -> {args.out}/")
@@ -85,9 +92,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         return 130
     bar.update(bar.total - bar.n)
     bar.close()
-    for c in summary["claims"]:
-        print(f"  [{'reproduced' if c['reproduced'] else 'NOT reproduced'}] {c['claim']}: "
-              f"{c['measured']}")
+    for c in summary["claims"] + summary.get("spmkin_claims", []):  # h-report: 3 tiers
+        print(f"  [{c.get('verdict', 'reproduced' if c['reproduced'] else 'not reproduced')}] "
+              f"{c['claim']}: {c['measured']}")
     print(f"report: {args.out}/report.md and {args.out}/report.html "
           f"({summary['seconds']:.1f} s)")
     return 0

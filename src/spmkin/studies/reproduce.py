@@ -1,5 +1,10 @@
 """``spmkin reproduce``: every study of the paper on one design, with figures, raw data and a
-report that sets the paper's claims beside what this run measured."""
+report that sets the paper's claims beside what this run measured, each with a 95 % interval
+and a three-tier verdict (:mod:`.stats`), and spmkin's own results in their own section.
+
+The paper's section 5 is an experiment on the real device; here every study is a simulation
+of the reconstructed design (the report says so where it matters).
+"""
 
 from __future__ import annotations
 
@@ -14,13 +19,28 @@ from pathlib import Path
 import numpy as np
 
 from ..design import Design
+from ..errors import InputError
 from ..report import Report
+from ..sensors import PASSIVE
+from . import stats
 from .accuracy import AccuracyResult, run_accuracy
 from .maps import MapResult, run_maps
+from .stats import (
+    INCONCLUSIVE,
+    NOT_REPRODUCED,
+    REPRODUCED,
+    Interval,
+    fraction_below,
+    paired_quantile_difference,
+    paired_quantile_ratio,
+    quantile_interval,
+    verdict,
+)
 from .timing import run_timing
 from .trajectory import TrajectoryResult, run_trajectory
 
 DEG = math.pi / 180.0
+THRESHOLD = 0.1 * DEG  # the paper's 0.1 deg
 
 
 @dataclass
@@ -28,17 +48,36 @@ class ReproduceOptions:
     n: int = 1000
     sigma: float = 0.04 * DEG
     seed: int = 0
+    #: repeat the accuracy Monte Carlo over seeds seed, seed + 1, ..., seed + seeds - 1
+    seeds: int = 1
     trajectory_samples: int = 401
     map_size: tuple[int, int] = (181, 110)
+    workspace_size: tuple[int, int] = (73, 45)
+    workspace_samples: int = 600
+    check_samples: int = 2000
     timing_budget_s: float = 0.5
+    n_boot: int = 2000
+
+    def __post_init__(self) -> None:
+        for name in ("n", "seeds", "trajectory_samples", "workspace_samples", "check_samples",
+                     "n_boot"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, np.integer)) or value < 1:
+                raise InputError(f"Expected {name} >= 1, got {value!r}")
+        if self.trajectory_samples < 3:
+            raise InputError(f"Expected trajectory_samples >= 3, got {self.trajectory_samples}")
+        if not (math.isfinite(self.sigma) and self.sigma > 0):
+            raise InputError(f"Expected sigma > 0 (rad), got {self.sigma!r}")
 
     @classmethod
-    def quick(cls, seed: int = 0) -> ReproduceOptions:
-        return cls(n=300, seed=seed, trajectory_samples=161, map_size=(61, 40),
-                   timing_budget_s=0.1)
+    def quick(cls, seed: int = 0, n: int = 300, seeds: int = 1) -> ReproduceOptions:
+        return cls(n=n, seed=seed, seeds=seeds, trajectory_samples=161, map_size=(61, 40),
+                   workspace_size=(31, 21), workspace_samples=200, check_samples=600,
+                   timing_budget_s=0.1, n_boot=500)
 
 
 def save_figure(fig, out_dir: Path, name: str) -> Path:
+    """PNG (embedded in the HTML) and SVG (heat maps rasterised inside, so it stays small)."""
     png = out_dir / "figures" / f"{name}.png"
     fig.savefig(png)
     fig.savefig(out_dir / "figures" / f"{name}.svg")
@@ -52,44 +91,112 @@ def write_csv(path: Path, header: list[str], rows) -> None:
         w.writerows(rows)
 
 
-# ------------------------------------------------------------------ claims
-def accuracy_claims(acc: AccuracyResult) -> list[dict]:
-    """The paper's statements of section 4.3, each checked against this run."""
-    rows = {r["estimator"]: r for r in acc.table()}
-    c1, c2, f3 = rows["theta2A"], rows["theta3A"], rows["fk3"]
-    return [
-        {"claim": "case 2 (theta3A): the error of 90 % of the samples is below 0.1 deg",
-         "measured": f"{100 * c2['phi_frac_below']:.1f} % below 0.1 deg "
-                     f"(p90 = {c2['phi_p90_deg']:.4f} deg)",
-         "reproduced": c2["phi_p90_deg"] < 0.1},
-        {"claim": "case 1 (theta2A): the 90th percentile of the error is above 0.1 deg",
-         "measured": f"p90 = {c1['phi_p90_deg']:.4f} deg",
-         "reproduced": c1["phi_p90_deg"] > 0.1},
-        {"claim": "case 1 (theta2A), strict reading: 90 % of the samples are above 0.1 deg",
-         "measured": f"{100 * (1 - c1['phi_frac_below']):.1f} % above 0.1 deg",
-         "reproduced": c1["phi_frac_below"] <= 0.1},
-        {"claim": "the sensor on the second passive joint (case 2) is more accurate than on "
-                  "the first (case 1)",
-         "measured": f"p50 {c2['phi_p50_deg']:.4f} vs {c1['phi_p50_deg']:.4f} deg, p90 "
-                     f"{c2['phi_p90_deg']:.4f} vs {c1['phi_p90_deg']:.4f} deg",
-         "reproduced": c2["phi_p90_deg"] < c1["phi_p90_deg"]
-         and c2["phi_p50_deg"] < c1["phi_p50_deg"]},
-        {"claim": "the 4th sensor highly increases the accuracy of the FKM near the singularity",
-         "measured": f"p90 without {f3['phi_p90_deg']:.4f} deg, with (case 2) "
-                     f"{c2['phi_p90_deg']:.4f} deg: "
-                     f"x{f3['phi_p90_deg'] / c2['phi_p90_deg']:.1f}",
-         "reproduced": f3["phi_p90_deg"] > 3 * c2["phi_p90_deg"]},
-    ]
+def _deg(iv: Interval) -> Interval:
+    return iv.scaled(1 / DEG)
 
 
-def timing_claims(t: dict) -> list[dict]:
-    return [
-        {"claim": "4-sensor FKM: a single call takes less than 1 ms",
-         "measured": f"{t['fk4_s'] * 1e6:.2f} us", "reproduced": t["fk4_s"] < 1e-3},
-        {"claim": "3-sensor FKM (all modes) is much slower (100 ms in the paper)",
-         "measured": f"{t['fk3_s'] * 1e6:.2f} us here, {t['ratio']:.1f} x the 4-sensor call",
-         "reproduced": t["fk3_s"] > t["fk4_s"]},
-    ]
+def _fmt(iv: Interval, fmt: str = ".4f", unit: str = "") -> str:
+    return iv.format(fmt, unit)
+
+
+def _pct(iv: Interval) -> str:
+    return f"{100 * iv.value:.1f} % [{100 * iv.low:.1f}, {100 * iv.high:.1f}]"
+
+
+# ------------------------------------------------------------------ statistics of a run
+def error_intervals(err, threshold: float = THRESHOLD) -> dict[str, Interval]:
+    """Intervals (rad, fractions) of one estimator's errors: p50, p90 and the fraction below
+    the threshold, for the self-rotation and the geodesic metric."""
+    out = {}
+    for m, e in (("phi", err.phi_error), ("geo", err.geodesic_error)):
+        out[f"{m}_p50"] = quantile_interval(e, 0.5)
+        out[f"{m}_p90"] = quantile_interval(e, 0.9)
+        out[f"{m}_below"] = fraction_below(e, threshold)
+    return out
+
+
+def accuracy_table(acc: AccuracyResult, keys) -> tuple[list[str], list[list]]:
+    header = ["estimator", "fails", "phi p50 (deg)", "phi p90 (deg)", "phi < 0.1 deg",
+              "geodesic p50 (deg)", "geodesic p90 (deg)", "geodesic < 0.1 deg"]
+    rows = []
+    for k in keys:
+        iv = error_intervals(acc.errors[k])
+        rows.append([acc.errors[k].estimator.label, int((~acc.errors[k].ok).sum()),
+                     _fmt(_deg(iv["phi_p50"])), _fmt(_deg(iv["phi_p90"])),
+                     _pct(iv["phi_below"]), _fmt(_deg(iv["geo_p50"])),
+                     _fmt(_deg(iv["geo_p90"])), _pct(iv["geo_below"])])
+    return header, rows
+
+
+def _claim(claim: str, measured: str, rule: str, tier: str, **extra) -> dict:
+    return {"claim": claim, "measured": measured, "rule": rule, "verdict": tier,
+            "reproduced": tier == REPRODUCED, **extra}
+
+
+def accuracy_claims(acc: AccuracyResult, n_boot: int = 2000, seed: int = 0) -> list[dict]:
+    """The paper's statements of section 4.3, each decided by its 95 % interval."""
+    e = acc.errors
+    c1, c2, f3 = e["theta2A"], e["theta3A"], e["fk3"]
+    i1, i2 = error_intervals(c1), error_intervals(c2)
+    n = acc.n
+    out = []
+    out.append(_claim(
+        "Case 2 (theta3A): the error of 90 % of the samples is below 0.1 deg",
+        f"{_pct(i2['phi_below'])} below 0.1 deg; p90 {_fmt(_deg(i2['phi_p90']))} deg",
+        "fraction below 0.1 deg vs 90 %",
+        verdict(i2["phi_below"], 0.9, claim_above=True)))
+    above = fraction_below(-np.nan_to_num(c1.phi_error, nan=np.inf), -THRESHOLD)
+    out.append(_claim(
+        "Case 1 (theta2A): the error of 90 % of the samples is above 0.1 deg (as written)",
+        f"{_pct(above)} above 0.1 deg", "fraction above 0.1 deg vs 90 %",
+        verdict(above, 0.9, claim_above=True)))
+    out.append(_claim(
+        "Case 1 (theta2A), lenient reading: its 90th percentile is above 0.1 deg",
+        f"p90 {_fmt(_deg(i1['phi_p90']))} deg; {_pct(i1['phi_below'])} below",
+        "p90 vs 0.1 deg", verdict(_deg(i1["phi_p90"]), 0.1, claim_above=True)))
+    for metric, attr, name in (("phi", "phi_error", "self-rotation error (the paper's)"),
+                               ("geo", "geodesic_error", "geodesic error")):
+        d = _deg(paired_quantile_difference(getattr(c2, attr), getattr(c1, attr), 0.9, n_boot,
+                                            seed))
+        out.append(_claim(
+            f"Case 2 is more accurate than case 1 ({name})",
+            f"p90 case 2 - case 1 = {_fmt(d, '+.4f')} deg", "p90 difference vs 0",
+            verdict(d, 0.0, claim_above=False)))
+    r = paired_quantile_ratio(f3.phi_error, c2.phi_error, 0.9, n_boot, seed)
+    out.append(_claim(
+        "The 4th sensor highly increases the accuracy near the singularity",
+        f"p90 without / with (case 2) = x{_fmt(r, '.1f')}",
+        "ratio of p90 (phi) vs 3 ('highly' read as more than 3 times)",
+        verdict(r, 3.0, claim_above=True)))
+    out[-1]["n"] = n
+    return out
+
+
+def placement_rows(acc: AccuracyResult, n_boot: int, seed: int) -> list[dict]:
+    """Single 4th sensors at the central position: intervals of p50/p90 (geodesic and phi, deg)
+    and the paired p90 (geodesic) difference to the best, with ties."""
+    rows = []
+    for s in PASSIVE:
+        iv = error_intervals(acc.errors[s])
+        rows.append({"sensor": s, **{k: _deg(v) for k, v in iv.items() if "below" not in k}})
+    best = min(rows, key=lambda r: r["geo_p90"].value)["sensor"]
+    for r in rows:
+        d = _deg(paired_quantile_difference(acc.errors[r["sensor"]].geodesic_error,
+                                            acc.errors[best].geodesic_error, 0.9, n_boot,
+                                            seed))
+        r["diff_to_best"] = d
+        r["tied_with_best"] = r["sensor"] == best or d.low <= 0.0
+    return rows
+
+
+def _rms_ratio(e: np.ndarray, bound_rms: float, n_boot: int, seed: int) -> Interval:
+    e = np.asarray(e, float)
+    idx = np.random.default_rng(seed).integers(0, e.size, (n_boot, e.size))
+    with np.errstate(invalid="ignore"):
+        boot = np.sqrt(np.mean(e[idx] ** 2, axis=1)) / bound_rms
+    point = float(np.sqrt(np.mean(e ** 2)) / bound_rms)
+    boot = np.where(np.isnan(boot), np.inf, boot)
+    return Interval(point, float(np.quantile(boot, 0.025)), float(np.quantile(boot, 0.975)))
 
 
 def trajectory_summary(traj: TrajectoryResult) -> list[dict]:
@@ -104,6 +211,18 @@ def trajectory_summary(traj: TrajectoryResult) -> list[dict]:
     return rows
 
 
+def departure_sample(traj: TrajectoryResult, key: str = "fk3",
+                     factor: float = 10.0) -> int | None:
+    """First sample where ``key``'s error exceeds ``factor`` times the largest error of the
+    case-2 closed form over the whole sweep (and 0.5 deg): where it leaves the true motion."""
+    ref = np.nanmax(traj.tracks["theta3A"].geodesic_error) if "theta3A" in traj.tracks \
+        else 0.05 * DEG
+    limit = max(factor * ref, 0.5 * DEG)
+    e = np.nan_to_num(traj.tracks[key].geodesic_error, nan=np.inf)
+    hit = np.flatnonzero(e > limit)
+    return int(hit[0]) if hit.size else None
+
+
 # ------------------------------------------------------------------ the job
 def reproduce(design: Design, out_dir: Path, options: ReproduceOptions,
               progress: Callable[[str], None] | None = None,
@@ -113,268 +232,693 @@ def reproduce(design: Design, out_dir: Path, options: ReproduceOptions,
     On KeyboardInterrupt the report is written with the studies already done, then the
     interrupt is raised again.
     """
-    from ..plotting.figures import (
-        figure_cdf,
-        figure_condition_maps,
-        figure_maps,
-        figure_placement,
-        figure_trajectory,
-    )
-    from ..plotting.mechanism import figure_mechanism
-
     out_dir = Path(out_dir)
     (out_dir / "figures").mkdir(parents=True, exist_ok=True)
     (out_dir / "data").mkdir(parents=True, exist_ok=True)
     say = progress or (lambda _msg: None)
-    rep = Report(f"spmkin reproduce: {design.name}")
-    summary: dict = {"design": design.to_dict(), "seed": options.seed,
-                     "sigma_deg": math.degrees(options.sigma), "claims": []}
+    summary: dict = {"design": design.to_dict(), "seed": options.seed, "seeds": options.seeds,
+                     "n": options.n, "sigma_deg": math.degrees(options.sigma), "claims": [],
+                     "spmkin_claims": []}
     t_start = time.perf_counter()
-    rep.para(
-        f"Design {design.describe()}. The paper does not publish its link "
-        "angles; this design is the reconstruction of `docs/CONVENTIONS.md`, which keeps every "
-        "fact the paper states (actuated axes along x, y, z; a central parallel singularity "
-        "at phi = 50 deg; a 26 deg task cone). "
-        f"Seed {options.seed}; sensor noise normal with sigma = "
-        f"{math.degrees(options.sigma):.4g} deg. Angles in degrees.")
+    job = _Job(design, out_dir, options, say, summary, accuracy_extra, trajectory_extra)
     interrupted = False
     try:
-        # 1. mechanism pictures
-        say("mechanism pictures")
-        rep.heading("1. The mechanism (paper Figs. 1 and 3)")
-        R50 = design.central_rotation(50 * DEG)
-        png = save_figure(figure_mechanism(design, R50, title=(
-            f"{design.name}: central configuration, phi = 50 deg")), out_dir, "mechanism_central")
-        rep.para("Base axes (grey), each leg's proximal link (thick arc) and distal link (thin "
-                 "arc) on the unit sphere, and the platform triangle through the three platform "
-                 "axes. At phi = 50 deg the three distal links' planes meet in a line: the "
-                 "parallel singularity, where a self-rotation of the platform is not seen by "
-                 "the actuated joints.")
-        rep.image(png, "Central singular configuration (phi = 50 deg)")
-        png = save_figure(figure_mechanism(
-            design, design.central_rotation(np.array([40, 50, 60]) * DEG),
-            labels=["phi = 40 deg", "phi = 50 deg", "phi = 60 deg"],
-            colors=["green", "black", "blue"],
-            title=f"{design.name}: three self-rotations about the central position"),
-            out_dir, "mechanism_three_phi")
-        rep.image(png, "phi = 40 deg (green), 50 deg (black) and 60 deg (blue), as the paper's "
-                       "Fig. 3b")
-
-        # 2. maps
-        say("dexterity and singularity maps")
-        maps = run_maps(design, n_psi=options.map_size[0], n_theta=options.map_size[1])
-        _write_maps(out_dir / "data" / "maps.csv", maps)
-        rep.heading("2. Dexterity and singularity maps (paper Fig. 2)")
-        rep.para("Over (psi, theta) at phi = 50 deg: the dexterity eta = 1/cond(J) and the "
-                 "parallel dexterity eta_A = 1/cond(A). Red lines circle the near-parallel-"
-                 "singular region that crosses the middle of the workspace, which is why the "
-                 "3-sensor FKM loses accuracy there; hatched grey is out of reach.")
-        rep.image(save_figure(figure_maps(maps), out_dir, "maps"),
-                  "Dexterity (left) and parallel dexterity (right) at phi = 50 deg")
-        rep.image(save_figure(figure_condition_maps(maps), out_dir, "maps_closed_forms"),
-                  "Condition of the case-1 and case-2 closed forms (1 = well posed)")
-        reach = maps.reachable
-        summary["maps"] = {
-            "reachable_fraction": float(reach.mean()),
-            "eta_max": float(np.nanmax(maps.eta)),
-            "near_parallel_fraction": float(maps.near_parallel.sum() / max(reach.sum(), 1)),
-            "eta_A_min": float(np.nanmin(maps.eta_A)),
-        }
-
-        # 3. accuracy
-        say(f"accuracy study (n = {options.n}, seed {options.seed})")
-        acc = run_accuracy(design, n=options.n, sigma=options.sigma, seed=options.seed,
-                           extra=accuracy_extra)
-        _write_accuracy(out_dir / "data", acc)
-        rep.heading("3. Accuracy near the singularity (paper section 4.3, Fig. 5)")
-        rep.para(f"{options.n} orientations at the central position with phi uniform in "
-                 "[40, 60] deg; every sensor gets independent normal noise. The 3-sensor FKM "
-                 "keeps the assembly mode nearest the true pose (its best case); the 4-sensor "
-                 "closed forms need no choice. The curves show how often each estimator's "
-                 "self-rotation error stays below a given value.")
-        paper_keys = [k for k in ("fk3", "theta2A", "theta3A") if k in acc.errors]
-        rep.image(save_figure(figure_cdf(acc, paper_keys[1:], "Fig. 5a: case 1 vs case 2"),
-                              out_dir, "accuracy_cdf_cases"),
-                  "Self-rotation error CDF, case 1 (theta2A) and case 2 (theta3A)")
-        rep.image(save_figure(figure_cdf(acc, ["fk3", "theta3A"] + [
-            k for k in acc.errors if k.startswith(("mle", "crb"))],
-            "Fig. 5b: with and without the 4th sensor"), out_dir, "accuracy_cdf_with_without"),
-            "Self-rotation error CDF, 3 sensors against 4 sensors")
-        rep.image(save_figure(figure_cdf(acc, list(acc.errors), "Geodesic error, every "
-                                         "estimator", metric="geodesic"),
-                              out_dir, "accuracy_cdf_geodesic"),
-                  "Geodesic error CDF of every estimator")
-        table = acc.table()
-        rep.table(["estimator", "fails", "phi p50", "phi p90", "phi < 0.1 deg",
-                   "geo p50", "geo p90", "geo RMS"],
-                  [[r["label"], r["failures"], r["phi_p50_deg"], r["phi_p90_deg"],
-                    f"{100 * r['phi_frac_below']:.1f} %", r["geodesic_p50_deg"],
-                    r["geodesic_p90_deg"], r["geodesic_rms_deg"]] for r in table])
-        rep.para("Errors in degrees. 'fails': samples with no estimate.")
-        claims = accuracy_claims(acc)
-        summary["claims"] += claims
-        summary["accuracy"] = table
-        _claims_table(rep, claims)
-
-        # 4. trajectory
-        say("singular trajectory")
-        traj = run_trajectory(design, n=options.trajectory_samples, sigma=options.sigma,
-                              seed=options.seed, extra=trajectory_extra)
-        _write_trajectory(out_dir / "data" / "trajectory.csv", traj)
-        rep.heading("4. Through the singularity (paper section 5, Fig. 6b)")
-        rep.para("The platform sweeps phi 40 -> 60 -> 40 deg at the central position; each "
-                 "estimator follows it from noisy sensors, the 3-sensor FKM keeping the mode "
-                 "nearest its previous estimate. At phi = 50 deg the true mode merges with "
-                 "another and the 3-sensor estimate leaves the true motion; the 4-sensor "
-                 "estimates follow it throughout.")
-        rep.image(save_figure(figure_trajectory(traj), out_dir, "trajectory"),
-                  "Estimated and true self-rotation along the sweep")
-        tsum = trajectory_summary(traj)
-        rep.table(["estimator", "median error", "max error", "mode jumps (> 5 deg)", "lost"],
-                  [[r["label"], r["median_geodesic_deg"], r["max_geodesic_deg"],
-                    r["mode_jumps"], r["lost_samples"]] for r in tsum])
-        fk3 = next(r for r in tsum if r["estimator"] == "fk3")
-        c2 = next(r for r in tsum if r["estimator"] == "theta3A")
-        tclaims = [{"claim": "3-sensor FKM does not follow phi through the singularity; "
-                             "the 4-sensor FKM does",
-                    "measured": f"max error 3 sensors {fk3['max_geodesic_deg']:.3g} deg, "
-                                f"case 2 {c2['max_geodesic_deg']:.3g} deg",
-                    "reproduced": fk3["max_geodesic_deg"] > 1.0 > c2["max_geodesic_deg"]}]
-        summary["claims"] += tclaims
-        summary["trajectory"] = tsum
-        _claims_table(rep, tclaims)
-
-        # 5. timing
-        say("timing")
-        timing = run_timing(design, options.timing_budget_s)
-        (out_dir / "data" / "timing.json").write_text(json.dumps(timing, indent=2))
-        rep.heading("5. Computation time (paper section 5)")
-        m = timing["machine"]
-        rep.para(f"One call each, measured in this run on {m['cpu_count']} cores "
-                 f"({m['processor']}, Python {m['python']}, numba {m['numba']}); the paper "
-                 "used a 2-core 3.17 GHz PC.")
-        rep.table(["FKM", "this run", "paper"],
-                  [["3 sensors, all assembly modes", f"{timing['fk3_s'] * 1e6:.2f} us",
-                    "100 ms"],
-                   ["4 sensors (case 2 closed form)", f"{timing['fk4_s'] * 1e6:.2f} us",
-                    "< 1 ms"]])
-        tc = timing_claims(timing)
-        summary["claims"] += tc
-        summary["timing"] = {k: v for k, v in timing.items() if k != "machine"}
-        _claims_table(rep, tc)
-
-        # 6. placement
-        rep.heading("6. Which passive joint? (beyond the paper)")
-        rep.para("The accuracy study of section 3 for a 4th sensor on each of the six passive "
-                 "joints. Legs A, B, C are alike by symmetry only at the central position; the "
-                 "table shows how much the joint and leg matter for this design.")
-        place = [r for r in table if r["estimator"] not in ("fk3",)]
-        best = min(place, key=lambda r: r["geodesic_p90_deg"])
-        rep.image(save_figure(figure_placement(place, "Error by 4th-sensor placement"),
-                              out_dir, "placement"), "Median and p90 geodesic error by placement")
-        rep.para(f"Best placement for {design.name} by p90 geodesic error: **{best['label']}** "
-                 f"({best['geodesic_p90_deg']:.4f} deg).")
-        write_csv(out_dir / "data" / "placement.csv", list(place[0]),
-                  [list(r.values()) for r in place])
-
-        # 7. fusion
-        say("optimal fusion and breakdown maps")
-        _fusion_section(rep, design, acc, traj, maps, options, out_dir, summary)
+        job.run()
     except KeyboardInterrupt:
         interrupted = True
-        rep.heading("Interrupted")
-        rep.para("The run was interrupted; the sections above are complete.")
+        job.body.heading("Interrupted")
+        job.body.para("The run was interrupted; the sections above are complete.")
     summary["seconds"] = time.perf_counter() - t_start
     summary["interrupted"] = interrupted
-    rep.heading("Claims of the paper, as measured")
-    _claims_table(rep, summary["claims"])
-    (out_dir / "data" / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
+    rep = job.assemble()
+    (out_dir / "data" / "summary.json").write_text(json.dumps(summary, indent=2, default=_json))
     rep.write(out_dir)
     if interrupted:
         raise KeyboardInterrupt
     return summary
 
 
-def _fusion_section(rep: Report, design: Design, acc: AccuracyResult, traj, maps, options,
-                    out_dir: Path, summary: dict) -> None:
-    from ..fusion.bound import crb, rms_bound
-    from ..fusion.mle import estimate as mle
-    from ..fusion.studies import accuracy_bounds
-    from ..inverse import inverse_kinematics
-    from ..plotting.figures import figure_breakdown
-    from ..rotations import geodesic_angle, rotation_from_rotvec
-    from .accuracy import noisy_readings
-    from .estimators import CASE1, FK3
-    from .estimators import estimate as closed_form
-
-    rep.heading("7. Optimal fusion, its bound, and where each solver breaks down "
-                "(beyond the paper)")
-    rep.para("The closed forms drop one of the equations they could use. The maximum-"
-             "likelihood estimate (Gauss-Newton on SO(3) with analytic joint derivatives) uses "
-             "every reading with its weight and reports a covariance; the Cramer-Rao bound is "
-             "the smallest covariance any unbiased estimator can reach with those sensors.")
-    bounds = accuracy_bounds(design, design.central_rotation(acc.phi_true), acc.sigma)
-    rms = {k: float(np.sqrt(np.nanmean(e.geodesic_error ** 2))) for k, e in acc.errors.items()}
-    rows = [[acc.errors[k].estimator.label, math.degrees(rms[k])] for k in
-            ("fk3", "theta2A", "theta3A", "mle4", "mle5") if k in rms]
-    rep.table(["estimator", "RMS geodesic error (deg)"], rows)
-    rep.table(["Cramer-Rao bound", "RMS geodesic error (deg)"],
-              [[k, math.degrees(v)] for k, v in bounds.items()])
-    ratio = rms["mle4"] / bounds["4 sensors (theta3A)"]
-    claims = [{"claim": "(spmkin) MLE with theta1A-C + theta3A reaches the bound within 5 %",
-               "measured": f"RMS {math.degrees(rms['mle4']):.4f} deg vs bound "
-                           f"{math.degrees(bounds['4 sensors (theta3A)']):.4f} deg "
-                           f"(x{ratio:.3f})",
-               "reproduced": abs(ratio - 1) < 0.05}]
-    fused = traj.tracks.get("tracker4")
-    if fused is not None:
-        worst = float(np.degrees(np.nanmax(fused.geodesic_error)))
-        claims.append({"claim": "(spmkin) the tracker follows the singular trajectory with no "
-                                "mode jump",
-                       "measured": f"max error {worst:.3g} deg, median "
-                                   f"{np.degrees(np.nanmedian(fused.geodesic_error)):.3g} deg",
-                       "reproduced": worst < 1.0})
-    rep.image(save_figure(figure_breakdown(maps), out_dir, "breakdown"),
-              "Error gain of the bound and condition of the closed forms")
-    rep.para("Top: the RMS error per unit sensor noise that the bound allows. The 3-sensor "
-             "gain explodes along the parallel singularity; with a passive sensor it stays "
-             "small. Bottom: the closed forms' own breakdown, where their 2x2 system loses "
-             "rank; the MLE does not depend on it.")
-    # the case where a closed form is ill-posed over the whole workspace
-    eye = Design.preset("agile_eye")
-    rng = np.random.default_rng(options.seed)
-    R = rotation_from_rotvec(rng.normal(scale=0.3, size=(min(options.n, 500), 3))) @ \
-        eye.central_rotation(rng.uniform(-math.pi, math.pi, min(options.n, 500)))
-    R = R[inverse_kinematics(eye, R).ok]
-    readings = noisy_readings(eye, R, options.sigma, rng)
-    _, ok_cf = closed_form(eye, CASE1, readings, R)
-    sensors = ("theta1A", "theta1B", "theta1C", "theta2A")
-    est = mle(eye, {s: readings[s] for s in sensors}, options.sigma)
-    _, ok3 = closed_form(eye, FK3, readings, R)
-    e_rms = float(np.sqrt(np.mean(geodesic_angle(est.R[est.ok], R[est.ok]) ** 2)))
-    b_rms = rms_bound(crb(eye, R, sensors, options.sigma))
-    rep.para(f"Agile Eye (alpha2 = 90 deg), {len(R)} poses about its central position: the "
-             f"case-1 closed form (theta2A) is ill-posed at {100 * (1 - ok_cf.mean()):.0f} % of "
-             f"them; the MLE with the same four sensors succeeds at {100 * est.ok.mean():.0f} "
-             f"% with RMS error {math.degrees(e_rms):.4f} deg against a bound of "
-             f"{math.degrees(b_rms):.4f} deg.")
-    claims.append({"claim": "(spmkin) where a closed form is ill-posed everywhere (Agile Eye, "
-                            "theta2A), the MLE stays at the bound",
-                   "measured": f"closed form ok {100 * ok_cf.mean():.0f} %, MLE ok "
-                               f"{100 * est.ok.mean():.0f} %, RMS/bound x{e_rms / b_rms:.3f}",
-                   "reproduced": est.ok.mean() >= 0.95 and abs(e_rms / b_rms - 1) < 0.1})
-    summary["fusion"] = {"rms_deg": {k: math.degrees(v) for k, v in rms.items()},
-                         "bound_rms_deg": {k: math.degrees(v) for k, v in bounds.items()},
-                         "agile_eye_case1_ok": float(ok_cf.mean()),
-                         "agile_eye_mle_rms_over_bound": e_rms / b_rms}
-    summary["claims"] += claims
-    _claims_table(rep, claims)
+def _json(o):
+    if isinstance(o, Interval):
+        return o.as_dict()
+    if isinstance(o, (np.integer, np.floating)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    return str(o)
 
 
-def _claims_table(rep: Report, claims: list[dict]) -> None:
-    rep.table(["paper's claim", "this run", "reproduced"],
-              [[c["claim"], c["measured"], "yes" if c["reproduced"] else "**no**"]
-               for c in claims])
+VERDICT_TEXT = {REPRODUCED: "reproduced", INCONCLUSIVE: "**inconclusive at this n**",
+                NOT_REPRODUCED: "**not reproduced**"}
+
+
+class _Job:
+    """The report is built as one body; the verdict table (filled as the studies finish) is
+    put in front of it at the end, so every claim is tabled once."""
+
+    def __init__(self, design, out_dir, options, say, summary, accuracy_extra,
+                 trajectory_extra):
+        self.design, self.out, self.o, self.say, self.summary = (design, out_dir, options, say,
+                                                                  summary)
+        self.accuracy_extra, self.trajectory_extra = accuracy_extra, trajectory_extra
+        self.body = Report(f"spmkin reproduce: {design.name}")
+        self.figure_offset = 0
+
+    # -------------------------------------------------------------- assembling
+    def assemble(self) -> Report:
+        o, d = self.o, self.design
+        rep = Report(self.body.title)
+        rep.para(
+            f"Design {d.describe()}. The paper does not publish its link angles; this design "
+            "is the reconstruction of `docs/CONVENTIONS.md`, which keeps every fact the paper "
+            "states (actuated axes along x, y, z; a central parallel singularity at phi = 50 "
+            "deg; a 26 deg task cone). **Everything below is a simulation of that design**; "
+            "the paper's section 5 (Fig. 6) is an experiment on the real device. "
+            f"Seed {o.seed}"
+            + (f" (and {o.seeds - 1} more seeds, {o.seed}..{o.seed + o.seeds - 1})"
+               if o.seeds > 1 else "")
+            + f", n = {o.n} samples, sensor noise normal with sigma = "
+            f"{math.degrees(o.sigma):.4g} deg. Angles in degrees. Every fraction and quantile "
+            "carries its 95 % interval in brackets (exact binomial for fractions, order "
+            "statistics for quantiles, paired bootstrap for differences and ratios).")
+        rep.heading("Verdict: the paper's claims")
+        rep.para("A claim is **reproduced** when its whole 95 % interval lies on the claim's "
+                 "side of its threshold, **not reproduced** when the whole interval lies on the "
+                 "other side, and **inconclusive at this n** when the interval straddles the "
+                 "threshold (more samples, `-n`, or more seeds, `--seeds`, would decide it). "
+                 "spmkin's own results are in their own section below.")
+        rep.table(["claim of the paper", "this run (95 % interval)", "decided by", "verdict"],
+                  [[c["claim"], c["measured"], c["rule"], VERDICT_TEXT[c["verdict"]]]
+                   for c in self.summary["claims"]],
+                  caption="The paper's claims, as measured in this run.")
+        rep.blocks += self.body.blocks
+        rep.n_figures, rep.n_tables = self.body.n_figures, self.body.n_tables + 1
+        # the body's tables were numbered from 1; shift them by the verdict table
+        shifted = []
+        for b in rep.blocks[len(rep.blocks) - len(self.body.blocks):]:
+            if b[0] == "table" and b[4]:
+                b = b[:4] + (b[4] + 1,)
+            shifted.append(b)
+        rep.blocks[len(rep.blocks) - len(self.body.blocks):] = shifted
+        rep.heading("Data and reproducibility")
+        rep.para(f"Raw numbers in `data/` (per-sample errors `accuracy_errors.csv`, "
+                 "`trajectory.csv`, `maps.csv`, `workspace.csv`, `placement.csv`, `timing.json`, "
+                 "`summary.json`), every figure as PNG and SVG in `figures/`. The run took "
+                 f"{self.summary.get('seconds', float('nan')):.1f} s. `spmkin reproduce --seed "
+                 f"{o.seed} -n {o.n}` repeats it exactly.")
+        return rep
+
+    def last_table(self) -> str:
+        """'Table N' of the body's last table, numbered after the verdict table."""
+        return f"Table {self.body.n_tables + 1}"
+
+    def fig(self, fig, name: str, caption: str) -> int:
+        return self.body.image(save_figure(fig, self.out, name), caption)
+
+    # -------------------------------------------------------------- the studies
+    def run(self) -> None:
+        self.mechanism()
+        maps = self.maps()
+        acc = self.accuracy()
+        traj = self.trajectory()
+        self.timing()
+        self.body.heading("spmkin's own results (beyond the paper)")
+        self.body.para("The sections below are not claims of the paper: they extend its "
+                       "studies (every passive joint, the whole workspace, optimal fusion). "
+                       "Their checks are tabled in section 9, apart from the paper's claims.")
+        place = self.placement(acc)
+        self.workspace(place)
+        self.fusion(acc, traj, maps)
+
+    def mechanism(self) -> None:
+        from ..inverse import inverse_kinematics
+        from ..plotting.mechanism import figure_mechanism, figure_singular_joints
+
+        d, b = self.design, self.body
+        self.say("mechanism pictures")
+        b.heading("1. The mechanism and its central singularity (paper Figs. 1 and 3)")
+        R50 = d.central_rotation(50 * DEG)
+        b.para("Base axes (grey), each leg's proximal link (thick arc) and distal link (thin "
+               "arc) on the unit sphere, and the platform triangle through the three platform "
+               "axes; legs in the leg palette (purple A, brown B, magenta C), joints marked by "
+               "kind.")
+        self.fig(figure_mechanism(d, R50, title=f"{d.name}: central configuration, phi = 50 deg",
+                                  sensor="theta3A"), "mechanism_central",
+                 "The central singular configuration (phi = 50 deg). Each leg has one actuated "
+                 "joint (circle, the three sensors of the paper's FKM) and two passive joints: "
+                 "the first (square, theta2K) and the second (triangle, theta3K). The ring "
+                 "marks the paper's case-2 4th sensor, theta3A; case 1 is the square of leg A.")
+        phi = np.linspace(40, 60, 201) * DEG
+        ik = inverse_kinematics(d, d.central_rotation(phi))
+        ik0 = inverse_kinematics(d, R50)
+        dt1 = np.degrees(np.abs(ik.theta1 - ik0.theta1)).max()
+        dt3 = np.degrees(np.abs(ik.theta3[:, 0] - ik0.theta3[0])).max()
+        dt2 = np.degrees(np.abs(ik.theta2[:, 0] - ik0.theta2[0])).max()
+        self.summary["singular_joints"] = {"theta1_max_change_deg": float(dt1),
+                                           "theta3A_max_change_deg": float(dt3),
+                                           "theta2A_max_change_deg": float(dt2)}
+        self.fig(figure_singular_joints(d), "singular_joints",
+                 f"The key fact of the singularity: while phi sweeps 50 +- 10 deg at the central "
+                 f"position, the actuated angles change by at most {dt1:.2f} deg (left; they "
+                 "are stationary at 50 deg, so the three sensors cannot see the motion), while "
+                 f"the passive joints change by up to {max(dt2, dt3):.1f} deg (right): a 4th "
+                 "sensor on any of them sees it. At the central position the three legs "
+                 "coincide by symmetry.")
+        self.fig(figure_mechanism(
+            d, d.central_rotation(np.array([40, 50, 60]) * DEG),
+            labels=["phi = 40 deg", "phi = 50 deg", "phi = 60 deg"],
+            colors=["green", "black", "blue"],
+            title=f"{d.name}: three self-rotations about the central position"),
+            "mechanism_three_phi",
+            "The paper's Fig. 3b: phi = 40 (green), 50 (black) and 60 deg (blue). The "
+            "proximal links (on the base axes) barely move between the three; the platform "
+            "and the distal links turn.")
+
+    def maps(self) -> MapResult:
+        from ..plotting.figures import figure_condition_maps, figure_maps
+        from ..redundant import MIN_CONDITION
+
+        d, b, o = self.design, self.body, self.o
+        self.say("dexterity and singularity maps")
+        maps = run_maps(d, n_psi=o.map_size[0], n_theta=o.map_size[1])
+        _write_maps(self.out / "data" / "maps.csv", maps)
+        b.heading("2. Singularity maps (paper Fig. 2)")
+        reach = maps.reachable
+        tilt = _tilt(d, maps.psi, maps.theta)
+        cone = reach & (tilt <= 26 * DEG)
+        near_par_cone = float(np.mean(maps.near_parallel[cone])) if cone.any() else 0.0
+        self.fig(figure_maps(maps), "maps",
+                 "The paper's Fig. 2 at phi = 50 deg: (a) the serial-singularity measure "
+                 "(smallest |(u_K x w_K) . v_K| over the legs; zero where a leg is stretched "
+                 "or folded), which vanishes only at the border of the reachable region; (b) "
+                 "the parallel dexterity eta_A, whose near-singular band (red) runs through the "
+                 f"middle of the 26 deg task cone and through the central position (star): "
+                 f"{100 * near_par_cone:.0f} % of the cone is within eta_A < 0.05.")
+        c2, c3 = maps.condition["theta2A"], maps.condition["theta3A"]
+        ill2 = float(np.mean(c2[reach] < MIN_CONDITION))
+        ill3 = float(np.mean(c3[reach] < MIN_CONDITION))
+        ill3_cone = float(np.mean(c3[cone] < MIN_CONDITION)) if cone.any() else 0.0
+        ill2_cone = float(np.mean(c2[cone] < MIN_CONDITION)) if cone.any() else 0.0
+        self.fig(figure_condition_maps(maps, min_condition=MIN_CONDITION), "maps_closed_forms",
+                 f"Condition of the two closed forms at phi = 50 deg (1 = well posed). theta3A "
+                 f"(case 2) has a zero-condition curve that crosses the workspace (cyan: "
+                 f"ill-posed on {100 * ill3:.1f} % of the reachable grid, {100 * ill3_cone:.1f} "
+                 f"% of the task cone; minimum {np.nanmin(c3):.3f}); theta2A (case 1) has none "
+                 f"at this phi (minimum {np.nanmin(c2):.3f}, ill-posed on {100 * ill2:.1f} %, "
+                 f"{100 * ill2_cone:.1f} % of the cone). Case 1's solver never breaks down here; "
+                 "case 2's does, on a curve away from the central position.")
+        b.para("Why: case 2 solves for theta2A from two spherical four-bar equations in "
+               "(cos theta2A, sin theta2A); the 2x2 system loses rank where the two equations "
+               "become parallel, which happens along a curve of poses. Case 1's system in "
+               "theta3A stays regular at this phi. The MLE (section 8) does not use either 2x2 "
+               "system and has no such curve.")
+        self.summary["maps"] = {
+            "reachable_fraction": float(reach.mean()),
+            "near_parallel_fraction_task_cone": near_par_cone,
+            "eta_A_min": float(np.nanmin(maps.eta_A)),
+            "ill_posed_fraction": {"theta2A": ill2, "theta3A": ill3},
+            "ill_posed_fraction_task_cone": {"theta2A": ill2_cone, "theta3A": ill3_cone},
+            "min_condition": {"theta2A": float(np.nanmin(c2)), "theta3A": float(np.nanmin(c3))},
+        }
+        return maps
+
+    def accuracy(self) -> AccuracyResult:
+        from ..plotting.figures import figure_cdf
+
+        d, b, o = self.design, self.body, self.o
+        self.say(f"accuracy study (n = {o.n}, seed {o.seed})")
+        acc = run_accuracy(d, n=o.n, sigma=o.sigma, seed=o.seed, extra=self.accuracy_extra)
+        _write_accuracy(self.out / "data", acc)
+        b.heading("3. Accuracy near the singularity (paper section 4.3, Fig. 5)")
+        b.para(f"{o.n} orientations at the central position with phi uniform in [40, 60] deg; "
+               "every sensor gets independent normal noise. The 3-sensor FKM keeps the "
+               "assembly mode nearest the true pose (its best case); the 4-sensor closed forms "
+               "need no choice. Two error measures: the paper's self-rotation error |phi_est - "
+               "phi| and the geodesic angle between the estimated and the true orientation. "
+               "The geodesic angle is the size of the whole orientation error; the phi error is "
+               "one ZXZ Euler component of it, and it is not a symmetric measure: ZXZ angles "
+               "refer to the base z axis, which is leg C's actuated axis, so the 3-fold "
+               "symmetry that maps leg A onto B and C (and the error of a sensor on A onto that "
+               "of the same sensor on B, C) does not map phi onto itself. Equal geodesic "
+               "errors can show as different phi errors for different legs.")
+        header, rows = accuracy_table(acc, ["fk3", "theta2A", "theta3A"])
+        b.table(header, rows, caption=(
+            "Accuracy of the paper's three estimators (deg; failures count as infinite "
+            "errors). Case 2's p90 and its fraction below 0.1 deg straddle the paper's "
+            "threshold or sit close to it: see the verdict table."))
+        n5 = self.fig(figure_cdf(acc, ["theta2A", "theta3A"],
+                                 "Fig. 5a: case 1 (theta2A) vs case 2 (theta3A)"),
+                      "accuracy_cdf_cases",
+                      "The paper's Fig. 5a with 95 % bands (pointwise exact binomial): case 2's "
+                      "CDF lies left of case 1's, in phi (left) and in the geodesic metric "
+                      "(right). The dotted lines mark 0.1 deg and 90 %: case 2 crosses 90 % "
+                      "near 0.1 deg, which is why that claim is decided by its interval.")
+        self.fig(figure_cdf(acc, ["fk3", "theta3A"],
+                            "Fig. 5b: without (3 sensors) and with the 4th sensor (case 2)"),
+                 "accuracy_cdf_with_without",
+                 "The paper's Fig. 5b with 95 % bands: without the 4th sensor the errors are "
+                 "ten or more times larger near the singularity, even though the 3-sensor FKM "
+                 "is given its best assembly mode.")
+        claims = accuracy_claims(acc, o.n_boot, o.seed)
+        self.summary["claims"] += claims
+        self.summary["accuracy"] = acc.table()
+        self.acc_intervals = {k: error_intervals(acc.errors[k]) for k in acc.errors}
+        if o.seeds > 1:
+            self.seed_spread(acc)
+        self.summary["figure_cdf"] = n5
+        return acc
+
+    def seed_spread(self, acc0: AccuracyResult) -> None:
+        from .estimators import FK3, passive_estimator
+
+        o, b = self.o, self.body
+        stat_rows: dict[str, list[float]] = {}
+        for s in range(o.seed, o.seed + o.seeds):
+            self.say(f"accuracy study, seed {s}")
+            acc = acc0 if s == o.seed else run_accuracy(
+                self.design, n=o.n, sigma=o.sigma, seed=s,
+                estimators=(FK3, passive_estimator("theta2A"), passive_estimator("theta3A")))
+            for k, name in (("theta3A", "case 2"), ("theta2A", "case 1"), ("fk3", "3 sensors")):
+                iv = error_intervals(acc.errors[k])
+                stat_rows.setdefault(f"{name}: phi < 0.1 deg (%)", []).append(
+                    100 * iv["phi_below"].value)
+                stat_rows.setdefault(f"{name}: phi p90 (deg)", []).append(
+                    iv["phi_p90"].value / DEG)
+                stat_rows.setdefault(f"{name}: geodesic p90 (deg)", []).append(
+                    iv["geo_p90"].value / DEG)
+        rows = []
+        for name, v in stat_rows.items():
+            sp = stats.spread(v)
+            rows.append([name, f"{sp['min']:.4g}", f"{sp['median']:.4g}", f"{sp['max']:.4g}",
+                         f"{sp['std']:.3g}"])
+        self.summary["seed_spread"] = {k: stats.spread(v) for k, v in stat_rows.items()}
+        below = stat_rows["case 2: phi < 0.1 deg (%)"]
+        b.table(["statistic", "min", "median", "max", "std"], rows, caption=(
+            f"The accuracy study repeated over {o.seeds} seeds ({o.seed}..{o.seed + o.seeds - 1}"
+            f", n = {o.n} each): the spread of each statistic from seed to seed. Case 2 is "
+            f"above 90 % below 0.1 deg in {sum(v > 90 for v in below)} of {o.seeds} seeds."))
+
+    def trajectory(self) -> TrajectoryResult:
+        from ..plotting.figures import figure_trajectory
+
+        d, b, o = self.design, self.body, self.o
+        self.say("singular trajectory")
+        traj = run_trajectory(d, n=o.trajectory_samples, sigma=o.sigma, seed=o.seed,
+                              extra=self.trajectory_extra)
+        _write_trajectory(self.out / "data" / "trajectory.csv", traj)
+        b.heading("4. Through the singularity (paper section 5, Fig. 6b)")
+        dep = departure_sample(traj)
+        dep_phi = None if dep is None else float(np.degrees(traj.phi_true[dep]))
+        b.para("The paper's Fig. 6b is an experiment: the real device moved about its central "
+               "singular position. Here it is **simulated**: the platform sweeps phi 40 -> 60 "
+               "-> 40 deg at the central position; each estimator follows it from noisy "
+               "sensors, the 3-sensor FKM keeping the mode nearest its previous estimate. "
+               + ("In this run the 3-sensor estimate first leaves the true motion (its error "
+                  "exceeds ten times the largest case-2 error, and 0.5 deg) at sample "
+                  f"{dep}, phi = {dep_phi:.1f} deg, measured from the data, as the true mode "
+                  "merges with another near the singular phi = 50 deg. " if dep is not None
+                  else "In this run the 3-sensor estimate never leaves the true motion. ")
+               + "The 4-sensor estimates follow it throughout.")
+        self.fig(figure_trajectory(traj, dep), "trajectory",
+                 "Simulated sweep through the singularity (the paper's Fig. 6b is measured): "
+                 "the 3-sensor estimate (red) leaves the true phi (black)"
+                 + (f" at phi = {dep_phi:.1f} deg" if dep_phi is not None else "")
+                 + " and stays on a wrong branch; the 4-sensor closed forms and the tracker "
+                   "follow the motion within the noise (bottom: geodesic error).")
+        tsum = trajectory_summary(traj)
+        b.table(["estimator", "median error (deg)", "max error (deg)", "mode jumps (> 5 deg)",
+                 "lost samples"],
+                [[r["label"], r["median_geodesic_deg"], r["max_geodesic_deg"],
+                  r["mode_jumps"], r["lost_samples"]] for r in tsum],
+                caption="Geodesic error along the simulated sweep.")
+        fk3 = next(r for r in tsum if r["estimator"] == "fk3")
+        c2 = next(r for r in tsum if r["estimator"] == "theta3A")
+        ok = fk3["max_geodesic_deg"] > 1.0 > c2["max_geodesic_deg"]
+        wrong = fk3["max_geodesic_deg"] < 1.0 and c2["max_geodesic_deg"] > 1.0
+        self.summary["claims"].append(_claim(
+            "The 3-sensor FKM does not follow phi through the singularity; the 4-sensor FKM "
+            "does (an experiment in the paper, simulated here)",
+            f"max error 3 sensors {fk3['max_geodesic_deg']:.3g} deg, case 2 "
+            f"{c2['max_geodesic_deg']:.3g} deg; 3 sensors leave at phi = "
+            + (f"{dep_phi:.1f} deg" if dep_phi is not None else "never"),
+            "max error vs 1 deg (one simulated sweep)",
+            REPRODUCED if ok else NOT_REPRODUCED if wrong else INCONCLUSIVE))
+        self.summary["trajectory"] = tsum
+        self.summary["trajectory_departure_phi_deg"] = dep_phi
+        return traj
+
+    def timing(self) -> None:
+        o, b = self.o, self.body
+        self.say("timing")
+        t = run_timing(self.design, o.timing_budget_s)
+        (self.out / "data" / "timing.json").write_text(json.dumps(t, indent=2))
+        b.heading("5. Computation time (paper section 5)")
+        m = t["machine"]
+        rows = []
+        for pose, label in (("singular", "singular: central, phi = 50 deg"),
+                            ("generic", "generic: psi, theta, phi = %g, %g, %g deg"
+                             % tuple(t["generic_euler_deg"]))):
+            p = t["poses"][pose]
+            rows.append([label, f"{p['fk3_s']['median'] * 1e6:.2f} us",
+                         f"{p['fk4_s']['median'] * 1e6:.2f} us",
+                         f"{p['ratio']['median']:.1f} [{p['ratio']['min']:.1f}, "
+                         f"{p['ratio']['max']:.1f}]"])
+        rows.append(["paper (2-core 3.17 GHz PC)", "100 ms", "< 1 ms", "> 100"])
+        b.para(f"One call each, measured in this run on {m['cpu_count']} cores "
+               f"({m['processor']}, Python {m['python']}, numba {m['numba']}), at the singular "
+               "pose and at a generic one (median over 7 rounds; the ratio's range pairs the "
+               "extreme rounds).")
+        b.table(["pose", "3 sensors (all 8 modes)", "4 sensors (case 2)", "ratio"], rows,
+                caption="Time of one FKM call, absolute and as a ratio.")
+        sing, gen = t["poses"]["singular"], t["poses"]["generic"]
+        b.para(f"Both calls are far below the paper's times. The ratio is the part that does "
+               f"not carry over: the paper finds a factor of at least 100, spmkin "
+               f"{gen['ratio']['median']:.0f} (generic) and {sing['ratio']['median']:.0f} "
+               "(singular). spmkin's 3-sensor FKM is a compiled, non-iterative solver (the "
+               "degree-8 eliminant of eq. (4), its real roots isolated by a derivative cascade, "
+               "each root back-substituted), so it costs a few closed forms; the paper does not "
+               "describe its implementation, and 100 ms on a 3.17 GHz PC points to an "
+               "interpreted or iterative one. The speed-up of the 4th sensor is an "
+               "implementation property more than a property of the method; the method's "
+               "real gain is accuracy and uniqueness.")
+        fk4_max = max(p["fk4_s"]["max"] for p in t["poses"].values())
+        self.summary["claims"].append(_claim(
+            "4-sensor FKM: a single call takes less than 1 ms",
+            f"{gen['fk4_s']['median'] * 1e6:.2f} us generic, "
+            f"{sing['fk4_s']['median'] * 1e6:.2f} us singular (slowest round "
+            f"{fk4_max * 1e6:.2f} us)",
+            "slowest round vs 1 ms", REPRODUCED if fk4_max < 1e-3 else NOT_REPRODUCED))
+        lo = min(p["ratio"]["min"] for p in t["poses"].values())
+        hi = max(p["ratio"]["max"] for p in t["poses"].values())
+        self.summary["claims"].append(_claim(
+            "The 3-sensor FKM is about 100 times slower (100 ms against < 1 ms)",
+            f"x{gen['ratio']['median']:.1f} generic, x{sing['ratio']['median']:.1f} singular "
+            f"(rounds: [{lo:.1f}, {hi:.1f}]); 3 sensors {gen['fk3_s']['median'] * 1e6:.1f} us, "
+            "not 100 ms",
+            "ratio vs 30 (within a factor 3 of the paper's 100)",
+            verdict(Interval(gen["ratio"]["median"], lo, hi), 30.0, claim_above=True)))
+        self.summary["timing"] = {k: v for k, v in t.items() if k != "machine"}
+
+    # -------------------------------------------------------------- beyond the paper
+    def placement(self, acc: AccuracyResult) -> list[dict]:
+        from ..plotting.figures import figure_placement
+
+        o, b = self.o, self.body
+        self.say("placement")
+        b.heading("6. Which passive joint? A single 4th sensor at the central position")
+        rows = placement_rows(acc, o.n_boot, o.seed)
+        best = min(rows, key=lambda r: r["geo_p90"].value)
+        tied = [r["sensor"] for r in rows if r["tied_with_best"] and r is not best]
+        nfig = self.body.next_figure()
+        b.para("The accuracy study of section 3 with the 4th sensor on each of the six passive "
+               "joints, one at a time (estimators with five or more sensors are compared in "
+               "section 8). The placement is decided on the geodesic error, which measures the "
+               "whole orientation error the same way for every leg; the phi error is shown "
+               "beside it. At the central position the three legs are symmetric: each "
+               "sensor on leg B or C is the image of the same joint on leg A, and their "
+               "geodesic errors agree within their intervals, while their phi errors differ "
+               "because phi is not a symmetric measure (section 3).")
+        header = ["4th sensor", "leg", "joint", "geodesic p50 (deg)", "geodesic p90 (deg)",
+                  "p90 minus best (deg)", "phi p90 (deg)", "tied with best"]
+        table = []
+        for r in rows:
+            s = r["sensor"]
+            table.append([s + (" (case 1)" if s == "theta2A" else " (case 2)"
+                               if s == "theta3A" else ""), s[6],
+                          "1st passive" if s[5] == "2" else "2nd passive",
+                          _fmt(r["geo_p50"]), _fmt(r["geo_p90"]),
+                          "best" if r is best else _fmt(r["diff_to_best"], "+.4f"),
+                          _fmt(r["phi_p90"]),
+                          "yes" if r["tied_with_best"] and r is not best else
+                          ("-" if r is best else "no")])
+        b.table(header, table, caption=(
+            "Single 4th sensors at the central position (phi uniform in [40, 60] deg), with "
+            "95 % intervals; 'p90 minus best' is the paired bootstrap difference of the "
+            "geodesic p90 to the best sensor, tied when its interval reaches 0."))
+        per_leg = []
+        for k in "ABC":
+            d = _deg(paired_quantile_difference(acc.errors[f"theta3{k}"].geodesic_error,
+                                                acc.errors[f"theta2{k}"].geodesic_error, 0.9,
+                                                o.n_boot, o.seed))
+            dphi = _deg(paired_quantile_difference(acc.errors[f"theta3{k}"].phi_error,
+                                                   acc.errors[f"theta2{k}"].phi_error, 0.9,
+                                                   o.n_boot, o.seed))
+            per_leg.append((k, d, dphi))
+        b.table(["leg", "geodesic p90: 2nd - 1st joint (deg)", "phi p90: 2nd - 1st joint (deg)",
+                 "2nd joint better (geodesic)"],
+                [[k, _fmt(d, "+.4f"), _fmt(dphi, "+.4f"),
+                  {REPRODUCED: "yes", NOT_REPRODUCED: "no (1st better)",
+                   INCONCLUSIVE: "tied"}[verdict(d, 0.0, claim_above=False)]]
+                 for k, d, dphi in per_leg],
+                caption=("Second against first passive joint, leg by leg (paired bootstrap). "
+                         "In the geodesic metric the answer is the same for the three legs, as "
+                         "the symmetry requires; in phi it is not, which is the metric "
+                         "artefact, not a leg effect."))
+        self.fig(figure_placement(rows, "Single 4th sensor at the central position"),
+                 "placement",
+                 f"Error of each single 4th sensor with 95 % intervals. In the geodesic metric "
+                 f"(left) {best['sensor']} has the smallest p90"
+                 + (f", statistically tied with {', '.join(tied)}" if tied else "")
+                 + "; the same joint on different legs gives the same error. The phi metric "
+                   "(right) separates the legs only because it is not symmetric.")
+        second_better = all(verdict(d, 0.0, claim_above=False) == REPRODUCED
+                            for _, d, _ in per_leg)
+        b.para(f"**Conclusion at the central position:** the best single 4th sensor by "
+               f"geodesic p90 is **{best['sensor']}** ({_fmt(best['geo_p90'])} deg)"
+               + (f", tied within the intervals with {', '.join(tied)}" if tied else "")
+               + ". " + ("The second passive joint beats the first on every leg in the "
+                         "geodesic metric." if second_better else
+                         "Second against first joint is decided leg by leg in "
+                         f"{self.last_table()}."))
+        c3a = next(r for r in rows if r["sensor"] == "theta3A")
+        tier = REPRODUCED if c3a is best and not tied else (
+            INCONCLUSIVE if c3a is best or c3a["tied_with_best"] else NOT_REPRODUCED)
+        self.summary["claims"].append(_claim(
+            "The 4th sensor must be on the second passive joint of leg A (theta3A) for the "
+            "maximum accuracy",
+            f"best {best['sensor']} (geodesic p90 {_fmt(best['geo_p90'])} deg); theta3A "
+            + ("is the best" if c3a is best else
+               f"p90 {_fmt(c3a['diff_to_best'], '+.4f')} deg from it")
+            + (f"; tied: {', '.join(tied)}" if tied else ""),
+            "paired p90 differences (geodesic) vs 0", tier))
+        write_csv(self.out / "data" / "placement.csv",
+                  ["sensor", "geo_p50_deg", "geo_p50_low", "geo_p50_high", "geo_p90_deg",
+                   "geo_p90_low", "geo_p90_high", "phi_p90_deg", "phi_p90_low", "phi_p90_high",
+                   "diff_to_best_deg", "diff_low", "diff_high", "tied_with_best"],
+                  [[r["sensor"]] + [x for k in ("geo_p50", "geo_p90", "phi_p90", "diff_to_best")
+                                    for x in (r[k].value, r[k].low, r[k].high)]
+                   + [int(r["tied_with_best"])] for r in rows])
+        self.summary["placement_central"] = {
+            "best": best["sensor"], "tied": tied,
+            "rows": [{k: (v.as_dict() if isinstance(v, Interval) else v) for k, v in r.items()}
+                     for r in rows]}
+        del nfig
+        return rows
+
+    def workspace(self, place_rows: list[dict]) -> None:
+        from ..plotting.figures import figure_workspace
+        from .workspace import (
+            monte_carlo_p90,
+            placement_over_workspace,
+            predicted_p90,
+            run_workspace_maps,
+            task_samples,
+        )
+
+        d, o, b = self.design, self.o, self.body
+        self.say("whole workspace")
+        b.heading("7. The whole workspace: where each closed form breaks down")
+        # placement over the task workspace, from the propagated covariance
+        R_task = task_samples(d, o.workspace_samples, seed=o.seed)
+        pw = placement_over_workspace(d, R_task, o.sigma)
+        summ = pw.summary()
+        best_task = min(summ, key=lambda r: r["cf_median_p90_deg"])["sensor"]
+        order = ["theta2A", "theta3A"] + ([best_task] if best_task not in ("theta2A", "theta3A")
+                                          else []) + ["mle:theta3A"]
+        labels = {"theta2A": "case 1: theta2A", "theta3A": "case 2: theta3A",
+                  best_task: f"{best_task} (best in task)" if best_task not in
+                  ("theta2A", "theta3A") else best_task, "mle:theta3A": "MLE: theta1A-C + "
+                  "theta3A"}
+        ws = run_workspace_maps(d, o.sigma, tuple(order), labels, n_psi=o.workspace_size[0],
+                                n_theta=o.workspace_size[1],
+                                condition_sensors=tuple(s for s in order if ":" not in s))
+        _write_workspace(self.out / "data" / "workspace.csv", ws)
+        b.para("The paper studies one point, the central position. Here the error each "
+               "estimator is predicted to reach is mapped over (psi, theta) at phi = 40, 50 "
+               "and 60 deg: the 90th percentile of the geodesic error under the sensor noise, "
+               "computed from the covariance propagated to first order (the closed forms by "
+               "finite differences of the solver, the MLE by its Cramer-Rao bound, which it "
+               "reaches). The prediction is checked against Monte Carlo at a few poses below.")
+        self.fig(figure_workspace(ws, order, best_task), "workspace",
+                 "Predicted p90 geodesic error over the workspace (rows: estimators; columns: "
+                 "phi). Case 1 (theta2A) is accurate everywhere it is reachable at these phi; "
+                 "case 2 (theta3A) blows up along its ill-posed curve (cyan), outside the task "
+                 "cone at phi = 50 deg but closer to it at other phi; the MLE with the same four "
+                 "sensors has no such curve. None of the 4-sensor estimators sees the parallel "
+                 "singularity (red) that defeats the 3-sensor FKM.")
+        # Monte Carlo check of the prediction at a few poses
+        checks = []
+        pts = [("central, phi = 50 deg", d.central_rotation(50 * DEG))] + [
+            (f"task sample {i}", R_task[i]) for i in range(3)]
+        for name, R in pts:
+            for key in ("theta2A", "theta3A", "mle:theta3A"):
+                pred = float(predicted_p90(d, R[None], key, o.sigma)[0])
+                e = monte_carlo_p90(d, R, key, o.sigma, o.check_samples, seed=o.seed + 17)
+                iv = quantile_interval(e, 0.9)
+                checks.append([name, labels.get(key, key), pred / DEG, _fmt(_deg(iv)),
+                               "yes" if 0.97 * iv.low <= pred <= 1.03 * iv.high else "no"])
+        n_ok = sum(c[-1] == "yes" for c in checks)
+        b.table(["pose", "estimator", "predicted p90 (deg)", "Monte Carlo p90 (deg)",
+                 "agrees"], checks,
+                caption=(f"The first-order prediction against Monte Carlo ({o.check_samples} "
+                         "noisy readings per pose): it agrees (within the Monte Carlo interval, "
+                         f"+-3 %) in {n_ok} of {len(checks)} cases."))
+        self.summary["spmkin_claims"].append(_claim(
+            "(spmkin) the propagated covariance predicts the p90 error of the closed forms and "
+            "the MLE", f"{n_ok} of {len(checks)} checks within the Monte Carlo interval",
+            "all checks agree", REPRODUCED if n_ok == len(checks) else NOT_REPRODUCED))
+        rows = []
+        for r in summ:
+            rows.append([r["sensor"], r["cf_median_p90_deg"], r["cf_worst10_p90_deg"],
+                         f"{100 * r['cf_best_fraction']:.0f} %",
+                         f"{100 * r['cf_ill_posed_fraction']:.1f} %",
+                         r["mle_median_p90_deg"], f"{100 * r['mle_best_fraction']:.0f} %"])
+        b.table(["4th sensor", "closed form: median p90 (deg)", "closed form: p90 at the "
+                 "worst 10 % (deg)", "closed form: best at", "closed form: ill-posed at",
+                 "MLE: median p90 (deg)", "MLE: best at"], rows,
+                caption=(f"Single 4th sensors over the task workspace ({pw.n} poses uniform in "
+                         "the 26 deg cone, phi uniform in [40, 60] deg): the predicted p90 of "
+                         "each pose, summarised over the poses."))
+        cf_sorted = sorted(summ, key=lambda r: r["cf_median_p90_deg"])
+        spread_pct = 100 * (cf_sorted[-1]["cf_median_p90_deg"]
+                            / cf_sorted[0]["cf_median_p90_deg"] - 1)
+        b.para(f"**Placement over the task workspace:** by the median predicted p90 of its "
+               f"closed form the best single 4th sensor is **{best_task}** "
+               f"({cf_sorted[0]['cf_median_p90_deg']:.4f} deg), then "
+               f"{cf_sorted[1]['sensor']} ({cf_sorted[1]['cf_median_p90_deg']:.4f} deg); the "
+               f"six placements lie within {spread_pct:.0f} % of each other, and no one is "
+               "best over the whole task: the best sensor changes from pose to pose (the "
+               "'best at' column). The choice matters less than the paper's single point "
+               "suggests; what matters more is to stay off the closed form's ill-posed curve, "
+               "or to use the MLE, which removes it.")
+        self.summary["placement_task"] = {"best": best_task, "rows": summ, "n": pw.n}
+
+    def fusion(self, acc: AccuracyResult, traj, maps) -> None:
+        from ..fusion.bound import crb, rms_bound
+        from ..fusion.mle import estimate as mle
+        from ..fusion.studies import accuracy_bounds
+        from ..inverse import inverse_kinematics
+        from ..plotting.figures import figure_cdf
+        from ..rotations import geodesic_angle, rotation_from_rotvec
+        from .accuracy import noisy_readings
+        from .estimators import CASE1, FK3
+        from .estimators import estimate as closed_form
+
+        d, o, b = self.design, self.o, self.body
+        self.say("optimal fusion")
+        b.heading("8. Optimal fusion and its bound; five sensors and more")
+        b.para("The closed forms drop one of the equations they could use. The maximum-"
+               "likelihood estimate (Gauss-Newton on SO(3) with analytic joint derivatives) "
+               "uses every reading with its weight and reports a covariance; the Cramer-Rao "
+               "bound is the smallest covariance an unbiased estimator can reach with those "
+               "sensors, to first order.")
+        bounds = accuracy_bounds(d, d.central_rotation(acc.phi_true), acc.sigma)
+        keys = [k for k in ("theta3A", "mle4", "theta2A", "mle5", "mle9") if k in acc.errors]
+        bound_of = {"theta3A": "4 sensors (theta3A)", "mle4": "4 sensors (theta3A)",
+                    "theta2A": "4 sensors (theta2A)", "mle5": "5 sensors", "mle9": "9 sensors"}
+        rows = []
+        ratios = {}
+        for k in keys:
+            e = acc.errors[k].geodesic_error
+            bd = bounds[bound_of[k]]
+            r = _rms_ratio(e, bd, o.n_boot, o.seed)
+            ratios[k] = r
+            iv = self.acc_intervals[k]
+            n_s = 4 if k in ("theta3A", "theta2A", "mle4") else 5 if k == "mle5" else 9
+            rows.append([acc.errors[k].estimator.label, n_s, _fmt(_deg(iv["geo_p90"])),
+                         math.degrees(float(np.sqrt(np.nanmean(e ** 2)))), math.degrees(bd),
+                         _fmt(r, ".3f")])
+        b.table(["estimator", "sensors", "geodesic p90 (deg)", "RMS (deg)", "bound RMS (deg)",
+                 "RMS / bound"], rows,
+                caption=("Estimators with four, five and nine sensors at the central position, "
+                         "against the Cramer-Rao bound of their sensor set (ratio with a "
+                         "bootstrap interval; 1 = efficient)."))
+        b.para(f"The 3-sensor bound is not tabled: it is {math.degrees(bounds['3 sensors']):.3g}"
+               " deg RMS here, and it means nothing. A Cramer-Rao bound linearises the "
+               "measurement at the true pose; at the singularity the actuated angles are "
+               "stationary in phi, the linearisation has (almost) no information and the "
+               "bound explodes, while the real 3-sensor estimate (given its true mode) errs "
+               f"by {math.degrees(float(np.sqrt(np.nanmean(acc.errors['fk3'].geodesic_error ** 2)))):.3g}"
+               " deg RMS: second-order terms still inform it, and its likelihood is "
+               "multi-modal (two assembly modes merge), so no unbiased linear bound applies.")
+        extra_keys = [k for k in ("theta3A", "mle4", "mle5", "mle9") if k in acc.errors]
+        self.fig(figure_cdf(acc, extra_keys, "Four, five and nine sensors",
+                            metric="geodesic"), "accuracy_cdf_fusion",
+                 "Geodesic error CDFs (95 % bands) of the case-2 closed form and the MLE with "
+                 "4, 5 and 9 sensors: the MLE with the same four sensors as case 2 is slightly "
+                 "better; each added sensor helps, with diminishing returns.")
+        claims = []
+        r4 = ratios.get("mle4")
+        if r4 is not None:
+            tier = REPRODUCED if 0.95 <= r4.low and r4.high <= 1.05 else (
+                NOT_REPRODUCED if r4.high < 0.95 or r4.low > 1.05 else INCONCLUSIVE)
+            claims.append(_claim("(spmkin) the MLE with theta1A-C + theta3A reaches the bound "
+                                 "within 5 %", f"RMS / bound = {_fmt(r4, '.3f')}",
+                                 "interval inside [0.95, 1.05]", tier))
+        fused = traj.tracks.get("tracker4")
+        if fused is not None:
+            worst = float(np.degrees(np.nanmax(fused.geodesic_error)))
+            claims.append(_claim("(spmkin) the tracker follows the singular trajectory with no "
+                                 "mode jump", f"max error {worst:.3g} deg, median "
+                                 f"{np.degrees(np.nanmedian(fused.geodesic_error)):.3g} deg",
+                                 "max error vs 1 deg",
+                                 REPRODUCED if worst < 1.0 else NOT_REPRODUCED))
+        # the case where a closed form is ill-posed over the whole workspace
+        eye = Design.preset("agile_eye")
+        rng = np.random.default_rng(o.seed)
+        m = min(o.n, 500)
+        R = rotation_from_rotvec(rng.normal(scale=0.3, size=(m, 3))) @ \
+            eye.central_rotation(rng.uniform(-math.pi, math.pi, m))
+        R = R[inverse_kinematics(eye, R).ok]
+        readings = noisy_readings(eye, R, o.sigma, rng)
+        _, ok_cf = closed_form(eye, CASE1, readings, R)
+        sensors = ("theta1A", "theta1B", "theta1C", "theta2A")
+        est = mle(eye, {s: readings[s] for s in sensors}, o.sigma)
+        _, ok3 = closed_form(eye, FK3, readings, R)
+        e = geodesic_angle(est.R[est.ok], R[est.ok])
+        b_rms = rms_bound(crb(eye, R, sensors, o.sigma))
+        r_eye = _rms_ratio(e, b_rms, o.n_boot, o.seed)
+        ok_iv = stats.fraction_interval(int(np.sum(est.ok)), int(est.ok.size))
+        b.para(f"Agile Eye (alpha2 = 90 deg), {len(R)} poses about its central position: the "
+               f"case-1 closed form (theta2A) is ill-posed at {100 * (1 - ok_cf.mean()):.0f} % of "
+               f"them; the MLE with the same four sensors succeeds at {_pct(ok_iv)} with RMS "
+               f"error / bound = {_fmt(r_eye, '.3f')}.")
+        claims.append(_claim(
+            "(spmkin) where a closed form is ill-posed everywhere (Agile Eye, theta2A), the MLE "
+            "stays at the bound",
+            f"closed form ok {100 * ok_cf.mean():.0f} %, MLE ok {_pct(ok_iv)}, RMS / bound "
+            f"{_fmt(r_eye, '.3f')}", "MLE ok >= 95 % and RMS / bound inside [0.9, 1.1]",
+            REPRODUCED if ok_iv.low >= 0.95 and 0.9 <= r_eye.low and r_eye.high <= 1.1 else
+            NOT_REPRODUCED if ok_iv.high < 0.95 or r_eye.high < 0.9 or r_eye.low > 1.1 else
+            INCONCLUSIVE))
+        self.summary["spmkin_claims"] += claims
+        self.summary["fusion"] = {"bound_rms_deg": {k: math.degrees(v)
+                                                    for k, v in bounds.items()},
+                                  "rms_over_bound": {k: v.as_dict() for k, v in ratios.items()},
+                                  "agile_eye_case1_ok": float(ok_cf.mean()),
+                                  "agile_eye_mle_rms_over_bound": r_eye.as_dict()}
+        b.heading("9. spmkin's own checks")
+        b.table(["spmkin's result", "this run (95 % interval)", "decided by", "verdict"],
+                [[c["claim"].replace("(spmkin) ", ""), c["measured"], c["rule"],
+                  VERDICT_TEXT[c["verdict"]]] for c in self.summary["spmkin_claims"]],
+                caption="spmkin's own results (not claims of the paper), each with its check.")
+        del maps
+
+
+def _tilt(design: Design, psi: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    P, T = np.meshgrid(psi, theta)
+    z = np.stack([np.sin(P) * np.sin(T), -np.cos(P) * np.sin(T), np.cos(T)], axis=-1)
+    return np.arccos(np.clip(z @ design.symmetry_axis, -1, 1))
 
 
 def _write_accuracy(data: Path, acc: AccuracyResult) -> None:
@@ -391,7 +935,10 @@ def _write_accuracy(data: Path, acc: AccuracyResult) -> None:
     write_csv(data / "accuracy_errors.csv", header, rows)
     (data / "accuracy_summary.json").write_text(json.dumps(
         {"seed": acc.seed, "n": acc.n, "sigma_deg": math.degrees(acc.sigma),
-         "estimators": acc.table()}, indent=2))
+         "estimators": acc.table(),
+         "intervals": {k: {m: v.scaled(1 / DEG if "below" not in m else 1).as_dict()
+                           for m, v in error_intervals(e).items()}
+                       for k, e in acc.errors.items()}}, indent=2))
 
 
 def _write_trajectory(path: Path, traj: TrajectoryResult) -> None:
@@ -418,4 +965,19 @@ def _write_maps(path: Path, maps: MapResult) -> None:
             rows.append([math.degrees(ps), math.degrees(th), int(maps.reachable[i, j]),
                          maps.eta[i, j], maps.eta_A[i, j], maps.serial[i, j]]
                         + [maps.condition[s][i, j] for s in sensors])
+    write_csv(path, header, rows)
+
+
+def _write_workspace(path: Path, ws) -> None:
+    keys = list(ws.p90)
+    header = ["phi_deg", "psi_deg", "theta_deg", "reachable", "eta_A"] + [
+        f"p90_{k.replace(':', '_')}_deg" for k in keys] + [f"condition_{s}" for s in ws.condition]
+    rows = []
+    for c, ph in enumerate(ws.phis):
+        for i, th in enumerate(ws.theta):
+            for j, ps in enumerate(ws.psi):
+                rows.append([math.degrees(ph), math.degrees(ps), math.degrees(th),
+                             int(ws.reachable[c, i, j]), ws.eta_A[c, i, j]]
+                            + [math.degrees(ws.p90[k][c, i, j]) for k in keys]
+                            + [ws.condition[s][c, i, j] for s in ws.condition])
     write_csv(path, header, rows)
