@@ -90,7 +90,7 @@ class Report:
         toc = self._toc()
         if toc:
             items = "".join(f'<li><a href="#{a}">{html.escape(t)}</a></li>' for t, a in toc)
-            body.append(f'<nav id="toc"><h2 class="toc">Contents</h2><ol>{items}</ol></nav>')
+            body.append(f'<nav id="toc"><h2 class="toc">Contents</h2><ul>{items}</ul></nav>')
         for b in self.blocks:
             if b[0] == "h":
                 body.append(f'<h{b[1]} id="{b[3]}">{html.escape(b[2])}</h{b[1]}>')
@@ -104,27 +104,27 @@ class Report:
             else:
                 numeric = _numeric(b[2], len(b[1]))
                 head = "".join(f'<th class="{"n" if a else "t"}">{html.escape(h)}</th>'
-                               for h, a in zip(b[1], numeric))
+                               for h, a in zip(b[1], numeric, strict=False))
                 rows = "".join("<tr>" + "".join(
-                    f'<td class="{"n" if a else "t"}">{_inline(c)}</td>'
-                    for c, a in zip(r, numeric)) + "</tr>" for r in b[2])
+                    f'<td class="{"n" if a else "t"}">{_cell_html(c)}</td>'
+                    for c, a in zip(r, numeric, strict=False)) + "</tr>" for r in b[2])
                 cap = (f"<caption><b>Table {b[4]}.</b> {_inline(b[3])}</caption>"
                        if b[3] else "")
                 tid = f' id="tab-{b[4]}"' if b[4] else ""
                 body.append(f'<div class="tw"><table{tid}>{cap}<thead><tr>{head}</tr></thead>'
                             f"<tbody>{rows}</tbody></table></div>")
-        style = ("body{font-family:sans-serif;max-width:62rem;margin:1.5rem auto;padding:0 1rem;"
+        style = ("body{font-family:sans-serif;max-width:68rem;margin:1.5rem auto;padding:0 1rem;"
                  "line-height:1.5;color:#222}img{max-width:100%;height:auto}"
                  "figure{margin:1.2rem 0}figcaption{font-size:.92em;color:#333;margin-top:.3rem}"
                  ".tw{overflow-x:auto;margin:1rem 0}table{border-collapse:collapse;"
                  "font-size:.88em}caption{caption-side:top;text-align:left;padding:.3rem 0;"
                  "font-size:.95em}td,th{border:1px solid #ccc;padding:.25rem .5rem;"
-                 "vertical-align:top}td.t,th.t{text-align:left}td.n,th.n{text-align:right;"
-                 "white-space:nowrap}th{background:#f3f3f3}code{background:#f3f3f3;"
+                 "vertical-align:top}td.t,th.t{text-align:left}td.n,th.n{text-align:right}"
+                 ".ci{white-space:nowrap;display:inline-block}th{background:#f3f3f3}code{background:#f3f3f3;"
                  "padding:0 .2rem}nav#toc{background:#f7f7f7;border:1px solid #ddd;"
                  "padding:.2rem 1rem;margin:1rem 0}h2.toc{font-size:1.1em;margin:.5rem 0}"
                  "@media (max-width:700px){body{font-size:15px;padding:0 .5rem}"
-                 "table{font-size:.8em}td.n,th.n{white-space:normal}}")
+                 "table{font-size:.8em}td,th{padding:.2rem .3rem}}")
         csp = ("default-src 'none'; img-src data:; style-src 'unsafe-inline'; "
                "script-src 'none'")
         return (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
@@ -148,6 +148,12 @@ def _numeric(rows: list[list[str]], n_cols: int) -> list[bool]:
         cells = [r[j].replace("**", "").strip() for r in rows if j < len(r) and r[j].strip()]
         out.append(bool(cells) and all(_NUMBER.match(c) for c in cells))
     return out
+
+
+def _cell_html(text: str) -> str:
+    """A table cell: an interval "[lo, hi]" is kept on one line, but may wrap below its
+    value on a narrow screen."""
+    return re.sub(r" (\[[^\]]*\])", r' <span class="ci">\1</span>', _inline(text))
 
 
 def _cell(c) -> str:

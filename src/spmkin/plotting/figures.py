@@ -31,7 +31,13 @@ def _legend_below(fig, ax_or_handles, ncols: int = 2, y: float = 0.0, fontsize: 
 
 def _cdf_panel(ax, result: AccuracyResult, keys, metric: str, threshold_deg: float | None,
                band: bool = True) -> None:
-    x = np.logspace(-3, 2.3, 400)
+    top = 0.0
+    for key in keys:
+        err = result.errors[key]
+        e = np.degrees(err.phi_error if metric == "phi" else err.geodesic_error)
+        top = max(top, float(np.nanmax(np.where(np.isfinite(e), e, np.nan), initial=0.0)))
+    top = min(max(3.0 * top, 0.3), 200.0)
+    x = np.logspace(-3, np.log10(top), 400)
     for key in keys:
         err = result.errors[key]
         e = np.degrees(err.phi_error if metric == "phi" else err.geodesic_error)
@@ -44,7 +50,7 @@ def _cdf_panel(ax, result: AccuracyResult, keys, metric: str, threshold_deg: flo
         ax.axvline(threshold_deg, color="0.3", ls=":", lw=1)
     ax.axhline(0.9, color="0.3", ls=":", lw=1)
     ax.set_xscale("log")
-    ax.set_xlim(3e-3, None)
+    ax.set_xlim(3e-3, top)
     ax.set_ylim(0, 1.02)
     ax.set_xlabel("self-rotation error |phi_est - phi| (deg)" if metric == "phi"
                   else "geodesic error (deg)")
@@ -58,14 +64,15 @@ def figure_cdf(result: AccuracyResult, keys, title: str, metric: str = "both",
     metrics = ("phi", "geodesic") if metric == "both" else (metric,)
     fig = Figure(figsize=(5.0 * len(metrics) + 0.6, 4.6), dpi=130)
     axes = fig.subplots(1, len(metrics), squeeze=False)[0]
-    for ax, m in zip(axes, metrics):
+    for ax, m in zip(axes, metrics, strict=False):
         _cdf_panel(ax, result, keys, m, threshold_deg)
         ax.set_title("self-rotation (phi) error" if m == "phi" else "geodesic error",
                      fontsize=10)
     fig.suptitle(title, fontsize=11)
-    _legend_below(fig, axes[0], ncols=min(3, len(keys)))
+    per_row = min(len(keys), 3 if len(metrics) > 1 else 2)
+    _legend_below(fig, axes[0], ncols=per_row)
     apply_style(fig)
-    fig.tight_layout(rect=(0, 0.06 + 0.035 * ((len(keys) - 1) // 3), 1, 1))
+    fig.tight_layout(rect=(0, 0.06 + 0.045 * ((len(keys) - 1) // per_row), 1, 1))
     return fig
 
 
@@ -193,7 +200,6 @@ def figure_condition_maps(result: MapResult, sensors=("theta2A", "theta3A"),
                           min_condition: float = 0.05) -> Figure:
     """Where each redundant closed form is well posed: the condition of its 2x2 system over
     (psi, theta), its ill-posed curve (condition < ``min_condition``) in red."""
-    from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
     fig = Figure(figsize=(5.4 * len(sensors), 4.9), dpi=130)
@@ -209,15 +215,15 @@ def figure_condition_maps(result: MapResult, sensors=("theta2A", "theta3A"),
         fig.colorbar(mesh, ax=ax, label="condition of the 2x2 system")
         _unreachable(ax, psi, theta, result.reachable)
         if np.nanmin(cond) < min_condition:
-            ax.contour(psi, theta, np.nan_to_num(cond, nan=1.0), levels=[min_condition],
-                       colors=["#00e5ff"], linewidths=1.6)
+            ax.contourf(psi, theta, np.nan_to_num(cond, nan=1.0), levels=[-1, min_condition],
+                        colors=["#00e5ff"]).set_rasterized(True)
         h = _mark_task(ax, psi, theta, tilt, center)
         ax.set_xlabel("psi (deg)")
         ax.set_ylabel("theta (deg)")
         ax.set_title(f"closed form with {sensor}, phi = {np.degrees(result.phi):.0f} deg\n"
                      f"min condition {np.nanmin(cond):.3f}", fontsize=9)
-    handles = [Line2D([], [], color="#00e5ff", lw=1.6,
-                      label=f"condition = {min_condition} (ill-posed inside)")] + h + [
+    handles = [Patch(facecolor="#00e5ff", label=f"condition < {min_condition} (ill-posed)")
+               ] + h + [
         Patch(facecolor="0.85", hatch="//", label="unreachable")]
     _legend_below(fig, handles, ncols=4)
     fig.tight_layout(rect=(0, 0.08, 1, 1))
@@ -270,13 +276,13 @@ def figure_workspace(ws, order, best: str) -> Figure:
     psi, theta = np.degrees(ws.psi), np.degrees(ws.theta)
     tilt = np.degrees(ws.tilt)
     center = _center_deg(ws.design)
-    norm = LogNorm(0.05, 2.0)
+    norm = LogNorm(0.05, 0.5)
     mesh = None
     for r, key in enumerate(order):
         for c in range(n_c):
             ax = axes[r, c]
             v = np.degrees(ws.p90[key][c])
-            mesh = ax.pcolormesh(psi, theta, np.clip(v, 0.05, 2.0), cmap="viridis_r",
+            mesh = ax.pcolormesh(psi, theta, np.clip(v, 0.05, 0.5), cmap="viridis_r",
                                  norm=norm, shading="auto", rasterized=True)
             _unreachable(ax, psi, theta, ws.reachable[c])
             ax.contour(psi, theta, np.nan_to_num(ws.eta_A[c], nan=1.0), levels=[NEAR_PARALLEL],
@@ -285,8 +291,8 @@ def figure_workspace(ws, order, best: str) -> Figure:
             if sensor in ws.condition and not key.startswith("mle:"):
                 cond = np.nan_to_num(ws.condition[sensor][c], nan=1.0)
                 if cond.min() < 0.05:
-                    ax.contour(psi, theta, cond, levels=[0.05], colors=["#00e5ff"],
-                               linewidths=1.2)
+                    ax.contourf(psi, theta, cond, levels=[-1, 0.05],
+                                colors=["#00e5ff"]).set_rasterized(True)
             _mark_task(ax, psi, theta, tilt, center)
             if r == 0:
                 ax.set_title(f"phi = {np.degrees(ws.phis[c]):.0f} deg", fontsize=10)
@@ -294,11 +300,12 @@ def figure_workspace(ws, order, best: str) -> Figure:
                 ax.set_ylabel(f"{ws.labels[key]}\ntheta (deg)", fontsize=8)
             if r == n_r - 1:
                 ax.set_xlabel("psi (deg)")
-    fig.colorbar(mesh, ax=axes, label="predicted p90 geodesic error (deg)", shrink=0.6)
+    cax = fig.add_axes((0.885, 0.3, 0.022, 0.5))
+    fig.colorbar(mesh, cax=cax, label="predicted p90 geodesic error (deg), "
+                 "clipped to [0.05, 0.5]")
     handles = [Line2D([], [], color="red", lw=1, label=f"eta_A = {NEAR_PARALLEL} "
                       "(parallel singularity)"),
-               Line2D([], [], color="#00e5ff", lw=1.2, label="closed form ill-posed "
-                      "(condition 0.05)"),
+               Patch(facecolor="#00e5ff", label="closed form ill-posed (condition < 0.05)"),
                _cone_handle(),
                Line2D([], [], color="w", mec="k", marker="*", ms=10, ls="",
                       label="central position"),

@@ -85,7 +85,8 @@ def _key_handles(sensor: str | None, legs: bool):
 
     h = []
     if legs:
-        h += [Line2D([], [], color=c, lw=3, label=f"leg {k}") for k, c in zip("ABC", LEG_COLORS)]
+        h += [Line2D([], [], color=c, lw=3, label=f"leg {k}")
+              for k, c in zip("ABC", LEG_COLORS, strict=True)]
     h += [Line2D([], [], ls="", marker=JOINT_MARKERS[1], color="0.5", mec="k",
                  label="actuated joint (theta1K, sensor)"),
           Line2D([], [], ls="", marker=JOINT_MARKERS[2], color="0.5", mec="k",
@@ -117,7 +118,7 @@ def figure_mechanism(design: Design, rotations, labels=None, colors=None, title=
         from matplotlib.lines import Line2D
 
         handles = [Line2D([], [], color=c, lw=2, label=lab)
-                   for c, lab in zip(colors, labels)] + handles
+                   for c, lab in zip(colors, labels, strict=False)] + handles
     fig.legend(handles=handles, loc="center left", bbox_to_anchor=(0.67, 0.5), fontsize=9,
                frameon=False)
     if title is None:
@@ -158,7 +159,7 @@ def figure_singular_joints(design: Design, phi_center: float = 50 * math.pi / 18
         ax.axvline(np.degrees(phi_center), color="0.4", ls=":", lw=1)
         ax.set_xlabel("self-rotation phi (deg), central position")
         ax.set_title(what, fontsize=10)
-    ax1.set_ylabel("change from phi = %.0f deg (deg)" % np.degrees(phi_center))
+    ax1.set_ylabel(f"change from phi = {np.degrees(phi_center):.0f} deg (deg)")
     ax1.legend(fontsize=8, loc="upper center", ncols=3, frameon=False)
     ax2.legend(fontsize=7, loc="upper center", ncols=3, frameon=False)
     from .style import apply_style

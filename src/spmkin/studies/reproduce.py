@@ -154,8 +154,8 @@ def accuracy_claims(acc: AccuracyResult, n_boot: int = 2000, seed: int = 0) -> l
         "Case 1 (theta2A), lenient reading: its 90th percentile is above 0.1 deg",
         f"p90 {_fmt(_deg(i1['phi_p90']))} deg; {_pct(i1['phi_below'])} below",
         "p90 vs 0.1 deg", verdict(_deg(i1["phi_p90"]), 0.1, claim_above=True)))
-    for metric, attr, name in (("phi", "phi_error", "self-rotation error (the paper's)"),
-                               ("geo", "geodesic_error", "geodesic error")):
+    for attr, name in (("phi_error", "self-rotation error (the paper's)"),
+                       ("geodesic_error", "geodesic error")):
         d = _deg(paired_quantile_difference(getattr(c2, attr), getattr(c1, attr), 0.9, n_boot,
                                             seed))
         out.append(_claim(
@@ -576,8 +576,8 @@ class _Job:
         m = t["machine"]
         rows = []
         for pose, label in (("singular", "singular: central, phi = 50 deg"),
-                            ("generic", "generic: psi, theta, phi = %g, %g, %g deg"
-                             % tuple(t["generic_euler_deg"]))):
+                            ("generic", "generic: psi, theta, phi = {:g}, {:g}, {:g} deg"
+                             .format(*t["generic_euler_deg"]))):
             p = t["poses"][pose]
             rows.append([label, f"{p['fk3_s']['median'] * 1e6:.2f} us",
                          f"{p['fk4_s']['median'] * 1e6:.2f} us",
@@ -586,8 +586,8 @@ class _Job:
         rows.append(["paper (2-core 3.17 GHz PC)", "100 ms", "< 1 ms", "> 100"])
         b.para(f"One call each, measured in this run on {m['cpu_count']} cores "
                f"({m['processor']}, Python {m['python']}, numba {m['numba']}), at the singular "
-               "pose and at a generic one (median over 7 rounds; the ratio's range pairs the "
-               "extreme rounds).")
+               "pose and at a generic one (median over 7 rounds, the two solvers timed back "
+               "to back in each round; the ratio's range is that of the per-round ratios).")
         b.table(["pose", "3 sensors (all 8 modes)", "4 sensors (case 2)", "ratio"], rows,
                 caption="Time of one FKM call, absolute and as a ratio.")
         sing, gen = t["poses"]["singular"], t["poses"]["generic"]
@@ -671,9 +671,10 @@ class _Job:
                    INCONCLUSIVE: "tied"}[verdict(d, 0.0, claim_above=False)]]
                  for k, d, dphi in per_leg],
                 caption=("Second against first passive joint, leg by leg (paired bootstrap). "
-                         "In the geodesic metric the answer is the same for the three legs, as "
-                         "the symmetry requires; in phi it is not, which is the metric "
-                         "artefact, not a leg effect."))
+                         "By the symmetry of the central position the geodesic answer is the "
+                         "same for the three legs up to sampling (their intervals overlap); a "
+                         "leg whose phi answer differs shows the metric artefact, not a leg "
+                         "effect."))
         self.fig(figure_placement(rows, "Single 4th sensor at the central position"),
                  "placement",
                  f"Error of each single 4th sensor with 95 % intervals. In the geodesic metric "
@@ -749,13 +750,26 @@ class _Job:
                "computed from the covariance propagated to first order (the closed forms by "
                "finite differences of the solver, the MLE by its Cramer-Rao bound, which it "
                "reaches). The prediction is checked against Monte Carlo at a few poses below.")
+        cone = ws.tilt <= 26 * DEG
+        broken = {}
+        for key in order:
+            v = ws.p90[key]
+            reach = ws.reachable
+            bad = np.where(reach, v > 0.2 * DEG, False) | (reach & ~np.isfinite(v))
+            broken[key] = (float(bad[reach].mean()),
+                           float(bad[:, cone][reach[:, cone]].mean()) if cone.any() else 0.0)
+        parts = [f"{labels[k]}: {100 * broken[k][0]:.1f} % of the reachable grid, "
+                 f"{100 * broken[k][1]:.1f} % of the task cone" for k in order]
         self.fig(figure_workspace(ws, order, best_task), "workspace",
                  "Predicted p90 geodesic error over the workspace (rows: estimators; columns: "
-                 "phi). Case 1 (theta2A) is accurate everywhere it is reachable at these phi; "
-                 "case 2 (theta3A) blows up along its ill-posed curve (cyan), outside the task "
-                 "cone at phi = 50 deg but closer to it at other phi; the MLE with the same four "
-                 "sensors has no such curve. None of the 4-sensor estimators sees the parallel "
-                 "singularity (red) that defeats the 3-sensor FKM.")
+                 "phi; yellow is accurate, dark is large). A closed form breaks down along its "
+                 "ill-posed curve (cyan), where its 2x2 system loses rank, and the MLE with the "
+                 "same four sensors has no such curve; none of the 4-sensor estimators sees the "
+                 "parallel singularity (red) that defeats the 3-sensor FKM. Predicted p90 above "
+                 "0.2 deg (twice the paper's threshold), over phi = 40, 50, 60 deg: "
+                 + "; ".join(parts) + ".")
+        self.summary["workspace_breakdown_fraction"] = {
+            k: {"reachable": v[0], "task_cone": v[1]} for k, v in broken.items()}
         # Monte Carlo check of the prediction at a few poses
         checks = []
         pts = [("central, phi = 50 deg", d.central_rotation(50 * DEG))] + [
@@ -783,12 +797,13 @@ class _Job:
                          f"{100 * r['cf_best_fraction']:.0f} %",
                          f"{100 * r['cf_ill_posed_fraction']:.1f} %",
                          r["mle_median_p90_deg"], f"{100 * r['mle_best_fraction']:.0f} %"])
-        b.table(["4th sensor", "closed form: median p90 (deg)", "closed form: p90 at the "
-                 "worst 10 % (deg)", "closed form: best at", "closed form: ill-posed at",
-                 "MLE: median p90 (deg)", "MLE: best at"], rows,
+        b.table(["4th sensor", "CF median p90 (deg)", "CF worst-10 % p90 (deg)", "CF best at",
+                 "CF ill-posed at", "MLE median p90 (deg)", "MLE best at"], rows,
                 caption=(f"Single 4th sensors over the task workspace ({pw.n} poses uniform in "
-                         "the 26 deg cone, phi uniform in [40, 60] deg): the predicted p90 of "
-                         "each pose, summarised over the poses."))
+                         "the 26 deg cone, phi uniform in [40, 60] deg): the predicted p90 at "
+                         "each pose, summarised over the poses, for the closed form (CF) and "
+                         "the MLE with the same four sensors. 'Best at': the share of poses "
+                         "where that sensor is the best."))
         cf_sorted = sorted(summ, key=lambda r: r["cf_median_p90_deg"])
         spread_pct = 100 * (cf_sorted[-1]["cf_median_p90_deg"]
                             / cf_sorted[0]["cf_median_p90_deg"] - 1)
@@ -843,12 +858,13 @@ class _Job:
                 caption=("Estimators with four, five and nine sensors at the central position, "
                          "against the Cramer-Rao bound of their sensor set (ratio with a "
                          "bootstrap interval; 1 = efficient)."))
+        rms3 = math.degrees(float(np.sqrt(np.nanmean(acc.errors["fk3"].geodesic_error ** 2))))
         b.para(f"The 3-sensor bound is not tabled: it is {math.degrees(bounds['3 sensors']):.3g}"
                " deg RMS here, and it means nothing. A Cramer-Rao bound linearises the "
                "measurement at the true pose; at the singularity the actuated angles are "
                "stationary in phi, the linearisation has (almost) no information and the "
                "bound explodes, while the real 3-sensor estimate (given its true mode) errs "
-               f"by {math.degrees(float(np.sqrt(np.nanmean(acc.errors['fk3'].geodesic_error ** 2)))):.3g}"
+               f"by {rms3:.3g}"
                " deg RMS: second-order terms still inform it, and its likelihood is "
                "multi-modal (two assembly modes merge), so no unbiased linear bound applies.")
         extra_keys = [k for k in ("theta3A", "mle4", "mle5", "mle9") if k in acc.errors]

@@ -2,8 +2,9 @@
 measured in the same run at the singular central pose and at a generic pose (paper section 5:
 "< 1 ms" against "100 ms").
 
-Each figure is the mean time of one call over a batch of repeated calls; ``rounds`` batches
-give a spread (min, median, max), and the ratio's interval pairs the extreme rounds.
+Each figure is the mean time of one call over a batch of repeated calls; ``rounds`` rounds
+give a spread (min, median, max); in each round both solvers are timed back to back, and the
+ratio's spread is that of the per-round ratios.
 """
 
 from __future__ import annotations
@@ -26,20 +27,24 @@ PAPER_MS = {"fk3": 100.0, "fk4": 1.0}
 GENERIC_EULER_DEG = (150.0, 45.0, 60.0)
 
 
-def call_times(fn, budget_s: float = 0.4, rounds: int = 7) -> list[float]:
-    """Mean time of one call (s) in each of ``rounds`` batches of calls."""
-    fn()
-    t0 = time.perf_counter()
-    fn()
-    one = max(time.perf_counter() - t0, 1e-7)
-    calls = max(1, int(budget_s / rounds / one))
-    out = []
-    for _ in range(rounds):
+def paired_call_times(fn_a, fn_b, budget_s: float = 0.4, rounds: int = 7):
+    """Mean time of one call (s) of ``fn_a`` and of ``fn_b`` in each of ``rounds`` rounds,
+    the two timed back to back in every round so their ratio sees the same machine load."""
+    def per_call(fn) -> float:
+        fn()
         t0 = time.perf_counter()
-        for _ in range(calls):
-            fn()
-        out.append((time.perf_counter() - t0) / calls)
-    return out
+        fn()
+        return max(time.perf_counter() - t0, 1e-7)
+
+    calls = [max(1, int(budget_s / 2 / rounds / per_call(f))) for f in (fn_a, fn_b)]
+    ta, tb = [], []
+    for _ in range(rounds):
+        for fn, k, out in ((fn_a, calls[0], ta), (fn_b, calls[1], tb)):
+            t0 = time.perf_counter()
+            for _ in range(k):
+                fn()
+            out.append((time.perf_counter() - t0) / k)
+    return ta, tb
 
 
 def _spread(v: list[float]) -> dict:
@@ -54,15 +59,13 @@ def run_timing(design: Design, budget_s: float = 0.5) -> dict:
     for name, R in poses.items():
         ik = inverse_kinematics(design, R)
         t1, t3a = np.asarray(ik.theta1), float(ik.theta3[0])
-        fk3 = call_times(lambda: forward_kinematics(design, t1), budget_s / 4)
-        fk4 = call_times(lambda: forward_kinematics_redundant(design, t1, "theta3A", t3a),
-                         budget_s / 4)
-        s3, s4 = _spread(fk3), _spread(fk4)
-        out["poses"][name] = {
-            "fk3_s": s3, "fk4_s": s4,
-            "ratio": {"median": s3["median"] / s4["median"], "min": s3["min"] / s4["max"],
-                      "max": s3["max"] / s4["min"]},
-        }
+        fk3, fk4 = paired_call_times(
+            lambda t1=t1: forward_kinematics(design, t1),
+            lambda t1=t1, t3a=t3a: forward_kinematics_redundant(design, t1, "theta3A", t3a),
+            budget_s / 2)
+        ratios = [a / b for a, b in zip(fk3, fk4, strict=True)]
+        out["poses"][name] = {"fk3_s": _spread(fk3), "fk4_s": _spread(fk4),
+                              "ratio": _spread(ratios)}
     g = out["poses"]["generic"]
     out.update({
         "fk3_s": g["fk3_s"]["median"], "fk4_s": g["fk4_s"]["median"],
