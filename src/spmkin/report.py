@@ -108,19 +108,19 @@ class Report:
                 rows = "".join("<tr>" + "".join(
                     f'<td class="{"n" if a else "t"}">{_cell_html(c)}</td>'
                     for c, a in zip(r, numeric, strict=False)) + "</tr>" for r in b[2])
-                cap = (f"<caption><b>Table {b[4]}.</b> {_inline(b[3])}</caption>"
-                       if b[3] else "")
-                tid = f' id="tab-{b[4]}"' if b[4] else ""
-                body.append(f'<div class="tw"><table{tid}>{cap}<thead><tr>{head}</tr></thead>'
+                cap = (f'<p class="tcap" id="tab-{b[4]}"><b>Table {b[4]}.</b> '
+                       f"{_inline(b[3])}</p>" if b[3] else "")
+                body.append(f'{cap}<div class="tw"><table><thead><tr>{head}</tr></thead>'
                             f"<tbody>{rows}</tbody></table></div>")
         style = ("body{font-family:sans-serif;max-width:68rem;margin:1.5rem auto;padding:0 1rem;"
                  "line-height:1.5;color:#222}img{max-width:100%;height:auto}"
                  "figure{margin:1.2rem 0}figcaption{font-size:.92em;color:#333;margin-top:.3rem}"
                  ".tw{overflow-x:auto;margin:1rem 0}table{border-collapse:collapse;"
-                 "font-size:.88em}caption{caption-side:top;text-align:left;padding:.3rem 0;"
-                 "font-size:.95em}td,th{border:1px solid #ccc;padding:.25rem .5rem;"
+                 "font-size:.88em}p.tcap{font-size:.9em;margin:1.2rem 0 .3rem}"
+                 "td,th{border:1px solid #ccc;padding:.25rem .5rem;"
                  "vertical-align:top}td.t,th.t{text-align:left}td.n,th.n{text-align:right}"
-                 ".ci{white-space:nowrap;display:inline-block}th{background:#f3f3f3}code{background:#f3f3f3;"
+                 ".ci{white-space:nowrap;display:inline-block}th{background:#f3f3f3}"
+                 "code{background:#f3f3f3;"
                  "padding:0 .2rem}nav#toc{background:#f7f7f7;border:1px solid #ddd;"
                  "padding:.2rem 1rem;margin:1rem 0}h2.toc{font-size:1.1em;margin:.5rem 0}"
                  "@media (max-width:700px){body{font-size:15px;padding:0 .5rem}"

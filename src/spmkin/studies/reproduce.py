@@ -52,9 +52,9 @@ class ReproduceOptions:
     seeds: int = 1
     trajectory_samples: int = 401
     map_size: tuple[int, int] = (181, 110)
-    workspace_size: tuple[int, int] = (73, 45)
-    workspace_samples: int = 600
-    check_samples: int = 2000
+    workspace_size: tuple[int, int] = (91, 56)
+    workspace_samples: int = 1000
+    check_samples: int = 3000
     timing_budget_s: float = 0.5
     n_boot: int = 2000
 
@@ -116,15 +116,16 @@ def error_intervals(err, threshold: float = THRESHOLD) -> dict[str, Interval]:
 
 
 def accuracy_table(acc: AccuracyResult, keys) -> tuple[list[str], list[list]]:
-    header = ["estimator", "fails", "phi p50 (deg)", "phi p90 (deg)", "phi < 0.1 deg",
-              "geodesic p50 (deg)", "geodesic p90 (deg)", "geodesic < 0.1 deg"]
+    header = ["estimator", "phi p50 (deg)", "phi p90 (deg)", "phi < 0.1 deg",
+              "geodesic p50 (deg)", "geodesic p90 (deg)"]
     rows = []
     for k in keys:
         iv = error_intervals(acc.errors[k])
-        rows.append([acc.errors[k].estimator.label, int((~acc.errors[k].ok).sum()),
+        fails = int((~acc.errors[k].ok).sum())
+        rows.append([acc.errors[k].estimator.label + (f" ({fails} failed)" if fails else ""),
                      _fmt(_deg(iv["phi_p50"])), _fmt(_deg(iv["phi_p90"])),
                      _pct(iv["phi_below"]), _fmt(_deg(iv["geo_p50"])),
-                     _fmt(_deg(iv["geo_p90"])), _pct(iv["geo_below"])])
+                     _fmt(_deg(iv["geo_p90"]))])
     return header, rows
 
 
@@ -463,9 +464,9 @@ class _Job:
                "errors can show as different phi errors for different legs.")
         header, rows = accuracy_table(acc, ["fk3", "theta2A", "theta3A"])
         b.table(header, rows, caption=(
-            "Accuracy of the paper's three estimators (deg; failures count as infinite "
-            "errors). Case 2's p90 and its fraction below 0.1 deg straddle the paper's "
-            "threshold or sit close to it: see the verdict table."))
+            "Accuracy of the paper's three estimators (deg; a failure would count as an "
+            "infinite error). Case 2's p90 and its fraction below 0.1 deg sit on the paper's "
+            "threshold: their intervals decide the verdict (Table 1)."))
         n5 = self.fig(figure_cdf(acc, ["theta2A", "theta3A"],
                                  "Fig. 5a: case 1 (theta2A) vs case 2 (theta3A)"),
                       "accuracy_cdf_cases",
@@ -664,11 +665,11 @@ class _Job:
                                                    acc.errors[f"theta2{k}"].phi_error, 0.9,
                                                    o.n_boot, o.seed))
             per_leg.append((k, d, dphi))
-        b.table(["leg", "geodesic p90: 2nd - 1st joint (deg)", "phi p90: 2nd - 1st joint (deg)",
-                 "2nd joint better (geodesic)"],
-                [[k, _fmt(d, "+.4f"), _fmt(dphi, "+.4f"),
-                  {REPRODUCED: "yes", NOT_REPRODUCED: "no (1st better)",
-                   INCONCLUSIVE: "tied"}[verdict(d, 0.0, claim_above=False)]]
+        word = {REPRODUCED: "yes", NOT_REPRODUCED: "no (1st better)", INCONCLUSIVE: "tied"}
+        b.table(["leg", "geodesic p90: 2nd - 1st (deg)", "2nd better (geodesic)",
+                 "phi p90: 2nd - 1st (deg)", "2nd better (phi)"],
+                [[k, _fmt(d, "+.4f"), word[verdict(d, 0.0, claim_above=False)],
+                  _fmt(dphi, "+.4f"), word[verdict(dphi, 0.0, claim_above=False)]]
                  for k, d, dphi in per_leg],
                 caption=("Second against first passive joint, leg by leg (paired bootstrap). "
                          "By the symmetry of the central position the geodesic answer is the "
