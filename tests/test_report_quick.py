@@ -93,7 +93,7 @@ CHECK_SCRIPT = """<script>
                   .map(function (i) { return i.alt; }),
       figures: document.querySelectorAll('figure figcaption').length,
       tables: document.querySelectorAll('table').length,
-      captions: document.querySelectorAll('table caption').length,
+      captions: document.querySelectorAll('p.tcap').length,
       toc: document.querySelectorAll('nav#toc a').length,
       anchors_ok: Array.prototype.slice.call(document.querySelectorAll('nav#toc a'))
                   .every(function (a) { return !!document.getElementById(

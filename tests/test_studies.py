@@ -1,4 +1,3 @@
-import json
 import math
 
 import numpy as np
@@ -68,31 +67,6 @@ def test_maps_match_pointwise_computation(haptic):
     assert np.isnan(maps.eta[~maps.reachable]).all()
 
 
-def test_reproduce_quick_writes_every_file(tmp_path, capsys):
-    out = tmp_path / "rep"
-    assert main(["reproduce", "--quick", "--out", str(out)]) == 0
-    text = capsys.readouterr().out
-    assert "seed 0" in text and "report:" in text
-    for name in ("report.md", "report.html", "data/summary.json", "data/accuracy_errors.csv",
-                 "data/trajectory.csv", "data/maps.csv", "data/timing.json",
-                 "data/placement.csv"):
-        assert (out / name).stat().st_size > 100, name
-    for fig in ("mechanism_central", "mechanism_three_phi", "maps", "maps_closed_forms",
-                "accuracy_cdf_cases", "accuracy_cdf_with_without", "accuracy_cdf_geodesic",
-                "trajectory", "placement", "breakdown"):
-        assert (out / "figures" / f"{fig}.png").stat().st_size > 10_000, fig
-        assert (out / "figures" / f"{fig}.svg").exists()
-    summary = json.loads((out / "data" / "summary.json").read_text())
-    assert not summary["interrupted"]
-    rows = {r["estimator"]: r for r in summary["accuracy"]}
-    # sane numbers: the closed forms are accurate to a fraction of a degree at sigma 0.04 deg
-    assert 0.005 < rows["theta3A"]["geodesic_p50_deg"] < 0.2
-    assert rows["fk3"]["geodesic_p90_deg"] > rows["theta3A"]["geodesic_p90_deg"]
-    assert len(summary["claims"]) >= 8
-    html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == 10
-
-
 def test_study_and_draw_commands(tmp_path, capsys):
     assert main(["study", "accuracy", "-n", "100", "--sensors", "theta3A,theta2B",
                  "--out", str(tmp_path / "a")]) == 0
@@ -105,3 +79,117 @@ def test_study_and_draw_commands(tmp_path, capsys):
     assert main(["draw", "--euler", "135", "54.7356", "30", "-o", str(png)]) == 0
     assert png.stat().st_size > 10_000
     assert main(["draw", "--euler", "180", "150", "0", "-o", str(png)]) != 0
+
+
+# ---------------------------------------------------------------- statistics of the studies
+def test_fraction_interval_covers_at_its_level():
+    from spmkin.studies.stats import fraction_interval
+
+    rng = np.random.default_rng(5)
+    p, n = 0.9, 300
+    ks = rng.binomial(n, p, size=2000)
+    cover = np.mean([(lambda iv: iv.low <= p <= iv.high)(fraction_interval(int(k), n))
+                     for k in ks])
+    assert 0.94 <= cover <= 0.99  # exact interval: at least 95 %, a bit more (discreteness)
+    assert fraction_interval(0, 10).low == 0.0 and fraction_interval(10, 10).high == 1.0
+
+
+def test_quantile_interval_covers_the_true_quantile():
+    from spmkin.studies.stats import quantile_interval
+
+    rng = np.random.default_rng(6)
+    true_p90 = 1.2815515655446004  # of N(0, 1)
+    hits = 0
+    for _ in range(400):
+        iv = quantile_interval(rng.normal(size=500), 0.9)
+        hits += iv.low <= true_p90 <= iv.high
+    assert 0.93 <= hits / 400 <= 0.995
+    # a failure (NaN) is an infinite error: it can only raise the quantile
+    e = np.r_[np.ones(95), np.full(5, np.nan)]
+    assert quantile_interval(e, 0.9).value == 1.0
+    assert quantile_interval(e, 0.99).value == math.inf
+
+
+def test_paired_difference_and_verdict_tiers():
+    from spmkin.studies.stats import (
+        Interval,
+        paired_quantile_difference,
+        paired_quantile_ratio,
+        verdict,
+    )
+
+    rng = np.random.default_rng(7)
+    x = np.abs(rng.normal(size=3000))
+    d = paired_quantile_difference(1.1 * x, x, 0.9, n_boot=400)
+    assert d.low > 0 and d.low < d.value < d.high
+    same = paired_quantile_difference(x, x, 0.9, n_boot=200)
+    assert same.low == same.high == 0.0
+    r = paired_quantile_ratio(3 * x, x, 0.9, n_boot=200)
+    assert r.value == pytest.approx(3.0) and r.low == pytest.approx(3.0)
+    assert verdict(Interval(0.5, 0.4, 0.6), 0.3, claim_above=True) == "reproduced"
+    assert verdict(Interval(0.5, 0.4, 0.6), 0.7, claim_above=True) == "not reproduced"
+    assert verdict(Interval(0.5, 0.4, 0.6), 0.5, claim_above=False) == "inconclusive"
+    assert verdict(Interval(0.5, 0.4, 0.6), 0.7, claim_above=False) == "reproduced"
+
+
+def test_closed_form_covariance_matches_monte_carlo(haptic):
+    """The first-order covariance of a closed form (finite differences of the solver)
+    against the empirical covariance of its errors under small noise."""
+    from scipy.spatial.transform import Rotation
+
+    from spmkin.studies.workspace import closed_form_covariance, monte_carlo_p90, norm_quantile
+
+    sigma = 0.01 * DEG
+    R = spmkin.rotation_from_euler(*np.radians([150.0, 45.0, 60.0]))
+    for sensor in ("theta2A", "theta3C"):
+        cov, ok = closed_form_covariance(haptic, R, sensor, sigma)
+        assert ok
+        rng = np.random.default_rng(3)
+        from spmkin.studies.accuracy import noisy_readings
+
+        Rm = np.broadcast_to(R, (4000, 3, 3)).copy()
+        z = noisy_readings(haptic, Rm, sigma, rng)
+        t1 = np.stack([z[s] for s in spmkin.ACTUATED], axis=-1)
+        sol = spmkin.forward_kinematics_redundant(haptic, t1, sensor, z[sensor])
+        e = Rotation.from_matrix(sol.R @ R.T).as_rotvec()
+        emp = np.cov(e.T)
+        scale = np.sqrt(np.outer(np.diag(cov), np.diag(cov)))
+        np.testing.assert_allclose(emp / scale, cov / scale, atol=0.08)
+        mc = np.nanquantile(monte_carlo_p90(haptic, R, sensor, sigma, 4000, seed=4), 0.9)
+        assert norm_quantile(cov) == pytest.approx(mc, rel=0.05)
+
+
+def test_task_samples_fill_the_cone(haptic):
+    from spmkin.studies.workspace import TASK_CONE, task_samples, task_tilt
+
+    R = task_samples(haptic, 2000, seed=1)
+    tilt = task_tilt(haptic, R)
+    assert tilt.max() <= TASK_CONE + 1e-9
+    # uniform in solid angle: P(tilt < c) = (1 - cos c) / (1 - cos 26 deg)
+    c = 13 * DEG
+    expected = (1 - math.cos(c)) / (1 - math.cos(TASK_CONE))
+    assert np.mean(tilt < c) == pytest.approx(expected, abs=0.04)
+    phi = spmkin.euler_from_rotation(R)[:, 2]
+    assert np.degrees(phi).min() >= 40 - 1e-9 and np.degrees(phi).max() <= 60 + 1e-9
+
+
+def test_reproduce_with_seeds_reports_their_spread(tmp_path):
+    from spmkin.studies.reproduce import ReproduceOptions, reproduce
+
+    opts = ReproduceOptions.quick(n=120, seeds=3)
+    opts.map_size, opts.workspace_size, opts.workspace_samples = (21, 15), (13, 9), 40
+    opts.check_samples, opts.trajectory_samples, opts.n_boot = 200, 41, 200
+    summary = reproduce(spmkin.Design.preset("haptic"), tmp_path / "r", opts)
+    spread = summary["seed_spread"]["case 2: phi < 0.1 deg (%)"]
+    assert spread["k"] == 3 and spread["min"] <= spread["median"] <= spread["max"]
+    md = (tmp_path / "r" / "report.md").read_text()
+    assert "repeated over 3 seeds" in md
+
+
+def test_reproduce_options_refuse_empty_studies():
+    from spmkin.errors import InputError
+    from spmkin.studies.reproduce import ReproduceOptions
+
+    for bad in ({"n": 0}, {"n": -3}, {"seeds": 0}, {"sigma": 0.0}):
+        with pytest.raises(InputError, match="Expected"):
+            ReproduceOptions(**bad)

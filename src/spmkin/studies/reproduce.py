@@ -797,9 +797,11 @@ class _Job:
             rows.append([r["sensor"], r["cf_median_p90_deg"], r["cf_worst10_p90_deg"],
                          f"{100 * r['cf_best_fraction']:.0f} %",
                          f"{100 * r['cf_ill_posed_fraction']:.1f} %",
+                         f"{100 * r['cf_above_0p2deg_fraction']:.1f} %",
                          r["mle_median_p90_deg"], f"{100 * r['mle_best_fraction']:.0f} %"])
         b.table(["4th sensor", "CF median p90 (deg)", "CF worst-10 % p90 (deg)", "CF best at",
-                 "CF ill-posed at", "MLE median p90 (deg)", "MLE best at"], rows,
+                 "CF ill-posed at", "CF p90 > 0.2 deg at", "MLE median p90 (deg)",
+                 "MLE best at"], rows,
                 caption=(f"Single 4th sensors over the task workspace ({pw.n} poses uniform in "
                          "the 26 deg cone, phi uniform in [40, 60] deg): the predicted p90 at "
                          "each pose, summarised over the poses, for the closed form (CF) and "
@@ -816,7 +818,10 @@ class _Job:
                "best over the whole task: the best sensor changes from pose to pose (the "
                "'best at' column). The choice matters less than the paper's single point "
                "suggests; what matters more is to stay off the closed form's ill-posed curve, "
-               "or to use the MLE, which removes it.")
+               "or to use the MLE, which removes it. "
+               + ("Robustness over the task: the closed form's p90 exceeds 0.2 deg at "
+                  + ", ".join(f"{100 * r['cf_above_0p2deg_fraction']:.1f} % of the poses for "
+                              f"{r['sensor']}" for r in summ) + "."))
         self.summary["placement_task"] = {"best": best_task, "rows": summ, "n": pw.n}
 
     def fusion(self, acc: AccuracyResult, traj, maps) -> None:

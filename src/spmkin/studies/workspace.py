@@ -272,6 +272,7 @@ class PlacementOverWorkspace:
                 "cf_worst10_p90_deg": float(np.degrees(np.quantile(c, 0.9))),
                 "cf_best_fraction": float(np.mean(cf_best == i)),
                 "cf_ill_posed_fraction": self.ill_posed[s],
+                "cf_above_0p2deg_fraction": float(np.mean(c > 0.2 * DEG)),
                 "mle_median_p90_deg": float(np.degrees(np.nanmedian(self.mle_p90[s]))),
                 "mle_worst10_p90_deg": float(np.degrees(np.nanquantile(self.mle_p90[s], 0.9))),
                 "mle_best_fraction": float(np.mean(ml_best == i)),
