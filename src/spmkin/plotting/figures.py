@@ -154,6 +154,18 @@ def _center_deg(design) -> tuple[float, float]:
             float(np.degrees(np.arccos(zc[2]))))
 
 
+def _ill_posed(ax, psi, theta, cond, level: float) -> None:
+    """Cells where a closed form's condition is below ``level``, filled cyan (exact cells,
+    so a thin ill-posed curve shows on a coarse grid too)."""
+    from matplotlib.colors import ListedColormap
+
+    bad = np.nan_to_num(cond, nan=1.0) < level
+    if bad.any():
+        ax.pcolormesh(psi, theta, np.ma.masked_where(~bad, np.ones(bad.shape)),
+                      cmap=ListedColormap(["#00e5ff"]), vmin=0, vmax=1, shading="auto",
+                      rasterized=True)
+
+
 def _unreachable(ax, psi, theta, reachable) -> None:
     ax.contourf(psi, theta, (~reachable).astype(float), levels=[0.5, 1.5], colors=["0.85"],
                 hatches=["//"]).set_rasterized(True)
@@ -170,7 +182,8 @@ def figure_maps(result: MapResult) -> Figure:
     theta = np.degrees(result.theta)
     tilt = _tilt_deg(result.design, result.psi, result.theta)
     center = _center_deg(result.design)
-    panels = ((result.serial, "(a) serial singularity: |(u_K x w_K) . v_K|, worst leg",
+    panels = ((result.serial, "(a) serial singularity: min over legs of |(u_K x w_K) . v_K|"
+               " (normalised)",
                "serial measure", NEAR_SERIAL, "orange"),
               (result.eta_A, "(b) parallel singularity: eta_A = 1/cond(A)", "eta_A",
                NEAR_PARALLEL, "red"))
@@ -214,9 +227,7 @@ def figure_condition_maps(result: MapResult, sensors=("theta2A", "theta3A"),
                              rasterized=True)
         fig.colorbar(mesh, ax=ax, label="condition of the 2x2 system")
         _unreachable(ax, psi, theta, result.reachable)
-        if np.nanmin(cond) < min_condition:
-            ax.contourf(psi, theta, np.nan_to_num(cond, nan=1.0), levels=[-1, min_condition],
-                        colors=["#00e5ff"]).set_rasterized(True)
+        _ill_posed(ax, psi, theta, cond, min_condition)
         h = _mark_task(ax, psi, theta, tilt, center)
         ax.set_xlabel("psi (deg)")
         ax.set_ylabel("theta (deg)")
@@ -289,10 +300,7 @@ def figure_workspace(ws, order, best: str) -> Figure:
                        colors=["red"], linewidths=1.0)
             sensor = key[4:] if key.startswith("mle:") else key
             if sensor in ws.condition and not key.startswith("mle:"):
-                cond = np.nan_to_num(ws.condition[sensor][c], nan=1.0)
-                if cond.min() < 0.05:
-                    ax.contourf(psi, theta, cond, levels=[-1, 0.05],
-                                colors=["#00e5ff"]).set_rasterized(True)
+                _ill_posed(ax, psi, theta, ws.condition[sensor][c], 0.05)
             _mark_task(ax, psi, theta, tilt, center)
             if r == 0:
                 ax.set_title(f"phi = {np.degrees(ws.phis[c]):.0f} deg", fontsize=10)
