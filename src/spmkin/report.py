@@ -16,8 +16,10 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-_NUMBER = re.compile(r"^[-+]?(\d[\d.,]*(e[-+]?\d+)?|inf|nan)( ?(%|deg|us|ms|s|x))?"
-                     r"( \[[^\]]*\])?$", re.I)
+_NUMBER = re.compile(r"^([<>~] ?)?x?[-+]?(\d[\d.,]*(e[-+]?\d+)?|inf|nan)"
+                     r"( ?(%|deg|us|ms|s|x))?( \[[^\]]*\])?$", re.I)
+#: Cells that neither make a column numeric nor stop it from being so.
+_NEUTRAL = {"best", "-", "n/a"}
 
 
 @dataclass
@@ -145,7 +147,8 @@ def _numeric(rows: list[list[str]], n_cols: int) -> list[bool]:
     """A column is numeric when every non-empty cell of it looks like a number."""
     out = []
     for j in range(n_cols):
-        cells = [r[j].replace("**", "").strip() for r in rows if j < len(r) and r[j].strip()]
+        cells = [r[j].replace("**", "").strip() for r in rows if j < len(r) and r[j].strip()
+                 and r[j].strip() not in _NEUTRAL]
         out.append(bool(cells) and all(_NUMBER.match(c) for c in cells))
     return out
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..design import Design
-from ..errors import UnreachableError
+from ..errors import InputError, UnreachableError
 from ..inverse import inverse_kinematics
 from ..rotations import euler_from_rotation, geodesic_angle, wrap_angle
 from ..sensors import ALL_SENSORS
@@ -96,6 +96,10 @@ def run_accuracy(design: Design, n: int = 1000, sigma: float = 0.04 * DEG, seed:
                  extra=None) -> AccuracyResult:
     """Run the accuracy study; ``extra(design, readings, R_true, sigma) -> {key: (label, R,
     ok)}`` adds estimators defined elsewhere (e.g. the fusion estimators)."""
+    if not isinstance(n, (int, np.integer)) or n < 1:
+        raise InputError(f"Expected n >= 1 samples, got {n!r}")
+    if not (np.isfinite(sigma) and sigma >= 0):
+        raise InputError(f"Expected sigma >= 0 (rad), got {sigma!r}")
     rng = np.random.default_rng(seed)
     phi = rng.uniform(*phi_range, size=n)
     R = design.central_rotation(phi)

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..design import Design
+from ..errors import InputError
 from ..inverse import inverse_kinematics
 from ..jacobians import dexterity, parallel_dexterity, serial_measure
 from ..redundant import forward_kinematics_redundant
@@ -54,6 +55,8 @@ def run_maps(design: Design, phi: float = 50 * DEG,
              psi_range: tuple[float, float] = (45 * DEG, 225 * DEG),
              theta_range: tuple[float, float] = (1 * DEG, 110 * DEG),
              n_psi: int = 181, n_theta: int = 110, sensors=PASSIVE) -> MapResult:
+    if min(n_psi, n_theta) < 2:
+        raise InputError(f"Expected a grid of at least 2 x 2, got {n_psi} x {n_theta}")
     psi = np.linspace(*psi_range, n_psi)
     theta = np.linspace(*theta_range, n_theta)
     P, T = np.meshgrid(psi, theta)

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..design import Design
+from ..errors import InputError
 from ..forward import forward_kinematics
 from ..rotations import euler_from_rotation, geodesic_angle
 from ..sensors import ACTUATED
@@ -72,6 +73,8 @@ def run_trajectory(design: Design, n: int = 401, sigma: float = 0.04 * DEG, seed
                    extra=None) -> TrajectoryResult:
     """Run the singular-trajectory study. ``extra(design, readings, R_true, sigma)`` may add
     ``{key: (label, R, lost)}`` tracks (e.g. a tracking fusion estimator)."""
+    if not isinstance(n, (int, np.integer)) or n < 3:
+        raise InputError(f"Expected n >= 3 trajectory samples, got {n!r}")
     rng = np.random.default_rng(seed)
     phi = sweep(phi_start, phi_turn, n)
     R = design.central_rotation(phi)
