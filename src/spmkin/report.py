@@ -48,7 +48,10 @@ class Report:
     def image(self, path: Path, caption: str, alt: str | None = None) -> int:
         """Add a figure; returns its number. ``caption`` says what to conclude from it."""
         self.n_figures += 1
-        self.blocks.append(("img", Path(path), caption, self.n_figures, alt or caption))
+        if alt is None:  # the first sentence, without brackets (they would end a Markdown alt)
+            alt = re.split(r"(?<=[a-z0-9)])\. ", caption, maxsplit=1)[0]
+            alt = re.sub(r"[\[\]]", "", alt)
+        self.blocks.append(("img", Path(path), caption, self.n_figures, alt))
         return self.n_figures
 
     def table(self, header: list[str], rows: list[list], caption: str | None = None) -> int:

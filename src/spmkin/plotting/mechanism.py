@@ -56,7 +56,8 @@ def draw_mechanism(ax, design: Design, R: np.ndarray, theta1=None, color=None, a
         p = w[k] if joint == 2 else 0.92 * v[k]
         ax.scatter(*p, s=260, facecolors="none", edgecolors="k", linewidths=2.0,
                    depthshade=False)
-        ax.text(*(1.12 * p), f"4th sensor\n{sensor}", fontsize=9, color="k")
+        ax.text(*(p + np.array([0.0, 0.0, 0.22])), f"4th sensor: {sensor}", fontsize=9,
+                color="k", ha="center")
     tri = 0.92 * np.vstack([v, v[:1]])
     ax.plot(*tri.T, color=color or "0.1", lw=1.5, alpha=alpha, label=label)
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
@@ -138,7 +139,7 @@ def figure_singular_joints(design: Design, phi_center: float = 50 * math.pi / 18
     phi = np.linspace(phi_center - half_range, phi_center + half_range, n)
     ik = inverse_kinematics(design, design.central_rotation(phi))
     ik0 = inverse_kinematics(design, design.central_rotation(phi_center))
-    fig = Figure(figsize=(9.0, 3.8), dpi=130)
+    fig = Figure(figsize=(9.0, 4.4), dpi=130)
     ax1, ax2 = fig.subplots(1, 2)
     x = np.degrees(phi)
 
@@ -160,8 +161,10 @@ def figure_singular_joints(design: Design, phi_center: float = 50 * math.pi / 18
         ax.set_xlabel("self-rotation phi (deg), central position")
         ax.set_title(what, fontsize=10)
     ax1.set_ylabel(f"change from phi = {np.degrees(phi_center):.0f} deg (deg)")
-    ax1.legend(fontsize=8, loc="upper center", ncols=3, frameon=False)
-    ax2.legend(fontsize=7, loc="upper center", ncols=3, frameon=False)
+    ax1.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncols=3,
+               frameon=False)
+    ax2.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncols=3,
+               frameon=False)
     from .style import apply_style
 
     apply_style(fig)

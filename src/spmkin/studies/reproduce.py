@@ -155,7 +155,7 @@ def accuracy_claims(acc: AccuracyResult, n_boot: int = 2000, seed: int = 0) -> l
         "Case 1 (theta2A), lenient reading: its 90th percentile is above 0.1 deg",
         f"p90 {_fmt(_deg(i1['phi_p90']))} deg; {_pct(i1['phi_below'])} below",
         "p90 vs 0.1 deg", verdict(_deg(i1["phi_p90"]), 0.1, claim_above=True)))
-    for attr, name in (("phi_error", "self-rotation error (the paper's)"),
+    for attr, name in (("phi_error", "the paper's self-rotation error"),
                        ("geodesic_error", "geodesic error")):
         d = _deg(paired_quantile_difference(getattr(c2, attr), getattr(c1, attr), 0.9, n_boot,
                                             seed))
@@ -420,19 +420,32 @@ class _Job:
         ill3 = float(np.mean(c3[reach] < MIN_CONDITION))
         ill3_cone = float(np.mean(c3[cone] < MIN_CONDITION)) if cone.any() else 0.0
         ill2_cone = float(np.mean(c2[cone] < MIN_CONDITION)) if cone.any() else 0.0
+        def describe(name, sensor, c, ill, ill_cone):
+            if ill > 0:
+                return (f"{name} ({sensor}) has a zero-condition curve that crosses the "
+                        f"workspace (cyan: ill-posed on {100 * ill:.1f} % of the reachable grid, "
+                        f"{100 * ill_cone:.1f} % of the task cone; minimum condition "
+                        f"{np.nanmin(c):.3f})")
+            return (f"{name} ({sensor}) has none at this phi (minimum condition "
+                    f"{np.nanmin(c):.3f})")
+
         self.fig(figure_condition_maps(maps, min_condition=MIN_CONDITION), "maps_closed_forms",
-                 f"Condition of the two closed forms at phi = 50 deg (1 = well posed). theta3A "
-                 f"(case 2) has a zero-condition curve that crosses the workspace (cyan: "
-                 f"ill-posed on {100 * ill3:.1f} % of the reachable grid, {100 * ill3_cone:.1f} "
-                 f"% of the task cone; minimum {np.nanmin(c3):.3f}); theta2A (case 1) has none "
-                 f"at this phi (minimum {np.nanmin(c2):.3f}, ill-posed on {100 * ill2:.1f} %, "
-                 f"{100 * ill2_cone:.1f} % of the cone). Case 1's solver never breaks down here; "
-                 "case 2's does, on a curve away from the central position.")
-        b.para("Why: case 2 solves for theta2A from two spherical four-bar equations in "
-               "(cos theta2A, sin theta2A); the 2x2 system loses rank where the two equations "
-               "become parallel, which happens along a curve of poses. Case 1's system in "
-               "theta3A stays regular at this phi. The MLE (section 8) does not use either 2x2 "
-               "system and has no such curve.")
+                 "Condition of the two closed forms at phi = 50 deg (1 = well posed; below "
+                 f"{MIN_CONDITION} the solver reports the pose ill-posed). "
+                 + describe("Case 2", "theta3A", c3, ill3, ill3_cone) + "; "
+                 + describe("case 1", "theta2A", c2, ill2, ill2_cone) + ".")
+        b.para("Why the two closed forms break down in different places: case 1 knows "
+               "theta2A and solves the two spherical four-bar equations (1), (2) for the "
+               "unknown (cos, sin) of theta3A; case 2 knows theta3A and solves them, as eq. "
+               "(12), for theta2A. Each is a 2x2 linear system that loses rank where its two "
+               "equations become parallel, which happens along a curve of poses, and a "
+               "different curve for each unknown. "
+               + ("On this design the curve of case 2 runs through the reachable workspace and "
+                  "case 1 has none at phi = 50 deg: case 1's solver never breaks down here, "
+                  "case 2's does, away from the central position. " if ill3 > 0 and ill2 == 0
+                  else "")
+               + "The MLE (section 8) solves neither 2x2 system and has no such curve; section 7 "
+                 "maps the consequence for the error over the whole workspace.")
         self.summary["maps"] = {
             "reachable_fraction": float(reach.mean()),
             "near_parallel_fraction_task_cone": near_par_cone,
