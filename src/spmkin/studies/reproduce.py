@@ -480,20 +480,29 @@ class _Job:
             "Accuracy of the paper's three estimators (deg; a failure would count as an "
             "infinite error). Case 2's p90 and its fraction below 0.1 deg sit on the paper's "
             "threshold: their intervals decide the verdict (Table 1)."))
+        claims = accuracy_claims(acc, o.n_boot, o.seed)
+        better = {("geodesic" if "geodesic" in c["claim"] else "phi"): c["verdict"]
+                  for c in claims if c["claim"].startswith("Case 2 is more accurate")}
+        say_better = {REPRODUCED: "lies left of (is better than) case 1's",
+                      INCONCLUSIVE: "cannot be told from case 1's at this n",
+                      NOT_REPRODUCED: "lies right of (is worse than) case 1's"}
+        i2 = error_intervals(acc.errors["theta3A"])
         n5 = self.fig(figure_cdf(acc, ["theta2A", "theta3A"],
                                  "Fig. 5a: case 1 (theta2A) vs case 2 (theta3A)"),
                       "accuracy_cdf_cases",
-                      "The paper's Fig. 5a with 95 % bands (pointwise exact binomial): case 2's "
-                      "CDF lies left of case 1's, in phi (left) and in the geodesic metric "
-                      "(right). The dotted lines mark 0.1 deg and 90 %: case 2 crosses 90 % "
-                      "near 0.1 deg, which is why that claim is decided by its interval.")
+                      "The paper's Fig. 5a with 95 % bands (pointwise exact binomial). By its "
+                      f"p90, case 2's CDF {say_better[better['phi']]} in phi (left) and "
+                      f"{say_better[better['geodesic']]} in the geodesic metric (right). The "
+                      "dotted lines mark 0.1 deg and 90 %: case 2 crosses 90 % at "
+                      f"{_fmt(_deg(i2['phi_p90']))} deg, which is why the claim '90 % below "
+                      "0.1 deg' is decided by its interval.")
+        ratio = next(c for c in claims if c["claim"].startswith("The 4th sensor highly"))
         self.fig(figure_cdf(acc, ["fk3", "theta3A"],
                             "Fig. 5b: without (3 sensors) and with the 4th sensor (case 2)"),
                  "accuracy_cdf_with_without",
-                 "The paper's Fig. 5b with 95 % bands: without the 4th sensor the errors are "
-                 "ten or more times larger near the singularity, even though the 3-sensor FKM "
-                 "is given its best assembly mode.")
-        claims = accuracy_claims(acc, o.n_boot, o.seed)
+                 "The paper's Fig. 5b with 95 % bands: without the 4th sensor the p90 error is "
+                 f"{ratio['measured'].split('= x')[-1]} times larger near the singularity, even "
+                 "though the 3-sensor FKM is given its best assembly mode.")
         self.summary["claims"] += claims
         self.summary["accuracy"] = acc.table()
         self.acc_intervals = {k: error_intervals(acc.errors[k]) for k in acc.errors}
