@@ -516,11 +516,13 @@ class _Job:
 
         o, b = self.o, self.body
         stat_rows: dict[str, list[float]] = {}
+        pooled: list[np.ndarray] = []
         for s in range(o.seed, o.seed + o.seeds):
             self.say(f"accuracy study, seed {s}")
             acc = acc0 if s == o.seed else run_accuracy(
                 self.design, n=o.n, sigma=o.sigma, seed=s,
                 estimators=(FK3, passive_estimator("theta2A"), passive_estimator("theta3A")))
+            pooled.append(acc.errors["theta3A"].phi_error)
             for k, name in (("theta3A", "case 2"), ("theta2A", "case 1"), ("fk3", "3 sensors")):
                 iv = error_intervals(acc.errors[k])
                 stat_rows.setdefault(f"{name}: phi < 0.1 deg (%)", []).append(
@@ -540,6 +542,15 @@ class _Job:
             f"The accuracy study repeated over {o.seeds} seeds ({o.seed}..{o.seed + o.seeds - 1}"
             f", n = {o.n} each): the spread of each statistic from seed to seed. Case 2 is "
             f"above 90 % below 0.1 deg in {sum(v > 90 for v in below)} of {o.seeds} seeds."))
+        all_e = np.concatenate(pooled)
+        frac = fraction_below(all_e, THRESHOLD)
+        p90 = _deg(quantile_interval(all_e, 0.9))
+        tier = verdict(frac, 0.9, claim_above=True)
+        self.summary["seed_pooled_case2"] = {"n": int(all_e.size), "frac_below": frac.as_dict(),
+                                             "p90_deg": p90.as_dict(), "verdict": tier}
+        b.para(f"Pooled over the {o.seeds} seeds ({all_e.size} samples), case 2 has "
+               f"{_pct(frac)} of its phi errors below 0.1 deg (p90 {_fmt(p90)} deg): the "
+               f"claim '90 % below 0.1 deg' is {VERDICT_TEXT[tier]} at this pooled n.")
 
     def trajectory(self) -> TrajectoryResult:
         from ..plotting.figures import figure_trajectory
