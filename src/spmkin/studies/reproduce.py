@@ -71,16 +71,19 @@ class ReproduceOptions:
 
     @classmethod
     def quick(cls, seed: int = 0, n: int = 300, seeds: int = 1) -> ReproduceOptions:
-        return cls(n=n, seed=seed, seeds=seeds, trajectory_samples=161, map_size=(61, 40),
-                   workspace_size=(31, 21), workspace_samples=200, check_samples=600,
-                   timing_budget_s=0.1, n_boot=500)
+        return cls(n=n, seed=seed, seeds=seeds, trajectory_samples=161, map_size=(55, 36),
+                   workspace_size=(27, 19), workspace_samples=200, check_samples=500,
+                   timing_budget_s=0.1, n_boot=400)
 
 
 def save_figure(fig, out_dir: Path, name: str) -> Path:
     """PNG (embedded in the HTML) and SVG (heat maps rasterised inside, so it stays small)."""
+    import matplotlib
+
     png = out_dir / "figures" / f"{name}.png"
     fig.savefig(png)
-    fig.savefig(out_dir / "figures" / f"{name}.svg")
+    with matplotlib.rc_context({"svg.fonttype": "none"}):  # text as text: small and fast
+        fig.savefig(out_dir / "figures" / f"{name}.svg")
     return png
 
 
@@ -550,7 +553,7 @@ class _Job:
                                              "p90_deg": p90.as_dict(), "verdict": tier}
         b.para(f"Pooled over the {o.seeds} seeds ({all_e.size} samples), case 2 has "
                f"{_pct(frac)} of its phi errors below 0.1 deg (p90 {_fmt(p90)} deg): the "
-               f"claim '90 % below 0.1 deg' is {VERDICT_TEXT[tier]} at this pooled n.")
+               f"claim '90 % below 0.1 deg' is {tier} at this pooled n.")
 
     def trajectory(self) -> TrajectoryResult:
         from ..plotting.figures import figure_trajectory
