@@ -21,7 +21,7 @@ FIGURES = ("mechanism_central", "singular_joints", "mechanism_three_phi", "maps"
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce") / "rep"
     t0 = time.perf_counter()
-    code = main(["reproduce", "--quick", "--out", str(out)])
+    code = main(["reproduce", "--quick", "--seeds", "2", "--out", str(out)])
     seconds = time.perf_counter() - t0
     assert code == 0
     return out, seconds
@@ -62,6 +62,19 @@ def test_quick_claims_have_intervals_and_three_tier_verdicts(quick):
     # the trajectory's departure is measured, not assumed
     dep = summary["trajectory_departure_phi_deg"]
     assert dep is None or 40 <= dep <= 60
+
+
+def test_quick_seeds_report_their_spread_and_a_pooled_verdict(quick):
+    out, _ = quick
+    summary = json.loads((out / "data" / "summary.json").read_text())
+    spread = summary["seed_spread"]["case 2: phi < 0.1 deg (%)"]
+    assert spread["k"] == 2 and spread["min"] <= spread["median"] <= spread["max"]
+    pooled = summary["seed_pooled_case2"]
+    assert pooled["n"] == 600 and pooled["verdict"] in ("reproduced", "inconclusive",
+                                                         "not reproduced")
+    iv = pooled["frac_below"]
+    assert iv["low"] <= iv["value"] <= iv["high"]
+    assert "repeated over 2 seeds" in (out / "report.md").read_text()
 
 
 def test_quick_report_text_is_honest(quick):

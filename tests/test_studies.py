@@ -173,19 +173,6 @@ def test_task_samples_fill_the_cone(haptic):
     assert np.degrees(phi).min() >= 40 - 1e-9 and np.degrees(phi).max() <= 60 + 1e-9
 
 
-def test_reproduce_with_seeds_reports_their_spread(tmp_path):
-    from spmkin.studies.reproduce import ReproduceOptions, reproduce
-
-    opts = ReproduceOptions.quick(n=120, seeds=3)
-    opts.map_size, opts.workspace_size, opts.workspace_samples = (21, 15), (13, 9), 40
-    opts.check_samples, opts.trajectory_samples, opts.n_boot = 200, 41, 200
-    summary = reproduce(spmkin.Design.preset("haptic"), tmp_path / "r", opts)
-    spread = summary["seed_spread"]["case 2: phi < 0.1 deg (%)"]
-    assert spread["k"] == 3 and spread["min"] <= spread["median"] <= spread["max"]
-    md = (tmp_path / "r" / "report.md").read_text()
-    assert "repeated over 3 seeds" in md
-
-
 def test_reproduce_options_refuse_empty_studies():
     from spmkin.errors import InputError
     from spmkin.studies.reproduce import ReproduceOptions
