@@ -67,10 +67,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     design = Design.from_spec(args.design)
     # h-report: -n and --seeds honoured in both modes; ReproduceOptions refuses n, K < 1
     n = args.samples if args.samples is not None else (300 if args.quick else 1000)
-    options = (ReproduceOptions.quick(args.seed, n=n, seeds=args.seeds) if args.quick
+    options = (ReproduceOptions.quick(args.seed, n=n, seeds=args.seeds,
+                                      sigma=args.sigma_deg * DEG) if args.quick
                else ReproduceOptions(n=n, seed=args.seed, seeds=args.seeds,
                                      sigma=args.sigma_deg * DEG))
-    options.sigma = args.sigma_deg * DEG
     print(f"spmkin reproduce: design {design.name}, seed {options.seed}, "
           f"n = {options.n}, sigma = {args.sigma_deg} deg -> {args.out}/")
     bar = tqdm(total=7, unit="study", file=sys.stderr, disable=None)

@@ -67,11 +67,13 @@ class ReproduceOptions:
         if self.trajectory_samples < 3:
             raise InputError(f"Expected trajectory_samples >= 3, got {self.trajectory_samples}")
         if not (math.isfinite(self.sigma) and self.sigma > 0):
-            raise InputError(f"Expected sigma > 0 (rad), got {self.sigma!r}")
+            raise InputError(f"Expected sigma > 0, got {math.degrees(self.sigma):g} deg")
 
     @classmethod
-    def quick(cls, seed: int = 0, n: int = 300, seeds: int = 1) -> ReproduceOptions:
-        return cls(n=n, seed=seed, seeds=seeds, trajectory_samples=161, map_size=(55, 36),
+    def quick(cls, seed: int = 0, n: int = 300, seeds: int = 1,
+              sigma: float = 0.04 * DEG) -> ReproduceOptions:
+        return cls(n=n, sigma=sigma, seed=seed, seeds=seeds, trajectory_samples=161,
+                   map_size=(55, 36),
                    workspace_size=(27, 19), workspace_samples=200, check_samples=500,
                    timing_budget_s=0.1, n_boot=400)
 
@@ -328,8 +330,12 @@ class _Job:
         rep.para(f"Raw numbers in `data/` (per-sample errors `accuracy_errors.csv`, "
                  "`trajectory.csv`, `maps.csv`, `workspace.csv`, `placement.csv`, `timing.json`, "
                  "`summary.json`), every figure as PNG and SVG in `figures/`. The run took "
-                 f"{self.summary.get('seconds', float('nan')):.1f} s. `spmkin reproduce --seed "
-                 f"{o.seed} -n {o.n}` repeats it exactly.")
+                 f"{self.summary.get('seconds', float('nan')):.1f} s. `spmkin reproduce --design "
+                 f"{d.name} --seed {o.seed} -n {o.n}"
+                 + (f" --seeds {o.seeds}" if o.seeds > 1 else "")
+                 + (f" --sigma-deg {math.degrees(o.sigma):.4g}"
+                    if abs(math.degrees(o.sigma) - 0.04) > 1e-12 else "")
+                 + "` repeats it exactly (timings aside).")
         return rep
 
     def last_table(self) -> str:
