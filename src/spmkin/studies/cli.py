@@ -44,6 +44,10 @@ def add_commands(sub, design_help: str) -> None:
                         "or 300 with --quick)")
     p.add_argument("--sigma-deg", type=sigma, default=0.04, help=sigma_help)
     p.add_argument("--quick", action="store_true", help="small sizes (a smoke test, < 30 s)")
+    # h-report: repeat the accuracy Monte Carlo over K seeds (seed .. seed + K - 1)
+    p.add_argument("--seeds", type=int_in(1, 1000), default=1, metavar="K",
+                   help="repeat the accuracy study over K seeds (seed .. seed + K - 1) and "
+                        "report the spread, 1 to 1000 (default 1)")
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("study", help="run one study of the paper")
@@ -94,11 +98,12 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from .reproduce import ReproduceOptions, reproduce
 
     design = args.design
-    options = (ReproduceOptions.quick(args.seed) if args.quick
-               else ReproduceOptions(seed=args.seed))
-    if args.samples is not None:
-        options.n = args.samples
-    options.sigma = args.sigma_deg * DEG
+    # h-report: -n and --seeds honoured in both modes; ReproduceOptions refuses n, K < 1
+    n = args.samples if args.samples is not None else (300 if args.quick else 1000)
+    options = (ReproduceOptions.quick(args.seed, n=n, seeds=args.seeds,
+                                      sigma=args.sigma_deg * DEG) if args.quick
+               else ReproduceOptions(n=n, seed=args.seed, seeds=args.seeds,
+                                     sigma=args.sigma_deg * DEG))
     print(f"spmkin reproduce: design {design.name}, seed {options.seed}, "
           f"n = {options.n}, sigma = {args.sigma_deg} deg -> {args.out}/")
     bar = tqdm(total=7, unit="study", file=sys.stderr, disable=None)
@@ -120,9 +125,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         return 130
     bar.update(bar.total - bar.n)
     bar.close()
-    for c in summary["claims"]:
-        print(f"  [{'reproduced' if c['reproduced'] else 'NOT reproduced'}] {c['claim']}: "
-              f"{c['measured']}")
+    for c in summary["claims"] + summary.get("spmkin_claims", []):  # h-report: 3 tiers
+        print(f"  [{c.get('verdict', 'reproduced' if c['reproduced'] else 'not reproduced')}] "
+              f"{c['claim']}: {c['measured']}")
     print(f"report: {args.out}/report.md and {args.out}/report.html "
           f"({summary['seconds']:.1f} s)")
     return 0

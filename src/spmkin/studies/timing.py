@@ -1,28 +1,78 @@
 """Per-call time of the 3-sensor FKM (all assembly modes) and of the 4-sensor closed form,
-measured in the same run (paper section 5: "< 1 ms" against "100 ms")."""
+measured in the same run at the singular central pose and at a generic pose (paper section 5:
+"< 1 ms" against "100 ms").
+
+Each figure is the mean time of one call over a batch of repeated calls; ``rounds`` rounds
+give a spread (min, median, max); in each round both solvers are timed back to back, and the
+ratio's spread is that of the per-round ratios.
+"""
 
 from __future__ import annotations
 
-from ..bench import latency, machine_description, sample_workspace
+import math
+import statistics
+import time
+
+import numpy as np
+
+from ..bench import machine_description
 from ..design import Design
 from ..forward import forward_kinematics
+from ..inverse import inverse_kinematics
 from ..redundant import forward_kinematics_redundant
+from ..rotations import rotation_from_euler
 
 PAPER_MS = {"fk3": 100.0, "fk4": 1.0}
+#: The generic pose timed (ZXZ, deg): inside the task cone, away from every singularity.
+GENERIC_EULER_DEG = (150.0, 45.0, 60.0)
+
+
+def paired_call_times(fn_a, fn_b, budget_s: float = 0.4, rounds: int = 7):
+    """Mean time of one call (s) of ``fn_a`` and of ``fn_b`` in each of ``rounds`` rounds,
+    the two timed back to back in every round so their ratio sees the same machine load."""
+    def per_call(fn) -> float:
+        fn()
+        t0 = time.perf_counter()
+        fn()
+        return max(time.perf_counter() - t0, 1e-7)
+
+    calls = [max(1, int(budget_s / 2 / rounds / per_call(f))) for f in (fn_a, fn_b)]
+    ta, tb = [], []
+    for _ in range(rounds):
+        for fn, k, out in ((fn_a, calls[0], ta), (fn_b, calls[1], tb)):
+            t0 = time.perf_counter()
+            for _ in range(k):
+                fn()
+            out.append((time.perf_counter() - t0) / k)
+    return ta, tb
+
+
+def _spread(v: list[float]) -> dict:
+    return {"median": statistics.median(v), "min": min(v), "max": max(v)}
 
 
 def run_timing(design: Design, budget_s: float = 0.5) -> dict:
-    _, t1, _, t3 = sample_workspace(design, 16, seed=7)
-    t3a = float(t3[0, 0])
-    fk3 = latency(lambda: forward_kinematics(design, t1[0]), budget_s)
-    fk4 = latency(lambda: forward_kinematics_redundant(design, t1[0], "theta3A", t3a), budget_s)
-    return {
-        "fk3_s": fk3,
-        "fk4_s": fk4,
-        "ratio": fk3 / fk4,
-        "paper_fk3_ms": PAPER_MS["fk3"],
-        "paper_fk4_ms_upper": PAPER_MS["fk4"],
+    """Times at the singular central pose (phi = 50 deg) and at a generic pose."""
+    poses = {"singular": design.central_rotation(50 * math.pi / 180),
+             "generic": rotation_from_euler(*np.radians(GENERIC_EULER_DEG))}
+    out: dict = {"poses": {}}
+    for name, R in poses.items():
+        ik = inverse_kinematics(design, R)
+        t1, t3a = np.asarray(ik.theta1), float(ik.theta3[0])
+        fk3, fk4 = paired_call_times(
+            lambda t1=t1: forward_kinematics(design, t1),
+            lambda t1=t1, t3a=t3a: forward_kinematics_redundant(design, t1, "theta3A", t3a),
+            budget_s / 2)
+        ratios = [a / b for a, b in zip(fk3, fk4, strict=True)]
+        out["poses"][name] = {"fk3_s": _spread(fk3), "fk4_s": _spread(fk4),
+                              "ratio": _spread(ratios)}
+    g = out["poses"]["generic"]
+    out.update({
+        "fk3_s": g["fk3_s"]["median"], "fk4_s": g["fk4_s"]["median"],
+        "ratio": g["ratio"]["median"],
+        "paper_fk3_ms": PAPER_MS["fk3"], "paper_fk4_ms_upper": PAPER_MS["fk4"],
+        "paper_ratio": PAPER_MS["fk3"] / PAPER_MS["fk4"],
+        "generic_euler_deg": GENERIC_EULER_DEG,
         "machine": machine_description(),
-        "fk4_below_1ms": fk4 < 1e-3,
-        "speedup_vs_paper_fk3": PAPER_MS["fk3"] * 1e-3 / fk3,
-    }
+    })
+    return out
