@@ -171,7 +171,9 @@ def test_metrics_where_they_are_known(tmp_path):
               tmp_path / "e2", workers=0)
     e2 = read_dataset(tmp_path / "e2")
     row = dict(zip(e2["sensor"], e2["cf_ill_posed_fraction"], strict=True))
-    assert row["theta2A"] >= 0.9 and row["theta3A"] == 0.0
+    # theta3A: well conditioned everywhere here; a few percent of the noisy samples fall below
+    # the redundant FK's noise margin (a trust check, spmkin.redundant) and are flagged
+    assert row["theta2A"] >= 0.9 and row["theta3A"] <= 0.1
     # the report of a sweep
     assert main(["sweep-report", str(tmp_path / "h")]) == 0
     assert (tmp_path / "h" / "report.html").exists()
