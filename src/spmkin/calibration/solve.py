@@ -1,0 +1,730 @@
+"""Self-calibration of an SPM from its own redundant readings (bundle adjustment).
+
+A log of n poses read by m >= 4 sensors gives n m readings ``z_ij = wrap(d_j theta_j(R_i; g) +
+o_j) + e_ij`` for 3 n unknown orientation angles: every pose gives m - 3 equations about the
+geometry ``g`` and the offsets ``o``. The unknowns (the chosen parameters ``p`` of
+:mod:`.model` and the n orientations) minimise
+
+    sum_ij rho( wrap(z_ij - d_j theta_j(R_i) - o_j) / sigma_j )     (+ reference terms)
+
+with a Huber loss ``rho`` (robust to outlier poses) by Levenberg-Marquardt, each orientation
+updated as ``R_i <- exp(delta_i) R_i`` (base frame). The normal equations are solved by their
+Schur complement on the parameters: per pose ``H_i = JR_i^T JR_i`` (3 x 3), and
+
+    S = sum_i Jp_i^T Jp_i - Jp_i^T JR_i H_i^-1 JR_i^T Jp_i
+
+is the parameter information with the orientations eliminated, O(n p^2) per step instead of a
+sparse solve of 3 n + p unknowns. ``JR`` is analytic (the serial-chain sensitivities),
+``Jp`` central differences of the vectorised forward model (one batched evaluation for all the
+geometric parameters; offsets analytic).
+
+Identifiability. ``S`` (before the fit, at the nominal design and the per-pose MLE) decides
+what the log determines: its eigen-directions with an eigenvalue below ``1e-9 lambda_max`` (a
+null direction: a gauge freedom or an equivalence) or with a predicted 1-sigma above
+``max_sigma`` are not estimated. One parameter per such direction is held at its nominal value,
+chosen by the gauge rule's priority (:data:`.model.GAUGE_PRIORITY`, then the chart order) among
+those the direction moves; each held parameter is named with its reason: a frame rotation (the
+direction lies in the span of :func:`.model.gauge_generators`), an equivalence with the named
+parameters, unseen by every reading, or too weakly determined. The result's covariance is
+``S^-1`` over the estimated parameters at the solution (sigma taken as given, not rescaled).
+
+After the robust fit, poses whose chi-square (``m - 3`` degrees of freedom, ``m`` with a
+reference) exceeds its ``1 - outlier_p`` quantile are dropped and the fit is repeated with the
+plain quadratic loss (up to three rounds).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.stats import chi2 as chi2_dist
+
+from ..design import Design
+from ..errors import InputError
+from ..rotations import as_rotation
+from ..sensors import ALL_SENSORS, joints_from_readings, parse_sensor
+from ..status import Status, reason_of
+from .model import (
+    ALL_PARAMETERS,
+    GAUGE_PRIORITY,
+    Chart,
+    frame_rotated,
+    gauge_generators,
+    joint_angles,
+    resolve_parameters,
+    rodrigues,
+)
+
+_FD_STEP = 1e-6
+NULL_TOLERANCE = 1e-9
+
+
+def _wrap(a):
+    return np.arctan2(np.sin(a), np.cos(a))
+
+
+@dataclass
+class _Problem:
+    chart: Chart
+    sel: np.ndarray  # chart indices of the selected parameters
+    sensors: tuple[str, ...]
+    idx: np.ndarray  # sensor indices (into ALL_SENSORS)
+    d: np.ndarray  # directions of the sensors read
+    sigma: np.ndarray  # (m,)
+    z: np.ndarray  # (n, m) readings
+    reference: np.ndarray | None  # (n, 3, 3)
+    reference_sigma: float
+
+    @property
+    def rows(self) -> int:
+        return len(self.sensors) + (3 if self.reference is not None else 0)
+
+    def full(self, x_sel: np.ndarray) -> np.ndarray:
+        x = np.zeros(30)
+        x[self.sel] = x_sel
+        return x
+
+
+@dataclass
+class _Eval:
+    r: np.ndarray  # (n, M)
+    ok: np.ndarray  # (n,)
+    JR: np.ndarray | None = None  # (n, M, 3)
+    Jp: np.ndarray | None = None  # (n, M, p)
+
+
+def _evaluate(prob: _Problem, x_sel: np.ndarray, R: np.ndarray, poses: np.ndarray,
+              jac: bool = True) -> _Eval:
+    """Residuals (sigma units) and Jacobians at the poses ``poses`` (indices)."""
+    chart = prob.chart
+    x = prob.full(x_sel)
+    z = prob.z[poses]
+    Rp = R[poses]
+    n = len(poses)
+    m = len(prob.sensors)
+    g = chart.geometry(x)
+    out = joint_angles(g, Rp, chart.working_mode, derivatives=jac)
+    theta, ok = out[0][0], out[1][0]
+    offsets = g.offsets[0, prob.idx]
+    model = prob.d * theta[:, prob.idx] + offsets
+    r = _wrap(z - model) / prob.sigma
+    rows = [r]
+    if prob.reference is not None:
+        e = _log_batch(np.einsum("nij,nkj->nik", Rp, prob.reference[poses]))
+        rows.append(e / prob.reference_sigma)
+    res = np.concatenate(rows, axis=1)
+    ok = ok & np.all(np.isfinite(res), axis=1)
+    if not jac:
+        return _Eval(res, ok)
+    D = out[2][0][:, prob.idx]  # (n, m, 3)
+    scale = (prob.d / prob.sigma)[None, :, None]
+    JR = np.zeros((n, prob.rows, 3))
+    JR[:, :m] = -scale * D
+    if prob.reference is not None:
+        JR[:, m:] = np.eye(3) / prob.reference_sigma
+    p = len(prob.sel)
+    Jp = np.zeros((n, prob.rows, p))
+    geo = [i for i, c in enumerate(prob.sel) if c >= 9]
+    if geo:
+        X = np.tile(x, (1 + 2 * len(geo), 1))
+        for q, i in enumerate(geo):
+            X[1 + 2 * q, prob.sel[i]] += _FD_STEP
+            X[2 + 2 * q, prob.sel[i]] -= _FD_STEP
+        th, _ = joint_angles(chart.geometry(X[1:]), Rp, chart.working_mode)
+        th = th[:, :, prob.idx]
+        for q, i in enumerate(geo):
+            dth = _wrap(th[2 * q] - th[2 * q + 1]) / (2 * _FD_STEP)
+            Jp[:, :m, i] = -(prob.d / prob.sigma) * dth
+    for i, c in enumerate(prob.sel):
+        if c < 9:
+            hits = np.flatnonzero(prob.idx == c)
+            for q in hits:
+                Jp[:, q, i] = -1.0 / prob.sigma[q]
+    bad = ~np.all(np.isfinite(JR), axis=(1, 2)) | ~np.all(np.isfinite(Jp), axis=(1, 2))
+    ok = ok & ~bad
+    return _Eval(res, ok, JR, Jp)
+
+
+def _log_batch(R: np.ndarray) -> np.ndarray:
+    from .model import log_rotation
+
+    return log_rotation(R)
+
+
+def _robust_weights(r: np.ndarray, k: float | None) -> np.ndarray:
+    if k is None:
+        return np.ones_like(r)
+    a = np.abs(r)
+    return np.where(a <= k, 1.0, k / np.maximum(a, 1e-300))
+
+
+def _cost(r: np.ndarray, k: float | None) -> float:
+    if k is None:
+        return 0.5 * float(np.sum(r * r))
+    a = np.abs(r)
+    return float(np.sum(np.where(a <= k, 0.5 * r * r, k * a - 0.5 * k * k)))
+
+
+def _schur(JR, Jp, r, lam, free):
+    """The damped Schur-complement step: (dp over free, dR (n, 3))."""
+    H = np.einsum("nmi,nmj->nij", JR, JR)
+    Hd = H + lam * (H * np.eye(3))
+    Hinv = np.linalg.inv(Hd)
+    gR = np.einsum("nmi,nm->ni", JR, r)
+    Jf = Jp[:, :, free]
+    if Jf.shape[2]:
+        A = np.einsum("nmi,nmj->nij", JR, Jf)
+        HA = Hinv @ A
+        P = np.einsum("nmi,nmj->ij", Jf, Jf)
+        S = P + lam * np.diag(np.diag(P)) - np.einsum("nki,nkj->ij", A, HA)
+        b = np.einsum("nmi,nm->i", Jf, r) - np.einsum("nki,nk->i", HA, gR)
+        dp = -np.linalg.solve(S, b)
+        dR = -np.einsum("nij,nj->ni", Hinv, gR + A @ dp)
+    else:
+        dp = np.zeros(0)
+        dR = -np.einsum("nij,nj->ni", Hinv, gR)
+    return dp, dR
+
+
+def information(JR: np.ndarray, Jp: np.ndarray) -> np.ndarray:
+    """The parameter information with the orientations eliminated: sum over poses of
+    ``Jp^T (I - JR (JR^T JR)^-1 JR^T) Jp`` (p, p)."""
+    H = np.einsum("nmi,nmj->nij", JR, JR)
+    A = np.einsum("nmi,nmj->nij", JR, Jp)
+    return np.einsum("nmi,nmj->ij", Jp, Jp) - np.einsum("nki,nkj->ij", A,
+                                                       np.linalg.solve(H, A))
+
+
+def _gauss_newton(prob, x, R, poses, free, k, max_iter):
+    """Levenberg-Marquardt on (x[free], R[poses]); returns (x, R, iterations, converged)."""
+    lam = 1e-3
+    ev = _evaluate(prob, x, R, poses)
+    cost = _cost(ev.r, k)
+    it = 0
+    converged = False
+    while it < max_iter:
+        w = np.sqrt(_robust_weights(ev.r, k))
+        r, JR, Jp = ev.r * w, ev.JR * w[..., None], ev.Jp * w[..., None]
+        while True:
+            dp, dR = _schur(JR, Jp, r, lam, free)
+            x_new = x.copy()
+            x_new[free] += dp
+            R_new = R.copy()
+            R_new[poses] = rodrigues(dR) @ R[poses]
+            trial = _evaluate(prob, x_new, R_new, poses, jac=False)
+            new_cost = _cost(trial.r, k) if trial.ok.all() else math.inf
+            if new_cost <= cost:
+                break
+            lam *= 5.0
+            if lam > 1e10:
+                return x, R, it, converged
+        it += 1
+        step = max(float(np.max(np.abs(dp), initial=0.0)), float(np.max(np.abs(dR))))
+        decrease = cost - new_cost
+        x, R, cost = x_new, R_new, new_cost
+        lam = max(lam / 3.0, 1e-9)
+        if step < 1e-12 or decrease <= 1e-10 * max(cost, 1e-300) or cost < 1e-24:
+            converged = True
+            break
+        ev = _evaluate(prob, x, R, poses)
+    return x, R, it, converged
+
+
+@dataclass(frozen=True)
+class ParameterRow:
+    """One row of the parameter table (radians)."""
+
+    name: str
+    nominal: float
+    estimate: float
+    sigma: float  # NaN where held
+    change_sigmas: float  # (estimate - nominal) / sigma; NaN where held
+    held: str  # "" where estimated, else the reason it is held at nominal
+
+
+@dataclass(frozen=True)
+class Direction:
+    """An eigen-direction of the parameter information: predicted 1-sigma (rad, inf for a
+    null direction), the parameters it moves (name, coefficient; largest first) and a label."""
+
+    sigma: float
+    combination: tuple[tuple[str, float], ...]
+    label: str
+
+
+@dataclass
+class Calibration:
+    """The result of :func:`calibrate`.
+
+    Attributes
+    ----------
+    design : Design
+        The calibrated design (geometry and sensor model), ready for every function of spmkin
+        and for :meth:`Design.to_toml`.
+    nominal : Design
+    parameters : tuple of ParameterRow
+        Every requested parameter: nominal, estimate, 1-sigma, change in sigmas, or the reason
+        it is held at nominal.
+    estimated : tuple of str
+        The parameters estimated, the order of ``covariance``.
+    covariance, correlation : (p, p)
+    held : dict name -> reason
+        The parameters the log does not determine (kept at nominal).
+    spectrum : tuple of Direction
+        The eigen-directions of the information of every requested parameter, weakest first.
+    residuals_before, residuals_after : (n, m) rad
+        Reading residuals with the nominal design at its per-pose MLE, and with the calibrated
+        design at the fitted orientations (NaN where a pose has no start).
+    rms_before, rms_after : dict sensor -> rad
+        RMS of those residuals over the poses kept.
+    chi2 : (n,) per-pose chi-square at the solution (``dof`` degrees of freedom).
+    outliers : (k,) int  poses dropped by the chi-square test.
+    no_start : (k,) int  poses without a starting orientation (dropped).
+    orientations : (n, 3, 3) the fitted orientations (NaN where dropped).
+    iterations : int
+    status : int  a :class:`spmkin.status.Status` code (OK, NOT_CONVERGED, ...).
+    warnings : list of str
+    """
+
+    design: Design
+    nominal: Design
+    parameters: tuple[ParameterRow, ...]
+    estimated: tuple[str, ...]
+    covariance: np.ndarray
+    held: dict[str, str]
+    spectrum: tuple[Direction, ...]
+    residuals_before: np.ndarray
+    residuals_after: np.ndarray
+    rms_before: dict[str, float]
+    rms_after: dict[str, float]
+    chi2: np.ndarray
+    dof: int
+    outliers: np.ndarray
+    no_start: np.ndarray
+    orientations: np.ndarray
+    iterations: int
+    status: int
+    sensors: tuple[str, ...]
+    sigma: np.ndarray
+    chart: Chart = field(repr=False)
+    x: np.ndarray = field(repr=False)
+    warnings: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == Status.OK
+
+    @property
+    def reason(self) -> str:
+        return reason_of(self.status)
+
+    @property
+    def correlation(self) -> np.ndarray:
+        s = np.sqrt(np.diag(self.covariance))
+        return self.covariance / np.outer(s, s) if len(s) else self.covariance
+
+    @property
+    def sigmas(self) -> dict[str, float]:
+        """1-sigma of each estimated parameter (rad)."""
+        return {n: float(math.sqrt(self.covariance[i, i]))
+                for i, n in enumerate(self.estimated)}
+
+    @property
+    def estimates(self) -> dict[str, float]:
+        """Value of every requested parameter (rad; nominal where held)."""
+        return {r.name: r.estimate for r in self.parameters}
+
+    @property
+    def message(self) -> str:
+        """One paragraph: what was estimated, what was refused and why."""
+        parts = [f"estimated {len(self.estimated)} parameter(s) from "
+                 f"{int(np.sum(np.isfinite(self.chi2)) - len(self.outliers))} pose(s)"]
+        if self.held:
+            parts.append("held at nominal (not determined by this log): " + "; ".join(
+                f"{n} ({why})" for n, why in self.held.items()))
+        if len(self.outliers):
+            parts.append(f"{len(self.outliers)} outlier pose(s) dropped")
+        if self.status != Status.OK:
+            parts.append(self.reason)
+        return ". ".join(parts) + "."
+
+    def table(self, degrees: bool = True) -> str:
+        """The parameter table as Markdown (degrees by default)."""
+        f = math.degrees if degrees else float
+        unit = "deg" if degrees else "rad"
+        lines = [f"| parameter | nominal ({unit}) | estimate ({unit}) | 1-sigma ({unit}) | "
+                 "change (sigmas) | note |", "| --- | --- | --- | --- | --- | --- |"]
+        for r in self.parameters:
+            sig = "" if r.held else f"{f(r.sigma):.5f}"
+            ch = "" if r.held else f"{r.change_sigmas:+.1f}"
+            lines.append(f"| {r.name} | {f(r.nominal):.5f} | {f(r.estimate):.5f} | {sig} | "
+                         f"{ch} | {r.held or 'estimated'} |")
+        return "\n".join(lines)
+
+    def compare(self, truth: Design) -> dict[str, tuple[float, float, float]]:
+        """Estimates against a known true design: name -> (truth, estimate - truth, in sigmas).
+
+        The truth is first expressed in this calibration's gauge (the frame rotations that
+        bring its held frame parameters to their nominal values), since no reading tells
+        frames apart.
+        """
+        x_true = truth_coordinates(self, truth)
+        out = {}
+        for i, name in enumerate(self.estimated):
+            c = ALL_PARAMETERS.index(name)
+            t = self.chart.nominal_value(name) + x_true[c]
+            est = self.chart.nominal_value(name) + self.x[c]
+            diff = float(_wrap(est - t)) if c < 9 else est - t
+            out[name] = (t, diff, diff / math.sqrt(self.covariance[i, i]))
+        return out
+
+
+def truth_coordinates(cal: Calibration, truth: Design) -> np.ndarray:
+    """Chart coordinates (30,) of ``truth`` in the gauge of ``cal`` (see
+    :meth:`Calibration.compare`)."""
+    from scipy.optimize import least_squares
+
+    chart = cal.chart
+    gauge_held = [ALL_PARAMETERS.index(n) for n, why in cal.held.items() if "frame" in why]
+    if not gauge_held:
+        return chart.coordinates(truth)
+
+    def fun(q):
+        d = frame_rotated(truth, base=rodrigues(q[:3]), platform=rodrigues(q[3:]))
+        x = chart.coordinates(d)
+        return np.concatenate([x[gauge_held], 1e-6 * q])
+
+    sol = least_squares(fun, np.zeros(6), xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    return chart.coordinates(frame_rotated(truth, base=rodrigues(sol.x[:3]),
+                                           platform=rodrigues(sol.x[3:])))
+
+
+# ---------------------------------------------------------------------- identifiability
+def _gauge_spans(chart: Chart, sel: np.ndarray):
+    """Orthonormal bases (p, k) of the base, platform and joint frame rotations expressible
+    with the selected parameters alone."""
+    G = gauge_generators(chart)
+    excl = np.setdiff1d(np.arange(30), sel)
+    out = []
+    for cols in (slice(0, 3), slice(3, 6), slice(0, 6)):
+        Gc = G[:, cols]
+        if len(excl):
+            _, s, vt = np.linalg.svd(Gc[excl], full_matrices=True)
+            rank = int(np.sum(s > 1e-8 * max(1.0, s.max(initial=0.0))))
+            null = vt[rank:].T
+        else:
+            null = np.eye(Gc.shape[1])
+        span = Gc[sel] @ null
+        if span.shape[1]:
+            q, rr = np.linalg.qr(span)
+            keep = np.abs(np.diag(rr)) > 1e-8
+            span = q[:, keep]
+        out.append(span)
+    return out
+
+
+def _label(v: np.ndarray, names, spans, weak_sigma: float | None, j: int) -> str:
+    v = v / np.linalg.norm(v)
+    if weak_sigma is not None:
+        return (f"too weakly determined: predicted 1-sigma {math.degrees(weak_sigma):.3g} deg "
+                "exceeds max_sigma")
+    fits = [s.shape[1] > 0 and np.linalg.norm(v - s @ (s.T @ v)) < 1e-3 for s in spans]
+    if fits[0]:
+        return "base frame: a gauge freedom (turning the whole base changes no reading)"
+    if fits[1]:
+        return "platform frame: a gauge freedom (turning the platform frame changes no reading)"
+    if fits[2]:
+        return "base and platform frames: a gauge freedom"
+    others = [names[i] for i in np.argsort(-np.abs(v)) if i != j and abs(v[i]) > 0.05]
+    if not others:
+        return "not seen: no reading of this log depends on it"
+    return "equivalent to a combination of " + ", ".join(others[:4]) + \
+        (" ..." if len(others) > 4 else "") + " (only the combination is determined)"
+
+
+def _choose_held(S: np.ndarray, names: Sequence[str], max_sigma: float, spans):
+    """Held parameters (positions, reasons) and the spectrum of S."""
+    p = len(names)
+    held: dict[int, str] = {}
+    free = list(range(p))
+    order = [names.index(n) for n in GAUGE_PRIORITY if n in names]
+    order += [i for i in range(p) if i not in order]
+    for _round in range(6):
+        Sf = S[np.ix_(free, free)]
+        if not free:
+            break
+        evals, evecs = np.linalg.eigh(Sf)
+        top = max(float(evals.max(initial=0.0)), 1e-300)
+        null = evals < NULL_TOLERANCE * top
+        weak = ~null & (evals < 1.0 / max_sigma ** 2)
+        bad = null | weak
+        if not bad.any():
+            break
+        N = np.zeros((p, int(bad.sum())))
+        N[free] = evecs[:, bad]
+        chosen: list[int] = []
+        for tol in (0.1, 1e-3):
+            for i in order:
+                if len(chosen) == N.shape[1] or i in held or i in chosen:
+                    continue
+                rows = N[chosen + [i]]
+                if np.linalg.svd(rows, compute_uv=False)[-1] > tol:
+                    chosen.append(i)
+        if not chosen:
+            break
+        inv = np.linalg.pinv(N[chosen])
+        for pos, i in enumerate(chosen):
+            v = N @ inv[:, pos]  # the open direction that moves parameter i alone among chosen
+            rq = float(v @ S @ v) / float(v @ v)
+            weak_sigma = None if rq < NULL_TOLERANCE * top else 1.0 / math.sqrt(rq)
+            held[i] = _label(v, names, spans, weak_sigma, i)
+        free = [i for i in free if i not in held]
+    return held, free
+
+
+def _spectrum(S: np.ndarray, names: Sequence[str], spans) -> tuple[Direction, ...]:
+    evals, evecs = np.linalg.eigh(S)
+    top = max(float(evals.max(initial=0.0)), 1e-300)
+    out = []
+    for e, v in zip(evals, evecs.T, strict=True):
+        null = e < NULL_TOLERANCE * top
+        sig = math.inf if null else 1.0 / math.sqrt(e)
+        order = np.argsort(-np.abs(v))
+        comb = tuple((names[i], float(v[i])) for i in order if abs(v[i]) > 0.1)
+        label = ""
+        if null:
+            fits = [s.shape[1] > 0 and np.linalg.norm(v - s @ (s.T @ v)) < 1e-3 for s in spans]
+            label = ("gauge: base frame" if fits[0] else "gauge: platform frame" if fits[1]
+                     else "gauge: frames" if fits[2] else "undetermined")
+        out.append(Direction(sig, comb, label))
+    return tuple(out)
+
+
+# ---------------------------------------------------------------------- the entry point
+def _readings(readings, n_ref) -> tuple[tuple[str, ...], np.ndarray]:
+    if not isinstance(readings, Mapping):
+        raise InputError(f"readings: expected a mapping sensor name -> (n,) array, got "
+                         f"{type(readings).__name__}")
+    sensors = tuple(readings)
+    for s in sensors:
+        parse_sensor(s)
+    cols = []
+    for s in sensors:
+        a = np.asarray(readings[s], dtype=float)
+        if a.ndim != 1:
+            raise InputError(f"readings[{s!r}]: expected a 1-d array (one reading per pose), "
+                             f"got shape {a.shape}")
+        cols.append(a)
+    n = {len(a) for a in cols}
+    if len(n) != 1:
+        raise InputError(f"readings: expected the same number of poses for every sensor, got "
+                         f"{ {s: len(a) for s, a in zip(sensors, cols, strict=True)} }")
+    z = np.stack(cols, axis=1) if cols else np.zeros((0, 0))
+    bad = np.argwhere(~np.isfinite(z))
+    if len(bad):
+        i, q = bad[0]
+        raise InputError(f"readings[{sensors[q]!r}]: expected finite values, got "
+                         f"{z[i, q]!r} at index {int(i)}")
+    return sensors, z
+
+
+def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params="offsets",
+              reference=None, reference_sigma: float | None = None, *, loss: str = "huber",
+              huber: float = 3.0, outlier_p: float = 1e-4, max_sigma: float = math.radians(1.0),
+              max_outliers: float = 0.1, max_iterations: int = 100) -> Calibration:
+    """Identify the as-built geometry and sensor offsets of an SPM from a log of its readings.
+
+    Parameters
+    ----------
+    design : Design
+        The nominal design (the drawing); its sensor model (offsets, directions) is the
+        starting point, the directions are kept.
+    readings : mapping sensor name -> (n,) array
+        The readings (rad) of at least four sensors at n poses (three with ``reference``).
+    sigma : float or mapping sensor -> float
+        Noise of each sensor (rad).
+    params : str or list of str
+        ``"offsets"`` (the offsets of the sensors read), ``"links"`` (``alpha1_K``,
+        ``alpha2_K``), ``"axes"`` (tilts of ``u_K`` and ``v_K^P``, the azimuths of ``w_K^0``),
+        a list of these, or parameter names (``"alpha2_B"``, ``"offset_theta3A"``, see
+        :data:`spmkin.calibration.model.ALL_PARAMETERS`).
+    reference : (n, 3, 3) array_like, optional
+        External measurements of the orientations (e.g. a motion-capture system) in the base
+        and platform frames of the design; they fix the frames.
+    reference_sigma : float, optional
+        Noise of ``reference`` (rad, per axis of its rotation-vector error); required with it.
+    loss : "huber" or "linear"
+        Loss of the first (robust) fit; outliers are then dropped and the fit is repeated
+        with the linear (quadratic) loss.
+    huber : float
+        Huber threshold (in sigmas).
+    outlier_p : float
+        A pose is an outlier when its chi-square exceeds the ``1 - outlier_p`` quantile.
+    max_outliers : float
+        Largest fraction of poses dropped as outliers; when more fail the test the model is
+        judged wrong (a warning) and none is dropped.
+    max_sigma : float
+        A direction of the parameters whose predicted 1-sigma exceeds this (rad) is not
+        estimated (held at nominal, named in ``held``).
+    max_iterations : int
+
+    Returns
+    -------
+    Calibration
+
+    Examples
+    --------
+    >>> import math
+    >>> from spmkin import Design
+    >>> from spmkin.calibration import perturbed, simulate_log, calibrate
+    >>> nominal = Design.preset("haptic")
+    >>> device = perturbed(nominal, math.radians(0.3), seed=1)
+    >>> log = simulate_log(device.design, 200, math.radians(0.01), seed=2,
+    ...                    sensors=("theta1A", "theta1B", "theta1C", "theta2A", "theta3A"))
+    >>> cal = calibrate(nominal, log.readings, math.radians(0.01), params="offsets")
+    >>> bool(cal.ok)
+    True
+    """
+    if not isinstance(design, Design):
+        raise InputError(f"design: expected a Design, got {type(design).__name__}")
+    sensors, z = _readings(readings, reference)
+    n, m = z.shape
+    ref = None
+    if reference is not None:
+        ref = as_rotation(reference)
+        if ref.shape != (n, 3, 3):
+            raise InputError(f"reference: expected shape ({n}, 3, 3), got {ref.shape}")
+        if reference_sigma is None or not float(reference_sigma) > 0:
+            raise InputError(f"reference_sigma: expected a positive number (rad) with "
+                             f"reference, got {reference_sigma!r}")
+    if m < 4 and not (ref is not None and m >= 3):
+        raise InputError(f"readings: expected at least 4 sensors (or 3 with a reference), got "
+                         f"{len(sensors)} ({', '.join(sensors)})")
+    from ..fusion.bound import sigma_array
+
+    sig = sigma_array(sensors, sigma)
+    names, notes = resolve_parameters(params, sensors)
+    if loss not in ("huber", "linear"):
+        raise InputError(f"loss: expected 'huber' or 'linear', got {loss!r}")
+    k = huber if loss == "huber" else None
+    chart = Chart(design, azimuth=[f"azimuth_w0{leg}" in names for leg in "ABC"])
+    sel = np.array([ALL_PARAMETERS.index(nm) for nm in names], dtype=np.int64)
+    idx = np.array([ALL_SENSORS.index(s) for s in sensors], dtype=np.int64)
+    d = np.array(design.directions, dtype=float)[idx]
+    prob = _Problem(chart, sel, sensors, idx, d, sig, z, ref,
+                    float(reference_sigma) if ref is not None else 1.0)
+    rows = prob.rows
+    dof = rows - 3
+    need = math.ceil((len(names) + 1) / dof)
+    if n < need:
+        raise InputError(f"readings: expected at least {need} poses to identify "
+                         f"{len(names)} parameter(s) ({dof} equation(s) per pose), got {n}")
+
+    # --- starting orientations: the per-pose MLE with the nominal design
+    R0 = np.full((n, 3, 3), np.nan)
+    start = np.zeros(n, bool)
+    if m >= 4:
+        from ..fusion import estimate
+
+        plain = design.replace(offsets=(0.0,) * 9, directions=(1,) * 9)
+        joints = {s: joints_from_readings(design, s, z[:, q]) for q, s in enumerate(sensors)}
+        est = estimate(plain, joints, dict(zip(sensors, sig.tolist(), strict=True)))
+        R0[est.ok] = est.R[est.ok]
+        start |= np.asarray(est.ok)
+    if ref is not None:
+        R0[~start] = ref[~start]
+        start[:] = True
+    poses = np.flatnonzero(start)
+    x0 = np.zeros(len(sel))
+    ev0 = _evaluate(prob, x0, R0, poses)
+    poses = poses[ev0.ok]
+    no_start = np.flatnonzero(~np.isin(np.arange(n), poses))
+    if len(poses) < need:
+        raise InputError(f"readings: only {len(poses)} pose(s) have a starting orientation "
+                         f"with the nominal design, expected at least {need}")
+    ev0 = _evaluate(prob, x0, R0, poses)
+    resid_before = np.full((n, m), np.nan)
+    resid_before[poses] = ev0.r[:, :m] * sig
+
+    # --- identifiability at the start
+    S0 = information(ev0.JR, ev0.Jp)
+    spans = _gauge_spans(chart, sel)
+    held_pos, free = _choose_held(S0, list(names), max_sigma, spans)
+    held = {names[i]: why for i, why in sorted(held_pos.items())}
+    warnings = [f"{nm} is held at nominal: {why}" for nm, why in held.items()]
+    free_arr = np.array(free, dtype=np.int64)
+
+    # --- robust fit, outlier rejection, plain refit
+    x, R = x0.copy(), R0.copy()
+    iterations = 0
+    converged = False
+    outliers = np.zeros(0, dtype=np.int64)
+    active = poses.copy()
+    thresh = float(chi2_dist.isf(outlier_p, dof))
+    x, R, it, converged = _gauss_newton(prob, x, R, active, free_arr, k, max_iterations)
+    iterations += it
+    for _round in range(3):
+        ev = _evaluate(prob, x, R, active, jac=False)
+        c2 = np.sum(ev.r ** 2, axis=1)
+        bad = c2 > thresh
+        if bad.mean() > max_outliers:
+            warnings.append(
+                f"{int(bad.sum())} of {len(active)} poses ({100 * bad.mean():.0f} %) fail the "
+                f"chi-square test (mean chi-square / dof {np.mean(c2) / dof:.3g}): the model "
+                "does not explain this log (calibrate more parameters?); no pose dropped")
+            bad[:] = False
+        if not bad.any() and _round > 0:
+            break
+        outliers = np.concatenate([outliers, active[bad]])
+        active = active[~bad]
+        if len(active) < need:
+            raise InputError(f"readings: only {len(active)} pose(s) left after dropping "
+                             f"{len(outliers)} outlier(s), expected at least {need}")
+        x, R, it, converged = _gauss_newton(prob, x, R, active, free_arr, None, max_iterations)
+        iterations += it
+    outliers = np.sort(outliers)
+
+    # --- results
+    ev = _evaluate(prob, x, R, active)
+    S = information(ev.JR, ev.Jp)
+    cov = np.linalg.inv(S[np.ix_(free, free)]) if free else np.zeros((0, 0))
+    chi2 = np.full(n, np.nan)
+    resid_after = np.full((n, m), np.nan)
+    kept = np.concatenate([active, outliers]).astype(np.int64)
+    ev_all = _evaluate(prob, x, R, kept, jac=False)
+    chi2[kept] = np.sum(ev_all.r ** 2, axis=1)
+    resid_after[kept] = ev_all.r[:, :m] * sig
+    orient = np.full((n, 3, 3), np.nan)
+    orient[active] = R[active]
+    status = Status.OK if converged else Status.NOT_CONVERGED
+    xfull = prob.full(x)
+    calibrated = chart.design(xfull)
+    sig_free = {names[i]: math.sqrt(cov[q, q]) for q, i in enumerate(free)}
+    table = []
+    for i, nm in enumerate(names):
+        nom = chart.nominal_value(nm)
+        est = nom + x[i]
+        if nm in held:
+            table.append(ParameterRow(nm, nom, nom, math.nan, math.nan, held[nm]))
+        else:
+            s = sig_free[nm]
+            table.append(ParameterRow(nm, nom, float(est), s, float(x[i] / s), ""))
+    spectrum = _spectrum(S, list(names), spans)
+    if not converged:
+        warnings.append("the fit did not converge in max_iterations")
+
+    def rms(res, rows_):
+        return {s: float(np.sqrt(np.mean(res[rows_, q] ** 2))) for q, s in enumerate(sensors)}
+
+    return Calibration(
+        design=calibrated, nominal=design, parameters=tuple(table),
+        estimated=tuple(names[i] for i in free), covariance=cov, held=held, spectrum=spectrum,
+        residuals_before=resid_before, residuals_after=resid_after,
+        rms_before=rms(resid_before, poses), rms_after=rms(resid_after, active), chi2=chi2,
+        dof=dof, outliers=outliers, no_start=no_start, orientations=orient,
+        iterations=iterations, status=int(status), sensors=sensors, sigma=sig, chart=chart,
+        x=xfull, warnings=warnings, notes=notes)
