@@ -284,6 +284,7 @@ class Calibration:
     outliers : (k,) int  poses dropped by the chi-square test.
     no_start : (k,) int  poses without a starting orientation (dropped).
     orientations : (n, 3, 3) the fitted orientations (NaN where dropped).
+    readings : (n, m) the log (rad), columns in the order of ``sensors``.
     iterations : int
     status : int  a :class:`spmkin.status.Status` code (OK, NOT_CONVERGED, ...).
     warnings : list of str
@@ -313,6 +314,7 @@ class Calibration:
     x: np.ndarray = field(repr=False)
     warnings: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    readings: np.ndarray | None = field(default=None, repr=False)  # (n, m) the log (rad)
 
     @property
     def ok(self) -> bool:
@@ -727,4 +729,4 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
         rms_before=rms(resid_before, poses), rms_after=rms(resid_after, active), chi2=chi2,
         dof=dof, outliers=outliers, no_start=no_start, orientations=orient,
         iterations=iterations, status=int(status), sensors=sensors, sigma=sig, chart=chart,
-        x=xfull, warnings=warnings, notes=notes)
+        x=xfull, warnings=warnings, notes=notes, readings=z)

@@ -1,0 +1,187 @@
+"""The ``calibrate`` and ``simulate-log`` commands (degrees at the command line and in files).
+
+Log CSV: a header ``t,theta1A,...`` (the input of ``spmkin stream``), readings in degrees.
+Pose CSV (``calibrate --plan`` output, ``simulate-log --poses`` input): ``t,psi,theta,phi``
+(ZXZ Euler angles in degrees).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..design import PRESETS, Design
+from ..errors import InputError
+from ..sensors import ALL_SENSORS
+from ..tables import TableError, read_table, write_rows
+
+_DESIGN_HELP = f"a preset ({', '.join(PRESETS)}) or a TOML design file (default haptic)"
+
+
+def register(sub, design_help: str | None = None) -> None:
+    """Add ``calibrate`` and ``simulate-log`` to the subparsers of ``spmkin``."""
+    design_help = design_help or _DESIGN_HELP
+    p = sub.add_parser("calibrate", help="identify the as-built geometry and encoder offsets "
+                       "from a log of redundant readings (or plan the poses of such a log)")
+    p.add_argument("log", nargs="?", help="log CSV: t,theta1A,... in degrees")
+    p.add_argument("--design", default="haptic", help=design_help)
+    p.add_argument("--sensors", help="comma-separated sensors to use (default: every sensor "
+                   "column of the log)")
+    p.add_argument("--params", default="offsets",
+                   help="comma-separated groups (offsets, links, axes) and/or parameter names "
+                   "(default offsets)")
+    p.add_argument("--sigma-deg", type=float, default=0.04, help="sensor noise (deg)")
+    p.add_argument("-o", "--output", help="calibrated design TOML (or poses CSV with --plan)")
+    p.add_argument("--report", metavar="DIR", help="write a report (Markdown, HTML, PNG)")
+    p.add_argument("--truth", help="the true design TOML of a simulated log (report only)")
+    p.add_argument("--plan", type=int, metavar="N",
+                   help="plan N poses (D-optimal) instead of calibrating")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=cmd_calibrate)
+
+    p = sub.add_parser("simulate-log", help="readings of a simulated as-built device")
+    p.add_argument("--design", default="haptic", help=design_help)
+    p.add_argument("--perturb", type=float, default=0.2, metavar="SCALE_DEG",
+                   help="1-sigma error of every parameter (deg, default 0.2)")
+    p.add_argument("-n", "--samples", type=int, default=500, help="random poses (default 500)")
+    p.add_argument("--poses", help="poses CSV t,psi,theta,phi (deg) instead of random ones")
+    p.add_argument("--sensors", default="theta1A,theta1B,theta1C,theta2A,theta3A")
+    p.add_argument("--sigma-deg", type=float, default=0.04, help="sensor noise (deg)")
+    p.add_argument("--counts-per-turn", type=int, help="quantise the readings")
+    p.add_argument("--outliers", type=int, default=0, help="poses with a gross error")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("-o", "--output", required=True, help="log CSV")
+    p.add_argument("--truth", help="write the true device as a design TOML")
+    p.add_argument("--truth-poses", help="write the true orientations as a poses CSV")
+    p.set_defaults(func=cmd_simulate_log)
+
+
+def _sensor_list(text: str) -> tuple[str, ...]:
+    from ..sensors import parse_sensor
+
+    names = tuple(s.strip() for s in text.split(",") if s.strip())
+    for s in names:
+        parse_sensor(s)
+    return names
+
+
+def read_log(path: str, sensors=None) -> tuple[tuple[str, ...], np.ndarray]:
+    """Sensors and readings (n, m) in rad of a log CSV (degrees)."""
+    try:
+        fh = open(path, newline="")
+    except OSError as exc:
+        raise TableError(f"cannot read {path}: {exc.strerror}") from None
+    with fh:
+        first = fh.readline()
+        header = [h.strip() for h in next(csv.reader([first]))] if first else []
+        if sensors is None:
+            sensors = tuple(h for h in header if h in ALL_SENSORS)
+            if not sensors:
+                raise TableError(f"{path}, line 1: no sensor column (expected some of "
+                                 f"{', '.join(ALL_SENSORS)}, header has "
+                                 f"{', '.join(header) or 'nothing'})", 1)
+        fh.seek(0)
+        table = read_table(fh, sensors, path)
+    if table.error is not None:
+        raise table.error
+    return tuple(sensors), np.radians(table.values)
+
+
+def _read_poses(path: str) -> np.ndarray:
+    from ..rotations import rotation_from_euler
+
+    try:
+        fh = open(path, newline="")
+    except OSError as exc:
+        raise TableError(f"cannot read {path}: {exc.strerror}") from None
+    with fh:
+        table = read_table(fh, ("psi", "theta", "phi"), path)
+    if table.error is not None:
+        raise table.error
+    rad = np.radians(table.values)
+    return rotation_from_euler(rad[:, 0], rad[:, 1], rad[:, 2])
+
+
+def _write_poses(path: str, R: np.ndarray) -> None:
+    from ..rotations import euler_from_rotation
+
+    e = np.degrees(euler_from_rotation(R))
+    with open(path, "w", newline="") as out:
+        write_rows(out, ["t", "psi", "theta", "phi"],
+                   ([float(i), *map(float, e[i])] for i in range(len(e))))
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from .plan import calibration_poses
+    from .solve import calibrate
+
+    design = Design.from_spec(args.design)
+    params = [s.strip() for s in args.params.split(",") if s.strip()]
+    sigma = math.radians(args.sigma_deg)
+    if not (math.isfinite(sigma) and sigma > 0):
+        raise InputError(f"--sigma-deg: expected a positive number, got {args.sigma_deg}")
+    if args.plan is not None:
+        if args.log is not None:
+            raise InputError("calibrate --plan takes no log (it plans the poses of one)")
+        sensors = _sensor_list(args.sensors or "theta1A,theta1B,theta1C,theta2A,theta3A")
+        plan = calibration_poses(design, args.plan, params, sensors, sigma, seed=args.seed)
+        if args.output:
+            _write_poses(args.output, plan.R)
+        else:
+            from ..rotations import euler_from_rotation
+
+            e = np.degrees(euler_from_rotation(plan.R))
+            write_rows(sys.stdout, ["t", "psi", "theta", "phi"],
+                       ([float(i), *map(float, e[i])] for i in range(len(e))))
+        print(plan.table(), file=sys.stderr)
+        return 0
+    if args.log is None:
+        raise InputError("calibrate: expected a log CSV (or --plan N)")
+    sensors = _sensor_list(args.sensors) if args.sensors else None
+    sensors, z = read_log(args.log, sensors)
+    readings = {s: z[:, q] for q, s in enumerate(sensors)}
+    cal = calibrate(design, readings, sigma, params=params)
+    print(cal.table(), file=sys.stderr)
+    print(cal.message, file=sys.stderr)
+    for w in cal.warnings:
+        if "held at nominal" not in w:
+            print(f"spmkin: warning: {w}", file=sys.stderr)
+    if args.output:
+        Path(args.output).write_text(cal.design.to_toml())
+    if args.report:
+        from .report import write_report
+
+        truth = Design.from_toml(args.truth) if args.truth else None
+        path = write_report(cal, args.report, truth=truth)
+        print(f"report: {path}", file=sys.stderr)
+    return 0 if cal.ok else 1
+
+
+def cmd_simulate_log(args: argparse.Namespace) -> int:
+    from .simulate import perturbed, simulate_log
+
+    design = Design.from_spec(args.design)
+    sensors = _sensor_list(args.sensors)
+    if not (math.isfinite(args.perturb) and args.perturb >= 0):
+        raise InputError(f"--perturb: expected a non-negative number (deg), got {args.perturb}")
+    if args.samples < 1:
+        raise InputError(f"-n: expected a positive number of poses, got {args.samples}")
+    dev = perturbed(design, math.radians(args.perturb), seed=args.seed)
+    poses = _read_poses(args.poses) if args.poses else None
+    log = simulate_log(dev.design, args.samples, math.radians(args.sigma_deg),
+                       seed=args.seed + 1, sensors=sensors, poses=poses,
+                       counts_per_turn=args.counts_per_turn, outliers=args.outliers)
+    with open(args.output, "w", newline="") as out:
+        cols = [np.degrees(log.readings[s]) for s in sensors]
+        write_rows(out, ["t", *sensors],
+                   ([float(log.t[i]), *(float(c[i]) for c in cols)] for i in range(len(log.t))))
+    if args.truth:
+        Path(args.truth).write_text(dev.design.to_toml())
+    if args.truth_poses:
+        _write_poses(args.truth_poses, log.R)
+    return 0
