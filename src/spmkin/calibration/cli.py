@@ -41,6 +41,9 @@ def register(sub, design_help: str | None = None) -> None:
     p.add_argument("--truth", help="the true design TOML of a simulated log (report only)")
     p.add_argument("--plan", type=int, metavar="N",
                    help="plan N poses (D-optimal) instead of calibrating")
+    p.add_argument("--candidates", type=int,
+                   help="with --plan: the pool of random poses to choose from (default "
+                   "max(2000, 4 N))")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_calibrate)
 
@@ -129,7 +132,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         if args.log is not None:
             raise InputError("calibrate --plan takes no log (it plans the poses of one)")
         sensors = _sensor_list(args.sensors or "theta1A,theta1B,theta1C,theta2A,theta3A")
-        plan = calibration_poses(design, args.plan, params, sensors, sigma, seed=args.seed)
+        plan = calibration_poses(design, args.plan, params, sensors, sigma, seed=args.seed,
+                                 candidates=args.candidates)
         if args.output:
             _write_poses(args.output, plan.R)
         else:
@@ -185,3 +189,22 @@ def cmd_simulate_log(args: argparse.Namespace) -> int:
     if args.truth_poses:
         _write_poses(args.truth_poses, log.R)
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m spmkin.calibration.cli`` (the same commands as ``spmkin``): exit 2 on bad
+    input with a one-line message."""
+    from ..errors import SpmkinError
+
+    parser = argparse.ArgumentParser(prog="spmkin", description="SPM self-calibration")
+    register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except SpmkinError as exc:
+        print(f"spmkin: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

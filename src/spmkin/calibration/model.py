@@ -358,10 +358,11 @@ def frame_rotated(design: Design, base: np.ndarray | None = None,
                             directions=design.directions, limits=design.limits)
 
 
-def gauge_generators(chart: Chart, h: float = 1e-6) -> np.ndarray:
-    """(30, 6) chart directions of the frame rotations: columns 0-2 the whole base turned about
-    e_x, e_y, e_z, columns 3-5 the whole platform frame (central differences of
-    :meth:`Chart.coordinates`)."""
+def gauge_generators(chart: Chart, at: Design | None = None, h: float = 1e-6) -> np.ndarray:
+    """(30, 6) chart directions of the frame rotations at the design ``at`` (default the
+    nominal one): columns 0-2 the whole base turned about e_x, e_y, e_z, columns 3-5 the whole
+    platform frame (central differences of :meth:`Chart.coordinates`)."""
+    at = chart.nominal if at is None else at
     out = np.empty((30, 6))
     for j in range(6):
         e = np.zeros(3)
@@ -369,7 +370,7 @@ def gauge_generators(chart: Chart, h: float = 1e-6) -> np.ndarray:
         cols = []
         for sgn in (1.0, -1.0):
             Q = rodrigues(sgn * e)
-            d = frame_rotated(chart.nominal, base=Q if j < 3 else None,
+            d = frame_rotated(at, base=Q if j < 3 else None,
                               platform=Q if j >= 3 else None)
             cols.append(chart.coordinates(d))
         out[:, j] = (cols[0] - cols[1]) / (2 * h)

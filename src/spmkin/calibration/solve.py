@@ -198,7 +198,7 @@ def information(JR: np.ndarray, Jp: np.ndarray) -> np.ndarray:
                                                        np.linalg.solve(H, A))
 
 
-def _gauss_newton(prob, x, R, poses, free, k, max_iter):
+def _gauss_newton(prob, x, R, poses, free, k, max_iter, tol=1e-10):
     """Levenberg-Marquardt on (x[free], R[poses]); returns (x, R, iterations, converged)."""
     lam = 1e-3
     ev = _evaluate(prob, x, R, poses)
@@ -226,7 +226,7 @@ def _gauss_newton(prob, x, R, poses, free, k, max_iter):
         decrease = cost - new_cost
         x, R, cost = x_new, R_new, new_cost
         lam = max(lam / 3.0, 1e-9)
-        if step < 1e-12 or decrease <= 1e-10 * max(cost, 1e-300) or cost < 1e-24:
+        if step < 1e-12 or decrease <= tol * max(cost, 1e-300) or cost < 1e-24:
             converged = True
             break
         ev = _evaluate(prob, x, R, poses)
@@ -406,10 +406,10 @@ def truth_coordinates(cal: Calibration, truth: Design) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------- identifiability
-def _gauge_spans(chart: Chart, sel: np.ndarray):
+def _gauge_spans(chart: Chart, sel: np.ndarray, at: Design | None = None):
     """Orthonormal bases (p, k) of the base, platform and joint frame rotations expressible
     with the selected parameters alone."""
-    G = gauge_generators(chart)
+    G = gauge_generators(chart, at)
     excl = np.setdiff1d(np.arange(30), sel)
     out = []
     for cols in (slice(0, 3), slice(3, 6), slice(0, 6)):
@@ -429,6 +429,10 @@ def _gauge_spans(chart: Chart, sel: np.ndarray):
     return out
 
 
+_BASE = "base frame: a gauge freedom (turning the whole base changes no reading)"
+_PLATFORM = "platform frame: a gauge freedom (turning the platform frame changes no reading)"
+
+
 def _label(v: np.ndarray, names, spans, weak_sigma: float | None, j: int) -> str:
     v = v / np.linalg.norm(v)
     if weak_sigma is not None:
@@ -436,9 +440,9 @@ def _label(v: np.ndarray, names, spans, weak_sigma: float | None, j: int) -> str
                 "exceeds max_sigma")
     fits = [s.shape[1] > 0 and np.linalg.norm(v - s @ (s.T @ v)) < 1e-3 for s in spans]
     if fits[0]:
-        return "base frame: a gauge freedom (turning the whole base changes no reading)"
+        return _BASE
     if fits[1]:
-        return "platform frame: a gauge freedom (turning the platform frame changes no reading)"
+        return _PLATFORM
     if fits[2]:
         return "base and platform frames: a gauge freedom"
     others = [names[i] for i in np.argsort(-np.abs(v)) if i != j and abs(v[i]) > 0.05]
@@ -448,6 +452,18 @@ def _label(v: np.ndarray, names, spans, weak_sigma: float | None, j: int) -> str
         (" ..." if len(others) > 4 else "") + " (only the combination is determined)"
 
 
+def _pivot(N: np.ndarray, order, exclude) -> list[int]:
+    """Rows of N (in priority order) that together make N[rows] well-conditioned."""
+    chosen: list[int] = []
+    for tol in (0.1, 1e-3):
+        for i in order:
+            if len(chosen) == N.shape[1] or i in exclude or i in chosen:
+                continue
+            if np.linalg.svd(N[chosen + [i]], compute_uv=False)[-1] > tol:
+                chosen.append(i)
+    return chosen
+
+
 def _choose_held(S: np.ndarray, names: Sequence[str], max_sigma: float, spans):
     """Held parameters (positions, reasons) and the spectrum of S."""
     p = len(names)
@@ -455,6 +471,21 @@ def _choose_held(S: np.ndarray, names: Sequence[str], max_sigma: float, spans):
     free = list(range(p))
     order = [names.index(n) for n in GAUGE_PRIORITY if n in names]
     order += [i for i in range(p) if i not in order]
+    # the frame rotations first: held by the gauge rule's priority when the data leave them open
+    Gs = spans[2]
+    if Gs.shape[1]:
+        top = max(float(np.linalg.eigvalsh(S).max(initial=0.0)), 1e-300)
+        if np.all(np.einsum("pk,pq,qk->k", Gs, S, Gs) < NULL_TOLERANCE * top):
+            chosen = _pivot(Gs, order, [])
+            inv = np.linalg.pinv(Gs[chosen])
+            for pos, i in enumerate(chosen):
+                v = Gs @ inv[:, pos]
+                v = v / np.linalg.norm(v)
+                inb = [sp.shape[1] > 0 and np.linalg.norm(v - sp @ (sp.T @ v)) < 1e-3
+                       for sp in spans[:2]]
+                held[i] = (_BASE if inb[0] else _PLATFORM if inb[1] else
+                           "base and platform frames: a gauge freedom")
+            free = [i for i in free if i not in held]
     for _round in range(6):
         Sf = S[np.ix_(free, free)]
         if not free:
@@ -468,14 +499,7 @@ def _choose_held(S: np.ndarray, names: Sequence[str], max_sigma: float, spans):
             break
         N = np.zeros((p, int(bad.sum())))
         N[free] = evecs[:, bad]
-        chosen: list[int] = []
-        for tol in (0.1, 1e-3):
-            for i in order:
-                if len(chosen) == N.shape[1] or i in held or i in chosen:
-                    continue
-                rows = N[chosen + [i]]
-                if np.linalg.svd(rows, compute_uv=False)[-1] > tol:
-                    chosen.append(i)
+        chosen = _pivot(N, order, list(held))
         if not chosen:
             break
         inv = np.linalg.pinv(N[chosen])
@@ -489,19 +513,35 @@ def _choose_held(S: np.ndarray, names: Sequence[str], max_sigma: float, spans):
 
 
 def _spectrum(S: np.ndarray, names: Sequence[str], spans) -> tuple[Direction, ...]:
+    """Eigen-directions of S, weakest first; the null space split into the frame rotations
+    (base, platform) and the rest (undetermined)."""
     evals, evecs = np.linalg.eigh(S)
     top = max(float(evals.max(initial=0.0)), 1e-300)
+    null = evals < NULL_TOLERANCE * top
+    Nn = evecs[:, null]
+    dirs: list[tuple[np.ndarray, float, str]] = []
+    if Nn.shape[1]:
+        used = np.zeros((len(names), 0))
+        for sp, label in ((spans[0], "gauge: base frame"), (spans[1], "gauge: platform frame")):
+            if not sp.shape[1]:
+                continue
+            inside = np.linalg.norm(sp - Nn @ (Nn.T @ sp), axis=0) < 1e-3
+            for v in sp[:, inside].T:
+                v = v - used @ (used.T @ v)
+                if np.linalg.norm(v) > 1e-3:
+                    v = v / np.linalg.norm(v)
+                    used = np.column_stack([used, v])
+                    dirs.append((v, math.inf, label))
+        rest = Nn - used @ (used.T @ Nn)
+        u_, sv, _ = np.linalg.svd(rest, full_matrices=False)
+        for v in u_[:, sv > 1e-3][:, :Nn.shape[1] - used.shape[1]].T:
+            dirs.append((v, math.inf, "undetermined"))
+    for e, v in zip(evals[~null], evecs[:, ~null].T, strict=True):
+        dirs.append((v, 1.0 / math.sqrt(e), ""))
     out = []
-    for e, v in zip(evals, evecs.T, strict=True):
-        null = e < NULL_TOLERANCE * top
-        sig = math.inf if null else 1.0 / math.sqrt(e)
+    for v, sig, label in dirs:
         order = np.argsort(-np.abs(v))
         comb = tuple((names[i], float(v[i])) for i in order if abs(v[i]) > 0.1)
-        label = ""
-        if null:
-            fits = [s.shape[1] > 0 and np.linalg.norm(v - s @ (s.T @ v)) < 1e-3 for s in spans]
-            label = ("gauge: base frame" if fits[0] else "gauge: platform frame" if fits[1]
-                     else "gauge: frames" if fits[2] else "undetermined")
         out.append(Direction(sig, comb, label))
     return tuple(out)
 
@@ -667,7 +707,9 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     outliers = np.zeros(0, dtype=np.int64)
     active = poses.copy()
     thresh = float(chi2_dist.isf(outlier_p, dof))
-    x, R, it, converged = _gauss_newton(prob, x, R, active, free_arr, k, max_iterations)
+    # the robust (IRLS) pass only has to come close enough to tell the outliers
+    x, R, it, converged = _gauss_newton(prob, x, R, active, free_arr, k,
+                                        min(max_iterations, 25), tol=1e-6)
     iterations += it
     for _round in range(3):
         ev = _evaluate(prob, x, R, active, jac=False)
@@ -715,7 +757,7 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
         else:
             s = sig_free[nm]
             table.append(ParameterRow(nm, nom, float(est), s, float(x[i] / s), ""))
-    spectrum = _spectrum(S, list(names), spans)
+    spectrum = _spectrum(S, list(names), _gauge_spans(chart, sel, calibrated))
     if not converged:
         warnings.append("the fit did not converge in max_iterations")
 
