@@ -107,6 +107,22 @@ def test_exact_data_recovers_the_geometry_to_1e9(haptic, device, poses):
     assert len(cal.outliers) == 0
 
 
+def test_coaxial_design_exact_recovery():
+    orbita = Design.preset("orbita3d")
+    dev = perturbed(orbita, 0.3 * DEG, seed=2)
+    log = simulate_log(dev.design, 150, 0.0, seed=3, sensors=S5)
+    cal = calibrate(orbita, log.readings, 0.04 * DEG, params=FULL)
+    # rotating a coaxial base about its axis is the zero of encoder theta1A
+    assert "offset_theta1A" in cal.held and "gauge" in cal.held["offset_theta1A"]
+    assert max(abs(diff) for _t, diff, _z in cal.compare(dev.design).values()) < 1e-9
+
+
+def test_quantised_log(haptic):
+    log = simulate_log(haptic, 20, 0.0, seed=1, sensors=S4, counts_per_turn=4096)
+    counts = np.asarray(log.readings["theta1A"]) / (2 * math.pi / 4096)
+    assert np.allclose(counts, np.round(counts), atol=1e-6)
+
+
 def test_noisy_log_within_four_sigma_and_model_fits(haptic, device, poses):
     sigma = 0.04 * DEG
     log = simulate_log(device.design, poses=poses, sigma=sigma, seed=5, sensors=S5)

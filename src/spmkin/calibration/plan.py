@@ -82,7 +82,8 @@ def _contributions(design, R, names, sensors, sigma):
 
 def calibration_poses(design: Design, n: int, params="offsets",
                       sensors: Sequence[str] = DEFAULT_SENSORS, sigma=DEFAULT_SIGMA, *,
-                      candidates: int | None = None, seed: int = 0) -> PosePlan:
+                      candidates: int | None = None, seed: int = 0,
+                      max_reach: float = 0.95) -> PosePlan:
     """n poses of the reachable workspace that maximise the information about ``params``.
 
     Parameters
@@ -98,6 +99,9 @@ def calibration_poses(design: Design, n: int, params="offsets",
     candidates : int, optional
         Size of the pool of random reachable poses (default ``max(2000, 4 n)``).
     seed : int
+    max_reach : float
+        Margin to the workspace boundary of the candidates (``IKSolution.reach``), so that an
+        as-built device reaches the planned poses too.
 
     Returns
     -------
@@ -120,7 +124,7 @@ def calibration_poses(design: Design, n: int, params="offsets",
     pool = int(candidates or max(2000, 4 * n))
     if pool < n:
         raise InputError(f"candidates: expected at least n = {n}, got {pool}")
-    R = random_poses(design, pool, seed, sensors=sensors)
+    R = random_poses(design, pool, seed, sensors=sensors, max_reach=max_reach)
     U, keep, chart, sel, JR, Jp = _contributions(design, R, names, sensors, sig)
     R = R[keep]
     S = information(JR, Jp)

@@ -164,7 +164,7 @@ class Log:
 def simulate_log(design: Design, n: int | None = None, sigma: float = 0.0, seed: int = 0, *,
                  sensors: Sequence[str] = DEFAULT_SENSORS, poses=None,
                  counts_per_turn: int | None = None, outliers: int = 0,
-                 outlier_size: float = math.radians(2.0)) -> Log:
+                 outlier_size: float = math.radians(2.0), unreachable: str = "raise") -> Log:
     """Readings of ``design`` (a device, e.g. :attr:`AsBuilt.design`) along poses.
 
     Parameters
@@ -184,6 +184,9 @@ def simulate_log(design: Design, n: int | None = None, sigma: float = 0.0, seed:
     outliers : int
         Number of poses whose readings get one gross error each (``outlier_size`` on a random
         sensor).
+    unreachable : "raise" or "drop"
+        What to do with given poses the device cannot reach (a plan made on the nominal
+        design may touch the boundary of the device's workspace).
 
     Examples
     --------
@@ -199,6 +202,9 @@ def simulate_log(design: Design, n: int | None = None, sigma: float = 0.0, seed:
     else:
         R = np.asarray(poses, dtype=float)
     ik = inverse_kinematics(design, R)
+    if unreachable == "drop" and not ik.ok.all():
+        R = R[ik.ok]
+        ik = inverse_kinematics(design, R)
     if not ik.ok.all():
         i = int(np.flatnonzero(~ik.ok)[0])
         raise InputError(f"poses: pose {i} is not reachable by {design.name}: {ik.reason[i]}")

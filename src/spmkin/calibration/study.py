@@ -96,7 +96,7 @@ def as_built_study(design: Design | None = None, scale: float = 0.2 * DEG,
     for label, sensors in (("4", SENSORS_4), ("5", SENSORS_5)):
         plan = calibration_poses(design, n_calibration, params, sensors, sigma, seed=seed + 1)
         log = simulate_log(dev.design, poses=plan.R, sigma=sigma, seed=seed + 2,
-                           sensors=sensors)
+                           sensors=sensors, unreachable="drop")
         t0 = time.perf_counter()
         cals[label] = calibrate(design, log.readings, sigma, params=params)
         seconds[label] = time.perf_counter() - t0
@@ -142,7 +142,7 @@ def campaign(seeds: int = 50, design: Design | None = None, scale=(0.2 * DEG, 0.
     for s in range(seeds):
         dev = perturbed(design, float(rng.uniform(*scale)), seed=1000 + s)
         log = simulate_log(dev.design, poses=plan.R, sigma=sigma, seed=2000 + s,
-                           sensors=sensors)
+                           sensors=sensors, unreachable="drop")
         t0 = time.perf_counter()
         cal = calibrate(design, log.readings, sigma, params=params)
         secs.append(time.perf_counter() - t0)
