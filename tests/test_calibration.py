@@ -279,18 +279,24 @@ def _main(*args):
 def test_cli_end_to_end(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     r = _cli("simulate-log", "--design", "haptic", "--perturb", "0.3", "-n", "150", "-o",
-             "log.csv", "--truth", "truth.toml", "--sigma-deg", "0.02", cwd=tmp_path)
+             "log.csv", "--truth", "truth.toml", "--sigma-deg", "0.02", "--truth-poses",
+             "true_poses.csv", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "log.csv").read_text().startswith("t,theta1A,theta1B,theta1C,theta2A")
     r = _main("calibrate", "log.csv", "--design", "haptic", "--params", "offsets,links,axes",
               "--sigma-deg", "0.02", "-o", "cal.toml", "--report", "rep", "--truth",
-              "truth.toml")
+              "truth.toml", "--truth-poses", "true_poses.csv")
     assert r == 0, capsys.readouterr().err
     cal = Design.from_toml(tmp_path / "cal.toml")
     truth = Design.from_toml(tmp_path / "truth.toml")
     assert abs(cal.alpha2_legs - truth.alpha2_legs).max() < 0.05 * DEG
     text = (tmp_path / "rep" / "report.md").read_text()
     assert "Against the truth" in text and "gauge" in text
+    # accuracy against the true orientations: the calibrated model is the better one
+    acc = [line for line in text.splitlines() if line.startswith("- nominal")
+           or line.startswith("- calibrated")]
+    rms = [float(line.split("RMS ")[1].split(" deg")[0]) for line in acc]
+    assert len(rms) == 2 and rms[1] < rms[0] / 3
     for fig in ("residuals.png", "spectrum.png", "parameters.png", "accuracy.png"):
         assert (tmp_path / "rep" / fig).stat().st_size > 1000
     r = _main("calibrate", "--plan", "30", "--design", "haptic", "-o", "poses.csv",

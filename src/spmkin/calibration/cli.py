@@ -39,6 +39,8 @@ def register(sub, design_help: str | None = None) -> None:
     p.add_argument("-o", "--output", help="calibrated design TOML (or poses CSV with --plan)")
     p.add_argument("--report", metavar="DIR", help="write a report (Markdown, HTML, PNG)")
     p.add_argument("--truth", help="the true design TOML of a simulated log (report only)")
+    p.add_argument("--truth-poses", help="the true orientations of a simulated log, a poses "
+                   "CSV (report only: accuracy against them)")
     p.add_argument("--plan", type=int, metavar="N",
                    help="plan N poses (D-optimal) instead of calibrating")
     p.add_argument("--candidates", type=int,
@@ -161,7 +163,11 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         from .report import write_report
 
         truth = Design.from_toml(args.truth) if args.truth else None
-        path = write_report(cal, args.report, truth=truth)
+        truth_R = _read_poses(args.truth_poses) if args.truth_poses else None
+        if truth_R is not None and len(truth_R) != len(z):
+            raise InputError(f"--truth-poses: expected {len(z)} poses (one per log row), got "
+                             f"{len(truth_R)}")
+        path = write_report(cal, args.report, truth=truth, truth_R=truth_R)
         print(f"report: {path}", file=sys.stderr)
     return 0 if cal.ok else 1
 

@@ -547,7 +547,7 @@ def _spectrum(S: np.ndarray, names: Sequence[str], spans) -> tuple[Direction, ..
 
 
 # ---------------------------------------------------------------------- the entry point
-def _readings(readings, n_ref) -> tuple[tuple[str, ...], np.ndarray]:
+def _readings(readings) -> tuple[tuple[str, ...], np.ndarray]:
     if not isinstance(readings, Mapping):
         raise InputError(f"readings: expected a mapping sensor name -> (n,) array, got "
                          f"{type(readings).__name__}")
@@ -633,7 +633,7 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     """
     if not isinstance(design, Design):
         raise InputError(f"design: expected a Design, got {type(design).__name__}")
-    sensors, z = _readings(readings, reference)
+    sensors, z = _readings(readings)
     n, m = z.shape
     ref = None
     if reference is not None:
