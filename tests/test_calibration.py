@@ -323,3 +323,19 @@ def test_cli_bad_logs(tmp_path, monkeypatch, capsys):
         err = capsys.readouterr().err
         assert code == 2, (name, err)
         assert message in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_reversed_encoders_and_weak_directions(haptic):
+    nominal = haptic.with_sensor_model(directions={"theta2A": -1, "theta1B": -1})
+    dev = perturbed(nominal, 0.3 * DEG, seed=6)
+    assert dev.design.directions == nominal.directions
+    log = simulate_log(dev.design, 150, 0.0, seed=4, sensors=S5)
+    cal = calibrate(nominal, log.readings, 0.04 * DEG, params=["offsets", "links", "axes"])
+    assert max(abs(diff) for _t, diff, _z in cal.compare(dev.design).values()) < 1e-9
+    assert cal.design.directions == nominal.directions
+    # a direction the log determines worse than max_sigma is refused, not estimated
+    cal = calibrate(nominal, log.readings, 0.04 * DEG, params="links", max_sigma=1e-5)
+    assert cal.estimated == ()
+    assert all("too weakly determined" in why for why in cal.held.values())
+    assert np.allclose(cal.design.alpha1_legs, nominal.alpha1_legs, atol=1e-14)
+    assert np.allclose(cal.design.alpha2_legs, nominal.alpha2_legs, atol=1e-14)
