@@ -4,7 +4,7 @@ Radians everywhere; conventions in ``docs/CONVENTIONS.md``. Importing compiles n
 numba kernels compile (or load from their on-disk cache) on first use.
 """
 
-from . import fusion, status
+from . import calibration, fusion, status
 from .design import PRESETS, Design, JointLimits, Legs
 from .errors import (
     DesignError,
@@ -46,7 +46,8 @@ from .status import Status
 __version__ = "0.1.0"
 
 __all__ = [
-    "ACTUATED", "ALL_SENSORS", "Design", "JointLimits", "Legs", "Status", "status",
+    "ACTUATED", "ALL_SENSORS", "Calibration", "calibrate", "calibration", "Design",
+    "JointLimits", "Legs", "Status", "status",
     "joints_from_readings", "readings_from_joints", "DesignError", "Estimate", "FKSolution",
     "IKSolution",
     "InputError", "NearestMode", "NotARotationError", "PASSIVE", "PRESETS",
@@ -57,3 +58,10 @@ __all__ = [
     "quaternion_from_rotation", "rotation_from_euler", "rotation_from_rotvec", "safe_sensors",
     "serial_measure", "velocity_matrices", "wrap_angle",
 ]
+
+
+def __getattr__(name: str):
+    # calibrate / Calibration load the calibration solver (and scipy.stats) on first use
+    if name in ("calibrate", "Calibration"):
+        return getattr(calibration, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -280,6 +280,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skip the spmkin stream subprocess measurements")
     p.set_defaults(func=cmd_bench)
 
+    from .calibration.cli import register as add_calibration
     from .design_cli import add_commands as add_design
     from .stream import add_command as add_stream
     from .studies.cli import add_commands as add_studies
@@ -289,6 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_stream(sub, design_help)
     add_sweep(sub, design_help)
     add_design(sub, design_help)
+    add_calibration(sub, design_help)
     return parser
 
 

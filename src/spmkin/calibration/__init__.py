@@ -1,15 +1,35 @@
 """Self-calibration of an SPM from its redundant sensors: the as-built geometry and encoder
 offsets identified from the device's own readings (bundle adjustment), experiment design,
-simulated devices and logs, reports, and the ``calibrate`` / ``simulate-log`` commands."""
+simulated devices and logs, reports, and the ``calibrate`` / ``simulate-log`` commands.
 
-from .model import ALL_PARAMETERS, GROUPS, Chart, resolve_parameters
-from .plan import PosePlan, calibration_poses
-from .report import write_report
-from .simulate import AsBuilt, Log, device_frames, perturbed, random_poses, simulate_log
-from .solve import Calibration, Direction, ParameterRow, calibrate, information
-from .study import AsBuiltStudy, as_built_study, campaign
+The names below are loaded on first use (the solver needs ``scipy.stats``, which the
+command line's start-up should not pay for).
+"""
 
-__all__ = ["ALL_PARAMETERS", "AsBuilt", "AsBuiltStudy", "Calibration", "Chart", "Direction",
-           "GROUPS", "Log", "ParameterRow", "PosePlan", "as_built_study", "calibrate",
-           "calibration_poses", "campaign", "device_frames", "information", "perturbed",
-           "random_poses", "resolve_parameters", "simulate_log", "write_report"]
+from __future__ import annotations
+
+import importlib
+
+_WHERE = {
+    "ALL_PARAMETERS": "model", "GROUPS": "model", "Chart": "model",
+    "resolve_parameters": "model", "PosePlan": "plan", "calibration_poses": "plan",
+    "write_report": "report", "AsBuilt": "simulate", "Log": "simulate",
+    "device_frames": "simulate", "perturbed": "simulate", "random_poses": "simulate",
+    "simulate_log": "simulate", "Calibration": "solve", "Direction": "solve",
+    "ParameterRow": "solve", "calibrate": "solve", "information": "solve",
+    "AsBuiltStudy": "study", "as_built_study": "study", "campaign": "study",
+}
+
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str):
+    if name in _WHERE:
+        value = getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_WHERE))
