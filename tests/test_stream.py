@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 import spmkin
-from spmkin.stream import LatencyHistogram, LineParser
+from spmkin.stream import FIELDS, LatencyHistogram, LineParser
+from test_stream_parse import BAD_LINES
 
 SENSORS = ("theta1A", "theta1B", "theta1C", "theta3A")
 CMD = [sys.executable, "-m", "spmkin.cli", "stream"]
@@ -59,29 +60,43 @@ def test_pipe_orientations_match_the_library():
     np.testing.assert_allclose(got, euler, atol=1e-9)
     q = np.array([[float(r[k]) for k in ("qw", "qx", "qy", "qz")] for r in recs])
     np.testing.assert_allclose(q, spmkin.quaternion_from_rotation(est.R), atol=1e-12)
-    np.testing.assert_allclose([float(r["sigma_deg"]) for r in recs], np.degrees(est.sigma),
+    largest = np.sqrt(np.linalg.eigvalsh(est.covariance)[:, -1])  # the conventions' sigma
+    np.testing.assert_allclose([float(r["sigma_deg"]) for r in recs], np.degrees(largest),
                                rtol=1e-9)
     assert [float(r["t"]) for r in recs] == [i / 1000 for i in range(40)]
 
 
 def test_every_kind_of_bad_input_is_reported_and_the_stream_goes_on():
     lines, _, _ = sample_lines(3)
-    bad = ["0.1,abc,1,2,3", "0.2,1,2", "0.3,nan,1,2,3", "0.4,1,2,3,720",
-           '{"t": 0.5, "theta1A": 1}', "{not json", '{"t": 0.6, "theta1A": "x", "theta1B": 1,'
-           ' "theta1C": 2, "theta3A": 3}', "0.7,1,2,3,4,5,6"] * 30
-    text = "\n".join([lines[0]] + bad + [lines[1], lines[2]]) + "\n"
-    proc = run(["--format", "jsonl"], text)
+    bad = list(BAD_LINES) * 3
+    text = b"\n".join([lines[0].encode()] + bad + [lines[1].encode(), lines[2].encode()])
+    proc = subprocess.run(CMD + ["--format", "jsonl"], input=text + b"\n",
+                          capture_output=True, timeout=60, check=False)
     assert proc.returncode == 0, proc.stderr
     recs = [json.loads(x) for x in proc.stdout.splitlines()]
     assert len(recs) == 3 + len(bad)
-    assert recs[0]["status"] == "ok" and recs[-1]["status"] == "ok" and recs[-2]["status"] == "ok"
-    errors = [r["error"] for r in recs[1:-2]]
+    assert [r["status"] for r in recs[:1] + recs[-2:]] == ["ok"] * 3
     assert all(r["status"] == "bad-input" for r in recs[1:-2])
-    for needle in ("theta1A is not a number", "expected 5 fields", "not finite",
-                   "out of range", "missing field theta1B", "not valid JSON",
-                   "field theta1A is not a number", "expected 5 fields"):
-        assert any(needle in e for e in errors), needle
+    for r, phrase in zip(recs[1:-2], bad, strict=True):
+        assert BAD_LINES[phrase] in r["error"] and len(r["error"]) <= 200
+        assert [r[k] for k in FIELDS[1:9]] == [None] * 8  # no orientation
     assert recs[1]["t"] == 0.1 and recs[1]["psi"] is None
+
+
+def test_the_same_lines_one_at_a_time_or_from_a_file_give_the_same_output(tmp_path):
+    lines, _, _ = sample_lines(60, phi_deg=(30, 70), noise_deg=0.02)
+    lines[7] = "0.5,1,2,3,4,"
+    path = tmp_path / "in.csv"
+    path.write_text("\n".join(lines) + "\n")
+    whole = subprocess.run(CMD + [str(path)], capture_output=True, text=True, timeout=60,
+                           check=True).stdout
+    proc = subprocess.Popen(CMD, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    for line in lines:
+        proc.stdin.write(line + "\n")
+        proc.stdin.flush()
+        time.sleep(0.003)
+    out, _ = proc.communicate(timeout=60)
+    assert out == whole and len(read_records(out)) == 60
 
 
 def test_glitch_unreachable_and_near_singular_statuses():
@@ -96,12 +111,13 @@ def test_glitch_unreachable_and_near_singular_statuses():
     status = [r["status"] for r in recs]
     assert status[2] == "glitch" and "theta1B" in recs[2]["error"], recs[2]
     assert status[3] == "unreachable" and status[4] == "ok", recs[3]
+    assert [recs[3][k] for k in FIELDS[1:9]] == [""] * 8 and recs[3]["error"]
     # with four sensors a glitch is detected, not isolated
     lines4, _, joints4 = sample_lines(3, phi_deg=(30, 34))
     g4 = lines4[1].split(",")
     g4[2] = repr(float(joints4[1, 1]) + 5.0)
     recs = read_records(run([], "\n".join([lines4[0], ",".join(g4), lines4[2]]) + "\n").stdout)
-    assert [r["status"] for r in recs] == ["ok", "glitch", "ok"]
+    assert [r["status"] for r in recs] == ["ok", "inconsistent", "ok"]
     assert "fifth sensor" in recs[1]["error"]
     # a sensor set without a passive joint is near-singular at the central singularity
     design = spmkin.Design.preset("haptic")
@@ -132,8 +148,9 @@ def test_udp_in_and_out_on_loopback():
         # the command says when its port is bound (after loading its kernels)
         assert "listening on" in proc.stderr.readline()
         deadline = time.time() + 30
-        for line in lines[:10] + ["garbage"] + lines[10:]:
-            send.sendto(line.encode(), ("127.0.0.1", in_port))
+        # a datagram splits on newlines only: \r, \x0b, \x1c stay inside their line
+        for line in lines[:10] + ["garbage\r\x0b1,2\x1c3"] + lines[10:]:
+            send.sendto(line.encode() + b"\r\n", ("127.0.0.1", in_port))
             time.sleep(0.002)
         while len(got) < 31 and time.time() < deadline:
             got.append(json.loads(out_sock.recv(65536)))
@@ -178,11 +195,8 @@ def test_replay_at_1khz_reports_latency(tmp_path):
 
 def test_parser_and_histogram_units():
     p = LineParser(SENSORS)
-    from spmkin.stream import _Header
-
-    with pytest.raises(_Header):  # the header is consumed, not a record
-        p.parse("t,theta1A,theta1B,theta1C,theta3A")
-    t, v = p.parse("0.5,1,2,3,4")
+    assert p.parse_line(b"t,theta1A,theta1B,theta1C,theta3A") is None  # header: no record
+    t, v = p.parse_line(b"0.5,1,2,3,4")
     assert t == 0.5 and v.tolist() == [1, 2, 3, 4]
     h = LatencyHistogram()
     for x in (1e-5, 2e-5, 3e-5, 1e-3):

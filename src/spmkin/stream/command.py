@@ -1,0 +1,249 @@
+"""The ``spmkin stream`` command: options, their checks, and the run.
+
+A bad option (a sensor name, a non-positive rate or threshold, a file that cannot be read or
+written, a UDP address in use) stops the command before any input is read, with a one-line
+message naming the option and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import math
+import sys
+
+import numpy as np
+
+from ..design import Design
+from ..errors import InputError, SpmkinError
+from ..sensors import parse_sensor
+from .loop import LatencyHistogram, StopGuard, run_stream
+from .parse import LineParser
+from .sinks import RecordWriter
+from .solver import StreamSolver
+from .sources import bind_udp, fd_batches, replay_batches, udp_batches
+
+EXIT_USAGE = 2
+
+
+class OptionError(InputError):
+    """An option of ``spmkin stream`` has a bad value."""
+
+
+def parse_address(text: str, option: str = "address") -> tuple[str, int]:
+    """``HOST:PORT`` -> (host, port).
+
+    Examples
+    --------
+    >>> parse_address("127.0.0.1:9000")
+    ('127.0.0.1', 9000)
+    """
+    host, _, port = text.rpartition(":")
+    if not host or not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise OptionError(f"{option}: expected HOST:PORT with a port 0-65535, got {text!r}")
+    return host, int(port)
+
+
+def _positive(value, option: str, unit: str) -> float:
+    if value is None:
+        return value
+    if not (math.isfinite(value) and value > 0):
+        raise OptionError(f"{option}: expected a number > 0 ({unit}), got {value!r}")
+    return float(value)
+
+
+def _sensors(text: str) -> list[str]:
+    names = [s.strip() for s in text.split(",") if s.strip()]
+    for s in names:
+        try:
+            parse_sensor(s)
+        except SpmkinError as exc:
+            raise OptionError(f"--sensors: {exc}") from None
+    if len(set(names)) != len(names) or len(names) < 3:
+        raise OptionError(f"--sensors: expected three or more distinct sensor names, got "
+                          f"{text!r}")
+    return names
+
+
+def _os_error(option: str, path: str, exc: OSError, what: str) -> OptionError:
+    return OptionError(f"{option}: cannot {what} {path!r}: {exc.strerror or exc}")
+
+
+def cmd_stream(args: argparse.Namespace) -> int:
+    sensors = _sensors(args.sensors)
+    sigma_deg = _positive(args.sigma_deg, "--sigma-deg", "deg")
+    near = _positive(args.near_singular, "--near-singular", "sensor sigmas")
+    rate = _positive(args.rate, "--rate", "samples/s")
+    idle = _positive(args.idle_timeout, "--idle-timeout", "s")
+    if args.rate is not None and not args.replay:
+        raise OptionError("--rate: only with --replay")
+    try:
+        design = Design.from_spec(args.design)
+    except SpmkinError as exc:
+        raise OptionError(f"--design: {exc}") from None
+    except OSError as exc:
+        raise _os_error("--design", args.design, exc, "read") from None
+    initial = None
+    if args.initial is not None:
+        if not all(map(math.isfinite, args.initial)):
+            raise OptionError(f"--initial: expected three finite angles (deg), got "
+                              f"{args.initial}")
+        from ..rotations import rotation_from_euler
+
+        initial = rotation_from_euler(*np.radians(args.initial))
+    solver = StreamSolver(design, sensors, math.radians(sigma_deg), near_singular=near,
+                          initial=initial)
+    if not solver.closed_form and initial is None:
+        raise OptionError("--initial: required when --sensors does not include theta1A, "
+                          "theta1B, theta1C and a passive joint (it picks the assembly mode)")
+    udp_out = parse_address(args.udp_out, "--udp-out") if args.udp_out else None
+    sources = [o for o, v in (("--replay", args.replay), ("--udp", args.udp),
+                              ("input", args.input not in (None, "-"))) if v]
+    if len(sources) > 1:
+        raise OptionError(f"{sources[1]}: one input at a time, got {' and '.join(sources)}")
+    # open the input first, then the output: a bad option leaves no half-written file
+    fh = sock = None
+    if args.replay:
+        try:
+            fh = open(args.replay, "rb")
+        except OSError as exc:
+            raise _os_error("--replay", args.replay, exc, "read") from None
+    elif args.udp:
+        host, port = parse_address(args.udp, "--udp")
+        try:
+            sock = bind_udp(host, port)
+        except OSError as exc:
+            raise OptionError(f"--udp: cannot listen on {args.udp}: "
+                              f"{exc.strerror or exc}") from None
+    elif args.input not in (None, "-"):
+        try:
+            fh = open(args.input, "rb")
+        except OSError as exc:
+            raise _os_error("input", args.input, exc, "read") from None
+    out = None
+    try:
+        if args.output and args.output != "-":
+            try:
+                out = open(args.output, "w", encoding="utf-8")
+            except OSError as exc:
+                raise _os_error("-o/--output", args.output, exc, "write") from None
+        stream = out if out is not None else (None if udp_out else sys.stdout)
+        return _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle)
+    finally:
+        if out is not None:
+            out.close()
+        if fh is not None:
+            fh.close()
+        if sock is not None:
+            sock.close()
+
+
+def _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle) -> int:
+    writer = RecordWriter(args.format, stream, udp_out)
+    parser = LineParser(sensors)
+    latency = LatencyHistogram()
+    solver.warm_up()
+    # long-lived objects out of the collector's way, and fewer collections: shorter pauses
+    gc.collect()
+    gc.freeze()
+    gc.set_threshold(50_000, 50, 100)
+    guard = StopGuard()
+    guard.install()
+    if args.stats and not args.udp:
+        print("spmkin stream: ready", file=sys.stderr, flush=True)
+    try:
+        if args.replay:
+            batches = replay_batches(fh, rate, sensors)
+        elif sock is not None:
+            batches = udp_batches(sock, idle, args.busy_poll)
+        elif fh is not None:
+            batches = fd_batches(fh.fileno())
+        else:
+            batches = fd_batches(sys.stdin.fileno(), busy_poll=args.busy_poll)
+        stats = run_stream(batches, parser, solver, writer, latency, guard)
+    finally:
+        writer.close()
+        guard.uninstall()
+    if args.stats:
+        s = latency.summary()
+        dropped = f"; {writer.dropped} datagram(s) not sent" if writer.dropped else ""
+        print(f"spmkin stream: {stats.samples} records ({stats.bad} bad input) in "
+              f"{stats.seconds:.3f} s; latency read->write p50 {s['p50_us']:.1f} us, p99 "
+              f"{s['p99_us']:.1f} us, max {s['max_us']:.1f} us; peak memory "
+              f"{_peak_memory_mb():.1f} MB{dropped}", file=sys.stderr)
+    return 0
+
+
+def _peak_memory_mb() -> float:
+    """Peak resident memory of this process image (MB): VmHWM on Linux (reset at exec,
+    unlike ru_maxrss, which a forked child inherits from its parent)."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def _number(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+
+
+def _one_line_error(parser: argparse.ArgumentParser):
+    def error(message: str):
+        print(f"{parser.prog}: error: {message}", file=sys.stderr)
+        sys.exit(EXIT_USAGE)
+
+    return error
+
+
+def add_command(sub, design_help: str) -> None:
+    """Register ``spmkin stream`` on the subcommands ``sub`` of the spmkin parser."""
+    p = sub.add_parser(
+        "stream", help="sensor samples in, orientations out (1 kHz and more)",
+        description="One record per input line, in order: t, psi, theta, phi (deg), qw..qz, "
+        "sigma_deg, status (ok, near-singular, glitch, inconsistent, unreachable, bad-input), "
+        "error. Input: CSV 't,<sensors>' in degrees (header optional) or JSON lines.")
+    p.error = _one_line_error(p)  # one line, exit code 2, for every bad option
+    p.add_argument("input", nargs="?", default="-",
+                   help="input file of sample lines (default '-': standard input)")
+    p.add_argument("--design", default="haptic", help=design_help)
+    p.add_argument("--sensors", default="theta1A,theta1B,theta1C,theta3A",
+                   help="comma-separated sensor names, in the input's column order (default "
+                   "%(default)s)")
+    p.add_argument("--sigma-deg", type=_number, default=0.04,
+                   help="sensor noise, 1 sigma (deg, > 0; default %(default)s)")
+    p.add_argument("--format", choices=("csv", "jsonl"), default="csv",
+                   help="output format (default %(default)s)")
+    p.add_argument("-o", "--output", help="output file (default: standard output)")
+    p.add_argument("--udp", metavar="HOST:PORT",
+                   help="read datagrams on this local address (default: off)")
+    p.add_argument("--udp-out", metavar="HOST:PORT",
+                   help="send each record as a datagram to this address (default: off)")
+    p.add_argument("--idle-timeout", type=_number, default=None,
+                   help="with --udp: stop after this many seconds without data (s, > 0; "
+                   "default: never)")
+    p.add_argument("--replay", metavar="LOG",
+                   help="replay a recorded log file of sample lines (default: off)")
+    p.add_argument("--rate", type=_number,
+                   help="with --replay: samples per second (samples/s, > 0; default: the "
+                   "log's own pace, from its t column in seconds)")
+    p.add_argument("--near-singular", type=_number, default=10.0,
+                   help="flag samples whose 1-sigma uncertainty exceeds this many sensor "
+                   "sigmas (sensor sigmas, > 0; default %(default)s)")
+    p.add_argument("--initial", type=_number, nargs=3, metavar=("PSI", "THETA", "PHI"),
+                   help="starting orientation, ZXZ Euler angles (deg; default: none), needed "
+                   "without theta1A-C and a passive sensor")
+    p.add_argument("--stats", action="store_true",
+                   help="print record count, latency and peak memory at the end (default off)")
+    p.add_argument("--busy-poll", action="store_true",
+                   help="spin instead of sleeping between samples: a busy core, lower latency "
+                   "(default off)")
+    p.set_defaults(func=cmd_stream)

@@ -1,0 +1,168 @@
+"""The stream's loop: read a batch, parse it, solve it, write its records, in input order.
+
+Every record of a batch is written before the next read. A stop signal (SIGINT, SIGTERM)
+that arrives while the loop waits for input ends it at once; one that arrives while a batch
+is processed ends it after that batch is written (no record is ever cut in half).
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+import signal
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .parse import LineParser, clip
+from .sinks import Record, RecordWriter, bad_record, solved_records
+from .solver import UNREACHABLE, Solved, StreamSolver
+from .sources import Batches
+
+
+class LatencyHistogram:
+    """Per-sample latency in a fixed log-spaced histogram (flat memory for any stream).
+
+    Examples
+    --------
+    >>> h = LatencyHistogram()
+    >>> h.add(2e-5, count=3)
+    >>> h.summary()["samples"]
+    3
+    """
+
+    EDGES = np.logspace(-7, 1, 801)  # 0.1 us .. 10 s
+    _EDGE_LIST = EDGES.tolist()
+
+    def __init__(self):
+        self.counts = np.zeros(self.EDGES.size + 1, np.int64)
+        self.maximum = 0.0
+        self.n = 0
+
+    def add(self, seconds: float, count: int = 1) -> None:
+        self.counts[bisect.bisect_left(self._EDGE_LIST, seconds)] += count
+        self.maximum = max(self.maximum, seconds)
+        self.n += count
+
+    def quantile(self, q: float) -> float:
+        if self.n == 0:
+            return math.nan
+        k = np.searchsorted(np.cumsum(self.counts), q * self.n)
+        return float(self.EDGES[min(k, self.EDGES.size - 1)])
+
+    def summary(self) -> dict:
+        return {"samples": self.n, "p50_us": self.quantile(0.5) * 1e6,
+                "p99_us": self.quantile(0.99) * 1e6, "max_us": self.maximum * 1e6}
+
+
+@dataclass
+class StreamStats:
+    samples: int = 0
+    bad: int = 0
+    seconds: float = 0.0
+
+
+class _Stop(Exception):
+    """SIGINT or SIGTERM while waiting for input: stop."""
+
+
+class StopGuard:
+    """Turns SIGINT / SIGTERM into an orderly stop: an exception while ``waiting`` (to leave a
+    blocking read), a flag otherwise (checked after each batch)."""
+
+    def __init__(self):
+        self.waiting = False
+        self.requested = False
+
+    def _handler(self, signum, frame):
+        self.requested = True
+        if self.waiting:
+            raise _Stop
+
+    def install(self) -> None:
+        signal.signal(signal.SIGTERM, self._handler)
+        signal.signal(signal.SIGINT, self._handler)
+
+    @staticmethod
+    def uninstall() -> None:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def process_lines(lines: list[bytes], parser: LineParser, solver: StreamSolver
+                  ) -> tuple[list[Record], int]:
+    """The records of a batch of lines (one per non-blank, non-header line, in order) and
+    the number of bad-input records among them."""
+    batch = parser.parse_batch(lines)
+    if batch.n == 0:
+        return [], 0
+    if batch.rows.size:
+        solved = _solve_safely(solver, batch.values)
+        good = solved_records(batch.t, solved)
+        if not batch.bad:
+            return good, 0
+    else:
+        good = []
+    records: list[Record | None] = [None] * batch.n
+    for pos, rec in zip(batch.rows.tolist(), good, strict=True):
+        records[pos] = rec
+    for pos, t, message in batch.bad:
+        records[pos] = bad_record(t, message)
+    return records, len(batch.bad)  # type: ignore[return-value]
+
+
+def _solve_safely(solver: StreamSolver, values: np.ndarray) -> Solved:
+    """solver.solve, and if it raises (a bug, not the input's fault: readings are checked
+    finite and in range), each sample alone, a failing one ``unreachable`` with the error."""
+    try:
+        return solver.solve(values)
+    except Exception:  # noqa: BLE001 - the stream must go on
+        parts = []
+        for i in range(values.shape[0]):
+            try:
+                parts.append(solver.solve(values[i:i + 1]))
+            except Exception as exc:  # noqa: BLE001
+                parts.append(Solved(np.full((1, 3, 3), np.nan), np.full(1, np.nan),
+                                    np.full(1, UNREACHABLE, np.int8),
+                                    [clip(f"solver error: {type(exc).__name__}: {exc}")]))
+        return Solved(np.concatenate([p.R for p in parts]),
+                      np.concatenate([p.sigma for p in parts]),
+                      np.concatenate([p.status for p in parts]),
+                      [e for p in parts for e in p.error])
+
+
+def run_stream(batches: Batches, parser: LineParser, solver: StreamSolver,
+               writer: RecordWriter, latency: LatencyHistogram,
+               guard: StopGuard | None = None) -> StreamStats:
+    """Process batches of lines until the source ends or a stop is requested; every record
+    is written (in input order) before the next batch is read."""
+    stats = StreamStats()
+    guard = guard or StopGuard()
+    t_start = time.perf_counter()
+    it = iter(batches)
+    try:
+        while not guard.requested:
+            guard.waiting = True
+            if guard.requested:
+                break
+            try:
+                lines, t_read = next(it)
+            except StopIteration:
+                break
+            finally:
+                guard.waiting = False
+            records, bad = process_lines(lines, parser, solver)
+            if records:
+                writer.write(records)
+                stats.samples += len(records)
+                stats.bad += bad
+                latency.add(time.perf_counter() - t_read, len(records))
+    except _Stop:
+        pass
+    finally:
+        close = getattr(it, "close", None)
+        if close is not None:
+            close()
+    stats.seconds = time.perf_counter() - t_start
+    return stats

@@ -1,0 +1,288 @@
+"""Reading sample lines: bytes in, (t, readings in degrees) or a bad-input message out.
+
+A line is the bytes between two ``b"\\n"`` (a trailing ``b"\\r"`` is dropped), whatever the
+source. A line is one of:
+
+- blank (only spaces, tabs or ``\\r``): skipped, no record;
+- the CSV header (the first non-blank line of the stream, when none of its cells is a
+  number): it names the columns, no record;
+- a CSV row: exactly as many fields as the header (without a header: ``t`` then the sensors
+  in the order given, so ``1 + len(sensors)`` fields); numbers are read by Python's
+  ``float`` on the raw bytes (ASCII only);
+- a JSON object (first non-space character ``{``): the fields ``t`` (optional) and one per
+  sensor, extra keys ignored.
+
+Anything else, and any row with a missing, extra, empty, non-numeric, non-finite or out of
+range (``|reading| > 360`` deg) field, invalid UTF-8, a line over :data:`MAX_LINE_BYTES`, a
+JSON number too large for a double or JSON nested too deeply, is a :class:`BadLine` whose
+message (at most :data:`MAX_ERROR_CHARS` characters) names the field. The ``t`` of a record is
+the line's own ``t`` when it can be read, else NaN (never invented).
+
+Batches of CSV rows take a fast path (one ``float`` per cell on the joined batch, numpy for
+the checks) that accepts only lines the line-by-line path accepts and gives the same
+numbers; any other line of the batch goes through the line-by-line path.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from itertools import repeat
+from typing import NamedTuple
+
+import numpy as np
+
+#: Longest line read (bytes); a longer one is a bad-input record (the rest of it is skipped).
+MAX_LINE_BYTES = 1 << 16
+#: Longest error text of a record (characters).
+MAX_ERROR_CHARS = 200
+#: Readings beyond this magnitude (deg) are out of range for an angle sensor.
+MAX_ABS_DEG = 360.0
+_SHOW = 40  # characters of an offending value quoted in a message
+
+
+class BadLine(Exception):
+    """A line that cannot be read as a sample: ``message`` names the field, ``t`` is the
+    line's time when it could be read (else NaN)."""
+
+    def __init__(self, message: str, t: float = math.nan):
+        super().__init__(clip(message))
+        self.message = clip(message)
+        self.t = t
+
+
+class ParsedBatch(NamedTuple):
+    """The lines of a batch, read: ``n`` records in input order; the samples at positions
+    ``rows`` with times ``t`` and readings ``values`` (k, m) deg; the bad lines as
+    ``(position, t, message)``."""
+
+    n: int
+    rows: np.ndarray
+    t: np.ndarray
+    values: np.ndarray
+    bad: list[tuple[int, float, str]]
+
+
+def clip(text: str, limit: int = MAX_ERROR_CHARS) -> str:
+    """``text`` cut to ``limit`` characters (an ellipsis marks the cut).
+
+    Examples
+    --------
+    >>> clip("x" * 300)[-5:], len(clip("x" * 300))
+    ('xxx..', 200)
+    """
+    return text if len(text) <= limit else text[: limit - 2] + ".."
+
+
+def _show(value) -> str:
+    """A short, printable quote of an offending value."""
+    if isinstance(value, bytes):
+        value = value.decode("utf-8", "backslashreplace")
+    text = repr(value)
+    return text if len(text) <= _SHOW else text[: _SHOW - 3] + "..."
+
+
+def _is_blank(line: bytes) -> bool:
+    return not line.strip(b" \t\r")
+
+
+def _float_or_nan(cell) -> float:
+    try:
+        v = float(cell)
+    except (ValueError, TypeError, OverflowError):
+        return math.nan
+    return v if math.isfinite(v) else math.nan
+
+
+class LineParser:
+    """Reads sample lines for the sensors given (see the module docstring for the format).
+
+    Examples
+    --------
+    >>> p = LineParser(("theta1A", "theta1B", "theta1C", "theta3A"))
+    >>> p.parse_line(b"t,theta1A,theta1B,theta1C,theta3A") is None   # the header
+    True
+    >>> p.parse_line(b"0.5,1,2,3,4\\r")
+    (0.5, array([1., 2., 3., 4.]))
+    >>> try:
+    ...     p.parse_line(b"0.6,1,2,3,4,")
+    ... except BadLine as exc:
+    ...     print(exc.t, exc.message)
+    0.6 expected 5 fields (the header's columns), got 6
+    """
+
+    def __init__(self, sensors: Sequence[str]):
+        self.sensors = tuple(sensors)
+        self.m = len(self.sensors)
+        self.started = False  # the first non-blank line has been seen
+        self.header = False
+        self.n_fields = self.m + 1
+        self.t_col: int | None = 0
+        self.cols = list(range(1, self.m + 1))
+
+    # ---------------------------------------------------------------- one line
+    def parse_line(self, line: bytes) -> tuple[float, np.ndarray] | None:
+        """``(t, readings (m,) deg)`` of one line, ``None`` for a blank line or the header;
+        raises :class:`BadLine`."""
+        if _is_blank(line):
+            return None
+        first = not self.started
+        self.started = True
+        if len(line) > MAX_LINE_BYTES:
+            raise BadLine(f"line longer than {MAX_LINE_BYTES} bytes")
+        if line.endswith(b"\r"):
+            line = line[:-1]
+        try:
+            text = line.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise BadLine(f"not valid UTF-8 (byte {exc.start})", self._csv_time(line)) from None
+        if text.lstrip().startswith("{"):
+            return self._json(text)
+        cells = line.split(b",")
+        if first and not any(map(_is_number, cells)):
+            self._read_header(text)
+            return None
+        if len(cells) != self.n_fields:
+            what = ("the header's columns" if self.header else
+                    f"t, {', '.join(self.sensors)}")
+            raise BadLine(f"expected {self.n_fields} fields ({what}), got {len(cells)}",
+                          self._csv_time(line))
+        t = math.nan
+        if self.t_col is not None:
+            t = _number(cells[self.t_col], "t", math.nan)
+        values = np.array([_number(cells[c], s, t)
+                           for c, s in zip(self.cols, self.sensors, strict=True)])
+        return t, _check_range(values, self.sensors, t)
+
+    def _csv_time(self, line: bytes) -> float:
+        if self.t_col is None:
+            return math.nan
+        cells = line.split(b",", self.t_col + 1)
+        return _float_or_nan(cells[self.t_col]) if self.t_col < len(cells) else math.nan
+
+    def _read_header(self, text: str) -> None:
+        names = [c.strip() for c in text.lstrip("\ufeff").split(",")]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise BadLine(f"header repeats column(s) {_show(', '.join(dup))}")
+        missing = [s for s in self.sensors if s not in names]
+        if missing:
+            raise BadLine(f"header lacks column(s) {', '.join(missing)}")
+        self.header = True
+        self.n_fields = len(names)
+        self.t_col = names.index("t") if "t" in names else None
+        self.cols = [names.index(s) for s in self.sensors]
+
+    def _json(self, text: str) -> tuple[float, np.ndarray]:
+        try:  # integers read as floats: a 5000-digit integer is inf, not an exception
+            obj = json.loads(text, parse_int=float)
+        except RecursionError:
+            raise BadLine("JSON nested too deeply") from None
+        except ValueError as exc:
+            raise BadLine(f"not valid JSON: {getattr(exc, 'msg', str(exc))}") from None
+        if not isinstance(obj, dict):
+            raise BadLine(f"a JSON line must be an object, got {type(obj).__name__}")
+        t = obj.get("t")
+        if t is None:
+            t = math.nan
+        elif isinstance(t, bool) or not isinstance(t, float):
+            raise BadLine(f"field t is not a number: {_show(t)}")
+        elif not math.isfinite(t):
+            raise BadLine(f"field t is not finite: {_show(t)}")
+        values = []
+        for s in self.sensors:
+            v = obj.get(s)
+            if v is None:
+                raise BadLine(f"missing field {s}", t)
+            if isinstance(v, bool) or not isinstance(v, float):
+                raise BadLine(f"field {s} is not a number: {_show(v)}", t)
+            if not math.isfinite(v):
+                raise BadLine(f"field {s} is not finite: {_show(v)}", t)
+            values.append(v)
+        return t, _check_range(np.array(values), self.sensors, t)
+
+    # ---------------------------------------------------------------- a batch
+    def parse_batch(self, lines: Sequence[bytes]) -> ParsedBatch:
+        """Every line of a batch, in order (the fast path when they are all CSV rows)."""
+        fast = self._fast(lines) if self.started and lines else None
+        if fast is not None:
+            return fast
+        rows, ts, values, bad = [], [], [], []
+        n = 0
+        for line in lines:
+            try:
+                got = self.parse_line(line)
+            except BadLine as exc:
+                bad.append((n, exc.t, exc.message))
+                n += 1
+                continue
+            if got is None:
+                continue
+            rows.append(n)
+            ts.append(got[0])
+            values.append(got[1])
+            n += 1
+        return ParsedBatch(n, np.array(rows, dtype=np.int64), np.array(ts, dtype=float),
+                           np.array(values, dtype=float).reshape(len(rows), self.m), bad)
+
+    def _fast(self, lines: Sequence[bytes]) -> ParsedBatch | None:
+        """All lines CSV rows with the right number of fields, every cell a number, and no
+        line too long: the parsed batch (lines out of range or non-finite individually
+        through :meth:`parse_line`); otherwise None."""
+        n = len(lines)
+        commas = self.n_fields - 1
+        if list(map(bytes.count, lines, repeat(b","))).count(commas) != n or \
+                max(map(len, lines)) > MAX_LINE_BYTES:
+            return None
+        try:
+            flat = list(map(float, b",".join(lines).split(b",")))
+        except ValueError:
+            return None
+        table = np.array(flat).reshape(n, self.n_fields)
+        values = table[:, self.cols]
+        t = table[:, self.t_col] if self.t_col is not None else np.full(n, math.nan)
+        good = np.isfinite(values).all(axis=1) & (np.abs(values) <= MAX_ABS_DEG).all(axis=1)
+        if self.t_col is not None:
+            good &= np.isfinite(t)
+        rows = np.arange(n)
+        bad: list[tuple[int, float, str]] = []
+        if not good.all():
+            for i in np.flatnonzero(~good):
+                try:
+                    self.parse_line(lines[i])
+                except BadLine as exc:
+                    bad.append((int(i), exc.t, exc.message))
+                else:  # pragma: no cover - the fast path's checks mirror parse_line's
+                    raise AssertionError("fast path rejected a line parse_line accepts")
+            rows, t, values = rows[good], t[good], values[good]
+        return ParsedBatch(n, rows, t, values, bad)
+
+
+def _is_number(cell: bytes) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def _number(cell: bytes, field: str, t: float) -> float:
+    if not cell.strip():
+        raise BadLine(f"field {field} is missing", t)
+    try:
+        v = float(cell)
+    except ValueError:
+        raise BadLine(f"field {field} is not a number: {_show(cell.strip())}", t) from None
+    if not math.isfinite(v):
+        raise BadLine(f"field {field} is not finite: {_show(cell.strip())}", t)
+    return v
+
+
+def _check_range(values: np.ndarray, sensors, t: float) -> np.ndarray:
+    bad = np.flatnonzero(np.abs(values) > MAX_ABS_DEG)
+    if bad.size:
+        i = int(bad[0])
+        raise BadLine(f"field {sensors[i]} is out of range: {float(values[i])!r} deg "
+                      f"(|value| > {MAX_ABS_DEG:g})", t)
+    return values

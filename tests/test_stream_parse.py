@@ -1,0 +1,215 @@
+"""In-process tests of the stream's pieces: the line parser, the line splitter, the solver's
+verdicts, and that a line gives the same record alone or in any batch."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy.stats import chi2
+
+import spmkin
+from spmkin.bench import sample_workspace
+from spmkin.sensors import readings_from_joints
+from spmkin.stream import (
+    MAX_ERROR_CHARS,
+    MAX_LINE_BYTES,
+    STATUSES,
+    LineParser,
+    LineSplitter,
+    RecordWriter,
+    StreamSolver,
+    chi2_quantile,
+    datagram_lines,
+    process_lines,
+)
+
+SENSORS = ("theta1A", "theta1B", "theta1C", "theta3A")
+FIVE = ("theta1A", "theta1B", "theta1C", "theta2A", "theta3A")
+
+
+def workspace_lines(n, seed=3, sensors=SENSORS, noise_deg=0.0):
+    """CSV lines (no header) of random reachable poses, and their rotations."""
+    design = spmkin.Design.preset("haptic")
+    R, t1, t2, t3 = sample_workspace(design, n, seed=seed)
+    joints = np.degrees(np.concatenate([t1, t2, t3], axis=1))
+    cols = [spmkin.ALL_SENSORS.index(s) for s in sensors]
+    z = joints[:, cols] + np.random.default_rng(seed).normal(scale=noise_deg,
+                                                             size=(n, len(cols)))
+    lines = [",".join([repr(i / 1000)] + [repr(float(v)) for v in row]).encode()
+             for i, row in enumerate(z)]
+    return lines, R, z
+
+
+def one(parser, line):
+    """The single record of one line: ('ok', t, values) or ('bad', t, message)."""
+    batch = parser.parse_batch([line])
+    assert batch.n == 1
+    if batch.bad:
+        _, t, msg = batch.bad[0]
+        return "bad", t, msg
+    return "ok", float(batch.t[0]), batch.values[0].tolist()
+
+
+BAD_LINES = {  # line -> a phrase its message must hold
+    b"0.1,abc,1,2,3": "theta1A is not a number",
+    b"0.2,1,2": "expected 5 fields",
+    b"0.3,nan,1,2,3": "not finite",
+    b"0.4,1,2,3,720": "out of range",
+    b"0.5,1,2,3,4,": "expected 5 fields",  # a trailing comma is an extra field
+    b"0.6,1,2,3,": "theta3A is missing",
+    b"0.7,1e309,2,3,4": "not finite",
+    b"0.8," + b"9" * 5000 + b",2,3,4": "not finite",
+    b'{"t": 0.9, "theta1A": 1}': "missing field theta1B",
+    b"{not json": "not valid JSON",
+    b'{"t": 1.0, "theta1A": "x", "theta1B": 1, "theta1C": 2, "theta3A": 3}':
+        "field theta1A is not a number",
+    b'{"t": 1.1, "theta1A": 1e999, "theta1B": 1, "theta1C": 2, "theta3A": 3}': "not finite",
+    b'{"t": 1.2, "theta1A": ' + b"9" * 5000 + b', "theta1B": 1, "theta1C": 2, "theta3A": 3}':
+        "not finite",
+    b'{"t": 1.3, "theta1A": ' + b"[" * 20000 + b"]" * 20000 + b"}": "nested too deeply",
+    b'{"t": "soon", "theta1A": 1, "theta1B": 1, "theta1C": 2, "theta3A": 3}':
+        "field t is not a number",
+    b"[1, 2, 3]": "expected 5 fields",
+    b"\xff\xfe,1,2,3,4": "not valid UTF-8",
+    b"1.4,1,2\x0b3,4,5": "not a number",
+    b"1.5,1,2\r3,4,5": "not a number",
+    b"x" * (MAX_LINE_BYTES + 1): "longer than",
+    b"1.6,\xd9\xa1,2,3,4": "not a number",  # non-ASCII digits are not numbers
+}
+
+
+def test_every_bad_line_is_one_bad_input_record_naming_the_field():
+    p = LineParser(SENSORS)
+    p.parse_line(b"0,1,2,3,4")
+    for line, phrase in BAD_LINES.items():
+        kind, t, msg = one(p, line)
+        assert kind == "bad" and phrase in msg, (line[:60], msg)
+        assert len(msg) <= MAX_ERROR_CHARS
+    # the line's own t when it can be read, NaN (never an index) otherwise
+    assert one(p, b"0.4,1,2,3,720")[1] == 0.4
+    assert one(p, b'{"t": 0.9, "theta1A": 1}')[1] == 0.9
+    assert math.isnan(one(p, b"abc,1,2,3,4")[1])
+    assert math.isnan(one(p, b"{not json")[1])
+    assert math.isnan(one(p, b'{"theta1A": 1}')[1])
+    # a JSON sample without t has an empty t, not an invented one
+    kind, t, values = one(p, b'{"theta1A": 1, "theta1B": 2, "theta1C": 3, "theta3A": 4}')
+    assert kind == "ok" and math.isnan(t) and values == [1, 2, 3, 4]
+
+
+def test_header_fixes_the_field_count_and_may_reorder_or_omit_t():
+    p = LineParser(SENSORS)
+    assert p.parse_batch([b"", b"theta3A,t,theta1A,theta1B,theta1C\r"]).n == 0
+    assert one(p, b"4,0.5,1,2,3") == ("ok", 0.5, [1, 2, 3, 4])
+    assert one(p, b"4,0.5,1,2,3,")[0] == "bad"  # a trailing comma
+    assert one(p, b"4,0.5,1,2,3,9")[0] == "bad"  # an extra field
+    assert one(p, b"4,0.5,1,2")[0] == "bad"
+    p = LineParser(SENSORS)
+    p.parse_line(b"theta1A,theta1B,theta1C,theta3A")  # no t column: t is empty
+    kind, t, values = one(p, b"1,2,3,4")
+    assert kind == "ok" and math.isnan(t)
+    p = LineParser(SENSORS)
+    kind, _, msg = one(p, b"t,theta1A,theta1B")
+    assert kind == "bad" and "lacks column(s) theta1C, theta3A" in msg
+    # without a header the row is t and the sensors: one field short is bad input
+    p = LineParser(SENSORS)
+    assert one(p, b"1,2,3,4")[0] == "bad"
+
+
+def test_lines_split_on_newline_only_with_flat_memory():
+    s = LineSplitter(cap=10)
+    assert s.feed(b"a\r\nb\x0bc\x1cd\n") == [b"a\r", b"b\x0bc\x1cd"]
+    assert s.feed(b"0123456789ABCDEF") == []  # over the cap: kept as its head only
+    assert len(s.pending) == 0 and len(s.overlong) == 11
+    assert s.feed(b"more" * 100) == []
+    assert s.feed(b"tail\nnext\n") == [b"0123456789A", b"next"]
+    assert s.feed(b"last") == [] and s.finish() == [b"last"]
+    assert datagram_lines(b"1\r\n2\x0b3\x1c\n") == [b"1\r", b"2\x0b3\x1c"]
+    assert datagram_lines(b"1\n\n2") == [b"1", b"", b"2"]
+
+
+def test_chi2_quantile_matches_scipy():
+    for dof in (1, 2, 3, 6):
+        for p in (0.5, 0.95, 1 - 1e-4):
+            assert chi2_quantile(p, dof) == pytest.approx(chi2.ppf(p, dof), rel=1e-10)
+
+
+def _outputs(parser, solver, batches):
+    w = RecordWriter("jsonl")
+    out = []
+    for lines in batches:
+        records, _ = process_lines(lines, parser, solver)
+        out += [w.format(r) for r in records]
+    return out
+
+
+def test_a_line_gives_the_same_record_alone_or_in_any_batch():
+    """The fast batch path, the one-line path, the parallel kernel (batches >= 1024), the
+    samples without a closed form, noise, glitches and bad lines: identical records."""
+    design = spmkin.Design.preset("haptic")
+    lines, _, _ = workspace_lines(1500, noise_deg=0.02)
+    lines = list(lines)
+    cells = lines[5].split(b",")
+    cells[1] = repr(float(cells[1]) + 3.0).encode()  # theta1A off by 3 deg
+    lines[5] = b",".join(cells)
+    lines[700] = b"0.7,1,2,3,4,"
+    lines[701] = b'{"t": 0.71, "theta1A": 1e999, "theta1B": 1, "theta1C": 2, "theta3A": 3}'
+    lines.insert(0, b"t," + ",".join(SENSORS).encode())
+    lines.insert(300, b"")
+
+    def fresh():
+        return LineParser(SENSORS), StreamSolver(design, SENSORS, math.radians(0.04))
+
+    alone = _outputs(*fresh(), [[ln] for ln in lines])
+    whole = _outputs(*fresh(), [lines])
+    cuts = np.sort(np.random.default_rng(1).choice(len(lines), 12, replace=False))
+    pieces = _outputs(*fresh(), [c.tolist() for c in np.split(np.array(lines, object), cuts)])
+    assert len(alone) == 1500
+    assert alone == whole == pieces
+    statuses = {json.loads(x)["status"] for x in alone}
+    assert {"ok", "bad-input", "inconsistent"} <= statuses <= set(STATUSES)
+
+
+def test_noise_free_samples_are_all_found_even_without_a_closed_form():
+    """The batch used to give 'no starting point' for about 2 % of valid samples."""
+    design = spmkin.Design.preset("haptic")
+    solver = StreamSolver(design, SENSORS, math.radians(0.04))
+    _, R, z = workspace_lines(4000)
+    out = solver.solve(z)
+    no_cf = solver.prepared.solve(solver.joints(z))[3] == 4
+    assert no_cf.sum() > 40  # the case is exercised
+    assert set(out.status.tolist()) <= {0, 8}  # ok or near-singular
+    err = spmkin.geodesic_angle(out.R, R)
+    assert err.max() < 1e-9
+
+
+def test_readings_go_through_the_designs_reading_model():
+    base = spmkin.Design.preset("haptic")
+    design = base.with_sensor_model(offsets={"theta1B": 0.3, "theta3A": -1.0},
+                                    directions={"theta1C": -1})
+    _, R, _ = workspace_lines(50)
+    joints = spmkin.inverse_kinematics(design, R).joints
+    z = np.column_stack([readings_from_joints(design, s, joints[:, spmkin.ALL_SENSORS.index(s)])
+                         for s in SENSORS])
+    out = StreamSolver(design, SENSORS, math.radians(0.04)).solve(np.degrees(z))
+    assert spmkin.geodesic_angle(out.R, R).max() < 1e-9
+    # the same readings read as joint angles (no model) do not explain the poses
+    plain = StreamSolver(base, SENSORS, math.radians(0.04)).solve(np.degrees(z))
+    assert not (np.nan_to_num(spmkin.geodesic_angle(plain.R, R), nan=1.0) < 1e-6).any()
+
+
+def test_verdicts_glitch_inconsistent_unreachable_carry_the_right_fields():
+    design = spmkin.Design.preset("haptic")
+    _, _, z5 = workspace_lines(3, sensors=FIVE)
+    z5[1, 1] += 5.0  # theta1B off by 5 deg
+    far = np.array([[170.0, -170.0, 10.0, 0.0, 0.0]])
+    out = StreamSolver(design, FIVE, math.radians(0.04)).solve(np.vstack([z5, far]))
+    labels = [STATUSES[[0, 8, 11, 9, 1, 7].index(c)] for c in out.status.tolist()]
+    assert labels == ["ok", "glitch", "ok", "unreachable"], out.error
+    assert "theta1B" in out.error[1]
+    assert np.isnan(out.R[3]).all() and np.isnan(out.sigma[3]) and out.error[3]
+    _, _, z4 = workspace_lines(2)
+    z4[0, 1] += 5.0
+    out = StreamSolver(design, SENSORS, math.radians(0.04)).solve(z4)
+    assert out.status.tolist() == [9, 0] and "fifth sensor" in out.error[0]
+    assert np.isfinite(out.sigma[0])  # the rejected fit is shown, flagged inconsistent
