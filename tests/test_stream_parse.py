@@ -12,11 +12,13 @@ import spmkin
 from spmkin.bench import sample_workspace
 from spmkin.sensors import readings_from_joints
 from spmkin.stream import (
+    FIELDS,
     MAX_ERROR_CHARS,
     MAX_LINE_BYTES,
     STATUSES,
     LineParser,
     LineSplitter,
+    Record,
     RecordWriter,
     StreamSolver,
     chi2_quantile,
@@ -135,12 +137,14 @@ def test_chi2_quantile_matches_scipy():
 
 
 def _outputs(parser, solver, batches):
-    w = RecordWriter("jsonl")
-    out = []
+    """JSON lines (Python's formatting) and CSV (the compiled one) of every batch."""
+    js, cs = RecordWriter("jsonl"), RecordWriter("csv")
+    out, csv_text = [], b""
     for lines in batches:
         records, _ = process_lines(lines, parser, solver)
-        out += [w.format(r) for r in records]
-    return out
+        out += [js.format(r) for r in records.records()]
+        csv_text += cs.encode(records)
+    return out, csv_text
 
 
 def test_a_line_gives_the_same_record_alone_or_in_any_batch():
@@ -164,9 +168,14 @@ def test_a_line_gives_the_same_record_alone_or_in_any_batch():
     whole = _outputs(*fresh(), [lines])
     cuts = np.sort(np.random.default_rng(1).choice(len(lines), 12, replace=False))
     pieces = _outputs(*fresh(), [c.tolist() for c in np.split(np.array(lines, object), cuts)])
-    assert len(alone) == 1500
+    assert len(alone[0]) == 1500
     assert alone == whole == pieces
-    statuses = {json.loads(x)["status"] for x in alone}
+    # the compiled CSV numbers are Python's %.16g, and the same records
+    py = RecordWriter("csv")
+    recs = [json.loads(x) for x in alone[0]]
+    assert alone[1].decode().splitlines() == [
+        py.format(Record(*[math.nan if r[k] is None else r[k] for k in FIELDS])) for r in recs]
+    statuses = {r["status"] for r in recs}
     assert {"ok", "bad-input", "inconsistent"} <= statuses <= set(STATUSES)
 
 

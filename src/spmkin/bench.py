@@ -314,7 +314,8 @@ def run_stream_bench(design: Design, quick: bool = False, busy_poll: bool = True
         proc = subprocess.run(cmd + [path, "-o", f"{tmp}/out.csv"], capture_output=True,
                               text=True, check=True)
         s = _stream_stats(proc.stderr)
-        out["file"] = s | {"samples_per_s": s["records"] / s["seconds"], "target_per_s": 5e4}
+        out["file"] = s | {"samples_per_s": s["records"] / s["seconds"], "target_per_s": 1e5}
+        out["startup"] = _stream_startup(cmd, lines[0], rounds=1 if quick else 3)
         # 1 kHz through a pipe
         n_live = int(1000 * seconds)
         live = cmd + (["--busy-poll"] if busy_poll else [])
@@ -368,6 +369,29 @@ def run_stream_bench(design: Design, quick: bool = False, busy_poll: bool = True
     return out
 
 
+def _stream_startup(cmd, line: str, rounds: int = 3) -> dict:
+    """Start-up of ``spmkin stream``: seconds from the spawn to its "ready" line (imports,
+    design, compiled kernels loaded) and to the exit after one sample through a pipe (the
+    first record written); the median over ``rounds`` runs."""
+    import subprocess
+
+    ready, total = [], []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        proc.stderr.readline()  # "ready": the stream reads its first line after this
+        ready.append(time.perf_counter() - t0)
+        proc.stdin.write(line + "\n")
+        proc.stdin.close()
+        proc.stdout.read()
+        proc.stderr.read()
+        proc.wait(timeout=120)
+        total.append(time.perf_counter() - t0)
+    return {"ready_s": statistics.median(ready), "one_sample_s": statistics.median(total),
+            "rounds": rounds, "target_s": 1.0}
+
+
 def _paced(send, lines, rate: float = 1000.0) -> None:
     """Send lines at ``rate`` per second, sleeping between them as a device driver would
     (a short spin only for the last 0.2 ms, so the sender leaves the cores free)."""
@@ -382,10 +406,14 @@ def _paced(send, lines, rate: float = 1000.0) -> None:
 
 def format_stream_report(s: dict) -> str:
     f, p, u = s["file"], s["pipe_1khz"], s["udp_1khz"]
+    st = s["startup"]
     return "\n".join([
         "spmkin stream (a real subprocess; at 1 kHz with --busy-poll):",
-        f"  from a file: {f['samples_per_s']:.3g} samples/s (target >= 50000: "
-        f"{'met' if f['samples_per_s'] >= 5e4 else 'NOT met'})",
+        f"  from a file: {f['samples_per_s']:.3g} samples/s (target >= 100000: "
+        f"{'met' if f['samples_per_s'] >= f['target_per_s'] else 'NOT met'})",
+        f"  start-up: ready after {st['ready_s']:.2f} s, one sample in and out in "
+        f"{st['one_sample_s']:.2f} s (target < {st['target_s']:g} s: "
+        f"{'met' if st['one_sample_s'] < st['target_s'] else 'NOT met'})",
         f"  pipe at 1 kHz: p50 {p['p50_us']:.0f} us, p99 {p['p99_us']:.0f} us, max "
         f"{p['max_us']:.0f} us; {p['written']}/{p['sent']} written (p99 target 200 us: "
         f"{'met' if p['p99_us'] <= 200 else 'NOT met'})",

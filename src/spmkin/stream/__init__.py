@@ -20,14 +20,25 @@ verdict), :mod:`.sources` and :mod:`.sinks` (where lines come from and records g
 from .command import add_command, cmd_stream, parse_address
 from .loop import LatencyHistogram, StopGuard, StreamStats, process_lines, run_stream
 from .parse import MAX_ABS_DEG, MAX_ERROR_CHARS, MAX_LINE_BYTES, BadLine, LineParser, ParsedBatch
-from .sinks import FIELDS, STATUSES, Record, RecordWriter, bad_record, solved_records
+from .sinks import (
+    FIELDS,
+    STATUSES,
+    Record,
+    RecordBatch,
+    RecordWriter,
+    bad_record,
+    solved_records,
+    solved_table,
+)
 from .solver import Solved, StreamSolver, chi2_quantile
 from .sources import LineSplitter, datagram_lines, fd_batches, replay_batches, udp_batches
 
 __all__ = [
     "FIELDS", "MAX_ABS_DEG", "MAX_ERROR_CHARS", "MAX_LINE_BYTES", "STATUSES", "BadLine",
-    "LatencyHistogram", "LineParser", "LineSplitter", "ParsedBatch", "Record", "RecordWriter",
+    "LatencyHistogram", "LineParser", "LineSplitter", "ParsedBatch", "Record", "RecordBatch",
+    "RecordWriter",
     "Solved", "StopGuard", "StreamSolver", "StreamStats", "add_command", "bad_record",
     "chi2_quantile", "cmd_stream", "datagram_lines", "fd_batches", "parse_address",
-    "process_lines", "replay_batches", "run_stream", "solved_records", "udp_batches",
+    "process_lines", "replay_batches", "run_stream", "solved_records", "solved_table",
+    "udp_batches",
 ]

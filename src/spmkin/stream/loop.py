@@ -15,10 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..status import Status
 from .parse import LineParser, clip
-from .sinks import Record, RecordWriter, bad_record, solved_records
+from .sinks import RecordBatch, RecordWriter, solved_table
 from .solver import UNREACHABLE, Solved, StreamSolver
 from .sources import Batches
+
+BAD_INPUT = int(Status.BAD_INPUT)
 
 
 class LatencyHistogram:
@@ -91,25 +94,28 @@ class StopGuard:
 
 
 def process_lines(lines: list[bytes], parser: LineParser, solver: StreamSolver
-                  ) -> tuple[list[Record], int]:
+                  ) -> tuple[RecordBatch, int]:
     """The records of a batch of lines (one per non-blank, non-header line, in order) and
     the number of bad-input records among them."""
     batch = parser.parse_batch(lines)
-    if batch.n == 0:
-        return [], 0
+    if batch.rows.size == batch.n:  # every line a sample (the fast path)
+        if batch.n == 0:
+            return RecordBatch(np.empty((0, 9)), np.empty(0, np.int8), []), 0
+        solved = _solve_safely(solver, batch.values)
+        return RecordBatch(solved_table(batch.t, solved), solved.status, solved.error), 0
+    table = np.full((batch.n, 9), np.nan)
+    status = np.full(batch.n, BAD_INPUT, np.int8)
+    error = [""] * batch.n
     if batch.rows.size:
         solved = _solve_safely(solver, batch.values)
-        good = solved_records(batch.t, solved)
-        if not batch.bad:
-            return good, 0
-    else:
-        good = []
-    records: list[Record | None] = [None] * batch.n
-    for pos, rec in zip(batch.rows.tolist(), good, strict=True):
-        records[pos] = rec
+        table[batch.rows] = solved_table(batch.t, solved)
+        status[batch.rows] = solved.status
+        for pos, e in zip(batch.rows.tolist(), solved.error, strict=True):
+            error[pos] = e
     for pos, t, message in batch.bad:
-        records[pos] = bad_record(t, message)
-    return records, len(batch.bad)  # type: ignore[return-value]
+        table[pos, 0] = t
+        error[pos] = message
+    return RecordBatch(table, status, error), len(batch.bad)
 
 
 def _solve_safely(solver: StreamSolver, values: np.ndarray) -> Solved:
@@ -153,11 +159,11 @@ def run_stream(batches: Batches, parser: LineParser, solver: StreamSolver,
             finally:
                 guard.waiting = False
             records, bad = process_lines(lines, parser, solver)
-            if records:
+            if records.n:
                 writer.write(records)
-                stats.samples += len(records)
+                stats.samples += records.n
                 stats.bad += bad
-                latency.add(time.perf_counter() - t_read, len(records))
+                latency.add(time.perf_counter() - t_read, records.n)
     except _Stop:
         pass
     finally:

@@ -72,6 +72,7 @@ def clip(text: str, limit: int = MAX_ERROR_CHARS) -> str:
     >>> clip("x" * 300)[-5:], len(clip("x" * 300))
     ('xxx..', 200)
     """
+    text = text.replace("\n", " ").replace("\r", " ")
     return text if len(text) <= limit else text[: limit - 2] + ".."
 
 

@@ -7,6 +7,7 @@ carry no orientation: their angle, quaternion and sigma fields are empty (CSV) o
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import socket
@@ -50,31 +51,65 @@ def bad_record(t: float, message: str) -> Record:
     return Record(float(t), _NAN, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN, BAD_INPUT, message)
 
 
-def solved_records(ts, solved) -> list[Record]:
-    """Records of solved samples (times ``ts`` (n,), a :class:`.solver.Solved`)."""
+class RecordBatch(NamedTuple):
+    """The records of a batch, column-wise: ``table`` (n, 9) the numbers of :data:`FIELDS`
+    (``t`` .. ``sigma_deg``, NaN where empty), ``status`` (n,) int8 codes of
+    :class:`spmkin.status.Status`, ``error`` (n,) texts. ``batch.records()`` gives the
+    :class:`Record` of each line."""
+
+    table: np.ndarray
+    status: np.ndarray
+    error: list[str]
+
+    @property
+    def n(self) -> int:
+        return self.table.shape[0]
+
+    def records(self) -> list[Record]:
+        new = tuple.__new__
+        return [new(Record, (*row, _LABELS[c], e)) for row, c, e in
+                zip(self.table.tolist(), self.status.tolist(), self.error, strict=True)]
+
+
+def solved_table(ts, solved) -> np.ndarray:
+    """The numbers (n, 9) of solved samples: t, Euler angles (deg), quaternion, sigma (deg)."""
     from ..rotations import euler_quaternion_fast
 
     R = solved.R
     n = len(ts)
     good = np.isfinite(R).all(axis=(-2, -1))
+    table = np.empty((n, 9))
+    table[:, 0] = ts
+    table[:, 8] = np.degrees(solved.sigma)
     if good.all():
         euler, quat = euler_quaternion_fast(R)
+        table[:, 1:4] = np.degrees(euler)
+        table[:, 4:8] = quat
     else:
-        euler = np.full((n, 3), np.nan)
-        quat = np.full((n, 4), np.nan)
+        table[:, 1:8] = np.nan
         if good.any():
-            euler[good], quat[good] = euler_quaternion_fast(R[good])
-    rows = np.column_stack([np.asarray(ts, float), np.degrees(euler), quat,
-                            np.degrees(solved.sigma)]).tolist()
-    labels = [_LABELS[c] for c in solved.status.tolist()]
-    return [Record(*row, label, err)
-            for row, label, err in zip(rows, labels, solved.error, strict=True)]
+            euler, quat = euler_quaternion_fast(R[good])
+            table[good, 1:4] = np.degrees(euler)
+            table[good, 4:8] = quat
+    return table
+
+
+def solved_records(ts, solved) -> list[Record]:
+    """Records of solved samples (times ``ts`` (n,), a :class:`.solver.Solved`)."""
+    return RecordBatch(solved_table(ts, solved), solved.status, solved.error).records()
+
+
+_LABEL_BYTES = np.zeros((max(_LABELS) + 1, 16), np.uint8)
+_LABEL_LEN = np.zeros(max(_LABELS) + 1, np.int64)
+for _code, _label in _LABELS.items():
+    _LABEL_BYTES[_code, : len(_label)] = np.frombuffer(_label.encode(), np.uint8)
+    _LABEL_LEN[_code] = len(_label)
 
 
 class RecordWriter:
-    """Writes records as CSV (with a header) or JSON lines, to a text stream and/or as one
-    UDP datagram per record to ``udp`` (host, port); a datagram that cannot be sent is
-    counted in ``dropped``, never an exception."""
+    """Writes records as CSV (with a header) or JSON lines, to a stream and/or as one UDP
+    datagram per record to ``udp`` (host, port); a datagram that cannot be sent is counted
+    in ``dropped``, never an exception. ``stream`` is a binary or a text stream."""
 
     def __init__(self, fmt: str, stream=None, udp: tuple[str, int] | None = None):
         if fmt not in ("csv", "jsonl"):
@@ -85,23 +120,64 @@ class RecordWriter:
         self.dropped = 0
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM) if udp else None
         if fmt == "csv" and stream is not None:
-            stream.write(",".join(FIELDS) + "\n")
-            stream.flush()
+            self._emit((",".join(FIELDS) + "\n").encode())
 
-    def write(self, records: list[Record]) -> None:
-        lines = [self.format(r) for r in records]
+    def _emit(self, data: bytes) -> None:
+        out = self.stream
+        if isinstance(out, io.TextIOBase):
+            if hasattr(out, "buffer"):
+                out.flush()
+                out = out.buffer
+            else:
+                out.write(data.decode())
+                out.flush()
+                return
+        out.write(data)
+        out.flush()
+
+    def write(self, records: RecordBatch | list[Record]) -> None:
+        """Write the records (a :class:`RecordBatch` or a list of :class:`Record`)."""
+        data = self.encode(records)
         if self.sock is not None:
-            for line in lines:
+            for line in data.split(b"\n")[:-1]:
                 try:
-                    self.sock.sendto(line.encode(), self.udp)
+                    self.sock.sendto(line, self.udp)
                 except OSError:
                     self.dropped += 1
         if self.stream is not None:
-            self.stream.write("".join(line + "\n" for line in lines))
-            self.stream.flush()
+            self._emit(data)
 
-    # 16 significant digits: within an ulp of the double, and faster than repr
-    _CSV_NUMBERS = ",".join(["%.16g"] * 9)
+    def encode(self, records: RecordBatch | list[Record]) -> bytes:
+        """The records as lines (bytes, each ending in a newline)."""
+        if not isinstance(records, RecordBatch):
+            return "".join(self.format(r) + "\n" for r in records).encode()
+        if self.fmt == "jsonl" or records.n == 0:
+            return "".join(self.format(r) + "\n" for r in records.records()).encode()
+        from ._compiled import ROW_BYTES, csv_rows
+
+        n = records.n
+        has_error = np.array([bool(e) for e in records.error])
+        buf = np.empty(n * ROW_BYTES, np.uint8)
+        ends = np.empty(n, np.int64)
+        python = np.empty(n, bool)
+        used = csv_rows(np.ascontiguousarray(records.table), _LABEL_BYTES, _LABEL_LEN,
+                        records.status.astype(np.int64), has_error, buf, ends, python)
+        data = buf[:used].tobytes()
+        fix = np.flatnonzero(has_error | python)
+        if fix.size == 0:
+            return data
+        parts, prev = [], 0
+        recs = None
+        for i in fix.tolist():
+            parts.append(data[prev:ends[i]])
+            if python[i]:
+                recs = recs or records.records()
+                parts.append((self.format(recs[i]) + "\n").encode())
+            else:
+                parts.append((_csv_text(records.error[i]) + "\n").encode())
+            prev = ends[i]
+        parts.append(data[prev:])
+        return b"".join(parts)
 
     def format(self, r: Record) -> str:
         """One record as a line (no newline)."""
@@ -109,8 +185,6 @@ class RecordWriter:
             obj = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                    for k, v in zip(FIELDS, r, strict=True)}
             return json.dumps(obj)
-        if all(map(math.isfinite, r[:9])) and _plain(r.error):
-            return f"{self._CSV_NUMBERS % r[:9]},{r.status},{r.error}"
         return ",".join([*(f"{v:.16g}" if math.isfinite(v) else "" for v in r[:9]),
                          r.status, _csv_text(r.error)])
 
@@ -119,12 +193,8 @@ class RecordWriter:
             self.sock.close()
 
 
-def _plain(text: str) -> bool:
-    return not any(c in text for c in ',"\n\r')
-
-
 def _csv_text(text: str) -> str:
     """A CSV cell (RFC 4180 quoting when needed)."""
-    if _plain(text):
+    if not any(c in text for c in ',"\n\r'):
         return text
     return '"' + text.replace('"', '""') + '"'

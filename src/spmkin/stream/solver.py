@@ -69,12 +69,13 @@ def chi2_quantile(p: float, dof: int) -> float:
 
 
 def largest_sigma(cov: np.ndarray) -> np.ndarray:
-    """sqrt(largest eigenvalue) of covariances (n, 3, 3); NaN where not finite."""
-    out = np.full(cov.shape[0], np.nan)
-    good = np.isfinite(cov).all(axis=(-2, -1))
-    if good.any():
-        out[good] = np.sqrt(np.maximum(np.linalg.eigvalsh(cov[good])[:, -1], 0.0))
-    return out
+    """sqrt(largest eigenvalue) of covariances (n, 3, 3) rad^2 -> (n,) rad; NaN where not
+    finite."""
+    from ._compiled import largest_eigenvalue
+
+    out = np.empty(cov.shape[0])
+    largest_eigenvalue(np.ascontiguousarray(cov, dtype=float), out)
+    return np.sqrt(np.maximum(out, 0.0), where=np.isfinite(out), out=np.full_like(out, np.nan))
 
 
 class StreamSolver:
