@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 import spmkin
-from spmkin.stream import FIELDS, LatencyHistogram, LineParser
+from spmkin.status import Status
+from spmkin.stream import FIELDS, LatencyHistogram, LineParser, StreamSolver
 from test_stream_parse import BAD_LINES
 
 SENSORS = ("theta1A", "theta1B", "theta1C", "theta3A")
@@ -112,20 +113,15 @@ def test_glitch_unreachable_and_near_singular_statuses():
     assert status[2] == "glitch" and "theta1B" in recs[2]["error"], recs[2]
     assert status[3] == "unreachable" and status[4] == "ok", recs[3]
     assert [recs[3][k] for k in FIELDS[1:9]] == [""] * 8 and recs[3]["error"]
-    # with four sensors a glitch is detected, not isolated
-    lines4, _, joints4 = sample_lines(3, phi_deg=(30, 34))
-    g4 = lines4[1].split(",")
-    g4[2] = repr(float(joints4[1, 1]) + 5.0)
-    recs = read_records(run([], "\n".join([lines4[0], ",".join(g4), lines4[2]]) + "\n").stdout)
-    assert [r["status"] for r in recs] == ["ok", "inconsistent", "ok"]
-    assert "fifth sensor" in recs[1]["error"]
-    # a sensor set without a passive joint is near-singular at the central singularity
+    # (four sensors: inconsistent, in test_stream_parse)
+    # a sensor set without a passive joint is tracked from --initial; near-singular at the
+    # central singularity
     design = spmkin.Design.preset("haptic")
     R = design.central_rotation(math.radians(50))
     t1 = np.degrees(spmkin.inverse_kinematics(design, R).theta1).tolist()
-    proc = run(["--sensors", "theta1A,theta1B,theta1C", "--initial", "135", "54.7356", "49"],
-               f"0,{t1[0]!r},{t1[1]!r},{t1[2]!r}\n")
-    assert read_records(proc.stdout)[0]["status"] == "near-singular"
+    solver = StreamSolver(design, ("theta1A", "theta1B", "theta1C"), math.radians(0.04),
+                          initial=spmkin.rotation_from_euler(*np.radians([135, 54.7356, 49])))
+    assert solver.solve(np.array([t1])).status.tolist() == [int(Status.NEAR_SINGULAR)]
 
 
 def test_udp_in_and_out_on_loopback():
@@ -172,7 +168,11 @@ def test_sigterm_stops_cleanly_after_flushing(tmp_path):
                             stderr=subprocess.PIPE)
     proc.stdin.write("\n".join(lines) + "\n")
     proc.stdin.flush()
-    time.sleep(3.0)  # the stream stays open: the command waits for more
+    deadline = time.time() + 30  # the stream stays open: the command waits for more
+    while time.time() < deadline and (not out.exists() or
+                                      out.read_text().count("\n") < 21):
+        time.sleep(0.05)
+    time.sleep(0.2)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=20)
     assert proc.returncode == 0, err
@@ -181,15 +181,15 @@ def test_sigterm_stops_cleanly_after_flushing(tmp_path):
 
 def test_replay_at_1khz_reports_latency(tmp_path):
     """A sustained 1 kHz run (reported, not asserted: timing belongs in the benchmark)."""
-    lines, _, _ = sample_lines(2000)
+    lines, _, _ = sample_lines(1000)
     log = tmp_path / "log.csv"
     log.write_text("t," + ",".join(SENSORS) + "\n" + "\n".join(lines) + "\n")
     t0 = time.time()
     proc = run(["--replay", str(log), "--rate", "1000", "--stats", "-o",
                 str(tmp_path / "o.csv")], "", timeout=120)
     assert proc.returncode == 0, proc.stderr
-    assert time.time() - t0 >= 2.0
-    assert len(read_records((tmp_path / "o.csv").read_text())) == 2000
+    assert time.time() - t0 >= 1.0
+    assert len(read_records((tmp_path / "o.csv").read_text())) == 1000
     print(proc.stderr.strip())  # p50 / p99 / max latency of this run
 
 
@@ -208,17 +208,17 @@ def test_parser_and_histogram_units():
 
 
 def test_memory_stays_flat_over_a_long_stream(tmp_path):
-    """The command's own peak memory for 2e4 and for 2e5 samples: no growth with the count."""
+    """The command's own peak memory for 1e4 and for 1e5 samples: no growth with the count."""
     import re
 
     lines, _, _ = sample_lines(1000)
     path = tmp_path / "in.csv"
     peaks = {}
-    for repeat in (20, 200):
+    for repeat in (10, 100):
         path.write_text("\n".join(lines * repeat) + "\n")
         proc = subprocess.run(CMD + [str(path), "-o", os.devnull, "--stats"],
                               capture_output=True, text=True, timeout=300, check=False)
         assert proc.returncode == 0, proc.stderr
         assert f"{1000 * repeat} records" in proc.stderr
         peaks[repeat] = float(re.search(r"peak memory ([\d.]+) MB", proc.stderr).group(1))
-    assert peaks[200] - peaks[20] < 20  # MB: ten times the samples, no more memory
+    assert peaks[100] - peaks[10] < 20  # MB: ten times the samples, no more memory

@@ -185,7 +185,7 @@ def test_noise_free_samples_are_all_found_even_without_a_closed_form():
     solver = StreamSolver(design, SENSORS, math.radians(0.04))
     _, R, z = workspace_lines(4000)
     out = solver.solve(z)
-    no_cf = solver.prepared.solve(solver.joints(z))[3] == 4
+    no_cf = ~solver.closed_form_start(solver.joints(z))[1]
     assert no_cf.sum() > 40  # the case is exercised
     assert set(out.status.tolist()) <= {0, 8}  # ok or near-singular
     err = spmkin.geodesic_angle(out.R, R)

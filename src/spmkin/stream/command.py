@@ -143,6 +143,7 @@ def _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle) -> int:
     parser = LineParser(sensors)
     latency = LatencyHistogram()
     solver.warm_up()
+    writer.warm_up()
     # long-lived objects out of the collector's way, and fewer collections: shorter pauses
     gc.collect()
     gc.freeze()

@@ -147,6 +147,11 @@ class RecordWriter:
         if self.stream is not None:
             self._emit(data)
 
+    def warm_up(self) -> None:
+        """Load the compiled formatter before the first record."""
+        if self.fmt == "csv":
+            self.encode(RecordBatch(np.ones((1, 9)), np.zeros(1, np.int8), [""]))
+
     def encode(self, records: RecordBatch | list[Record]) -> bytes:
         """The records as lines (bytes, each ending in a newline)."""
         if not isinstance(records, RecordBatch):

@@ -126,9 +126,13 @@ class StreamSolver:
         self._idx = np.array([ALL_SENSORS.index(s) for s in self.sensors])
         self._act = [self.sensors.index(s) for s in ACTUATED] if self.closed_form else []
         if self.closed_form:
-            from ..fusion.mle import PreparedEstimator
+            from ..fusion.bound import sensor_indices, sigma_array
+            from ..fusion.mle import MAX_ITERATIONS
 
-            self.prepared = PreparedEstimator(design, self.sensors, self.sigma)
+            self._gn_idx = sensor_indices(self.sensors)
+            self._gn_sig = sigma_array(self.sensors, self.sigma)
+            self._max_iter = MAX_ITERATIONS
+            self._passive = [(s, self.sensors.index(s)) for s in PASSIVE if s in self.sensors]
 
     # ---------------------------------------------------------------- public
     def joints(self, readings_deg: np.ndarray) -> np.ndarray:
@@ -151,34 +155,52 @@ class StreamSolver:
 
     def warm_up(self) -> None:
         """Load the compiled kernels of every path before the first sample."""
-        from ..inverse import inverse_kinematics
+        from ..forward import forward_kinematics
+        from ..fusion.bound import joint_sensitivities
         from ..sensors import readings_from_joints
 
-        R = self.design.central_rotation(0.5)
-        ik = inverse_kinematics(self.design, R)
-        if not ik.ok:
-            return
-        z = np.array([readings_from_joints(self.design, s, ik.joints[ALL_SENSORS.index(s)])
-                      for s in self.sensors])
         previous = self.previous
-        self.solve(np.degrees(z)[None, :])
-        if self.closed_form:
-            self._global_start(self.joints(np.degrees(z)[None, :]))
+        fk = forward_kinematics(self.design, np.full((1, 3), 0.5))
+        for k in np.flatnonzero(fk.valid[0]):
+            angles, _, ok = joint_sensitivities(self.design, fk.R[0, k])
+            if ok:
+                z = np.array([readings_from_joints(self.design, s,
+                                                   angles[ALL_SENSORS.index(s)])
+                              for s in self.sensors])
+                self.solve(np.degrees(z)[None, :])
+                if self.closed_form:
+                    self._global_start(self.joints(np.degrees(z)[None, :]))
+                break
         self.previous = previous
 
     # ---------------------------------------------------------------- policies
+    def closed_form_start(self, z: np.ndarray):
+        """Per sample (n, m) rad: the redundant closed form with the best condition among the
+        passive sensors read (n, 3, 3), and whether one is well posed (n,)."""
+        from ..redundant import forward_kinematics_redundant
+
+        theta1 = np.ascontiguousarray(z[:, self._act])
+        R0 = np.empty((z.shape[0], 3, 3))
+        best = np.full(z.shape[0], -1.0)
+        for name, col in self._passive:
+            sol = forward_kinematics_redundant(self.design, theta1, name,
+                                               np.ascontiguousarray(z[:, col]))
+            better = sol.ok & (sol.condition > best)
+            R0[better] = sol.R[better]
+            best[better] = sol.condition[better]
+        return R0, best >= 0
+
     def _solve_independent(self, z: np.ndarray) -> Solved:
-        R, cov, chi2, code = self.prepared.solve(z)
-        code = code.astype(np.int64)
-        no_start = np.flatnonzero(code == _NO_START)
+        R0, found = self.closed_form_start(z)
+        no_start = np.flatnonzero(~found)
         starts = np.full((z.shape[0], 3, 3), np.nan)
         if no_start.size:
-            R, cov, chi2 = R.copy(), cov.copy(), chi2.copy()
-            start, found = self._global_start(z[no_start])
+            start, ok = self._global_start(z[no_start])
+            R0[no_start] = start
             starts[no_start] = start
-            rows = no_start[found]
-            if rows.size:
-                R[rows], cov[rows], chi2[rows], code[rows] = self._from(z[rows], start[found])
+            found[no_start[ok]] = True
+        R, cov, chi2, code = self._from(z, R0, found)
+        code = code.astype(np.int64)
         status = np.zeros(z.shape[0], np.int8)
         error = [""] * z.shape[0]
         trouble = np.flatnonzero((code != 0) | ~(chi2 <= self.threshold))
@@ -213,15 +235,15 @@ class StreamSolver:
         return self._finish(R, cov, status, error)
 
     # ---------------------------------------------------------------- pieces
-    def _from(self, z: np.ndarray, start: np.ndarray):
-        """Maximum likelihood of samples z (k, m) rad started at ``start`` (k, 3, 3):
-        (R, covariance, chi2, status)."""
+    def _from(self, z: np.ndarray, start: np.ndarray, found: np.ndarray):
+        """Maximum likelihood of samples z (n, m) rad started at ``start`` (n, 3, 3) where
+        ``found`` (else status NO_START): (R, covariance, chi2, status)."""
         from ..fusion.mle import _gauss_newton
 
-        p = self.prepared
+        start = np.where(found[:, None, None], start, np.eye(3))
         R, cov, chi2, _iters, status = _gauss_newton(
-            self.design, np.ascontiguousarray(start), np.ones(z.shape[0], bool), p.idx,
-            np.ascontiguousarray(z), p.sig, p.max_iterations)
+            self.design, np.ascontiguousarray(start), found, self._gn_idx,
+            np.ascontiguousarray(z), self._gn_sig, self._max_iter)
         return R, cov, chi2, status
 
     def _global_start(self, z: np.ndarray):

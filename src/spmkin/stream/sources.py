@@ -62,7 +62,7 @@ class LineSplitter:
         return [last] if last else []
 
 
-def fd_batches(fd: int, max_bytes: int = 1 << 18, busy_poll: bool = False) -> Batches:
+def fd_batches(fd: int, max_bytes: int = 1 << 16, busy_poll: bool = False) -> Batches:
     """Complete lines as they arrive on a file descriptor, with the time they were read.
 
     ``busy_poll`` spins on a non-blocking read instead of sleeping in the kernel: it keeps a
