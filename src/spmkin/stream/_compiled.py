@@ -184,15 +184,15 @@ ROW_BYTES = 9 * 25 + 32
 
 
 @njit(cache=True)
-def largest_eigenvalue(cov, out):
-    """Largest eigenvalue of symmetric 3x3 matrices (n, 3, 3) (the trigonometric closed form;
-    NaN in, NaN out)."""
+def largest_sigma(cov, out):
+    """sqrt(largest eigenvalue) of symmetric 3x3 matrices (n, 3, 3) (the trigonometric closed
+    form of the eigenvalue; NaN in, NaN out)."""
     for n in range(cov.shape[0]):
         a = cov[n]
         p1 = a[0, 1] ** 2 + a[0, 2] ** 2 + a[1, 2] ** 2
         q = (a[0, 0] + a[1, 1] + a[2, 2]) / 3.0
         if p1 == 0.0:
-            out[n] = max(a[0, 0], max(a[1, 1], a[2, 2]))
+            out[n] = math.sqrt(max(0.0, max(a[0, 0], max(a[1, 1], a[2, 2]))))
             continue
         p2 = (a[0, 0] - q) ** 2 + (a[1, 1] - q) ** 2 + (a[2, 2] - q) ** 2 + 2.0 * p1
         p = math.sqrt(p2 / 6.0)
@@ -201,4 +201,4 @@ def largest_eigenvalue(cov, out):
         r = 0.5 * (b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02)
                    + b02 * (b01 * b12 - b11 * b02))
         r = min(1.0, max(-1.0, r))
-        out[n] = q + 2.0 * p * math.cos(math.acos(r) / 3.0)
+        out[n] = math.sqrt(max(0.0, q + 2.0 * p * math.cos(math.acos(r) / 3.0)))

@@ -152,8 +152,7 @@ class LineParser:
         t = math.nan
         if self.t_col is not None:
             t = _number(cells[self.t_col], "t", math.nan)
-        values = np.array([_number(cells[c], s, t)
-                           for c, s in zip(self.cols, self.sensors, strict=True)])
+        values = [_number(cells[c], s, t) for c, s in zip(self.cols, self.sensors, strict=True)]
         return t, _check_range(values, self.sensors, t)
 
     def _csv_time(self, line: bytes) -> float:
@@ -201,12 +200,12 @@ class LineParser:
             if not math.isfinite(v):
                 raise BadLine(f"field {s} is not finite: {_show(v)}", t)
             values.append(v)
-        return t, _check_range(np.array(values), self.sensors, t)
+        return t, _check_range(values, self.sensors, t)
 
     # ---------------------------------------------------------------- a batch
     def parse_batch(self, lines: Sequence[bytes]) -> ParsedBatch:
         """Every line of a batch, in order (the fast path when they are all CSV rows)."""
-        fast = self._fast(lines) if self.started and lines else None
+        fast = self._fast(lines) if self.started and len(lines) > 1 else None
         if fast is not None:
             return fast
         rows, ts, values, bad = [], [], [], []
@@ -280,10 +279,9 @@ def _number(cell: bytes, field: str, t: float) -> float:
     return v
 
 
-def _check_range(values: np.ndarray, sensors, t: float) -> np.ndarray:
-    bad = np.flatnonzero(np.abs(values) > MAX_ABS_DEG)
-    if bad.size:
-        i = int(bad[0])
-        raise BadLine(f"field {sensors[i]} is out of range: {float(values[i])!r} deg "
-                      f"(|value| > {MAX_ABS_DEG:g})", t)
-    return values
+def _check_range(values: list[float], sensors, t: float) -> np.ndarray:
+    for i, v in enumerate(values):
+        if abs(v) > MAX_ABS_DEG:
+            raise BadLine(f"field {sensors[i]} is out of range: {float(v)!r} deg "
+                          f"(|value| > {MAX_ABS_DEG:g})", t)
+    return np.array(values, dtype=float)

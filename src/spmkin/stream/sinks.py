@@ -77,11 +77,17 @@ def solved_table(ts, solved) -> np.ndarray:
 
     R = solved.R
     n = len(ts)
+    if n == 1 and solved.euler is not None:  # the one-sample path: one small array
+        return np.array([[ts[0], *np.degrees(solved.euler[0]).tolist(), *solved.quat[0].tolist(),
+                          *np.degrees(solved.sigma).tolist()]])
     good = np.isfinite(R).all(axis=(-2, -1))
     table = np.empty((n, 9))
     table[:, 0] = ts
     table[:, 8] = np.degrees(solved.sigma)
-    if good.all():
+    if solved.euler is not None:
+        table[:, 1:4] = np.degrees(solved.euler)
+        table[:, 4:8] = solved.quat
+    elif good.all():
         euler, quat = euler_quaternion_fast(R)
         table[:, 1:4] = np.degrees(euler)
         table[:, 4:8] = quat
@@ -150,13 +156,13 @@ class RecordWriter:
     def warm_up(self) -> None:
         """Load the compiled formatter before the first record."""
         if self.fmt == "csv":
-            self.encode(RecordBatch(np.ones((1, 9)), np.zeros(1, np.int8), [""]))
+            self.encode(RecordBatch(np.ones((4, 9)), np.zeros(4, np.int8), [""] * 4))
 
     def encode(self, records: RecordBatch | list[Record]) -> bytes:
         """The records as lines (bytes, each ending in a newline)."""
         if not isinstance(records, RecordBatch):
             return "".join(self.format(r) + "\n" for r in records).encode()
-        if self.fmt == "jsonl" or records.n == 0:
+        if self.fmt == "jsonl" or records.n < 4:  # Python's %.16g: the same text
             return "".join(self.format(r) + "\n" for r in records.records()).encode()
         from ._compiled import ROW_BYTES, csv_rows
 
@@ -190,16 +196,24 @@ class RecordWriter:
             obj = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                    for k, v in zip(FIELDS, r, strict=True)}
             return json.dumps(obj)
+        if all(map(math.isfinite, r[:9])) and _plain(r.error):
+            return self._ROW % r
         return ",".join([*(f"{v:.16g}" if math.isfinite(v) else "" for v in r[:9]),
                          r.status, _csv_text(r.error)])
+
+    _ROW = ",".join(["%.16g"] * 9) + ",%s,%s"
 
     def close(self) -> None:
         if self.sock is not None:
             self.sock.close()
 
 
+def _plain(text: str) -> bool:
+    return not text or not any(c in text for c in ',"\n\r')
+
+
 def _csv_text(text: str) -> str:
     """A CSV cell (RFC 4180 quoting when needed)."""
-    if not any(c in text for c in ',"\n\r'):
+    if _plain(text):
         return text
     return '"' + text.replace('"', '""') + '"'

@@ -41,6 +41,10 @@ GLITCH = int(Status.GLITCH)
 INCONSISTENT = int(Status.INCONSISTENT)
 UNREACHABLE = int(Status.UNREACHABLE)
 _NO_START = int(Status.NO_START)
+#: Samples per compiled call: below the library's parallel thresholds (1024 for maximum
+#: likelihood, 512 for the forward kinematics), so no thread pool is ever started (its start
+#: and a parallel kernel's first load stall a real-time stream for up to seconds).
+CHUNK = 500
 
 
 class Solved(NamedTuple):
@@ -52,6 +56,8 @@ class Solved(NamedTuple):
     sigma: np.ndarray
     status: np.ndarray
     error: list[str]
+    euler: np.ndarray | None = None  #: (n, 3) rad of R when already known
+    quat: np.ndarray | None = None  #: (n, 4) of R when already known
 
 
 def chi2_quantile(p: float, dof: int) -> float:
@@ -70,12 +76,12 @@ def chi2_quantile(p: float, dof: int) -> float:
 
 def largest_sigma(cov: np.ndarray) -> np.ndarray:
     """sqrt(largest eigenvalue) of covariances (n, 3, 3) rad^2 -> (n,) rad; NaN where not
-    finite."""
-    from ._compiled import largest_eigenvalue
+    finite (the conventions' scalar sigma)."""
+    from ._compiled import largest_sigma as kernel
 
     out = np.empty(cov.shape[0])
-    largest_eigenvalue(np.ascontiguousarray(cov, dtype=float), out)
-    return np.sqrt(np.maximum(out, 0.0), where=np.isfinite(out), out=np.full_like(out, np.nan))
+    kernel(np.ascontiguousarray(cov, dtype=float), out)
+    return out
 
 
 class StreamSolver:
@@ -133,6 +139,10 @@ class StreamSolver:
             self._gn_sig = sigma_array(self.sensors, self.sigma)
             self._max_iter = MAX_ITERATIONS
             self._passive = [(s, self.sensors.index(s)) for s in PASSIVE if s in self.sensors]
+            from ..fusion.mle import PreparedEstimator
+
+            # one sample in one compiled call: the same closed form and Gauss-Newton
+            self._one = PreparedEstimator(design, self.sensors, self.sigma)
 
     # ---------------------------------------------------------------- public
     def joints(self, readings_deg: np.ndarray) -> np.ndarray:
@@ -149,28 +159,45 @@ class StreamSolver:
         n = z.shape[0]
         if n == 0:
             return Solved(np.empty((0, 3, 3)), np.empty(0), np.empty(0, np.int8), [])
+        if self.closed_form and n > CHUNK:  # serial kernels only: no thread pool to start
+            parts = [self.solve(readings_deg[i:i + CHUNK]) for i in range(0, n, CHUNK)]
+            return Solved(np.concatenate([p.R for p in parts]),
+                          np.concatenate([p.sigma for p in parts]),
+                          np.concatenate([p.status for p in parts]),
+                          [e for p in parts for e in p.error])
         if self.closed_form:
+            if n == 1:  # the device's pace: one compiled call when all is well
+                code, chi2, R, cov, euler, quat = self._one.solve_one(z[0])
+                if code == 0 and chi2 <= self.threshold:
+                    sigma = largest_sigma(cov[None])
+                    if sigma[0] <= self.limit:
+                        status, error = OK, ""
+                    else:
+                        status, error = NEAR_SINGULAR, self._near_error(sigma[0])
+                    return Solved(R[None], sigma, np.array([status], np.int8), [error],
+                                  euler[None], quat[None])
             return self._solve_independent(z)
         return self._solve_tracked(z)
 
     def warm_up(self) -> None:
         """Load the compiled kernels of every path before the first sample."""
-        from ..forward import forward_kinematics
         from ..fusion.bound import joint_sensitivities
         from ..sensors import readings_from_joints
 
         previous = self.previous
-        fk = forward_kinematics(self.design, np.full((1, 3), 0.5))
-        for k in np.flatnonzero(fk.valid[0]):
-            angles, _, ok = joint_sensitivities(self.design, fk.R[0, k])
-            if ok:
-                z = np.array([readings_from_joints(self.design, s,
-                                                   angles[ALL_SENSORS.index(s)])
-                              for s in self.sensors])
-                self.solve(np.degrees(z)[None, :])
-                if self.closed_form:
-                    self._global_start(self.joints(np.degrees(z)[None, :]))
-                break
+        R = self.design.central_rotation(np.linspace(-np.pi, np.pi, 12, endpoint=False))
+        angles, _, ok = joint_sensitivities(self.design, R)
+        if ok.any():
+            joints = angles[np.flatnonzero(ok)[0]]
+            z = np.degrees([readings_from_joints(self.design, s, joints[ALL_SENSORS.index(s)])
+                            for s in self.sensors])
+            from ..rotations import euler_quaternion_fast
+
+            for rows in (1, 2):  # the one-sample and the batch paths
+                out = self.solve(np.repeat(z[None, :], rows, axis=0))
+            euler_quaternion_fast(np.nan_to_num(out.R))  # the records' angles
+            if self.closed_form:
+                self._global_start(self.joints(z[None, :]))
         self.previous = previous
 
     # ---------------------------------------------------------------- policies
@@ -288,13 +315,16 @@ class StreamSolver:
             text = reason_of(code)
         return nan, nan, UNREACHABLE, text
 
+    def _near_error(self, sigma: float) -> str:
+        return (f"uncertainty {math.degrees(sigma):.3g} deg is over {self.near_singular:g} x "
+                "the sensor noise")
+
     def _finish(self, R, cov, status, error) -> Solved:
         sigma = largest_sigma(cov)
         near = np.flatnonzero((status == OK) & ~(sigma <= self.limit))
         for i in near:
             status[i] = NEAR_SINGULAR
-            error[i] = (f"uncertainty {math.degrees(sigma[i]):.3g} deg is over "
-                        f"{self.near_singular:g} x the sensor noise")
+            error[i] = self._near_error(sigma[i])
         none = status == UNREACHABLE
         if none.any():
             R[none] = np.nan
