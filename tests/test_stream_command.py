@@ -2,6 +2,7 @@
 traceback; every option's help states its unit and default."""
 
 import argparse
+import os
 import socket
 import subprocess
 import sys
@@ -34,6 +35,8 @@ def test_bad_options_are_one_line_naming_the_option_exit_2(tmp_path, capsys):
         "--udp-out": ["--udp-out", "localhost"],
         "--design": ["--design", str(tmp_path / "nope.toml")],
     }
+    if os.path.exists("/dev/full"):  # a full disk: one line, exit 2, not a traceback
+        cases["failed: No space left"] = [str(log), "-o", "/dev/full"]
     try:
         # three as real processes (exit code, no traceback), all of them in-process
         real = ("--udp", "-o/--output", "--sigma-deg")

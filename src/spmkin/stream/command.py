@@ -124,14 +124,23 @@ def cmd_stream(args: argparse.Namespace) -> int:
     try:
         if args.output and args.output != "-":
             try:
-                out = open(args.output, "w", encoding="utf-8")
+                out = open(args.output, "wb")
             except OSError as exc:
                 raise _os_error("-o/--output", args.output, exc, "write") from None
         stream = out if out is not None else (None if udp_out else sys.stdout)
-        return _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle)
+        try:
+            return _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle)
+        except BrokenPipeError:
+            raise
+        except OSError as exc:  # a full disk, a vanished device: the records so far stay
+            raise InputError(f"reading or writing the stream failed: "
+                             f"{exc.strerror or exc}") from None
     finally:
         if out is not None:
-            out.close()
+            try:
+                out.close()
+            except OSError:  # already reported (a full disk)
+                pass
         if fh is not None:
             fh.close()
         if sock is not None:
