@@ -19,6 +19,7 @@ from spmkin.stream import (
     LineParser,
     LineSplitter,
     Record,
+    RecordBatch,
     RecordWriter,
     StreamSolver,
     chi2_quantile,
@@ -222,3 +223,28 @@ def test_verdicts_glitch_inconsistent_unreachable_carry_the_right_fields():
     out = StreamSolver(design, SENSORS, math.radians(0.04)).solve(z4)
     assert out.status.tolist() == [9, 0] and "fifth sensor" in out.error[0]
     assert np.isfinite(out.sigma[0])  # the rejected fit is shown, flagged inconsistent
+
+
+def test_compiled_csv_numbers_are_exactly_percent_16g_and_sigma_is_the_largest_eigenvalue():
+    from spmkin.stream.solver import largest_sigma
+
+    rng = np.random.default_rng(0)
+    edges = 10.0 ** rng.integers(-7, 15, 3000)
+    x = np.concatenate([
+        rng.normal(size=30000) * 10.0 ** rng.integers(-9, 17, 30000),
+        np.nextafter(edges, 0), np.nextafter(edges, 2 * edges), -edges,
+        [0.0, -0.0, 999999999999999.9, 99.99999999999999, 1e-7, 0.00009999999999999999,
+         0.30000000000000004, 1 / 3, np.nan, np.inf, -np.inf, 1e300, 5e-324]])
+    x = x[: x.size // 9 * 9].reshape(-1, 9)
+    batch = RecordBatch(x, np.zeros(len(x), np.int8), [""] * len(x))
+    got = RecordWriter("csv").encode(batch).decode().splitlines()
+    want = [",".join(f"{v:.16g}" if np.isfinite(v) else "" for v in row) + ",ok," for row in x]
+    assert got == want
+    A = rng.normal(size=(2000, 3, 3))
+    cov = A @ A.transpose(0, 2, 1) * 1e-6
+    cov[0] = np.diag([1.0, 2.0, 3.0])
+    cov[1] = np.nan
+    ref = np.sqrt(np.linalg.eigvalsh(np.nan_to_num(cov))[:, -1])
+    got = largest_sigma(cov)
+    assert np.isnan(got[1]) and got[0] == pytest.approx(math.sqrt(3.0), rel=1e-15)
+    np.testing.assert_allclose(got[2:], ref[2:], rtol=1e-12)

@@ -88,9 +88,14 @@ def _write_number(x, buf, pos, digits):
             e += 1
         elif m < _LOW:
             e -= 1
-        elif m == _LOW and _below(a, k):  # rounded up to 1e15 from 16 nines: one less
-            e -= 1
         else:
+            if m == _LOW and k < 22 and _below(a, k):
+                # rounded up to 1e15 from below: the exponent is one less, unless its 16
+                # digits round up to 1e16 again (then 1e15 at this exponent is right)
+                m2 = _round_scaled(a, k + 1)
+                if m2 < _HIGH:
+                    m = m2
+                    e -= 1
             break
     if not (_LOW <= m < _HIGH):
         return -1
@@ -191,6 +196,9 @@ def largest_sigma(cov, out):
         a = cov[n]
         p1 = a[0, 1] ** 2 + a[0, 2] ** 2 + a[1, 2] ** 2
         q = (a[0, 0] + a[1, 1] + a[2, 2]) / 3.0
+        if not (math.isfinite(p1) and math.isfinite(q)):
+            out[n] = math.nan
+            continue
         if p1 == 0.0:
             out[n] = math.sqrt(max(0.0, max(a[0, 0], max(a[1, 1], a[2, 2]))))
             continue
