@@ -220,11 +220,9 @@ class StreamSolver:
     def _solve_independent(self, z: np.ndarray) -> Solved:
         R0, found = self.closed_form_start(z)
         no_start = np.flatnonzero(~found)
-        starts = np.full((z.shape[0], 3, 3), np.nan)
         if no_start.size:
             start, ok = self._global_start(z[no_start])
             R0[no_start] = start
-            starts[no_start] = start
             found[no_start[ok]] = True
         R, cov, chi2, code = self._from(z, R0, found)
         code = code.astype(np.int64)
@@ -234,7 +232,7 @@ class StreamSolver:
         if trouble.size:
             R, cov = R.copy(), cov.copy()
         for i in trouble:
-            near = R[i] if code[i] == 0 else starts[i]
+            near = R[i] if code[i] == 0 else (R0[i] if found[i] else None)
             R[i], cov[i], status[i], error[i] = self._verdict(z[i], R[i], cov[i],
                                                               float(chi2[i]), int(code[i]),
                                                               near)
