@@ -224,7 +224,7 @@ def add_command(sub, design_help: str) -> None:
     p.error = _one_line_error(p)  # one line, exit code 2, for every bad option
     p.add_argument("input", nargs="?", default="-",
                    help="input file of sample lines (default '-': standard input)")
-    p.add_argument("--design", default="haptic", help=design_help)
+    p.add_argument("--design", default="haptic", help=f"{design_help} (default haptic)")
     p.add_argument("--sensors", default="theta1A,theta1B,theta1C,theta3A",
                    help="comma-separated sensor names, in the input's column order (default "
                    "%(default)s)")
