@@ -112,7 +112,8 @@ def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
             rows.append(row)
             continue
         col = ALL_SENSORS.index(sensor)
-        cf = forward_kinematics_redundant(design, noisy[:, :3], sensor, noisy[:, col])
+        cf = forward_kinematics_redundant(design, noisy[:, :3], sensor, noisy[:, col],
+                                          sigma=sigma)
         err = np.where(cf.ok, geodesic_angle(np.where(cf.ok[:, None, None], cf.R, np.eye(3)),
                                              R_r), np.inf)
         row |= {"cf_p50_deg": _q(err, 50), "cf_p90_deg": _q(err, 90),
