@@ -38,15 +38,29 @@ from .closure import (
     store_rotation,
 )
 from .design import Design
-from .errors import InputError
-from .rotations import as_rotation, geodesic_angle
+from .errors import InputError, reasons_where
+from .rotations import _geodesic, as_positive, as_real_array, as_rotation, require_finite
+from .status import DEGENERATE, NEAR_SINGULAR, OK, UNREACHABLE, Status, reason_of
 
 MAX_MODES = 8
 
 #: A mode is accepted when its largest closure residual is at most this.
 CLOSURE_TOLERANCE = 1e-12
-#: Two polished modes closer than this in (theta2A, theta3A) (rad) are one mode.
-DUPLICATE_TOLERANCE = 1e-6
+#: Two polished roots are one mode when ``|R1 - R2|_F`` is below the resolution of the worse
+#: conditioned one, ``MERGE_FACTOR * eps / sigma`` clipped to [MERGE_FLOOR, MERGE_CAP], with
+#: ``sigma`` the smallest singular value of the normalised 2x2 closure Jacobian at the root.
+MERGE_FACTOR = 100.0
+MERGE_FLOOR = 1e-11
+MERGE_CAP = 1e-5
+#: A mode is flagged near-singular when its estimated distance to the parallel singularity
+#: (rad, in (theta2A, theta3A)) is below NEAR_SINGULAR_DISTANCE, or its ``sigma`` is below
+#: NEAR_SINGULAR_CONDITION (rounding in the closure equations, up to ~1e-14, then moves the
+#: root by more than 1e-8 rad).
+NEAR_SINGULAR_DISTANCE = 2e-6
+NEAR_SINGULAR_CONDITION = 1e-6
+#: A rejected candidate whose closure residual is below this flags the sample near-singular:
+#: a pair of modes is on the verge of turning complex and one may be lost.
+NEAR_MISS_RESIDUAL = 1e-9
 #: Below this 2x2 condition at a root, the circle intersections are tried as well.
 CIRCLE_CONDITION = 1e-2
 
@@ -208,65 +222,193 @@ def _eliminant_roots(c, out):
     return _real_roots_in(rev, -1.001, 1.001, derivs, crit, nxt, out, n, True)
 
 
-@njit(cache=True)
-def _polish(E, x, y):
-    """Newton (Levenberg-damped) on the two closure equations; returns x, y."""
+@njit(cache=True, inline="always")
+def _normalised_closure(E, x, y, s1, s2):
+    """The two closure equations divided by their scales, and their derivatives in x, y."""
+    cx = math.cos(x)
+    sx = math.sin(x)
+    cy = math.cos(y)
+    sy = math.sin(y)
+    f1, a, b = io_residual(E, 0, cx, sx, cy, sy)
+    f2, c, d = io_residual(E, 1, cx, sx, cy, sy)
+    return f1 / s1, a / s1, b / s1, f2 / s2, c / s2, d / s2
+
+
+@njit(cache=True, inline="always")
+def _smallest_singular_value(a, b, c, d):
+    """sigma_min of [[a, b], [c, d]] (closed form; 0 for a zero or non-finite matrix)."""
+    fro2 = a * a + b * b + c * c + d * d
+    if not fro2 > 0.0 or not math.isfinite(fro2):
+        return 0.0
+    det = abs(a * d - b * c)
+    smax = math.sqrt(0.5 * (fro2 + math.sqrt(max(fro2 * fro2 - 4.0 * det * det, 0.0))))
+    return det / smax
+
+
+@njit(cache=True, error_model="numpy")
+def _polish(E, x, y, s1, s2):
+    """Newton's method on the two closure equations (scaled by s1, s2) from (x, y).
+
+    The step is ``J^-1 f`` where the 2x2 Jacobian ``J`` is well conditioned and the
+    minimum-norm Gauss-Newton step along its dominant singular direction where it is
+    (numerically) rank one; it is capped at 0.5 rad and halved (up to 6 times) until the
+    residual norm decreases, so the iteration never jumps across to a neighbouring root and
+    never divides by zero (a zero Jacobian or a NaN ends it; the caller's closure check then
+    rejects the candidate). Returns x, y (wrapped) and ``sigma``, the smallest singular value of
+    the normalised closure Jacobian at the result (0 at a parallel singularity).
+    """
+    f1, a, b, f2, c, d = _normalised_closure(E, x, y, s1, s2)
+    r2 = f1 * f1 + f2 * f2
     for _ in range(60):
-        cx = math.cos(x)
-        sx = math.sin(x)
-        cy = math.cos(y)
-        sy = math.sin(y)
-        f1, a, b = io_residual(E, 0, cx, sx, cy, sy)
-        f2, c, d = io_residual(E, 1, cx, sx, cy, sy)
         if abs(f1) < 2e-16 and abs(f2) < 2e-16:  # closure at the rounding level
             break
-        # (J^T J + lam I) delta = J^T f
-        j11 = a * a + c * c
-        j12 = a * b + c * d
-        j22 = b * b + d * d
-        g1 = a * f1 + c * f2
-        g2 = b * f1 + d * f2
-        lam = 1e-16 * (j11 + j22) + 1e-300
-        j11 += lam
-        j22 += lam
-        det = j11 * j22 - j12 * j12
-        dx = (j22 * g1 - j12 * g2) / det
-        dy = (j11 * g2 - j12 * g1) / det
+        det = a * d - b * c
+        fro2 = a * a + b * b + c * c + d * d
+        if not fro2 > 0.0 or not math.isfinite(fro2):
+            break
+        if abs(det) > 1e-10 * fro2:
+            dx = (d * f1 - b * f2) / det
+            dy = (a * f2 - c * f1) / det
+        else:  # rank one: step along the dominant right singular vector of J
+            g11 = a * a + c * c
+            g12 = a * b + c * d
+            g22 = b * b + d * d
+            lam = 0.5 * (g11 + g22 + math.sqrt((g11 - g22) ** 2 + 4.0 * g12 * g12))
+            v0, v1 = g12, lam - g11
+            w0, w1 = lam - g22, g12
+            if v0 * v0 + v1 * v1 < w0 * w0 + w1 * w1:
+                v0, v1 = w0, w1
+            nv = math.sqrt(v0 * v0 + v1 * v1)
+            if not nv > 0.0:
+                v0, v1, nv = 1.0, 0.0, 1.0
+            v0 /= nv
+            v1 /= nv
+            k = (v0 * (a * f1 + c * f2) + v1 * (b * f1 + d * f2)) / lam
+            dx = k * v0
+            dy = k * v1
         size = math.sqrt(dx * dx + dy * dy)
+        if not math.isfinite(size):
+            break
+        if size < 1e-13:  # quadratic convergence: this last step is at the rounding level
+            x -= dx
+            y -= dy
+            break
         if size > 0.5:  # keep the step within the Newton basin
             dx *= 0.5 / size
             dy *= 0.5 / size
-        x -= dx
-        y -= dy
-        if size < 1e-14:  # quadratic convergence: the next step would be below rounding
+        t = 1.0
+        accepted = False
+        for _h in range(7):
+            xn = x - t * dx
+            yn = y - t * dy
+            g1, na, nb, g2, nc, nd = _normalised_closure(E, xn, yn, s1, s2)
+            rn2 = g1 * g1 + g2 * g2
+            if rn2 < r2:
+                accepted = True
+                break
+            t *= 0.5
+        if not accepted:
             break
-    return wrap(x), wrap(y)
+        x, y = xn, yn
+        f1, a, b, f2, c, d = g1, na, nb, g2, nc, nd
+        r2 = rn2
+    return wrap(x), wrap(y), _smallest_singular_value(a, b, c, d)
 
 
-@njit(cache=True)
-def _add_candidate(E, frame, u, m, um, vp, link, frames, theta1, x, y, tol, xs, ys, res, Rs,
-                   count):
-    """Polish (x, y); if it closes and is new, store it; returns the new count."""
-    x, y = _polish(E, x, y)
+@njit(cache=True, error_model="numpy")
+def _add_candidate(E, frame, u, m, um, vp, link, frames, theta1, x, y, tol, s1, s2, xs, ys,
+                   res, sig, Rs, count, flags):
+    """Polish (x, y); if it closes and is a new root, store it; returns the new count.
+
+    Two polished candidates are one root when their rotations differ by less than the
+    resolution of the less well-conditioned one, ``MERGE_FACTOR * eps / sigma`` (at least
+    ``MERGE_FLOOR``): well-conditioned roots are resolved to rounding, so distinct modes that
+    are close (near a parallel singularity) stay distinct. ``flags[0]`` is set when a candidate
+    nearly closes but is rejected (a root pair on the verge of turning complex), ``flags[1]``
+    when more than ``MAX_MODES`` distinct roots were found.
+    """
+    x, y, sigma = _polish(E, x, y, s1, s2)
     r = rotation_from_leading(frame, link, frames, 0, math.cos(x), math.sin(x),
                               math.cos(y), math.sin(y))
     resid = closure_residual(r, u, m, um, vp, link, theta1)
     if not resid <= tol:
+        if resid <= NEAR_MISS_RESIDUAL:
+            flags[0] = True
         return count
+    radius = _resolution(sigma)
     for i in range(count):
-        if (abs(wrap(xs[i] - x)) < DUPLICATE_TOLERANCE
-                and abs(wrap(ys[i] - y)) < DUPLICATE_TOLERANCE):
+        d2 = 0.0
+        for k in range(9):
+            e = r[k] - Rs[i, k // 3, k % 3]
+            d2 += e * e
+        if math.sqrt(d2) < max(radius, _resolution(sig[i])):
             if resid < res[i]:
-                xs[i], ys[i], res[i] = x, y, resid
+                xs[i], ys[i], res[i], sig[i] = x, y, resid, sigma
                 store_rotation(r, Rs, i)
             return count
     if count >= Rs.shape[0]:
+        flags[1] = True
         return count
     xs[count] = x
     ys[count] = y
     res[count] = resid
+    sig[count] = sigma
     store_rotation(r, Rs, count)
     return count + 1
+
+
+@njit(cache=True, inline="always")
+def _resolution(sigma):
+    """How far apart (Frobenius norm of R1 - R2) two polishes of one root can land."""
+    if not sigma > 0.0:
+        return MERGE_CAP
+    return min(MERGE_CAP, max(MERGE_FLOOR, MERGE_FACTOR * 2.2e-16 / sigma))
+
+
+@njit(cache=True, error_model="numpy")
+def _singular_distance(E, x, y):
+    """First-order distance (rad, in (theta2A, theta3A)) from (x, y) to the parallel
+    singularity: ``|det J| / |grad det J|`` with ``J`` the 2x2 closure Jacobian (its determinant
+    vanishes exactly where det(A) does). inf where det J is locally constant and non-zero."""
+    cx = math.cos(x)
+    sx = math.sin(x)
+    cy = math.cos(y)
+    sy = math.sin(y)
+    bx = (1.0, cx, sx)
+    dbx = (0.0, -sx, cx)
+    ddbx = (0.0, -cx, -sx)
+    by = (1.0, cy, sy)
+    dby = (0.0, -sy, cy)
+    ddby = (0.0, -cy, -sy)
+    # f_x, f_y, f_xx, f_xy, f_yy of equation 0 (p*) and equation 1 (q*)
+    p0 = p1 = p2 = p3 = p4 = 0.0
+    q0 = q1 = q2 = q3 = q4 = 0.0
+    for i in range(3):
+        for j in range(3):
+            m0 = dbx[i] * by[j]
+            m1 = bx[i] * dby[j]
+            m2 = ddbx[i] * by[j]
+            m3 = dbx[i] * dby[j]
+            m4 = bx[i] * ddby[j]
+            e = E[0, i, j]
+            p0 += e * m0
+            p1 += e * m1
+            p2 += e * m2
+            p3 += e * m3
+            p4 += e * m4
+            e = E[1, i, j]
+            q0 += e * m0
+            q1 += e * m1
+            q2 += e * m2
+            q3 += e * m3
+            q4 += e * m4
+    det = p0 * q1 - p1 * q0
+    gx = p2 * q1 + p0 * q3 - p3 * q0 - p1 * q2
+    gy = p3 * q1 + p0 * q4 - p4 * q0 - p1 * q3
+    g = math.sqrt(gx * gx + gy * gy)
+    if not g > 0.0:
+        return math.inf if abs(det) > 0.0 else 0.0
+    return abs(det) / g
 
 
 @njit(cache=True)
@@ -284,27 +426,39 @@ def _circle_angles(a, b, r):
     return base + d, base - d
 
 
-@njit(cache=True)
-def _fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid, xo, yo, ro):
-    """All assembly modes of sample n, written to R[n], valid[n], ...; returns their count."""
-    frame, E, coeffs, xc, xs, ys, res, Rs = work
+@njit(cache=True, error_model="numpy")
+def _fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid, xo, yo, ro,
+               so, do, ms):
+    """All assembly modes of sample n, written to R[n], valid[n], ...; returns the sample's
+    status (spmkin.status codes) and fills ms[n] with each mode's status."""
+    frame, E, coeffs, xc, xs, ys, res, sig, Rs, flags = work
+    flags[0] = False
+    flags[1] = False
     th = (theta1[n, 0], theta1[n, 1], theta1[n, 2])
     io_coefficients(u, m, um, link, pairs, 0, th, frame, E)
     eliminant_from_io(E, coeffs)
     scale = 0.0
+    finite = True
     for i in range(9):
         scale = max(scale, abs(coeffs[i]))
+        finite = finite and math.isfinite(coeffs[i])
     count = 0
-    if scale > 0.0:
+    status = UNREACHABLE
+    if not finite:
+        status = DEGENERATE
+    elif scale > 0.0:
         n_cand = _eliminant_roots(coeffs, xc)
-        scale1 = 0.0
-        scale2 = 0.0
+        # the closure equations are w_K . v_K - cos(alpha2): absolute, O(1) units
+        scale1 = 1.0
+        scale2 = 1.0
+        e1 = 0.0
+        e2 = 0.0
         for i in range(3):
             for j in range(3):
-                scale1 += E[0, i, j] * E[0, i, j]
-                scale2 += E[1, i, j] * E[1, i, j]
-        scale1 = math.sqrt(scale1) + 1e-300
-        scale2 = math.sqrt(scale2) + 1e-300
+                e1 += E[0, i, j] * E[0, i, j]
+                e2 += E[1, i, j] * E[1, i, j]
+        e1 = math.sqrt(e1) + 1e-300
+        e2 = math.sqrt(e2) + 1e-300
         for ic in range(n_cand):
             x = xc[ic]
             cx = math.cos(x)
@@ -318,18 +472,25 @@ def _fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid
                 cy = (M1 * N2 - M2 * N1) / D
                 sy = -(L1 * N2 - L2 * N1) / D
                 count = _add_candidate(E, frame, u, m, um, vp, link, frames, th, x,
-                                       math.atan2(sy, cy), tol, xs, ys, res, Rs, count)
+                                       math.atan2(sy, cy), tol, scale1, scale2, xs, ys, res,
+                                       sig, Rs, count, flags)
             # a row far below its equation's scale has no reliable direction: treat as singular
-            weak = min(math.sqrt(L1 * L1 + M1 * M1) / scale1,
-                       math.sqrt(L2 * L2 + M2 * M2) / scale2)
+            weak = min(math.sqrt(L1 * L1 + M1 * M1) / e1, math.sqrt(L2 * L2 + M2 * M2) / e2)
             if cond < CIRCLE_CONDITION or weak < CIRCLE_CONDITION:
                 for (a, b, r) in ((L1, M1, N1), (L2, M2, N2)):
                     y1, y2 = _circle_angles(a, b, r)
                     if not math.isnan(y1):
                         count = _add_candidate(E, frame, u, m, um, vp, link, frames, th, x,
-                                               y1, tol, xs, ys, res, Rs, count)
+                                               y1, tol, scale1, scale2, xs, ys, res, sig, Rs,
+                                               count, flags)
                         count = _add_candidate(E, frame, u, m, um, vp, link, frames, th, x,
-                                               y2, tol, xs, ys, res, Rs, count)
+                                               y2, tol, scale1, scale2, xs, ys, res, sig, Rs,
+                                               count, flags)
+        status = OK if count > 0 else UNREACHABLE
+        if flags[0] or flags[1]:
+            status = NEAR_SINGULAR
+    else:
+        status = DEGENERATE  # the eliminant vanishes identically
     # sort the modes by theta2A, then write them out
     order = np.argsort(xs[:count])
     for i in range(MAX_MODES):
@@ -340,67 +501,119 @@ def _fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid
             xo[n, i] = xs[k]
             yo[n, i] = ys[k]
             ro[n, i] = res[k]
+            so[n, i] = sig[k]
+            dist = _singular_distance(E, xs[k], ys[k])
+            do[n, i] = dist
+            if sig[k] < NEAR_SINGULAR_CONDITION or dist < NEAR_SINGULAR_DISTANCE:
+                ms[n, i] = NEAR_SINGULAR
+                status = NEAR_SINGULAR
+            else:
+                ms[n, i] = OK
         else:
             R[n, i] = math.nan
             valid[n, i] = False
             xo[n, i] = math.nan
             yo[n, i] = math.nan
             ro[n, i] = math.nan
-    return count
+            so[n, i] = math.nan
+            do[n, i] = math.nan
+            ms[n, i] = UNREACHABLE
+    return status
 
 
 @njit(cache=True)
-def _fk_chunk(P, theta1, tol, start, stop, R, valid, xo, yo, ro, count):
+def _fk_chunk(P, theta1, tol, start, stop, R, valid, xo, yo, ro, so, do, ms, status):
     u, m, um, vp, link, _wm, pairs, frames = unpack(P)
     work = (np.empty((3, 3)), np.empty((2, 3, 3)), np.empty(9), np.empty(40),
             np.empty(MAX_MODES), np.empty(MAX_MODES), np.empty(MAX_MODES),
-            np.empty((MAX_MODES, 3, 3)))
+            np.empty(MAX_MODES), np.empty((MAX_MODES, 3, 3)), np.zeros(2, np.bool_))
     for n in range(start, stop):
-        count[n] = _fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R,
-                              valid, xo, yo, ro)
+        status[n] = _fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R,
+                               valid, xo, yo, ro, so, do, ms)
 
 
 @njit(cache=True)
-def _fk_serial(P, theta1, tol, R, valid, xo, yo, ro, count):
-    _fk_chunk(P, theta1, tol, 0, theta1.shape[0], R, valid, xo, yo, ro, count)
+def _fk_serial(P, theta1, tol, R, valid, xo, yo, ro, so, do, ms, status):
+    _fk_chunk(P, theta1, tol, 0, theta1.shape[0], R, valid, xo, yo, ro, so, do, ms, status)
 
 
 @njit(cache=True, parallel=True)
-def _fk_parallel(P, theta1, tol, R, valid, xo, yo, ro, count):
+def _fk_parallel(P, theta1, tol, R, valid, xo, yo, ro, so, do, ms, status):
     n_total = theta1.shape[0]
     chunk = 256
     for c in prange((n_total + chunk - 1) // chunk):
         _fk_chunk(P, theta1, tol, c * chunk, min(n_total, (c + 1) * chunk), R, valid, xo, yo,
-                  ro, count)
+                  ro, so, do, ms, status)
 
 
 PARALLEL_THRESHOLD = 512
 
 
 # ----------------------------------------------------------------- public API
-def as_actuated(theta1) -> np.ndarray:
-    """Check actuated angles: shape (..., 3), finite; returns a float array."""
-    t1 = np.asarray(theta1, dtype=float)
+def as_actuated(theta1, name: str = "theta1") -> np.ndarray:
+    """Check actuated angles: real numbers of shape (..., 3), finite; returns a float array.
+
+    Raises
+    ------
+    InputError
+        Naming ``name`` and, in a batch, the first offending index.
+
+    Examples
+    --------
+    >>> as_actuated([0.1, 0.2, 0.3]).shape
+    (3,)
+    """
+    t1 = as_real_array(theta1, name)
     if t1.ndim < 1 or t1.shape[-1] != 3:
-        raise InputError(f"theta1 must have shape (..., 3) (legs A, B, C), got {t1.shape}")
-    bad = ~np.isfinite(t1)
-    if bad.any():
-        idx = tuple(int(i) for i in np.argwhere(bad)[0])
-        raise InputError(f"theta1 must be finite: value {float(t1[idx])!r} at index {idx}")
+        raise InputError(f"Expected {name} of shape (..., 3) (legs A, B, C), got shape "
+                         f"{t1.shape}")
+    require_finite(t1, name)
     return t1
+
+
+def _check_design(design) -> None:
+    if not isinstance(design, Design):
+        raise InputError(f"Expected design to be a spmkin.Design, got {type(design).__name__}")
 
 
 @dataclass(slots=True)
 class NearestMode:
-    """The assembly mode nearest a reference orientation, per sample."""
+    """The assembly mode nearest a reference orientation, per sample.
 
-    R: np.ndarray  # (..., 3, 3), NaN where no mode exists
-    index: np.ndarray  # (...) int, -1 where no mode exists
-    distance: np.ndarray  # (...) geodesic angle to the reference (rad), inf where none
+    Attributes
+    ----------
+    R : ndarray, shape (..., 3, 3)
+        The nearest mode, NaN where no mode exists.
+    index : ndarray of int, shape (...)
+        Its index in the :class:`FKSolution`, -1 where no mode exists.
+    distance : ndarray, shape (...)
+        Its geodesic angle to the reference (rad), inf where none.
+    status : ndarray of int8, shape (...)
+        The :class:`spmkin.status.Status` of that mode: ``OK``, ``NEAR_SINGULAR`` (the mode is
+        within rounding of a parallel singularity: it may be its neighbour), or the sample's
+        status where no mode exists (``UNREACHABLE``, ``DEGENERATE``).
+    """
+
+    R: np.ndarray
+    index: np.ndarray
+    distance: np.ndarray
+    status: np.ndarray
+
+    @property
+    def found(self) -> np.ndarray:
+        """(...) bool: a mode exists."""
+        return self.index >= 0
 
     @property
     def ok(self) -> np.ndarray:
-        return self.index >= 0
+        """(...) bool: a mode exists and is trustworthy (``status == OK``)."""
+        return self.status == Status.OK
+
+    @property
+    def reason(self):
+        """A sentence per sample that is not ok ("" where ok)."""
+        return reasons_where(self.status != Status.OK,
+                             lambda idx: reason_of(self.status[idx]))
 
 
 @dataclass(slots=True)
@@ -417,6 +630,23 @@ class FKSolution:
         The passive angles of leg A of each mode (rad), NaN where not valid.
     residual : ndarray, shape (..., 8)
         The largest loop-closure error of each mode.
+    condition : ndarray, shape (..., 8)
+        The smallest singular value of the normalised 2x2 closure Jacobian of each mode, in
+        (theta2A, theta3A): it vanishes at a parallel singularity, and the mode is resolved
+        to about ``eps / condition`` rad. NaN where not valid.
+    singular_distance : ndarray, shape (..., 8)
+        First-order estimate of each mode's distance to the parallel singularity (rad, in
+        (theta2A, theta3A); about the geodesic distance), ``|det J| / |grad det J|``; NaN
+        where not valid.
+    mode_status : ndarray of int8, shape (..., 8)
+        ``OK`` or ``NEAR_SINGULAR`` (``singular_distance`` below ``NEAR_SINGULAR_DISTANCE``
+        or ``condition`` below ``NEAR_SINGULAR_CONDITION``: its neighbouring mode may have
+        merged into it or been lost) for a valid mode, ``UNREACHABLE`` elsewhere.
+    status : ndarray of int8, shape (...)
+        Per sample: ``OK`` (every real mode found and resolved), ``NEAR_SINGULAR`` (a mode is
+        near-singular, or a pair of modes is on the verge of turning complex and one may be
+        missing), ``UNREACHABLE`` (no real mode: the actuated angles cannot be reached
+        together) or ``DEGENERATE`` (the eliminant vanishes identically).
     """
 
     R: np.ndarray
@@ -424,6 +654,10 @@ class FKSolution:
     theta2A: np.ndarray
     theta3A: np.ndarray
     residual: np.ndarray
+    condition: np.ndarray = None
+    singular_distance: np.ndarray = None
+    mode_status: np.ndarray = None
+    status: np.ndarray = None
 
     @property
     def n_modes(self) -> np.ndarray:
@@ -431,26 +665,67 @@ class FKSolution:
         return self.valid.sum(axis=-1)
 
     @property
-    def ok(self) -> np.ndarray:
-        """(...) bool: at least one real mode (the actuated angles are feasible)."""
+    def feasible(self) -> np.ndarray:
+        """(...) bool: at least one real mode (the actuated angles can be reached together)."""
         return self.valid.any(axis=-1)
 
+    @property
+    def ok(self) -> np.ndarray:
+        """(...) bool: ``status == OK``: real modes exist and none is near-singular."""
+        return self.status == Status.OK
+
+    @property
+    def reason(self):
+        """A sentence per sample that is not ok ("" where ok); a str for a single sample."""
+
+        def describe(idx):
+            code = int(self.status[idx])
+            if code == Status.NEAR_SINGULAR:
+                near = int(np.sum(self.mode_status[idx] == Status.NEAR_SINGULAR))
+                return (f"{reason_of(code)} ({near} of {int(self.n_modes[idx])} modes within "
+                        "rounding of a parallel singularity, or a pair of modes about to merge)")
+            if code == Status.UNREACHABLE:
+                return ("unreachable: no real assembly mode (the actuated angles cannot be "
+                        "reached together)")
+            if code == Status.DEGENERATE:
+                return f"{reason_of(code)} (the eliminant vanishes identically)"
+            return reason_of(code)
+
+        return reasons_where(self.status != Status.OK, describe)
+
     def nearest(self, R_ref) -> NearestMode:
-        """Per sample, the mode closest (geodesic angle) to ``R_ref`` (..., 3, 3)."""
-        R_ref = as_rotation(R_ref)
-        dist = geodesic_angle(self.R, R_ref[..., None, :, :])
+        """Per sample, the mode closest (geodesic angle) to ``R_ref`` (..., 3, 3).
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+        >>> near = spmkin.forward_kinematics(d, spmkin.inverse_kinematics(d, R).theta1).nearest(R)
+        >>> bool(near.ok), bool(near.distance < 1e-12)
+        (True, True)
+        """
+        R_ref = as_rotation(R_ref, name="R_ref")
+        try:
+            np.broadcast_shapes(R_ref.shape[:-2], self.valid.shape[:-1])
+        except ValueError:
+            raise InputError(f"Expected R_ref of shape {self.valid.shape[:-1] + (3, 3)} (or "
+                             f"broadcastable), got {R_ref.shape}") from None
+        dist = _geodesic(self.R, R_ref[..., None, :, :])
         dist = np.where(self.valid, dist, np.inf)
         index = np.argmin(dist, axis=-1)
         best = np.take_along_axis(dist, index[..., None], axis=-1)[..., 0]
         found = np.isfinite(best)
         Rb = np.take_along_axis(self.R, index[..., None, None, None], axis=-3)[..., 0, :, :]
-        return NearestMode(Rb, np.where(found, index, -1), best)
+        ms = np.take_along_axis(self.mode_status, index[..., None], axis=-1)[..., 0]
+        status = np.where(found, ms, np.broadcast_to(self.status, found.shape)).astype(np.int8)
+        return NearestMode(Rb, np.where(found, index, -1), best, status)
 
     def working_modes(self, design: Design, theta1) -> np.ndarray:
         """(..., 8, 3) the working mode ``s_K`` of each leg in each mode (0 where invalid)."""
         from .jacobians import joint_axes
 
-        t1 = np.broadcast_to(np.asarray(theta1, float)[..., None, :], self.valid.shape + (3,))
+        t1 = np.broadcast_to(as_actuated(theta1)[..., None, :], self.valid.shape + (3,))
         R = np.where(self.valid[..., None, None], self.R, np.eye(3))
         u, w, v = joint_axes(design, R, t1)
         s = np.sign(np.einsum("...i,...i->...", np.cross(u, w), v))
@@ -459,6 +734,10 @@ class FKSolution:
 
 def forward_kinematics(design: Design, theta1, *, tol: float = CLOSURE_TOLERANCE) -> FKSolution:
     """All assembly modes of the platform for given actuated angles.
+
+    Never raises for one sample: a sample with no real mode, a degenerate eliminant or modes
+    within rounding of a parallel singularity gets a per-sample ``status`` (with ``reason``)
+    and each mode a ``mode_status``.
 
     Parameters
     ----------
@@ -471,9 +750,26 @@ def forward_kinematics(design: Design, theta1, *, tol: float = CLOSURE_TOLERANCE
     Returns
     -------
     FKSolution
-        ``R`` (..., 8, 3, 3), ``valid`` (..., 8), and :meth:`FKSolution.nearest`.
+        ``R`` (..., 8, 3, 3), ``valid`` (..., 8), ``status`` (...), ``mode_status`` (..., 8)
+        and :meth:`FKSolution.nearest`.
+
+    Raises
+    ------
+    InputError
+        ``theta1`` is not real, finite, of shape (..., 3); or ``tol`` is not a positive number.
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> sol = spmkin.forward_kinematics(d, np.radians([68.1507, 68.1507, 68.1507]))
+    >>> int(sol.n_modes), bool(sol.ok)
+    (8, True)
     """
+    _check_design(design)
     t1 = as_actuated(theta1)
+    if not (type(tol) is float and 0.0 < tol < math.inf):
+        tol = as_positive(tol, "tol")
     shape = t1.shape[:-1]
     flat = np.ascontiguousarray(t1.reshape(-1, 3))
     n = flat.shape[0]
@@ -482,12 +778,17 @@ def forward_kinematics(design: Design, theta1, *, tol: float = CLOSURE_TOLERANCE
     xo = np.empty((n, MAX_MODES))
     yo = np.empty((n, MAX_MODES))
     ro = np.empty((n, MAX_MODES))
-    count = np.empty(n, np.int64)
+    so = np.empty((n, MAX_MODES))
+    do = np.empty((n, MAX_MODES))
+    ms = np.empty((n, MAX_MODES), np.int8)
+    status = np.empty(n, np.int8)
     run = _fk_parallel if n >= PARALLEL_THRESHOLD else _fk_serial
-    run(design.kernel_params.packed, flat, float(tol), R, valid, xo, yo, ro, count)
+    run(design.kernel_params.packed, flat, tol, R, valid, xo, yo, ro, so, do, ms, status)
     k = (MAX_MODES,)
     return FKSolution(R.reshape(shape + k + (3, 3)), valid.reshape(shape + k),
-                      xo.reshape(shape + k), yo.reshape(shape + k), ro.reshape(shape + k))
+                      xo.reshape(shape + k), yo.reshape(shape + k), ro.reshape(shape + k),
+                      so.reshape(shape + k), do.reshape(shape + k), ms.reshape(shape + k),
+                      status.reshape(shape))
 
 
 def eliminant(design: Design, theta1) -> np.ndarray:

@@ -20,9 +20,19 @@ ROTATION_TOLERANCE = 1e-6
 
 
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
-    """Wrap angles (rad) to (-pi, pi]."""
-    a = np.asarray(angle, dtype=float)
-    out = np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+    """Wrap angles (rad) to (-pi, pi].
+
+    Non-finite angles stay NaN (there is no wrapped value); other bad input raises
+    :class:`~spmkin.errors.InputError`.
+
+    Examples
+    --------
+    >>> float(wrap_angle(3 * np.pi / 2))
+    -1.5707963267948966
+    """
+    a = as_real_array(angle, "angle")
+    with np.errstate(invalid="ignore"):
+        out = np.pi - np.mod(np.pi - a, 2.0 * np.pi)
     return out
 
 
@@ -37,12 +47,21 @@ def rotation_from_euler(psi, theta, phi) -> np.ndarray:
     Returns
     -------
     ndarray, shape (..., 3, 3)
+
+    Examples
+    --------
+    >>> np.allclose(rotation_from_euler(0.0, 0.0, 0.0), np.eye(3))
+    True
     """
-    psi, theta, phi = np.broadcast_arrays(
-        np.asarray(psi, float), np.asarray(theta, float), np.asarray(phi, float)
-    )
+    arrays = [as_real_array(v, name) for name, v in (("psi", psi), ("theta", theta),
+                                                     ("phi", phi))]
+    try:
+        psi, theta, phi = np.broadcast_arrays(*arrays)
+    except ValueError:
+        raise InputError("Expected psi, theta, phi of broadcastable shapes, got shapes "
+                         f"{', '.join(str(a.shape) for a in arrays)}") from None
     for name, a in (("psi", psi), ("theta", theta), ("phi", phi)):
-        _require_finite(a, name)
+        require_finite(a, name)
     angles = np.stack([psi, theta, phi], axis=-1)
     flat = angles.reshape(-1, 3)
     if flat.shape[0] == 0:
@@ -65,6 +84,11 @@ def euler_from_rotation(R) -> np.ndarray:
     -------
     ndarray, shape (..., 3)
         ``[..., 0] = psi``, ``[..., 1] = theta``, ``[..., 2] = phi`` (rad).
+
+    Examples
+    --------
+    >>> np.round(euler_from_rotation(rotation_from_euler(0.1, 0.2, 0.3)), 12)
+    array([0.1, 0.2, 0.3])
     """
     R = as_rotation(R)
     flat = R.reshape(-1, 3, 3)
@@ -78,7 +102,13 @@ def euler_from_rotation(R) -> np.ndarray:
 
 
 def quaternion_from_rotation(R) -> np.ndarray:
-    """Unit quaternions ``(w, x, y, z)`` (scalar first, w >= 0) of rotations (..., 3, 3)."""
+    """Unit quaternions ``(w, x, y, z)`` (scalar first, w >= 0) of rotations (..., 3, 3).
+
+    Examples
+    --------
+    >>> quaternion_from_rotation(np.eye(3))
+    array([1., 0., 0., 0.])
+    """
     R = as_rotation(R)
     flat = R.reshape(-1, 3, 3)
     if flat.shape[0] == 0:
@@ -88,11 +118,17 @@ def quaternion_from_rotation(R) -> np.ndarray:
 
 
 def rotation_from_rotvec(rotvec) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) from rotation vectors (..., 3) (rad)."""
-    rv = np.asarray(rotvec, dtype=float)
+    """Rotation matrices (..., 3, 3) from rotation vectors (..., 3) (rad).
+
+    Examples
+    --------
+    >>> np.allclose(rotation_from_rotvec([0.0, 0.0, 0.0]), np.eye(3))
+    True
+    """
+    rv = as_real_array(rotvec, "rotvec")
     if rv.shape[-1:] != (3,):
-        raise InputError(f"rotation vectors must have shape (..., 3), got {rv.shape}")
-    _require_finite(rv, "rotation vectors")
+        raise InputError(f"Expected rotvec of shape (..., 3), got shape {rv.shape}")
+    require_finite(rv, "rotvec")
     flat = rv.reshape(-1, 3)
     if flat.shape[0] == 0:
         return np.empty(rv.shape[:-1] + (3, 3))
@@ -102,38 +138,174 @@ def rotation_from_rotvec(rotvec) -> np.ndarray:
 def geodesic_angle(R1, R2) -> np.ndarray:
     """The geodesic angle (rad, in [0, pi]) between rotations, ``2 arcsin(|R1 - R2|_F / sqrt 8)``.
 
-    Accurate near zero, unlike ``arccos`` of the trace. Shapes broadcast: (..., 3, 3).
+    Accurate near zero, unlike ``arccos`` of the trace. Shapes broadcast: (..., 3, 3). The
+    matrices must be real and finite; they are not checked for orthonormality (cheap).
+
+    Examples
+    --------
+    >>> round(float(geodesic_angle(np.eye(3), rotation_from_rotvec([0.0, 0.0, 0.25]))), 12)
+    0.25
     """
-    d = np.asarray(R1, dtype=float) - np.asarray(R2, dtype=float)
+    a = as_real_array(R1, "R1")
+    b = as_real_array(R2, "R2")
+    for name, m in (("R1", a), ("R2", b)):
+        if m.ndim < 2 or m.shape[-2:] != (3, 3):
+            raise InputError(f"Expected {name} of shape (..., 3, 3), got shape {m.shape}")
+        require_finite(m, name)
+    try:
+        np.broadcast_shapes(a.shape, b.shape)
+    except ValueError:
+        raise InputError(f"Expected R1 and R2 of broadcastable shapes, got {a.shape} and "
+                         f"{b.shape}") from None
+    return _geodesic(a, b)
+
+
+def _geodesic(R1: np.ndarray, R2: np.ndarray) -> np.ndarray:
+    """:func:`geodesic_angle` without checks (NaN in, NaN out)."""
+    d = R1 - R2
     norm = np.sqrt(np.sum(d * d, axis=(-2, -1)))
     return 2.0 * np.arcsin(np.minimum(norm / (2.0 * np.sqrt(2.0)), 1.0))
 
 
-def _require_finite(a: np.ndarray, what: str) -> None:
+def _index_text(idx) -> str:
+    return str(tuple(int(i) for i in idx))
+
+
+def as_real_array(value, name: str) -> np.ndarray:
+    """``value`` as a float array, or a typed error naming ``name`` (and the index).
+
+    Accepts numbers, sequences and arrays of real numbers (int, float, object arrays holding
+    real numbers). Rejects None, strings, booleans, complex numbers, ragged sequences and any
+    element that is not a real number with :class:`~spmkin.errors.InputError`, in the style
+    "Expected ..., got ...". Finiteness is checked by :func:`require_finite`.
+
+    Examples
+    --------
+    >>> as_real_array([1, 2.5], "x")
+    array([1. , 2.5])
+    >>> as_real_array("1.0", "x")
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: Expected x as real numbers, got a string '1.0'
+    """
+    if value is None:
+        raise InputError(f"Expected {name} as real numbers, got None")
+    if isinstance(value, str | bytes):
+        raise InputError(f"Expected {name} as real numbers, got a string {value!r}")
+    if isinstance(value, np.ndarray) and value.dtype.kind in "iuf":
+        return value.astype(float, copy=False)
+    try:
+        arr = np.asarray(value)
+    except (ValueError, TypeError) as exc:  # ragged nested sequences
+        raise InputError(f"Expected {name} as an array of real numbers with one shape, got "
+                         f"{type(value).__name__} that numpy cannot stack ({exc})") from None
+    kind = arr.dtype.kind
+    if kind in "iuf":
+        return arr.astype(float, copy=False)
+    if kind == "O" or kind in "bcUSVMm":
+        flat = arr.reshape(-1)
+        for i, item in enumerate(flat):
+            if not _is_real_number(item):
+                idx = np.unravel_index(i, arr.shape) if arr.ndim else ()
+                where = f" at index {_index_text(idx)}" if arr.ndim else ""
+                raise InputError(f"Expected {name} as real numbers, got "
+                                 f"{_describe(item)}{where}")
+        try:
+            return arr.astype(float)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"Expected {name} as real numbers, got {arr.dtype} ({exc})") from None
+    raise InputError(f"Expected {name} as real numbers, got dtype {arr.dtype}")
+
+
+def _is_real_number(item) -> bool:
+    if isinstance(item, bool | np.bool_) or item is None:
+        return False
+    if isinstance(item, int | float | np.integer | np.floating):
+        return True
+    if isinstance(item, complex | np.complexfloating | str | bytes):
+        return False
+    try:  # other real scalars (Fraction, Decimal, 0-d arrays)
+        return np.asarray(item).dtype.kind in "iuf" and np.ndim(item) == 0
+    except Exception:  # pragma: no cover - exotic objects
+        return False
+
+
+def _describe(item) -> str:
+    if item is None:
+        return "None"
+    if isinstance(item, str | bytes):
+        return f"a string {item!r}"
+    if isinstance(item, bool | np.bool_):
+        return f"a boolean {item!r}"
+    if isinstance(item, complex | np.complexfloating):
+        return f"a complex number {item!r}"
+    return f"{type(item).__name__} {item!r}"
+
+
+def require_finite(a: np.ndarray, name: str) -> None:
+    """Raise :class:`~spmkin.errors.InputError` naming ``name`` and the first non-finite index.
+
+    Examples
+    --------
+    >>> require_finite(np.array([0.0, np.nan]), "theta")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: theta must be finite: value nan at index (1,) ...
+    """
     bad = ~np.isfinite(a)
     if bad.any():
         idx = np.argwhere(bad)[0]
         raise InputError(
-            f"{what} must be finite: value {float(a[tuple(idx)])!r} at index "
-            f"{tuple(int(i) for i in idx)}"
+            f"{name} must be finite: value {float(a[tuple(idx)])!r} at index "
+            f"{_index_text(idx)} (expected finite numbers)"
         )
 
 
-def as_rotation(R, tolerance: float = ROTATION_TOLERANCE) -> np.ndarray:
+_require_finite = require_finite
+
+
+def as_positive(value, name: str) -> float:
+    """A positive finite float, or :class:`~spmkin.errors.InputError` naming ``name``.
+
+    Examples
+    --------
+    >>> as_positive(1e-12, "tol")
+    1e-12
+    """
+    arr = as_real_array(value, name)
+    if arr.ndim != 0:
+        raise InputError(f"Expected {name} as one number, got shape {arr.shape}")
+    v = float(arr)
+    if not (math.isfinite(v) and v > 0.0):
+        raise InputError(f"Expected {name} as a positive finite number, got {v!r}")
+    return v
+
+
+def as_rotation(R, tolerance: float = ROTATION_TOLERANCE, name: str = "R") -> np.ndarray:
     """Check that ``R`` is a batch of proper rotation matrices and return it as floats.
 
     Raises
     ------
     InputError
-        If the shape is not (..., 3, 3) or a value is not finite.
+        If ``R`` is not real numbers of shape (..., 3, 3) or a value is not finite.
     NotARotationError
         If a matrix is not orthonormal with determinant +1 within ``tolerance``; the message
-        names the first offending index.
+        names the argument and the first offending index.
+
+    Examples
+    --------
+    >>> as_rotation(np.eye(3)).shape
+    (3, 3)
+    >>> as_rotation(2 * np.eye(3))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.NotARotationError: Expected R to be a proper rotation matrix ... det = 8 ...
     """
-    R = np.asarray(R, dtype=float)
+    R = as_real_array(R, name)
     if R.ndim < 2 or R.shape[-2:] != (3, 3):
-        raise InputError(f"rotation matrices must have shape (..., 3, 3), got {R.shape}")
-    _require_finite(R, "rotation matrices")
+        raise InputError(f"Expected {name} as rotation matrices of shape (..., 3, 3), got "
+                         f"shape {R.shape}")
+    require_finite(R, name)
     gram = np.einsum("...ki,...kj->...ij", R, R) - np.eye(3)
     ortho = np.max(np.abs(gram), axis=(-2, -1))
     det = np.linalg.det(R) if R.size else np.empty(R.shape[:-2])
@@ -141,8 +313,9 @@ def as_rotation(R, tolerance: float = ROTATION_TOLERANCE) -> np.ndarray:
     if bad.any():
         idx = tuple(int(i) for i in np.argwhere(bad)[0]) if R.ndim > 2 else ()
         raise NotARotationError(
-            f"matrix at index {idx} is not a proper rotation: max|R^T R - I| = "
-            f"{ortho[idx]:.3g}, det = {det[idx]:.6g} (tolerance {tolerance:g})"
+            f"Expected {name} to be a proper rotation matrix (R^T R = I, det R = +1 within "
+            f"{tolerance:g}), got max|R^T R - I| = {ortho[idx]:.3g}, det = {det[idx]:.6g} at "
+            f"index {idx}"
         )
     return R
 
