@@ -635,9 +635,10 @@ class FKSolution:
         (theta2A, theta3A): it vanishes at a parallel singularity, and the mode is resolved
         to about ``eps / condition`` rad. NaN where not valid.
     singular_distance : ndarray, shape (..., 8)
-        First-order estimate of each mode's distance to the parallel singularity (rad, in
-        (theta2A, theta3A); about the geodesic distance), ``|det J| / |grad det J|``; NaN
-        where not valid.
+        First-order estimate of each mode's distance to the parallel singularity among the
+        poses that share ``theta1A`` (rad, in (theta2A, theta3A)), ``|det J| / |grad det J|``:
+        what decides whether two modes can be told apart. It is not smaller, up to the factor
+        of the metric, than the geodesic distance to ``det(A) = 0``. NaN where not valid.
     mode_status : ndarray of int8, shape (..., 8)
         ``OK`` or ``NEAR_SINGULAR`` (``singular_distance`` below ``NEAR_SINGULAR_DISTANCE``
         or ``condition`` below ``NEAR_SINGULAR_CONDITION``: its neighbouring mode may have
