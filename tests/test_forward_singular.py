@@ -26,10 +26,12 @@ import sys
 
 import numpy as np
 import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 import spmkin
-from conftest import DEG, axes_reference, closure_reference
+from conftest import DEG, axes_reference, closure_reference, designs
 from spmkin.status import Status
 
 MISSING = 1e-8  # the true pose must be within this (rad) of a returned mode
@@ -149,8 +151,8 @@ DELTAS = (0.0, 1e-10, 1e-8, 1e-7, 1e-6, 3e-6, 1e-5, 1e-4, 1e-3)
 
 def campaign(seed=0, n_cone=2, n_degenerate=1, per=2, deltas=DELTAS,
              kinds=("parallel", "serial", "aligned")):
-    """Run a campaign; returns ``{class: {"cases", "flagged", "silent", "far_missing"}}`` and
-    the list of failures (silent failures and far misses) for inspection."""
+    """Run a campaign; returns ``{class: {"cases", "flagged", "silent", "far_missing",
+    "cases_1e-4", "flagged_1e-4"}}`` and the failures (silent ones and far misses)."""
     rng = np.random.default_rng(seed)
     designs = [("haptic", spmkin.Design.preset("haptic")),
                ("agile_eye", spmkin.Design.preset("agile_eye"))]
@@ -174,12 +176,16 @@ def campaign(seed=0, n_cone=2, n_degenerate=1, per=2, deltas=DELTAS,
                 sol = spmkin.forward_kinematics(design, t1[ok])  # one batch: must not raise
                 near = sol.nearest(R[ok])
                 s = stats.setdefault(cls, {"cases": 0, "flagged": 0, "silent": 0,
-                                           "far_missing": 0})
+                                           "far_missing": 0, "cases_1e-4": 0,
+                                           "flagged_1e-4": 0})
                 for i, j in enumerate(np.flatnonzero(ok)):
                     flagged = sol.status[i] != Status.OK or near.status[i] != Status.OK
                     missing = not near.distance[i] < MISSING
                     s["cases"] += 1
                     s["flagged"] += bool(flagged)
+                    if deltas[j] >= 1e-4:  # false alarms far from the singularity
+                        s["cases_1e-4"] += 1
+                        s["flagged_1e-4"] += bool(flagged)
                     if not missing:
                         continue
                     dist = min(deltas[j], distance_to_parallel_singularity(design, R[j]))
@@ -204,7 +210,7 @@ def _check(stats, failures):
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_campaign_near_singularities_has_no_silent_failure(seed):
-    stats, failures = campaign(seed, n_cone=3, n_degenerate=2, per=3)
+    stats, failures = campaign(seed, n_cone=6, n_degenerate=4, per=6)
     _check(stats, failures)
     assert sum(s["cases"] for s in stats.values()) > 150
 
@@ -212,11 +218,11 @@ def test_campaign_near_singularities_has_no_silent_failure(seed):
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", range(10, 14))
 def test_long_campaign_near_singularities(seed, request):
-    """About a minute per seed: runs with ``-m slow`` or SPMKIN_SLOW=1."""
+    """About half a minute per seed: runs with ``-m slow`` or SPMKIN_SLOW=1."""
     expr = request.config.getoption("markexpr") or ""
     if not (os.environ.get("SPMKIN_SLOW") or ("slow" in expr and "not slow" not in expr)):
         pytest.skip("long campaign: run with -m slow or SPMKIN_SLOW=1")
-    stats, failures = campaign(seed, n_cone=6, n_degenerate=4, per=6)
+    stats, failures = campaign(seed, n_cone=36, n_degenerate=24, per=36)
     _check(stats, failures)
 
 
@@ -345,7 +351,7 @@ def test_condition_and_singular_distance_against_finite_differences(haptic):
             abs(np.linalg.det(J)) / np.linalg.norm(ddet), rel=1e-3)
 
 
-if __name__ == "__main__":  # the figures of a campaign: seed, scale (1 = the slow test's)
+if __name__ == "__main__":  # the figures of a campaign: seed, scale (6 = the slow test's)
     import time
 
     seed = int(sys.argv[1]) if len(sys.argv) > 1 else 0
@@ -355,7 +361,32 @@ if __name__ == "__main__":  # the figures of a campaign: seed, scale (1 = the sl
                                per=int(6 * scale))
     for cls, s in stats.items():
         print(f"{cls:11s} cases {s['cases']:5d}  flagged {s['flagged'] / s['cases']:.3f}  "
-              f"silent {s['silent']}  far_missing {s['far_missing']}")
+              f"silent {s['silent']}  far_missing {s['far_missing']}  flagged at >= 1e-4 rad "
+              f"{s['flagged_1e-4'] / max(s['cases_1e-4'], 1):.3f} of {s['cases_1e-4']}")
     for f in failures[:20]:
         print(f[:7])
     print(f"{time.perf_counter() - t0:.1f} s")
+
+
+@given(designs(), st.floats(-3.0, 3.0), st.floats(-3.0, 3.0),
+       st.sampled_from([-1.0, 1.0]), st.sampled_from([0.0, 1e-12, -1e-12, 1e-9, -1e-9]))
+def test_roots_at_the_cascade_boundaries_are_found_once(design, t1a, t3a, side, eps):
+    """theta2A = +-pi/2 is tau = +-1, where the cascade on the polynomial and the one on its
+    reverse overlap: the mode is found, to the rounding level, and not twice."""
+    from conftest import pose_from_leg_a
+
+    R = pose_from_leg_a(design, t1a, side * math.pi / 2 + eps, t3a)
+    ik = spmkin.inverse_kinematics(design, R)
+    assume(ik.ok and abs(wrap(ik.theta1[0] - t1a)) < 1e-9)
+    theta1 = ik.theta1
+    sol = spmkin.forward_kinematics(design, theta1)
+    near = sol.nearest(R)
+    assume(near.ok)  # a near-singular mode may legitimately be its neighbour
+    assert near.distance < 1e-9
+    modes = sol.R[sol.valid & (sol.mode_status == Status.OK)]
+    d = spmkin.geodesic_angle(modes[:, None], modes[None, :])
+    assert (d[~np.eye(len(modes), dtype=bool)] > 1e-9).all()
+
+
+def wrap(a):
+    return (a + math.pi) % (2 * math.pi) - math.pi

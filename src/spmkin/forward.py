@@ -61,6 +61,8 @@ NEAR_SINGULAR_CONDITION = 1e-6
 #: A rejected candidate whose closure residual is below this flags the sample near-singular:
 #: a pair of modes is on the verge of turning complex and one may be lost.
 NEAR_MISS_RESIDUAL = 1e-9
+#: ... unless two modes were found within this (Frobenius) of the stalled point.
+PAIR_RADIUS = 1e-3
 #: Below this 2x2 condition at a root, the circle intersections are tried as well.
 CIRCLE_CONDITION = 1e-2
 
@@ -317,15 +319,16 @@ def _polish(E, x, y, s1, s2):
 
 @njit(cache=True, error_model="numpy")
 def _add_candidate(E, frame, u, m, um, vp, link, frames, theta1, x, y, tol, s1, s2, xs, ys,
-                   res, sig, Rs, count, flags):
+                   res, sig, Rs, count, flags, stalls):
     """Polish (x, y); if it closes and is a new root, store it; returns the new count.
 
     Two polished candidates are one root when their rotations differ by less than the
     resolution of the less well-conditioned one, ``MERGE_FACTOR * eps / sigma`` (at least
     ``MERGE_FLOOR``): well-conditioned roots are resolved to rounding, so distinct modes that
-    are close (near a parallel singularity) stay distinct. ``flags[0]`` is set when a candidate
-    nearly closes but is rejected (a root pair on the verge of turning complex), ``flags[1]``
-    when more than ``MAX_MODES`` distinct roots were found.
+    are close (near a parallel singularity) stay distinct. A candidate that nearly closes but
+    is rejected (the polish stalled between a pair of roots on the verge of turning complex)
+    is kept in ``stalls`` (``flags[0]`` counts them); ``flags[1]`` is set when more than
+    ``MAX_MODES`` distinct roots were found.
     """
     x, y, sigma = _polish(E, x, y, s1, s2)
     r = rotation_from_leading(frame, link, frames, 0, math.cos(x), math.sin(x),
@@ -333,7 +336,11 @@ def _add_candidate(E, frame, u, m, um, vp, link, frames, theta1, x, y, tol, s1, 
     resid = closure_residual(r, u, m, um, vp, link, theta1)
     if not resid <= tol:
         if resid <= NEAR_MISS_RESIDUAL:
-            flags[0] = True
+            if flags[0] < stalls.shape[0]:
+                store_rotation(r, stalls, flags[0])
+                flags[0] += 1
+            else:
+                flags[1] = 1
         return count
     radius = _resolution(sigma)
     for i in range(count):
@@ -347,7 +354,7 @@ def _add_candidate(E, frame, u, m, um, vp, link, frames, theta1, x, y, tol, s1, 
                 store_rotation(r, Rs, i)
             return count
     if count >= Rs.shape[0]:
-        flags[1] = True
+        flags[1] = 1
         return count
     xs[count] = x
     ys[count] = y
@@ -431,9 +438,9 @@ def _fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid
                so, do, ms):
     """All assembly modes of sample n, written to R[n], valid[n], ...; returns the sample's
     status (spmkin.status codes) and fills ms[n] with each mode's status."""
-    frame, E, coeffs, xc, xs, ys, res, sig, Rs, flags = work
-    flags[0] = False
-    flags[1] = False
+    frame, E, coeffs, xc, xs, ys, res, sig, Rs, flags, stalls = work
+    flags[0] = 0
+    flags[1] = 0
     th = (theta1[n, 0], theta1[n, 1], theta1[n, 2])
     io_coefficients(u, m, um, link, pairs, 0, th, frame, E)
     eliminant_from_io(E, coeffs)
@@ -473,7 +480,7 @@ def _fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid
                 sy = -(L1 * N2 - L2 * N1) / D
                 count = _add_candidate(E, frame, u, m, um, vp, link, frames, th, x,
                                        math.atan2(sy, cy), tol, scale1, scale2, xs, ys, res,
-                                       sig, Rs, count, flags)
+                                       sig, Rs, count, flags, stalls)
             # a row far below its equation's scale has no reliable direction: treat as singular
             weak = min(math.sqrt(L1 * L1 + M1 * M1) / e1, math.sqrt(L2 * L2 + M2 * M2) / e2)
             if cond < CIRCLE_CONDITION or weak < CIRCLE_CONDITION:
@@ -482,13 +489,26 @@ def _fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid
                     if not math.isnan(y1):
                         count = _add_candidate(E, frame, u, m, um, vp, link, frames, th, x,
                                                y1, tol, scale1, scale2, xs, ys, res, sig, Rs,
-                                               count, flags)
+                                               count, flags, stalls)
                         count = _add_candidate(E, frame, u, m, um, vp, link, frames, th, x,
                                                y2, tol, scale1, scale2, xs, ys, res, sig, Rs,
-                                               count, flags)
+                                               count, flags, stalls)
         status = OK if count > 0 else UNREACHABLE
-        if flags[0] or flags[1]:
+        if flags[1]:
             status = NEAR_SINGULAR
+        # a stalled polish between two roots is harmless when both were found (from their own
+        # brackets); otherwise a pair of modes may be lost to rounding: near-singular
+        for i in range(flags[0]):
+            near = 0
+            for k in range(count):
+                d2 = 0.0
+                for j in range(9):
+                    e = stalls[i, j // 3, j % 3] - Rs[k, j // 3, j % 3]
+                    d2 += e * e
+                if d2 < PAIR_RADIUS * PAIR_RADIUS:
+                    near += 1
+            if near < 2:
+                status = NEAR_SINGULAR
     else:
         status = DEGENERATE  # the eliminant vanishes identically
     # sort the modes by theta2A, then write them out
@@ -526,7 +546,8 @@ def _fk_chunk(P, theta1, tol, start, stop, R, valid, xo, yo, ro, so, do, ms, sta
     u, m, um, vp, link, _wm, pairs, frames = unpack(P)
     work = (np.empty((3, 3)), np.empty((2, 3, 3)), np.empty(9), np.empty(40),
             np.empty(MAX_MODES), np.empty(MAX_MODES), np.empty(MAX_MODES),
-            np.empty(MAX_MODES), np.empty((MAX_MODES, 3, 3)), np.zeros(2, np.bool_))
+            np.empty(MAX_MODES), np.empty((MAX_MODES, 3, 3)), np.zeros(2, np.int64),
+            np.empty((MAX_MODES, 3, 3)))
     for n in range(start, stop):
         status[n] = _fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R,
                                valid, xo, yo, ro, so, do, ms)
