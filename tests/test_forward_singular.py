@@ -218,7 +218,7 @@ def test_campaign_near_singularities_has_no_silent_failure(seed):
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", range(10, 14))
 def test_long_campaign_near_singularities(seed, request):
-    """About half a minute per seed: runs with ``-m slow`` or SPMKIN_SLOW=1."""
+    """One to two minutes per seed on a busy machine: runs with ``-m slow`` or SPMKIN_SLOW=1."""
     expr = request.config.getoption("markexpr") or ""
     if not (os.environ.get("SPMKIN_SLOW") or ("slow" in expr and "not slow" not in expr)):
         pytest.skip("long campaign: run with -m slow or SPMKIN_SLOW=1")

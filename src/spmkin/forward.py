@@ -18,6 +18,27 @@ Degenerate structures handled: a root at ``x = pi`` (the leading coefficient van
 ordinary root ``1 / tau = 0`` of the reverse), double roots (a critical point where p vanishes
 to rounding is kept as a candidate and decided by the polish), and a singular 2x2 system at a
 root (both circle intersections are tried).
+
+Near a parallel singularity. There the 2x2 closure Jacobian ``J`` (in x, y) is nearly singular
+(``det J = 0`` exactly where ``det(A) = 0``), two modes approach each other and the eliminant
+has a close pair of roots. Three rules keep the verdicts trustworthy:
+
+- the polish is a guarded Newton iteration: ``J^-1 f`` where ``J`` is well conditioned, the
+  Gauss-Newton step along the dominant singular direction where it is rank one, halved until
+  the residual decreases; it cannot divide by zero nor jump to the neighbouring root;
+- two polished roots are one mode only when their rotations differ by less than the
+  resolution ``MERGE_FACTOR * eps / sigma`` of the worse conditioned one (``sigma`` the
+  smallest singular value of ``J``): a root resolved to rounding is never merged with a
+  distinct neighbour a micro-radian away;
+- each mode gets ``condition = sigma`` and ``singular_distance = |det J| / |grad det J|``, the
+  first-order distance to the singularity among the poses sharing ``theta1A``; below
+  NEAR_SINGULAR_DISTANCE (2e-6 rad) or NEAR_SINGULAR_CONDITION it is flagged NEAR_SINGULAR,
+  and so is the sample. A polish that stalls short of closure (a root pair on the verge of
+  turning complex in rounding) flags the sample too, unless both roots of the pair were
+  found from their own brackets.
+
+Seeded campaigns (``tests/test_forward_singular.py``) check the contract: the true pose is
+returned within 1e-8 rad, or the sample or its nearest mode is flagged.
 """
 
 from __future__ import annotations
@@ -434,8 +455,7 @@ def _circle_angles(a, b, r):
 
 
 @njit(cache=True, error_model="numpy")
-def _fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid, xo, yo, ro,
-               so, do, ms):
+def _fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid, F, ms):
     """All assembly modes of sample n, written to R[n], valid[n], ...; returns the sample's
     status (spmkin.status codes) and fills ms[n] with each mode's status."""
     frame, E, coeffs, xc, xs, ys, res, sig, Rs, flags, stalls = work
@@ -518,12 +538,12 @@ def _fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid
             k = order[i]
             R[n, i] = Rs[k]
             valid[n, i] = True
-            xo[n, i] = xs[k]
-            yo[n, i] = ys[k]
-            ro[n, i] = res[k]
-            so[n, i] = sig[k]
+            F[0, n, i] = xs[k]
+            F[1, n, i] = ys[k]
+            F[2, n, i] = res[k]
+            F[3, n, i] = sig[k]
             dist = _singular_distance(E, xs[k], ys[k])
-            do[n, i] = dist
+            F[4, n, i] = dist
             if sig[k] < NEAR_SINGULAR_CONDITION or dist < NEAR_SINGULAR_DISTANCE:
                 ms[n, i] = NEAR_SINGULAR
                 status = NEAR_SINGULAR
@@ -532,17 +552,17 @@ def _fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid
         else:
             R[n, i] = math.nan
             valid[n, i] = False
-            xo[n, i] = math.nan
-            yo[n, i] = math.nan
-            ro[n, i] = math.nan
-            so[n, i] = math.nan
-            do[n, i] = math.nan
+            F[0, n, i] = math.nan
+            F[1, n, i] = math.nan
+            F[2, n, i] = math.nan
+            F[3, n, i] = math.nan
+            F[4, n, i] = math.nan
             ms[n, i] = UNREACHABLE
     return status
 
 
 @njit(cache=True)
-def _fk_chunk(P, theta1, tol, start, stop, R, valid, xo, yo, ro, so, do, ms, status):
+def _fk_chunk(P, theta1, tol, start, stop, R, valid, F, ms, status):
     u, m, um, vp, link, _wm, pairs, frames = unpack(P)
     work = (np.empty((3, 3)), np.empty((2, 3, 3)), np.empty(9), np.empty(40),
             np.empty(MAX_MODES), np.empty(MAX_MODES), np.empty(MAX_MODES),
@@ -550,21 +570,21 @@ def _fk_chunk(P, theta1, tol, start, stop, R, valid, xo, yo, ro, so, do, ms, sta
             np.empty((MAX_MODES, 3, 3)))
     for n in range(start, stop):
         status[n] = _fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R,
-                               valid, xo, yo, ro, so, do, ms)
+                               valid, F, ms)
 
 
 @njit(cache=True)
-def _fk_serial(P, theta1, tol, R, valid, xo, yo, ro, so, do, ms, status):
-    _fk_chunk(P, theta1, tol, 0, theta1.shape[0], R, valid, xo, yo, ro, so, do, ms, status)
+def _fk_serial(P, theta1, tol, R, valid, F, ms, status):
+    _fk_chunk(P, theta1, tol, 0, theta1.shape[0], R, valid, F, ms, status)
 
 
 @njit(cache=True, parallel=True)
-def _fk_parallel(P, theta1, tol, R, valid, xo, yo, ro, so, do, ms, status):
+def _fk_parallel(P, theta1, tol, R, valid, F, ms, status):
     n_total = theta1.shape[0]
     chunk = 256
     for c in prange((n_total + chunk - 1) // chunk):
-        _fk_chunk(P, theta1, tol, c * chunk, min(n_total, (c + 1) * chunk), R, valid, xo, yo,
-                  ro, so, do, ms, status)
+        _fk_chunk(P, theta1, tol, c * chunk, min(n_total, (c + 1) * chunk), R, valid, F, ms,
+                  status)
 
 
 PARALLEL_THRESHOLD = 512
@@ -797,20 +817,15 @@ def forward_kinematics(design: Design, theta1, *, tol: float = CLOSURE_TOLERANCE
     n = flat.shape[0]
     R = np.empty((n, MAX_MODES, 3, 3))
     valid = np.empty((n, MAX_MODES), np.bool_)
-    xo = np.empty((n, MAX_MODES))
-    yo = np.empty((n, MAX_MODES))
-    ro = np.empty((n, MAX_MODES))
-    so = np.empty((n, MAX_MODES))
-    do = np.empty((n, MAX_MODES))
+    F = np.empty((5, n, MAX_MODES))  # theta2A, theta3A, residual, condition, distance
     ms = np.empty((n, MAX_MODES), np.int8)
     status = np.empty(n, np.int8)
     run = _fk_parallel if n >= PARALLEL_THRESHOLD else _fk_serial
-    run(design.kernel_params.packed, flat, tol, R, valid, xo, yo, ro, so, do, ms, status)
+    run(design.kernel_params.packed, flat, tol, R, valid, F, ms, status)
     k = (MAX_MODES,)
-    return FKSolution(R.reshape(shape + k + (3, 3)), valid.reshape(shape + k),
-                      xo.reshape(shape + k), yo.reshape(shape + k), ro.reshape(shape + k),
-                      so.reshape(shape + k), do.reshape(shape + k), ms.reshape(shape + k),
-                      status.reshape(shape))
+    F = F.reshape((5,) + shape + k)
+    return FKSolution(R.reshape(shape + k + (3, 3)), valid.reshape(shape + k), F[0], F[1],
+                      F[2], F[3], F[4], ms.reshape(shape + k), status.reshape(shape))
 
 
 def eliminant(design: Design, theta1) -> np.ndarray:

@@ -252,6 +252,8 @@ def require_finite(a: np.ndarray, name: str) -> None:
     ...
     spmkin.errors.InputError: theta must be finite: value nan at index (1,) ...
     """
+    if math.isfinite(a.sum()):  # fast path: a sum of finite values is finite (or overflows)
+        return
     bad = ~np.isfinite(a)
     if bad.any():
         idx = np.argwhere(bad)[0]
