@@ -390,3 +390,46 @@ def test_roots_at_the_cascade_boundaries_are_found_once(design, t1a, t3a, side, 
 
 def wrap(a):
     return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def _bisected(design, R0, d):
+    """The first parallel singularity along exp(t d) R0 (t in [0, 3]), or None."""
+    ts = np.linspace(0.0, 3.0, 151)
+    Rs = _expm(ts[:, None] * d) @ R0
+    t1, oks = _ik(design, Rs)
+    stop = int(np.argmax(~oks)) if (~oks).any() else len(ts)
+    if stop < 2:
+        return None
+    f = _det_a(design, Rs[:stop], t1[:stop])
+    sc = np.flatnonzero(np.sign(f[:-1]) * np.sign(f[1:]) < 0)
+    if not len(sc):
+        return None
+
+    def g(t):
+        R = _expm(t * d) @ R0
+        return _det_a(design, R, _ik(design, R)[0])
+
+    lo, hi = _bisect(g, ts[sc[0]], ts[sc[0] + 1], f[sc[0]])
+    return _expm(0.5 * (lo + hi) * d) @ R0
+
+
+@given(designs(), st.tuples(*[st.floats(-1.0, 1.0)] * 3), st.tuples(*[st.floats(-1.0, 1.0)] * 3),
+       st.floats(-3.0, 3.0), st.sampled_from([0.0, 1e-9, 1e-7, 1e-6, 3e-6, 1e-5, 1e-3]))
+def test_near_a_parallel_singularity_the_true_pose_is_returned_or_flagged(
+        design, rv, direction, phi, delta):
+    d = np.asarray(direction)
+    assume(np.linalg.norm(d) > 0.1)
+    R0 = _expm(0.6 * np.asarray(rv)) @ design.central_rotation(phi)
+    assume(spmkin.inverse_kinematics(design, R0).ok)
+    Rs = _bisected(design, R0, d / np.linalg.norm(d))
+    assume(Rs is not None)
+    e = np.roll(d, 1) + 0.3
+    R = _expm(delta * e / np.linalg.norm(e)) @ Rs
+    ik = spmkin.inverse_kinematics(design, R)
+    assume(ik.ok and np.abs(closure_reference(design, R, ik.theta1)).max() < 1e-14)
+    sol = spmkin.forward_kinematics(design, ik.theta1)
+    near = sol.nearest(R)
+    if near.distance < MISSING:
+        return
+    assert not (sol.ok and near.ok), "silent failure: the true pose is missing, unflagged"
+    assert min(delta, distance_to_parallel_singularity(design, R)) <= FAR

@@ -116,6 +116,7 @@ _NOT_OURS = {
     ("inverse_kinematics", "ragged"), ("inverse_kinematics", "scalar"),
     ("inverse_kinematics", "wrong shape"),
     ("estimate", "string"), ("estimate", "object array with a string"), ("estimate", "ragged"),
+    ("estimate", "list of strings"), ("estimate", "complex"), ("estimate", "boolean"),
     ("forward_kinematics_redundant", "string"),
     ("forward_kinematics_redundant", "list of strings"),
     ("forward_kinematics_redundant", "complex"),
@@ -145,14 +146,14 @@ def _params(calls, cases):
     return out
 
 
-#: hostile values for one reading of fusion.estimate (a batch of 2 samples)
+#: hostile values for one reading of fusion.estimate (a batch of 3 samples)
 HOSTILE_READING = {k: v for k, v in HOSTILE_ACTUATED.items()
                    if k not in ("wrong shape", "scalar", "inf in a batch", "ragged")}
-HOSTILE_READING["ragged"] = [[0.1, 0.2], [0.3]]
+HOSTILE_READING["ragged"] = [[0.1, 0.2], [0.3], [0.4]]
 
 
 def _estimate_with(value):
-    readings = {s: np.full(2, float(T1_OK[i])) for i, s in enumerate(spmkin.ACTUATED)}
+    readings = {s: np.full(3, float(T1_OK[i])) for i, s in enumerate(spmkin.ACTUATED)}
     readings["theta1B"] = value
     return spmkin.estimate(HAPTIC, readings, 1e-3)
 
