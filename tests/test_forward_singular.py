@@ -205,14 +205,17 @@ def _check(stats, failures):
         assert s["silent"] == 0, (cls, [f[:7] for f in failures if f[0] == "silent"])
         if cls != "degenerate":
             assert s["far_missing"] == 0, (cls, [f[:7] for f in failures if f[0] == "far"])
+            # few false alarms 1e-4 rad and more from the singularity (a random direction
+            # may still pass closer to it, or near another singular branch)
+            assert s["flagged_1e-4"] <= 0.03 * s["cases_1e-4"] + 1, (cls, s)
     assert {"haptic", "agile_eye", "cone"} <= set(stats)
 
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_campaign_near_singularities_has_no_silent_failure(seed):
-    stats, failures = campaign(seed, n_cone=6, n_degenerate=4, per=6)
+    stats, failures = campaign(seed, n_cone=8, n_degenerate=4, per=8)
     _check(stats, failures)
-    assert sum(s["cases"] for s in stats.values()) > 150
+    assert sum(s["cases"] for s in stats.values()) > 1000
 
 
 @pytest.mark.slow
