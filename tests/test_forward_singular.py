@@ -436,3 +436,11 @@ def test_near_a_parallel_singularity_the_true_pose_is_returned_or_flagged(
         return
     assert not (sol.ok and near.ok), "silent failure: the true pose is missing, unflagged"
     assert min(delta, distance_to_parallel_singularity(design, R)) <= FAR
+
+
+def test_nearest_broadcasts_one_sample_against_many_references(haptic):
+    R = haptic.central_rotation(np.radians([20.0, 30.0, 70.0]))
+    t1 = spmkin.inverse_kinematics(haptic, R[1]).theta1
+    near = spmkin.forward_kinematics(haptic, t1).nearest(R)
+    assert near.R.shape == (3, 3, 3) and near.status.shape == (3,)
+    assert near.distance[1] < 1e-12 and near.found.all()

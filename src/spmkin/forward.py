@@ -724,8 +724,12 @@ class FKSolution:
             code = int(self.status[idx])
             if code == Status.NEAR_SINGULAR:
                 near = int(np.sum(self.mode_status[idx] == Status.NEAR_SINGULAR))
+                if near == 0:
+                    return (f"{reason_of(code)} (a pair of modes about to merge: one of them "
+                            "may be missing)")
                 return (f"{reason_of(code)} ({near} of {int(self.n_modes[idx])} modes within "
-                        "rounding of a parallel singularity, or a pair of modes about to merge)")
+                        f"{NEAR_SINGULAR_DISTANCE:g} rad of a parallel singularity, or resolved "
+                        "to worse than 1e-8 rad)")
             if code == Status.UNREACHABLE:
                 return ("unreachable: no real assembly mode (the actuated angles cannot be "
                         "reached together)")
@@ -758,8 +762,10 @@ class FKSolution:
         index = np.argmin(dist, axis=-1)
         best = np.take_along_axis(dist, index[..., None], axis=-1)[..., 0]
         found = np.isfinite(best)
-        Rb = np.take_along_axis(self.R, index[..., None, None, None], axis=-3)[..., 0, :, :]
-        ms = np.take_along_axis(self.mode_status, index[..., None], axis=-1)[..., 0]
+        R_all = np.broadcast_to(self.R, dist.shape + (3, 3))
+        Rb = np.take_along_axis(R_all, index[..., None, None, None], axis=-3)[..., 0, :, :]
+        ms = np.take_along_axis(np.broadcast_to(self.mode_status, dist.shape), index[..., None],
+                                axis=-1)[..., 0]
         status = np.where(found, ms, np.broadcast_to(self.status, found.shape)).astype(np.int8)
         return NearestMode(Rb, np.where(found, index, -1), best, status)
 
