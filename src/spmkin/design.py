@@ -43,8 +43,9 @@ _TWO_PI_3 = 2.0 * math.pi / 3.0
 _MAGIC_BETA = math.acos(1.0 / math.sqrt(3.0))
 
 #: Smallest accepted link, cone or platform-pair angle (rad), and its distance from pi: below
-#: it two axes are parallel to rounding and the mechanism is degenerate (1e-4 rad = 0.0057 deg).
-MIN_ANGLE = 1e-4
+#: it two axes are parallel to within what the kernels resolve and the mechanism is degenerate
+#: (1e-6 rad = 5.7e-5 deg; the forward kinematics is tested down to 1.7e-6 rad).
+MIN_ANGLE = 1e-6
 
 _BASES = "'orthogonal', ('cone', gamma) or ('coaxial', sigma0)"
 

@@ -91,10 +91,8 @@ def _inverse_condition(M: np.ndarray) -> np.ndarray:
 
 
 def _link_sines(design: Design) -> np.ndarray:
-    """sin(alpha1_K) sin(alpha2_K) per leg (scalar link angles broadcast to the three legs)."""
-    a1 = np.broadcast_to(np.asarray(design.alpha1, float), (3,))
-    a2 = np.broadcast_to(np.asarray(design.alpha2, float), (3,))
-    return np.sin(a1) * np.sin(a2)
+    """sin(alpha1_K) sin(alpha2_K) per leg."""
+    return np.sin(design.alpha1_legs) * np.sin(design.alpha2_legs)
 
 
 class JacobianResult:
@@ -129,7 +127,7 @@ class JacobianResult:
         self.A = np.cross(w, v)
         self._b = np.einsum("...ki,...ki->...k", np.cross(u, w), v)
         self.B = self._b[..., :, None] * np.eye(3)
-        a2 = np.broadcast_to(np.asarray(design.alpha2, float), (3,))
+        a2 = design.alpha2_legs
         with np.errstate(invalid="ignore"):
             self.closure = np.max(np.abs(np.einsum("...ki,...ki->...k", w, v) - np.cos(a2)),
                                   axis=-1)
@@ -260,7 +258,7 @@ def joint_axes(design: Design, R, theta1=None, *, return_status: bool = False):
     >>> import spmkin
     >>> d = spmkin.Design.preset("haptic")
     >>> u, w, v = spmkin.joint_axes(d, d.central_rotation(0.5))
-    >>> u.shape, round(float(w[0] @ v[0]), 12) == round(float(np.cos(d.alpha2)), 12)
+    >>> u.shape, round(float(w[0] @ v[0]), 12) == round(float(np.cos(d.alpha2_legs[0])), 12)
     ((3, 3), True)
     """
     res = velocity_analysis(design, R, theta1)
