@@ -357,3 +357,25 @@ def test_sweep_grid_varies_per_leg_link_angles_and_coaxial_bases():
     rows = evaluate_design(pts[0], spec)
     assert rows[0]["legs"] == "alpha1_C=49;alpha2_B=104"
     assert rows[0]["reachable_fraction"] > 0.5
+
+
+def test_fk_takes_readings_and_marks_modes_outside_the_joint_limits():
+    rng = np.random.default_rng(5)
+    d = Design.preset("orbita3d").with_sensor_model(offsets=rng.normal(scale=0.1, size=9),
+                                                    directions=[-1, 1, 1, 1, -1, 1, 1, 1, -1])
+    R = spmkin.rotation_from_euler(*np.radians([30, 20, -10]))
+    ik = spmkin.inverse_kinematics(d, R)
+    z = ik.readings()
+    fk = spmkin.forward_kinematics(d, np.stack([z[s] for s in spmkin.ACTUATED], axis=-1))
+    assert fk.nearest(R).distance < 1e-10
+    # limits on theta2A around the true mode's value: every other mode with theta2A outside
+    # them is marked, the true one is not
+    t2a = float(ik.theta2[0])
+    lim = d.with_limits({"theta2A": (t2a - 0.05, t2a + 0.05)})
+    fk2 = spmkin.forward_kinematics(lim, np.stack([z[s] for s in spmkin.ACTUATED], axis=-1))
+    near = fk2.nearest(R)
+    assert near.distance < 1e-10 and near.status == spmkin.Status.OK
+    marked = fk2.mode_status[fk2.valid] == spmkin.Status.OUT_OF_LIMITS
+    joints = spmkin.forward.mode_joints(d, fk2.R[fk2.valid], ik.theta1)
+    np.testing.assert_array_equal(marked, np.abs(joints[:, 3] - t2a) > 0.05 + 1e-12)
+    assert marked.sum() >= 1

@@ -18,11 +18,13 @@ from .forward import FKSolution, NearestMode, eliminant, forward_kinematics
 from .fusion import Estimate, Tracker, crb, estimate, safe_sensors
 from .inverse import IKSolution, all_working_modes, inverse_kinematics
 from .jacobians import (
+    JacobianResult,
     dexterity,
     jacobian,
     joint_axes,
     parallel_dexterity,
     serial_measure,
+    velocity_analysis,
     velocity_matrices,
 )
 from .redundant import RedundantFKSolution, forward_kinematics_redundant
@@ -47,7 +49,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "ACTUATED", "ALL_SENSORS", "Calibration", "calibrate", "calibration", "Design",
-    "JointLimits", "Legs", "Status", "status",
+    "JointLimits", "Legs", "Status", "status", "JacobianResult", "velocity_analysis",
     "joints_from_readings", "readings_from_joints", "DesignError", "Estimate", "FKSolution",
     "IKSolution",
     "InputError", "NearestMode", "NotARotationError", "PASSIVE", "PRESETS",

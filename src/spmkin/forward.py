@@ -60,7 +60,9 @@ from .closure import (
 )
 from .design import Design
 from .errors import InputError, reasons_where
+from .inverse import outside_limits
 from .rotations import _geodesic, as_positive, as_real_array, as_rotation, require_finite
+from .sensors import ACTUATED, joints_from_readings
 from .status import DEGENERATE, NEAR_SINGULAR, OK, UNREACHABLE, Status, reason_of
 
 MAX_MODES = 8
@@ -791,7 +793,9 @@ def forward_kinematics(design: Design, theta1, *, tol: float = CLOSURE_TOLERANCE
     ----------
     design : Design
     theta1 : array_like, shape (..., 3)
-        Actuated angles theta1A, theta1B, theta1C (rad).
+        The readings of theta1A, theta1B, theta1C (rad): mapped to joint angles through the
+        design's sensor model (``theta = wrap(d (z - o))``); for a design without one (the
+        default) they are the actuated joint angles.
     tol : float
         Largest loop-closure residual of an accepted mode.
 
@@ -799,7 +803,9 @@ def forward_kinematics(design: Design, theta1, *, tol: float = CLOSURE_TOLERANCE
     -------
     FKSolution
         ``R`` (..., 8, 3, 3), ``valid`` (..., 8), ``status`` (...), ``mode_status`` (..., 8)
-        and :meth:`FKSolution.nearest`.
+        and :meth:`FKSolution.nearest`. With joint limits in the design, a real mode outside
+        them has ``mode_status`` OUT_OF_LIMITS (and a sample all of whose modes are outside
+        has status OUT_OF_LIMITS).
 
     Raises
     ------
@@ -816,6 +822,9 @@ def forward_kinematics(design: Design, theta1, *, tol: float = CLOSURE_TOLERANCE
     """
     _check_design(design)
     t1 = as_actuated(theta1)
+    if design.has_sensor_model:
+        t1 = np.stack([joints_from_readings(design, name, t1[..., k])
+                       for k, name in enumerate(ACTUATED)], axis=-1)
     if not (type(tol) is float and 0.0 < tol < math.inf):
         tol = as_positive(tol, "tol")
     shape = t1.shape[:-1]
@@ -828,10 +837,52 @@ def forward_kinematics(design: Design, theta1, *, tol: float = CLOSURE_TOLERANCE
     status = np.empty(n, np.int8)
     run = _fk_parallel if n >= PARALLEL_THRESHOLD else _fk_serial
     run(design.kernel_params.packed, flat, tol, R, valid, F, ms, status)
+    if design.limits is not None and design.limits.any:
+        _mark_limits(design, flat, R, valid, ms, status)
     k = (MAX_MODES,)
     F = F.reshape((5,) + shape + k)
     return FKSolution(R.reshape(shape + k + (3, 3)), valid.reshape(shape + k), F[0], F[1],
                       F[2], F[3], F[4], ms.reshape(shape + k), status.reshape(shape))
+
+
+def mode_joints(design: Design, R, theta1) -> np.ndarray:
+    """(..., 9) every joint angle (sensor order) of the pose ``R`` (..., 3, 3) reached with the
+    actuated angles ``theta1`` (..., 3), from the conventions' definitions.
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> R = d.central_rotation(0.5)
+    >>> ik = spmkin.inverse_kinematics(d, R)
+    >>> bool(np.allclose(mode_joints(d, R, ik.theta1), ik.joints))
+    True
+    """
+    from .jacobians import joint_axes
+
+    u, w, v = joint_axes(design, R, theta1)
+    vn = np.roll(v, -1, axis=-2)
+
+    def sangle(a, b, axis):
+        return np.arctan2(np.einsum("...i,...i", np.cross(a, b), axis),
+                          np.einsum("...i,...i", a, b))
+
+    wv = np.cross(w, v)
+    t2 = sangle(np.cross(u, w), wv, w)
+    t3 = sangle(wv, np.cross(v, vn), v)
+    return np.concatenate([np.broadcast_to(theta1, t2.shape), t2, t3], axis=-1)
+
+
+def _mark_limits(design: Design, theta1, R, valid, ms, status) -> None:
+    """Modes outside the design's joint limits: mode_status OUT_OF_LIMITS (in place)."""
+    if not valid.any():
+        return
+    n, k = np.nonzero(valid)
+    out = outside_limits(design, mode_joints(design, R[n, k], theta1[n])) >= 0
+    ms[n[out], k[out]] = Status.OUT_OF_LIMITS
+    inside = valid & (ms != Status.OUT_OF_LIMITS)
+    none = valid.any(axis=-1) & ~inside.any(axis=-1)
+    status[none] = Status.OUT_OF_LIMITS
 
 
 def eliminant(design: Design, theta1) -> np.ndarray:

@@ -15,7 +15,7 @@ from numba import njit, prange
 from ._vec3 import cross, dot, signed_angle, unpack
 from .design import Design
 from .errors import InputError, NotARotationError, reasons_where
-from .rotations import ROTATION_TOLERANCE, as_rotation
+from .rotations import ROTATION_TOLERANCE, as_real_array, as_rotation
 from .sensors import ALL_SENSORS
 from .status import BAD_INPUT, DEGENERATE, OK, OUT_OF_LIMITS, UNREACHABLE
 
@@ -321,9 +321,10 @@ def inverse_kinematics(design: Design, R, working_mode=None) -> IKSolution:
         Wrong shape, a non-finite value, or a matrix that is not a rotation.
     """
     given = R
-    R = np.asarray(R, dtype=float)
+    R = as_real_array(R, "R")
     if R.ndim < 2 or R.shape[-2:] != (3, 3):
-        raise InputError(f"rotation matrices must have shape (..., 3, 3), got {R.shape}")
+        raise InputError(f"Expected R as rotation matrices of shape (..., 3, 3), got shape "
+                         f"{R.shape}")
     shape = R.shape[:-2]
     flat = np.ascontiguousarray(R.reshape(-1, 3, 3))
     n = flat.shape[0]
