@@ -266,12 +266,12 @@ def test_planned_poses_beat_random_ones(haptic):
 def _cli(*args, cwd):
     src = os.path.dirname(os.path.dirname(os.path.abspath(spmkin.__file__)))
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([src, os.environ.get("PYTHONPATH", "")])}
-    return subprocess.run([sys.executable, "-m", "spmkin.calibration.cli", *args], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "spmkin", *args], cwd=cwd,
                           capture_output=True, text=True, env=env)
 
 
 def _main(*args):
-    from spmkin.calibration.cli import main
+    from spmkin.cli import main
 
     return main(list(args))
 
@@ -317,7 +317,7 @@ def test_cli_bad_logs(tmp_path, monkeypatch, capsys):
     cases = [("few.csv", [], "expected at least"), ("nan.csv", [], "line 3"),
              ("cols.csv", [], "at least 4 sensors"),
              ("cols.csv", ["--sensors", "theta1A,theta1B,theta1C,theta2A"], "missing column"),
-             ("nope.csv", [], "cannot read")]
+             ("nope.csv", [], "argument log: file 'nope.csv' does not exist")]
     for name, extra, message in cases:
         code = _main("calibrate", name, *extra)
         err = capsys.readouterr().err

@@ -15,6 +15,16 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cliargs import (
+    design_arg,
+    float_in,
+    input_file,
+    int_in,
+    nonneg_int,
+    output_dir,
+    output_file,
+    positive_int,
+)
 from ..design import PRESETS, Design
 from ..errors import InputError
 from ..sensors import ALL_SENSORS
@@ -28,41 +38,60 @@ def register(sub, design_help: str | None = None) -> None:
     design_help = design_help or _DESIGN_HELP
     p = sub.add_parser("calibrate", help="identify the as-built geometry and encoder offsets "
                        "from a log of redundant readings (or plan the poses of such a log)")
-    p.add_argument("log", nargs="?", help="log CSV: t,theta1A,... in degrees")
-    p.add_argument("--design", default="haptic", help=design_help)
+    p.add_argument("log", nargs="?", type=input_file,
+                   help="log CSV: t,theta1A,... in degrees (required unless --plan)")
+    p.add_argument("--design", type=design_arg, default="haptic",
+                   help=f"{design_help}: the nominal model (default haptic)")
     p.add_argument("--sensors", help="comma-separated sensors to use (default: every sensor "
                    "column of the log)")
     p.add_argument("--params", default="offsets",
                    help="comma-separated groups (offsets, links, axes) and/or parameter names "
                    "(default offsets)")
-    p.add_argument("--sigma-deg", type=float, default=0.04, help="sensor noise (deg)")
-    p.add_argument("-o", "--output", help="calibrated design TOML (or poses CSV with --plan)")
-    p.add_argument("--report", metavar="DIR", help="write a report (Markdown, HTML, PNG)")
-    p.add_argument("--truth", help="the true design TOML of a simulated log (report only)")
-    p.add_argument("--truth-poses", help="the true orientations of a simulated log, a poses "
-                   "CSV (report only: accuracy against them)")
-    p.add_argument("--plan", type=int, metavar="N",
-                   help="plan N poses (D-optimal) instead of calibrating")
-    p.add_argument("--candidates", type=int,
+    p.add_argument("--sigma-deg", type=float_in(0.0, 180.0), default=0.04,
+                   help="sensor noise, 1-sigma (deg, > 0; default 0.04)")
+    p.add_argument("-o", "--output", type=output_file(),
+                   help="calibrated design TOML (or poses CSV with --plan); default: none "
+                        "(print the parameter table only)")
+    p.add_argument("--report", metavar="DIR", type=output_dir,
+                   help="write a report (Markdown, HTML, PNG) into DIR; default: none")
+    p.add_argument("--truth", type=input_file,
+                   help="the true design TOML of a simulated log (report only; default none)")
+    p.add_argument("--truth-poses", type=input_file,
+                   help="the true orientations of a simulated log, a poses CSV (report only: "
+                   "accuracy against them; default none)")
+    p.add_argument("--plan", type=positive_int, metavar="N",
+                   help="plan N poses (D-optimal) instead of calibrating (default: calibrate)")
+    p.add_argument("--candidates", type=positive_int,
                    help="with --plan: the pool of random poses to choose from (default "
                    "max(2000, 4 N))")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=nonneg_int, default=0, help="random seed (>= 0; default 0)")
     p.set_defaults(func=cmd_calibrate)
 
     p = sub.add_parser("simulate-log", help="readings of a simulated as-built device")
-    p.add_argument("--design", default="haptic", help=design_help)
-    p.add_argument("--perturb", type=float, default=0.2, metavar="SCALE_DEG",
-                   help="1-sigma error of every parameter (deg, default 0.2)")
-    p.add_argument("-n", "--samples", type=int, default=500, help="random poses (default 500)")
-    p.add_argument("--poses", help="poses CSV t,psi,theta,phi (deg) instead of random ones")
-    p.add_argument("--sensors", default="theta1A,theta1B,theta1C,theta2A,theta3A")
-    p.add_argument("--sigma-deg", type=float, default=0.04, help="sensor noise (deg)")
-    p.add_argument("--counts-per-turn", type=int, help="quantise the readings")
-    p.add_argument("--outliers", type=int, default=0, help="poses with a gross error")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("-o", "--output", required=True, help="log CSV")
-    p.add_argument("--truth", help="write the true device as a design TOML")
-    p.add_argument("--truth-poses", help="write the true orientations as a poses CSV")
+    p.add_argument("--design", type=design_arg, default="haptic",
+                   help=f"{design_help}: the drawing (default haptic)")
+    p.add_argument("--perturb", type=float_in(0.0, 90.0, lo_open=False), default=0.2,
+                   metavar="SCALE_DEG",
+                   help="1-sigma error of every parameter (deg, >= 0; default 0.2)")
+    p.add_argument("-n", "--samples", type=int_in(1, 10_000_000), default=500,
+                   help="random poses (default 500)")
+    p.add_argument("--poses", type=input_file,
+                   help="poses CSV t,psi,theta,phi (deg) instead of random ones (default none)")
+    p.add_argument("--sensors", default="theta1A,theta1B,theta1C,theta2A,theta3A",
+                   help="comma-separated sensors of the log (default "
+                        "theta1A,theta1B,theta1C,theta2A,theta3A)")
+    p.add_argument("--sigma-deg", type=float_in(0.0, 180.0, lo_open=False), default=0.04,
+                   help="sensor noise, 1-sigma (deg, >= 0; default 0.04)")
+    p.add_argument("--counts-per-turn", type=positive_int,
+                   help="quantise the readings to this many counts per turn (default: none)")
+    p.add_argument("--outliers", type=nonneg_int, default=0,
+                   help="poses with a gross error (default 0)")
+    p.add_argument("--seed", type=nonneg_int, default=0, help="random seed (>= 0; default 0)")
+    p.add_argument("-o", "--output", required=True, type=output_file(), help="log CSV, required")
+    p.add_argument("--truth", type=output_file(),
+                   help="write the true device as a design TOML (default: none)")
+    p.add_argument("--truth-poses", type=output_file(),
+                   help="write the true orientations as a poses CSV (default: none)")
     p.set_defaults(func=cmd_simulate_log)
 
 
@@ -195,22 +224,3 @@ def cmd_simulate_log(args: argparse.Namespace) -> int:
     if args.truth_poses:
         _write_poses(args.truth_poses, log.R)
     return 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m spmkin.calibration.cli`` (the same commands as ``spmkin``): exit 2 on bad
-    input with a one-line message."""
-    from ..errors import SpmkinError
-
-    parser = argparse.ArgumentParser(prog="spmkin", description="SPM self-calibration")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except SpmkinError as exc:
-        print(f"spmkin: error: {exc}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
