@@ -10,6 +10,7 @@ import spmkin
 from conftest import designs, pose_near_center, rotations
 from spmkin import InputError
 from spmkin.fusion import Tracker, crb, estimate, joint_sensitivities, rms_bound, safe_sensors
+from spmkin.status import Status
 from spmkin.studies.accuracy import noisy_readings
 
 DEG = math.pi / 180
@@ -135,8 +136,10 @@ def test_tracker_survives_glitches_and_the_singularity(haptic):
     steps = tracker.run({s: z[s] for s in sensors})
     status = [s.status for s in steps]
     for g in glitches:
-        assert status[g] == "glitch" and steps[g].dropped == "theta1B"
-    assert status.count("glitch") <= len(glitches) + 2
+        assert status[g] == Status.GLITCH and steps[g].dropped == "theta1B"
+        assert "theta1B" in steps[g].reason
+    assert status.count(Status.GLITCH) <= len(glitches) + 2
+    assert steps.ok.sum() + status.count(Status.GLITCH) >= len(steps) - 2
     err = spmkin.geodesic_angle(np.stack([s.R for s in steps]), R)
     bound = np.sqrt(np.trace(crb(haptic, R, sensors, SIG), axis1=-2, axis2=-1))
     assert np.max(err) < 6 * np.max(bound)          # no mode jump, even at phi = 50 deg
@@ -149,9 +152,11 @@ def test_three_actuated_sensors_need_a_prior(haptic):
     readings = dict(zip(spmkin.ACTUATED, ik.theta1, strict=True))
     est = estimate(haptic, readings, SIG)
     assert not est.ok and "no starting point" in est.reason
+    assert "8 assembly modes" in est.reason
     near = Rotation.from_rotvec([0.05, 0, 0]).as_matrix() @ R
     est = estimate(haptic, readings, SIG, initial=near)
     assert est.ok and spmkin.geodesic_angle(est.R, R) < 1e-10
+    assert 0 <= est.mode < est.n_modes == 8 and est.separation > 8
 
 
 def test_bad_inputs(haptic):

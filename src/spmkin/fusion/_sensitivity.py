@@ -17,7 +17,7 @@ from .._vec3 import cross, dot, intermediate_axis, unpack
 from ..inverse import IK_OK, _ik_sample
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def joint_model(R, u, m, um, vp, link, wm, angles, D, scratch):
     """Joint angles (9,) and their derivatives D (9, 3) d angle / d omega at rotation R (1, 3, 3).
 

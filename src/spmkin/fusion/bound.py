@@ -10,22 +10,56 @@ passive sensor adds a row that is not.
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from ..design import Design
-from ..errors import InputError
+from ..errors import InputError, UnknownSensorError
 from ..inverse import _working_mode_array
 from ..rotations import as_rotation
 from ..sensors import ALL_SENSORS, parse_sensor
 from ._sensitivity import sensitivities_batch
 
 
+def sensor_names(sensors) -> tuple[str, ...]:
+    """Validated sensor names from a sequence of names or a mapping (readings) keyed by them.
+
+    Raises :class:`~spmkin.errors.InputError` for a single string, a design or anything else
+    that is not a collection of names, and :class:`~spmkin.errors.UnknownSensorError` for a
+    name that is not one of ``theta1A ... theta3C``.
+
+    Examples
+    --------
+    >>> sensor_names({"theta1A": 0.1, "theta3A": 0.2})
+    ('theta1A', 'theta3A')
+    """
+    if isinstance(sensors, (str, bytes)):
+        raise InputError(f"Expected a sequence of sensor names, got the string {sensors!r}")
+    if isinstance(sensors, Design):
+        raise InputError("Expected a sequence of sensor names, got a Design")
+    if isinstance(sensors, Mapping):
+        sensors = tuple(sensors)
+    try:
+        names = tuple(sensors)
+    except TypeError:
+        raise InputError(f"Expected a sequence of sensor names, got "
+                         f"{type(sensors).__name__}") from None
+    for s in names:
+        if not isinstance(s, str):
+            raise UnknownSensorError(f"Expected a sensor name (one of {', '.join(ALL_SENSORS)}"
+                                     f"), got {type(s).__name__} {s!r}")
+        parse_sensor(s)
+    if len(set(names)) != len(names):
+        raise InputError(f"Expected distinct sensors, got {list(names)}")
+    return names
+
+
 def sensor_indices(sensors: Sequence[str]) -> np.ndarray:
     """Positions of sensor names in ``ALL_SENSORS`` (theta1A..C, theta2A..C, theta3A..C)."""
     out = []
-    for s in sensors:
+    for s in sensor_names(sensors):
         info = parse_sensor(s)
         out.append((info.joint - 1) * 3 + info.leg)
     if len(set(out)) != len(out):
@@ -38,12 +72,17 @@ def sigma_array(sensors: Sequence[str], sigma) -> np.ndarray:
     if isinstance(sigma, Mapping):
         missing = [s for s in sensors if s not in sigma]
         if missing:
-            raise InputError(f"sigma gives no value for {missing}")
-        out = np.array([float(sigma[s]) for s in sensors])
+            raise InputError(f"Expected a sigma for every sensor, got no value for {missing}")
+        values = [sigma[s] for s in sensors]
     else:
-        out = np.full(len(sensors), float(sigma))
+        values = [sigma] * len(sensors)
+    for v in values:
+        if isinstance(v, (str, bytes, complex, np.complexfloating)) or \
+                not isinstance(v, (numbers.Real, np.number)):
+            raise InputError(f"Expected sigma as a finite positive number (rad), got {v!r}")
+    out = np.array([float(v) for v in values])
     if not np.all(np.isfinite(out)) or np.any(out <= 0):
-        raise InputError(f"sigma must be finite and positive, got {sigma!r}")
+        raise InputError(f"Expected sigma finite and positive (rad), got {sigma!r}")
     return out
 
 
@@ -81,8 +120,17 @@ def crb(design: Design, R, sensors: Sequence[str], sigma) -> np.ndarray:
 
     Entries are ``inf`` where the sensors do not determine the orientation to first order
     (e.g. the three actuated sensors at a parallel singularity) and NaN where the pose is
-    unreachable.
+    unreachable. ``sensors`` may be the readings mapping itself (its keys are used).
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> cov = crb(d, d.central_rotation(0.5), ("theta1A", "theta1B", "theta1C", "theta3A"), 1e-3)
+    >>> cov.shape, bool(np.all(np.isfinite(cov)))
+    ((3, 3), True)
     """
+    sensors = sensor_names(sensors)
     idx = sensor_indices(sensors)
     sig = sigma_array(sensors, sigma)
     _, D, ok = joint_sensitivities(design, R)

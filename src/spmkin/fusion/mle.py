@@ -1,205 +1,74 @@
-"""Maximum-likelihood orientation from any set of joint sensors (Gauss-Newton on SO(3)).
+"""Maximum-likelihood orientation from any set of joint sensors, with a verdict.
 
-The readings ``z_i = theta_i(R) + e_i`` with independent ``e_i ~ N(0, sigma_i^2)``; the
-estimate minimises ``sum_i (wrap(theta_i(R) - z_i) / sigma_i)^2`` over rotations, each step
-``R <- exp(delta) R`` with ``delta`` from the analytic derivatives of :mod:`._sensitivity`.
-Unlike the paper's closed forms, which drop one equation, it uses every reading with its
-weight; its covariance is the inverse of the information matrix at the estimate (which is
-the Cramer-Rao bound there).
+The readings ``z_i = theta_i(R) + e_i`` with independent ``e_i ~ N(0, sigma_i^2)`` (after the
+design's reading model, :func:`spmkin.sensors.joints_from_readings`); the estimate minimises
 
-It starts from the best closed form available: the redundant closed form with the best
-condition among the passive sensors read, else the 3-sensor assembly mode nearest
-``initial``, else ``initial`` itself.
+    chi2(R) = sum_i (wrap(theta_i(R) - z_i) / sigma_i)^2
+
+over rotations by Gauss-Newton on SO(3) (``R <- exp(delta) R``, analytic derivatives of
+:mod:`._sensitivity`, a trust region). Its covariance is the inverse information at the
+estimate (the Cramer-Rao bound there).
+
+The search is global, not local (:mod:`._global`): Gauss-Newton runs from every candidate
+(each well-posed redundant closed form, each real assembly mode of the 3-sensor forward
+kinematics, ``initial``) unless the first fit provably has no competitor, and the lowest
+chi-square wins. The verdict is a :class:`~spmkin.status.Status` per sample:
+
+* ``OK``: converged, ``chi2 <= chi2_{m-3}.ppf(1 - p_value)`` (m sensors), no other minimum
+  with a chi-square within ``ambiguity`` of it, and the chi-square quadratic over +-3 sigma
+  where the covariance is large,
+* ``INCONSISTENT``: the chi-square test rejects the fit (the value is in the reason),
+* ``NEAR_SINGULAR``: another distinct minimum fits nearly as well, or the linearised
+  covariance does not describe the chi-square (near a singularity),
+* with three sensors (0 degrees of freedom: every assembly mode fits exactly) the mode
+  nearest ``initial`` is chosen and is ``OK`` only when every other mode is at least
+  ``separation`` sigmas away and at least twice as far from ``initial``; without ``initial``
+  several modes give ``NO_START`` (the modes are counted in the reason),
+* ``NOT_CONVERGED``, ``UNREACHABLE``, ``UNOBSERVABLE``, ``NO_START`` otherwise.
+
+The one-sample and batch paths run the same compiled kernel, so they agree bit for bit.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from numba import njit, prange
+from scipy.stats import chi2 as chi2_dist
 
-from .._vec3 import unpack
 from ..design import Design
 from ..errors import InputError, reasons_where
-from ..redundant import _redundant_sample
 from ..rotations import as_rotation, euler_quaternion_kernel
-from ..sensors import ACTUATED, PASSIVE
-from ._sensitivity import joint_model
-from .bound import sensor_indices, sigma_array
+from ..sensors import ACTUATED, ALL_SENSORS, PASSIVE, joints_from_readings, parse_sensor
+from ..status import REASONS, Status
+from . import _global as G
+from .bound import sensor_names, sigma_array
 
-MLE_OK = 0
-MLE_UNREACHABLE = 1
-MLE_UNOBSERVABLE = 2
-MLE_NOT_CONVERGED = 3
-MLE_NO_START = 4
-_REASONS = {
-    MLE_UNREACHABLE: "unreachable: an iterate left the workspace of the working mode",
-    MLE_UNOBSERVABLE: "unobservable: these sensors do not determine the orientation here",
-    MLE_NOT_CONVERGED: "not converged",
-    MLE_NO_START: "no starting point: no closed form succeeded and no initial was given",
-}
-MAX_ITERATIONS = 20
+MAX_ITERATIONS = 30
+#: Default false-alarm probability of the chi-square test.
+P_VALUE = 1e-4
+#: Default chi-square margin within which a second minimum makes the estimate ambiguous.
+AMBIGUITY = 9.0
+#: Default separation (in sigmas of the estimate) of the other modes with three sensors.
+SEPARATION = 8.0
+#: Default 1-sigma error (in units of the smallest sensor sigma) above which the chi-square is
+#: checked to be quadratic over +-3 sigma.
+QUAD_GAIN = 10.0
+#: Early exit: the first fit ends the search when chi2 <= the quantile 1 - EARLY_P and
+#: gain3 * sigma_max <= GATE * condition of the best closed form (>= GATE_CONDITION), gain3
+#: being the RMS noise gain of the 3-sensor forward kinematics at the estimate.
+EARLY_P = 1e-2
+GATE = 0.01
+GATE_CONDITION = 0.1
+PARALLEL_THRESHOLD = 512
 
-
-@njit(cache=True, inline="always")
-def _wrap(a):
-    return math.atan2(math.sin(a), math.cos(a))
-
-
-@njit(cache=True)
-def _invert_spd(H, out):
-    """out = inv(H) for a symmetric positive semi-definite 3x3 H; False when H is singular to
-    working precision (det / trace^3 bounds lambda_min / lambda_max from below)."""
-    c00 = H[1, 1] * H[2, 2] - H[1, 2] * H[2, 1]
-    c01 = H[1, 2] * H[2, 0] - H[1, 0] * H[2, 2]
-    c02 = H[1, 0] * H[2, 1] - H[1, 1] * H[2, 0]
-    det = H[0, 0] * c00 + H[0, 1] * c01 + H[0, 2] * c02
-    tr = H[0, 0] + H[1, 1] + H[2, 2]
-    if not (tr > 0.0 and det > 1e-15 * tr * tr * tr):
-        return False
-    out[0, 0] = c00 / det
-    out[0, 1] = (H[0, 2] * H[2, 1] - H[0, 1] * H[2, 2]) / det
-    out[0, 2] = (H[0, 1] * H[1, 2] - H[0, 2] * H[1, 1]) / det
-    out[1, 0] = c01 / det
-    out[1, 1] = (H[0, 0] * H[2, 2] - H[0, 2] * H[2, 0]) / det
-    out[1, 2] = (H[0, 2] * H[1, 0] - H[0, 0] * H[1, 2]) / det
-    out[2, 0] = c02 / det
-    out[2, 1] = (H[0, 1] * H[2, 0] - H[0, 0] * H[2, 1]) / det
-    out[2, 2] = (H[0, 0] * H[1, 1] - H[0, 1] * H[1, 0]) / det
-    return True
-
-
-@njit(cache=True)
-def _rotate_by(delta0, delta1, delta2, R):
-    """R <- exp([delta]x) R (Rodrigues), in place; R is (1, 3, 3)."""
-    th = math.sqrt(delta0 * delta0 + delta1 * delta1 + delta2 * delta2)
-    if th == 0.0:
-        return
-    k0, k1, k2 = delta0 / th, delta1 / th, delta2 / th
-    s = math.sin(th)
-    c = 1.0 - math.cos(th)
-    e00 = 1.0 - c * (k1 * k1 + k2 * k2)
-    e01 = -s * k2 + c * k0 * k1
-    e02 = s * k1 + c * k0 * k2
-    e10 = s * k2 + c * k0 * k1
-    e11 = 1.0 - c * (k0 * k0 + k2 * k2)
-    e12 = -s * k0 + c * k1 * k2
-    e20 = -s * k1 + c * k0 * k2
-    e21 = s * k0 + c * k1 * k2
-    e22 = 1.0 - c * (k0 * k0 + k1 * k1)
-    for j in range(3):
-        r0, r1, r2 = R[0, 0, j], R[0, 1, j], R[0, 2, j]
-        R[0, 0, j] = e00 * r0 + e01 * r1 + e02 * r2
-        R[0, 1, j] = e10 * r0 + e11 * r1 + e12 * r2
-        R[0, 2, j] = e20 * r0 + e21 * r1 + e22 * r2
-
-
-@njit(cache=True)
-def _information(u, m, um, vp, link, wm, R, idx, readings, sigma, angles, D, scratch, H, g):
-    """Information matrix H (3, 3), gradient g (3,) and chi-square at R; returns
-    (status, chi2)."""
-    status, _det = joint_model(R, u, m, um, vp, link, wm, angles, D, scratch)
-    if status != 0:
-        return MLE_UNREACHABLE, math.nan
-    for i in range(3):
-        g[i] = 0.0
-        for j in range(3):
-            H[i, j] = 0.0
-    chi2 = 0.0
-    for q in range(idx.shape[0]):
-        k = idx[q]
-        r = _wrap(angles[k] - readings[q]) / sigma[q]
-        chi2 += r * r
-        for i in range(3):
-            a = D[k, i] / sigma[q]
-            g[i] += a * r
-            for j in range(3):
-                H[i, j] += a * D[k, j] / sigma[q]
-    return MLE_OK, chi2
-
-
-@njit(cache=True)
-def _mle_sample(u, m, um, vp, link, wm, R0, idx, readings, sigma, max_iter, R_out, cov, work):
-    """Gauss-Newton from R0 (3, 3); fills R_out, cov (3, 3); returns (status, chi2, iters)."""
-    angles, D, scratch, H, g, R, Hinv = work
-    R[0] = R0
-    status = MLE_NOT_CONVERGED
-    chi2 = math.nan
-    iters = 0
-    for it in range(max_iter):
-        st, chi2 = _information(u, m, um, vp, link, wm, R, idx, readings, sigma, angles, D,
-                                scratch, H, g)
-        if st != MLE_OK:
-            status = st
-            break
-        if not _invert_spd(H, Hinv):
-            status = MLE_UNOBSERVABLE
-            break
-        d0 = -(Hinv[0, 0] * g[0] + Hinv[0, 1] * g[1] + Hinv[0, 2] * g[2])
-        d1 = -(Hinv[1, 0] * g[0] + Hinv[1, 1] * g[1] + Hinv[1, 2] * g[2])
-        d2 = -(Hinv[2, 0] * g[0] + Hinv[2, 1] * g[1] + Hinv[2, 2] * g[2])
-        step = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        if step > 0.2:  # a trust region: the model is linear only near the estimate
-            d0, d1, d2 = d0 * 0.2 / step, d1 * 0.2 / step, d2 * 0.2 / step
-        _rotate_by(d0, d1, d2, R)
-        iters = it + 1
-        if step < 1e-6:  # quadratic convergence: what remains is ~step^2, below 1e-12 rad
-            status = MLE_OK
-            break
-    if status == MLE_OK:
-        st, chi2 = _information(u, m, um, vp, link, wm, R, idx, readings, sigma, angles, D,
-                                scratch, H, g)
-        if st != MLE_OK:
-            status = st
-        elif not _invert_spd(H, cov):
-            status = MLE_UNOBSERVABLE
-    if status != MLE_OK:
-        cov[:, :] = math.nan
-    R_out[:, :] = R[0]
-    return status, chi2, iters
-
-
-@njit(cache=True)
-def _make_work():
-    return (np.empty(9), np.empty((9, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(3),
-            np.empty((1, 3, 3)), np.empty((3, 3)))
-
-
-@njit(cache=True)
-def _mle_serial(P, R0, has_start, idx, readings, sigma, max_iter, R, cov, chi2, iters, status):
-    u, m, um, vp, link, wm, _pairs, _frames = unpack(P)
-    wm2 = wm.reshape(1, 3)
-    work = _make_work()
-    for n in range(R0.shape[0]):
-        if not has_start[n]:
-            status[n] = MLE_NO_START
-            R[n] = math.nan
-            cov[n] = math.nan
-            chi2[n] = math.nan
-            iters[n] = 0
-            continue
-        status[n], chi2[n], iters[n] = _mle_sample(u, m, um, vp, link, wm2, R0[n], idx,
-                                                   readings[n], sigma, max_iter, R[n], cov[n],
-                                                   work)
-
-
-@njit(cache=True, parallel=True)
-def _mle_parallel(P, R0, has_start, idx, readings, sigma, max_iter, R, cov, chi2, iters,
-                  status):
-    n_total = R0.shape[0]
-    chunk = 512
-    for c in prange((n_total + chunk - 1) // chunk):
-        lo = c * chunk
-        hi = min(n_total, lo + chunk)
-        _mle_serial(P, R0[lo:hi], has_start[lo:hi], idx, readings[lo:hi], sigma, max_iter,
-                    R[lo:hi], cov[lo:hi], chi2[lo:hi], iters[lo:hi], status[lo:hi])
-
-
-PARALLEL_THRESHOLD = 1024
+# compatibility names (the codes are those of spmkin.status)
+MLE_OK = int(Status.OK)
+_REASONS = {int(k): v for k, v in REASONS.items()}
 
 
 @dataclass(slots=True)
@@ -208,13 +77,21 @@ class Estimate:
 
     Attributes
     ----------
-    R : (..., 3, 3) the maximum-likelihood rotation (NaN where not ok).
-    covariance : (..., 3, 3) covariance of the rotation error in the base frame (rad^2).
-    chi2 : (...) weighted squared residual at the estimate: chi-square with
-        ``len(sensors) - 3`` degrees of freedom when the noise model holds.
-    iterations : (...) Gauss-Newton iterations (-1 on the one-sample compiled path).
-    status : (...) int8: 0 ok, 1 unreachable, 2 unobservable, 3 not converged, 4 no start.
+    R : (..., 3, 3) the best fit found (the one the verdict is about); NaN where none.
+    covariance : (..., 3, 3) covariance of the rotation error in the base frame (rad^2):
+        the inverse information at ``R``.
+    chi2 : (...) weighted squared residual at ``R``: chi-square with ``len(sensors) - 3``
+        degrees of freedom when the noise model holds.
+    iterations : (...) Gauss-Newton iterations of the first fit.
+    status : (...) int8 :class:`~spmkin.status.Status` codes.
     sensors : the sensors used, in order.
+    threshold : the chi-square threshold of the test (inf with three sensors).
+    mode : (...) index of the 3-sensor assembly mode of ``R`` (sorted by theta2A), -1 when
+        the modes were not enumerated (early exit) or none matches.
+    n_modes : (...) number of real assembly modes, -1 when not enumerated.
+    second_chi2 : (...) chi-square of the best competing minimum (inf when none).
+    separation : (...) its distance from ``R`` in sigmas (Mahalanobis), inf when none.
+    searched : (...) bool, the full search ran (no early exit).
     """
 
     R: np.ndarray
@@ -223,10 +100,18 @@ class Estimate:
     iterations: np.ndarray
     status: np.ndarray
     sensors: tuple[str, ...]
+    threshold: float = math.inf
+    mode: np.ndarray | None = None
+    n_modes: np.ndarray | None = None
+    second_chi2: np.ndarray | None = None
+    separation: np.ndarray | None = None
+    searched: np.ndarray | None = None
+    quadratic: np.ndarray | None = None
+    p_value: float = P_VALUE
 
     @property
     def ok(self) -> np.ndarray:
-        return self.status == MLE_OK
+        return self.status == Status.OK
 
     @property
     def sigma(self) -> np.ndarray:
@@ -235,290 +120,319 @@ class Estimate:
 
     @property
     def reason(self):
-        return reasons_where(~self.ok, lambda idx: _REASONS[int(self.status[idx])])
+        """(...) str: why a sample is not ok ("" where it is)."""
+        return reasons_where(~self.ok, self._describe)
+
+    def _describe(self, idx) -> str:
+        code = Status(int(self.status[idx]))
+        m = len(self.sensors)
+        chi2 = float(self.chi2[idx])
+        if code == Status.INCONSISTENT:
+            return (f"inconsistent readings: chi2 {chi2:.4g} > {self.threshold:.4g} "
+                    f"(chi-square test with {m - 3} dof at p = {self.p_value:g})")
+        mode = int(self.mode[idx]) if self.mode is not None else -1
+        n_modes = int(self.n_modes[idx]) if self.n_modes is not None else -1
+        second = float(self.second_chi2[idx]) if self.second_chi2 is not None else math.inf
+        sep = float(self.separation[idx]) if self.separation is not None else math.inf
+        quad = float(self.quadratic[idx]) if self.quadratic is not None else math.nan
+        picked = f"mode {mode} of {n_modes}" if mode >= 0 else "the best fit"
+        if code == Status.NO_START and n_modes > 1:
+            return (f"no starting point: {n_modes} assembly modes fit the three readings "
+                    f"exactly and no initial was given to pick one ({picked} returned)")
+        if code == Status.NEAR_SINGULAR:
+            if m == 3 and chi2 > G.EXACT_CHI2:
+                return (f"near-singular: no assembly mode fits exactly near the initial "
+                        f"(chi2 {chi2:.3g}): the readings are within noise of a fold where "
+                        "two modes merge")
+            if math.isfinite(second):
+                return (f"near-singular: ambiguous, {picked} (chi2 {chi2:.3g}) picked but "
+                        f"another minimum with chi2 {second:.3g} lies {sep:.3g} sigma away"
+                        + (" or about as close to the initial" if m == 3 else ""))
+            return (f"near-singular: the chi-square is not quadratic over +-3 sigma (worst "
+                    f"ratio {quad:.3g}): the linearised covariance does not describe the error")
+        if code == Status.UNOBSERVABLE and m == 3 and not all(s in self.sensors
+                                                              for s in ACTUATED):
+            return ("unobservable: with three sensors other than theta1A-C every solution "
+                    "fits exactly and they cannot be enumerated, so no pick can be verified")
+        return REASONS[code]
 
 
-def estimate(design: Design, readings: Mapping[str, np.ndarray], sigma, initial=None, *,
+@dataclass(frozen=True)
+class _Plan:
+    """Everything the kernel needs for a design, sensor set, noise and verdict settings."""
+
+    sensors: tuple[str, ...]
+    idx: np.ndarray
+    sig: np.ndarray
+    has_act: bool
+    act: np.ndarray
+    leads: np.ndarray
+    joints: np.ndarray
+    cols: np.ndarray
+    par: np.ndarray
+    threshold: float
+    p_value: float
+    mapped: bool  # the design has a reading model to undo
+
+
+def make_plan(design: Design, sensors: tuple[str, ...], sig: np.ndarray, *,
+              p_value: float = P_VALUE, chi2_threshold: float | None = None,
+              ambiguity: float = AMBIGUITY, separation: float = SEPARATION,
+              max_iterations: int = MAX_ITERATIONS) -> _Plan:
+    """The kernel's plan (sensor positions, closed forms, thresholds) for a sensor set."""
+    from ..redundant import _PASSIVE_CODES, MAX_RESIDUAL, MIN_CONDITION
+
+    idx = np.array([ALL_SENSORS.index(parse_sensor(s).name) for s in sensors], np.int64)
+    if len(set(idx.tolist())) != len(idx):
+        raise InputError(f"Expected distinct sensors, got {list(sensors)}")
+    dof = len(sensors) - 3
+    if chi2_threshold is not None:
+        threshold = float(chi2_threshold)
+        if not threshold > 0:
+            raise InputError(f"Expected chi2_threshold > 0, got {chi2_threshold!r}")
+    else:
+        if not (isinstance(p_value, numbers.Real) and 0.0 < p_value < 1.0):
+            raise InputError(f"Expected p_value in (0, 1), got {p_value!r}")
+        threshold = float(chi2_dist.ppf(1.0 - p_value, dof)) if dof > 0 else math.inf
+    early = min(threshold, float(chi2_dist.ppf(1.0 - EARLY_P, dof))) if dof > 0 else 0.0
+    for name, value in (("ambiguity", ambiguity), ("separation", separation)):
+        if not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0):
+            raise InputError(f"Expected {name} > 0, got {value!r}")
+    has_act = all(s in sensors for s in ACTUATED)
+    act = np.array([sensors.index(s) for s in ACTUATED] if has_act else [0, 0, 0], np.int64)
+    passive = [s for s in PASSIVE if s in sensors] if has_act else []
+    par = np.empty(G.N_PARAMS)
+    par[G.P_THRESHOLD] = threshold
+    par[G.P_AMBIGUITY] = ambiguity
+    par[G.P_SEPARATION] = separation
+    par[G.P_EARLY_CHI2] = early
+    par[G.P_GATE] = GATE
+    par[G.P_QUAD_GAIN] = QUAD_GAIN
+    par[G.P_MAX_ITER] = int(max_iterations)
+    par[G.P_MIN_CONDITION] = MIN_CONDITION
+    par[G.P_GATE_CONDITION] = GATE_CONDITION
+    par[G.P_MAX_RESIDUAL] = MAX_RESIDUAL
+    mapped = any(design.offsets[k] != 0.0 or design.directions[k] != 1 for k in idx)
+    arrays = dict(idx=idx, sig=np.ascontiguousarray(sig, float), act=act,
+                  leads=np.array([_PASSIVE_CODES[s][0] for s in passive], np.int64),
+                  joints=np.array([_PASSIVE_CODES[s][1] for s in passive], np.int64),
+                  cols=np.array([sensors.index(s) for s in passive], np.int64), par=par)
+    for a in arrays.values():
+        a.setflags(write=False)
+    return _Plan(sensors, has_act=has_act, threshold=threshold, p_value=float(p_value),
+                 mapped=mapped, **arrays)
+
+
+@lru_cache(maxsize=128)
+def _cached_plan(design: Design, sensors: tuple[str, ...], sig: bytes, options: tuple):
+    return make_plan(design, sensors, np.frombuffer(sig, float), **dict(options))
+
+
+def plan_for(design: Design, sensors: tuple[str, ...], sigma, **options) -> _Plan:
+    if not isinstance(design, Design):
+        raise InputError(f"Expected a Design, got {type(design).__name__}")
+    sensors = sensor_names(sensors)
+    if len(sensors) < 3:
+        raise InputError(f"Expected at least three sensors, got {list(sensors)}")
+    sig = sigma_array(sensors, sigma)
+    return _cached_plan(design, sensors, sig.tobytes(), tuple(sorted(options.items())))
+
+
+def run_plan(design: Design, plan: _Plan, z: np.ndarray, init: np.ndarray | None):
+    """The kernel on readings z (n, m) (joint angles): R, cov, aux, status."""
+    n = z.shape[0]
+    R = np.empty((n, 3, 3))
+    cov = np.empty((n, 3, 3))
+    aux = np.empty((n, G.N_AUX))
+    status = np.empty(n, np.int8)
+    has_init = init is not None
+    init_arr = np.ascontiguousarray(init, float) if has_init else np.eye(3)[None]
+    run = G.solve_parallel if n >= PARALLEL_THRESHOLD else G.solve_serial
+    run(design.kernel_params.packed, plan.idx, z, plan.sig, plan.has_act, plan.act, plan.leads,
+        plan.joints, plan.cols, plan.par, init_arr, has_init, R, cov, aux, status)
+    bad = status != Status.OK
+    cov[bad & ~np.isfinite(cov).all(axis=(1, 2))] = np.nan
+    return R, cov, aux, status
+
+
+def _as_values(name: str, value):
+    """A reading as a float array, or a typed error naming the sensor."""
+    if isinstance(value, float):
+        return value
+    if isinstance(value, (str, bytes)):
+        raise InputError(f"Expected a number (rad) for {name}, got the string {value!r}")
+    try:
+        arr = np.asarray(value)
+    except Exception:  # noqa: BLE001 - ragged sequences and the like
+        raise InputError(f"Expected a number or an array of numbers for {name}, "
+                         f"got {type(value).__name__}") from None
+    if arr.dtype.kind == "c":
+        raise InputError(f"Expected real readings for {name}, got complex values")
+    if arr.dtype.kind not in "fiub":
+        raise InputError(f"Expected a number or an array of numbers for {name}, got "
+                         f"{type(value).__name__} of dtype {arr.dtype}")
+    return arr.astype(float)
+
+
+def readings_matrix(design: Design, plan: _Plan, readings: Mapping[str, object]):
+    """Readings name -> (...) as joint angles (n, m) in plan order, and the batch shape."""
+    sensors = plan.sensors
+    values = [_as_values(s, readings[s]) for s in sensors]
+    if all(isinstance(v, float) for v in values):
+        z = np.array(values, float)[None, :]
+        shape = ()
+    else:
+        arrays = [np.asarray(v, float) for v in values]
+        try:
+            shape = np.broadcast_shapes(*(a.shape for a in arrays))
+        except ValueError:
+            raise InputError("Expected readings whose shapes broadcast together, got "
+                             f"{ {s: a.shape for s, a in zip(sensors, arrays, strict=True)} }"
+                             ) from None
+        z = np.stack([np.broadcast_to(a, shape) for a in arrays], axis=-1).reshape(-1,
+                                                                                  len(sensors))
+    if not np.isfinite(z).all():
+        n, q = np.argwhere(~np.isfinite(z))[0]
+        where = tuple(map(int, np.unravel_index(int(n), shape))) if shape else ()
+        raise InputError(f"{sensors[q]} must be finite: value {float(z[n, q])!r} at index "
+                         f"{where}")
+    if plan.mapped:
+        z = np.column_stack([joints_from_readings(design, s, z[:, q])
+                             for q, s in enumerate(sensors)])
+    return np.ascontiguousarray(z), shape
+
+
+def estimate(design: Design, readings: Mapping[str, object], sigma, initial=None, *,
+             p_value: float = P_VALUE, chi2_threshold: float | None = None,
+             ambiguity: float = AMBIGUITY, separation: float = SEPARATION,
              max_iterations: int = MAX_ITERATIONS) -> Estimate:
-    """Maximum-likelihood platform rotation from joint readings.
+    """Maximum-likelihood platform rotation from joint readings, with a verdict.
 
     Parameters
     ----------
     design : Design
-    readings : mapping sensor name -> array_like (...)
-        Joint readings (rad), offsets removed; any set of three or more sensors.
+    readings : mapping sensor name -> float or array_like (...)
+        Sensor readings (rad), mapped to joint angles by the design's reading model; any set
+        of three or more sensors.
     sigma : float or mapping sensor name -> float
-        Standard deviation of each sensor's noise (rad).
+        Standard deviation of each sensor's noise (rad), finite and > 0.
     initial : array_like (..., 3, 3), optional
-        A prior orientation: picks the assembly mode when only the actuated sensors are
-        read, and is the starting point when the actuated sensors are not all read.
+        A prior orientation: a candidate start, and with three sensors the one that picks the
+        assembly mode. Needed when the actuated sensors are not all read.
+    p_value : float
+        False-alarm probability of the chi-square test (``m - 3`` dof).
+    chi2_threshold : float, optional
+        The chi-square threshold itself (overrides ``p_value``).
+    ambiguity : float
+        A second minimum with a chi-square within this of the best makes it ambiguous.
+    separation : float
+        With three sensors, how many sigmas the other modes must be from the chosen one.
+    max_iterations : int
+        Gauss-Newton iterations per start.
 
     Returns
     -------
     Estimate
+        ``R``, ``covariance``, ``chi2``, ``status``, ``ok``, ``reason`` and the diagnostics of
+        the search (``mode``, ``n_modes``, ``second_chi2``, ``separation``).
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> R = d.central_rotation(0.5)
+    >>> ik = spmkin.inverse_kinematics(d, R)
+    >>> z = {s: float(ik.joints[spmkin.ALL_SENSORS.index(s)])
+    ...      for s in ("theta1A", "theta1B", "theta1C", "theta3A")}
+    >>> est = spmkin.estimate(d, z, 1e-3)
+    >>> bool(est.ok), float(spmkin.geodesic_angle(est.R, R)) < 1e-9
+    (True, True)
     """
-    sensors = tuple(readings)
-    idx, sig = _plan(sensors, sigma)
-    values = [readings[s] for s in sensors]
-    if initial is None and all(isinstance(v, float) for v in values) and \
-            _closed_form_start(sensors) and all(math.isfinite(v) for v in values):
-        return _estimate_one(design, sensors, sig, np.array(values))
-    arrays = [np.asarray(v, dtype=float) for v in values]
-    shape = arrays[0].shape
-    if any(a.shape != shape for a in arrays):
-        try:
-            shape = np.broadcast_shapes(*(a.shape for a in arrays))
-        except ValueError:
-            raise InputError("the readings' shapes do not broadcast: "
-                             f"{ {s: a.shape for s, a in zip(sensors, arrays, strict=True)} }"
-                             ) from None
-        arrays = [np.broadcast_to(a, shape) for a in arrays]
-    z = np.stack(arrays, axis=-1).reshape(-1, len(sensors))
-    if not np.isfinite(z).all():
-        n, q = np.argwhere(~np.isfinite(z))[0]
-        where = np.unravel_index(int(n), shape) if shape else ()
-        raise InputError(f"{sensors[q]} must be finite: value {float(z[n, q])!r} at index "
-                         f"{tuple(map(int, where))}")
-    if z.shape[0] == 1 and initial is None and _closed_form_start(sensors):
-        one = _estimate_one(design, sensors, sig, z[0])
-        return Estimate(one.R.reshape(shape + (3, 3)), one.covariance.reshape(shape + (3, 3)),
-                        one.chi2.reshape(shape), one.iterations.reshape(shape),
-                        one.status.reshape(shape), sensors)
-    R0, has_start = _starting_points(design, sensors, z, shape, initial)
-    R, cov, chi2, iters, status = _gauss_newton(design, R0, has_start, idx, z, sig,
-                                                int(max_iterations))
-    return Estimate(R.reshape(shape + (3, 3)), cov.reshape(shape + (3, 3)), chi2.reshape(shape),
-                    iters.reshape(shape), status.reshape(shape), sensors)
-
-
-def _gauss_newton(design: Design, R0, has_start, idx, z, sig, max_iterations: int):
-    """Run the compiled Gauss-Newton on a batch: (R, covariance, chi2, iterations, status)."""
-    n = z.shape[0]
-    R = np.empty((n, 3, 3))
-    cov = np.empty((n, 3, 3))
-    chi2 = np.empty(n)
-    iters = np.empty(n, np.int64)
-    status = np.empty(n, np.int8)
-    run = _mle_parallel if n >= PARALLEL_THRESHOLD else _mle_serial
-    run(design.kernel_params.packed, R0, has_start, idx, z, sig, max_iterations, R, cov, chi2,
-        iters, status)
-    return R, cov, chi2, iters, status
-
-
-def _estimate_one(design: Design, sensors, sig: np.ndarray, z: np.ndarray) -> Estimate:
-    """One sample started from a closed form: the compiled one-call path (0-d results)."""
-    prepared = _prepared(design, sensors, sig.tobytes())
-    code, chi2, R, cov, _euler, _quat = prepared.solve_one(z)
-    if code != MLE_OK:
-        R[:] = np.nan
-        cov[:] = np.nan
-    return Estimate(R, cov, np.array(chi2), np.array(-1), np.array(code, np.int8), sensors)
-
-
-def _closed_form_start(sensors) -> bool:
-    return all(s in sensors for s in ACTUATED) and any(s in sensors for s in PASSIVE)
-
-
-@lru_cache(maxsize=32)
-def _prepared(design: Design, sensors: tuple[str, ...], sigmas: bytes) -> PreparedEstimator:
-    """A prepared estimator per (design, sensors, per-sensor sigma as bytes)."""
-    sig = np.frombuffer(sigmas, dtype=float)
-    return PreparedEstimator(design, sensors, dict(zip(sensors, sig.tolist(), strict=True)))
-
-
-def _plan(sensors: tuple[str, ...], sigma) -> tuple[np.ndarray, np.ndarray]:
-    """Sensor indices and per-sensor sigma, cached for a scalar sigma (the real-time case)."""
-    if isinstance(sigma, Mapping):
-        return _checked_plan(sensors, sigma)
-    try:
-        value = float(sigma)
-    except (TypeError, ValueError):
-        raise InputError(f"sigma must be a number or a mapping, got {sigma!r}") from None
-    return _cached_plan(sensors, value)
-
-
-@lru_cache(maxsize=64)
-def _cached_plan(sensors: tuple[str, ...], sigma: float):
-    return _checked_plan(sensors, sigma)
-
-
-def _checked_plan(sensors, sigma):
-    if len(sensors) < 3:
-        raise InputError(f"at least three sensors are needed, got {list(sensors)}")
-    idx = sensor_indices(sensors)
-    sig = sigma_array(sensors, sigma)
-    idx.setflags(write=False)
-    sig.setflags(write=False)
-    return idx, sig
-
-
-def _starting_points(design: Design, sensors, z: np.ndarray, shape, initial):
-    """(n, 3, 3) starting rotations and a mask of the samples that have one."""
-    from ..forward import forward_kinematics
-    from ..redundant import forward_kinematics_redundant
-
-    n = z.shape[0]
-    R0 = np.empty((n, 3, 3))
-    found = np.zeros(n, bool)
+    if not isinstance(readings, Mapping):
+        raise InputError(f"Expected readings as a mapping sensor name -> values, got "
+                         f"{type(readings).__name__}")
+    plan = plan_for(design, tuple(readings), sigma, p_value=p_value,
+                    chi2_threshold=chi2_threshold, ambiguity=ambiguity, separation=separation,
+                    max_iterations=int(max_iterations))
+    z, shape = readings_matrix(design, plan, readings)
     init = None
     if initial is not None:
-        init = np.broadcast_to(as_rotation(initial), shape + (3, 3)).reshape(-1, 3, 3)
-    col = {s: i for i, s in enumerate(sensors)}
-    if all(s in col for s in ACTUATED):
-        theta1 = z[:, [col[s] for s in ACTUATED]]
-        best = np.zeros(n)
-        for s in PASSIVE:
-            if s not in col:
-                continue
-            sol = forward_kinematics_redundant(design, theta1, s, z[:, col[s]])
-            better = sol.ok & (sol.condition > best)
-            if n == 1:  # the real-time case: skip the masked copies
-                if better[0]:
-                    R0[0], best[0], found[0] = sol.R[0], sol.condition[0], True
-                continue
-            R0[better] = sol.R[better]
-            best[better] = sol.condition[better]
-            found |= better
-        if init is not None and not found.all():
-            near = forward_kinematics(design, theta1[~found]).nearest(init[~found])
-            rows = np.flatnonzero(~found)[near.ok]
-            R0[rows] = near.R[near.ok]
-            found[rows] = True
-        elif not found.all() and len(sensors) > 3:
-            # no closed form and no prior: the assembly mode that best explains every reading
-            rows = np.flatnonzero(~found)
-            best_R, ok = _most_consistent_mode(design, sensors, z[rows], theta1[rows])
-            R0[rows[ok]] = best_R[ok]
-            found[rows[ok]] = True
-    if not found.all():
-        if init is not None:
-            R0[~found] = init[~found]
-            found[:] = True
-        else:
-            R0[~found] = np.eye(3)
-    return R0, found
+        init = as_rotation(initial)
+        try:
+            init = np.broadcast_to(init, shape + (3, 3)).reshape(-1, 3, 3)
+        except ValueError:
+            raise InputError(f"Expected initial of shape {shape + (3, 3)} (or broadcastable), "
+                             f"got {np.shape(initial)}") from None
+    R, cov, aux, status = run_plan(design, plan, z, init)
+    return _result(plan, R, cov, aux, status, shape)
 
 
-def _most_consistent_mode(design: Design, sensors, z: np.ndarray, theta1: np.ndarray):
-    """Per sample, the 3-sensor assembly mode whose joint angles best match all readings."""
-    from ..forward import forward_kinematics
-    from .bound import joint_sensitivities
+def _result(plan: _Plan, R, cov, aux, status, shape) -> Estimate:
+    def s(a):
+        return a.reshape(shape)
 
-    fk = forward_kinematics(design, theta1)
-    idx = sensor_indices(sensors)
-    R = np.where(fk.valid[..., None, None], fk.R, np.eye(3))
-    angles, _, ok = joint_sensitivities(design, R)
-    resid = np.angle(np.exp(1j * (angles[..., idx] - z[:, None, :])))
-    cost = np.where(fk.valid & ok, np.sum(resid**2, axis=-1), np.inf)
-    k = np.argmin(cost, axis=-1)
-    best = np.take_along_axis(R, k[:, None, None, None], axis=1)[:, 0]
-    return best, np.isfinite(np.min(cost, axis=-1))
+    return Estimate(R.reshape(shape + (3, 3)), cov.reshape(shape + (3, 3)),
+                    s(aux[:, G.A_CHI2].copy()), s(aux[:, G.A_ITERS].astype(np.int64)),
+                    s(status), plan.sensors, plan.threshold,
+                    s(aux[:, G.A_MODE].astype(np.int64)), s(aux[:, G.A_N_MODES].astype(np.int64)),
+                    s(aux[:, G.A_SECOND].copy()), s(aux[:, G.A_SEPARATION].copy()),
+                    s(aux[:, G.A_SEARCHED] > 0), s(aux[:, G.A_QUAD].copy()), plan.p_value)
 
 
 class PreparedEstimator:
-    """The maximum-likelihood estimate for a fixed design, sensor set and noise, with the
-    checks and set-up done once: for real-time loops (``spmkin stream``), where a sample's
-    whole budget is a few hundred microseconds.
+    """The estimate for a fixed design, sensor set and noise, with the checks and set-up done
+    once: for real-time loops (``spmkin stream``). Same kernel as :func:`estimate`.
 
-    Needs the three actuated sensors and at least one passive one (the closed form gives the
-    start). ``solve(z)`` takes readings (n, m) in radians, in the order of ``sensors``, and
-    returns ``R (n, 3, 3), covariance (n, 3, 3), chi2 (n,), status (n,)``.
+    ``solve(z)`` takes joint angles (n, m) in radians, in the order of ``sensors``, and returns
+    ``R (n, 3, 3), covariance (n, 3, 3), chi2 (n,), status (n,)``.
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> ik = spmkin.inverse_kinematics(d, d.central_rotation(0.5))
+    >>> p = PreparedEstimator(d, ("theta1A", "theta1B", "theta1C", "theta3A"), 1e-3)
+    >>> code, chi2, R, cov, euler, quat = p.solve_one(ik.joints[[0, 1, 2, 6]])
+    >>> int(code)
+    0
     """
 
-    def __init__(self, design: Design, sensors, sigma: float,
-                 max_iterations: int = MAX_ITERATIONS):
+    def __init__(self, design: Design, sensors, sigma, max_iterations: int = MAX_ITERATIONS,
+                 **options):
         self.design = design
-        self.sensors = tuple(sensors)
-        self.idx, self.sig = _plan(self.sensors, sigma)
-        if not all(s in self.sensors for s in ACTUATED):
-            raise InputError("a prepared estimator needs theta1A, theta1B and theta1C")
-        self.actuated = [self.sensors.index(s) for s in ACTUATED]
-        self.passive = [(s, self.sensors.index(s)) for s in PASSIVE if s in self.sensors]
-        if not self.passive:
-            raise InputError("a prepared estimator needs a passive sensor for its start")
-        self.max_iterations = int(max_iterations)
-        from ..redundant import _PASSIVE_CODES, MIN_CONDITION
-
-        self._act = np.array(self.actuated, dtype=np.int64)
-        self._leads = np.array([_PASSIVE_CODES[s][0] for s, _ in self.passive], dtype=np.int64)
-        self._joints = np.array([_PASSIVE_CODES[s][1] for s, _ in self.passive], dtype=np.int64)
-        self._cols = np.array([c for _, c in self.passive], dtype=np.int64)
-        self._min_condition = MIN_CONDITION
-        self._work = _one_sample_workspace()
-        self._eye = np.eye(3)
+        self.plan = plan_for(design, tuple(sensors), sigma, max_iterations=int(max_iterations),
+                             **options)
+        self.sensors = self.plan.sensors
+        self.idx, self.sig = self.plan.idx, self.plan.sig
+        self._R = np.empty((1, 3, 3))
+        self._cov = np.empty((1, 3, 3))
+        self._aux = np.empty((1, G.N_AUX))
+        self._status = np.empty(1, np.int8)
 
     def solve_one(self, z: np.ndarray, fallback: np.ndarray | None = None):
-        """One sample (m,) rad, all compiled: returns (status, chi2, R (3, 3), covariance
-        (3, 3), euler (3,) rad, quaternion (4,)). The arrays are fresh for each call.
-        ``fallback`` (3, 3) is the start where no closed form is well posed."""
-        R = np.empty((3, 3))
-        cov = np.empty((3, 3))
+        """One sample (m,) rad, one compiled call: returns (status, chi2, R (3, 3), covariance
+        (3, 3), euler (3,) rad, quaternion (4,)); ``fallback`` (3, 3) is an extra candidate
+        (e.g. the previous estimate of a stream)."""
+        p = self.plan
+        zz = np.ascontiguousarray(z, float).reshape(1, -1)
+        has = fallback is not None
+        init = np.ascontiguousarray(fallback, float).reshape(1, 3, 3) if has else \
+            np.eye(3)[None]
+        G.solve_serial(self.design.kernel_params.packed, p.idx, zz, p.sig, p.has_act, p.act,
+                       p.leads, p.joints, p.cols, p.par, init, has, self._R, self._cov,
+                       self._aux, self._status)
+        R = self._R[0].copy()
+        cov = self._cov[0].copy()
         euler = np.full((1, 3), np.nan)
         quat = np.full((1, 4), np.nan)
-        use = fallback is not None
-        status, chi2 = _prepared_one(self.design.kernel_params.packed, z, self.idx, self.sig,
-                                     self._act, self._leads, self._joints, self._cols,
-                                     self.max_iterations, self._min_condition, self._work,
-                                     fallback if use else self._eye, use, R, cov, euler, quat)
-        return status, chi2, R, cov, euler[0], quat[0]
+        code = int(self._status[0])
+        if np.isfinite(R).all():
+            euler_quaternion_kernel(R.reshape(1, 3, 3), euler, quat)
+        return code, float(self._aux[0, G.A_CHI2]), R, cov, euler[0], quat[0]
 
-    def solve(self, z: np.ndarray):
-        from ..redundant import forward_kinematics_redundant
-
+    def solve(self, z: np.ndarray, initial: np.ndarray | None = None):
         z = np.ascontiguousarray(z, dtype=float)
-        n = z.shape[0]
-        theta1 = np.ascontiguousarray(z[:, self.actuated])
-        R0 = None
-        found = np.zeros(n, bool)
-        for name, col in self.passive:
-            sol = forward_kinematics_redundant(self.design, theta1, name, z[:, col])
-            if R0 is None:
-                R0, found = sol.R.copy(), sol.ok.copy()
-            else:
-                take = ~found & sol.ok
-                R0[take] = sol.R[take]
-                found |= take
-            if found.all():
-                break
-        R0 = np.ascontiguousarray(np.where(found[:, None, None], R0, np.eye(3)))
-        R, cov, chi2, _iters, status = _gauss_newton(self.design, R0, found, self.idx, z,
-                                                     self.sig, self.max_iterations)
-        return R, cov, chi2, status
-
-
-@njit(cache=True)
-def _prepared_one(P, z, idx, sig, act, leads, joints, cols, max_iter, min_condition, work,
-                  fallback, use_fallback, R, cov, euler, quat):
-    """One sample, all compiled: the best-conditioned closed form (else ``fallback``, e.g.
-    the previous estimate of a stream), Gauss-Newton, then the Euler angles and quaternion
-    of the estimate. Returns (status, chi2)."""
-    u, m, um, vp, link, wm, pairs, frames = unpack(P)
-    theta1, vals, frame, E, cf, R0, mle_work = work
-    for k in range(3):
-        theta1[0, k] = z[act[k]]
-    best = -1.0
-    for q in range(leads.shape[0]):
-        vals[0] = z[cols[q]]
-        st = _redundant_sample(u, m, um, vp, link, pairs, frames, leads[q], joints[q], theta1,
-                               vals, 0, min_condition, 0.05, frame, E, cf)
-        if st == 0 and cf[0, 9] > best:
-            best = cf[0, 9]
-            for i in range(3):
-                for j in range(3):
-                    R0[i, j] = cf[0, 3 * i + j]
-    if best < 0.0:
-        if not use_fallback:
-            return MLE_NO_START, math.nan
-        for i in range(3):
-            for j in range(3):
-                R0[i, j] = fallback[i, j]
-    status, chi2, _iters = _mle_sample(u, m, um, vp, link, wm.reshape(1, 3), R0, idx, z, sig,
-                                       max_iter, R, cov, mle_work)
-    if status == MLE_OK:
-        euler_quaternion_kernel(R.reshape(1, 3, 3), euler, quat)
-    return status, chi2
-
-
-def _one_sample_workspace():
-    return (np.empty((1, 3)), np.empty(1), np.empty((3, 3)), np.empty((2, 3, 3)),
-            np.empty((1, 11)), np.empty((3, 3)), _make_work())
+        init = None if initial is None else np.ascontiguousarray(
+            np.broadcast_to(initial, (z.shape[0], 3, 3)))
+        R, cov, aux, status = run_plan(self.design, self.plan, z, init)
+        return R, cov, aux[:, G.A_CHI2].copy(), status

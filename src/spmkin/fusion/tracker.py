@@ -1,11 +1,18 @@
 """Tracking an orientation along a motion from joint sensors.
 
-Each sample is estimated by maximum likelihood started from the previous estimate (so the
-assembly mode stays continuous: Gauss-Newton never jumps across a singularity to another
-mode). A sample whose chi-square exceeds the noise model's quantile is flagged as a glitch;
-with five or more sensors it is then re-estimated without its worst-fitting sensor; with four
-(one redundant reading) the glitch is detected but cannot be pinned on a sensor, and the
-flagged estimate is kept.
+Each sample is the global maximum-likelihood estimate of :func:`~spmkin.fusion.estimate`
+(every well-posed closed form and assembly mode, when needed) with the previous estimate as
+one more candidate, so the verdict is the estimator's: chi-square test, convergence,
+ambiguity (:mod:`._global`). With three sensors the previous estimate picks the assembly
+mode, and a sample where another mode is within ``separation`` sigmas (the modes merging at a
+singularity) is flagged ``NEAR_SINGULAR`` while the tracker follows the nearest one. With five
+or more sensors an inconsistent sample is re-estimated without each sensor in turn; the best
+consistent fit is kept with status ``GLITCH`` and the dropped sensor named. With four (one
+redundant reading) every drop-one subset fits exactly, so no sensor can be blamed and the
+sample stays ``INCONSISTENT``.
+
+The whole motion runs in one compiled call (:meth:`Tracker.run`), one sample in one
+(:meth:`Tracker.update`).
 """
 
 from __future__ import annotations
@@ -16,32 +23,103 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..design import Design
-from ..errors import InputError
-from ..sensors import ALL_SENSORS
-from .mle import estimate
-
-TRACK_OK = "ok"
-TRACK_GLITCH = "glitch"
-TRACK_LOST = "lost"
+from ..errors import InputError, UnknownSensorError, reasons_where
+from ..rotations import as_rotation
+from ..status import REASONS, Status
+from . import _global as G
+from .bound import sensor_names
+from .mle import (
+    AMBIGUITY,
+    MAX_ITERATIONS,
+    P_VALUE,
+    SEPARATION,
+    Estimate,
+    _as_values,
+    estimate,
+    make_plan,
+    plan_for,
+)
 
 
 @dataclass(slots=True)
 class TrackStep:
-    """One tracked sample: rotation, covariance (rad^2), chi-square, status, and the sensor
-    dropped as a glitch (or None)."""
+    """One tracked sample: rotation, covariance (rad^2), chi-square, status
+    (:class:`~spmkin.status.Status`), the sensor dropped as a glitch (or None), reason."""
 
     R: np.ndarray
     covariance: np.ndarray
     chi2: float
-    status: str
+    status: Status
     dropped: str | None
+    reason: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.status == Status.OK
+
+    @property
+    def lost(self) -> bool:
+        """No usable estimate at this sample (neither ok nor a repaired glitch)."""
+        return self.status not in (Status.OK, Status.GLITCH)
+
+
+@dataclass(slots=True)
+class TrackResult:
+    """A tracked motion (n samples): arrays, and :class:`TrackStep` by index or iteration."""
+
+    R: np.ndarray
+    covariance: np.ndarray
+    chi2: np.ndarray
+    status: np.ndarray
+    dropped: np.ndarray  # (n,) object: the dropped sensor name or None
+    sensors: tuple[str, ...]
+    estimate: Estimate  # the per-sample diagnostics (mode, separation, ...)
+    full_chi2: np.ndarray  # chi-square of the fit with every sensor
+
+    @property
+    def ok(self) -> np.ndarray:
+        return self.status == Status.OK
+
+    @property
+    def lost(self) -> np.ndarray:
+        return (self.status != Status.OK) & (self.status != Status.GLITCH)
+
+    @property
+    def sigma(self) -> np.ndarray:
+        return np.sqrt(np.trace(self.covariance, axis1=-2, axis2=-1))
+
+    @property
+    def reason(self) -> np.ndarray:
+        return reasons_where(self.status != Status.OK, self._describe)
+
+    def _describe(self, idx) -> str:
+        i = idx[0] if isinstance(idx, tuple) else idx
+        code = Status(int(self.status[i]))
+        if code == Status.GLITCH:
+            return (f"glitch: {self.dropped[i]} disagrees with the others (dropped; chi2 with "
+                    f"every sensor {self.full_chi2[i]:.4g} > {self.estimate.threshold:.4g})")
+        text = self.estimate._describe((i,))
+        if code == Status.INCONSISTENT and len(self.sensors) < 5:
+            text += "; a fifth sensor is needed to tell which one is wrong"
+        return text
+
+    def __len__(self) -> int:
+        return self.status.shape[0]
+
+    def __getitem__(self, i: int) -> TrackStep:
+        code = Status(int(self.status[i]))
+        return TrackStep(self.R[i], self.covariance[i], float(self.chi2[i]), code,
+                         self.dropped[i], "" if code == Status.OK else self._describe(i))
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))
 
 
 def best_without_one(design: Design, readings: Mapping[str, float], sigma, initial):
-    """The estimate without each sensor in turn (started at ``initial``): the one that fits
-    best, as (Estimate, dropped sensor), or (None, None) when none succeeds or fewer than
-    five sensors are read (with one redundant reading every drop-one subset fits exactly, so
-    no sensor can be blamed)."""
+    """The estimate without each sensor in turn (``initial`` as an extra candidate): the one
+    that fits best and is ok, as (Estimate, dropped sensor), or (None, None) when none is or
+    fewer than five sensors are read (with one redundant reading every drop-one subset fits
+    exactly, so no sensor can be blamed)."""
     if len(readings) < 5:
         return None, None
     best, dropped = None, None
@@ -63,45 +141,144 @@ class Tracker:
     sigma : float or mapping name -> float, sensor noise (rad)
     initial : (3, 3) rotation, optional: where the motion starts (needed when only the
         actuated sensors are read, to choose the assembly mode)
-    alpha : false-alarm probability of the glitch test (chi-square quantile 1 - alpha)
+    alpha : false-alarm probability of the chi-square test (``p_value`` of
+        :func:`~spmkin.fusion.estimate`)
+    ambiguity, separation, max_iterations : as in :func:`~spmkin.fusion.estimate`
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> R = d.central_rotation(np.linspace(0.4, 0.5, 5))
+    >>> joints = spmkin.inverse_kinematics(d, R).joints
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> tr = Tracker(d, sensors, 1e-3)
+    >>> res = tr.run({s: joints[:, spmkin.ALL_SENSORS.index(s)] for s in sensors})
+    >>> bool(res.ok.all())
+    True
     """
 
     def __init__(self, design: Design, sensors: Sequence[str], sigma, initial=None,
-                 alpha: float = 1e-4):
+                 alpha: float = P_VALUE, *, ambiguity: float = AMBIGUITY,
+                 separation: float = SEPARATION, max_iterations: int = MAX_ITERATIONS):
         self.design = design
-        self.sensors = tuple(sensors)
-        for s in self.sensors:
-            if s not in ALL_SENSORS:
-                raise InputError(f"unknown sensor {s!r}")
+        self.sensors = sensor_names(sensors)
         if len(self.sensors) < 3:
-            raise InputError("a tracker needs at least three sensors")
+            raise InputError(f"Expected at least three sensors for a tracker, got "
+                             f"{list(self.sensors)}")
         self.sigma = sigma
-        self.previous = None if initial is None else np.asarray(initial, float)
-        from scipy.stats import chi2 as chi2_dist
+        options = dict(p_value=alpha, ambiguity=ambiguity, separation=separation,
+                       max_iterations=int(max_iterations))
+        self.plan = plan_for(design, self.sensors, sigma, **options)
+        self.threshold = self.plan.threshold
+        self.previous = None if initial is None else as_rotation(initial).reshape(3, 3).copy()
+        m = len(self.sensors)
+        self.drop = m >= 5
+        self._subs = self._drop_plans(options) if self.drop else self._no_subs()
 
-        dof = max(len(self.sensors) - 3, 1)
-        self.threshold = float(chi2_dist.ppf(1.0 - alpha, dof))
+    def _drop_plans(self, options):
+        m = len(self.sensors)
+        plans = []
+        for j in range(m):
+            rest = tuple(s for k, s in enumerate(self.sensors) if k != j)
+            plans.append(make_plan(self.design, rest, np.delete(self.plan.sig, j), **options))
+        n_pass = max(1, max(len(p.leads) for p in plans))
+
+        def padded(key):
+            out = np.zeros((m, n_pass), np.int64)
+            for j, p in enumerate(plans):
+                a = getattr(p, key)
+                out[j, :len(a)] = a
+            return out
+
+        take = np.array([[k for k in range(m) if k != j] for j in range(m)], np.int64)
+        return (take, np.stack([p.idx for p in plans]), np.stack([p.sig for p in plans]),
+                np.array([p.has_act for p in plans]), np.stack([p.act for p in plans]),
+                padded("leads"), padded("joints"), padded("cols"),
+                np.array([len(p.leads) for p in plans], np.int64),
+                np.stack([p.par for p in plans]))
+
+    def _no_subs(self):
+        m = len(self.sensors)
+        z1 = np.zeros((1, max(m - 1, 1)), np.int64)
+        return (z1, z1.copy(), np.ones((1, max(m - 1, 1))), np.zeros(1, bool),
+                np.zeros((1, 3), np.int64), np.zeros((1, 1), np.int64),
+                np.zeros((1, 1), np.int64), np.zeros((1, 1), np.int64),
+                np.zeros(1, np.int64), np.stack([self.plan.par]))
+
+    def _matrix(self, readings: Mapping[str, object], batch: bool) -> np.ndarray:
+        from ..sensors import joints_from_readings
+
+        if not isinstance(readings, Mapping):
+            raise InputError(f"Expected readings as a mapping sensor name -> values, got "
+                             f"{type(readings).__name__}")
+        unknown = [k for k in readings if k not in self.sensors]
+        if unknown:
+            sensor_names(unknown)  # an unknown name or a non-string raises its own error
+            raise UnknownSensorError(f"Expected readings of {list(self.sensors)} only, got "
+                                     f"{unknown} too")
+        missing = [s for s in self.sensors if s not in readings]
+        if missing:
+            raise InputError(f"Expected a reading for every sensor of the tracker, got none "
+                             f"for {missing}")
+        cols = []
+        n = None
+        for s in self.sensors:
+            v = np.asarray(_as_values(s, readings[s]), float)
+            if batch:
+                if v.ndim != 1:
+                    raise InputError(f"Expected {s} of shape (n,), got {v.shape}")
+                if n is None:
+                    n = v.shape[0]
+                elif v.shape[0] != n:
+                    raise InputError(f"Expected every reading of shape ({n},), got {s} of "
+                                     f"shape {v.shape}")
+            elif v.ndim != 0:
+                raise InputError(f"Expected one number for {s} in update(), got shape "
+                                 f"{v.shape} (use run() for a batch)")
+            v = v.reshape(-1)
+            bad = ~np.isfinite(v)
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise InputError(f"{s} must be finite: value {float(v[i])!r} at index "
+                                 f"{(i,) if batch else ()}")
+            cols.append(joints_from_readings(self.design, s, v) if self.plan.mapped else v)
+        return np.ascontiguousarray(np.column_stack(cols))
+
+    def run(self, readings: Mapping[str, np.ndarray]) -> TrackResult:
+        """Track a batch of samples in time order (one compiled call): readings name ->
+        (n,) arrays; the tracker's ``previous`` is the last usable estimate afterwards."""
+        return self._track(self._matrix(readings, batch=True))
 
     def update(self, readings: Mapping[str, float]) -> TrackStep:
         """Estimate one sample from its readings (rad)."""
-        z = {s: float(readings[s]) for s in self.sensors}
-        est = estimate(self.design, z, self.sigma, initial=self.previous)
-        status, dropped = TRACK_OK, None
-        if not est.ok or est.chi2 > self.threshold:
-            status = TRACK_GLITCH if est.ok else TRACK_LOST
-            est, dropped = self._without_worst(z, est)
-        if est is not None and est.ok:
-            self.previous = est.R
-            return TrackStep(est.R, est.covariance, float(est.chi2), status, dropped)
-        R = self.previous if self.previous is not None else np.full((3, 3), np.nan)
-        return TrackStep(R, np.full((3, 3), np.nan), np.nan, TRACK_LOST, dropped)
+        return self._track(self._matrix(readings, batch=False))[0]
 
-    def _without_worst(self, z, est):
-        if len(self.sensors) < 5 or self.previous is None:  # no culprit can be named
-            return est, None
-        return best_without_one(self.design, z, self.sigma, self.previous)
+    def _track(self, z: np.ndarray) -> TrackResult:
+        p = self.plan
+        n = z.shape[0]
+        R = np.empty((n, 3, 3))
+        cov = np.empty((n, 3, 3))
+        aux = np.empty((n, G.N_AUX))
+        status = np.empty(n, np.int8)
+        dropped = np.empty(n, np.int64)
+        full = np.empty(n)
+        has = self.previous is not None
+        init = self.previous if has else np.eye(3)
+        G.track_serial(self.design.kernel_params.packed, p.idx, z, p.sig, p.has_act, p.act,
+                       p.leads, p.joints, p.cols, p.par, *self._subs, self.drop, init, has, R,
+                       cov, aux, status, dropped, full)
+        use = (status == Status.OK) | (status == Status.GLITCH) | \
+            (status == Status.NEAR_SINGULAR)
+        use &= np.isfinite(R[:, 0, 0])
+        if use.any():
+            self.previous = R[np.flatnonzero(use)[-1]].copy()
+        names = np.array([None if d < 0 else self.sensors[d] for d in dropped], dtype=object)
+        from .mle import _result
 
-    def run(self, readings: Mapping[str, np.ndarray]) -> list[TrackStep]:
-        """Track a batch of samples in time order: readings name -> (n,) arrays."""
-        n = len(next(iter(readings.values())))
-        return [self.update({s: readings[s][i] for s in self.sensors}) for i in range(n)]
+        est = _result(p, R, cov, aux, status, (n,))
+        return TrackResult(R, cov, aux[:, G.A_CHI2].copy(), status, names, self.sensors, est,
+                           full)
+
+
+__all__ = ["REASONS", "TrackResult", "TrackStep", "Tracker", "best_without_one"]

@@ -1,0 +1,211 @@
+"""The global search, the verdicts, one code path for one sample and a batch, the tracker's
+batch method, and typed input errors."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import spmkin
+from spmkin import InputError, UnknownSensorError
+from spmkin.fusion import Tracker, crb, estimate
+from spmkin.fusion.mle import PreparedEstimator
+from spmkin.status import Status
+from test_fusion_calibration import near_singular_poses, regular_poses
+
+DEG = math.pi / 180
+SIG = 0.04 * DEG
+S4 = spmkin.ACTUATED + ("theta3A",)
+S5 = spmkin.ACTUATED + ("theta2A", "theta3A")
+
+
+def _readings(design, R, sensors, rng, sigma=SIG):
+    joints = spmkin.inverse_kinematics(design, R).joints
+    cols = [spmkin.ALL_SENSORS.index(s) for s in sensors]
+    z = joints[..., cols] + rng.normal(scale=sigma, size=joints.shape[:-1] + (len(cols),))
+    return {s: z[..., i] for i, s in enumerate(sensors)}
+
+
+@pytest.mark.parametrize("sensors", [spmkin.ACTUATED, S4, S5, spmkin.ALL_SENSORS,
+                                     ("theta1A", "theta1B", "theta3C", "theta2C")])
+def test_one_sample_and_batch_give_identical_results(haptic, sensors):
+    rng = np.random.default_rng(3)
+    R = np.concatenate([regular_poses(haptic, 12, rng), near_singular_poses(haptic, 8, rng)])
+    z = _readings(haptic, R, sensors, rng)
+    init = Rotation.from_rotvec(rng.normal(scale=2 * DEG, size=(len(R), 3))).as_matrix() @ R
+    for initial in (None, init):
+        if initial is None and len(sensors) == 4 and "theta1C" not in sensors:
+            continue
+        batch = estimate(haptic, z, SIG, initial=initial)
+        prepared = PreparedEstimator(haptic, sensors, SIG)
+        for i in range(len(R)):
+            one = estimate(haptic, {s: float(v[i]) for s, v in z.items()}, SIG,
+                           initial=None if initial is None else initial[i])
+            assert int(one.status) == int(batch.status[i])
+            np.testing.assert_array_equal(one.R, batch.R[i])
+            np.testing.assert_array_equal(one.covariance, batch.covariance[i])
+            assert one.chi2 == batch.chi2[i] or (np.isnan(one.chi2) and np.isnan(batch.chi2[i]))
+            code, chi2, R1, cov1, _e, _q = prepared.solve_one(
+                np.array([v[i] for v in z.values()]), None if initial is None else initial[i])
+            assert code == int(batch.status[i])
+            np.testing.assert_array_equal(R1, batch.R[i])
+
+
+def test_three_sensors_pick_the_mode_nearest_initial_not_a_gauss_newton_drift(haptic):
+    """The old estimator, started 4 deg from the truth with three sensors, could end 22 deg
+    away; the chosen mode is now the nearest exact fit, or the sample is flagged."""
+    rng = np.random.default_rng(11)
+    R = regular_poses(haptic, 300, rng)
+    z = _readings(haptic, R, spmkin.ACTUATED, rng)
+    axis = rng.normal(size=(len(R), 3))
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    init = Rotation.from_rotvec(4 * DEG * axis).as_matrix() @ R
+    est = estimate(haptic, z, SIG, initial=init)
+    err = spmkin.geodesic_angle(est.R, R)
+    assert est.ok.mean() > 0.9
+    assert np.all(err[est.ok] < 10 * est.sigma[est.ok])
+    fk = spmkin.forward_kinematics(haptic, np.stack([z[s] for s in spmkin.ACTUATED], -1))
+    near = fk.nearest(init)
+    np.testing.assert_array_equal(est.mode[est.ok], near.index[est.ok])
+    # no initial: every mode fits exactly, nothing to pick with
+    bare = estimate(haptic, z, SIG)
+    assert not bare.ok.any() and (bare.status == Status.NO_START).all()
+
+
+def test_three_sensors_with_initial_between_two_modes_is_ambiguous(haptic):
+    R = haptic.central_rotation(30 * DEG)
+    t1 = spmkin.inverse_kinematics(haptic, R).theta1
+    fk = spmkin.forward_kinematics(haptic, t1)
+    modes = fk.R[fk.valid]
+    d = spmkin.geodesic_angle(modes[:, None], modes[None])
+    d[np.diag_indices_from(d)] = np.inf
+    i, j = np.unravel_index(np.argmin(d), d.shape)
+    e = Rotation.from_matrix(modes[j] @ modes[i].T).as_rotvec()
+    middle = Rotation.from_rotvec(0.5 * e).as_matrix() @ modes[i]
+    est = estimate(haptic, dict(zip(spmkin.ACTUATED, t1, strict=True)), SIG, initial=middle)
+    assert est.status == Status.NEAR_SINGULAR
+    assert "ambiguous" in est.reason
+
+
+def test_wrong_local_minima_are_not_reported_ok(haptic, agile_eye):
+    """Readings at many poses with every sensor set: an ok estimate is within 10 sigma of
+    the truth, and a glitch is INCONSISTENT with its chi-square in the reason."""
+    rng = np.random.default_rng(5)
+    for design in (haptic, agile_eye):
+        R = np.concatenate([regular_poses(design, 150, rng), near_singular_poses(design, 50,
+                                                                                 rng)])
+        for sensors in (S4, S5, spmkin.ALL_SENSORS):
+            z = _readings(design, R, sensors, rng)
+            est = estimate(design, z, SIG)
+            err = spmkin.geodesic_angle(est.R, R)
+            assert np.all(err[est.ok] < 10 * est.sigma[est.ok])
+            assert est.ok.mean() > 0.85
+            z["theta1B"] = z["theta1B"] + 3 * DEG  # a glitch
+            bad = estimate(design, z, SIG)
+            assert not np.any(bad.ok & (spmkin.geodesic_angle(bad.R, R) > 10 * bad.sigma))
+            inconsistent = bad.status == Status.INCONSISTENT
+            assert inconsistent.mean() > 0.9
+            k = int(np.flatnonzero(inconsistent)[0])
+            assert f"chi2 {bad.chi2[k]:.4g} >" in bad.reason[k]
+
+
+def test_p_value_and_threshold_set_the_test(haptic):
+    rng = np.random.default_rng(8)
+    R = regular_poses(haptic, 400, rng)
+    z = _readings(haptic, R, S5, rng)
+    est = estimate(haptic, z, SIG, p_value=0.2)
+    rejected = est.status == Status.INCONSISTENT
+    assert est.threshold == pytest.approx(-2 * math.log(0.2))  # chi-square, 2 dof
+    np.testing.assert_array_equal(rejected, est.chi2 > est.threshold)
+    assert 0.13 < rejected.mean() < 0.27
+    fixed = estimate(haptic, z, SIG, chi2_threshold=1.0)
+    assert fixed.threshold == 1.0
+    np.testing.assert_array_equal(fixed.status == Status.INCONSISTENT, fixed.chi2 > 1.0)
+
+
+def test_tracker_update_and_run_agree_and_follow_a_motion(haptic):
+    rng = np.random.default_rng(4)
+    R = haptic.central_rotation(np.linspace(40 * DEG, 60 * DEG, 60))
+    for sensors in (spmkin.ACTUATED, S4, S5):
+        z = _readings(haptic, R, sensors, rng)
+        batch = Tracker(haptic, sensors, SIG, initial=R[0]).run(z)
+        one = Tracker(haptic, sensors, SIG, initial=R[0])
+        for i in range(len(R)):
+            step = one.update({s: float(v[i]) for s, v in z.items()})
+            assert step.status == batch.status[i]
+            np.testing.assert_array_equal(step.R, batch.R[i])
+        err = spmkin.geodesic_angle(batch.R, R)
+        usable = ~batch.lost
+        assert np.all(err[batch.ok] < 10 * batch.sigma[batch.ok])
+        if len(sensors) > 3:
+            assert usable.mean() > 0.95
+        else:  # the 3-sensor FK crosses the singularity at 50 deg: flagged there, not wrong
+            assert batch.ok.mean() > 0.5
+            assert not np.any(batch.ok & (err > 10 * batch.sigma))
+
+
+def test_tracker_errors_name_the_key(haptic):
+    tr = Tracker(haptic, S4, SIG)
+    with pytest.raises(InputError, match="theta3A"):
+        tr.update({"theta1A": 0.1, "theta1B": 0.2, "theta1C": 0.3})
+    with pytest.raises(UnknownSensorError, match="theta9Z"):
+        tr.update({"theta1A": 0.1, "theta1B": 0.2, "theta1C": 0.3, "theta3A": 0, "theta9Z": 1})
+    with pytest.raises(UnknownSensorError, match="theta2B"):
+        tr.update({"theta1A": 0.1, "theta1B": 0.2, "theta1C": 0.3, "theta3A": 0, "theta2B": 1})
+    with pytest.raises(InputError, match="string"):
+        tr.update({"theta1A": "0.1", "theta1B": 0.2, "theta1C": 0.3, "theta3A": 0})
+    with pytest.raises(InputError, match="complex"):
+        tr.update({"theta1A": 0.1 + 1j, "theta1B": 0.2, "theta1C": 0.3, "theta3A": 0})
+    with pytest.raises(InputError, match=r"shape \(3,\)"):
+        tr.run({"theta1A": np.zeros(3), "theta1B": np.zeros(3), "theta1C": np.zeros(3),
+                "theta3A": np.zeros(4)})
+    with pytest.raises(InputError, match="Design"):
+        Tracker(haptic, haptic, SIG)
+    with pytest.raises(InputError, match="string"):
+        Tracker(haptic, "theta1A", SIG)
+
+
+@pytest.mark.parametrize("sigma", [0.0, -1e-3, math.nan, math.inf, "0.1", 1j])
+def test_bad_sigma(haptic, sigma):
+    with pytest.raises(InputError, match="sigma"):
+        estimate(haptic, {"theta1A": 0.1, "theta1B": 0.2, "theta1C": 0.3}, sigma)
+
+
+def test_bad_readings_and_sensor_names(haptic):
+    base = {"theta1A": 0.1, "theta1B": 0.2, "theta1C": 0.3}
+    with pytest.raises(InputError, match="string"):
+        estimate(haptic, base | {"theta3A": "x"}, SIG)
+    with pytest.raises(InputError, match="complex"):
+        estimate(haptic, base | {"theta3A": np.array([1j, 0])}, SIG)
+    with pytest.raises(UnknownSensorError):
+        estimate(haptic, base | {haptic: 0.1}, SIG)
+    with pytest.raises(InputError, match="mapping"):
+        estimate(haptic, [0.1, 0.2, 0.3], SIG)
+    with pytest.raises(InputError, match="Design"):
+        estimate("haptic", base, SIG)
+    with pytest.raises(InputError, match="p_value"):
+        estimate(haptic, base, SIG, p_value=2.0)
+    R = haptic.central_rotation(0.5)
+    cov = crb(haptic, R, {s: 0.0 for s in S4}, SIG)  # readings' keys
+    np.testing.assert_allclose(cov, crb(haptic, R, S4, SIG))
+    with pytest.raises(UnknownSensorError):
+        crb(haptic, R, {"theta1A": 0, "theta4A": 0, "theta1C": 0}, SIG)
+    with pytest.raises(InputError, match="Design"):
+        crb(haptic, R, haptic, SIG)
+
+
+def test_reading_model_is_undone(haptic):
+    design = haptic.with_sensor_model(offsets={"theta1A": 0.3, "theta3A": -0.2},
+                                      directions={"theta1B": -1})
+    R = haptic.central_rotation(0.6)
+    joints = spmkin.inverse_kinematics(haptic, R).joints
+    z = {s: float(spmkin.sensors.readings_from_joints(design, s,
+                                                      joints[spmkin.ALL_SENSORS.index(s)]))
+         for s in S4}
+    est = estimate(design, z, SIG)
+    assert est.ok and spmkin.geodesic_angle(est.R, R) < 1e-10
+    step = Tracker(design, S4, SIG).update(z)
+    assert step.ok and spmkin.geodesic_angle(step.R, R) < 1e-10
