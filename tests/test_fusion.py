@@ -66,7 +66,9 @@ def test_mle_covariance_matches_monte_carlo(haptic):
     sensors = spmkin.ACTUATED + ("theta3A",)
     z = noisy_readings(haptic, R, SIG, rng)
     est = estimate(haptic, {s: z[s] for s in sensors}, SIG)
-    assert est.ok.all()
+    # the chi-square test rejects about 1e-4 of the samples (its p-value)
+    assert (~est.ok).sum() <= 3 and np.all(est.status[~est.ok] == Status.INCONSISTENT)
+    est.R[~est.ok] = R[~est.ok]
     err = Rotation.from_matrix(np.einsum("nij,nkj->nik", est.R, R)).as_rotvec()  # base frame
     empirical = np.cov(err.T)
     predicted = est.covariance.mean(axis=0)
