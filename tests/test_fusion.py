@@ -154,11 +154,11 @@ def test_three_actuated_sensors_need_a_prior(haptic):
     readings = dict(zip(spmkin.ACTUATED, ik.theta1, strict=True))
     est = estimate(haptic, readings, SIG)
     assert not est.ok and "no starting point" in est.reason
-    assert "8 assembly modes" in est.reason
+    assert "fit the three readings exactly" in est.reason
     near = Rotation.from_rotvec([0.05, 0, 0]).as_matrix() @ R
     est = estimate(haptic, readings, SIG, initial=near)
     assert est.ok and spmkin.geodesic_angle(est.R, R) < 1e-10
-    assert 0 <= est.mode < est.n_modes == 8 and est.separation > 8
+    assert 0 <= est.mode < est.n_modes and est.separation > 8
 
 
 def test_bad_inputs(haptic):

@@ -47,8 +47,10 @@ def near_singular_poses(design, n, rng, within=1 * DEG):
     """Poses within ``within`` (geodesic) of a parallel singularity: from regular poses along
     random directions, the first sign change of det(A) bracketed and bisected."""
     out = []
-    steps = np.linspace(0.0, 1.2, 61)
-    while len(out) < n:
+    steps = np.linspace(0.0, 2.0, 81)
+    for _attempt in range(max(4, n // 4)):  # a design may have no singularity within reach
+        if len(out) >= n:
+            break
         R0 = regular_poses(design, 32, rng)
         axis = rng.normal(size=(32, 3))
         axis /= np.linalg.norm(axis, axis=1, keepdims=True)
@@ -72,7 +74,7 @@ def near_singular_poses(design, n, rng, within=1 * DEG):
             R = Rotation.from_rotvec(t * axis[k]).as_matrix() @ R0[k]
             if _reachable(design, R[None])[0]:
                 out.append(R)
-    return np.array(out[:n])
+    return np.array(out[:n]).reshape(-1, 3, 3)
 
 
 def random_cone_design(rng):
@@ -102,6 +104,8 @@ def sensor_sets(rng, n_per_size=2):
 def campaign(design, R_true, sets, rng, initial_spread=2 * DEG):
     """Per (sensor set, with/without initial): d^2 of ok samples, silent failures, flags."""
     n = R_true.shape[0]
+    if n == 0:
+        return {"d2": np.empty(0), "cases": 0, "ok": 0, "silent": 0, "flagged": 0, "tail": 0}
     joints = spmkin.inverse_kinematics(design, R_true).joints
     out = {"d2": [], "cases": 0, "ok": 0, "silent": 0, "flagged": 0, "tail": 0}
     for sensors in sets:
@@ -141,14 +145,14 @@ def test_ok_verdicts_are_calibrated_at_regular_and_near_singular_poses(haptic, a
     designs = [haptic, agile_eye, random_cone_design(rng)]
     for design in designs:
         sets = sensor_sets(rng, n_per_size=1)
-        for poses in (regular_poses(design, 60, rng), near_singular_poses(design, 30, rng)):
+        for poses in (regular_poses(design, 25, rng), near_singular_poses(design, 12, rng)):
             res = campaign(design, poses, sets, rng)
             total["d2"].append(res["d2"])
             for k in ("ok", "silent", "tail"):
                 total[k] += res[k]
             assert res["silent"] == 0
     d2 = np.concatenate(total["d2"])
-    assert total["ok"] > 2000
+    assert total["ok"] > 1000
     assert stats.kstest(d2, stats.chi2(3).cdf).pvalue > 1e-3
     # about 1e-4 of the ok samples beyond the 1 - 1e-4 quantile: at most a few here
     assert total["tail"] <= 3

@@ -243,11 +243,11 @@ def run_bench(design: Design, batch: int = 100_000, seed: int = 0, quick: bool =
     step_one = {s: float(zp[0, i]) for i, s in enumerate(sensors)}
 
     def track_one():
-        tracker.previous = path[0]
+        tracker.reset(path[0])
         tracker.update(step_one)
 
     def track_batch():
-        tracker.previous = path[0]
+        tracker.reset(path[0])
         tracker.run(track_readings)
 
     rows.append(BenchRow(

@@ -71,6 +71,8 @@ N_AUX = 10
 SRC_CLOSED_FORM, SRC_MODE, SRC_INITIAL = 0, 1, 2
 #: Two converged minima closer than this (rad) are the same minimum.
 SAME_MINIMUM = 1e-7
+#: A minimum is labelled with the assembly mode it lies this close to (rad).
+LABEL_DISTANCE = 1e-6
 #: With three sensors a minimum with a larger chi-square is not an exact fit.
 EXACT_CHI2 = 1e-6
 MAX_STEP = 0.2
@@ -509,7 +511,8 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
             if _geodesic(cend[c], mR[j]) < SAME_MINIMUM or (
                     dof >= 1 and _mahalanobis2(cend[c], mR[j], mH[j]) < 1.0):
                 dup = True
-                if csrc[c] == SRC_MODE and mmode[j] < 0:
+                if csrc[c] == SRC_MODE and mmode[j] < 0 and \
+                        _geodesic(cR[c], mR[j]) < LABEL_DISTANCE:
                     mmode[j] = cmode[c]
                 break
         if dup:
@@ -525,7 +528,8 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
                 dup = True
                 if chi2 < mchi2[j]:
                     mchi2[j] = chi2
-                if csrc[c] == SRC_MODE and mmode[j] < 0:
+                if csrc[c] == SRC_MODE and mmode[j] < 0 and \
+                        _geodesic(cR[c], mR[j]) < LABEL_DISTANCE:
                     mmode[j] = cmode[c]
                 break
         if dup:
@@ -533,7 +537,8 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
         mchi2[n_min] = chi2
         mstat[n_min] = OK
         msrc[n_min] = csrc[c]
-        mmode[n_min] = cmode[c] if csrc[c] == SRC_MODE else -1
+        mmode[n_min] = cmode[c] if csrc[c] == SRC_MODE and \
+            _geodesic(cR[c], mR[n_min]) < LABEL_DISTANCE else -1
         n_min += 1
     if n_min == 0:
         for i in range(3):
@@ -574,7 +579,11 @@ def _finish(u, m, um, vp, link, wm, idx, z, sig, par, mR, mH, mchi2, msrc, mmode
             R_out[i, j] = mR[chosen, i, j]
     chi2 = mchi2[chosen]
     aux[A_CHI2] = chi2
-    aux[A_N_MINIMA] = n_min
+    n_plausible = 0
+    for j in range(n_min):
+        if mchi2[j] <= mchi2[best] + amb:
+            n_plausible += 1
+    aux[A_N_MINIMA] = n_plausible
     aux[A_MODE] = mmode[chosen]
     aux[A_SOURCE] = msrc[chosen]
     if not invert_spd(mH[chosen], cov_out):
@@ -666,11 +675,16 @@ def solve_parallel(P, idx, z, sig, has_act, act, leads, joints, cols, par, init,
 @njit(cache=True, error_model="numpy")
 def track_serial(P, idx, z, sig, has_act, act, leads, joints, cols, par, sub_take, sub_idx,
                  sub_sig, sub_has_act, sub_act, sub_leads, sub_joints, sub_cols, sub_np,
-                 sub_par, drop, init, has_init, R, cov, aux, status, dropped, full_chi2):
+                 sub_par, drop, init, has_init, R, cov, aux, status, dropped, full_chi2,
+                 inherited, state):
     """A motion, in time order: each sample with the previous estimate as an extra candidate;
     with ``drop`` (five or more sensors) an inconsistent sample is re-estimated without each
     sensor in turn and the best consistent fit is kept as a GLITCH with ``dropped`` its
-    sensor (position in ``idx``, -1 when none). Returns the last previous estimate's flag."""
+    sensor (position in ``idx``, -1 when none). With three sensors, once the modes could
+    not be told apart (a NEAR_SINGULAR sample) the previous estimate no longer identifies
+    the mode: later samples stay NEAR_SINGULAR with ``inherited`` set until one is decided
+    by redundant readings (never, with three sensors). Returns whether a previous estimate
+    exists."""
     u, m, um, vp, link, wm, pairs, frames = unpack(P)
     wm2 = wm.reshape(1, 3)
     ws = make_workspace()
@@ -682,6 +696,7 @@ def track_serial(P, idx, z, sig, has_act, act, leads, joints, cols, par, sub_tak
     Rj = np.empty((3, 3))
     covj = np.empty((3, 3))
     auxj = np.empty(N_AUX)
+    trusted = state[0]
     for n in range(z.shape[0]):
         st = solve_sample(u, m, um, vp, link, wm2, pairs, frames, idx, z[n], sig, has_act,
                           act, leads, joints, cols, par, prev, have, ws, R[n], cov[n], aux[n])
@@ -705,8 +720,18 @@ def track_serial(P, idx, z, sig, has_act, act, leads, joints, cols, par, sub_tak
                     aux[n] = auxj
             if dropped[n] >= 0:
                 st = GLITCH
+        inherited[n] = False
+        if n_sens == 3:
+            if st == NEAR_SINGULAR:
+                trusted = False
+            elif st == OK and not trusted:
+                st = NEAR_SINGULAR
+                inherited[n] = True
+        elif st == OK:
+            trusted = True
         status[n] = st
         if (st == OK or st == GLITCH or st == NEAR_SINGULAR) and math.isfinite(R[n, 0, 0]):
             prev[:, :] = R[n]
             have = True
+    state[0] = trusted
     return have

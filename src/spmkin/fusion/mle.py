@@ -92,6 +92,10 @@ class Estimate:
     second_chi2 : (...) chi-square of the best competing minimum (inf when none).
     separation : (...) its distance from ``R`` in sigmas (Mahalanobis), inf when none.
     searched : (...) bool, the full search ran (no early exit).
+    quadratic : (...) worst ratio of the chi-square rise over +-3 sigma to the quadratic
+        model's (NaN where the covariance was small enough not to check).
+    p_value : the false-alarm probability of the chi-square test.
+    n_minima : (...) number of minima within ``ambiguity`` of the best (the plausible ones).
     """
 
     R: np.ndarray
@@ -108,6 +112,7 @@ class Estimate:
     searched: np.ndarray | None = None
     quadratic: np.ndarray | None = None
     p_value: float = P_VALUE
+    n_minima: np.ndarray | None = None
 
     @property
     def ok(self) -> np.ndarray:
@@ -137,8 +142,10 @@ class Estimate:
         quad = float(self.quadratic[idx]) if self.quadratic is not None else math.nan
         picked = f"mode {mode} of {n_modes}" if mode >= 0 else "the best fit"
         if code == Status.NO_START and n_modes > 1:
-            return (f"no starting point: {n_modes} assembly modes fit the three readings "
-                    f"exactly and no initial was given to pick one ({picked} returned)")
+            n_fit = int(self.n_minima[idx]) if self.n_minima is not None else -1
+            return (f"no starting point: {n_fit} solutions (of {n_modes} assembly modes) fit "
+                    f"the three readings exactly and no initial was given to pick one "
+                    f"({picked} returned)")
         if code == Status.NEAR_SINGULAR:
             if m == 3 and chi2 > G.EXACT_CHI2:
                 return (f"near-singular: no assembly mode fits exactly near the initial "
@@ -376,7 +383,8 @@ def _result(plan: _Plan, R, cov, aux, status, shape) -> Estimate:
                     s(status), plan.sensors, plan.threshold,
                     s(aux[:, G.A_MODE].astype(np.int64)), s(aux[:, G.A_N_MODES].astype(np.int64)),
                     s(aux[:, G.A_SECOND].copy()), s(aux[:, G.A_SEPARATION].copy()),
-                    s(aux[:, G.A_SEARCHED] > 0), s(aux[:, G.A_QUAD].copy()), plan.p_value)
+                    s(aux[:, G.A_SEARCHED] > 0), s(aux[:, G.A_QUAD].copy()), plan.p_value,
+                    s(np.nan_to_num(aux[:, G.A_N_MINIMA]).astype(np.int64)))
 
 
 class PreparedEstimator:

@@ -75,6 +75,7 @@ class TrackResult:
     sensors: tuple[str, ...]
     estimate: Estimate  # the per-sample diagnostics (mode, separation, ...)
     full_chi2: np.ndarray  # chi-square of the fit with every sensor
+    inherited: np.ndarray  # (n,) bool: flagged because an earlier sample was ambiguous
 
     @property
     def ok(self) -> np.ndarray:
@@ -98,6 +99,10 @@ class TrackResult:
         if code == Status.GLITCH:
             return (f"glitch: {self.dropped[i]} disagrees with the others (dropped; chi2 with "
                     f"every sensor {self.full_chi2[i]:.4g} > {self.estimate.threshold:.4g})")
+        if self.inherited[i]:
+            return ("near-singular: the assembly mode is unknown since an earlier sample "
+                    "where two modes merged (three sensors cannot tell which one the motion "
+                    "left on); re-initialise the tracker")
         text = self.estimate._describe((i,))
         if code == Status.INCONSISTENT and len(self.sensors) < 5:
             text += "; a fifth sensor is needed to tell which one is wrong"
@@ -172,9 +177,15 @@ class Tracker:
         self.plan = plan_for(design, self.sensors, sigma, **options)
         self.threshold = self.plan.threshold
         self.previous = None if initial is None else as_rotation(initial).reshape(3, 3).copy()
+        self._trusted = np.ones(1, np.bool_)  # the previous estimate identifies the mode
         m = len(self.sensors)
         self.drop = m >= 5
         self._subs = self._drop_plans(options) if self.drop else self._no_subs()
+
+    def reset(self, initial=None) -> None:
+        """Start again from ``initial`` (3, 3) (or from nothing)."""
+        self.previous = None if initial is None else as_rotation(initial).reshape(3, 3).copy()
+        self._trusted[0] = True
 
     def _drop_plans(self, options):
         m = len(self.sensors)
@@ -263,11 +274,12 @@ class Tracker:
         status = np.empty(n, np.int8)
         dropped = np.empty(n, np.int64)
         full = np.empty(n)
+        inherited = np.empty(n, np.bool_)
         has = self.previous is not None
         init = self.previous if has else np.eye(3)
         G.track_serial(self.design.kernel_params.packed, p.idx, z, p.sig, p.has_act, p.act,
                        p.leads, p.joints, p.cols, p.par, *self._subs, self.drop, init, has, R,
-                       cov, aux, status, dropped, full)
+                       cov, aux, status, dropped, full, inherited, self._trusted)
         use = (status == Status.OK) | (status == Status.GLITCH) | \
             (status == Status.NEAR_SINGULAR)
         use &= np.isfinite(R[:, 0, 0])
@@ -278,7 +290,7 @@ class Tracker:
 
         est = _result(p, R, cov, aux, status, (n,))
         return TrackResult(R, cov, aux[:, G.A_CHI2].copy(), status, names, self.sensors, est,
-                           full)
+                           full, inherited)
 
 
 __all__ = ["REASONS", "TrackResult", "TrackStep", "Tracker", "best_without_one"]
