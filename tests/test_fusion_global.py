@@ -40,7 +40,7 @@ def test_one_sample_and_batch_give_identical_results(haptic, sensors):
         if initial is None and len(sensors) == 4 and "theta1C" not in sensors:
             continue
         batch = estimate(haptic, z, SIG, initial=initial)
-        prepared = PreparedEstimator(haptic, sensors, SIG)
+        prepared = PreparedEstimator(haptic, sensors, SIG, verdicts=True)
         for i in range(len(R)):
             one = estimate(haptic, {s: float(v[i]) for s, v in z.items()}, SIG,
                            initial=None if initial is None else initial[i])

@@ -394,6 +394,11 @@ class PreparedEstimator:
     ``solve(z)`` takes joint angles (n, m) in radians, in the order of ``sensors``, and returns
     ``R (n, 3, 3), covariance (n, 3, 3), chi2 (n,), status (n,)``.
 
+    ``verdicts=False`` (the default, for ``spmkin stream``, which applies its own chi-square
+    and near-singular rules until it tracks with :class:`~spmkin.fusion.Tracker`) reports
+    ``INCONSISTENT`` and ``NEAR_SINGULAR`` fits as ``OK``; ``verdicts=True`` gives the codes
+    of :func:`estimate`.
+
     Examples
     --------
     >>> import numpy as np, spmkin
@@ -406,8 +411,9 @@ class PreparedEstimator:
     """
 
     def __init__(self, design: Design, sensors, sigma, max_iterations: int = MAX_ITERATIONS,
-                 **options):
+                 verdicts: bool = False, **options):
         self.design = design
+        self.verdicts = bool(verdicts)
         self.plan = plan_for(design, tuple(sensors), sigma, max_iterations=int(max_iterations),
                              **options)
         self.sensors = self.plan.sensors
@@ -433,7 +439,7 @@ class PreparedEstimator:
         cov = self._cov[0].copy()
         euler = np.full((1, 3), np.nan)
         quat = np.full((1, 4), np.nan)
-        code = int(self._status[0])
+        code = int(self._legacy(self._status)[0])
         if np.isfinite(R).all():
             euler_quaternion_kernel(R.reshape(1, 3, 3), euler, quat)
         return code, float(self._aux[0, G.A_CHI2]), R, cov, euler[0], quat[0]
@@ -443,4 +449,10 @@ class PreparedEstimator:
         init = None if initial is None else np.ascontiguousarray(
             np.broadcast_to(initial, (z.shape[0], 3, 3)))
         R, cov, aux, status = run_plan(self.design, self.plan, z, init)
-        return R, cov, aux[:, G.A_CHI2].copy(), status
+        return R, cov, aux[:, G.A_CHI2].copy(), self._legacy(status)
+
+    def _legacy(self, status: np.ndarray) -> np.ndarray:
+        if self.verdicts:
+            return status
+        fit = (status == Status.INCONSISTENT) | (status == Status.NEAR_SINGULAR)
+        return np.where(fit, np.int8(Status.OK), status).astype(np.int8)
