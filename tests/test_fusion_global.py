@@ -70,12 +70,10 @@ def test_three_sensors_pick_the_mode_nearest_initial_not_a_gauss_newton_drift(ha
     fk = spmkin.forward_kinematics(haptic, np.stack([z[s] for s in spmkin.ACTUATED], -1))
     near = fk.nearest(init)
     np.testing.assert_array_equal(est.mode[est.ok], near.index[est.ok])
-    # no initial: ok only where one solution (in the working mode) fits exactly
+    # no initial: never ok, even where one real solution is left (near a fold the true pair
+    # of modes may have vanished)
     bare = estimate(haptic, z, SIG)
-    np.testing.assert_array_equal(bare.ok, bare.n_minima == 1)
-    assert (bare.status[~bare.ok] == Status.NO_START).mean() > 0.9
-    err = spmkin.geodesic_angle(bare.R, R)
-    assert np.all(err[bare.ok] < 10 * bare.sigma[bare.ok])
+    assert not bare.ok.any() and (bare.status == Status.NO_START).mean() > 0.9
 
 
 def test_three_sensors_with_initial_between_two_modes_is_ambiguous(haptic):

@@ -26,7 +26,8 @@ Verdict, per sample (codes of :mod:`spmkin.status`):
 * ``NEAR_SINGULAR`` when another distinct minimum (Mahalanobis distance >= 1 under the
   estimate's covariance) has a chi-square within ``ambiguity`` of the best, or when the
   chi-square is not quadratic over +-3 sigma along the principal directions of the
-  covariance (checked where the 1-sigma error exceeds ``quad_gain`` times the sensor noise):
+  covariance by more than a factor QUAD_RATIO (checked where the 1-sigma error exceeds
+  ``quad_gain`` times the sensor noise):
   the linearised covariance does not describe the error there,
 * with exactly three sensors (0 degrees of freedom every assembly mode fits exactly): the mode
   nearest ``initial`` is picked and is ``OK`` only if every other plausible minimum is at
@@ -76,6 +77,8 @@ LABEL_DISTANCE = 1e-6
 #: With three sensors a minimum with a larger chi-square is not an exact fit.
 EXACT_CHI2 = 1e-6
 MAX_STEP = 0.2
+#: The chi-square rise over +-3 sigma may differ from the quadratic model's by this factor.
+QUAD_RATIO = 1.5
 
 
 @njit(cache=True, inline="always")
@@ -452,6 +455,7 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
     # ---- stage 1: Gauss-Newton from the best-conditioned closed form, else the initial
     n_min = 0
     first_status = NO_START
+    init_min = -1  # the minimum Gauss-Newton reaches from the initial
     b = best_cf if best_cf >= 0 else nc - 1
     if nc > 0:
         st, chi2, iters = gauss_newton(u, m, um, vp, link, wm, cR[b], idx, z, sig, max_iter,
@@ -464,6 +468,8 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
             msrc[0] = csrc[b]
             mmode[0] = -1
             n_min = 1
+            if csrc[b] == SRC_INITIAL:
+                init_min = 0
             # early exit: well-posed closed form, fit well inside the threshold, far from a
             # parallel singularity of the actuated sensors (relative to noise / condition)
             if dof >= 1 and best_cf >= 0 and best_cond >= par[P_GATE_CONDITION] \
@@ -476,7 +482,7 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
                 if gain3 * smax <= par[P_GATE] * best_cond:
                     return _finish(u, m, um, vp, link, wm, idx, z, sig, par, mR, mH, mchi2,
                                    msrc, mmode, 1, 0, init, False, gn, small, R_out, cov_out,
-                                   aux, True)
+                                   aux, True, -1)
     # ---- stage 2: every assembly mode; Gauss-Newton from every candidate that could win
     aux[A_SEARCHED] = 1.0
     n_modes = 0
@@ -550,12 +556,12 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
             return UNREACHABLE if has_act else NO_START
         return first_status if first_status != OK else NOT_CONVERGED
     return _finish(u, m, um, vp, link, wm, idx, z, sig, par, mR, mH, mchi2, msrc, mmode, n_min,
-                   n_modes, init, has_init, gn, small, R_out, cov_out, aux, has_act)
+                   n_modes, init, has_init, gn, small, R_out, cov_out, aux, has_act, init_min)
 
 
 @njit(cache=True, error_model="numpy")
 def _finish(u, m, um, vp, link, wm, idx, z, sig, par, mR, mH, mchi2, msrc, mmode, n_min,
-            n_modes, init, has_init, gn, small, R_out, cov_out, aux, enumerated):
+            n_modes, init, has_init, gn, small, R_out, cov_out, aux, enumerated, init_min):
     """Choose among the minima found and give the verdict."""
     Rtmp, Htmp, inv3, sc3 = small
     n_sens = idx.shape[0]
@@ -622,11 +628,14 @@ def _finish(u, m, um, vp, link, wm, idx, z, sig, par, mR, mH, mchi2, msrc, mmode
     else:
         if not enumerated:
             return UNOBSERVABLE
-        if chi2 > EXACT_CHI2:
+        if not has_init:
+            # even a unique real solution proves nothing: near a fold the true pair of modes
+            # may have left the real line
+            return NO_START
+        if chi2 > EXACT_CHI2 or chosen != init_min:
+            # the fit from the initial is not an exact solution, or ends elsewhere
             status = NEAR_SINGULAR
         elif math.isfinite(second):
-            if not has_init:
-                return NO_START
             if sep2 < par[P_SEPARATION] ** 2 or too_close_to_initial:
                 status = NEAR_SINGULAR
     # the linearised covariance must describe the chi-square over +-3 sigma
@@ -638,7 +647,7 @@ def _finish(u, m, um, vp, link, wm, idx, z, sig, par, mR, mH, mchi2, msrc, mmode
         ratio = _quadratic_ratio(u, m, um, vp, link, wm, R_out, cov_out, chi2, idx, z, sig, gn,
                                  Rtmp)
         aux[A_QUAD] = ratio
-        if not ratio <= 2.0 and status == OK:
+        if not ratio <= QUAD_RATIO and status == OK:
             status = NEAR_SINGULAR
     return status
 

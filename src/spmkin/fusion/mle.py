@@ -21,9 +21,11 @@ chi-square wins. The verdict is a :class:`~spmkin.status.Status` per sample:
 * ``NEAR_SINGULAR``: another distinct minimum fits nearly as well, or the linearised
   covariance does not describe the chi-square (near a singularity),
 * with three sensors (0 degrees of freedom: every assembly mode fits exactly) the mode
-  nearest ``initial`` is chosen and is ``OK`` only when every other mode is at least
-  ``separation`` sigmas away and at least twice as far from ``initial``; without ``initial``
-  several modes give ``NO_START`` (the modes are counted in the reason),
+  nearest ``initial`` is chosen and is ``OK`` only when Gauss-Newton from ``initial`` ends on
+  it and every other mode is at least ``separation`` sigmas away and at least twice as far
+  from ``initial``; without ``initial`` the result is ``NO_START`` (the modes are counted in
+  the reason): even a unique real mode proves nothing, since near a fold the true pair of
+  modes may have left the real line,
 * ``NOT_CONVERGED``, ``UNREACHABLE``, ``UNOBSERVABLE``, ``NO_START`` otherwise.
 
 The one-sample and batch paths run the same compiled kernel, so they agree bit for bit.
@@ -141,6 +143,12 @@ class Estimate:
         sep = float(self.separation[idx]) if self.separation is not None else math.inf
         quad = float(self.quadratic[idx]) if self.quadratic is not None else math.nan
         picked = f"mode {mode} of {n_modes}" if mode >= 0 else "the best fit"
+        if code == Status.NO_START and m == 3 and n_modes >= 0:
+            n_fit = int(self.n_minima[idx]) if self.n_minima is not None else -1
+            return (f"no starting point: {n_fit} solution(s) (of {n_modes} assembly modes) fit "
+                    f"the three readings exactly and no initial was given; a unique one proves "
+                    f"nothing, since near a singularity the true pair of modes may have "
+                    f"vanished ({picked} returned)")
         if code == Status.NO_START and n_modes > 1:
             n_fit = int(self.n_minima[idx]) if self.n_minima is not None else -1
             return (f"no starting point: {n_fit} solutions (of {n_modes} assembly modes) fit "
@@ -151,6 +159,10 @@ class Estimate:
                 return (f"near-singular: no assembly mode fits exactly near the initial "
                         f"(chi2 {chi2:.3g}): the readings are within noise of a fold where "
                         "two modes merge")
+            if m == 3 and not math.isfinite(second):
+                return ("near-singular: Gauss-Newton from the initial does not end on the "
+                        f"picked {picked}: no exact fit near the initial (a pair of modes may "
+                        "have vanished at a fold)")
             if math.isfinite(second):
                 return (f"near-singular: ambiguous, {picked} (chi2 {chi2:.3g}) picked but "
                         f"another minimum with chi2 {second:.3g} lies {sep:.3g} sigma away"
