@@ -91,9 +91,10 @@ ROTATION_CALLS = [
     ("crb", lambda R: spmkin.crb(HAPTIC, R, spmkin.ACTUATED, 1e-3), "R"),
 ]
 
-#: geodesic_angle does not check orthonormality (documented): only the other cases
+#: geodesic_angle does not check orthonormality (documented) and gives NaN for a NaN matrix
+#: (a sample a solver flagged as not solved): only the other cases
 GEODESIC_CASES = [c for c in HOSTILE_ROTATIONS
-                  if c not in ("not a rotation", "reflection in a batch")]
+                  if c not in ("not a rotation", "reflection in a batch", "nan")]
 
 ACTUATED_CALLS = [
     ("forward_kinematics", lambda t: spmkin.forward_kinematics(HAPTIC, t), "theta1"),
@@ -236,5 +237,6 @@ def test_valid_inputs_in_other_forms_are_accepted():
     np.testing.assert_array_equal(a.R, b.R)
     assert spmkin.forward_kinematics(HAPTIC, [0, 0, 0]).R.shape == (8, 3, 3)
     assert spmkin.geodesic_angle(np.eye(3).tolist(), np.eye(3, dtype=int)) == 0.0
+    assert np.isnan(spmkin.geodesic_angle(np.full((3, 3), np.nan), np.eye(3)))
     np.testing.assert_allclose(spmkin.rotation_from_euler(np.float32(0.0), 0, np.array(0.0)),
                                np.eye(3))

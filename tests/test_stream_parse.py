@@ -186,7 +186,9 @@ def test_noise_free_samples_are_all_found_even_without_a_closed_form():
     solver = StreamSolver(design, SENSORS, math.radians(0.04))
     _, R, z = workspace_lines(4000)
     out = solver.solve(z)
-    no_cf = ~solver.closed_form_start(solver.joints(z))[1]
+    zr = solver.joints(z)
+    no_cf = ~spmkin.forward_kinematics_redundant(design, zr[:, :3], "theta3A", zr[:, 3],
+                                                 sigma=math.radians(0.04)).ok
     assert no_cf.sum() > 40  # the case is exercised
     assert set(out.status.tolist()) <= {0, 8}  # ok or near-singular
     err = spmkin.geodesic_angle(out.R, R)

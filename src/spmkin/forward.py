@@ -564,12 +564,18 @@ def _fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid
 
 
 @njit(cache=True)
-def _fk_chunk(P, theta1, tol, start, stop, R, valid, F, ms, status):
-    u, m, um, vp, link, _wm, pairs, frames = unpack(P)
-    work = (np.empty((3, 3)), np.empty((2, 3, 3)), np.empty(9), np.empty(40),
+def fk_workspace():
+    """The scratch arrays of :func:`_fk_sample` (one set per thread)."""
+    return (np.empty((3, 3)), np.empty((2, 3, 3)), np.empty(9), np.empty(40),
             np.empty(MAX_MODES), np.empty(MAX_MODES), np.empty(MAX_MODES),
             np.empty(MAX_MODES), np.empty((MAX_MODES, 3, 3)), np.zeros(2, np.int64),
             np.empty((MAX_MODES, 3, 3)))
+
+
+@njit(cache=True)
+def _fk_chunk(P, theta1, tol, start, stop, R, valid, F, ms, status):
+    u, m, um, vp, link, _wm, pairs, frames = unpack(P)
+    work = fk_workspace()
     for n in range(start, stop):
         status[n] = _fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R,
                                valid, F, ms)

@@ -139,7 +139,9 @@ def geodesic_angle(R1, R2) -> np.ndarray:
     """The geodesic angle (rad, in [0, pi]) between rotations, ``2 arcsin(|R1 - R2|_F / sqrt 8)``.
 
     Accurate near zero, unlike ``arccos`` of the trace. Shapes broadcast: (..., 3, 3). The
-    matrices must be real and finite; they are not checked for orthonormality (cheap).
+    matrices must be real; they are not checked for orthonormality (cheap). A NaN matrix (the
+    rotation of a sample a solver did not solve, flagged by its ``ok``) gives NaN; an
+    infinite entry is an error.
 
     Examples
     --------
@@ -151,7 +153,10 @@ def geodesic_angle(R1, R2) -> np.ndarray:
     for name, m in (("R1", a), ("R2", b)):
         if m.ndim < 2 or m.shape[-2:] != (3, 3):
             raise InputError(f"Expected {name} of shape (..., 3, 3), got shape {m.shape}")
-        require_finite(m, name)
+        if np.isinf(m).any():
+            idx = tuple(int(i) for i in np.argwhere(np.isinf(m))[0])
+            raise InputError(f"Expected {name} with finite entries (NaN marks an unsolved "
+                             f"sample), got {m[idx]} at index {idx}")
     try:
         np.broadcast_shapes(a.shape, b.shape)
     except ValueError:

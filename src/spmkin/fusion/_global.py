@@ -46,7 +46,7 @@ import numpy as np
 from numba import njit, prange
 
 from .._vec3 import unpack
-from ..forward import CLOSURE_TOLERANCE, MAX_MODES, _fk_sample
+from ..forward import CLOSURE_TOLERANCE, MAX_MODES, _fk_sample, fk_workspace
 from ..redundant import _redundant_sample
 from ..status import (
     GLITCH,
@@ -383,11 +383,9 @@ def _quadratic_ratio(u, m, um, vp, link, wm, R, cov, chi2, idx, z, sig, work, pr
 def make_workspace():
     gn = (np.empty(9), np.empty((9, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(3),
           np.empty((1, 3, 3)), np.empty((1, 3, 3)), np.empty((3, 3)))
-    fk = (np.empty((3, 3)), np.empty((2, 3, 3)), np.empty(9), np.empty(40),
-          np.empty(MAX_MODES), np.empty(MAX_MODES), np.empty(MAX_MODES),
-          np.empty((MAX_MODES, 3, 3)))
+    fk = fk_workspace()
     fk_out = (np.empty((1, MAX_MODES, 3, 3)), np.empty((1, MAX_MODES), np.bool_),
-              np.empty((1, MAX_MODES)), np.empty((1, MAX_MODES)), np.empty((1, MAX_MODES)))
+              np.empty((5, 1, MAX_MODES)), np.empty((1, MAX_MODES), np.int8))
     red = (np.empty((1, 3)), np.empty(1), np.empty((3, 3)), np.empty((2, 3, 3)),
            np.empty((1, 12)))
     cand = (np.empty((MAX_CANDIDATES, 3, 3)), np.empty(MAX_CANDIDATES),
@@ -487,9 +485,12 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
     aux[A_SEARCHED] = 1.0
     n_modes = 0
     if has_act:
-        fR, fvalid, fx, fy, fr = fk_out
-        n_modes = _fk_sample(u, m, um, vp, link, pairs, frames, theta1, 0, CLOSURE_TOLERANCE,
-                             fk, fR, fvalid, fx, fy, fr)
+        fR, fvalid, fF, fms = fk_out
+        _fk_sample(u, m, um, vp, link, pairs, frames, theta1, 0, CLOSURE_TOLERANCE, fk, fR,
+                   fvalid, fF, fms)
+        for k in range(MAX_MODES):  # the real modes come first
+            if fvalid[0, k]:
+                n_modes += 1
         aux[A_N_MODES] = n_modes
         for k in range(n_modes):
             cR[nc] = fR[0, k]

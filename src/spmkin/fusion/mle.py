@@ -40,8 +40,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy.stats import chi2 as chi2_dist
 
+from .._special import chi2_quantile
 from ..design import Design
 from ..errors import InputError, reasons_where
 from ..rotations import as_rotation, euler_quaternion_kernel
@@ -212,8 +212,8 @@ def make_plan(design: Design, sensors: tuple[str, ...], sig: np.ndarray, *,
     else:
         if not (isinstance(p_value, numbers.Real) and 0.0 < p_value < 1.0):
             raise InputError(f"Expected p_value in (0, 1), got {p_value!r}")
-        threshold = float(chi2_dist.ppf(1.0 - p_value, dof)) if dof > 0 else math.inf
-    early = min(threshold, float(chi2_dist.ppf(1.0 - EARLY_P, dof))) if dof > 0 else 0.0
+        threshold = chi2_quantile(1.0 - p_value, dof) if dof > 0 else math.inf
+    early = min(threshold, chi2_quantile(1.0 - EARLY_P, dof)) if dof > 0 else 0.0
     for name, value in (("ambiguity", ambiguity), ("separation", separation)):
         if not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0):
             raise InputError(f"Expected {name} > 0, got {value!r}")

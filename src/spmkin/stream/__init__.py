@@ -17,6 +17,7 @@ verdict), :mod:`.sources` and :mod:`.sinks` (where lines come from and records g
 :mod:`.loop` (the loop), :mod:`.command` (the command line).
 """
 
+from .._special import chi2_quantile
 from .command import add_command, cmd_stream, parse_address
 from .loop import LatencyHistogram, StopGuard, StreamStats, process_lines, run_stream
 from .parse import MAX_ABS_DEG, MAX_ERROR_CHARS, MAX_LINE_BYTES, BadLine, LineParser, ParsedBatch
@@ -30,7 +31,7 @@ from .sinks import (
     solved_records,
     solved_table,
 )
-from .solver import Solved, StreamSolver, chi2_quantile
+from .solver import Solved, StreamSolver
 from .sources import LineSplitter, datagram_lines, fd_batches, replay_batches, udp_batches
 
 __all__ = [
