@@ -329,6 +329,9 @@ def test_yaw_unwraps_through_two_full_turns_of_a_coaxial_design():
     R = np.einsum("ij,njk->nik", tilt, Rotation.from_euler("z", yaw[:, None]).as_matrix())
     np.testing.assert_allclose(np.angle(np.exp(1j * (twist_angle(R, d.symmetry_axis) - yaw))),
                                0, atol=1e-12)
+    # at a half-turn (1 + trace and R - R^T both vanish): still the twist
+    half = tilt @ Rotation.from_euler("z", math.pi).as_matrix()
+    assert abs(abs(float(twist_angle(half, d.symmetry_axis))) - math.pi) < 1e-12
     ik = spmkin.inverse_kinematics(d, R)
     assert ik.ok.all()
     fk = spmkin.forward_kinematics(d, ik.theta1)
@@ -379,3 +382,33 @@ def test_fk_takes_readings_and_marks_modes_outside_the_joint_limits():
     joints = spmkin.forward.mode_joints(d, fk2.R[fk2.valid], ik.theta1)
     np.testing.assert_array_equal(marked, np.abs(joints[:, 3] - t2a) > 0.05 + 1e-12)
     assert marked.sum() >= 1
+
+
+def test_a_coaxial_stream_unwraps_two_full_turns_of_yaw(tmp_path):
+    import csv
+    import subprocess
+    import sys
+
+    d = Design.preset("orbita3d")
+    yaw = np.linspace(0, 4 * math.pi, 721)  # two full turns, 1 deg steps
+    tilt = Rotation.from_rotvec([0.2, -0.15, 0.0]).as_matrix()
+    R = np.einsum("ij,njk->nik", tilt, Rotation.from_euler("z", yaw[:, None]).as_matrix())
+    ik = spmkin.inverse_kinematics(d, R)
+    assert ik.ok.all()
+    sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    cols = [spmkin.ALL_SENSORS.index(s) for s in sensors]
+    lines = ["t," + ",".join(sensors)] + [
+        f"{i * 0.001:.3f}," + ",".join(f"{v:.12f}" for v in np.degrees(ik.joints[i, cols]))
+        for i in range(len(yaw))]
+    path = tmp_path / "in.csv"
+    path.write_text("\n".join(lines) + "\n")
+    out = subprocess.run([sys.executable, "-m", "spmkin", "stream", "--design", "orbita3d",
+                          "--sensors", ",".join(sensors), "--unwrap", str(path)],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    rows = list(csv.DictReader(out.stdout.splitlines()))
+    assert len(rows) == len(yaw)
+    assert {r["status"] for r in rows} <= {"ok", "near-singular"}
+    got = np.radians([float(r["yaw_deg"]) for r in rows])
+    np.testing.assert_allclose(got, yaw, atol=1e-6)
+    assert np.max(np.abs(np.diff(got))) < math.radians(1.5)  # no jump at +-180 deg

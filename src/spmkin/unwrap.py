@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from .errors import InputError
 
@@ -43,21 +44,17 @@ def twist_angle(R, axis) -> np.ndarray:
     0.7
     """
     R = np.asarray(R, dtype=float)
-    if R.shape[-2:] != (3, 3):
+    if R.ndim < 2 or R.shape[-2:] != (3, 3):
         raise InputError(f"R: expected shape (..., 3, 3), got {R.shape}")
     a = np.asarray(axis, dtype=float)
     if a.shape != (3,) or not np.all(np.isfinite(a)) or np.linalg.norm(a) == 0:
         raise InputError(f"axis: expected a finite non-zero 3-vector, got {axis!r}")
     a = a / np.linalg.norm(a)
-    # quaternion (w, x) up to a common positive factor: w ~ 1 + trace, x ~ vee(R - R^T)
-    w = 1.0 + R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
-    vx = R[..., 2, 1] - R[..., 1, 2]
-    vy = R[..., 0, 2] - R[..., 2, 0]
-    vz = R[..., 1, 0] - R[..., 0, 1]
-    proj = 0.5 * (vx * a[0] + vy * a[1] + vz * a[2])
-    # w ~ 1 + trace = 4 cos^2(angle / 2) >= 0, proj = 2 sin(angle / 2) cos(angle / 2) (n . a):
-    # the ratio is (n . a) tan(angle / 2) = the twist quaternion's x / w
-    yaw = 2.0 * np.arctan2(proj, 0.5 * w)
+    # the unit quaternion (w, x) by scipy's robust extraction (also at a half-turn, where
+    # 1 + trace and R - R^T both vanish)
+    flat = R.reshape(-1, 3, 3)
+    q = Rotation.from_matrix(flat).as_quat(scalar_first=True).reshape(R.shape[:-2] + (4,))
+    yaw = 2.0 * np.arctan2(q[..., 1:] @ a, q[..., 0])
     return np.arctan2(np.sin(yaw), np.cos(yaw))
 
 

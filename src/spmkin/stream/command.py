@@ -92,7 +92,7 @@ def cmd_stream(args: argparse.Namespace) -> int:
 
         initial = rotation_from_euler(*np.radians(args.initial))
     solver = StreamSolver(design, sensors, math.radians(sigma_deg), near_singular=near,
-                          initial=initial)
+                          initial=initial, unwrap=args.unwrap)
     if not solver.closed_form and initial is None:
         raise OptionError("--initial: required when --sensors does not include theta1A, "
                           "theta1B, theta1C and a passive joint (it picks the assembly mode)")
@@ -148,7 +148,7 @@ def cmd_stream(args: argparse.Namespace) -> int:
 
 
 def _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle) -> int:
-    writer = RecordWriter(args.format, stream, udp_out)
+    writer = RecordWriter(args.format, stream, udp_out, unwrap=args.unwrap)
     parser = LineParser(sensors)
     latency = LatencyHistogram()
     solver.warm_up()
@@ -253,6 +253,10 @@ def add_command(sub, design_help: str) -> None:
                    "without theta1A-C and a passive sensor")
     p.add_argument("--stats", action="store_true",
                    help="print record count, latency and peak memory at the end (default off)")
+    p.add_argument("--unwrap", action="store_true",
+                   help="add a column yaw_deg: the continuous (unwrapped) rotation about the "
+                        "design's symmetry axis (deg), with no jump at +-180 deg, for a "
+                        "coaxial SPM that turns without limit (default: off)")
     p.add_argument("--busy-poll", action="store_true",
                    help="spin instead of sleeping between samples: a busy core, lower latency "
                    "(default off)")

@@ -98,12 +98,13 @@ def process_lines(lines: list[bytes], parser: LineParser, solver: StreamSolver
     """The records of a batch of lines (one per non-blank, non-header line, in order) and
     the number of bad-input records among them."""
     batch = parser.parse_batch(lines)
+    width = 10 if getattr(solver, "unwrap", False) else 9
     if batch.rows.size == batch.n:  # every line a sample (the fast path)
         if batch.n == 0:
-            return RecordBatch(np.empty((0, 9)), np.empty(0, np.int8), []), 0
+            return RecordBatch(np.empty((0, width)), np.empty(0, np.int8), []), 0
         solved = _solve_safely(solver, batch.values)
         return RecordBatch(solved_table(batch.t, solved), solved.status, solved.error), 0
-    table = np.full((batch.n, 9), np.nan)
+    table = np.full((batch.n, width), np.nan)
     status = np.full(batch.n, BAD_INPUT, np.int8)
     error = [""] * batch.n
     if batch.rows.size:
@@ -135,7 +136,9 @@ def _solve_safely(solver: StreamSolver, values: np.ndarray) -> Solved:
         return Solved(np.concatenate([p.R for p in parts]),
                       np.concatenate([p.sigma for p in parts]),
                       np.concatenate([p.status for p in parts]),
-                      [e for p in parts for e in p.error])
+                      [e for p in parts for e in p.error],
+                      yaw=(np.concatenate([p.yaw if p.yaw is not None else np.full(1, np.nan)
+                                           for p in parts]) if solver.unwrap else None))
 
 
 def run_stream(batches: Batches, parser: LineParser, solver: StreamSolver,

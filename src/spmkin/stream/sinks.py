@@ -18,6 +18,8 @@ import numpy as np
 from ..status import Status
 
 FIELDS = ("t", "psi", "theta", "phi", "qw", "qx", "qy", "qz", "sigma_deg", "status", "error")
+#: The extra field of ``--unwrap``: the continuous rotation about the symmetry axis (deg).
+YAW_FIELD = "yaw_deg"
 #: The statuses a record can have (labels of :class:`spmkin.status.Status`).
 STATUSES = tuple(Status(c).label for c in (Status.OK, Status.NEAR_SINGULAR, Status.GLITCH,
                                            Status.INCONSISTENT, Status.UNREACHABLE,
@@ -44,6 +46,7 @@ class Record(NamedTuple):
     sigma_deg: float
     status: str
     error: str
+    yaw_deg: float = _NAN  #: with ``--unwrap`` only: the unwrapped yaw (deg)
 
 
 def bad_record(t: float, message: str) -> Record:
@@ -67,12 +70,18 @@ class RecordBatch(NamedTuple):
 
     def records(self) -> list[Record]:
         new = tuple.__new__
-        return [new(Record, (*row, _LABELS[c], e)) for row, c, e in
-                zip(self.table.tolist(), self.status.tolist(), self.error, strict=True)]
+        return [new(Record, (*row[:9], _LABELS[c], e, *row[9:]) if len(row) > 9 else
+                    (*row, _LABELS[c], e, _NAN))
+                for row, c, e in zip(self.table.tolist(), self.status.tolist(), self.error,
+                                     strict=True)]
 
 
 def solved_table(ts, solved) -> np.ndarray:
-    """The numbers (n, 9) of solved samples: t, Euler angles (deg), quaternion, sigma (deg)."""
+    """The numbers (n, 9) of solved samples: t, Euler angles (deg), quaternion, sigma (deg);
+    (n, 10) with the unwrapped yaw (deg) last when the solver unwraps."""
+    if solved.yaw is not None:
+        return np.column_stack([solved_table(ts, solved._replace(yaw=None)),
+                                np.degrees(solved.yaw)])
     from ..rotations import euler_quaternion_fast
 
     R = solved.R
@@ -117,16 +126,19 @@ class RecordWriter:
     datagram per record to ``udp`` (host, port); a datagram that cannot be sent is counted
     in ``dropped``, never an exception. ``stream`` is a binary or a text stream."""
 
-    def __init__(self, fmt: str, stream=None, udp: tuple[str, int] | None = None):
+    def __init__(self, fmt: str, stream=None, udp: tuple[str, int] | None = None,
+                 unwrap: bool = False):
         if fmt not in ("csv", "jsonl"):
             raise ValueError(f"expected format csv or jsonl, got {fmt!r}")
         self.fmt = fmt
+        self.unwrap = unwrap
+        self.fields = FIELDS + ((YAW_FIELD,) if unwrap else ())
         self.stream = stream
         self.udp = udp
         self.dropped = 0
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM) if udp else None
         if fmt == "csv" and stream is not None:
-            self._emit((",".join(FIELDS) + "\n").encode())
+            self._emit((",".join(self.fields) + "\n").encode())
 
     def _emit(self, data: bytes) -> None:
         out = self.stream
@@ -162,7 +174,7 @@ class RecordWriter:
         """The records as lines (bytes, each ending in a newline)."""
         if not isinstance(records, RecordBatch):
             return "".join(self.format(r) + "\n" for r in records).encode()
-        if self.fmt == "jsonl" or records.n < 4:  # Python's %.16g: the same text
+        if self.fmt == "jsonl" or records.n < 4 or self.unwrap:  # Python's %.16g: same text
             return "".join(self.format(r) + "\n" for r in records.records()).encode()
         from ._compiled import ROW_BYTES, csv_rows
 
@@ -194,12 +206,15 @@ class RecordWriter:
         """One record as a line (no newline)."""
         if self.fmt == "jsonl":
             obj = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-                   for k, v in zip(FIELDS, r, strict=True)}
+                   for k, v in zip(self.fields, r, strict=False)}
             return json.dumps(obj)
+        yaw = ""
+        if self.unwrap:
+            yaw = "," + (f"{r.yaw_deg:.16g}" if math.isfinite(r.yaw_deg) else "")
         if all(map(math.isfinite, r[:9])) and _plain(r.error):
-            return self._ROW % r
+            return self._ROW % r[:11] + yaw
         return ",".join([*(f"{v:.16g}" if math.isfinite(v) else "" for v in r[:9]),
-                         r.status, _csv_text(r.error)])
+                         r.status, _csv_text(r.error)]) + yaw
 
     _ROW = ",".join(["%.16g"] * 9) + ",%s,%s"
 

@@ -55,6 +55,7 @@ class Solved(NamedTuple):
     error: list[str]
     euler: np.ndarray | None = None  #: (n, 3) rad of R when already known
     quat: np.ndarray | None = None  #: (n, 4) of R when already known
+    yaw: np.ndarray | None = None  #: (n,) rad, the unwrapped yaw (with ``unwrap``)
 
 
 def largest_sigma(cov: np.ndarray) -> np.ndarray:
@@ -79,6 +80,8 @@ class StreamSolver:
     alpha : float, false-alarm probability of the chi-square test
     initial : (3, 3) rotation, the start of a tracked stream (needed without theta1A-C and
         a passive sensor)
+    unwrap : bool, also report the continuous (unwrapped) rotation about the design's
+        symmetry axis (:class:`spmkin.unwrap.YawUnwrapper`): no jump at +-180 deg
 
     Examples
     --------
@@ -93,8 +96,10 @@ class StreamSolver:
     """
 
     def __init__(self, design: Design, sensors: Sequence[str], sigma: float,
-                 near_singular: float = 10.0, alpha: float = 1e-4, initial=None):
+                 near_singular: float = 10.0, alpha: float = 1e-4, initial=None,
+                 unwrap: bool = False):
         from ..fusion.tracker import Tracker
+        from ..unwrap import YawUnwrapper
 
         for s in sensors:
             parse_sensor(s)  # UnknownSensorError naming it
@@ -115,6 +120,8 @@ class StreamSolver:
             any(s in self.sensors for s in PASSIVE)
         self.tracker = Tracker(design, self.sensors, self.sigma, initial=self.initial,
                                alpha=alpha)
+        self.unwrap = bool(unwrap)
+        self._yaw = YawUnwrapper(design.symmetry_axis) if self.unwrap else None
 
     # ---------------------------------------------------------------- public
     def joints(self, readings_deg: np.ndarray) -> np.ndarray:
@@ -136,7 +143,8 @@ class StreamSolver:
             return Solved(np.concatenate([p.R for p in parts]),
                           np.concatenate([p.sigma for p in parts]),
                           np.concatenate([p.status for p in parts]),
-                          [e for p in parts for e in p.error])
+                          [e for p in parts for e in p.error],
+                          yaw=np.concatenate([p.yaw for p in parts]) if self.unwrap else None)
         res = self.tracker.run({s: z[:, i] for i, s in enumerate(self.sensors)})
         R = res.R.copy()
         cov = res.covariance
@@ -175,6 +183,10 @@ class StreamSolver:
                 out = self.solve(np.repeat(z[None, :], rows, axis=0))
             euler_quaternion_fast(np.nan_to_num(out.R))  # the records' angles
         self.tracker.reset(self.initial)
+        if self.unwrap:
+            from ..unwrap import YawUnwrapper
+
+            self._yaw = YawUnwrapper(self.design.symmetry_axis)
 
     # ---------------------------------------------------------------- pieces
     def _near_error(self, sigma: float) -> str:
@@ -191,4 +203,7 @@ class StreamSolver:
         if none.any():
             R[none] = np.nan
             sigma[none] = np.nan
-        return Solved(R, sigma, status, error)
+        yaw = None
+        if self._yaw is not None:
+            yaw = np.array([self._yaw.update(r) for r in R])
+        return Solved(R, sigma, status, error, yaw=yaw)
