@@ -417,6 +417,7 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
     for i in range(N_AUX):
         aux[i] = math.nan
     aux[A_N_MODES] = -1.0
+    aux[A_N_MINIMA] = 0.0
     aux[A_ITERS] = 0.0
     aux[A_MODE] = -1.0
     aux[A_SEARCHED] = 0.0

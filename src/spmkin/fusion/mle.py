@@ -265,12 +265,10 @@ def run_plan(design: Design, plan: _Plan, z: np.ndarray, init: np.ndarray | None
     aux = np.empty((n, G.N_AUX))
     status = np.empty(n, np.int8)
     has_init = init is not None
-    init_arr = np.ascontiguousarray(init, float) if has_init else np.eye(3)[None]
+    init_arr = np.ascontiguousarray(init, float) if has_init else _EYE
     run = G.solve_parallel if n >= PARALLEL_THRESHOLD else G.solve_serial
     run(design.kernel_params.packed, plan.idx, z, plan.sig, plan.has_act, plan.act, plan.leads,
         plan.joints, plan.cols, plan.par, init_arr, has_init, R, cov, aux, status)
-    bad = status != Status.OK
-    cov[bad & ~np.isfinite(cov).all(axis=(1, 2))] = np.nan
     return R, cov, aux, status
 
 
@@ -319,6 +317,12 @@ def readings_matrix(design: Design, plan: _Plan, readings: Mapping[str, object])
         z = np.column_stack([joints_from_readings(design, s, z[:, q])
                              for q, s in enumerate(sensors)])
     return np.ascontiguousarray(z), shape
+
+
+_EYE = np.eye(3)[None]
+_EYE.setflags(write=False)
+#: (design, sensors, float sigma, options) -> plan, for the one-sample real-time case.
+_FAST_PLANS: dict = {}
 
 
 def estimate(design: Design, readings: Mapping[str, object], sigma, initial=None, *,
@@ -370,9 +374,15 @@ def estimate(design: Design, readings: Mapping[str, object], sigma, initial=None
     if not isinstance(readings, Mapping):
         raise InputError(f"Expected readings as a mapping sensor name -> values, got "
                          f"{type(readings).__name__}")
-    plan = plan_for(design, tuple(readings), sigma, p_value=p_value,
-                    chi2_threshold=chi2_threshold, ambiguity=ambiguity, separation=separation,
-                    max_iterations=int(max_iterations))
+    key = (design, tuple(readings), sigma, p_value, chi2_threshold, ambiguity, separation,
+           max_iterations)
+    plan = _FAST_PLANS.get(key) if type(sigma) is float else None
+    if plan is None:
+        plan = plan_for(design, key[1], sigma, p_value=p_value, chi2_threshold=chi2_threshold,
+                        ambiguity=ambiguity, separation=separation,
+                        max_iterations=int(max_iterations))
+        if type(sigma) is float and len(_FAST_PLANS) < 256:
+            _FAST_PLANS[key] = plan
     z, shape = readings_matrix(design, plan, readings)
     init = None
     if initial is not None:
@@ -387,16 +397,13 @@ def estimate(design: Design, readings: Mapping[str, object], sigma, initial=None
 
 
 def _result(plan: _Plan, R, cov, aux, status, shape) -> Estimate:
-    def s(a):
-        return a.reshape(shape)
-
-    return Estimate(R.reshape(shape + (3, 3)), cov.reshape(shape + (3, 3)),
-                    s(aux[:, G.A_CHI2].copy()), s(aux[:, G.A_ITERS].astype(np.int64)),
-                    s(status), plan.sensors, plan.threshold,
-                    s(aux[:, G.A_MODE].astype(np.int64)), s(aux[:, G.A_N_MODES].astype(np.int64)),
-                    s(aux[:, G.A_SECOND].copy()), s(aux[:, G.A_SEPARATION].copy()),
-                    s(aux[:, G.A_SEARCHED] > 0), s(aux[:, G.A_QUAD].copy()), plan.p_value,
-                    s(np.nan_to_num(aux[:, G.A_N_MINIMA]).astype(np.int64)))
+    cols = aux.T.reshape((G.N_AUX,) + shape)  # views, one per diagnostic
+    ints = aux[:, [G.A_ITERS, G.A_MODE, G.A_N_MODES, G.A_N_MINIMA]].T.astype(np.int64)
+    ints = ints.reshape((4,) + shape)
+    return Estimate(R.reshape(shape + (3, 3)), cov.reshape(shape + (3, 3)), cols[G.A_CHI2],
+                    ints[0], status.reshape(shape), plan.sensors, plan.threshold, ints[1],
+                    ints[2], cols[G.A_SECOND], cols[G.A_SEPARATION], cols[G.A_SEARCHED] > 0,
+                    cols[G.A_QUAD], plan.p_value, ints[3])
 
 
 class PreparedEstimator:

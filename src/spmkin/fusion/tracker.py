@@ -17,6 +17,7 @@ The whole motion runs in one compiled call (:meth:`Tracker.run`), one sample in 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -263,6 +264,13 @@ class Tracker:
 
     def update(self, readings: Mapping[str, float]) -> TrackStep:
         """Estimate one sample from its readings (rad)."""
+        try:  # the real-time case: exactly our sensors, plain finite floats
+            if len(readings) == len(self.sensors) and not self.plan.mapped:
+                values = [readings[s] for s in self.sensors]
+                if all(type(v) is float and math.isfinite(v) for v in values):
+                    return self._track(np.array([values]))[0]
+        except (KeyError, TypeError):
+            pass
         return self._track(self._matrix(readings, batch=False))[0]
 
     def _track(self, z: np.ndarray) -> TrackResult:
