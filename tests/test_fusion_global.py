@@ -212,3 +212,33 @@ def test_reading_model_is_undone(haptic):
     assert est.ok and spmkin.geodesic_angle(est.R, R) < 1e-10
     step = Tracker(design, S4, SIG).update(z)
     assert step.ok and spmkin.geodesic_angle(step.R, R) < 1e-10
+
+
+def test_early_exit_agrees_with_the_full_search(haptic):
+    """The early exit (no other assembly mode can compete) never changes a verdict or an
+    estimate: the same samples with the full search forced (gate off)."""
+    import dataclasses
+
+    from spmkin.fusion import _global as G
+    from spmkin.fusion.mle import plan_for, run_plan
+    from test_fusion_calibration import random_cone_design, sensor_sets
+
+    rng = np.random.default_rng(3)
+    early = 0
+    for design in (haptic, random_cone_design(rng)):
+        R = np.concatenate([regular_poses(design, 120, rng), near_singular_poses(design, 60,
+                                                                                 rng)])
+        for sensors in sensor_sets(rng, 1):
+            if not all(s in sensors for s in spmkin.ACTUATED) or len(sensors) == 3:
+                continue
+            z = _readings(design, R, sensors, rng)
+            zz = np.ascontiguousarray(np.stack([z[s] for s in sensors], -1))
+            plan = plan_for(design, sensors, SIG)
+            par = plan.par.copy()
+            par[G.P_GATE] = -1.0
+            Ra, _, aux, sa = run_plan(design, plan, zz, None)
+            Rb, _, _, sb = run_plan(design, dataclasses.replace(plan, par=par), zz, None)
+            np.testing.assert_array_equal(sa, sb)
+            assert np.all(spmkin.geodesic_angle(Ra, Rb)[sa == 0] < 1e-9)
+            early += int((aux[:, G.A_SEARCHED] == 0).sum())
+    assert early > 1000

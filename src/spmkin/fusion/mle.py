@@ -64,8 +64,8 @@ QUAD_GAIN = 10.0
 #: gain3 * sigma_max <= GATE * condition of the best closed form (>= GATE_CONDITION), gain3
 #: being the RMS noise gain of the 3-sensor forward kinematics at the estimate.
 EARLY_P = 1e-2
-GATE = 0.01
-GATE_CONDITION = 0.1
+GATE = 0.005
+GATE_CONDITION = 0.2
 PARALLEL_THRESHOLD = 512
 
 # compatibility names (the codes are those of spmkin.status)
