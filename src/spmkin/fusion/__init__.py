@@ -2,8 +2,8 @@
 Cramer-Rao bound, and a tracker that follows a motion through singularities."""
 
 from .bound import crb, joint_sensitivities, rms_bound, safe_sensors
-from .mle import Estimate, estimate
-from .tracker import Tracker
+from .mle import Estimate, PreparedEstimator, estimate
+from .tracker import Tracker, TrackResult, TrackStep
 
-__all__ = ["Estimate", "Tracker", "crb", "estimate", "joint_sensitivities", "rms_bound",
-           "safe_sensors"]
+__all__ = ["Estimate", "PreparedEstimator", "TrackResult", "TrackStep", "Tracker", "crb",
+           "estimate", "joint_sensitivities", "rms_bound", "safe_sensors"]

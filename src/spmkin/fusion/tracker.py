@@ -26,7 +26,7 @@ import numpy as np
 from ..design import Design
 from ..errors import InputError, UnknownSensorError, reasons_where
 from ..rotations import as_rotation
-from ..status import REASONS, Status
+from ..status import Status
 from . import _global as G
 from .bound import sensor_names
 from .mle import (
@@ -301,4 +301,4 @@ class Tracker:
                            full, inherited)
 
 
-__all__ = ["REASONS", "TrackResult", "TrackStep", "Tracker", "best_without_one"]
+__all__ = ["TrackResult", "TrackStep", "Tracker", "best_without_one"]
