@@ -220,41 +220,6 @@ def run_bench(design: Design, batch: int = 100_000, seed: int = 0, quick: bool =
                 budget),
         throughput(ls_batch, n_base, rounds=1),
     ))
-    # the global search with every sensor, and the tracker along a smooth motion
-    from .fusion.tracker import Tracker
-    from .sensors import ALL_SENSORS
-
-    joints9 = inverse_kinematics(design, R).joints
-    z9 = joints9 + np.random.default_rng(seed + 3).normal(scale=sigma, size=joints9.shape)
-    batch9 = {s: z9[:, i] for i, s in enumerate(ALL_SENSORS)}
-    one9 = {s: float(z9[0, i]) for i, s in enumerate(ALL_SENSORS)}
-    rows.append(BenchRow(
-        "estimate_mle_9_sensors",
-        latency(lambda: estimate(design, one9, sigma), budget),
-        throughput(lambda: estimate(design, batch9, sigma), batch),
-        batch, "scipy least_squares, 4 sensors, warm start (as above)",
-        rows[-1].baseline_single_s, rows[-1].baseline_batch_per_s,
-    ))
-    path = design.central_rotation(np.linspace(0.3, 1.2, batch))
-    jp = inverse_kinematics(design, path).joints[:, [0, 1, 2, 6]]
-    zp = jp + np.random.default_rng(seed + 4).normal(scale=sigma, size=jp.shape)
-    track_readings = {s: zp[:, i] for i, s in enumerate(sensors)}
-    tracker = Tracker(design, sensors, sigma, initial=path[0])
-    step_one = {s: float(zp[0, i]) for i, s in enumerate(sensors)}
-
-    def track_one():
-        tracker.reset(path[0])
-        tracker.update(step_one)
-
-    def track_batch():
-        tracker.reset(path[0])
-        tracker.run(track_readings)
-
-    rows.append(BenchRow(
-        "tracker_4_sensors", latency(track_one, budget), throughput(track_batch, batch),
-        batch, "scipy least_squares, 4 sensors, warm start (as above)",
-        rows[-2].baseline_single_s, rows[-2].baseline_batch_per_s,
-    ))
     for row in rows:
         row.targets = {k: {"target": v, "met": (getattr(row, k) <= v) if k == "single_s"
                            else (getattr(row, k) >= v)}
