@@ -4,8 +4,6 @@ trajectory."""
 
 from __future__ import annotations
 
-import numpy as np
-
 from ..design import Design
 from ..sensors import ACTUATED, ALL_SENSORS
 from .bound import crb, rms_bound
@@ -41,6 +39,6 @@ def accuracy_bounds(design: Design, R_true, sigma: float) -> dict[str, float]:
 def trajectory_extra(design: Design, readings, R_true, sigma: float):
     tracker = Tracker(design, MLE4, sigma, initial=R_true[0])
     steps = tracker.run({s: readings[s] for s in MLE4})
-    R = np.stack([s.R for s in steps])
-    lost = np.array([s.status == "lost" for s in steps])
+    R = steps.R
+    lost = steps.lost
     return {"tracker4": ("tracker: MLE theta1A-C + theta3A", R, lost)}

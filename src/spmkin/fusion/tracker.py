@@ -88,7 +88,10 @@ class TrackResult:
 
     @property
     def sigma(self) -> np.ndarray:
-        return np.sqrt(np.trace(self.covariance, axis1=-2, axis2=-1))
+        """(n,) rad: sqrt of the covariance's largest eigenvalue (the conventions' sigma)."""
+        cov = np.nan_to_num(self.covariance, nan=0.0)
+        out = np.sqrt(np.maximum(np.linalg.eigvalsh(cov)[..., -1], 0.0))
+        return np.where(np.isfinite(self.covariance).all(axis=(-2, -1)), out, np.nan)
 
     @property
     def reason(self) -> np.ndarray:
