@@ -675,8 +675,12 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
         plain = design.replace(offsets=(0.0,) * 9, directions=(1,) * 9)
         joints = {s: joints_from_readings(design, s, z[:, q]) for q, s in enumerate(sensors)}
         est = estimate(plain, joints, dict(zip(sensors, sig.tolist(), strict=True)))
-        R0[est.ok] = est.R[est.ok]
-        start |= np.asarray(est.ok)
+        # a nominal model that is not the device fails the chi-square test: that is what
+        # calibration is for, so an inconsistent (or ambiguous) best fit is a good start
+        usable = np.isin(est.status, (Status.OK, Status.INCONSISTENT, Status.NEAR_SINGULAR))
+        usable &= np.isfinite(est.R).all(axis=(-2, -1))
+        R0[usable] = est.R[usable]
+        start |= usable
     if ref is not None:
         R0[~start] = ref[~start]
         start[:] = True
