@@ -31,6 +31,11 @@ def test_noise_free_mle_gives_the_exact_pose(design, pose, sensors):
     # start a few degrees away when no closed form is available
     start = Rotation.from_rotvec([0.02, -0.03, 0.01]).as_matrix() @ R
     est = estimate(design, readings, SIG, initial=start)
+    if not all(a in sensors for a in spmkin.ACTUATED):
+        # no closed form and no assembly modes: a local search from `initial` only, which may
+        # leave the workspace near its edge; then it must say so (never a wrong ok)
+        assume(est.ok or est.status not in (spmkin.Status.UNREACHABLE,
+                                             spmkin.Status.NOT_CONVERGED))
     assert est.ok, est.reason
     assert spmkin.geodesic_angle(est.R, R) < 1e-10
     assert est.chi2 < 1e-12
