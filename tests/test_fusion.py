@@ -84,8 +84,8 @@ def test_mle_covariance_matches_monte_carlo(haptic):
 
 
 def test_no_estimator_beats_the_bound_on_average(haptic):
-    from spmkin.fusion.studies import accuracy_bounds, accuracy_extra
     from spmkin.studies.accuracy import run_accuracy
+    from spmkin.studies.fusion_extra import accuracy_bounds, accuracy_extra
 
     acc = run_accuracy(haptic, n=1000, seed=2, extra=accuracy_extra)
     bounds = accuracy_bounds(haptic, haptic.central_rotation(acc.phi_true), acc.sigma)

@@ -5,6 +5,7 @@ numba kernels compile (or load from their on-disk cache) on first use.
 """
 
 from . import calibration, fusion, status
+from ._version import __version__
 from .design import PRESETS, Design, JointLimits, Legs
 from .errors import (
     DesignError,
@@ -45,9 +46,8 @@ from .sensors import (
 )
 from .status import Status
 
-__version__ = "0.1.0"
-
 __all__ = [
+    "__version__",
     "ACTUATED", "ALL_SENSORS", "Calibration", "calibrate", "calibration", "Design",
     "JointLimits", "Legs", "Status", "status", "JacobianResult", "velocity_analysis",
     "joints_from_readings", "readings_from_joints", "DesignError", "Estimate", "FKSolution",

@@ -7,11 +7,8 @@ shared machine even when the absolute times wander.
 from __future__ import annotations
 
 import json
-import os
-import platform
 import statistics
 import time
-from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -21,6 +18,7 @@ from .forward import forward_kinematics
 from .inverse import inverse_kinematics
 from .redundant import forward_kinematics_redundant
 from .rotations import rotation_from_rotvec
+from .timing import latency, machine_description, throughput
 
 #: Targets of the core issue (single-call seconds, batch samples/s).
 TARGETS = {
@@ -49,35 +47,6 @@ class BenchRow:
     @property
     def batch_speedup(self) -> float:
         return self.batch_per_s / self.baseline_batch_per_s
-
-
-def latency(fn: Callable[[], object], budget_s: float = 0.4, rounds: int = 7) -> float:
-    """Median over rounds of the mean time of one call (s)."""
-    fn()
-    t0 = time.perf_counter()
-    fn()
-    one = max(time.perf_counter() - t0, 1e-7)
-    calls = max(1, int(budget_s / rounds / one))
-    means = []
-    for _ in range(rounds):
-        t0 = time.perf_counter()
-        for _ in range(calls):
-            fn()
-        means.append((time.perf_counter() - t0) / calls)
-    return statistics.median(means)
-
-
-def throughput(fn: Callable[[], object], n: int, rounds: int = 3) -> float:
-    """Best samples per second of a batch call over a few rounds."""
-    fn()
-    best = min(_timed(fn) for _ in range(rounds))
-    return n / best
-
-
-def _timed(fn: Callable[[], object]) -> float:
-    t0 = time.perf_counter()
-    fn()
-    return time.perf_counter() - t0
 
 
 def sample_workspace(design: Design, n: int, seed: int = 0, spread: float = 0.3):
@@ -229,22 +198,6 @@ def run_bench(design: Design, batch: int = 100_000, seed: int = 0, quick: bool =
         "machine": machine_description(),
         "rows": [asdict(r) | {"single_speedup": r.single_speedup,
                               "batch_speedup": r.batch_speedup} for r in rows],
-    }
-
-
-def machine_description() -> dict:
-    import numba
-    import scipy
-
-    return {
-        "platform": platform.platform(),
-        "processor": platform.processor() or platform.machine(),
-        "cpu_count": os.cpu_count(),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "numba": numba.__version__,
-        "numba_threads": numba.get_num_threads(),
     }
 
 

@@ -231,7 +231,7 @@ per input row, its status (ok, ill-posed, ...) and the closed form's condition (
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import __version__
+    from ._version import __version__
 
     parser = Parser(
         prog="spmkin",

@@ -779,11 +779,9 @@ class FKSolution:
 
     def working_modes(self, design: Design, theta1) -> np.ndarray:
         """(..., 8, 3) the working mode ``s_K`` of each leg in each mode (0 where invalid)."""
-        from .jacobians import joint_axes
-
         t1 = np.broadcast_to(as_actuated(theta1)[..., None, :], self.valid.shape + (3,))
         R = np.where(self.valid[..., None, None], self.R, np.eye(3))
-        u, w, v = joint_axes(design, R, t1)
+        u, w, v = _axes(design, R, t1)
         s = np.sign(np.einsum("...i,...i->...", np.cross(u, w), v))
         return np.where(self.valid[..., None], s, 0.0)
 
@@ -864,9 +862,7 @@ def mode_joints(design: Design, R, theta1) -> np.ndarray:
     >>> bool(np.allclose(mode_joints(d, R, ik.theta1), ik.joints))
     True
     """
-    from .jacobians import joint_axes
-
-    u, w, v = joint_axes(design, R, theta1)
+    u, w, v = _axes(design, R, theta1)
     vn = np.roll(v, -1, axis=-2)
 
     def sangle(a, b, axis):
@@ -877,6 +873,15 @@ def mode_joints(design: Design, R, theta1) -> np.ndarray:
     t2 = sangle(np.cross(u, w), wv, w)
     t3 = sangle(wv, np.cross(v, vn), v)
     return np.concatenate([np.broadcast_to(theta1, t2.shape), t2, t3], axis=-1)
+
+
+def _axes(design: Design, R, theta1):
+    """u, w, v (..., 3, 3) of the legs at rotations R (..., 3, 3) and actuated angles theta1
+    (..., 3) (joint angles), from the definitions."""
+    R = np.asarray(R, dtype=float)
+    w = design.intermediate_axes(theta1)
+    v = np.einsum("...ij,kj->...ki", R, design.platform_axes)
+    return np.broadcast_to(design.base_axes, w.shape), w, v
 
 
 def _mark_limits(design: Design, theta1, R, valid, ms, status) -> None:

@@ -135,7 +135,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _fusion_extras() -> dict:
     """The fusion estimators (MLE, tracker) added to the paper's estimators in the studies."""
-    from ..fusion.studies import accuracy_extra, trajectory_extra
+    from .fusion_extra import accuracy_extra, trajectory_extra
 
     return {"accuracy_extra": accuracy_extra, "trajectory_extra": trajectory_extra}
 
@@ -167,7 +167,7 @@ def cmd_study(args: argparse.Namespace) -> int:
                   f"{r['phi_p90_deg']:9.4f} {100 * r['phi_frac_below']:7.1f}% "
                   f"{r['geodesic_p90_deg']:9.4f}")
         if out:
-            from ..plotting.figures import figure_cdf
+            from .figures import figure_cdf
             from .reproduce import _write_accuracy, save_figure
 
             _write_accuracy(out / "data", acc)
@@ -183,7 +183,7 @@ def cmd_study(args: argparse.Namespace) -> int:
             print(f"{r['label']:34s} median {r['median_geodesic_deg']:.4f} deg, max "
                   f"{r['max_geodesic_deg']:.4f} deg, mode jumps {r['mode_jumps']}")
         if out:
-            from ..plotting.figures import figure_trajectory
+            from .figures import figure_trajectory
             from .reproduce import _write_trajectory, save_figure
 
             _write_trajectory(out / "data" / "trajectory.csv", traj)
@@ -197,7 +197,7 @@ def cmd_study(args: argparse.Namespace) -> int:
               f"{np.nanmax(maps.eta):.4f}; eta_A min {np.nanmin(maps.eta_A):.3g}; near "
               f"parallel singular {maps.near_parallel.sum()} points")
         if out:
-            from ..plotting.figures import figure_maps
+            from .figures import figure_maps
             from .reproduce import _write_maps, save_figure
 
             _write_maps(out / "data" / "maps.csv", maps)

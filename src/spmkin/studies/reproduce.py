@@ -405,8 +405,8 @@ class _Job:
             "and the distal links turn.")
 
     def maps(self) -> MapResult:
-        from ..plotting.figures import figure_condition_maps, figure_maps
         from ..redundant import MIN_CONDITION
+        from .figures import figure_condition_maps, figure_maps
 
         d, b, o = self.design, self.body, self.o
         self.say("dexterity and singularity maps")
@@ -466,7 +466,7 @@ class _Job:
         return maps
 
     def accuracy(self) -> AccuracyResult:
-        from ..plotting.figures import figure_cdf
+        from .figures import figure_cdf
 
         d, b, o = self.design, self.body, self.o
         self.say(f"accuracy study (n = {o.n}, seed {o.seed})")
@@ -562,7 +562,7 @@ class _Job:
                f"claim '90 % below 0.1 deg' is {tier} at this pooled n.")
 
     def trajectory(self) -> TrajectoryResult:
-        from ..plotting.figures import figure_trajectory
+        from .figures import figure_trajectory
 
         d, b, o = self.design, self.body, self.o
         self.say("singular trajectory")
@@ -664,7 +664,7 @@ class _Job:
 
     # -------------------------------------------------------------- beyond the paper
     def placement(self, acc: AccuracyResult) -> list[dict]:
-        from ..plotting.figures import figure_placement
+        from .figures import figure_placement
 
         o, b = self.o, self.body
         self.say("placement")
@@ -760,7 +760,7 @@ class _Job:
         return rows
 
     def workspace(self, place_rows: list[dict]) -> None:
-        from ..plotting.figures import figure_workspace
+        from .figures import figure_workspace
         from .workspace import (
             monte_carlo_p90,
             placement_over_workspace,
@@ -869,13 +869,13 @@ class _Job:
     def fusion(self, acc: AccuracyResult, traj, maps) -> None:
         from ..fusion.bound import crb, rms_bound
         from ..fusion.mle import estimate as mle
-        from ..fusion.studies import accuracy_bounds
         from ..inverse import inverse_kinematics
-        from ..plotting.figures import figure_cdf
         from ..rotations import geodesic_angle, rotation_from_rotvec
         from .accuracy import noisy_readings
         from .estimators import CASE1, FK3
         from .estimators import estimate as closed_form
+        from .figures import figure_cdf
+        from .fusion_extra import accuracy_bounds
 
         d, o, b = self.design, self.o, self.body
         self.say("optimal fusion")

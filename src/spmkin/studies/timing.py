@@ -15,12 +15,12 @@ import time
 
 import numpy as np
 
-from ..bench import machine_description
 from ..design import Design
 from ..forward import forward_kinematics
 from ..inverse import inverse_kinematics
 from ..redundant import forward_kinematics_redundant
 from ..rotations import rotation_from_euler
+from ..timing import machine_description
 
 PAPER_MS = {"fk3": 100.0, "fk4": 1.0}
 #: The generic pose timed (ZXZ, deg): inside the task cone, away from every singularity.

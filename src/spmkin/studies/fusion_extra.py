@@ -5,10 +5,10 @@ trajectory."""
 from __future__ import annotations
 
 from ..design import Design
+from ..fusion.bound import crb, rms_bound
+from ..fusion.mle import estimate
+from ..fusion.tracker import Tracker
 from ..sensors import ACTUATED, ALL_SENSORS
-from .bound import crb, rms_bound
-from .mle import estimate
-from .tracker import Tracker
 
 MLE4 = ACTUATED + ("theta3A",)
 MLE5 = ACTUATED + ("theta2A", "theta3A")

@@ -1,9 +1,9 @@
 """Figures of the studies (paper Figs. 2, 5 and 6b, the placement chart, the workspace maps).
 
 Rules every figure follows: legends outside the data (below or beside the axes); the
-estimator palette for estimators and the leg palette for legs (:mod:`.style`); heat maps
-rasterised (an SVG stays small); 95 % bands or error bars wherever a Monte Carlo number is
-shown.
+estimator palette for estimators and the leg palette for legs
+(:mod:`spmkin.plotting.style`); heat maps rasterised (an SVG stays small); 95 % bands or
+error bars wherever a Monte Carlo number is shown.
 """
 
 from __future__ import annotations
@@ -11,11 +11,11 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..studies.accuracy import AccuracyResult
-from ..studies.maps import NEAR_PARALLEL, NEAR_SERIAL, MapResult
-from ..studies.stats import cdf_band
-from ..studies.trajectory import TrajectoryResult
-from .style import JOINT_HATCH, apply_style, estimator_color, leg_color
+from ..plotting.style import JOINT_HATCH, apply_style, estimator_color, leg_color
+from .accuracy import AccuracyResult
+from .maps import NEAR_PARALLEL, NEAR_SERIAL, MapResult
+from .stats import cdf_band
+from .trajectory import TrajectoryResult
 
 TASK_CONE_DEG = 26.0
 
