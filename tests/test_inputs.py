@@ -109,23 +109,8 @@ ACTUATED_CALLS = [
      lambda t: spmkin.forward_kinematics_redundant(HAPTIC, t, "theta2A", 0.1), "theta1"),
 ]
 
-#: functions of files this branch does not own whose checks miss some cases: xfail, non-strict
-_NOT_OURS = {
-    ("inverse_kinematics", "string"), ("inverse_kinematics", "list of strings"),
-    ("inverse_kinematics", "None"), ("inverse_kinematics", "complex"),
-    ("inverse_kinematics", "object array with a string"), ("inverse_kinematics", "boolean"),
-    ("inverse_kinematics", "ragged"), ("inverse_kinematics", "scalar"),
-    ("inverse_kinematics", "wrong shape"),
-    ("estimate", "string"), ("estimate", "object array with a string"), ("estimate", "ragged"),
-    ("estimate", "list of strings"), ("estimate", "complex"), ("estimate", "boolean"),
-    ("forward_kinematics_redundant", "string"),
-    ("forward_kinematics_redundant", "list of strings"),
-    ("forward_kinematics_redundant", "complex"),
-    ("forward_kinematics_redundant", "object array with a string"),
-
-    ("forward_kinematics_redundant", "boolean"), ("forward_kinematics_redundant", "ragged"),
-
-}
+#: cases a function does not check yet: none left (xfail(strict=True) would list them here)
+_NOT_OURS: set[tuple[str, str]] = set()
 
 
 #: theta1=None is valid for the Jacobian family (the inverse kinematics supplies it)
@@ -141,8 +126,8 @@ def _params(calls, cases):
                 continue
             marks = ()
             if (label, case) in _NOT_OURS:
-                marks = pytest.mark.xfail(strict=False,
-                                          reason=f"{label} is checked outside this branch")
+                marks = pytest.mark.xfail(strict=True,
+                                          reason=f"{label} does not check this case yet")
             out.append(pytest.param(fn, name, case, id=f"{label}-{case}", marks=marks))
     return out
 

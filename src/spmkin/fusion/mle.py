@@ -44,7 +44,7 @@ import numpy as np
 from .._special import chi2_quantile
 from ..design import Design
 from ..errors import InputError, reasons_where
-from ..rotations import as_rotation, euler_quaternion_kernel
+from ..rotations import as_real_array, as_rotation, euler_quaternion_kernel
 from ..sensors import ACTUATED, ALL_SENSORS, PASSIVE, joints_from_readings, parse_sensor
 from ..status import REASONS, Status
 from . import _global as G
@@ -273,22 +273,11 @@ def run_plan(design: Design, plan: _Plan, z: np.ndarray, init: np.ndarray | None
 
 
 def _as_values(name: str, value):
-    """A reading as a float array, or a typed error naming the sensor."""
+    """A reading as a float array, or a typed error naming the sensor (strings, booleans,
+    complex numbers, ragged sequences and non-numbers are refused: ``rotations.as_real_array``)."""
     if isinstance(value, float):
         return value
-    if isinstance(value, (str, bytes)):
-        raise InputError(f"Expected a number (rad) for {name}, got the string {value!r}")
-    try:
-        arr = np.asarray(value)
-    except Exception:  # noqa: BLE001 - ragged sequences and the like
-        raise InputError(f"Expected a number or an array of numbers for {name}, "
-                         f"got {type(value).__name__}") from None
-    if arr.dtype.kind == "c":
-        raise InputError(f"Expected real readings for {name}, got complex values")
-    if arr.dtype.kind not in "fiub":
-        raise InputError(f"Expected a number or an array of numbers for {name}, got "
-                         f"{type(value).__name__} of dtype {arr.dtype}")
-    return arr.astype(float)
+    return as_real_array(value, name)
 
 
 def readings_matrix(design: Design, plan: _Plan, readings: Mapping[str, object]):
