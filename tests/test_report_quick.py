@@ -14,7 +14,7 @@ from spmkin.cli import main
 
 FIGURES = ("mechanism_central", "singular_joints", "mechanism_three_phi", "maps",
            "maps_closed_forms", "accuracy_cdf_cases", "accuracy_cdf_with_without", "trajectory",
-           "placement", "workspace", "accuracy_cdf_fusion")
+           "placement", "workspace", "accuracy_cdf_fusion", "as_built_cdf")
 
 
 @pytest.fixture(scope="module")

@@ -41,8 +41,9 @@ def estimate_with(design: Design, readings: dict, sigma):
 
 @dataclass
 class AsBuiltStudy:
-    """Result of :func:`as_built_study`: per model the geodesic errors (rad, NaN where the
-    estimate failed), the table rows and the calibrations."""
+    """Result of :func:`as_built_study`: per model the geodesic errors of its best fit (rad,
+    NaN where there is none), the table rows (``flagged``: fits the estimator did not call
+    ok) and the calibrations."""
 
     errors: dict
     rows: list
@@ -51,11 +52,12 @@ class AsBuiltStudy:
     seconds: dict
 
     def table(self) -> str:
-        lines = ["| model | sensors | median (deg) | RMS (deg) | 95 % (deg) | failed |",
-                 "| --- | --- | --- | --- | --- | --- |"]
+        lines = ["| model | sensors | median (deg) | RMS (deg) | 95 % (deg) | no fit | "
+                 "flagged |", "| --- | --- | --- | --- | --- | --- | --- |"]
         for r in self.rows:
             lines.append(f"| {r['model']} | {r['sensors']} | {r['median_deg']:.4f} | "
-                         f"{r['rms_deg']:.4f} | {r['p95_deg']:.4f} | {r['failed']} |")
+                         f"{r['rms_deg']:.4f} | {r['p95_deg']:.4f} | {r['failed']} | "
+                         f"{r['flagged']} |")
         return "\n".join(lines)
 
 
@@ -109,8 +111,11 @@ def as_built_study(design: Design | None = None, scale: float = 0.2 * DEG,
         for label, sensors in (("4", SENSORS_4), ("5", SENSORS_5)):
             dd = cals[label].design if d is None else d
             R, ok = estimate_with(dd, {s: test.readings[s] for s in sensors}, sigma)
+            # the best fit of each model, whatever its verdict (a nominal model that is not
+            # the device is mostly flagged inconsistent: that is counted apart)
+            fit = np.isfinite(R).all(axis=(-2, -1))
             err = np.full(n_test, np.nan)
-            err[ok] = geodesic_angle(R[ok], test.R[ok])
+            err[fit] = geodesic_angle(R[fit], test.R[fit])
             key = f"{model} ({label})"
             errors[key] = err
             e = err[np.isfinite(err)]
@@ -118,7 +123,8 @@ def as_built_study(design: Design | None = None, scale: float = 0.2 * DEG,
                          "median_deg": float(np.degrees(np.median(e))),
                          "rms_deg": float(np.degrees(np.sqrt(np.mean(e * e)))),
                          "p95_deg": float(np.degrees(np.quantile(e, 0.95))),
-                         "failed": int(np.sum(~np.isfinite(err)))})
+                         "failed": int(np.sum(~np.isfinite(err))),
+                         "flagged": int(np.sum(fit & ~ok))})
     return AsBuiltStudy(errors, rows, cals, dev, seconds)
 
 

@@ -321,3 +321,28 @@ def figure_workspace(ws, order, best: str) -> Figure:
     fig.legend(handles=handles, loc="lower center", ncols=3, fontsize=8, frameon=False)
     fig.subplots_adjust(left=0.09, right=0.86, bottom=0.11, top=0.95, wspace=0.08, hspace=0.12)
     return fig
+
+
+def figure_as_built(errors: dict) -> Figure:
+    """Empirical CDFs of the geodesic error (deg, log scale) of the MLE on an as-built device
+    with the nominal, calibrated and true models (``errors``: label -> (n,) rad, NaN where
+    there is no fit), 4 sensors solid and 5 sensors dashed."""
+    fig = Figure(figsize=(6.4, 4.6), dpi=130)
+    ax = fig.subplots()
+    colors = {"nominal": "#b2182b", "calibrated": "#2166ac", "true": "#1b7837"}
+    for key, err in errors.items():
+        e = np.sort(np.degrees(err[np.isfinite(err)]))
+        if e.size == 0:
+            continue
+        model = key.split(" ")[0]
+        ax.step(e, np.arange(1, e.size + 1) / e.size, where="post",
+                color=colors.get(model, "k"), ls="-" if "(4)" in key else "--", lw=1.4,
+                label=key.replace("(4)", "(4 sensors)").replace("(5)", "(5 sensors)"))
+    ax.set_xscale("log")
+    ax.set_xlabel("geodesic error (deg)")
+    ax.set_ylabel("fraction of test poses")
+    ax.grid(alpha=0.3)
+    _legend_below(fig, ax, ncols=3)
+    apply_style(fig)
+    fig.tight_layout(rect=(0, 0.14, 1, 1))
+    return fig

@@ -57,10 +57,13 @@ class ReproduceOptions:
     check_samples: int = 3000
     timing_budget_s: float = 0.5
     n_boot: int = 2000
+    #: the as-built device: planned poses of each calibration log, random test poses
+    as_built_calibration: int = 500
+    as_built_test: int = 1000
 
     def __post_init__(self) -> None:
         for name in ("n", "seeds", "trajectory_samples", "workspace_samples", "check_samples",
-                     "n_boot"):
+                     "n_boot", "as_built_calibration", "as_built_test"):
             value = getattr(self, name)
             if not isinstance(value, (int, np.integer)) or value < 1:
                 raise InputError(f"Expected {name} >= 1, got {value!r}")
@@ -75,7 +78,8 @@ class ReproduceOptions:
         return cls(n=n, sigma=sigma, seed=seed, seeds=seeds, trajectory_samples=161,
                    map_size=(55, 36),
                    workspace_size=(27, 19), workspace_samples=200, check_samples=500,
-                   timing_budget_s=0.1, n_boot=400)
+                   timing_budget_s=0.1, n_boot=400, as_built_calibration=150,
+                   as_built_test=200)
 
 
 def save_figure(fig, out_dir: Path, name: str) -> Path:
@@ -355,10 +359,12 @@ class _Job:
         self.body.heading("spmkin's own results (beyond the paper)")
         self.body.para("The sections below are not claims of the paper: they extend its "
                        "studies (every passive joint, the whole workspace, optimal fusion). "
-                       "Their checks are tabled in section 9, apart from the paper's claims.")
+                       "Their checks are tabled in section 10, apart from the paper's claims.")
         place = self.placement(acc)
         self.workspace(place)
         self.fusion(acc, traj, maps)
+        self.as_built()
+        self.checks()
 
     def mechanism(self) -> None:
         from ..inverse import inverse_kinematics
@@ -971,12 +977,61 @@ class _Job:
                                   "rms_over_bound": {k: v.as_dict() for k, v in ratios.items()},
                                   "agile_eye_case1_ok": float(ok_cf.mean()),
                                   "agile_eye_mle_rms_over_bound": r_eye.as_dict()}
-        b.heading("9. spmkin's own checks")
+        del maps
+
+    def as_built(self) -> None:
+        """Section 9: a perturbed haptic device, its nominal model, self-calibration from 4
+        and from 5 sensors (:func:`spmkin.calibration.as_built_study`), and the true model."""
+        from ..calibration.study import as_built_study
+        from .figures import figure_as_built
+
+        o, b = self.o, self.body
+        self.say("as-built device")
+        scale = 0.2 * DEG
+        study = as_built_study(Design.preset("haptic"), scale=scale, sigma=o.sigma,
+                               n_calibration=o.as_built_calibration, n_test=o.as_built_test,
+                               seed=o.seed)
+        b.heading("9. An as-built device: self-calibration from the redundant sensors")
+        b.para(f"A simulated haptic device whose every link angle, axis direction and encoder "
+               f"offset is off its drawing by about {math.degrees(scale):.1g} deg (1-sigma, "
+               f"seed {o.seed}), read with sigma = {math.degrees(o.sigma):.3g} deg noise. The "
+               f"maximum-likelihood estimate is run with the nominal model, with the model "
+               f"calibrated from the device's own log ({o.as_built_calibration} planned poses; "
+               f"theta1A-C + theta2A, and + theta3A) and with the true model, on "
+               f"{o.as_built_test} random test poses. Errors are those of each model's best "
+               "fit; 'flagged' counts the fits the estimator did not call ok (a nominal model "
+               "that is not the device fails the chi-square test: spmkin says so).")
+        rows = [[r["model"], r["sensors"], r["median_deg"], r["rms_deg"], r["p95_deg"],
+                 r["flagged"], r["failed"]] for r in study.rows]
+        b.table(["model", "sensors", "median (deg)", "RMS (deg)", "95 % (deg)", "flagged",
+                 "no fit"], rows,
+                caption="Orientation error of the MLE with the nominal, calibrated and true "
+                        "models of one as-built device.")
+        rms = {(r["model"], r["sensors"]): r["rms_deg"] for r in study.rows}
+        self.fig(figure_as_built(study.errors), "as_built_cdf",
+                 f"Error CDFs on the as-built device: the nominal model errs by about "
+                 f"{rms[('nominal', '5')]:.2g} deg RMS (5 sensors), the calibrated models are "
+                 f"within {rms[('calibrated', '5')] / rms[('true', '5')]:.2f}x (5 sensors) and "
+                 f"{rms[('calibrated', '4')] / rms[('true', '4')]:.2f}x (4 sensors) of the "
+                 "true model's RMS error.")
+        ratio = max(rms[("calibrated", k)] / rms[("true", k)] for k in ("4", "5"))
+        gain = min(rms[("nominal", k)] / rms[("calibrated", k)] for k in ("4", "5"))
+        self.summary["as_built"] = {"rows": study.rows, "seconds": study.seconds}
+        self.summary["spmkin_claims"].append(_claim(
+            "(spmkin) self-calibration from the device's own log recovers the true model's "
+            "accuracy on an as-built device",
+            f"RMS calibrated / true <= {ratio:.3f}; nominal / calibrated >= {gain:.1f}",
+            "calibrated within 1.1x of true, nominal at least 3x worse",
+            REPRODUCED if ratio <= 1.1 and gain >= 3 else
+            NOT_REPRODUCED if ratio > 1.3 or gain < 1.5 else INCONCLUSIVE))
+
+    def checks(self) -> None:
+        b = self.body
+        b.heading("10. spmkin's own checks")
         b.table(["spmkin's result", "this run (95 % interval)", "decided by", "verdict"],
                 [[c["claim"].replace("(spmkin) ", ""), c["measured"], c["rule"],
                   VERDICT_TEXT[c["verdict"]]] for c in self.summary["spmkin_claims"]],
                 caption="spmkin's own results (not claims of the paper), each with its check.")
-        del maps
 
 
 def _tilt(design: Design, psi: np.ndarray, theta: np.ndarray) -> np.ndarray:
