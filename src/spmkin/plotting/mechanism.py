@@ -39,12 +39,13 @@ def draw_mechanism(ax, design: Design, R: np.ndarray, theta1=None, color=None, a
             raise UnreachableError(f"cannot draw an unreachable pose: {ik.reason}")
         theta1 = ik.theta1
     u, w, v = (np.asarray(x) for x in joint_axes(design, R, theta1))
+    coaxial = design.is_coaxial
     for k in range(3):
         c = color or LEG_COLORS[k]
-        if show_axes:
+        if show_axes and not (coaxial and k > 0):
             ax.plot(*np.stack([np.zeros(3), 1.35 * u[k]]).T, color="0.25", lw=2.5, alpha=alpha)
-            ax.text(*(1.45 * u[k]), 'u' + 'ABC'[k], fontsize=9,
-                    color="0.25")
+            ax.text(*(1.45 * u[k]), "uA = uB = uC (coaxial)" if coaxial else "u" + "ABC"[k],
+                    fontsize=9, color="0.25")
         ax.plot(*arc(u[k], w[k], 1.0).T, color=c, lw=3.0, alpha=alpha)        # proximal
         ax.plot(*arc(w[k], v[k], 0.92).T, color=c, lw=2.0, alpha=alpha, ls="-")  # distal
         ax.plot(*np.stack([0.92 * w[k], 1.0 * w[k]]).T, color=c, lw=1.0, alpha=alpha)
