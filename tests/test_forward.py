@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
-from scipy.optimize import brentq
 from scipy.spatial.transform import Rotation
 
 import spmkin
@@ -15,7 +14,6 @@ from conftest import (
     pose_from_leg_a,
     pose_near_center,
     rotations,
-    unit,
 )
 from spmkin import InputError
 
@@ -95,60 +93,11 @@ def test_agile_eye_returns_all_eight_modes_from_double_roots(pose):
 
 
 def reference_modes(design, theta1, n_grid=4000):
-    """All assembly modes by a scan over theta2A, independent of the eliminant: v_A on its cone,
-    v_B from the intersection of two cones, and the closure of leg C bracketed by brentq."""
-    from conftest import axes_reference, rot
+    """All assembly modes by a scan over theta2A, independent of the eliminant (the shared
+    scan solver of conftest, which handles per-leg link angles too)."""
+    from conftest import scan_modes
 
-    _, w, _ = axes_reference(design, np.eye(3), theta1)
-    u = np.asarray(design.base_axes)
-    vp = np.asarray(design.platform_axes)
-    a1 = unit(np.cross(u[0], w[0]))
-    cb = vp[0] @ vp[1]
-    ca2 = math.cos(design.alpha2)
-
-    def pose(x, branch):
-        p = rot(w[0], x) @ a1
-        vA = rot(p, design.alpha2) @ w[0]
-        g = vA @ w[1]
-        det = 1 - g * g
-        a = (cb - g * ca2) / det
-        b = (ca2 - g * cb) / det
-        q = vA * a + w[1] * b
-        c2 = (1 - q @ q) / det
-        if c2 < -1e-12:
-            return None
-        vB = q + branch * math.sqrt(max(c2, 0.0)) * np.cross(vA, w[1])
-        nP = unit(np.cross(vp[0], vp[1]))
-        nB = unit(np.cross(vA, vB))
-        FB = np.stack([vA, nB, np.cross(vA, nB)], -1)
-        FP = np.stack([vp[0], nP, np.cross(vp[0], nP)], -1)
-        return FB @ FP.T
-
-    def g(x, branch):
-        R = pose(x, branch)
-        return np.nan if R is None else w[2] @ (R @ vp[2]) - ca2
-
-    def c2(x):
-        p = rot(w[0], x) @ a1
-        vA = rot(p, design.alpha2) @ w[0]
-        g_ = vA @ w[1]
-        det = 1 - g_ * g_
-        q = vA * (cb - g_ * ca2) / det + w[1] * (ca2 - g_ * cb) / det
-        return (1 - q @ q) / det
-
-    xs = np.linspace(-math.pi, math.pi, n_grid)
-    # where the two branches of v_B meet, add the meeting point to both branches' samples
-    c2s = np.array([c2(x) for x in xs])
-    ends = [brentq(c2, xs[i], xs[i + 1], xtol=1e-16)
-            for i in np.flatnonzero(np.sign(c2s[:-1]) * np.sign(c2s[1:]) < 0)]
-    xs = np.sort(np.concatenate([xs, ends]))
-    found = []
-    for branch in (1, -1):
-        vals = np.array([g(x, branch) for x in xs])
-        for i in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0):
-            x = brentq(g, xs[i], xs[i + 1], args=(branch,), xtol=1e-15)
-            found.append(pose(x, branch))
-    return found
+    return scan_modes(design, theta1, n_grid)
 
 
 @pytest.mark.parametrize("seed", range(10))
