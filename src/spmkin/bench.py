@@ -264,9 +264,9 @@ def run_stream_bench(design: Design, quick: bool = False, busy_poll: bool = True
         path = f"{tmp}/in.csv"
         with open(path, "w") as fh:
             fh.write("t," + ",".join(sensors) + "\n" + "\n".join(lines) + "\n")
-        proc = subprocess.run(cmd + [path, "-o", f"{tmp}/out.csv"], capture_output=True,
+        done = subprocess.run(cmd + [path, "-o", f"{tmp}/out.csv"], capture_output=True,
                               text=True, check=True)
-        s = _stream_stats(proc.stderr)
+        s = _stream_stats(done.stderr)
         out["file"] = s | {"samples_per_s": s["records"] / s["seconds"], "target_per_s": 1e5}
         out["startup"] = _stream_startup(cmd, lines[0], rounds=1 if quick else 3)
         # 1 kHz through a pipe
@@ -277,9 +277,11 @@ def run_stream_bench(design: Design, quick: bool = False, busy_poll: bool = True
 
         proc = subprocess.Popen(live, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True)
+        assert proc.stdin is not None and proc.stdout is not None and proc.stderr is not None
         proc.stderr.readline()  # "ready": its kernels are loaded
-        counted = []
-        drain = threading.Thread(target=lambda: counted.append(sum(1 for _ in proc.stdout)))
+        counted: list[int] = []
+        piped_out = proc.stdout  # narrowed above; a lambda does not keep the narrowing
+        drain = threading.Thread(target=lambda: counted.append(sum(1 for _ in piped_out)))
         drain.start()
         _paced(lambda line: (proc.stdin.write(line + "\n"), proc.stdin.flush()),
                lines[:n_live])
@@ -302,6 +304,7 @@ def run_stream_bench(design: Design, quick: bool = False, busy_poll: bool = True
                                        f"127.0.0.1:{rx.getsockname()[1]}",
                                        "--idle-timeout", "1.0"], stderr=subprocess.PIPE,
                                 text=True)
+        assert proc.stderr is not None
         proc.stderr.readline()  # "listening on ..."
         tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         _paced(lambda line: tx.sendto(line.encode(), ("127.0.0.1", port)), lines[:n_live])
@@ -333,6 +336,7 @@ def _stream_startup(cmd, line: str, rounds: int = 3) -> dict:
         t0 = time.perf_counter()
         proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True)
+        assert proc.stdin is not None and proc.stdout is not None and proc.stderr is not None
         proc.stderr.readline()  # "ready": the stream reads its first line after this
         ready.append(time.perf_counter() - t0)
         proc.stdin.write(line + "\n")

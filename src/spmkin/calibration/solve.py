@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 from scipy.stats import chi2 as chi2_dist
@@ -141,8 +142,8 @@ def _evaluate(prob: _Problem, x_sel: np.ndarray, R: np.ndarray, poses: np.ndarra
     for i, c in enumerate(prob.sel):
         if c < 9:
             hits = np.flatnonzero(prob.idx == c)
-            for q in hits:
-                Jp[:, q, i] = -1.0 / prob.sigma[q]
+            for row in hits:
+                Jp[:, row, i] = -1.0 / prob.sigma[row]
     bad = ~np.all(np.isfinite(JR), axis=(1, 2)) | ~np.all(np.isfinite(Jp), axis=(1, 2))
     ok = ok & ~bad
     return _Eval(res, ok, JR, Jp)
@@ -657,8 +658,9 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     sel = np.array([ALL_PARAMETERS.index(nm) for nm in names], dtype=np.int64)
     idx = np.array([ALL_SENSORS.index(s) for s in sensors], dtype=np.int64)
     d = np.array(design.directions, dtype=float)[idx]
+    # reference_sigma was checked above to be a positive number whenever ref is given
     prob = _Problem(chart, sel, sensors, idx, d, sig, z, ref,
-                    float(reference_sigma) if ref is not None else 1.0)
+                    float(cast(float, reference_sigma)) if ref is not None else 1.0)
     rows = prob.rows
     dof = rows - 3
     need = math.ceil((len(names) + 1) / dof)
@@ -697,6 +699,7 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     resid_before[poses] = ev0.r[:, :m] * sig
 
     # --- identifiability at the start
+    assert ev0.JR is not None and ev0.Jp is not None  # evaluated with jac=True
     S0 = information(ev0.JR, ev0.Jp)
     spans = _gauge_spans(chart, sel)
     held_pos, free = _choose_held(S0, list(names), max_sigma, spans)
@@ -738,6 +741,7 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
 
     # --- results
     ev = _evaluate(prob, x, R, active)
+    assert ev.JR is not None and ev.Jp is not None  # evaluated with jac=True
     S = information(ev.JR, ev.Jp)
     cov = np.linalg.inv(S[np.ix_(free, free)]) if free else np.zeros((0, 0))
     chi2 = np.full(n, np.nan)

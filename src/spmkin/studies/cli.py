@@ -107,7 +107,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     print(f"spmkin reproduce: design {design.name}, seed {options.seed}, "
           f"n = {options.n}, sigma = {args.sigma_deg} deg -> {args.out}/")
     bar = tqdm(total=7, unit="study", file=sys.stderr, disable=None)
-    started = []
+    started: list[str] = []
 
     def progress(msg: str) -> None:  # called as each study starts
         if started:

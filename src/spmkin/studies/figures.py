@@ -309,6 +309,7 @@ def figure_workspace(ws, order, best: str) -> Figure:
             if r == n_r - 1:
                 ax.set_xlabel("psi (deg)")
     cax = fig.add_axes((0.885, 0.3, 0.022, 0.5))
+    assert mesh is not None  # order is not empty: subplots refuses zero rows
     fig.colorbar(mesh, cax=cax, label="predicted p90 geodesic error (deg), "
                  "clipped to [0.05, 0.5]")
     handles = [Line2D([], [], color="red", lw=1, label=f"eta_A = {NEAR_PARALLEL} "

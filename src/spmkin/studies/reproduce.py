@@ -15,6 +15,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -181,7 +182,7 @@ def accuracy_claims(acc: AccuracyResult, n_boot: int = 2000, seed: int = 0) -> l
 def placement_rows(acc: AccuracyResult, n_boot: int, seed: int) -> list[dict]:
     """Single 4th sensors at the central position: intervals of p50/p90 (geodesic and phi, deg)
     and the paired p90 (geodesic) difference to the best, with ties."""
-    rows = []
+    rows: list[dict[str, Any]] = []
     for s in PASSIVE:
         iv = error_intervals(acc.errors[s])
         rows.append({"sensor": s, **{k: _deg(v) for k, v in iv.items() if "below" not in k}})
@@ -793,6 +794,7 @@ class _Job:
                "computed from the covariance propagated to first order (the closed forms by "
                "finite differences of the solver, the MLE by its Cramer-Rao bound, which it "
                "reaches). The prediction is checked against Monte Carlo at a few poses below.")
+        assert ws.tilt is not None and ws.reachable is not None  # run_workspace_maps sets them
         cone = ws.tilt <= 26 * DEG
         broken = {}
         for key in order:

@@ -37,7 +37,8 @@ def paired_call_times(fn_a, fn_b, budget_s: float = 0.4, rounds: int = 7):
         return max(time.perf_counter() - t0, 1e-7)
 
     calls = [max(1, int(budget_s / 2 / rounds / per_call(f))) for f in (fn_a, fn_b)]
-    ta, tb = [], []
+    ta: list[float] = []
+    tb: list[float] = []
     for _ in range(rounds):
         for fn, k, out in ((fn_a, calls[0], ta), (fn_b, calls[1], tb)):
             t0 = time.perf_counter()

@@ -187,7 +187,8 @@ class WorkspaceMaps:
 def run_workspace_maps(design: Design, sigma: float, estimators: tuple[str, ...],
                        labels: dict[str, str], phis=(40 * DEG, 50 * DEG, 60 * DEG),
                        n_psi: int = 61, n_theta: int = 41,
-                       psi_range=(45 * DEG, 225 * DEG), theta_range=(1 * DEG, 110 * DEG),
+                       psi_range: tuple[float, float] = (45 * DEG, 225 * DEG),
+                       theta_range: tuple[float, float] = (1 * DEG, 110 * DEG),
                        condition_sensors=("theta2A", "theta3A")) -> WorkspaceMaps:
     """Predicted p90 maps. ``estimators`` are keys of :func:`predicted_p90` (a passive sensor
     name, or "mle:<sensor>"); "fk3" is the 3-sensor FKM in its true mode (the bound of the

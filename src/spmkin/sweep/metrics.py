@@ -77,6 +77,7 @@ def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
             "working_mode": "".join("+" if s > 0 else "-" for s in point.working_mode),
             "samples": int(R.shape[0]), "reachable_fraction": float(ok.mean())}
     if ok.any():
+        assert design is not None  # without a design ``ok`` is all False
         Rk, t1 = R[ok], ik.theta1[ok]
         eta = dexterity(design, Rk, t1)
         A, _ = velocity_matrices(design, Rk, t1)
@@ -111,6 +112,7 @@ def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
                                           "mle_p50_deg", "mle_p90_deg")}
             rows.append(row)
             continue
+        assert design is not None  # ``noisy`` is only drawn when some pose was reachable
         col = ALL_SENSORS.index(sensor)
         cf = forward_kinematics_redundant(design, noisy[:, :3], sensor, noisy[:, col],
                                           sigma=sigma)
