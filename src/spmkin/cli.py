@@ -112,7 +112,7 @@ def cmd_ik(args: argparse.Namespace) -> int:
     solve = _carried(table)
     labels = list(table.status) if table.status is not None else ["ok"] * n
     joints = np.full((n, 9), np.nan)
-    reasons: dict[int, str] = {}
+    reasons: dict[int | np.integer, str] = {}
     if solve.any():
         rad = np.radians(table.values[solve])
         sol = inverse_kinematics(design, rotation_from_euler(rad[:, 0], rad[:, 1], rad[:, 2]))
@@ -145,7 +145,7 @@ def cmd_fk(args: argparse.Namespace) -> int:
     n = len(table.values)
     solve = _carried(table)
     labels = list(table.status) if table.status is not None else ["ok"] * n
-    reasons: dict[int, str] = {}
+    reasons: dict[int | np.integer, str] = {}
     rows_in = np.flatnonzero(solve)
     rad = np.radians(table.values[solve])
     if args.sensor:
@@ -166,17 +166,17 @@ def cmd_fk(args: argparse.Namespace) -> int:
                        ([i, *map(float, euler[i]), labels[i], float(condition[i])]
                         for i in range(n)))
     else:
-        modes_of: dict[int, np.ndarray] = {}
+        modes_of: dict[int | np.integer, np.ndarray] = {}
         if len(rad):
-            sol = forward_kinematics(design, rad)
+            fk = forward_kinematics(design, rad)
             for k, i in enumerate(rows_in):
-                modes = np.flatnonzero(sol.valid[k])
+                modes = np.flatnonzero(fk.valid[k])
                 if modes.size == 0:
                     labels[i] = "unreachable"
                     reasons[i] = ("no real assembly mode (the actuated angles are not "
                                   "reachable together)")
                 else:
-                    modes_of[i] = np.degrees(euler_from_rotation(sol.R[k, modes]))
+                    modes_of[i] = np.degrees(euler_from_rotation(fk.R[k, modes]))
         nan3 = [float("nan")] * 3
 
         def rows():

@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numba import njit, prange
@@ -704,10 +705,10 @@ class FKSolution:
     theta2A: np.ndarray
     theta3A: np.ndarray
     residual: np.ndarray
-    condition: np.ndarray = None
-    singular_distance: np.ndarray = None
-    mode_status: np.ndarray = None
-    status: np.ndarray = None
+    condition: np.ndarray | None = None
+    singular_distance: np.ndarray | None = None
+    mode_status: np.ndarray | None = None
+    status: np.ndarray | None = None
 
     @property
     def n_modes(self) -> np.ndarray:
@@ -715,14 +716,15 @@ class FKSolution:
         return self.valid.sum(axis=-1)
 
     @property
-    def feasible(self) -> np.ndarray:
+    def feasible(self) -> np.ndarray | np.bool_:
         """(...) bool: at least one real mode (the actuated angles can be reached together)."""
         return self.valid.any(axis=-1)
 
     @property
     def ok(self) -> np.ndarray:
         """(...) bool: ``status == OK``: real modes exist and none is near-singular."""
-        return self.status == Status.OK
+        # status (like mode_status) is always set by forward_kinematics
+        return cast(np.ndarray, self.status) == Status.OK
 
     @property
     def reason(self):
@@ -772,9 +774,12 @@ class FKSolution:
         found = np.isfinite(best)
         R_all = np.broadcast_to(self.R, dist.shape + (3, 3))
         Rb = np.take_along_axis(R_all, index[..., None, None, None], axis=-3)[..., 0, :, :]
-        ms = np.take_along_axis(np.broadcast_to(self.mode_status, dist.shape), index[..., None],
+        # both always set by forward_kinematics
+        mode_status, sample_status = cast(np.ndarray, self.mode_status), cast(np.ndarray,
+                                                                             self.status)
+        ms = np.take_along_axis(np.broadcast_to(mode_status, dist.shape), index[..., None],
                                 axis=-1)[..., 0]
-        status = np.where(found, ms, np.broadcast_to(self.status, found.shape)).astype(np.int8)
+        status = np.where(found, ms, np.broadcast_to(sample_status, found.shape)).astype(np.int8)
         return NearestMode(Rb, np.where(found, index, -1), best, status)
 
     def working_modes(self, design: Design, theta1) -> np.ndarray:

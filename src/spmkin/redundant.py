@@ -530,8 +530,8 @@ def _real_array(x, name: str) -> np.ndarray:
             break
     else:
         return obj.astype(float)
-    where = f" at index {idx}" if obj.ndim else ""
-    raise InputError(f"Expected {name} to be real numbers (rad), got {v!r}{where}")
+    at = f" at index {idx}" if obj.ndim else ""
+    raise InputError(f"Expected {name} to be real numbers (rad), got {v!r}{at}")
 
 
 def _sigmas(sigma, sensor: str) -> np.ndarray:
@@ -571,7 +571,8 @@ def _uniform_sigma(sigma: float) -> np.ndarray:
 
 
 @lru_cache(maxsize=64)
-def _limits(min_margin, max_sigma, max_nonlinearity, min_condition, max_residual) -> np.ndarray:
+def _limits(min_margin, max_sigma, max_nonlinearity, min_condition, max_residual
+            ) -> tuple[np.ndarray, tuple[float, float, float, float, float]]:
     """The checked thresholds: (the kernels' ``lim`` array (read-only), the same as floats)."""
     values = (_positive(min_margin, "min_margin", allow_zero=True),
               _positive(max_sigma, "max_sigma", allow_inf=True),

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import IO
+from typing import IO, cast
 
 import numpy as np
 
@@ -45,7 +45,9 @@ def _text_lines(stream: IO[bytes] | IO[str], name: str, failure: list) -> Iterat
     A line that is not UTF-8 ends the iteration and leaves its :class:`TableError` in
     ``failure``, so the lines before it are still read.
     """
-    for number, raw in enumerate(stream, start=1):
+    # mypy joins the two IO item types to Sequence[object]: each line is a str or a bytes
+    lines = cast(Iterable[str | bytes], stream)
+    for number, raw in enumerate(lines, start=1):
         if isinstance(raw, str):
             yield raw
             continue
@@ -121,6 +123,7 @@ def read_table(stream: IO[bytes] | IO[str], columns: Sequence[str], name: str = 
         try:
             status = "ok"
             if status_index is not None:
+                assert status_column is not None  # status_index is only found from it
                 status = _status(row, status_index, status_column, name, line)
             if status == "ok":
                 values = [_cell(row, i, c, name, line) for i, c in zip(index, columns,
@@ -135,8 +138,8 @@ def read_table(stream: IO[bytes] | IO[str], columns: Sequence[str], name: str = 
         statuses.append(status)
     if error is None and failure:
         error = failure[0]
-    values = np.array(rows, dtype=float).reshape(len(rows), len(columns))
-    return Table(tuple(columns), values, np.array(lines, dtype=int), error,
+    table_values = np.array(rows, dtype=float).reshape(len(rows), len(columns))
+    return Table(tuple(columns), table_values, np.array(lines, dtype=int), error,
                  statuses if status_index is not None else None)
 
 

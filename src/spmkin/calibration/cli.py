@@ -177,8 +177,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         return 0
     if args.log is None:
         raise InputError("calibrate: expected a log CSV (or --plan N)")
-    sensors = _sensor_list(args.sensors) if args.sensors else None
-    sensors, z = read_log(args.log, sensors)
+    wanted = _sensor_list(args.sensors) if args.sensors else None
+    sensors, z = read_log(args.log, wanted)
     readings = {s: z[:, q] for q, s in enumerate(sensors)}
     cal = calibrate(design, readings, sigma, params=params)
     print(cal.table(), file=sys.stderr)

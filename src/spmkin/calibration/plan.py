@@ -137,7 +137,7 @@ def calibration_poses(design: Design, n: int, params="offsets",
     Mtot = np.einsum("npk,nqk->pq", Uf, Uf)
     eps = 1e-6 * float(np.trace(Mtot)) / p / len(R)
     Ainv = np.eye(p) / eps
-    chosen = []
+    picked: list[int] = []
     avail = np.ones(len(R), bool)
     k = Uf.shape[2]
     for _ in range(min(n, len(R))):
@@ -146,11 +146,11 @@ def calibration_poses(design: Design, n: int, params="offsets",
         sign, logdet = np.linalg.slogdet(G)
         logdet[~avail] = -np.inf
         i = int(np.argmax(logdet))
-        chosen.append(i)
+        picked.append(i)
         avail[i] = False
         Wi = W[i]
         Ainv = Ainv - Wi @ np.linalg.solve(G[i], Wi.T)
-    chosen = np.array(chosen)
+    chosen = np.array(picked)
 
     def sig_of(rows):
         M = np.einsum("npk,nqk->pq", Uf[rows], Uf[rows])

@@ -100,6 +100,7 @@ def _accuracy(cal: Calibration, truth_R=None):
     rows = np.flatnonzero(np.all(np.isfinite(cal.residuals_before), axis=1))
     if not len(rows) or len(cal.sensors) < 4:
         return None
+    assert cal.readings is not None  # calibrate always keeps the log
     readings = {s: cal.readings[:, q][rows] for q, s in enumerate(cal.sensors)}
     sig = dict(zip(cal.sensors, cal.sigma.tolist(), strict=True))
     R0, ok0 = estimate_with(cal.nominal, readings, sig)

@@ -220,7 +220,7 @@ def simulate_log(design: Design, n: int | None = None, sigma: float = 0.0, seed:
     bad = np.zeros(0, dtype=np.int64)
     if outliers:
         bad = np.sort(rng.choice(len(R), size=int(outliers), replace=False))
-        for i in bad:
+        for j in bad:
             s = sensors[int(rng.integers(len(sensors)))]
-            out[s][i] = out[s][i] + outlier_size * rng.choice([-1.0, 1.0])
+            out[s][j] = out[s][j] + outlier_size * rng.choice([-1.0, 1.0])
     return Log(out, R, np.arange(len(R), dtype=float), bad)

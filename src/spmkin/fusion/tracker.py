@@ -41,6 +41,12 @@ from .mle import (
     plan_for,
 )
 
+# the ten arrays of the drop-one-sensor plans (take, idx, sig, has_act, act, leads, joints,
+# cols, n_pass, par), spread into the kernel's ten sub_* arguments: a fixed length lets mypy
+# count the arguments of the call
+_SubPlans = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                  np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
 
 @dataclass(slots=True)
 class TrackStep:
@@ -184,7 +190,7 @@ class Tracker:
         self._trusted = np.ones(1, np.bool_)  # the previous estimate identifies the mode
         m = len(self.sensors)
         self.drop = m >= 5
-        self._subs = self._drop_plans(options) if self.drop else self._no_subs()
+        self._subs: _SubPlans = self._drop_plans(options) if self.drop else self._no_subs()
 
     def reset(self, initial=None) -> None:
         """Start again from ``initial`` (3, 3) (or from nothing)."""

@@ -4,6 +4,7 @@ unit sphere, and the platform."""
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -14,6 +15,9 @@ from ..inverse import inverse_kinematics
 from ..jacobians import joint_axes
 from ..rotations import euler_from_rotation
 from .style import LEG_COLORS
+
+if TYPE_CHECKING:
+    from mpl_toolkits.mplot3d import Axes3D
 
 #: Markers of the joints in the drawings (actuated, first passive, second passive).
 JOINT_MARKERS = {1: "o", 2: "s", 3: "^"}
@@ -107,7 +111,8 @@ def figure_mechanism(design: Design, rotations, labels=None, colors=None, title=
     legs (leg palette) and of the joints; ``sensor`` marks the 4th sensor's joint."""
     rotations = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
     fig = Figure(figsize=(8.4, 6.0), dpi=130)
-    ax = fig.add_axes((0.0, 0.02, 0.68, 0.92), projection="3d")
+    # a "3d" projection makes Axes3D axes; add_axes is typed as returning plain Axes
+    ax = cast("Axes3D", fig.add_axes((0.0, 0.02, 0.68, 0.92), projection="3d"))
     _sphere(ax)
     for i, R in enumerate(rotations):
         draw_mechanism(ax, design, R, color=None if colors is None else colors[i],

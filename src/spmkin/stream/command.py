@@ -44,7 +44,7 @@ def parse_address(text: str, option: str = "address") -> tuple[str, int]:
     return host, int(port)
 
 
-def _positive(value, option: str, unit: str) -> float:
+def _positive(value, option: str, unit: str) -> float | None:
     if value is None:
         return value
     if not (math.isfinite(value) and value > 0):
@@ -91,6 +91,7 @@ def cmd_stream(args: argparse.Namespace) -> int:
         from ..rotations import rotation_from_euler
 
         initial = rotation_from_euler(*np.radians(args.initial))
+    assert sigma_deg is not None and near is not None  # both options have defaults
     solver = StreamSolver(design, sensors, math.radians(sigma_deg), near_singular=near,
                           initial=initial, unwrap=args.unwrap)
     if not solver.closed_form and initial is None:

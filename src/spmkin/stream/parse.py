@@ -250,7 +250,8 @@ class LineParser:
         if not good.all():
             for i in np.flatnonzero(~good):
                 try:
-                    self.parse_line(lines[i])
+                    # a numpy integer indexes a sequence; typeshed's Sequence wants an int
+                    self.parse_line(lines[i])  # type: ignore[call-overload]
                 except BadLine as exc:
                     bad.append((int(i), exc.t, exc.message))
                 else:  # pragma: no cover - the fast path's checks mirror parse_line's

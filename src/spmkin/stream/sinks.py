@@ -157,6 +157,7 @@ class RecordWriter:
         """Write the records (a :class:`RecordBatch` or a list of :class:`Record`)."""
         data = self.encode(records)
         if self.sock is not None:
+            assert self.udp is not None  # the socket is only opened with an address
             for line in data.split(b"\n")[:-1]:
                 try:
                     self.sock.sendto(line, self.udp)

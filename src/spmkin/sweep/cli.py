@@ -73,7 +73,7 @@ def degree_values(name: str, lo: float | None = None, hi: float | None = None):
     return convert
 
 
-def working_modes_arg(text: str) -> list[tuple[int, int, int]]:
+def working_modes_arg(text: str) -> list[tuple[int, ...]]:
     """``all``, a comma list of three-sign modes (``+++,---``), or one mode as ``-1,-1,-1``.
 
     Examples
