@@ -242,3 +242,20 @@ def test_early_exit_agrees_with_the_full_search(haptic):
             assert np.all(spmkin.geodesic_angle(Ra, Rb)[sa == 0] < 1e-9)
             early += int((aux[:, G.A_SEARCHED] == 0).sum())
     assert early > 1000
+
+
+def test_an_ill_conditioned_closed_form_is_still_a_candidate_start():
+    """Found by a hostile review (a coaxial design, four sensors): the better minimum lies
+    in the basin of the theta2C closed form, whose 2x2 system is ill-conditioned; the search
+    used to leave it out and report the worse minimum, 12.6 deg off, as ok."""
+    r = np.radians
+    d = spmkin.Design.coaxial(r(78.13013079833682), r(113.33737657599139),
+                              r(59.374819734268506), r(76.54706675586658),
+                              r(22.007061489367967), (1, -1, -1))
+    R_true = spmkin.rotation_from_euler(*r([-82.0726, 9.9563, -92.7899]))
+    z = {"theta1A": r(110.1295), "theta1B": r(16.51474), "theta1C": r(5.34737),
+         "theta2C": r(-122.28554)}
+    est = spmkin.estimate(d, z, r(0.05))
+    err = spmkin.geodesic_angle(est.R, R_true)
+    assert not est.ok or err < 4 * est.sigma
+    assert est.chi2 < 5.0  # the better of the two minima (9.54 and 3.17)

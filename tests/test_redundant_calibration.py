@@ -283,3 +283,18 @@ def test_campaign(request):
     assert allr["ks_p"] > 1e-3
     assert allr["tail_1e4"] < 1.5e-4
     assert allr["silent"] <= 5
+
+
+def test_a_branch_jump_of_a_nearly_parallel_system_is_not_ok():
+    """Found by a hostile review: orbita3d, theta2C, readings 0.08 deg off the truth; the
+    2x2 system's lines are nearly parallel (condition 1e-3) and the answer jumped half a turn
+    while its first-order margin looked fine. It must not be reported ok."""
+    import spmkin
+
+    r = np.radians
+    d = spmkin.Design.preset("orbita3d")
+    R_true = spmkin.rotation_from_euler(*r([113.0288, 54.5769, 31.9175]))
+    sol = spmkin.forward_kinematics_redundant(d, r([-155.844, 81.752, 145.1875]), "theta2C",
+                                              r(91.9921), sigma=r(0.05))
+    assert spmkin.geodesic_angle(sol.R, R_true) > 1.0 or not np.isfinite(sol.R).all()
+    assert not sol.ok and "another branch" in sol.reason

@@ -75,7 +75,7 @@ from .design import Design
 from .errors import InputError, reasons_where
 from .forward import as_actuated
 from .sensors import ACTUATED, PASSIVE, joints_from_readings, parse_sensor
-from .status import BAD_INPUT, ILL_POSED, INCONSISTENT, OK, UNCERTAIN
+from .status import BAD_INPUT, ILL_POSED, INCONSISTENT, OK, OUT_OF_LIMITS, UNCERTAIN
 
 #: Columns of a result buffer: R (9, row-major), condition, residual, status, covariance (9),
 #: margin, sigma, consistency, nonlinearity.
@@ -496,6 +496,12 @@ class RedundantFKSolution:
                 return (f"uncertain: nonlinearity {float(self.nonlinearity[idx]):.3g} > "
                         f"{self.max_nonlinearity:g} (a 1-sigma of {sig:.3g} deg is beyond the "
                         "first-order covariance)")
+            if st == OUT_OF_LIMITS:
+                return "outside the joint limits of the design"
+            if self.buffer[idx + (23,)] == _OTHER_BRANCH:
+                return ("inconsistent readings: the closed form's answer is on another branch "
+                        "(another working mode, or it does not give back the actuated readings "
+                        f"to {MAX_ACTUATED_SIGMAS:g} sigmas)")
             return (f"inconsistent readings: closure residual {float(self.residual[idx]):.3g}"
                     f" > {self.max_residual:g}")
 
@@ -713,8 +719,57 @@ def forward_kinematics_redundant(
         as_actuated(t1)  # raises, naming the first non-finite actuated angle
         idx = tuple(int(i) for i in np.argwhere(~np.isfinite(val))[0])
         raise InputError(f"{sensor} must be finite: value {float(val[idx])!r} at index {idx}")
+    _check_branch(design, t1f, out.reshape(-1, _NCOL), sig)
     return RedundantFKSolution(out, sensor, checked[3], checked[0], checked[1], checked[2],
                                checked[4])
+
+
+#: Status column values set after the kernel (see :func:`_check_branch`).
+_OTHER_BRANCH = -1.0
+_LIMITS = -2.0
+
+
+#: Below this condition of its 2x2 system (two nearly parallel lines), the answer must give
+#: back every actuated reading within ``MAX_ACTUATED_SIGMAS`` of its noise sigmas: the
+#: solution of such a system can jump to the other branch with a small noise that the
+#: first-order margin does not see.
+BRANCH_CONDITION = 0.05
+MAX_ACTUATED_SIGMAS = 6.0
+
+
+def _check_branch(design: Design, theta1: np.ndarray, out: np.ndarray, sig) -> None:
+    """The closed form solves two of the three closure equations exactly and normalises; it
+    does not choose a working mode. Where its answer puts a leg in another working mode than
+    the design's, or does not give back the actuated readings through the inverse kinematics
+    to ``MAX_ACTUATED_SIGMAS`` noise sigmas (another branch of the mechanism, often about half
+    a turn away, or readings no pose explains), or lies outside the design's joint limits,
+    the sample is not ok (in place)."""
+    okk = np.flatnonzero(out[:, 11] == OK)
+    if okk.size == 0:
+        return
+    R = out[okk, :9].reshape(-1, 3, 3)
+    w = design.intermediate_axes(theta1[okk])
+    v = np.einsum("nij,kj->nki", R, design.platform_axes)
+    s = np.einsum("nki,nki->nk", np.cross(design.base_axes, w), v)
+    other = np.any(np.sign(s) != np.asarray(design.working_mode), axis=-1)
+    from .inverse import inverse_kinematics
+
+    ik = inverse_kinematics(design, R)
+    d = np.abs(np.angle(np.exp(1j * (ik.theta1 - theta1[okk]))))
+    far = ~ik.ok | np.any(~(d <= MAX_ACTUATED_SIGMAS * np.asarray(sig)[:3]), axis=-1)
+    other |= far & (out[okk, 9] < BRANCH_CONDITION)
+    out[okk[other], 11] = INCONSISTENT
+    out[okk[other], 23] = _OTHER_BRANCH
+    if design.limits is not None and design.limits.any:
+        from .forward import mode_joints
+        from .inverse import outside_limits
+
+        rest = okk[~other]
+        if rest.size:
+            Rr = out[rest, :9].reshape(-1, 3, 3)
+            bad = outside_limits(design, mode_joints(design, Rr, theta1[rest])) >= 0
+            out[rest[bad], 11] = OUT_OF_LIMITS
+            out[rest[bad], 23] = _LIMITS
 
 
 _NO_OFFSETS = (0.0,) * 9

@@ -430,16 +430,19 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
             theta1[0, k] = z[act[k]]
         for q in range(leads.shape[0]):
             vals[0] = z[cols[q]]
+            # every closed form whose 2x2 system can be solved is a candidate start (an
+            # ill-conditioned one may still be the only start in the true basin); only a
+            # well-conditioned one may be the first start and allow the early exit
             st = _redundant_sample(u, m, um, vp, link, pairs, frames, leads[q], joints[q],
-                                   theta1, vals, 0, par[P_MIN_CONDITION], par[P_MAX_RESIDUAL],
-                                   frame, E, cf)
+                                   theta1, vals, 0, 1e-9, 1.0, frame, E, cf)
             if st == 0:
                 for i in range(3):
                     for j in range(3):
                         cR[nc, i, j] = cf[0, 3 * i + j]
                 csrc[nc] = SRC_CLOSED_FORM
                 cmode[nc] = -1
-                ccond[nc] = cf[0, 9]
+                # a closed form whose residual says the readings disagree never leads
+                ccond[nc] = cf[0, 9] if cf[0, 10] <= par[P_MAX_RESIDUAL] else 0.0
                 nc += 1
     if has_init:
         cR[nc] = init
@@ -448,7 +451,8 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
         ccond[nc] = math.nan
         nc += 1
     for c in range(nc):
-        if csrc[c] == SRC_CLOSED_FORM and ccond[c] > best_cond:
+        if csrc[c] == SRC_CLOSED_FORM and ccond[c] > best_cond and \
+                ccond[c] >= par[P_MIN_CONDITION]:
             best_cf = c
             best_cond = ccond[c]
     # ---- stage 1: Gauss-Newton from the best-conditioned closed form, else the initial
