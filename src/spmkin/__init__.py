@@ -4,7 +4,7 @@ Radians everywhere; conventions in ``docs/CONVENTIONS.md``. Importing compiles n
 numba kernels compile (or load from their on-disk cache) on first use.
 """
 
-from . import calibration, fusion, status
+from . import calibration, fusion, status, unwrap
 from ._version import __version__
 from .design import PRESETS, Design, JointLimits, Legs
 from .errors import (
@@ -50,6 +50,7 @@ __all__ = [
     "__version__",
     "ACTUATED", "ALL_SENSORS", "Calibration", "calibrate", "calibration", "Design",
     "JointLimits", "Legs", "Status", "status", "JacobianResult", "velocity_analysis",
+    "unwrap",
     "joints_from_readings", "readings_from_joints", "DesignError", "Estimate", "FKSolution",
     "IKSolution",
     "InputError", "NearestMode", "NotARotationError", "PASSIVE", "PRESETS",

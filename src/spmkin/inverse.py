@@ -320,6 +320,8 @@ def inverse_kinematics(design: Design, R, working_mode=None) -> IKSolution:
     InputError, NotARotationError
         Wrong shape, a non-finite value, or a matrix that is not a rotation.
     """
+    if not isinstance(design, Design):
+        raise InputError(f"Expected design as a spmkin.Design, got {type(design).__name__}")
     given = R
     R = as_real_array(R, "R")
     if R.ndim < 2 or R.shape[-2:] != (3, 3):

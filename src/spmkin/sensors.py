@@ -44,6 +44,24 @@ def _wrap(a):
     return np.arctan2(np.sin(a), np.cos(a))
 
 
+def _angles(z, name: str):
+    """``z`` as a float array of angles, or an InputError naming the sensor."""
+    import numpy as np
+
+    from .errors import InputError
+
+    if isinstance(z, str | bytes) or z is None:
+        raise InputError(f"Expected {name} as angles (rad), got {z!r}")
+    try:
+        arr = np.asarray(z)
+    except (TypeError, ValueError):
+        raise InputError(f"Expected {name} as an array of angles (rad), got "
+                         f"{type(z).__name__}") from None
+    if arr.dtype.kind not in "iuf":
+        raise InputError(f"Expected {name} as real angles (rad), got dtype {arr.dtype}")
+    return arr.astype(float, copy=False)
+
+
 def joints_from_readings(design, name: str, z):
     """Joint angle of sensor ``name`` from its reading: ``theta = wrap(d (z - o))``.
 
@@ -59,11 +77,10 @@ def joints_from_readings(design, name: str, z):
     >>> round(float(joints_from_readings(d, "theta1A", 0.3)), 12)
     0.2
     """
-    import numpy as np
 
     k = ALL_SENSORS.index(parse_sensor(name).name)
     o, d = design.offsets[k], design.directions[k]
-    z = np.asarray(z, dtype=float)
+    z = _angles(z, name)
     if o == 0.0 and d == 1:
         return z
     return _wrap(d * (z - o))
@@ -79,11 +96,10 @@ def readings_from_joints(design, name: str, theta):
     >>> float(readings_from_joints(d, "theta2B", 0.5))
     -0.5
     """
-    import numpy as np
 
     k = ALL_SENSORS.index(parse_sensor(name).name)
     o, d = design.offsets[k], design.directions[k]
-    theta = np.asarray(theta, dtype=float)
+    theta = _angles(theta, name)
     if o == 0.0 and d == 1:
         return theta
     return _wrap(d * theta + o)

@@ -10,6 +10,7 @@ passive sensor adds a row that is not.
 
 from __future__ import annotations
 
+import math
 import numbers
 from collections.abc import Mapping, Sequence
 
@@ -73,6 +74,11 @@ def sigma_array(sensors: Sequence[str], sigma) -> np.ndarray:
         missing = [s for s in sensors if s not in sigma]
         if missing:
             raise InputError(f"Expected a sigma for every sensor, got no value for {missing}")
+        extra = [k for k in sigma if k not in sensors]
+        if extra:
+            sensor_names([k for k in extra if isinstance(k, str)] or ["?"])  # unknown names
+            raise UnknownSensorError(f"Expected sigma for the sensors read {list(sensors)} "
+                                     f"only, got {extra} too")
         values = [sigma[s] for s in sensors]
     else:
         values = [sigma] * len(sensors)
@@ -81,9 +87,16 @@ def sigma_array(sensors: Sequence[str], sigma) -> np.ndarray:
                 not isinstance(v, (numbers.Real, np.number)):
             raise InputError(f"Expected sigma as a finite positive number (rad), got {v!r}")
     out = np.array([float(v) for v in values])
-    if not np.all(np.isfinite(out)) or np.any(out <= 0):
-        raise InputError(f"Expected sigma finite and positive (rad), got {sigma!r}")
+    if not np.all(np.isfinite(out)) or np.any(out < MIN_SIGMA) or np.any(out > MAX_SIGMA):
+        raise InputError(f"Expected sigma positive, in [{MIN_SIGMA:g}, pi] rad (a sensor's "
+                         f"noise), got {sigma!r}")
     return out
+
+
+#: The range of a sensor's noise (rad): below it the information overflows double precision,
+#: above it a reading says nothing.
+MIN_SIGMA = 1e-12
+MAX_SIGMA = math.pi
 
 
 def joint_sensitivities(design: Design, R, working_mode=None):
@@ -130,7 +143,12 @@ def crb(design: Design, R, sensors: Sequence[str], sigma) -> np.ndarray:
     >>> cov.shape, bool(np.all(np.isfinite(cov)))
     ((3, 3), True)
     """
+    if not isinstance(design, Design):
+        raise InputError(f"Expected design as a spmkin.Design, got {type(design).__name__}")
     sensors = sensor_names(sensors)
+    if len(sensors) < 3:
+        raise InputError(f"Expected three or more sensors (three unknown angles), got "
+                         f"{list(sensors)}")
     idx = sensor_indices(sensors)
     sig = sigma_array(sensors, sigma)
     _, D, ok = joint_sensitivities(design, R)

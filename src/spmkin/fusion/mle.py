@@ -360,9 +360,15 @@ def estimate(design: Design, readings: Mapping[str, object], sigma, initial=None
     >>> bool(est.ok), float(spmkin.geodesic_angle(est.R, R)) < 1e-9
     (True, True)
     """
+    if not isinstance(design, Design):
+        raise InputError(f"Expected design as a spmkin.Design, got {type(design).__name__}")
     if not isinstance(readings, Mapping):
         raise InputError(f"Expected readings as a mapping sensor name -> values, got "
                          f"{type(readings).__name__}")
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, int | np.integer) \
+            or max_iterations < 1:
+        raise InputError(f"Expected max_iterations as a whole number >= 1, got "
+                         f"{max_iterations!r}")
     key = (design, tuple(readings), sigma, p_value, chi2_threshold, ambiguity, separation,
            max_iterations)
     plan = _FAST_PLANS.get(key) if type(sigma) is float else None
@@ -382,7 +388,20 @@ def estimate(design: Design, readings: Mapping[str, object], sigma, initial=None
             raise InputError(f"Expected initial of shape {shape + (3, 3)} (or broadcastable), "
                              f"got {np.shape(initial)}") from None
     R, cov, aux, status = run_plan(design, plan, z, init)
+    if design.limits is not None and design.limits.any:
+        _mark_limits(design, R, status)
     return _result(plan, R, cov, aux, status, shape)
+
+
+def _mark_limits(design: Design, R: np.ndarray, status: np.ndarray) -> None:
+    """An ok estimate outside the design's joint limits is OUT_OF_LIMITS (in place)."""
+    from ..inverse import inverse_kinematics, outside_limits
+
+    okk = np.flatnonzero(status == Status.OK)
+    if okk.size:
+        ik = inverse_kinematics(design, R[okk])
+        out = outside_limits(design, ik.joints) >= 0
+        status[okk[out]] = Status.OUT_OF_LIMITS
 
 
 def _result(plan: _Plan, R, cov, aux, status, shape) -> Estimate:

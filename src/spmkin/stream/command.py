@@ -219,9 +219,9 @@ def add_command(sub, design_help: str) -> None:
     """Register ``spmkin stream`` on the subcommands ``sub`` of the spmkin parser."""
     p = sub.add_parser(
         "stream", help="sensor samples in, orientations out (1 kHz and more)",
-        description="One record per input line, in order: t, psi, theta, phi (deg), qw..qz, "
-        "sigma_deg, status (ok, near-singular, glitch, inconsistent, unreachable, bad-input), "
-        "error. Input: CSV 't,<sensors>' in degrees (header optional) or JSON lines.")
+        description="One record per non-blank input line, in order: t, psi, theta, phi (deg), "
+        "qw..qz, sigma_deg, status (ok, near-singular, glitch, inconsistent, unreachable, "
+        "bad-input), error. Input: CSV 't,<sensors>' in degrees (header optional) or JSON lines.")
     p.error = _one_line_error(p)  # one line, exit code 2, for every bad option
     p.add_argument("input", nargs="?", default="-",
                    help="input file of sample lines (default '-': standard input)")
