@@ -739,32 +739,32 @@ MAX_ACTUATED_SIGMAS = 6.0
 
 def _check_branch(design: Design, theta1: np.ndarray, out: np.ndarray, sig) -> None:
     """The closed form solves two of the three closure equations exactly and normalises; it
-    does not choose a working mode. Where its answer puts a leg in another working mode than
-    the design's, or does not give back the actuated readings through the inverse kinematics
-    to ``MAX_ACTUATED_SIGMAS`` noise sigmas (another branch of the mechanism, often about half
-    a turn away, or readings no pose explains), or lies outside the design's joint limits,
-    the sample is not ok (in place)."""
-    okk = np.flatnonzero(out[:, 11] == OK)
-    if okk.size == 0:
-        return
-    R = out[okk, :9].reshape(-1, 3, 3)
-    w = design.intermediate_axes(theta1[okk])
-    v = np.einsum("nij,kj->nki", R, design.platform_axes)
-    s = np.einsum("nki,nki->nk", np.cross(design.base_axes, w), v)
-    other = np.any(np.sign(s) != np.asarray(design.working_mode), axis=-1)
-    from .inverse import inverse_kinematics
+    does not choose a working mode. Where its 2x2 system's lines are nearly parallel
+    (``condition < BRANCH_CONDITION``, a small part of the workspace) and its answer puts a
+    leg in another working mode than the design's, or does not give back the actuated
+    readings through the inverse kinematics to ``MAX_ACTUATED_SIGMAS`` noise sigmas (another
+    branch of the mechanism, often about half a turn away), and wherever the answer lies
+    outside the design's joint limits, the sample is not ok (in place)."""
+    status = out[:, 11]
+    okk = np.flatnonzero((status == OK) & (out[:, 9] < BRANCH_CONDITION))
+    if okk.size:
+        from .inverse import inverse_kinematics
 
-    ik = inverse_kinematics(design, R)
-    d = np.abs(np.angle(np.exp(1j * (ik.theta1 - theta1[okk]))))
-    far = ~ik.ok | np.any(~(d <= MAX_ACTUATED_SIGMAS * np.asarray(sig)[:3]), axis=-1)
-    other |= far & (out[okk, 9] < BRANCH_CONDITION)
-    out[okk[other], 11] = INCONSISTENT
-    out[okk[other], 23] = _OTHER_BRANCH
+        R = out[okk, :9].reshape(-1, 3, 3)
+        w = design.intermediate_axes(theta1[okk])
+        v = np.einsum("nij,kj->nki", R, design.platform_axes)
+        s = np.einsum("nki,nki->nk", np.cross(design.base_axes, w), v)
+        other = np.any(np.sign(s) != np.asarray(design.working_mode), axis=-1)
+        ik = inverse_kinematics(design, R)
+        d = np.abs(np.angle(np.exp(1j * (ik.theta1 - theta1[okk]))))
+        other |= ~ik.ok | np.any(~(d <= MAX_ACTUATED_SIGMAS * np.asarray(sig)[:3]), axis=-1)
+        out[okk[other], 11] = INCONSISTENT
+        out[okk[other], 23] = _OTHER_BRANCH
     if design.limits is not None and design.limits.any:
         from .forward import mode_joints
         from .inverse import outside_limits
 
-        rest = okk[~other]
+        rest = np.flatnonzero(status == OK)
         if rest.size:
             Rr = out[rest, :9].reshape(-1, 3, 3)
             bad = outside_limits(design, mode_joints(design, Rr, theta1[rest])) >= 0
