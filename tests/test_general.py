@@ -412,3 +412,28 @@ def test_a_coaxial_stream_unwraps_two_full_turns_of_yaw(tmp_path):
     got = np.radians([float(r["yaw_deg"]) for r in rows])
     np.testing.assert_allclose(got, yaw, atol=1e-6)
     assert np.max(np.abs(np.diff(got))) < math.radians(1.5)  # no jump at +-180 deg
+
+
+def test_limits_reach_the_estimate_the_tracker_and_the_redundant_fk():
+    h = Design.preset("haptic")
+    d = h.with_limits({"theta1A": (0.0, 0.5)})
+    R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))  # theta1A = 59.5 deg
+    ik = spmkin.inverse_kinematics(h, R)
+    sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    z = {s: float(ik.joints[spmkin.ALL_SENSORS.index(s)]) for s in sensors}
+    assert spmkin.estimate(d, z, 1e-3).status == spmkin.Status.OUT_OF_LIMITS
+    assert spmkin.estimate(h, z, 1e-3).ok
+    red = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0])
+    assert red.status == spmkin.Status.OUT_OF_LIMITS
+    step = spmkin.Tracker(d, sensors, 1e-3).update(z)
+    assert step.status == spmkin.Status.OUT_OF_LIMITS
+    with pytest.raises(DesignError, match="coaxial"):
+        h.with_limits(actuator_separation=(0.5, 3.5))
+    with pytest.raises(DesignError, match="expected a path"):
+        Design.from_toml(None)
+    with pytest.raises(DesignError, match="expected a name"):
+        Design.preset(np.array([1.0]))
+    with pytest.raises(spmkin.InputError, match="working_mode"):
+        spmkin.inverse_kinematics(h, R, working_mode="abc")
+    with pytest.raises(spmkin.InputError, match="design"):
+        spmkin.eliminant("haptic", ik.theta1)

@@ -306,6 +306,10 @@ class Design:
         if self.limits is not None and not isinstance(self.limits, JointLimits):
             raise DesignError(f"limits: expected a JointLimits, got {self.limits!r}")
         self._check_platform()
+        if self.limits is not None and self.limits.actuator_separation is not None \
+                and not self.is_coaxial:
+            raise DesignError("limits: actuator_separation is for a coaxial design (its arms "
+                              "turn about one axis); this design's base axes differ")
         self._check_closes()
 
     # ------------------------------------------------------------------ validation
@@ -446,6 +450,9 @@ class Design:
         >>> Design.preset("agile_eye").working_mode
         (1, 1, 1)
         """
+        if not isinstance(name, str):
+            raise DesignError(f"preset: expected a name ({', '.join(PRESETS)}), got "
+                              f"{type(name).__name__}")
         if name == "haptic":
             return cls(alpha1=math.radians(50.0), alpha2=math.radians(105.0), beta=_MAGIC_BETA,
                        eta0=math.radians(-84.1551), base="orthogonal",
@@ -700,6 +707,8 @@ class Design:
         >>> Design.from_toml(p) == Design.preset("orbita3d")
         True
         """
+        if not isinstance(path, str | Path):
+            raise DesignError(f"design file: expected a path, got {type(path).__name__}")
         path = Path(path)
         if not path.exists():
             raise DesignError(f"design file {str(path)!r} does not exist")

@@ -907,6 +907,7 @@ def eliminant(design: Design, theta1) -> np.ndarray:
     Returns (..., 9) coefficients, ascending powers of tau; its real roots are the values of
     ``tan(theta2A / 2)`` of the assembly modes.
     """
+    _check_design(design)
     t1 = as_actuated(theta1)
     flat = t1.reshape(-1, 3)
     out = np.empty((flat.shape[0], 9))

@@ -408,7 +408,11 @@ def _working_mode_array(design: Design, working_mode, shape) -> np.ndarray:
     if working_mode is None:
         wm = design.kernel_params.working_mode
     else:
-        wm = np.asarray(working_mode, dtype=float)
+        try:
+            wm = np.asarray(working_mode, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"Expected working_mode as +1/-1 values of shape (..., 3), got "
+                             f"{working_mode!r}") from None
         if wm.shape[-1:] != (3,) or not np.all(np.isin(wm, (-1.0, 1.0))):
             raise InputError(
                 f"working_mode must be +1/-1 values of shape (..., 3), got {working_mode!r}")

@@ -98,6 +98,8 @@ def perturbed(design: Design, scale: float, seed: int = 0) -> AsBuilt:
     >>> abs(math.degrees(a.truth["alpha2_B"] - math.radians(105))) < 1.0
     True
     """
+    if not isinstance(design, Design):
+        raise InputError(f"Expected design as a spmkin.Design, got {type(design).__name__}")
     if not (isinstance(scale, int | float) and math.isfinite(scale) and scale >= 0):
         raise InputError(f"scale: expected a non-negative number (rad), got {scale!r}")
     rng = np.random.default_rng(seed)

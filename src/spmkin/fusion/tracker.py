@@ -297,6 +297,10 @@ class Tracker:
         G.track_serial(self.design.kernel_params.packed, p.idx, z, p.sig, p.has_act, p.act,
                        p.leads, p.joints, p.cols, p.par, *self._subs, self.drop, init, has, R,
                        cov, aux, status, dropped, full, inherited, self._trusted)
+        if self.design.limits is not None and self.design.limits.any:
+            from .mle import _mark_limits
+
+            _mark_limits(self.design, R, status)
         use = (status == Status.OK) | (status == Status.GLITCH) | \
             (status == Status.NEAR_SINGULAR)
         use &= np.isfinite(R[:, 0, 0])
