@@ -167,6 +167,7 @@ def cmd_fk(args: argparse.Namespace) -> int:
                         for i in range(n)))
     else:
         modes_of: dict[int | np.integer, np.ndarray] = {}
+        mode_labels: dict[int | np.integer, list[str]] = {}
         if len(rad):
             fk = forward_kinematics(design, rad)
             for k, i in enumerate(rows_in):
@@ -177,13 +178,16 @@ def cmd_fk(args: argparse.Namespace) -> int:
                                   "reachable together)")
                 else:
                     modes_of[i] = np.degrees(euler_from_rotation(fk.R[k, modes]))
+                    # each mode's own verdict (near-singular, outside the joint limits)
+                    mode_status = np.asarray(fk.mode_status)
+                    mode_labels[i] = [_label(c) for c in mode_status[k, modes]]
         nan3 = [float("nan")] * 3
 
         def rows():
             for i in range(n):
                 if i in modes_of:
                     for m, e in enumerate(modes_of[i]):
-                        yield [i, m, *map(float, e), "ok"]
+                        yield [i, m, *map(float, e), mode_labels[i][m]]
                 else:
                     yield [i, "", *nan3, labels[i]]
 
