@@ -61,6 +61,14 @@ def platform_axis(R, vp, k):
 
 
 @njit(cache=True, inline="always")
+def rotate9(r, vp, k):
+    """v_K = R @ v_K^P with R given as its 9 entries (a tuple, row-major)."""
+    return (r[0] * vp[k, 0] + r[1] * vp[k, 1] + r[2] * vp[k, 2],
+            r[3] * vp[k, 0] + r[4] * vp[k, 1] + r[5] * vp[k, 2],
+            r[6] * vp[k, 0] + r[7] * vp[k, 1] + r[8] * vp[k, 2])
+
+
+@njit(cache=True, inline="always")
 def unpack(P):
     """Views of the packed design parameters (see ``Design.kernel_params``):
     u, m, um, v_platform (3, 3); link (3, 4) per leg; working_mode (3,); pairs (3, 6);

@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._vec3 import cross, dot, signed_angle, unpack
+from ._vec3 import cross, dot, rotate9, signed_angle, unpack
 from .design import Design
 from .errors import InputError, NotARotationError, reasons_where
 from .rotations import ROTATION_TOLERANCE, as_real_array, as_rotation
@@ -24,14 +24,6 @@ IK_UNREACHABLE = UNREACHABLE
 IK_DEGENERATE = DEGENERATE  # v_K along u_K: theta1_K undefined
 IK_OUT_OF_LIMITS = OUT_OF_LIMITS  # reachable, but a joint is outside the design's limits
 _BAD_INPUT = BAD_INPUT  # not finite or not a rotation: raised as an exception, never returned
-
-
-@njit(cache=True, inline="always")
-def _rotate(r, vp, k):
-    """R @ v_K^P with R given as its 9 entries (row-major)."""
-    return (r[0] * vp[k, 0] + r[1] * vp[k, 1] + r[2] * vp[k, 2],
-            r[3] * vp[k, 0] + r[4] * vp[k, 1] + r[5] * vp[k, 2],
-            r[6] * vp[k, 0] + r[7] * vp[k, 1] + r[8] * vp[k, 2])
 
 
 @njit(cache=True, inline="always")
@@ -61,7 +53,7 @@ def _ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3, tol, passive=True):
         ca1 = link[k, 0]
         sa1 = link[k, 1]
         ca2 = link[k, 2]
-        v0, v1, v2 = _rotate(r, vp, k)
+        v0, v1, v2 = rotate9(r, vp, k)
         a = sa1 * dot(m[k, 0], m[k, 1], m[k, 2], v0, v1, v2)
         b = sa1 * dot(um[k, 0], um[k, 1], um[k, 2], v0, v1, v2)
         c = ca2 - ca1 * dot(u[k, 0], u[k, 1], u[k, 2], v0, v1, v2)
@@ -104,8 +96,8 @@ def _passive_angles(r, n, u, m, um, vp, link, t2, t3):
     for k in range(3):
         ca1 = link[k, 0]
         sa1 = link[k, 1]
-        v0, v1, v2 = _rotate(r, vp, k)
-        n0, n1, n2 = _rotate(r, vp, (k + 1) % 3)
+        v0, v1, v2 = rotate9(r, vp, k)
+        n0, n1, n2 = rotate9(r, vp, (k + 1) % 3)
         ct = t2[n, k]
         st = t3[n, k]
         if math.isnan(ct):

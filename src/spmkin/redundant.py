@@ -63,7 +63,7 @@ from functools import lru_cache
 import numpy as np
 from numba import njit, prange
 
-from ._vec3 import cross, dot, intermediate_axis, unpack
+from ._vec3 import cross, dot, intermediate_axis, rotate9, unpack
 from .closure import (
     closure_residual,
     equations_at_x,
@@ -151,14 +151,6 @@ def _eqs(E, joint, c, s):
 
 
 @njit(cache=True, inline="always")
-def _platform_axis(r, vp, k):
-    """v_K = R v_K^P with R a 9-tuple (row-major)."""
-    return (r[0] * vp[k, 0] + r[1] * vp[k, 1] + r[2] * vp[k, 2],
-            r[3] * vp[k, 0] + r[4] * vp[k, 1] + r[5] * vp[k, 2],
-            r[6] * vp[k, 0] + r[7] * vp[k, 1] + r[8] * vp[k, 2])
-
-
-@njit(cache=True, inline="always")
 def _leg_partials(r, u, m, um, vp, link, k, tk, lead, a0, a1, a2, cu, su):
     """d(A_k, B_k, C_k) / d theta1_k and / d theta1_L of leg k's closure equation
     ``A_k cos z + B_k sin z + C_k = w_k . v_k(z) - cos(alpha2)``, z the unknown angle about
@@ -166,7 +158,7 @@ def _leg_partials(r, u, m, um, vp, link, k, tk, lead, a0, a1, a2, cu, su):
     u_k), h = w_k x u_L (the leading chain turns about u_L, i.e. w_k turns the other way
     relative to it)."""
     w0, w1, w2 = intermediate_axis(u, m, um, link, k, tk)
-    v0, v1, v2 = _platform_axis(r, vp, k)
+    v0, v1, v2 = rotate9(r, vp, k)
     av = dot(a0, a1, a2, v0, v1, v2)
     p0, p1, p2 = v0 - av * a0, v1 - av * a1, v2 - av * a2
     t0, t1, t2 = cross(a0, a1, a2, p0, p1, p2)
@@ -260,7 +252,7 @@ frame (3, 3) and E (2, 3, 3) are work arrays.
     l2 = (lead + 2) % 3
     # axis of the unknown angle: w_L (x unknown) or v_L (y unknown)
     if joint == 2:
-        ax0, ax1, ax2 = _platform_axis(r, vp, lead)
+        ax0, ax1, ax2 = rotate9(r, vp, lead)
     else:
         ax0, ax1, ax2 = frame[0, 0], frame[0, 1], frame[0, 2]
     # coefficients of equation k with respect to theta1_k and theta1_L (see the module doc)
@@ -298,7 +290,7 @@ frame (3, 3) and E (2, 3, 3) are work arrays.
     # rotation-vector Jacobian in {B}: e = u_L d theta1_L + w_L dx + v_L dy
     ul0, ul1, ul2 = u[lead, 0], u[lead, 1], u[lead, 2]
     w0, w1, w2 = frame[0, 0], frame[0, 1], frame[0, 2]
-    v0, v1, v2 = _platform_axis(r, vp, lead)
+    v0, v1, v2 = rotate9(r, vp, lead)
     if joint == 2:  # z = y about v_L; the value x about w_L
         z0, z1, z2, k0, k1, k2 = v0, v1, v2, w0, w1, w2
     else:  # z = x about w_L; the value y about v_L
