@@ -33,6 +33,8 @@ def test_bad_options_are_one_line_naming_the_option_exit_2(tmp_path, capsys):
         "--idle-timeout": ["--udp", "127.0.0.1:0", "--idle-timeout", "nan"],
         "--initial": ["--sensors", "theta1A,theta1B,theta1C"],
         "--udp-out": ["--udp-out", "localhost"],
+        "--udp-out ": ["--udp-out", "127.0.0.1:0"],  # no destination port
+        "--udp-out  ": ["--udp-out", "nohost.invalid:9"],  # .invalid never resolves
         "--design": ["--design", str(tmp_path / "nope.toml")],
     }
     if os.path.exists("/dev/full"):  # a full disk: one line, exit 2, not a traceback

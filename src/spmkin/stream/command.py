@@ -98,6 +98,16 @@ def cmd_stream(args: argparse.Namespace) -> int:
         raise OptionError("--initial: required when --sensors does not include theta1A, "
                           "theta1B, theta1C and a passive joint (it picks the assembly mode)")
     udp_out = parse_address(args.udp_out, "--udp-out") if args.udp_out else None
+    if udp_out is not None:
+        if udp_out[1] == 0:
+            raise OptionError(f"--udp-out: expected a destination port 1-65535, got "
+                              f"{args.udp_out!r}")
+        import socket
+
+        try:  # a destination that does not resolve would lose every record silently
+            socket.getaddrinfo(udp_out[0], udp_out[1], socket.AF_INET, socket.SOCK_DGRAM)
+        except OSError as exc:
+            raise OptionError(f"--udp-out: cannot resolve {udp_out[0]!r} ({exc})") from None
     sources = [o for o, v in (("--replay", args.replay), ("--udp", args.udp),
                               ("input", args.input not in (None, "-"))) if v]
     if len(sources) > 1:
