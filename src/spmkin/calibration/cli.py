@@ -179,6 +179,14 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         raise InputError("calibrate: expected a log CSV (or --plan N)")
     wanted = _sensor_list(args.sensors) if args.sensors else None
     sensors, z = read_log(args.log, wanted)
+    # the truth of a simulated log is read before the fit: a bad file fails at once
+    truth = Design.from_toml(args.truth) if args.truth else None
+    truth_R = _read_poses(args.truth_poses) if args.truth_poses else None
+    if truth_R is not None and len(truth_R) != len(z):
+        raise InputError(f"--truth-poses: expected {len(z)} poses (one per log row), got "
+                         f"{len(truth_R)}")
+    if (truth is not None or truth_R is not None) and not args.report:
+        raise InputError("--truth / --truth-poses: only used by the report; give --report DIR")
     readings = {s: z[:, q] for q, s in enumerate(sensors)}
     cal = calibrate(design, readings, sigma, params=params)
     print(cal.table(), file=sys.stderr)
@@ -191,11 +199,6 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     if args.report:
         from .report import write_report
 
-        truth = Design.from_toml(args.truth) if args.truth else None
-        truth_R = _read_poses(args.truth_poses) if args.truth_poses else None
-        if truth_R is not None and len(truth_R) != len(z):
-            raise InputError(f"--truth-poses: expected {len(z)} poses (one per log row), got "
-                             f"{len(truth_R)}")
         path = write_report(cal, args.report, truth=truth, truth_R=truth_R)
         print(f"report: {path}", file=sys.stderr)
     return 0 if cal.ok else 1
