@@ -16,6 +16,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from ..errors import InputError
 from .grid import DesignPoint
 from .metrics import SweepSpec, evaluate_design, solves_per_design
 
@@ -99,6 +100,24 @@ def calibrate(points: list[DesignPoint], spec: SweepSpec, target_s: float = 0.5)
     return max(1, int(target_s / per))
 
 
+def _check_spec(out: Path, spec: SweepSpec, resume: bool) -> None:
+    """The settings of a sweep are stored with it (``spec.json``); resuming with other
+    settings would mix rows of two experiments, so it is refused."""
+    import dataclasses
+    import json
+
+    path = out / "spec.json"
+    now = json.loads(json.dumps(dataclasses.asdict(spec)))
+    if resume and path.exists():
+        before = json.loads(path.read_text())
+        diff = sorted(k for k in set(now) | set(before) if now.get(k) != before.get(k))
+        if diff:
+            raise InputError(f"--resume: {out} was run with other settings ({', '.join(diff)}: "
+                             f"{[before.get(k) for k in diff]} then, {[now.get(k) for k in diff]}"
+                             " now); use the same settings or another --out")
+    path.write_text(json.dumps(now, indent=1))
+
+
 def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: bool = False,
               scheduler: str | None = None, workers: int | None = None,
               chunk_size: int | None = None,
@@ -113,6 +132,7 @@ def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: 
     out.mkdir(parents=True, exist_ok=True)
     if not resume and any(out.glob("part-*.parquet")):
         raise FileExistsError(f"{out} already holds a sweep; use --resume or another --out")
+    _check_spec(out, spec, resume)
     done = stored_keys(out) if resume else set()
     todo = [p for p in points if p.key not in done]
     n_workers = 1 if workers == 0 else (workers or os.cpu_count() or 1)
