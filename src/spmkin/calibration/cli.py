@@ -213,8 +213,15 @@ def cmd_simulate_log(args: argparse.Namespace) -> int:
         raise InputError(f"--perturb: expected a non-negative number (deg), got {args.perturb}")
     if args.samples < 1:
         raise InputError(f"-n: expected a positive number of poses, got {args.samples}")
+    if len(sensors) < 3:
+        raise InputError(f"--sensors: expected three or more sensors (three unknown angles), "
+                         f"got {list(sensors)}")
     dev = perturbed(design, math.radians(args.perturb), seed=args.seed)
     poses = _read_poses(args.poses) if args.poses else None
+    n_poses = len(poses) if poses is not None else args.samples
+    if args.outliers > n_poses:
+        raise InputError(f"--outliers: expected at most the number of poses ({n_poses}), got "
+                         f"{args.outliers}")
     log = simulate_log(dev.design, args.samples, math.radians(args.sigma_deg),
                        seed=args.seed + 1, sensors=sensors, poses=poses,
                        counts_per_turn=args.counts_per_turn, outliers=args.outliers)
