@@ -198,3 +198,13 @@ def test_every_option_states_its_default_and_sweep_tells_the_truth(capsys):
     assert "--design DESIGN a preset" in text and "(default: none: --alpha1 and --alpha2" in text
     assert main(["--version"]) == 0
     assert capsys.readouterr().out.strip() == f"spmkin {spmkin.__version__}"
+
+
+def test_a_row_with_more_fields_than_the_header_or_a_repeated_column_is_a_bad_row():
+    from spmkin.tables import read_table
+
+    t = read_table(io.BytesIO(b"psi,theta,phi\n150,45,60\n150,45,60,7\n"),
+                   ("psi", "theta", "phi"), "poses.csv")
+    assert len(t.values) == 1 and "line 3: 4 fields, the header has 3" in str(t.error)
+    with pytest.raises(Exception, match="more than once"):
+        read_table(io.BytesIO(b"psi,theta,phi,psi\n1,2,3,4\n"), ("psi", "theta", "phi"), "p.csv")

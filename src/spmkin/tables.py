@@ -96,6 +96,10 @@ def read_table(stream: IO[bytes] | IO[str], columns: Sequence[str], name: str = 
     except csv.Error as exc:
         raise TableError(f"{name}, line 1: not a CSV header: {exc}", 1) from None
     header = [h.strip() for h in header]
+    repeated = sorted({h for h in header if h and header.count(h) > 1})
+    if repeated:
+        raise TableError(f"{name}, line 1: column(s) {', '.join(repeated)} appear more than "
+                         "once in the header", 1)
     missing = [c for c in columns if c not in header]
     if missing:
         raise TableError(
@@ -120,6 +124,10 @@ def read_table(stream: IO[bytes] | IO[str], columns: Sequence[str], name: str = 
         line = reader.line_num
         if not row or all(not cell.strip() for cell in row):
             continue
+        if len(row) > len(header):
+            error = TableError(f"{name}, line {line}: {len(row)} fields, the header has "
+                               f"{len(header)}", line)
+            break
         try:
             status = "ok"
             if status_index is not None:

@@ -211,7 +211,8 @@ def make_plan(design: Design, sensors: tuple[str, ...], sig: np.ndarray, *,
             raise InputError(f"Expected chi2_threshold > 0, got {chi2_threshold!r}")
     else:
         if not (isinstance(p_value, numbers.Real) and 0.0 < p_value < 1.0):
-            raise InputError(f"Expected p_value in (0, 1), got {p_value!r}")
+            raise InputError(f"Expected p_value (a Tracker's alpha) in (0, 1), got "
+                             f"{p_value!r}")
         threshold = chi2_quantile(1.0 - p_value, dof) if dof > 0 else math.inf
     early = min(threshold, chi2_quantile(1.0 - EARLY_P, dof)) if dof > 0 else 0.0
     for name, value in (("ambiguity", ambiguity), ("separation", separation)):
