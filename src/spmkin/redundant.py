@@ -73,7 +73,8 @@ from .closure import (
 )
 from .design import Design
 from .errors import InputError, reasons_where
-from .forward import as_actuated
+from .forward import as_actuated, mode_joints
+from .inverse import inverse_kinematics, outside_limits
 from .sensors import ACTUATED, PASSIVE, joints_from_readings, parse_sensor
 from .status import BAD_INPUT, ILL_POSED, INCONSISTENT, OK, OUT_OF_LIMITS, UNCERTAIN
 
@@ -740,8 +741,6 @@ def _check_branch(design: Design, theta1: np.ndarray, out: np.ndarray, sig) -> N
     status = out[:, 11]
     okk = np.flatnonzero((status == OK) & (out[:, 9] < BRANCH_CONDITION))
     if okk.size:
-        from .inverse import inverse_kinematics
-
         R = out[okk, :9].reshape(-1, 3, 3)
         w = design.intermediate_axes(theta1[okk])
         v = np.einsum("nij,kj->nki", R, design.platform_axes)
@@ -753,9 +752,6 @@ def _check_branch(design: Design, theta1: np.ndarray, out: np.ndarray, sig) -> N
         out[okk[other], 11] = INCONSISTENT
         out[okk[other], 23] = _OTHER_BRANCH
     if design.limits is not None and design.limits.any:
-        from .forward import mode_joints
-        from .inverse import outside_limits
-
         rest = np.flatnonzero(status == OK)
         if rest.size:
             Rr = out[rest, :9].reshape(-1, 3, 3)

@@ -86,6 +86,14 @@ def _wrap(a):
     return math.atan2(math.sin(a), math.cos(a))
 
 
+@njit(cache=True, inline="always")
+def _label_minimum(csrc, cmode, cR, c, mmode, mR, j):
+    """Minimum j, found again from candidate c: it takes c's assembly-mode label when c is a
+    mode sitting on it and the minimum has none yet."""
+    if csrc[c] == SRC_MODE and mmode[j] < 0 and _geodesic(cR[c], mR[j]) < LABEL_DISTANCE:
+        mmode[j] = cmode[c]
+
+
 @njit(cache=True, error_model="numpy")
 def invert_spd(H, out):
     """out = inv(H) for a symmetric positive semi-definite 3x3 H; False when H is singular to
@@ -523,9 +531,7 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
             if _geodesic(cend[c], mR[j]) < SAME_MINIMUM or (
                     dof >= 1 and _mahalanobis2(cend[c], mR[j], mH[j]) < 1.0):
                 dup = True
-                if csrc[c] == SRC_MODE and mmode[j] < 0 and \
-                        _geodesic(cR[c], mR[j]) < LABEL_DISTANCE:
-                    mmode[j] = cmode[c]
+                _label_minimum(csrc, cmode, cR, c, mmode, mR, j)
                 break
         if dup:
             continue
@@ -540,9 +546,7 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
                 dup = True
                 if chi2 < mchi2[j]:
                     mchi2[j] = chi2
-                if csrc[c] == SRC_MODE and mmode[j] < 0 and \
-                        _geodesic(cR[c], mR[j]) < LABEL_DISTANCE:
-                    mmode[j] = cmode[c]
+                _label_minimum(csrc, cmode, cR, c, mmode, mR, j)
                 break
         if dup:
             continue

@@ -44,6 +44,7 @@ import numpy as np
 from .._special import chi2_quantile
 from ..design import Design
 from ..errors import InputError, reasons_where
+from ..inverse import inverse_kinematics, outside_limits
 from ..rotations import as_real_array, as_rotation, euler_quaternion_kernel
 from ..sensors import ACTUATED, ALL_SENSORS, PASSIVE, joints_from_readings, parse_sensor
 from ..status import REASONS, Status
@@ -390,14 +391,12 @@ def estimate(design: Design, readings: Mapping[str, object], sigma, initial=None
                              f"got {np.shape(initial)}") from None
     R, cov, aux, status = run_plan(design, plan, z, init)
     if design.limits is not None and design.limits.any:
-        _mark_limits(design, R, status)
+        mark_out_of_limits(design, R, status)
     return _result(plan, R, cov, aux, status, shape)
 
 
-def _mark_limits(design: Design, R: np.ndarray, status: np.ndarray) -> None:
+def mark_out_of_limits(design: Design, R: np.ndarray, status: np.ndarray) -> None:
     """An ok estimate outside the design's joint limits is OUT_OF_LIMITS (in place)."""
-    from ..inverse import inverse_kinematics, outside_limits
-
     okk = np.flatnonzero(status == Status.OK)
     if okk.size:
         ik = inverse_kinematics(design, R[okk])

@@ -38,6 +38,7 @@ from .mle import (
     _as_values,
     estimate,
     make_plan,
+    mark_out_of_limits,
     plan_for,
 )
 
@@ -298,9 +299,7 @@ class Tracker:
                        p.leads, p.joints, p.cols, p.par, *self._subs, self.drop, init, has, R,
                        cov, aux, status, dropped, full, inherited, self._trusted)
         if self.design.limits is not None and self.design.limits.any:
-            from .mle import _mark_limits
-
-            _mark_limits(self.design, R, status)
+            mark_out_of_limits(self.design, R, status)
         use = (status == Status.OK) | (status == Status.GLITCH) | \
             (status == Status.NEAR_SINGULAR)
         use &= np.isfinite(R[:, 0, 0])
