@@ -147,9 +147,18 @@ def test_fk_mode_count_matches_an_independent_scan_on_general_designs(seed):
     ik = spmkin.inverse_kinematics(design, R)
     sol = spmkin.forward_kinematics(design, ik.theta1)
     ref = scan_modes(design, ik.theta1)
-    assert sol.n_modes == len(ref)
+    Rm = sol.R[sol.valid]
+    # every mode the scan brackets is found ...
     for Rr in ref:
-        assert np.min(spmkin.geodesic_angle(sol.R[sol.valid], Rr)) < 1e-8
+        assert np.min(spmkin.geodesic_angle(Rm, Rr)) < 1e-8
+    # ... and every mode found closes all three legs by the first-principles residual and is
+    # distinct (a grid scan can miss a root where a branch ends: seed 1 under scipy 1.17 has a
+    # mode the 4000-point scan steps over, with a closure residual of 2e-16)
+    assert sol.n_modes >= len(ref)
+    res = closure_reference(design, Rm, np.broadcast_to(ik.theta1, (len(Rm), 3)))
+    assert np.max(np.abs(res)) <= 1e-12
+    gaps = spmkin.geodesic_angle(Rm[:, None], Rm[None, :]) + np.eye(len(Rm)) * 10
+    assert np.min(gaps) > 1e-6
 
 
 def test_sensor_model_round_trip_and_ik_readings():
