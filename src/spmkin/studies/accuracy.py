@@ -25,7 +25,14 @@ DEG = math.pi / 180.0
 
 @dataclass
 class EstimatorErrors:
-    """Per-sample errors (rad) of one estimator; NaN where it gave no orientation."""
+    """Per-sample errors (rad) of one estimator; NaN where it gave no orientation.
+
+    Examples
+    --------
+    >>> err = run_accuracy(Design.preset("haptic"), n=20, seed=1).errors["theta3A"]
+    >>> err.estimator.key, err.phi_error.shape, bool(err.ok.all())
+    ('theta3A', (20,), True)
+    """
 
     estimator: Estimator
     phi_error: np.ndarray
@@ -33,6 +40,15 @@ class EstimatorErrors:
     ok: np.ndarray
 
     def summary(self, threshold: float = 0.1 * DEG) -> dict:
+        """The estimator's key, label, failures and :func:`error_stats` of both metrics.
+
+        Examples
+        --------
+        >>> err = run_accuracy(Design.preset("haptic"), n=20, seed=1).errors["fk3"]
+        >>> s = err.summary()
+        >>> s["estimator"], s["n"], s["failures"], "geodesic_p90_deg" in s
+        ('fk3', 20, 0, True)
+        """
         return {
             "estimator": self.estimator.key,
             "label": self.estimator.label,
@@ -46,7 +62,14 @@ class EstimatorErrors:
 
 def error_stats(errors: np.ndarray, threshold: float) -> dict:
     """p50, p90 (deg, quantiles of the empirical CDF) and the fraction below ``threshold``; a
-    failure counts as an infinite error."""
+    failure counts as an infinite error.
+
+    Examples
+    --------
+    >>> s = error_stats(np.radians([0.05, 0.05, 0.2, np.nan]), 0.1 * DEG)
+    >>> round(s["p50_deg"], 6), s["frac_below"], s["rms_deg"]
+    (0.05, 0.5, inf)
+    """
     e = np.where(np.isfinite(errors), errors, np.inf)
     return {
         "p50_deg": float(np.degrees(np.percentile(e, 50, method="inverted_cdf"))),
@@ -58,13 +81,29 @@ def error_stats(errors: np.ndarray, threshold: float) -> dict:
 
 def empirical_cdf(errors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Sorted finite errors and their cumulative fraction of all samples (failures never
-    arrive, so the curve ends below 1 when some failed)."""
+    arrive, so the curve ends below 1 when some failed).
+
+    Examples
+    --------
+    >>> x, y = empirical_cdf(np.array([0.3, 0.1, np.nan, 0.2]))
+    >>> x.tolist(), y.tolist()
+    ([0.1, 0.2, 0.3], [0.25, 0.5, 0.75])
+    """
     e = np.sort(errors[np.isfinite(errors)])
     return e, np.arange(1, e.size + 1) / errors.size
 
 
 @dataclass
 class AccuracyResult:
+    """One accuracy study: the true self-rotations and each estimator's errors, by key.
+
+    Examples
+    --------
+    >>> acc = run_accuracy(Design.preset("haptic"), n=20, seed=2)
+    >>> acc.n, acc.phi_true.shape, list(acc.errors)[:3]
+    (20, (20,), ['fk3', 'theta2A', 'theta2B'])
+    """
+
     design: Design
     seed: int
     n: int
@@ -74,12 +113,29 @@ class AccuracyResult:
     errors: dict[str, EstimatorErrors] = field(default_factory=dict)
 
     def table(self) -> list[dict]:
+        """:meth:`EstimatorErrors.summary` of every estimator, in order.
+
+        Examples
+        --------
+        >>> rows = run_accuracy(Design.preset("haptic"), n=20).table()
+        >>> len(rows), rows[0]["label"]
+        (7, '3 sensors (FKM, nearest mode)')
+        """
         return [e.summary() for e in self.errors.values()]
 
 
 def noisy_readings(design: Design, R: np.ndarray, sigma: float, rng: np.random.Generator,
                    sensors=ALL_SENSORS) -> dict[str, np.ndarray]:
-    """Joint readings of poses R (n, 3, 3): exact angles plus N(0, sigma^2) noise (rad)."""
+    """Joint readings of poses R (n, 3, 3): exact angles plus N(0, sigma^2) noise (rad).
+
+    Examples
+    --------
+    >>> d = Design.preset("haptic")
+    >>> z = noisy_readings(d, d.central_rotation(np.array([0.8, 0.9])), 0.0,
+    ...                    np.random.default_rng(0))
+    >>> len(z), z["theta3A"].shape
+    (9, (2,))
+    """
     ik = inverse_kinematics(design, R)
     if not ik.ok.all():
         bad = int(np.flatnonzero(~ik.ok)[0])
@@ -95,7 +151,14 @@ def run_accuracy(design: Design, n: int = 1000, sigma: float = 0.04 * DEG, seed:
                  estimators: tuple[Estimator, ...] = (FK3,) + ALL_PASSIVE_ESTIMATORS,
                  extra=None) -> AccuracyResult:
     """Run the accuracy study; ``extra(design, readings, R_true, sigma) -> {key: (label, R,
-    ok)}`` adds estimators defined elsewhere (e.g. the fusion estimators)."""
+    ok)}`` adds estimators defined elsewhere (e.g. the fusion estimators).
+
+    Examples
+    --------
+    >>> acc = run_accuracy(Design.preset("haptic"), n=30, sigma=0.0, seed=3)
+    >>> bool(np.nanmax(acc.errors["theta3A"].geodesic_error) < 1e-9)
+    True
+    """
     if not isinstance(n, (int, np.integer)) or n < 1:
         raise InputError(f"Expected n >= 1 samples, got {n!r}")
     if not (np.isfinite(sigma) and sigma >= 0):

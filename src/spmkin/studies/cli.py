@@ -19,6 +19,7 @@ from ..cliargs import (
     output_dir,
     output_file,
 )
+from ..rotations import rotation_from_euler
 from ..sensors import PASSIVE
 
 DEG = math.pi / 180.0
@@ -93,8 +94,10 @@ def add_commands(sub, design_help: str) -> None:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
+    from tqdm import tqdm  # heavy optional: only this command shows a progress bar
 
+    # start-up: the spmkin parser imports this module for every command (stream too), so
+    # the studies load only when one runs
     from .reproduce import ReproduceOptions, reproduce
 
     design = args.design
@@ -135,7 +138,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _fusion_extras() -> dict:
     """The fusion estimators (MLE, tracker) added to the paper's estimators in the studies."""
-    from .fusion_extra import accuracy_extra, trajectory_extra
+    from .fusion_extra import accuracy_extra, trajectory_extra  # start-up (cmd_reproduce)
 
     return {"accuracy_extra": accuracy_extra, "trajectory_extra": trajectory_extra}
 
@@ -153,6 +156,7 @@ def cmd_study(args: argparse.Namespace) -> int:
         print(f"study {args.study}: design {design.name}, seed {args.seed}, sigma = "
               f"{args.sigma_deg} deg")
     if args.study == "accuracy":
+        # start-up (see cmd_reproduce): each study loads when it runs
         from .accuracy import run_accuracy
         from .estimators import FK3, passive_estimator
 
@@ -167,14 +171,14 @@ def cmd_study(args: argparse.Namespace) -> int:
                   f"{r['phi_p90_deg']:9.4f} {100 * r['phi_frac_below']:7.1f}% "
                   f"{r['geodesic_p90_deg']:9.4f}")
         if out:
-            from .figures import figure_cdf
-            from .reproduce import _write_accuracy, save_figure
+            from .figures import figure_cdf  # heavy optional: matplotlib
+            from .reproduce import save_figure, write_accuracy
 
-            _write_accuracy(out / "data", acc)
+            write_accuracy(out / "data", acc)
             save_figure(figure_cdf(acc, list(acc.errors), "Self-rotation error"), out,
                         "accuracy_cdf")
     elif args.study == "trajectory":
-        from .reproduce import trajectory_summary
+        from .reproduce import trajectory_summary  # start-up (see cmd_reproduce)
         from .trajectory import run_trajectory
 
         traj = run_trajectory(design, n=args.samples, sigma=sigma, seed=args.seed,
@@ -183,13 +187,13 @@ def cmd_study(args: argparse.Namespace) -> int:
             print(f"{r['label']:34s} median {r['median_geodesic_deg']:.4f} deg, max "
                   f"{r['max_geodesic_deg']:.4f} deg, mode jumps {r['mode_jumps']}")
         if out:
-            from .figures import figure_trajectory
-            from .reproduce import _write_trajectory, save_figure
+            from .figures import figure_trajectory  # heavy optional: matplotlib
+            from .reproduce import save_figure, write_trajectory
 
-            _write_trajectory(out / "data" / "trajectory.csv", traj)
+            write_trajectory(out / "data" / "trajectory.csv", traj)
             save_figure(figure_trajectory(traj), out, "trajectory")
     else:
-        from .maps import run_maps
+        from .maps import run_maps  # start-up (see cmd_reproduce)
 
         maps = run_maps(design, phi=args.phi_deg * DEG, n_psi=args.grid[0],
                         n_theta=args.grid[1])
@@ -197,10 +201,10 @@ def cmd_study(args: argparse.Namespace) -> int:
               f"{np.nanmax(maps.eta):.4f}; eta_A min {np.nanmin(maps.eta_A):.3g}; near "
               f"parallel singular {maps.near_parallel.sum()} points")
         if out:
-            from .figures import figure_maps
-            from .reproduce import _write_maps, save_figure
+            from .figures import figure_maps  # heavy optional: matplotlib
+            from .reproduce import save_figure, write_maps
 
-            _write_maps(out / "data" / "maps.csv", maps)
+            write_maps(out / "data" / "maps.csv", maps)
             save_figure(figure_maps(maps), out, "maps")
     if out:
         print(f"wrote {out}/")
@@ -208,8 +212,7 @@ def cmd_study(args: argparse.Namespace) -> int:
 
 
 def cmd_draw(args: argparse.Namespace) -> int:
-    from ..plotting.mechanism import figure_mechanism
-    from ..rotations import rotation_from_euler
+    from ..plotting.mechanism import figure_mechanism  # heavy optional: matplotlib
 
     design = args.design
     R = rotation_from_euler(*np.radians(args.euler))

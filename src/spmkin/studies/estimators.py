@@ -16,13 +16,26 @@ from ..sensors import ACTUATED, PASSIVE
 @dataclass(frozen=True)
 class Estimator:
     """An estimator: ``key`` is "fk3" (three actuated sensors, the assembly mode nearest a
-    reference) or a passive sensor name (its closed form with the three actuated ones)."""
+    reference) or a passive sensor name (its closed form with the three actuated ones).
+
+    Examples
+    --------
+    >>> CASE2.key, CASE2.label
+    ('theta3A', 'case 2: theta3A')
+    """
 
     key: str
     label: str
 
     @property
     def sensors(self) -> tuple[str, ...]:
+        """The sensors the estimator reads.
+
+        Examples
+        --------
+        >>> FK3.sensors, CASE1.sensors[-1]
+        (('theta1A', 'theta1B', 'theta1C'), 'theta2A')
+        """
         return ACTUATED if self.key == "fk3" else ACTUATED + (self.key,)
 
 
@@ -33,6 +46,13 @@ PAPER_ESTIMATORS = (FK3, CASE1, CASE2)
 
 
 def passive_estimator(sensor: str) -> Estimator:
+    """The closed form with a 4th sensor on the passive joint ``sensor``.
+
+    Examples
+    --------
+    >>> passive_estimator("theta3A") is CASE2, passive_estimator("theta2B").label
+    (True, '4th sensor: theta2B')
+    """
     if sensor == "theta2A":
         return CASE1
     if sensor == "theta3A":
@@ -49,6 +69,17 @@ def estimate(design: Design, estimator: Estimator, readings: dict[str, np.ndarra
 
     ``reference`` (n, 3, 3) picks the assembly mode of the 3-sensor FKM (the true pose in the
     accuracy study, the previous estimate when tracking); the closed forms ignore it.
+
+    Examples
+    --------
+    >>> from spmkin.inverse import inverse_kinematics
+    >>> d = Design.preset("haptic")
+    >>> R = d.central_rotation(np.array([0.75, 0.95]))
+    >>> j = inverse_kinematics(d, R).joints
+    >>> readings = {s: j[:, i] for i, s in enumerate(ACTUATED + PASSIVE)}
+    >>> R_est, ok = estimate(d, CASE2, readings, R)
+    >>> bool(ok.all()), bool(np.allclose(R_est, R))
+    (True, True)
     """
     theta1 = np.stack([readings[s] for s in ACTUATED], axis=-1)
     if estimator.key == "fk3":

@@ -9,7 +9,11 @@ error bars wherever a Monte Carlo number is shown.
 from __future__ import annotations
 
 import numpy as np
+from matplotlib import patheffects
+from matplotlib.colors import ListedColormap, LogNorm
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 
 from ..plotting.style import JOINT_HATCH, apply_style, estimator_color, leg_color
 from .accuracy import AccuracyResult
@@ -60,7 +64,16 @@ def _cdf_panel(ax, result: AccuracyResult, keys, metric: str, threshold_deg: flo
 def figure_cdf(result: AccuracyResult, keys, title: str, metric: str = "both",
                threshold_deg: float = 0.1) -> Figure:
     """Empirical CDFs of the errors of the given estimators with pointwise 95 % bands (exact
-    binomial), self-rotation and geodesic side by side (``metric="both"``) or one of them."""
+    binomial), self-rotation and geodesic side by side (``metric="both"``) or one of them.
+
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> from spmkin.studies.accuracy import run_accuracy
+    >>> acc = run_accuracy(Design.preset("haptic"), n=20)
+    >>> len(figure_cdf(acc, ["fk3", "theta3A"], "Fig. 5b").axes)
+    2
+    """
     metrics = ("phi", "geodesic") if metric == "both" else (metric,)
     fig = Figure(figsize=(5.0 * len(metrics) + 0.6, 4.6), dpi=130)
     axes = fig.subplots(1, len(metrics), squeeze=False)[0]
@@ -81,9 +94,16 @@ def figure_placement(rows: list[dict], title: str) -> Figure:
     geodesic (left, the deciding metric) and self-rotation phi (right). Bars coloured by leg,
     hatched for the first passive joint.
 
-    ``rows``: dicts with "sensor", "geo_p50", "geo_p90", "phi_p90" (Intervals, deg)."""
-    from matplotlib.patches import Patch
+    ``rows``: dicts with "sensor", "geo_p50", "geo_p90", "phi_p90" (Intervals, deg).
 
+    Examples
+    --------
+    >>> from spmkin.studies.stats import Interval
+    >>> iv = Interval(0.1, 0.08, 0.12)
+    >>> rows = [{"sensor": s, "geo_p90": iv, "phi_p90": iv} for s in ("theta2A", "theta3A")]
+    >>> [ax.get_ylabel() for ax in figure_placement(rows, "Placement").axes]
+    ['geodesic error (deg)', 'self-rotation (phi) error (deg)']
+    """
     fig = Figure(figsize=(10.0, 4.4), dpi=130)
     axes = fig.subplots(1, 2)
     names = [r["sensor"] for r in rows]
@@ -118,21 +138,15 @@ def figure_placement(rows: list[dict], title: str) -> Figure:
 
 
 def _halo():
-    from matplotlib import patheffects
-
     return [patheffects.withStroke(linewidth=3.2, foreground="k")]
 
 
 def _cone_handle():
-    from matplotlib.lines import Line2D
-
     return Line2D([], [], color="w", ls="--", lw=1.6, label="26 deg task cone",
                   path_effects=_halo())
 
 
 def _mark_task(ax, psi_deg, theta_deg, tilt_deg, center) -> list:
-    from matplotlib.lines import Line2D
-
     cs = ax.contour(psi_deg, theta_deg, tilt_deg, levels=[TASK_CONE_DEG], colors=["w"],
                     linewidths=1.6, linestyles="--")
     cs.set_path_effects(_halo())
@@ -157,8 +171,6 @@ def _center_deg(design) -> tuple[float, float]:
 def _ill_posed(ax, psi, theta, cond, level: float) -> None:
     """Cells where a closed form's condition is below ``level``, filled cyan (exact cells,
     so a thin ill-posed curve shows on a coarse grid too)."""
-    from matplotlib.colors import ListedColormap
-
     bad = np.nan_to_num(cond, nan=1.0) < level
     if bad.any():
         ax.pcolormesh(psi, theta, np.ma.masked_where(~bad, np.ones(bad.shape)),
@@ -173,10 +185,16 @@ def _unreachable(ax, psi, theta, reachable) -> None:
 
 def figure_maps(result: MapResult) -> Figure:
     """The paper's Fig. 2: (a) the serial-singularity measure and (b) the parallel dexterity
-    eta_A over (psi, theta), the task cone and the central position marked."""
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
+    eta_A over (psi, theta), the task cone and the central position marked.
 
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> from spmkin.studies.maps import run_maps
+    >>> fig = figure_maps(run_maps(Design.preset("haptic"), n_psi=9, n_theta=6, sensors=()))
+    >>> len(fig.axes) >= 2
+    True
+    """
     fig = Figure(figsize=(11.0, 5.0), dpi=130)
     psi = np.degrees(result.psi)
     theta = np.degrees(result.theta)
@@ -212,9 +230,17 @@ def figure_maps(result: MapResult) -> Figure:
 def figure_condition_maps(result: MapResult, sensors=("theta2A", "theta3A"),
                           min_condition: float = 0.05) -> Figure:
     """Where each redundant closed form is well posed: the condition of its 2x2 system over
-    (psi, theta), its ill-posed curve (condition < ``min_condition``) in red."""
-    from matplotlib.patches import Patch
+    (psi, theta), its ill-posed curve (condition < ``min_condition``) in red.
 
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> from spmkin.studies.maps import run_maps
+    >>> maps = run_maps(Design.preset("haptic"), n_psi=9, n_theta=6,
+    ...                 sensors=("theta2A", "theta3A"))
+    >>> len(figure_condition_maps(maps).axes) >= 2
+    True
+    """
     fig = Figure(figsize=(5.4 * len(sensors), 4.9), dpi=130)
     psi = np.degrees(result.psi)
     theta = np.degrees(result.theta)
@@ -243,7 +269,16 @@ def figure_condition_maps(result: MapResult, sensors=("theta2A", "theta3A"),
 
 def figure_trajectory(result: TrajectoryResult, departure: int | None = None) -> Figure:
     """Estimated phi against the true phi along the sweep, and the geodesic error; the sample
-    where the 3-sensor estimate leaves the true motion is marked."""
+    where the 3-sensor estimate leaves the true motion is marked.
+
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> from spmkin.studies.trajectory import run_trajectory
+    >>> fig = figure_trajectory(run_trajectory(Design.preset("haptic"), n=21), departure=12)
+    >>> len(fig.axes)
+    2
+    """
     fig = Figure(figsize=(8.0, 6.6), dpi=130)
     ax, ax2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 2]})
     t = np.arange(result.phi_true.size)
@@ -276,11 +311,17 @@ def figure_trajectory(result: TrajectoryResult, departure: int | None = None) ->
 def figure_workspace(ws, order, best: str) -> Figure:
     """Predicted p90 geodesic error over (psi, theta) (rows: estimators, columns: phi), from the
     propagated covariance; the task cone, the central position, the parallel-singular curve
-    and each closed form's ill-posed curve drawn."""
-    from matplotlib.colors import LogNorm
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
+    and each closed form's ill-posed curve drawn.
 
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> from spmkin.studies.workspace import run_workspace_maps
+    >>> ws = run_workspace_maps(Design.preset("haptic"), 1e-3, ("theta3A",), {"theta3A": "case 2"},
+    ...                         phis=(0.8, 0.9), n_psi=5, n_theta=4)
+    >>> len(figure_workspace(ws, ["theta3A"], "theta3A").axes) >= 2
+    True
+    """
     n_r, n_c = len(order), ws.phis.size
     fig = Figure(figsize=(3.6 * n_c + 1.2, 2.9 * n_r + 1.0), dpi=110)
     axes = fig.subplots(n_r, n_c, squeeze=False, sharex=True, sharey=True)
@@ -327,7 +368,14 @@ def figure_workspace(ws, order, best: str) -> Figure:
 def figure_as_built(errors: dict) -> Figure:
     """Empirical CDFs of the geodesic error (deg, log scale) of the MLE on an as-built device
     with the nominal, calibrated and true models (``errors``: label -> (n,) rad, NaN where
-    there is no fit), 4 sensors solid and 5 sensors dashed."""
+    there is no fit), 4 sensors solid and 5 sensors dashed.
+
+    Examples
+    --------
+    >>> errors = {"nominal (4)": np.array([0.01, 0.02]), "true (5)": np.array([1e-3, np.nan])}
+    >>> len(figure_as_built(errors).axes[0].lines)
+    2
+    """
     fig = Figure(figsize=(6.4, 4.6), dpi=130)
     ax = fig.subplots()
     colors = {"nominal": "#b2182b", "calibrated": "#2166ac", "true": "#1b7837"}

@@ -14,11 +14,12 @@ import numpy as np
 
 from ..design import Design
 from ..errors import InputError
+from ..fusion.bound import crb
 from ..inverse import inverse_kinematics
 from ..jacobians import dexterity, parallel_dexterity, serial_measure
 from ..redundant import forward_kinematics_redundant
 from ..rotations import rotation_from_euler
-from ..sensors import PASSIVE
+from ..sensors import ACTUATED, PASSIVE
 
 DEG = math.pi / 180.0
 
@@ -29,6 +30,16 @@ NEAR_SERIAL = 0.05
 
 @dataclass
 class MapResult:
+    """The maps over a (psi, theta) grid at one self-rotation phi; arrays are
+    (n_theta, n_psi), NaN where unreachable.
+
+    Examples
+    --------
+    >>> m = run_maps(Design.preset("haptic"), n_psi=5, n_theta=4, sensors=("theta3A",))
+    >>> m.eta.shape, list(m.condition), sorted(m.gain)[0]
+    ((4, 5), ['theta3A'], '3 sensors')
+    """
+
     design: Design
     phi: float
     psi: np.ndarray  # (n_psi,) rad
@@ -44,10 +55,26 @@ class MapResult:
 
     @property
     def near_parallel(self) -> np.ndarray:
+        """Reachable points near a parallel singularity (``eta_A < NEAR_PARALLEL``).
+
+        Examples
+        --------
+        >>> m = run_maps(Design.preset("haptic"), n_psi=9, n_theta=6, sensors=())
+        >>> m.near_parallel.shape, m.near_parallel.dtype
+        ((6, 9), dtype('bool'))
+        """
         return self.reachable & (self.eta_A < NEAR_PARALLEL)
 
     @property
     def near_serial(self) -> np.ndarray:
+        """Reachable points near a serial singularity (``serial < NEAR_SERIAL``).
+
+        Examples
+        --------
+        >>> m = run_maps(Design.preset("haptic"), n_psi=9, n_theta=6, sensors=())
+        >>> bool((m.near_serial <= m.reachable).all())
+        True
+        """
         return self.reachable & (self.serial < NEAR_SERIAL)
 
 
@@ -55,6 +82,19 @@ def run_maps(design: Design, phi: float = 50 * DEG,
              psi_range: tuple[float, float] = (45 * DEG, 225 * DEG),
              theta_range: tuple[float, float] = (1 * DEG, 110 * DEG),
              n_psi: int = 181, n_theta: int = 110, sensors=PASSIVE) -> MapResult:
+    """Reachability, dexterities, serial measure, closed-form conditions and CRB gains over
+    an ``n_theta`` x ``n_psi`` grid of (psi, theta) at self-rotation ``phi``.
+
+    Examples
+    --------
+    >>> m = run_maps(Design.preset("haptic"), n_psi=7, n_theta=5, sensors=("theta2A",))
+    >>> m.reachable.shape, bool(np.isnan(m.eta[~m.reachable]).all())
+    ((5, 7), True)
+    >>> run_maps(Design.preset("haptic"), n_psi=1, n_theta=5)
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: Expected a grid of at least 2 x 2, got 1 x 5
+    """
     if min(n_psi, n_theta) < 2:
         raise InputError(f"Expected a grid of at least 2 x 2, got {n_psi} x {n_theta}")
     psi = np.linspace(*psi_range, n_psi)
@@ -78,9 +118,6 @@ def run_maps(design: Design, phi: float = 50 * DEG,
             cond[ok] = forward_kinematics_redundant(design, ik.theta1[ok], sensor, value,
                                                     min_condition=0.0).condition
         result.condition[sensor] = cond
-    from ..fusion.bound import crb
-    from ..sensors import ACTUATED
-
     for name, sset in (("3 sensors", ACTUATED), ("4 sensors: theta2A", ACTUATED + ("theta2A",)),
                        ("4 sensors: theta3A", ACTUATED + ("theta3A",))):
         g = nan.copy()

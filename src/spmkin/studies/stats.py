@@ -35,22 +35,57 @@ NOT_REPRODUCED = "not reproduced"
 
 @dataclass(frozen=True)
 class Interval:
-    """A point estimate with its two-sided ``LEVEL`` confidence interval."""
+    """A point estimate with its two-sided ``LEVEL`` confidence interval.
+
+    Examples
+    --------
+    >>> iv = Interval(0.5, 0.4, 0.6)
+    >>> iv.low <= iv.value <= iv.high
+    True
+    """
 
     value: float
     low: float
     high: float
 
     def scaled(self, factor: float) -> Interval:
+        """The interval times ``factor`` (a change of unit).
+
+        Examples
+        --------
+        >>> Interval(0.5, 0.25, 1.0).scaled(2.0)
+        Interval(value=1.0, low=0.5, high=2.0)
+        """
         return Interval(self.value * factor, self.low * factor, self.high * factor)
 
     def format(self, fmt: str = ".4f", unit: str = "") -> str:
+        """"value [low, high]" with the format ``fmt`` and a ``unit`` after the value.
+
+        Examples
+        --------
+        >>> Interval(0.5, 0.4, 0.6).format(".2f", " deg")
+        '0.50 deg [0.40, 0.60]'
+        """
         return (f"{self.value:{fmt}}{unit} [{self.low:{fmt}}, {self.high:{fmt}}]")
 
     def overlaps(self, other: Interval) -> bool:
+        """Whether the two intervals share a point.
+
+        Examples
+        --------
+        >>> Interval(0.5, 0.4, 0.6).overlaps(Interval(0.7, 0.6, 0.8))
+        True
+        """
         return self.low <= other.high and other.low <= self.high
 
     def as_dict(self) -> dict:
+        """The interval as a JSON-ready dict.
+
+        Examples
+        --------
+        >>> Interval(0.5, 0.4, 0.6).as_dict()
+        {'value': 0.5, 'low': 0.4, 'high': 0.6}
+        """
         return {"value": self.value, "low": self.low, "high": self.high}
 
 
@@ -76,14 +111,26 @@ def fraction_interval(k: int, n: int, level: float = LEVEL) -> Interval:
 
 
 def fraction_below(errors: np.ndarray, threshold: float, level: float = LEVEL) -> Interval:
-    """Fraction of samples with an error below ``threshold`` (a NaN, a failure, is not)."""
+    """Fraction of samples with an error below ``threshold`` (a NaN, a failure, is not).
+
+    Examples
+    --------
+    >>> fraction_below(np.array([0.1, 0.3, np.nan, 0.05]), 0.2).value
+    0.5
+    """
     e = np.asarray(errors, dtype=float)
     return fraction_interval(int(np.sum(e < threshold)), e.size, level)
 
 
 def order_statistic_ranks(n: int, q: float, level: float = LEVEL) -> tuple[int, int]:
     """1-based ranks ``(l, u)`` of the sorted sample bracketing the q-quantile with coverage at
-    least ``level``; clipped to ``[1, n]`` (an end at the sample's edge is then open)."""
+    least ``level``; clipped to ``[1, n]`` (an end at the sample's edge is then open).
+
+    Examples
+    --------
+    >>> order_statistic_ranks(1000, 0.9)
+    (881, 919)
+    """
     _check_n(n)
     a = (1 - level) / 2
     low = int(stats.binom.ppf(a, n, q))
@@ -150,7 +197,15 @@ def paired_quantile_difference(a: np.ndarray, b: np.ndarray, q: float, n_boot: i
 
 def paired_quantile_ratio(a: np.ndarray, b: np.ndarray, q: float, n_boot: int = 2000,
                           seed: int = 0, level: float = LEVEL) -> Interval:
-    """``quantile(a) / quantile(b)`` with a paired percentile-bootstrap interval."""
+    """``quantile(a) / quantile(b)`` with a paired percentile-bootstrap interval.
+
+    Examples
+    --------
+    >>> x = np.abs(np.random.default_rng(2).normal(size=500))
+    >>> r = paired_quantile_ratio(3 * x, x, 0.9, n_boot=100)
+    >>> round(r.value, 6), round(r.low, 6)
+    (3.0, 3.0)
+    """
     a = np.where(np.isfinite(a), a, np.inf)
     b = np.where(np.isfinite(b), b, np.inf)
     _check_n(a.size)
@@ -165,7 +220,14 @@ def paired_quantile_ratio(a: np.ndarray, b: np.ndarray, q: float, n_boot: int = 
 
 def cdf_band(errors: np.ndarray, x: np.ndarray, level: float = LEVEL):
     """Pointwise exact intervals of the empirical CDF ``F(x) = P(error <= x)`` at each x:
-    (F, low, high), arrays of the shape of x."""
+    (F, low, high), arrays of the shape of x.
+
+    Examples
+    --------
+    >>> F, lo, hi = cdf_band(np.arange(1, 101) / 100, np.array([0.5]))
+    >>> F.tolist(), bool(lo[0] < 0.5 < hi[0])
+    ([0.5], True)
+    """
     e = np.asarray(errors, dtype=float)
     n = e.size
     _check_n(n)
@@ -198,7 +260,14 @@ def verdict(interval: Interval, threshold: float, claim_above: bool) -> str:
 
 
 def spread(values) -> dict:
-    """min, median, max and standard deviation of a statistic over repeated runs (seeds)."""
+    """min, median, max and standard deviation of a statistic over repeated runs (seeds).
+
+    Examples
+    --------
+    >>> s = spread([1.0, 2.0, 4.0])
+    >>> s["min"], s["median"], s["max"], round(s["std"], 6), s["k"]
+    (1.0, 2.0, 4.0, 1.527525, 3)
+    """
     v = np.asarray(list(values), dtype=float)
     return {"min": float(v.min()), "median": float(np.median(v)), "max": float(v.max()),
             "std": float(v.std(ddof=1)) if v.size > 1 else 0.0, "k": int(v.size)}

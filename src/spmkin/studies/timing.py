@@ -29,7 +29,14 @@ GENERIC_EULER_DEG = (150.0, 45.0, 60.0)
 
 def paired_call_times(fn_a, fn_b, budget_s: float = 0.4, rounds: int = 7):
     """Mean time of one call (s) of ``fn_a`` and of ``fn_b`` in each of ``rounds`` rounds,
-    the two timed back to back in every round so their ratio sees the same machine load."""
+    the two timed back to back in every round so their ratio sees the same machine load.
+
+    Examples
+    --------
+    >>> ta, tb = paired_call_times(lambda: sum(range(100)), lambda: None, 0.002, rounds=3)
+    >>> len(ta), len(tb), all(t > 0 for t in ta + tb)
+    (3, 3, True)
+    """
     def per_call(fn) -> float:
         fn()
         t0 = time.perf_counter()
@@ -53,7 +60,14 @@ def _spread(v: list[float]) -> dict:
 
 
 def run_timing(design: Design, budget_s: float = 0.5) -> dict:
-    """Times at the singular central pose (phi = 50 deg) and at a generic pose."""
+    """Times at the singular central pose (phi = 50 deg) and at a generic pose.
+
+    Examples
+    --------
+    >>> t = run_timing(Design.preset("haptic"), budget_s=0.005)
+    >>> sorted(t["poses"]), sorted(t["poses"]["generic"]), t["paper_ratio"]
+    (['generic', 'singular'], ['fk3_s', 'fk4_s', 'ratio'], 100.0)
+    """
     poses = {"singular": design.central_rotation(50 * math.pi / 180),
              "generic": rotation_from_euler(*np.radians(GENERIC_EULER_DEG))}
     out: dict = {"poses": {}}

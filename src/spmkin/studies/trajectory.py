@@ -28,6 +28,15 @@ DEG = math.pi / 180.0
 
 @dataclass
 class TrackedEstimate:
+    """One estimator along the trajectory: its phi, its geodesic error, its lost samples.
+
+    Examples
+    --------
+    >>> tr = run_trajectory(Design.preset("haptic"), n=11, sigma=0.0).tracks["theta3A"]
+    >>> tr.phi.shape, int(tr.lost.sum())
+    ((11,), 0)
+    """
+
     estimator: Estimator
     phi: np.ndarray  # (n,) estimated self-rotation (rad)
     geodesic_error: np.ndarray  # (n,) rad
@@ -36,6 +45,15 @@ class TrackedEstimate:
 
 @dataclass
 class TrajectoryResult:
+    """The singular trajectory: the true phi and each estimator's track, by key.
+
+    Examples
+    --------
+    >>> traj = run_trajectory(Design.preset("haptic"), n=11)
+    >>> traj.phi_true.shape, list(traj.tracks)
+    ((11,), ['fk3', 'theta2A', 'theta3A'])
+    """
+
     design: Design
     seed: int
     sigma: float
@@ -44,13 +62,29 @@ class TrajectoryResult:
 
 
 def sweep(phi_start: float, phi_turn: float, n: int) -> np.ndarray:
-    """phi_start -> phi_turn -> phi_start in n samples (a triangle wave)."""
+    """phi_start -> phi_turn -> phi_start in n samples (a triangle wave).
+
+    Examples
+    --------
+    >>> sweep(0.0, 2.0, 5).tolist()
+    [0.0, 1.0, 2.0, 1.0, 0.0]
+    """
     half = np.linspace(phi_start, phi_turn, n // 2 + 1)
     return np.concatenate([half, half[-2::-1]])[:n]
 
 
 def track_fk3(design: Design, readings: dict[str, np.ndarray], R_start: np.ndarray):
-    """3-sensor FKM along a motion: at each sample the mode nearest the previous estimate."""
+    """3-sensor FKM along a motion: at each sample the mode nearest the previous estimate.
+
+    Examples
+    --------
+    >>> d = Design.preset("haptic")
+    >>> R = d.central_rotation(sweep(40 * DEG, 46 * DEG, 7))
+    >>> z = noisy_readings(d, R, 0.0, np.random.default_rng(0))
+    >>> R_est, lost = track_fk3(d, z, R[0])
+    >>> bool(np.allclose(R_est, R, atol=1e-9)), int(lost.sum())
+    (True, 0)
+    """
     theta1 = np.stack([readings[s] for s in ACTUATED], axis=-1)
     sol = forward_kinematics(design, theta1)
     n = theta1.shape[0]
@@ -72,7 +106,14 @@ def run_trajectory(design: Design, n: int = 401, sigma: float = 0.04 * DEG, seed
                    estimators: tuple[Estimator, ...] = (FK3, CASE1, CASE2),
                    extra=None) -> TrajectoryResult:
     """Run the singular-trajectory study. ``extra(design, readings, R_true, sigma)`` may add
-    ``{key: (label, R, lost)}`` tracks (e.g. a tracking fusion estimator)."""
+    ``{key: (label, R, lost)}`` tracks (e.g. a tracking fusion estimator).
+
+    Examples
+    --------
+    >>> traj = run_trajectory(Design.preset("haptic"), n=21, sigma=0.0)
+    >>> bool(np.nanmax(traj.tracks["theta2A"].geodesic_error) < 1e-9)
+    True
+    """
     if not isinstance(n, (int, np.integer)) or n < 3:
         raise InputError(f"Expected n >= 3 trajectory samples, got {n!r}")
     rng = np.random.default_rng(seed)

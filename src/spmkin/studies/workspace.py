@@ -28,11 +28,13 @@ from scipy.spatial.transform import Rotation
 
 from ..design import Design
 from ..fusion.bound import crb
+from ..fusion.mle import estimate as mle
 from ..inverse import inverse_kinematics
 from ..jacobians import parallel_dexterity
-from ..redundant import forward_kinematics_redundant
+from ..redundant import MIN_CONDITION, forward_kinematics_redundant
 from ..rotations import geodesic_angle, rotation_from_euler
 from ..sensors import ACTUATED, ALL_SENSORS, PASSIVE
+from .accuracy import noisy_readings
 
 DEG = math.pi / 180.0
 
@@ -99,7 +101,14 @@ def closed_form_covariance(design: Design, R, sensor: str, sigma: float,
 
 def mle_covariance(design: Design, R, sensors, sigma: float) -> np.ndarray:
     """Covariance of the maximum-likelihood estimate: the Cramer-Rao bound (NaN where
-    unreachable, inf-like where the sensors do not determine the orientation)."""
+    unreachable, inf-like where the sensors do not determine the orientation).
+
+    Examples
+    --------
+    >>> d = Design.preset("haptic")
+    >>> mle_covariance(d, d.central_rotation(np.array([0.8, 0.9])), ACTUATED, 1e-3).shape
+    (2, 3, 3)
+    """
     return crb(design, R, tuple(sensors), sigma)
 
 
@@ -133,7 +142,16 @@ def norm_quantile(cov: np.ndarray, q: float = 0.9, draws: int = 4000) -> np.ndar
 def predicted_p90(design: Design, R, estimator: str, sigma: float) -> np.ndarray:
     """Predicted 90th percentile (rad) of the geodesic error of ``estimator`` at poses R:
     a passive sensor name (its closed form), or ``"mle:" + sensor`` (the MLE with the three
-    actuated sensors and that one)."""
+    actuated sensors and that one).
+
+    Examples
+    --------
+    >>> d = Design.preset("haptic")
+    >>> R = d.central_rotation(np.array([0.8]))
+    >>> cf, ml = predicted_p90(d, R, "theta3A", 1e-3), predicted_p90(d, R, "mle:theta3A", 1e-3)
+    >>> bool(0 < ml[0] <= cf[0])
+    True
+    """
     if estimator.startswith("mle:"):
         cov = mle_covariance(design, R, ACTUATED + (estimator[4:],), sigma)
     else:
@@ -142,7 +160,14 @@ def predicted_p90(design: Design, R, estimator: str, sigma: float) -> np.ndarray
 
 
 def task_tilt(design: Design, R) -> np.ndarray:
-    """Angle (rad) between the platform z axis and the central axis ``z_c``."""
+    """Angle (rad) between the platform z axis and the central axis ``z_c``.
+
+    Examples
+    --------
+    >>> d = Design.preset("haptic")
+    >>> round(float(task_tilt(d, d.central_rotation(0.9))), 6)
+    0.0
+    """
     z = np.asarray(R)[..., :, 2]
     return np.arccos(np.clip(z @ design.symmetry_axis, -1.0, 1.0))
 
@@ -150,7 +175,15 @@ def task_tilt(design: Design, R) -> np.ndarray:
 def task_samples(design: Design, n: int, seed: int = 0, cone: float = TASK_CONE,
                  phi_range: tuple[float, float] = TASK_PHI) -> np.ndarray:
     """n poses (n, 3, 3) uniform over the task workspace: the platform z axis uniform in solid
-    angle within ``cone`` of ``z_c``, the ZXZ self-rotation phi uniform in ``phi_range``."""
+    angle within ``cone`` of ``z_c``, the ZXZ self-rotation phi uniform in ``phi_range``.
+
+    Examples
+    --------
+    >>> d = Design.preset("haptic")
+    >>> R = task_samples(d, 50, seed=1)
+    >>> R.shape, bool(task_tilt(d, R).max() <= TASK_CONE)
+    ((50, 3, 3), True)
+    """
     rng = np.random.default_rng(seed)
     zc = design.symmetry_axis
     a = np.cross(zc, [1.0, 0.0, 0.0] if abs(zc[0]) < 0.9 else [0.0, 1.0, 0.0])
@@ -168,7 +201,15 @@ def task_samples(design: Design, n: int, seed: int = 0, cone: float = TASK_CONE,
 
 @dataclass
 class WorkspaceMaps:
-    """Predicted p90 geodesic error (rad) over (psi, theta) at several phi, by estimator."""
+    """Predicted p90 geodesic error (rad) over (psi, theta) at several phi, by estimator.
+
+    Examples
+    --------
+    >>> ws = run_workspace_maps(Design.preset("haptic"), 1e-3, ("theta3A",), {}, phis=(0.9,),
+    ...                         n_psi=3, n_theta=2)
+    >>> ws.p90["theta3A"].shape, ws.tilt.shape
+    ((1, 2, 3), (2, 3))
+    """
 
     design: Design
     sigma: float
@@ -193,7 +234,15 @@ def run_workspace_maps(design: Design, sigma: float, estimators: tuple[str, ...]
     """Predicted p90 maps. ``estimators`` are keys of :func:`predicted_p90` (a passive sensor
     name, or "mle:<sensor>"); "fk3" is the 3-sensor FKM in its true mode (the bound of the
     three actuated sensors, a first-order prediction that is meaningless near the
-    singularity)."""
+    singularity).
+
+    Examples
+    --------
+    >>> ws = run_workspace_maps(Design.preset("haptic"), 1e-3, ("theta2A", "mle:theta3A"),
+    ...                         {}, phis=(0.8, 0.9), n_psi=4, n_theta=3)
+    >>> sorted(ws.p90), ws.reachable.shape, sorted(ws.condition)
+    (['mle:theta3A', 'theta2A'], (2, 3, 4), ['theta2A', 'theta3A'])
+    """
     psi = np.linspace(*psi_range, n_psi)
     theta = np.linspace(*theta_range, n_theta)
     P, T = np.meshgrid(psi, theta)
@@ -228,10 +277,15 @@ def run_workspace_maps(design: Design, sigma: float, estimators: tuple[str, ...]
 def monte_carlo_p90(design: Design, R: np.ndarray, estimator: str, sigma: float, m: int,
                     seed: int = 0):
     """Monte Carlo geodesic errors (rad, (m,)) of ``estimator`` at one pose R (3, 3) under
-    noise sigma: the check of the first-order prediction."""
-    from ..fusion.mle import estimate as mle
-    from .accuracy import noisy_readings
+    noise sigma: the check of the first-order prediction.
 
+    Examples
+    --------
+    >>> d = Design.preset("haptic")
+    >>> e = monte_carlo_p90(d, d.central_rotation(0.8), "theta3A", 1e-3, 40, seed=2)
+    >>> e.shape, bool(np.isfinite(e).all())
+    ((40,), True)
+    """
     rng = np.random.default_rng(seed)
     Rm = np.broadcast_to(R, (m, 3, 3)).copy()
     z = noisy_readings(design, Rm, sigma, rng)
@@ -252,7 +306,15 @@ def monte_carlo_p90(design: Design, R: np.ndarray, estimator: str, sigma: float,
 class PlacementOverWorkspace:
     """Per 4th-sensor placement over poses of the task workspace: the predicted p90 (rad) of
     its closed form and of the MLE with the same four sensors, and the closed form's
-    ill-posed fraction."""
+    ill-posed fraction.
+
+    Examples
+    --------
+    >>> d = Design.preset("haptic")
+    >>> pw = placement_over_workspace(d, task_samples(d, 10), 1e-3, sensors=("theta3A",))
+    >>> pw.n, pw.closed_form_p90["theta3A"].shape
+    (10, (10,))
+    """
 
     n: int
     closed_form_p90: dict[str, np.ndarray]
@@ -260,6 +322,18 @@ class PlacementOverWorkspace:
     ill_posed: dict[str, float]
 
     def summary(self) -> list[dict]:
+        """One row per sensor: the predicted p90 (deg) over the poses of its closed form and
+        of the MLE, and the shares of poses where it is the best, ill-posed, above 0.2 deg.
+
+        Examples
+        --------
+        >>> d = Design.preset("haptic")
+        >>> pw = placement_over_workspace(d, task_samples(d, 10), 1e-3,
+        ...                               sensors=("theta2A", "theta3A"))
+        >>> rows = pw.summary()
+        >>> [r["sensor"] for r in rows], round(sum(r["cf_best_fraction"] for r in rows), 6)
+        (['theta2A', 'theta3A'], 1.0)
+        """
         cf = np.stack([self.closed_form_p90[s] for s in self.closed_form_p90])
         cf_best = np.argmin(np.where(np.isfinite(cf), cf, np.inf), axis=0)
         ml = np.stack([self.mle_p90[s] for s in self.mle_p90])
@@ -283,8 +357,16 @@ class PlacementOverWorkspace:
 
 def placement_over_workspace(design: Design, R: np.ndarray, sigma: float,
                              sensors=PASSIVE) -> PlacementOverWorkspace:
-    from ..redundant import MIN_CONDITION
+    """Each single 4th sensor over the reachable poses ``R``: the predicted p90 of its closed
+    form (inf where ill-posed) and of the MLE, and the closed form's ill-posed fraction.
 
+    Examples
+    --------
+    >>> d = Design.preset("haptic")
+    >>> pw = placement_over_workspace(d, task_samples(d, 10), 1e-3, sensors=("theta2B",))
+    >>> list(pw.mle_p90), 0.0 <= pw.ill_posed["theta2B"] <= 1.0
+    (['theta2B'], True)
+    """
     ik = inverse_kinematics(design, R)
     keep = np.asarray(ik.ok)
     R = R[keep]

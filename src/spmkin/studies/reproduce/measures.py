@@ -1,0 +1,154 @@
+"""The statistics of a run that the report tables and its claims decide on: intervals of one
+estimator's errors, the single-4th-sensor placement, the trajectory's summary and departure,
+and the RMS-to-bound ratio. Numbers only; their wording is in :mod:`.prose`."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ...sensors import PASSIVE
+from ..accuracy import AccuracyResult, EstimatorErrors
+from ..stats import Interval, fraction_below, paired_quantile_difference, quantile_interval
+from ..trajectory import TrajectoryResult
+from .options import DEG, THRESHOLD
+
+
+def in_deg(iv: Interval) -> Interval:
+    """An interval in radians, in degrees.
+
+    Examples
+    --------
+    >>> in_deg(Interval(np.pi, 0.0, 2 * np.pi))
+    Interval(value=180.0, low=0.0, high=360.0)
+    """
+    return iv.scaled(1 / DEG)
+
+
+def error_intervals(err: EstimatorErrors, threshold: float = THRESHOLD) -> dict[str, Interval]:
+    """Intervals (rad, fractions) of one estimator's errors: p50, p90 and the fraction below
+    the threshold, for the self-rotation and the geodesic metric.
+
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> from spmkin.studies.accuracy import run_accuracy
+    >>> acc = run_accuracy(Design.preset("haptic"), n=30, seed=1)
+    >>> iv = error_intervals(acc.errors["theta3A"])
+    >>> sorted(iv)
+    ['geo_below', 'geo_p50', 'geo_p90', 'phi_below', 'phi_p50', 'phi_p90']
+    >>> bool(iv["phi_p50"].low <= iv["phi_p50"].value <= iv["phi_p50"].high)
+    True
+    """
+    out = {}
+    for m, e in (("phi", err.phi_error), ("geo", err.geodesic_error)):
+        out[f"{m}_p50"] = quantile_interval(e, 0.5)
+        out[f"{m}_p90"] = quantile_interval(e, 0.9)
+        out[f"{m}_below"] = fraction_below(e, threshold)
+    return out
+
+
+def placement_rows(acc: AccuracyResult, n_boot: int, seed: int) -> list[dict]:
+    """Single 4th sensors at the central position: intervals of p50/p90 (geodesic and phi, deg)
+    and the paired p90 (geodesic) difference to the best, with ties.
+
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> from spmkin.studies.accuracy import run_accuracy
+    >>> rows = placement_rows(run_accuracy(Design.preset("haptic"), n=30), 50, 0)
+    >>> [r["sensor"] for r in rows][:3], sum(r["diff_to_best"].value == 0 for r in rows)
+    (['theta2A', 'theta2B', 'theta2C'], 1)
+    """
+    rows: list[dict[str, Any]] = []
+    for s in PASSIVE:
+        iv = error_intervals(acc.errors[s])
+        rows.append({"sensor": s, **{k: in_deg(v) for k, v in iv.items() if "below" not in k}})
+    best = min(rows, key=lambda r: r["geo_p90"].value)["sensor"]
+    for r in rows:
+        d = in_deg(paired_quantile_difference(acc.errors[r["sensor"]].geodesic_error,
+                                              acc.errors[best].geodesic_error, 0.9, n_boot,
+                                              seed))
+        r["diff_to_best"] = d
+        r["tied_with_best"] = r["sensor"] == best or d.low <= 0.0
+    return rows
+
+
+def rms_ratio(e: np.ndarray, bound_rms: float, n_boot: int, seed: int) -> Interval:
+    """RMS of the errors ``e`` over ``bound_rms``, with a bootstrap interval (a failure, NaN,
+    makes a resample's ratio infinite).
+
+    Examples
+    --------
+    >>> rms_ratio(np.full(10, 2.0), 1.0, 20, 0)
+    Interval(value=2.0, low=2.0, high=2.0)
+    """
+    e = np.asarray(e, float)
+    idx = np.random.default_rng(seed).integers(0, e.size, (n_boot, e.size))
+    with np.errstate(invalid="ignore"):
+        boot = np.sqrt(np.mean(e[idx] ** 2, axis=1)) / bound_rms
+    point = float(np.sqrt(np.mean(e ** 2)) / bound_rms)
+    boot = np.where(np.isnan(boot), np.inf, boot)
+    return Interval(point, float(np.quantile(boot, 0.025)), float(np.quantile(boot, 0.975)))
+
+
+def trajectory_summary(traj: TrajectoryResult) -> list[dict]:
+    """Per tracked estimator: median and largest geodesic error (deg), mode jumps (steps of
+    phi above 5 deg) and lost samples.
+
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> from spmkin.studies.trajectory import run_trajectory
+    >>> rows = trajectory_summary(run_trajectory(Design.preset("haptic"), n=21, sigma=0.0))
+    >>> [(r["estimator"], r["lost_samples"]) for r in rows]
+    [('fk3', 0), ('theta2A', 0), ('theta3A', 0)]
+    >>> bool(rows[2]["max_geodesic_deg"] < 1e-9)
+    True
+    """
+    rows = []
+    for key, tr in traj.tracks.items():
+        step = np.abs(np.diff(np.unwrap(np.nan_to_num(tr.phi))))
+        jumps = int(np.sum(step > 5 * DEG))
+        rows.append({"estimator": key, "label": tr.estimator.label,
+                     "median_geodesic_deg": float(np.degrees(np.nanmedian(tr.geodesic_error))),
+                     "max_geodesic_deg": float(np.degrees(np.nanmax(tr.geodesic_error))),
+                     "mode_jumps": jumps, "lost_samples": int(tr.lost.sum())})
+    return rows
+
+
+def departure_sample(traj: TrajectoryResult, key: str = "fk3",
+                     factor: float = 10.0) -> int | None:
+    """First sample where ``key``'s error exceeds ``factor`` times the largest error of the
+    case-2 closed form over the whole sweep (and 0.5 deg): where it leaves the true motion.
+
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> from spmkin.studies.trajectory import run_trajectory
+    >>> traj = run_trajectory(Design.preset("haptic"), n=21, sigma=0.0)
+    >>> departure_sample(traj, "theta3A") is None
+    True
+    """
+    ref = np.nanmax(traj.tracks["theta3A"].geodesic_error) if "theta3A" in traj.tracks \
+        else 0.05 * DEG
+    limit = max(factor * ref, 0.5 * DEG)
+    e = np.nan_to_num(traj.tracks[key].geodesic_error, nan=np.inf)
+    hit = np.flatnonzero(e > limit)
+    return int(hit[0]) if hit.size else None
+
+
+def case1_fraction_above(err: EstimatorErrors) -> Interval:
+    """Fraction of the phi errors above :data:`THRESHOLD` (a failure counts as above), with its
+    exact interval: the paper's case-1 claim read as written.
+
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> from spmkin.studies.accuracy import run_accuracy
+    >>> iv = case1_fraction_above(run_accuracy(Design.preset("haptic"), n=30).errors["theta2A"])
+    >>> bool(0.0 <= iv.low <= iv.value <= iv.high <= 1.0)
+    True
+    """
+    return fraction_below(-np.nan_to_num(err.phi_error, nan=np.inf), -THRESHOLD)

@@ -1,0 +1,687 @@
+"""The words of the report: every heading, paragraph, caption and table cell that
+``spmkin reproduce`` writes, as constants and small functions of the numbers a section
+measured. Nothing here runs a study or decides a claim (:mod:`.sections`, :mod:`.claims`).
+"""
+
+from __future__ import annotations
+
+import math
+
+from ...design import Design
+from ..accuracy import AccuracyResult
+from ..stats import INCONCLUSIVE, NOT_REPRODUCED, REPRODUCED, Interval
+from .measures import error_intervals, in_deg
+from .options import ReproduceOptions
+
+#: The verdict column's words for each tier.
+VERDICT_TEXT = {REPRODUCED: "reproduced", INCONCLUSIVE: "**inconclusive at this n**",
+                NOT_REPRODUCED: "**not reproduced**"}
+
+
+def fmt(iv: Interval, spec: str = ".4f", unit: str = "") -> str:
+    """An interval as "value [low, high]".
+
+    Examples
+    --------
+    >>> fmt(Interval(0.12345, 0.1, 0.15))
+    '0.1235 [0.1000, 0.1500]'
+    """
+    return iv.format(spec, unit)
+
+
+def pct(iv: Interval) -> str:
+    """A fraction's interval in percent.
+
+    Examples
+    --------
+    >>> pct(Interval(0.903, 0.8834, 0.9211))
+    '90.3 % [88.3, 92.1]'
+    """
+    return f"{100 * iv.value:.1f} % [{100 * iv.low:.1f}, {100 * iv.high:.1f}]"
+
+
+def accuracy_table(acc: AccuracyResult, keys) -> tuple[list[str], list[list]]:
+    """Header and rows of the accuracy table of the estimators ``keys`` (deg, intervals).
+
+    Examples
+    --------
+    >>> from spmkin.studies.accuracy import run_accuracy
+    >>> acc = run_accuracy(Design.preset("haptic"), n=30)
+    >>> header, rows = accuracy_table(acc, ["fk3", "theta3A"])
+    >>> len(header), [r[0] for r in rows]
+    (6, ['3 sensors (FKM, nearest mode)', 'case 2: theta3A'])
+    """
+    header = ["estimator", "phi p50 (deg)", "phi p90 (deg)", "phi < 0.1 deg",
+              "geodesic p50 (deg)", "geodesic p90 (deg)"]
+    rows = []
+    for k in keys:
+        iv = error_intervals(acc.errors[k])
+        fails = int((~acc.errors[k].ok).sum())
+        rows.append([acc.errors[k].estimator.label + (f" ({fails} failed)" if fails else ""),
+                     fmt(in_deg(iv["phi_p50"])), fmt(in_deg(iv["phi_p90"])),
+                     pct(iv["phi_below"]), fmt(in_deg(iv["geo_p50"])),
+                     fmt(in_deg(iv["geo_p90"]))])
+    return header, rows
+
+
+# ------------------------------------------------------------------ front and back matter
+def introduction(design: Design, o: ReproduceOptions) -> str:
+    """The report's opening paragraph: the design, that it is simulated, the sizes.
+
+    Examples
+    --------
+    >>> text = introduction(Design.preset("haptic"), ReproduceOptions(n=500, seeds=3))
+    >>> "n = 500 samples" in text, "(and 2 more seeds, 0..2)" in text
+    (True, True)
+    """
+    return (
+        f"Design {design.describe()}. The paper does not publish its link angles; this design "
+        "is the reconstruction of `docs/CONVENTIONS.md`, which keeps every fact the paper "
+        "states (actuated axes along x, y, z; a central parallel singularity at phi = 50 "
+        "deg; a 26 deg task cone). **Everything below is a simulation of that design**; "
+        "the paper's section 5 (Fig. 6) is an experiment on the real device. "
+        f"Seed {o.seed}"
+        + (f" (and {o.seeds - 1} more seeds, {o.seed}..{o.seed + o.seeds - 1})"
+           if o.seeds > 1 else "")
+        + f", n = {o.n} samples, sensor noise normal with sigma = "
+        f"{math.degrees(o.sigma):.4g} deg. Angles in degrees. Every fraction and quantile "
+        "carries its 95 % interval in brackets (exact binomial for fractions, order "
+        "statistics for quantiles, paired bootstrap for differences and ratios).")
+
+
+VERDICT_HEADING = "Verdict: the paper's claims"
+VERDICT_INTRO = ("A claim is **reproduced** when its whole 95 % interval lies on the claim's "
+                 "side of its threshold, **not reproduced** when the whole interval lies on the "
+                 "other side, and **inconclusive at this n** when the interval straddles the "
+                 "threshold (more samples, `-n`, or more seeds, `--seeds`, would decide it). "
+                 "spmkin's own results are in their own section below.")
+VERDICT_HEADER = ["claim of the paper", "this run (95 % interval)", "decided by", "verdict"]
+VERDICT_CAPTION = "The paper's claims, as measured in this run."
+
+
+def verdict_rows(claims: list[dict], strip: str = "") -> list[list[str]]:
+    """Rows (claim, measured, rule, verdict words) of a verdict table; ``strip`` is removed
+    from each claim's text.
+
+    Examples
+    --------
+    >>> from spmkin.studies.reproduce.claims import claim
+    >>> verdict_rows([claim("tracker_no_jump").result("max 0.2 deg", 0.2)], "(spmkin) ")
+    [['the tracker follows the singular trajectory with no mode jump', 'max 0.2 deg', \
+'max error vs 1 deg', 'reproduced']]
+    """
+    return [[c["claim"].replace(strip, "") if strip else c["claim"], c["measured"], c["rule"],
+             VERDICT_TEXT[c["verdict"]]] for c in claims]
+
+
+DATA_HEADING = "Data and reproducibility"
+
+
+def data_and_reproducibility(design: Design, o: ReproduceOptions, seconds: float) -> str:
+    """The closing paragraph: the files of the run and the command that repeats it.
+
+    Examples
+    --------
+    >>> text = data_and_reproducibility(Design.preset("haptic"), ReproduceOptions(n=300), 12.3)
+    >>> text.split("`")[-2]
+    'spmkin reproduce --design haptic --seed 0 -n 300'
+    """
+    return (f"Raw numbers in `data/` (per-sample errors `accuracy_errors.csv`, "
+            "`trajectory.csv`, `maps.csv`, `workspace.csv`, `placement.csv`, `timing.json`, "
+            "`summary.json`), every figure as PNG and SVG in `figures/`. The run took "
+            f"{seconds:.1f} s. `spmkin reproduce --design "
+            f"{design.name} --seed {o.seed} -n {o.n}"
+            + (f" --seeds {o.seeds}" if o.seeds > 1 else "")
+            + (f" --sigma-deg {math.degrees(o.sigma):.4g}"
+               if abs(math.degrees(o.sigma) - 0.04) > 1e-12 else "")
+            + "` repeats it exactly (timings aside).")
+
+
+INTERRUPTED_HEADING = "Interrupted"
+INTERRUPTED = "The run was interrupted; the sections above are complete."
+
+BEYOND_HEADING = "spmkin's own results (beyond the paper)"
+BEYOND = ("The sections below are not claims of the paper: they extend its "
+          "studies (every passive joint, the whole workspace, optimal fusion). "
+          "Their checks are tabled in section 10, apart from the paper's claims.")
+
+
+# ------------------------------------------------------------------ 1. the mechanism
+MECHANISM_HEADING = "1. The mechanism and its central singularity (paper Figs. 1 and 3)"
+MECHANISM_INTRO = ("Base axes (grey), each leg's proximal link (thick arc) and distal link "
+                   "(thin arc) on the unit sphere, and the platform triangle through the three "
+                   "platform axes; legs in the leg palette (purple A, brown B, magenta C), "
+                   "joints marked by kind.")
+MECHANISM_CENTRAL_CAPTION = (
+    "The central singular configuration (phi = 50 deg). Each leg has one actuated "
+    "joint (circle, the three sensors of the paper's FKM) and two passive joints: "
+    "the first (square, theta2K) and the second (triangle, theta3K). The ring "
+    "marks the paper's case-2 4th sensor, theta3A; case 1 is the square of leg A.")
+MECHANISM_THREE_PHI_CAPTION = (
+    "The paper's Fig. 3b: phi = 40 (green), 50 (black) and 60 deg (blue). The "
+    "proximal links (on the base axes) barely move between the three; the platform "
+    "and the distal links turn.")
+
+
+def singular_joints_caption(actuated_deg: float, passive_deg: float) -> str:
+    """Caption of the singular-joints figure: the largest change (deg) of the actuated and of
+    the passive joints while phi sweeps 50 +- 10 deg.
+
+    Examples
+    --------
+    >>> text = singular_joints_caption(0.061, 12.34)
+    >>> "at most 0.06 deg (left" in text, "up to 12.3 deg (right)" in text
+    (True, True)
+    """
+    return (f"The key fact of the singularity: while phi sweeps 50 +- 10 deg at the central "
+            f"position, the actuated angles change by at most {actuated_deg:.2f} deg (left; "
+            "they are stationary at 50 deg, so the three sensors cannot see the motion), while "
+            f"the passive joints change by up to {passive_deg:.1f} deg (right): a 4th "
+            "sensor on any of them sees it. At the central position the three legs "
+            "coincide by symmetry.")
+
+
+# ------------------------------------------------------------------ 2. the maps
+MAPS_HEADING = "2. Singularity maps (paper Fig. 2)"
+
+
+def maps_caption(near_parallel_cone: float) -> str:
+    """Caption of the maps figure, with the near-singular fraction of the task cone.
+
+    Examples
+    --------
+    >>> maps_caption(0.314)[-40:]
+    '31 % of the cone is within eta_A < 0.05.'
+    """
+    return ("The paper's Fig. 2 at phi = 50 deg: (a) the serial-singularity measure "
+            "(smallest |(u_K x w_K) . v_K| over the legs; zero where a leg is stretched "
+            "or folded), which vanishes only at the border of the reachable region; (b) "
+            "the parallel dexterity eta_A, whose near-singular band (red) runs through the "
+            f"middle of the 26 deg task cone and through the central position (star): "
+            f"{100 * near_parallel_cone:.0f} % of the cone is within eta_A < 0.05.")
+
+
+def condition_maps_caption(min_condition: float, case2: tuple, case1: tuple) -> str:
+    """Caption of the closed forms' condition maps; ``case2``, ``case1`` are (name, sensor,
+    minimum condition, ill-posed fraction of the reachable grid, of the task cone).
+
+    Examples
+    --------
+    >>> text = condition_maps_caption(0.01, ("Case 2", "theta3A", 0.0, 0.05, 0.02),
+    ...                               ("case 1", "theta2A", 0.21, 0.0, 0.0))
+    >>> text.split("; ")[-1]
+    'case 1 (theta2A) has none at this phi (minimum condition 0.210).'
+    """
+    def describe(name, sensor, c_min, ill, ill_cone):
+        if ill > 0:
+            return (f"{name} ({sensor}) has a zero-condition curve that crosses the "
+                    f"workspace (cyan: ill-posed on {100 * ill:.1f} % of the reachable grid, "
+                    f"{100 * ill_cone:.1f} % of the task cone; minimum condition "
+                    f"{c_min:.3f})")
+        return f"{name} ({sensor}) has none at this phi (minimum condition {c_min:.3f})"
+
+    return ("Condition of the two closed forms at phi = 50 deg (1 = well posed; below "
+            f"{min_condition} the solver reports the pose ill-posed). "
+            + describe(*case2) + "; " + describe(*case1) + ".")
+
+
+def closed_forms_why(only_case2_breaks: bool) -> str:
+    """Why the two closed forms break down in different places; ``only_case2_breaks`` when
+    case 2's curve crosses the workspace and case 1 has none.
+
+    Examples
+    --------
+    >>> len(closed_forms_why(True)) > len(closed_forms_why(False))
+    True
+    """
+    return ("Why the two closed forms break down in different places: case 1 knows "
+            "theta2A and solves the two spherical four-bar equations (1), (2) for the "
+            "unknown (cos, sin) of theta3A; case 2 knows theta3A and solves them, as eq. "
+            "(12), for theta2A. Each is a 2x2 linear system that loses rank where its two "
+            "equations become parallel, which happens along a curve of poses, and a "
+            "different curve for each unknown. "
+            + ("On this design the curve of case 2 runs through the reachable workspace and "
+               "case 1 has none at phi = 50 deg: case 1's solver never breaks down here, "
+               "case 2's does, away from the central position. " if only_case2_breaks
+               else "")
+            + "The MLE (section 8) solves neither 2x2 system and has no such curve; section 7 "
+              "maps the consequence for the error over the whole workspace.")
+
+
+# ------------------------------------------------------------------ 3. accuracy
+ACCURACY_HEADING = "3. Accuracy near the singularity (paper section 4.3, Fig. 5)"
+ACCURACY_TABLE_CAPTION = (
+    "Accuracy of the paper's three estimators (deg; a failure would count as an "
+    "infinite error). Case 2's p90 and its fraction below 0.1 deg sit on the paper's "
+    "threshold: their intervals decide the verdict (Table 1).")
+
+
+def accuracy_intro(n: int) -> str:
+    """The accuracy study's set-up and its two error measures.
+
+    Examples
+    --------
+    >>> accuracy_intro(300)[:40]
+    '300 orientations at the central position'
+    """
+    return (f"{n} orientations at the central position with phi uniform in [40, 60] deg; "
+            "every sensor gets independent normal noise. The 3-sensor FKM keeps the "
+            "assembly mode nearest the true pose (its best case); the 4-sensor closed forms "
+            "need no choice. Two error measures: the paper's self-rotation error |phi_est - "
+            "phi| and the geodesic angle between the estimated and the true orientation. "
+            "The geodesic angle is the size of the whole orientation error; the phi error is "
+            "one ZXZ Euler component of it, and it is not a symmetric measure: ZXZ angles "
+            "refer to the base z axis, which is leg C's actuated axis, so the 3-fold "
+            "symmetry that maps leg A onto B and C (and the error of a sensor on A onto that "
+            "of the same sensor on B, C) does not map phi onto itself. Equal geodesic "
+            "errors can show as different phi errors for different legs.")
+
+
+#: How case 2's CDF compares to case 1's, by the tier of "case 2 is more accurate".
+SAY_BETTER = {REPRODUCED: "lies left of (is better than) case 1's",
+              INCONCLUSIVE: "cannot be told from case 1's at this n",
+              NOT_REPRODUCED: "lies right of (is worse than) case 1's"}
+
+
+def cdf_cases_caption(phi_tier: str, geodesic_tier: str, case2_p90: str) -> str:
+    """Caption of Fig. 5a: the tiers of "case 2 is more accurate" in each metric and case 2's
+    p90 (formatted, deg).
+
+    Examples
+    --------
+    >>> text = cdf_cases_caption("reproduced", "inconclusive", "0.1 [0.09, 0.11]")
+    >>> "case 2's CDF lies left of (is better than) case 1's in phi" in text
+    True
+    """
+    return ("The paper's Fig. 5a with 95 % bands (pointwise exact binomial). By its "
+            f"p90, case 2's CDF {SAY_BETTER[phi_tier]} in phi (left) and "
+            f"{SAY_BETTER[geodesic_tier]} in the geodesic metric (right). The "
+            "dotted lines mark 0.1 deg and 90 %: case 2 crosses 90 % at "
+            f"{case2_p90} deg, which is why the claim '90 % below "
+            "0.1 deg' is decided by its interval.")
+
+
+def cdf_with_without_caption(ratio: str) -> str:
+    """Caption of Fig. 5b with the p90 ratio without / with the 4th sensor (formatted).
+
+    Examples
+    --------
+    >>> "the p90 error is 12.3 [10.1, 15.0] times larger" in cdf_with_without_caption(
+    ...     "12.3 [10.1, 15.0]")
+    True
+    """
+    return ("The paper's Fig. 5b with 95 % bands: without the 4th sensor the p90 error is "
+            f"{ratio} times larger near the singularity, even "
+            "though the 3-sensor FKM is given its best assembly mode.")
+
+
+def seed_spread_caption(o: ReproduceOptions, case2_above_90: int) -> str:
+    """Caption of the seed-spread table; ``case2_above_90`` seeds had case 2 above 90 %.
+
+    Examples
+    --------
+    >>> seed_spread_caption(ReproduceOptions(n=300, seeds=4), 3).endswith(" in 3 of 4 seeds.")
+    True
+    """
+    return (f"The accuracy study repeated over {o.seeds} seeds ({o.seed}..{o.seed + o.seeds - 1}"
+            f", n = {o.n} each): the spread of each statistic from seed to seed. Case 2 is "
+            f"above 90 % below 0.1 deg in {case2_above_90} of {o.seeds} seeds.")
+
+
+def seed_pooled(seeds: int, n: int, fraction: str, p90: str, tier: str) -> str:
+    """Case 2's claim on the samples of every seed pooled (formatted numbers).
+
+    Examples
+    --------
+    >>> seed_pooled(2, 600, "90.5 % [87.9, 92.7]", "0.099 [0.09, 0.11]",
+    ...             "inconclusive").endswith("is inconclusive at this pooled n.")
+    True
+    """
+    return (f"Pooled over the {seeds} seeds ({n} samples), case 2 has "
+            f"{fraction} of its phi errors below 0.1 deg (p90 {p90} deg): the "
+            f"claim '90 % below 0.1 deg' is {tier} at this pooled n.")
+
+
+# ------------------------------------------------------------------ 4. trajectory
+TRAJECTORY_HEADING = "4. Through the singularity (paper section 5, Fig. 6b)"
+TRAJECTORY_HEADER = ["estimator", "median error (deg)", "max error (deg)",
+                     "mode jumps (> 5 deg)", "lost samples"]
+TRAJECTORY_CAPTION = "Geodesic error along the simulated sweep."
+
+
+def trajectory_intro(departure: int | None, departure_phi: float | None) -> str:
+    """The simulated sweep and where the 3-sensor estimate leaves the true motion.
+
+    Examples
+    --------
+    >>> "at sample 37, phi = 49.6 deg" in trajectory_intro(37, 49.61)
+    True
+    >>> "never leaves" in trajectory_intro(None, None)
+    True
+    """
+    return ("The paper's Fig. 6b is an experiment: the real device moved about its central "
+            "singular position. Here it is **simulated**: the platform sweeps phi 40 -> 60 "
+            "-> 40 deg at the central position; each estimator follows it from noisy "
+            "sensors, the 3-sensor FKM keeping the mode nearest its previous estimate. "
+            + ("In this run the 3-sensor estimate first leaves the true motion (its error "
+               "exceeds ten times the largest case-2 error, and 0.5 deg) at sample "
+               f"{departure}, phi = {departure_phi:.1f} deg, measured from the data, as the "
+               "true mode merges with another near the singular phi = 50 deg. "
+               if departure is not None
+               else "In this run the 3-sensor estimate never leaves the true motion. ")
+            + "The 4-sensor estimates follow it throughout.")
+
+
+def trajectory_caption(departure_phi: float | None) -> str:
+    """Caption of the trajectory figure.
+
+    Examples
+    --------
+    >>> "(black) at phi = 49.6 deg and" in trajectory_caption(49.61)
+    True
+    """
+    return ("Simulated sweep through the singularity (the paper's Fig. 6b is measured): "
+            "the 3-sensor estimate (red) leaves the true phi (black)"
+            + (f" at phi = {departure_phi:.1f} deg" if departure_phi is not None else "")
+            + " and stays on a wrong branch; the 4-sensor closed forms and the tracker "
+              "follow the motion within the noise (bottom: geodesic error).")
+
+
+# ------------------------------------------------------------------ 5. timing
+TIMING_HEADING = "5. Computation time (paper section 5)"
+TIMING_HEADER = ["pose", "3 sensors (all 8 modes)", "4 sensors (case 2)", "ratio"]
+TIMING_CAPTION = "Time of one FKM call, absolute and as a ratio."
+
+
+def timing_intro(machine: dict) -> str:
+    """How the times were measured, on which machine.
+
+    Examples
+    --------
+    >>> m = {"cpu_count": 2, "processor": "x86_64", "python": "3.12", "numba": "0.60"}
+    >>> timing_intro(m)[:60]
+    'One call each, measured in this run on 2 cores (x86_64, Pyth'
+    """
+    m = machine
+    return (f"One call each, measured in this run on {m['cpu_count']} cores "
+            f"({m['processor']}, Python {m['python']}, numba {m['numba']}), at the singular "
+            "pose and at a generic one (median over 7 rounds, the two solvers timed back "
+            "to back in each round; the ratio's range is that of the per-round ratios).")
+
+
+def timing_discussion(generic_ratio: float, singular_ratio: float) -> str:
+    """What the measured ratios (3-sensor / 4-sensor time) say against the paper's 100.
+
+    Examples
+    --------
+    >>> "spmkin 18 (generic) and 22 (singular)" in timing_discussion(18.4, 21.6)
+    True
+    """
+    return (f"Both calls are far below the paper's times. The ratio is the part that does "
+            f"not carry over: the paper finds a factor of at least 100, spmkin "
+            f"{generic_ratio:.0f} (generic) and {singular_ratio:.0f} "
+            "(singular). spmkin's 3-sensor FKM is a compiled, non-iterative solver (the "
+            "degree-8 eliminant of eq. (4), its real roots isolated by a derivative cascade, "
+            "each root back-substituted), so it costs a few closed forms; the paper does not "
+            "describe its implementation, and 100 ms on a 3.17 GHz PC points to an "
+            "interpreted or iterative one. The speed-up of the 4th sensor is an "
+            "implementation property more than a property of the method; the method's "
+            "real gain is accuracy and uniqueness.")
+
+
+# ------------------------------------------------------------------ 6. placement
+PLACEMENT_HEADING = "6. Which passive joint? A single 4th sensor at the central position"
+PLACEMENT_INTRO = (
+    "The accuracy study of section 3 with the 4th sensor on each of the six passive "
+    "joints, one at a time (estimators with five or more sensors are compared in "
+    "section 8). The placement is decided on the geodesic error, which measures the "
+    "whole orientation error the same way for every leg; the phi error is shown "
+    "beside it. At the central position the three legs are symmetric: each "
+    "sensor on leg B or C is the image of the same joint on leg A, and their "
+    "geodesic errors agree within their intervals, while their phi errors differ "
+    "because phi is not a symmetric measure (section 3).")
+PLACEMENT_HEADER = ["4th sensor", "leg", "joint", "geodesic p50 (deg)", "geodesic p90 (deg)",
+                    "p90 minus best (deg)", "phi p90 (deg)", "tied with best"]
+PLACEMENT_CAPTION = (
+    "Single 4th sensors at the central position (phi uniform in [40, 60] deg), with "
+    "95 % intervals; 'p90 minus best' is the paired bootstrap difference of the "
+    "geodesic p90 to the best sensor, tied when its interval reaches 0.")
+#: "Is the second passive joint better?", by the tier of "2nd - 1st < 0".
+SECOND_BETTER_WORD = {REPRODUCED: "yes", NOT_REPRODUCED: "no (1st better)",
+                      INCONCLUSIVE: "tied"}
+PER_LEG_HEADER = ["leg", "geodesic p90: 2nd - 1st (deg)", "2nd better (geodesic)",
+                  "phi p90: 2nd - 1st (deg)", "2nd better (phi)"]
+PER_LEG_CAPTION = ("Second against first passive joint, leg by leg (paired bootstrap). "
+                   "By the symmetry of the central position the geodesic answer is the "
+                   "same for the three legs up to sampling (their intervals overlap); a "
+                   "leg whose phi answer differs shows the metric artefact, not a leg "
+                   "effect.")
+
+
+def placement_caption(best: str, tied: list[str]) -> str:
+    """Caption of the placement chart: the best sensor and those tied with it.
+
+    Examples
+    --------
+    >>> text = placement_caption("theta3B", ["theta3A"])
+    >>> "theta3B has the smallest p90, statistically tied with theta3A;" in text
+    True
+    """
+    return (f"Error of each single 4th sensor with 95 % intervals. In the geodesic metric "
+            f"(left) {best} has the smallest p90"
+            + (f", statistically tied with {', '.join(tied)}" if tied else "")
+            + "; the same joint on different legs gives the same error. The phi metric "
+              "(right) separates the legs only because it is not symmetric.")
+
+
+def placement_conclusion(best: str, best_p90: str, tied: list[str], second_better: bool,
+                         per_leg_table: str) -> str:
+    """The conclusion at the central position (``best_p90`` formatted, deg).
+
+    Examples
+    --------
+    >>> placement_conclusion("theta3A", "0.08 [0.07, 0.09]", [], False, "Table 5")[-33:]
+    'is decided leg by leg in Table 5.'
+    """
+    return (f"**Conclusion at the central position:** the best single 4th sensor by "
+            f"geodesic p90 is **{best}** ({best_p90} deg)"
+            + (f", tied within the intervals with {', '.join(tied)}" if tied else "")
+            + ". " + ("The second passive joint beats the first on every leg in the "
+                      "geodesic metric." if second_better else
+                      "Second against first joint is decided leg by leg in "
+                      f"{per_leg_table}."))
+
+
+# ------------------------------------------------------------------ 7. workspace
+WORKSPACE_HEADING = "7. The whole workspace: where each closed form breaks down"
+WORKSPACE_INTRO = (
+    "The paper studies one point, the central position. Here the error each "
+    "estimator is predicted to reach is mapped over (psi, theta) at phi = 40, 50 "
+    "and 60 deg: the 90th percentile of the geodesic error under the sensor noise, "
+    "computed from the covariance propagated to first order (the closed forms by "
+    "finite differences of the solver, the MLE by its Cramer-Rao bound, which it "
+    "reaches). The prediction is checked against Monte Carlo at a few poses below.")
+CHECKS_HEADER = ["pose", "estimator", "predicted p90 (deg)", "Monte Carlo p90 (deg)", "agrees"]
+TASK_PLACEMENT_HEADER = ["4th sensor", "CF median p90 (deg)", "CF worst-10 % p90 (deg)",
+                         "CF best at", "CF ill-posed at", "CF p90 > 0.2 deg at",
+                         "MLE median p90 (deg)", "MLE best at"]
+
+
+def workspace_caption(broken: list[tuple[str, float, float]]) -> str:
+    """Caption of the workspace maps; ``broken`` is (label, fraction of the reachable grid,
+    fraction of the task cone) where each estimator's predicted p90 exceeds 0.2 deg.
+
+    Examples
+    --------
+    >>> workspace_caption([("case 2: theta3A", 0.05, 0.012)]).endswith(
+    ...     "case 2: theta3A: 5.0 % of the reachable grid, 1.2 % of the task cone.")
+    True
+    """
+    parts = [f"{label}: {100 * grid:.1f} % of the reachable grid, "
+             f"{100 * cone:.1f} % of the task cone" for label, grid, cone in broken]
+    return ("Predicted p90 geodesic error over the workspace (rows: estimators; columns: "
+            "phi; yellow is accurate, dark is large). A closed form breaks down along its "
+            "ill-posed curve (cyan), where its 2x2 system loses rank, and the MLE with the "
+            "same four sensors has no such curve; none of the 4-sensor estimators sees the "
+            "parallel singularity (red) that defeats the 3-sensor FKM. Predicted p90 above "
+            "0.2 deg (twice the paper's threshold), over phi = 40, 50, 60 deg: "
+            + "; ".join(parts) + ".")
+
+
+def checks_caption(samples: int, n_ok: int, n_checks: int) -> str:
+    """Caption of the prediction-against-Monte-Carlo table.
+
+    Examples
+    --------
+    >>> checks_caption(500, 11, 12).endswith("in 11 of 12 cases.")
+    True
+    """
+    return (f"The first-order prediction against Monte Carlo ({samples} "
+            "noisy readings per pose): it agrees (within the Monte Carlo interval, "
+            f"+-3 %) in {n_ok} of {n_checks} cases.")
+
+
+def task_placement_caption(n: int) -> str:
+    """Caption of the placement-over-the-task-workspace table, over ``n`` poses.
+
+    Examples
+    --------
+    >>> task_placement_caption(200)[:60]
+    'Single 4th sensors over the task workspace (200 poses unifor'
+    """
+    return (f"Single 4th sensors over the task workspace ({n} poses uniform in "
+            "the 26 deg cone, phi uniform in [40, 60] deg): the predicted p90 at "
+            "each pose, summarised over the poses, for the closed form (CF) and "
+            "the MLE with the same four sensors. 'Best at': the share of poses "
+            "where that sensor is the best.")
+
+
+def task_placement(best: str, rows: list[dict]) -> str:
+    """The conclusion of the placement over the task workspace, from the rows of
+    :meth:`spmkin.studies.workspace.PlacementOverWorkspace.summary`.
+
+    Examples
+    --------
+    >>> rows = [{"sensor": s, "cf_median_p90_deg": p, "cf_above_0p2deg_fraction": 0.01}
+    ...         for s, p in (("theta2A", 0.06), ("theta3A", 0.05))]
+    >>> "the best single 4th sensor is **theta3A** (0.0500 deg)" in task_placement(
+    ...     "theta3A", rows)
+    True
+    """
+    cf_sorted = sorted(rows, key=lambda r: r["cf_median_p90_deg"])
+    spread_pct = 100 * (cf_sorted[-1]["cf_median_p90_deg"]
+                        / cf_sorted[0]["cf_median_p90_deg"] - 1)
+    return (f"**Placement over the task workspace:** by the median predicted p90 of its "
+            f"closed form the best single 4th sensor is **{best}** "
+            f"({cf_sorted[0]['cf_median_p90_deg']:.4f} deg), then "
+            f"{cf_sorted[1]['sensor']} ({cf_sorted[1]['cf_median_p90_deg']:.4f} deg); the "
+            f"six placements lie within {spread_pct:.0f} % of each other, and no one is "
+            "best over the whole task: the best sensor changes from pose to pose (the "
+            "'best at' column). The choice matters less than the paper's single point "
+            "suggests; what matters more is to stay off the closed form's ill-posed curve, "
+            "or to use the MLE, which removes it. "
+            + ("Robustness over the task: the closed form's p90 exceeds 0.2 deg at "
+               + ", ".join(f"{100 * r['cf_above_0p2deg_fraction']:.1f} % of the poses for "
+                           f"{r['sensor']}" for r in rows) + "."))
+
+
+# ------------------------------------------------------------------ 8. fusion
+FUSION_HEADING = "8. Optimal fusion and its bound; five sensors and more"
+FUSION_INTRO = ("The closed forms drop one of the equations they could use. The maximum-"
+                "likelihood estimate (Gauss-Newton on SO(3) with analytic joint derivatives) "
+                "uses every reading with its weight and reports a covariance; the Cramer-Rao "
+                "bound is the smallest covariance an unbiased estimator can reach with those "
+                "sensors, to first order.")
+FUSION_HEADER = ["estimator", "sensors", "geodesic p90 (deg)", "RMS (deg)", "bound RMS (deg)",
+                 "RMS / bound"]
+FUSION_CAPTION = ("Estimators with four, five and nine sensors at the central position, "
+                  "against the Cramer-Rao bound of their sensor set (ratio with a "
+                  "bootstrap interval; 1 = efficient).")
+FUSION_CDF_CAPTION = (
+    "Geodesic error CDFs (95 % bands) of the case-2 closed form and the MLE with "
+    "4, 5 and 9 sensors: the MLE with the same four sensors as case 2 is slightly "
+    "better; each added sensor helps, with diminishing returns.")
+
+
+def three_sensor_bound(bound_rms_deg: float, rms_deg: float) -> str:
+    """Why the 3-sensor bound is not tabled: its RMS against the 3-sensor estimate's.
+
+    Examples
+    --------
+    >>> three_sensor_bound(4.2e3, 1.7)[:70]
+    'The 3-sensor bound is not tabled: it is 4.2e+03 deg RMS here, and it m'
+    """
+    return (f"The 3-sensor bound is not tabled: it is {bound_rms_deg:.3g}"
+            " deg RMS here, and it means nothing. A Cramer-Rao bound linearises the "
+            "measurement at the true pose; at the singularity the actuated angles are "
+            "stationary in phi, the linearisation has (almost) no information and the "
+            "bound explodes, while the real 3-sensor estimate (given its true mode) errs "
+            f"by {rms_deg:.3g}"
+            " deg RMS: second-order terms still inform it, and its likelihood is "
+            "multi-modal (two assembly modes merge), so no unbiased linear bound applies.")
+
+
+def agile_eye(n: int, closed_form_ok: float, mle_ok: str, rms_over_bound: str) -> str:
+    """The Agile Eye paragraph: ``n`` poses, the closed form's success fraction, the MLE's
+    (formatted) and its RMS / bound (formatted).
+
+    Examples
+    --------
+    >>> text = agile_eye(480, 0.02, "100.0 % [99.2, 100.0]", "1.01 [0.95, 1.07]")
+    >>> "(theta2A) is ill-posed at 98 % of them" in text
+    True
+    """
+    return (f"Agile Eye (alpha2 = 90 deg), {n} poses about its central position: the "
+            f"case-1 closed form (theta2A) is ill-posed at {100 * (1 - closed_form_ok):.0f} % "
+            f"of them; the MLE with the same four sensors succeeds at {mle_ok} with RMS "
+            f"error / bound = {rms_over_bound}.")
+
+
+# ------------------------------------------------------------------ 9. as-built
+AS_BUILT_HEADING = "9. An as-built device: self-calibration from the redundant sensors"
+AS_BUILT_HEADER = ["model", "sensors", "median (deg)", "RMS (deg)", "95 % (deg)", "flagged",
+                   "no fit"]
+AS_BUILT_CAPTION = ("Orientation error of the MLE with the nominal, calibrated and true "
+                    "models of one as-built device.")
+
+
+def as_built_intro(o: ReproduceOptions, scale: float) -> str:
+    """The as-built device: its perturbation ``scale`` (rad), noise, logs and test poses.
+
+    Examples
+    --------
+    >>> as_built_intro(ReproduceOptions(), 0.2 * math.pi / 180)[:86]
+    'A simulated haptic device whose every link angle, axis direction and encoder offset is'
+    """
+    return (f"A simulated haptic device whose every link angle, axis direction and encoder "
+            f"offset is off its drawing by about {math.degrees(scale):.1g} deg (1-sigma, "
+            f"seed {o.seed}), read with sigma = {math.degrees(o.sigma):.3g} deg noise. The "
+            f"maximum-likelihood estimate is run with the nominal model, with the model "
+            f"calibrated from the device's own log ({o.as_built_calibration} planned poses; "
+            f"theta1A-C + theta2A, and + theta3A) and with the true model, on "
+            f"{o.as_built_test} random test poses. Errors are those of each model's best "
+            "fit; 'flagged' counts the fits the estimator did not call ok (a nominal model "
+            "that is not the device fails the chi-square test: spmkin says so).")
+
+
+def as_built_caption(rms: dict[tuple[str, str], float]) -> str:
+    """Caption of the as-built CDFs from the RMS error (deg) by (model, sensors).
+
+    Examples
+    --------
+    >>> rms = {("nominal", "5"): 0.5, ("calibrated", "5"): 0.05, ("true", "5"): 0.05,
+    ...        ("calibrated", "4"): 0.066, ("true", "4"): 0.06}
+    >>> "within 1.00x (5 sensors) and 1.10x (4 sensors)" in as_built_caption(rms)
+    True
+    """
+    return (f"Error CDFs on the as-built device: the nominal model errs by about "
+            f"{rms[('nominal', '5')]:.2g} deg RMS (5 sensors), the calibrated models are "
+            f"within {rms[('calibrated', '5')] / rms[('true', '5')]:.2f}x (5 sensors) and "
+            f"{rms[('calibrated', '4')] / rms[('true', '4')]:.2f}x (4 sensors) of the "
+            "true model's RMS error.")
+
+
+# ------------------------------------------------------------------ 10. spmkin's checks
+CHECKS_HEADING = "10. spmkin's own checks"
+OWN_RESULTS_HEADER = ["spmkin's result", "this run (95 % interval)", "decided by", "verdict"]
+OWN_RESULTS_CAPTION = "spmkin's own results (not claims of the paper), each with its check."

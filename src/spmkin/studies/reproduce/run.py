@@ -1,0 +1,118 @@
+"""The run of ``spmkin reproduce``: the order of the sections (:mod:`.sections`) and what each
+passes the next, the verdict table put in front of the body once every claim is decided,
+the closing section, and the files (``report.md``, ``report.html``, ``data/summary.json``);
+an interrupted run still writes what it finished."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from ...design import Design
+from ...report import Report
+from . import prose, sections
+from .files import json_default
+from .options import ReproduceOptions
+from .sections import Context
+
+
+def _run_sections(ctx: Context) -> None:
+    """Every section in the report's order; the paper's studies first, then spmkin's own."""
+    sections.mechanism(ctx)
+    maps = sections.maps(ctx)
+    acc = sections.accuracy(ctx)
+    traj = sections.trajectory(ctx)
+    sections.timing(ctx)
+    ctx.body.heading(prose.BEYOND_HEADING)
+    ctx.body.para(prose.BEYOND)
+    sections.placement(ctx, acc)
+    sections.workspace(ctx)
+    sections.fusion(ctx, acc, traj)
+    sections.as_built(ctx)
+    sections.checks(ctx)
+    del maps  # the maps section's result is in its data file and the summary
+
+
+def assemble(ctx: Context) -> Report:
+    """The report: the introduction and the verdict table of the paper's claims, then the
+    body (its tables renumbered after the verdict table), then the data section.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> ctx = Context.create(Design.preset("haptic"), Path(tempfile.mkdtemp()),
+    ...                      ReproduceOptions.smoke())
+    >>> ctx.body.table(["a"], [[1]], caption="One.")
+    1
+    >>> rep = assemble(ctx)
+    >>> [b[0] for b in rep.blocks], rep.n_tables, rep.blocks[4][4]
+    (['p', 'h', 'p', 'table', 'table', 'h', 'p'], 2, 2)
+    """
+    o, d = ctx.options, ctx.design
+    rep = Report(ctx.body.title)
+    rep.para(prose.introduction(d, o))
+    rep.heading(prose.VERDICT_HEADING)
+    rep.para(prose.VERDICT_INTRO)
+    rep.table(prose.VERDICT_HEADER, prose.verdict_rows(ctx.summary["claims"]),
+              caption=prose.VERDICT_CAPTION)
+    rep.blocks += ctx.body.blocks
+    rep.n_figures, rep.n_tables = ctx.body.n_figures, ctx.body.n_tables + 1
+    # the body's tables were numbered from 1; shift them by the verdict table
+    shifted = []
+    for b in rep.blocks[len(rep.blocks) - len(ctx.body.blocks):]:
+        if b[0] == "table" and b[4]:
+            b = b[:4] + (b[4] + 1,)
+        shifted.append(b)
+    rep.blocks[len(rep.blocks) - len(ctx.body.blocks):] = shifted
+    rep.heading(prose.DATA_HEADING)
+    rep.para(prose.data_and_reproducibility(d, o, ctx.summary.get("seconds", float("nan"))))
+    return rep
+
+
+def reproduce(design: Design, out_dir: Path, options: ReproduceOptions,
+              progress: Callable[[str], None] | None = None,
+              accuracy_extra=None, trajectory_extra=None) -> dict:
+    """Run every study, write figures, data and the report; returns a summary dict.
+
+    On KeyboardInterrupt the report is written with the studies already done, then the
+    interrupt is raised again.
+
+    Examples
+    --------
+    Interrupted as the first study starts (as Ctrl-C would), the report says so:
+
+    >>> import tempfile
+    >>> out = Path(tempfile.mkdtemp())
+    >>> def stop(message):
+    ...     raise KeyboardInterrupt
+    >>> try:
+    ...     reproduce(Design.preset("haptic"), out, ReproduceOptions.smoke(), progress=stop)
+    ... except KeyboardInterrupt:
+    ...     print("interrupted")
+    interrupted
+    >>> "The run was interrupted" in (out / "report.md").read_text()
+    True
+    >>> json.loads((out / "data" / "summary.json").read_text())["interrupted"]
+    True
+    """
+    t_start = time.perf_counter()
+    ctx = Context.create(design, out_dir, options, progress, accuracy_extra, trajectory_extra)
+    summary = ctx.summary
+    interrupted = False
+    try:
+        _run_sections(ctx)
+    except KeyboardInterrupt:
+        interrupted = True
+        ctx.body.heading(prose.INTERRUPTED_HEADING)
+        ctx.body.para(prose.INTERRUPTED)
+    summary["seconds"] = time.perf_counter() - t_start
+    summary["interrupted"] = interrupted
+    rep = assemble(ctx)
+    (ctx.out / "data" / "summary.json").write_text(json.dumps(summary, indent=2,
+                                                              default=json_default))
+    rep.write(ctx.out)
+    if interrupted:
+        raise KeyboardInterrupt
+    return summary

@@ -1,0 +1,751 @@
+"""The sections of the report, one function each: each runs its study on the
+:class:`Context`'s design, writes its data file and figures, puts its words (:mod:`.prose`)
+into the report's body, and records its numbers and its claims' rows (:mod:`.claims`) in the
+run's summary. The order they run in, and what one passes the next, is :mod:`.run`'s.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ...calibration.study import as_built_study
+from ...design import Design
+from ...fusion.bound import crb, rms_bound
+from ...fusion.mle import estimate as mle
+from ...inverse import inverse_kinematics
+from ...plotting.mechanism import figure_mechanism, figure_singular_joints
+from ...redundant import MIN_CONDITION
+from ...report import Report
+from ...rotations import geodesic_angle, rotation_from_rotvec
+from .. import stats
+from ..accuracy import AccuracyResult, noisy_readings, run_accuracy
+from ..estimators import CASE1, FK3, passive_estimator
+from ..estimators import estimate as closed_form
+from ..figures import (
+    figure_as_built,
+    figure_cdf,
+    figure_condition_maps,
+    figure_maps,
+    figure_placement,
+    figure_trajectory,
+    figure_workspace,
+)
+from ..fusion_extra import accuracy_bounds
+from ..maps import MapResult, run_maps
+from ..stats import (
+    REPRODUCED,
+    Interval,
+    fraction_below,
+    paired_quantile_difference,
+    paired_quantile_ratio,
+    quantile_interval,
+    verdict,
+)
+from ..timing import run_timing
+from ..trajectory import TrajectoryResult, run_trajectory
+from ..workspace import (
+    monte_carlo_p90,
+    placement_over_workspace,
+    predicted_p90,
+    run_workspace_maps,
+    task_samples,
+)
+from . import prose
+from .claims import claim
+from .files import (
+    save_figure,
+    write_accuracy,
+    write_csv,
+    write_maps,
+    write_trajectory,
+    write_workspace,
+)
+from .measures import (
+    case1_fraction_above,
+    departure_sample,
+    error_intervals,
+    in_deg,
+    placement_rows,
+    rms_ratio,
+    trajectory_summary,
+)
+from .options import DEG, THRESHOLD, ReproduceOptions
+from .prose import fmt, pct
+
+
+@dataclass
+class Context:
+    """What every section works on: the design, the output folder, the options, the progress
+    callback, the run's summary (numbers and claim rows) and the report's body. With
+    ``draw=False`` the sections draw and save no figure (the body still numbers and captions
+    each): their numbers and words only, fast (the examples use it).
+
+    Examples
+    --------
+    >>> ctx = Context.create(Design.preset("haptic"), Path(tempfile.mkdtemp()),
+    ...                      ReproduceOptions.smoke())
+    >>> ctx.body.title, ctx.summary["claims"], (ctx.out / "figures").is_dir()
+    ('spmkin reproduce: haptic', [], True)
+    """
+
+    design: Design
+    out: Path
+    options: ReproduceOptions
+    say: Callable[[str], None]
+    summary: dict
+    body: Report
+    accuracy_extra: Any = None
+    trajectory_extra: Any = None
+    acc_intervals: dict[str, dict[str, Interval]] = field(default_factory=dict)
+    draw: bool = True
+
+    @classmethod
+    def create(cls, design: Design, out_dir: Path, options: ReproduceOptions,
+               progress: Callable[[str], None] | None = None, accuracy_extra=None,
+               trajectory_extra=None, draw: bool = True) -> Context:
+        """A fresh context: the folders ``figures/`` and ``data/`` made, an empty summary
+        and body.
+
+        Examples
+        --------
+        >>> ctx = Context.create(Design.preset("haptic"), Path(tempfile.mkdtemp()),
+        ...                      ReproduceOptions(n=200))
+        >>> ctx.summary["n"], sorted(p.name for p in ctx.out.iterdir())
+        (200, ['data', 'figures'])
+        """
+        out_dir = Path(out_dir)
+        (out_dir / "figures").mkdir(parents=True, exist_ok=True)
+        (out_dir / "data").mkdir(parents=True, exist_ok=True)
+        summary: dict = {"design": design.to_dict(), "seed": options.seed,
+                         "seeds": options.seeds, "n": options.n,
+                         "sigma_deg": math.degrees(options.sigma), "claims": [],
+                         "spmkin_claims": []}
+        return cls(design, out_dir, options, progress or (lambda _msg: None), summary,
+                   Report(f"spmkin reproduce: {design.name}"), accuracy_extra,
+                   trajectory_extra, draw=draw)
+
+    def fig(self, make: Callable[[], Any], name: str, caption: str) -> int:
+        """Draw the figure ``make()``, save it (PNG and SVG) as ``name`` and add it to the
+        body with its caption; returns its number. Without ``draw`` nothing is drawn.
+
+        Examples
+        --------
+        >>> from matplotlib.figure import Figure
+        >>> ctx = Context.create(Design.preset("haptic"), Path(tempfile.mkdtemp()),
+        ...                      ReproduceOptions.smoke())
+        >>> ctx.fig(lambda: Figure(figsize=(1, 1), dpi=20), "empty", "An empty figure.")
+        1
+        >>> (ctx.out / "figures" / "empty.svg").exists()
+        True
+        """
+        if not self.draw:
+            return self.body.image(self.out / "figures" / f"{name}.png", caption)
+        return self.body.image(save_figure(make(), self.out, name), caption)
+
+    def last_table(self) -> str:
+        """'Table N' of the body's last table, numbered after the verdict table.
+
+        Examples
+        --------
+        >>> ctx = Context.create(Design.preset("haptic"), Path(tempfile.mkdtemp()),
+        ...                      ReproduceOptions.smoke())
+        >>> ctx.body.table(["a"], [[1]], caption="One.")
+        1
+        >>> ctx.last_table()
+        'Table 2'
+        """
+        return f"Table {self.body.n_tables + 1}"
+
+
+def _smoke_context(design: str = "haptic") -> Context:
+    """A context with the smoke sizes in a fresh temporary folder, drawing nothing (for the
+    examples)."""
+    return Context.create(Design.preset(design), Path(tempfile.mkdtemp()),
+                          ReproduceOptions.smoke(), draw=False)
+
+
+# ------------------------------------------------------------------ the paper's studies
+def mechanism(ctx: Context) -> None:
+    """Section 1: pictures of the mechanism at its central singularity, and how little the
+    actuated joints move there (``summary["singular_joints"]``).
+
+    Examples
+    --------
+    >>> ctx = _smoke_context()
+    >>> mechanism(ctx)
+    >>> ctx.body.n_figures, round(ctx.summary["singular_joints"]["theta1_max_change_deg"], 2)
+    (3, 0.81)
+    """
+    d, b = ctx.design, ctx.body
+    ctx.say("mechanism pictures")
+    b.heading(prose.MECHANISM_HEADING)
+    R50 = d.central_rotation(50 * DEG)
+    b.para(prose.MECHANISM_INTRO)
+    ctx.fig(lambda: figure_mechanism(d, R50, sensor="theta3A",
+                                     title=f"{d.name}: central configuration, phi = 50 deg"),
+            "mechanism_central", prose.MECHANISM_CENTRAL_CAPTION)
+    phi = np.linspace(40, 60, 201) * DEG
+    ik = inverse_kinematics(d, d.central_rotation(phi))
+    ik0 = inverse_kinematics(d, R50)
+    dt1 = np.degrees(np.abs(ik.theta1 - ik0.theta1)).max()
+    dt3 = np.degrees(np.abs(ik.theta3[:, 0] - ik0.theta3[0])).max()
+    dt2 = np.degrees(np.abs(ik.theta2[:, 0] - ik0.theta2[0])).max()
+    ctx.summary["singular_joints"] = {"theta1_max_change_deg": float(dt1),
+                                      "theta3A_max_change_deg": float(dt3),
+                                      "theta2A_max_change_deg": float(dt2)}
+    ctx.fig(lambda: figure_singular_joints(d), "singular_joints",
+            prose.singular_joints_caption(dt1, max(dt2, dt3)))
+    ctx.fig(lambda: figure_mechanism(
+                d, d.central_rotation(np.array([40, 50, 60]) * DEG),
+                labels=["phi = 40 deg", "phi = 50 deg", "phi = 60 deg"],
+                colors=["green", "black", "blue"],
+                title=f"{d.name}: three self-rotations about the central position"),
+            "mechanism_three_phi", prose.MECHANISM_THREE_PHI_CAPTION)
+
+
+def _tilt(design: Design, psi: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    P, T = np.meshgrid(psi, theta)
+    z = np.stack([np.sin(P) * np.sin(T), -np.cos(P) * np.sin(T), np.cos(T)], axis=-1)
+    return np.arccos(np.clip(z @ design.symmetry_axis, -1, 1))
+
+
+def maps(ctx: Context) -> MapResult:
+    """Section 2: the singularity maps (paper Fig. 2) and where each closed form is
+    ill-posed; writes ``data/maps.csv``.
+
+    Examples
+    --------
+    >>> ctx = _smoke_context()
+    >>> m = maps(ctx)
+    >>> m.eta.shape, sorted(ctx.summary["maps"]["ill_posed_fraction"])
+    ((6, 9), ['theta2A', 'theta3A'])
+    """
+    d, b, o = ctx.design, ctx.body, ctx.options
+    ctx.say("dexterity and singularity maps")
+    result = run_maps(d, n_psi=o.map_size[0], n_theta=o.map_size[1])
+    write_maps(ctx.out / "data" / "maps.csv", result)
+    b.heading(prose.MAPS_HEADING)
+    reach = result.reachable
+    tilt = _tilt(d, result.psi, result.theta)
+    cone = reach & (tilt <= 26 * DEG)
+    near_par_cone = float(np.mean(result.near_parallel[cone])) if cone.any() else 0.0
+    ctx.fig(lambda: figure_maps(result), "maps", prose.maps_caption(near_par_cone))
+    c2, c3 = result.condition["theta2A"], result.condition["theta3A"]
+    ill2 = float(np.mean(c2[reach] < MIN_CONDITION))
+    ill3 = float(np.mean(c3[reach] < MIN_CONDITION))
+    ill3_cone = float(np.mean(c3[cone] < MIN_CONDITION)) if cone.any() else 0.0
+    ill2_cone = float(np.mean(c2[cone] < MIN_CONDITION)) if cone.any() else 0.0
+    ctx.fig(lambda: figure_condition_maps(result, min_condition=MIN_CONDITION),
+            "maps_closed_forms",
+            prose.condition_maps_caption(MIN_CONDITION,
+                                         ("Case 2", "theta3A", float(np.nanmin(c3)), ill3,
+                                          ill3_cone),
+                                         ("case 1", "theta2A", float(np.nanmin(c2)), ill2,
+                                          ill2_cone)))
+    b.para(prose.closed_forms_why(ill3 > 0 and ill2 == 0))
+    ctx.summary["maps"] = {
+        "reachable_fraction": float(reach.mean()),
+        "near_parallel_fraction_task_cone": near_par_cone,
+        "eta_A_min": float(np.nanmin(result.eta_A)),
+        "ill_posed_fraction": {"theta2A": ill2, "theta3A": ill3},
+        "ill_posed_fraction_task_cone": {"theta2A": ill2_cone, "theta3A": ill3_cone},
+        "min_condition": {"theta2A": float(np.nanmin(c2)), "theta3A": float(np.nanmin(c3))},
+    }
+    return result
+
+
+def accuracy_claims(acc: AccuracyResult, n_boot: int = 2000, seed: int = 0) -> list[dict]:
+    """The paper's statements of section 4.3, each decided by its 95 % interval.
+
+    Examples
+    --------
+    >>> from spmkin.studies.accuracy import run_accuracy
+    >>> rows = accuracy_claims(run_accuracy(Design.preset("haptic"), n=40), n_boot=50)
+    >>> len(rows), rows[1]["verdict"], rows[-1]["n"]
+    (6, 'not reproduced', 40)
+    """
+    e = acc.errors
+    c1, c2, f3 = e["theta2A"], e["theta3A"], e["fk3"]
+    i1, i2 = error_intervals(c1), error_intervals(c2)
+    out = [claim("case2_90pct_below").result(
+        f"{pct(i2['phi_below'])} below 0.1 deg; p90 {fmt(in_deg(i2['phi_p90']))} deg",
+        i2["phi_below"])]
+    above = case1_fraction_above(c1)
+    out.append(claim("case1_90pct_above").result(f"{pct(above)} above 0.1 deg", above))
+    out.append(claim("case1_p90_above").result(
+        f"p90 {fmt(in_deg(i1['phi_p90']))} deg; {pct(i1['phi_below'])} below",
+        in_deg(i1["phi_p90"])))
+    for attr, cid in (("phi_error", "case2_better_phi"),
+                      ("geodesic_error", "case2_better_geodesic")):
+        d = in_deg(paired_quantile_difference(getattr(c2, attr), getattr(c1, attr), 0.9,
+                                              n_boot, seed))
+        out.append(claim(cid).result(f"p90 case 2 - case 1 = {fmt(d, '+.4f')} deg", d))
+    r = paired_quantile_ratio(f3.phi_error, c2.phi_error, 0.9, n_boot, seed)
+    out.append(claim("fourth_sensor_gain").result(
+        f"p90 without / with (case 2) = x{fmt(r, '.1f')}", r, n=acc.n))
+    return out
+
+
+def accuracy(ctx: Context) -> AccuracyResult:
+    """Section 3: the accuracy near the singularity (paper 4.3, Fig. 5) and its claims;
+    writes ``data/accuracy_errors.csv`` and ``data/accuracy_summary.json``.
+
+    Examples
+    --------
+    >>> ctx = _smoke_context()
+    >>> acc = accuracy(ctx)
+    >>> acc.n, len(ctx.summary["claims"]), ctx.body.n_figures
+    (40, 6, 2)
+    """
+    d, b, o = ctx.design, ctx.body, ctx.options
+    ctx.say(f"accuracy study (n = {o.n}, seed {o.seed})")
+    acc = run_accuracy(d, n=o.n, sigma=o.sigma, seed=o.seed, extra=ctx.accuracy_extra)
+    write_accuracy(ctx.out / "data", acc)
+    b.heading(prose.ACCURACY_HEADING)
+    b.para(prose.accuracy_intro(o.n))
+    header, rows = prose.accuracy_table(acc, ["fk3", "theta2A", "theta3A"])
+    b.table(header, rows, caption=prose.ACCURACY_TABLE_CAPTION)
+    claims = accuracy_claims(acc, o.n_boot, o.seed)
+    texts = {c["claim"]: c["verdict"] for c in claims}
+    better = {"phi": texts[claim("case2_better_phi").text],
+              "geodesic": texts[claim("case2_better_geodesic").text]}
+    i2 = error_intervals(acc.errors["theta3A"])
+    n5 = ctx.fig(lambda: figure_cdf(acc, ["theta2A", "theta3A"],
+                                    "Fig. 5a: case 1 (theta2A) vs case 2 (theta3A)"),
+                 "accuracy_cdf_cases",
+                 prose.cdf_cases_caption(better["phi"], better["geodesic"],
+                                         fmt(in_deg(i2["phi_p90"]))))
+    ratio = next(c for c in claims if c["claim"] == claim("fourth_sensor_gain").text)
+    ctx.fig(lambda: figure_cdf(acc, ["fk3", "theta3A"],
+                               "Fig. 5b: without (3 sensors) and with the 4th sensor (case 2)"),
+            "accuracy_cdf_with_without",
+            prose.cdf_with_without_caption(ratio["measured"].split("= x")[-1]))
+    ctx.summary["claims"] += claims
+    ctx.summary["accuracy"] = acc.table()
+    ctx.acc_intervals = {k: error_intervals(acc.errors[k]) for k in acc.errors}
+    if o.seeds > 1:
+        seed_spread(ctx, acc)
+    ctx.summary["figure_cdf"] = n5
+    return acc
+
+
+def seed_spread(ctx: Context, acc0: AccuracyResult) -> None:
+    """Section 3, with ``--seeds K``: the accuracy study repeated over the seeds, the spread
+    of its statistics and case 2's claim on the pooled samples.
+
+    Examples
+    --------
+    >>> from spmkin.studies.accuracy import run_accuracy
+    >>> ctx = _smoke_context()
+    >>> ctx.options.seeds = 2
+    >>> seed_spread(ctx, run_accuracy(ctx.design, n=40, sigma=ctx.options.sigma))
+    >>> spread = ctx.summary["seed_spread"]["case 2: phi p90 (deg)"]
+    >>> ctx.summary["seed_pooled_case2"]["n"], spread["k"]
+    (80, 2)
+    """
+    o, b = ctx.options, ctx.body
+    stat_rows: dict[str, list[float]] = {}
+    pooled: list[np.ndarray] = []
+    for s in range(o.seed, o.seed + o.seeds):
+        ctx.say(f"accuracy study, seed {s}")
+        acc = acc0 if s == o.seed else run_accuracy(
+            ctx.design, n=o.n, sigma=o.sigma, seed=s,
+            estimators=(FK3, passive_estimator("theta2A"), passive_estimator("theta3A")))
+        pooled.append(acc.errors["theta3A"].phi_error)
+        for k, name in (("theta3A", "case 2"), ("theta2A", "case 1"), ("fk3", "3 sensors")):
+            iv = error_intervals(acc.errors[k])
+            stat_rows.setdefault(f"{name}: phi < 0.1 deg (%)", []).append(
+                100 * iv["phi_below"].value)
+            stat_rows.setdefault(f"{name}: phi p90 (deg)", []).append(
+                iv["phi_p90"].value / DEG)
+            stat_rows.setdefault(f"{name}: geodesic p90 (deg)", []).append(
+                iv["geo_p90"].value / DEG)
+    rows = []
+    for name, v in stat_rows.items():
+        sp = stats.spread(v)
+        rows.append([name, f"{sp['min']:.4g}", f"{sp['median']:.4g}", f"{sp['max']:.4g}",
+                     f"{sp['std']:.3g}"])
+    ctx.summary["seed_spread"] = {k: stats.spread(v) for k, v in stat_rows.items()}
+    below = stat_rows["case 2: phi < 0.1 deg (%)"]
+    b.table(["statistic", "min", "median", "max", "std"], rows,
+            caption=prose.seed_spread_caption(o, sum(v > 90 for v in below)))
+    all_e = np.concatenate(pooled)
+    frac = fraction_below(all_e, THRESHOLD)
+    p90 = in_deg(quantile_interval(all_e, 0.9))
+    tier = verdict(frac, 0.9, claim_above=True)
+    ctx.summary["seed_pooled_case2"] = {"n": int(all_e.size), "frac_below": frac.as_dict(),
+                                        "p90_deg": p90.as_dict(), "verdict": tier}
+    b.para(prose.seed_pooled(o.seeds, int(all_e.size), pct(frac), fmt(p90), tier))
+
+
+def trajectory(ctx: Context) -> TrajectoryResult:
+    """Section 4: the sweep through the singularity (paper Fig. 6b, simulated) and its claim;
+    writes ``data/trajectory.csv``.
+
+    Examples
+    --------
+    >>> ctx = _smoke_context()
+    >>> traj = trajectory(ctx)
+    >>> traj.phi_true.size, [r["estimator"] for r in ctx.summary["trajectory"]]
+    (21, ['fk3', 'theta2A', 'theta3A'])
+    """
+    d, b, o = ctx.design, ctx.body, ctx.options
+    ctx.say("singular trajectory")
+    traj = run_trajectory(d, n=o.trajectory_samples, sigma=o.sigma, seed=o.seed,
+                          extra=ctx.trajectory_extra)
+    write_trajectory(ctx.out / "data" / "trajectory.csv", traj)
+    b.heading(prose.TRAJECTORY_HEADING)
+    dep = departure_sample(traj)
+    dep_phi = None if dep is None else float(np.degrees(traj.phi_true[dep]))
+    b.para(prose.trajectory_intro(dep, dep_phi))
+    ctx.fig(lambda: figure_trajectory(traj, dep), "trajectory",
+            prose.trajectory_caption(dep_phi))
+    tsum = trajectory_summary(traj)
+    b.table(prose.TRAJECTORY_HEADER,
+            [[r["label"], r["median_geodesic_deg"], r["max_geodesic_deg"],
+              r["mode_jumps"], r["lost_samples"]] for r in tsum],
+            caption=prose.TRAJECTORY_CAPTION)
+    fk3 = next(r for r in tsum if r["estimator"] == "fk3")
+    c2 = next(r for r in tsum if r["estimator"] == "theta3A")
+    ctx.summary["claims"].append(claim("trajectory_follow").result(
+        f"max error 3 sensors {fk3['max_geodesic_deg']:.3g} deg, case 2 "
+        f"{c2['max_geodesic_deg']:.3g} deg; 3 sensors leave at phi = "
+        + (f"{dep_phi:.1f} deg" if dep_phi is not None else "never"),
+        {"fk3_max_deg": fk3["max_geodesic_deg"], "case2_max_deg": c2["max_geodesic_deg"]}))
+    ctx.summary["trajectory"] = tsum
+    ctx.summary["trajectory_departure_phi_deg"] = dep_phi
+    return traj
+
+
+def timing(ctx: Context) -> None:
+    """Section 5: the time of one FKM call with 3 and with 4 sensors, and its two claims;
+    writes ``data/timing.json``.
+
+    Examples
+    --------
+    >>> ctx = _smoke_context()
+    >>> timing(ctx)
+    >>> [c["claim"][:22] for c in ctx.summary["claims"]]
+    ['4-sensor FKM: a single', 'The 3-sensor FKM is ab']
+    """
+    o, b = ctx.options, ctx.body
+    ctx.say("timing")
+    t = run_timing(ctx.design, o.timing_budget_s)
+    (ctx.out / "data" / "timing.json").write_text(json.dumps(t, indent=2))
+    b.heading(prose.TIMING_HEADING)
+    rows = []
+    for pose, label in (("singular", "singular: central, phi = 50 deg"),
+                        ("generic", "generic: psi, theta, phi = {:g}, {:g}, {:g} deg"
+                         .format(*t["generic_euler_deg"]))):
+        p = t["poses"][pose]
+        rows.append([label, f"{p['fk3_s']['median'] * 1e6:.2f} us",
+                     f"{p['fk4_s']['median'] * 1e6:.2f} us",
+                     f"{p['ratio']['median']:.1f} [{p['ratio']['min']:.1f}, "
+                     f"{p['ratio']['max']:.1f}]"])
+    rows.append(["paper (2-core 3.17 GHz PC)", "100 ms", "< 1 ms", "> 100"])
+    b.para(prose.timing_intro(t["machine"]))
+    b.table(prose.TIMING_HEADER, rows, caption=prose.TIMING_CAPTION)
+    sing, gen = t["poses"]["singular"], t["poses"]["generic"]
+    b.para(prose.timing_discussion(gen["ratio"]["median"], sing["ratio"]["median"]))
+    fk4_max = max(p["fk4_s"]["max"] for p in t["poses"].values())
+    ctx.summary["claims"].append(claim("fk4_under_1ms").result(
+        f"{gen['fk4_s']['median'] * 1e6:.2f} us generic, "
+        f"{sing['fk4_s']['median'] * 1e6:.2f} us singular (slowest round "
+        f"{fk4_max * 1e6:.2f} us)", fk4_max))
+    lo = min(p["ratio"]["min"] for p in t["poses"].values())
+    hi = max(p["ratio"]["max"] for p in t["poses"].values())
+    ctx.summary["claims"].append(claim("fk3_100x_slower").result(
+        f"x{gen['ratio']['median']:.1f} generic, x{sing['ratio']['median']:.1f} singular "
+        f"(rounds: [{lo:.1f}, {hi:.1f}]); 3 sensors {gen['fk3_s']['median'] * 1e6:.1f} us, "
+        "not 100 ms", Interval(gen["ratio"]["median"], lo, hi)))
+    ctx.summary["timing"] = {k: v for k, v in t.items() if k != "machine"}
+
+
+# ------------------------------------------------------------------ beyond the paper
+def placement(ctx: Context, acc: AccuracyResult) -> list[dict]:
+    """Section 6: which passive joint for a single 4th sensor, at the central position, and
+    the paper's placement claim; writes ``data/placement.csv``.
+
+    Examples
+    --------
+    >>> from spmkin.studies.accuracy import run_accuracy
+    >>> ctx = _smoke_context()
+    >>> rows = placement(ctx, run_accuracy(ctx.design, n=40, sigma=ctx.options.sigma))
+    >>> len(rows), ctx.summary["placement_central"]["best"] in [r["sensor"] for r in rows]
+    (6, True)
+    """
+    o, b = ctx.options, ctx.body
+    ctx.say("placement")
+    b.heading(prose.PLACEMENT_HEADING)
+    rows = placement_rows(acc, o.n_boot, o.seed)
+    best = min(rows, key=lambda r: r["geo_p90"].value)
+    tied = [r["sensor"] for r in rows if r["tied_with_best"] and r is not best]
+    b.para(prose.PLACEMENT_INTRO)
+    table = []
+    for r in rows:
+        s = r["sensor"]
+        table.append([s + (" (case 1)" if s == "theta2A" else " (case 2)"
+                           if s == "theta3A" else ""), s[6],
+                      "1st passive" if s[5] == "2" else "2nd passive",
+                      fmt(r["geo_p50"]), fmt(r["geo_p90"]),
+                      "best" if r is best else fmt(r["diff_to_best"], "+.4f"),
+                      fmt(r["phi_p90"]),
+                      "yes" if r["tied_with_best"] and r is not best else
+                      ("-" if r is best else "no")])
+    b.table(prose.PLACEMENT_HEADER, table, caption=prose.PLACEMENT_CAPTION)
+    per_leg = []
+    for k in "ABC":
+        d = in_deg(paired_quantile_difference(acc.errors[f"theta3{k}"].geodesic_error,
+                                              acc.errors[f"theta2{k}"].geodesic_error, 0.9,
+                                              o.n_boot, o.seed))
+        dphi = in_deg(paired_quantile_difference(acc.errors[f"theta3{k}"].phi_error,
+                                                 acc.errors[f"theta2{k}"].phi_error, 0.9,
+                                                 o.n_boot, o.seed))
+        per_leg.append((k, d, dphi))
+    word = prose.SECOND_BETTER_WORD
+    b.table(prose.PER_LEG_HEADER,
+            [[k, fmt(d, "+.4f"), word[verdict(d, 0.0, claim_above=False)],
+              fmt(dphi, "+.4f"), word[verdict(dphi, 0.0, claim_above=False)]]
+             for k, d, dphi in per_leg],
+            caption=prose.PER_LEG_CAPTION)
+    ctx.fig(lambda: figure_placement(rows, "Single 4th sensor at the central position"),
+            "placement", prose.placement_caption(best["sensor"], tied))
+    second_better = all(verdict(d, 0.0, claim_above=False) == REPRODUCED
+                        for _, d, _ in per_leg)
+    b.para(prose.placement_conclusion(best["sensor"], fmt(best["geo_p90"]), tied,
+                                      second_better, ctx.last_table()))
+    c3a = next(r for r in rows if r["sensor"] == "theta3A")
+    ctx.summary["claims"].append(claim("theta3A_best").result(
+        f"best {best['sensor']} (geodesic p90 {fmt(best['geo_p90'])} deg); theta3A "
+        + ("is the best" if c3a is best else
+           f"p90 {fmt(c3a['diff_to_best'], '+.4f')} deg from it")
+        + (f"; tied: {', '.join(tied)}" if tied else ""),
+        {"theta3A_best": c3a is best, "others_tied": bool(tied),
+         "theta3A_tied": bool(c3a["tied_with_best"])}))
+    write_csv(ctx.out / "data" / "placement.csv",
+              ["sensor", "geo_p50_deg", "geo_p50_low", "geo_p50_high", "geo_p90_deg",
+               "geo_p90_low", "geo_p90_high", "phi_p90_deg", "phi_p90_low", "phi_p90_high",
+               "diff_to_best_deg", "diff_low", "diff_high", "tied_with_best"],
+              [[r["sensor"]] + [x for k in ("geo_p50", "geo_p90", "phi_p90", "diff_to_best")
+                                for x in (r[k].value, r[k].low, r[k].high)]
+               + [int(r["tied_with_best"])] for r in rows])
+    ctx.summary["placement_central"] = {
+        "best": best["sensor"], "tied": tied,
+        "rows": [{k: (v.as_dict() if isinstance(v, Interval) else v) for k, v in r.items()}
+                 for r in rows]}
+    return rows
+
+
+def workspace(ctx: Context) -> None:
+    """Section 7: the predicted error over the whole workspace, its Monte Carlo check and the
+    placement over the task workspace; writes ``data/workspace.csv``.
+
+    Examples
+    --------
+    >>> ctx = _smoke_context()
+    >>> workspace(ctx)
+    >>> sorted(ctx.summary["workspace_breakdown_fraction"])[:2], ctx.summary["placement_task"]["n"]
+    (['mle:theta3A', 'theta2A'], 20)
+    """
+    d, o, b = ctx.design, ctx.options, ctx.body
+    ctx.say("whole workspace")
+    b.heading(prose.WORKSPACE_HEADING)
+    # placement over the task workspace, from the propagated covariance
+    R_task = task_samples(d, o.workspace_samples, seed=o.seed)
+    pw = placement_over_workspace(d, R_task, o.sigma)
+    summ = pw.summary()
+    best_task = min(summ, key=lambda r: r["cf_median_p90_deg"])["sensor"]
+    order = ["theta2A", "theta3A"] + ([best_task] if best_task not in ("theta2A", "theta3A")
+                                      else []) + ["mle:theta3A"]
+    labels = {"theta2A": "case 1: theta2A", "theta3A": "case 2: theta3A",
+              best_task: f"{best_task} (best in task)" if best_task not in
+              ("theta2A", "theta3A") else best_task, "mle:theta3A": "MLE: theta1A-C + "
+              "theta3A"}
+    ws = run_workspace_maps(d, o.sigma, tuple(order), labels, n_psi=o.workspace_size[0],
+                            n_theta=o.workspace_size[1],
+                            condition_sensors=tuple(s for s in order if ":" not in s))
+    write_workspace(ctx.out / "data" / "workspace.csv", ws)
+    b.para(prose.WORKSPACE_INTRO)
+    assert ws.tilt is not None and ws.reachable is not None  # run_workspace_maps sets them
+    cone = ws.tilt <= 26 * DEG
+    broken = {}
+    for key in order:
+        v = ws.p90[key]
+        reach = ws.reachable
+        bad = np.where(reach, v > 0.2 * DEG, False) | (reach & ~np.isfinite(v))
+        broken[key] = (float(bad[reach].mean()),
+                       float(bad[:, cone][reach[:, cone]].mean()) if cone.any() else 0.0)
+    ctx.fig(lambda: figure_workspace(ws, order, best_task), "workspace",
+            prose.workspace_caption([(labels[k], broken[k][0], broken[k][1]) for k in order]))
+    ctx.summary["workspace_breakdown_fraction"] = {
+        k: {"reachable": v[0], "task_cone": v[1]} for k, v in broken.items()}
+    # Monte Carlo check of the prediction at a few poses
+    checks = []
+    pts = [("central, phi = 50 deg", d.central_rotation(50 * DEG))] + [
+        (f"task sample {i}", R_task[i]) for i in range(3)]
+    for name, R in pts:
+        for key in ("theta2A", "theta3A", "mle:theta3A"):
+            pred = float(predicted_p90(d, R[None], key, o.sigma)[0])
+            e = monte_carlo_p90(d, R, key, o.sigma, o.check_samples, seed=o.seed + 17)
+            iv = quantile_interval(e, 0.9)
+            checks.append([name, labels.get(key, key), pred / DEG, fmt(in_deg(iv)),
+                           "yes" if 0.97 * iv.low <= pred <= 1.03 * iv.high else "no"])
+    n_ok = sum(c[-1] == "yes" for c in checks)
+    b.table(prose.CHECKS_HEADER, checks,
+            caption=prose.checks_caption(o.check_samples, n_ok, len(checks)))
+    ctx.summary["spmkin_claims"].append(claim("mc_prediction").result(
+        f"{n_ok} of {len(checks)} checks within the Monte Carlo interval", (n_ok, len(checks))))
+    rows = []
+    for r in summ:
+        rows.append([r["sensor"], r["cf_median_p90_deg"], r["cf_worst10_p90_deg"],
+                     f"{100 * r['cf_best_fraction']:.0f} %",
+                     f"{100 * r['cf_ill_posed_fraction']:.1f} %",
+                     f"{100 * r['cf_above_0p2deg_fraction']:.1f} %",
+                     r["mle_median_p90_deg"], f"{100 * r['mle_best_fraction']:.0f} %"])
+    b.table(prose.TASK_PLACEMENT_HEADER, rows, caption=prose.task_placement_caption(pw.n))
+    b.para(prose.task_placement(best_task, summ))
+    ctx.summary["placement_task"] = {"best": best_task, "rows": summ, "n": pw.n}
+
+
+def _agile_eye(o: ReproduceOptions) -> dict:
+    """The MLE where a closed form is ill-posed over the whole workspace (Agile Eye)."""
+    eye = Design.preset("agile_eye")
+    rng = np.random.default_rng(o.seed)
+    m = min(o.n, 500)
+    R = rotation_from_rotvec(rng.normal(scale=0.3, size=(m, 3))) @ \
+        eye.central_rotation(rng.uniform(-math.pi, math.pi, m))
+    R = R[inverse_kinematics(eye, R).ok]
+    readings = noisy_readings(eye, R, o.sigma, rng)
+    _, ok_cf = closed_form(eye, CASE1, readings, R)
+    sensors = ("theta1A", "theta1B", "theta1C", "theta2A")
+    est = mle(eye, {s: readings[s] for s in sensors}, o.sigma)
+    e = geodesic_angle(est.R[est.ok], R[est.ok])
+    b_rms = rms_bound(crb(eye, R, sensors, o.sigma))
+    return {"n": len(R), "ok_cf": ok_cf,
+            "r_eye": rms_ratio(e, b_rms, o.n_boot, o.seed),
+            "ok_iv": stats.fraction_interval(int(np.sum(est.ok)), int(est.ok.size))}
+
+
+def fusion(ctx: Context, acc: AccuracyResult, traj: TrajectoryResult) -> None:
+    """Section 8: the MLE and the tracker against the Cramer-Rao bound, with 4, 5 and 9
+    sensors, and on the Agile Eye; needs the accuracy study run with the fusion estimators
+    (:func:`spmkin.studies.fusion_extra.accuracy_extra`).
+
+    Examples
+    --------
+    >>> from spmkin.studies.fusion_extra import accuracy_extra
+    >>> ctx = _smoke_context()
+    >>> acc = run_accuracy(ctx.design, n=40, sigma=ctx.options.sigma, extra=accuracy_extra)
+    >>> traj = run_trajectory(ctx.design, n=21, sigma=ctx.options.sigma)
+    >>> fusion(ctx, acc, traj)
+    >>> sorted(ctx.summary["fusion"]["rms_over_bound"])
+    ['mle4', 'mle5', 'mle9', 'theta2A', 'theta3A']
+    """
+    d, o, b = ctx.design, ctx.options, ctx.body
+    ctx.say("optimal fusion")
+    b.heading(prose.FUSION_HEADING)
+    b.para(prose.FUSION_INTRO)
+    bounds = accuracy_bounds(d, d.central_rotation(acc.phi_true), acc.sigma)
+    keys = [k for k in ("theta3A", "mle4", "theta2A", "mle5", "mle9") if k in acc.errors]
+    bound_of = {"theta3A": "4 sensors (theta3A)", "mle4": "4 sensors (theta3A)",
+                "theta2A": "4 sensors (theta2A)", "mle5": "5 sensors", "mle9": "9 sensors"}
+    rows = []
+    ratios = {}
+    for k in keys:
+        e = acc.errors[k].geodesic_error
+        bd = bounds[bound_of[k]]
+        r = rms_ratio(e, bd, o.n_boot, o.seed)
+        ratios[k] = r
+        iv = ctx.acc_intervals.get(k) or error_intervals(acc.errors[k])
+        n_s = 4 if k in ("theta3A", "theta2A", "mle4") else 5 if k == "mle5" else 9
+        rows.append([acc.errors[k].estimator.label, n_s, fmt(in_deg(iv["geo_p90"])),
+                     math.degrees(float(np.sqrt(np.nanmean(e ** 2)))), math.degrees(bd),
+                     fmt(r, ".3f")])
+    b.table(prose.FUSION_HEADER, rows, caption=prose.FUSION_CAPTION)
+    rms3 = math.degrees(float(np.sqrt(np.nanmean(acc.errors["fk3"].geodesic_error ** 2))))
+    b.para(prose.three_sensor_bound(math.degrees(bounds["3 sensors"]), rms3))
+    extra_keys = [k for k in ("theta3A", "mle4", "mle5", "mle9") if k in acc.errors]
+    ctx.fig(lambda: figure_cdf(acc, extra_keys, "Four, five and nine sensors",
+                               metric="geodesic"),
+            "accuracy_cdf_fusion", prose.FUSION_CDF_CAPTION)
+    claims = []
+    r4 = ratios.get("mle4")
+    if r4 is not None:
+        claims.append(claim("mle4_efficient").result(f"RMS / bound = {fmt(r4, '.3f')}", r4))
+    fused = traj.tracks.get("tracker4")
+    if fused is not None:
+        worst = float(np.degrees(np.nanmax(fused.geodesic_error)))
+        claims.append(claim("tracker_no_jump").result(
+            f"max error {worst:.3g} deg, median "
+            f"{np.degrees(np.nanmedian(fused.geodesic_error)):.3g} deg", worst))
+    # the case where a closed form is ill-posed over the whole workspace
+    eye = _agile_eye(o)
+    ok_cf, r_eye, ok_iv = eye["ok_cf"], eye["r_eye"], eye["ok_iv"]
+    b.para(prose.agile_eye(eye["n"], float(ok_cf.mean()), pct(ok_iv), fmt(r_eye, ".3f")))
+    claims.append(claim("agile_eye_mle").result(
+        f"closed form ok {100 * ok_cf.mean():.0f} %, MLE ok {pct(ok_iv)}, RMS / bound "
+        f"{fmt(r_eye, '.3f')}", {"mle_ok": ok_iv, "rms_over_bound": r_eye}))
+    ctx.summary["spmkin_claims"] += claims
+    ctx.summary["fusion"] = {"bound_rms_deg": {k: math.degrees(v) for k, v in bounds.items()},
+                             "rms_over_bound": {k: v.as_dict() for k, v in ratios.items()},
+                             "agile_eye_case1_ok": float(ok_cf.mean()),
+                             "agile_eye_mle_rms_over_bound": r_eye.as_dict()}
+
+
+def as_built(ctx: Context) -> None:
+    """Section 9: a perturbed haptic device, its nominal model, self-calibration from 4
+    and from 5 sensors (:func:`spmkin.calibration.as_built_study`), and the true model.
+
+    Examples
+    --------
+    >>> ctx = _smoke_context()
+    >>> as_built(ctx)
+    >>> sorted({r["model"] for r in ctx.summary["as_built"]["rows"]})
+    ['calibrated', 'nominal', 'true']
+    """
+    o, b = ctx.options, ctx.body
+    ctx.say("as-built device")
+    scale = 0.2 * DEG
+    study = as_built_study(Design.preset("haptic"), scale=scale, sigma=o.sigma,
+                           n_calibration=o.as_built_calibration, n_test=o.as_built_test,
+                           seed=o.seed)
+    b.heading(prose.AS_BUILT_HEADING)
+    b.para(prose.as_built_intro(o, scale))
+    rows = [[r["model"], r["sensors"], r["median_deg"], r["rms_deg"], r["p95_deg"],
+             r["flagged"], r["failed"]] for r in study.rows]
+    b.table(prose.AS_BUILT_HEADER, rows, caption=prose.AS_BUILT_CAPTION)
+    rms = {(r["model"], r["sensors"]): r["rms_deg"] for r in study.rows}
+    ctx.fig(lambda: figure_as_built(study.errors), "as_built_cdf", prose.as_built_caption(rms))
+    ratio = max(rms[("calibrated", k)] / rms[("true", k)] for k in ("4", "5"))
+    gain = min(rms[("nominal", k)] / rms[("calibrated", k)] for k in ("4", "5"))
+    ctx.summary["as_built"] = {"rows": study.rows, "seconds": study.seconds}
+    ctx.summary["spmkin_claims"].append(claim("self_calibration").result(
+        f"RMS calibrated / true <= {ratio:.3f}; nominal / calibrated >= {gain:.1f}",
+        {"calibrated_over_true": ratio, "nominal_over_calibrated": gain}))
+
+
+def checks(ctx: Context) -> None:
+    """Section 10: spmkin's own results, each with its check, in one table.
+
+    Examples
+    --------
+    >>> ctx = _smoke_context()
+    >>> ctx.summary["spmkin_claims"].append(claim("tracker_no_jump").result("max 0.2 deg", 0.2))
+    >>> checks(ctx)
+    >>> ctx.body.blocks[-1][2]
+    [['the tracker follows the singular trajectory with no mode jump', 'max 0.2 deg', \
+'max error vs 1 deg', 'reproduced']]
+    """
+    b = ctx.body
+    b.heading(prose.CHECKS_HEADING)
+    b.table(prose.OWN_RESULTS_HEADER, prose.verdict_rows(ctx.summary["spmkin_claims"],
+                                                         "(spmkin) "),
+            caption=prose.OWN_RESULTS_CAPTION)
