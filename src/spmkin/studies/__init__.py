@@ -6,5 +6,12 @@
 - :mod:`.timing`: per-call time of the 3-sensor and 4-sensor FKM (paper 5);
 - :mod:`.stats`: intervals of fractions, quantiles and paired differences; verdict tiers;
 - :mod:`.workspace`: predicted error over the whole workspace from a propagated covariance;
-- :mod:`.reproduce`: all of them in one report (``spmkin reproduce``).
+- :mod:`.estimators`, :mod:`.fusion_extra`: the estimators the studies compare;
+- :mod:`.figures`: the studies' figures (matplotlib);
+- :mod:`.reproduce`: all of them in one report (``spmkin reproduce``): the claims as data,
+  the report's prose, one function per section and the run, in separate modules;
+- :mod:`.cli`: the commands ``reproduce``, ``study`` and ``draw``.
+
+``import spmkin`` does not import this package; the CLI loads it when one of its commands
+runs.
 """

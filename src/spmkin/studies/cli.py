@@ -32,6 +32,17 @@ MAX_TRAJECTORY = 1_000_000
 
 
 def add_commands(sub, design_help: str) -> None:
+    """Add ``reproduce``, ``study`` (accuracy, trajectory, maps) and ``draw`` to the
+    subcommands ``sub`` of the spmkin parser.
+
+    Examples
+    --------
+    >>> parser = argparse.ArgumentParser(prog="spmkin")
+    >>> add_commands(parser.add_subparsers(), "preset or TOML file")
+    >>> args = parser.parse_args(["study", "maps", "--grid", "5", "4"])
+    >>> args.study, args.grid, args.design.name, args.func is cmd_study
+    ('maps', [5, 4], 'haptic', True)
+    """
     seed_help = "random seed (>= 0)"
     sigma_help = "sensor noise, 1-sigma (deg, > 0 and <= 180)"
     sigma = float_in(0.0, 180.0)
@@ -93,12 +104,30 @@ def add_commands(sub, design_help: str) -> None:
     p.set_defaults(func=cmd_draw)
 
 
-def cmd_reproduce(args: argparse.Namespace) -> int:
+def cmd_reproduce(args: argparse.Namespace, run=None) -> int:
+    """``spmkin reproduce``: run every study (``run``, by default
+    :func:`spmkin.studies.reproduce.reproduce`) with a progress bar, print each claim's
+    verdict; 130 when interrupted (the finished studies are in the report).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> parser = argparse.ArgumentParser(prog="spmkin")
+    >>> add_commands(parser.add_subparsers(), "preset or TOML file")
+    >>> args = parser.parse_args(["reproduce", "--quick", "--out", tempfile.mkdtemp()])
+    >>> def interrupted(*args, **kwargs):
+    ...     raise KeyboardInterrupt
+    >>> cmd_reproduce(args, run=interrupted)  # doctest: +ELLIPSIS
+    spmkin reproduce: design haptic, seed 0, n = 300, sigma = 0.04 deg -> .../
+    130
+    """
     from tqdm import tqdm  # heavy optional: only this command shows a progress bar
 
     # start-up: the spmkin parser imports this module for every command (stream too), so
     # the studies load only when one runs
     from .reproduce import ReproduceOptions, reproduce
+
+    run = reproduce if run is None else run
 
     design = args.design
     # h-report: -n and --seeds honoured in both modes; ReproduceOptions refuses n, K < 1
@@ -119,8 +148,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         bar.set_description(msg)
 
     try:
-        summary = reproduce(design, Path(args.out), options, progress=progress,
-                            **_fusion_extras())
+        summary = run(design, Path(args.out), options, progress=progress,
+                      **_fusion_extras())
     except KeyboardInterrupt:
         bar.close()
         print(f"interrupted: the finished studies are in {args.out}/report.md",
@@ -144,6 +173,19 @@ def _fusion_extras() -> dict:
 
 
 def cmd_study(args: argparse.Namespace) -> int:
+    """``spmkin study accuracy|trajectory|maps``: one study, its numbers printed, and with
+    ``--out`` its figure and data written.
+
+    Examples
+    --------
+    >>> parser = argparse.ArgumentParser(prog="spmkin")
+    >>> add_commands(parser.add_subparsers(), "preset or TOML file")
+    >>> cmd_study(parser.parse_args(["study", "maps", "--grid", "5", "4"]))
+    ... # doctest: +ELLIPSIS
+    study maps: design haptic
+    reachable ... % of the grid; eta max ...; eta_A min ...; near parallel singular ... points
+    0
+    """
     design = args.design
     out = Path(args.out) if args.out else None
     if out:
@@ -212,6 +254,21 @@ def cmd_study(args: argparse.Namespace) -> int:
 
 
 def cmd_draw(args: argparse.Namespace) -> int:
+    """``spmkin draw``: a 3D picture of the mechanism at ZXZ Euler angles (deg), to a file.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> parser = argparse.ArgumentParser(prog="spmkin")
+    >>> add_commands(parser.add_subparsers(), "preset or TOML file")
+    >>> out = Path(tempfile.mkdtemp()) / "m.svg"
+    >>> cmd_draw(parser.parse_args(["draw", "--euler", "135", "54.7356", "30", "-o", str(out)]))
+    ... # doctest: +ELLIPSIS
+    wrote .../m.svg
+    0
+    >>> out.stat().st_size > 10_000
+    True
+    """
     from ..plotting.mechanism import figure_mechanism  # heavy optional: matplotlib
 
     design = args.design

@@ -87,5 +87,5 @@ class ReproduceOptions:
         """
         return cls(n=40, seed=seed, trajectory_samples=21, map_size=(9, 6),
                    workspace_size=(5, 4), workspace_samples=20, check_samples=40,
-                   timing_budget_s=0.005, n_boot=50, as_built_calibration=30,
+                   timing_budget_s=0.005, n_boot=50, as_built_calibration=24,
                    as_built_test=10)
