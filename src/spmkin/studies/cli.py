@@ -214,14 +214,14 @@ def cmd_study(args: argparse.Namespace) -> int:
                   f"{r['geodesic_p90_deg']:9.4f}")
         if out:
             from .figures import figure_cdf  # heavy optional: matplotlib
-            from .reproduce import save_figure, write_accuracy
+            from .reproduce import save_figure, write_accuracy  # start-up
 
             write_accuracy(out / "data", acc)
             save_figure(figure_cdf(acc, list(acc.errors), "Self-rotation error"), out,
                         "accuracy_cdf")
     elif args.study == "trajectory":
         from .reproduce import trajectory_summary  # start-up (see cmd_reproduce)
-        from .trajectory import run_trajectory
+        from .trajectory import run_trajectory  # start-up
 
         traj = run_trajectory(design, n=args.samples, sigma=sigma, seed=args.seed,
                               extra=_fusion_extras()["trajectory_extra"])
@@ -230,7 +230,7 @@ def cmd_study(args: argparse.Namespace) -> int:
                   f"{r['max_geodesic_deg']:.4f} deg, mode jumps {r['mode_jumps']}")
         if out:
             from .figures import figure_trajectory  # heavy optional: matplotlib
-            from .reproduce import save_figure, write_trajectory
+            from .reproduce import save_figure, write_trajectory  # start-up
 
             write_trajectory(out / "data" / "trajectory.csv", traj)
             save_figure(figure_trajectory(traj), out, "trajectory")
@@ -244,7 +244,7 @@ def cmd_study(args: argparse.Namespace) -> int:
               f"parallel singular {maps.near_parallel.sum()} points")
         if out:
             from .figures import figure_maps  # heavy optional: matplotlib
-            from .reproduce import save_figure, write_maps
+            from .reproduce import save_figure, write_maps  # start-up
 
             write_maps(out / "data" / "maps.csv", maps)
             save_figure(figure_maps(maps), out, "maps")
