@@ -19,6 +19,7 @@ from ..cliargs import (
     output_dir,
     output_file,
 )
+from ..rotations import rotation_from_euler
 from ..sensors import PASSIVE
 
 DEG = math.pi / 180.0
@@ -31,6 +32,17 @@ MAX_TRAJECTORY = 1_000_000
 
 
 def add_commands(sub, design_help: str) -> None:
+    """Add ``reproduce``, ``study`` (accuracy, trajectory, maps) and ``draw`` to the
+    subcommands ``sub`` of the spmkin parser.
+
+    Examples
+    --------
+    >>> parser = argparse.ArgumentParser(prog="spmkin")
+    >>> add_commands(parser.add_subparsers(), "preset or TOML file")
+    >>> args = parser.parse_args(["study", "maps", "--grid", "5", "4"])
+    >>> args.study, args.grid, args.design.name, args.func is cmd_study
+    ('maps', [5, 4], 'haptic', True)
+    """
     seed_help = "random seed (>= 0)"
     sigma_help = "sensor noise, 1-sigma (deg, > 0 and <= 180)"
     sigma = float_in(0.0, 180.0)
@@ -92,10 +104,30 @@ def add_commands(sub, design_help: str) -> None:
     p.set_defaults(func=cmd_draw)
 
 
-def cmd_reproduce(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
+def cmd_reproduce(args: argparse.Namespace, run=None) -> int:
+    """``spmkin reproduce``: run every study (``run``, by default
+    :func:`spmkin.studies.reproduce.reproduce`) with a progress bar, print each claim's
+    verdict; 130 when interrupted (the finished studies are in the report).
 
+    Examples
+    --------
+    >>> import tempfile
+    >>> parser = argparse.ArgumentParser(prog="spmkin")
+    >>> add_commands(parser.add_subparsers(), "preset or TOML file")
+    >>> args = parser.parse_args(["reproduce", "--quick", "--out", tempfile.mkdtemp()])
+    >>> def interrupted(*args, **kwargs):
+    ...     raise KeyboardInterrupt
+    >>> cmd_reproduce(args, run=interrupted)  # doctest: +ELLIPSIS
+    spmkin reproduce: design haptic, seed 0, n = 300, sigma = 0.04 deg -> .../
+    130
+    """
+    from tqdm import tqdm  # heavy optional: only this command shows a progress bar
+
+    # start-up: the spmkin parser imports this module for every command (stream too), so
+    # the studies load only when one runs
     from .reproduce import ReproduceOptions, reproduce
+
+    run = reproduce if run is None else run
 
     design = args.design
     # h-report: -n and --seeds honoured in both modes; ReproduceOptions refuses n, K < 1
@@ -116,8 +148,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         bar.set_description(msg)
 
     try:
-        summary = reproduce(design, Path(args.out), options, progress=progress,
-                            **_fusion_extras())
+        summary = run(design, Path(args.out), options, progress=progress,
+                      **_fusion_extras())
     except KeyboardInterrupt:
         bar.close()
         print(f"interrupted: the finished studies are in {args.out}/report.md",
@@ -135,12 +167,25 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _fusion_extras() -> dict:
     """The fusion estimators (MLE, tracker) added to the paper's estimators in the studies."""
-    from .fusion_extra import accuracy_extra, trajectory_extra
+    from .fusion_extra import accuracy_extra, trajectory_extra  # start-up (cmd_reproduce)
 
     return {"accuracy_extra": accuracy_extra, "trajectory_extra": trajectory_extra}
 
 
 def cmd_study(args: argparse.Namespace) -> int:
+    """``spmkin study accuracy|trajectory|maps``: one study, its numbers printed, and with
+    ``--out`` its figure and data written.
+
+    Examples
+    --------
+    >>> parser = argparse.ArgumentParser(prog="spmkin")
+    >>> add_commands(parser.add_subparsers(), "preset or TOML file")
+    >>> cmd_study(parser.parse_args(["study", "maps", "--grid", "5", "4"]))
+    ... # doctest: +ELLIPSIS
+    study maps: design haptic
+    reachable ... % of the grid; eta max ...; eta_A min ...; near parallel singular ... points
+    0
+    """
     design = args.design
     out = Path(args.out) if args.out else None
     if out:
@@ -153,6 +198,7 @@ def cmd_study(args: argparse.Namespace) -> int:
         print(f"study {args.study}: design {design.name}, seed {args.seed}, sigma = "
               f"{args.sigma_deg} deg")
     if args.study == "accuracy":
+        # start-up (see cmd_reproduce): each study loads when it runs
         from .accuracy import run_accuracy
         from .estimators import FK3, passive_estimator
 
@@ -167,15 +213,15 @@ def cmd_study(args: argparse.Namespace) -> int:
                   f"{r['phi_p90_deg']:9.4f} {100 * r['phi_frac_below']:7.1f}% "
                   f"{r['geodesic_p90_deg']:9.4f}")
         if out:
-            from .figures import figure_cdf
-            from .reproduce import _write_accuracy, save_figure
+            from .figures import figure_cdf  # heavy optional: matplotlib
+            from .reproduce import save_figure, write_accuracy  # start-up
 
-            _write_accuracy(out / "data", acc)
+            write_accuracy(out / "data", acc)
             save_figure(figure_cdf(acc, list(acc.errors), "Self-rotation error"), out,
                         "accuracy_cdf")
     elif args.study == "trajectory":
-        from .reproduce import trajectory_summary
-        from .trajectory import run_trajectory
+        from .reproduce import trajectory_summary  # start-up (see cmd_reproduce)
+        from .trajectory import run_trajectory  # start-up
 
         traj = run_trajectory(design, n=args.samples, sigma=sigma, seed=args.seed,
                               extra=_fusion_extras()["trajectory_extra"])
@@ -183,13 +229,13 @@ def cmd_study(args: argparse.Namespace) -> int:
             print(f"{r['label']:34s} median {r['median_geodesic_deg']:.4f} deg, max "
                   f"{r['max_geodesic_deg']:.4f} deg, mode jumps {r['mode_jumps']}")
         if out:
-            from .figures import figure_trajectory
-            from .reproduce import _write_trajectory, save_figure
+            from .figures import figure_trajectory  # heavy optional: matplotlib
+            from .reproduce import save_figure, write_trajectory  # start-up
 
-            _write_trajectory(out / "data" / "trajectory.csv", traj)
+            write_trajectory(out / "data" / "trajectory.csv", traj)
             save_figure(figure_trajectory(traj), out, "trajectory")
     else:
-        from .maps import run_maps
+        from .maps import run_maps  # start-up (see cmd_reproduce)
 
         maps = run_maps(design, phi=args.phi_deg * DEG, n_psi=args.grid[0],
                         n_theta=args.grid[1])
@@ -197,10 +243,10 @@ def cmd_study(args: argparse.Namespace) -> int:
               f"{np.nanmax(maps.eta):.4f}; eta_A min {np.nanmin(maps.eta_A):.3g}; near "
               f"parallel singular {maps.near_parallel.sum()} points")
         if out:
-            from .figures import figure_maps
-            from .reproduce import _write_maps, save_figure
+            from .figures import figure_maps  # heavy optional: matplotlib
+            from .reproduce import save_figure, write_maps  # start-up
 
-            _write_maps(out / "data" / "maps.csv", maps)
+            write_maps(out / "data" / "maps.csv", maps)
             save_figure(figure_maps(maps), out, "maps")
     if out:
         print(f"wrote {out}/")
@@ -208,8 +254,22 @@ def cmd_study(args: argparse.Namespace) -> int:
 
 
 def cmd_draw(args: argparse.Namespace) -> int:
-    from ..plotting.mechanism import figure_mechanism
-    from ..rotations import rotation_from_euler
+    """``spmkin draw``: a 3D picture of the mechanism at ZXZ Euler angles (deg), to a file.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> parser = argparse.ArgumentParser(prog="spmkin")
+    >>> add_commands(parser.add_subparsers(), "preset or TOML file")
+    >>> out = Path(tempfile.mkdtemp()) / "m.svg"
+    >>> cmd_draw(parser.parse_args(["draw", "--euler", "135", "54.7356", "30", "-o", str(out)]))
+    ... # doctest: +ELLIPSIS
+    wrote .../m.svg
+    0
+    >>> out.stat().st_size > 10_000
+    True
+    """
+    from ..plotting.mechanism import figure_mechanism  # heavy optional: matplotlib
 
     design = args.design
     R = rotation_from_euler(*np.radians(args.euler))
