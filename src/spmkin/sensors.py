@@ -13,13 +13,27 @@ ALL_SENSORS = ACTUATED + PASSIVE
 
 
 class Sensor(NamedTuple):
-    """A parsed sensor name: ``joint`` in 1..3 (1 = actuated), ``leg`` in 0..2 (A..C)."""
+    """A parsed sensor name: ``joint`` in 1..3 (1 = actuated), ``leg`` in 0..2 (A..C).
+
+    Examples
+    --------
+    >>> s = parse_sensor("theta3B")
+    >>> s.joint, s.leg, s.name
+    (3, 1, 'theta3B')
+    """
 
     joint: int
     leg: int
 
     @property
     def name(self) -> str:
+        """The sensor name ``theta{joint}{leg}``.
+
+        Examples
+        --------
+        >>> Sensor(joint=2, leg=2).name
+        'theta2C'
+        """
         return f"theta{self.joint}{LEGS[self.leg]}"
 
 
@@ -30,6 +44,15 @@ def parse_sensor(name: str) -> Sensor:
     ------
     UnknownSensorError
         If ``name`` is not one of ``theta1A ... theta3C``.
+
+    Examples
+    --------
+    >>> parse_sensor("theta1A")
+    Sensor(joint=1, leg=0)
+    >>> parse_sensor("theta9A")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.UnknownSensorError: unknown sensor 'theta9A'; expected one of theta1A, ...
     """
     if name not in ALL_SENSORS:
         raise UnknownSensorError(

@@ -46,7 +46,15 @@ class Status(IntEnum):
 
     @property
     def label(self) -> str:
-        """The lower-case, dash-separated name used in files and the stream (``near-singular``)."""
+        """The lower-case, dash-separated name used in files and the stream (``near-singular``).
+
+        Examples
+        --------
+        >>> Status.NEAR_SINGULAR.label
+        'near-singular'
+        >>> Status(12).label
+        'out-of-limits'
+        """
         return self.name.lower().replace("_", "-")
 
 

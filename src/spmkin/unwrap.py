@@ -82,7 +82,24 @@ class YawUnwrapper:
 
     def update(self, R) -> float:
         """The unwrapped yaw (rad) after orientation ``R`` (3, 3); NaN in, NaN out (the state
-        is kept, so the next valid sample continues from the last valid one)."""
+        is kept, so the next valid sample continues from the last valid one).
+
+        Examples
+        --------
+        On Orbita3d, about its symmetry axis: a quarter turn, then past +-180 deg without a jump.
+
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("orbita3d")
+        >>> u = YawUnwrapper(d.symmetry_axis)
+        >>> [round(float(np.degrees(u.update(d.central_rotation(np.radians(a))))), 6) + 0.0
+        ...  for a in (90, 175, -175, -90)]
+        [90.0, 175.0, 185.0, 270.0]
+        >>> import math
+        >>> math.isnan(u.update(np.full((3, 3), np.nan)))
+        True
+        >>> round(float(np.degrees(u.update(d.central_rotation(np.radians(-10))))), 6) + 0.0
+        350.0
+        """
         R = np.asarray(R, dtype=float)
         if not np.all(np.isfinite(R)):
             return math.nan
