@@ -51,7 +51,16 @@ _BASES = "'orthogonal', ('cone', gamma) or ('coaxial', sigma0)"
 
 
 class KernelParams(NamedTuple):
-    """Precomputed arrays handed to the compiled kernels (read-only, derived from a Design)."""
+    """Precomputed arrays handed to the compiled kernels (read-only, derived from a Design).
+
+    Examples
+    --------
+    >>> p = Design.preset("haptic").kernel_params
+    >>> p.u.shape, p.link.shape, p.platform_frames.shape, p.packed.shape
+    ((3, 3), (3, 4), (3, 3, 3), (96,))
+    >>> bool(p.packed.flags.writeable)
+    False
+    """
 
     u: np.ndarray  # (3, 3) row K = u_K
     m: np.ndarray  # (3, 3) row K = m_K = unit(w_K^0 - (w_K^0 . u_K) u_K)
@@ -196,7 +205,18 @@ class JointLimits:
 
     @classmethod
     def from_mapping(cls, ranges=None, actuator_separation=None) -> JointLimits:
-        """Limits from a mapping sensor name -> (lo, hi) (rad)."""
+        """Limits from a mapping sensor name -> (lo, hi) (rad).
+
+        Examples
+        --------
+        >>> lim = JointLimits.from_mapping({"theta2A": (-1, 1)}, actuator_separation=(0.5, 3.0))
+        >>> lim.ranges[3], lim.ranges[0], lim.actuator_separation
+        ((-1.0, 1.0), None, (0.5, 3.0))
+        >>> JointLimits.from_mapping({"theta4A": (0, 1)})  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        spmkin.errors.UnknownSensorError: limits: unknown joint 'theta4A'; expected one of theta1A, ...
+        """
         out: list[tuple[float, float] | None] = [None] * 9
         for key, value in (ranges or {}).items():
             if key not in ALL_SENSORS:
@@ -207,12 +227,29 @@ class JointLimits:
 
     @property
     def any(self) -> bool:
-        """True when some limit is set."""
+        """True when some limit is set.
+
+        Examples
+        --------
+        >>> JointLimits.from_mapping().any, JointLimits.from_mapping({"theta1A": (-3, 3)}).any
+        (False, True)
+        """
         return self.actuator_separation is not None or any(r is not None for r in self.ranges)
 
 
 def within_range(theta: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    """True where the angle ``theta`` (rad) lies in [lo, hi] (wrapping through pi if lo > hi)."""
+    """True where the angle ``theta`` (rad) lies in [lo, hi] (wrapping through pi if lo > hi).
+
+    Examples
+    --------
+    A range through pi (``lo > hi``) wraps:
+
+    >>> import numpy as np
+    >>> within_range(np.array([3.0, -3.0, 0.0]), 2.5, -2.5).tolist()
+    [True, True, False]
+    >>> within_range(np.array([0.0, 1.0]), -0.5, 0.5).tolist()
+    [True, False]
+    """
     t = np.arctan2(np.sin(theta), np.cos(theta))
     lo_w = math.atan2(math.sin(lo), math.cos(lo))
     hi_w = math.atan2(math.sin(hi), math.cos(hi))
@@ -896,12 +933,30 @@ class Design:
 
     @property
     def has_sensor_model(self) -> bool:
-        """True when some reading differs from its joint angle (an offset or a direction)."""
+        """True when some reading differs from its joint angle (an offset or a direction).
+
+        Examples
+        --------
+        >>> d = Design.preset("haptic")
+        >>> d.has_sensor_model, d.with_sensor_model(directions={"theta1B": -1}).has_sensor_model
+        (False, True)
+        """
         return any(o != 0.0 for o in self.offsets) or any(d != 1 for d in self.directions)
 
     # ------------------------------------------------------------------ geometry
     def symmetric_angles(self) -> tuple[float, float, float]:
-        """(alpha1, alpha2, beta) of a symmetric design."""
+        """(alpha1, alpha2, beta) of a symmetric design.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> np.round(np.degrees(Design.preset("haptic").symmetric_angles()), 4).tolist()
+        [50.0, 105.0, 54.7356]
+        >>> Design.preset("as_built_haptic").symmetric_angles()  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        spmkin.errors.DesignError: a general design has no symmetric alpha1, alpha2, beta; ...
+        """
         if self.alpha1 is None or self.alpha2 is None or self.beta is None:
             raise DesignError("a general design has no symmetric alpha1, alpha2, beta; use "
                               "alpha1_legs, alpha2_legs, platform_axes")
@@ -909,18 +964,41 @@ class Design:
 
     @property
     def is_symmetric(self) -> bool:
-        """True for the symmetric family (one alpha1, one alpha2, platform cone)."""
+        """True for the symmetric family (one alpha1, one alpha2, platform cone).
+
+        Examples
+        --------
+        >>> Design.preset("haptic").is_symmetric, Design.preset("as_built_haptic").is_symmetric
+        (True, False)
+        """
         return self.legs is None
 
     @property
     def is_coaxial(self) -> bool:
-        """True when the three base axes coincide (to 1e-9)."""
+        """True when the three base axes coincide (to 1e-9).
+
+        Examples
+        --------
+        >>> import math
+        >>> Design.preset("orbita3d").is_coaxial, Design.preset("haptic").is_coaxial
+        (True, False)
+        >>> Design.coaxial(math.radians(120), math.radians(90), math.radians(80)).is_coaxial
+        True
+        """
         u = self.base_axes
         return bool(np.all(np.linalg.norm(np.cross(u[0], u[1:]), axis=-1) < 1e-9))
 
     @cached_property
     def base_axes(self) -> np.ndarray:
-        """(3, 3) array, row K = ``u_K`` in the base frame."""
+        """(3, 3) array, row K = ``u_K`` in the base frame.
+
+        Examples
+        --------
+        >>> Design.preset("haptic").base_axes.tolist()  # orthogonal base: u_K along x, y, z
+        [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+        >>> Design.preset("orbita3d").base_axes[:, 2].tolist()  # coaxial: all along e_z
+        [1.0, 1.0, 1.0]
+        """
         if self.legs is not None:
             u = np.array(self.legs.u)
         elif self.base == "orthogonal":
@@ -938,7 +1016,16 @@ class Design:
 
     @cached_property
     def symmetry_axis(self) -> np.ndarray:
-        """(3,) the base symmetry axis ``z_c``."""
+        """(3,) the base symmetry axis ``z_c``.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> np.round(Design.preset("haptic").symmetry_axis, 6).tolist()
+        [0.57735, 0.57735, 0.57735]
+        >>> Design.preset("orbita3d").symmetry_axis.tolist()
+        [0.0, 0.0, 1.0]
+        """
         if self.legs is not None:
             z = np.array(self.legs.symmetry_axis)
         elif self.base == "orthogonal":
@@ -950,7 +1037,14 @@ class Design:
 
     @cached_property
     def platform_axes(self) -> np.ndarray:
-        """(3, 3) array, row K = ``v_K^P`` in the platform frame."""
+        """(3, 3) array, row K = ``v_K^P`` in the platform frame.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> (np.round(Design.preset("orbita3d").platform_axes, 6) + 0.0).tolist()
+        [[0.0, 1.0, 0.0], [-0.866025, -0.5, 0.0], [0.866025, -0.5, 0.0]]
+        """
         if self.legs is not None:
             v = np.array(self.legs.v_platform)
         else:
@@ -979,7 +1073,14 @@ class Design:
 
     @cached_property
     def alpha1_legs(self) -> np.ndarray:
-        """(3,) ``alpha1_K = angle(u_K, w_K^0)`` (rad)."""
+        """(3,) ``alpha1_K = angle(u_K, w_K^0)`` (rad).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> np.round(np.degrees(Design.preset("as_built_haptic").alpha1_legs), 4).tolist()
+        [50.0, 50.0, 50.0]
+        """
         if self.legs is None:
             a = np.full(3, self.alpha1)
         else:
@@ -991,14 +1092,31 @@ class Design:
 
     @cached_property
     def alpha2_legs(self) -> np.ndarray:
-        """(3,) ``alpha2_K`` (rad)."""
+        """(3,) ``alpha2_K`` (rad).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> np.round(np.degrees(Design.preset("as_built_haptic").alpha2_legs), 6).tolist()
+        [105.0, 104.6, 105.3]
+        """
         a = np.full(3, self.alpha2) if self.legs is None else np.array(self.legs.alpha2)
         a.setflags(write=False)
         return a
 
     @cached_property
     def w0(self) -> np.ndarray:
-        """(3, 3) row K = ``w_K^0``, the intermediate axis at zero actuated angle (in {B})."""
+        """(3, 3) row K = ``w_K^0``, the intermediate axis at zero actuated angle (in {B}).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> d = Design.preset("haptic")
+        >>> np.round(d.w0[0], 6).tolist()
+        [0.642788, 0.541675, 0.541675]
+        >>> np.round(np.degrees(np.arccos(np.sum(d.w0 * d.base_axes, axis=1))), 6).tolist()
+        [50.0, 50.0, 50.0]
+        """
         if self.legs is not None:
             w = np.array(self.legs.w0)
         else:
@@ -1009,7 +1127,17 @@ class Design:
 
     @cached_property
     def kernel_params(self) -> KernelParams:
-        """Arrays derived once for the compiled kernels."""
+        """Arrays derived once for the compiled kernels.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> p = Design.preset("haptic").kernel_params
+        >>> np.round(p.link[0], 6).tolist()  # cos, sin of alpha1 = 50 deg, alpha2 = 105 deg
+        [0.642788, 0.766044, -0.258819, 0.965926]
+        >>> p.working_mode.tolist()
+        [-1.0, -1.0, -1.0]
+        """
         u = np.array(self.base_axes)
         m = np.array(self._m)
         um = np.cross(u, m)
