@@ -28,7 +28,20 @@ from ._vec3 import cross, dot, intermediate_axis, unit
 
 @njit(cache=True)
 def leading_frame(u, m, um, link, lead, theta1, frame):
-    """Fill frame (3, 3) with rows w_L, a1 = n(u_L, w_L), a2 = w_L x a1 (theta1: 3-tuple)."""
+    """Fill frame (3, 3) with rows w_L, a1 = n(u_L, w_L), a2 = w_L x a1 (theta1: 3-tuple).
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> p = d.kernel_params
+    >>> frame = np.empty((3, 3))
+    >>> leading_frame(p.u, p.m, p.um, p.link, 0, (0.1, 0.2, 0.3), frame)
+    >>> bool(np.allclose(frame @ frame.T, np.eye(3)))  # an orthonormal frame
+    True
+    >>> bool(np.allclose(frame[0], d.intermediate_axes(np.array([0.1, 0.2, 0.3]))[0]))  # w_A
+    True
+    """
     w0, w1, w2 = intermediate_axis(u, m, um, link, lead, theta1[lead])
     c0, c1, c2 = cross(u[lead, 0], u[lead, 1], u[lead, 2], w0, w1, w2)
     a0, a1, a2 = unit(c0, c1, c2)
@@ -40,7 +53,26 @@ def leading_frame(u, m, um, link, lead, theta1, frame):
 
 @njit(cache=True)
 def io_coefficients(u, m, um, link, pairs, lead, theta1, frame, E):
-    """Fill E (2, 3, 3): the closure equations of legs L+1 and L+2 (see the module doc)."""
+    """Fill E (2, 3, 3): the closure equations of legs L+1 and L+2 (see the module doc).
+
+    Examples
+    --------
+    The joint angles of a reachable pose close both equations (leading leg A):
+
+    >>> import math, numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> p = d.kernel_params
+    >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+    >>> ik = spmkin.inverse_kinematics(d, R)
+    >>> t1, x, y = tuple(ik.theta1.tolist()), float(ik.theta2[0]), float(ik.theta3[0])
+    >>> frame, E = np.empty((3, 3)), np.empty((2, 3, 3))
+    >>> io_coefficients(p.u, p.m, p.um, p.link, p.platform_pairs, 0, t1, frame, E)
+    >>> E.shape
+    (2, 3, 3)
+    >>> [abs(io_residual(E, k, math.cos(x), math.sin(x), math.cos(y), math.sin(y))[0]) < 1e-12
+    ...  for k in range(2)]
+    [True, True]
+    """
     leading_frame(u, m, um, link, lead, theta1, frame)
     ca2 = link[lead, 2]
     sa2 = link[lead, 3]
@@ -71,7 +103,22 @@ def io_coefficients(u, m, um, link, pairs, lead, theta1, frame, E):
 
 @njit(cache=True, inline="always")
 def io_residual(E, k, cx, sx, cy, sy):
-    """Value and derivatives (d/dx, d/dy) of closure equation k."""
+    """Value and derivatives (d/dx, d/dy) of closure equation k.
+
+    Examples
+    --------
+    >>> import math, numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> p = d.kernel_params
+    >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+    >>> ik = spmkin.inverse_kinematics(d, R)
+    >>> t1, x, y = tuple(ik.theta1.tolist()), float(ik.theta2[0]), float(ik.theta3[0])
+    >>> frame, E = np.empty((3, 3)), np.empty((2, 3, 3))
+    >>> io_coefficients(p.u, p.m, p.um, p.link, p.platform_pairs, 0, t1, frame, E)
+    >>> f, fx, fy = io_residual(E, 1, math.cos(x), math.sin(x), math.cos(y), math.sin(y))
+    >>> abs(f) < 1e-12, abs(fx) > 0.1, abs(fy) > 0.1
+    (True, True, True)
+    """
     f = 0.0
     fx = 0.0
     fy = 0.0
@@ -90,7 +137,23 @@ def io_residual(E, k, cx, sx, cy, sy):
 
 @njit(cache=True)
 def rotation_from_leading(frame, link, frames, lead, cx, sx, cy, sy):
-    """R (9-tuple, row-major) from the leading leg's angles x, y (given by cos and sin)."""
+    """R (9-tuple, row-major) from the leading leg's angles x, y (given by cos and sin).
+
+    Examples
+    --------
+    >>> import math, numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> p = d.kernel_params
+    >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+    >>> ik = spmkin.inverse_kinematics(d, R)
+    >>> t1, x, y = tuple(ik.theta1.tolist()), float(ik.theta2[0]), float(ik.theta3[0])
+    >>> frame, E = np.empty((3, 3)), np.empty((2, 3, 3))
+    >>> io_coefficients(p.u, p.m, p.um, p.link, p.platform_pairs, 0, t1, frame, E)
+    >>> r = rotation_from_leading(frame, p.link, p.platform_frames, 0, math.cos(x), math.sin(x),
+    ...                           math.cos(y), math.sin(y))
+    >>> bool(np.allclose(np.reshape(r, (3, 3)), R))
+    True
+    """
     ca2 = link[lead, 2]
     sa2 = link[lead, 3]
     p0 = cx * frame[1, 0] + sx * frame[2, 0]
@@ -128,6 +191,19 @@ def closure_residual(r, u, m, um, vp, link, theta1):
     """max_K |w_K . (R v_K^P) - cos(alpha2_K)|, the loop-closure error from first principles.
 
     r: R as a 9-tuple (row-major); theta1: the actuated angles as a 3-tuple.
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> p = d.kernel_params
+    >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+    >>> t1 = tuple(spmkin.inverse_kinematics(d, R).theta1.tolist())
+    >>> bool(closure_residual(tuple(R.ravel()), p.u, p.m, p.um, p.v_platform, p.link, t1) < 1e-12)
+    True
+    >>> bool(closure_residual(tuple(np.eye(3).ravel()), p.u, p.m, p.um, p.v_platform, p.link,
+    ...                       t1) > 0.1)
+    True
     """
     worst = 0.0
     for k in range(3):
@@ -143,7 +219,16 @@ def closure_residual(r, u, m, um, vp, link, theta1):
 
 @njit(cache=True, inline="always")
 def store_rotation(r, out, n):
-    """out[n] = R given as a 9-tuple."""
+    """out[n] = R given as a 9-tuple.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> out = np.zeros((2, 3, 3))
+    >>> store_rotation(tuple(float(i) for i in range(9)), out, 1)
+    >>> out[1].tolist()
+    [[0.0, 1.0, 2.0], [3.0, 4.0, 5.0], [6.0, 7.0, 8.0]]
+    """
     for i in range(3):
         for j in range(3):
             out[n, i, j] = r[3 * i + j]
@@ -152,7 +237,24 @@ def store_rotation(r, out, n):
 @njit(cache=True, inline="always")
 def equations_at_x(E, cx, sx):
     """With x fixed: each closure equation as ``a_k cos y + b_k sin y + r_k = 0`` (the paper's
-    L_k, M_k, N_k of eqs. 1-2); returns (a1, b1, r1, a2, b2, r2)."""
+    L_k, M_k, N_k of eqs. 1-2); returns (a1, b1, r1, a2, b2, r2).
+
+    Examples
+    --------
+    >>> import math, numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> p = d.kernel_params
+    >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+    >>> ik = spmkin.inverse_kinematics(d, R)
+    >>> t1, x, y = tuple(ik.theta1.tolist()), float(ik.theta2[0]), float(ik.theta3[0])
+    >>> frame, E = np.empty((3, 3)), np.empty((2, 3, 3))
+    >>> io_coefficients(p.u, p.m, p.um, p.link, p.platform_pairs, 0, t1, frame, E)
+    >>> a1, b1, r1, a2, b2, r2 = equations_at_x(E, math.cos(x), math.sin(x))
+    >>> abs(a1 * math.cos(y) + b1 * math.sin(y) + r1) < 1e-12
+    True
+    >>> abs(a2 * math.cos(y) + b2 * math.sin(y) + r2) < 1e-12
+    True
+    """
     return (E[0, 0, 1] + cx * E[0, 1, 1] + sx * E[0, 2, 1],
             E[0, 0, 2] + cx * E[0, 1, 2] + sx * E[0, 2, 2],
             E[0, 0, 0] + cx * E[0, 1, 0] + sx * E[0, 2, 0],
@@ -164,7 +266,24 @@ def equations_at_x(E, cx, sx):
 @njit(cache=True, inline="always")
 def equations_at_y(E, cy, sy):
     """With y fixed: each closure equation as ``a_k cos x + b_k sin x + r_k = 0`` (the paper's
-    eq. 12); returns (a1, b1, r1, a2, b2, r2)."""
+    eq. 12); returns (a1, b1, r1, a2, b2, r2).
+
+    Examples
+    --------
+    >>> import math, numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> p = d.kernel_params
+    >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+    >>> ik = spmkin.inverse_kinematics(d, R)
+    >>> t1, x, y = tuple(ik.theta1.tolist()), float(ik.theta2[0]), float(ik.theta3[0])
+    >>> frame, E = np.empty((3, 3)), np.empty((2, 3, 3))
+    >>> io_coefficients(p.u, p.m, p.um, p.link, p.platform_pairs, 0, t1, frame, E)
+    >>> a1, b1, r1, a2, b2, r2 = equations_at_y(E, math.cos(y), math.sin(y))
+    >>> abs(a1 * math.cos(x) + b1 * math.sin(x) + r1) < 1e-12
+    True
+    >>> abs(a2 * math.cos(x) + b2 * math.sin(x) + r2) < 1e-12
+    True
+    """
     return (E[0, 1, 0] + cy * E[0, 1, 1] + sy * E[0, 1, 2],
             E[0, 2, 0] + cy * E[0, 2, 1] + sy * E[0, 2, 2],
             E[0, 0, 0] + cy * E[0, 0, 1] + sy * E[0, 0, 2],
