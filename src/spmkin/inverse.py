@@ -130,7 +130,16 @@ def _passive_parallel(P, R, t2, t3):
 
 @njit(cache=True, inline="always")
 def is_rotation(r, tol):
-    """R (its 9 entries, row-major) is finite, orthonormal and of determinant +1 within tol."""
+    """R (its 9 entries, row-major) is finite, orthonormal and of determinant +1 within tol.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> is_rotation(tuple(np.eye(3).ravel()), 1e-9)
+    True
+    >>> is_rotation(tuple(np.diag([1.0, 1.0, -1.0]).ravel()), 1e-9)  # a reflection
+    False
+    """
     for x in r:
         if not math.isfinite(x):
             return False
@@ -189,6 +198,19 @@ class IKSolution:
         singularity, above 1 unreachable.
     leg : ndarray of int8, shape (...)
         The leg (0..2) that cannot close, -1 where none.
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+    >>> ik = spmkin.inverse_kinematics(d, np.stack([R, np.eye(3)]))
+    >>> ik.theta1.shape, ik.status.tolist(), ik.leg.tolist()
+    ((2, 3), [0, 1], [-1, 2])
+    >>> np.round(np.degrees(ik.theta1[0]), 6).tolist()
+    [59.523035, 55.046119, 86.86855]
+    >>> bool(np.isnan(ik.theta1[1]).all()), round(float(ik.reach[0]), 6)
+    (True, 0.397712)
     """
 
     __slots__ = ("theta1", "_theta2", "_theta3", "status", "reach", "leg", "_pending",
@@ -216,27 +238,77 @@ class IKSolution:
 
     @property
     def theta2(self) -> np.ndarray:
+        """(..., 3) the first passive joint angles theta2A..C (rad), NaN where not ``ok``.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> ik = spmkin.inverse_kinematics(d, spmkin.rotation_from_euler(*np.radians([150, 45, 60])))
+        >>> np.round(np.degrees(ik.theta2), 6).tolist()
+        [-77.783591, -88.524287, -108.64169]
+        """
         self._finish()
         return self._theta2
 
     @property
     def theta3(self) -> np.ndarray:
+        """(..., 3) the second passive joint angles theta3A..C (rad), NaN where not ``ok``.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> ik = spmkin.inverse_kinematics(d, spmkin.rotation_from_euler(*np.radians([150, 45, 60])))
+        >>> np.round(np.degrees(ik.theta3), 6).tolist()
+        [141.618533, 159.9196, 146.61791]
+        """
         self._finish()
         return self._theta3
 
     @property
     def ok(self) -> np.ndarray:
-        """(...) bool: the pose is reachable in the requested working mode."""
+        """(...) bool: the pose is reachable in the requested working mode.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> spmkin.inverse_kinematics(d, np.stack([d.central_rotation(0.5), np.eye(3)])).ok.tolist()
+        [True, False]
+        """
         return self.status == IK_OK
 
     @property
     def joints(self) -> np.ndarray:
-        """(..., 9) all joint angles in sensor order theta1A..C, theta2A..C, theta3A..C."""
+        """(..., 9) all joint angles in sensor order theta1A..C, theta2A..C, theta3A..C.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> ik = spmkin.inverse_kinematics(d, d.central_rotation(np.linspace(0.4, 0.6, 4)))
+        >>> ik.joints.shape
+        (4, 9)
+        >>> bool(np.array_equal(ik.joints[..., 6:], ik.theta3))
+        True
+        """
         return np.concatenate([self.theta1, self.theta2, self.theta3], axis=-1)
 
     @property
     def reason(self) -> np.ndarray:
-        """(...) str: why a sample failed, "" where it is ok."""
+        """(...) str: why a sample failed, "" where it is ok.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+        >>> spmkin.inverse_kinematics(d, np.stack([R, np.eye(3)])).reason.tolist()
+        ['', 'unreachable: leg C cannot close (|c|/rho = 1.00713 > 1)']
+        >>> spmkin.inverse_kinematics(d.with_limits({"theta2A": (-0.1, 0.1)}), R).reason
+        'outside the joint limits: theta2A = -77.7836 deg not in [-5.7296, 5.7296] deg'
+        """
         def describe(idx):
             if self.status[idx] == IK_UNREACHABLE:
                 return (f"unreachable: leg {'ABC'[self.leg[idx]]} cannot close "
@@ -311,6 +383,24 @@ def inverse_kinematics(design: Design, R, working_mode=None) -> IKSolution:
     ------
     InputError, NotARotationError
         Wrong shape, a non-finite value, or a matrix that is not a rotation.
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("orbita3d")
+    >>> ik = inverse_kinematics(d, d.central_rotation(np.radians([0.0, 90.0])))
+    >>> (np.round(np.degrees(ik.theta1), 6) + 0.0).tolist()  # a pure yaw turns all three motors
+    [[0.0, 0.0, 0.0], [90.0, 90.0, 90.0]]
+    >>> bool(ik.ok.all())
+    True
+
+    Every working mode of the haptic design at one pose (the batch of modes broadcasts):
+
+    >>> d = spmkin.Design.preset("haptic")
+    >>> R = np.broadcast_to(spmkin.rotation_from_euler(*np.radians([150, 45, 60])), (8, 3, 3))
+    >>> ik8 = inverse_kinematics(d, R, working_mode=all_working_modes())
+    >>> ik8.theta1.shape, bool(ik8.ok.all())
+    ((8, 3), True)
     """
     if not isinstance(design, Design):
         raise InputError(f"Expected design as a spmkin.Design, got {type(design).__name__}")
@@ -418,7 +508,14 @@ def _working_mode_array(design: Design, working_mode, shape) -> np.ndarray:
 
 
 def all_working_modes() -> np.ndarray:
-    """(8, 3) the 2^3 working modes, in the order (+,+,+), (+,+,-), ..., (-,-,-)."""
+    """(8, 3) the 2^3 working modes, in the order (+,+,+), (+,+,-), ..., (-,-,-).
+
+    Examples
+    --------
+    >>> modes = all_working_modes()
+    >>> modes.shape, modes[:3].tolist()
+    ((8, 3), [[1.0, 1.0, 1.0], [1.0, 1.0, -1.0], [1.0, -1.0, 1.0]])
+    """
     return np.array([[1 - 2 * ((i >> (2 - k)) & 1) for k in range(3)] for i in range(8)],
                     dtype=float)
 
