@@ -115,7 +115,23 @@ def _quartic_minor(p1, q2, p2, q1, out):
 
 @njit(cache=True)
 def eliminant_from_io(E, coeffs):
-    """Fill coeffs (9,) ascending in tau = tan(theta2A / 2) with the eliminant of E."""
+    """Fill coeffs (9,) ascending in tau = tan(theta2A / 2) with the eliminant of E.
+
+    Examples
+    --------
+    The kernel behind :func:`eliminant`, on the closure coefficients of leading leg A:
+
+    >>> import numpy as np, spmkin
+    >>> from spmkin.closure import io_coefficients
+    >>> d = spmkin.Design.preset("haptic")
+    >>> p = d.kernel_params
+    >>> t1 = np.radians([59.523035, 55.046119, 86.86855])
+    >>> frame, E, coeffs = np.empty((3, 3)), np.empty((2, 3, 3)), np.empty(9)
+    >>> io_coefficients(p.u, p.m, p.um, p.link, p.platform_pairs, 0, tuple(t1), frame, E)
+    >>> eliminant_from_io(E, coeffs)
+    >>> bool(np.allclose(coeffs, eliminant(d, t1)))
+    True
+    """
     L1 = np.empty(3)
     M1 = np.empty(3)
     N1 = np.empty(3)
@@ -566,7 +582,14 @@ def _fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid
 
 @njit(cache=True)
 def fk_workspace():
-    """The scratch arrays of :func:`_fk_sample` (one set per thread)."""
+    """The scratch arrays of :func:`_fk_sample` (one set per thread).
+
+    Examples
+    --------
+    >>> work = fk_workspace()
+    >>> len(work), work[0].shape, work[8].shape
+    (11, (3, 3), (8, 3, 3))
+    """
     return (np.empty((3, 3)), np.empty((2, 3, 3)), np.empty(9), np.empty(40),
             np.empty(MAX_MODES), np.empty(MAX_MODES), np.empty(MAX_MODES),
             np.empty(MAX_MODES), np.empty((MAX_MODES, 3, 3)), np.zeros(2, np.int64),
@@ -630,6 +653,11 @@ def _check_design(design) -> None:
 class NearestMode:
     """The assembly mode nearest a reference orientation, per sample.
 
+    Parameters
+    ----------
+    R, index, distance, status : ndarray
+        The attributes below, as built by :meth:`FKSolution.nearest` (one entry per sample).
+
     Attributes
     ----------
     R : ndarray, shape (..., 3, 3)
@@ -642,6 +670,16 @@ class NearestMode:
         The :class:`spmkin.status.Status` of that mode: ``OK``, ``NEAR_SINGULAR`` (the mode is
         within rounding of a parallel singularity: it may be its neighbour), or the sample's
         status where no mode exists (``UNREACHABLE``, ``DEGENERATE``).
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+    >>> fk = spmkin.forward_kinematics(d, spmkin.inverse_kinematics(d, R).theta1)
+    >>> near = fk.nearest(R)
+    >>> int(near.index), bool(near.distance < 1e-12), near.R.shape, int(near.status)
+    (1, True, (3, 3), 0)
     """
 
     R: np.ndarray
@@ -651,17 +689,49 @@ class NearestMode:
 
     @property
     def found(self) -> np.ndarray:
-        """(...) bool: a mode exists."""
+        """(...) bool: a mode exists.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> fk = spmkin.forward_kinematics(d, np.array([[0.0, 0.0, 0.0], [1.5, -1.5, 0.0]]))
+        >>> near = fk.nearest(np.eye(3))
+        >>> near.found.tolist(), near.index.tolist()[0]  # no mode at all for (0, 0, 0)
+        ([False, True], -1)
+        """
         return self.index >= 0
 
     @property
     def ok(self) -> np.ndarray:
-        """(...) bool: a mode exists and is trustworthy (``status == OK``)."""
+        """(...) bool: a mode exists and is trustworthy (``status == OK``).
+
+        Examples
+        --------
+        At the haptic design's central singularity (phi = 50 deg) the nearest mode is found but it
+        may be its merged neighbour:
+
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = d.central_rotation(np.radians(50.0))
+        >>> near = spmkin.forward_kinematics(d, spmkin.inverse_kinematics(d, R).theta1).nearest(R)
+        >>> bool(near.found), bool(near.ok), spmkin.Status(int(near.status)).label
+        (True, False, 'near-singular')
+        """
         return self.status == Status.OK
 
     @property
     def reason(self):
-        """A sentence per sample that is not ok ("" where ok)."""
+        """A sentence per sample that is not ok ("" where ok).
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> fk = spmkin.forward_kinematics(d, np.zeros(3))
+        >>> fk.nearest(np.eye(3)).reason
+        'unreachable: the pose is outside the workspace of the working mode'
+        """
         return reasons_where(self.status != Status.OK,
                              lambda idx: reason_of(self.status[idx]))
 
@@ -698,6 +768,18 @@ class FKSolution:
         near-singular, or a pair of modes is on the verge of turning complex and one may be
         missing), ``UNREACHABLE`` (no real mode: the actuated angles cannot be reached
         together) or ``DEGENERATE`` (the eliminant vanishes identically).
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> fk = spmkin.forward_kinematics(d, np.radians([59.523035, 55.046119, 86.86855]))
+    >>> fk.R.shape, fk.valid.tolist().count(True), fk.status.tolist()
+    ((8, 3, 3), 8, 0)
+    >>> np.round(np.degrees(fk.theta2A), 4).tolist()  # sorted by theta2A
+    [-110.5063, -77.7836, -28.3214, 20.7982, 53.5263, 118.8369, 172.1148, 179.493]
+    >>> bool(np.all(fk.residual < 1e-12)), bool(np.all(fk.condition > 0))
+    (True, True)
     """
 
     R: np.ndarray
@@ -712,23 +794,60 @@ class FKSolution:
 
     @property
     def n_modes(self) -> np.ndarray:
-        """(...) int: the number of real assembly modes."""
+        """(...) int: the number of real assembly modes.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> spmkin.forward_kinematics(d, np.array([[1.5, -1.5, 0.0], [2.0, -2.0, 2.0]])).n_modes.tolist()
+        [8, 2]
+        """
         return self.valid.sum(axis=-1)
 
     @property
     def feasible(self) -> np.ndarray | np.bool_:
-        """(...) bool: at least one real mode (the actuated angles can be reached together)."""
+        """(...) bool: at least one real mode (the actuated angles can be reached together).
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> spmkin.forward_kinematics(d, np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 3.0]])).feasible.tolist()
+        [False, True]
+        """
         return self.valid.any(axis=-1)
 
     @property
     def ok(self) -> np.ndarray:
-        """(...) bool: ``status == OK``: real modes exist and none is near-singular."""
+        """(...) bool: ``status == OK``: real modes exist and none is near-singular.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> t1 = spmkin.inverse_kinematics(d, d.central_rotation(np.radians([40.0, 50.0]))).theta1
+        >>> fk = spmkin.forward_kinematics(d, t1)
+        >>> fk.ok.tolist(), fk.mode_status[1].tolist().count(spmkin.Status.NEAR_SINGULAR)
+        ([True, False], 2)
+        """
         # status (like mode_status) is always set by forward_kinematics
         return cast(np.ndarray, self.status) == Status.OK
 
     @property
     def reason(self):
-        """A sentence per sample that is not ok ("" where ok); a str for a single sample."""
+        """A sentence per sample that is not ok ("" where ok); a str for a single sample.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> spmkin.forward_kinematics(d, np.zeros(3)).reason
+        'unreachable: no real assembly mode (the actuated angles cannot be reached together)'
+        >>> t1 = spmkin.inverse_kinematics(d, d.central_rotation(np.radians(50.0))).theta1
+        >>> spmkin.forward_kinematics(d, t1).reason.split(" (")[1]
+        '2 of 8 modes within 2e-06 rad of a parallel singularity, or resolved to worse than 1e-8 rad)'
+        """
 
         def describe(idx):
             code = int(self.status[idx])
@@ -783,7 +902,24 @@ class FKSolution:
         return NearestMode(Rb, np.where(found, index, -1), best, status)
 
     def working_modes(self, design: Design, theta1) -> np.ndarray:
-        """(..., 8, 3) the working mode ``s_K`` of each leg in each mode (0 where invalid)."""
+        """(..., 8, 3) the working mode ``s_K`` of each leg in each mode (0 where invalid).
+
+        Examples
+        --------
+        Assembly modes and working modes are not the same thing: two modes here share (-1, -1, -1),
+        the working mode the haptic design's inverse kinematics uses.
+
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+        >>> t1 = spmkin.inverse_kinematics(d, R).theta1
+        >>> fk = spmkin.forward_kinematics(d, t1)
+        >>> s = fk.working_modes(d, t1)
+        >>> s.shape, s[1].tolist(), int(fk.nearest(R).index)
+        ((8, 3), [-1.0, -1.0, -1.0], 1)
+        >>> int(np.sum(np.all(s == -1, axis=-1)))
+        2
+        """
         t1 = np.broadcast_to(as_actuated(theta1)[..., None, :], self.valid.shape + (3,))
         R = np.where(self.valid[..., None, None], self.R, np.eye(3))
         u, w, v = _axes(design, R, t1)
@@ -906,6 +1042,20 @@ def eliminant(design: Design, theta1) -> np.ndarray:
 
     Returns (..., 9) coefficients, ascending powers of tau; its real roots are the values of
     ``tan(theta2A / 2)`` of the assembly modes.
+
+    Examples
+    --------
+    Its roots are ``tan(theta2A / 2)`` of the assembly modes:
+
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> ik = spmkin.inverse_kinematics(d, spmkin.rotation_from_euler(*np.radians([150, 45, 60])))
+    >>> c = eliminant(d, ik.theta1)
+    >>> c.shape
+    (9,)
+    >>> tau = np.tan(ik.theta2[0] / 2)
+    >>> bool(abs(np.polynomial.polynomial.polyval(tau, c)) < 1e-12 * np.abs(c).max())
+    True
     """
     _check_design(design)
     t1 = as_actuated(theta1)
