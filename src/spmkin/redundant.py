@@ -416,6 +416,25 @@ class RedundantFKSolution:
         legs (zero for exact readings; grows with sensor noise).
     sensor : str
         The passive-joint sensor used.
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+    >>> ik = spmkin.inverse_kinematics(d, R)
+    >>> sol = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0])
+    >>> bool(sol.ok), sol.sensor, round(float(np.degrees(sol.sigma)), 4)
+    (True, 'theta3A', 0.0559)
+
+    At the haptic design's central parallel singularity, where the three actuated
+    sensors cannot tell two modes apart, the closed form stays well posed:
+
+    >>> Rs = d.central_rotation(np.radians(50.0))
+    >>> iks = spmkin.inverse_kinematics(d, Rs)
+    >>> s = spmkin.forward_kinematics_redundant(d, iks.theta1, "theta3A", iks.theta3[0])
+    >>> bool(s.ok), bool(spmkin.geodesic_angle(s.R, Rs) < 1e-12)
+    (True, True)
     """
 
     buffer: np.ndarray  # (..., _NCOL)
@@ -428,47 +447,190 @@ class RedundantFKSolution:
 
     @property
     def R(self) -> np.ndarray:
+        """(..., 3, 3) the platform rotation; NaN where the closed form is ill-posed.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+        >>> ik = spmkin.inverse_kinematics(d, R)
+        >>> sol = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0])
+        >>> sol.R.shape, bool(spmkin.geodesic_angle(sol.R, R) < 1e-12)
+        ((3, 3), True)
+        """
         return self.buffer[..., :9].reshape(self.buffer.shape[:-1] + (3, 3))
 
     @property
     def condition(self) -> np.ndarray:
+        """(...) ``|det| / (|row1| |row2|)`` of the 2x2 system, in [0, 1] (a diagnostic).
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+        >>> ik = spmkin.inverse_kinematics(d, R)
+        >>> sol = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0])
+        >>> round(float(sol.condition), 6)
+        0.921631
+        """
         return self.buffer[..., 9]
 
     @property
     def residual(self) -> np.ndarray:
+        """(...) the largest loop-closure error of the estimate over the three legs.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+        >>> ik = spmkin.inverse_kinematics(d, R)
+        >>> sol = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0])
+        >>> bool(sol.residual < 1e-12)  # exact readings
+        True
+        """
         return self.buffer[..., 10]
 
     @property
     def status(self) -> np.ndarray:
+        """(...) int8 :class:`spmkin.status.Status` codes.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+        >>> ik = spmkin.inverse_kinematics(d, R)
+        >>> sol = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0])
+        >>> int(sol.status)
+        0
+        >>> tight = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0],
+        ...                                              max_sigma=np.radians(0.01))
+        >>> spmkin.Status(int(tight.status)).label
+        'uncertain'
+        """
         return self.buffer[..., 11].astype(np.int8)
 
     @property
     def covariance(self) -> np.ndarray:
+        """(..., 3, 3) first-order covariance of the rotation error (rad^2, base frame).
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+        >>> ik = spmkin.inverse_kinematics(d, R)
+        >>> sol = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0])
+        >>> np.round(np.degrees(np.sqrt(np.linalg.eigvalsh(sol.covariance))), 4).tolist()
+        [0.0213, 0.032, 0.0559]
+        """
         return self.buffer[..., 12:21].reshape(self.buffer.shape[:-1] + (3, 3))
 
     @property
     def margin(self) -> np.ndarray:
+        """(...) the 2x2 system's distance to singular, in noise-sigmas.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+        >>> ik = spmkin.inverse_kinematics(d, R)
+        >>> sol = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0])
+        >>> bool(sol.margin > 8.0)  # far from ill-posed (min_margin = 8)
+        True
+        """
         return self.buffer[..., 21]
 
     @property
     def sigma(self) -> np.ndarray:
+        """(...) rad: sqrt of the largest eigenvalue of ``covariance``.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+        >>> ik = spmkin.inverse_kinematics(d, R)
+        >>> sol = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0])
+        >>> round(float(np.degrees(sol.sigma)), 4)  # deg, for readings of 0.04 deg noise
+        0.0559
+        """
         return self.buffer[..., 22]
 
     @property
     def consistency(self) -> np.ndarray:
+        """(...) ``(|q| - 1) / std(|q|)``, about standard normal for consistent readings.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+        >>> ik = spmkin.inverse_kinematics(d, R)
+        >>> sol = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0])
+        >>> round(float(sol.consistency), 6) + 0.0  # exact readings
+        0.0
+        >>> off = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0] + 0.01)
+        >>> bool(off.consistency > 5)  # a 0.57 deg error on theta3A stands out
+        True
+        """
         return self.buffer[..., 23]
 
     @property
     def nonlinearity(self) -> np.ndarray:
+        """(...) the second-order error relative to the best-known direction's 1-sigma.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+        >>> ik = spmkin.inverse_kinematics(d, R)
+        >>> sol = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0])
+        >>> bool(sol.nonlinearity < 0.2)  # max_nonlinearity: the covariance holds
+        True
+        """
         return self.buffer[..., 24]
 
     @property
     def ok(self) -> np.ndarray:
+        """(...) bool: ``status == OK``.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+        >>> ik = spmkin.inverse_kinematics(d, R)
+        >>> sol = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0])
+        >>> bool(sol.ok)
+        True
+        """
         return self.buffer[..., 11] == OK
 
     @property
     def reason(self) -> np.ndarray:
-        """(...) str: why a sample failed, "" where it is ok."""
+        """(...) str: why a sample failed, "" where it is ok.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+        >>> ik = spmkin.inverse_kinematics(d, R)
+        >>> sol = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0])
+        >>> sol.reason
+        ''
+        >>> ae = spmkin.Design.preset("agile_eye")
+        >>> ika = spmkin.inverse_kinematics(ae, ae.central_rotation(0.3))
+        >>> bad = spmkin.forward_kinematics_redundant(ae, ika.theta1, "theta2A", ika.theta2[0])
+        >>> bad.reason.split(" closed form")[0]  # the Agile Eye's theta2A: ill-posed everywhere
+        'ill-posed: theta2A'
+        """
         status = self.status
 
         def describe(idx):
