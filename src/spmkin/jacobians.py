@@ -147,12 +147,32 @@ class JacobianResult:
 
     @property
     def ok(self) -> np.ndarray:
-        """(...) bool: ``status == OK``."""
+        """(...) bool: ``status == OK``.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> from spmkin.jacobians import velocity_analysis
+        >>> d = spmkin.Design.preset("haptic")
+        >>> res = velocity_analysis(d, np.stack([d.central_rotation(0.5), np.eye(3)]))
+        >>> res.ok.tolist()
+        [True, False]
+        """
         return self.status == Status.OK
 
     @property
     def reason(self):
-        """A sentence per sample that is not ok ("" where ok); a str for a single sample."""
+        """A sentence per sample that is not ok ("" where ok); a str for a single sample.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> from spmkin.jacobians import velocity_analysis
+        >>> d = spmkin.Design.preset("haptic")
+        >>> res = velocity_analysis(d, d.central_rotation(0.5), theta1=np.zeros(3))
+        >>> res.reason
+        'inconsistent: theta1 does not close the loops with R (closure error 0.829 > 1e-09)'
+        """
 
         def describe(idx):
             code = int(self.status[idx])
@@ -173,7 +193,20 @@ class JacobianResult:
 
     @cached_property
     def J(self) -> np.ndarray:
-        """``inv(A) @ B`` (..., 3, 3); NaN where A is singular or the pose unreachable."""
+        """``inv(A) @ B`` (..., 3, 3); NaN where A is singular or the pose unreachable.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> from spmkin.jacobians import velocity_analysis
+        >>> d = spmkin.Design.preset("haptic")
+        >>> res = velocity_analysis(d, d.central_rotation(np.radians(30.0)))
+        >>> bool(np.allclose(res.A @ res.J, res.B))
+        True
+        >>> ae = spmkin.Design.preset("agile_eye")
+        >>> (np.round(velocity_analysis(ae, ae.central_rotation(0.0)).J, 6) + 0.0).tolist()
+        [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+        """
         out = np.full(self.A.shape, np.nan)
         with np.errstate(invalid="ignore"):
             good = np.abs(np.linalg.det(self.A)) > 1e-300
@@ -183,7 +216,17 @@ class JacobianResult:
 
     @cached_property
     def eta(self) -> np.ndarray:
-        """``1 / cond(J)`` in [0, 1], computed as ``1 / cond(inv(B) @ A)``; NaN if unreachable."""
+        """``1 / cond(J)`` in [0, 1], computed as ``1 / cond(inv(B) @ A)``; NaN if unreachable.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> from spmkin.jacobians import velocity_analysis
+        >>> d = spmkin.Design.preset("haptic")
+        >>> res = velocity_analysis(d, d.central_rotation(np.radians([30.0, 50.0])))
+        >>> np.round(res.eta, 4).tolist()  # 50 deg: the central parallel singularity
+        [0.3523, 0.0]
+        """
         b = self._b
         serial = np.any(np.abs(b) < 1e-300, axis=-1)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -193,12 +236,32 @@ class JacobianResult:
 
     @cached_property
     def eta_A(self) -> np.ndarray:
-        """``1 / cond(A)`` in [0, 1]; NaN if unreachable."""
+        """``1 / cond(A)`` in [0, 1]; NaN if unreachable.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> from spmkin.jacobians import velocity_analysis
+        >>> d = spmkin.Design.preset("haptic")
+        >>> res = velocity_analysis(d, d.central_rotation(np.radians([30.0, 50.0])))
+        >>> np.round(res.eta_A, 4).tolist()
+        [0.3523, 0.0]
+        """
         return _inverse_condition(self.A)
 
     @cached_property
     def serial(self) -> np.ndarray:
-        """``min_K |(u_K x w_K) . v_K| / sin(alpha1_K) sin(alpha2_K)`` in [0, 1]."""
+        """``min_K |(u_K x w_K) . v_K| / sin(alpha1_K) sin(alpha2_K)`` in [0, 1].
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> from spmkin.jacobians import velocity_analysis
+        >>> d = spmkin.Design.preset("haptic")
+        >>> res = velocity_analysis(d, d.central_rotation(np.radians([30.0, 50.0])))
+        >>> np.round(res.serial, 4).tolist()  # far from a serial singularity
+        [0.8121, 0.9593]
+        """
         return np.min(np.abs(self._b) / self._sines, axis=-1)
 
 
