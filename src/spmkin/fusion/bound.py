@@ -58,7 +58,13 @@ def sensor_names(sensors) -> tuple[str, ...]:
 
 
 def sensor_indices(sensors: Sequence[str]) -> np.ndarray:
-    """Positions of sensor names in ``ALL_SENSORS`` (theta1A..C, theta2A..C, theta3A..C)."""
+    """Positions of sensor names in ``ALL_SENSORS`` (theta1A..C, theta2A..C, theta3A..C).
+
+    Examples
+    --------
+    >>> sensor_indices(("theta1A", "theta3A", "theta2C")).tolist()
+    [0, 6, 5]
+    """
     out = []
     for s in sensor_names(sensors):
         info = parse_sensor(s)
@@ -69,7 +75,19 @@ def sensor_indices(sensors: Sequence[str]) -> np.ndarray:
 
 
 def sigma_array(sensors: Sequence[str], sigma) -> np.ndarray:
-    """Per-sensor noise (rad) from a scalar or a mapping name -> sigma."""
+    """Per-sensor noise (rad) from a scalar or a mapping name -> sigma.
+
+    Examples
+    --------
+    >>> sigma_array(("theta1A", "theta3A"), 1e-3).tolist()
+    [0.001, 0.001]
+    >>> sigma_array(("theta1A", "theta3A"), {"theta1A": 1e-3, "theta3A": 2e-3}).tolist()
+    [0.001, 0.002]
+    >>> sigma_array(("theta1A", "theta3A"), {"theta1A": 1e-3})  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: Expected a sigma for every sensor, got no value for ['theta3A']
+    """
     if isinstance(sigma, Mapping):
         missing = [s for s in sensors if s not in sigma]
         if missing:
@@ -110,6 +128,24 @@ def joint_sensitivities(design: Design, R, working_mode=None):
         ``d angle / d omega`` (omega in the base frame, rad/rad).
     ok : ndarray (...) bool
         Reachable, in the working mode.
+
+    Examples
+    --------
+    The angles are those of the inverse kinematics; ``D`` is their derivative:
+
+    >>> import numpy as np, spmkin
+    >>> from scipy.spatial.transform import Rotation
+    >>> d = spmkin.Design.preset("haptic")
+    >>> R = d.central_rotation(np.radians(30.0))
+    >>> angles, D, ok = joint_sensitivities(d, R)
+    >>> angles.shape, D.shape, bool(ok)
+    ((9,), (9, 3), True)
+    >>> bool(np.allclose(angles, spmkin.inverse_kinematics(d, R).joints))
+    True
+    >>> h = 1e-7  # a small turn about the base x axis
+    >>> moved, _, _ = joint_sensitivities(d, Rotation.from_rotvec([h, 0, 0]).as_matrix() @ R)
+    >>> bool(np.allclose((moved - angles) / h, D[:, 0], atol=1e-5))
+    True
     """
     R = as_rotation(R)
     shape = R.shape[:-2]
@@ -167,7 +203,19 @@ def crb(design: Design, R, sensors: Sequence[str], sigma) -> np.ndarray:
 
 
 def rms_bound(cov: np.ndarray) -> float:
-    """The RMS geodesic error the bound allows over a set of poses: ``sqrt(mean(trace))``."""
+    """The RMS geodesic error the bound allows over a set of poses: ``sqrt(mean(trace))``.
+
+    Examples
+    --------
+    The RMS error (deg) the bound allows for readings with 0.04 deg noise, at two poses:
+
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> R = d.central_rotation(np.radians([30.0, 40.0]))
+    >>> cov = crb(d, R, ("theta1A", "theta1B", "theta1C", "theta3A"), np.radians(0.04))
+    >>> round(float(np.degrees(rms_bound(cov))), 4)
+    0.0523
+    """
     return float(np.sqrt(np.mean(np.trace(cov, axis1=-2, axis2=-1))))
 
 
@@ -179,6 +227,19 @@ def safe_sensors(design: Design, R, *, min_condition: float = 1e-2,
     noise) is at most ``max_gain``; each passive sensor name: its closed form, safe where its
     2x2 condition is at least ``min_condition``; ``"mle:<sensors>"``: the maximum-likelihood
     estimate with the three actuated sensors and that passive one, by the same gain rule.
+
+    Examples
+    --------
+    At the haptic design's central singularity (phi = 50 deg) the 3-sensor FKM is not safe; a
+    fourth sensor on theta3A is:
+
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> safe = safe_sensors(d, d.central_rotation(np.radians([30.0, 50.0])))
+    >>> safe["fk3"].tolist(), safe["theta3A"].tolist(), safe["mle:theta3A"].tolist()
+    ([True, False], [True, True], [True, True])
+    >>> len(safe)  # fk3, and each of the six passive joints alone and with theta1A-C
+    13
     """
     from ..redundant import forward_kinematics_redundant
     from ..sensors import ACTUATED, PASSIVE
