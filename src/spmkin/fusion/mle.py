@@ -78,27 +78,67 @@ _REASONS = {int(k): v for k, v in REASONS.items()}
 class Estimate:
     """Result of :func:`estimate`.
 
+    Parameters
+    ----------
+    R, covariance, chi2, iterations, status, sensors, threshold
+        The first fields (see Attributes), in this order, as filled by :func:`estimate` or
+        the :class:`~spmkin.fusion.Tracker`.
+    mode, n_modes, second_chi2, separation, searched, quadratic, p_value, n_minima : optional
+        The diagnostics of the search (see Attributes); None (or the default) where not
+        computed.
+
     Attributes
     ----------
-    R : (..., 3, 3) the best fit found (the one the verdict is about); NaN where none.
-    covariance : (..., 3, 3) covariance of the rotation error in the base frame (rad^2):
-        the inverse information at ``R``.
-    chi2 : (...) weighted squared residual at ``R``: chi-square with ``len(sensors) - 3``
-        degrees of freedom when the noise model holds.
-    iterations : (...) Gauss-Newton iterations of the first fit.
-    status : (...) int8 :class:`~spmkin.status.Status` codes.
-    sensors : the sensors used, in order.
-    threshold : the chi-square threshold of the test (inf with three sensors).
-    mode : (...) index of the 3-sensor assembly mode of ``R`` (sorted by theta2A), -1 when
-        the modes were not enumerated (early exit) or none matches.
-    n_modes : (...) number of real assembly modes, -1 when not enumerated.
-    second_chi2 : (...) chi-square of the best competing minimum (inf when none).
-    separation : (...) its distance from ``R`` in sigmas (Mahalanobis), inf when none.
-    searched : (...) bool, the full search ran (no early exit).
-    quadratic : (...) worst ratio of the chi-square rise over +-3 sigma to the quadratic
-        model's (NaN where the covariance was small enough not to check).
-    p_value : the false-alarm probability of the chi-square test.
-    n_minima : (...) number of minima within ``ambiguity`` of the best (the plausible ones).
+    R : ndarray, shape (..., 3, 3)
+        The best fit found (the one the verdict is about); NaN where none.
+    covariance : ndarray, shape (..., 3, 3)
+        Covariance of the rotation error in the base frame (rad^2): the inverse information
+        at ``R``.
+    chi2 : ndarray, shape (...)
+        Weighted squared residual at ``R``: chi-square with ``len(sensors) - 3`` degrees of
+        freedom when the noise model holds.
+    iterations : ndarray of int, shape (...)
+        Gauss-Newton iterations of the first fit.
+    status : ndarray of int8, shape (...)
+        :class:`~spmkin.status.Status` codes.
+    sensors : tuple of str
+        The sensors used, in order.
+    threshold : float
+        The chi-square threshold of the test (inf with three sensors).
+    mode : ndarray of int, shape (...)
+        Index of the 3-sensor assembly mode of ``R`` (sorted by theta2A), -1 when the modes
+        were not enumerated (early exit) or none matches.
+    n_modes : ndarray of int, shape (...)
+        Number of real assembly modes, -1 when not enumerated.
+    second_chi2 : ndarray, shape (...)
+        Chi-square of the best competing minimum (inf when none).
+    separation : ndarray, shape (...)
+        Its distance from ``R`` in sigmas (Mahalanobis), inf when none.
+    searched : ndarray of bool, shape (...)
+        The full search ran (no early exit).
+    quadratic : ndarray, shape (...)
+        Worst ratio of the chi-square rise over +-3 sigma to the quadratic model's (NaN where
+        the covariance was small enough not to check).
+    p_value : float
+        The false-alarm probability of the chi-square test.
+    n_minima : ndarray of int, shape (...)
+        Number of minima within ``ambiguity`` of the best (the plausible ones).
+    ok, sigma, reason : ndarray, shape (...)
+        Properties: ``status == OK``, the 1-sigma orientation uncertainty (rad) and a
+        sentence per sample that is not ok.
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> S = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> joints = spmkin.inverse_kinematics(d, d.central_rotation(np.radians([30.0, 40.0]))).joints
+    >>> z = {s: joints[:, spmkin.ALL_SENSORS.index(s)] for s in S}
+    >>> est = estimate(d, z, np.radians(0.04))
+    >>> est.R.shape, est.status.tolist(), est.sensors == S
+    ((2, 3, 3), [0, 0], True)
+    >>> bool(np.all(est.chi2 < 1e-12)), round(est.threshold, 4)  # 1 dof at p = 1e-4
+    (True, 15.1367)
     """
 
     R: np.ndarray
@@ -119,16 +159,59 @@ class Estimate:
 
     @property
     def ok(self) -> np.ndarray:
+        """(...) bool: ``status == OK``.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> joints = spmkin.inverse_kinematics(d, d.central_rotation(np.radians(30.0))).joints
+        >>> z = {s: joints[spmkin.ALL_SENSORS.index(s)] for s in ("theta1A", "theta1B", "theta1C")}
+        >>> bool(estimate(d, z, np.radians(0.04)).ok)  # three sensors, no initial: which mode?
+        False
+        >>> bool(estimate(d, z, np.radians(0.04), initial=d.central_rotation(np.radians(30.0))).ok)
+        True
+        """
         return self.status == Status.OK
 
     @property
     def sigma(self) -> np.ndarray:
-        """(...) 1-sigma orientation uncertainty (rad): sqrt(trace(covariance))."""
+        """(...) 1-sigma orientation uncertainty (rad): sqrt(trace(covariance)).
+
+        Examples
+        --------
+        At an exact fit it is the Cramer-Rao bound's RMS error:
+
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = d.central_rotation(np.radians(30.0))
+        >>> S = ("theta1A", "theta1B", "theta1C", "theta3A")
+        >>> joints, sig = spmkin.inverse_kinematics(d, R).joints, np.radians(0.04)
+        >>> est = estimate(d, {s: joints[spmkin.ALL_SENSORS.index(s)] for s in S}, sig)
+        >>> round(float(np.degrees(est.sigma)), 4)
+        0.0463
+        >>> round(float(np.degrees(spmkin.fusion.rms_bound(spmkin.crb(d, R, S, sig)))), 4)
+        0.0463
+        """
         return np.sqrt(np.trace(self.covariance, axis1=-2, axis2=-1))
 
     @property
     def reason(self):
-        """(...) str: why a sample is not ok ("" where it is)."""
+        """(...) str: why a sample is not ok ("" where it is).
+
+        Examples
+        --------
+        A 0.57 deg error on theta3A (readings of 0.04 deg noise) fails the chi-square test:
+
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> S = ("theta1A", "theta1B", "theta1C", "theta3A")
+        >>> joints = spmkin.inverse_kinematics(d, d.central_rotation(np.radians(30.0))).joints
+        >>> z = {s: joints[spmkin.ALL_SENSORS.index(s)] for s in S}
+        >>> z["theta3A"] += 0.01
+        >>> estimate(d, z, np.radians(0.04)).reason.split(" (")[0]
+        'inconsistent readings: chi2 62.33 > 15.14'
+        """
         return reasons_where(~self.ok, self._describe)
 
     def _describe(self, idx) -> str:
@@ -199,7 +282,19 @@ def make_plan(design: Design, sensors: tuple[str, ...], sig: np.ndarray, *,
               p_value: float = P_VALUE, chi2_threshold: float | None = None,
               ambiguity: float = AMBIGUITY, separation: float = SEPARATION,
               max_iterations: int = MAX_ITERATIONS) -> _Plan:
-    """The kernel's plan (sensor positions, closed forms, thresholds) for a sensor set."""
+    """The kernel's plan (sensor positions, closed forms, thresholds) for a sensor set.
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> plan = make_plan(d, ("theta1A", "theta1B", "theta1C", "theta3A"), np.full(4, 1e-3))
+    >>> plan.idx.tolist(), plan.cols.tolist(), round(plan.threshold, 4)
+    ([0, 1, 2, 6], [3], 15.1367)
+    >>> round(make_plan(d, ("theta1A", "theta1B", "theta1C", "theta3A"), np.full(4, 1e-3),
+    ...                 p_value=0.01).threshold, 4)
+    6.6349
+    """
     from ..redundant import _PASSIVE_CODES, MAX_RESIDUAL, MIN_CONDITION
 
     idx = np.array([ALL_SENSORS.index(parse_sensor(s).name) for s in sensors], np.int64)
@@ -250,6 +345,23 @@ def _cached_plan(design: Design, sensors: tuple[str, ...], sig: bytes, options: 
 
 
 def plan_for(design: Design, sensors: tuple[str, ...], sigma, **options) -> _Plan:
+    """The plan of :func:`make_plan` after the checks of :func:`estimate` (a design, three or more
+    sensor names, a valid ``sigma``), cached per design, sensors, sigma and options.
+
+    Examples
+    --------
+    >>> import spmkin
+    >>> d = spmkin.Design.preset("orbita3d")
+    >>> plan = plan_for(d, ("theta1A", "theta1B", "theta1C", "theta2B"), 1e-3)
+    >>> plan.sensors, plan.sig.tolist()
+    (('theta1A', 'theta1B', 'theta1C', 'theta2B'), [0.001, 0.001, 0.001, 0.001])
+    >>> plan is plan_for(d, ("theta1A", "theta1B", "theta1C", "theta2B"), 1e-3)
+    True
+    >>> plan_for(d, ("theta1A", "theta1B"), 1e-3)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: Expected at least three sensors, got ['theta1A', 'theta1B']
+    """
     if not isinstance(design, Design):
         raise InputError(f"Expected a Design, got {type(design).__name__}")
     sensors = sensor_names(sensors)
@@ -260,7 +372,21 @@ def plan_for(design: Design, sensors: tuple[str, ...], sigma, **options) -> _Pla
 
 
 def run_plan(design: Design, plan: _Plan, z: np.ndarray, init: np.ndarray | None):
-    """The kernel on readings z (n, m) (joint angles): R, cov, aux, status."""
+    """The kernel on readings z (n, m) (joint angles): R, cov, aux, status.
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> plan = plan_for(d, ("theta1A", "theta1B", "theta1C", "theta3A"), 1e-3)
+    >>> R = d.central_rotation(np.radians([30.0, 40.0]))
+    >>> z = np.ascontiguousarray(spmkin.inverse_kinematics(d, R).joints[:, [0, 1, 2, 6]])
+    >>> R_fit, cov, aux, status = run_plan(d, plan, z, None)
+    >>> R_fit.shape, cov.shape, status.tolist()
+    ((2, 3, 3), (2, 3, 3), [0, 0])
+    >>> bool(np.all(spmkin.geodesic_angle(R_fit, R) < 1e-9))
+    True
+    """
     n = z.shape[0]
     R = np.empty((n, 3, 3))
     cov = np.empty((n, 3, 3))
@@ -283,7 +409,20 @@ def _as_values(name: str, value):
 
 
 def readings_matrix(design: Design, plan: _Plan, readings: Mapping[str, object]):
-    """Readings name -> (...) as joint angles (n, m) in plan order, and the batch shape."""
+    """Readings name -> (...) as joint angles (n, m) in plan order, and the batch shape.
+
+    Examples
+    --------
+    The readings of a design with a reading model (an offset on theta1A) become joint angles:
+
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic").with_sensor_model(offsets={"theta1A": 0.1})
+    >>> plan = plan_for(d, ("theta1A", "theta1B", "theta1C"), 1e-3)
+    >>> z, shape = readings_matrix(d, plan, {"theta1A": [1.1, 1.2], "theta1B": 0.5,
+    ...                                      "theta1C": [0.3, 0.4]})
+    >>> np.round(z, 6).tolist(), shape
+    ([[1.0, 0.5, 0.3], [1.1, 0.5, 0.4]], (2,))
+    """
     sensors = plan.sensors
     values = [_as_values(s, readings[s]) for s in sensors]
     if all(isinstance(v, float) for v in values):
@@ -396,7 +535,18 @@ def estimate(design: Design, readings: Mapping[str, object], sigma, initial=None
 
 
 def mark_out_of_limits(design: Design, R: np.ndarray, status: np.ndarray) -> None:
-    """An ok estimate outside the design's joint limits is OUT_OF_LIMITS (in place)."""
+    """An ok estimate outside the design's joint limits is OUT_OF_LIMITS (in place).
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic").with_limits({"theta2A": (-0.1, 0.1)})
+    >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))[None]  # theta2A = -77.8 deg
+    >>> status = np.zeros(1, np.int8)
+    >>> mark_out_of_limits(d, R, status)
+    >>> spmkin.Status(int(status[0])).label
+    'out-of-limits'
+    """
     okk = np.flatnonzero(status == Status.OK)
     if okk.size:
         ik = inverse_kinematics(design, R[okk])
@@ -453,7 +603,19 @@ class PreparedEstimator:
     def solve_one(self, z: np.ndarray, fallback: np.ndarray | None = None):
         """One sample (m,) rad, one compiled call: returns (status, chi2, R (3, 3), covariance
         (3, 3), euler (3,) rad, quaternion (4,)); ``fallback`` (3, 3) is an extra candidate
-        (e.g. the previous estimate of a stream)."""
+        (e.g. the previous estimate of a stream).
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("orbita3d")
+        >>> R = d.central_rotation(np.radians(100.0))
+        >>> joints = spmkin.inverse_kinematics(d, R).joints
+        >>> p = PreparedEstimator(d, ("theta1A", "theta1B", "theta1C", "theta2A"), 1e-3)
+        >>> code, chi2, R_fit, cov, euler, quat = p.solve_one(joints[[0, 1, 2, 3]])
+        >>> code, bool(spmkin.geodesic_angle(R_fit, R) < 1e-9), euler.shape, quat.shape
+        (0, True, (3,), (4,))
+        """
         p = self.plan
         zz = np.ascontiguousarray(z, float).reshape(1, -1)
         has = fallback is not None
@@ -472,6 +634,53 @@ class PreparedEstimator:
         return code, float(self._aux[0, G.A_CHI2]), R, cov, euler[0], quat[0]
 
     def solve(self, z: np.ndarray, initial: np.ndarray | None = None):
+        """A batch of samples in one compiled call (the batch path of :func:`estimate`).
+
+        Parameters
+        ----------
+        z : array_like, shape (n, m)
+            Joint angles (rad), one row per sample, the columns in the order of ``sensors``.
+            They are used as given: no reading model (offsets, directions) is undone and no
+            check is made (finite values, shape): the checks are done once, by the caller.
+        initial : array_like, shape (3, 3) or (n, 3, 3), optional
+            A prior orientation, broadcast over the batch: one more start, and with three
+            sensors the one that picks the assembly mode.
+
+        Returns
+        -------
+        R : ndarray, shape (n, 3, 3)
+            The best fit of each sample (NaN where none).
+        covariance : ndarray, shape (n, 3, 3)
+            The inverse information at ``R`` (rad^2, base frame).
+        chi2 : ndarray, shape (n,)
+            The chi-square of the fit (``m - 3`` degrees of freedom).
+        status : ndarray of int8, shape (n,)
+            :class:`~spmkin.status.Status` codes: those of :func:`estimate` with
+            ``verdicts=True``, but without the design's joint limits (no OUT_OF_LIMITS; see
+            :func:`mark_out_of_limits`); with ``verdicts=False`` INCONSISTENT and
+            NEAR_SINGULAR fits are reported as OK (judge ``chi2`` yourself).
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = d.central_rotation(np.radians([30.0, 40.0]))
+        >>> z = spmkin.inverse_kinematics(d, R).joints[:, [0, 1, 2, 6]]
+        >>> z[1, 3] += 0.01  # a 0.57 deg error on theta3A of the second sample
+        >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+        >>> R_fit, cov, chi2, status = PreparedEstimator(d, sensors, np.radians(0.04)).solve(z)
+        >>> R_fit.shape, cov.shape, status.tolist(), bool(chi2[1] > 15.14)
+        ((2, 3, 3), (2, 3, 3), [0, 0], True)
+        >>> strict = PreparedEstimator(d, sensors, np.radians(0.04), verdicts=True)
+        >>> [spmkin.Status(int(c)).label for c in strict.solve(z)[3]]
+        ['ok', 'inconsistent']
+
+        With the three actuated sensors only, ``initial`` picks the assembly mode:
+
+        >>> p3 = PreparedEstimator(d, sensors[:3], np.radians(0.04), verdicts=True)
+        >>> p3.solve(z[:, :3])[3].tolist(), p3.solve(z[:, :3], initial=R)[3].tolist()
+        ([4, 4], [0, 0])
+        """
         z = np.ascontiguousarray(z, dtype=float)
         init = None if initial is None else np.ascontiguousarray(
             np.broadcast_to(initial, (z.shape[0], 3, 3)))
