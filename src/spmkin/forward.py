@@ -800,7 +800,8 @@ class FKSolution:
         --------
         >>> import numpy as np, spmkin
         >>> d = spmkin.Design.preset("haptic")
-        >>> spmkin.forward_kinematics(d, np.array([[1.5, -1.5, 0.0], [2.0, -2.0, 2.0]])).n_modes.tolist()
+        >>> fk = spmkin.forward_kinematics(d, np.array([[1.5, -1.5, 0.0], [2.0, -2.0, 2.0]]))
+        >>> fk.n_modes.tolist()
         [8, 2]
         """
         return self.valid.sum(axis=-1)
@@ -813,7 +814,8 @@ class FKSolution:
         --------
         >>> import numpy as np, spmkin
         >>> d = spmkin.Design.preset("haptic")
-        >>> spmkin.forward_kinematics(d, np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 3.0]])).feasible.tolist()
+        >>> fk = spmkin.forward_kinematics(d, np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 3.0]]))
+        >>> fk.feasible.tolist()
         [False, True]
         """
         return self.valid.any(axis=-1)
@@ -845,8 +847,8 @@ class FKSolution:
         >>> spmkin.forward_kinematics(d, np.zeros(3)).reason
         'unreachable: no real assembly mode (the actuated angles cannot be reached together)'
         >>> t1 = spmkin.inverse_kinematics(d, d.central_rotation(np.radians(50.0))).theta1
-        >>> spmkin.forward_kinematics(d, t1).reason.split(" (")[1]
-        '2 of 8 modes within 2e-06 rad of a parallel singularity, or resolved to worse than 1e-8 rad)'
+        >>> spmkin.forward_kinematics(d, t1).reason.split(" (")[1].split(" rad")[0]
+        '2 of 8 modes within 2e-06'
         """
 
         def describe(idx):

@@ -244,7 +244,8 @@ class IKSolution:
         --------
         >>> import numpy as np, spmkin
         >>> d = spmkin.Design.preset("haptic")
-        >>> ik = spmkin.inverse_kinematics(d, spmkin.rotation_from_euler(*np.radians([150, 45, 60])))
+        >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+        >>> ik = spmkin.inverse_kinematics(d, R)
         >>> np.round(np.degrees(ik.theta2), 6).tolist()
         [-77.783591, -88.524287, -108.64169]
         """
@@ -259,7 +260,8 @@ class IKSolution:
         --------
         >>> import numpy as np, spmkin
         >>> d = spmkin.Design.preset("haptic")
-        >>> ik = spmkin.inverse_kinematics(d, spmkin.rotation_from_euler(*np.radians([150, 45, 60])))
+        >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+        >>> ik = spmkin.inverse_kinematics(d, R)
         >>> np.round(np.degrees(ik.theta3), 6).tolist()
         [141.618533, 159.9196, 146.61791]
         """

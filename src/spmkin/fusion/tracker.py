@@ -52,7 +52,21 @@ _SubPlans = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np
 @dataclass(slots=True)
 class TrackStep:
     """One tracked sample: rotation, covariance (rad^2), chi-square, status
-    (:class:`~spmkin.status.Status`), the sensor dropped as a glitch (or None), reason."""
+    (:class:`~spmkin.status.Status`), the sensor dropped as a glitch (or None), reason.
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> S = ("theta1A", "theta1B", "theta1C", "theta3A", "theta3B")
+    >>> joints = spmkin.inverse_kinematics(d, d.central_rotation(np.radians([30, 33, 36]))).joints
+    >>> z = {s: joints[:, spmkin.ALL_SENSORS.index(s)].copy() for s in S}
+    >>> z["theta3B"][1] += 0.05  # a 2.9 deg glitch of theta3B at the second sample
+    >>> res = Tracker(d, S, np.radians(0.04)).run(z)
+    >>> step = res[1]
+    >>> step.status.label, step.dropped, step.R.shape, bool(step.chi2 < 1e-12)
+    ('glitch', 'theta3B', (3, 3), True)
+    """
 
     R: np.ndarray
     covariance: np.ndarray
@@ -63,17 +77,63 @@ class TrackStep:
 
     @property
     def ok(self) -> bool:
+        """True when ``status == OK``.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> S = ("theta1A", "theta1B", "theta1C", "theta3A", "theta3B")
+        >>> R = d.central_rotation(np.radians([30.0, 33.0, 36.0]))
+        >>> joints = spmkin.inverse_kinematics(d, R).joints
+        >>> z = {s: joints[:, spmkin.ALL_SENSORS.index(s)].copy() for s in S}
+        >>> z["theta3B"][1] += 0.05  # a 2.9 deg glitch of theta3B at the second sample
+        >>> res = Tracker(d, S, np.radians(0.04)).run(z)
+        >>> [step.ok for step in res]
+        [True, False, True]
+        """
         return self.status == Status.OK
 
     @property
     def lost(self) -> bool:
-        """No usable estimate at this sample (neither ok nor a repaired glitch)."""
+        """No usable estimate at this sample (neither ok nor a repaired glitch).
+
+        Examples
+        --------
+        A repaired glitch is not ok, but not lost either:
+
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> S = ("theta1A", "theta1B", "theta1C", "theta3A", "theta3B")
+        >>> R = d.central_rotation(np.radians([30.0, 33.0, 36.0]))
+        >>> joints = spmkin.inverse_kinematics(d, R).joints
+        >>> z = {s: joints[:, spmkin.ALL_SENSORS.index(s)].copy() for s in S}
+        >>> z["theta3B"][1] += 0.05  # a 2.9 deg glitch of theta3B at the second sample
+        >>> res = Tracker(d, S, np.radians(0.04)).run(z)
+        >>> [(step.ok, step.lost) for step in res][1]
+        (False, False)
+        """
         return self.status not in (Status.OK, Status.GLITCH)
 
 
 @dataclass(slots=True)
 class TrackResult:
-    """A tracked motion (n samples): arrays, and :class:`TrackStep` by index or iteration."""
+    """A tracked motion (n samples): arrays, and :class:`TrackStep` by index or iteration.
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> S = ("theta1A", "theta1B", "theta1C", "theta3A", "theta3B")
+    >>> joints = spmkin.inverse_kinematics(d, d.central_rotation(np.radians([30, 33, 36]))).joints
+    >>> z = {s: joints[:, spmkin.ALL_SENSORS.index(s)].copy() for s in S}
+    >>> z["theta3B"][1] += 0.05  # a 2.9 deg glitch of theta3B at the second sample
+    >>> res = Tracker(d, S, np.radians(0.04)).run(z)
+    >>> len(res), res.R.shape, res.status.tolist(), res.dropped.tolist()
+    (3, (3, 3, 3), [0, 11, 0], [None, 'theta3B', None])
+    >>> [step.status.label for step in res]
+    ['ok', 'glitch', 'ok']
+    """
 
     R: np.ndarray
     covariance: np.ndarray
@@ -87,21 +147,80 @@ class TrackResult:
 
     @property
     def ok(self) -> np.ndarray:
+        """(n,) bool: ``status == OK``.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> S = ("theta1A", "theta1B", "theta1C", "theta3A", "theta3B")
+        >>> R = d.central_rotation(np.radians([30.0, 33.0, 36.0]))
+        >>> joints = spmkin.inverse_kinematics(d, R).joints
+        >>> z = {s: joints[:, spmkin.ALL_SENSORS.index(s)].copy() for s in S}
+        >>> z["theta3B"][1] += 0.05  # a 2.9 deg glitch of theta3B at the second sample
+        >>> res = Tracker(d, S, np.radians(0.04)).run(z)
+        >>> res.ok.tolist()
+        [True, False, True]
+        """
         return self.status == Status.OK
 
     @property
     def lost(self) -> np.ndarray:
+        """(n,) bool: no usable estimate (neither ok nor a repaired glitch).
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> S = ("theta1A", "theta1B", "theta1C", "theta3A")
+        >>> R = d.central_rotation(np.radians([30.0, 33.0, 36.0]))
+        >>> joints = spmkin.inverse_kinematics(d, R).joints
+        >>> z = {s: joints[:, spmkin.ALL_SENSORS.index(s)].copy() for s in S}
+        >>> z["theta3A"][1] += 0.05  # with four sensors a bad reading cannot be blamed on one
+        >>> res = Tracker(d, S, np.radians(0.04)).run(z)
+        >>> res.lost.tolist(), res.status.tolist()
+        ([False, True, False], [0, 9, 0])
+        """
         return (self.status != Status.OK) & (self.status != Status.GLITCH)
 
     @property
     def sigma(self) -> np.ndarray:
-        """(n,) rad: sqrt of the covariance's largest eigenvalue (the conventions' sigma)."""
+        """(n,) rad: sqrt of the covariance's largest eigenvalue (the conventions' sigma).
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> S = ("theta1A", "theta1B", "theta1C", "theta3A", "theta3B")
+        >>> R = d.central_rotation(np.radians([30.0, 33.0, 36.0]))
+        >>> joints = spmkin.inverse_kinematics(d, R).joints
+        >>> z = {s: joints[:, spmkin.ALL_SENSORS.index(s)].copy() for s in S}
+        >>> z["theta3B"][1] += 0.05  # a 2.9 deg glitch of theta3B at the second sample
+        >>> res = Tracker(d, S, np.radians(0.04)).run(z)
+        >>> np.round(np.degrees(res.sigma), 4).tolist()  # one sensor less at the glitch
+        [0.0283, 0.0406, 0.0324]
+        """
         cov = np.nan_to_num(self.covariance, nan=0.0)
         out = np.sqrt(np.maximum(np.linalg.eigvalsh(cov)[..., -1], 0.0))
         return np.where(np.isfinite(self.covariance).all(axis=(-2, -1)), out, np.nan)
 
     @property
     def reason(self) -> np.ndarray:
+        """(n,) str: why a sample is not ok ("" where it is).
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> S = ("theta1A", "theta1B", "theta1C", "theta3A")
+        >>> R = d.central_rotation(np.radians([30.0, 33.0, 36.0]))
+        >>> joints = spmkin.inverse_kinematics(d, R).joints
+        >>> z = {s: joints[:, spmkin.ALL_SENSORS.index(s)].copy() for s in S}
+        >>> z["theta3A"][1] += 0.05  # with four sensors a bad reading cannot be blamed on one
+        >>> res = Tracker(d, S, np.radians(0.04)).run(z)
+        >>> res.reason[0], res.reason[1].split("; ")[1]
+        ('', 'a fifth sensor is needed to tell which one is wrong')
+        """
         return reasons_where(self.status != Status.OK, self._describe)
 
     def _describe(self, idx) -> str:
@@ -135,7 +254,22 @@ def best_without_one(design: Design, readings: Mapping[str, float], sigma, initi
     """The estimate without each sensor in turn (``initial`` as an extra candidate): the one
     that fits best and is ok, as (Estimate, dropped sensor), or (None, None) when none is or
     fewer than five sensors are read (with one redundant reading every drop-one subset fits
-    exactly, so no sensor can be blamed)."""
+    exactly, so no sensor can be blamed).
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> S = ("theta1A", "theta1B", "theta1C", "theta3A", "theta3B")
+    >>> joints = spmkin.inverse_kinematics(d, d.central_rotation(np.radians(30.0))).joints
+    >>> z = {s: float(joints[spmkin.ALL_SENSORS.index(s)]) for s in S}
+    >>> z["theta3B"] += 0.05
+    >>> est, dropped = best_without_one(d, z, np.radians(0.04), None)
+    >>> bool(est.ok), dropped
+    (True, 'theta3B')
+    >>> best_without_one(d, {s: z[s] for s in S[:4]}, np.radians(0.04), None)
+    (None, None)
+    """
     if len(readings) < 5:
         return None, None
     best, dropped = None, None
@@ -194,7 +328,24 @@ class Tracker:
         self._subs: _SubPlans = self._drop_plans(options) if self.drop else self._no_subs()
 
     def reset(self, initial=None) -> None:
-        """Start again from ``initial`` (3, 3) (or from nothing)."""
+        """Start again from ``initial`` (3, 3) (or from nothing).
+
+        Examples
+        --------
+        With the three actuated sensors only, the tracker needs an initial to pick the mode:
+
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R0 = d.central_rotation(np.radians(30.0))
+        >>> joints = spmkin.inverse_kinematics(d, R0).joints
+        >>> z = {s: float(joints[k]) for k, s in enumerate(spmkin.ACTUATED)}
+        >>> tr = Tracker(d, spmkin.ACTUATED, np.radians(0.04))
+        >>> tr.update(z).status.label
+        'no-start'
+        >>> tr.reset(R0)
+        >>> tr.update(z).status.label
+        'ok'
+        """
         self.previous = None if initial is None else as_rotation(initial).reshape(3, 3).copy()
         self._trusted[0] = True
 
@@ -269,11 +420,45 @@ class Tracker:
 
     def run(self, readings: Mapping[str, np.ndarray]) -> TrackResult:
         """Track a batch of samples in time order (one compiled call): readings name ->
-        (n,) arrays; the tracker's ``previous`` is the last usable estimate afterwards."""
+        (n,) arrays; the tracker's ``previous`` is the last usable estimate afterwards.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> S = ("theta1A", "theta1B", "theta1C", "theta3A", "theta3B")
+        >>> R = d.central_rotation(np.radians([30.0, 33.0, 36.0]))
+        >>> joints = spmkin.inverse_kinematics(d, R).joints
+        >>> z = {s: joints[:, spmkin.ALL_SENSORS.index(s)].copy() for s in S}
+        >>> z["theta3B"][1] += 0.05  # a 2.9 deg glitch of theta3B at the second sample
+        >>> res = Tracker(d, S, np.radians(0.04)).run(z)
+        >>> res.status.tolist(), res.dropped[1]
+        ([0, 11, 0], 'theta3B')
+        >>> tr = Tracker(d, S, np.radians(0.04))
+        >>> _ = tr.run(z)
+        >>> bool(np.allclose(tr.previous, res.R[-1]))  # where the next call starts
+        True
+        """
         return self._track(self._matrix(readings, batch=True))
 
     def update(self, readings: Mapping[str, float]) -> TrackStep:
-        """Estimate one sample from its readings (rad)."""
+        """Estimate one sample from its readings (rad).
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("orbita3d")
+        >>> R = d.central_rotation(np.radians([0.0, 60.0, 120.0, 180.0]))
+        >>> joints = spmkin.inverse_kinematics(d, R).joints
+        >>> S = ("theta1A", "theta1B", "theta1C", "theta2A")
+        >>> cols = [spmkin.ALL_SENSORS.index(s) for s in S]
+        >>> tr = Tracker(d, S, 1e-3)
+        >>> steps = [tr.update(dict(zip(S, j[cols].tolist()))) for j in joints]
+        >>> [step.status.label for step in steps]
+        ['ok', 'ok', 'ok', 'ok']
+        >>> bool(spmkin.geodesic_angle(steps[-1].R, R[-1]) < 1e-9)
+        True
+        """
         try:  # the real-time case: exactly our sensors, plain finite floats
             if len(readings) == len(self.sensors) and not self.plan.mapped:
                 values = [readings[s] for s in self.sensors]
