@@ -15,6 +15,21 @@ bilinear in the trigonometric bases of ``x`` and ``y``. Fixing ``x`` gives the p
 Frame at ``w_L``: ``a1 = n(u_L, w_L)``, ``a2 = w_L x a1``; then ``p = n(w_L, v_L) = cos x a1 +
 sin x a2``, ``v_L = cos(alpha2) w_L + sin(alpha2) (p x w_L)``, ``t = p x v_L`` and
 ``n(v_L, v_L+1) = cos y p - sin y t``.
+
+Examples
+--------
+The joint angles of a pose (from the inverse kinematics) close both equations:
+
+>>> import math, numpy as np, spmkin
+>>> d = spmkin.Design.preset("as_built_haptic")
+>>> p = d.kernel_params
+>>> ik = spmkin.inverse_kinematics(d, spmkin.rotation_from_euler(*np.radians([150, 45, 60])))
+>>> x, y = float(ik.theta2[0]), float(ik.theta3[0])
+>>> frame, E = np.empty((3, 3)), np.empty((2, 3, 3))
+>>> io_coefficients(p.u, p.m, p.um, p.link, p.platform_pairs, 0, tuple(ik.theta1), frame, E)
+>>> [abs(io_residual(E, k, math.cos(x), math.sin(x), math.cos(y), math.sin(y))[0]) < 1e-12
+...  for k in range(2)]
+[True, True]
 """
 
 from __future__ import annotations

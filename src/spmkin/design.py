@@ -23,6 +23,18 @@ Every kernel sees the same packed parameters (:class:`KernelParams`): per leg ``
 ``m_K = unit(w_K^0 - (w_K^0 . u_K) u_K)``, ``u_K x m_K``, ``v_K^P`` and the link cosines and
 sines ``(cos alpha1_K, sin alpha1_K, cos alpha2_K, sin alpha2_K)``, so that
 ``w_K(t) = cos(alpha1_K) u_K + sin(alpha1_K) (cos t m_K + sin t u_K x m_K)`` for every design.
+
+Examples
+--------
+>>> import math, spmkin
+>>> d = spmkin.Design.preset("haptic")
+>>> d.is_symmetric, d.is_coaxial, d.working_mode
+(True, False, (-1, -1, -1))
+>>> o = spmkin.Design.coaxial(math.radians(126), math.pi / 2, math.pi / 2, eta0=math.pi / 2)
+>>> o.replace(name="orbita3d") == spmkin.Design.preset("orbita3d")
+True
+>>> spmkin.Design.preset("as_built_haptic").is_symmetric
+False
 """
 
 from __future__ import annotations

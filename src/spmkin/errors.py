@@ -1,6 +1,15 @@
 """Typed exceptions of spmkin.
 
 Every error raised on bad input names the offending field, value and (in a batch) index.
+
+Examples
+--------
+>>> import spmkin
+>>> try:
+...     spmkin.estimate(spmkin.Design.preset("haptic"), {"theta1A": 0.1}, 1e-3)
+... except InputError as e:
+...     print(e)
+Expected at least three sensors, got ['theta1A']
 """
 
 from __future__ import annotations

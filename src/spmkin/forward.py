@@ -39,6 +39,17 @@ has a close pair of roots. Three rules keep the verdicts trustworthy:
 
 Seeded campaigns (``tests/test_forward_singular.py``) check the contract: the true pose is
 returned within 1e-8 rad, or the sample or its nearest mode is flagged.
+
+Examples
+--------
+The true pose is one of the eight assembly modes of its actuated angles:
+
+>>> import numpy as np, spmkin
+>>> d = spmkin.Design.preset("as_built_haptic")
+>>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+>>> fk = forward_kinematics(d, spmkin.inverse_kinematics(d, R).theta1)
+>>> int(fk.n_modes), bool(fk.ok), bool(fk.nearest(R).distance < 1e-12)
+(8, True, True)
 """
 
 from __future__ import annotations

@@ -3,6 +3,14 @@
 Leg K closes when ``w_K . v_K = cos(alpha2)``. With ``w_K(t)`` on the cone about ``u_K`` this is
 ``a cos t + b sin t = c`` (closed form): ``t = atan2(b, a) - s_K arccos(c / sqrt(a^2 + b^2))``,
 the sign ``s_K`` being the leg's working mode.
+
+Examples
+--------
+>>> import numpy as np, spmkin
+>>> d = spmkin.Design.preset("as_built_haptic")
+>>> ik = inverse_kinematics(d, spmkin.rotation_from_euler(*np.radians([150, 45, 60])))
+>>> bool(ik.ok), np.round(np.degrees(ik.theta1), 4).tolist()
+(True, [59.523, 54.5237, 87.4929])
 """
 
 from __future__ import annotations

@@ -20,6 +20,16 @@ the per-sample ``status`` (:class:`spmkin.status.Status`), ``ok`` and ``reason``
 
 Bad arguments (wrong types or shapes, non-finite values, a matrix that is not a rotation)
 raise :class:`spmkin.errors.InputError` naming the argument.
+
+Examples
+--------
+>>> import numpy as np, spmkin
+>>> ae = spmkin.Design.preset("agile_eye")
+>>> round(float(dexterity(ae, ae.central_rotation(0.0))), 6)  # isotropic at its centre
+1.0
+>>> d = spmkin.Design.preset("haptic")
+>>> np.round(parallel_dexterity(d, d.central_rotation(np.radians([30.0, 50.0]))), 4).tolist()
+[0.3523, 0.0]
 """
 
 from __future__ import annotations

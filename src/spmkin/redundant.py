@@ -51,6 +51,21 @@ regular poses and poses within 1 deg of a parallel singularity, all six sensors,
 ``d^2 = e^T Sigma^-1 e`` follows chi-square 3 (KS p > 1e-3 in every group) and the fraction
 above the 1 - 1e-4 quantile is 1.0e-4 to 1.1e-4. Without the margin and nonlinearity checks the
 same campaign has 1.2 % of the ok samples above that quantile and errors up to 180 deg.
+
+Examples
+--------
+At the haptic design's central parallel singularity (phi = 50 deg) the three actuated
+sensors cannot tell two modes apart; with theta3A the closed form is unique and ok:
+
+>>> import numpy as np, spmkin
+>>> d = spmkin.Design.preset("haptic")
+>>> R = d.central_rotation(np.radians(50.0))
+>>> ik = spmkin.inverse_kinematics(d, R)
+>>> spmkin.Status(int(spmkin.forward_kinematics(d, ik.theta1).status)).label
+'near-singular'
+>>> sol = forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0])
+>>> bool(sol.ok), bool(spmkin.geodesic_angle(sol.R, R) < 1e-12)
+(True, True)
 """
 
 from __future__ import annotations

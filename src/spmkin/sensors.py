@@ -1,4 +1,14 @@
-"""Sensor names of the conventions: ``theta{joint}{leg}``, joint 1..3, leg A..C."""
+"""Sensor names of the conventions: ``theta{joint}{leg}``, joint 1..3, leg A..C.
+
+Examples
+--------
+>>> ALL_SENSORS[:4], len(ALL_SENSORS)
+(('theta1A', 'theta1B', 'theta1C', 'theta2A'), 9)
+>>> import spmkin
+>>> d = spmkin.Design.preset("haptic").with_sensor_model(offsets={"theta3A": 0.25})
+>>> round(float(joints_from_readings(d, "theta3A", readings_from_joints(d, "theta3A", 1.0))), 12)
+1.0
+"""
 
 from __future__ import annotations
 

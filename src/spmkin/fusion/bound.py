@@ -6,6 +6,20 @@ d theta_i / d omega`` (:mod:`._sensitivity`), the Fisher information of the rota
 (base frame) is ``sum_i D_i^T D_i / sigma_i^2`` and the bound is its inverse. With the three
 actuated sensors only it blows up at a parallel singularity (``D = inv(B) A`` is singular); a
 passive sensor adds a row that is not.
+
+Examples
+--------
+Near the haptic design's central singularity the three actuated sensors say little about the
+orientation; a fourth on theta3A restores it (bounds in deg for 0.04 deg noise):
+
+>>> import numpy as np, spmkin
+>>> d = spmkin.Design.preset("haptic")
+>>> R = d.central_rotation(np.radians(49.0))
+>>> sig = np.radians(0.04)
+>>> bool(np.degrees(rms_bound(crb(d, R, spmkin.ACTUATED, sig))) > 1.0)
+True
+>>> bool(np.degrees(rms_bound(crb(d, R, spmkin.ACTUATED + ("theta3A",), sig))) < 0.1)
+True
 """
 
 from __future__ import annotations

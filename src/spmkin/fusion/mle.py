@@ -29,6 +29,20 @@ chi-square wins. The verdict is a :class:`~spmkin.status.Status` per sample:
 * ``NOT_CONVERGED``, ``UNREACHABLE``, ``UNOBSERVABLE``, ``NO_START`` otherwise.
 
 The one-sample and batch paths run the same compiled kernel, so they agree bit for bit.
+
+Examples
+--------
+An as-built device with a reading model (an encoder offset and a reversed encoder):
+
+>>> import numpy as np, spmkin
+>>> d = spmkin.Design.preset("as_built_haptic").with_sensor_model(
+...     offsets={"theta1A": 0.2}, directions={"theta3A": -1})
+>>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+>>> z = spmkin.inverse_kinematics(d, R).readings(sensors=("theta1A", "theta1B", "theta1C",
+...                                                        "theta3A"))
+>>> est = estimate(d, z, np.radians(0.04))
+>>> bool(est.ok), bool(spmkin.geodesic_angle(est.R, R) < 1e-9)
+(True, True)
 """
 
 from __future__ import annotations

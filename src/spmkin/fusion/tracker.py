@@ -13,6 +13,21 @@ sample stays ``INCONSISTENT``.
 
 The whole motion runs in one compiled call (:meth:`Tracker.run`), one sample in one
 (:meth:`Tracker.update`).
+
+Examples
+--------
+Through the haptic design's central parallel singularity (phi from 45 to 55 deg) with a
+fourth sensor on theta3A:
+
+>>> import numpy as np, spmkin
+>>> d = spmkin.Design.preset("haptic")
+>>> R = d.central_rotation(np.radians(np.linspace(45.0, 55.0, 11)))
+>>> joints = spmkin.inverse_kinematics(d, R).joints
+>>> S = ("theta1A", "theta1B", "theta1C", "theta3A")
+>>> res = Tracker(d, S, np.radians(0.04)).run(
+...     {s: joints[:, spmkin.ALL_SENSORS.index(s)] for s in S})
+>>> bool(res.ok.all()), bool(np.all(spmkin.geodesic_angle(res.R, R) < 1e-9))
+(True, True)
 """
 
 from __future__ import annotations
