@@ -1,4 +1,14 @@
-"""Sensor names of the conventions: ``theta{joint}{leg}``, joint 1..3, leg A..C."""
+"""Sensor names of the conventions: ``theta{joint}{leg}``, joint 1..3, leg A..C.
+
+Examples
+--------
+>>> ALL_SENSORS[:4], len(ALL_SENSORS)
+(('theta1A', 'theta1B', 'theta1C', 'theta2A'), 9)
+>>> import spmkin
+>>> d = spmkin.Design.preset("haptic").with_sensor_model(offsets={"theta3A": 0.25})
+>>> round(float(joints_from_readings(d, "theta3A", readings_from_joints(d, "theta3A", 1.0))), 12)
+1.0
+"""
 
 from __future__ import annotations
 
@@ -13,13 +23,27 @@ ALL_SENSORS = ACTUATED + PASSIVE
 
 
 class Sensor(NamedTuple):
-    """A parsed sensor name: ``joint`` in 1..3 (1 = actuated), ``leg`` in 0..2 (A..C)."""
+    """A parsed sensor name: ``joint`` in 1..3 (1 = actuated), ``leg`` in 0..2 (A..C).
+
+    Examples
+    --------
+    >>> s = parse_sensor("theta3B")
+    >>> s.joint, s.leg, s.name
+    (3, 1, 'theta3B')
+    """
 
     joint: int
     leg: int
 
     @property
     def name(self) -> str:
+        """The sensor name ``theta{joint}{leg}``.
+
+        Examples
+        --------
+        >>> Sensor(joint=2, leg=2).name
+        'theta2C'
+        """
         return f"theta{self.joint}{LEGS[self.leg]}"
 
 
@@ -30,6 +54,15 @@ def parse_sensor(name: str) -> Sensor:
     ------
     UnknownSensorError
         If ``name`` is not one of ``theta1A ... theta3C``.
+
+    Examples
+    --------
+    >>> parse_sensor("theta1A")
+    Sensor(joint=1, leg=0)
+    >>> parse_sensor("theta9A")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.UnknownSensorError: unknown sensor 'theta9A'; expected one of theta1A, ...
     """
     if name not in ALL_SENSORS:
         raise UnknownSensorError(
