@@ -26,6 +26,7 @@ from spmkin.stream import (
     datagram_lines,
     process_lines,
 )
+from spmkin.stream.sinks import t_text
 
 SENSORS = ("theta1A", "theta1B", "theta1C", "theta3A")
 FIVE = ("theta1A", "theta1B", "theta1C", "theta2A", "theta3A")
@@ -240,7 +241,8 @@ def test_compiled_csv_numbers_are_exactly_percent_16g_and_sigma_is_the_largest_e
     x = x[: x.size // 9 * 9].reshape(-1, 9)
     batch = RecordBatch(x, np.zeros(len(x), np.int8), [""] * len(x))
     got = RecordWriter("csv").encode(batch).decode().splitlines()
-    want = [",".join(f"{v:.16g}" if np.isfinite(v) else "" for v in row) + ",ok," for row in x]
+    want = [",".join([t_text(row[0])] + [f"{v:.16g}" if np.isfinite(v) else "" for v in row[1:]])
+            + ",ok," for row in x]
     assert got == want
     A = rng.normal(size=(2000, 3, 3))
     cov = A @ A.transpose(0, 2, 1) * 1e-6

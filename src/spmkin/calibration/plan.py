@@ -25,7 +25,7 @@ from ..inverse import inverse_kinematics
 from ..sensors import ALL_SENSORS
 from .model import ALL_PARAMETERS, Chart, resolve_parameters
 from .simulate import DEFAULT_SENSORS, random_poses
-from .solve import _choose_held, _evaluate, _gauge_spans, _Problem, information
+from .solve import Problem, choose_held, evaluate, gauge_spans, information
 
 DEFAULT_SIGMA = math.radians(0.04)
 
@@ -69,9 +69,9 @@ def _contributions(design, R, names, sensors, sigma):
     joints = inverse_kinematics(design, R).joints
     z = np.array(design.directions, float)[idx] * joints[:, idx] + \
         np.array(design.offsets)[idx]
-    prob = _Problem(chart, sel, tuple(sensors), idx, np.array(design.directions, float)[idx],
+    prob = Problem(chart, sel, tuple(sensors), idx, np.array(design.directions, float)[idx],
                     sigma, z, None, 1.0)
-    ev = _evaluate(prob, np.zeros(len(sel)), R, np.arange(len(R)))
+    ev = evaluate(prob, np.zeros(len(sel)), R, np.arange(len(R)))
     keep = ev.ok
     JR, Jp = ev.JR[keep], ev.Jp[keep]
     Uq, _, _ = np.linalg.svd(JR, full_matrices=True)
@@ -128,7 +128,7 @@ def calibration_poses(design: Design, n: int, params="offsets",
     U, keep, chart, sel, JR, Jp = _contributions(design, R, names, sensors, sig)
     R = R[keep]
     S = information(JR, Jp)
-    held_pos, free = _choose_held(S, list(names), math.inf, _gauge_spans(chart, sel))
+    held_pos, free = choose_held(S, list(names), math.inf, gauge_spans(chart, sel))
     held = {names[i]: why for i, why in sorted(held_pos.items())}
     Uf = U[:, free]
     p = len(free)

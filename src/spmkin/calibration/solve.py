@@ -68,7 +68,7 @@ def _wrap(a):
 
 
 @dataclass
-class _Problem:
+class Problem:
     chart: Chart
     sel: np.ndarray  # chart indices of the selected parameters
     sensors: tuple[str, ...]
@@ -97,7 +97,7 @@ class _Eval:
     Jp: np.ndarray | None = None  # (n, M, p)
 
 
-def _evaluate(prob: _Problem, x_sel: np.ndarray, R: np.ndarray, poses: np.ndarray,
+def evaluate(prob: Problem, x_sel: np.ndarray, R: np.ndarray, poses: np.ndarray,
               jac: bool = True) -> _Eval:
     """Residuals (sigma units) and Jacobians at the poses ``poses`` (indices)."""
     chart = prob.chart
@@ -202,7 +202,7 @@ def information(JR: np.ndarray, Jp: np.ndarray) -> np.ndarray:
 def _gauss_newton(prob, x, R, poses, free, k, max_iter, tol=1e-10):
     """Levenberg-Marquardt on (x[free], R[poses]); returns (x, R, iterations, converged)."""
     lam = 1e-3
-    ev = _evaluate(prob, x, R, poses)
+    ev = evaluate(prob, x, R, poses)
     cost = _cost(ev.r, k)
     it = 0
     converged = False
@@ -215,7 +215,7 @@ def _gauss_newton(prob, x, R, poses, free, k, max_iter, tol=1e-10):
             x_new[free] += dp
             R_new = R.copy()
             R_new[poses] = rodrigues(dR) @ R[poses]
-            trial = _evaluate(prob, x_new, R_new, poses, jac=False)
+            trial = evaluate(prob, x_new, R_new, poses, jac=False)
             new_cost = _cost(trial.r, k) if trial.ok.all() else math.inf
             if new_cost <= cost:
                 break
@@ -230,7 +230,7 @@ def _gauss_newton(prob, x, R, poses, free, k, max_iter, tol=1e-10):
         if step < 1e-12 or decrease <= tol * max(cost, 1e-300) or cost < 1e-24:
             converged = True
             break
-        ev = _evaluate(prob, x, R, poses)
+        ev = evaluate(prob, x, R, poses)
     return x, R, it, converged
 
 
@@ -407,7 +407,7 @@ def truth_coordinates(cal: Calibration, truth: Design) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------- identifiability
-def _gauge_spans(chart: Chart, sel: np.ndarray, at: Design | None = None):
+def gauge_spans(chart: Chart, sel: np.ndarray, at: Design | None = None):
     """Orthonormal bases (p, k) of the base, platform and joint frame rotations expressible
     with the selected parameters alone."""
     G = gauge_generators(chart, at)
@@ -465,7 +465,7 @@ def _pivot(N: np.ndarray, order, exclude) -> list[int]:
     return chosen
 
 
-def _choose_held(S: np.ndarray, names: Sequence[str], max_sigma: float, spans):
+def choose_held(S: np.ndarray, names: Sequence[str], max_sigma: float, spans):
     """Held parameters (positions, reasons) and the spectrum of S."""
     p = len(names)
     held: dict[int, str] = {}
@@ -659,7 +659,7 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     idx = np.array([ALL_SENSORS.index(s) for s in sensors], dtype=np.int64)
     d = np.array(design.directions, dtype=float)[idx]
     # reference_sigma was checked above to be a positive number whenever ref is given
-    prob = _Problem(chart, sel, sensors, idx, d, sig, z, ref,
+    prob = Problem(chart, sel, sensors, idx, d, sig, z, ref,
                     float(cast(float, reference_sigma)) if ref is not None else 1.0)
     rows = prob.rows
     dof = rows - 3
@@ -688,21 +688,21 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
         start[:] = True
     poses = np.flatnonzero(start)
     x0 = np.zeros(len(sel))
-    ev0 = _evaluate(prob, x0, R0, poses)
+    ev0 = evaluate(prob, x0, R0, poses)
     poses = poses[ev0.ok]
     no_start = np.flatnonzero(~np.isin(np.arange(n), poses))
     if len(poses) < need:
         raise InputError(f"readings: only {len(poses)} pose(s) have a starting orientation "
                          f"with the nominal design, expected at least {need}")
-    ev0 = _evaluate(prob, x0, R0, poses)
+    ev0 = evaluate(prob, x0, R0, poses)
     resid_before = np.full((n, m), np.nan)
     resid_before[poses] = ev0.r[:, :m] * sig
 
     # --- identifiability at the start
     assert ev0.JR is not None and ev0.Jp is not None  # evaluated with jac=True
     S0 = information(ev0.JR, ev0.Jp)
-    spans = _gauge_spans(chart, sel)
-    held_pos, free = _choose_held(S0, list(names), max_sigma, spans)
+    spans = gauge_spans(chart, sel)
+    held_pos, free = choose_held(S0, list(names), max_sigma, spans)
     held = {names[i]: why for i, why in sorted(held_pos.items())}
     warnings = [f"{nm} is held at nominal: {why}" for nm, why in held.items()]
     free_arr = np.array(free, dtype=np.int64)
@@ -719,7 +719,7 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
                                         min(max_iterations, 25), tol=1e-6)
     iterations += it
     for _round in range(3):
-        ev = _evaluate(prob, x, R, active, jac=False)
+        ev = evaluate(prob, x, R, active, jac=False)
         c2 = np.sum(ev.r ** 2, axis=1)
         bad = c2 > thresh
         if bad.mean() > max_outliers:
@@ -740,14 +740,14 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     outliers = np.sort(outliers)
 
     # --- results
-    ev = _evaluate(prob, x, R, active)
+    ev = evaluate(prob, x, R, active)
     assert ev.JR is not None and ev.Jp is not None  # evaluated with jac=True
     S = information(ev.JR, ev.Jp)
     cov = np.linalg.inv(S[np.ix_(free, free)]) if free else np.zeros((0, 0))
     chi2 = np.full(n, np.nan)
     resid_after = np.full((n, m), np.nan)
     kept = np.concatenate([active, outliers]).astype(np.int64)
-    ev_all = _evaluate(prob, x, R, kept, jac=False)
+    ev_all = evaluate(prob, x, R, kept, jac=False)
     chi2[kept] = np.sum(ev_all.r ** 2, axis=1)
     resid_after[kept] = ev_all.r[:, :m] * sig
     orient = np.full((n, 3, 3), np.nan)
@@ -765,7 +765,7 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
         else:
             s = sig_free[nm]
             table.append(ParameterRow(nm, nom, float(est), s, float(x[i] / s), ""))
-    spectrum = _spectrum(S, list(names), _gauge_spans(chart, sel, calibrated))
+    spectrum = _spectrum(S, list(names), gauge_spans(chart, sel, calibrated))
     if not converged:
         warnings.append("the fit did not converge in max_iterations")
 

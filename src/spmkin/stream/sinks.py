@@ -3,6 +3,11 @@
 A record is one :class:`Record` per input line. ``unreachable`` and ``bad-input`` records
 carry no orientation: their angle, quaternion and sigma fields are empty (CSV) or null
 (JSON); an unreadable ``t`` is empty / null too.
+
+Numbers are written with 16 significant digits (C's ``%.16g``), except ``t``: it is the
+input's time and reads back to exactly the float parsed from the input line, in every format
+(``%.16g`` when that reads back, else the 17 digits that do; JSON's numbers are Python's
+shortest round-trip ``repr``).
 """
 
 from __future__ import annotations
@@ -27,6 +32,55 @@ STATUSES = tuple(Status(c).label for c in (Status.OK, Status.NEAR_SINGULAR, Stat
 _LABELS = {int(c): c.label for c in Status}
 BAD_INPUT = Status.BAD_INPUT.label
 _NAN = math.nan
+#: Exact powers of ten 10^0 .. 10^22 (the test of :func:`t_round_trips`).
+_POW10 = np.array([float(10**k) for k in range(23)])
+
+
+def t_text(t: float) -> str:
+    """The CSV text of a time ``t``: ``%.16g`` when it reads back to exactly ``t``, else the
+    17 significant digits that do; empty for NaN.
+
+    Examples
+    --------
+    >>> t_text(0.001), t_text(100.0), t_text(0.1 + 0.2)
+    ('0.001', '100', '0.30000000000000004')
+    >>> float(t_text(1765000000.1234567)) == 1765000000.1234567
+    True
+    >>> t_text(float("nan"))
+    ''
+    """
+    if not math.isfinite(t):
+        return ""
+    text = f"{t:.16g}"
+    return text if float(text) == t else f"{t:.17g}"
+
+
+def t_round_trips(t: np.ndarray) -> np.ndarray:
+    """For each time of ``t`` (n,): whether its ``%.16g`` text reads back to exactly it (True
+    for NaN and infinities, which are not written as numbers).
+
+    A vectorized proof for most values (a decimal of at most 16 digits that rounds to ``t``
+    exists, so the nearest one, ``%.16g``, does too); the rest are checked one by one.
+
+    Examples
+    --------
+    >>> t_round_trips(np.array([0.001, 0.1 + 0.2, 1e300, np.nan])).tolist()
+    [True, False, True, True]
+    """
+    t = np.asarray(t, dtype=float)
+    a = np.abs(t)
+    ok = ~np.isfinite(a) | (a == 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = 15 - np.floor(np.log10(np.where(ok, 1.0, a)))
+    fast = ~ok & (k >= 0) & (k <= 22)
+    if fast.any():
+        scale = _POW10[k[fast].astype(np.int64)]
+        m = np.rint(a[fast] * scale)
+        ok[fast] = (m < 1e16) & (m / scale == a[fast])
+    for i in np.flatnonzero(~ok).tolist():
+        v = float(t[i])
+        ok[i] = float(f"{v:.16g}") == v
+    return ok
 
 
 class Record(NamedTuple):
@@ -180,24 +234,26 @@ class RecordWriter:
         from ._compiled import ROW_BYTES, csv_rows
 
         n = records.n
-        has_error = np.array([bool(e) for e in records.error])
+        has_error = np.array([bool(e) for e in records.error], dtype=bool)
         buf = np.empty(n * ROW_BYTES, np.uint8)
         ends = np.empty(n, np.int64)
         python = np.empty(n, bool)
         used = csv_rows(np.ascontiguousarray(records.table), _LABEL_BYTES, _LABEL_LEN,
                         records.status.astype(np.int64), has_error, buf, ends, python)
         data = buf[:used].tobytes()
+        python |= ~t_round_trips(records.table[:, 0])  # a t that needs 17 digits: Python's
         fix = np.flatnonzero(has_error | python)
         if fix.size == 0:
             return data
         parts, prev = [], 0
         recs = None
         for i in fix.tolist():
-            parts.append(data[prev:ends[i]])
-            if python[i]:
+            if python[i]:  # the whole row by Python (the compiled text of it, if any, left out)
+                parts.append(data[prev:ends[i - 1] if i else 0])
                 recs = recs or records.records()
                 parts.append((self.format(recs[i]) + "\n").encode())
             else:
+                parts.append(data[prev:ends[i]])
                 parts.append((_csv_text(records.error[i]) + "\n").encode())
             prev = ends[i]
         parts.append(data[prev:])
@@ -213,11 +269,11 @@ class RecordWriter:
         if self.unwrap:
             yaw = "," + (f"{r.yaw_deg:.16g}" if math.isfinite(r.yaw_deg) else "")
         if all(map(math.isfinite, r[:9])) and _plain(r.error):
-            return self._ROW % r[:11] + yaw
-        return ",".join([*(f"{v:.16g}" if math.isfinite(v) else "" for v in r[:9]),
+            return t_text(r.t) + self._ROW % r[1:11] + yaw
+        return ",".join([t_text(r.t), *(f"{v:.16g}" if math.isfinite(v) else "" for v in r[1:9]),
                          r.status, _csv_text(r.error)]) + yaw
 
-    _ROW = ",".join(["%.16g"] * 9) + ",%s,%s"
+    _ROW = "," + ",".join(["%.16g"] * 8) + ",%s,%s"
 
     def close(self) -> None:
         if self.sock is not None:

@@ -55,7 +55,7 @@ def schema():
             ("eta_mean", f64), ("eta_p10", f64), ("eta_max", f64), ("parallel_closest", f64),
             ("parallel_crossed", pa.bool_()), ("serial_closest", f64), ("cf_p50_deg", f64),
             ("cf_p90_deg", f64), ("cf_ill_posed_fraction", f64), ("mle_p50_deg", f64),
-            ("mle_p90_deg", f64)]
+            ("mle_p90_deg", f64), ("cf_flagged_fraction", f64), ("mle_flagged_fraction", f64)]
     return pa.schema(cols)
 
 
@@ -77,7 +77,8 @@ def read_dataset(out: Path) -> dict[str, list]:
     files = sorted(Path(out).glob("part-*.parquet"))
     if not files:
         return {}
-    table = pa.concat_tables([pq.read_table(f) for f in files])
+    # parts of an older spmkin lack the newer columns: they read as None
+    table = pa.concat_tables([pq.read_table(f) for f in files], promote_options="default")
     rows = sorted(table.to_pylist(), key=lambda r: (r["key"], r["sensor"]))
     return {k: [r[k] for r in rows] for k in rows[0]} if rows else {}
 

@@ -1,5 +1,18 @@
 """The metrics of one design over a task workspace (pure and deterministic: the same row
-whatever the machine, the worker or the order the tasks run in)."""
+whatever the machine, the worker or the order the tasks run in).
+
+The error metrics of an estimator (``cf_`` the closed form with the fourth sensor, ``mle_``
+the maximum-likelihood fusion) are over every noisy sample of the reachable task workspace:
+
+- ``*_flagged_fraction``: the fraction of samples whose status is not ok (ill-posed,
+  near-singular, uncertain, inconsistent, out-of-limits, unreachable, ... : every verdict
+  but ok); ``cf_ill_posed_fraction`` is the ill-posed part of it;
+- ``*_p50_deg``, ``*_p90_deg``: percentiles (the sample's own value, ``inverted_cdf``) of
+  the orientation error, a flagged sample counting as an infinite error. So the p90 is
+  finite exactly when at most 10 % of the samples are flagged (at most ``floor(n / 10)`` of
+  ``n``), and then it bounds the error of 90 % of all samples, flagged ones included;
+  it is ``inf`` when more than 10 % are flagged (the flagged fraction says how many).
+"""
 
 from __future__ import annotations
 
@@ -109,7 +122,8 @@ def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
         row = dict(base, sensor=sensor)
         if noisy is None:
             row |= {k: math.nan for k in ("cf_p50_deg", "cf_p90_deg", "cf_ill_posed_fraction",
-                                          "mle_p50_deg", "mle_p90_deg")}
+                                          "mle_p50_deg", "mle_p90_deg", "cf_flagged_fraction",
+                                          "mle_flagged_fraction")}
             rows.append(row)
             continue
         assert design is not None  # ``noisy`` is only drawn when some pose was reachable
@@ -119,7 +133,8 @@ def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
         err = np.where(cf.ok, geodesic_angle(np.where(cf.ok[:, None, None], cf.R, np.eye(3)),
                                              R_r), np.inf)
         row |= {"cf_p50_deg": _q(err, 50), "cf_p90_deg": _q(err, 90),
-                "cf_ill_posed_fraction": float((cf.status == Status.ILL_POSED).mean())}
+                "cf_ill_posed_fraction": float((cf.status == Status.ILL_POSED).mean()),
+                "cf_flagged_fraction": float((~cf.ok).mean())}
         if spec.mle:
             from ..fusion.mle import estimate
 
@@ -128,9 +143,11 @@ def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
             est = estimate(design, {s: noisy[:, ALL_SENSORS.index(s)] for s in sensors}, sigma)
             e = np.where(est.ok, geodesic_angle(np.where(est.ok[:, None, None], est.R,
                                                          np.eye(3)), R_r), np.inf)
-            row |= {"mle_p50_deg": _q(e, 50), "mle_p90_deg": _q(e, 90)}
+            row |= {"mle_p50_deg": _q(e, 50), "mle_p90_deg": _q(e, 90),
+                    "mle_flagged_fraction": float((~est.ok).mean())}
         else:
-            row |= {"mle_p50_deg": math.nan, "mle_p90_deg": math.nan}
+            row |= {"mle_p50_deg": math.nan, "mle_p90_deg": math.nan,
+                    "mle_flagged_fraction": math.nan}
         rows.append(row)
     return rows
 

@@ -116,9 +116,10 @@ def sweep_report(sweep_dir: Path) -> Path:
     rep.heading("The ten best designs")
     rows = best_designs(data)
     rep.table(["alpha1", "alpha2", "beta", "mode", "sensor", "eta mean", "eta min",
-               "cf p90 (deg)", "mle p90 (deg)", "ill-posed"],
+               "cf p90 (deg)", "mle p90 (deg)", "ill-posed", "cf flagged", "mle flagged"],
               [[r["alpha1_deg"], r["alpha2_deg"], r["beta_deg"], r["working_mode"],
                 r["sensor"], r["eta_mean"], r["eta_min"], r["cf_p90_deg"], r["mle_p90_deg"],
-                r["cf_ill_posed_fraction"]] for r in rows])
+                r["cf_ill_posed_fraction"], r.get("cf_flagged_fraction"),
+                r.get("mle_flagged_fraction")] for r in rows])
     rep.write(sweep_dir)
     return sweep_dir / "report.html"

@@ -1,0 +1,51 @@
+"""The sweep's error metrics count every non-ok verdict: ``cf_p90_deg`` is ``inf`` exactly
+when more than 10 % of the samples are flagged, and ``*_flagged_fraction`` says how many
+(``cf_ill_posed_fraction`` used to be the only count, so an inf p90 could show 0 there)."""
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from spmkin.status import Status
+from spmkin.sweep import metrics
+from spmkin.sweep.engine import read_dataset, run_sweep
+from spmkin.sweep.grid import design_grid
+from spmkin.sweep.metrics import SweepSpec, evaluate_design
+
+EYE = design_grid([90.0], [90.0], [math.degrees(math.acos(1 / math.sqrt(3)))], [90.0])[0]
+SPEC = SweepSpec(sensors=("theta3A",), samples=40, cone_deg=20.0, phi_deg=(-10.0, 10.0),
+                 mle=False)
+
+
+@pytest.mark.parametrize("n_flagged,finite", [(0, True), (4, True), (5, False), (20, False)])
+def test_p90_is_inf_exactly_when_more_than_a_tenth_is_flagged(monkeypatch, n_flagged, finite):
+    real = metrics.forward_kinematics_redundant
+
+    def flagging(*args, **kwargs):  # the first n_flagged samples uncertain (not ill-posed)
+        res = real(*args, **kwargs)
+        R = np.where(np.isfinite(res.R).all(axis=(-2, -1))[:, None, None], res.R, np.eye(3))
+        status = np.full(len(R), Status.OK, np.int8)
+        status[:n_flagged] = Status.UNCERTAIN
+        return SimpleNamespace(R=R, status=status, ok=status == Status.OK)
+
+    monkeypatch.setattr(metrics, "forward_kinematics_redundant", flagging)
+    (row,) = evaluate_design(EYE, SPEC)
+    assert row["cf_ill_posed_fraction"] == 0.0
+    assert row["cf_flagged_fraction"] == n_flagged / 40
+    assert math.isfinite(row["cf_p90_deg"]) is finite
+
+
+def test_flagged_fraction_is_stored_and_bounds_the_ill_posed_one(tmp_path):
+    spec = SweepSpec(sensors=("theta2A", "theta3A"), samples=50, cone_deg=20.0,
+                     phi_deg=(-10.0, 10.0))
+    run_sweep([EYE], spec, tmp_path / "s", workers=0)
+    d = read_dataset(tmp_path / "s")
+    n = d["samples"][0] * spec.draws
+    for i in range(len(d["key"])):
+        cf, ill, mle = (d["cf_flagged_fraction"][i], d["cf_ill_posed_fraction"][i],
+                        d["mle_flagged_fraction"][i])
+        assert 0.0 <= ill <= cf <= 1.0 and 0.0 <= mle <= 1.0
+        assert math.isinf(d["cf_p90_deg"][i]) == (round(cf * n) > n // 10)
+        assert math.isinf(d["mle_p90_deg"][i]) == (round(mle * n) > n // 10)
