@@ -7,7 +7,13 @@ shared machine even when the absolute times wander.
 from __future__ import annotations
 
 import json
+import re
+import socket
 import statistics
+import subprocess
+import sys
+import tempfile
+import threading
 import time
 from dataclasses import asdict, dataclass, field
 
@@ -15,9 +21,11 @@ import numpy as np
 
 from .design import Design
 from .forward import forward_kinematics
+from .fusion.mle import estimate
 from .inverse import inverse_kinematics
 from .redundant import forward_kinematics_redundant
 from .rotations import rotation_from_rotvec
+from .sensors import ACTUATED, ALL_SENSORS
 from .timing import latency, machine_description, throughput
 
 #: Targets of the core issue (single-call seconds, batch samples/s).
@@ -79,7 +87,7 @@ def numpy_inverse_kinematics(design: Design, R: np.ndarray) -> np.ndarray:
 def fsolve_forward_kinematics(design: Design, theta1: np.ndarray, R_start: np.ndarray):
     """One assembly mode by ``scipy.optimize.fsolve`` on the three closure equations, started
     at ``R_start`` (what most engineers write first)."""
-    from scipy.optimize import fsolve
+    from scipy.optimize import fsolve  # heavy optional: scipy.optimize, only for this baseline
 
     w = design.intermediate_axes(theta1)
     vp = design.platform_axes
@@ -97,9 +105,8 @@ def least_squares_estimate(design: Design, readings: np.ndarray, sensors, sigma:
                            R_start: np.ndarray) -> np.ndarray:
     """The MLE baseline: ``scipy.optimize.least_squares`` on the same weighted residuals,
     with joint angles from the inverse kinematics and numerical derivatives."""
-    from scipy.optimize import least_squares
+    from scipy.optimize import least_squares  # heavy optional: scipy.optimize
 
-    from .sensors import ALL_SENSORS
 
     cols = [ALL_SENSORS.index(s) for s in sensors]
 
@@ -166,8 +173,6 @@ def run_bench(design: Design, batch: int = 100_000, seed: int = 0, quick: bool =
         ),
     ]
     # maximum likelihood with the three actuated sensors and theta3A
-    from .fusion.mle import estimate
-    from .sensors import ACTUATED
 
     sigma = np.radians(0.04)
     noise = np.random.default_rng(seed + 2).normal(scale=sigma, size=(batch, 4))
@@ -230,8 +235,6 @@ def write_json(report: dict, path: str) -> None:
 
 # ------------------------------------------------------------------ the stream command
 def _stream_stats(stderr: str) -> dict:
-    import re
-
     m = re.search(r"(\d+) records .* in ([\d.]+) s; latency read->write p50 ([\d.]+) us, "
                   r"p99 ([\d.]+) us, max ([\d.]+) us", stderr)
     if not m:
@@ -244,10 +247,6 @@ def _stream_stats(stderr: str) -> dict:
 def run_stream_bench(design: Design, quick: bool = False, busy_poll: bool = True) -> dict:
     """``spmkin stream`` as a real subprocess: throughput from a file, and latency at 1 kHz
     through a pipe and through UDP on loopback (nothing may be dropped)."""
-    import socket
-    import subprocess
-    import sys
-    import tempfile
 
     n_file = 5_000 if quick else 100_000
     seconds = 0.5 if quick else 3.0
@@ -273,7 +272,6 @@ def run_stream_bench(design: Design, quick: bool = False, busy_poll: bool = True
         n_live = int(1000 * seconds)
         live = cmd + (["--busy-poll"] if busy_poll else [])
         # stdin and stdout both pipes, as in a pipeline; a thread drains the output
-        import threading
 
         proc = subprocess.Popen(live, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True)
@@ -329,7 +327,6 @@ def _stream_startup(cmd, line: str, rounds: int = 3) -> dict:
     """Start-up of ``spmkin stream``: seconds from the spawn to its "ready" line (imports,
     design, compiled kernels loaded) and to the exit after one sample through a pipe (the
     first record written); the median over ``rounds`` runs."""
-    import subprocess
 
     ready, total = [], []
     for _ in range(rounds):

@@ -17,6 +17,8 @@ from typing import IO
 
 import numpy as np
 
+from ._version import __version__
+from .calibration.cli import register as add_calibration
 from .cliargs import (
     EXIT_BAD_INPUT,
     Parser,
@@ -27,9 +29,17 @@ from .cliargs import (
     output_file,
 )
 from .design import PRESETS
+from .design_cli import add_commands as add_design
 from .errors import SpmkinError
+from .forward import forward_kinematics
+from .inverse import inverse_kinematics
+from .redundant import forward_kinematics_redundant
+from .rotations import euler_from_rotation, rotation_from_euler
 from .sensors import ACTUATED, ALL_SENSORS, PASSIVE
 from .status import Status
+from .stream import add_command as add_stream
+from .studies.cli import add_commands as add_studies
+from .sweep.cli import add_commands as add_sweep
 from .tables import Table, TableError, read_table, write_rows
 
 EXIT_BUG = 1
@@ -101,9 +111,6 @@ def _carried(table: Table) -> np.ndarray:
 
 
 def cmd_ik(args: argparse.Namespace) -> int:
-    from .inverse import inverse_kinematics
-    from .rotations import rotation_from_euler
-
     design = args.design
     with _open_in(args.input) as fh:
         table = read_table(fh, ("psi", "theta", "phi"), _name(args.input),
@@ -134,10 +141,6 @@ def cmd_ik(args: argparse.Namespace) -> int:
 
 
 def cmd_fk(args: argparse.Namespace) -> int:
-    from .forward import forward_kinematics
-    from .redundant import forward_kinematics_redundant
-    from .rotations import euler_from_rotation
-
     design = args.design
     columns = ACTUATED + ((args.sensor,) if args.sensor else ())
     with _open_in(args.input) as fh:
@@ -198,13 +201,14 @@ def cmd_fk(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    # start-up: bench loads statistics and decimal, needed by this command only
     from .bench import format_report, run_bench, write_json
 
     design = args.design
     report = run_bench(design, batch=args.batch, seed=args.seed, quick=args.quick)
     print(format_report(report))
     if not args.no_stream:
-        from .bench import format_stream_report, run_stream_bench
+        from .bench import format_stream_report, run_stream_bench  # start-up (as above)
 
         report["stream"] = run_stream_bench(design, quick=args.quick)
         print()
@@ -235,8 +239,6 @@ per input row, its status (ok, ill-posed, ...) and the closed form's condition (
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from ._version import __version__
-
     parser = Parser(
         prog="spmkin",
         description="Kinematics of 3-RRR spherical parallel manipulators. Angles in degrees. "
@@ -284,11 +286,6 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skip the spmkin stream subprocess measurements")
     p.set_defaults(func=cmd_bench)
 
-    from .calibration.cli import register as add_calibration
-    from .design_cli import add_commands as add_design
-    from .stream import add_command as add_stream
-    from .studies.cli import add_commands as add_studies
-    from .sweep.cli import add_commands as add_sweep
 
     add_studies(sub, design_help)
     add_stream(sub, design_help)

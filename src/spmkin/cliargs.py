@@ -25,6 +25,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
 
+from .design import PRESETS, Design
 from .errors import SpmkinError
 
 EXIT_BAD_INPUT = 2
@@ -32,13 +33,39 @@ EXIT_BAD_INPUT = 2
 
 class Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line (``PROG: error: MESSAGE (see PROG -h)``)
-    and whose help shows every option's default (see :class:`HelpFormatter`)."""
+    and whose help shows every option's default (see :class:`HelpFormatter`).
+
+    Examples
+    --------
+    >>> p = Parser(prog="spmkin demo")
+    >>> _ = p.add_argument("--n", type=int, default=3, help="how many")
+    >>> p.parse_args(["--n", "5"]).n
+    5
+    >>> "(default: 3)" in p.format_help()
+    True
+    """
 
     def __init__(self, *args, **kwargs):
         kwargs.setdefault("formatter_class", HelpFormatter)
         super().__init__(*args, **kwargs)
 
     def error(self, message: str):  # noqa: D102 - argparse's hook
+        """Print the error as one line with a pointer to ``--help``; exit with code 2.
+
+        Examples
+        --------
+        >>> import contextlib, io
+        >>> p = Parser(prog="spmkin demo")
+        >>> err = io.StringIO()
+        >>> with contextlib.redirect_stderr(err):
+        ...     try:
+        ...         p.error("argument --n: expected an integer")
+        ...     except SystemExit as exc:
+        ...         print(exc.code)
+        2
+        >>> print(err.getvalue(), end="")
+        spmkin demo: error: argument --n: expected an integer (see 'spmkin demo --help')
+        """
         message = " ".join(message.split())
         sys.stderr.write(f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
         sys.exit(EXIT_BAD_INPUT)
@@ -47,7 +74,17 @@ class Parser(argparse.ArgumentParser):
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     """Appends ``(default: X)`` to an option's help unless the help already states its
     default, or the default is None/False (a switch, or an option whose absence the help
-    explains)."""
+    explains).
+
+    Examples
+    --------
+    >>> p = argparse.ArgumentParser(prog="x", formatter_class=HelpFormatter)
+    >>> _ = p.add_argument("--seed", type=int, default=0, help="random seed")
+    >>> _ = p.add_argument("--quick", action="store_true", help="small sizes")
+    >>> text = " ".join(p.format_help().split())
+    >>> "random seed (default: 0)" in text, "small sizes (default" in text
+    (True, False)
+    """
 
     def _get_help_string(self, action):
         text = action.help or ""
@@ -62,7 +99,16 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
 
 
 def reject(message: str) -> NoReturn:
-    """Refuse an argument value: argparse prints ``argument OPTION: message``."""
+    """Refuse an argument value: argparse prints ``argument OPTION: message``.
+
+    Examples
+    --------
+    >>> try:
+    ...     reject("expected a positive number, got -1")
+    ... except argparse.ArgumentTypeError as exc:
+    ...     print(exc)
+    expected a positive number, got -1
+    """
     raise argparse.ArgumentTypeError(message)
 
 
@@ -183,7 +229,20 @@ def _describe_os_error(exc: OSError) -> str:
 
 
 def input_file(text: str) -> str:
-    """An existing, readable regular file, or ``-`` (stdin)."""
+    """An existing, readable regular file, or ``-`` (stdin).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> input_file("-")
+    '-'
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     try:
+    ...         input_file(tmp)
+    ...     except argparse.ArgumentTypeError as exc:
+    ...         print("folder" in str(exc))
+    True
+    """
     if text == "-":
         return text
     if not text.strip():
@@ -199,7 +258,20 @@ def input_file(text: str) -> str:
 
 
 def existing_dir(text: str) -> str:
-    """An existing folder."""
+    """An existing folder.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     print(existing_dir(tmp) == tmp)
+    True
+    >>> try:
+    ...     existing_dir("")
+    ... except argparse.ArgumentTypeError as exc:
+    ...     print(exc)
+    expected a folder, got ''
+    """
     if not text.strip():
         reject("expected a folder, got ''")
     path = Path(text)
@@ -213,7 +285,21 @@ def existing_dir(text: str) -> str:
 def output_file(suffixes: tuple[str, ...] | None = None, *, stdout: bool = True
                 ) -> Callable[[str], str]:
     """A file to write: its folder must exist and be writable, it must not be a folder, and
-    (given ``suffixes``) its name must end with one of them; ``-`` is stdout when allowed."""
+    (given ``suffixes``) its name must end with one of them; ``-`` is stdout when allowed.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> convert = output_file((".json",), stdout=False)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     print(convert(os.path.join(tmp, "out.json")).endswith("out.json"))
+    ...     try:
+    ...         convert(os.path.join(tmp, "out.csv"))
+    ...     except argparse.ArgumentTypeError as exc:
+    ...         print("ending in .json" in str(exc))
+    True
+    True
+    """
     def convert(text: str) -> str:
         if stdout and text == "-":
             return text
@@ -242,6 +328,14 @@ def output_dir(text: str) -> str:
 
     It must not be an existing file, and its nearest existing ancestor must be a writable
     folder.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     new = os.path.join(tmp, "a", "b")
+    ...     print(output_dir(new) == new, os.path.exists(new))  # created when the command runs
+    True False
     """
     if not text.strip():
         reject("expected a folder, got ''")
@@ -264,8 +358,18 @@ def output_dir(text: str) -> str:
 
 # ------------------------------------------------------------------ spmkin values
 def design_arg(text: str):
-    """A design: a preset name or a TOML design file, loaded (a :class:`~spmkin.Design`)."""
-    from .design import PRESETS, Design
+    """A design: a preset name or a TOML design file, loaded (a :class:`~spmkin.Design`).
+
+    Examples
+    --------
+    >>> design_arg("haptic").name
+    'haptic'
+    >>> try:
+    ...     design_arg("")
+    ... except argparse.ArgumentTypeError as exc:
+    ...     print(str(exc).startswith("expected a preset"))
+    True
+    """
 
     expected = f"a preset ({', '.join(PRESETS)}) or a TOML design file"
     if not str(text).strip():

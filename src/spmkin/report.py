@@ -24,29 +24,82 @@ _NEUTRAL = {"best", "-", "n/a"}
 
 @dataclass
 class Report:
+    """A report being built: headings, paragraphs, figures and tables, in order.
+
+    Examples
+    --------
+    >>> rep = Report("demo")
+    >>> rep.heading("Results")
+    's-results'
+    >>> rep.table(["sensor", "p90 (deg)"], [["theta3A", 0.05]], caption="Accuracy")
+    1
+    >>> print(rep.to_markdown(Path(".")).splitlines()[0])
+    # demo
+    """
     title: str
     blocks: list[tuple] = field(default_factory=list)
     n_figures: int = 0
     n_tables: int = 0
 
     def heading(self, text: str, level: int = 2) -> str:
-        """Add a heading; returns its anchor id."""
+        """Add a heading; returns its anchor id.
+
+        Examples
+        --------
+        >>> Report("r").heading("Accuracy & speed")
+        's-accuracy-speed'
+        """
         anchor = "s-" + re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-")[:48]
         self.blocks.append(("h", level, text, anchor))
         return anchor
 
     def para(self, text: str) -> None:
+        """Add a paragraph (the Markdown subset of :func:`_inline`).
+
+        Examples
+        --------
+        >>> rep = Report("r")
+        >>> rep.para("The closed form is *exact*.")
+        >>> rep.blocks
+        [('p', 'The closed form is *exact*.')]
+        """
         self.blocks.append(("p", text))
 
     def next_figure(self) -> int:
-        """The number the next :meth:`image` will get (to refer to it before it comes)."""
+        """The number the next :meth:`image` will get (to refer to it before it comes).
+
+        Examples
+        --------
+        >>> rep = Report("r")
+        >>> rep.next_figure()
+        1
+        """
         return self.n_figures + 1
 
     def next_table(self) -> int:
+        """The number the next captioned :meth:`table` will get.
+
+        Examples
+        --------
+        >>> rep = Report("r")
+        >>> rep.table(["a"], [[1]], caption="One row")
+        1
+        >>> rep.next_table()
+        2
+        """
         return self.n_tables + 1
 
     def image(self, path: Path, caption: str, alt: str | None = None) -> int:
-        """Add a figure; returns its number. ``caption`` says what to conclude from it."""
+        """Add a figure; returns its number. ``caption`` says what to conclude from it.
+
+        Examples
+        --------
+        >>> rep = Report("r")
+        >>> rep.image(Path("fig.png"), "The error grows near the singularity. Blue: MLE.")
+        1
+        >>> rep.blocks[0][4]  # the alt text: the caption's first sentence
+        'The error grows near the singularity'
+        """
         self.n_figures += 1
         if alt is None:  # the first sentence, without brackets (they would end a Markdown alt)
             alt = re.split(r"(?<=[a-z0-9)])\. ", caption, maxsplit=1)[0]
@@ -55,7 +108,16 @@ class Report:
         return self.n_figures
 
     def table(self, header: list[str], rows: list[list], caption: str | None = None) -> int:
-        """Add a table (numbered when it has a caption); returns its number or 0."""
+        """Add a table (numbered when it has a caption); returns its number or 0.
+
+        Examples
+        --------
+        >>> rep = Report("r")
+        >>> rep.table(["sensor", "sigma (deg)"], [["theta2A", 0.04], ["theta3A", 0.05]])
+        0
+        >>> print(rep.to_markdown(Path(".")).splitlines()[-1])
+        | theta3A | 0.05 |
+        """
         number = 0
         if caption:
             self.n_tables += 1
@@ -68,6 +130,18 @@ class Report:
         return [(b[2], b[3]) for b in self.blocks if b[0] == "h" and b[1] == 2]
 
     def to_markdown(self, base: Path) -> str:
+        """The report as Markdown; image paths relative to ``base``.
+
+        Examples
+        --------
+        >>> rep = Report("r")
+        >>> rep.heading("Setup")
+        's-setup'
+        >>> rep.para("Two sensors.")
+        >>> print(rep.to_markdown(Path(".")))  # doctest: +NORMALIZE_WHITESPACE
+        # r
+        ...
+        """
         out = [f"# {self.title}", ""]
         toc = self._toc()
         if toc:
@@ -91,6 +165,16 @@ class Report:
         return "\n".join(out)
 
     def to_html(self) -> str:
+        """The report as one self-contained HTML page (images embedded, no script).
+
+        Examples
+        --------
+        >>> rep = Report("r")
+        >>> rep.para("Offline: no script.")
+        >>> page = rep.to_html()
+        >>> page.startswith("<!DOCTYPE html>"), "<script" in page
+        (True, False)
+        """
         body = [f"<h1>{html.escape(self.title)}</h1>"]
         toc = self._toc()
         if toc:
@@ -139,6 +223,18 @@ class Report:
                 + "\n".join(body) + "</body></html>")
 
     def write(self, out_dir: Path) -> tuple[Path, Path]:
+        """Write ``report.md`` and ``report.html`` into ``out_dir``; returns both paths.
+
+        Examples
+        --------
+        >>> import tempfile
+        >>> rep = Report("r")
+        >>> rep.para("Saved.")
+        >>> with tempfile.TemporaryDirectory() as tmp:
+        ...     md, page = rep.write(Path(tmp))
+        ...     print(md.name, page.name, page.exists())
+        report.md report.html True
+        """
         md = out_dir / "report.md"
         md.write_text(self.to_markdown(out_dir))
         page = out_dir / "report.html"

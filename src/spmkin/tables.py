@@ -15,7 +15,14 @@ from .status import Status
 
 
 class TableError(InputError):
-    """A CSV input is malformed: the message names the file, line and column."""
+    """A CSV input is malformed: the message names the file, line and column.
+
+    Examples
+    --------
+    >>> err = TableError("in.csv, line 3: column psi is not a number: 'x'", 3)
+    >>> err.line, isinstance(err, InputError)
+    (3, True)
+    """
 
     def __init__(self, message: str, line: int | None = None):
         super().__init__(message)
@@ -30,6 +37,14 @@ class Table:
     each row; ``error`` the first malformed row (rows before it are kept), or None;
     ``status`` the status label of each row when the input has a status column (rows not
     ``ok`` hold NaN), else None.
+
+    Examples
+    --------
+    >>> import io
+    >>> data = io.BytesIO(b"psi,theta,phi\\n10,20,30\\n")
+    >>> t = read_table(data, ("psi", "theta", "phi"), "in.csv")
+    >>> t.columns, t.values.tolist(), t.lines.tolist()
+    (('psi', 'theta', 'phi'), [[10.0, 20.0, 30.0]], [2])
     """
 
     columns: tuple[str, ...]
@@ -177,14 +192,32 @@ def _cell(row: list[str], i: int, column: str, name: str, line: int) -> float:
 
 
 def format_number(x: float) -> str:
-    """A float for CSV output: 12 decimals (1e-12 deg), empty for NaN."""
+    """A float for CSV output: 12 decimals (1e-12 deg), empty for NaN.
+
+    Examples
+    --------
+    >>> format_number(0.1), format_number(2.0), format_number(float("nan")), format_number(0.0)
+    ('0.1', '2', '', '0')
+    """
     if not math.isfinite(x):
         return ""
     return f"{x:.12f}".rstrip("0").rstrip(".") if x != 0 else "0"
 
 
 def write_rows(stream: IO[str], header: Sequence[str], rows: Iterator[Sequence]) -> int:
-    """Write a header and rows (floats formatted by :func:`format_number`); returns the count."""
+    """Write a header and rows (floats formatted by :func:`format_number`); returns the count.
+
+    Examples
+    --------
+    >>> import io
+    >>> out = io.StringIO()
+    >>> write_rows(out, ["psi", "status"], iter([(10.5, "ok"), (float("nan"), "unreachable")]))
+    2
+    >>> print(out.getvalue(), end="")
+    psi,status
+    10.5,ok
+    ,unreachable
+    """
     writer = csv.writer(stream, lineterminator="\n")
     writer.writerow(header)
     n = 0

@@ -17,11 +17,20 @@ import statistics
 import time
 from collections.abc import Callable
 
+import numba
 import numpy as np
+import scipy
 
 
 def latency(fn: Callable[[], object], budget_s: float = 0.4, rounds: int = 7) -> float:
-    """Median over rounds of the mean time of one call (s)."""
+    """Median over rounds of the mean time of one call (s).
+
+    Examples
+    --------
+    >>> t = latency(lambda: sum(range(10)), budget_s=0.01, rounds=3)
+    >>> 0 < t < 0.01
+    True
+    """
     fn()
     t0 = time.perf_counter()
     fn()
@@ -37,7 +46,14 @@ def latency(fn: Callable[[], object], budget_s: float = 0.4, rounds: int = 7) ->
 
 
 def throughput(fn: Callable[[], object], n: int, rounds: int = 3) -> float:
-    """Best samples per second of a batch call over a few rounds."""
+    """Best samples per second of a batch call over a few rounds.
+
+    Examples
+    --------
+    >>> rate = throughput(lambda: np.sort(np.arange(1000.0)), 1000, rounds=2)
+    >>> rate > 1000
+    True
+    """
     fn()
     best = min(_timed(fn) for _ in range(rounds))
     return n / best
@@ -49,12 +65,15 @@ def _timed(fn: Callable[[], object]) -> float:
     return time.perf_counter() - t0
 
 
-
-
 def machine_description() -> dict:
-    import numba
-    import scipy
+    """The machine and library versions a timing was measured with.
 
+    Examples
+    --------
+    >>> d = machine_description()
+    >>> sorted(d)[:3], d["numpy"] == np.__version__
+    (['cpu_count', 'numba', 'numba_threads'], True)
+    """
     return {
         "platform": platform.platform(),
         "processor": platform.processor() or platform.machine(),

@@ -27,7 +27,8 @@ from ..cliargs import (
 )
 from ..design import PRESETS, Design
 from ..errors import InputError
-from ..sensors import ALL_SENSORS
+from ..rotations import euler_from_rotation, rotation_from_euler
+from ..sensors import ALL_SENSORS, parse_sensor
 from ..tables import TableError, read_table, write_rows
 
 _DESIGN_HELP = f"a preset ({', '.join(PRESETS)}) or a TOML design file (default haptic)"
@@ -96,8 +97,6 @@ def register(sub, design_help: str | None = None) -> None:
 
 
 def _sensor_list(text: str) -> tuple[str, ...]:
-    from ..sensors import parse_sensor
-
     names = tuple(s.strip() for s in text.split(",") if s.strip())
     for s in names:
         parse_sensor(s)
@@ -127,8 +126,6 @@ def read_log(path: str, sensors=None) -> tuple[tuple[str, ...], np.ndarray]:
 
 
 def _read_poses(path: str) -> np.ndarray:
-    from ..rotations import rotation_from_euler
-
     try:
         fh = open(path, newline="")
     except OSError as exc:
@@ -142,8 +139,6 @@ def _read_poses(path: str) -> np.ndarray:
 
 
 def _write_poses(path: str, R: np.ndarray) -> None:
-    from ..rotations import euler_from_rotation
-
     e = np.degrees(euler_from_rotation(R))
     with open(path, "w", newline="") as out:
         write_rows(out, ["t", "psi", "theta", "phi"],
@@ -151,8 +146,8 @@ def _write_poses(path: str, R: np.ndarray) -> None:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    from .plan import calibration_poses
-    from .solve import calibrate
+    from .plan import calibration_poses  # start-up: the solver loads scipy.stats
+    from .solve import calibrate  # start-up: the solver loads scipy.stats
 
     design = Design.from_spec(args.design)
     params = [s.strip() for s in args.params.split(",") if s.strip()]
@@ -168,7 +163,6 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         if args.output:
             _write_poses(args.output, plan.R)
         else:
-            from ..rotations import euler_from_rotation
 
             e = np.degrees(euler_from_rotation(plan.R))
             write_rows(sys.stdout, ["t", "psi", "theta", "phi"],
@@ -197,7 +191,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     if args.output:
         Path(args.output).write_text(cal.design.to_toml())
     if args.report:
-        from .report import write_report
+        from .report import write_report  # start-up: the solver loads scipy.stats
 
         path = write_report(cal, args.report, truth=truth, truth_R=truth_R)
         print(f"report: {path}", file=sys.stderr)
@@ -205,7 +199,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate_log(args: argparse.Namespace) -> int:
-    from .simulate import perturbed, simulate_log
+    from .simulate import perturbed, simulate_log  # start-up: loads scipy.stats
 
     design = Design.from_spec(args.design)
     sensors = _sensor_list(args.sensors)

@@ -45,6 +45,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from ..design import Design
 from ..errors import InputError
@@ -155,7 +156,6 @@ def rodrigues(rv: np.ndarray) -> np.ndarray:
 
 def log_rotation(R: np.ndarray) -> np.ndarray:
     """Rotation vectors (..., 3) of rotations (..., 3, 3) (accurate near zero)."""
-    from scipy.spatial.transform import Rotation
 
     R = np.asarray(R, dtype=float)
     return Rotation.from_matrix(R.reshape(-1, 3, 3)).as_rotvec().reshape(R.shape[:-2] + (3,))

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import html
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -18,13 +19,14 @@ import numpy as np
 from ..design import Design
 from ..rotations import geodesic_angle
 from .solve import Calibration
+from .study import estimate_with
 
 
 def _figures(cal: Calibration, out: Path, truth_R=None) -> dict[str, str]:
-    import matplotlib
+    import matplotlib  # heavy optional: matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # heavy optional: matplotlib
 
     figs = {}
     m = len(cal.sensors)
@@ -95,7 +97,6 @@ def _figures(cal: Calibration, out: Path, truth_R=None) -> dict[str, str]:
 
 def _accuracy(cal: Calibration, truth_R=None):
     """Orientation errors before/after against the truth, or the correction's size."""
-    from .study import estimate_with
 
     rows = np.flatnonzero(np.all(np.isfinite(cal.residuals_before), axis=1))
     if not len(rows) or len(cal.sensors) < 4:
@@ -208,7 +209,6 @@ def write_report(cal: Calibration, out_dir, truth: Design | None = None, truth_R
             body.append(f"<p>{html.escape(line)}</p>" if line else "")
     joined = "\n".join(body)
     joined = joined.replace("<p></p>", "")
-    import re
 
     joined = re.sub(r"((?:<tr>.*</tr>\n?)+)", r"<table border=1>\1</table>", joined)
     (out / "report.html").write_text(f"<html><head><meta charset='utf-8'><title>"

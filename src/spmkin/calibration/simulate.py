@@ -19,9 +19,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from ..design import Design
 from ..errors import InputError
+from ..fusion import crb
 from ..inverse import inverse_kinematics
 from ..sensors import ACTUATED, ALL_SENSORS, readings_from_joints
 from .model import ALL_PARAMETERS, Chart, frame_rotated, rodrigues
@@ -66,7 +68,7 @@ def device_frames(nominal: Design, device: Design) -> Design:
     >>> bool(np.allclose(a.design.base_axes[0], [1, 0, 0]))
     True
     """
-    from scipy.optimize import least_squares
+    from scipy.optimize import least_squares  # heavy optional: scipy.optimize
 
     chart = Chart(nominal)
     base = ["tilt1_uA", "tilt2_uA", "offset_theta1A" if nominal.is_coaxial else "tilt1_uB"]
@@ -125,14 +127,12 @@ def random_poses(design: Design, n: int, seed=0, *, sensors: Sequence[str] = DEF
     >>> random_poses(Design.preset("haptic"), 5).shape
     (5, 3, 3)
     """
-    from ..fusion import crb
 
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     out = []
     have = 0
     for _ in range(200):
         m = max(64, 2 * (n - have))
-        from scipy.spatial.transform import Rotation
 
         R = Rotation.from_rotvec(rng.normal(scale=spread, size=(m, 3))).as_matrix() @ \
             design.central_rotation(rng.uniform(-math.pi, math.pi, size=m))

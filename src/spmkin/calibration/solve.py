@@ -45,6 +45,8 @@ from scipy.stats import chi2 as chi2_dist
 
 from ..design import Design
 from ..errors import InputError
+from ..fusion import estimate
+from ..fusion.bound import sigma_array
 from ..rotations import as_rotation
 from ..sensors import ALL_SENSORS, joints_from_readings, parse_sensor
 from ..status import Status, reason_of
@@ -55,6 +57,7 @@ from .model import (
     frame_rotated,
     gauge_generators,
     joint_angles,
+    log_rotation,
     resolve_parameters,
     rodrigues,
 )
@@ -150,8 +153,6 @@ def evaluate(prob: Problem, x_sel: np.ndarray, R: np.ndarray, poses: np.ndarray,
 
 
 def _log_batch(R: np.ndarray) -> np.ndarray:
-    from .model import log_rotation
-
     return log_rotation(R)
 
 
@@ -389,7 +390,7 @@ class Calibration:
 def truth_coordinates(cal: Calibration, truth: Design) -> np.ndarray:
     """Chart coordinates (30,) of ``truth`` in the gauge of ``cal`` (see
     :meth:`Calibration.compare`)."""
-    from scipy.optimize import least_squares
+    from scipy.optimize import least_squares  # heavy optional: scipy.optimize
 
     chart = cal.chart
     gauge_held = [ALL_PARAMETERS.index(n) for n, why in cal.held.items() if "frame" in why]
@@ -647,7 +648,6 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     if m < 4 and not (ref is not None and m >= 3):
         raise InputError(f"readings: expected at least 4 sensors (or 3 with a reference), got "
                          f"{len(sensors)} ({', '.join(sensors)})")
-    from ..fusion.bound import sigma_array
 
     sig = sigma_array(sensors, sigma)
     names, notes = resolve_parameters(params, sensors)
@@ -672,7 +672,6 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     R0 = np.full((n, 3, 3), np.nan)
     start = np.zeros(n, bool)
     if m >= 4:
-        from ..fusion import estimate
 
         plain = design.replace(offsets=(0.0,) * 9, directions=(1,) * 9)
         joints = {s: joints_from_readings(design, s, z[:, q]) for q, s in enumerate(sensors)}

@@ -8,13 +8,14 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from ..design import Design
 from ..errors import UnreachableError
 from ..inverse import inverse_kinematics
 from ..jacobians import joint_axes
 from ..rotations import euler_from_rotation
-from .style import LEG_COLORS
+from .style import LEG_COLORS, apply_style
 
 if TYPE_CHECKING:
     from mpl_toolkits.mplot3d import Axes3D
@@ -65,7 +66,7 @@ def draw_mechanism(ax, design: Design, R: np.ndarray, theta1=None, color=None, a
                 color="k", ha="center")
     tri = 0.92 * np.vstack([v, v[:1]])
     ax.plot(*tri.T, color=color or "0.1", lw=1.5, alpha=alpha, label=label)
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # heavy optional: matplotlib 3-D
 
     ax.add_collection3d(Poly3DCollection([0.92 * v], facecolor=color or "0.6",
                                          alpha=0.18 * alpha, edgecolor="none"))
@@ -87,8 +88,6 @@ def _sphere(ax) -> None:
 
 
 def _key_handles(sensor: str | None, legs: bool):
-    from matplotlib.lines import Line2D
-
     h = []
     if legs:
         h += [Line2D([], [], color=c, lw=3, label=f"leg {k}")
@@ -122,7 +121,6 @@ def figure_mechanism(design: Design, rotations, labels=None, colors=None, title=
                        sensor=sensor if i == 0 else None)
     handles = _key_handles(sensor, legs=colors is None)
     if labels is not None:
-        from matplotlib.lines import Line2D
 
         handles = [Line2D([], [], color=c, lw=2, label=lab)
                    for c, lab in zip(colors, labels, strict=False)] + handles
@@ -171,7 +169,6 @@ def figure_singular_joints(design: Design, phi_center: float = 50 * math.pi / 18
                frameon=False)
     ax2.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncols=3,
                frameon=False)
-    from .style import apply_style
 
     apply_style(fig)
     fig.tight_layout()

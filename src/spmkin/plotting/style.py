@@ -30,15 +30,39 @@ JOINT_HATCH = {2: "///", 3: ""}
 
 
 def estimator_color(key: str) -> str:
+    """The colour of an estimator key (``"mle5"``, ``"truth"``, ...); grey if unknown.
+
+    Examples
+    --------
+    >>> estimator_color("truth"), estimator_color("unknown")
+    ('#000000', '#444444')
+    """
     return ESTIMATOR_COLORS.get(key, "#444444")
 
 
 def leg_color(sensor_or_leg: str) -> str:
-    """Colour of a leg "A"/"B"/"C" or of a sensor name's leg ("theta3C" -> leg C)."""
+    """Colour of a leg "A"/"B"/"C" or of a sensor name's leg ("theta3C" -> leg C).
+
+    Examples
+    --------
+    >>> leg_color("theta3C") == leg_color("C") == LEG_COLORS[2]
+    True
+    """
     return LEG_COLORS["ABC".index(sensor_or_leg[-1])]
 
 
 def apply_style(fig) -> None:
+    """Small tick labels and a light grid on every 2-D axis of ``fig``.
+
+    Examples
+    --------
+    >>> from matplotlib.figure import Figure
+    >>> fig = Figure()
+    >>> ax = fig.add_subplot()
+    >>> apply_style(fig)
+    >>> ax.xaxis.get_tick_params()["labelsize"]
+    9
+    """
     for ax in fig.axes:
         ax.tick_params(labelsize=9)
         if hasattr(ax, "grid") and ax.name != "3d":

@@ -10,12 +10,14 @@ from __future__ import annotations
 import argparse
 import gc
 import math
+import socket
 import sys
 
 import numpy as np
 
 from ..design import Design
 from ..errors import InputError, SpmkinError
+from ..rotations import rotation_from_euler
 from ..sensors import parse_sensor
 from .loop import LatencyHistogram, StopGuard, run_stream
 from .parse import LineParser
@@ -88,7 +90,6 @@ def cmd_stream(args: argparse.Namespace) -> int:
         if not all(map(math.isfinite, args.initial)):
             raise OptionError(f"--initial: expected three finite angles (deg), got "
                               f"{args.initial}")
-        from ..rotations import rotation_from_euler
 
         initial = rotation_from_euler(*np.radians(args.initial))
     assert sigma_deg is not None and near is not None  # both options have defaults
@@ -102,7 +103,6 @@ def cmd_stream(args: argparse.Namespace) -> int:
         if udp_out[1] == 0:
             raise OptionError(f"--udp-out: expected a destination port 1-65535, got "
                               f"{args.udp_out!r}")
-        import socket
 
         try:  # a destination that does not resolve would lose every record silently
             socket.getaddrinfo(udp_out[0], udp_out[1], socket.AF_INET, socket.SOCK_DGRAM)
@@ -205,7 +205,7 @@ def _peak_memory_mb() -> float:
                     return int(line.split()[1]) / 1024
     except OSError:
         pass
-    import resource
+    import resource  # Unix only: the fallback when /proc is missing
 
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 

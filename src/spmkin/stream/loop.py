@@ -44,23 +44,63 @@ class LatencyHistogram:
         self.n = 0
 
     def add(self, seconds: float, count: int = 1) -> None:
+        """add.
+
+        Examples
+        --------
+        >>> h = LatencyHistogram()
+        >>> h.add(1.5e-5)
+        >>> h.add(3e-5, count=2)
+        >>> h.n, round(h.maximum * 1e6, 3)
+        (3, 30.0)
+        """
         self.counts[bisect.bisect_left(self._EDGE_LIST, seconds)] += count
         self.maximum = max(self.maximum, seconds)
         self.n += count
 
     def quantile(self, q: float) -> float:
+        """quantile.
+
+        Examples
+        --------
+        >>> h = LatencyHistogram()
+        >>> for s in (1e-5, 2e-5, 4e-5, 1e-3):
+        ...     h.add(s)
+        >>> round(h.quantile(0.5) * 1e6, 1)  # an edge of the log-spaced bins, 2.3 % apart
+        20.4
+        >>> import math; math.isnan(LatencyHistogram().quantile(0.5))
+        True
+        """
         if self.n == 0:
             return math.nan
         k = np.searchsorted(np.cumsum(self.counts), q * self.n)
         return float(self.EDGES[min(k, self.EDGES.size - 1)])
 
     def summary(self) -> dict:
+        """summary.
+
+        Examples
+        --------
+        >>> h = LatencyHistogram()
+        >>> h.add(1e-4, count=10)
+        >>> {k: round(v, 1) for k, v in h.summary().items()}
+        {'samples': 10, 'p50_us': 100.0, 'p99_us': 100.0, 'max_us': 100.0}
+        """
         return {"samples": self.n, "p50_us": self.quantile(0.5) * 1e6,
                 "p99_us": self.quantile(0.99) * 1e6, "max_us": self.maximum * 1e6}
 
 
 @dataclass
 class StreamStats:
+    """StreamStats.
+
+    Examples
+    --------
+    >>> stats = StreamStats()
+    >>> stats.samples += 5
+    >>> stats
+    StreamStats(samples=5, bad=0, seconds=0.0)
+    """
     samples: int = 0
     bad: int = 0
     seconds: float = 0.0
@@ -72,7 +112,17 @@ class _Stop(Exception):
 
 class StopGuard:
     """Turns SIGINT / SIGTERM into an orderly stop: an exception while ``waiting`` (to leave a
-    blocking read), a flag otherwise (checked after each batch)."""
+    blocking read), a flag otherwise (checked after each batch).
+
+    Examples
+    --------
+    >>> guard = StopGuard()
+    >>> guard.install()
+    >>> guard._handler(signal.SIGTERM, None)  # what a SIGTERM does outside a blocking read
+    >>> guard.requested
+    True
+    >>> StopGuard.uninstall()
+    """
 
     def __init__(self):
         self.waiting = False
@@ -84,11 +134,30 @@ class StopGuard:
             raise _Stop
 
     def install(self) -> None:
+        """install.
+
+        Examples
+        --------
+        >>> guard = StopGuard()
+        >>> guard.install()
+        >>> signal.getsignal(signal.SIGTERM) == guard._handler
+        True
+        >>> StopGuard.uninstall()
+        """
         signal.signal(signal.SIGTERM, self._handler)
         signal.signal(signal.SIGINT, self._handler)
 
     @staticmethod
     def uninstall() -> None:
+        """uninstall.
+
+        Examples
+        --------
+        >>> StopGuard().install()
+        >>> StopGuard.uninstall()
+        >>> signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+        True
+        """
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
@@ -96,7 +165,21 @@ class StopGuard:
 def process_lines(lines: list[bytes], parser: LineParser, solver: StreamSolver
                   ) -> tuple[RecordBatch, int]:
     """The records of a batch of lines (one per non-blank, non-header line, in order) and
-    the number of bad-input records among them."""
+    the number of bad-input records among them.
+
+    Examples
+    --------
+    >>> from spmkin import Design, inverse_kinematics
+    >>> d = Design.preset("haptic")
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> j = np.degrees(inverse_kinematics(d, d.central_rotation(0.5)).joints)[[0, 1, 2, 6]]
+    >>> lines = [b"t," + ",".join(sensors).encode(), b"0.1," + ",".join(map(str, j)).encode(),
+    ...          b"0.2,1,2,x,4"]
+    >>> records, bad = process_lines(lines, LineParser(sensors),
+    ...                              StreamSolver(d, sensors, np.radians(0.04)))
+    >>> [r.status for r in records.records()], bad
+    (['ok', 'bad-input'], 1)
+    """
     batch = parser.parse_batch(lines)
     width = 10 if getattr(solver, "unwrap", False) else 9
     if batch.rows.size == batch.n:  # every line a sample (the fast path)
@@ -145,7 +228,21 @@ def run_stream(batches: Batches, parser: LineParser, solver: StreamSolver,
                writer: RecordWriter, latency: LatencyHistogram,
                guard: StopGuard | None = None) -> StreamStats:
     """Process batches of lines until the source ends or a stop is requested; every record
-    is written (in input order) before the next batch is read."""
+    is written (in input order) before the next batch is read.
+
+    Examples
+    --------
+    >>> import io, time
+    >>> from spmkin import Design
+    >>> d = Design.preset("haptic")
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> out = io.BytesIO()
+    >>> batches = [([b"0.1,0,0,0,0", b"0.2,1,2,x,4"], time.perf_counter())]
+    >>> stats = run_stream(batches, LineParser(sensors), StreamSolver(d, sensors, 1e-3),
+    ...                    RecordWriter("csv", out), LatencyHistogram())
+    >>> stats.samples, stats.bad, len(out.getvalue().splitlines())  # the header and 2 records
+    (2, 1, 3)
+    """
     stats = StreamStats()
     guard = guard or StopGuard()
     t_start = time.perf_counter()

@@ -44,7 +44,16 @@ _SHOW = 40  # characters of an offending value quoted in a message
 
 class BadLine(Exception):
     """A line that cannot be read as a sample: ``message`` names the field, ``t`` is the
-    line's time when it could be read (else NaN)."""
+    line's time when it could be read (else NaN).
+
+    Examples
+    --------
+    >>> try:
+    ...     LineParser(("theta1A", "theta1B", "theta1C")).parse_line(b"0.5,1,x,3")
+    ... except BadLine as exc:
+    ...     print(exc.t, "|", exc.message)
+    0.5 | field theta1B is not a number: 'x'
+    """
 
     def __init__(self, message: str, t: float = math.nan):
         super().__init__(clip(message))
@@ -55,7 +64,15 @@ class BadLine(Exception):
 class ParsedBatch(NamedTuple):
     """The lines of a batch, read: ``n`` records in input order; the samples at positions
     ``rows`` with times ``t`` and readings ``values`` (k, m) deg; the bad lines as
-    ``(position, t, message)``."""
+    ``(position, t, message)``.
+
+    Examples
+    --------
+    >>> p = LineParser(("theta1A", "theta1B", "theta1C"))
+    >>> b = p.parse_batch([b"0.1,1,2,3", b"0.2,1,2", b"0.3,4,5,6"])
+    >>> b.n, b.rows.tolist(), b.t.tolist(), b.values.shape, [pos for pos, _, _ in b.bad]
+    (3, [0, 2], [0.1, 0.3], (2, 3), [1])
+    """
 
     n: int
     rows: np.ndarray
@@ -125,7 +142,16 @@ class LineParser:
     # ---------------------------------------------------------------- one line
     def parse_line(self, line: bytes) -> tuple[float, np.ndarray] | None:
         """``(t, readings (m,) deg)`` of one line, ``None`` for a blank line or the header;
-        raises :class:`BadLine`."""
+        raises :class:`BadLine`.
+
+        Examples
+        --------
+        >>> p = LineParser(("theta1A", "theta1B", "theta1C"))
+        >>> p.parse_line(b'{"t": 2.5, "theta1A": 1, "theta1B": 2, "theta1C": 3}')
+        (2.5, array([1., 2., 3.]))
+        >>> p.parse_line(b"   ") is None  # a blank line
+        True
+        """
         if _is_blank(line):
             return None
         first = not self.started
@@ -204,7 +230,15 @@ class LineParser:
 
     # ---------------------------------------------------------------- a batch
     def parse_batch(self, lines: Sequence[bytes]) -> ParsedBatch:
-        """Every line of a batch, in order (the fast path when they are all CSV rows)."""
+        """Every line of a batch, in order (the fast path when they are all CSV rows).
+
+        Examples
+        --------
+        >>> p = LineParser(("theta1A", "theta1B", "theta1C"))
+        >>> b = p.parse_batch([b"t,theta1A,theta1B,theta1C", b"0,1,2,3", b"1,1,2,1e999"])
+        >>> b.n, b.values.tolist(), b.bad[0][2]
+        (2, [[1.0, 2.0, 3.0]], "field theta1C is not finite: '1e999'")
+        """
         fast = self._fast(lines) if self.started and len(lines) > 1 else None
         if fast is not None:
             return fast

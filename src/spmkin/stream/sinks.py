@@ -20,7 +20,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..rotations import euler_quaternion_fast
 from ..status import Status
+from ._compiled import ROW_BYTES, csv_rows
 
 FIELDS = ("t", "psi", "theta", "phi", "qw", "qx", "qy", "qz", "sigma_deg", "status", "error")
 #: The extra field of ``--unwrap``: the continuous rotation about the symmetry axis (deg).
@@ -87,7 +89,14 @@ class Record(NamedTuple):
     """One output record: ``t`` (the input's, s), the ZXZ Euler angles ``psi, theta, phi``
     (deg), the scalar-first quaternion ``qw..qz``, the 1-sigma uncertainty ``sigma_deg``
     (NaN where there is no orientation), ``status`` (a label of :data:`STATUSES`) and
-    ``error`` ("" when ok)."""
+    ``error`` ("" when ok).
+
+    Examples
+    --------
+    >>> r = bad_record(0.5, "field theta1A is missing")
+    >>> r.t, r.status, r.error, math.isnan(r.psi)
+    (0.5, 'bad-input', 'field theta1A is missing', True)
+    """
 
     t: float
     psi: float
@@ -104,7 +113,13 @@ class Record(NamedTuple):
 
 
 def bad_record(t: float, message: str) -> Record:
-    """The record of a line that could not be read."""
+    """The record of a line that could not be read.
+
+    Examples
+    --------
+    >>> RecordWriter("csv").format(bad_record(1.25, "not valid UTF-8 (byte 3)"))
+    '1.25,,,,,,,,,bad-input,not valid UTF-8 (byte 3)'
+    """
     return Record(float(t), _NAN, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN, BAD_INPUT, message)
 
 
@@ -112,7 +127,14 @@ class RecordBatch(NamedTuple):
     """The records of a batch, column-wise: ``table`` (n, 9) the numbers of :data:`FIELDS`
     (``t`` .. ``sigma_deg``, NaN where empty), ``status`` (n,) int8 codes of
     :class:`spmkin.status.Status`, ``error`` (n,) texts. ``batch.records()`` gives the
-    :class:`Record` of each line."""
+    :class:`Record` of each line.
+
+    Examples
+    --------
+    >>> batch = RecordBatch(np.zeros((2, 9)), np.array([0, 7], np.int8), ["", "unreadable"])
+    >>> [(r.status, r.error) for r in batch.records()]
+    [('ok', ''), ('bad-input', 'unreadable')]
+    """
 
     table: np.ndarray
     status: np.ndarray
@@ -120,9 +142,24 @@ class RecordBatch(NamedTuple):
 
     @property
     def n(self) -> int:
+        """n.
+
+        Examples
+        --------
+        >>> RecordBatch(np.zeros((3, 9)), np.zeros(3, np.int8), [""] * 3).n
+        3
+        """
         return self.table.shape[0]
 
     def records(self) -> list[Record]:
+        """records.
+
+        Examples
+        --------
+        >>> batch = RecordBatch(np.ones((1, 9)), np.zeros(1, np.int8), [""])
+        >>> batch.records()[0].qw, batch.records()[0].status
+        (1.0, 'ok')
+        """
         new = tuple.__new__
         return [new(Record, (*row[:9], _LABELS[c], e, *row[9:]) if len(row) > 9 else
                     (*row, _LABELS[c], e, _NAN))
@@ -132,11 +169,22 @@ class RecordBatch(NamedTuple):
 
 def solved_table(ts, solved) -> np.ndarray:
     """The numbers (n, 9) of solved samples: t, Euler angles (deg), quaternion, sigma (deg);
-    (n, 10) with the unwrapped yaw (deg) last when the solver unwraps."""
+    (n, 10) with the unwrapped yaw (deg) last when the solver unwraps.
+
+    Examples
+    --------
+    >>> from spmkin import Design, inverse_kinematics
+    >>> from spmkin.stream import StreamSolver
+    >>> d = Design.preset("haptic")
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> j = np.degrees(inverse_kinematics(d, d.central_rotation(0.5)).joints)[[0, 1, 2, 6]]
+    >>> table = solved_table(np.array([0.25]), StreamSolver(d, sensors, 1e-3).solve(j[None]))
+    >>> table.shape, float(table[0, 0]), round(float(np.linalg.norm(table[0, 4:8])), 12)
+    ((1, 9), 0.25, 1.0)
+    """
     if solved.yaw is not None:
         return np.column_stack([solved_table(ts, solved._replace(yaw=None)),
                                 np.degrees(solved.yaw)])
-    from ..rotations import euler_quaternion_fast
 
     R = solved.R
     n = len(ts)
@@ -164,7 +212,19 @@ def solved_table(ts, solved) -> np.ndarray:
 
 
 def solved_records(ts, solved) -> list[Record]:
-    """Records of solved samples (times ``ts`` (n,), a :class:`.solver.Solved`)."""
+    """Records of solved samples (times ``ts`` (n,), a :class:`.solver.Solved`).
+
+    Examples
+    --------
+    >>> from spmkin import Design, inverse_kinematics
+    >>> from spmkin.stream import StreamSolver
+    >>> d = Design.preset("haptic")
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> j = np.degrees(inverse_kinematics(d, d.central_rotation(0.5)).joints)[[0, 1, 2, 6]]
+    >>> (r,) = solved_records([0.25], StreamSolver(d, sensors, 1e-3).solve(j[None]))
+    >>> r.t, round(r.phi, 6), r.status
+    (0.25, 28.64789, 'ok')
+    """
     return RecordBatch(solved_table(ts, solved), solved.status, solved.error).records()
 
 
@@ -178,7 +238,17 @@ for _code, _label in _LABELS.items():
 class RecordWriter:
     """Writes records as CSV (with a header) or JSON lines, to a stream and/or as one UDP
     datagram per record to ``udp`` (host, port); a datagram that cannot be sent is counted
-    in ``dropped``, never an exception. ``stream`` is a binary or a text stream."""
+    in ``dropped``, never an exception. ``stream`` is a binary or a text stream.
+
+    Examples
+    --------
+    >>> import io
+    >>> out = io.StringIO()
+    >>> w = RecordWriter("jsonl", out)
+    >>> w.write([bad_record(0.1, "field t is missing")])
+    >>> out.getvalue()[:28]
+    '{"t": 0.1, "psi": null, "the'
+    """
 
     def __init__(self, fmt: str, stream=None, udp: tuple[str, int] | None = None,
                  unwrap: bool = False):
@@ -208,7 +278,17 @@ class RecordWriter:
         out.flush()
 
     def write(self, records: RecordBatch | list[Record]) -> None:
-        """Write the records (a :class:`RecordBatch` or a list of :class:`Record`)."""
+        """Write the records (a :class:`RecordBatch` or a list of :class:`Record`).
+
+        Examples
+        --------
+        >>> import io
+        >>> out = io.BytesIO()
+        >>> w = RecordWriter("csv", out)
+        >>> w.write(RecordBatch(np.ones((1, 9)), np.zeros(1, np.int8), [""]))
+        >>> out.getvalue().decode().splitlines()[1]
+        '1,1,1,1,1,1,1,1,1,ok,'
+        """
         data = self.encode(records)
         if self.sock is not None:
             assert self.udp is not None  # the socket is only opened with an address
@@ -221,17 +301,34 @@ class RecordWriter:
             self._emit(data)
 
     def warm_up(self) -> None:
-        """Load the compiled formatter before the first record."""
+        """Load the compiled formatter before the first record.
+
+        Examples
+        --------
+        >>> w = RecordWriter("csv")
+        >>> w.warm_up()  # the compiled CSV formatter is loaded now, not on the first record
+        >>> batch = RecordBatch(np.full((4, 9), 0.5), np.zeros(4, np.int8), [""] * 4)
+        >>> w.encode(batch).count(b"\\n")
+        4
+        """
         if self.fmt == "csv":
             self.encode(RecordBatch(np.ones((4, 9)), np.zeros(4, np.int8), [""] * 4))
 
     def encode(self, records: RecordBatch | list[Record]) -> bytes:
-        """The records as lines (bytes, each ending in a newline)."""
+        """The records as lines (bytes, each ending in a newline).
+
+        Examples
+        --------
+        >>> table = np.full((4, 9), 2.0)
+        >>> table[:, 0] = [0.1, 0.2, 0.1 + 0.2, 0.4]  # t read back exactly: 0.30000000000000004
+        >>> lines = RecordWriter("csv").encode(RecordBatch(table, np.zeros(4, np.int8), [""] * 4))
+        >>> [line.split(b",")[0] for line in lines.splitlines()]
+        [b'0.1', b'0.2', b'0.30000000000000004', b'0.4']
+        """
         if not isinstance(records, RecordBatch):
             return "".join(self.format(r) + "\n" for r in records).encode()
         if self.fmt == "jsonl" or records.n < 4 or self.unwrap:  # Python's %.16g: same text
             return "".join(self.format(r) + "\n" for r in records.records()).encode()
-        from ._compiled import ROW_BYTES, csv_rows
 
         n = records.n
         has_error = np.array([bool(e) for e in records.error], dtype=bool)
@@ -260,7 +357,13 @@ class RecordWriter:
         return b"".join(parts)
 
     def format(self, r: Record) -> str:
-        """One record as a line (no newline)."""
+        """One record as a line (no newline).
+
+        Examples
+        --------
+        >>> RecordWriter("csv").format(bad_record(0.5, 'a "quoted", text'))
+        '0.5,,,,,,,,,bad-input,"a ""quoted"", text"'
+        """
         if self.fmt == "jsonl":
             obj = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                    for k, v in zip(self.fields, r, strict=False)}
@@ -276,6 +379,16 @@ class RecordWriter:
     _ROW = "," + ",".join(["%.16g"] * 8) + ",%s,%s"
 
     def close(self) -> None:
+        """close.
+
+        Examples
+        --------
+        >>> w = RecordWriter("jsonl", udp=("127.0.0.1", 9))
+        >>> w.write([bad_record(0.1, "x")])  # one datagram (to the discard port)
+        >>> w.close()
+        >>> w.sock.fileno()  # closed
+        -1
+        """
         if self.sock is not None:
             self.sock.close()
 

@@ -29,8 +29,20 @@ import numpy as np
 
 from ..design import Design
 from ..errors import InputError
-from ..sensors import ACTUATED, ALL_SENSORS, PASSIVE, joints_from_readings, parse_sensor
+from ..fusion.bound import joint_sensitivities
+from ..fusion.tracker import Tracker
+from ..rotations import euler_quaternion_fast
+from ..sensors import (
+    ACTUATED,
+    ALL_SENSORS,
+    PASSIVE,
+    joints_from_readings,
+    parse_sensor,
+    readings_from_joints,
+)
 from ..status import Status, reason_of
+from ..unwrap import YawUnwrapper
+from ._compiled import largest_sigma as kernel
 
 OK = int(Status.OK)
 NEAR_SINGULAR = int(Status.NEAR_SINGULAR)
@@ -47,7 +59,17 @@ CHUNK = 500
 class Solved(NamedTuple):
     """A solved batch: ``R`` (n, 3, 3) and ``sigma`` (n,) rad (NaN where there is no
     orientation), ``status`` (n,) int8 codes of :class:`spmkin.status.Status` (OK,
-    NEAR_SINGULAR, GLITCH, INCONSISTENT, UNREACHABLE) and ``error`` (n,) texts ("" when ok)."""
+    NEAR_SINGULAR, GLITCH, INCONSISTENT, UNREACHABLE) and ``error`` (n,) texts ("" when ok).
+
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> s = StreamSolver(Design.preset("haptic"), sensors, 1e-3)
+    >>> out = s.solve(np.array([[170.0, -170.0, 10.0, 0.0]]))  # no real assembly there
+    >>> out.R.shape, out.status.tolist(), bool(np.isnan(out.sigma[0]))  # 1: unreachable
+    ((1, 3, 3), [1], True)
+    """
 
     R: np.ndarray
     sigma: np.ndarray
@@ -60,8 +82,14 @@ class Solved(NamedTuple):
 
 def largest_sigma(cov: np.ndarray) -> np.ndarray:
     """sqrt(largest eigenvalue) of covariances (n, 3, 3) rad^2 -> (n,) rad; NaN where not
-    finite (the conventions' scalar sigma)."""
-    from ._compiled import largest_sigma as kernel
+    finite (the conventions' scalar sigma).
+
+    Examples
+    --------
+    >>> cov = np.array([np.diag([1.0, 4.0, 9.0]), np.full((3, 3), np.nan)])
+    >>> largest_sigma(cov).tolist()
+    [3.0, nan]
+    """
 
     out = np.empty(cov.shape[0])
     kernel(np.ascontiguousarray(cov, dtype=float), out)
@@ -98,9 +126,6 @@ class StreamSolver:
     def __init__(self, design: Design, sensors: Sequence[str], sigma: float,
                  near_singular: float = 10.0, alpha: float = 1e-4, initial=None,
                  unwrap: bool = False):
-        from ..fusion.tracker import Tracker
-        from ..unwrap import YawUnwrapper
-
         for s in sensors:
             parse_sensor(s)  # UnknownSensorError naming it
         if len(set(sensors)) != len(sensors) or len(sensors) < 3:
@@ -125,7 +150,16 @@ class StreamSolver:
 
     # ---------------------------------------------------------------- public
     def joints(self, readings_deg: np.ndarray) -> np.ndarray:
-        """Joint angles (n, m) rad of readings (n, m) deg, through the reading model."""
+        """Joint angles (n, m) rad of readings (n, m) deg, through the reading model.
+
+        Examples
+        --------
+        >>> from spmkin import Design
+        >>> d = Design.preset("haptic").with_sensor_model(offsets={"theta1A": 0.1})  # rad
+        >>> s = StreamSolver(d, ("theta1A", "theta1B", "theta1C", "theta3A"), 1e-3)
+        >>> bool(np.allclose(s.joints(np.array([[np.degrees(0.1), 0.0, 0.0, 0.0]])), 0.0))
+        True
+        """
         z = np.radians(np.asarray(readings_deg, dtype=float))
         if not self.design.has_sensor_model:
             return np.ascontiguousarray(z)
@@ -133,7 +167,19 @@ class StreamSolver:
             [joints_from_readings(self.design, s, z[:, i]) for i, s in enumerate(self.sensors)]))
 
     def solve(self, readings_deg: np.ndarray) -> Solved:
-        """Readings (n, m) deg, in time order -> :class:`Solved`."""
+        """Readings (n, m) deg, in time order -> :class:`Solved`.
+
+        Examples
+        --------
+        >>> from spmkin import Design, inverse_kinematics, geodesic_angle
+        >>> d = Design.preset("haptic")
+        >>> s = StreamSolver(d, ("theta1A", "theta1B", "theta1C", "theta3A"), np.radians(0.04))
+        >>> R = d.central_rotation(np.array([0.2, 0.4]))
+        >>> j = np.degrees(inverse_kinematics(d, R).joints)[:, [0, 1, 2, 6]]
+        >>> out = s.solve(j)
+        >>> out.status.tolist(), bool(geodesic_angle(out.R, R).max() < 1e-9)
+        ([0, 0], True)
+        """
         z = np.radians(np.asarray(readings_deg, dtype=float))
         n = z.shape[0]
         if n == 0:
@@ -168,10 +214,17 @@ class StreamSolver:
 
     def warm_up(self) -> None:
         """Load the compiled kernels of every path before the first sample (the tracker's
-        state is restored afterwards)."""
-        from ..fusion.bound import joint_sensitivities
-        from ..rotations import euler_quaternion_fast
-        from ..sensors import readings_from_joints
+        state is restored afterwards).
+
+        Examples
+        --------
+        >>> from spmkin import Design
+        >>> s = StreamSolver(Design.preset("haptic"), ("theta1A", "theta1B", "theta1C", "theta3A"),
+        ...                  1e-3, unwrap=True)
+        >>> s.warm_up()  # every kernel loaded; the tracker and the unwrapper start afresh
+        >>> s.solve(np.array([[170.0, -170.0, 10.0, 0.0]])).status.tolist()
+        [1]
+        """
 
         R = self.design.central_rotation(np.linspace(-np.pi, np.pi, 12, endpoint=False))
         angles, _, ok = joint_sensitivities(self.design, R)
@@ -184,7 +237,6 @@ class StreamSolver:
             euler_quaternion_fast(np.nan_to_num(out.R))  # the records' angles
         self.tracker.reset(self.initial)
         if self.unwrap:
-            from ..unwrap import YawUnwrapper
 
             self._yaw = YawUnwrapper(self.design.symmetry_axis)
 

@@ -38,6 +38,16 @@ class LineSplitter:
         self.overlong: bytes | None = None  # the head of a line being skipped
 
     def feed(self, chunk: bytes) -> list[bytes]:
+        """feed.
+
+        Examples
+        --------
+        >>> s = LineSplitter(cap=8)
+        >>> s.feed(b"0,1,2\\n0,1,2,3,4,5,6")  # the second line is already over the cap
+        [b'0,1,2']
+        >>> s.feed(b"\\n1,2\\n")  # an overlong line comes out cut to cap + 1 bytes
+        [b'0,1,2,3,4', b'1,2']
+        """
         if self.overlong is not None:
             cut = chunk.find(b"\n")
             if cut < 0:
@@ -56,7 +66,16 @@ class LineSplitter:
         return lines
 
     def finish(self) -> list[bytes]:
-        """The last line when the input does not end with a newline."""
+        """The last line when the input does not end with a newline.
+
+        Examples
+        --------
+        >>> s = LineSplitter()
+        >>> s.feed(b"1,2\\n3,4")
+        [b'1,2']
+        >>> s.finish(), s.finish()
+        ([b'3,4'], [])
+        """
         last = self.overlong if self.overlong is not None else self.pending
         self.pending, self.overlong = b"", None
         return [last] if last else []
@@ -67,6 +86,15 @@ def fd_batches(fd: int, max_bytes: int = 1 << 16, busy_poll: bool = False) -> Ba
 
     ``busy_poll`` spins on a non-blocking read instead of sleeping in the kernel: it keeps a
     core busy, and the process hot, for the lowest latency at a device's pace.
+
+    Examples
+    --------
+    >>> r, w = os.pipe()
+    >>> _ = os.write(w, b"0,1,2,3\\n0.1,1,2,3")
+    >>> os.close(w)
+    >>> [lines for lines, _ in fd_batches(r)]
+    [[b'0,1,2,3'], [b'0.1,1,2,3']]
+    >>> os.close(r)
     """
     split = LineSplitter()
     if busy_poll:
@@ -102,7 +130,15 @@ def datagram_lines(data: bytes) -> list[bytes]:
 
 
 def bind_udp(host: str, port: int) -> socket.socket:
-    """A UDP socket bound to host:port (OSError when the address is in use or invalid)."""
+    """A UDP socket bound to host:port (OSError when the address is in use or invalid).
+
+    Examples
+    --------
+    >>> sock = bind_udp("127.0.0.1", 0)  # port 0: any free port
+    >>> sock.getsockname()[0]
+    '127.0.0.1'
+    >>> sock.close()
+    """
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)  # absorb bursts
@@ -117,7 +153,17 @@ def udp_batches(sock: socket.socket, idle_timeout: float | None, busy_poll: bool
                 ) -> Batches:
     """Lines of the datagrams received on a bound socket (each datagram one or more lines);
     stops after ``idle_timeout`` seconds without data; ``busy_poll`` as in
-    :func:`fd_batches`."""
+    :func:`fd_batches`.
+
+    Examples
+    --------
+    >>> rx = bind_udp("127.0.0.1", 0)
+    >>> tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    >>> _ = tx.sendto(b"0,1,2,3\\n0.1,1,2,3", rx.getsockname())
+    >>> [lines for lines, _ in udp_batches(rx, idle_timeout=0.2)]
+    [[b'0,1,2,3', b'0.1,1,2,3']]
+    >>> tx.close(); rx.close()
+    """
     host, port = sock.getsockname()[:2]
     print(f"spmkin stream: listening on {host}:{port}", file=sys.stderr, flush=True)
     flags = socket.MSG_DONTWAIT
@@ -150,7 +196,14 @@ def udp_batches(sock: socket.socket, idle_timeout: float | None, busy_poll: bool
 
 
 def capped_lines(fh, cap: int = MAX_LINE_BYTES) -> Iterator[bytes]:
-    """The lines of a binary file, each cut to ``cap + 1`` bytes (flat memory)."""
+    """The lines of a binary file, each cut to ``cap + 1`` bytes (flat memory).
+
+    Examples
+    --------
+    >>> import io
+    >>> list(capped_lines(io.BytesIO(b"1,2\\n" + b"9" * 20 + b"\\n3,4"), cap=5))
+    [b'1,2', b'999999', b'3,4']
+    """
     while True:
         line = fh.readline(cap + 1)
         if not line:
@@ -167,7 +220,16 @@ def capped_lines(fh, cap: int = MAX_LINE_BYTES) -> Iterator[bytes]:
 def replay_batches(fh, rate: float | None, sensors) -> Batches:
     """A recorded log (binary file), line by line, at ``rate`` samples per second or, without
     a rate, at its original pace (from its t column, seconds; a line without a readable t is
-    sent at once)."""
+    sent at once).
+
+    Examples
+    --------
+    >>> import io
+    >>> log = io.BytesIO(b"t,theta1A,theta1B,theta1C\\n0,1,2,3\\n0.01,1,2,3\\n")
+    >>> [lines for lines, _ in replay_batches(log, rate=1000.0, sensors=("theta1A", "theta1B",
+    ...                                                                 "theta1C"))]
+    [[b't,theta1A,theta1B,theta1C'], [b'0,1,2,3'], [b'0.01,1,2,3']]
+    """
     timing = LineParser(sensors)
     start = time.perf_counter()
     t0 = None

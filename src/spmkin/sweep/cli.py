@@ -23,6 +23,7 @@ from ..design import Design
 from ..errors import InputError
 from ..sensors import PASSIVE
 from .grid import PER_LEG, design_grid, parse_values, parse_working_modes
+from .metrics import SweepSpec, solves_per_design
 
 MAX_AXIS = 100_000  # values of one swept parameter
 MAX_DESIGNS = 1_000_000  # designs of one sweep
@@ -186,8 +187,6 @@ def add_commands(sub, design_help: str) -> None:
 
 
 def build_spec_and_grid(args):
-    from .metrics import SweepSpec
-
     spec = SweepSpec(sensors=tuple(args.sensors), cone_deg=args.workspace,
                      phi_deg=tuple(args.phi), samples=args.samples, draws=args.draws,
                      sigma_deg=args.sigma_deg, seed=args.seed, mle=not args.no_mle)
@@ -232,10 +231,9 @@ def _fixed_parts(spec) -> dict:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
+    from tqdm import tqdm  # heavy optional: tqdm
 
-    from .engine import run_sweep
-    from .metrics import solves_per_design
+    from .engine import run_sweep  # start-up: only sweep runs need the engine
 
     spec, points = build_spec_and_grid(args)
     per = solves_per_design(spec)
@@ -270,7 +268,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep_report(args: argparse.Namespace) -> int:
-    from .report import sweep_report
+    from .report import sweep_report  # start-up: the report loads matplotlib
 
     try:
         page = sweep_report(Path(args.sweep_dir))

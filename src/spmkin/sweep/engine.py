@@ -9,12 +9,16 @@ functions of their designs, so a task lost with a worker is simply run again els
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
+import json
 import math
 import os
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+
+from dask.distributed import Client, LocalCluster, as_completed
 
 from ..errors import InputError
 from .grid import DesignPoint
@@ -35,7 +39,7 @@ def part_name(points: Sequence[DesignPoint]) -> str:
 
 def stored_keys(out: Path) -> set[str]:
     """Design keys already in the dataset (complete parts only)."""
-    import pyarrow.parquet as pq
+    import pyarrow.parquet as pq  # heavy optional: pyarrow
 
     keys: set[str] = set()
     for f in sorted(out.glob("part-*.parquet")):
@@ -45,7 +49,7 @@ def stored_keys(out: Path) -> set[str]:
 
 def schema():
     """The columns of a sweep's rows, in order."""
-    import pyarrow as pa
+    import pyarrow as pa  # heavy optional: pyarrow
 
     f64, txt = pa.float64(), pa.string()
     cols = [("key", txt), ("alpha1_deg", f64), ("alpha2_deg", f64), ("beta_deg", f64),
@@ -60,8 +64,8 @@ def schema():
 
 
 def write_part(out: Path, name: str, rows: list[dict]) -> None:
-    import pyarrow as pa
-    import pyarrow.parquet as pq
+    import pyarrow as pa  # heavy optional: pyarrow
+    import pyarrow.parquet as pq  # heavy optional: pyarrow
 
     table = pa.Table.from_pylist(rows, schema=schema())
     tmp = out / f".{name}.tmp-{os.getpid()}"
@@ -71,8 +75,8 @@ def write_part(out: Path, name: str, rows: list[dict]) -> None:
 
 def read_dataset(out: Path) -> dict[str, list]:
     """All rows of a sweep as columns (lists), sorted by design key then sensor."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
+    import pyarrow as pa  # heavy optional: pyarrow
+    import pyarrow.parquet as pq  # heavy optional: pyarrow
 
     files = sorted(Path(out).glob("part-*.parquet"))
     if not files:
@@ -104,8 +108,6 @@ def calibrate(points: list[DesignPoint], spec: SweepSpec, target_s: float = 0.5)
 def _check_spec(out: Path, spec: SweepSpec, resume: bool) -> None:
     """The settings of a sweep are stored with it (``spec.json``); resuming with other
     settings would mix rows of two experiments, so it is refused."""
-    import dataclasses
-    import json
 
     path = out / "spec.json"
     now = json.loads(json.dumps(dataclasses.asdict(spec)))
@@ -155,7 +157,6 @@ def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: 
         for ch in chunks:
             record(ch, evaluate_chunk(ch, spec))
     else:
-        from dask.distributed import Client, LocalCluster, as_completed
 
         cluster = None
         if scheduler:

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DesignError
+from ..fusion.mle import estimate
 from ..inverse import inverse_kinematics
 from ..jacobians import dexterity, parallel_dexterity, serial_measure, velocity_matrices
 from ..redundant import forward_kinematics_redundant
@@ -136,7 +137,6 @@ def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
                 "cf_ill_posed_fraction": float((cf.status == Status.ILL_POSED).mean()),
                 "cf_flagged_fraction": float((~cf.ok).mean())}
         if spec.mle:
-            from ..fusion.mle import estimate
 
             sensors = ACTUATED + (sensor,)
             # started from the closed form, else the mode that best fits every reading
