@@ -111,6 +111,21 @@ def _carried(table: Table) -> np.ndarray:
 
 
 def cmd_ik(args: argparse.Namespace) -> int:
+    """cmd_ik.
+
+    Examples
+    --------
+    >>> import contextlib, io, os, tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = os.path.join(tmp, "poses.csv")
+    ...     with open(path, "w") as fh:
+    ...         _ = fh.write("psi,theta,phi\\n0,0,30\\n")
+    ...     out = io.StringIO()
+    ...     with contextlib.redirect_stdout(out):
+    ...         code = main(["ik", path])
+    >>> code, out.getvalue().splitlines()[0].split(",")[:3]
+    (0, ['theta1A', 'theta1B', 'theta1C'])
+    """
     design = args.design
     with _open_in(args.input) as fh:
         table = read_table(fh, ("psi", "theta", "phi"), _name(args.input),
@@ -141,6 +156,21 @@ def cmd_ik(args: argparse.Namespace) -> int:
 
 
 def cmd_fk(args: argparse.Namespace) -> int:
+    """cmd_fk.
+
+    Examples
+    --------
+    >>> import contextlib, io, os, tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = os.path.join(tmp, "joints.csv")
+    ...     with open(path, "w") as fh:
+    ...         _ = fh.write("theta1A,theta1B,theta1C\\n10,20,x\\n")
+    ...     err = io.StringIO()
+    ...     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+    ...         code = main(["fk", path])
+    >>> code, "not a number" in err.getvalue()  # a bad row: one line on stderr, exit code 2
+    (2, True)
+    """
     design = args.design
     columns = ACTUATED + ((args.sensor,) if args.sensor else ())
     with _open_in(args.input) as fh:
@@ -202,6 +232,14 @@ def cmd_fk(args: argparse.Namespace) -> int:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     # start-up: bench loads statistics and decimal, needed by this command only
+    """cmd_bench.
+
+    Examples
+    --------
+    >>> args = build_parser().parse_args(["bench", "--quick", "--batch", "300", "--no-stream"])
+    >>> args.func is cmd_bench, args.batch, args.no_stream
+    (True, 300, True)
+    """
     from .bench import format_report, run_bench, write_json
 
     design = args.design
@@ -239,6 +277,15 @@ per input row, its status (ok, ill-posed, ...) and the closed form's condition (
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """build_parser.
+
+    Examples
+    --------
+    >>> parser = build_parser()
+    >>> args = parser.parse_args(["fk", "-", "--sensor", "theta3A"])
+    >>> args.command, args.sensor, args.design.name
+    ('fk', 'theta3A', 'haptic')
+    """
     parser = Parser(
         prog="spmkin",
         description="Kinematics of 3-RRR spherical parallel manipulators. Angles in degrees. "
@@ -305,7 +352,17 @@ def _one_line(exc: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit code (0 ok, 2 bad input, 1 a bug, 130 ^C)."""
+    """Run the command line; returns the exit code (0 ok, 2 bad input, 1 a bug, 130 ^C).
+
+    Examples
+    --------
+    >>> import contextlib, io
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err):
+    ...     code = main(["ik", "no-such-file.csv"])
+    >>> code, "does not exist" in err.getvalue()
+    (2, True)
+    """
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

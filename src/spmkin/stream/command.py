@@ -29,7 +29,16 @@ EXIT_USAGE = 2
 
 
 class OptionError(InputError):
-    """An option of ``spmkin stream`` has a bad value."""
+    """An option of ``spmkin stream`` has a bad value.
+
+    Examples
+    --------
+    >>> try:
+    ...     parse_address("localhost", "--udp")
+    ... except OptionError as exc:
+    ...     print(isinstance(exc, InputError), str(exc)[:22])
+    True --udp: expected HOST:P
+    """
 
 
 def parse_address(text: str, option: str = "address") -> tuple[str, int]:
@@ -72,6 +81,22 @@ def _os_error(option: str, path: str, exc: OSError, what: str) -> OptionError:
 
 
 def cmd_stream(args: argparse.Namespace) -> int:
+    """cmd_stream.
+
+    Examples
+    --------
+    >>> import contextlib, io, os, tempfile
+    >>> from spmkin.cli import main
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = os.path.join(tmp, "log.csv")
+    ...     with open(path, "w") as fh:
+    ...         _ = fh.write("t,theta1A,theta1B,theta1C,theta3A\\n0.5,170,-170,10,0\\n")
+    ...     out = io.StringIO()
+    ...     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
+    ...         code = main(["stream", path, "--format", "jsonl"])
+    >>> code, out.getvalue().count('"status": "unreachable"')
+    (0, 1)
+    """
     sensors = _sensors(args.sensors)
     sigma_deg = _positive(args.sigma_deg, "--sigma-deg", "deg")
     near = _positive(args.near_singular, "--near-singular", "sensor sigmas")
@@ -226,7 +251,18 @@ def _one_line_error(parser: argparse.ArgumentParser):
 
 
 def add_command(sub, design_help: str) -> None:
-    """Register ``spmkin stream`` on the subcommands ``sub`` of the spmkin parser."""
+    """Register ``spmkin stream`` on the subcommands ``sub`` of the spmkin parser.
+
+    Examples
+    --------
+    >>> from ..cliargs import Parser
+    >>> parser = Parser(prog="spmkin")
+    >>> add_command(parser.add_subparsers(dest="command"), "a preset or a TOML file")
+    >>> args = parser.parse_args(["stream", "--format", "jsonl", "--sensors",
+    ...                           "theta1A,theta1B,theta1C,theta3A"])
+    >>> args.format, args.func is cmd_stream
+    ('jsonl', True)
+    """
     p = sub.add_parser(
         "stream", help="sensor samples in, orientations out (1 kHz and more)",
         description="One record per non-blank input line, in order: t, psi, theta, phi (deg), "

@@ -112,7 +112,18 @@ def cone_arg(text: str) -> float:
 
 
 def scheduler_arg(text: str) -> str:
-    """A Dask scheduler address ``PROTOCOL://HOST:PORT`` (port 1 to 65535)."""
+    """A Dask scheduler address ``PROTOCOL://HOST:PORT`` (port 1 to 65535).
+
+    Examples
+    --------
+    >>> scheduler_arg("tcp://127.0.0.1:8786")
+    'tcp://127.0.0.1:8786'
+    >>> try:
+    ...     scheduler_arg("127.0.0.1")
+    ... except argparse.ArgumentTypeError as exc:
+    ...     print(str(exc)[:26])
+    expected PROTOCOL://HOST:P
+    """
     proto, sep, rest = str(text).partition("://")
     host, colon, port = rest.rpartition(":")
     if not (sep and proto and colon and host and port.isdigit() and 0 < int(port) < 65536):
@@ -121,6 +132,17 @@ def scheduler_arg(text: str) -> str:
 
 
 def add_commands(sub, design_help: str) -> None:
+    """add_commands.
+
+    Examples
+    --------
+    >>> from ..cliargs import Parser
+    >>> parser = Parser(prog="spmkin")
+    >>> add_commands(parser.add_subparsers(dest="command"), "a preset or a TOML file")
+    >>> args = parser.parse_args(["sweep", "--alpha1", "50:60:5", "--alpha2", "100", "--out", "x"])
+    >>> args.alpha1, args.alpha2
+    ([50.0, 55.0, 60.0], [100.0])
+    """
     p = sub.add_parser("sweep", help="scan link angles and sensors on Dask (local or cluster)",
                        description="Evaluate every design of a grid over a task workspace. "
                        "Ranges are START:STOP:STEP (STOP included when on the grid), "
@@ -187,6 +209,19 @@ def add_commands(sub, design_help: str) -> None:
 
 
 def build_spec_and_grid(args):
+    """build_spec_and_grid.
+
+    Examples
+    --------
+    >>> from ..cliargs import Parser
+    >>> parser = Parser(prog="spmkin")
+    >>> add_commands(parser.add_subparsers(dest="command"), "a preset or a TOML file")
+    >>> args = parser.parse_args(["sweep", "--alpha1", "50:60:5", "--alpha2", "100,105",
+    ...                           "--samples", "20", "--out", "x"])
+    >>> spec, points = build_spec_and_grid(args)
+    >>> spec.samples, len(points), points[0].alpha1_deg
+    (20, 6, 50.0)
+    """
     spec = SweepSpec(sensors=tuple(args.sensors), cone_deg=args.workspace,
                      phi_deg=tuple(args.phi), samples=args.samples, draws=args.draws,
                      sigma_deg=args.sigma_deg, seed=args.seed, mle=not args.no_mle)
@@ -231,6 +266,20 @@ def _fixed_parts(spec) -> dict:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    """cmd_sweep.
+
+    Examples
+    --------
+    >>> import contextlib, io, tempfile
+    >>> from spmkin.cli import main
+    >>> with tempfile.TemporaryDirectory() as tmp, contextlib.redirect_stderr(io.StringIO()):
+    ...     code = main(["sweep", "--alpha1", "90", "--alpha2", "90", "--eta0", "90", "--samples",
+    ...                  "5", "--no-mle", "--workers", "0", "--sensors", "theta3A", "--out", tmp])
+    ...     print(code, len(list(Path(tmp).glob("part-*.parquet"))))  # doctest: +ELLIPSIS
+    spmkin sweep: 1 designs x 1 sensors, ...
+    ...
+    0 1
+    """
     from tqdm import tqdm  # heavy optional: tqdm
 
     from .engine import run_sweep  # start-up: only sweep runs need the engine
@@ -268,6 +317,18 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep_report(args: argparse.Namespace) -> int:
+    """cmd_sweep_report.
+
+    Examples
+    --------
+    >>> import contextlib, io, tempfile
+    >>> from spmkin.cli import main
+    >>> with tempfile.TemporaryDirectory() as tmp, contextlib.redirect_stderr(io.StringIO()) as err:
+    ...     print(main(["sweep-report", tmp]))  # an empty folder: one line, exit code 2
+    2
+    >>> "no sweep results" in err.getvalue()
+    True
+    """
     from .report import sweep_report  # start-up: the report loads matplotlib
 
     try:

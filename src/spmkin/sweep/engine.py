@@ -26,6 +26,16 @@ from .metrics import SweepSpec, evaluate_design, solves_per_design
 
 
 def evaluate_chunk(points: Sequence[DesignPoint], spec: SweepSpec) -> list[dict]:
+    """evaluate_chunk.
+
+    Examples
+    --------
+    >>> from .grid import design_grid
+    >>> points = design_grid([90.0], [90.0, 100.0], [54.7356103172], [90.0])
+    >>> rows = evaluate_chunk(points, SweepSpec(sensors=("theta3A",), samples=5, mle=False))
+    >>> len(rows), rows[0]["key"] == points[0].key
+    (2, True)
+    """
     rows: list[dict] = []
     for p in points:
         rows.extend(evaluate_design(p, spec))
@@ -33,12 +43,33 @@ def evaluate_chunk(points: Sequence[DesignPoint], spec: SweepSpec) -> list[dict]
 
 
 def part_name(points: Sequence[DesignPoint]) -> str:
+    """part_name.
+
+    Examples
+    --------
+    >>> from .grid import design_grid
+    >>> name = part_name(design_grid([90.0], [90.0], [60.0]))
+    >>> name.startswith("part-"), name.endswith(".parquet"), len(name)
+    (True, True, 29)
+    """
     h = hashlib.sha1("\n".join(p.key for p in points).encode()).hexdigest()[:16]
     return f"part-{h}.parquet"
 
 
 def stored_keys(out: Path) -> set[str]:
-    """Design keys already in the dataset (complete parts only)."""
+    """Design keys already in the dataset (complete parts only).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from .grid import design_grid
+    >>> spec = SweepSpec(sensors=("theta3A",), samples=5, mle=False)
+    >>> points = design_grid([90.0], [90.0], [54.7356103172], [90.0])
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     write_part(Path(tmp), part_name(points), evaluate_chunk(points, spec))
+    ...     print(stored_keys(Path(tmp)) == {points[0].key})
+    True
+    """
     import pyarrow.parquet as pq  # heavy optional: pyarrow
 
     keys: set[str] = set()
@@ -48,7 +79,14 @@ def stored_keys(out: Path) -> set[str]:
 
 
 def schema():
-    """The columns of a sweep's rows, in order."""
+    """The columns of a sweep's rows, in order.
+
+    Examples
+    --------
+    >>> s = schema()
+    >>> s.names[:2], "cf_flagged_fraction" in s.names
+    (['key', 'alpha1_deg'], True)
+    """
     import pyarrow as pa  # heavy optional: pyarrow
 
     f64, txt = pa.float64(), pa.string()
@@ -64,6 +102,19 @@ def schema():
 
 
 def write_part(out: Path, name: str, rows: list[dict]) -> None:
+    """write_part.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from .grid import design_grid
+    >>> points = design_grid([90.0], [90.0], [54.7356103172], [90.0])
+    >>> rows = evaluate_chunk(points, SweepSpec(sensors=("theta3A",), samples=5, mle=False))
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     write_part(Path(tmp), "part-demo.parquet", rows)
+    ...     print(sorted(p.name for p in Path(tmp).iterdir()))  # no temporary file is left
+    ['part-demo.parquet']
+    """
     import pyarrow as pa  # heavy optional: pyarrow
     import pyarrow.parquet as pq  # heavy optional: pyarrow
 
@@ -74,7 +125,20 @@ def write_part(out: Path, name: str, rows: list[dict]) -> None:
 
 
 def read_dataset(out: Path) -> dict[str, list]:
-    """All rows of a sweep as columns (lists), sorted by design key then sensor."""
+    """All rows of a sweep as columns (lists), sorted by design key then sensor.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from .grid import design_grid
+    >>> points = design_grid([90.0], [90.0, 100.0], [54.7356103172], [90.0])
+    >>> spec = SweepSpec(sensors=("theta3A",), samples=5, mle=False)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     _ = run_sweep(points, spec, Path(tmp), workers=0)
+    ...     data = read_dataset(Path(tmp))
+    >>> len(data["key"]), data["alpha2_deg"]
+    (2, [100.0, 90.0])
+    """
     import pyarrow as pa  # heavy optional: pyarrow
     import pyarrow.parquet as pq  # heavy optional: pyarrow
 
@@ -88,12 +152,29 @@ def read_dataset(out: Path) -> dict[str, list]:
 
 
 def chunk(points: list[DesignPoint], size: int) -> list[list[DesignPoint]]:
+    """chunk.
+
+    Examples
+    --------
+    >>> chunk(list(range(5)), 2)
+    [[0, 1], [2, 3], [4]]
+    """
     return [points[i:i + size] for i in range(0, len(points), size)]
 
 
 def calibrate(points: list[DesignPoint], spec: SweepSpec, target_s: float = 0.5) -> int:
     """Designs per task so that a task takes about ``target_s`` (the scheduler's overhead per
-    task is then small)."""
+    task is then small).
+
+    Examples
+    --------
+    >>> from .grid import design_grid
+    >>> points = design_grid([90.0], [90.0], [54.7356103172], [90.0])
+    >>> calibrate(points, SweepSpec(sensors=("theta3A",), samples=5, mle=False)) >= 1
+    True
+    >>> calibrate([], SweepSpec())
+    1
+    """
     if not points:
         return 1
     evaluate_design(points[0], spec)  # compile and warm up
@@ -130,6 +211,18 @@ def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: 
     ``workers=0`` runs in this process without Dask; ``scheduler`` connects to a running Dask
     cluster; otherwise a ``LocalCluster`` with ``workers`` processes (default: the cores).
     ``progress(designs_done, designs_total, seconds)`` is called as chunks finish.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from .grid import design_grid
+    >>> points = design_grid([90.0], [90.0, 100.0], [54.7356103172], [90.0])
+    >>> spec = SweepSpec(sensors=("theta3A",), samples=5, mle=False)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     first = run_sweep(points[:1], spec, Path(tmp), workers=0)
+    ...     again = run_sweep(points, spec, Path(tmp), workers=0, resume=True)
+    >>> first["designs"], again["designs"], again["skipped"]
+    (1, 1, 1)
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -13,7 +13,17 @@ from ..errors import InputError
 
 
 def parse_values(text: str, name: str) -> list[float]:
-    """``"30:90:5"`` (stop included when on the grid), ``"54.7356,70,90"`` or ``"60"``."""
+    """``"30:90:5"`` (stop included when on the grid), ``"54.7356,70,90"`` or ``"60"``.
+
+    Examples
+    --------
+    >>> parse_values("30:45:5", "alpha1"), parse_values("54.7356,70", "beta")
+    ([30.0, 35.0, 40.0, 45.0], [54.7356, 70.0])
+    >>> parse_values("nan", "beta")
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: --beta: expected start:stop:step or a comma list of degrees, got 'nan'
+    """
     text = str(text).strip()
     try:
         if ":" in text:
@@ -23,9 +33,14 @@ def parse_values(text: str, name: str) -> list[float]:
             start, stop, step = parts
             if step <= 0 or stop < start:
                 raise ValueError
+            if not all(map(math.isfinite, parts)):
+                raise ValueError
             n = int(math.floor((stop - start) / step + 1e-9)) + 1
             return [round(start + i * step, 10) for i in range(n)]
-        return [float(p) for p in text.split(",") if p.strip()]
+        values = [float(p) for p in text.split(",") if p.strip()]
+        if not all(map(math.isfinite, values)):  # nan / inf would make NaN designs silently
+            raise ValueError
+        return values
     except ValueError:
         raise InputError(f"--{name}: expected start:stop:step or a comma list of degrees, "
                          f"got {text!r}") from None
@@ -44,6 +59,12 @@ class DesignPoint:
     per-leg overrides ``(("alpha2_B", 104.6), ...)`` of the symmetric link angles: such a
     point is a general design (each leg its own link angles, ``w_K^0`` kept in the plane of
     ``u_K`` and the symmetric ``w_K^0``).
+
+    Examples
+    --------
+    >>> p = DesignPoint(50.0, 105.0, 54.7356103172, 0.0, None, (1, 1, 1))
+    >>> p.key
+    'a1=50.000000;a2=105.000000;b=54.735610;e=0.000000;g=orth;w=1,1,1'
     """
 
     alpha1_deg: float
@@ -57,6 +78,13 @@ class DesignPoint:
 
     @property
     def key(self) -> str:
+        """key.
+
+        Examples
+        --------
+        >>> DesignPoint(50.0, 105.0, 60.0, 0.0, 30.0, (-1, -1, -1)).key.split(";")[-2:]
+        ['g=30.000000', 'w=-1,-1,-1']
+        """
         if self.sigma0_deg is not None:
             g = f"coax{self.sigma0_deg:.6f}"
         else:
@@ -68,6 +96,14 @@ class DesignPoint:
         return key
 
     def design(self) -> Design:
+        """design.
+
+        Examples
+        --------
+        >>> d = DesignPoint(90.0, 90.0, 54.7356103172, 90.0, None, (1, 1, 1)).design()
+        >>> round(math.degrees(d.alpha1), 6), d.name.startswith("a1=90")
+        (90.0, True)
+        """
         if self.sigma0_deg is not None:
             base: str | tuple[str, float] = ("coaxial", math.radians(self.sigma0_deg))
         elif self.gamma_deg is None:
@@ -123,13 +159,28 @@ def design_grid(alpha1, alpha2, beta, eta0=(0.0,), gamma=(None,), working_modes=
 
 
 def parse_working_modes(text: str) -> list[tuple[int, ...]]:
-    """``"all"`` (the 8 modes), or ``"+++,---"`` / ``"-1,-1,-1"``."""
+    """``"all"`` (the 8 modes), or ``"+++,---"`` / ``"-1,-1,-1"``.
+
+    Examples
+    --------
+    >>> parse_working_modes("+++,---"), parse_working_modes("-1,1,-1")
+    ([(1, 1, 1), (-1, -1, -1)], [(-1, 1, -1)])
+    >>> len(parse_working_modes("all"))
+    8
+    """
     if text == "all":
         return [tuple(int(s) for s in row) for row in
                 np.array([[1 - 2 * ((i >> (2 - k)) & 1) for k in range(3)] for i in range(8)])]
-    if all(c in "+-," for c in text):
-        return [tuple(1 if c == "+" else -1 for c in part) for part in text.split(",")]
-    vals = [int(v) for v in text.split(",")]
+    bad = InputError(f"--working-mode: expected all, +++ style, or -1,-1,-1; got {text!r}")
+    if text and all(c in "+-," for c in text):
+        parts = text.split(",")
+        if any(len(part) != 3 for part in parts):  # "++" or "+++," is no mode
+            raise bad
+        return [tuple(1 if c == "+" else -1 for c in part) for part in parts]
+    try:
+        vals = [int(v) for v in text.split(",")]
+    except ValueError:
+        raise bad from None
     if len(vals) != 3 or any(v not in (-1, 1) for v in vals):
-        raise InputError(f"--working-mode: expected all, +++ style, or -1,-1,-1; got {text!r}")
+        raise bad
     return [tuple(vals)]

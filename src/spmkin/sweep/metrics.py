@@ -37,7 +37,14 @@ DEG = math.pi / 180.0
 
 @dataclass(frozen=True)
 class SweepSpec:
-    """What every design is evaluated on."""
+    """What every design is evaluated on.
+
+    Examples
+    --------
+    >>> spec = SweepSpec(sensors=("theta3A",), samples=10, mle=False)
+    >>> spec.cone_deg, spec.sigma_deg, solves_per_design(spec)
+    (26.0, 0.04, 10)
+    """
 
     sensors: tuple[str, ...] = ("theta2A", "theta3A")
     cone_deg: float = 26.0
@@ -52,7 +59,15 @@ class SweepSpec:
 def task_orientations(design, spec: SweepSpec) -> np.ndarray:
     """(samples, 3, 3): platform z axis uniform on the cap of half-angle ``cone_deg`` about
     the design's central axis, self-rotation uniform in ``phi_deg``. The same draws for every
-    design of a sweep (seeded by the sweep's seed only)."""
+    design of a sweep (seeded by the sweep's seed only).
+
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> R = task_orientations(Design.preset("haptic"), SweepSpec(samples=4))
+    >>> R.shape, bool(np.allclose(R @ R.transpose(0, 2, 1), np.eye(3)))
+    ((4, 3, 3), True)
+    """
     rng = np.random.default_rng([spec.seed, 1])
     n = spec.samples
     cos_t = rng.uniform(math.cos(spec.cone_deg * DEG), 1.0, n)
@@ -71,7 +86,18 @@ def task_orientations(design, spec: SweepSpec) -> np.ndarray:
 
 
 def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
-    """One row per sensor of ``spec.sensors`` for this design."""
+    """One row per sensor of ``spec.sensors`` for this design.
+
+    Examples
+    --------
+    >>> from spmkin.sweep import design_grid
+    >>> eye = design_grid([90.0], [90.0], [54.7356103172], [90.0])[0]
+    >>> (row,) = evaluate_design(eye, SweepSpec(sensors=("theta3A",), samples=10, mle=False))
+    >>> row["sensor"], row["reachable_fraction"]
+    ('theta3A', 1.0)
+    >>> row["cf_flagged_fraction"] >= row["cf_ill_posed_fraction"]  # ill-posed is one flag
+    True
+    """
     try:
         design = point.design()
     except DesignError:  # a geometry whose legs cannot close anywhere: nothing is reachable
@@ -157,5 +183,11 @@ def _q(err: np.ndarray, q: float) -> float:
 
 
 def solves_per_design(spec: SweepSpec) -> int:
-    """Forward-kinematics solves one design costs (closed form + MLE per sensor and draw)."""
+    """Forward-kinematics solves one design costs (closed form + MLE per sensor and draw).
+
+    Examples
+    --------
+    >>> solves_per_design(SweepSpec(sensors=("theta2A", "theta3A"), samples=100, draws=2))
+    800
+    """
     return spec.samples * spec.draws * len(spec.sensors) * (2 if spec.mle else 1)

@@ -20,13 +20,29 @@ def _accuracy(data: dict, i: int) -> float:
 
 
 def eligible(data: dict, i: int) -> bool:
-    """The whole task workspace reachable and no parallel singularity crossed in it."""
+    """The whole task workspace reachable and no parallel singularity crossed in it.
+
+    Examples
+    --------
+    >>> data = {"reachable_fraction": [1.0, 0.9], "parallel_crossed": [False, False],
+    ...         "cf_p90_deg": [0.1, 0.1], "mle_p90_deg": [0.05, 0.05]}
+    >>> eligible(data, 0), eligible(data, 1)
+    (True, False)
+    """
     return (data["reachable_fraction"][i] == 1.0 and not data["parallel_crossed"][i]
             and math.isfinite(_accuracy(data, i)))
 
 
 def pareto_indices(eta: np.ndarray, err: np.ndarray) -> np.ndarray:
-    """Designs that no other beats on both dexterity (higher) and error (lower)."""
+    """Designs that no other beats on both dexterity (higher) and error (lower).
+
+    Examples
+    --------
+    >>> eta = np.array([0.5, 0.6, 0.4, 0.7])
+    >>> err = np.array([0.10, 0.20, 0.30, 0.25])
+    >>> pareto_indices(eta, err).tolist()  # design 2 is beaten by design 0 on both
+    [0, 1, 3]
+    """
     order = np.lexsort((-eta, err))
     best_eta = -np.inf
     keep = []
@@ -38,6 +54,16 @@ def pareto_indices(eta: np.ndarray, err: np.ndarray) -> np.ndarray:
 
 
 def figure_pareto(data: dict) -> Figure:
+    """figure_pareto.
+
+    Examples
+    --------
+    >>> data = {"sensor": ["theta3A"] * 2, "eta_mean": [0.5, 0.6], "reachable_fraction": [1.0, 1.0],
+    ...         "parallel_crossed": [False, False], "cf_p90_deg": [0.1, 0.2],
+    ...         "mle_p90_deg": [0.05, 0.1]}
+    >>> figure_pareto(data).axes[0].get_xscale()
+    'log'
+    """
     fig = Figure(figsize=(6.8, 4.6), dpi=130)
     ax = fig.add_subplot()
     sensors = sorted(set(data["sensor"]))
@@ -65,6 +91,17 @@ def figure_pareto(data: dict) -> Figure:
 
 
 def figure_heatmaps(data: dict) -> Figure:
+    """figure_heatmaps.
+
+    Examples
+    --------
+    >>> data = {"key": ["a", "b"], "beta_deg": [60.0, 60.0], "sensor": ["theta3A"] * 2,
+    ...         "alpha1_deg": [50.0, 60.0], "alpha2_deg": [90.0, 90.0], "eta_mean": [0.5, 0.6],
+    ...         "reachable_fraction": [1.0, 1.0], "parallel_crossed": [False, True],
+    ...         "cf_p90_deg": [0.1, 0.2], "mle_p90_deg": [0.05, 0.1]}
+    >>> len(figure_heatmaps(data).axes)  # one map per (beta, sensor), and its colour bar
+    2
+    """
     betas = sorted(set(data["beta_deg"]))
     sensors = sorted(set(data["sensor"]))
     a1 = sorted(set(data["alpha1_deg"]))
@@ -93,12 +130,37 @@ def figure_heatmaps(data: dict) -> Figure:
 
 
 def best_designs(data: dict, n: int = 10) -> list[dict]:
+    """best_designs.
+
+    Examples
+    --------
+    >>> data = {"key": ["a", "b", "c"], "eta_mean": [0.5, 0.6, 0.7],
+    ...         "reachable_fraction": [1.0, 1.0, 0.5], "parallel_crossed": [False] * 3,
+    ...         "cf_p90_deg": [0.2, 0.1, 0.01], "mle_p90_deg": [math.nan] * 3}
+    >>> [r["key"] for r in best_designs(data, n=2)]  # c is not eligible: workspace not reachable
+    ['b', 'a']
+    """
     idx = [i for i in range(len(data["key"])) if eligible(data, i)]
     idx.sort(key=lambda i: (_accuracy(data, i), -data["eta_mean"][i]))
     return [{k: data[k][i] for k in data} for i in idx[:n]]
 
 
 def sweep_report(sweep_dir: Path) -> Path:
+    """sweep_report.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from .grid import design_grid
+    >>> from .engine import run_sweep
+    >>> from .metrics import SweepSpec
+    >>> points = design_grid([90.0], [90.0, 100.0], [54.7356103172], [90.0])
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     _ = run_sweep(points, SweepSpec(sensors=("theta3A",), samples=5, mle=False), tmp,
+    ...                   workers=0)
+    ...     print(sweep_report(Path(tmp)).name, (Path(tmp) / "figures" / "pareto.png").exists())
+    report.html True
+    """
     sweep_dir = Path(sweep_dir)
     data = read_dataset(sweep_dir)
     if not data:
