@@ -39,6 +39,15 @@ TARGETS = {
 
 @dataclass
 class BenchRow:
+    """BenchRow.
+
+    Examples
+    --------
+    >>> row = BenchRow("inverse_kinematics", single_s=4e-6, batch_per_s=2e7, batch_size=1000,
+    ...                baseline="numpy", baseline_single_s=4e-5, baseline_batch_per_s=4e6)
+    >>> round(row.single_speedup, 6), round(row.batch_speedup, 6)
+    (10.0, 5.0)
+    """
     name: str
     single_s: float
     batch_per_s: float
@@ -50,15 +59,40 @@ class BenchRow:
 
     @property
     def single_speedup(self) -> float:
+        """single_speedup.
+
+        Examples
+        --------
+        >>> row = BenchRow("inverse_kinematics", single_s=4e-6, batch_per_s=2e7, batch_size=1000,
+        ...                baseline="numpy", baseline_single_s=4e-5, baseline_batch_per_s=4e6)
+        >>> round(row.single_speedup, 6)  # the baseline's time over ours
+        10.0
+        """
         return self.baseline_single_s / self.single_s
 
     @property
     def batch_speedup(self) -> float:
+        """batch_speedup.
+
+        Examples
+        --------
+        >>> row = BenchRow("inverse_kinematics", single_s=4e-6, batch_per_s=2e7, batch_size=1000,
+        ...                baseline="numpy", baseline_single_s=4e-5, baseline_batch_per_s=4e6)
+        >>> round(row.batch_speedup, 6)  # our rate over the baseline's
+        5.0
+        """
         return self.batch_per_s / self.baseline_batch_per_s
 
 
 def sample_workspace(design: Design, n: int, seed: int = 0, spread: float = 0.3):
-    """Reachable poses around the central position (phi uniform), with their joint angles."""
+    """Reachable poses around the central position (phi uniform), with their joint angles.
+
+    Examples
+    --------
+    >>> R, t1, t2, t3 = sample_workspace(Design.preset("haptic"), 5, seed=1)
+    >>> R.shape, t1.shape, t3.shape
+    ((5, 3, 3), (5, 3), (5, 3))
+    """
     rng = np.random.default_rng(seed)
     R0 = design.central_rotation(rng.uniform(-np.pi, np.pi, 4 * n))
     rv = rng.normal(scale=spread, size=(4 * n, 3))
@@ -72,7 +106,15 @@ def sample_workspace(design: Design, n: int, seed: int = 0, spread: float = 0.3)
 
 # ------------------------------------------------------------------ baselines
 def numpy_inverse_kinematics(design: Design, R: np.ndarray) -> np.ndarray:
-    """The closed-form theta1 written in plain vectorised numpy (the IK baseline)."""
+    """The closed-form theta1 written in plain vectorised numpy (the IK baseline).
+
+    Examples
+    --------
+    >>> d = Design.preset("haptic")
+    >>> R, t1, _, _ = sample_workspace(d, 20)
+    >>> bool(np.allclose(numpy_inverse_kinematics(d, R), t1))  # the baseline agrees with spmkin
+    True
+    """
     p = design.kernel_params
     v = np.einsum("...ij,kj->...ki", R, p.v_platform)
     a = p.link[:, 1] * np.einsum("kj,...kj->...k", p.m, v)
@@ -86,7 +128,17 @@ def numpy_inverse_kinematics(design: Design, R: np.ndarray) -> np.ndarray:
 
 def fsolve_forward_kinematics(design: Design, theta1: np.ndarray, R_start: np.ndarray):
     """One assembly mode by ``scipy.optimize.fsolve`` on the three closure equations, started
-    at ``R_start`` (what most engineers write first)."""
+    at ``R_start`` (what most engineers write first).
+
+    Examples
+    --------
+    >>> from .rotations import geodesic_angle
+    >>> d = Design.preset("haptic")
+    >>> R, t1, _, _ = sample_workspace(d, 1, seed=2)
+    >>> R_fk = fsolve_forward_kinematics(d, t1[0], R[0])  # started at the answer: stays there
+    >>> bool(geodesic_angle(R_fk, R[0]) < 1e-8)
+    True
+    """
     from scipy.optimize import fsolve  # heavy optional: scipy.optimize, only for this baseline
 
     w = design.intermediate_axes(theta1)
@@ -104,7 +156,19 @@ def fsolve_forward_kinematics(design: Design, theta1: np.ndarray, R_start: np.nd
 def least_squares_estimate(design: Design, readings: np.ndarray, sensors, sigma: float,
                            R_start: np.ndarray) -> np.ndarray:
     """The MLE baseline: ``scipy.optimize.least_squares`` on the same weighted residuals,
-    with joint angles from the inverse kinematics and numerical derivatives."""
+    with joint angles from the inverse kinematics and numerical derivatives.
+
+    Examples
+    --------
+    >>> from .rotations import geodesic_angle
+    >>> d = Design.preset("haptic")
+    >>> R, t1, _, t3 = sample_workspace(d, 1, seed=2)
+    >>> z = np.concatenate([t1[0], t3[0, :1]])  # theta1A..C and theta3A, noise-free
+    >>> R_ls = least_squares_estimate(d, z, ("theta1A", "theta1B", "theta1C", "theta3A"),
+    ...                               1e-3, R[0])
+    >>> bool(geodesic_angle(R_ls, R[0]) < 1e-6)
+    True
+    """
     from scipy.optimize import least_squares  # heavy optional: scipy.optimize
 
 
@@ -122,7 +186,14 @@ def least_squares_estimate(design: Design, readings: np.ndarray, sensors, sigma:
 
 def run_bench(design: Design, batch: int = 100_000, seed: int = 0, quick: bool = False
               ) -> dict:
-    """Measure the three solvers and their baselines; returns a JSON-able report."""
+    """Measure the three solvers and their baselines; returns a JSON-able report.
+
+    Examples
+    --------
+    >>> report = run_bench(Design.preset("haptic"), batch=300, quick=True)  # doctest: +SKIP
+    >>> [r["name"] for r in report["rows"]][0]  # doctest: +SKIP
+    'inverse_kinematics'
+    """
     if quick:
         batch = min(batch, 5_000)
     R, t1, _t2, t3 = sample_workspace(design, batch, seed)
@@ -207,6 +278,19 @@ def run_bench(design: Design, batch: int = 100_000, seed: int = 0, quick: bool =
 
 
 def format_report(report: dict) -> str:
+    """format_report.
+
+    Examples
+    --------
+    >>> row = BenchRow("inverse_kinematics", single_s=4e-6, batch_per_s=2e7, batch_size=1000,
+    ...                baseline="numpy", baseline_single_s=4e-5, baseline_batch_per_s=4e6)
+    >>> from dataclasses import asdict
+    >>> report = {"design": "haptic", "machine": machine_description(),
+    ...           "rows": [asdict(row) | {"single_speedup": row.single_speedup,
+    ...                                   "batch_speedup": row.batch_speedup}]}
+    >>> print(format_report(report).splitlines()[3][:60].rstrip())
+    inverse_kinematics                  4.00 us      2e+07 /s
+    """
     m = report["machine"]
     lines = [
         f"spmkin bench: design {report['design']}; {m['cpu_count']} cores, "
@@ -229,6 +313,17 @@ def format_report(report: dict) -> str:
 
 
 def write_json(report: dict, path: str) -> None:
+    """write_json.
+
+    Examples
+    --------
+    >>> import os
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = os.path.join(tmp, "bench.json")
+    ...     write_json({"design": "haptic", "rows": []}, path)
+    ...     print(json.load(open(path)))
+    {'design': 'haptic', 'rows': []}
+    """
     with open(path, "w") as fh:
         json.dump(report, fh, indent=2)
 
@@ -246,7 +341,14 @@ def _stream_stats(stderr: str) -> dict:
 
 def run_stream_bench(design: Design, quick: bool = False, busy_poll: bool = True) -> dict:
     """``spmkin stream`` as a real subprocess: throughput from a file, and latency at 1 kHz
-    through a pipe and through UDP on loopback (nothing may be dropped)."""
+    through a pipe and through UDP on loopback (nothing may be dropped).
+
+    Examples
+    --------
+    >>> s = run_stream_bench(Design.preset("haptic"), quick=True)  # doctest: +SKIP
+    >>> sorted(s)  # doctest: +SKIP
+    ['file', 'pipe_1khz', 'startup', 'udp_1khz']
+    """
 
     n_file = 5_000 if quick else 100_000
     seconds = 0.5 if quick else 3.0
@@ -359,6 +461,17 @@ def _paced(send, lines, rate: float = 1000.0) -> None:
 
 
 def format_stream_report(s: dict) -> str:
+    """format_stream_report.
+
+    Examples
+    --------
+    >>> lat = {"p50_us": 40.0, "p99_us": 90.0, "max_us": 300.0, "written": 500, "sent": 500,
+    ...        "received": 500}
+    >>> s = {"file": {"samples_per_s": 2.5e5, "target_per_s": 1e5}, "pipe_1khz": lat,
+    ...      "udp_1khz": lat, "startup": {"ready_s": 0.5, "one_sample_s": 0.6, "target_s": 1.0}}
+    >>> print(format_stream_report(s).splitlines()[1])
+      from a file: 2.5e+05 samples/s (target >= 100000: met)
+    """
     f, p, u = s["file"], s["pipe_1khz"], s["udp_1khz"]
     st = s["startup"]
     return "\n".join([

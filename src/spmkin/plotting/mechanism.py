@@ -25,7 +25,14 @@ JOINT_MARKERS = {1: "o", 2: "s", 3: "^"}
 
 
 def arc(a: np.ndarray, b: np.ndarray, radius: float = 1.0, n: int = 40) -> np.ndarray:
-    """Points (n, 3) of the great-circle arc from unit vector a to unit vector b."""
+    """Points (n, 3) of the great-circle arc from unit vector a to unit vector b.
+
+    Examples
+    --------
+    >>> pts = arc(np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), n=3)
+    >>> np.round(pts, 6).tolist()
+    [[1.0, 0.0, 0.0], [0.707107, 0.707107, 0.0], [0.0, 1.0, 0.0]]
+    """
     omega = math.acos(float(np.clip(a @ b, -1.0, 1.0)))
     if omega < 1e-9:
         return np.stack([a] * n) * radius
@@ -37,7 +44,16 @@ def draw_mechanism(ax, design: Design, R: np.ndarray, theta1=None, color=None, a
                    label=None, show_axes=True, sensor: str | None = None) -> None:
     """Draw one configuration on a 3D axes. ``color`` None colours the legs A, B, C apart
     (leg palette); joints are marked by kind (circle actuated, square first passive, triangle
-    second passive) and ``sensor`` (a passive joint name) gets a ring: the 4th sensor."""
+    second passive) and ``sensor`` (a passive joint name) gets a ring: the 4th sensor.
+
+    Examples
+    --------
+    >>> d = Design.preset("haptic")
+    >>> ax = Figure().add_subplot(projection="3d")
+    >>> draw_mechanism(ax, d, d.central_rotation(0.5), sensor="theta3A")
+    >>> len(ax.lines) > 6  # links, axes and joint markers
+    True
+    """
     if theta1 is None:
         ik = inverse_kinematics(design, R)
         if not ik.ok:
@@ -108,7 +124,16 @@ def figure_mechanism(design: Design, rotations, labels=None, colors=None, title=
                      elev: float = 22.0, azim: float = 35.0,
                      sensor: str | None = None) -> Figure:
     """A figure with one or several configurations of ``design`` overlaid, with a key of the
-    legs (leg palette) and of the joints; ``sensor`` marks the 4th sensor's joint."""
+    legs (leg palette) and of the joints; ``sensor`` marks the 4th sensor's joint.
+
+    Examples
+    --------
+    >>> d = Design.preset("haptic")
+    >>> fig = figure_mechanism(d, [d.central_rotation(0.5)], labels=["home"], colors=["C0"],
+    ...                        title="haptic")
+    >>> fig.axes[0].name
+    '3d'
+    """
     rotations = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
     fig = Figure(figsize=(8.4, 6.0), dpi=130)
     # a "3d" projection makes Axes3D axes; add_axes is typed as returning plain Axes
@@ -139,7 +164,14 @@ def figure_singular_joints(design: Design, phi_center: float = 50 * math.pi / 18
                            half_range: float = 10 * math.pi / 180, n: int = 201) -> Figure:
     """The key fact of the central singularity: the actuated angles (left) hardly change while
     phi sweeps +-``half_range`` about the singular self-rotation; the passive joints (right) do.
-    Changes are relative to their value at ``phi_center`` (deg)."""
+    Changes are relative to their value at ``phi_center`` (deg).
+
+    Examples
+    --------
+    >>> fig = figure_singular_joints(Design.preset("haptic"), n=21)
+    >>> len(fig.axes)
+    2
+    """
     phi = np.linspace(phi_center - half_range, phi_center + half_range, n)
     ik = inverse_kinematics(design, design.central_rotation(phi))
     ik0 = inverse_kinematics(design, design.central_rotation(phi_center))
