@@ -69,7 +69,18 @@ GAUGE_PRIORITY = ("tilt1_uA", "tilt2_uA", "tilt1_uB", "tilt1_vA", "tilt2_vA", "t
 
 
 def index_of(name: str) -> int:
-    """Position of a parameter name in :data:`ALL_PARAMETERS`."""
+    """Position of a parameter name in :data:`ALL_PARAMETERS`.
+
+    Examples
+    --------
+    >>> index_of(ALL_PARAMETERS[12]) == 12
+    True
+    >>> try:
+    ...     index_of("no_such_parameter")
+    ... except InputError as exc:
+    ...     print(str(exc)[:44])
+    params: unknown parameter 'no_such_parameter
+    """
     try:
         return _INDEX[name]
     except KeyError:
@@ -155,7 +166,14 @@ def rodrigues(rv: np.ndarray) -> np.ndarray:
 
 
 def log_rotation(R: np.ndarray) -> np.ndarray:
-    """Rotation vectors (..., 3) of rotations (..., 3, 3) (accurate near zero)."""
+    """Rotation vectors (..., 3) of rotations (..., 3, 3) (accurate near zero).
+
+    Examples
+    --------
+    >>> from ..rotations import rotation_from_rotvec
+    >>> np.round(log_rotation(rotation_from_rotvec(np.array([1e-9, 0.2, -0.3]))), 12).tolist()
+    [1e-09, 0.2, -0.3]
+    """
 
     R = np.asarray(R, dtype=float)
     return Rotation.from_matrix(R.reshape(-1, 3, 3)).as_rotvec().reshape(R.shape[:-2] + (3,))
@@ -183,7 +201,14 @@ def _rot_about(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class Geometry:
     """A batch of geometries: u, w0 (B, 3, 3) in {B}, alpha2 (B, 3), v_platform (B, 3, 3) in
-    {P}, offsets (B, 9)."""
+    {P}, offsets (B, 9).
+
+    Examples
+    --------
+    >>> g = Chart(Design.preset("haptic")).geometry(np.zeros((2, 30)))
+    >>> g.u.shape, g.alpha2.shape, g.offsets.shape
+    ((2, 3, 3), (2, 3), (2, 9))
+    """
 
     u: np.ndarray
     w0: np.ndarray
@@ -235,7 +260,17 @@ class Chart:
 
     # ------------------------------------------------------------------ x -> geometry
     def geometry(self, x: np.ndarray) -> Geometry:
-        """Geometries of a batch of coordinates x (B, 30) (or (30,): B = 1)."""
+        """Geometries of a batch of coordinates x (B, 30) (or (30,): B = 1).
+
+        Examples
+        --------
+        >>> chart = Chart(Design.preset("haptic"))
+        >>> x = np.zeros(30)
+        >>> x[index_of(ALL_PARAMETERS[0])] = 0.01  # an encoder offset (rad)
+        >>> g = chart.geometry(x)
+        >>> round(float(g.offsets[0, 0] - chart.offsets[0]), 12)
+        0.01
+        """
         x = np.atleast_2d(np.asarray(x, dtype=float))
         B = x.shape[0]
         off = self.offsets + x[:, :9]
@@ -258,7 +293,17 @@ class Chart:
         return Geometry(u, w0, a2, vp, off)
 
     def design(self, x: np.ndarray, name: str | None = None) -> Design:
-        """The Design of coordinates x (30,): geometry and sensor model."""
+        """The Design of coordinates x (30,): geometry and sensor model.
+
+        Examples
+        --------
+        >>> chart = Chart(Design.preset("haptic"))
+        >>> x = np.zeros(30)
+        >>> x[0] = 0.01
+        >>> d = chart.design(x, name="as-built")
+        >>> d.name, round(float(d.offsets[0]), 12)
+        ('as-built', 0.01)
+        """
         g = self.geometry(x)
         nom = self.nominal
         return Design.from_axes(g.u[0], g.w0[0], g.alpha2[0], g.v_platform[0],
@@ -309,7 +354,15 @@ class Chart:
         return x
 
     def nominal_value(self, name: str) -> float:
-        """The drawing's value of a parameter (rad): the offset or link angle, 0 otherwise."""
+        """The drawing's value of a parameter (rad): the offset or link angle, 0 otherwise.
+
+        Examples
+        --------
+        >>> d = Design.preset("haptic")
+        >>> chart = Chart(d)
+        >>> chart.nominal_value(ALL_PARAMETERS[0]) == float(d.offsets[0])
+        True
+        """
         i = index_of(name)
         if i < 9:
             return float(self.offsets[i])
@@ -361,7 +414,14 @@ def frame_rotated(design: Design, base: np.ndarray | None = None,
 def gauge_generators(chart: Chart, at: Design | None = None, h: float = 1e-6) -> np.ndarray:
     """(30, 6) chart directions of the frame rotations at the design ``at`` (default the
     nominal one): columns 0-2 the whole base turned about e_x, e_y, e_z, columns 3-5 the whole
-    platform frame (central differences of :meth:`Chart.coordinates`)."""
+    platform frame (central differences of :meth:`Chart.coordinates`).
+
+    Examples
+    --------
+    >>> G = gauge_generators(Chart(Design.preset("haptic")))
+    >>> G.shape, int(np.linalg.matrix_rank(G, tol=1e-6))  # six frame rotations, independent
+    ((30, 6), 6)
+    """
     at = chart.nominal if at is None else at
     out = np.empty((30, 6))
     for j in range(6):
@@ -401,6 +461,16 @@ def joint_angles(g: Geometry, R: np.ndarray, working_mode: np.ndarray, derivativ
     theta : (B, n, 9) in sensor order (NaN where a leg cannot close)
     ok : (B, n) bool
     D : (B, n, 9, 3), only with ``derivatives``
+
+    Examples
+    --------
+    >>> from ..inverse import inverse_kinematics
+    >>> d = Design.preset("haptic")
+    >>> chart = Chart(d)
+    >>> R = d.central_rotation(np.array([0.3, 0.6]))
+    >>> theta, ok = joint_angles(chart.geometry(np.zeros(30)), R, chart.working_mode)
+    >>> theta.shape, ok.tolist(), bool(np.allclose(theta[0], inverse_kinematics(d, R).joints))
+    ((1, 2, 9), [[True, True]], True)
     """
     u = g.u[:, None]  # (B, 1, 3, 3)
     w0 = g.w0[:, None]
