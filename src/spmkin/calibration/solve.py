@@ -72,6 +72,23 @@ def _wrap(a):
 
 @dataclass
 class Problem:
+    """Problem.
+
+    Examples
+    --------
+    >>> from ..inverse import inverse_kinematics
+    >>> from .simulate import random_poses
+    >>> d = Design.preset("haptic")
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> chart = Chart(d)
+    >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
+    >>> idx = np.array([ALL_SENSORS.index(s) for s in sensors])
+    >>> R = random_poses(d, 6, seed=0)  # reachable poses
+    >>> z = inverse_kinematics(d, R).joints[:, idx]  # noise-free readings, zero offsets
+    >>> prob = Problem(chart, sel, sensors, idx, np.ones(4), np.full(4, 1e-3), z, None, 1.0)
+    >>> prob.rows, prob.full(np.ones(4))[sel].tolist()
+    (4, [1.0, 1.0, 1.0, 1.0])
+    """
     chart: Chart
     sel: np.ndarray  # chart indices of the selected parameters
     sensors: tuple[str, ...]
@@ -84,9 +101,44 @@ class Problem:
 
     @property
     def rows(self) -> int:
+        """rows.
+
+        Examples
+        --------
+        >>> from ..inverse import inverse_kinematics
+        >>> from .simulate import random_poses
+        >>> d = Design.preset("haptic")
+        >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+        >>> chart = Chart(d)
+        >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
+        >>> idx = np.array([ALL_SENSORS.index(s) for s in sensors])
+        >>> R = random_poses(d, 6, seed=0)  # reachable poses
+        >>> z = inverse_kinematics(d, R).joints[:, idx]  # noise-free readings, zero offsets
+        >>> prob = Problem(chart, sel, sensors, idx, np.ones(4), np.full(4, 1e-3), z, None, 1.0)
+        >>> prob.rows  # one residual per sensor (and three with a reference orientation)
+        4
+        """
         return len(self.sensors) + (3 if self.reference is not None else 0)
 
     def full(self, x_sel: np.ndarray) -> np.ndarray:
+        """full.
+
+        Examples
+        --------
+        >>> from ..inverse import inverse_kinematics
+        >>> from .simulate import random_poses
+        >>> d = Design.preset("haptic")
+        >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+        >>> chart = Chart(d)
+        >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
+        >>> idx = np.array([ALL_SENSORS.index(s) for s in sensors])
+        >>> R = random_poses(d, 6, seed=0)  # reachable poses
+        >>> z = inverse_kinematics(d, R).joints[:, idx]  # noise-free readings, zero offsets
+        >>> prob = Problem(chart, sel, sensors, idx, np.ones(4), np.full(4, 1e-3), z, None, 1.0)
+        >>> x = prob.full(np.array([0.1, 0.2, 0.3, 0.4]))
+        >>> x.shape, x[sel].tolist(), float(x.sum())
+        ((30,), [0.1, 0.2, 0.3, 0.4], 1.0)
+        """
         x = np.zeros(30)
         x[self.sel] = x_sel
         return x
@@ -102,7 +154,24 @@ class _Eval:
 
 def evaluate(prob: Problem, x_sel: np.ndarray, R: np.ndarray, poses: np.ndarray,
               jac: bool = True) -> _Eval:
-    """Residuals (sigma units) and Jacobians at the poses ``poses`` (indices)."""
+    """Residuals (sigma units) and Jacobians at the poses ``poses`` (indices).
+
+    Examples
+    --------
+    >>> from ..inverse import inverse_kinematics
+    >>> from .simulate import random_poses
+    >>> d = Design.preset("haptic")
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> chart = Chart(d)
+    >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
+    >>> idx = np.array([ALL_SENSORS.index(s) for s in sensors])
+    >>> R = random_poses(d, 6, seed=0)  # reachable poses
+    >>> z = inverse_kinematics(d, R).joints[:, idx]  # noise-free readings, zero offsets
+    >>> prob = Problem(chart, sel, sensors, idx, np.ones(4), np.full(4, 1e-3), z, None, 1.0)
+    >>> ev = evaluate(prob, np.zeros(4), R, np.arange(6))
+    >>> bool(np.abs(ev.r).max() < 1e-6), bool(ev.ok.all()), ev.JR.shape, ev.Jp.shape
+    (True, True, (6, 4, 3), (6, 4, 4))
+    """
     chart = prob.chart
     x = prob.full(x_sel)
     z = prob.z[poses]
@@ -193,7 +262,27 @@ def _schur(JR, Jp, r, lam, free):
 
 def information(JR: np.ndarray, Jp: np.ndarray) -> np.ndarray:
     """The parameter information with the orientations eliminated: sum over poses of
-    ``Jp^T (I - JR (JR^T JR)^-1 JR^T) Jp`` (p, p)."""
+    ``Jp^T (I - JR (JR^T JR)^-1 JR^T) Jp`` (p, p).
+
+    Examples
+    --------
+    >>> from ..inverse import inverse_kinematics
+    >>> from .simulate import random_poses
+    >>> d = Design.preset("haptic")
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> chart = Chart(d)
+    >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
+    >>> idx = np.array([ALL_SENSORS.index(s) for s in sensors])
+    >>> R = random_poses(d, 6, seed=0)  # reachable poses
+    >>> z = inverse_kinematics(d, R).joints[:, idx]  # noise-free readings, zero offsets
+    >>> prob = Problem(chart, sel, sensors, idx, np.ones(4), np.full(4, 1e-3), z, None, 1.0)
+    >>> ev = evaluate(prob, np.zeros(4), R, np.arange(6))
+    >>> S = information(ev.JR, ev.Jp)
+    >>> S.shape, bool(np.allclose(S, S.T))
+    ((4, 4), True)
+    >>> int(np.linalg.matrix_rank(S, tol=1e-6 * np.abs(S).max()))  # the 4 offsets determined
+    4
+    """
     H = np.einsum("nmi,nmj->nij", JR, JR)
     A = np.einsum("nmi,nmj->nij", JR, Jp)
     return np.einsum("nmi,nmj->ij", Jp, Jp) - np.einsum("nki,nkj->ij", A,
@@ -237,7 +326,20 @@ def _gauss_newton(prob, x, R, poses, free, k, max_iter, tol=1e-10):
 
 @dataclass(frozen=True)
 class ParameterRow:
-    """One row of the parameter table (radians)."""
+    """One row of the parameter table (radians).
+
+    Examples
+    --------
+    >>> from .simulate import perturbed, simulate_log
+    >>> nominal = Design.preset("haptic")
+    >>> device = perturbed(nominal, math.radians(0.3), seed=1)
+    >>> log = simulate_log(device.design, 8, math.radians(0.01), seed=2,
+    ...                    sensors=("theta1A", "theta1B", "theta1C", "theta2A", "theta3A"))
+    >>> cal = calibrate(nominal, log.readings, math.radians(0.01), params="offsets")
+    >>> row = cal.parameters[0]
+    >>> row.name, row.held, bool(row.sigma > 0)
+    ('offset_theta1A', '', True)
+    """
 
     name: str
     nominal: float
@@ -250,7 +352,20 @@ class ParameterRow:
 @dataclass(frozen=True)
 class Direction:
     """An eigen-direction of the parameter information: predicted 1-sigma (rad, inf for a
-    null direction), the parameters it moves (name, coefficient; largest first) and a label."""
+    null direction), the parameters it moves (name, coefficient; largest first) and a label.
+
+    Examples
+    --------
+    >>> from .simulate import perturbed, simulate_log
+    >>> nominal = Design.preset("haptic")
+    >>> device = perturbed(nominal, math.radians(0.3), seed=1)
+    >>> log = simulate_log(device.design, 8, math.radians(0.01), seed=2,
+    ...                    sensors=("theta1A", "theta1B", "theta1C", "theta2A", "theta3A"))
+    >>> cal = calibrate(nominal, log.readings, math.radians(0.01), params="offsets")
+    >>> weakest = cal.spectrum[0]
+    >>> bool(weakest.sigma > 0), len(weakest.combination) >= 1
+    (True, True)
+    """
 
     sigma: float
     combination: tuple[tuple[str, float], ...]
@@ -290,6 +405,21 @@ class Calibration:
     iterations : int
     status : int  a :class:`spmkin.status.Status` code (OK, NOT_CONVERGED, ...).
     warnings : list of str
+
+    Examples
+    --------
+    >>> from .simulate import perturbed, simulate_log
+    >>> nominal = Design.preset("haptic")
+    >>> device = perturbed(nominal, math.radians(0.3), seed=1)
+    >>> log = simulate_log(device.design, 8, math.radians(0.01), seed=2,
+    ...                    sensors=("theta1A", "theta1B", "theta1C", "theta2A", "theta3A"))
+    >>> cal = calibrate(nominal, log.readings, math.radians(0.01), params="offsets")
+    >>> cal.ok, cal.reason, cal.estimated[:2]
+    (True, '', ('offset_theta1A', 'offset_theta1B'))
+    >>> print(cal.message)
+    estimated 5 parameter(s) from 8 pose(s).
+    >>> cal.correlation.shape, sorted(cal.sigmas) == sorted(cal.estimates)
+    ((5, 5), True)
     """
 
     design: Design
@@ -320,31 +450,85 @@ class Calibration:
 
     @property
     def ok(self) -> bool:
+        """ok.
+
+        Examples
+        --------
+        >>> from types import SimpleNamespace
+        >>> Calibration.ok.fget(SimpleNamespace(status=Status.OK))
+        True
+        """
         return self.status == Status.OK
 
     @property
     def reason(self) -> str:
+        """reason.
+
+        Examples
+        --------
+        >>> from types import SimpleNamespace
+        >>> Calibration.reason.fget(SimpleNamespace(status=Status.NOT_CONVERGED))
+        'not converged'
+        """
         return reason_of(self.status)
 
     @property
     def correlation(self) -> np.ndarray:
+        """correlation.
+
+        Examples
+        --------
+        >>> from types import SimpleNamespace
+        >>> cov = np.array([[4.0, 1.0], [1.0, 1.0]])
+        >>> Calibration.correlation.fget(SimpleNamespace(covariance=cov)).tolist()
+        [[1.0, 0.5], [0.5, 1.0]]
+        """
         s = np.sqrt(np.diag(self.covariance))
         return self.covariance / np.outer(s, s) if len(s) else self.covariance
 
     @property
     def sigmas(self) -> dict[str, float]:
-        """1-sigma of each estimated parameter (rad)."""
+        """1-sigma of each estimated parameter (rad).
+
+        Examples
+        --------
+        >>> from types import SimpleNamespace
+        >>> c = SimpleNamespace(covariance=np.diag([4e-6, 1e-6]),
+        ...                     estimated=("offset_theta1A", "offset_theta3A"))
+        >>> Calibration.sigmas.fget(c)
+        {'offset_theta1A': 0.002, 'offset_theta3A': 0.001}
+        """
         return {n: float(math.sqrt(self.covariance[i, i]))
                 for i, n in enumerate(self.estimated)}
 
     @property
     def estimates(self) -> dict[str, float]:
-        """Value of every requested parameter (rad; nominal where held)."""
+        """Value of every requested parameter (rad; nominal where held).
+
+        Examples
+        --------
+        >>> from types import SimpleNamespace
+        >>> rows = (ParameterRow("offset_theta1A", 0.0, 0.01, 0.001, 10.0, ""),
+        ...         ParameterRow("offset_theta1B", 0.0, 0.0, math.nan, math.nan, "the gauge"))
+        >>> Calibration.estimates.fget(SimpleNamespace(parameters=rows))
+        {'offset_theta1A': 0.01, 'offset_theta1B': 0.0}
+        """
         return {r.name: r.estimate for r in self.parameters}
 
     @property
     def message(self) -> str:
-        """One paragraph: what was estimated, what was refused and why."""
+        """One paragraph: what was estimated, what was refused and why.
+
+        Examples
+        --------
+        >>> from types import SimpleNamespace
+        >>> c = SimpleNamespace(estimated=("offset_theta3A",), chi2=np.ones(10),
+        ...                     outliers=np.array([4]), held={"offset_theta1B": "the gauge"},
+        ...                     status=Status.OK)
+        >>> print(Calibration.message.fget(c))  # doctest: +NORMALIZE_WHITESPACE
+        estimated 1 parameter(s) from 9 pose(s). held at nominal (not determined by this
+        log): offset_theta1B (the gauge). 1 outlier pose(s) dropped.
+        """
         parts = [f"estimated {len(self.estimated)} parameter(s) from "
                  f"{int(np.sum(np.isfinite(self.chi2)) - len(self.outliers))} pose(s)"]
         if self.held:
@@ -357,7 +541,16 @@ class Calibration:
         return ". ".join(parts) + "."
 
     def table(self, degrees: bool = True) -> str:
-        """The parameter table as Markdown (degrees by default)."""
+        """The parameter table as Markdown (degrees by default).
+
+        Examples
+        --------
+        >>> from types import SimpleNamespace
+        >>> rows = (ParameterRow("offset_theta1A", 0.0, math.radians(0.03),
+        ...                      math.radians(0.004), 7.5, ""),)
+        >>> print(Calibration.table(SimpleNamespace(parameters=rows)).splitlines()[2])
+        | offset_theta1A | 0.00000 | 0.03000 | 0.00400 | +7.5 | estimated |
+        """
         f = math.degrees if degrees else float
         unit = "deg" if degrees else "rad"
         lines = [f"| parameter | nominal ({unit}) | estimate ({unit}) | 1-sigma ({unit}) | "
@@ -375,6 +568,19 @@ class Calibration:
         The truth is first expressed in this calibration's gauge (the frame rotations that
         bring its held frame parameters to their nominal values), since no reading tells
         frames apart.
+
+        Examples
+        --------
+        >>> from .simulate import perturbed, simulate_log
+        >>> nominal = Design.preset("haptic")
+        >>> device = perturbed(nominal, math.radians(0.3), seed=1)
+        >>> log = simulate_log(device.design, 8, math.radians(0.01), seed=2,
+        ...                    sensors=("theta1A", "theta1B", "theta1C", "theta2A", "theta3A"))
+        >>> cal = calibrate(nominal, log.readings, math.radians(0.01), params="offsets")
+        >>> cmp = cal.compare(device.design)
+        >>> truth, diff, in_sigmas = cmp["offset_theta3A"]
+        >>> bool(abs(in_sigmas) < 5)  # the estimate agrees with the truth within its uncertainty
+        True
         """
         x_true = truth_coordinates(self, truth)
         out = {}
@@ -389,7 +595,20 @@ class Calibration:
 
 def truth_coordinates(cal: Calibration, truth: Design) -> np.ndarray:
     """Chart coordinates (30,) of ``truth`` in the gauge of ``cal`` (see
-    :meth:`Calibration.compare`)."""
+    :meth:`Calibration.compare`).
+
+    Examples
+    --------
+    >>> from .simulate import perturbed, simulate_log
+    >>> nominal = Design.preset("haptic")
+    >>> device = perturbed(nominal, math.radians(0.3), seed=1)
+    >>> log = simulate_log(device.design, 8, math.radians(0.01), seed=2,
+    ...                    sensors=("theta1A", "theta1B", "theta1C", "theta2A", "theta3A"))
+    >>> cal = calibrate(nominal, log.readings, math.radians(0.01), params="offsets")
+    >>> x = truth_coordinates(cal, device.design)
+    >>> x.shape, bool(np.all(np.isfinite(x)))
+    ((30,), True)
+    """
     from scipy.optimize import least_squares  # heavy optional: scipy.optimize
 
     chart = cal.chart
@@ -410,7 +629,25 @@ def truth_coordinates(cal: Calibration, truth: Design) -> np.ndarray:
 # ---------------------------------------------------------------------- identifiability
 def gauge_spans(chart: Chart, sel: np.ndarray, at: Design | None = None):
     """Orthonormal bases (p, k) of the base, platform and joint frame rotations expressible
-    with the selected parameters alone."""
+    with the selected parameters alone.
+
+    Examples
+    --------
+    >>> from ..inverse import inverse_kinematics
+    >>> from .simulate import random_poses
+    >>> d = Design.preset("haptic")
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> chart = Chart(d)
+    >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
+    >>> idx = np.array([ALL_SENSORS.index(s) for s in sensors])
+    >>> R = random_poses(d, 6, seed=0)  # reachable poses
+    >>> z = inverse_kinematics(d, R).joints[:, idx]  # noise-free readings, zero offsets
+    >>> prob = Problem(chart, sel, sensors, idx, np.ones(4), np.full(4, 1e-3), z, None, 1.0)
+    >>> [g.shape[1] for g in gauge_spans(chart, sel)]  # offsets alone turn no frame
+    [0, 0, 0]
+    >>> [g.shape[1] for g in gauge_spans(chart, np.arange(9, 30))]  # the geometry: the platform's
+    [0, 3, 3]
+    """
     G = gauge_generators(chart, at)
     excl = np.setdiff1d(np.arange(30), sel)
     out = []
@@ -467,7 +704,26 @@ def _pivot(N: np.ndarray, order, exclude) -> list[int]:
 
 
 def choose_held(S: np.ndarray, names: Sequence[str], max_sigma: float, spans):
-    """Held parameters (positions, reasons) and the spectrum of S."""
+    """Held parameters (positions, reasons) and the spectrum of S.
+
+    Examples
+    --------
+    >>> from ..inverse import inverse_kinematics
+    >>> from .simulate import random_poses
+    >>> d = Design.preset("haptic")
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> chart = Chart(d)
+    >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
+    >>> idx = np.array([ALL_SENSORS.index(s) for s in sensors])
+    >>> R = random_poses(d, 6, seed=0)  # reachable poses
+    >>> z = inverse_kinematics(d, R).joints[:, idx]  # noise-free readings, zero offsets
+    >>> prob = Problem(chart, sel, sensors, idx, np.ones(4), np.full(4, 1e-3), z, None, 1.0)
+    >>> ev = evaluate(prob, np.zeros(4), R, np.arange(6))
+    >>> held, free = choose_held(information(ev.JR, ev.Jp), [f"offset_{s}" for s in sensors],
+    ...                          math.inf, gauge_spans(chart, sel))
+    >>> held, free  # no frame rotation in these four offsets: all of them estimated
+    ({}, [0, 1, 2, 3])
+    """
     p = len(names)
     held: dict[int, str] = {}
     free = list(range(p))
