@@ -35,7 +35,17 @@ _DESIGN_HELP = f"a preset ({', '.join(PRESETS)}) or a TOML design file (default 
 
 
 def register(sub, design_help: str | None = None) -> None:
-    """Add ``calibrate`` and ``simulate-log`` to the subparsers of ``spmkin``."""
+    """Add ``calibrate`` and ``simulate-log`` to the subparsers of ``spmkin``.
+
+    Examples
+    --------
+    >>> from ..cliargs import Parser
+    >>> parser = Parser(prog="spmkin")
+    >>> register(parser.add_subparsers(dest="command"))
+    >>> args = parser.parse_args(["simulate-log", "-o", "log.csv", "-n", "20"])
+    >>> args.samples, args.sensors, args.func is cmd_simulate_log
+    (20, 'theta1A,theta1B,theta1C,theta2A,theta3A', True)
+    """
     design_help = design_help or _DESIGN_HELP
     p = sub.add_parser("calibrate", help="identify the as-built geometry and encoder offsets "
                        "from a log of redundant readings (or plan the poses of such a log)")
@@ -104,7 +114,19 @@ def _sensor_list(text: str) -> tuple[str, ...]:
 
 
 def read_log(path: str, sensors=None) -> tuple[tuple[str, ...], np.ndarray]:
-    """Sensors and readings (n, m) in rad of a log CSV (degrees)."""
+    """Sensors and readings (n, m) in rad of a log CSV (degrees).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = os.path.join(tmp, "log.csv")
+    ...     with open(path, "w") as fh:
+    ...         _ = fh.write("t,theta1A,theta1B,theta1C,theta3A\\n0,10,20,30,5\\n")
+    ...     sensors, z = read_log(path)
+    >>> sensors, np.round(np.degrees(z), 9).tolist()
+    (('theta1A', 'theta1B', 'theta1C', 'theta3A'), [[10.0, 20.0, 30.0, 5.0]])
+    """
     try:
         fh = open(path, newline="")
     except OSError as exc:
@@ -146,6 +168,23 @@ def _write_poses(path: str, R: np.ndarray) -> None:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
+    """cmd_calibrate.
+
+    Examples
+    --------
+    >>> import contextlib, io, os, tempfile
+    >>> from spmkin.cli import main
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     log = os.path.join(tmp, "log.csv")
+    ...     assert main(["simulate-log", "-n", "8", "--sigma-deg", "0.01", "-o", log]) == 0
+    ...     err = io.StringIO()  # the parameter table and the fit's warnings go to stderr
+    ...     with contextlib.redirect_stderr(err):
+    ...         code = main(["calibrate", log, "--sigma-deg", "0.01", "-o",
+    ...                      os.path.join(tmp, "calibrated.toml")])
+    ...     written = os.path.exists(os.path.join(tmp, "calibrated.toml"))
+    >>> code, "| offset_theta3A |" in err.getvalue(), written
+    (0, True, True)
+    """
     from .plan import calibration_poses  # start-up: the solver loads scipy.stats
     from .solve import calibrate  # start-up: the solver loads scipy.stats
 
@@ -199,6 +238,20 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate_log(args: argparse.Namespace) -> int:
+    """cmd_simulate_log.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from spmkin.cli import main
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     log = os.path.join(tmp, "log.csv")
+    ...     code = main(["simulate-log", "-n", "3", "--sensors", "theta1A,theta1B,theta1C,theta3A",
+    ...                  "-o", log, "--truth", os.path.join(tmp, "truth.toml")])
+    ...     lines = open(log).read().splitlines()
+    >>> code, lines[0], len(lines)
+    (0, 't,theta1A,theta1B,theta1C,theta3A', 4)
+    """
     from .simulate import perturbed, simulate_log  # start-up: loads scipy.stats
 
     design = Design.from_spec(args.design)

@@ -42,6 +42,14 @@ class PosePlan:
     sigma_planned, sigma_random : dict name -> rad
         Predicted 1-sigma of each parameter from the planned poses and from n random poses
         of the same pool.
+
+    Examples
+    --------
+    >>> plan = calibration_poses(Design.preset("haptic"), 10, "offsets", candidates=60)
+    >>> plan.R.shape, plan.parameters[:2]
+    ((10, 3, 3), ('offset_theta1A', 'offset_theta1B'))
+    >>> all(plan.sigma_planned[n] > 0 for n in plan.parameters)
+    True
     """
 
     R: np.ndarray
@@ -51,7 +59,16 @@ class PosePlan:
     sigma_random: dict
 
     def table(self) -> str:
-        """Markdown: predicted 1-sigma (deg), planned vs random."""
+        """Markdown: predicted 1-sigma (deg), planned vs random.
+
+        Examples
+        --------
+        >>> plan = PosePlan(np.zeros((0, 3, 3)), ("offset_theta3A",), {},
+        ...                 {"offset_theta3A": math.radians(0.01)},
+        ...                 {"offset_theta3A": math.radians(0.02)})
+        >>> print(plan.table().splitlines()[2])
+        | offset_theta3A | 0.01000 | 0.02000 | 2.00 |
+        """
         lines = ["| parameter | planned 1-sigma (deg) | random 1-sigma (deg) | ratio |",
                  "| --- | --- | --- | --- |"]
         for n in self.parameters:

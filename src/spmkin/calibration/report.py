@@ -137,6 +137,17 @@ def write_report(cal: Calibration, out_dir, truth: Design | None = None, truth_R
     Returns
     -------
     Path of ``report.md``.
+
+    Examples
+    --------
+    The figures take seconds, so the doctests do not run this one:
+
+    >>> from .simulate import simulate_log  # doctest: +SKIP
+    >>> from .solve import calibrate  # doctest: +SKIP
+    >>> log = simulate_log(Design.preset("haptic"), 50, 1e-4, seed=1)  # doctest: +SKIP
+    >>> cal = calibrate(Design.preset("haptic"), log.readings, 1e-4)  # doctest: +SKIP
+    >>> write_report(cal, "calibration-report").name  # doctest: +SKIP
+    'report.md'
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

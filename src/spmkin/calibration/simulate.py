@@ -47,6 +47,12 @@ class AsBuilt:
         device frames.
     scale : float
     seed : int
+
+    Examples
+    --------
+    >>> a = perturbed(Design.preset("haptic"), math.radians(0.2), seed=3)
+    >>> sorted(a.truth)[:2], a.nominal.name
+    (['alpha1_A', 'alpha1_B'], 'haptic')
     """
 
     design: Design
@@ -155,7 +161,14 @@ def random_poses(design: Design, n: int, seed=0, *, sensors: Sequence[str] = DEF
 @dataclass(frozen=True)
 class Log:
     """A simulated log: ``readings`` sensor -> (n,) rad, the true orientations ``R`` (n, 3, 3),
-    times ``t`` (n,), and the indices of the poses made outliers."""
+    times ``t`` (n,), and the indices of the poses made outliers.
+
+    Examples
+    --------
+    >>> log = simulate_log(Design.preset("haptic"), 6, math.radians(0.01), seed=1, outliers=2)
+    >>> log.R.shape, log.t.shape, len(log.outliers)
+    ((6, 3, 3), (6,), 2)
+    """
 
     readings: dict
     R: np.ndarray

@@ -32,7 +32,20 @@ DEG = math.pi / 180.0
 
 
 def estimate_with(design: Design, readings: dict, sigma):
-    """:func:`spmkin.estimate` from readings through ``design``'s sensor model: (R, ok)."""
+    """:func:`spmkin.estimate` from readings through ``design``'s sensor model: (R, ok).
+
+    Examples
+    --------
+    >>> from ..inverse import inverse_kinematics
+    >>> from ..sensors import ALL_SENSORS, readings_from_joints
+    >>> d = Design.preset("haptic").with_sensor_model(offsets={"theta3A": 0.01})
+    >>> R_true = d.central_rotation(np.array([0.4]))
+    >>> joints = inverse_kinematics(d, R_true).joints
+    >>> z = {s: readings_from_joints(d, s, joints[:, ALL_SENSORS.index(s)]) for s in SENSORS_5}
+    >>> R, ok = estimate_with(d, z, 1e-3)
+    >>> ok.tolist(), bool(geodesic_angle(R, R_true)[0] < 1e-9)
+    ([True], True)
+    """
     plain = design.replace(offsets=(0.0,) * 9, directions=(1,) * 9)
     joints = {s: joints_from_readings(design, s, z) for s, z in readings.items()}
     est = estimate(plain, joints, sigma)
@@ -43,7 +56,16 @@ def estimate_with(design: Design, readings: dict, sigma):
 class AsBuiltStudy:
     """Result of :func:`as_built_study`: per model the geodesic errors of its best fit (rad,
     NaN where there is none), the table rows (``flagged``: fits the estimator did not call
-    ok) and the calibrations."""
+    ok) and the calibrations.
+
+    Examples
+    --------
+    >>> row = {"model": "nominal", "sensors": 5, "median_deg": 0.3, "rms_deg": 0.35,
+    ...        "p95_deg": 0.6, "failed": 0, "flagged": 1}
+    >>> s = AsBuiltStudy(errors={}, rows=[row], calibrations={}, device=None, seconds={})
+    >>> s.rows[0]["model"]
+    'nominal'
+    """
 
     errors: dict
     rows: list
@@ -52,6 +74,16 @@ class AsBuiltStudy:
     seconds: dict
 
     def table(self) -> str:
+        """table.
+
+        Examples
+        --------
+        >>> row = {"model": "nominal", "sensors": 5, "median_deg": 0.3, "rms_deg": 0.35,
+        ...        "p95_deg": 0.6, "failed": 0, "flagged": 1}
+        >>> s = AsBuiltStudy(errors={}, rows=[row], calibrations={}, device=None, seconds={})
+        >>> print(s.table().splitlines()[2])
+        | nominal | 5 | 0.3000 | 0.3500 | 0.6000 | 0 | 1 |
+        """
         lines = ["| model | sensors | median (deg) | RMS (deg) | 95 % (deg) | no fit | "
                  "flagged |", "| --- | --- | --- | --- | --- | --- | --- |"]
         for r in self.rows:
@@ -137,6 +169,12 @@ def campaign(seeds: int = 50, design: Design | None = None, scale=(0.2 * DEG, 0.
 
     Returns a dict with ``within3`` (overall fraction), ``ratio`` (name -> ratio), ``worst``
     (the largest |ratio - 1|), ``seconds`` (per calibration) and ``plan`` (the pose plan).
+
+    Examples
+    --------
+    >>> out = campaign(seeds=1, n=12, params="offsets", sigma=0.01 * DEG)
+    >>> sorted(out), 0.0 <= out["within3"] <= 1.0
+    (['plan', 'ratio', 'seconds', 'within3', 'worst'], True)
     """
     design = design or Design.preset("haptic")
     plan = calibration_poses(design, n, params, sensors, sigma, seed=12345)
