@@ -8,10 +8,12 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from spmkin.cli import main
+from spmkin.errors import InputError
 from spmkin.status import Status
 from spmkin.sweep import metrics
 from spmkin.sweep.engine import read_dataset, run_sweep
-from spmkin.sweep.grid import design_grid
+from spmkin.sweep.grid import design_grid, parse_values, parse_working_modes
 from spmkin.sweep.metrics import SweepSpec, evaluate_design
 
 EYE = design_grid([90.0], [90.0], [math.degrees(math.acos(1 / math.sqrt(3)))], [90.0])[0]
@@ -49,3 +51,22 @@ def test_flagged_fraction_is_stored_and_bounds_the_ill_posed_one(tmp_path):
         assert 0.0 <= ill <= cf <= 1.0 and 0.0 <= mle <= 1.0
         assert math.isinf(d["cf_p90_deg"][i]) == (round(cf * n) > n // 10)
         assert math.isinf(d["mle_p90_deg"][i]) == (round(mle * n) > n // 10)
+
+
+@pytest.mark.parametrize("text", ["nan", "30,inf", "nan:90:5", "30:inf:5"])
+def test_grid_values_refuse_nan_and_inf(text):
+    with pytest.raises(InputError, match="expected start:stop:step"):
+        parse_values(text, "beta")
+
+
+@pytest.mark.parametrize("text", ["++", "+++,", "", "+x", "1,1", "1,2,1", "a,b,c"])
+def test_malformed_working_modes_are_input_errors(text):
+    with pytest.raises(InputError, match="--working-mode"):
+        parse_working_modes(text)
+
+
+def test_sweep_command_refuses_a_nan_range_with_one_line(tmp_path, capsys):
+    code = main(["sweep", "--alpha1", "nan", "--alpha2", "90", "--out", str(tmp_path / "s"),
+                 "--workers", "0"])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "--alpha1" in err

@@ -202,7 +202,6 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         if args.output:
             _write_poses(args.output, plan.R)
         else:
-
             e = np.degrees(euler_from_rotation(plan.R))
             write_rows(sys.stdout, ["t", "psi", "theta", "phi"],
                        ([float(i), *map(float, e[i])] for i in range(len(e))))

@@ -928,7 +928,6 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     R0 = np.full((n, 3, 3), np.nan)
     start = np.zeros(n, bool)
     if m >= 4:
-
         plain = design.replace(offsets=(0.0,) * 9, directions=(1,) * 9)
         joints = {s: joints_from_readings(design, s, z[:, q]) for q, s in enumerate(sensors)}
         est = estimate(plain, joints, dict(zip(sensors, sig.tolist(), strict=True)))

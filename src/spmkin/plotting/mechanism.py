@@ -145,10 +145,10 @@ def figure_mechanism(design: Design, rotations, labels=None, colors=None, title=
                        alpha=1.0 if len(rotations) == 1 else 0.85,
                        sensor=sensor if i == 0 else None)
     handles = _key_handles(sensor, legs=colors is None)
-    if labels is not None:
-
+    if labels is not None:  # without colours the legs are coloured apart: a neutral key line
+        key = colors if colors is not None else ["#444444"] * len(labels)
         handles = [Line2D([], [], color=c, lw=2, label=lab)
-                   for c, lab in zip(colors, labels, strict=False)] + handles
+                   for c, lab in zip(key, labels, strict=False)] + handles
     fig.legend(handles=handles, loc="center left", bbox_to_anchor=(0.67, 0.5), fontsize=9,
                frameon=False)
     if title is None:

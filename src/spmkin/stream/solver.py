@@ -237,7 +237,6 @@ class StreamSolver:
             euler_quaternion_fast(np.nan_to_num(out.R))  # the records' angles
         self.tracker.reset(self.initial)
         if self.unwrap:
-
             self._yaw = YawUnwrapper(self.design.symmetry_axis)
 
     # ---------------------------------------------------------------- pieces

@@ -18,8 +18,6 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from dask.distributed import Client, LocalCluster, as_completed
-
 from ..errors import InputError
 from .grid import DesignPoint
 from .metrics import SweepSpec, evaluate_design, solves_per_design
@@ -250,6 +248,7 @@ def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: 
         for ch in chunks:
             record(ch, evaluate_chunk(ch, spec))
     else:
+        from dask.distributed import Client, LocalCluster, as_completed  # heavy optional: dask
 
         cluster = None
         if scheduler:

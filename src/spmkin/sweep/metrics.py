@@ -163,7 +163,6 @@ def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
                 "cf_ill_posed_fraction": float((cf.status == Status.ILL_POSED).mean()),
                 "cf_flagged_fraction": float((~cf.ok).mean())}
         if spec.mle:
-
             sensors = ACTUATED + (sensor,)
             # started from the closed form, else the mode that best fits every reading
             est = estimate(design, {s: noisy[:, ALL_SENSORS.index(s)] for s in sensors}, sigma)
