@@ -330,15 +330,14 @@ class ParameterRow:
 
     Examples
     --------
-    >>> from .simulate import perturbed, simulate_log
-    >>> nominal = Design.preset("haptic")
-    >>> device = perturbed(nominal, math.radians(0.3), seed=1)
-    >>> log = simulate_log(device.design, 8, math.radians(0.01), seed=2,
-    ...                    sensors=("theta1A", "theta1B", "theta1C", "theta2A", "theta3A"))
-    >>> cal = calibrate(nominal, log.readings, math.radians(0.01), params="offsets")
-    >>> row = cal.parameters[0]
-    >>> row.name, row.held, bool(row.sigma > 0)
-    ('offset_theta1A', '', True)
+    >>> row = ParameterRow("offset_theta3A", nominal=0.0, estimate=0.002, sigma=0.0001,
+    ...                    change_sigmas=20.0, held="")
+    >>> row.held or "estimated", round(math.degrees(row.estimate - row.nominal), 4)
+    ('estimated', 0.1146)
+    >>> ParameterRow("offset_theta1A", 0.0, 0.0, math.nan, math.nan, "the gauge").held
+    'the gauge'
+
+    The rows of a fit are :attr:`Calibration.parameters` (see :func:`calibrate`).
     """
 
     name: str
@@ -356,15 +355,13 @@ class Direction:
 
     Examples
     --------
-    >>> from .simulate import perturbed, simulate_log
-    >>> nominal = Design.preset("haptic")
-    >>> device = perturbed(nominal, math.radians(0.3), seed=1)
-    >>> log = simulate_log(device.design, 8, math.radians(0.01), seed=2,
-    ...                    sensors=("theta1A", "theta1B", "theta1C", "theta2A", "theta3A"))
-    >>> cal = calibrate(nominal, log.readings, math.radians(0.01), params="offsets")
-    >>> weakest = cal.spectrum[0]
-    >>> bool(weakest.sigma > 0), len(weakest.combination) >= 1
-    (True, True)
+    >>> weak = Direction(sigma=math.radians(0.5),
+    ...                  combination=(("offset_theta1A", 0.71), ("offset_theta2A", -0.70)),
+    ...                  label="theta1A - theta2A")
+    >>> round(math.degrees(weak.sigma), 6), [name for name, _ in weak.combination]
+    (0.5, ['offset_theta1A', 'offset_theta2A'])
+
+    A fit's directions, weakest first, are :attr:`Calibration.spectrum`.
     """
 
     sigma: float
