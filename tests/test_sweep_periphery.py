@@ -70,3 +70,20 @@ def test_sweep_command_refuses_a_nan_range_with_one_line(tmp_path, capsys):
                  "--workers", "0"])
     err = capsys.readouterr().err
     assert code == 2 and len(err.strip().splitlines()) == 1 and "--alpha1" in err
+
+
+@pytest.mark.parametrize("kwargs", [{"samples": 0}, {"draws": 0}, {"sigma_deg": math.nan},
+                                    {"sigma_deg": 0.0}, {"cone_deg": -1.0},
+                                    {"phi_deg": (60.0, 40.0)}, {"phi_deg": (math.nan, 1.0)},
+                                    {"sensors": ()}, {"sensors": ("theta1A",)},
+                                    {"samples": 2.5}])
+def test_sweep_spec_refuses_settings_that_would_give_nan_metrics(kwargs):
+    with pytest.raises(InputError):
+        SweepSpec(**kwargs)
+
+
+def test_record_writer_refuses_an_unknown_format_with_a_typed_error():
+    from spmkin.stream.sinks import RecordWriter
+
+    with pytest.raises(InputError, match="expected format csv or jsonl"):
+        RecordWriter("xml")

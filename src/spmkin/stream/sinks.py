@@ -20,6 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..errors import InputError
 from ..rotations import euler_quaternion_fast
 from ..status import Status
 from ._compiled import ROW_BYTES, csv_rows
@@ -253,7 +254,7 @@ class RecordWriter:
     def __init__(self, fmt: str, stream=None, udp: tuple[str, int] | None = None,
                  unwrap: bool = False):
         if fmt not in ("csv", "jsonl"):
-            raise ValueError(f"expected format csv or jsonl, got {fmt!r}")
+            raise InputError(f"expected format csv or jsonl, got {fmt!r}")
         self.fmt = fmt
         self.unwrap = unwrap
         self.fields = FIELDS + ((YAW_FIELD,) if unwrap else ())

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import DesignError
+from ..errors import DesignError, InputError
 from ..fusion.mle import estimate
 from ..inverse import inverse_kinematics
 from ..jacobians import dexterity, parallel_dexterity, serial_measure, velocity_matrices
@@ -44,6 +44,10 @@ class SweepSpec:
     >>> spec = SweepSpec(sensors=("theta3A",), samples=10, mle=False)
     >>> spec.cone_deg, spec.sigma_deg, solves_per_design(spec)
     (26.0, 0.04, 10)
+    >>> SweepSpec(samples=0)
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: samples: expected an integer >= 1, got 0
     """
 
     sensors: tuple[str, ...] = ("theta2A", "theta3A")
@@ -54,6 +58,24 @@ class SweepSpec:
     sigma_deg: float = 0.04
     seed: int = 0
     mle: bool = True
+
+    def __post_init__(self):
+        # bad settings would give NaN metrics (no sample) or a traceback deep in a task
+        if not self.sensors or any(s not in ALL_SENSORS[3:] for s in self.sensors):
+            raise InputError(f"sensors: expected passive joint names "
+                             f"({', '.join(ALL_SENSORS[3:])}), got {list(self.sensors)}")
+        for name in ("samples", "draws"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise InputError(f"{name}: expected an integer >= 1, got {v!r}")
+        if not (math.isfinite(self.sigma_deg) and self.sigma_deg > 0):
+            raise InputError(f"sigma_deg: expected a number > 0, got {self.sigma_deg!r}")
+        if not (math.isfinite(self.cone_deg) and 0 <= self.cone_deg <= 180):
+            raise InputError(f"cone_deg: expected 0 to 180 (deg), got {self.cone_deg!r}")
+        lo, hi = self.phi_deg
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+            raise InputError(f"phi_deg: expected finite (lo, hi) with lo <= hi, got "
+                             f"{self.phi_deg!r}")
 
 
 def task_orientations(design, spec: SweepSpec) -> np.ndarray:
