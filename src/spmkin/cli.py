@@ -17,6 +17,8 @@ from typing import IO
 
 import numpy as np
 
+from ._version import __version__
+from .calibration.cli import register as add_calibration
 from .cliargs import (
     EXIT_BAD_INPUT,
     Parser,
@@ -27,9 +29,17 @@ from .cliargs import (
     output_file,
 )
 from .design import PRESETS
+from .design_cli import add_commands as add_design
 from .errors import SpmkinError
+from .forward import forward_kinematics
+from .inverse import inverse_kinematics
+from .redundant import forward_kinematics_redundant
+from .rotations import euler_from_rotation, rotation_from_euler
 from .sensors import ACTUATED, ALL_SENSORS, PASSIVE
 from .status import Status
+from .stream import add_command as add_stream
+from .studies.cli import add_commands as add_studies
+from .sweep.cli import add_commands as add_sweep
 from .tables import Table, TableError, read_table, write_rows
 
 EXIT_BUG = 1
@@ -101,9 +111,21 @@ def _carried(table: Table) -> np.ndarray:
 
 
 def cmd_ik(args: argparse.Namespace) -> int:
-    from .inverse import inverse_kinematics
-    from .rotations import rotation_from_euler
+    """cmd_ik.
 
+    Examples
+    --------
+    >>> import contextlib, io, os, tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = os.path.join(tmp, "poses.csv")
+    ...     with open(path, "w") as fh:
+    ...         _ = fh.write("psi,theta,phi\\n0,0,30\\n")
+    ...     out = io.StringIO()
+    ...     with contextlib.redirect_stdout(out):
+    ...         code = main(["ik", path])
+    >>> code, out.getvalue().splitlines()[0].split(",")[:3]
+    (0, ['theta1A', 'theta1B', 'theta1C'])
+    """
     design = args.design
     with _open_in(args.input) as fh:
         table = read_table(fh, ("psi", "theta", "phi"), _name(args.input),
@@ -134,10 +156,21 @@ def cmd_ik(args: argparse.Namespace) -> int:
 
 
 def cmd_fk(args: argparse.Namespace) -> int:
-    from .forward import forward_kinematics
-    from .redundant import forward_kinematics_redundant
-    from .rotations import euler_from_rotation
+    """cmd_fk.
 
+    Examples
+    --------
+    >>> import contextlib, io, os, tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = os.path.join(tmp, "joints.csv")
+    ...     with open(path, "w") as fh:
+    ...         _ = fh.write("theta1A,theta1B,theta1C\\n10,20,x\\n")
+    ...     err = io.StringIO()
+    ...     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+    ...         code = main(["fk", path])
+    >>> code, "not a number" in err.getvalue()  # a bad row: one line on stderr, exit code 2
+    (2, True)
+    """
     design = args.design
     columns = ACTUATED + ((args.sensor,) if args.sensor else ())
     with _open_in(args.input) as fh:
@@ -198,13 +231,22 @@ def cmd_fk(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    # start-up: bench loads statistics and decimal, needed by this command only
+    """cmd_bench.
+
+    Examples
+    --------
+    >>> args = build_parser().parse_args(["bench", "--quick", "--batch", "300", "--no-stream"])
+    >>> args.func is cmd_bench, args.batch, args.no_stream
+    (True, 300, True)
+    """
     from .bench import format_report, run_bench, write_json
 
     design = args.design
     report = run_bench(design, batch=args.batch, seed=args.seed, quick=args.quick)
     print(format_report(report))
     if not args.no_stream:
-        from .bench import format_stream_report, run_stream_bench
+        from .bench import format_stream_report, run_stream_bench  # start-up (as above)
 
         report["stream"] = run_stream_bench(design, quick=args.quick)
         print()
@@ -235,8 +277,15 @@ per input row, its status (ok, ill-posed, ...) and the closed form's condition (
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from ._version import __version__
+    """build_parser.
 
+    Examples
+    --------
+    >>> parser = build_parser()
+    >>> args = parser.parse_args(["fk", "-", "--sensor", "theta3A"])
+    >>> args.command, args.sensor, args.design.name
+    ('fk', 'theta3A', 'haptic')
+    """
     parser = Parser(
         prog="spmkin",
         description="Kinematics of 3-RRR spherical parallel manipulators. Angles in degrees. "
@@ -284,11 +333,6 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skip the spmkin stream subprocess measurements")
     p.set_defaults(func=cmd_bench)
 
-    from .calibration.cli import register as add_calibration
-    from .design_cli import add_commands as add_design
-    from .stream import add_command as add_stream
-    from .studies.cli import add_commands as add_studies
-    from .sweep.cli import add_commands as add_sweep
 
     add_studies(sub, design_help)
     add_stream(sub, design_help)
@@ -308,7 +352,17 @@ def _one_line(exc: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit code (0 ok, 2 bad input, 1 a bug, 130 ^C)."""
+    """Run the command line; returns the exit code (0 ok, 2 bad input, 1 a bug, 130 ^C).
+
+    Examples
+    --------
+    >>> import contextlib, io
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err):
+    ...     code = main(["ik", "no-such-file.csv"])
+    >>> code, "does not exist" in err.getvalue()
+    (2, True)
+    """
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

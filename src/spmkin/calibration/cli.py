@@ -27,14 +27,25 @@ from ..cliargs import (
 )
 from ..design import PRESETS, Design
 from ..errors import InputError
-from ..sensors import ALL_SENSORS
+from ..rotations import euler_from_rotation, rotation_from_euler
+from ..sensors import ALL_SENSORS, parse_sensor
 from ..tables import TableError, read_table, write_rows
 
 _DESIGN_HELP = f"a preset ({', '.join(PRESETS)}) or a TOML design file (default haptic)"
 
 
 def register(sub, design_help: str | None = None) -> None:
-    """Add ``calibrate`` and ``simulate-log`` to the subparsers of ``spmkin``."""
+    """Add ``calibrate`` and ``simulate-log`` to the subparsers of ``spmkin``.
+
+    Examples
+    --------
+    >>> from ..cliargs import Parser
+    >>> parser = Parser(prog="spmkin")
+    >>> register(parser.add_subparsers(dest="command"))
+    >>> args = parser.parse_args(["simulate-log", "-o", "log.csv", "-n", "20"])
+    >>> args.samples, args.sensors, args.func is cmd_simulate_log
+    (20, 'theta1A,theta1B,theta1C,theta2A,theta3A', True)
+    """
     design_help = design_help or _DESIGN_HELP
     p = sub.add_parser("calibrate", help="identify the as-built geometry and encoder offsets "
                        "from a log of redundant readings (or plan the poses of such a log)")
@@ -96,8 +107,6 @@ def register(sub, design_help: str | None = None) -> None:
 
 
 def _sensor_list(text: str) -> tuple[str, ...]:
-    from ..sensors import parse_sensor
-
     names = tuple(s.strip() for s in text.split(",") if s.strip())
     for s in names:
         parse_sensor(s)
@@ -105,7 +114,19 @@ def _sensor_list(text: str) -> tuple[str, ...]:
 
 
 def read_log(path: str, sensors=None) -> tuple[tuple[str, ...], np.ndarray]:
-    """Sensors and readings (n, m) in rad of a log CSV (degrees)."""
+    """Sensors and readings (n, m) in rad of a log CSV (degrees).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = os.path.join(tmp, "log.csv")
+    ...     with open(path, "w") as fh:
+    ...         _ = fh.write("t,theta1A,theta1B,theta1C,theta3A\\n0,10,20,30,5\\n")
+    ...     sensors, z = read_log(path)
+    >>> sensors, np.round(np.degrees(z), 9).tolist()
+    (('theta1A', 'theta1B', 'theta1C', 'theta3A'), [[10.0, 20.0, 30.0, 5.0]])
+    """
     try:
         fh = open(path, newline="")
     except OSError as exc:
@@ -127,8 +148,6 @@ def read_log(path: str, sensors=None) -> tuple[tuple[str, ...], np.ndarray]:
 
 
 def _read_poses(path: str) -> np.ndarray:
-    from ..rotations import rotation_from_euler
-
     try:
         fh = open(path, newline="")
     except OSError as exc:
@@ -142,8 +161,6 @@ def _read_poses(path: str) -> np.ndarray:
 
 
 def _write_poses(path: str, R: np.ndarray) -> None:
-    from ..rotations import euler_from_rotation
-
     e = np.degrees(euler_from_rotation(R))
     with open(path, "w", newline="") as out:
         write_rows(out, ["t", "psi", "theta", "phi"],
@@ -151,8 +168,25 @@ def _write_poses(path: str, R: np.ndarray) -> None:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    from .plan import calibration_poses
-    from .solve import calibrate
+    """cmd_calibrate.
+
+    Examples
+    --------
+    >>> import contextlib, io, os, tempfile
+    >>> from spmkin.cli import main
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     log = os.path.join(tmp, "log.csv")
+    ...     assert main(["simulate-log", "-n", "8", "--sigma-deg", "0.01", "-o", log]) == 0
+    ...     err = io.StringIO()  # the parameter table and the fit's warnings go to stderr
+    ...     with contextlib.redirect_stderr(err):
+    ...         code = main(["calibrate", log, "--sigma-deg", "0.01", "-o",
+    ...                      os.path.join(tmp, "calibrated.toml")])
+    ...     written = os.path.exists(os.path.join(tmp, "calibrated.toml"))
+    >>> code, "| offset_theta3A |" in err.getvalue(), written
+    (0, True, True)
+    """
+    from .plan import calibration_poses  # start-up: the solver loads scipy.stats
+    from .solve import calibrate  # start-up: the solver loads scipy.stats
 
     design = Design.from_spec(args.design)
     params = [s.strip() for s in args.params.split(",") if s.strip()]
@@ -168,8 +202,6 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         if args.output:
             _write_poses(args.output, plan.R)
         else:
-            from ..rotations import euler_from_rotation
-
             e = np.degrees(euler_from_rotation(plan.R))
             write_rows(sys.stdout, ["t", "psi", "theta", "phi"],
                        ([float(i), *map(float, e[i])] for i in range(len(e))))
@@ -197,7 +229,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     if args.output:
         Path(args.output).write_text(cal.design.to_toml())
     if args.report:
-        from .report import write_report
+        from .report import write_report  # start-up: the solver loads scipy.stats
 
         path = write_report(cal, args.report, truth=truth, truth_R=truth_R)
         print(f"report: {path}", file=sys.stderr)
@@ -205,7 +237,21 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate_log(args: argparse.Namespace) -> int:
-    from .simulate import perturbed, simulate_log
+    """cmd_simulate_log.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from spmkin.cli import main
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     log = os.path.join(tmp, "log.csv")
+    ...     code = main(["simulate-log", "-n", "3", "--sensors", "theta1A,theta1B,theta1C,theta3A",
+    ...                  "-o", log, "--truth", os.path.join(tmp, "truth.toml")])
+    ...     lines = open(log).read().splitlines()
+    >>> code, lines[0], len(lines)
+    (0, 't,theta1A,theta1B,theta1C,theta3A', 4)
+    """
+    from .simulate import perturbed, simulate_log  # start-up: loads scipy.stats
 
     design = Design.from_spec(args.design)
     sensors = _sensor_list(args.sensors)

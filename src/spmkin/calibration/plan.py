@@ -25,7 +25,7 @@ from ..inverse import inverse_kinematics
 from ..sensors import ALL_SENSORS
 from .model import ALL_PARAMETERS, Chart, resolve_parameters
 from .simulate import DEFAULT_SENSORS, random_poses
-from .solve import _choose_held, _evaluate, _gauge_spans, _Problem, information
+from .solve import Problem, choose_held, evaluate, gauge_spans, information
 
 DEFAULT_SIGMA = math.radians(0.04)
 
@@ -42,6 +42,14 @@ class PosePlan:
     sigma_planned, sigma_random : dict name -> rad
         Predicted 1-sigma of each parameter from the planned poses and from n random poses
         of the same pool.
+
+    Examples
+    --------
+    >>> plan = calibration_poses(Design.preset("haptic"), 10, "offsets", candidates=60)
+    >>> plan.R.shape, plan.parameters[:2]
+    ((10, 3, 3), ('offset_theta1A', 'offset_theta1B'))
+    >>> all(plan.sigma_planned[n] > 0 for n in plan.parameters)
+    True
     """
 
     R: np.ndarray
@@ -51,7 +59,16 @@ class PosePlan:
     sigma_random: dict
 
     def table(self) -> str:
-        """Markdown: predicted 1-sigma (deg), planned vs random."""
+        """Markdown: predicted 1-sigma (deg), planned vs random.
+
+        Examples
+        --------
+        >>> plan = PosePlan(np.zeros((0, 3, 3)), ("offset_theta3A",), {},
+        ...                 {"offset_theta3A": math.radians(0.01)},
+        ...                 {"offset_theta3A": math.radians(0.02)})
+        >>> print(plan.table().splitlines()[2])
+        | offset_theta3A | 0.01000 | 0.02000 | 2.00 |
+        """
         lines = ["| parameter | planned 1-sigma (deg) | random 1-sigma (deg) | ratio |",
                  "| --- | --- | --- | --- |"]
         for n in self.parameters:
@@ -69,9 +86,9 @@ def _contributions(design, R, names, sensors, sigma):
     joints = inverse_kinematics(design, R).joints
     z = np.array(design.directions, float)[idx] * joints[:, idx] + \
         np.array(design.offsets)[idx]
-    prob = _Problem(chart, sel, tuple(sensors), idx, np.array(design.directions, float)[idx],
+    prob = Problem(chart, sel, tuple(sensors), idx, np.array(design.directions, float)[idx],
                     sigma, z, None, 1.0)
-    ev = _evaluate(prob, np.zeros(len(sel)), R, np.arange(len(R)))
+    ev = evaluate(prob, np.zeros(len(sel)), R, np.arange(len(R)))
     keep = ev.ok
     JR, Jp = ev.JR[keep], ev.Jp[keep]
     Uq, _, _ = np.linalg.svd(JR, full_matrices=True)
@@ -128,7 +145,7 @@ def calibration_poses(design: Design, n: int, params="offsets",
     U, keep, chart, sel, JR, Jp = _contributions(design, R, names, sensors, sig)
     R = R[keep]
     S = information(JR, Jp)
-    held_pos, free = _choose_held(S, list(names), math.inf, _gauge_spans(chart, sel))
+    held_pos, free = choose_held(S, list(names), math.inf, gauge_spans(chart, sel))
     held = {names[i]: why for i, why in sorted(held_pos.items())}
     Uf = U[:, free]
     p = len(free)

@@ -45,6 +45,8 @@ from scipy.stats import chi2 as chi2_dist
 
 from ..design import Design
 from ..errors import InputError
+from ..fusion import estimate
+from ..fusion.bound import sigma_array
 from ..rotations import as_rotation
 from ..sensors import ALL_SENSORS, joints_from_readings, parse_sensor
 from ..status import Status, reason_of
@@ -55,6 +57,7 @@ from .model import (
     frame_rotated,
     gauge_generators,
     joint_angles,
+    log_rotation,
     resolve_parameters,
     rodrigues,
 )
@@ -68,7 +71,24 @@ def _wrap(a):
 
 
 @dataclass
-class _Problem:
+class Problem:
+    """Problem.
+
+    Examples
+    --------
+    >>> from ..inverse import inverse_kinematics
+    >>> from .simulate import random_poses
+    >>> d = Design.preset("haptic")
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> chart = Chart(d)
+    >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
+    >>> idx = np.array([ALL_SENSORS.index(s) for s in sensors])
+    >>> R = random_poses(d, 6, seed=0)  # reachable poses
+    >>> z = inverse_kinematics(d, R).joints[:, idx]  # noise-free readings, zero offsets
+    >>> prob = Problem(chart, sel, sensors, idx, np.ones(4), np.full(4, 1e-3), z, None, 1.0)
+    >>> prob.rows, prob.full(np.ones(4))[sel].tolist()
+    (4, [1.0, 1.0, 1.0, 1.0])
+    """
     chart: Chart
     sel: np.ndarray  # chart indices of the selected parameters
     sensors: tuple[str, ...]
@@ -81,9 +101,44 @@ class _Problem:
 
     @property
     def rows(self) -> int:
+        """rows.
+
+        Examples
+        --------
+        >>> from ..inverse import inverse_kinematics
+        >>> from .simulate import random_poses
+        >>> d = Design.preset("haptic")
+        >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+        >>> chart = Chart(d)
+        >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
+        >>> idx = np.array([ALL_SENSORS.index(s) for s in sensors])
+        >>> R = random_poses(d, 6, seed=0)  # reachable poses
+        >>> z = inverse_kinematics(d, R).joints[:, idx]  # noise-free readings, zero offsets
+        >>> prob = Problem(chart, sel, sensors, idx, np.ones(4), np.full(4, 1e-3), z, None, 1.0)
+        >>> prob.rows  # one residual per sensor (and three with a reference orientation)
+        4
+        """
         return len(self.sensors) + (3 if self.reference is not None else 0)
 
     def full(self, x_sel: np.ndarray) -> np.ndarray:
+        """full.
+
+        Examples
+        --------
+        >>> from ..inverse import inverse_kinematics
+        >>> from .simulate import random_poses
+        >>> d = Design.preset("haptic")
+        >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+        >>> chart = Chart(d)
+        >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
+        >>> idx = np.array([ALL_SENSORS.index(s) for s in sensors])
+        >>> R = random_poses(d, 6, seed=0)  # reachable poses
+        >>> z = inverse_kinematics(d, R).joints[:, idx]  # noise-free readings, zero offsets
+        >>> prob = Problem(chart, sel, sensors, idx, np.ones(4), np.full(4, 1e-3), z, None, 1.0)
+        >>> x = prob.full(np.array([0.1, 0.2, 0.3, 0.4]))
+        >>> x.shape, x[sel].tolist(), float(x.sum())
+        ((30,), [0.1, 0.2, 0.3, 0.4], 1.0)
+        """
         x = np.zeros(30)
         x[self.sel] = x_sel
         return x
@@ -97,9 +152,26 @@ class _Eval:
     Jp: np.ndarray | None = None  # (n, M, p)
 
 
-def _evaluate(prob: _Problem, x_sel: np.ndarray, R: np.ndarray, poses: np.ndarray,
+def evaluate(prob: Problem, x_sel: np.ndarray, R: np.ndarray, poses: np.ndarray,
               jac: bool = True) -> _Eval:
-    """Residuals (sigma units) and Jacobians at the poses ``poses`` (indices)."""
+    """Residuals (sigma units) and Jacobians at the poses ``poses`` (indices).
+
+    Examples
+    --------
+    >>> from ..inverse import inverse_kinematics
+    >>> from .simulate import random_poses
+    >>> d = Design.preset("haptic")
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> chart = Chart(d)
+    >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
+    >>> idx = np.array([ALL_SENSORS.index(s) for s in sensors])
+    >>> R = random_poses(d, 6, seed=0)  # reachable poses
+    >>> z = inverse_kinematics(d, R).joints[:, idx]  # noise-free readings, zero offsets
+    >>> prob = Problem(chart, sel, sensors, idx, np.ones(4), np.full(4, 1e-3), z, None, 1.0)
+    >>> ev = evaluate(prob, np.zeros(4), R, np.arange(6))
+    >>> bool(np.abs(ev.r).max() < 1e-6), bool(ev.ok.all()), ev.JR.shape, ev.Jp.shape
+    (True, True, (6, 4, 3), (6, 4, 4))
+    """
     chart = prob.chart
     x = prob.full(x_sel)
     z = prob.z[poses]
@@ -150,8 +222,6 @@ def _evaluate(prob: _Problem, x_sel: np.ndarray, R: np.ndarray, poses: np.ndarra
 
 
 def _log_batch(R: np.ndarray) -> np.ndarray:
-    from .model import log_rotation
-
     return log_rotation(R)
 
 
@@ -192,7 +262,27 @@ def _schur(JR, Jp, r, lam, free):
 
 def information(JR: np.ndarray, Jp: np.ndarray) -> np.ndarray:
     """The parameter information with the orientations eliminated: sum over poses of
-    ``Jp^T (I - JR (JR^T JR)^-1 JR^T) Jp`` (p, p)."""
+    ``Jp^T (I - JR (JR^T JR)^-1 JR^T) Jp`` (p, p).
+
+    Examples
+    --------
+    >>> from ..inverse import inverse_kinematics
+    >>> from .simulate import random_poses
+    >>> d = Design.preset("haptic")
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> chart = Chart(d)
+    >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
+    >>> idx = np.array([ALL_SENSORS.index(s) for s in sensors])
+    >>> R = random_poses(d, 6, seed=0)  # reachable poses
+    >>> z = inverse_kinematics(d, R).joints[:, idx]  # noise-free readings, zero offsets
+    >>> prob = Problem(chart, sel, sensors, idx, np.ones(4), np.full(4, 1e-3), z, None, 1.0)
+    >>> ev = evaluate(prob, np.zeros(4), R, np.arange(6))
+    >>> S = information(ev.JR, ev.Jp)
+    >>> S.shape, bool(np.allclose(S, S.T))
+    ((4, 4), True)
+    >>> int(np.linalg.matrix_rank(S, tol=1e-6 * np.abs(S).max()))  # the 4 offsets determined
+    4
+    """
     H = np.einsum("nmi,nmj->nij", JR, JR)
     A = np.einsum("nmi,nmj->nij", JR, Jp)
     return np.einsum("nmi,nmj->ij", Jp, Jp) - np.einsum("nki,nkj->ij", A,
@@ -202,7 +292,7 @@ def information(JR: np.ndarray, Jp: np.ndarray) -> np.ndarray:
 def _gauss_newton(prob, x, R, poses, free, k, max_iter, tol=1e-10):
     """Levenberg-Marquardt on (x[free], R[poses]); returns (x, R, iterations, converged)."""
     lam = 1e-3
-    ev = _evaluate(prob, x, R, poses)
+    ev = evaluate(prob, x, R, poses)
     cost = _cost(ev.r, k)
     it = 0
     converged = False
@@ -215,7 +305,7 @@ def _gauss_newton(prob, x, R, poses, free, k, max_iter, tol=1e-10):
             x_new[free] += dp
             R_new = R.copy()
             R_new[poses] = rodrigues(dR) @ R[poses]
-            trial = _evaluate(prob, x_new, R_new, poses, jac=False)
+            trial = evaluate(prob, x_new, R_new, poses, jac=False)
             new_cost = _cost(trial.r, k) if trial.ok.all() else math.inf
             if new_cost <= cost:
                 break
@@ -230,13 +320,25 @@ def _gauss_newton(prob, x, R, poses, free, k, max_iter, tol=1e-10):
         if step < 1e-12 or decrease <= tol * max(cost, 1e-300) or cost < 1e-24:
             converged = True
             break
-        ev = _evaluate(prob, x, R, poses)
+        ev = evaluate(prob, x, R, poses)
     return x, R, it, converged
 
 
 @dataclass(frozen=True)
 class ParameterRow:
-    """One row of the parameter table (radians)."""
+    """One row of the parameter table (radians).
+
+    Examples
+    --------
+    >>> row = ParameterRow("offset_theta3A", nominal=0.0, estimate=0.002, sigma=0.0001,
+    ...                    change_sigmas=20.0, held="")
+    >>> row.held or "estimated", round(math.degrees(row.estimate - row.nominal), 4)
+    ('estimated', 0.1146)
+    >>> ParameterRow("offset_theta1A", 0.0, 0.0, math.nan, math.nan, "the gauge").held
+    'the gauge'
+
+    The rows of a fit are :attr:`Calibration.parameters` (see :func:`calibrate`).
+    """
 
     name: str
     nominal: float
@@ -249,7 +351,18 @@ class ParameterRow:
 @dataclass(frozen=True)
 class Direction:
     """An eigen-direction of the parameter information: predicted 1-sigma (rad, inf for a
-    null direction), the parameters it moves (name, coefficient; largest first) and a label."""
+    null direction), the parameters it moves (name, coefficient; largest first) and a label.
+
+    Examples
+    --------
+    >>> weak = Direction(sigma=math.radians(0.5),
+    ...                  combination=(("offset_theta1A", 0.71), ("offset_theta2A", -0.70)),
+    ...                  label="theta1A - theta2A")
+    >>> round(math.degrees(weak.sigma), 6), [name for name, _ in weak.combination]
+    (0.5, ['offset_theta1A', 'offset_theta2A'])
+
+    A fit's directions, weakest first, are :attr:`Calibration.spectrum`.
+    """
 
     sigma: float
     combination: tuple[tuple[str, float], ...]
@@ -289,6 +402,21 @@ class Calibration:
     iterations : int
     status : int  a :class:`spmkin.status.Status` code (OK, NOT_CONVERGED, ...).
     warnings : list of str
+
+    Examples
+    --------
+    >>> from .simulate import perturbed, simulate_log
+    >>> nominal = Design.preset("haptic")
+    >>> device = perturbed(nominal, math.radians(0.3), seed=1)
+    >>> log = simulate_log(device.design, 8, math.radians(0.01), seed=2,
+    ...                    sensors=("theta1A", "theta1B", "theta1C", "theta2A", "theta3A"))
+    >>> cal = calibrate(nominal, log.readings, math.radians(0.01), params="offsets")
+    >>> cal.ok, cal.reason, cal.estimated[:2]
+    (True, '', ('offset_theta1A', 'offset_theta1B'))
+    >>> print(cal.message)
+    estimated 5 parameter(s) from 8 pose(s).
+    >>> cal.correlation.shape, sorted(cal.sigmas) == sorted(cal.estimates)
+    ((5, 5), True)
     """
 
     design: Design
@@ -319,31 +447,85 @@ class Calibration:
 
     @property
     def ok(self) -> bool:
+        """ok.
+
+        Examples
+        --------
+        >>> from types import SimpleNamespace
+        >>> Calibration.ok.fget(SimpleNamespace(status=Status.OK))
+        True
+        """
         return self.status == Status.OK
 
     @property
     def reason(self) -> str:
+        """reason.
+
+        Examples
+        --------
+        >>> from types import SimpleNamespace
+        >>> Calibration.reason.fget(SimpleNamespace(status=Status.NOT_CONVERGED))
+        'not converged'
+        """
         return reason_of(self.status)
 
     @property
     def correlation(self) -> np.ndarray:
+        """correlation.
+
+        Examples
+        --------
+        >>> from types import SimpleNamespace
+        >>> cov = np.array([[4.0, 1.0], [1.0, 1.0]])
+        >>> Calibration.correlation.fget(SimpleNamespace(covariance=cov)).tolist()
+        [[1.0, 0.5], [0.5, 1.0]]
+        """
         s = np.sqrt(np.diag(self.covariance))
         return self.covariance / np.outer(s, s) if len(s) else self.covariance
 
     @property
     def sigmas(self) -> dict[str, float]:
-        """1-sigma of each estimated parameter (rad)."""
+        """1-sigma of each estimated parameter (rad).
+
+        Examples
+        --------
+        >>> from types import SimpleNamespace
+        >>> c = SimpleNamespace(covariance=np.diag([4e-6, 1e-6]),
+        ...                     estimated=("offset_theta1A", "offset_theta3A"))
+        >>> Calibration.sigmas.fget(c)
+        {'offset_theta1A': 0.002, 'offset_theta3A': 0.001}
+        """
         return {n: float(math.sqrt(self.covariance[i, i]))
                 for i, n in enumerate(self.estimated)}
 
     @property
     def estimates(self) -> dict[str, float]:
-        """Value of every requested parameter (rad; nominal where held)."""
+        """Value of every requested parameter (rad; nominal where held).
+
+        Examples
+        --------
+        >>> from types import SimpleNamespace
+        >>> rows = (ParameterRow("offset_theta1A", 0.0, 0.01, 0.001, 10.0, ""),
+        ...         ParameterRow("offset_theta1B", 0.0, 0.0, math.nan, math.nan, "the gauge"))
+        >>> Calibration.estimates.fget(SimpleNamespace(parameters=rows))
+        {'offset_theta1A': 0.01, 'offset_theta1B': 0.0}
+        """
         return {r.name: r.estimate for r in self.parameters}
 
     @property
     def message(self) -> str:
-        """One paragraph: what was estimated, what was refused and why."""
+        """One paragraph: what was estimated, what was refused and why.
+
+        Examples
+        --------
+        >>> from types import SimpleNamespace
+        >>> c = SimpleNamespace(estimated=("offset_theta3A",), chi2=np.ones(10),
+        ...                     outliers=np.array([4]), held={"offset_theta1B": "the gauge"},
+        ...                     status=Status.OK)
+        >>> print(Calibration.message.fget(c))  # doctest: +NORMALIZE_WHITESPACE
+        estimated 1 parameter(s) from 9 pose(s). held at nominal (not determined by this
+        log): offset_theta1B (the gauge). 1 outlier pose(s) dropped.
+        """
         parts = [f"estimated {len(self.estimated)} parameter(s) from "
                  f"{int(np.sum(np.isfinite(self.chi2)) - len(self.outliers))} pose(s)"]
         if self.held:
@@ -356,7 +538,16 @@ class Calibration:
         return ". ".join(parts) + "."
 
     def table(self, degrees: bool = True) -> str:
-        """The parameter table as Markdown (degrees by default)."""
+        """The parameter table as Markdown (degrees by default).
+
+        Examples
+        --------
+        >>> from types import SimpleNamespace
+        >>> rows = (ParameterRow("offset_theta1A", 0.0, math.radians(0.03),
+        ...                      math.radians(0.004), 7.5, ""),)
+        >>> print(Calibration.table(SimpleNamespace(parameters=rows)).splitlines()[2])
+        | offset_theta1A | 0.00000 | 0.03000 | 0.00400 | +7.5 | estimated |
+        """
         f = math.degrees if degrees else float
         unit = "deg" if degrees else "rad"
         lines = [f"| parameter | nominal ({unit}) | estimate ({unit}) | 1-sigma ({unit}) | "
@@ -374,6 +565,19 @@ class Calibration:
         The truth is first expressed in this calibration's gauge (the frame rotations that
         bring its held frame parameters to their nominal values), since no reading tells
         frames apart.
+
+        Examples
+        --------
+        >>> from .simulate import perturbed, simulate_log
+        >>> nominal = Design.preset("haptic")
+        >>> device = perturbed(nominal, math.radians(0.3), seed=1)
+        >>> log = simulate_log(device.design, 8, math.radians(0.01), seed=2,
+        ...                    sensors=("theta1A", "theta1B", "theta1C", "theta2A", "theta3A"))
+        >>> cal = calibrate(nominal, log.readings, math.radians(0.01), params="offsets")
+        >>> cmp = cal.compare(device.design)
+        >>> truth, diff, in_sigmas = cmp["offset_theta3A"]
+        >>> bool(abs(in_sigmas) < 5)  # the estimate agrees with the truth within its uncertainty
+        True
         """
         x_true = truth_coordinates(self, truth)
         out = {}
@@ -388,8 +592,21 @@ class Calibration:
 
 def truth_coordinates(cal: Calibration, truth: Design) -> np.ndarray:
     """Chart coordinates (30,) of ``truth`` in the gauge of ``cal`` (see
-    :meth:`Calibration.compare`)."""
-    from scipy.optimize import least_squares
+    :meth:`Calibration.compare`).
+
+    Examples
+    --------
+    >>> from .simulate import perturbed, simulate_log
+    >>> nominal = Design.preset("haptic")
+    >>> device = perturbed(nominal, math.radians(0.3), seed=1)
+    >>> log = simulate_log(device.design, 8, math.radians(0.01), seed=2,
+    ...                    sensors=("theta1A", "theta1B", "theta1C", "theta2A", "theta3A"))
+    >>> cal = calibrate(nominal, log.readings, math.radians(0.01), params="offsets")
+    >>> x = truth_coordinates(cal, device.design)
+    >>> x.shape, bool(np.all(np.isfinite(x)))
+    ((30,), True)
+    """
+    from scipy.optimize import least_squares  # heavy optional: scipy.optimize
 
     chart = cal.chart
     gauge_held = [ALL_PARAMETERS.index(n) for n, why in cal.held.items() if "frame" in why]
@@ -407,9 +624,27 @@ def truth_coordinates(cal: Calibration, truth: Design) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------- identifiability
-def _gauge_spans(chart: Chart, sel: np.ndarray, at: Design | None = None):
+def gauge_spans(chart: Chart, sel: np.ndarray, at: Design | None = None):
     """Orthonormal bases (p, k) of the base, platform and joint frame rotations expressible
-    with the selected parameters alone."""
+    with the selected parameters alone.
+
+    Examples
+    --------
+    >>> from ..inverse import inverse_kinematics
+    >>> from .simulate import random_poses
+    >>> d = Design.preset("haptic")
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> chart = Chart(d)
+    >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
+    >>> idx = np.array([ALL_SENSORS.index(s) for s in sensors])
+    >>> R = random_poses(d, 6, seed=0)  # reachable poses
+    >>> z = inverse_kinematics(d, R).joints[:, idx]  # noise-free readings, zero offsets
+    >>> prob = Problem(chart, sel, sensors, idx, np.ones(4), np.full(4, 1e-3), z, None, 1.0)
+    >>> [g.shape[1] for g in gauge_spans(chart, sel)]  # offsets alone turn no frame
+    [0, 0, 0]
+    >>> [g.shape[1] for g in gauge_spans(chart, np.arange(9, 30))]  # the geometry: the platform's
+    [0, 3, 3]
+    """
     G = gauge_generators(chart, at)
     excl = np.setdiff1d(np.arange(30), sel)
     out = []
@@ -465,8 +700,27 @@ def _pivot(N: np.ndarray, order, exclude) -> list[int]:
     return chosen
 
 
-def _choose_held(S: np.ndarray, names: Sequence[str], max_sigma: float, spans):
-    """Held parameters (positions, reasons) and the spectrum of S."""
+def choose_held(S: np.ndarray, names: Sequence[str], max_sigma: float, spans):
+    """Held parameters (positions, reasons) and the spectrum of S.
+
+    Examples
+    --------
+    >>> from ..inverse import inverse_kinematics
+    >>> from .simulate import random_poses
+    >>> d = Design.preset("haptic")
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> chart = Chart(d)
+    >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
+    >>> idx = np.array([ALL_SENSORS.index(s) for s in sensors])
+    >>> R = random_poses(d, 6, seed=0)  # reachable poses
+    >>> z = inverse_kinematics(d, R).joints[:, idx]  # noise-free readings, zero offsets
+    >>> prob = Problem(chart, sel, sensors, idx, np.ones(4), np.full(4, 1e-3), z, None, 1.0)
+    >>> ev = evaluate(prob, np.zeros(4), R, np.arange(6))
+    >>> held, free = choose_held(information(ev.JR, ev.Jp), [f"offset_{s}" for s in sensors],
+    ...                          math.inf, gauge_spans(chart, sel))
+    >>> held, free  # no frame rotation in these four offsets: all of them estimated
+    ({}, [0, 1, 2, 3])
+    """
     p = len(names)
     held: dict[int, str] = {}
     free = list(range(p))
@@ -647,7 +901,6 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     if m < 4 and not (ref is not None and m >= 3):
         raise InputError(f"readings: expected at least 4 sensors (or 3 with a reference), got "
                          f"{len(sensors)} ({', '.join(sensors)})")
-    from ..fusion.bound import sigma_array
 
     sig = sigma_array(sensors, sigma)
     names, notes = resolve_parameters(params, sensors)
@@ -659,7 +912,7 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     idx = np.array([ALL_SENSORS.index(s) for s in sensors], dtype=np.int64)
     d = np.array(design.directions, dtype=float)[idx]
     # reference_sigma was checked above to be a positive number whenever ref is given
-    prob = _Problem(chart, sel, sensors, idx, d, sig, z, ref,
+    prob = Problem(chart, sel, sensors, idx, d, sig, z, ref,
                     float(cast(float, reference_sigma)) if ref is not None else 1.0)
     rows = prob.rows
     dof = rows - 3
@@ -672,8 +925,6 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     R0 = np.full((n, 3, 3), np.nan)
     start = np.zeros(n, bool)
     if m >= 4:
-        from ..fusion import estimate
-
         plain = design.replace(offsets=(0.0,) * 9, directions=(1,) * 9)
         joints = {s: joints_from_readings(design, s, z[:, q]) for q, s in enumerate(sensors)}
         est = estimate(plain, joints, dict(zip(sensors, sig.tolist(), strict=True)))
@@ -688,21 +939,21 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
         start[:] = True
     poses = np.flatnonzero(start)
     x0 = np.zeros(len(sel))
-    ev0 = _evaluate(prob, x0, R0, poses)
+    ev0 = evaluate(prob, x0, R0, poses)
     poses = poses[ev0.ok]
     no_start = np.flatnonzero(~np.isin(np.arange(n), poses))
     if len(poses) < need:
         raise InputError(f"readings: only {len(poses)} pose(s) have a starting orientation "
                          f"with the nominal design, expected at least {need}")
-    ev0 = _evaluate(prob, x0, R0, poses)
+    ev0 = evaluate(prob, x0, R0, poses)
     resid_before = np.full((n, m), np.nan)
     resid_before[poses] = ev0.r[:, :m] * sig
 
     # --- identifiability at the start
     assert ev0.JR is not None and ev0.Jp is not None  # evaluated with jac=True
     S0 = information(ev0.JR, ev0.Jp)
-    spans = _gauge_spans(chart, sel)
-    held_pos, free = _choose_held(S0, list(names), max_sigma, spans)
+    spans = gauge_spans(chart, sel)
+    held_pos, free = choose_held(S0, list(names), max_sigma, spans)
     held = {names[i]: why for i, why in sorted(held_pos.items())}
     warnings = [f"{nm} is held at nominal: {why}" for nm, why in held.items()]
     free_arr = np.array(free, dtype=np.int64)
@@ -719,7 +970,7 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
                                         min(max_iterations, 25), tol=1e-6)
     iterations += it
     for _round in range(3):
-        ev = _evaluate(prob, x, R, active, jac=False)
+        ev = evaluate(prob, x, R, active, jac=False)
         c2 = np.sum(ev.r ** 2, axis=1)
         bad = c2 > thresh
         if bad.mean() > max_outliers:
@@ -740,14 +991,14 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     outliers = np.sort(outliers)
 
     # --- results
-    ev = _evaluate(prob, x, R, active)
+    ev = evaluate(prob, x, R, active)
     assert ev.JR is not None and ev.Jp is not None  # evaluated with jac=True
     S = information(ev.JR, ev.Jp)
     cov = np.linalg.inv(S[np.ix_(free, free)]) if free else np.zeros((0, 0))
     chi2 = np.full(n, np.nan)
     resid_after = np.full((n, m), np.nan)
     kept = np.concatenate([active, outliers]).astype(np.int64)
-    ev_all = _evaluate(prob, x, R, kept, jac=False)
+    ev_all = evaluate(prob, x, R, kept, jac=False)
     chi2[kept] = np.sum(ev_all.r ** 2, axis=1)
     resid_after[kept] = ev_all.r[:, :m] * sig
     orient = np.full((n, 3, 3), np.nan)
@@ -765,7 +1016,7 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
         else:
             s = sig_free[nm]
             table.append(ParameterRow(nm, nom, float(est), s, float(x[i] / s), ""))
-    spectrum = _spectrum(S, list(names), _gauge_spans(chart, sel, calibrated))
+    spectrum = _spectrum(S, list(names), gauge_spans(chart, sel, calibrated))
     if not converged:
         warnings.append("the fit did not converge in max_iterations")
 

@@ -8,13 +8,14 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from ..design import Design
 from ..errors import UnreachableError
 from ..inverse import inverse_kinematics
 from ..jacobians import joint_axes
 from ..rotations import euler_from_rotation
-from .style import LEG_COLORS
+from .style import LEG_COLORS, apply_style
 
 if TYPE_CHECKING:
     from mpl_toolkits.mplot3d import Axes3D
@@ -24,7 +25,14 @@ JOINT_MARKERS = {1: "o", 2: "s", 3: "^"}
 
 
 def arc(a: np.ndarray, b: np.ndarray, radius: float = 1.0, n: int = 40) -> np.ndarray:
-    """Points (n, 3) of the great-circle arc from unit vector a to unit vector b."""
+    """Points (n, 3) of the great-circle arc from unit vector a to unit vector b.
+
+    Examples
+    --------
+    >>> pts = arc(np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), n=3)
+    >>> np.round(pts, 6).tolist()
+    [[1.0, 0.0, 0.0], [0.707107, 0.707107, 0.0], [0.0, 1.0, 0.0]]
+    """
     omega = math.acos(float(np.clip(a @ b, -1.0, 1.0)))
     if omega < 1e-9:
         return np.stack([a] * n) * radius
@@ -36,7 +44,16 @@ def draw_mechanism(ax, design: Design, R: np.ndarray, theta1=None, color=None, a
                    label=None, show_axes=True, sensor: str | None = None) -> None:
     """Draw one configuration on a 3D axes. ``color`` None colours the legs A, B, C apart
     (leg palette); joints are marked by kind (circle actuated, square first passive, triangle
-    second passive) and ``sensor`` (a passive joint name) gets a ring: the 4th sensor."""
+    second passive) and ``sensor`` (a passive joint name) gets a ring: the 4th sensor.
+
+    Examples
+    --------
+    >>> d = Design.preset("haptic")
+    >>> ax = Figure().add_subplot(projection="3d")
+    >>> draw_mechanism(ax, d, d.central_rotation(0.5), sensor="theta3A")
+    >>> len(ax.lines) > 6  # links, axes and joint markers
+    True
+    """
     if theta1 is None:
         ik = inverse_kinematics(design, R)
         if not ik.ok:
@@ -65,7 +82,7 @@ def draw_mechanism(ax, design: Design, R: np.ndarray, theta1=None, color=None, a
                 color="k", ha="center")
     tri = 0.92 * np.vstack([v, v[:1]])
     ax.plot(*tri.T, color=color or "0.1", lw=1.5, alpha=alpha, label=label)
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # heavy optional: matplotlib 3-D
 
     ax.add_collection3d(Poly3DCollection([0.92 * v], facecolor=color or "0.6",
                                          alpha=0.18 * alpha, edgecolor="none"))
@@ -87,8 +104,6 @@ def _sphere(ax) -> None:
 
 
 def _key_handles(sensor: str | None, legs: bool):
-    from matplotlib.lines import Line2D
-
     h = []
     if legs:
         h += [Line2D([], [], color=c, lw=3, label=f"leg {k}")
@@ -109,7 +124,16 @@ def figure_mechanism(design: Design, rotations, labels=None, colors=None, title=
                      elev: float = 22.0, azim: float = 35.0,
                      sensor: str | None = None) -> Figure:
     """A figure with one or several configurations of ``design`` overlaid, with a key of the
-    legs (leg palette) and of the joints; ``sensor`` marks the 4th sensor's joint."""
+    legs (leg palette) and of the joints; ``sensor`` marks the 4th sensor's joint.
+
+    Examples
+    --------
+    >>> d = Design.preset("haptic")
+    >>> fig = figure_mechanism(d, [d.central_rotation(0.5)], labels=["home"], colors=["C0"],
+    ...                        title="haptic")
+    >>> fig.axes[0].name
+    '3d'
+    """
     rotations = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
     fig = Figure(figsize=(8.4, 6.0), dpi=130)
     # a "3d" projection makes Axes3D axes; add_axes is typed as returning plain Axes
@@ -121,11 +145,10 @@ def figure_mechanism(design: Design, rotations, labels=None, colors=None, title=
                        alpha=1.0 if len(rotations) == 1 else 0.85,
                        sensor=sensor if i == 0 else None)
     handles = _key_handles(sensor, legs=colors is None)
-    if labels is not None:
-        from matplotlib.lines import Line2D
-
+    if labels is not None:  # without colours the legs are coloured apart: a neutral key line
+        key = colors if colors is not None else ["#444444"] * len(labels)
         handles = [Line2D([], [], color=c, lw=2, label=lab)
-                   for c, lab in zip(colors, labels, strict=False)] + handles
+                   for c, lab in zip(key, labels, strict=False)] + handles
     fig.legend(handles=handles, loc="center left", bbox_to_anchor=(0.67, 0.5), fontsize=9,
                frameon=False)
     if title is None:
@@ -141,7 +164,14 @@ def figure_singular_joints(design: Design, phi_center: float = 50 * math.pi / 18
                            half_range: float = 10 * math.pi / 180, n: int = 201) -> Figure:
     """The key fact of the central singularity: the actuated angles (left) hardly change while
     phi sweeps +-``half_range`` about the singular self-rotation; the passive joints (right) do.
-    Changes are relative to their value at ``phi_center`` (deg)."""
+    Changes are relative to their value at ``phi_center`` (deg).
+
+    Examples
+    --------
+    >>> fig = figure_singular_joints(Design.preset("haptic"), n=21)
+    >>> len(fig.axes)
+    2
+    """
     phi = np.linspace(phi_center - half_range, phi_center + half_range, n)
     ik = inverse_kinematics(design, design.central_rotation(phi))
     ik0 = inverse_kinematics(design, design.central_rotation(phi_center))
@@ -171,7 +201,6 @@ def figure_singular_joints(design: Design, phi_center: float = 50 * math.pi / 18
                frameon=False)
     ax2.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncols=3,
                frameon=False)
-    from .style import apply_style
 
     apply_style(fig)
     fig.tight_layout()

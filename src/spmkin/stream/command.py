@@ -10,12 +10,14 @@ from __future__ import annotations
 import argparse
 import gc
 import math
+import socket
 import sys
 
 import numpy as np
 
 from ..design import Design
 from ..errors import InputError, SpmkinError
+from ..rotations import rotation_from_euler
 from ..sensors import parse_sensor
 from .loop import LatencyHistogram, StopGuard, run_stream
 from .parse import LineParser
@@ -27,7 +29,16 @@ EXIT_USAGE = 2
 
 
 class OptionError(InputError):
-    """An option of ``spmkin stream`` has a bad value."""
+    """An option of ``spmkin stream`` has a bad value.
+
+    Examples
+    --------
+    >>> try:
+    ...     parse_address("localhost", "--udp")
+    ... except OptionError as exc:
+    ...     print(isinstance(exc, InputError), str(exc)[:22])
+    True --udp: expected HOST:P
+    """
 
 
 def parse_address(text: str, option: str = "address") -> tuple[str, int]:
@@ -70,6 +81,22 @@ def _os_error(option: str, path: str, exc: OSError, what: str) -> OptionError:
 
 
 def cmd_stream(args: argparse.Namespace) -> int:
+    """cmd_stream.
+
+    Examples
+    --------
+    >>> import contextlib, io, os, tempfile
+    >>> from spmkin.cli import main
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = os.path.join(tmp, "log.csv")
+    ...     with open(path, "w") as fh:
+    ...         _ = fh.write("t,theta1A,theta1B,theta1C,theta3A\\n0.5,170,-170,10,0\\n")
+    ...     out = io.StringIO()
+    ...     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
+    ...         code = main(["stream", path, "--format", "jsonl"])
+    >>> code, out.getvalue().count('"status": "unreachable"')
+    (0, 1)
+    """
     sensors = _sensors(args.sensors)
     sigma_deg = _positive(args.sigma_deg, "--sigma-deg", "deg")
     near = _positive(args.near_singular, "--near-singular", "sensor sigmas")
@@ -88,7 +115,6 @@ def cmd_stream(args: argparse.Namespace) -> int:
         if not all(map(math.isfinite, args.initial)):
             raise OptionError(f"--initial: expected three finite angles (deg), got "
                               f"{args.initial}")
-        from ..rotations import rotation_from_euler
 
         initial = rotation_from_euler(*np.radians(args.initial))
     assert sigma_deg is not None and near is not None  # both options have defaults
@@ -102,7 +128,6 @@ def cmd_stream(args: argparse.Namespace) -> int:
         if udp_out[1] == 0:
             raise OptionError(f"--udp-out: expected a destination port 1-65535, got "
                               f"{args.udp_out!r}")
-        import socket
 
         try:  # a destination that does not resolve would lose every record silently
             socket.getaddrinfo(udp_out[0], udp_out[1], socket.AF_INET, socket.SOCK_DGRAM)
@@ -205,7 +230,7 @@ def _peak_memory_mb() -> float:
                     return int(line.split()[1]) / 1024
     except OSError:
         pass
-    import resource
+    import resource  # Unix only: the fallback when /proc is missing
 
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
@@ -226,7 +251,18 @@ def _one_line_error(parser: argparse.ArgumentParser):
 
 
 def add_command(sub, design_help: str) -> None:
-    """Register ``spmkin stream`` on the subcommands ``sub`` of the spmkin parser."""
+    """Register ``spmkin stream`` on the subcommands ``sub`` of the spmkin parser.
+
+    Examples
+    --------
+    >>> from ..cliargs import Parser
+    >>> parser = Parser(prog="spmkin")
+    >>> add_command(parser.add_subparsers(dest="command"), "a preset or a TOML file")
+    >>> args = parser.parse_args(["stream", "--format", "jsonl", "--sensors",
+    ...                           "theta1A,theta1B,theta1C,theta3A"])
+    >>> args.format, args.func is cmd_stream
+    ('jsonl', True)
+    """
     p = sub.add_parser(
         "stream", help="sensor samples in, orientations out (1 kHz and more)",
         description="One record per non-blank input line, in order: t, psi, theta, phi (deg), "

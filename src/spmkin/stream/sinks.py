@@ -3,6 +3,11 @@
 A record is one :class:`Record` per input line. ``unreachable`` and ``bad-input`` records
 carry no orientation: their angle, quaternion and sigma fields are empty (CSV) or null
 (JSON); an unreadable ``t`` is empty / null too.
+
+Numbers are written with 16 significant digits (C's ``%.16g``), except ``t``: it is the
+input's time and reads back to exactly the float parsed from the input line, in every format
+(``%.16g`` when that reads back, else the 17 digits that do; JSON's numbers are Python's
+shortest round-trip ``repr``).
 """
 
 from __future__ import annotations
@@ -15,7 +20,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..errors import InputError
+from ..rotations import euler_quaternion_fast
 from ..status import Status
+from ._compiled import ROW_BYTES, csv_rows
 
 FIELDS = ("t", "psi", "theta", "phi", "qw", "qx", "qy", "qz", "sigma_deg", "status", "error")
 #: The extra field of ``--unwrap``: the continuous rotation about the symmetry axis (deg).
@@ -27,13 +35,69 @@ STATUSES = tuple(Status(c).label for c in (Status.OK, Status.NEAR_SINGULAR, Stat
 _LABELS = {int(c): c.label for c in Status}
 BAD_INPUT = Status.BAD_INPUT.label
 _NAN = math.nan
+#: Exact powers of ten 10^0 .. 10^22 (the test of :func:`t_round_trips`).
+_POW10 = np.array([float(10**k) for k in range(23)])
+
+
+def t_text(t: float) -> str:
+    """The CSV text of a time ``t``: ``%.16g`` when it reads back to exactly ``t``, else the
+    17 significant digits that do; empty for NaN.
+
+    Examples
+    --------
+    >>> t_text(0.001), t_text(100.0), t_text(0.1 + 0.2)
+    ('0.001', '100', '0.30000000000000004')
+    >>> float(t_text(1765000000.1234567)) == 1765000000.1234567
+    True
+    >>> t_text(float("nan"))
+    ''
+    """
+    if not math.isfinite(t):
+        return ""
+    text = f"{t:.16g}"
+    return text if float(text) == t else f"{t:.17g}"
+
+
+def t_round_trips(t: np.ndarray) -> np.ndarray:
+    """For each time of ``t`` (n,): whether its ``%.16g`` text reads back to exactly it (True
+    for NaN and infinities, which are not written as numbers).
+
+    A vectorized proof for most values (a decimal of at most 16 digits that rounds to ``t``
+    exists, so the nearest one, ``%.16g``, does too); the rest are checked one by one.
+
+    Examples
+    --------
+    >>> t_round_trips(np.array([0.001, 0.1 + 0.2, 1e300, np.nan])).tolist()
+    [True, False, True, True]
+    """
+    t = np.asarray(t, dtype=float)
+    a = np.abs(t)
+    ok = ~np.isfinite(a) | (a == 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = 15 - np.floor(np.log10(np.where(ok, 1.0, a)))
+    fast = ~ok & (k >= 0) & (k <= 22)
+    if fast.any():
+        scale = _POW10[k[fast].astype(np.int64)]
+        m = np.rint(a[fast] * scale)
+        ok[fast] = (m < 1e16) & (m / scale == a[fast])
+    for i in np.flatnonzero(~ok).tolist():
+        v = float(t[i])
+        ok[i] = float(f"{v:.16g}") == v
+    return ok
 
 
 class Record(NamedTuple):
     """One output record: ``t`` (the input's, s), the ZXZ Euler angles ``psi, theta, phi``
     (deg), the scalar-first quaternion ``qw..qz``, the 1-sigma uncertainty ``sigma_deg``
     (NaN where there is no orientation), ``status`` (a label of :data:`STATUSES`) and
-    ``error`` ("" when ok)."""
+    ``error`` ("" when ok).
+
+    Examples
+    --------
+    >>> r = bad_record(0.5, "field theta1A is missing")
+    >>> r.t, r.status, r.error, math.isnan(r.psi)
+    (0.5, 'bad-input', 'field theta1A is missing', True)
+    """
 
     t: float
     psi: float
@@ -50,7 +114,13 @@ class Record(NamedTuple):
 
 
 def bad_record(t: float, message: str) -> Record:
-    """The record of a line that could not be read."""
+    """The record of a line that could not be read.
+
+    Examples
+    --------
+    >>> RecordWriter("csv").format(bad_record(1.25, "not valid UTF-8 (byte 3)"))
+    '1.25,,,,,,,,,bad-input,not valid UTF-8 (byte 3)'
+    """
     return Record(float(t), _NAN, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN, BAD_INPUT, message)
 
 
@@ -58,7 +128,14 @@ class RecordBatch(NamedTuple):
     """The records of a batch, column-wise: ``table`` (n, 9) the numbers of :data:`FIELDS`
     (``t`` .. ``sigma_deg``, NaN where empty), ``status`` (n,) int8 codes of
     :class:`spmkin.status.Status`, ``error`` (n,) texts. ``batch.records()`` gives the
-    :class:`Record` of each line."""
+    :class:`Record` of each line.
+
+    Examples
+    --------
+    >>> batch = RecordBatch(np.zeros((2, 9)), np.array([0, 7], np.int8), ["", "unreadable"])
+    >>> [(r.status, r.error) for r in batch.records()]
+    [('ok', ''), ('bad-input', 'unreadable')]
+    """
 
     table: np.ndarray
     status: np.ndarray
@@ -66,9 +143,24 @@ class RecordBatch(NamedTuple):
 
     @property
     def n(self) -> int:
+        """n.
+
+        Examples
+        --------
+        >>> RecordBatch(np.zeros((3, 9)), np.zeros(3, np.int8), [""] * 3).n
+        3
+        """
         return self.table.shape[0]
 
     def records(self) -> list[Record]:
+        """records.
+
+        Examples
+        --------
+        >>> batch = RecordBatch(np.ones((1, 9)), np.zeros(1, np.int8), [""])
+        >>> batch.records()[0].qw, batch.records()[0].status
+        (1.0, 'ok')
+        """
         new = tuple.__new__
         return [new(Record, (*row[:9], _LABELS[c], e, *row[9:]) if len(row) > 9 else
                     (*row, _LABELS[c], e, _NAN))
@@ -78,11 +170,22 @@ class RecordBatch(NamedTuple):
 
 def solved_table(ts, solved) -> np.ndarray:
     """The numbers (n, 9) of solved samples: t, Euler angles (deg), quaternion, sigma (deg);
-    (n, 10) with the unwrapped yaw (deg) last when the solver unwraps."""
+    (n, 10) with the unwrapped yaw (deg) last when the solver unwraps.
+
+    Examples
+    --------
+    >>> from spmkin import Design, inverse_kinematics
+    >>> from spmkin.stream import StreamSolver
+    >>> d = Design.preset("haptic")
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> j = np.degrees(inverse_kinematics(d, d.central_rotation(0.5)).joints)[[0, 1, 2, 6]]
+    >>> table = solved_table(np.array([0.25]), StreamSolver(d, sensors, 1e-3).solve(j[None]))
+    >>> table.shape, float(table[0, 0]), round(float(np.linalg.norm(table[0, 4:8])), 12)
+    ((1, 9), 0.25, 1.0)
+    """
     if solved.yaw is not None:
         return np.column_stack([solved_table(ts, solved._replace(yaw=None)),
                                 np.degrees(solved.yaw)])
-    from ..rotations import euler_quaternion_fast
 
     R = solved.R
     n = len(ts)
@@ -110,7 +213,19 @@ def solved_table(ts, solved) -> np.ndarray:
 
 
 def solved_records(ts, solved) -> list[Record]:
-    """Records of solved samples (times ``ts`` (n,), a :class:`.solver.Solved`)."""
+    """Records of solved samples (times ``ts`` (n,), a :class:`.solver.Solved`).
+
+    Examples
+    --------
+    >>> from spmkin import Design, inverse_kinematics
+    >>> from spmkin.stream import StreamSolver
+    >>> d = Design.preset("haptic")
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> j = np.degrees(inverse_kinematics(d, d.central_rotation(0.5)).joints)[[0, 1, 2, 6]]
+    >>> (r,) = solved_records([0.25], StreamSolver(d, sensors, 1e-3).solve(j[None]))
+    >>> r.t, round(r.phi, 6), r.status
+    (0.25, 28.64789, 'ok')
+    """
     return RecordBatch(solved_table(ts, solved), solved.status, solved.error).records()
 
 
@@ -124,12 +239,22 @@ for _code, _label in _LABELS.items():
 class RecordWriter:
     """Writes records as CSV (with a header) or JSON lines, to a stream and/or as one UDP
     datagram per record to ``udp`` (host, port); a datagram that cannot be sent is counted
-    in ``dropped``, never an exception. ``stream`` is a binary or a text stream."""
+    in ``dropped``, never an exception. ``stream`` is a binary or a text stream.
+
+    Examples
+    --------
+    >>> import io
+    >>> out = io.StringIO()
+    >>> w = RecordWriter("jsonl", out)
+    >>> w.write([bad_record(0.1, "field t is missing")])
+    >>> out.getvalue()[:28]
+    '{"t": 0.1, "psi": null, "the'
+    """
 
     def __init__(self, fmt: str, stream=None, udp: tuple[str, int] | None = None,
                  unwrap: bool = False):
         if fmt not in ("csv", "jsonl"):
-            raise ValueError(f"expected format csv or jsonl, got {fmt!r}")
+            raise InputError(f"expected format csv or jsonl, got {fmt!r}")
         self.fmt = fmt
         self.unwrap = unwrap
         self.fields = FIELDS + ((YAW_FIELD,) if unwrap else ())
@@ -154,7 +279,17 @@ class RecordWriter:
         out.flush()
 
     def write(self, records: RecordBatch | list[Record]) -> None:
-        """Write the records (a :class:`RecordBatch` or a list of :class:`Record`)."""
+        """Write the records (a :class:`RecordBatch` or a list of :class:`Record`).
+
+        Examples
+        --------
+        >>> import io
+        >>> out = io.BytesIO()
+        >>> w = RecordWriter("csv", out)
+        >>> w.write(RecordBatch(np.ones((1, 9)), np.zeros(1, np.int8), [""]))
+        >>> out.getvalue().decode().splitlines()[1]
+        '1,1,1,1,1,1,1,1,1,ok,'
+        """
         data = self.encode(records)
         if self.sock is not None:
             assert self.udp is not None  # the socket is only opened with an address
@@ -167,44 +302,69 @@ class RecordWriter:
             self._emit(data)
 
     def warm_up(self) -> None:
-        """Load the compiled formatter before the first record."""
+        """Load the compiled formatter before the first record.
+
+        Examples
+        --------
+        >>> w = RecordWriter("csv")
+        >>> w.warm_up()  # the compiled CSV formatter is loaded now, not on the first record
+        >>> batch = RecordBatch(np.full((4, 9), 0.5), np.zeros(4, np.int8), [""] * 4)
+        >>> w.encode(batch).count(b"\\n")
+        4
+        """
         if self.fmt == "csv":
             self.encode(RecordBatch(np.ones((4, 9)), np.zeros(4, np.int8), [""] * 4))
 
     def encode(self, records: RecordBatch | list[Record]) -> bytes:
-        """The records as lines (bytes, each ending in a newline)."""
+        """The records as lines (bytes, each ending in a newline).
+
+        Examples
+        --------
+        >>> table = np.full((4, 9), 2.0)
+        >>> table[:, 0] = [0.1, 0.2, 0.1 + 0.2, 0.4]  # t read back exactly: 0.30000000000000004
+        >>> lines = RecordWriter("csv").encode(RecordBatch(table, np.zeros(4, np.int8), [""] * 4))
+        >>> [line.split(b",")[0] for line in lines.splitlines()]
+        [b'0.1', b'0.2', b'0.30000000000000004', b'0.4']
+        """
         if not isinstance(records, RecordBatch):
             return "".join(self.format(r) + "\n" for r in records).encode()
         if self.fmt == "jsonl" or records.n < 4 or self.unwrap:  # Python's %.16g: same text
             return "".join(self.format(r) + "\n" for r in records.records()).encode()
-        from ._compiled import ROW_BYTES, csv_rows
 
         n = records.n
-        has_error = np.array([bool(e) for e in records.error])
+        has_error = np.array([bool(e) for e in records.error], dtype=bool)
         buf = np.empty(n * ROW_BYTES, np.uint8)
         ends = np.empty(n, np.int64)
         python = np.empty(n, bool)
         used = csv_rows(np.ascontiguousarray(records.table), _LABEL_BYTES, _LABEL_LEN,
                         records.status.astype(np.int64), has_error, buf, ends, python)
         data = buf[:used].tobytes()
+        python |= ~t_round_trips(records.table[:, 0])  # a t that needs 17 digits: Python's
         fix = np.flatnonzero(has_error | python)
         if fix.size == 0:
             return data
         parts, prev = [], 0
         recs = None
         for i in fix.tolist():
-            parts.append(data[prev:ends[i]])
-            if python[i]:
+            if python[i]:  # the whole row by Python (the compiled text of it, if any, left out)
+                parts.append(data[prev:ends[i - 1] if i else 0])
                 recs = recs or records.records()
                 parts.append((self.format(recs[i]) + "\n").encode())
             else:
+                parts.append(data[prev:ends[i]])
                 parts.append((_csv_text(records.error[i]) + "\n").encode())
             prev = ends[i]
         parts.append(data[prev:])
         return b"".join(parts)
 
     def format(self, r: Record) -> str:
-        """One record as a line (no newline)."""
+        """One record as a line (no newline).
+
+        Examples
+        --------
+        >>> RecordWriter("csv").format(bad_record(0.5, 'a "quoted", text'))
+        '0.5,,,,,,,,,bad-input,"a ""quoted"", text"'
+        """
         if self.fmt == "jsonl":
             obj = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                    for k, v in zip(self.fields, r, strict=False)}
@@ -213,13 +373,23 @@ class RecordWriter:
         if self.unwrap:
             yaw = "," + (f"{r.yaw_deg:.16g}" if math.isfinite(r.yaw_deg) else "")
         if all(map(math.isfinite, r[:9])) and _plain(r.error):
-            return self._ROW % r[:11] + yaw
-        return ",".join([*(f"{v:.16g}" if math.isfinite(v) else "" for v in r[:9]),
+            return t_text(r.t) + self._ROW % r[1:11] + yaw
+        return ",".join([t_text(r.t), *(f"{v:.16g}" if math.isfinite(v) else "" for v in r[1:9]),
                          r.status, _csv_text(r.error)]) + yaw
 
-    _ROW = ",".join(["%.16g"] * 9) + ",%s,%s"
+    _ROW = "," + ",".join(["%.16g"] * 8) + ",%s,%s"
 
     def close(self) -> None:
+        """close.
+
+        Examples
+        --------
+        >>> w = RecordWriter("jsonl", udp=("127.0.0.1", 9))
+        >>> w.write([bad_record(0.1, "x")])  # one datagram (to the discard port)
+        >>> w.close()
+        >>> w.sock.fileno()  # closed
+        -1
+        """
         if self.sock is not None:
             self.sock.close()
 

@@ -9,7 +9,9 @@ functions of their designs, so a task lost with a worker is simply run again els
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
+import json
 import math
 import os
 import time
@@ -22,6 +24,16 @@ from .metrics import SweepSpec, evaluate_design, solves_per_design
 
 
 def evaluate_chunk(points: Sequence[DesignPoint], spec: SweepSpec) -> list[dict]:
+    """evaluate_chunk.
+
+    Examples
+    --------
+    >>> from .grid import design_grid
+    >>> points = design_grid([90.0], [90.0, 100.0], [54.7356103172], [90.0])
+    >>> rows = evaluate_chunk(points, SweepSpec(sensors=("theta3A",), samples=5, mle=False))
+    >>> len(rows), rows[0]["key"] == points[0].key
+    (2, True)
+    """
     rows: list[dict] = []
     for p in points:
         rows.extend(evaluate_design(p, spec))
@@ -29,13 +41,34 @@ def evaluate_chunk(points: Sequence[DesignPoint], spec: SweepSpec) -> list[dict]
 
 
 def part_name(points: Sequence[DesignPoint]) -> str:
+    """part_name.
+
+    Examples
+    --------
+    >>> from .grid import design_grid
+    >>> name = part_name(design_grid([90.0], [90.0], [60.0]))
+    >>> name.startswith("part-"), name.endswith(".parquet"), len(name)
+    (True, True, 29)
+    """
     h = hashlib.sha1("\n".join(p.key for p in points).encode()).hexdigest()[:16]
     return f"part-{h}.parquet"
 
 
 def stored_keys(out: Path) -> set[str]:
-    """Design keys already in the dataset (complete parts only)."""
-    import pyarrow.parquet as pq
+    """Design keys already in the dataset (complete parts only).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from .grid import design_grid
+    >>> spec = SweepSpec(sensors=("theta3A",), samples=5, mle=False)
+    >>> points = design_grid([90.0], [90.0], [54.7356103172], [90.0])
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     write_part(Path(tmp), part_name(points), evaluate_chunk(points, spec))
+    ...     print(stored_keys(Path(tmp)) == {points[0].key})
+    True
+    """
+    import pyarrow.parquet as pq  # heavy optional: pyarrow
 
     keys: set[str] = set()
     for f in sorted(out.glob("part-*.parquet")):
@@ -44,8 +77,15 @@ def stored_keys(out: Path) -> set[str]:
 
 
 def schema():
-    """The columns of a sweep's rows, in order."""
-    import pyarrow as pa
+    """The columns of a sweep's rows, in order.
+
+    Examples
+    --------
+    >>> s = schema()
+    >>> s.names[:2], "cf_flagged_fraction" in s.names
+    (['key', 'alpha1_deg'], True)
+    """
+    import pyarrow as pa  # heavy optional: pyarrow
 
     f64, txt = pa.float64(), pa.string()
     cols = [("key", txt), ("alpha1_deg", f64), ("alpha2_deg", f64), ("beta_deg", f64),
@@ -55,13 +95,26 @@ def schema():
             ("eta_mean", f64), ("eta_p10", f64), ("eta_max", f64), ("parallel_closest", f64),
             ("parallel_crossed", pa.bool_()), ("serial_closest", f64), ("cf_p50_deg", f64),
             ("cf_p90_deg", f64), ("cf_ill_posed_fraction", f64), ("mle_p50_deg", f64),
-            ("mle_p90_deg", f64)]
+            ("mle_p90_deg", f64), ("cf_flagged_fraction", f64), ("mle_flagged_fraction", f64)]
     return pa.schema(cols)
 
 
 def write_part(out: Path, name: str, rows: list[dict]) -> None:
-    import pyarrow as pa
-    import pyarrow.parquet as pq
+    """write_part.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from .grid import design_grid
+    >>> points = design_grid([90.0], [90.0], [54.7356103172], [90.0])
+    >>> rows = evaluate_chunk(points, SweepSpec(sensors=("theta3A",), samples=5, mle=False))
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     write_part(Path(tmp), "part-demo.parquet", rows)
+    ...     print(sorted(p.name for p in Path(tmp).iterdir()))  # no temporary file is left
+    ['part-demo.parquet']
+    """
+    import pyarrow as pa  # heavy optional: pyarrow
+    import pyarrow.parquet as pq  # heavy optional: pyarrow
 
     table = pa.Table.from_pylist(rows, schema=schema())
     tmp = out / f".{name}.tmp-{os.getpid()}"
@@ -70,25 +123,56 @@ def write_part(out: Path, name: str, rows: list[dict]) -> None:
 
 
 def read_dataset(out: Path) -> dict[str, list]:
-    """All rows of a sweep as columns (lists), sorted by design key then sensor."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
+    """All rows of a sweep as columns (lists), sorted by design key then sensor.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from .grid import design_grid
+    >>> points = design_grid([90.0], [90.0, 100.0], [54.7356103172], [90.0])
+    >>> spec = SweepSpec(sensors=("theta3A",), samples=5, mle=False)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     _ = run_sweep(points, spec, Path(tmp), workers=0)
+    ...     data = read_dataset(Path(tmp))
+    >>> len(data["key"]), data["alpha2_deg"]
+    (2, [100.0, 90.0])
+    """
+    import pyarrow as pa  # heavy optional: pyarrow
+    import pyarrow.parquet as pq  # heavy optional: pyarrow
 
     files = sorted(Path(out).glob("part-*.parquet"))
     if not files:
         return {}
-    table = pa.concat_tables([pq.read_table(f) for f in files])
+    # parts of an older spmkin lack the newer columns: they read as None
+    table = pa.concat_tables([pq.read_table(f) for f in files], promote_options="default")
     rows = sorted(table.to_pylist(), key=lambda r: (r["key"], r["sensor"]))
     return {k: [r[k] for r in rows] for k in rows[0]} if rows else {}
 
 
 def chunk(points: list[DesignPoint], size: int) -> list[list[DesignPoint]]:
+    """chunk.
+
+    Examples
+    --------
+    >>> chunk(list(range(5)), 2)
+    [[0, 1], [2, 3], [4]]
+    """
     return [points[i:i + size] for i in range(0, len(points), size)]
 
 
 def calibrate(points: list[DesignPoint], spec: SweepSpec, target_s: float = 0.5) -> int:
     """Designs per task so that a task takes about ``target_s`` (the scheduler's overhead per
-    task is then small)."""
+    task is then small).
+
+    Examples
+    --------
+    >>> from .grid import design_grid
+    >>> points = design_grid([90.0], [90.0], [54.7356103172], [90.0])
+    >>> calibrate(points, SweepSpec(sensors=("theta3A",), samples=5, mle=False)) >= 1
+    True
+    >>> calibrate([], SweepSpec())
+    1
+    """
     if not points:
         return 1
     evaluate_design(points[0], spec)  # compile and warm up
@@ -103,8 +187,6 @@ def calibrate(points: list[DesignPoint], spec: SweepSpec, target_s: float = 0.5)
 def _check_spec(out: Path, spec: SweepSpec, resume: bool) -> None:
     """The settings of a sweep are stored with it (``spec.json``); resuming with other
     settings would mix rows of two experiments, so it is refused."""
-    import dataclasses
-    import json
 
     path = out / "spec.json"
     now = json.loads(json.dumps(dataclasses.asdict(spec)))
@@ -127,6 +209,18 @@ def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: 
     ``workers=0`` runs in this process without Dask; ``scheduler`` connects to a running Dask
     cluster; otherwise a ``LocalCluster`` with ``workers`` processes (default: the cores).
     ``progress(designs_done, designs_total, seconds)`` is called as chunks finish.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from .grid import design_grid
+    >>> points = design_grid([90.0], [90.0, 100.0], [54.7356103172], [90.0])
+    >>> spec = SweepSpec(sensors=("theta3A",), samples=5, mle=False)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     first = run_sweep(points[:1], spec, Path(tmp), workers=0)
+    ...     again = run_sweep(points, spec, Path(tmp), workers=0, resume=True)
+    >>> first["designs"], again["designs"], again["skipped"]
+    (1, 1, 1)
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -154,7 +248,7 @@ def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: 
         for ch in chunks:
             record(ch, evaluate_chunk(ch, spec))
     else:
-        from dask.distributed import Client, LocalCluster, as_completed
+        from dask.distributed import Client, LocalCluster, as_completed  # heavy optional: dask
 
         cluster = None
         if scheduler:

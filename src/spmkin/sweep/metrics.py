@@ -1,5 +1,18 @@
 """The metrics of one design over a task workspace (pure and deterministic: the same row
-whatever the machine, the worker or the order the tasks run in)."""
+whatever the machine, the worker or the order the tasks run in).
+
+The error metrics of an estimator (``cf_`` the closed form with the fourth sensor, ``mle_``
+the maximum-likelihood fusion) are over every noisy sample of the reachable task workspace:
+
+- ``*_flagged_fraction``: the fraction of samples whose status is not ok (ill-posed,
+  near-singular, uncertain, inconsistent, out-of-limits, unreachable, ... : every verdict
+  but ok); ``cf_ill_posed_fraction`` is the ill-posed part of it;
+- ``*_p50_deg``, ``*_p90_deg``: percentiles (the sample's own value, ``inverted_cdf``) of
+  the orientation error, a flagged sample counting as an infinite error. So the p90 is
+  finite exactly when at most 10 % of the samples are flagged (at most ``floor(n / 10)`` of
+  ``n``), and then it bounds the error of 90 % of all samples, flagged ones included;
+  it is ``inf`` when more than 10 % are flagged (the flagged fraction says how many).
+"""
 
 from __future__ import annotations
 
@@ -9,7 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import DesignError
+from ..errors import DesignError, InputError
+from ..fusion.mle import estimate
 from ..inverse import inverse_kinematics
 from ..jacobians import dexterity, parallel_dexterity, serial_measure, velocity_matrices
 from ..redundant import forward_kinematics_redundant
@@ -23,7 +37,18 @@ DEG = math.pi / 180.0
 
 @dataclass(frozen=True)
 class SweepSpec:
-    """What every design is evaluated on."""
+    """What every design is evaluated on.
+
+    Examples
+    --------
+    >>> spec = SweepSpec(sensors=("theta3A",), samples=10, mle=False)
+    >>> spec.cone_deg, spec.sigma_deg, solves_per_design(spec)
+    (26.0, 0.04, 10)
+    >>> SweepSpec(samples=0)
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: samples: expected an integer >= 1, got 0
+    """
 
     sensors: tuple[str, ...] = ("theta2A", "theta3A")
     cone_deg: float = 26.0
@@ -34,11 +59,37 @@ class SweepSpec:
     seed: int = 0
     mle: bool = True
 
+    def __post_init__(self):
+        # bad settings would give NaN metrics (no sample) or a traceback deep in a task
+        if not self.sensors or any(s not in ALL_SENSORS[3:] for s in self.sensors):
+            raise InputError(f"sensors: expected passive joint names "
+                             f"({', '.join(ALL_SENSORS[3:])}), got {list(self.sensors)}")
+        for name in ("samples", "draws"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise InputError(f"{name}: expected an integer >= 1, got {v!r}")
+        if not (math.isfinite(self.sigma_deg) and self.sigma_deg > 0):
+            raise InputError(f"sigma_deg: expected a number > 0, got {self.sigma_deg!r}")
+        if not (math.isfinite(self.cone_deg) and 0 <= self.cone_deg <= 180):
+            raise InputError(f"cone_deg: expected 0 to 180 (deg), got {self.cone_deg!r}")
+        lo, hi = self.phi_deg
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+            raise InputError(f"phi_deg: expected finite (lo, hi) with lo <= hi, got "
+                             f"{self.phi_deg!r}")
+
 
 def task_orientations(design, spec: SweepSpec) -> np.ndarray:
     """(samples, 3, 3): platform z axis uniform on the cap of half-angle ``cone_deg`` about
     the design's central axis, self-rotation uniform in ``phi_deg``. The same draws for every
-    design of a sweep (seeded by the sweep's seed only)."""
+    design of a sweep (seeded by the sweep's seed only).
+
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> R = task_orientations(Design.preset("haptic"), SweepSpec(samples=4))
+    >>> R.shape, bool(np.allclose(R @ R.transpose(0, 2, 1), np.eye(3)))
+    ((4, 3, 3), True)
+    """
     rng = np.random.default_rng([spec.seed, 1])
     n = spec.samples
     cos_t = rng.uniform(math.cos(spec.cone_deg * DEG), 1.0, n)
@@ -57,7 +108,18 @@ def task_orientations(design, spec: SweepSpec) -> np.ndarray:
 
 
 def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
-    """One row per sensor of ``spec.sensors`` for this design."""
+    """One row per sensor of ``spec.sensors`` for this design.
+
+    Examples
+    --------
+    >>> from spmkin.sweep import design_grid
+    >>> eye = design_grid([90.0], [90.0], [54.7356103172], [90.0])[0]
+    >>> (row,) = evaluate_design(eye, SweepSpec(sensors=("theta3A",), samples=10, mle=False))
+    >>> row["sensor"], row["reachable_fraction"]
+    ('theta3A', 1.0)
+    >>> row["cf_flagged_fraction"] >= row["cf_ill_posed_fraction"]  # ill-posed is one flag
+    True
+    """
     try:
         design = point.design()
     except DesignError:  # a geometry whose legs cannot close anywhere: nothing is reachable
@@ -109,7 +171,8 @@ def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
         row = dict(base, sensor=sensor)
         if noisy is None:
             row |= {k: math.nan for k in ("cf_p50_deg", "cf_p90_deg", "cf_ill_posed_fraction",
-                                          "mle_p50_deg", "mle_p90_deg")}
+                                          "mle_p50_deg", "mle_p90_deg", "cf_flagged_fraction",
+                                          "mle_flagged_fraction")}
             rows.append(row)
             continue
         assert design is not None  # ``noisy`` is only drawn when some pose was reachable
@@ -119,18 +182,19 @@ def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
         err = np.where(cf.ok, geodesic_angle(np.where(cf.ok[:, None, None], cf.R, np.eye(3)),
                                              R_r), np.inf)
         row |= {"cf_p50_deg": _q(err, 50), "cf_p90_deg": _q(err, 90),
-                "cf_ill_posed_fraction": float((cf.status == Status.ILL_POSED).mean())}
+                "cf_ill_posed_fraction": float((cf.status == Status.ILL_POSED).mean()),
+                "cf_flagged_fraction": float((~cf.ok).mean())}
         if spec.mle:
-            from ..fusion.mle import estimate
-
             sensors = ACTUATED + (sensor,)
             # started from the closed form, else the mode that best fits every reading
             est = estimate(design, {s: noisy[:, ALL_SENSORS.index(s)] for s in sensors}, sigma)
             e = np.where(est.ok, geodesic_angle(np.where(est.ok[:, None, None], est.R,
                                                          np.eye(3)), R_r), np.inf)
-            row |= {"mle_p50_deg": _q(e, 50), "mle_p90_deg": _q(e, 90)}
+            row |= {"mle_p50_deg": _q(e, 50), "mle_p90_deg": _q(e, 90),
+                    "mle_flagged_fraction": float((~est.ok).mean())}
         else:
-            row |= {"mle_p50_deg": math.nan, "mle_p90_deg": math.nan}
+            row |= {"mle_p50_deg": math.nan, "mle_p90_deg": math.nan,
+                    "mle_flagged_fraction": math.nan}
         rows.append(row)
     return rows
 
@@ -140,5 +204,11 @@ def _q(err: np.ndarray, q: float) -> float:
 
 
 def solves_per_design(spec: SweepSpec) -> int:
-    """Forward-kinematics solves one design costs (closed form + MLE per sensor and draw)."""
+    """Forward-kinematics solves one design costs (closed form + MLE per sensor and draw).
+
+    Examples
+    --------
+    >>> solves_per_design(SweepSpec(sensors=("theta2A", "theta3A"), samples=100, draws=2))
+    800
+    """
     return spec.samples * spec.draws * len(spec.sensors) * (2 if spec.mle else 1)
