@@ -15,7 +15,8 @@ SRC = Path(spmkin.__file__).parent
 #: siblings inside the same package (a package's rooms share a rank).
 LAYERS = [
     ("spmkin.errors", "spmkin._version", "spmkin._special"),
-    ("spmkin.status", "spmkin.sensors", "spmkin._vec3", "spmkin.timing"),
+    ("spmkin.status", "spmkin.sensors", "spmkin.timing"),
+    ("spmkin._kernels",),
     ("spmkin.rotations",),
     ("spmkin.design",),
     ("spmkin.closure", "spmkin.unwrap"),
@@ -106,6 +107,106 @@ def test_every_module_has_a_layer():
 
 def test_layers_point_only_down():
     assert upward_imports() == []
+
+
+#: Private modules that may be imported as a whole (``from . import _x`` / ``import x._y``):
+#: the kernel layer, the version, the special functions and a package's own compiled helpers.
+PRIVATE_MODULES_ALLOWED = ("_kernels", "_version", "_special", "_compiled")
+
+
+def private_imports(module: str, path: Path, is_init: bool):
+    """``(line, text)`` of every import of another module's underscored name in ``path``."""
+    package = module if is_init else module.rsplit(".", 1)[0]
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            if not target.startswith("spmkin"):
+                continue
+            parts = target.split(".")
+            for i, part in enumerate(parts[1:], 1):
+                if part.startswith("_") and (part not in PRIVATE_MODULES_ALLOWED or (
+                        part == "_compiled" and ".".join(parts[:i]) != package)):
+                    yield node.lineno, f"from {target} import ... (private module {part})"
+                    break
+            for alias in node.names:
+                name = alias.name
+                if not (name.startswith("_") and not name.startswith("__")):
+                    continue
+                if node.module is None and name in PRIVATE_MODULES_ALLOWED:
+                    if name != "_compiled" or target == package:
+                        continue  # from . import _kernels (a package's own _compiled only)
+                yield node.lineno, f"from {target} import {name}"
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                parts = alias.name.split(".")
+                if parts[0] == "spmkin" and any(p.startswith("_") and p not in
+                                                PRIVATE_MODULES_ALLOWED for p in parts[1:]):
+                    yield node.lineno, f"import {alias.name}"
+
+
+def all_private_imports():
+    return [f"{module}:{line} {text}" for module, path, is_init in modules()
+            for line, text in private_imports(module, path, is_init)]
+
+
+#: Private imports still to be removed by other branches of issue 13 (calibration, studies):
+#: empty this set when they are merged. Nothing may be added to it.
+NOT_YET_FIXED = {
+    "spmkin.calibration.plan:28 from spmkin.calibration.solve import _choose_held",
+    "spmkin.calibration.plan:28 from spmkin.calibration.solve import _evaluate",
+    "spmkin.calibration.plan:28 from spmkin.calibration.solve import _gauge_spans",
+    "spmkin.calibration.plan:28 from spmkin.calibration.solve import _Problem",
+    "spmkin.studies.cli:171 from spmkin.studies.reproduce import _write_accuracy",
+    "spmkin.studies.cli:187 from spmkin.studies.reproduce import _write_trajectory",
+    "spmkin.studies.cli:201 from spmkin.studies.reproduce import _write_maps",
+}
+
+
+def test_no_module_imports_another_modules_private_names():
+    assert sorted(set(all_private_imports()) - NOT_YET_FIXED) == []
+
+
+def test_the_check_sees_a_private_import(tmp_path):
+    fake = tmp_path / "fake.py"
+    fake.write_text("from .rotations import _geodesic\nfrom .fusion import _global\n"
+                    "from ._kernels.forward import fk_sample\nfrom .stream import _compiled\n"
+                    "from . import _kernels\nfrom ..design import Design\n"
+                    "from ..stream._compiled import encode\n")
+    found = [text for _line, text in private_imports("spmkin.studies.x", fake, False)]
+    assert found == ["from spmkin.studies.rotations import _geodesic",
+                     "from spmkin.studies.fusion import _global",
+                     "from spmkin.studies.stream import _compiled",
+                     "from spmkin.stream._compiled import ... (private module _compiled)"]
+    own = tmp_path / "own.py"
+    own.write_text("from . import _compiled\n")
+    assert list(private_imports("spmkin.stream.sinks", own, False)) == []
+
+
+def test_every_kernel_uses_the_jit_policy():
+    """numba's decorators are used in one module only (spmkin._kernels.jit): every other
+    compiled function is a ``kernel``, ``inline_kernel`` or ``parallel_kernel``."""
+    bad = []
+    for module, path, _init in modules():
+        if module == "spmkin._kernels.jit":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] == "numba":
+                bad.append(f"{module}:{node.lineno} from {node.module} import ...")
+            elif isinstance(node, ast.Import) and any(a.name.split(".")[0] == "numba"
+                                                      for a in node.names):
+                if module != "spmkin.timing":  # reads numba.__version__ only
+                    bad.append(f"{module}:{node.lineno} import numba")
+            elif isinstance(node, ast.FunctionDef):
+                for d in node.decorator_list:
+                    f = d.func if isinstance(d, ast.Call) else d
+                    name = f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", "")
+                    if name in ("njit", "jit", "vectorize", "guvectorize", "stencil"):
+                        bad.append(f"{module}:{node.lineno} @{name} on {node.name}")
+    assert bad == []
 
 
 def test_the_check_sees_an_upward_import(tmp_path):

@@ -15,10 +15,11 @@ import math
 
 import numpy as np
 
-from .design import Design, _sample_rotations
+from .design import Design
 from .forward import forward_kinematics
 from .inverse import inverse_kinematics
 from .jacobians import dexterity, parallel_dexterity
+from .rotations import sample_rotations
 
 
 def check_report(design: Design) -> list[str]:
@@ -30,7 +31,7 @@ def check_report(design: Design) -> list[str]:
     >>> lines[1].startswith("central position")
     True
     """
-    R = _sample_rotations()
+    R = sample_rotations()
     ik = inverse_kinematics(design, R)
     lines = [f"reachable: {100 * float(np.mean(ik.ok)):.1f} % of 4096 uniformly spread "
              f"orientations in working mode {design.working_mode}"]

@@ -10,164 +10,20 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
 
-from ._vec3 import cross, dot, rotate9, signed_angle, unpack
-from .design import Design
-from .errors import InputError, NotARotationError, reasons_where
+from ._kernels.inverse import ik_parallel, ik_serial, passive_parallel, passive_serial
+from ._kernels.inverse import is_rotation as is_rotation  # re-exported
+from ._kernels.jit import dispatch
+from .design import Design, within_range
+from .errors import InputError, NotARotationError, UnknownSensorError, reasons_where
 from .rotations import ROTATION_TOLERANCE, as_real_array, as_rotation
-from .sensors import ALL_SENSORS
+from .sensors import ALL_SENSORS, readings_from_joints
 from .status import BAD_INPUT, DEGENERATE, OK, OUT_OF_LIMITS, UNREACHABLE
 
 IK_OK = OK
 IK_UNREACHABLE = UNREACHABLE
 IK_DEGENERATE = DEGENERATE  # v_K along u_K: theta1_K undefined
 IK_OUT_OF_LIMITS = OUT_OF_LIMITS  # reachable, but a joint is outside the design's limits
-_BAD_INPUT = BAD_INPUT  # not finite or not a rotation: raised as an exception, never returned
-
-
-@njit(cache=True, inline="always")
-def _entries(R, n):
-    """The 9 entries of R[n] (row-major), as scalars."""
-    return (R[n, 0, 0], R[n, 0, 1], R[n, 0, 2], R[n, 1, 0], R[n, 1, 1], R[n, 1, 2],
-            R[n, 2, 0], R[n, 2, 1], R[n, 2, 2])
-
-
-@njit(cache=True)
-def _ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3, tol, passive=True):
-    """Sample n; fills t1[n], t2[n], t3[n] and returns (status, worst leg, reach).
-
-    With ``passive`` False, t2[n] and t3[n] are left holding cos and sin of theta1 for
-    :func:`_passive_angles` to finish later."""
-    r = _entries(R, n)
-    if not is_rotation(r, tol):
-        for k in range(3):
-            t1[n, k] = math.nan
-            t2[n, k] = math.nan
-            t3[n, k] = math.nan
-        return _BAD_INPUT, -1, math.nan
-    status = IK_OK
-    worst = -1
-    reach = 0.0
-    for k in range(3):
-        ca1 = link[k, 0]
-        sa1 = link[k, 1]
-        ca2 = link[k, 2]
-        v0, v1, v2 = rotate9(r, vp, k)
-        a = sa1 * dot(m[k, 0], m[k, 1], m[k, 2], v0, v1, v2)
-        b = sa1 * dot(um[k, 0], um[k, 1], um[k, 2], v0, v1, v2)
-        c = ca2 - ca1 * dot(u[k, 0], u[k, 1], u[k, 2], v0, v1, v2)
-        rho = math.sqrt(a * a + b * b)
-        if rho < 1e-14:
-            status = IK_DEGENERATE
-            reach = math.inf
-            worst = k
-            continue
-        ratio = abs(c) / rho
-        if ratio > reach:
-            reach = ratio
-        if ratio > 1.0 + 1e-12:
-            if status == IK_OK:
-                status = IK_UNREACHABLE
-                worst = k
-            continue
-        # t = atan2(b, a) - s_K arccos(c / rho), with its cosine and sine found algebraically
-        cd = min(1.0, max(-1.0, c / rho))
-        sd = -wm[n % wm.shape[0], k] * math.sqrt(max(0.0, 1.0 - cd * cd))  # (1, 3) or (N, 3)
-        ct = (a * cd - b * sd) / rho
-        st = (b * cd + a * sd) / rho
-        t1[n, k] = math.atan2(st, ct)
-        t2[n, k] = ct  # scratch until the second pass overwrites it
-        t3[n, k] = st
-    if status != IK_OK:
-        for k in range(3):
-            t1[n, k] = math.nan
-            t2[n, k] = math.nan
-            t3[n, k] = math.nan
-        return status, worst, reach
-    if passive:
-        _passive_angles(r, n, u, m, um, vp, link, t2, t3)
-    return IK_OK, -1, reach
-
-
-@njit(cache=True)
-def _passive_angles(r, n, u, m, um, vp, link, t2, t3):
-    """Turn (cos theta1, sin theta1) held in t2[n], t3[n] into theta2, theta3 (in place)."""
-    for k in range(3):
-        ca1 = link[k, 0]
-        sa1 = link[k, 1]
-        v0, v1, v2 = rotate9(r, vp, k)
-        n0, n1, n2 = rotate9(r, vp, (k + 1) % 3)
-        ct = t2[n, k]
-        st = t3[n, k]
-        if math.isnan(ct):
-            continue
-        w0 = ca1 * u[k, 0] + sa1 * (ct * m[k, 0] + st * um[k, 0])
-        w1 = ca1 * u[k, 1] + sa1 * (ct * m[k, 1] + st * um[k, 1])
-        w2 = ca1 * u[k, 2] + sa1 * (ct * m[k, 2] + st * um[k, 2])
-        uw0, uw1, uw2 = cross(u[k, 0], u[k, 1], u[k, 2], w0, w1, w2)
-        wv0, wv1, wv2 = cross(w0, w1, w2, v0, v1, v2)
-        vv0, vv1, vv2 = cross(v0, v1, v2, n0, n1, n2)
-        t2[n, k] = signed_angle(uw0, uw1, uw2, wv0, wv1, wv2, w0, w1, w2)
-        t3[n, k] = signed_angle(wv0, wv1, wv2, vv0, vv1, vv2, v0, v1, v2)
-
-
-@njit(cache=True)
-def _passive_serial(P, R, t2, t3):
-    u, m, um, vp, link, _wm, _pairs, _frames = unpack(P)
-    for n in range(R.shape[0]):
-        r = _entries(R, n)
-        _passive_angles(r, n, u, m, um, vp, link, t2, t3)
-
-
-@njit(cache=True, parallel=True)
-def _passive_parallel(P, R, t2, t3):
-    u, m, um, vp, link, _wm, _pairs, _frames = unpack(P)
-    for n in prange(R.shape[0]):
-        r = _entries(R, n)
-        _passive_angles(r, n, u, m, um, vp, link, t2, t3)
-
-
-@njit(cache=True, inline="always")
-def is_rotation(r, tol):
-    """R (its 9 entries, row-major) is finite, orthonormal and of determinant +1 within tol."""
-    for x in r:
-        if not math.isfinite(x):
-            return False
-    for i in range(3):
-        for j in range(3):
-            g = r[i] * r[j] + r[3 + i] * r[3 + j] + r[6 + i] * r[6 + j]
-            if abs(g - (1.0 if i == j else 0.0)) > tol:
-                return False
-    det = (r[0] * (r[4] * r[8] - r[5] * r[7]) - r[1] * (r[3] * r[8] - r[5] * r[6])
-           + r[2] * (r[3] * r[7] - r[4] * r[6]))
-    return abs(det - 1.0) <= tol
-
-
-@njit(cache=True)
-def _ik_serial(P, R, wm, t1, t2, t3, status, worst, reach, tol):
-    u, m, um, vp, link, _wm, _pairs, _frames = unpack(P)
-    bad = 0
-    for n in range(R.shape[0]):
-        status[n], worst[n], reach[n] = _ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3,
-                                                   tol, False)
-        bad += status[n] == _BAD_INPUT
-    return bad
-
-
-@njit(cache=True, parallel=True)
-def _ik_parallel(P, R, wm, t1, t2, t3, status, worst, reach, tol):
-    u, m, um, vp, link, _wm, _pairs, _frames = unpack(P)
-    bad = 0
-    for n in prange(R.shape[0]):
-        status[n], worst[n], reach[n] = _ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3,
-                                                   tol, False)
-        bad += status[n] == _BAD_INPUT
-    return bad
-
-
-#: Batches at least this large run on all cores.
-PARALLEL_THRESHOLD = 2048
 
 
 class IKSolution:
@@ -210,7 +66,7 @@ class IKSolution:
             P, R = self._pending
             t2 = self._theta2.reshape(-1, 3)
             t3 = self._theta3.reshape(-1, 3)
-            run = _passive_parallel if R.shape[0] >= PARALLEL_THRESHOLD else _passive_serial
+            run = dispatch(R.shape[0], passive_serial, passive_parallel)
             run(P, R, t2, t3)
             self._pending = None
 
@@ -275,8 +131,6 @@ class IKSolution:
         >>> bool(np.isclose(ik.readings()["theta1A"] - ik.theta1[..., 0], 0.1))
         True
         """
-        from .sensors import readings_from_joints
-
         design = design if design is not None else self._design
         names = ALL_SENSORS if sensors is None else tuple(sensors)
         joints = self.joints
@@ -284,7 +138,6 @@ class IKSolution:
         for name in names:
             j = ALL_SENSORS.index(name) if name in ALL_SENSORS else None
             if j is None:
-                from .errors import UnknownSensorError
                 raise UnknownSensorError(f"sensors: unknown sensor {name!r}; expected one of "
                                          f"{', '.join(ALL_SENSORS)}")
             out[name] = readings_from_joints(design, name, joints[..., j])
@@ -322,19 +175,19 @@ def inverse_kinematics(design: Design, R, working_mode=None) -> IKSolution:
     shape = R.shape[:-2]
     flat = np.ascontiguousarray(R.reshape(-1, 3, 3))
     n = flat.shape[0]
-    wm = _working_mode_array(design, working_mode, shape).reshape(-1, 3)
+    wm = working_mode_array(design, working_mode, shape).reshape(-1, 3)
     t1 = np.empty((n, 3))
     t2 = np.empty((n, 3))
     t3 = np.empty((n, 3))
     status = np.empty(n, np.int8)
     worst = np.empty(n, np.int8)
     reach = np.empty(n)
-    run = _ik_parallel if n >= PARALLEL_THRESHOLD else _ik_serial
+    run = dispatch(n, ik_serial, ik_parallel)
     bad = run(design.kernel_params.packed, flat, wm, t1, t2, t3, status, worst, reach,
               ROTATION_TOLERANCE)
     if bad:
         as_rotation(R)  # raises with the index and the defect of the first bad matrix
-        idx = np.unravel_index(int(np.argmax(status == _BAD_INPUT)), shape)
+        idx = np.unravel_index(int(np.argmax(status == BAD_INPUT)), shape)
         raise NotARotationError(f"matrix at index {tuple(map(int, idx))} is not a rotation")
     # the passive pass reads R later: keep a private copy unless it is already our own
     own = flat.copy() if np.may_share_memory(flat, given) else flat
@@ -360,8 +213,6 @@ def outside_limits(design: Design, joints: np.ndarray) -> np.ndarray:
     >>> int(outside_limits(d, np.array([0.0, 1.0] + [0.0] * 7)))
     1
     """
-    from .design import within_range
-
     joints = np.asarray(joints, dtype=float)
     first = np.full(joints.shape[:-1], -1, dtype=np.int8)
     lim = design.limits
@@ -396,7 +247,24 @@ def _apply_limits(design: Design, sol: IKSolution) -> None:
     sol._limit = first
 
 
-def _working_mode_array(design: Design, working_mode, shape) -> np.ndarray:
+def working_mode_array(design: Design, working_mode, shape) -> np.ndarray:
+    """The working modes (+1/-1) of a batch of shape ``shape`` as a float array: (1, 3) for one
+    mode for the whole batch (no copy), else ``shape + (3,)``; ``None`` is the design's.
+
+    Raises
+    ------
+    InputError
+        Not +1/-1 values of shape (..., 3), or not broadcastable to ``shape + (3,)``.
+
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> d = Design.preset("haptic")
+    >>> working_mode_array(d, None, (5,)).shape
+    (1, 3)
+    >>> working_mode_array(d, [[1, 1, -1]] * 5, (5,)).shape
+    (5, 3)
+    """
     if working_mode is None:
         wm = design.kernel_params.working_mode
     else:

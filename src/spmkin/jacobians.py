@@ -30,6 +30,8 @@ import numpy as np
 
 from .design import Design
 from .errors import InputError, reasons_where
+from .forward import as_actuated
+from .inverse import IK_DEGENERATE, inverse_kinematics
 from .rotations import as_rotation
 from .status import Status, reason_of
 
@@ -47,9 +49,6 @@ def _check_design(design) -> None:
 
 def _inputs(design: Design, R, theta1):
     """Checked R, theta1 (broadcast to one batch shape) and the initial status array."""
-    from .forward import as_actuated
-    from .inverse import IK_DEGENERATE, inverse_kinematics
-
     _check_design(design)
     R = as_rotation(R)
     if theta1 is None:

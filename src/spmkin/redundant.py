@@ -61,31 +61,22 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from numba import njit, prange
 
-from ._vec3 import cross, dot, intermediate_axis, rotate9, unpack
-from .closure import (
-    closure_residual,
-    equations_at_x,
-    equations_at_y,
-    io_coefficients,
-    rotation_from_leading,
+from ._kernels.jit import dispatch
+from ._kernels.redundant import (  # the result codes of the closed form are public here
+    NCOL,
+    redundant_cov_parallel,
+    redundant_cov_serial,
 )
+from ._kernels.redundant import RED_ILL_POSED as RED_ILL_POSED  # re-exported
+from ._kernels.redundant import RED_INCONSISTENT as RED_INCONSISTENT  # re-exported
+from ._kernels.redundant import RED_OK as RED_OK  # re-exported
 from .design import Design
 from .errors import InputError, reasons_where
 from .forward import as_actuated, mode_joints
 from .inverse import inverse_kinematics, outside_limits
 from .sensors import ACTUATED, PASSIVE, joints_from_readings, parse_sensor
-from .status import BAD_INPUT, ILL_POSED, INCONSISTENT, OK, OUT_OF_LIMITS, UNCERTAIN
-
-#: Columns of a result buffer: R (9, row-major), condition, residual, status, covariance (9),
-#: margin, sigma, consistency, nonlinearity.
-_NCOL = 25
-
-RED_OK = 0
-RED_ILL_POSED = 1
-RED_INCONSISTENT = 2
-_BAD_INPUT = 3  # a non-finite reading: raised as an exception, never returned
+from .status import ILL_POSED, INCONSISTENT, OK, OUT_OF_LIMITS, UNCERTAIN
 
 #: Default smallest accepted ``condition`` of the 2x2 system: below it sensor noise is
 #: amplified more than about 20 times (with noisy readings an ill-posed system shows a
@@ -94,277 +85,6 @@ MIN_CONDITION = 0.05
 #: Default largest accepted closure residual of the estimate (readings that no pose explains).
 MAX_RESIDUAL = 0.05
 
-
-@njit(cache=True)
-def _redundant_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1, values, n,
-                      min_condition, max_residual, frame, E, out):
-    """Sample n; fills out[n] = (R row-major, condition, residual); returns the status."""
-    th = (theta1[n, 0], theta1[n, 1], theta1[n, 2])
-    value = values[n]
-    if not (math.isfinite(th[0]) and math.isfinite(th[1]) and math.isfinite(th[2])
-            and math.isfinite(value)):
-        out[n] = math.nan
-        return _BAD_INPUT
-    io_coefficients(u, m, um, link, pairs, lead, th, frame, E)
-    c = math.cos(value)
-    s = math.sin(value)
-    # each equation as a cos(z) + b sin(z) + r = 0 in the unknown angle z
-    if joint == 2:  # x known (paper eqs. 1-2)
-        a1, b1, r1, a2, b2, r2 = equations_at_x(E, c, s)
-    else:  # y known (paper eq. 12)
-        a1, b1, r1, a2, b2, r2 = equations_at_y(E, c, s)
-    det = a1 * b2 - a2 * b1
-    scale = math.sqrt((a1 * a1 + b1 * b1) * (a2 * a2 + b2 * b2))
-    condition = abs(det) / scale if scale > 0.0 else 0.0
-    if det == 0.0 or not condition >= min_condition:
-        out[n] = math.nan
-        out[n, 9] = condition
-        return RED_ILL_POSED
-    cz = (b1 * r2 - b2 * r1) / det
-    sz = -(a1 * r2 - a2 * r1) / det
-    # atan2 of the paper's eqs. (11) and (13), taken as a direction in the plane
-    nz = math.sqrt(cz * cz + sz * sz)
-    if nz == 0.0:  # both equations are satisfied by no direction: nothing to normalise
-        out[n] = math.nan
-        out[n, 9] = condition
-        return RED_INCONSISTENT
-    if joint == 2:
-        cx, sx, cy, sy = c, s, cz / nz, sz / nz
-    else:
-        cx, sx, cy, sy = cz / nz, sz / nz, c, s
-    r = rotation_from_leading(frame, link, frames, lead, cx, sx, cy, sy)
-    for i in range(9):
-        out[n, i] = r[i]
-    residual = closure_residual(r, u, m, um, vp, link, th)
-    out[n, 9] = condition
-    out[n, 10] = residual
-    if not residual <= max_residual:
-        return RED_INCONSISTENT
-    return RED_OK
-
-
-@njit(cache=True, inline="always")
-def _eqs(E, joint, c, s):
-    """The two closure equations as a_k cos z + b_k sin z + r_k in the unknown angle z."""
-    if joint == 2:
-        return equations_at_x(E, c, s)
-    return equations_at_y(E, c, s)
-
-
-@njit(cache=True, inline="always")
-def _leg_partials(r, u, m, um, vp, link, k, tk, lead, a0, a1, a2, cu, su):
-    """d(A_k, B_k, C_k) / d theta1_k and / d theta1_L of leg k's closure equation
-    ``A_k cos z + B_k sin z + C_k = w_k . v_k(z) - cos(alpha2)``, z the unknown angle about
-    the axis a. Both are ``h . v_k(z)`` for a direction h: h = u_k x w_k (w_k turns about
-    u_k), h = w_k x u_L (the leading chain turns about u_L, i.e. w_k turns the other way
-    relative to it)."""
-    w0, w1, w2 = intermediate_axis(u, m, um, link, k, tk)
-    v0, v1, v2 = rotate9(r, vp, k)
-    av = dot(a0, a1, a2, v0, v1, v2)
-    p0, p1, p2 = v0 - av * a0, v1 - av * a1, v2 - av * a2
-    t0, t1, t2 = cross(a0, a1, a2, p0, p1, p2)
-    # v_k(z) = av a + cos z P + sin z Q (p turned back from the estimate's angle)
-    P0, P1, P2 = cu * p0 - su * t0, cu * p1 - su * t1, cu * p2 - su * t2
-    Q0, Q1, Q2 = su * p0 + cu * t0, su * p1 + cu * t1, su * p2 + cu * t2
-    h0, h1, h2 = cross(u[k, 0], u[k, 1], u[k, 2], w0, w1, w2)
-    g0, g1, g2 = cross(w0, w1, w2, u[lead, 0], u[lead, 1], u[lead, 2])
-    return ((dot(h0, h1, h2, P0, P1, P2), dot(h0, h1, h2, Q0, Q1, Q2),
-             dot(h0, h1, h2, a0, a1, a2) * av),
-            (dot(g0, g1, g2, P0, P1, P2), dot(g0, g1, g2, Q0, Q1, Q2),
-             dot(g0, g1, g2, a0, a1, a2) * av))
-
-
-@njit(cache=True)
-def _extreme_eigenvalues(a00, a01, a02, a11, a12, a22):
-    """Largest and smallest eigenvalues of a symmetric 3x3 matrix (trigonometric closed form)."""
-    p1 = a01 * a01 + a02 * a02 + a12 * a12
-    q = (a00 + a11 + a22) / 3.0
-    b00 = a00 - q
-    b11 = a11 - q
-    b22 = a22 - q
-    p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1
-    if not p2 > 0.0:
-        return q, q
-    p = math.sqrt(p2 / 6.0)
-    det = (b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02)
-           + a02 * (a01 * a12 - b11 * a02))
-    r = 0.5 * det / (p * p * p)
-    r = min(1.0, max(-1.0, r))
-    phi = math.acos(r) / 3.0
-    return q + 2.0 * p * math.cos(phi), q + 2.0 * p * math.cos(phi + 2.0 * math.pi / 3.0)
-
-
-@njit(cache=True, inline="always")
-def _through_solve(da1, db1, dr1, da2, db2, dr2, a1, b1, a2, b2, det, cz, sz, nz2):
-    """One input's change of the equations' coefficients carried through ``q = -M^-1 r``
-    (implicit function: dq = -M^-1 (dM q + dr)): returns (dz, d|q| / |q|, |dM|_F^2)."""
-    g1 = da1 * cz + db1 * sz + dr1
-    g2 = da2 * cz + db2 * sz + dr2
-    dq0 = -(b2 * g1 - b1 * g2) / det
-    dq1 = -(a1 * g2 - a2 * g1) / det
-    return ((cz * dq1 - sz * dq0) / nz2, (cz * dq0 + sz * dq1) / nz2,
-            da1 * da1 + db1 * db1 + da2 * da2 + db2 * db2)
-
-
-@njit(cache=True)
-def _redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1, values, n,
-                          sig, lim, frame, E, out):
-    """Sample n with its covariance: fills out[n] (see ``_NCOL``) but the status, returns it.
-
-    sig (4,): noise of theta1A, theta1B, theta1C and the 4th reading; lim (5,): min_margin,
-    max_sigma, max_nonlinearity, min_condition, max_residual.
-frame (3, 3) and E (2, 3, 3) are work arrays.
-    """
-    min_margin, max_sigma, max_nonlinearity, min_condition, max_residual = (
-        lim[0], lim[1], lim[2], lim[3], lim[4])
-    th = (theta1[n, 0], theta1[n, 1], theta1[n, 2])
-    value = values[n]
-    for i in range(_NCOL):
-        out[n, i] = math.nan
-    if not (math.isfinite(th[0]) and math.isfinite(th[1]) and math.isfinite(th[2])
-            and math.isfinite(value)):
-        return BAD_INPUT
-    io_coefficients(u, m, um, link, pairs, lead, th, frame, E)
-    c = math.cos(value)
-    s = math.sin(value)
-    a1, b1, r1, a2, b2, r2 = _eqs(E, joint, c, s)
-    det = a1 * b2 - a2 * b1
-    f2 = a1 * a1 + b1 * b1 + a2 * a2 + b2 * b2
-    scale = math.sqrt((a1 * a1 + b1 * b1) * (a2 * a2 + b2 * b2))
-    condition = abs(det) / scale if scale > 0.0 else 0.0
-    out[n, 9] = condition
-    if det == 0.0:
-        out[n, 21] = 0.0
-        return ILL_POSED
-    cz = (b1 * r2 - b2 * r1) / det
-    sz = -(a1 * r2 - a2 * r1) / det
-    nz2 = cz * cz + sz * sz
-    if nz2 == 0.0:  # both equations are satisfied by no direction: nothing to normalise
-        return INCONSISTENT
-    nz = math.sqrt(nz2)
-    cu = cz / nz
-    su = sz / nz
-    if joint == 2:
-        cx, sx, cy, sy = c, s, cu, su
-    else:
-        cx, sx, cy, sy = cu, su, c, s
-    r = rotation_from_leading(frame, link, frames, lead, cx, sx, cy, sy)
-    l1 = (lead + 1) % 3
-    l2 = (lead + 2) % 3
-    # axis of the unknown angle: w_L (x unknown) or v_L (y unknown)
-    if joint == 2:
-        ax0, ax1, ax2 = rotate9(r, vp, lead)
-    else:
-        ax0, ax1, ax2 = frame[0, 0], frame[0, 1], frame[0, 2]
-    # coefficients of equation k with respect to theta1_k and theta1_L (see the module doc)
-    o1, q1 = _leg_partials(r, u, m, um, vp, link, l1, th[l1], lead, ax0, ax1, ax2, cu, su)
-    o2, q2 = _leg_partials(r, u, m, um, vp, link, l2, th[l2], lead, ax0, ax1, ax2, cu, su)
-    dl = (q1[0], q1[1], q1[2], q2[0], q2[1], q2[2])
-    do = (o1[0], o1[1], o1[2], o2[0], o2[1], o2[2])
-    # with respect to the reading: E is linear in (1, cos, sin) of the known angle
-    e0 = _eqs(E, joint, 0.0, 0.0)
-    e1 = _eqs(E, joint, -s, c)
-    dv = (e1[0] - e0[0], e1[1] - e0[1], e1[2] - e0[2], e1[3] - e0[3], e1[4] - e0[4],
-          e1[5] - e0[5])
-    # per input (theta1_L, theta1_L+1, theta1_L+2, value): d(equation k)/d input at q, the
-    # change of z through q = -M^-1 r (implicit function), and |dM|_F^2
-    s_l = sig[lead]
-    s_1 = sig[l1]
-    s_2 = sig[l2]
-    s_v = sig[3]
-    dz_l, dn_l, f_l = _through_solve(dl[0], dl[1], dl[2], dl[3], dl[4], dl[5], a1, b1, a2, b2,
-                                     det, cz, sz, nz2)
-    dz_1, dn_1, f_1 = _through_solve(do[0], do[1], do[2], 0.0, 0.0, 0.0, a1, b1, a2, b2, det,
-                                     cz, sz, nz2)
-    dz_2, dn_2, f_2 = _through_solve(0.0, 0.0, 0.0, do[3], do[4], do[5], a1, b1, a2, b2, det,
-                                     cz, sz, nz2)
-    dz_v, dn_v, f_v = _through_solve(dv[0], dv[1], dv[2], dv[3], dv[4], dv[5], a1, b1, a2, b2,
-                                     det, cz, sz, nz2)
-    dm2 = s_l * s_l * f_l + s_1 * s_1 * f_1 + s_2 * s_2 * f_2 + s_v * s_v * f_v
-    # distance of the 2x2 system to the singular set, in units of its noise
-    smax2 = 0.5 * (f2 + math.sqrt(max(f2 * f2 - 4.0 * det * det, 0.0)))
-    smin = abs(det) / math.sqrt(smax2)
-    margin = smin / math.sqrt(dm2) if dm2 > 0.0 else math.inf
-    out[n, 21] = margin
-    residual = closure_residual(r, u, m, um, vp, link, th)
-    out[n, 10] = residual
-    # rotation-vector Jacobian in {B}: e = u_L d theta1_L + w_L dx + v_L dy
-    ul0, ul1, ul2 = u[lead, 0], u[lead, 1], u[lead, 2]
-    w0, w1, w2 = frame[0, 0], frame[0, 1], frame[0, 2]
-    v0, v1, v2 = rotate9(r, vp, lead)
-    if joint == 2:  # z = y about v_L; the value x about w_L
-        z0, z1, z2, k0, k1, k2 = v0, v1, v2, w0, w1, w2
-    else:  # z = x about w_L; the value y about v_L
-        z0, z1, z2, k0, k1, k2 = w0, w1, w2, v0, v1, v2
-    # columns of J (theta1_L, theta1_L+1, theta1_L+2, value), each scaled by its sigma
-    j00, j01, j02 = s_l * (ul0 + z0 * dz_l), s_l * (ul1 + z1 * dz_l), s_l * (ul2 + z2 * dz_l)
-    j10, j11, j12 = s_1 * z0 * dz_1, s_1 * z1 * dz_1, s_1 * z2 * dz_1
-    j20, j21, j22 = s_2 * z0 * dz_2, s_2 * z1 * dz_2, s_2 * z2 * dz_2
-    j30, j31, j32 = s_v * (k0 + z0 * dz_v), s_v * (k1 + z1 * dz_v), s_v * (k2 + z2 * dz_v)
-    c00 = j00 * j00 + j10 * j10 + j20 * j20 + j30 * j30
-    c01 = j00 * j01 + j10 * j11 + j20 * j21 + j30 * j31
-    c02 = j00 * j02 + j10 * j12 + j20 * j22 + j30 * j32
-    c11 = j01 * j01 + j11 * j11 + j21 * j21 + j31 * j31
-    c12 = j01 * j02 + j11 * j12 + j21 * j22 + j31 * j32
-    c22 = j02 * j02 + j12 * j12 + j22 * j22 + j32 * j32
-    var_n = ((s_l * dn_l) ** 2 + (s_1 * dn_1) ** 2 + (s_2 * dn_2) ** 2 + (s_v * dn_v) ** 2)
-    out[n, 12], out[n, 13], out[n, 14] = c00, c01, c02
-    out[n, 15], out[n, 16], out[n, 17] = c01, c11, c12
-    out[n, 18], out[n, 19], out[n, 20] = c02, c12, c22
-    lmax, lmin = _extreme_eigenvalues(c00, c01, c02, c11, c12, c22)
-    sigma = math.sqrt(max(lmax, 0.0))
-    out[n, 22] = sigma
-    # second-order leak of the largest error into the best-known direction
-    nonlinearity = sigma * max(max(s_l, s_1), max(s_2, s_v)) / math.sqrt(lmin) \
-        if lmin > 0.0 else math.inf
-    out[n, 24] = nonlinearity
-    # the one redundancy: |q| = 1 for consistent readings; its normalised deviation
-    out[n, 23] = (nz - 1.0) / math.sqrt(var_n) if var_n > 0.0 else math.inf
-    if not (margin >= min_margin and condition >= min_condition):
-        return ILL_POSED
-    for i in range(9):
-        out[n, i] = r[i]
-    if not residual <= max_residual:
-        return INCONSISTENT
-    if not (sigma <= max_sigma and nonlinearity <= max_nonlinearity):
-        return UNCERTAIN
-    return OK
-
-
-
-
-@njit(cache=True)
-def _redundant_cov_serial(P, lead, joint, theta1, value, sig, lim, out):
-    u, m, um, vp, link, _wm, pairs, frames = unpack(P)
-    frame = np.empty((3, 3))
-    E = np.empty((2, 3, 3))
-    bad = 0
-    for n in range(theta1.shape[0]):
-        st = _redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1,
-                                   value, n, sig, lim, frame, E, out)
-        out[n, 11] = st
-        bad += st == BAD_INPUT
-    return bad
-
-
-@njit(cache=True, parallel=True)
-def _redundant_cov_parallel(P, lead, joint, theta1, value, sig, lim, out):
-    u, m, um, vp, link, _wm, pairs, frames = unpack(P)
-    n_total = theta1.shape[0]
-    chunk = 1024
-    bad = 0
-    for c in prange((n_total + chunk - 1) // chunk):
-        frame = np.empty((3, 3))
-        E = np.empty((2, 3, 3))
-        for n in range(c * chunk, min(n_total, (c + 1) * chunk)):
-            st = _redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1,
-                                       value, n, sig, lim, frame, E, out)
-            out[n, 11] = st
-            bad += st == BAD_INPUT
-    return bad
-
-
-PARALLEL_THRESHOLD = 4096
 
 #: Default noise of every reading (rad): the paper's 0.04 deg.
 DEFAULT_SIGMA = math.radians(0.04)
@@ -375,7 +95,6 @@ MAX_SIGMA = math.radians(1.0)
 MIN_MARGIN = 8.0
 #: Default largest accepted ``nonlinearity`` (see the module docstring).
 MAX_NONLINEARITY = 0.2
-
 
 
 @dataclass(slots=True)
@@ -418,7 +137,7 @@ class RedundantFKSolution:
         The passive-joint sensor used.
     """
 
-    buffer: np.ndarray  # (..., _NCOL)
+    buffer: np.ndarray  # (..., NCOL)
     sensor: str
     min_condition: float = 0.0
     min_margin: float = MIN_MARGIN
@@ -673,7 +392,7 @@ def forward_kinematics_redundant(
         what = "a Design" if isinstance(sensor, Design) else repr(sensor)
         raise InputError(f"Expected sensor to be a passive sensor name (theta2A ... theta3C), "
                          f"got {what}")
-    code = _PASSIVE_CODES.get(sensor)
+    code = PASSIVE_CODES.get(sensor)
     if code is None:
         info = parse_sensor(sensor)  # raises for an unknown name
         raise InputError(f"Expected sensor to be a passive joint (theta2A ... theta3C), got "
@@ -704,15 +423,15 @@ def forward_kinematics_redundant(
         val = joints_from_readings(design, sensor, val)
     t1f = np.ascontiguousarray(t1).reshape(-1, 3)
     vf = np.ascontiguousarray(val).reshape(-1)
-    out = np.empty(shape + (_NCOL,))
-    run = _redundant_cov_parallel if vf.shape[0] >= PARALLEL_THRESHOLD else _redundant_cov_serial
+    out = np.empty(shape + (NCOL,))
+    run = dispatch(vf.shape[0], redundant_cov_serial, redundant_cov_parallel)
     bad = run(design.kernel_params.packed, code[0], code[1], t1f, vf, sig, lim,
-              out.reshape(-1, _NCOL))
+              out.reshape(-1, NCOL))
     if bad:
         as_actuated(t1)  # raises, naming the first non-finite actuated angle
         idx = tuple(int(i) for i in np.argwhere(~np.isfinite(val))[0])
         raise InputError(f"{sensor} must be finite: value {float(val[idx])!r} at index {idx}")
-    _check_branch(design, t1f, out.reshape(-1, _NCOL), sig)
+    _check_branch(design, t1f, out.reshape(-1, NCOL), sig)
     return RedundantFKSolution(out, sensor, checked[3], checked[0], checked[1], checked[2],
                                checked[4])
 
@@ -764,4 +483,5 @@ _NO_OFFSETS = (0.0,) * 9
 _NO_DIRECTIONS = (1,) * 9
 
 #: sensor name -> (leading leg, joint) of the passive joints
-_PASSIVE_CODES = {name: (parse_sensor(name).leg, parse_sensor(name).joint) for name in PASSIVE}
+#: Passive sensor name -> (leading leg, joint 2 or 3) of its closed form.
+PASSIVE_CODES = {name: (parse_sensor(name).leg, parse_sensor(name).joint) for name in PASSIVE}

@@ -10,9 +10,9 @@ import math
 import warnings
 
 import numpy as np
-from numba import njit
 from scipy.spatial.transform import Rotation
 
+from ._kernels.rotations import euler_quaternion_kernel, geodesic
 from .errors import InputError, NotARotationError
 
 #: Largest accepted ``max |R^T R - I|`` and ``|det R - 1|`` for an input rotation matrix.
@@ -120,19 +120,57 @@ def quaternion_from_rotation(R) -> np.ndarray:
 def rotation_from_rotvec(rotvec) -> np.ndarray:
     """Rotation matrices (..., 3, 3) from rotation vectors (..., 3) (rad).
 
+    Any finite rotation vector gives a rotation (never NaN): tiny and denormal vectors give
+    the identity to rounding, and a vector too long for its squared norm (above about 1e154)
+    is rescaled before its length is taken. Its angle is then reduced modulo 2 pi by the exact
+    argument reduction of the sine and cosine; beyond about 1e15 rad that angle is lost to the
+    rounding of ``|rotvec|`` itself (one unit in the last place exceeds 0.1 rad), and the result
+    is the well-defined, but arbitrary, rotation by the double-precision length.
+
     Examples
     --------
     >>> np.allclose(rotation_from_rotvec([0.0, 0.0, 0.0]), np.eye(3))
+    True
+    >>> np.allclose(rotation_from_rotvec([0.0, 0.0, 2 * np.pi + 0.25]),
+    ...             rotation_from_rotvec([0.0, 0.0, 0.25]))
     True
     """
     rv = as_real_array(rotvec, "rotvec")
     if rv.shape[-1:] != (3,):
         raise InputError(f"Expected rotvec of shape (..., 3), got shape {rv.shape}")
-    require_finite(rv, "rotvec")
+    with np.errstate(over="ignore"):  # the fast check's sum may overflow for huge entries
+        require_finite(rv, "rotvec")
     flat = rv.reshape(-1, 3)
     if flat.shape[0] == 0:
         return np.empty(rv.shape[:-1] + (3, 3))
+    big = np.max(np.abs(flat), axis=-1) > _ROTVEC_RESCALE
+    if big.any():  # |rotvec|^2 would overflow: the same rotations with angles in (-pi, pi]
+        flat = flat.copy()
+        for i in np.flatnonzero(big):
+            flat[i] = _short_rotvec(flat[i])
     return Rotation.from_rotvec(flat).as_matrix().reshape(rv.shape[:-1] + (3, 3))
+
+
+#: Above this largest component, the squared norm of a rotation vector could overflow.
+_ROTVEC_RESCALE = 1e150
+
+
+def _wrap_scalar(a: float) -> float:
+    """``a`` in (-pi, pi] by libm's exact argument reduction (any finite double)."""
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+def _short_rotvec(v: np.ndarray) -> np.ndarray:
+    """The rotation vector of the rotation ``v`` (3,), with its angle in (-pi, pi]."""
+    scale = float(np.max(np.abs(v)))
+    axis = v / scale
+    norm = float(np.sqrt(axis @ axis))  # in [1, sqrt 3]
+    angle = scale * norm
+    if math.isfinite(angle):
+        angle = _wrap_scalar(angle)
+    else:  # |v| beyond the largest double: 4 times its quarter
+        angle = _wrap_scalar(4.0 * _wrap_scalar(scale / 4.0 * norm))
+    return axis / norm * angle
 
 
 def geodesic_angle(R1, R2) -> np.ndarray:
@@ -162,14 +200,7 @@ def geodesic_angle(R1, R2) -> np.ndarray:
     except ValueError:
         raise InputError(f"Expected R1 and R2 of broadcastable shapes, got {a.shape} and "
                          f"{b.shape}") from None
-    return _geodesic(a, b)
-
-
-def _geodesic(R1: np.ndarray, R2: np.ndarray) -> np.ndarray:
-    """:func:`geodesic_angle` without checks (NaN in, NaN out)."""
-    d = R1 - R2
-    norm = np.sqrt(np.sum(d * d, axis=(-2, -1)))
-    return 2.0 * np.arcsin(np.minimum(norm / (2.0 * np.sqrt(2.0)), 1.0))
+    return geodesic(a, b)
 
 
 def _index_text(idx) -> str:
@@ -335,6 +366,12 @@ def euler_quaternion_fast(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     75 us per call here, more than the whole per-sample budget. The Euler angles follow the
     conventions' explicit inverse (phi = 0 at gimbal lock, as scipy does); the quaternion is
     Shepperd's method. Both are tested against scipy.
+
+    Examples
+    --------
+    >>> euler, quat = euler_quaternion_fast(rotation_from_euler(0.1, 0.2, 0.3)[None])
+    >>> np.round(euler, 12), np.round(quat, 6)
+    (array([[0.1, 0.2, 0.3]]), array([[ 0.983347,  0.099335, -0.009917,  0.149438]]))
     """
     R = np.ascontiguousarray(R, dtype=float)
     euler = np.empty((R.shape[0], 3))
@@ -343,45 +380,33 @@ def euler_quaternion_fast(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return euler, quat
 
 
-@njit(cache=True)
-def euler_quaternion_kernel(R, euler, quat):
-    """Fill euler (n, 3) and quat (n, 4) from R (n, 3, 3); see :func:`euler_quaternion_fast`."""
-    for n in range(R.shape[0]):
-        r = R[n]
-        st = math.sqrt(r[2, 0] * r[2, 0] + r[2, 1] * r[2, 1])
-        theta = math.atan2(st, r[2, 2])  # accurate near 0 and pi, unlike arccos
-        if st < 1e-14:  # gimbal lock: R = Rz(psi) Rx(0 or pi), phi = 0
-            psi = math.atan2(r[1, 0], r[0, 0])
-            phi = 0.0
-        else:
-            psi = math.atan2(r[0, 2], -r[1, 2])
-            phi = math.atan2(r[2, 0], r[2, 1])
-        euler[n, 0] = math.atan2(math.sin(psi), math.cos(psi))
-        euler[n, 1] = theta
-        euler[n, 2] = math.atan2(math.sin(phi), math.cos(phi))
-        tr = r[0, 0] + r[1, 1] + r[2, 2]
-        if tr >= r[0, 0] and tr >= r[1, 1] and tr >= r[2, 2]:
-            s = 2.0 * math.sqrt(1.0 + tr)
-            w, x, y, z = 0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, \
-                (r[1, 0] - r[0, 1]) / s
-        elif r[0, 0] >= r[1, 1] and r[0, 0] >= r[2, 2]:
-            s = 2.0 * math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
-            w, x, y, z = (r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, \
-                (r[0, 2] + r[2, 0]) / s
-        elif r[1, 1] >= r[2, 2]:
-            s = 2.0 * math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
-            w, x, y, z = (r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, \
-                (r[1, 2] + r[2, 1]) / s
-        else:
-            s = 2.0 * math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
-            w, x, y, z = (r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, \
-                (r[1, 2] + r[2, 1]) / s, 0.25 * s
-        norm = math.sqrt(w * w + x * x + y * y + z * z)
-        if w < 0:
-            norm = -norm
-        quat[n, 0] = w / norm
-        quat[n, 1] = x / norm
-        quat[n, 2] = y / norm
-        quat[n, 3] = z / norm
+def sample_rotations() -> np.ndarray:
+    """4096 fixed pseudo-random rotations (n, 3, 3), uniform over SO(3) (unit quaternions from
+    normal samples, seed 0); computed once, read-only.
+
+    Examples
+    --------
+    >>> R = sample_rotations()
+    >>> R.shape, bool(np.allclose(R[7] @ R[7].T, np.eye(3)))
+    ((4096, 3, 3), True)
+    """
+    global _SAMPLE
+    if _SAMPLE is None:
+        q = np.random.default_rng(0).normal(size=(4096, 4))
+        w, xq, yq, zq = (q / np.linalg.norm(q, axis=1, keepdims=True)).T
+        R = np.empty((len(w), 3, 3))
+        R[:, 0, 0] = 1 - 2 * (yq * yq + zq * zq)
+        R[:, 0, 1] = 2 * (xq * yq - zq * w)
+        R[:, 0, 2] = 2 * (xq * zq + yq * w)
+        R[:, 1, 0] = 2 * (xq * yq + zq * w)
+        R[:, 1, 1] = 1 - 2 * (xq * xq + zq * zq)
+        R[:, 1, 2] = 2 * (yq * zq - xq * w)
+        R[:, 2, 0] = 2 * (xq * zq - yq * w)
+        R[:, 2, 1] = 2 * (yq * zq + xq * w)
+        R[:, 2, 2] = 1 - 2 * (xq * xq + yq * yq)
+        R.setflags(write=False)
+        _SAMPLE = R
+    return _SAMPLE
 
 
+_SAMPLE: np.ndarray | None = None

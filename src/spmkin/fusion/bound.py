@@ -16,12 +16,13 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from .._kernels.sensitivity import sensitivities_batch
 from ..design import Design
 from ..errors import InputError, UnknownSensorError
-from ..inverse import _working_mode_array
+from ..inverse import working_mode_array
+from ..redundant import forward_kinematics_redundant
 from ..rotations import as_rotation
-from ..sensors import ALL_SENSORS, parse_sensor
-from ._sensitivity import sensitivities_batch
+from ..sensors import ACTUATED, ALL_SENSORS, PASSIVE, parse_sensor
 
 
 def sensor_names(sensors) -> tuple[str, ...]:
@@ -115,7 +116,7 @@ def joint_sensitivities(design: Design, R, working_mode=None):
     shape = R.shape[:-2]
     flat = np.ascontiguousarray(R.reshape(-1, 3, 3))
     n = flat.shape[0]
-    wm = _working_mode_array(design, working_mode, shape).reshape(-1, 3)
+    wm = working_mode_array(design, working_mode, shape).reshape(-1, 3)
     angles = np.empty((n, 9))
     D = np.empty((n, 9, 3))
     status = np.empty(n, np.int8)
@@ -180,9 +181,6 @@ def safe_sensors(design: Design, R, *, min_condition: float = 1e-2,
     2x2 condition is at least ``min_condition``; ``"mle:<sensors>"``: the maximum-likelihood
     estimate with the three actuated sensors and that passive one, by the same gain rule.
     """
-    from ..redundant import forward_kinematics_redundant
-    from ..sensors import ACTUATED, PASSIVE
-
     angles, _, ok = joint_sensitivities(design, R)
     out: dict[str, np.ndarray] = {}
     gain3 = np.sqrt(np.trace(crb(design, R, ACTUATED, 1.0), axis1=-2, axis2=-1))

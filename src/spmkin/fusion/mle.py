@@ -6,13 +6,13 @@ design's reading model, :func:`spmkin.sensors.joints_from_readings`); the estima
     chi2(R) = sum_i (wrap(theta_i(R) - z_i) / sigma_i)^2
 
 over rotations by Gauss-Newton on SO(3) (``R <- exp(delta) R``, analytic derivatives of
-:mod:`._sensitivity`, a trust region). Its covariance is the inverse information at the
-estimate (the Cramer-Rao bound there).
+:mod:`spmkin._kernels.sensitivity`, a trust region). Its covariance is the inverse information
+at the estimate (the Cramer-Rao bound there).
 
-The search is global, not local (:mod:`._global`): Gauss-Newton runs from every candidate
-(each well-posed redundant closed form, each real assembly mode of the 3-sensor forward
-kinematics, ``initial``) unless the first fit provably has no competitor, and the lowest
-chi-square wins. The verdict is a :class:`~spmkin.status.Status` per sample:
+The search is global, not local (:mod:`spmkin._kernels.global_search`): Gauss-Newton runs
+from every candidate (each well-posed redundant closed form, each real assembly mode of the
+3-sensor forward kinematics, ``initial``) unless the first fit provably has no competitor, and
+the lowest chi-square wins. The verdict is a :class:`~spmkin.status.Status` per sample:
 
 * ``OK``: converged, ``chi2 <= chi2_{m-3}.ppf(1 - p_value)`` (m sensors), no other minimum
   with a chi-square within ``ambiguity`` of it, and the chi-square quadratic over +-3 sigma
@@ -41,14 +41,17 @@ from functools import lru_cache
 
 import numpy as np
 
+from .._kernels import global_search as G
+from .._kernels.jit import dispatch
+from .._kernels.rotations import euler_quaternion_kernel
 from .._special import chi2_quantile
 from ..design import Design
 from ..errors import InputError, reasons_where
 from ..inverse import inverse_kinematics, outside_limits
-from ..rotations import as_real_array, as_rotation, euler_quaternion_kernel
+from ..redundant import MAX_RESIDUAL, MIN_CONDITION, PASSIVE_CODES
+from ..rotations import as_real_array, as_rotation
 from ..sensors import ACTUATED, ALL_SENSORS, PASSIVE, joints_from_readings, parse_sensor
 from ..status import REASONS, Status
-from . import _global as G
 from .bound import sensor_names, sigma_array
 
 MAX_ITERATIONS = 30
@@ -67,7 +70,6 @@ QUAD_GAIN = 10.0
 EARLY_P = 1e-2
 GATE = 0.005
 GATE_CONDITION = 0.2
-PARALLEL_THRESHOLD = 512
 
 # compatibility names (the codes are those of spmkin.status)
 MLE_OK = int(Status.OK)
@@ -200,8 +202,6 @@ def make_plan(design: Design, sensors: tuple[str, ...], sig: np.ndarray, *,
               ambiguity: float = AMBIGUITY, separation: float = SEPARATION,
               max_iterations: int = MAX_ITERATIONS) -> _Plan:
     """The kernel's plan (sensor positions, closed forms, thresholds) for a sensor set."""
-    from ..redundant import _PASSIVE_CODES, MAX_RESIDUAL, MIN_CONDITION
-
     idx = np.array([ALL_SENSORS.index(parse_sensor(s).name) for s in sensors], np.int64)
     if len(set(idx.tolist())) != len(idx):
         raise InputError(f"Expected distinct sensors, got {list(sensors)}")
@@ -235,8 +235,8 @@ def make_plan(design: Design, sensors: tuple[str, ...], sig: np.ndarray, *,
     par[G.P_MAX_RESIDUAL] = MAX_RESIDUAL
     mapped = any(design.offsets[k] != 0.0 or design.directions[k] != 1 for k in idx)
     arrays = dict(idx=idx, sig=np.ascontiguousarray(sig, float), act=act,
-                  leads=np.array([_PASSIVE_CODES[s][0] for s in passive], np.int64),
-                  joints=np.array([_PASSIVE_CODES[s][1] for s in passive], np.int64),
+                  leads=np.array([PASSIVE_CODES[s][0] for s in passive], np.int64),
+                  joints=np.array([PASSIVE_CODES[s][1] for s in passive], np.int64),
                   cols=np.array([sensors.index(s) for s in passive], np.int64), par=par)
     for a in arrays.values():
         a.setflags(write=False)
@@ -268,15 +268,21 @@ def run_plan(design: Design, plan: _Plan, z: np.ndarray, init: np.ndarray | None
     status = np.empty(n, np.int8)
     has_init = init is not None
     init_arr = np.ascontiguousarray(init, float) if has_init else _EYE
-    run = G.solve_parallel if n >= PARALLEL_THRESHOLD else G.solve_serial
+    run = dispatch(n, G.solve_serial, G.solve_parallel)
     run(design.kernel_params.packed, plan.idx, z, plan.sig, plan.has_act, plan.act, plan.leads,
         plan.joints, plan.cols, plan.par, init_arr, has_init, R, cov, aux, status)
     return R, cov, aux, status
 
 
-def _as_values(name: str, value):
+def as_values(name: str, value):
     """A reading as a float array, or a typed error naming the sensor (strings, booleans,
-    complex numbers, ragged sequences and non-numbers are refused: ``rotations.as_real_array``)."""
+    complex numbers, ragged sequences and non-numbers are refused: ``rotations.as_real_array``).
+
+    Examples
+    --------
+    >>> as_values("theta1A", 0.5), as_values("theta1A", [0.5, 1]).tolist()
+    (0.5, [0.5, 1.0])
+    """
     if isinstance(value, float):
         return value
     return as_real_array(value, name)
@@ -285,7 +291,7 @@ def _as_values(name: str, value):
 def readings_matrix(design: Design, plan: _Plan, readings: Mapping[str, object]):
     """Readings name -> (...) as joint angles (n, m) in plan order, and the batch shape."""
     sensors = plan.sensors
-    values = [_as_values(s, readings[s]) for s in sensors]
+    values = [as_values(s, readings[s]) for s in sensors]
     if all(isinstance(v, float) for v in values):
         z = np.array(values, float)[None, :]
         shape = ()
@@ -392,7 +398,7 @@ def estimate(design: Design, readings: Mapping[str, object], sigma, initial=None
     R, cov, aux, status = run_plan(design, plan, z, init)
     if design.limits is not None and design.limits.any:
         mark_out_of_limits(design, R, status)
-    return _result(plan, R, cov, aux, status, shape)
+    return estimate_from_kernel(plan, R, cov, aux, status, shape)
 
 
 def mark_out_of_limits(design: Design, R: np.ndarray, status: np.ndarray) -> None:
@@ -404,7 +410,21 @@ def mark_out_of_limits(design: Design, R: np.ndarray, status: np.ndarray) -> Non
         status[okk[out]] = Status.OUT_OF_LIMITS
 
 
-def _result(plan: _Plan, R, cov, aux, status, shape) -> Estimate:
+def estimate_from_kernel(plan: _Plan, R, cov, aux, status, shape) -> Estimate:
+    """The :class:`Estimate` of batch shape ``shape`` from the kernel's outputs for ``plan``
+    (R, cov (n, 3, 3), aux (n, N_AUX), status (n,)), as views.
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> ik = spmkin.inverse_kinematics(d, d.central_rotation(0.5))
+    >>> plan = plan_for(d, spmkin.ACTUATED + ("theta3A",), 1e-3)
+    >>> z = ik.joints[None, [0, 1, 2, 6]]
+    >>> est = estimate_from_kernel(plan, *run_plan(d, plan, z, None), ())
+    >>> bool(est.ok), est.R.shape
+    (True, (3, 3))
+    """
     cols = aux.T.reshape((G.N_AUX,) + shape)  # views, one per diagnostic
     ints = aux[:, [G.A_ITERS, G.A_MODE, G.A_N_MODES, G.A_N_MINIMA]].T.astype(np.int64)
     ints = ints.reshape((4,) + shape)

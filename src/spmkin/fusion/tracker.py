@@ -3,7 +3,7 @@
 Each sample is the global maximum-likelihood estimate of :func:`~spmkin.fusion.estimate`
 (every well-posed closed form and assembly mode, when needed) with the previous estimate as
 one more candidate, so the verdict is the estimator's: chi-square test, convergence,
-ambiguity (:mod:`._global`). With three sensors the previous estimate picks the assembly
+ambiguity (the global search). With three sensors the previous estimate picks the assembly
 mode, and a sample where another mode is within ``separation`` sigmas (the modes merging at a
 singularity) is flagged ``NEAR_SINGULAR`` while the tracker follows the nearest one. With five
 or more sensors an inconsistent sample is re-estimated without each sensor in turn; the best
@@ -23,11 +23,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._kernels import global_search as G
 from ..design import Design
 from ..errors import InputError, UnknownSensorError, reasons_where
 from ..rotations import as_rotation
+from ..sensors import joints_from_readings
 from ..status import Status
-from . import _global as G
 from .bound import sensor_names
 from .mle import (
     AMBIGUITY,
@@ -35,8 +36,9 @@ from .mle import (
     P_VALUE,
     SEPARATION,
     Estimate,
-    _as_values,
+    as_values,
     estimate,
+    estimate_from_kernel,
     make_plan,
     mark_out_of_limits,
     plan_for,
@@ -229,8 +231,6 @@ class Tracker:
                 np.zeros(1, np.int64), np.stack([self.plan.par]))
 
     def _matrix(self, readings: Mapping[str, object], batch: bool) -> np.ndarray:
-        from ..sensors import joints_from_readings
-
         if not isinstance(readings, Mapping):
             raise InputError(f"Expected readings as a mapping sensor name -> values, got "
                              f"{type(readings).__name__}")
@@ -246,7 +246,7 @@ class Tracker:
         cols = []
         n = None
         for s in self.sensors:
-            v = np.asarray(_as_values(s, readings[s]), float)
+            v = np.asarray(as_values(s, readings[s]), float)
             if batch:
                 if v.ndim != 1:
                     raise InputError(f"Expected {s} of shape (n,), got {v.shape}")
@@ -306,9 +306,7 @@ class Tracker:
         if use.any():
             self.previous = R[np.flatnonzero(use)[-1]].copy()
         names = np.array([None if d < 0 else self.sensors[d] for d in dropped], dtype=object)
-        from .mle import _result
-
-        est = _result(p, R, cov, aux, status, (n,))
+        est = estimate_from_kernel(p, R, cov, aux, status, (n,))
         return TrackResult(R, cov, aux[:, G.A_CHI2].copy(), status, names, self.sensors, est,
                            full, inherited)
 

@@ -13,12 +13,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from .._kernels.jit import inline_kernel, kernel
 
 _ZERO = 48  # ord("0")
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _two_product(a, b):
     """p + err == a * b exactly (Dekker's product: no fused multiply-add needed)."""
     p = a * b
@@ -32,7 +33,7 @@ def _two_product(a, b):
     return p, err
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _round_scaled(a, k):
     """round-half-even(a * 10**k) for 0 <= k <= 22 (10**k exact), computed exactly."""
     p, err = _two_product(a, 10.0 ** k)
@@ -55,14 +56,14 @@ _LOW = 1_000_000_000_000_000  # 1e15: 16 digits
 _HIGH = 10_000_000_000_000_000
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _below(a, k):
     """a * 10**k < 1e15 exactly."""
     p, err = _two_product(a, 10.0 ** k)
     return p < 1e15 or (p == 1e15 and err < 0.0)
 
 
-@njit(cache=True)
+@kernel
 def _write_number(x, buf, pos, digits):
     """Write x at buf[pos:] as %.16g does; returns the new position, or -1 when Python must
     format it (``digits`` is scratch space of 16 int64)."""
@@ -145,7 +146,7 @@ def _write_number(x, buf, pos, digits):
     return pos
 
 
-@njit(cache=True)
+@kernel
 def csv_rows(table, labels, label_len, status, open_row, buf, ends, python):
     """Rows ``number,...,number,label,`` + newline (no newline where ``open_row``: the caller
     appends the error text). ``ends[i]`` is where row i ends in ``buf``; ``python[i]`` is set
@@ -188,7 +189,7 @@ def csv_rows(table, labels, label_len, status, open_row, buf, ends, python):
 ROW_BYTES = 9 * 25 + 32
 
 
-@njit(cache=True)
+@kernel
 def largest_sigma(cov, out):
     """sqrt(largest eigenvalue) of symmetric 3x3 matrices (n, 3, 3) (the trigonometric closed
     form of the eigenvalue; NaN in, NaN out)."""

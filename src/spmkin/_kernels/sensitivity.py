@@ -11,13 +11,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-from .._vec3 import cross, dot, intermediate_axis, unpack
-from ..inverse import IK_OK, _ik_sample
+from ..status import OK
+from .inverse import ik_sample
+from .jit import kernel
+from .params import unpack
+from .vec3 import cross, dot, intermediate_axis
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def joint_model(R, u, m, um, vp, link, wm, angles, D, scratch):
     """Joint angles (9,) and their derivatives D (9, 3) d angle / d omega at rotation R (1, 3, 3).
 
@@ -26,8 +28,8 @@ def joint_model(R, u, m, um, vp, link, wm, angles, D, scratch):
     t1 = scratch[0:1]
     t2 = scratch[1:2]
     t3 = scratch[2:3]
-    status, _leg, _reach = _ik_sample(R, 0, u, m, um, vp, link, wm, t1, t2, t3, 1e-6)
-    if status != IK_OK:
+    status, _leg, _reach = ik_sample(R, 0, u, m, um, vp, link, wm, t1, t2, t3, 1e-6)
+    if status != OK:
         return status, 0.0
     smallest = math.inf
     for k in range(3):
@@ -47,10 +49,10 @@ def joint_model(R, u, m, um, vp, link, wm, angles, D, scratch):
             D[k, i] = a[i] / det
             D[3 + k, i] = b[i] / det
             D[6 + k, i] = c[i] / det
-    return IK_OK, smallest
+    return OK, smallest
 
 
-@njit(cache=True)
+@kernel
 def sensitivities_batch(P, R, wm, angles, D, status, det):
     u, m, um, vp, link, _wm, _pairs, _frames = unpack(P)
     scratch = np.empty((3, 3))

@@ -4,39 +4,39 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from .jit import inline_kernel
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def dot(a0, a1, a2, b0, b1, b2):
     return a0 * b0 + a1 * b1 + a2 * b2
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def unit(a0, a1, a2):
     n = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
     return a0 / n, a1 / n, a2 / n
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def signed_angle(a0, a1, a2, b0, b1, b2, x0, x1, x2):
     """Angle about axis x that takes a to b; a and b need not be unit (only their direction)."""
     c0, c1, c2 = cross(a0, a1, a2, b0, b1, b2)
     return math.atan2(dot(c0, c1, c2, x0, x1, x2), dot(a0, a1, a2, b0, b1, b2))
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def wrap(a):
     """Wrap an angle to (-pi, pi]."""
     return math.atan2(math.sin(a), math.cos(a))
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def intermediate_axis(u, m, um, link, k, t):
     """w_K(theta1) = cos(alpha1_K) u_K + sin(alpha1_K) (cos t m_K + sin t (u_K x m_K))."""
     ct = math.cos(t)
@@ -50,7 +50,7 @@ def intermediate_axis(u, m, um, link, k, t):
     )
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def platform_axis(R, vp, k):
     """v_K = R @ v_K^P."""
     return (
@@ -60,7 +60,7 @@ def platform_axis(R, vp, k):
     )
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def rotate9(r, vp, k):
     """v_K = R @ v_K^P with R given as its 9 entries (a tuple, row-major)."""
     return (r[0] * vp[k, 0] + r[1] * vp[k, 1] + r[2] * vp[k, 2],
@@ -68,17 +68,7 @@ def rotate9(r, vp, k):
             r[6] * vp[k, 0] + r[7] * vp[k, 1] + r[8] * vp[k, 2])
 
 
-@njit(cache=True, inline="always")
-def unpack(P):
-    """Views of the packed design parameters (see ``Design.kernel_params``):
-    u, m, um, v_platform (3, 3); link (3, 4) per leg; working_mode (3,); pairs (3, 6);
-    frames (3, 3, 3)."""
-    return (P[0:9].reshape(3, 3), P[9:18].reshape(3, 3), P[18:27].reshape(3, 3),
-            P[27:36].reshape(3, 3), P[36:48].reshape(3, 4), P[48:51], P[51:69].reshape(3, 6),
-            P[69:96].reshape(3, 3, 3))
-
-
-@njit(cache=True, inline="always")
+@inline_kernel
 def all_finite(a):
     for x in a.ravel():
         if not math.isfinite(x):

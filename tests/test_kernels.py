@@ -1,0 +1,165 @@
+"""The kernel layer: the packed layout, the jit policy, the one dispatch switch; and the
+rotation vectors that used to give NaN."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numba.core.registry import CPUDispatcher
+
+import spmkin
+from spmkin import _kernels
+from spmkin._kernels import jit, params
+from spmkin.rotations import rotation_from_rotvec, sample_rotations
+
+KERNEL_MODULES = sorted(p.stem for p in Path(_kernels.__file__).parent.glob("*.py")
+                        if p.stem != "__init__")
+
+
+def _dispatchers():
+    import importlib
+
+    for name in KERNEL_MODULES:
+        mod = importlib.import_module(f"spmkin._kernels.{name}")
+        for attr, value in vars(mod).items():
+            if isinstance(value, CPUDispatcher) and value.__module__ == mod.__name__:
+                yield f"{name}.{attr}", value
+
+
+@pytest.mark.parametrize("preset", spmkin.PRESETS)
+def test_the_packed_layout_is_the_designs(preset):
+    kp = spmkin.Design.preset(preset).kernel_params
+    assert kp.packed.shape == (params.PACKED_SIZE,)
+    np.testing.assert_array_equal(params.pack(*kp[:8]), kp.packed)
+    for (name, shape), view, named in zip(params.LAYOUT, params.unpack(kp.packed), kp[:8],
+                                          strict=True):
+        assert view.shape == shape, name
+        np.testing.assert_array_equal(view, named)
+
+
+def test_pack_refuses_a_wrong_block():
+    blocks = [np.zeros(shape) for _name, shape in params.LAYOUT]
+    blocks[4] = np.zeros((3, 3))
+    with pytest.raises(ValueError, match="link of shape"):
+        params.pack(*blocks)
+
+
+def test_every_kernel_follows_the_policy():
+    found = dict(_dispatchers())
+    assert len(found) > 40
+    for name, d in found.items():
+        assert type(d._cache).__name__ == "FunctionCache", name  # cache=True
+        assert d.targetoptions.get("error_model") == "numpy", name
+    assert found["inverse.ik_parallel"].targetoptions.get("parallel") is True
+    assert not found["inverse.ik_serial"].targetoptions.get("parallel", False)
+
+
+def test_dispatch_uses_the_one_threshold(monkeypatch):
+    t = jit.PARALLEL_THRESHOLD
+    assert jit.dispatch(t - 1, "s", "p") == "s"
+    assert jit.dispatch(t, "s", "p") == "p"
+    monkeypatch.setattr(jit, "PARALLEL_THRESHOLD", 10)
+    assert jit.dispatch(10, "s", "p") == "p"
+
+
+def test_the_serial_and_parallel_twins_agree(monkeypatch):
+    d = spmkin.Design.preset("haptic")
+    R = d.central_rotation(np.linspace(-3.0, 3.0, 60))
+    R = R[spmkin.inverse_kinematics(d, R).ok]
+    assert len(R) > 10
+    t1 = spmkin.inverse_kinematics(d, R).theta1
+    results = []
+    for threshold in (10**9, 0):
+        monkeypatch.setattr(jit, "PARALLEL_THRESHOLD", threshold)
+        ik = spmkin.inverse_kinematics(d, R)
+        fk = spmkin.forward_kinematics(d, t1)
+        red = spmkin.forward_kinematics_redundant(d, t1, "theta3A", ik.theta3[..., 0])
+        est = spmkin.estimate(d, dict(zip(spmkin.ALL_SENSORS, ik.joints.T, strict=True)),
+                              sigma=1e-3)
+        results.append((ik.joints, fk.R, red.R, est.R))
+    for a, b in zip(*results, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_importing_spmkin_compiles_nothing():
+    code = ("import spmkin, importlib, pathlib\n"
+            "from numba.core.registry import CPUDispatcher\n"
+            "from spmkin import _kernels\n"
+            "n = 0\n"
+            "for p in pathlib.Path(_kernels.__file__).parent.glob('*.py'):\n"
+            "    m = importlib.import_module('spmkin._kernels.' + p.stem) if p.stem != "
+            "'__init__' else _kernels\n"
+            "    for v in vars(m).values():\n"
+            "        if isinstance(v, CPUDispatcher):\n"
+            "            n += len(v.signatures)\n"
+            "print(n)\n")
+    src = str(Path(spmkin.__file__).parent.parent)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={"PYTHONPATH": src, "PATH": "/usr/bin:/bin"}, check=True)
+    assert out.stdout.strip() == "0"
+
+
+# --------------------------------------------------------------------- rotation vectors
+def _is_rotation(R):
+    return (np.all(np.isfinite(R)) and np.allclose(R @ np.swapaxes(R, -1, -2), np.eye(3),
+                                                     atol=1e-12)
+            and np.allclose(np.linalg.det(R), 1.0, atol=1e-12))
+
+
+def _rx(angle):
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+@pytest.mark.parametrize("v", [[1e300, 0, 0], [1e200, 1e200, 0], [-1e308, 1e308, 1e308],
+                               [1.7976931348623157e308] * 3, [1e154, 0, 0], [1e16, 0, 0],
+                               [1e-300, 0, 0], [5e-324, 0, 0], [1e-160, 1e-160, 0],
+                               [2.2e-308, -1e-310, 0], [0.0, 0.0, 0.0]])
+def test_any_finite_rotvec_gives_a_rotation(v):
+    assert _is_rotation(rotation_from_rotvec(v))
+
+
+@pytest.mark.parametrize("angle", [1e300, 1e200, 1e155, 1e151, -1e250])
+def test_a_huge_rotvec_turns_by_its_angle_modulo_2pi(angle):
+    # exact argument reduction: the rotation of the double angle itself
+    expected = _rx(math.atan2(math.sin(angle), math.cos(angle)))
+    np.testing.assert_allclose(rotation_from_rotvec([angle, 0.0, 0.0]), expected, atol=1e-12)
+
+
+def test_rotvec_below_the_rescale_is_unchanged_and_batches_mix():
+    v = np.array([[0.3, -0.2, 0.1], [1e300, 0.0, 0.0], [0.0, 1e-320, 0.0], [1e10, 0.0, 0.0]])
+    R = rotation_from_rotvec(v)
+    assert _is_rotation(R)
+    from scipy.spatial.transform import Rotation
+
+    np.testing.assert_array_equal(R[0], Rotation.from_rotvec(v[0]).as_matrix())
+    np.testing.assert_array_equal(R[3], Rotation.from_rotvec(v[3]).as_matrix())
+    np.testing.assert_allclose(R[2], np.eye(3), atol=1e-300)
+    assert v[1, 0] == 1e300  # the input is not modified
+
+
+def test_tiny_rotvec_is_the_identity_to_first_order():
+    R = rotation_from_rotvec([0.0, 0.0, 1e-200])
+    assert R[1, 0] == pytest.approx(1e-200, rel=1e-12)
+    assert R[0, 0] == 1.0
+
+
+def test_rotation_from_euler_of_huge_angles_is_a_rotation():
+    assert _is_rotation(spmkin.rotation_from_euler(1e300, -1.7e308, 5e-324))
+
+
+def test_sample_rotations_is_fixed_and_read_only():
+    R = sample_rotations()
+    assert R is sample_rotations() and R.shape == (4096, 3, 3) and not R.flags.writeable
+    assert _is_rotation(R)
+    q = np.random.default_rng(0).normal(size=4)
+    q /= np.linalg.norm(q)
+    from scipy.spatial.transform import Rotation
+
+    expected = Rotation.from_quat(q, scalar_first=True).as_matrix()
+    np.testing.assert_allclose(R[0], expected, atol=1e-15)
