@@ -371,7 +371,7 @@ def euler_quaternion_fast(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     --------
     >>> euler, quat = euler_quaternion_fast(rotation_from_euler(0.1, 0.2, 0.3)[None])
     >>> np.round(euler, 12), np.round(quat, 6)
-    (array([[0.1, 0.2, 0.3]]), array([[ 0.983347,  0.099335, -0.009917,  0.149438]]))
+    (array([[0.1, 0.2, 0.3]]), array([[ 0.97517 ,  0.099335, -0.009967,  0.197677]]))
     """
     R = np.ascontiguousarray(R, dtype=float)
     euler = np.empty((R.shape[0], 3))

@@ -16,15 +16,34 @@ A batch runs serially below :data:`PARALLEL_THRESHOLD` samples and on all cores 
 (:func:`dispatch`); one threshold for every serial/parallel twin (IK, passive IK, FK,
 redundant FK, MLE solve).
 
-How it was measured (the 2-core machine of the project, shared): each twin's public entry
-point timed with the threshold forced to 0 (parallel) and to infinity (serial), n = 64 ...
-16384 (powers of two), the best of at least 3 calls per repetition, the median of 5
-repetitions (script: the lead's report of issue 13). Serial / parallel time ratio:
+How it was measured (issue 13, on the project's 2-core machine, shared with other jobs: load
+average about 7): each twin's public entry point (``inverse_kinematics``, ``IKSolution.theta2``,
+``forward_kinematics``, ``forward_kinematics_redundant`` with theta3A, ``estimate`` with five
+sensors) on one design (haptic), reachable poses, n = 64 ... 16384 (powers of two), the
+threshold forced to 0 (parallel) and to infinity (serial), 5 repetitions of at least 3 calls,
+two passes. The median of the repetitions was dominated by 10-40 ms stalls of the parallel
+runs (a thread waiting for a core held by another process), so the figures are the best call
+of both passes. Serial time / parallel time:
 
-MEASUREMENTS
+=============  =====  =====  =====  =====  =====  =====  =====
+n                 64    128    256    512   1024   2048   4096
+=============  =====  =====  =====  =====  =====  =====  =====
+IK              0.85   1.10   1.31   1.24   1.83   1.78   1.91
+passive IK      1.13   1.34   1.71   1.41   1.51   2.03   1.75
+FK              0.95   1.01   0.87   4.08*  1.39   1.07   1.15
+redundant FK    0.87   0.88   0.46   0.67   1.04   1.16   2.80
+MLE solve       0.59   0.56   0.67   1.69   1.17   1.09   1.05
+=============  =====  =====  =====  =====  =====  =====  =====
 
-The twins cross at n = CROSSINGS; the one threshold THRESHOLD costs each twin at most COSTS
-relative to its own best threshold (the largest slowdown at any n of the grid).
+(* a stalled serial run.) At n = 8192 and 16384 even the best parallel call of
+IK and passive IK stalled (ratios 0.1-0.9): those sizes are left out of the choice. Parallel
+overtakes serial from n = 128 (IK), 64 (passive IK), 512 (FK), 1024 (redundant FK) and 512
+(MLE solve). The one threshold, 512, costs each twin relative to its own best threshold
+(mean over n = 64 ... 4096 of the time relative to the faster of the two; worst single n):
+IK +5.9 % (n = 256: +31 %), passive IK +17 % (n = 256: +71 %, 0.03 ms), FK 0 %, redundant
+FK +7.0 % (n = 512: +49 %, 0.3 ms), MLE solve 0 %. The thresholds it replaces (IK 2048, FK
+512, redundant FK 4096, MLE 512; passive IK used IK's) cost IK +21 %, passive IK +30 % and
+redundant FK +2.9 % by the same measure. Run on a quiet machine, the crossings may move.
 """
 
 from __future__ import annotations

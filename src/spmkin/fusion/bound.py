@@ -23,6 +23,7 @@ from ..inverse import working_mode_array
 from ..redundant import forward_kinematics_redundant
 from ..rotations import as_rotation
 from ..sensors import ACTUATED, ALL_SENSORS, PASSIVE, parse_sensor
+from ..status import OK
 
 
 def sensor_names(sensors) -> tuple[str, ...]:
@@ -122,7 +123,7 @@ def joint_sensitivities(design: Design, R, working_mode=None):
     status = np.empty(n, np.int8)
     det = np.empty(n)
     sensitivities_batch(design.kernel_params.packed, flat, wm, angles, D, status, det)
-    ok = status == 0
+    ok = status == OK
     angles[~ok] = np.nan
     D[~ok] = np.nan
     return angles.reshape(shape + (9,)), D.reshape(shape + (9, 3)), ok.reshape(shape)
