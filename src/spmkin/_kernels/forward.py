@@ -532,7 +532,7 @@ def fk_chunk(P, theta1, tol, start, stop, R, valid, F, ms, status):
     work = fk_workspace()
     for n in range(start, stop):
         status[n] = fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R,
-                               valid, F, ms)
+                              valid, F, ms)
 
 
 @kernel

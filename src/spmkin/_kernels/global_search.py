@@ -438,7 +438,7 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
             # ill-conditioned one may still be the only start in the true basin); only a
             # well-conditioned one may be the first start and allow the early exit
             st = redundant_sample(u, m, um, vp, link, pairs, frames, leads[q], joints[q],
-                                   theta1, vals, 0, 1e-9, 1.0, frame, E, cf)
+                                  theta1, vals, 0, 1e-9, 1.0, frame, E, cf)
             if st == RED_OK:
                 for i in range(3):
                     for j in range(3):
@@ -496,7 +496,7 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
     if has_act:
         fR, fvalid, fF, fms = fk_out
         fk_sample(u, m, um, vp, link, pairs, frames, theta1, 0, CLOSURE_TOLERANCE, fk, fR,
-                   fvalid, fF, fms)
+                  fvalid, fF, fms)
         for k in range(MAX_MODES):  # the real modes come first
             if fvalid[0, k]:
                 n_modes += 1

@@ -134,7 +134,7 @@ def ik_serial(P, R, wm, t1, t2, t3, status, worst, reach, tol):
     bad = 0
     for n in range(R.shape[0]):
         status[n], worst[n], reach[n] = ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3,
-                                                   tol, False)
+                                                  tol, False)
         bad += status[n] == BAD_INPUT
     return bad
 
@@ -145,6 +145,6 @@ def ik_parallel(P, R, wm, t1, t2, t3, status, worst, reach, tol):
     bad = 0
     for n in prange(R.shape[0]):
         status[n], worst[n], reach[n] = ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3,
-                                                   tol, False)
+                                                  tol, False)
         bad += status[n] == BAD_INPUT
     return bad

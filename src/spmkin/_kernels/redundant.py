@@ -32,7 +32,7 @@ RED_BAD_INPUT = 3  # a non-finite reading: raised as an exception, never returne
 
 @kernel
 def redundant_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1, values, n,
-                      min_condition, max_residual, frame, E, out):
+                     min_condition, max_residual, frame, E, out):
     """Sample n; fills out[n] = (R row-major, condition, residual); returns the status."""
     th = (theta1[n, 0], theta1[n, 1], theta1[n, 2])
     value = values[n]
@@ -143,7 +143,7 @@ def _through_solve(da1, db1, dr1, da2, db2, dr2, a1, b1, a2, b2, det, cz, sz, nz
 
 @kernel
 def redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1, values, n,
-                          sig, lim, frame, E, out):
+                         sig, lim, frame, E, out):
     """Sample n with its covariance: fills out[n] (see ``NCOL``) but the status, returns it.
 
     sig (4,): noise of theta1A, theta1B, theta1C and the 4th reading; lim (5,): min_margin,
@@ -274,7 +274,7 @@ def redundant_cov_serial(P, lead, joint, theta1, value, sig, lim, out):
     bad = 0
     for n in range(theta1.shape[0]):
         st = redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1,
-                                   value, n, sig, lim, frame, E, out)
+                                  value, n, sig, lim, frame, E, out)
         out[n, 11] = st
         bad += st == BAD_INPUT
     return bad
@@ -291,7 +291,7 @@ def redundant_cov_parallel(P, lead, joint, theta1, value, sig, lim, out):
         E = np.empty((2, 3, 3))
         for n in range(c * chunk, min(n_total, (c + 1) * chunk)):
             st = redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1,
-                                       value, n, sig, lim, frame, E, out)
+                                      value, n, sig, lim, frame, E, out)
             out[n, 11] = st
             bad += st == BAD_INPUT
     return bad
