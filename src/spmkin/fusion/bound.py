@@ -30,12 +30,14 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from .._kernels.sensitivity import sensitivities_batch
 from ..design import Design
 from ..errors import InputError, UnknownSensorError
-from ..inverse import _working_mode_array
+from ..inverse import working_mode_array
+from ..redundant import forward_kinematics_redundant
 from ..rotations import as_rotation
-from ..sensors import ALL_SENSORS, parse_sensor
-from ._sensitivity import sensitivities_batch
+from ..sensors import ACTUATED, ALL_SENSORS, PASSIVE, parse_sensor
+from ..status import OK
 
 
 def sensor_names(sensors) -> tuple[str, ...]:
@@ -165,13 +167,13 @@ def joint_sensitivities(design: Design, R, working_mode=None):
     shape = R.shape[:-2]
     flat = np.ascontiguousarray(R.reshape(-1, 3, 3))
     n = flat.shape[0]
-    wm = _working_mode_array(design, working_mode, shape).reshape(-1, 3)
+    wm = working_mode_array(design, working_mode, shape).reshape(-1, 3)
     angles = np.empty((n, 9))
     D = np.empty((n, 9, 3))
     status = np.empty(n, np.int8)
     det = np.empty(n)
     sensitivities_batch(design.kernel_params.packed, flat, wm, angles, D, status, det)
-    ok = status == 0
+    ok = status == OK
     angles[~ok] = np.nan
     D[~ok] = np.nan
     return angles.reshape(shape + (9,)), D.reshape(shape + (9, 3)), ok.reshape(shape)
@@ -255,9 +257,6 @@ def safe_sensors(design: Design, R, *, min_condition: float = 1e-2,
     >>> len(safe)  # fk3, and each of the six passive joints alone and with theta1A-C
     13
     """
-    from ..redundant import forward_kinematics_redundant
-    from ..sensors import ACTUATED, PASSIVE
-
     angles, _, ok = joint_sensitivities(design, R)
     out: dict[str, np.ndarray] = {}
     gain3 = np.sqrt(np.trace(crb(design, R, ACTUATED, 1.0), axis1=-2, axis2=-1))
