@@ -219,7 +219,7 @@ def test_early_exit_agrees_with_the_full_search(haptic):
     estimate: the same samples with the full search forced (gate off)."""
     import dataclasses
 
-    from spmkin.fusion import _global as G
+    from spmkin._kernels import global_search as G
     from spmkin.fusion.mle import plan_for, run_plan
     from test_fusion_calibration import random_cone_design, sensor_sets
 

@@ -155,15 +155,7 @@ def all_private_imports():
 
 #: Private imports still to be removed by other branches of issue 13 (calibration, studies):
 #: empty this set when they are merged. Nothing may be added to it.
-NOT_YET_FIXED = {
-    "spmkin.calibration.plan:28 from spmkin.calibration.solve import _choose_held",
-    "spmkin.calibration.plan:28 from spmkin.calibration.solve import _evaluate",
-    "spmkin.calibration.plan:28 from spmkin.calibration.solve import _gauge_spans",
-    "spmkin.calibration.plan:28 from spmkin.calibration.solve import _Problem",
-    "spmkin.studies.cli:171 from spmkin.studies.reproduce import _write_accuracy",
-    "spmkin.studies.cli:187 from spmkin.studies.reproduce import _write_trajectory",
-    "spmkin.studies.cli:201 from spmkin.studies.reproduce import _write_maps",
-}
+NOT_YET_FIXED: set[str] = set()
 
 
 def test_no_module_imports_another_modules_private_names():

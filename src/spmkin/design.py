@@ -48,7 +48,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ._kernels.params import pack
 from .errors import DesignError, UnknownSensorError
+from .rotations import sample_rotations
 from .sensors import ALL_SENSORS, LEGS
 
 _TWO_PI_3 = 2.0 * math.pi / 3.0
@@ -455,7 +457,7 @@ class Design:
         4096 fixed quasi-random rotations are tried, then a local search from the best ones.
         """
         lo, hi, u, vp = self._closure_bands()
-        R = _sample_rotations()
+        R = sample_rotations()
         viol = _band_violation(R, lo, hi, u, vp)
         if float(viol.min()) <= 0.0:
             return
@@ -1168,7 +1170,7 @@ class Design:
         a2 = self.alpha2_legs
         link = np.stack([np.cos(a1), np.sin(a1), np.cos(a2), np.sin(a2)], axis=-1)
         wm = np.array(self.working_mode, dtype=float)
-        packed = np.concatenate([a.ravel() for a in (u, m, um, vp, link, wm, pairs, frames)])
+        packed = pack(u, m, um, vp, link, wm, pairs, frames)
         params = KernelParams(u, m, um, vp, link, wm, pairs, frames, packed)
         for arr in params:
             arr.setflags(write=False)
@@ -1285,29 +1287,6 @@ PRESETS = ("haptic", "agile_eye", "orbita3d", "as_built_haptic")
 
 
 # ---------------------------------------------------------------------- helpers
-def _sample_rotations() -> np.ndarray:
-    """4096 fixed pseudo-random rotations (uniform unit quaternions, seed 0)."""
-    global _SAMPLE
-    if _SAMPLE is None:
-        q = np.random.default_rng(0).normal(size=(4096, 4))
-        w, xq, yq, zq = (q / np.linalg.norm(q, axis=1, keepdims=True)).T
-        R = np.empty((len(w), 3, 3))
-        R[:, 0, 0] = 1 - 2 * (yq * yq + zq * zq)
-        R[:, 0, 1] = 2 * (xq * yq - zq * w)
-        R[:, 0, 2] = 2 * (xq * zq + yq * w)
-        R[:, 1, 0] = 2 * (xq * yq + zq * w)
-        R[:, 1, 1] = 1 - 2 * (xq * xq + zq * zq)
-        R[:, 1, 2] = 2 * (yq * zq - xq * w)
-        R[:, 2, 0] = 2 * (xq * zq - yq * w)
-        R[:, 2, 1] = 2 * (yq * zq + xq * w)
-        R[:, 2, 2] = 1 - 2 * (xq * xq + yq * yq)
-        _SAMPLE = R
-    return _SAMPLE
-
-
-_SAMPLE: np.ndarray | None = None
-
-
 def _band_violation(R, lo, hi, u, vp) -> np.ndarray:
     """Per rotation, the largest distance (rad) of angle(u_K, R v_K^P) outside its band."""
     v = np.einsum("nij,kj->nki", R, vp)

@@ -82,7 +82,7 @@ def eliminant_from_io(E, coeffs):
     >>> frame, E, coeffs = np.empty((3, 3)), np.empty((2, 3, 3)), np.empty(9)
     >>> io_coefficients(p.u, p.m, p.um, p.link, p.platform_pairs, 0, tuple(t1), frame, E)
     >>> eliminant_from_io(E, coeffs)
-    >>> bool(np.allclose(coeffs, eliminant(d, t1)))
+    >>> bool(np.allclose(coeffs, spmkin.eliminant(d, t1)))
     True
     """
     L1 = np.empty(3)
