@@ -228,7 +228,7 @@ def test_bad_inputs(haptic):
         fk(haptic, haptic, "theta3A", 0.0)
     with pytest.raises(InputError, match="ragged"):
         fk(haptic, [[0, 0, 0], [0, 0]], "theta3A", 0.0)
-    with pytest.raises(InputError, match=r"sigma\['theta3A'\] to be a finite positive"):
+    with pytest.raises(InputError, match=r"sigma\['theta3A'\] in \[1e-12, pi\] rad"):
         fk(haptic, t1, "theta3A", 0.0, sigma={"theta1A": 1e-3, "theta1B": 1e-3,
                                                "theta1C": 1e-3, "theta3A": -1.0})
     with pytest.raises(InputError, match=r"missing \['theta3A'\]"):
@@ -237,7 +237,46 @@ def test_bad_inputs(haptic):
     with pytest.raises(UnknownSensorError, match="theta9Z"):
         fk(haptic, t1, "theta3A", 0.0, sigma={"theta9Z": 1.0})
     for bad_sigma in (0.0, math.nan, "0.1", 1j):
-        with pytest.raises(InputError, match="Expected sigma to be a finite positive"):
+        with pytest.raises(InputError, match=r"Expected sigma in \[1e-12, pi\] rad"):
             fk(haptic, t1, "theta3A", 0.0, sigma=bad_sigma)
     with pytest.raises(InputError, match="Expected max_sigma to be a positive number"):
         fk(haptic, t1, "theta3A", 0.0, max_sigma=-1.0)
+
+
+def test_a_faulty_reading_is_inconsistent_not_ok():
+    """A 2 deg fault on theta1A passed the fixed closure residual (0.05, about 70 noise sigmas)
+    as ok, with a stated sigma of 0.06 deg and an error of 1.8 deg; the redundancy tested
+    against its own noise catches it, and consistent noisy readings pass at about 1e-4."""
+    d = spmkin.Design.preset("haptic")
+    R = spmkin.rotation_from_euler(*np.radians([140, 50, 30]))
+    ik = spmkin.inverse_kinematics(d, R)
+    t = ik.theta1.copy()
+    t[0] += np.radians(2.0)
+    red = spmkin.forward_kinematics_redundant(d, t, "theta3A", ik.theta3[0])
+    assert red.status == spmkin.Status.INCONSISTENT
+    assert "noise sigmas" in red.reason
+    off = spmkin.forward_kinematics_redundant(d, t, "theta3A", ik.theta3[0],
+                                              max_consistency=np.inf)
+    assert off.ok  # the old verdict, with the test switched off
+    rng = np.random.default_rng(3)
+    sig = np.radians(0.04)
+    Rs = spmkin.rotation_from_euler(*np.radians([rng.uniform(120, 180, 4000),
+                                                 rng.uniform(30, 60, 4000),
+                                                 rng.uniform(0, 90, 4000)]))
+    iks = spmkin.inverse_kinematics(d, Rs)
+    iks = spmkin.inverse_kinematics(d, Rs[iks.ok])
+    t1 = iks.theta1 + rng.normal(scale=sig, size=iks.theta1.shape)
+    v = iks.theta3[:, 0] + rng.normal(scale=sig, size=len(t1))
+    noisy = spmkin.forward_kinematics_redundant(d, t1, "theta3A", v, sigma=sig,
+                                                max_consistency=np.inf)
+    c = noisy.consistency[noisy.ok]
+    assert len(c) > 2000
+    assert abs(np.mean(c)) < 0.1 and abs(np.std(c) - 1) < 0.1  # standard normal
+    assert np.mean(np.abs(c) > 3.8906) < 2e-3
+
+
+@pytest.mark.parametrize("bad", [0.0, 1e-300, 10.0, -1.0, np.nan])
+def test_sigma_outside_its_range_is_refused(bad):
+    d = spmkin.Design.preset("haptic")
+    with pytest.raises(spmkin.InputError, match="1e-12, pi"):
+        spmkin.forward_kinematics_redundant(d, np.zeros(3), "theta3A", 0.0, sigma=bad)

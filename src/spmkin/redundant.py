@@ -43,7 +43,17 @@ square root of its largest eigenvalue. All of it is computed in the same compile
   1 deg is 25 times the paper's noise of 0.04 deg; it is not needed for the covariance to be
   right (margin and nonlinearity take care of that) but it bounds the second-order bias
   (about ``sigma^2``, 3e-4 rad at 1 deg) and rejects answers no application would use.
-- A closure residual above ``max_residual`` is ``INCONSISTENT`` (readings no pose explains).
+- ``|consistency| > max_consistency`` is ``INCONSISTENT``: the one redundancy ``|q| = 1``
+  tested against its own propagated noise (a two-sided test, default 3.89 = the 1 - 1e-4
+  quantile of chi-square 1, the false-alarm rate of the estimator's chi-square gate). A faulty
+  reading (a slipped encoder, a glitch) that no noise explains fails it; a fixed closure
+  residual cannot see it (0.05 is about 70 noise sigmas of the paper's readings), so a 2 deg
+  fault on theta1A used to be ``ok`` with a stated sigma of 0.06 deg and an error of 1.8 deg.
+  A closure residual above ``max_residual`` is ``INCONSISTENT`` too (readings no pose
+  explains, whatever the noise). The test has no power against a fault the redundancy does
+  not see (``fault_sensitivity`` near 0: near a parallel singularity a fault on the passive
+  sensor moves the answer along the direction the actuated readings cannot check); such
+  faults are beyond the noise model that ``covariance`` describes.
 
 The defaults were chosen on a Monte Carlo campaign (haptic, agile_eye and random cone designs,
 regular poses and poses within 1 deg of a parallel singularity, all six sensors, noise 0.04 and
@@ -86,6 +96,7 @@ from ._kernels.redundant import (  # the result codes of the closed form are pub
 from ._kernels.redundant import RED_ILL_POSED as RED_ILL_POSED  # re-exported
 from ._kernels.redundant import RED_INCONSISTENT as RED_INCONSISTENT  # re-exported
 from ._kernels.redundant import RED_OK as RED_OK  # re-exported
+from ._special import chi2_quantile
 from .design import Design
 from .errors import InputError, reasons_where
 from .forward import as_actuated, mode_joints
@@ -99,6 +110,11 @@ from .status import ILL_POSED, INCONSISTENT, OK, OUT_OF_LIMITS, UNCERTAIN
 MIN_CONDITION = 0.05
 #: Default largest accepted closure residual of the estimate (readings that no pose explains).
 MAX_RESIDUAL = 0.05
+#: Default largest accepted ``|consistency|`` (noise sigmas of the one redundancy): the
+#: two-sided 1 - 1e-4 test, sqrt of chi-square 1's quantile (3.8906).
+MAX_CONSISTENCY = math.sqrt(chi2_quantile(1.0 - 1e-4, 1))
+#: Accepted range of a reading's noise sigma (rad), as for the estimator.
+SIGMA_RANGE = (1e-12, math.pi)
 
 
 #: Default noise of every reading (rad): the paper's 0.04 deg.
@@ -129,8 +145,8 @@ class RedundantFKSolution:
     status : ndarray of int8, shape (...)
         :class:`spmkin.status.Status` codes: ``OK``; ``ILL_POSED`` (the 2x2 system is within
         ``min_margin`` noise-sigmas of singular, or ``condition < min_condition``);
-        ``INCONSISTENT`` (the estimate's closure residual exceeds ``max_residual``);
-        ``UNCERTAIN`` (``sigma > max_sigma``).
+        ``INCONSISTENT`` (``|consistency| > max_consistency``, or the closure residual
+        exceeds ``max_residual``); ``UNCERTAIN`` (``sigma > max_sigma``).
     condition : ndarray, shape (...)
         ``|det| / (|row1| |row2|)`` of the 2x2 system, in [0, 1] (a diagnostic: it is blind
         to the scale of the rows, so a condition near 1 does not mean a small error).
@@ -178,6 +194,7 @@ class RedundantFKSolution:
     max_sigma: float = MAX_SIGMA
     max_nonlinearity: float = MAX_NONLINEARITY
     max_residual: float = MAX_RESIDUAL
+    max_consistency: float = 0.0
 
     @property
     def R(self) -> np.ndarray:
@@ -391,6 +408,11 @@ class RedundantFKSolution:
                 return ("inconsistent readings: the closed form's answer is on another branch "
                         "(another working mode, or it does not give back the actuated readings "
                         f"to {MAX_ACTUATED_SIGMAS:g} sigmas)")
+            if not abs(self.consistency[idx]) <= self.max_consistency:
+                return (f"inconsistent readings: the redundancy |q| = 1 is off by "
+                        f"{float(self.consistency[idx]):.3g} noise sigmas (> "
+                        f"{self.max_consistency:.3g}): a reading is faulty or its sigma too "
+                        "small")
             return (f"inconsistent readings: closure residual {float(self.residual[idx]):.3g}"
                     f" > {self.max_residual:g}")
 
@@ -431,7 +453,7 @@ def _real_array(x, name: str) -> np.ndarray:
 
 def _sigmas(sigma, sensor: str) -> np.ndarray:
     """Noise (rad) of theta1A, theta1B, theta1C and the 4th sensor from a scalar or a dict."""
-    if type(sigma) is float and 0.0 < sigma < math.inf:  # the common case, fast
+    if type(sigma) is float and SIGMA_RANGE[0] <= sigma <= SIGMA_RANGE[1]:  # common, fast
         return _uniform_sigma(sigma)
     names = ACTUATED + (sensor,)
     if isinstance(sigma, Mapping):
@@ -451,8 +473,8 @@ def _sigmas(sigma, sensor: str) -> np.ndarray:
             f = float(v) if ok else math.nan
         except (TypeError, ValueError):
             f = math.nan
-        if not (math.isfinite(f) and f > 0.0):
-            raise InputError(f"Expected {label} to be a finite positive number (rad), "
+        if not SIGMA_RANGE[0] <= f <= SIGMA_RANGE[1]:
+            raise InputError(f"Expected {label} in [1e-12, pi] rad (a reading's noise), "
                              f"got {v!r}")
         out[i] = f
     return out
@@ -466,14 +488,15 @@ def _uniform_sigma(sigma: float) -> np.ndarray:
 
 
 @lru_cache(maxsize=64)
-def _limits(min_margin, max_sigma, max_nonlinearity, min_condition, max_residual
-            ) -> tuple[np.ndarray, tuple[float, float, float, float, float]]:
+def _limits(min_margin, max_sigma, max_nonlinearity, min_condition, max_residual,
+            max_consistency) -> tuple[np.ndarray, tuple[float, ...]]:
     """The checked thresholds: (the kernels' ``lim`` array (read-only), the same as floats)."""
     values = (_positive(min_margin, "min_margin", allow_zero=True),
               _positive(max_sigma, "max_sigma", allow_inf=True),
               _positive(max_nonlinearity, "max_nonlinearity", allow_inf=True),
               _positive(min_condition, "min_condition", allow_zero=True),
-              _positive(max_residual, "max_residual", allow_inf=True))
+              _positive(max_residual, "max_residual", allow_inf=True),
+              _positive(max_consistency, "max_consistency", allow_inf=True))
     lim = np.array(values)
     lim.setflags(write=False)
     return lim, values
@@ -486,7 +509,8 @@ def _positive(x, name: str, allow_inf: bool = False, allow_zero: bool = False) -
         f = math.nan
     if isinstance(x, (bool, np.bool_, str, bytes)) or math.isnan(f) or f < 0.0 or (
             f == 0.0 and not allow_zero) or (math.isinf(f) and not allow_inf):
-        raise InputError(f"Expected {name} to be a positive number, got {x!r}")
+        what = "a number >= 0" if allow_zero else "a positive number"
+        raise InputError(f"Expected {name} to be {what}, got {x!r}")
     return f
 
 
@@ -502,6 +526,7 @@ def forward_kinematics_redundant(
     max_nonlinearity: float = MAX_NONLINEARITY,
     min_condition: float = 0.0,
     max_residual: float = MAX_RESIDUAL,
+    max_consistency: float = MAX_CONSISTENCY,
 ) -> RedundantFKSolution:
     """Closed-form forward kinematics from the three actuated angles and one passive joint,
     with the first-order covariance of its error.
@@ -535,6 +560,10 @@ def forward_kinematics_redundant(
         decides).
     max_residual : float, optional
         Samples whose estimate leaves a larger closure residual are ``INCONSISTENT``.
+    max_consistency : float, optional
+        Samples whose ``|consistency|`` (the redundancy ``|q| = 1`` in units of its propagated
+        noise) is larger are ``INCONSISTENT`` (default 3.89, a false-alarm rate of 1e-4 for
+        readings with the stated noise; ``inf`` switches the test off).
 
     Returns
     -------
@@ -579,10 +608,10 @@ def forward_kinematics_redundant(
     sig = _sigmas(sigma, sensor)
     try:
         lim, checked = _limits(min_margin, max_sigma, max_nonlinearity, min_condition,
-                               max_residual)
+                               max_residual, max_consistency)
     except TypeError:  # an unhashable threshold
         lim, checked = _limits.__wrapped__(min_margin, max_sigma, max_nonlinearity,
-                                           min_condition, max_residual)
+                                           min_condition, max_residual, max_consistency)
     if t1.ndim < 1 or t1.shape[-1] != 3:
         raise InputError(f"Expected theta1 of shape (..., 3) (legs A, B, C), got {t1.shape}")
     shape = t1.shape[:-1]
@@ -610,7 +639,7 @@ def forward_kinematics_redundant(
         raise InputError(f"{sensor} must be finite: value {float(val[idx])!r} at index {idx}")
     _check_branch(design, t1f, out.reshape(-1, NCOL), sig)
     return RedundantFKSolution(out, sensor, checked[3], checked[0], checked[1], checked[2],
-                               checked[4])
+                               checked[4], checked[5])
 
 
 #: Status column values set after the kernel (see :func:`_check_branch`).

@@ -146,12 +146,13 @@ def redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1,
                          sig, lim, frame, E, out):
     """Sample n with its covariance: fills out[n] (see ``NCOL``) but the status, returns it.
 
-    sig (4,): noise of theta1A, theta1B, theta1C and the 4th reading; lim (5,): min_margin,
-    max_sigma, max_nonlinearity, min_condition, max_residual.
-frame (3, 3) and E (2, 3, 3) are work arrays.
+    sig (4,): noise of theta1A, theta1B, theta1C and the 4th reading; lim (6,): min_margin,
+    max_sigma, max_nonlinearity, min_condition, max_residual, max_consistency.
+    frame (3, 3) and E (2, 3, 3) are work arrays.
     """
     min_margin, max_sigma, max_nonlinearity, min_condition, max_residual = (
         lim[0], lim[1], lim[2], lim[3], lim[4])
+    max_consistency = lim[5]
     th = (theta1[n, 0], theta1[n, 1], theta1[n, 2])
     value = values[n]
     for i in range(NCOL):
@@ -254,12 +255,16 @@ frame (3, 3) and E (2, 3, 3) are work arrays.
         if lmin > 0.0 else math.inf
     out[n, 24] = nonlinearity
     # the one redundancy: |q| = 1 for consistent readings; its normalised deviation
-    out[n, 23] = (nz - 1.0) / math.sqrt(var_n) if var_n > 0.0 else math.inf
+    if var_n > 0.0:
+        consistency = (nz - 1.0) / math.sqrt(var_n)
+    else:  # no noise reaches |q|: consistent readings give |q| = 1 to rounding
+        consistency = 0.0 if abs(nz - 1.0) <= 1e-12 else math.inf
+    out[n, 23] = consistency
     if not (margin >= min_margin and condition >= min_condition):
         return ILL_POSED
     for i in range(9):
         out[n, i] = r[i]
-    if not residual <= max_residual:
+    if not (residual <= max_residual and abs(consistency) <= max_consistency):
         return INCONSISTENT
     if not (sigma <= max_sigma and nonlinearity <= max_nonlinearity):
         return UNCERTAIN
