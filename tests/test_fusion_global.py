@@ -145,7 +145,8 @@ def test_tracker_update_and_run_agree_and_follow_a_motion(haptic):
         if len(sensors) > 3:
             assert usable.mean() > 0.95
         else:  # the 3-sensor FK crosses the singularity at 50 deg: flagged from there on
-            assert batch.ok.mean() > 0.3
+            # (and a few degrees before it: ok needs the other mode 20 sigmas away)
+            assert batch.ok.mean() >= 0.25
             assert "re-initialise" in batch.reason[-1]
             assert not np.any(batch.ok & (err > 10 * batch.sigma))
 
@@ -259,3 +260,36 @@ def test_an_ill_conditioned_closed_form_is_still_a_candidate_start():
     err = spmkin.geodesic_angle(est.R, R_true)
     assert not est.ok or err < 4 * est.sigma
     assert est.chi2 < 5.0  # the better of the two minima (9.54 and 3.17)
+
+
+def test_three_sensor_estimates_near_the_singularity_are_not_overconfident(haptic):
+    """With three sensors and ``initial`` = the truth, poses within 1 deg of the central
+    singularity used to pass as ok with mean d^2 8.9 (chi-square 3 has 3): an estimate that
+    noise pushed away from the fold has a smaller covariance than the truth's. Now the other
+    mode must be 20 sigmas away; what passes is calibrated."""
+    from scipy.spatial.transform import Rotation
+    rng = np.random.default_rng(2)
+    n = 1500
+    R = Rotation.from_rotvec(rng.normal(0, 0.3 * DEG, (n, 3))).as_matrix() @ \
+        haptic.central_rotation(rng.uniform(49 * DEG, 51 * DEG, n))
+    ik = spmkin.inverse_kinematics(haptic, R)
+    R, t1 = R[ik.ok], ik.theta1[ik.ok]
+    z = {s: t1[:, i] + rng.normal(0, SIG, len(R)) for i, s in enumerate(spmkin.ACTUATED)}
+    est = spmkin.estimate(haptic, z, SIG, initial=R)
+    ok = np.asarray(est.ok)
+    if ok.any():
+        e = Rotation.from_matrix(est.R[ok] @ np.swapaxes(R[ok], -1, -2)).as_rotvec()
+        d2 = np.einsum("ni,nij,nj->n", e, np.linalg.inv(est.covariance[ok]), e)
+        assert np.all(d2 < 16.27)  # chi-square 3's 1 - 1e-3 quantile
+    assert ok.mean() < 0.005
+
+
+def test_prepared_estimator_with_verdicts_applies_the_joint_limits(haptic):
+    dl = haptic.with_limits({"theta2A": (-0.1, 0.1)})
+    R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))  # theta2A = -77.8 deg
+    j = spmkin.inverse_kinematics(dl, R).joints[[0, 1, 2, 6]]
+    assert estimate(dl, dict(zip(S4, j)), 1e-3).status == Status.OUT_OF_LIMITS
+    p = PreparedEstimator(dl, S4, 1e-3, verdicts=True)
+    assert p.solve(j[None])[3].tolist() == [Status.OUT_OF_LIMITS]
+    assert p.solve_one(j)[0] == Status.OUT_OF_LIMITS
+    assert PreparedEstimator(dl, S4, 1e-3).solve_one(j)[0] == Status.OK  # no verdicts asked

@@ -73,8 +73,13 @@ MAX_ITERATIONS = 30
 P_VALUE = 1e-4
 #: Default chi-square margin within which a second minimum makes the estimate ambiguous.
 AMBIGUITY = 9.0
-#: Default separation (in sigmas of the estimate) of the other modes with three sensors.
-SEPARATION = 8.0
+#: Default separation (in sigmas of the estimate) of the other modes with three sensors. At 8
+#: the estimates of poses within 1 deg of haptic's central singularity that passed were
+#: overconfident (mean d^2 8.9 instead of 3: the pose is ok only because noise pushed the
+#: estimate away from the fold, where its covariance is smaller than the truth's); at 20 none
+#: of them passes and the regular workspace loses 1.2 % (haptic) to 0 % (orbita3d, agile_eye)
+#: of its ok samples, whose mean d^2 is 2.9-3.0.
+SEPARATION = 20.0
 #: Default 1-sigma error (in units of the smallest sensor sigma) above which the chi-square is
 #: checked to be quadratic over +-3 sigma.
 QUAD_GAIN = 10.0
@@ -192,7 +197,31 @@ class Estimate:
 
     @property
     def sigma(self) -> np.ndarray:
-        """(...) 1-sigma orientation uncertainty (rad): sqrt(trace(covariance)).
+        """(...) 1-sigma orientation uncertainty (rad): sqrt of the largest eigenvalue of
+        ``covariance`` (the conventions' sigma, as for every solver); NaN where there is no
+        covariance.
+
+        Examples
+        --------
+        The worst axis's 1-sigma; :attr:`rms` is the Cramer-Rao bound's RMS error:
+
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = d.central_rotation(np.radians(30.0))
+        >>> S = ("theta1A", "theta1B", "theta1C", "theta3A")
+        >>> joints, sig = spmkin.inverse_kinematics(d, R).joints, np.radians(0.04)
+        >>> est = estimate(d, {s: joints[spmkin.ALL_SENSORS.index(s)] for s in S}, sig)
+        >>> round(float(np.degrees(est.sigma)), 4)
+        0.0368
+        >>> lam = np.linalg.eigvalsh(est.covariance)
+        >>> bool(np.isclose(est.sigma, np.sqrt(lam[-1])))
+        True
+        """
+        return _largest_sigma(self.covariance)
+
+    @property
+    def rms(self) -> np.ndarray:
+        """(...) RMS orientation error (rad) the covariance predicts: sqrt(trace(covariance)).
 
         Examples
         --------
@@ -204,7 +233,7 @@ class Estimate:
         >>> S = ("theta1A", "theta1B", "theta1C", "theta3A")
         >>> joints, sig = spmkin.inverse_kinematics(d, R).joints, np.radians(0.04)
         >>> est = estimate(d, {s: joints[spmkin.ALL_SENSORS.index(s)] for s in S}, sig)
-        >>> round(float(np.degrees(est.sigma)), 4)
+        >>> round(float(np.degrees(est.rms)), 4)
         0.0463
         >>> round(float(np.degrees(spmkin.fusion.rms_bound(spmkin.crb(d, R, S, sig)))), 4)
         0.0463
@@ -292,6 +321,17 @@ class _Plan:
     threshold: float
     p_value: float
     mapped: bool  # the design has a reading model to undo
+
+
+def _largest_sigma(cov: np.ndarray) -> np.ndarray:
+    """sqrt of the largest eigenvalue of each (3, 3) covariance; NaN where it is not finite."""
+    cov = np.asarray(cov, dtype=float)
+    out = np.full(cov.shape[:-2], np.nan)
+    good = np.all(np.isfinite(cov), axis=(-2, -1))
+    if np.any(good):
+        lam = np.linalg.eigvalsh(cov[good])[..., -1]
+        out[good] = np.sqrt(np.maximum(lam, 0.0))
+    return out
 
 
 def make_plan(design: Design, sensors: tuple[str, ...], sig: np.ndarray, *,
@@ -625,6 +665,7 @@ class PreparedEstimator:
                  verdicts: bool = False, **options):
         self.design = design
         self.verdicts = bool(verdicts)
+        self._limited = design.limits is not None and design.limits.any
         self.plan = plan_for(design, tuple(sensors), sigma, max_iterations=int(max_iterations),
                              **options)
         self.sensors = self.plan.sensors
@@ -662,7 +703,7 @@ class PreparedEstimator:
         cov = self._cov[0].copy()
         euler = np.full((1, 3), np.nan)
         quat = np.full((1, 4), np.nan)
-        code = int(self._legacy(self._status)[0])
+        code = int(self._legacy(self._status, self._R)[0])
         if np.isfinite(R).all():
             euler_quaternion_kernel(R.reshape(1, 3, 3), euler, quat)
         return code, float(self._aux[0, G.A_CHI2]), R, cov, euler[0], quat[0]
@@ -690,9 +731,9 @@ class PreparedEstimator:
             The chi-square of the fit (``m - 3`` degrees of freedom).
         status : ndarray of int8, shape (n,)
             :class:`~spmkin.status.Status` codes: those of :func:`estimate` with
-            ``verdicts=True``, but without the design's joint limits (no OUT_OF_LIMITS; see
-            :func:`mark_out_of_limits`); with ``verdicts=False`` INCONSISTENT and
-            NEAR_SINGULAR fits are reported as OK (judge ``chi2`` yourself).
+            ``verdicts=True`` (joint limits included: OUT_OF_LIMITS); with ``verdicts=False``
+            INCONSISTENT and NEAR_SINGULAR fits are reported as OK (judge ``chi2`` yourself)
+            and the joint limits are not applied.
 
         Examples
         --------
@@ -719,10 +760,13 @@ class PreparedEstimator:
         init = None if initial is None else np.ascontiguousarray(
             np.broadcast_to(initial, (z.shape[0], 3, 3)))
         R, cov, aux, status = run_plan(self.design, self.plan, z, init)
-        return R, cov, aux[:, G.A_CHI2].copy(), self._legacy(status)
+        return R, cov, aux[:, G.A_CHI2].copy(), self._legacy(status, R)
 
-    def _legacy(self, status: np.ndarray) -> np.ndarray:
+    def _legacy(self, status: np.ndarray, R: np.ndarray) -> np.ndarray:
         if self.verdicts:
+            status = np.array(status, dtype=np.int8)
+            if self._limited:
+                mark_out_of_limits(self.design, R, status)
             return status
         fit = (status == Status.INCONSISTENT) | (status == Status.NEAR_SINGULAR)
         return np.where(fit, np.int8(Status.OK), status).astype(np.int8)
