@@ -288,7 +288,7 @@ def test_prepared_estimator_with_verdicts_applies_the_joint_limits(haptic):
     dl = haptic.with_limits({"theta2A": (-0.1, 0.1)})
     R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))  # theta2A = -77.8 deg
     j = spmkin.inverse_kinematics(dl, R).joints[[0, 1, 2, 6]]
-    assert estimate(dl, dict(zip(S4, j)), 1e-3).status == Status.OUT_OF_LIMITS
+    assert estimate(dl, dict(zip(S4, j, strict=True)), 1e-3).status == Status.OUT_OF_LIMITS
     p = PreparedEstimator(dl, S4, 1e-3, verdicts=True)
     assert p.solve(j[None])[3].tolist() == [Status.OUT_OF_LIMITS]
     assert p.solve_one(j)[0] == Status.OUT_OF_LIMITS
