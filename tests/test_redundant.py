@@ -280,3 +280,29 @@ def test_sigma_outside_its_range_is_refused(bad):
     d = spmkin.Design.preset("haptic")
     with pytest.raises(spmkin.InputError, match="1e-12, pi"):
         spmkin.forward_kinematics_redundant(d, np.zeros(3), "theta3A", 0.0, sigma=bad)
+
+
+@pytest.mark.parametrize("k", range(4))
+def test_a_fault_of_the_stated_hidden_size_is_caught_on_every_reading(k):
+    """``hidden_fault`` is the largest fault the consistency test misses (80 % power, 4.73
+    noise sigmas of the redundancy): a fault of that size on any one noise-free reading
+    reaches at least that many sigmas, so it is inconsistent; at the central singularity the
+    passive reading is not seen at all (pi)."""
+    d = spmkin.Design.preset("haptic")
+    R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+    ik = spmkin.inverse_kinematics(d, R)
+    sol = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0])
+    b = float(sol.hidden_fault)
+    assert 0 < b < np.radians(2)
+    t1, v = ik.theta1.copy(), float(ik.theta3[0])
+    if k < 3:
+        t1[k] += b
+    else:
+        v += b
+    bad = spmkin.forward_kinematics_redundant(d, t1, "theta3A", v)
+    assert bad.status == Status.INCONSISTENT
+    assert abs(float(bad.consistency)) >= 0.95 * 4.7322
+    Rs = d.central_rotation(np.radians(50.0))
+    iks = spmkin.inverse_kinematics(d, Rs)
+    near = spmkin.forward_kinematics_redundant(d, iks.theta1, "theta3A", iks.theta3[0])
+    assert float(near.hidden_fault) == pytest.approx(np.pi)

@@ -348,6 +348,35 @@ class RedundantFKSolution:
         return self.buffer[..., 24]
 
     @property
+    def hidden_fault(self) -> np.ndarray:
+        """(...) the largest fault on one reading (rad) that the consistency test misses
+        with 80 % probability (internal reliability): ``4.73 std(|q|) / |d|q|/d reading|``,
+        the largest over the four readings, at most pi (any fault can hide: at a parallel
+        singularity); NaN where the 2x2 system is exactly singular.
+
+        ``ok`` covers the readings' noise (``covariance``), not sensor faults: a fault
+        smaller than this can pass the test and moves the answer by up to its own size
+        times the answer's sensitivity to that reading. It is large where the one redundancy
+        does not see a reading, e.g. the passive sensor near a parallel singularity.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+        >>> ik = spmkin.inverse_kinematics(d, R)
+        >>> sol = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0])
+        >>> bool(np.degrees(sol.hidden_fault) < 1.0)  # any fault above 1 deg is caught
+        True
+        >>> Rs = d.central_rotation(np.radians(50.0))  # the central parallel singularity
+        >>> iks = spmkin.inverse_kinematics(d, Rs)
+        >>> near = spmkin.forward_kinematics_redundant(d, iks.theta1, "theta3A", iks.theta3[0])
+        >>> bool(near.hidden_fault > sol.hidden_fault)
+        True
+        """
+        return self.buffer[..., 25]
+
+    @property
     def ok(self) -> np.ndarray:
         """(...) bool: ``status == OK``.
 

@@ -20,8 +20,11 @@ from .params import unpack
 from .vec3 import cross, dot, intermediate_axis, rotate9
 
 #: Columns of a result buffer: R (9, row-major), condition, residual, status, covariance (9),
-#: margin, sigma, consistency, nonlinearity.
-NCOL = 25
+#: margin, sigma, consistency, nonlinearity, hidden fault.
+NCOL = 26
+#: Non-centrality (noise sigmas of the redundancy) a fault must reach to be detected by the
+#: two-sided 1 - 1e-4 consistency test with 80 % power: 3.8906 + 0.8416.
+DETECTION_SIGMAS = 4.7322
 #: Codes of :func:`redundant_sample` (the closed form without its covariance, for the global
 #: search's candidates); :func:`redundant_cov_sample` returns spmkin.status codes.
 RED_OK = 0
@@ -255,6 +258,14 @@ def redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1,
         if lmin > 0.0 else math.inf
     out[n, 24] = nonlinearity
     # the one redundancy: |q| = 1 for consistent readings; its normalised deviation
+    # the largest fault on one reading that the consistency test misses (80 % power), rad
+    hidden = 0.0
+    sd_n = math.sqrt(var_n)
+    for dn in (dn_l, dn_1, dn_2, dn_v):
+        b = DETECTION_SIGMAS * sd_n / abs(dn) if dn != 0.0 else math.inf
+        if b > hidden:
+            hidden = b
+    out[n, 25] = min(hidden, math.pi)  # pi: any fault can hide
     if var_n > 0.0:
         consistency = (nz - 1.0) / math.sqrt(var_n)
     else:  # no noise reaches |q|: consistent readings give |q| = 1 to rounding
