@@ -56,6 +56,18 @@ def check_report(design: Design) -> list[str]:
 
 
 def cmd_design_show(args: argparse.Namespace) -> int:
+    """``spmkin design show DESIGN [--no-check]``: print a design's geometry, sensor model and
+    limits and, unless ``--no-check``, the workspace checks; returns the exit code.
+
+    Examples
+    --------
+    >>> import argparse
+    >>> code = cmd_design_show(argparse.Namespace(design_file="orbita3d", no_check=True))
+    ... # doctest: +ELLIPSIS
+    orbita3d: alpha1 = 126.0000 deg, alpha2 = 90.0000 deg, ...
+    >>> code
+    0
+    """
     design = Design.from_spec(args.design_file)
     print(design.summary())
     if not args.no_check:
@@ -65,6 +77,17 @@ def cmd_design_show(args: argparse.Namespace) -> int:
 
 
 def add_commands(sub, design_help: str) -> None:
+    """Register ``spmkin design show`` on the subparsers ``sub`` of the ``spmkin`` parser.
+
+    Examples
+    --------
+    >>> import argparse
+    >>> parser = argparse.ArgumentParser(prog="spmkin")
+    >>> add_commands(parser.add_subparsers(dest="command"), "a preset or a TOML file")
+    >>> args = parser.parse_args(["design", "show", "haptic", "--no-check"])
+    >>> args.design_file, args.no_check, args.func is cmd_design_show
+    ('haptic', True, True)
+    """
     p = sub.add_parser("design", help="show and check a design (preset or TOML file)")
     dsub = p.add_subparsers(dest="design_command", required=True)
     s = dsub.add_parser("show", help="print the per-leg geometry, sensor model and limits, and "
