@@ -144,10 +144,13 @@ def cmd_ik(args: argparse.Namespace) -> int:
         # has none), so that `spmkin fk` reads the file back as a device log
         readings = np.stack([sol.readings()[s] for s in ALL_SENSORS], axis=-1)
         joints[rows[ok]] = np.degrees(readings[ok])
+        # read once: the result's reason (and status) may be rebuilt on each access, which
+        # would make this loop quadratic in the failed rows
+        status, reason = sol.status, sol.reason
         for k, i in enumerate(rows):
-            labels[i] = _label(sol.status[k])
+            labels[i] = _label(status[k])
             if not ok[k]:
-                reasons[i] = str(sol.reason[k])
+                reasons[i] = str(reason[k])
     with _open_out(args.output) as out:
         write_rows(out, list(ALL_SENSORS) + ["status"],
                    ([*map(float, joints[i]), labels[i]] for i in range(n)))
@@ -190,10 +193,11 @@ def cmd_fk(args: argparse.Namespace) -> int:
             if ok.any():
                 euler[rows_in[ok]] = np.degrees(euler_from_rotation(sol.R[ok]))
             condition[rows_in] = sol.condition
+            status, reason = sol.status, sol.reason  # read once (see cmd_ik)
             for k, i in enumerate(rows_in):
-                labels[i] = _label(sol.status[k])
+                labels[i] = _label(status[k])
                 if not ok[k]:
-                    reasons[i] = str(sol.reason[k])
+                    reasons[i] = str(reason[k])
         with _open_out(args.output) as out:
             write_rows(out, ["sample", "psi", "theta", "phi", "status", "condition"],
                        ([i, *map(float, euler[i]), labels[i], float(condition[i])]
@@ -203,16 +207,17 @@ def cmd_fk(args: argparse.Namespace) -> int:
         mode_labels: dict[int | np.integer, list[str]] = {}
         if len(rad):
             fk = forward_kinematics(design, rad)
+            # each mode's own verdict (near-singular, outside the joint limits); read once
+            mode_status = np.asarray(fk.mode_status)
+            valid = np.asarray(fk.valid)
             for k, i in enumerate(rows_in):
-                modes = np.flatnonzero(fk.valid[k])
+                modes = np.flatnonzero(valid[k])
                 if modes.size == 0:
                     labels[i] = "unreachable"
                     reasons[i] = ("no real assembly mode (the actuated angles are not "
                                   "reachable together)")
                 else:
                     modes_of[i] = np.degrees(euler_from_rotation(fk.R[k, modes]))
-                    # each mode's own verdict (near-singular, outside the joint limits)
-                    mode_status = np.asarray(fk.mode_status)
                     mode_labels[i] = [_label(c) for c in mode_status[k, modes]]
         nan3 = [float("nan")] * 3
 
