@@ -56,3 +56,63 @@ def test_ik_20000_unreachable_rows_in_linear_time(tmp_path, capsys):
     assert main(["ik", path, "-o", str(tmp_path / "o.csv")]) == 0
     assert time.perf_counter() - start < 60  # quadratic: about 40 minutes
     assert "20000 of 20000 row(s) not solved" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ finding 3: output = input
+POSES = "psi,theta,phi\n0,0,30\n"
+JOINTS = "theta1A,theta1B,theta1C,theta3A\n68.15,68.15,68.15,117.78\n"
+LOG = "t,theta1A,theta1B,theta1C,theta3A\n0,68.15,68.15,68.15,117.78\n"
+
+
+def _clash_cases(tmp_path):
+    """(argv, the file that must stay untouched, the option named), for every subcommand
+    with an input file and an output option."""
+    poses = _write(tmp_path / "poses.csv", POSES)
+    joints = _write(tmp_path / "joints.csv", JOINTS)
+    log = _write(tmp_path / "log.csv", LOG)
+    toml = tmp_path / "d.toml"
+    toml.write_text(spmkin.Design.preset("haptic").to_toml())
+    toml = str(toml)
+    link = tmp_path / "link.csv"
+    os.symlink(poses, link)
+    rel = os.path.relpath(poses)
+    return [
+        (["ik", poses, "-o", poses], poses, "-o/--output"),
+        (["ik", rel, "-o", str(link)], poses, "-o/--output"),  # a symlink, a relative path
+        (["ik", poses, "--design", toml, "-o", toml], toml, "-o/--output"),
+        (["fk", joints, "-o", joints], joints, "-o/--output"),
+        (["fk", "--sensor", "theta3A", joints, "--output", joints], joints, "-o/--output"),
+        (["stream", log, "-o", log], log, "-o/--output"),
+        (["stream", "--replay", log, "-o", log], log, "-o/--output"),
+        (["stream", "--design", toml, "-o", toml], toml, "-o/--output"),
+        (["calibrate", log, "-o", log], log, "-o/--output"),
+        (["calibrate", log, "--design", toml, "-o", toml], toml, "-o/--output"),
+        (["simulate-log", "-n", "3", "--design", toml, "-o", toml], toml, "-o/--output"),
+        (["simulate-log", "-n", "3", "--poses", poses, "-o", poses], poses, "-o/--output"),
+        (["simulate-log", "-n", "3", "-o", log, "--truth", log], log, "--truth"),
+        (["simulate-log", "-n", "3", "-o", str(tmp_path / "new.csv"), "--truth-poses",
+          str(tmp_path / "new.csv")], None, "--truth-poses"),
+        (["bench", "--quick", "--design", toml, "--json", toml], toml, "--json"),
+    ]
+
+
+def test_output_same_as_input_is_refused(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    for argv, kept, option in _clash_cases(tmp_path):
+        before = open(kept).read() if kept else None
+        code = main(argv)
+        err = capsys.readouterr().err
+        assert code == 2, (argv, err)
+        assert err.count("\n") == 1 and option in err and "same file" in err, (argv, err)
+        if kept:
+            assert open(kept).read() == before, argv
+        else:
+            assert not os.path.exists(tmp_path / "new.csv")
+
+
+def test_distinct_output_still_written(tmp_path, capsys):
+    poses = _write(tmp_path / "poses.csv", POSES)
+    out = str(tmp_path / "out.csv")
+    assert main(["ik", poses, "-o", out]) == 0
+    assert open(out).read().startswith("theta1A")
+    capsys.readouterr()

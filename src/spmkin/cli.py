@@ -4,6 +4,10 @@ Every option is checked as the command line is parsed (:mod:`spmkin.cliargs`); w
 goes wrong in a command (a bad CSV row, a file that cannot be written) ends it with one line
 on stderr and exit code 2, after the rows before a bad row were written. Exit code 1 is a bug
 of spmkin (its one line asks to report it; ``SPMKIN_TRACEBACK=1`` shows the traceback).
+An output file that is one of the command's inputs (the input, the log, the design file;
+compared as files, so a symlink or another spelling counts) is refused with one line naming
+the option and exit code 2, before anything is written
+(:func:`spmkin.cliargs.refuse_same_file`).
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from .cliargs import (
     int_in,
     nonneg_int,
     output_file,
+    refuse_same_file,
 )
 from .design import PRESETS
 from .design_cli import add_commands as add_design
@@ -127,6 +132,7 @@ def cmd_ik(args: argparse.Namespace) -> int:
     (0, ['theta1A', 'theta1B', 'theta1C'])
     """
     design = args.design
+    refuse_same_file({"-o/--output": args.output}, {"the input file": args.input, "--design": design})
     with _open_in(args.input) as fh:
         table = read_table(fh, ("psi", "theta", "phi"), _name(args.input),
                            status_column="status")
@@ -176,6 +182,7 @@ def cmd_fk(args: argparse.Namespace) -> int:
     """
     design = args.design
     columns = ACTUATED + ((args.sensor,) if args.sensor else ())
+    refuse_same_file({"-o/--output": args.output}, {"the input file": args.input, "--design": design})
     with _open_in(args.input) as fh:
         table = read_table(fh, columns, _name(args.input), status_column="status")
     n = len(table.values)
@@ -248,6 +255,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from .bench import format_report, run_bench, write_json
 
     design = args.design
+    refuse_same_file({"--json": args.json}, {"--design": design})
     report = run_bench(design, batch=args.batch, seed=args.seed, quick=args.quick)
     print(format_report(report))
     if not args.no_stream:

@@ -21,12 +21,13 @@ import argparse
 import math
 import os
 import sys
-from collections.abc import Callable
+import weakref
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import NoReturn
 
 from .design import PRESETS, Design
-from .errors import SpmkinError
+from .errors import InputError, SpmkinError
 
 EXIT_BAD_INPUT = 2
 
@@ -377,7 +378,7 @@ def design_arg(text: str):
     if text not in PRESETS and Path(text).is_dir():
         reject(f"{text!r} is a folder, expected {expected}")
     try:
-        return Design.from_spec(text)
+        design = Design.from_spec(text)
     except UnicodeDecodeError as exc:
         reject(f"{text}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset "
               f"{exc.start}), expected a TOML design file")
@@ -385,6 +386,78 @@ def design_arg(text: str):
         reject(f"cannot read design file {text!r}: {_describe_os_error(exc)}")
     except (SpmkinError, ValueError) as exc:
         reject(str(exc))
+    if text not in PRESETS:
+        _DESIGN_FILES[id(design)] = (weakref.ref(design), str(text))
+    return design
+
+
+# the file each design read by design_arg came from (keyed by id, while the design lives)
+_DESIGN_FILES: dict[int, tuple[weakref.ref, str]] = {}
+
+
+def design_file(design) -> str | None:
+    """The TOML file a design given to :func:`design_arg` was read from (None for a preset,
+    or a design that did not come from :func:`design_arg`).
+
+    Examples
+    --------
+    >>> design_file(design_arg("haptic")) is None
+    True
+    """
+    entry = _DESIGN_FILES.get(id(design))
+    if entry is None or entry[0]() is not design:
+        return None
+    return entry[1]
+
+
+def _same_file(a: str, b: str) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # one of them does not exist (yet): the same name is the same file
+        return os.path.realpath(a) == os.path.realpath(b)
+
+
+def refuse_same_file(outputs: Mapping[str, str | None], inputs: Mapping[str, object]) -> None:
+    """Raise :class:`~spmkin.errors.InputError` (one line naming the option) when an output
+    file is one of the inputs, or two outputs are one file: writing would destroy the input
+    (or the other output). Paths are compared as files (:func:`os.path.samefile`: symlinks,
+    hard links, relative paths), by their resolved names when one does not exist yet.
+    ``None`` and ``-`` (stdin / stdout) are never a clash; an input may be a Design read
+    by :func:`design_arg` (its TOML file is compared). The keys are the names the message
+    uses (an option, or e.g. ``"the input file"``).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     log = os.path.join(tmp, "log.csv")
+    ...     _ = open(log, "w").write("t,theta1A\\n")
+    ...     refuse_same_file({"-o/--output": os.path.join(tmp, "out.toml")}, {"the log": log})
+    ...     try:
+    ...         refuse_same_file({"-o/--output": os.path.join(tmp, ".", "log.csv")},
+    ...                          {"the log": log})
+    ...     except SpmkinError as exc:
+    ...         print(str(exc).split(" (")[0])
+    -o/--output: expected a file other than the log, got the same file
+    """
+    def path_of(value) -> str | None:
+        if isinstance(value, Design):
+            return design_file(value)
+        if value is None or value == "-":
+            return None
+        return str(value)
+
+    seen: list[tuple[str, str]] = [(name, p) for name, v in inputs.items()
+                                   if (p := path_of(v)) is not None]
+    for option, value in outputs.items():
+        path = path_of(value)
+        if path is None:
+            continue
+        for other, known in seen:
+            if _same_file(path, known):
+                raise InputError(f"{option}: expected a file other than {other}, got the same "
+                                 f"file ({path!r}): writing it would destroy it")
+        seen.append((option, path))
 
 
 def name_list(allowed: tuple[str, ...], what: str) -> Callable[[str], tuple[str, ...]]:
@@ -413,4 +486,5 @@ def name_list(allowed: tuple[str, ...], what: str) -> Callable[[str], tuple[str,
 
 __all__ = ["Parser", "HelpFormatter", "EXIT_BAD_INPUT", "reject", "int_in", "positive_int",
            "nonneg_int", "finite_float", "float_in", "degree_range", "input_file",
-           "existing_dir", "output_file", "output_dir", "design_arg", "name_list"]
+           "existing_dir", "output_file", "output_dir", "design_arg", "design_file",
+           "refuse_same_file", "name_list"]

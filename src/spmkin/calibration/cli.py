@@ -24,6 +24,7 @@ from ..cliargs import (
     output_dir,
     output_file,
     positive_int,
+    refuse_same_file,
 )
 from ..design import PRESETS, Design
 from ..errors import InputError
@@ -188,6 +189,9 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from .plan import calibration_poses  # start-up: the solver loads scipy.stats
     from .solve import calibrate  # start-up: the solver loads scipy.stats
 
+    refuse_same_file({"-o/--output": args.output},
+                     {"the log": args.log, "--design": args.design, "--truth": args.truth,
+                      "--truth-poses": args.truth_poses})
     design = Design.from_spec(args.design)
     params = [s.strip() for s in args.params.split(",") if s.strip()]
     sigma = math.radians(args.sigma_deg)
@@ -253,6 +257,9 @@ def cmd_simulate_log(args: argparse.Namespace) -> int:
     """
     from .simulate import perturbed, simulate_log  # start-up: loads scipy.stats
 
+    refuse_same_file({"-o/--output": args.output, "--truth": args.truth,
+                      "--truth-poses": args.truth_poses},
+                     {"--design": args.design, "--poses": args.poses})
     design = Design.from_spec(args.design)
     sensors = _sensor_list(args.sensors)
     if not (math.isfinite(args.perturb) and args.perturb >= 0):

@@ -15,7 +15,8 @@ import sys
 
 import numpy as np
 
-from ..design import Design
+from ..cliargs import refuse_same_file
+from ..design import PRESETS, Design
 from ..errors import InputError, SpmkinError
 from ..rotations import rotation_from_euler
 from ..sensors import parse_sensor
@@ -137,6 +138,13 @@ def cmd_stream(args: argparse.Namespace) -> int:
                               ("input", args.input not in (None, "-"))) if v]
     if len(sources) > 1:
         raise OptionError(f"{sources[1]}: one input at a time, got {' and '.join(sources)}")
+    # an output that is the input (or the design) would be read back as it grows: refuse
+    try:
+        refuse_same_file({"-o/--output": args.output},
+                         {"the input file": args.input, "--replay": args.replay,
+                          "--design": None if args.design in PRESETS else args.design})
+    except InputError as exc:
+        raise OptionError(str(exc)) from None
     # open the input first, then the output: a bad option leaves no half-written file
     fh = sock = None
     if args.replay:
