@@ -116,3 +116,40 @@ def test_distinct_output_still_written(tmp_path, capsys):
     assert main(["ik", poses, "-o", out]) == 0
     assert open(out).read().startswith("theta1A")
     capsys.readouterr()
+
+
+# ------------------------------------------------------------------ finding 2c: calibrate
+def test_calibrate_misfit_is_inconsistent_and_says_so(tmp_path, capsys):
+    from spmkin import calibration as C
+    from spmkin.status import Status
+
+    nominal = spmkin.Design.preset("haptic")
+    sig = np.radians(0.04)
+    dev = C.perturbed(nominal, np.radians(0.2), seed=0)
+    log = C.simulate_log(dev.design, 300, sigma=sig, seed=0)
+    cal = spmkin.calibrate(nominal, log.readings, sig, params="offsets")
+    assert cal.status == Status.INCONSISTENT and not cal.ok
+    assert "fail the chi-square test" in cal.reason and "not trustworthy" in cal.reason
+    assert "not trustworthy" in cal.table()
+    # the CLI: a verdict line, the misfit said once, a non-zero exit, the TOML still written
+    path = tmp_path / "log.csv"
+    assert main(["simulate-log", "--perturb", "0.2", "-n", "300", "-o", str(path)]) == 0
+    out = tmp_path / "pc.toml"
+    code = main(["calibrate", str(path), "-o", str(out)])
+    err = capsys.readouterr().err
+    assert code == 3
+    assert err.splitlines()[-1].startswith("spmkin calibrate: verdict: not ok: inconsistent")
+    assert err.count("fail the chi-square test") == 1
+    assert out.exists()
+
+
+def test_calibrate_offsets_only_log_stays_ok(capsys):
+    from spmkin import calibration as C
+
+    nominal = spmkin.Design.preset("haptic")
+    sig = np.radians(0.04)
+    device = nominal.with_sensor_model(offsets={"theta1A": 0.01, "theta2A": -0.005})
+    log = C.simulate_log(device, 300, sigma=sig, seed=3)
+    cal = spmkin.calibrate(nominal, log.readings, sig, params="offsets")
+    assert cal.ok, cal.reason
+    assert "not trustworthy" not in cal.table()

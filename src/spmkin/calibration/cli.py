@@ -3,6 +3,12 @@
 Log CSV: a header ``t,theta1A,...`` (the input of ``spmkin stream``), readings in degrees.
 Pose CSV (``calibrate --plan`` output, ``simulate-log --poses`` input): ``t,psi,theta,phi``
 (ZXZ Euler angles in degrees).
+
+``calibrate`` exits 0 when the fit is ok. When it ran but its verdict is not ok (it did not
+converge, or it fails its goodness-of-fit test: the model does not explain the log, and its
+1-sigmas are not the uncertainty) it prints the table, then one line ``spmkin calibrate:
+verdict: not ok: REASON`` on stderr, still writes ``-o`` (and the report) for inspection, and
+exits with :data:`EXIT_NOT_OK` (3); 2 is bad input, 1 a bug.
 """
 
 from __future__ import annotations
@@ -32,6 +38,10 @@ from ..rotations import euler_from_rotation, rotation_from_euler
 from ..sensors import ALL_SENSORS, parse_sensor
 from ..tables import TableError, read_table, write_rows
 
+#: Exit code of ``calibrate`` when the fit ran but its verdict is not ok (not converged, or
+#: the model does not explain the log): 1 is reserved for a bug of spmkin, 2 for bad input.
+EXIT_NOT_OK = 3
+
 _DESIGN_HELP = f"a preset ({', '.join(PRESETS)}) or a TOML design file (default haptic)"
 
 
@@ -49,7 +59,11 @@ def register(sub, design_help: str | None = None) -> None:
     """
     design_help = design_help or _DESIGN_HELP
     p = sub.add_parser("calibrate", help="identify the as-built geometry and encoder offsets "
-                       "from a log of redundant readings (or plan the poses of such a log)")
+                       "from a log of redundant readings (or plan the poses of such a log)",
+                       epilog="Exit code: 0 ok; 3 the fit ran but its verdict is not ok (not "
+                       "converged, or the model does not explain the log: its 1-sigmas are "
+                       "not trustworthy), with a last line 'verdict: not ok: REASON' on "
+                       "stderr and -o still written; 2 bad input.")
     p.add_argument("log", nargs="?", type=input_file,
                    help="log CSV: t,theta1A,... in degrees (required unless --plan)")
     p.add_argument("--design", type=design_arg, default="haptic",
@@ -177,7 +191,9 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     >>> from spmkin.cli import main
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     log = os.path.join(tmp, "log.csv")
-    ...     assert main(["simulate-log", "-n", "8", "--sigma-deg", "0.01", "-o", log]) == 0
+    ...     # a device whose geometry is the drawing's: offsets explain it (else exit code 3)
+    ...     assert main(["simulate-log", "-n", "8", "--perturb", "0", "--sigma-deg", "0.01",
+    ...                  "-o", log]) == 0
     ...     err = io.StringIO()  # the parameter table and the fit's warnings go to stderr
     ...     with contextlib.redirect_stderr(err):
     ...         code = main(["calibrate", log, "--sigma-deg", "0.01", "-o",
@@ -237,7 +253,11 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
         path = write_report(cal, args.report, truth=truth, truth_R=truth_R)
         print(f"report: {path}", file=sys.stderr)
-    return 0 if cal.ok else 1
+    if not cal.ok:
+        written = f"; {args.output} written for inspection" if args.output else ""
+        print(f"spmkin calibrate: verdict: not ok: {cal.reason}{written}", file=sys.stderr)
+        return EXIT_NOT_OK
+    return 0
 
 
 def cmd_simulate_log(args: argparse.Namespace) -> int:

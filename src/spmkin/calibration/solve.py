@@ -28,6 +28,17 @@ direction lies in the span of :func:`.model.gauge_generators`), an equivalence w
 parameters, unseen by every reading, or too weakly determined. The result's covariance is
 ``S^-1`` over the estimated parameters at the solution (sigma taken as given, not rescaled).
 
+Goodness of fit. After the last fit, the log is judged against the model: when more than
+``max_outliers`` of the poses kept fail their chi-square test, or the total chi-square of the
+poses kept exceeds its ``1 - outlier_p`` quantile (``dof`` per pose, less the estimated
+parameters), the model does not explain the log (unmodelled geometry errors, a wrong
+``sigma``). The result is then ``Status.INCONSISTENT``, the numbers in ``reason``. Its
+covariance is kept as computed (noise only, sigma as given), NOT rescaled by the reduced
+chi-square: a model error is not noise, and scaling would still understate the error by an
+unknown factor (about 20x for a 0.2 deg geometry error fitted with offsets only). Instead
+the parameter table marks every 1-sigma as not trustworthy, and ``spmkin calibrate`` prints
+a verdict line and exits with code 3.
+
 After the robust fit, poses whose chi-square (``m - 3`` degrees of freedom, ``m`` with a
 reference) exceeds its ``1 - outlier_p`` quantile are dropped and the fit is repeated with the
 plain quadratic loss (up to three rounds).
@@ -405,10 +416,10 @@ class Calibration:
 
     Examples
     --------
-    >>> from .simulate import perturbed, simulate_log
+    >>> from .simulate import simulate_log
     >>> nominal = Design.preset("haptic")
-    >>> device = perturbed(nominal, math.radians(0.3), seed=1)
-    >>> log = simulate_log(device.design, 8, math.radians(0.01), seed=2,
+    >>> device = nominal.with_sensor_model(offsets={"theta1A": 0.01, "theta3A": -0.004})
+    >>> log = simulate_log(device, 8, math.radians(0.01), seed=2,
     ...                    sensors=("theta1A", "theta1B", "theta1C", "theta2A", "theta3A"))
     >>> cal = calibrate(nominal, log.readings, math.radians(0.01), params="offsets")
     >>> cal.ok, cal.reason, cal.estimated[:2]
@@ -444,6 +455,7 @@ class Calibration:
     warnings: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     readings: np.ndarray | None = field(default=None, repr=False)  # (n, m) the log (rad)
+    verdict: str = ""  #: why the fit fails its goodness-of-fit test ("" when it passes)
 
     @property
     def ok(self) -> bool:
@@ -464,9 +476,11 @@ class Calibration:
         Examples
         --------
         >>> from types import SimpleNamespace
-        >>> Calibration.reason.fget(SimpleNamespace(status=Status.NOT_CONVERGED))
+        >>> Calibration.reason.fget(SimpleNamespace(status=Status.NOT_CONVERGED, verdict=""))
         'not converged'
         """
+        if self.status == Status.INCONSISTENT and self.verdict:
+            return f"inconsistent: {self.verdict}"
         return reason_of(self.status)
 
     @property
@@ -534,7 +548,7 @@ class Calibration:
         if len(self.outliers):
             parts.append(f"{len(self.outliers)} outlier pose(s) dropped")
         if self.status != Status.OK:
-            parts.append(self.reason)
+            parts.append(reason_of(self.status))  # the details: reason
         return ". ".join(parts) + "."
 
     def table(self, degrees: bool = True) -> str:
@@ -550,13 +564,21 @@ class Calibration:
         """
         f = math.degrees if degrees else float
         unit = "deg" if degrees else "rad"
+        # a fit that fails its goodness-of-fit test: its 1-sigmas are not the uncertainty
+        untrusted = getattr(self, "status", Status.OK) == Status.INCONSISTENT
+        note = "estimated (1-sigma not trustworthy)" if untrusted else "estimated"
         lines = [f"| parameter | nominal ({unit}) | estimate ({unit}) | 1-sigma ({unit}) | "
                  "change (sigmas) | note |", "| --- | --- | --- | --- | --- | --- |"]
         for r in self.parameters:
             sig = "" if r.held else f"{f(r.sigma):.5f}"
             ch = "" if r.held else f"{r.change_sigmas:+.1f}"
             lines.append(f"| {r.name} | {f(r.nominal):.5f} | {f(r.estimate):.5f} | {sig} | "
-                         f"{ch} | {r.held or 'estimated'} |")
+                         f"{ch} | {r.held or note} |")
+        if untrusted:
+            lines.append("")
+            lines.append("The fit fails its goodness-of-fit test (see the reason): the "
+                         "1-sigmas and changes in sigmas assume the model explains the log, "
+                         "and they do not hold.")
         return "\n".join(lines)
 
     def compare(self, truth: Design) -> dict[str, tuple[float, float, float]]:
@@ -829,6 +851,13 @@ def _readings(readings) -> tuple[tuple[str, ...], np.ndarray]:
     return sensors, z
 
 
+def _misfit_text(c2: np.ndarray, thresh: float, dof: int) -> str:
+    bad = c2 > thresh
+    return (f"{int(bad.sum())} of {len(c2)} poses ({100 * bad.mean():.0f} %) fail the "
+            f"chi-square test (mean chi-square / dof {np.mean(c2) / dof:.3g}): the model does "
+            "not explain this log (calibrate more parameters?)")
+
+
 def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params="offsets",
               reference=None, reference_sigma: float | None = None, *, loss: str = "huber",
               huber: float = 3.0, outlier_p: float = 1e-4, max_sigma: float = math.radians(1.0),
@@ -879,12 +908,21 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     >>> from spmkin import Design
     >>> from spmkin.calibration import perturbed, simulate_log, calibrate
     >>> nominal = Design.preset("haptic")
-    >>> device = perturbed(nominal, math.radians(0.3), seed=1)
-    >>> log = simulate_log(device.design, 200, math.radians(0.01), seed=2,
-    ...                    sensors=("theta1A", "theta1B", "theta1C", "theta2A", "theta3A"))
+    >>> device = nominal.with_sensor_model(offsets={"theta1A": 0.01, "theta3A": -0.004})
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta2A", "theta3A")
+    >>> log = simulate_log(device, 200, math.radians(0.01), seed=2, sensors=sensors)
     >>> cal = calibrate(nominal, log.readings, math.radians(0.01), params="offsets")
     >>> bool(cal.ok)
     True
+
+    Offsets alone cannot explain a device whose links and axes are off by 0.3 deg: the fit
+    fails its goodness-of-fit test, and its 1-sigmas are not the uncertainty:
+
+    >>> bent = perturbed(nominal, math.radians(0.3), seed=1).design
+    >>> log = simulate_log(bent, 200, math.radians(0.01), seed=2, sensors=sensors)
+    >>> misfit = calibrate(nominal, log.readings, math.radians(0.01), params="offsets")
+    >>> Status(misfit.status).label, "not trustworthy" in misfit.table()
+    ('inconsistent', True)
     """
     if not isinstance(design, Design):
         raise InputError(f"design: expected a Design, got {type(design).__name__}")
@@ -969,15 +1007,14 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     x, R, it, converged = _gauss_newton(prob, x, R, active, free_arr, k,
                                         min(max_iterations, 25), tol=1e-6)
     iterations += it
+    misfit = ""  # the last round's misfit (too many poses fail): no pose is dropped then
     for _round in range(3):
         ev = evaluate(prob, x, R, active, jac=False)
         c2 = np.sum(ev.r ** 2, axis=1)
         bad = c2 > thresh
+        misfit = ""
         if bad.mean() > max_outliers:
-            warnings.append(
-                f"{int(bad.sum())} of {len(active)} poses ({100 * bad.mean():.0f} %) fail the "
-                f"chi-square test (mean chi-square / dof {np.mean(c2) / dof:.3g}): the model "
-                "does not explain this log (calibrate more parameters?); no pose dropped")
+            misfit = _misfit_text(c2, thresh, dof)
             bad[:] = False
         if not bad.any() and _round > 0:
             break
@@ -1003,7 +1040,22 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     resid_after[kept] = ev_all.r[:, :m] * sig
     orient = np.full((n, 3, 3), np.nan)
     orient[active] = R[active]
-    status = Status.OK if converged else Status.NOT_CONVERGED
+    # goodness of fit of the final solution: too many poses beyond the outlier quantile, or
+    # a total chi-square beyond its 1 - outlier_p quantile, and the model does not explain
+    # the log; the covariance (sigma as given) is then not the uncertainty
+    c2_active = chi2[active]
+    total_dof = max(dof * len(active) - len(free), 1)
+    verdict = ""
+    if np.mean(c2_active > thresh) > max_outliers or \
+            float(np.sum(c2_active)) > float(chi2_dist.isf(outlier_p, total_dof)):
+        verdict = (_misfit_text(c2_active, thresh, dof) + f"; total chi-square "
+                   f"{float(np.sum(c2_active)):.4g} on {total_dof} dof (limit "
+                   f"{float(chi2_dist.isf(outlier_p, total_dof)):.4g}); the 1-sigmas assume "
+                   "the model is right and are not trustworthy")
+    elif misfit:
+        warnings.append(f"the robust fit: {misfit}; no pose dropped")
+    status = (Status.NOT_CONVERGED if not converged else
+              Status.INCONSISTENT if verdict else Status.OK)
     xfull = prob.full(x)
     calibrated = chart.design(xfull)
     sig_free = {names[i]: math.sqrt(cov[q, q]) for q, i in enumerate(free)}
@@ -1030,4 +1082,4 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
         rms_before=rms(resid_before, poses), rms_after=rms(resid_after, active), chi2=chi2,
         dof=dof, outliers=outliers, no_start=no_start, orientations=orient,
         iterations=iterations, status=int(status), sensors=sensors, sigma=sig, chart=chart,
-        x=xfull, warnings=warnings, notes=notes, readings=z)
+        x=xfull, warnings=warnings, notes=notes, readings=z, verdict=verdict)
