@@ -7,7 +7,6 @@ import os
 import time
 
 import numpy as np
-import pytest
 
 import spmkin
 from spmkin.cli import main

@@ -132,7 +132,8 @@ def cmd_ik(args: argparse.Namespace) -> int:
     (0, ['theta1A', 'theta1B', 'theta1C'])
     """
     design = args.design
-    refuse_same_file({"-o/--output": args.output}, {"the input file": args.input, "--design": design})
+    refuse_same_file({"-o/--output": args.output},
+                     {"the input file": args.input, "--design": design})
     with _open_in(args.input) as fh:
         table = read_table(fh, ("psi", "theta", "phi"), _name(args.input),
                            status_column="status")
@@ -182,7 +183,8 @@ def cmd_fk(args: argparse.Namespace) -> int:
     """
     design = args.design
     columns = ACTUATED + ((args.sensor,) if args.sensor else ())
-    refuse_same_file({"-o/--output": args.output}, {"the input file": args.input, "--design": design})
+    refuse_same_file({"-o/--output": args.output},
+                     {"the input file": args.input, "--design": design})
     with _open_in(args.input) as fh:
         table = read_table(fh, columns, _name(args.input), status_column="status")
     n = len(table.values)
