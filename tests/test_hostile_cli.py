@@ -152,3 +152,11 @@ def test_calibrate_offsets_only_log_stays_ok(capsys):
     cal = spmkin.calibrate(nominal, log.readings, sig, params="offsets")
     assert cal.ok, cal.reason
     assert "not trustworthy" not in cal.table()
+
+
+# ------------------------------------------------------------------ finding 8: stream options
+def test_stream_sigma_deg_out_of_range_names_the_option_in_deg(capsys):
+    for value in ("1e300", "1e-300", "181"):
+        assert main(["stream", "--sigma-deg", value]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "--sigma-deg" in err and "180] (deg" in err, err

@@ -100,6 +100,10 @@ def cmd_stream(args: argparse.Namespace) -> int:
     """
     sensors = _sensors(args.sensors)
     sigma_deg = _positive(args.sigma_deg, "--sigma-deg", "deg")
+    lo_deg = math.degrees(1e-12)  # the tracker's bound on a sensor's noise: [1e-12, pi] rad
+    if sigma_deg is not None and not lo_deg <= sigma_deg <= 180.0:
+        raise OptionError(f"--sigma-deg: expected a number in [{lo_deg:.3g}, 180] (deg, a "
+                          f"sensor's noise), got {args.sigma_deg!r}")
     near = _positive(args.near_singular, "--near-singular", "sensor sigmas")
     rate = _positive(args.rate, "--rate", "samples/s")
     idle = _positive(args.idle_timeout, "--idle-timeout", "s")
