@@ -160,3 +160,78 @@ def test_stream_sigma_deg_out_of_range_names_the_option_in_deg(capsys):
         assert main(["stream", "--sigma-deg", value]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and "--sigma-deg" in err and "180] (deg" in err, err
+
+
+def _stream(tmp_path, text: str, *extra: str) -> tuple[int, list[str]]:
+    path = _write(tmp_path / "in.txt", text)
+    out = tmp_path / "out.csv"
+    code = main(["stream", path, "-o", str(out), *extra])
+    return code, out.read_text().splitlines()[1:] if out.exists() else []
+
+
+def test_stream_solver_failures_carry_their_own_status(tmp_path, capsys):
+    code, rows = _stream(tmp_path, "2,180,-180,180,-180\n")
+    assert code == 0
+    assert rows[0].split(",")[9] == "unobservable", rows  # not "unreachable"
+    assert "unobservable" in spmkin.stream.STATUSES
+
+
+def test_stream_header_with_wrong_sensors_stops_naming_sensors(tmp_path, capsys):
+    code, rows = _stream(tmp_path, "t,theta1A,theta1B,theta1C,theta2A\n"
+                         "0,68.15,68.15,68.15,117.78\n")
+    err = capsys.readouterr().err
+    assert code == 2 and rows == []
+    assert err.count("\n") == 1 and "--sensors" in err and "theta2A" in err, err
+
+
+def test_stream_duplicate_json_key_is_bad_input(tmp_path, capsys):
+    code, rows = _stream(tmp_path, '{"t":1,"theta1A":68.15,"theta1A":1,"theta1B":68.15,'
+                         '"theta1C":68.15,"theta3A":117.78}\n')
+    assert code == 0
+    assert rows[0].split(",")[9:] == ["bad-input", "duplicate field theta1A"], rows
+
+
+def test_stream_unparsable_t_is_bad_input(tmp_path, capsys):
+    code, rows = _stream(tmp_path, "x,68.15,68.15,68.15,117.78\n1,68.15,68.15,68.15,117.78\n")
+    assert [r.split(",")[9] for r in rows] == ["bad-input", "ok"], rows
+    code, rows = _stream(tmp_path, '{"t":"4","theta1A":68.15,"theta1B":68.15,'
+                         '"theta1C":68.15,"theta3A":117.78}\n')
+    assert rows[0].split(",")[9] == "bad-input"
+
+
+def test_stream_refuses_underscore_numbers_in_both_paths(tmp_path, capsys):
+    good = "1,68.15,68.15,68.15,117.78\n"
+    # alone (the line-by-line path) and in a batch of good rows (the fast path)
+    for text in ("8,1_0,68.15,68.15,117.78\n", good * 5 + "8,6_8.15,68.15,68.15,117.78\n"):
+        code, rows = _stream(tmp_path, text)
+        assert rows[-1].split(",")[9] == "bad-input", rows
+        assert "_" in rows[-1].split(",")[10], rows  # the error quotes the field
+
+
+def test_tables_refuse_non_ascii_and_underscore_numbers(tmp_path, capsys):
+    for cell in ("\u0661\u0662", "\uff11\uff12", "1_0"):
+        path = _write(tmp_path / "p.csv", f"psi,theta,phi\n{cell},54.7356,30\n")
+        assert main(["ik", path]) == 2
+        assert "line 2: column psi is not a number" in capsys.readouterr().err
+
+
+def test_tables_error_line_is_the_rows_first_line(tmp_path, capsys):
+    path = _write(tmp_path / "p.csv", 'psi,theta,phi\n0,0,30\n"1\n2",3,4\n')
+    assert main(["ik", path]) == 2
+    assert "line 3:" in capsys.readouterr().err
+
+
+def test_cli_number_options_refuse_non_ascii_digits(capsys):
+    import argparse
+
+    from spmkin.cliargs import finite_float, positive_int
+
+    for value in ("\uff10.04", "0_1"):  # fullwidth digits, an underscore
+        assert main(["stream", "--sigma-deg", value]) == 2
+        assert "--sigma-deg" in capsys.readouterr().err
+    for fn, text in ((finite_float, "\uff11\uff12"), (positive_int, "\u0661\u0662")):
+        try:
+            fn(text)
+        except argparse.ArgumentTypeError:
+            continue
+        raise AssertionError(f"{fn.__name__} accepted {text!r}")

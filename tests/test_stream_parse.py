@@ -26,6 +26,7 @@ from spmkin.stream import (
     datagram_lines,
     process_lines,
 )
+from spmkin.stream.parse import HeaderError
 from spmkin.stream.sinks import t_text
 
 SENSORS = ("theta1A", "theta1B", "theta1C", "theta3A")
@@ -113,8 +114,9 @@ def test_header_fixes_the_field_count_and_may_reorder_or_omit_t():
     kind, t, values = one(p, b"1,2,3,4")
     assert kind == "ok" and math.isnan(t)
     p = LineParser(SENSORS)
-    kind, _, msg = one(p, b"t,theta1A,theta1B")
-    assert kind == "bad" and "lacks column(s) theta1C, theta3A" in msg
+    # a header without the sensors: the stream stops (its rows would be misread)
+    with pytest.raises(HeaderError, match=r"--sensors: .*\(no column theta1C, theta3A\)"):
+        one(p, b"t,theta1A,theta1B")
     # without a header the row is t and the sensors: one field short is bad input
     p = LineParser(SENSORS)
     assert one(p, b"1,2,3,4")[0] == "bad"
@@ -217,8 +219,11 @@ def test_verdicts_glitch_inconsistent_unreachable_carry_the_right_fields():
     z5[1, 1] += 5.0  # theta1B off by 5 deg
     far = np.array([[170.0, -170.0, 10.0, 0.0, 0.0]])
     out = StreamSolver(design, FIVE, math.radians(0.04)).solve(np.vstack([z5, far]))
-    labels = [STATUSES[[0, 8, 11, 9, 1, 7].index(c)] for c in out.status.tolist()]
-    assert labels == ["ok", "glitch", "ok", "unreachable"], out.error
+    labels = [spmkin.Status(c).label for c in out.status.tolist()]
+    assert set(labels) <= set(STATUSES)
+    # no orientation for the last: the tracker's own verdict, not always "unreachable"
+    assert labels[:3] == ["ok", "glitch", "ok"], out.error
+    assert labels[3] in ("unreachable", "unobservable", "not-converged"), out.error
     assert "theta1B" in out.error[1]
     assert np.isnan(out.R[3]).all() and np.isnan(out.sigma[3]) and out.error[3]
     _, _, z4 = workspace_lines(2)

@@ -116,7 +116,7 @@ def reject(message: str) -> NoReturn:
 # ------------------------------------------------------------------ numbers
 def _int(text: str) -> int:
     try:
-        if "_" in str(text):  # int() reads 1_000 as 1000
+        if "_" in str(text) or not str(text).isascii():  # int() reads 1_000, and "١٢"
             raise ValueError
         return int(str(text).strip())
     except ValueError:
@@ -173,7 +173,7 @@ def finite_float(text: str) -> float:
     1000.0
     """
     try:
-        if "_" in str(text):  # float() reads 1_0 as 10
+        if "_" in str(text) or not str(text).isascii():  # float() reads 1_0, and "１２"
             raise ValueError
         value = float(str(text).strip())
     except ValueError:

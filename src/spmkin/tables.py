@@ -128,15 +128,15 @@ def read_table(stream: IO[bytes] | IO[str], columns: Sequence[str], name: str = 
     statuses: list[str] = []
     error = None
     while True:
+        # a row's first line (a quoted field may span lines: line_num is then its last one)
+        line = reader.line_num + 1
         try:
             row = next(reader)
         except StopIteration:
             break
         except csv.Error as exc:
-            error = TableError(f"{name}, line {reader.line_num}: not a CSV row: {exc}",
-                               reader.line_num)
+            error = TableError(f"{name}, line {line}: not a CSV row: {exc}", line)
             break
-        line = reader.line_num
         if not row or all(not cell.strip() for cell in row):
             continue
         if len(row) > len(header):
@@ -180,7 +180,9 @@ def _cell(row: list[str], i: int, column: str, name: str, line: int) -> float:
         raise TableError(f"{name}, line {line}: column {column} is empty", line)
     text = row[i].strip()
     try:
-        if "_" in text:  # float() reads 1_0 as 10; a CSV number has no underscore
+        # float() reads 1_0 as 10 and Arabic-Indic or fullwidth digits as numbers: a CSV
+        # number is ASCII, without underscores
+        if "_" in text or not text.isascii():
             raise ValueError
         value = float(text)
     except ValueError:

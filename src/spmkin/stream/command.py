@@ -249,6 +249,8 @@ def _peak_memory_mb() -> float:
 
 def _number(text: str) -> float:
     try:
+        if "_" in text or not text.isascii():  # float() reads 1_0 and fullwidth digits
+            raise ValueError
         return float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
@@ -278,8 +280,9 @@ def add_command(sub, design_help: str) -> None:
     p = sub.add_parser(
         "stream", help="sensor samples in, orientations out (1 kHz and more)",
         description="One record per non-blank input line, in order: t, psi, theta, phi (deg), "
-        "qw..qz, sigma_deg, status (ok, near-singular, glitch, inconsistent, unreachable, "
-        "bad-input), error. Input: CSV 't,<sensors>' in degrees (header optional) or JSON lines.")
+        "qw..qz, sigma_deg, status (ok, near-singular, glitch, inconsistent; without an "
+        "orientation: unreachable, unobservable, not-converged, no-start, bad-input), "
+        "error. Input: CSV 't,<sensors>' in degrees (header optional) or JSON lines.")
     p.error = _one_line_error(p)  # one line, exit code 2, for every bad option
     p.add_argument("input", nargs="?", default="-",
                    help="input file of sample lines (default '-': standard input)")

@@ -5,12 +5,13 @@ source. A line is one of:
 
 - blank (only spaces, tabs or ``\\r``): skipped, no record;
 - the CSV header (the first non-blank line of the stream, when none of its cells is a
-  number): it names the columns, no record;
+  number): it names the columns, no record; a header that lacks a sensor or repeats a
+  column raises :class:`HeaderError` (the stream stops: its rows would be misread);
 - a CSV row: exactly as many fields as the header (without a header: ``t`` then the sensors
   in the order given, so ``1 + len(sensors)`` fields); numbers are read by Python's
-  ``float`` on the raw bytes (ASCII only);
+  ``float`` on the raw bytes (ASCII only, and no ``_``: ``1_0`` is not a number);
 - a JSON object (first non-space character ``{``): the fields ``t`` (optional) and one per
-  sensor, extra keys ignored.
+  sensor, extra keys ignored, no key repeated (``duplicate field NAME``).
 
 Anything else, and any row with a missing, extra, empty, non-numeric, non-finite or out of
 range (``|reading| > 360`` deg) field, invalid UTF-8, a line over :data:`MAX_LINE_BYTES`, a
@@ -32,6 +33,8 @@ from itertools import repeat
 from typing import NamedTuple
 
 import numpy as np
+
+from ..errors import InputError
 
 #: Longest line read (bytes); a longer one is a bad-input record (the rest of it is skipped).
 MAX_LINE_BYTES = 1 << 16
@@ -59,6 +62,21 @@ class BadLine(Exception):
         super().__init__(clip(message))
         self.message = clip(message)
         self.t = t
+
+
+class HeaderError(InputError):
+    """The stream's header (its first non-blank line, when no cell is a number) does not
+    name the sensors given, or repeats a column: every row after it would be misread, so
+    the stream stops (``spmkin stream`` exits 2 naming ``--sensors`` and the header).
+
+    Examples
+    --------
+    >>> try:
+    ...     LineParser(("theta1A", "theta1B", "theta1C")).parse_line(b"t,theta1A,theta1B,x")
+    ... except HeaderError as exc:
+    ...     print(str(exc)[:45])
+    --sensors: expected the header to name theta1
+    """
 
 
 class ParsedBatch(NamedTuple):
@@ -107,6 +125,8 @@ def _is_blank(line: bytes) -> bool:
 
 def _float_or_nan(cell) -> float:
     try:
+        if b"_" in cell:
+            return math.nan
         v = float(cell)
     except (ValueError, TypeError, OverflowError):
         return math.nan
@@ -191,10 +211,12 @@ class LineParser:
         names = [c.strip() for c in text.lstrip("\ufeff").split(",")]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
-            raise BadLine(f"header repeats column(s) {_show(', '.join(dup))}")
+            raise HeaderError(f"the header {_show(text)} repeats column(s) "
+                              f"{_show(', '.join(dup))}")
         missing = [s for s in self.sensors if s not in names]
         if missing:
-            raise BadLine(f"header lacks column(s) {', '.join(missing)}")
+            raise HeaderError(f"--sensors: expected the header to name {', '.join(self.sensors)}"
+                              f", got {_show(text)} (no column {', '.join(missing)})")
         self.header = True
         self.n_fields = len(names)
         self.t_col = names.index("t") if "t" in names else None
@@ -202,9 +224,11 @@ class LineParser:
 
     def _json(self, text: str) -> tuple[float, np.ndarray]:
         try:  # integers read as floats: a 5000-digit integer is inf, not an exception
-            obj = json.loads(text, parse_int=float)
+            obj = json.loads(text, parse_int=float, object_pairs_hook=_unique_keys)
         except RecursionError:
             raise BadLine("JSON nested too deeply") from None
+        except _DuplicateKey as exc:
+            raise BadLine(f"duplicate field {_show(exc.key)[1:-1]}") from None
         except ValueError as exc:
             raise BadLine(f"not valid JSON: {getattr(exc, 'msg', str(exc))}") from None
         if not isinstance(obj, dict):
@@ -269,8 +293,11 @@ class LineParser:
         if list(map(bytes.count, lines, repeat(b","))).count(commas) != n or \
                 max(map(len, lines)) > MAX_LINE_BYTES:
             return None
+        joined = b",".join(lines)
+        if b"_" in joined:  # float() reads 1_0 as 10: the line-by-line path refuses it
+            return None
         try:
-            flat = list(map(float, b",".join(lines).split(b",")))
+            flat = list(map(float, joined.split(b",")))
         except ValueError:
             return None
         table = np.array(flat).reshape(n, self.n_fields)
@@ -294,7 +321,25 @@ class LineParser:
         return ParsedBatch(n, rows, t, values, bad)
 
 
+class _DuplicateKey(Exception):
+    def __init__(self, key: str):
+        super().__init__(key)
+        self.key = key
+
+
+def _unique_keys(pairs: list[tuple[str, object]]) -> dict:
+    """A JSON object whose keys are distinct (json keeps the last of a repeated key)."""
+    obj: dict = {}
+    for key, value in pairs:
+        if key in obj:
+            raise _DuplicateKey(key)
+        obj[key] = value
+    return obj
+
+
 def _is_number(cell: bytes) -> bool:
+    if b"_" in cell:
+        return False
     try:
         float(cell)
     except ValueError:
@@ -306,6 +351,8 @@ def _number(cell: bytes, field: str, t: float) -> float:
     if not cell.strip():
         raise BadLine(f"field {field} is missing", t)
     try:
+        if b"_" in cell:  # float() reads 1_0 as 10; a number here is plain ASCII
+            raise ValueError
         v = float(cell)
     except ValueError:
         raise BadLine(f"field {field} is not a number: {_show(cell.strip())}", t) from None

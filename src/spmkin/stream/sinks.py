@@ -1,8 +1,9 @@
 """Records and where they go: CSV (with a header) or JSON lines, to a text stream and/or UDP.
 
-A record is one :class:`Record` per input line. ``unreachable`` and ``bad-input`` records
-carry no orientation: their angle, quaternion and sigma fields are empty (CSV) or null
-(JSON); an unreadable ``t`` is empty / null too.
+A record is one :class:`Record` per input line. ``unreachable``, ``unobservable``,
+``not-converged``, ``no-start`` and ``bad-input`` records carry no orientation: their angle,
+quaternion and sigma fields are empty (CSV) or null (JSON); an unreadable ``t`` is empty /
+null too.
 
 Numbers are written with 16 significant digits (C's ``%.16g``), except ``t``: it is the
 input's time and reads back to exactly the float parsed from the input line, in every format
@@ -31,7 +32,8 @@ YAW_FIELD = "yaw_deg"
 #: The statuses a record can have (labels of :class:`spmkin.status.Status`).
 STATUSES = tuple(Status(c).label for c in (Status.OK, Status.NEAR_SINGULAR, Status.GLITCH,
                                            Status.INCONSISTENT, Status.UNREACHABLE,
-                                           Status.BAD_INPUT))
+                                           Status.BAD_INPUT, Status.UNOBSERVABLE,
+                                           Status.NOT_CONVERGED, Status.NO_START))
 _LABELS = {int(c): c.label for c in Status}
 BAD_INPUT = Status.BAD_INPUT.label
 _NAN = math.nan

@@ -10,8 +10,8 @@ maps them to joint angles through the design's reading model. The stream adds:
 - ``near-singular`` where the 1-sigma uncertainty ``sigma = sqrt(largest eigenvalue of the
   covariance)`` exceeds ``near_singular`` times the sensor noise (or where the tracker says
   so: two assembly modes merging);
-- ``unreachable`` (no orientation, the reason in ``error``) where the tracker has no usable
-  fit (unreachable, unobservable, not converged, no start);
+- no orientation (the reason in ``error``) where the tracker has no usable fit, with the
+  tracker's own status: ``unreachable``, ``unobservable``, ``not-converged`` or ``no-start``;
 - ``glitch`` (the dropped sensor named) and ``inconsistent`` (the fit fails its chi-square test
   and no sensor can be blamed: the fit is kept, flagged) as the tracker decides.
 
@@ -50,6 +50,9 @@ GLITCH = int(Status.GLITCH)
 INCONSISTENT = int(Status.INCONSISTENT)
 UNREACHABLE = int(Status.UNREACHABLE)
 _NO_START = int(Status.NO_START)
+#: The verdicts of a sample without an orientation, each with its own label: the tracker has
+#: no usable fit (another failure of the tracker is reported ``unreachable``).
+NO_ORIENTATION = (UNREACHABLE, int(Status.UNOBSERVABLE), int(Status.NOT_CONVERGED), _NO_START)
 #: Samples per compiled call: below the library's parallel thresholds (1024 for maximum
 #: likelihood, 512 for the forward kinematics), so no thread pool is ever started (its start
 #: and a parallel kernel's first load stall a real-time stream for up to seconds).
@@ -59,7 +62,8 @@ CHUNK = 500
 class Solved(NamedTuple):
     """A solved batch: ``R`` (n, 3, 3) and ``sigma`` (n,) rad (NaN where there is no
     orientation), ``status`` (n,) int8 codes of :class:`spmkin.status.Status` (OK,
-    NEAR_SINGULAR, GLITCH, INCONSISTENT, UNREACHABLE) and ``error`` (n,) texts ("" when ok).
+    NEAR_SINGULAR, GLITCH, INCONSISTENT, or one of :data:`NO_ORIENTATION`) and ``error``
+    (n,) texts ("" when ok).
 
     Examples
     --------
@@ -207,8 +211,8 @@ class StreamSolver:
             elif c in (Status.INCONSISTENT, Status.NEAR_SINGULAR) and np.isfinite(R[i]).all():
                 status[i] = c
                 error[i] = str(reasons[i])
-            else:
-                status[i] = UNREACHABLE
+            else:  # no orientation: the tracker's own verdict (not converged, ...)
+                status[i] = c if c in NO_ORIENTATION else UNREACHABLE
                 error[i] = str(reasons[i]) or reason_of(c)
         return self._finish(R, cov, status, error)
 
@@ -250,7 +254,7 @@ class StreamSolver:
         for i in near:
             status[i] = NEAR_SINGULAR
             error[i] = self._near_error(sigma[i])
-        none = status == UNREACHABLE
+        none = np.isin(status, NO_ORIENTATION)
         if none.any():
             R[none] = np.nan
             sigma[none] = np.nan
