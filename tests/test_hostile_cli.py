@@ -235,3 +235,16 @@ def test_cli_number_options_refuse_non_ascii_digits(capsys):
         except argparse.ArgumentTypeError:
             continue
         raise AssertionError(f"{fn.__name__} accepted {text!r}")
+
+
+def test_sweep_values_refuse_non_ascii_and_underscore():
+    from spmkin.errors import InputError
+    from spmkin.sweep.grid import parse_values
+
+    for text in ("\uff13\uff10", "3_0", "30:4_5:5"):
+        try:
+            parse_values(text, "alpha1")
+        except InputError as exc:
+            assert "--alpha1" in str(exc)
+            continue
+        raise AssertionError(f"accepted {text!r}")

@@ -26,6 +26,8 @@ def parse_values(text: str, name: str) -> list[float]:
     """
     text = str(text).strip()
     try:
+        if "_" in text or not text.isascii():  # float() reads 1_0 and fullwidth digits
+            raise ValueError
         if ":" in text:
             parts = [float(p) for p in text.split(":")]
             if len(parts) == 2:
