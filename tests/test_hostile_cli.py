@@ -248,3 +248,12 @@ def test_sweep_values_refuse_non_ascii_and_underscore():
             assert "--alpha1" in str(exc)
             continue
         raise AssertionError(f"accepted {text!r}")
+
+
+def test_deeply_nested_design_toml_is_bad_input(tmp_path, capsys):
+    deep = _write(tmp_path / "deep.toml", "a=" + "[" * 5000 + "]" * 5000 + "\n")
+    poses = _write(tmp_path / "p.csv", POSES)
+    for argv in (["ik", poses, "--design", deep], ["stream", "--design", deep]):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert "nested too deeply" in err and err.count("\n") == 1, err

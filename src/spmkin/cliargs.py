@@ -384,6 +384,8 @@ def design_arg(text: str):
               f"{exc.start}), expected a TOML design file")
     except OSError as exc:
         reject(f"cannot read design file {text!r}: {_describe_os_error(exc)}")
+    except RecursionError:  # tomllib recurses once per nesting level
+        reject(f"{text}: not valid TOML (nested too deeply)")
     except (SpmkinError, ValueError) as exc:
         reject(str(exc))
     if text not in PRESETS:

@@ -113,6 +113,8 @@ def cmd_stream(args: argparse.Namespace) -> int:
         design = Design.from_spec(args.design)
     except SpmkinError as exc:
         raise OptionError(f"--design: {exc}") from None
+    except RecursionError:  # tomllib recurses once per nesting level
+        raise OptionError(f"--design: {args.design}: not valid TOML (nested too deeply)") from None
     except OSError as exc:
         raise _os_error("--design", args.design, exc, "read") from None
     initial = None
