@@ -4,6 +4,10 @@ Every option is checked as the command line is parsed (:mod:`spmkin.cliargs`); w
 goes wrong in a command (a bad CSV row, a file that cannot be written) ends it with one line
 on stderr and exit code 2, after the rows before a bad row were written. Exit code 1 is a bug
 of spmkin (its one line asks to report it; ``SPMKIN_TRACEBACK=1`` shows the traceback).
+An output file that is one of the command's inputs (the input, the log, the design file;
+compared as files, so a symlink or another spelling counts) is refused with one line naming
+the option and exit code 2, before anything is written
+(:func:`spmkin.cliargs.refuse_same_file`).
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from .cliargs import (
     int_in,
     nonneg_int,
     output_file,
+    refuse_same_file,
 )
 from .design import PRESETS
 from .design_cli import add_commands as add_design
@@ -127,6 +132,8 @@ def cmd_ik(args: argparse.Namespace) -> int:
     (0, ['theta1A', 'theta1B', 'theta1C'])
     """
     design = args.design
+    refuse_same_file({"-o/--output": args.output},
+                     {"the input file": args.input, "--design": design})
     with _open_in(args.input) as fh:
         table = read_table(fh, ("psi", "theta", "phi"), _name(args.input),
                            status_column="status")
@@ -144,10 +151,13 @@ def cmd_ik(args: argparse.Namespace) -> int:
         # has none), so that `spmkin fk` reads the file back as a device log
         readings = np.stack([sol.readings()[s] for s in ALL_SENSORS], axis=-1)
         joints[rows[ok]] = np.degrees(readings[ok])
+        # read once: the result's reason (and status) may be rebuilt on each access, which
+        # would make this loop quadratic in the failed rows
+        status, reason = sol.status, sol.reason
         for k, i in enumerate(rows):
-            labels[i] = _label(sol.status[k])
+            labels[i] = _label(status[k])
             if not ok[k]:
-                reasons[i] = str(sol.reason[k])
+                reasons[i] = str(reason[k])
     with _open_out(args.output) as out:
         write_rows(out, list(ALL_SENSORS) + ["status"],
                    ([*map(float, joints[i]), labels[i]] for i in range(n)))
@@ -173,6 +183,8 @@ def cmd_fk(args: argparse.Namespace) -> int:
     """
     design = args.design
     columns = ACTUATED + ((args.sensor,) if args.sensor else ())
+    refuse_same_file({"-o/--output": args.output},
+                     {"the input file": args.input, "--design": design})
     with _open_in(args.input) as fh:
         table = read_table(fh, columns, _name(args.input), status_column="status")
     n = len(table.values)
@@ -190,10 +202,11 @@ def cmd_fk(args: argparse.Namespace) -> int:
             if ok.any():
                 euler[rows_in[ok]] = np.degrees(euler_from_rotation(sol.R[ok]))
             condition[rows_in] = sol.condition
+            status, reason = sol.status, sol.reason  # read once (see cmd_ik)
             for k, i in enumerate(rows_in):
-                labels[i] = _label(sol.status[k])
+                labels[i] = _label(status[k])
                 if not ok[k]:
-                    reasons[i] = str(sol.reason[k])
+                    reasons[i] = str(reason[k])
         with _open_out(args.output) as out:
             write_rows(out, ["sample", "psi", "theta", "phi", "status", "condition"],
                        ([i, *map(float, euler[i]), labels[i], float(condition[i])]
@@ -203,16 +216,17 @@ def cmd_fk(args: argparse.Namespace) -> int:
         mode_labels: dict[int | np.integer, list[str]] = {}
         if len(rad):
             fk = forward_kinematics(design, rad)
+            # each mode's own verdict (near-singular, outside the joint limits); read once
+            mode_status = np.asarray(fk.mode_status)
+            valid = np.asarray(fk.valid)
             for k, i in enumerate(rows_in):
-                modes = np.flatnonzero(fk.valid[k])
+                modes = np.flatnonzero(valid[k])
                 if modes.size == 0:
                     labels[i] = "unreachable"
                     reasons[i] = ("no real assembly mode (the actuated angles are not "
                                   "reachable together)")
                 else:
                     modes_of[i] = np.degrees(euler_from_rotation(fk.R[k, modes]))
-                    # each mode's own verdict (near-singular, outside the joint limits)
-                    mode_status = np.asarray(fk.mode_status)
                     mode_labels[i] = [_label(c) for c in mode_status[k, modes]]
         nan3 = [float("nan")] * 3
 
@@ -243,6 +257,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from .bench import format_report, run_bench, write_json
 
     design = args.design
+    refuse_same_file({"--json": args.json}, {"--design": design})
     report = run_bench(design, batch=args.batch, seed=args.seed, quick=args.quick)
     print(format_report(report))
     if not args.no_stream:

@@ -15,7 +15,8 @@ import sys
 
 import numpy as np
 
-from ..design import Design
+from ..cliargs import refuse_same_file
+from ..design import PRESETS, Design
 from ..errors import InputError, SpmkinError
 from ..rotations import rotation_from_euler
 from ..sensors import parse_sensor
@@ -99,6 +100,10 @@ def cmd_stream(args: argparse.Namespace) -> int:
     """
     sensors = _sensors(args.sensors)
     sigma_deg = _positive(args.sigma_deg, "--sigma-deg", "deg")
+    lo_deg = math.degrees(1e-12)  # the tracker's bound on a sensor's noise: [1e-12, pi] rad
+    if sigma_deg is not None and not lo_deg <= sigma_deg <= 180.0:
+        raise OptionError(f"--sigma-deg: expected a number in [{lo_deg:.3g}, 180] (deg, a "
+                          f"sensor's noise), got {args.sigma_deg!r}")
     near = _positive(args.near_singular, "--near-singular", "sensor sigmas")
     rate = _positive(args.rate, "--rate", "samples/s")
     idle = _positive(args.idle_timeout, "--idle-timeout", "s")
@@ -108,6 +113,8 @@ def cmd_stream(args: argparse.Namespace) -> int:
         design = Design.from_spec(args.design)
     except SpmkinError as exc:
         raise OptionError(f"--design: {exc}") from None
+    except RecursionError:  # tomllib recurses once per nesting level
+        raise OptionError(f"--design: {args.design}: not valid TOML (nested too deeply)") from None
     except OSError as exc:
         raise _os_error("--design", args.design, exc, "read") from None
     initial = None
@@ -137,6 +144,13 @@ def cmd_stream(args: argparse.Namespace) -> int:
                               ("input", args.input not in (None, "-"))) if v]
     if len(sources) > 1:
         raise OptionError(f"{sources[1]}: one input at a time, got {' and '.join(sources)}")
+    # an output that is the input (or the design) would be read back as it grows: refuse
+    try:
+        refuse_same_file({"-o/--output": args.output},
+                         {"the input file": args.input, "--replay": args.replay,
+                          "--design": None if args.design in PRESETS else args.design})
+    except InputError as exc:
+        raise OptionError(str(exc)) from None
     # open the input first, then the output: a bad option leaves no half-written file
     fh = sock = None
     if args.replay:
@@ -237,6 +251,8 @@ def _peak_memory_mb() -> float:
 
 def _number(text: str) -> float:
     try:
+        if "_" in text or not text.isascii():  # float() reads 1_0 and fullwidth digits
+            raise ValueError
         return float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
@@ -266,8 +282,9 @@ def add_command(sub, design_help: str) -> None:
     p = sub.add_parser(
         "stream", help="sensor samples in, orientations out (1 kHz and more)",
         description="One record per non-blank input line, in order: t, psi, theta, phi (deg), "
-        "qw..qz, sigma_deg, status (ok, near-singular, glitch, inconsistent, unreachable, "
-        "bad-input), error. Input: CSV 't,<sensors>' in degrees (header optional) or JSON lines.")
+        "qw..qz, sigma_deg, status (ok, near-singular, glitch, inconsistent; without an "
+        "orientation: unreachable, unobservable, not-converged, no-start, bad-input), "
+        "error. Input: CSV 't,<sensors>' in degrees (header optional) or JSON lines.")
     p.error = _one_line_error(p)  # one line, exit code 2, for every bad option
     p.add_argument("input", nargs="?", default="-",
                    help="input file of sample lines (default '-': standard input)")
