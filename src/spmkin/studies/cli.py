@@ -18,6 +18,7 @@ from ..cliargs import (
     nonneg_int,
     output_dir,
     output_file,
+    refuse_same_file,
 )
 from ..rotations import rotation_from_euler
 from ..sensors import PASSIVE
@@ -272,6 +273,7 @@ def cmd_draw(args: argparse.Namespace) -> int:
     from ..plotting.mechanism import figure_mechanism  # heavy optional: matplotlib
 
     design = args.design
+    refuse_same_file({"-o/--output": args.output}, {"--design": design})
     R = rotation_from_euler(*np.radians(args.euler))
     fig = figure_mechanism(design, R)
     fig.savefig(args.output)
