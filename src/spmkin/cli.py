@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 import os
 import sys
 from collections.abc import Iterator
@@ -27,6 +28,7 @@ from .cliargs import (
     EXIT_BAD_INPUT,
     Parser,
     design_arg,
+    float_in,
     input_file,
     int_in,
     nonneg_int,
@@ -197,7 +199,8 @@ def cmd_fk(args: argparse.Namespace) -> int:
         euler = np.full((n, 3), np.nan)
         condition = np.full(n, np.nan)
         if len(rad):
-            sol = forward_kinematics_redundant(design, rad[:, :3], args.sensor, rad[:, 3])
+            sol = forward_kinematics_redundant(design, rad[:, :3], args.sensor, rad[:, 3],
+                                               sigma=math.radians(args.sigma_deg))
             ok = sol.ok
             if ok.any():
                 euler[rows_in[ok]] = np.degrees(euler_from_rotation(sol.R[ok]))
@@ -332,6 +335,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sensor", choices=PASSIVE,
                    help="a fourth sensor on a passive joint (its column in deg): closed form, "
                         "one row per sample (default: none, every assembly mode)")
+    p.add_argument("--sigma-deg", type=float_in(1e-9, 180.0, lo_open=False), default=0.04,
+                   metavar="DEG",
+                   help="with --sensor: the readings' noise (1-sigma, deg), for the closed "
+                        "form's verdicts (its consistency test and uncertainty) (default: "
+                        "0.04, the paper's)")
     p.set_defaults(func=cmd_fk)
 
     p = sub.add_parser("bench", help="latency and throughput against baselines")

@@ -170,7 +170,7 @@ def run_accuracy(design: Design, n: int = 1000, sigma: float = 0.04 * DEG, seed:
 
     result = AccuracyResult(design, seed, n, sigma, phi_range, phi)
     for est in estimators:
-        R_est, ok = estimate(design, est, readings, R)
+        R_est, ok = estimate(design, est, readings, R, sigma)
         result.errors[est.key] = _errors(est, R_est, ok, R, phi)
     if extra is not None:
         for key, (label, R_est, ok) in extra(design, readings, R, sigma).items():

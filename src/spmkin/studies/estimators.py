@@ -64,11 +64,15 @@ ALL_PASSIVE_ESTIMATORS = tuple(passive_estimator(s) for s in PASSIVE)
 
 
 def estimate(design: Design, estimator: Estimator, readings: dict[str, np.ndarray],
-             reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+             reference: np.ndarray, sigma: float | None = None
+             ) -> tuple[np.ndarray, np.ndarray]:
     """Orientations (n, 3, 3) and an ok mask (n,) from readings (rad) of shape (n,).
 
     ``reference`` (n, 3, 3) picks the assembly mode of the 3-sensor FKM (the true pose in the
     accuracy study, the previous estimate when tracking); the closed forms ignore it.
+    ``sigma`` (rad) is the readings' noise, for the closed forms' verdicts (their
+    consistency test and covariance); None or 0 (noise-free readings) uses the default
+    0.04 deg.
 
     Examples
     --------
@@ -85,5 +89,7 @@ def estimate(design: Design, estimator: Estimator, readings: dict[str, np.ndarra
     if estimator.key == "fk3":
         near = forward_kinematics(design, theta1).nearest(reference)
         return near.R, near.ok
-    sol = forward_kinematics_redundant(design, theta1, estimator.key, readings[estimator.key])
+    noise = {} if sigma is None or not sigma > 0 else {"sigma": float(sigma)}
+    sol = forward_kinematics_redundant(design, theta1, estimator.key, readings[estimator.key],
+                                       **noise)
     return sol.R, sol.ok

@@ -125,7 +125,7 @@ def run_trajectory(design: Design, n: int = 401, sigma: float = 0.04 * DEG, seed
         if est.key == "fk3":
             R_est, lost = track_fk3(design, readings, R[0])
         else:
-            R_est, ok = estimate(design, est, readings, R)
+            R_est, ok = estimate(design, est, readings, R, sigma)
             lost = ~ok
             R_est = np.where(ok[:, None, None], R_est, np.nan)
         result.tracks[est.key] = _track(est, R_est, lost, R)

@@ -87,7 +87,8 @@ def closed_form_covariance(design: Design, R, sensor: str, sigma: float,
                 t1[..., i] += sign * step
             else:
                 v = v + sign * step
-            sol = forward_kinematics_redundant(design, t1, sensor, v, min_condition=0.0)
+            sol = forward_kinematics_redundant(design, t1, sensor, v, min_condition=0.0,
+                                               max_consistency=np.inf)  # a derivative
             good = np.asarray(sol.ok) & ok
             Rk = np.where(good[..., None, None], sol.R, np.eye(3))
             ok = good
@@ -295,7 +296,8 @@ def monte_carlo_p90(design: Design, R: np.ndarray, estimator: str, sigma: float,
         R_est, ok = est.R, np.asarray(est.ok)
     else:
         t1 = np.stack([z[s] for s in ACTUATED], axis=-1)
-        sol = forward_kinematics_redundant(design, t1, estimator, z[estimator])
+        noise = {"sigma": sigma} if sigma > 0 else {}  # the verdicts' noise model
+        sol = forward_kinematics_redundant(design, t1, estimator, z[estimator], **noise)
         R_est, ok = sol.R, np.asarray(sol.ok)
     e = np.full(m, np.nan)
     e[ok] = geodesic_angle(R_est[ok], Rm[ok])
