@@ -55,8 +55,8 @@ The true pose is one of the eight assembly modes of its actuated angles:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import cast
+from dataclasses import dataclass, field
+from typing import Any, cast
 
 import numpy as np
 
@@ -153,6 +153,7 @@ class NearestMode:
     index: np.ndarray
     distance: np.ndarray
     status: np.ndarray
+    _reason: Any = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def found(self) -> np.ndarray:
@@ -199,8 +200,10 @@ class NearestMode:
         >>> fk.nearest(np.eye(3)).reason
         'unreachable: the pose is outside the workspace of the working mode'
         """
-        return reasons_where(self.status != Status.OK,
-                             lambda idx: reason_of(self.status[idx]))
+        if self._reason is None:  # once per result: reason[k] in a loop stays linear
+            self._reason = reasons_where(self.status != Status.OK,
+                                         lambda idx: reason_of(self.status[idx]))
+        return self._reason
 
 
 @dataclass(slots=True)
@@ -258,6 +261,7 @@ class FKSolution:
     singular_distance: np.ndarray | None = None
     mode_status: np.ndarray | None = None
     status: np.ndarray | None = None
+    _reason: Any = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def n_modes(self) -> np.ndarray:
@@ -335,7 +339,9 @@ class FKSolution:
                 return f"{reason_of(code)} (the eliminant vanishes identically)"
             return reason_of(code)
 
-        return reasons_where(self.status != Status.OK, describe)
+        if self._reason is None:  # once per result: reason[k] in a loop stays linear
+            self._reason = reasons_where(self.status != Status.OK, describe)
+        return self._reason
 
     def nearest(self, R_ref) -> NearestMode:
         """Per sample, the mode closest (geodesic angle) to ``R_ref`` (..., 3, 3).

@@ -16,6 +16,7 @@ Examples
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -69,7 +70,7 @@ class IKSolution:
     """
 
     __slots__ = ("theta1", "_theta2", "_theta3", "status", "reach", "leg", "_pending",
-                 "_design", "_limit")
+                 "_design", "_limit", "_reason")
 
     def __init__(self, theta1, theta2, theta3, status, reach, leg, pending=None, design=None):
         self._design = design
@@ -81,6 +82,7 @@ class IKSolution:
         self.reach = reach
         self.leg = leg
         self._pending = pending  # (packed design, flat R) until the passive pass has run
+        self._reason: Any = None  # built once, on first use (the result is immutable)
 
     def _finish(self) -> None:
         if self._pending is not None:
@@ -180,7 +182,9 @@ class IKSolution:
                         f"[{lo:.4f}, {hi:.4f}] deg")
             return "degenerate: a platform axis lies along its base axis"
 
-        return reasons_where(self.status != IK_OK, describe)
+        if self._reason is None:  # once per result: sol.reason[k] in a loop stays linear
+            self._reason = reasons_where(self.status != IK_OK, describe)
+        return self._reason
 
     def readings(self, design: Design | None = None, sensors=None) -> dict[str, np.ndarray]:
         """The readings a real device would give at these joint angles.

@@ -169,7 +169,7 @@ class JacobianResult:
         """
         return self.status == Status.OK
 
-    @property
+    @cached_property  # once per result: reason[k] in a loop stays linear
     def reason(self):
         """A sentence per sample that is not ok ("" where ok); a str for a single sample.
 

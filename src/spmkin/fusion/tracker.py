@@ -34,7 +34,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -161,6 +162,7 @@ class TrackResult:
     estimate: Estimate  # the per-sample diagnostics (mode, separation, ...)
     full_chi2: np.ndarray  # chi-square of the fit with every sensor
     inherited: np.ndarray  # (n,) bool: flagged because an earlier sample was ambiguous
+    _reason: Any = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def ok(self) -> np.ndarray:
@@ -238,7 +240,9 @@ class TrackResult:
         >>> res.reason[0], res.reason[1].split("; ")[1]
         ('', 'a fifth sensor is needed to tell which one is wrong')
         """
-        return reasons_where(self.status != Status.OK, self._describe)
+        if self._reason is None:  # once per result: reason[k] in a loop stays linear
+            self._reason = reasons_where(self.status != Status.OK, self._describe)
+        return self._reason
 
     def _describe(self, idx) -> str:
         i = idx[0] if isinstance(idx, tuple) else idx
