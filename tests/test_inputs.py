@@ -91,10 +91,8 @@ ROTATION_CALLS = [
     ("crb", lambda R: spmkin.crb(HAPTIC, R, spmkin.ACTUATED, 1e-3), "R"),
 ]
 
-#: geodesic_angle does not check orthonormality (documented) and gives NaN for a NaN matrix
-#: (a sample a solver flagged as not solved): only the other cases
-GEODESIC_CASES = [c for c in HOSTILE_ROTATIONS
-                  if c not in ("not a rotation", "reflection in a batch", "nan")]
+#: geodesic_angle checks its arguments like every other function taking rotations
+GEODESIC_CASES = list(HOSTILE_ROTATIONS)
 
 ACTUATED_CALLS = [
     ("forward_kinematics", lambda t: spmkin.forward_kinematics(HAPTIC, t), "theta1"),
@@ -222,6 +220,5 @@ def test_valid_inputs_in_other_forms_are_accepted():
     np.testing.assert_array_equal(a.R, b.R)
     assert spmkin.forward_kinematics(HAPTIC, [0, 0, 0]).R.shape == (8, 3, 3)
     assert spmkin.geodesic_angle(np.eye(3).tolist(), np.eye(3, dtype=int)) == 0.0
-    assert np.isnan(spmkin.geodesic_angle(np.full((3, 3), np.nan), np.eye(3)))
     np.testing.assert_allclose(spmkin.rotation_from_euler(np.float32(0.0), 0, np.array(0.0)),
                                np.eye(3))

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -49,8 +50,8 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ._kernels.params import pack
-from .errors import DesignError, UnknownSensorError
-from .rotations import sample_rotations
+from .errors import DesignError, InputError, UnknownSensorError
+from .rotations import as_real_array, require_finite, sample_rotations
 from .sensors import ALL_SENSORS, LEGS
 
 _TWO_PI_3 = 2.0 * math.pi / 3.0
@@ -88,6 +89,10 @@ class KernelParams(NamedTuple):
     packed: np.ndarray  # (96,) all of the above in one array, for cheap kernel calls
 
 
+#: Largest accepted ``|eta0|`` (rad): beyond it ``eta0 + 2 pi / 3`` keeps too few digits.
+MAX_ETA0 = 1e6
+
+
 def _unit(a: np.ndarray) -> np.ndarray:
     return a / np.linalg.norm(a)
 
@@ -96,24 +101,65 @@ def _vec3_tuple(a) -> tuple[float, float, float]:
     return (float(a[0]), float(a[1]), float(a[2]))
 
 
-def _unit_rows(value, what: str) -> tuple[tuple[float, float, float], ...]:
-    """Three unit vectors from a (3, 3)-like value (row K = leg K), normalised; named errors."""
+def _unit_rows(value, what: str, per_leg: bool = True) -> tuple[tuple[float, float, float], ...]:
+    """Three unit vectors from a (3, 3)-like value (row K = leg K), normalised; named errors.
+
+    A row whose norm overflows is scaled by its largest magnitude first, so that any non-zero
+    finite vector (even ``[1e308, 1e308, 0]``) is normalised. ``per_leg=False`` for
+    a single vector broadcast to three rows (its errors do not name a leg).
+    """
     try:
         arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise DesignError(f"{what}: expected a (3, 3) array of numbers, got {value!r}") from None
     if arr.shape != (3, 3):
         raise DesignError(f"{what}: expected shape (3, 3) (row K = leg K), got {arr.shape}")
     rows = []
     for k in range(3):
+        where = f"{what} of leg {LEGS[k]}" if per_leg else what
         if not np.all(np.isfinite(arr[k])):
-            raise DesignError(f"{what} of leg {LEGS[k]}: expected finite numbers, got {arr[k]}")
-        norm = float(np.linalg.norm(arr[k]))
+            raise DesignError(f"{where}: expected finite numbers, got {arr[k]}")
+        with np.errstate(over="ignore", under="ignore"):
+            norm = float(np.linalg.norm(arr[k]))
         if norm < 1e-9:
-            raise DesignError(f"{what} of leg {LEGS[k]}: expected a non-zero vector, got "
-                              f"{arr[k]} (norm {norm:.3g})")
-        rows.append(_vec3_tuple(arr[k] / norm))
+            raise DesignError(f"{where}: expected a non-zero vector, got {arr[k]} (norm "
+                              f"{norm:.3g})")
+        if math.isfinite(norm):
+            rows.append(_vec3_tuple(arr[k] / norm))
+        else:  # the norm overflows: scale by the largest component first
+            scaled = arr[k] / float(np.max(np.abs(arr[k])))
+            rows.append(_vec3_tuple(scaled / float(np.linalg.norm(scaled))))
     return tuple(rows)
+
+
+def sensor_values(current, given, what: str) -> tuple:
+    """``current`` (9 values, one per sensor) updated by ``given``: None (unchanged), a mapping
+    sensor name -> value (the others unchanged) or 9 values; checked later by the Design.
+
+    Examples
+    --------
+    >>> sensor_values((0.0,) * 9, {"theta3A": 0.5}, "offsets")[6]
+    0.5
+    """
+    if given is None:
+        return tuple(current)
+    if isinstance(given, Mapping):
+        out = list(current)
+        for key, value in given.items():
+            if key not in ALL_SENSORS:
+                raise UnknownSensorError(f"{what}: unknown sensor {key!r}; expected one of "
+                                         f"{', '.join(ALL_SENSORS)}")
+            out[ALL_SENSORS.index(key)] = value
+        return tuple(out)
+    if isinstance(given, str | bytes):
+        raise DesignError(f"{what}: expected 9 values or a mapping sensor name -> value, got "
+                          f"{given!r}")
+    try:
+        return tuple(np.asarray(given).tolist()) if isinstance(given, np.ndarray) \
+            else tuple(given)
+    except TypeError:
+        raise DesignError(f"{what}: expected 9 values or a mapping sensor name -> value, got "
+                          f"{given!r}") from None
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> float:
@@ -132,6 +178,9 @@ def _number(value, what: str) -> float:
         raise DesignError(f"{what}: expected a number (radians), got {value!r}")
     try:
         out = float(value)
+    except OverflowError:
+        raise DesignError(f"{what}: expected a finite number (radians), got an integer too "
+                          "large for a float") from None
     except (TypeError, ValueError):
         raise DesignError(f"{what}: expected a number (radians), got {value!r}") from None
     if isinstance(value, complex) or not math.isfinite(out):
@@ -339,8 +388,10 @@ class Design:
         else:
             self._check_general()
         try:
+            if any(isinstance(s, bool | np.bool_) for s in self.working_mode):
+                raise TypeError("a boolean is not a working mode")
             modes = tuple(int(s) for s in self.working_mode)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise DesignError(
                 f"working_mode: expected three values of +1 or -1, got {self.working_mode!r}"
             ) from None
@@ -353,6 +404,9 @@ class Design:
         object.__setattr__(self, "working_mode", modes)
         if not isinstance(self.name, str):
             raise DesignError(f"name: expected a string, got {self.name!r}")
+        if not self.name.isprintable():
+            raise DesignError(f"name: expected printable text (no control characters such as "
+                              f"NUL or a newline), got {self.name!r}")
         self._check_sensor_model()
         if self.limits is not None and not isinstance(self.limits, JointLimits):
             raise DesignError(f"limits: expected a JointLimits, got {self.limits!r}")
@@ -373,6 +427,10 @@ class Design:
             object.__setattr__(self, fname, _number(value, fname))
         for fname in ("alpha1", "alpha2", "beta"):
             _check_angle(getattr(self, fname), fname)
+        if abs(self.eta0) > MAX_ETA0:
+            raise DesignError(f"eta0 = {self.eta0!r} rad: too large to place the platform axes "
+                              f"(eta0 + 2 pi/3 loses its digits); expected an angle of at most "
+                              f"{MAX_ETA0:g} rad in magnitude (reduce it mod 2 pi)")
         base = self.base
         if isinstance(base, str):
             if base != "orthogonal":
@@ -566,8 +624,11 @@ class Design:
         symmetry_axis : (3,) array_like, optional
             ``z_c`` (only the central position and the default view use it); default the
             normalised sum of the ``u_K`` (``e_z`` when that is zero).
-        name, offsets, directions, limits
+        name, limits
             As in :class:`Design`.
+        offsets, directions : mapping sensor name -> value, or 9 values, optional
+            The reading model, as in :meth:`with_sensor_model` (a sensor left out of a
+            mapping keeps the default: offset 0, direction +1).
 
         Examples
         --------
@@ -591,13 +652,17 @@ class Design:
             s = np.sum(np.array(uu), axis=0)
             zc = s / np.linalg.norm(s) if np.linalg.norm(s) > 1e-9 else np.array([0.0, 0, 1])
         else:
-            zc = np.array(_unit_rows(np.broadcast_to(np.asarray(symmetry_axis, float), (3, 3)),
-                                     "symmetry_axis")[0])
+            try:
+                zc_row = np.broadcast_to(np.asarray(symmetry_axis, float), (3, 3))
+            except (TypeError, ValueError, OverflowError):
+                raise DesignError(f"symmetry_axis: expected 3 numbers, got "
+                                  f"{symmetry_axis!r}") from None
+            zc = np.array(_unit_rows(zc_row, "symmetry_axis", per_leg=False)[0])
         kwargs: dict[str, Any] = {}
         if offsets is not None:
-            kwargs["offsets"] = offsets
+            kwargs["offsets"] = sensor_values((0.0,) * 9, offsets, "offsets")
         if directions is not None:
-            kwargs["directions"] = directions
+            kwargs["directions"] = sensor_values((1,) * 9, directions, "directions")
         legs = Legs(uu, ww, a2t, vv, _vec3_tuple(zc))
         return cls(alpha1=None, alpha2=None, beta=None, base="general",
                    working_mode=working_mode, name=name, legs=legs, limits=limits, **kwargs)
@@ -775,10 +840,13 @@ class Design:
         except UnicodeDecodeError as exc:
             raise DesignError(f"design file {str(path)!r} is not UTF-8 text (byte "
                               f"{exc.start})") from None
+        text = text.removeprefix("\ufeff")  # a byte-order mark, as CSV files are read
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise DesignError(f"{path}: not valid TOML: {exc}") from None
+        except RecursionError:
+            raise DesignError(f"{path}: not valid TOML (nested too deeply)") from None
         try:
             return cls.from_dict(data, name=path.stem)
         except DesignError as exc:
@@ -892,6 +960,10 @@ class Design:
             "name": self.name, "offsets": self.offsets, "directions": self.directions,
             "legs": self.legs, "limits": self.limits,
         }
+        unknown = sorted(set(changes) - set(fields))
+        if unknown:
+            raise DesignError(f"unknown design field {unknown[0]!r}: expected one of "
+                              f"{', '.join(fields)}")
         if self.legs is not None:
             symmetric = {"alpha1", "alpha2", "beta", "eta0", "base"} & set(changes)
             if symmetric:
@@ -916,23 +988,8 @@ class Design:
         1.0
         """
 
-        def merged(current, given, what):
-            if given is None:
-                return current
-            if isinstance(given, dict):
-                out = list(current)
-                for key, value in given.items():
-                    if key not in ALL_SENSORS:
-                        raise UnknownSensorError(
-                            f"{what}: unknown sensor {key!r}; expected one of "
-                            f"{', '.join(ALL_SENSORS)}")
-                    out[ALL_SENSORS.index(key)] = value
-                return tuple(out)
-            return tuple(np.asarray(given).tolist()) if isinstance(given, np.ndarray) \
-                else tuple(given)
-
-        return self.replace(offsets=merged(self.offsets, offsets, "offsets"),
-                            directions=merged(self.directions, directions, "directions"))
+        return self.replace(offsets=sensor_values(self.offsets, offsets, "offsets"),
+                            directions=sensor_values(self.directions, directions, "directions"))
 
     def with_limits(self, ranges=None, actuator_separation=None) -> Design:
         """A copy with joint limits (``ranges``: mapping joint name -> (lo, hi) rad).
@@ -1185,11 +1242,17 @@ class Design:
         >>> d = Design.preset("haptic")
         >>> bool(np.allclose(d.intermediate_axes(np.zeros(3)), d.w0))
         True
+        >>> d.intermediate_axes([0.1, np.nan, 0.2])  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        spmkin.errors.InputError: theta1 must be finite: value nan at index (1,) ...
         """
-        p = self.kernel_params
-        t = np.asarray(theta1, dtype=float)[..., :, None]
-        return (p.link[:, 0:1] * p.u
-                + p.link[:, 1:2] * (np.cos(t) * p.m + np.sin(t) * p.um))
+        t = as_real_array(theta1, "theta1")
+        if t.ndim < 1 or t.shape[-1] != 3:
+            raise InputError(f"Expected theta1 of shape (..., 3) (legs A, B, C), got shape "
+                             f"{t.shape}")
+        require_finite(t, "theta1")
+        return intermediate_axes_unchecked(self, t)
 
     def central_rotation(self, phi: float | np.ndarray = 0.0) -> np.ndarray:
         """The central position: platform z axis along ``z_c``, self-rotation ``phi`` (rad).
@@ -1287,6 +1350,23 @@ PRESETS = ("haptic", "agile_eye", "orbita3d", "as_built_haptic")
 
 
 # ---------------------------------------------------------------------- helpers
+def intermediate_axes_unchecked(design: Design, theta1: np.ndarray) -> np.ndarray:
+    """:meth:`Design.intermediate_axes` without the checks, for the solvers' own float arrays
+    (..., 3): a NaN angle (a sample that was not solved) gives NaN axes.
+
+    Examples
+    --------
+    >>> d = Design.preset("haptic")
+    >>> w = intermediate_axes_unchecked(d, np.array([[0.0, 0.0, 0.0], [np.nan, 0.0, 0.0]]))
+    >>> bool(np.allclose(w[0], d.w0)), bool(np.isnan(w[1, 0]).all())
+    (True, True)
+    """
+    p = design.kernel_params
+    t = np.asarray(theta1, dtype=float)[..., :, None]
+    return (p.link[:, 0:1] * p.u
+            + p.link[:, 1:2] * (np.cos(t) * p.m + np.sin(t) * p.um))
+
+
 def _band_violation(R, lo, hi, u, vp) -> np.ndarray:
     """Per rotation, the largest distance (rad) of angle(u_K, R v_K^P) outside its band."""
     v = np.einsum("nij,kj->nki", R, vp)
@@ -1297,6 +1377,9 @@ def _band_violation(R, lo, hi, u, vp) -> np.ndarray:
 def _deg(value, what: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise DesignError(f"{what}: expected a number (degrees), got {value!r}")
+    if isinstance(value, int) and abs(value) > 10 ** 308:
+        raise DesignError(f"{what}: expected a finite number (degrees), got an integer too "
+                          "large for a float")
     if not math.isfinite(value):
         raise DesignError(f"{what}: expected a finite number (degrees), got {value!r}")
     return float(value)

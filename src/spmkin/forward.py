@@ -81,7 +81,7 @@ from ._kernels.forward import eliminant_from_io as eliminant_from_io  # re-expor
 from ._kernels.forward import fk_workspace as fk_workspace  # re-exported
 from ._kernels.jit import dispatch
 from ._kernels.rotations import geodesic
-from .design import Design
+from .design import Design, intermediate_axes_unchecked
 from .errors import InputError, reasons_where
 from .inverse import outside_limits
 from .rotations import as_positive, as_real_array, as_rotation, require_finite
@@ -495,7 +495,7 @@ def _axes(design: Design, R, theta1):
     """u, w, v (..., 3, 3) of the legs at rotations R (..., 3, 3) and actuated angles theta1
     (..., 3) (joint angles), from the definitions."""
     R = np.asarray(R, dtype=float)
-    w = design.intermediate_axes(theta1)
+    w = intermediate_axes_unchecked(design, theta1)
     v = np.einsum("...ij,kj->...ki", R, design.platform_axes)
     return np.broadcast_to(design.base_axes, w.shape), w, v
 

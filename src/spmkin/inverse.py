@@ -211,13 +211,16 @@ class IKSolution:
         design = design if design is not None else self._design
         names = ALL_SENSORS if sensors is None else tuple(sensors)
         joints = self.joints
+        solved = np.isfinite(joints).all(axis=-1)
+        joints = np.where(solved[..., None], joints, 0.0)  # the model refuses NaN
         out = {}
         for name in names:
             j = ALL_SENSORS.index(name) if name in ALL_SENSORS else None
             if j is None:
                 raise UnknownSensorError(f"sensors: unknown sensor {name!r}; expected one of "
                                          f"{', '.join(ALL_SENSORS)}")
-            out[name] = readings_from_joints(design, name, joints[..., j])
+            out[name] = np.where(solved, readings_from_joints(design, name, joints[..., j]),
+                                 np.nan)
         return out
 
 

@@ -38,7 +38,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .design import Design
+from .design import Design, intermediate_axes_unchecked
 from .errors import InputError, reasons_where
 from .forward import as_actuated
 from .inverse import IK_DEGENERATE, inverse_kinematics
@@ -81,7 +81,7 @@ def _inputs(design: Design, R, theta1):
 
 def _axes(design: Design, R: np.ndarray, t1: np.ndarray):
     shape = np.broadcast_shapes(R.shape[:-2], t1.shape[:-1])
-    w = np.broadcast_to(design.intermediate_axes(t1), shape + (3, 3))
+    w = np.broadcast_to(intermediate_axes_unchecked(design, t1), shape + (3, 3))
     v = np.broadcast_to(np.einsum("...ij,kj->...ki", R, design.platform_axes), shape + (3, 3))
     u = np.broadcast_to(design.base_axes, shape + (3, 3))
     return u, w, v

@@ -22,18 +22,21 @@ ROTATION_TOLERANCE = 1e-6
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
     """Wrap angles (rad) to (-pi, pi].
 
-    Non-finite angles stay NaN (there is no wrapped value); other bad input raises
-    :class:`~spmkin.errors.InputError`.
+    A non-finite angle (NaN, +-inf: there is no wrapped value) or any other bad input raises
+    :class:`~spmkin.errors.InputError` naming the index.
 
     Examples
     --------
     >>> float(wrap_angle(3 * np.pi / 2))
     -1.5707963267948966
+    >>> wrap_angle([0.0, np.inf])  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: angle must be finite: value inf at index (1,) ...
     """
     a = as_real_array(angle, "angle")
-    with np.errstate(invalid="ignore"):
-        out = np.pi - np.mod(np.pi - a, 2.0 * np.pi)
-    return out
+    require_finite(a, "angle")
+    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 
 def rotation_from_euler(psi, theta, phi) -> np.ndarray:
@@ -176,25 +179,23 @@ def _short_rotvec(v: np.ndarray) -> np.ndarray:
 def geodesic_angle(R1, R2) -> np.ndarray:
     """The geodesic angle (rad, in [0, pi]) between rotations, ``2 arcsin(|R1 - R2|_F / sqrt 8)``.
 
-    Accurate near zero, unlike ``arccos`` of the trace. Shapes broadcast: (..., 3, 3). The
-    matrices must be real; they are not checked for orthonormality (cheap). A NaN matrix (the
-    rotation of a sample a solver did not solve, flagged by its ``ok``) gives NaN; an
-    infinite entry is an error.
+    Accurate near zero, unlike ``arccos`` of the trace. Shapes broadcast: (..., 3, 3). Both
+    arguments are checked like every rotation spmkin takes (:func:`as_rotation`): a NaN or
+    infinite entry, or a matrix that is not a proper rotation (zeros, ``-I``, a scaled
+    rotation), raises naming ``R1`` or ``R2`` and the index. The rotation of a sample a solver
+    did not solve is NaN: select the solved ones first (``geodesic_angle(sol.R[sol.ok], ...)``).
 
     Examples
     --------
     >>> round(float(geodesic_angle(np.eye(3), rotation_from_rotvec([0.0, 0.0, 0.25]))), 12)
     0.25
+    >>> geodesic_angle(-np.eye(3), np.eye(3))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.NotARotationError: Expected R1 to be a proper rotation matrix ... det = -1 ...
     """
-    a = as_real_array(R1, "R1")
-    b = as_real_array(R2, "R2")
-    for name, m in (("R1", a), ("R2", b)):
-        if m.ndim < 2 or m.shape[-2:] != (3, 3):
-            raise InputError(f"Expected {name} of shape (..., 3, 3), got shape {m.shape}")
-        if np.isinf(m).any():
-            idx = tuple(int(i) for i in np.argwhere(np.isinf(m))[0])
-            raise InputError(f"Expected {name} with finite entries (NaN marks an unsolved "
-                             f"sample), got {m[idx]} at index {idx}")
+    a = as_rotation(R1, name="R1")
+    b = as_rotation(R2, name="R2")
     try:
         np.broadcast_shapes(a.shape, b.shape)
     except ValueError:
@@ -248,6 +249,18 @@ def as_real_array(value, name: str) -> np.ndarray:
                                  f"{_describe(item)}{where}")
         try:
             return arr.astype(float)
+        except OverflowError:  # a Python int beyond the largest double
+            for i, item in enumerate(flat):
+                try:
+                    float(item)
+                except OverflowError:
+                    idx = np.unravel_index(i, arr.shape) if arr.ndim else ()
+                    where = f" at index {_index_text(idx)}" if arr.ndim else ""
+                    raise InputError(f"Expected {name} as real numbers within the range of a "
+                                     f"float, got an integer of {len(str(abs(int(item))))} "
+                                     f"digits{where}") from None
+            raise InputError(f"Expected {name} as real numbers within the range of a float, "
+                             f"got {arr.dtype}") from None  # pragma: no cover
         except (TypeError, ValueError) as exc:
             raise InputError(f"Expected {name} as real numbers, got {arr.dtype} ({exc})") from None
     raise InputError(f"Expected {name} as real numbers, got dtype {arr.dtype}")
@@ -344,10 +357,11 @@ def as_rotation(R, tolerance: float = ROTATION_TOLERANCE, name: str = "R") -> np
         raise InputError(f"Expected {name} as rotation matrices of shape (..., 3, 3), got "
                          f"shape {R.shape}")
     require_finite(R, name)
-    gram = np.einsum("...ki,...kj->...ij", R, R) - np.eye(3)
-    ortho = np.max(np.abs(gram), axis=(-2, -1))
-    det = np.linalg.det(R) if R.size else np.empty(R.shape[:-2])
-    bad = (ortho > tolerance) | (np.abs(det - 1.0) > tolerance)
+    with np.errstate(over="ignore", invalid="ignore"):  # a huge matrix: inf, refused below
+        gram = np.einsum("...ki,...kj->...ij", R, R) - np.eye(3)
+        ortho = np.max(np.abs(gram), axis=(-2, -1))
+        det = np.linalg.det(R) if R.size else np.empty(R.shape[:-2])
+    bad = ~((ortho <= tolerance) & (np.abs(det - 1.0) <= tolerance))  # NaN from inf: bad
     if bad.any():
         idx = tuple(int(i) for i in np.argwhere(bad)[0]) if R.ndim > 2 else ()
         raise NotARotationError(

@@ -78,7 +78,8 @@ def _wrap(a):
 
 
 def _angles(z, name: str):
-    """``z`` as a float array of angles, or an InputError naming the sensor."""
+    """``z`` as a float array of finite angles, or an InputError naming the sensor (and the
+    first non-finite index)."""
     import numpy as np
 
     from .errors import InputError
@@ -92,15 +93,38 @@ def _angles(z, name: str):
                          f"{type(z).__name__}") from None
     if arr.dtype.kind not in "iuf":
         raise InputError(f"Expected {name} as real angles (rad), got dtype {arr.dtype}")
-    return arr.astype(float, copy=False)
+    arr = arr.astype(float, copy=False)
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise InputError(f"{name} must be finite: value {float(arr[idx])!r} at index {idx} "
+                         "(expected finite angles in rad)")
+    return arr
+
+
+def _in_range(a):
+    """``a`` where it is already in [-pi, pi], wrapped elsewhere (the identity reading model)."""
+    import numpy as np
+
+    inside = np.abs(a) <= np.pi
+    if inside.all():
+        return a
+    return np.where(inside, a, _wrap(a))
 
 
 def joints_from_readings(design, name: str, z):
     """Joint angle of sensor ``name`` from its reading: ``theta = wrap(d (z - o))``.
 
     The inverse of the reading model ``z = wrap(d theta + o)`` of the conventions, with the
-    design's direction ``d`` (+-1) and offset ``o`` (rad). Identity for a design without a
-    sensor model.
+    design's direction ``d`` (+-1) and offset ``o`` (rad). The result is always an angle in
+    [-pi, pi], with or without a sensor model: for a design without one, a reading already in
+    that range is returned unchanged and any other finite reading is wrapped (7 rad is the
+    joint at ``7 - 2 pi``).
+
+    Raises
+    ------
+    InputError
+        If a reading is not a finite real number (naming the sensor and the index).
 
     Examples
     --------
@@ -115,12 +139,20 @@ def joints_from_readings(design, name: str, z):
     o, d = design.offsets[k], design.directions[k]
     z = _angles(z, name)
     if o == 0.0 and d == 1:
-        return z
+        return _in_range(z)
     return _wrap(d * (z - o))
 
 
 def readings_from_joints(design, name: str, theta):
     """The reading of sensor ``name`` for joint angle ``theta``: ``z = wrap(d theta + o)``.
+
+    Wrapped like :func:`joints_from_readings`: always in [-pi, pi], an angle already in that
+    range unchanged when the design has no sensor model.
+
+    Raises
+    ------
+    InputError
+        If a joint angle is not a finite real number (naming the sensor and the index).
 
     Examples
     --------
@@ -134,5 +166,5 @@ def readings_from_joints(design, name: str, theta):
     o, d = design.offsets[k], design.directions[k]
     theta = _angles(theta, name)
     if o == 0.0 and d == 1:
-        return theta
+        return _in_range(theta)
     return _wrap(d * theta + o)

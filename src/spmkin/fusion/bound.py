@@ -32,7 +32,7 @@ import numpy as np
 
 from .._kernels.sensitivity import sensitivities_batch
 from ..design import Design
-from ..errors import InputError, UnknownSensorError
+from ..errors import InputError, UnknownSensorError, UnreachableError
 from ..inverse import working_mode_array
 from ..redundant import forward_kinematics_redundant
 from ..rotations import as_rotation
@@ -179,13 +179,41 @@ def joint_sensitivities(design: Design, R, working_mode=None):
     return angles.reshape(shape + (9,)), D.reshape(shape + (9, 3)), ok.reshape(shape)
 
 
-def crb(design: Design, R, sensors: Sequence[str], sigma) -> np.ndarray:
+def crb(design: Design, R, sensors: Sequence[str], sigma, *,
+        unreachable: str = "raise") -> np.ndarray:
     """Cramer-Rao lower bound (..., 3, 3) on the covariance of the rotation error (rad^2, base
     frame) from the named sensors with noise ``sigma`` (rad; scalar or per-sensor mapping).
 
-    Entries are ``inf`` where the sensors do not determine the orientation to first order
-    (e.g. the three actuated sensors at a parallel singularity) and NaN where the pose is
-    unreachable. ``sensors`` may be the readings mapping itself (its keys are used).
+    Entries are ``inf`` where the sensors do not determine the orientation to first order,
+    that is where the Fisher information is singular to rounding (its smallest singular value
+    below ``1e-14`` times its largest): the three actuated sensors exactly at a parallel
+    singularity. Close to one the bound is finite but huge, and it is the honest bound there:
+    at ``Design.preset("haptic").central_rotation(np.radians(50))``, about 8e-7 rad from the
+    central singularity (at phi = 49.99995924 deg), the three actuated sensors with 0.04 deg
+    noise give a trace of about 1.3e9 deg^2. ``sensors`` may be the readings mapping itself
+    (its keys are used).
+
+    Parameters
+    ----------
+    design : Design
+    R : array_like, shape (..., 3, 3)
+        Poses (platform rotations).
+    sensors : sequence of str, or mapping keyed by sensor names
+        Three or more distinct sensors.
+    sigma : float or mapping
+        The noise of every sensor (rad), or one per sensor.
+    unreachable : {"raise", "nan"}
+        What a pose the design cannot reach in its working mode gives: ``"raise"`` (default)
+        an :class:`~spmkin.errors.UnreachableError` naming the first such index; ``"nan"`` a
+        NaN bound for that pose (for a batch that is masked afterwards, as
+        :func:`safe_sensors` does with the ``ok`` of :func:`joint_sensitivities`).
+
+    Raises
+    ------
+    UnreachableError
+        With ``unreachable="raise"``, if a pose is unreachable (naming its index).
+    InputError
+        For a bad design, sensor set, sigma, rotation or ``unreachable``.
 
     Examples
     --------
@@ -194,9 +222,20 @@ def crb(design: Design, R, sensors: Sequence[str], sigma) -> np.ndarray:
     >>> cov = crb(d, d.central_rotation(0.5), ("theta1A", "theta1B", "theta1C", "theta3A"), 1e-3)
     >>> cov.shape, bool(np.all(np.isfinite(cov)))
     ((3, 3), True)
+    >>> R = d.central_rotation(np.radians([49.99995923816225, 50.0]))
+    >>> np.isfinite(np.trace(crb(d, R, spmkin.ACTUATED, 1e-3), axis1=-2, axis2=-1)).tolist()
+    [False, True]
+    >>> crb(d, np.stack([R[0], np.eye(3)]), spmkin.ACTUATED, 1e-3)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.UnreachableError: Expected R reachable by haptic ..., got pose (1,) unreachable...
+    >>> bool(np.isnan(crb(d, np.eye(3), spmkin.ACTUATED, 1e-3, unreachable="nan")).all())
+    True
     """
     if not isinstance(design, Design):
         raise InputError(f"Expected design as a spmkin.Design, got {type(design).__name__}")
+    if unreachable not in ("raise", "nan"):
+        raise InputError(f"Expected unreachable as 'raise' or 'nan', got {unreachable!r}")
     sensors = sensor_names(sensors)
     if len(sensors) < 3:
         raise InputError(f"Expected three or more sensors (three unknown angles), got "
@@ -204,6 +243,11 @@ def crb(design: Design, R, sensors: Sequence[str], sigma) -> np.ndarray:
     idx = sensor_indices(sensors)
     sig = sigma_array(sensors, sigma)
     _, D, ok = joint_sensitivities(design, R)
+    if unreachable == "raise" and not np.all(ok):
+        where = tuple(int(i) for i in np.argwhere(~np.asarray(ok))[0])
+        raise UnreachableError(f"Expected R reachable by {design.name} in its working mode "
+                               f"(a bound needs a pose), got pose {where} unreachable (use "
+                               "unreachable='nan' for a NaN bound there)")
     Ds = D[..., idx, :] / sig[:, None]
     info = np.einsum("...ki,...kj->...ij", Ds, Ds)
     out = np.full(info.shape, np.nan)
@@ -235,6 +279,16 @@ def rms_bound(cov: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.trace(cov, axis1=-2, axis2=-1))))
 
 
+def _threshold(value, name: str, what: str, low: float, strict: bool) -> float:
+    """A real number above ``low`` (``inf`` allowed), or an InputError naming ``name``."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
+        raise InputError(f"Expected {name} as {what}, got {value!r}")
+    v = float(value)
+    if math.isnan(v) or v < low or (strict and v == low):
+        raise InputError(f"Expected {name} as {what}, got {v!r}")
+    return v
+
+
 def safe_sensors(design: Design, R, *, min_condition: float = 1e-2,
                  max_gain: float = 50.0) -> dict[str, np.ndarray]:
     """Which solvers are safe at poses R (...): ``{solver: (...) bool}``.
@@ -257,9 +311,12 @@ def safe_sensors(design: Design, R, *, min_condition: float = 1e-2,
     >>> len(safe)  # fk3, and each of the six passive joints alone and with theta1A-C
     13
     """
+    min_condition = _threshold(min_condition, "min_condition", "a number >= 0", 0.0, False)
+    max_gain = _threshold(max_gain, "max_gain", "a positive number", 0.0, True)
     angles, _, ok = joint_sensitivities(design, R)
     out: dict[str, np.ndarray] = {}
-    gain3 = np.sqrt(np.trace(crb(design, R, ACTUATED, 1.0), axis1=-2, axis2=-1))
+    gain3 = np.sqrt(np.trace(crb(design, R, ACTUATED, 1.0, unreachable="nan"), axis1=-2,
+                            axis2=-1))
     out["fk3"] = ok & (gain3 <= max_gain)
     for sensor in PASSIVE:
         i = ALL_SENSORS.index(sensor)
@@ -267,6 +324,7 @@ def safe_sensors(design: Design, R, *, min_condition: float = 1e-2,
         cond = forward_kinematics_redundant(design, t1, sensor, np.where(ok, angles[..., i], 0),
                                             min_condition=0.0).condition
         out[sensor] = ok & (cond >= min_condition)
-        gain = np.sqrt(np.trace(crb(design, R, ACTUATED + (sensor,), 1.0), axis1=-2, axis2=-1))
+        gain = np.sqrt(np.trace(crb(design, R, ACTUATED + (sensor,), 1.0, unreachable="nan"),
+                                axis1=-2, axis2=-1))
         out[f"mle:{sensor}"] = ok & (gain <= max_gain)
     return out

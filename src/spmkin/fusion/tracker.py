@@ -302,6 +302,16 @@ def best_without_one(design: Design, readings: Mapping[str, float], sigma, initi
     return best, dropped
 
 
+def _initial(initial) -> np.ndarray | None:
+    """The tracker's starting rotation (3, 3), or None; an InputError for any other shape."""
+    if initial is None:
+        return None
+    R = as_rotation(initial, name="initial")
+    if R.shape != (3, 3):
+        raise InputError(f"Expected initial of shape (3, 3), got {R.shape}")
+    return R.copy()
+
+
 class Tracker:
     """Follows the platform orientation sample by sample.
 
@@ -338,11 +348,15 @@ class Tracker:
             raise InputError(f"Expected at least three sensors for a tracker, got "
                              f"{list(self.sensors)}")
         self.sigma = sigma
+        if isinstance(max_iterations, bool) or not isinstance(max_iterations, int | np.integer) \
+                or max_iterations < 1:  # as estimate() says
+            raise InputError(f"Expected max_iterations as a whole number >= 1, got "
+                             f"{max_iterations!r}")
         options = dict(p_value=alpha, ambiguity=ambiguity, separation=separation,
                        max_iterations=int(max_iterations))
         self.plan = plan_for(design, self.sensors, sigma, **options)
         self.threshold = self.plan.threshold
-        self.previous = None if initial is None else as_rotation(initial).reshape(3, 3).copy()
+        self.previous = _initial(initial)
         self._trusted = np.ones(1, np.bool_)  # the previous estimate identifies the mode
         m = len(self.sensors)
         self.drop = m >= 5
@@ -367,7 +381,7 @@ class Tracker:
         >>> tr.update(z).status.label
         'ok'
         """
-        self.previous = None if initial is None else as_rotation(initial).reshape(3, 3).copy()
+        self.previous = _initial(initial)
         self._trusted[0] = True
 
     def _drop_plans(self, options):
