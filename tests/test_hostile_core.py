@@ -261,3 +261,34 @@ def test_design_name_with_control_characters(name, tmp_path):
     if 'name = "\\u0000"' in path.read_text():
         with pytest.raises(DesignError, match="name"):
             spmkin.Design.from_toml(path)
+
+
+# --- other review: singularity verdicts, crb docstring ----------------------------------------
+
+@pytest.mark.parametrize("name", ["haptic", "agile_eye", "orbita3d"])
+def test_jacobian_and_fk_agree_on_near_singular(name):
+    from spmkin.jacobians import velocity_analysis
+    d = spmkin.Design.preset(name)
+    if name == "haptic":
+        phis = np.radians([30.0, 49.0, 49.9, 49.99995923816225 + 2e-5, 50.0, 50.00001])
+    else:
+        phis = np.radians([0.0, 20.0, 45.0])
+    R = d.central_rotation(phis)
+    ik = spmkin.inverse_kinematics(d, R)
+    R, t1 = R[ik.ok], ik.theta1[ik.ok]
+    near = spmkin.forward_kinematics(d, t1).nearest(R)
+    res = velocity_analysis(d, R)
+    dist = spmkin.forward_kinematics(d, t1).singular_distance[np.arange(len(R)), near.index]
+    clear = (dist < 0.5 * spmkin.forward.NEAR_SINGULAR_DISTANCE) | \
+        (dist > 5 * spmkin.forward.NEAR_SINGULAR_DISTANCE)
+    assert clear.any()
+    np.testing.assert_array_equal(res.status[clear], near.status[clear])
+
+
+def test_jacobian_is_near_singular_where_fk_is_at_the_haptic_centre():
+    from spmkin.jacobians import velocity_analysis
+    R = HAPTIC.central_rotation(np.radians(50.0))
+    res = velocity_analysis(HAPTIC, R)
+    assert res.status == spmkin.Status.NEAR_SINGULAR and "1/cond(A)" in res.reason
+    assert spmkin.forward_kinematics(HAPTIC, spmkin.inverse_kinematics(HAPTIC, R).theta1
+                                     ).nearest(R).status == spmkin.Status.NEAR_SINGULAR

@@ -469,6 +469,18 @@ def mode_joints(design: Design, R, theta1) -> np.ndarray:
     """(..., 9) every joint angle (sensor order) of the pose ``R`` (..., 3, 3) reached with the
     actuated angles ``theta1`` (..., 3), from the conventions' definitions.
 
+    Parameters
+    ----------
+    design : Design
+        Only its geometry is used: its reading model (``offsets``, ``directions``) is
+        ignored, unlike :func:`forward_kinematics`, which takes readings.
+    R : array_like, shape (..., 3, 3)
+        The platform rotations (not checked: the solvers' own arrays).
+    theta1 : array_like, shape (..., 3)
+        The actuated **joint angles** (rad), not sensor readings: for a design with a sensor
+        model convert readings first with :func:`spmkin.joints_from_readings`. The result is
+        joint angles too (``IKSolution.readings`` gives what the sensors would read).
+
     Examples
     --------
     >>> import numpy as np, spmkin
@@ -517,6 +529,15 @@ def eliminant(design: Design, theta1) -> np.ndarray:
 
     Returns (..., 9) coefficients, ascending powers of tau; its real roots are the values of
     ``tan(theta2A / 2)`` of the assembly modes.
+
+    Parameters
+    ----------
+    design : Design
+        Only its geometry is used: its reading model (``offsets``, ``directions``) is
+        ignored, unlike :func:`forward_kinematics`, which takes readings.
+    theta1 : array_like, shape (..., 3)
+        The actuated **joint angles** (rad), not sensor readings: for a design with a sensor
+        model convert readings first with :func:`spmkin.joints_from_readings`.
 
     Examples
     --------

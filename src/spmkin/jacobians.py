@@ -14,9 +14,15 @@ the per-sample ``status`` (:class:`spmkin.status.Status`), ``ok`` and ``reason``
   or ``v_K`` along ``u_K``); every quantity is NaN.
 - ``INCONSISTENT``: the given ``theta1`` does not close the loops with ``R`` (closure error
   above ``CLOSURE_TOLERANCE``); the quantities are computed but describe no configuration.
-- ``NEAR_SINGULAR``: ``|det A| / prod_K |A_K|`` or the serial measure is below
-  ``SINGULAR_TOLERANCE``;
-  ``J`` is NaN where ``A`` is exactly singular, the dexterities are (close to) 0.
+- ``NEAR_SINGULAR``: ``eta_A = 1 / cond(A)`` (scale-free: the smallest singular value of
+  ``A`` over its largest) is below ``PARALLEL_TOLERANCE``, or the serial measure is below
+  ``SINGULAR_TOLERANCE``; ``J`` is NaN where ``A`` is exactly singular, the dexterities are
+  (close to) 0. ``PARALLEL_TOLERANCE`` is the distance rule of
+  :func:`spmkin.forward_kinematics` (``NEAR_SINGULAR_DISTANCE``, 2e-6): to first order
+  ``eta_A`` is the pose's distance (rad) to ``det A = 0``, so a pose the forward kinematics
+  calls near-singular is near-singular here too (at the haptic design's
+  ``central_rotation(np.radians(50))``, 8e-7 rad from its central singularity, ``eta_A`` is
+  6.5e-7 and both say ``NEAR_SINGULAR``).
 
 Bad arguments (wrong types or shapes, non-finite values, a matrix that is not a rotation)
 raise :class:`spmkin.errors.InputError` naming the argument.
@@ -40,16 +46,19 @@ import numpy as np
 
 from .design import Design, intermediate_axes_unchecked
 from .errors import InputError, reasons_where
-from .forward import as_actuated
+from .forward import NEAR_SINGULAR_DISTANCE, as_actuated
 from .inverse import IK_DEGENERATE, inverse_kinematics
 from .rotations import as_rotation
 from .status import Status, reason_of
 
 #: Largest loop-closure error ``|w_K . v_K - cos(alpha2)|`` of a consistent (R, theta1).
 CLOSURE_TOLERANCE = 1e-9
-#: Below this, ``|det A| / prod_K |A_K|`` (zero exactly where A is singular, and cheaper
-#: than ``1 / cond(A)``) or the serial measure flags the sample NEAR_SINGULAR.
+#: Below this, the serial measure flags the sample NEAR_SINGULAR.
 SINGULAR_TOLERANCE = 1e-10
+#: Below this, ``eta_A = 1 / cond(A)`` flags the sample NEAR_SINGULAR (a parallel singularity):
+#: the forward kinematics' ``NEAR_SINGULAR_DISTANCE`` (rad), since to first order ``eta_A`` is
+#: the distance to ``det A = 0``.
+PARALLEL_TOLERANCE = NEAR_SINGULAR_DISTANCE
 
 
 def _check_design(design) -> None:
@@ -147,10 +156,7 @@ class JacobianResult:
             status[good & ~(self.closure <= CLOSURE_TOLERANCE)] = Status.INCONSISTENT
             good = status == Status.OK
         with np.errstate(invalid="ignore", divide="ignore"):
-            # cheap and zero exactly where A is singular: |det A| / prod_K |row K of A|
-            hadamard = np.abs(np.linalg.det(np.nan_to_num(self.A))) / np.prod(
-                np.linalg.norm(self.A, axis=-1), axis=-1)
-            singular = (hadamard < SINGULAR_TOLERANCE) | (self.serial < SINGULAR_TOLERANCE)
+            singular = (self.eta_A < PARALLEL_TOLERANCE) | (self.serial < SINGULAR_TOLERANCE)
         status[good & singular] = Status.NEAR_SINGULAR
         self.status = status
 
@@ -189,7 +195,7 @@ class JacobianResult:
                 eta_a = float(self.eta_A[idx])
                 if float(self.serial[idx]) >= SINGULAR_TOLERANCE:
                     return (f"near-singular: parallel singularity, 1/cond(A) = {eta_a:.3g} "
-                            "(J is not defined there)")
+                            f"< {PARALLEL_TOLERANCE:g} (J is not defined there)")
                 leg = "ABC"[int(np.argmin(np.abs(self._b[idx]) / self._sines))]
                 return (f"near-singular: serial singularity of leg {leg}, serial measure "
                         f"{float(self.serial[idx]):.3g}")
