@@ -55,8 +55,8 @@ The true pose is one of the eight assembly modes of its actuated angles:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import cast
+from dataclasses import dataclass, field
+from typing import Any, cast
 
 import numpy as np
 
@@ -81,7 +81,7 @@ from ._kernels.forward import eliminant_from_io as eliminant_from_io  # re-expor
 from ._kernels.forward import fk_workspace as fk_workspace  # re-exported
 from ._kernels.jit import dispatch
 from ._kernels.rotations import geodesic
-from .design import Design
+from .design import Design, intermediate_axes_unchecked
 from .errors import InputError, reasons_where
 from .inverse import outside_limits
 from .rotations import as_positive, as_real_array, as_rotation, require_finite
@@ -153,6 +153,7 @@ class NearestMode:
     index: np.ndarray
     distance: np.ndarray
     status: np.ndarray
+    _reason: Any = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def found(self) -> np.ndarray:
@@ -199,8 +200,10 @@ class NearestMode:
         >>> fk.nearest(np.eye(3)).reason
         'unreachable: the pose is outside the workspace of the working mode'
         """
-        return reasons_where(self.status != Status.OK,
-                             lambda idx: reason_of(self.status[idx]))
+        if self._reason is None:  # once per result: reason[k] in a loop stays linear
+            self._reason = reasons_where(self.status != Status.OK,
+                                         lambda idx: reason_of(self.status[idx]))
+        return self._reason
 
 
 @dataclass(slots=True)
@@ -258,6 +261,7 @@ class FKSolution:
     singular_distance: np.ndarray | None = None
     mode_status: np.ndarray | None = None
     status: np.ndarray | None = None
+    _reason: Any = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def n_modes(self) -> np.ndarray:
@@ -335,7 +339,9 @@ class FKSolution:
                 return f"{reason_of(code)} (the eliminant vanishes identically)"
             return reason_of(code)
 
-        return reasons_where(self.status != Status.OK, describe)
+        if self._reason is None:  # once per result: reason[k] in a loop stays linear
+            self._reason = reasons_where(self.status != Status.OK, describe)
+        return self._reason
 
     def nearest(self, R_ref) -> NearestMode:
         """Per sample, the mode closest (geodesic angle) to ``R_ref`` (..., 3, 3).
@@ -463,6 +469,18 @@ def mode_joints(design: Design, R, theta1) -> np.ndarray:
     """(..., 9) every joint angle (sensor order) of the pose ``R`` (..., 3, 3) reached with the
     actuated angles ``theta1`` (..., 3), from the conventions' definitions.
 
+    Parameters
+    ----------
+    design : Design
+        Only its geometry is used: its reading model (``offsets``, ``directions``) is
+        ignored, unlike :func:`forward_kinematics`, which takes readings.
+    R : array_like, shape (..., 3, 3)
+        The platform rotations (not checked: the solvers' own arrays).
+    theta1 : array_like, shape (..., 3)
+        The actuated **joint angles** (rad), not sensor readings: for a design with a sensor
+        model convert readings first with :func:`spmkin.joints_from_readings`. The result is
+        joint angles too (``IKSolution.readings`` gives what the sensors would read).
+
     Examples
     --------
     >>> import numpy as np, spmkin
@@ -489,7 +507,7 @@ def _axes(design: Design, R, theta1):
     """u, w, v (..., 3, 3) of the legs at rotations R (..., 3, 3) and actuated angles theta1
     (..., 3) (joint angles), from the definitions."""
     R = np.asarray(R, dtype=float)
-    w = design.intermediate_axes(theta1)
+    w = intermediate_axes_unchecked(design, theta1)
     v = np.einsum("...ij,kj->...ki", R, design.platform_axes)
     return np.broadcast_to(design.base_axes, w.shape), w, v
 
@@ -511,6 +529,15 @@ def eliminant(design: Design, theta1) -> np.ndarray:
 
     Returns (..., 9) coefficients, ascending powers of tau; its real roots are the values of
     ``tan(theta2A / 2)`` of the assembly modes.
+
+    Parameters
+    ----------
+    design : Design
+        Only its geometry is used: its reading model (``offsets``, ``directions``) is
+        ignored, unlike :func:`forward_kinematics`, which takes readings.
+    theta1 : array_like, shape (..., 3)
+        The actuated **joint angles** (rad), not sensor readings: for a design with a sensor
+        model convert readings first with :func:`spmkin.joints_from_readings`.
 
     Examples
     --------

@@ -16,6 +16,7 @@ Examples
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -69,7 +70,7 @@ class IKSolution:
     """
 
     __slots__ = ("theta1", "_theta2", "_theta3", "status", "reach", "leg", "_pending",
-                 "_design", "_limit")
+                 "_design", "_limit", "_reason")
 
     def __init__(self, theta1, theta2, theta3, status, reach, leg, pending=None, design=None):
         self._design = design
@@ -81,6 +82,7 @@ class IKSolution:
         self.reach = reach
         self.leg = leg
         self._pending = pending  # (packed design, flat R) until the passive pass has run
+        self._reason: Any = None  # built once, on first use (the result is immutable)
 
     def _finish(self) -> None:
         if self._pending is not None:
@@ -180,7 +182,9 @@ class IKSolution:
                         f"[{lo:.4f}, {hi:.4f}] deg")
             return "degenerate: a platform axis lies along its base axis"
 
-        return reasons_where(self.status != IK_OK, describe)
+        if self._reason is None:  # once per result: sol.reason[k] in a loop stays linear
+            self._reason = reasons_where(self.status != IK_OK, describe)
+        return self._reason
 
     def readings(self, design: Design | None = None, sensors=None) -> dict[str, np.ndarray]:
         """The readings a real device would give at these joint angles.
@@ -207,13 +211,16 @@ class IKSolution:
         design = design if design is not None else self._design
         names = ALL_SENSORS if sensors is None else tuple(sensors)
         joints = self.joints
+        solved = np.isfinite(joints).all(axis=-1)
+        joints = np.where(solved[..., None], joints, 0.0)  # the model refuses NaN
         out = {}
         for name in names:
             j = ALL_SENSORS.index(name) if name in ALL_SENSORS else None
             if j is None:
                 raise UnknownSensorError(f"sensors: unknown sensor {name!r}; expected one of "
                                          f"{', '.join(ALL_SENSORS)}")
-            out[name] = readings_from_joints(design, name, joints[..., j])
+            out[name] = np.where(solved, readings_from_joints(design, name, joints[..., j]),
+                                 np.nan)
         return out
 
 
