@@ -124,7 +124,7 @@ def test_replace_unknown_field():
 # --- finding 6: no silent NaN ---------------------------------------------------------------
 
 @pytest.mark.parametrize(("matrix", "error"), [
-    (np.full((3, 3), np.nan), InputError), (np.zeros((3, 3)), NotARotationError),
+    (np.where(np.eye(3) > 0, np.nan, 0.0), InputError), (np.zeros((3, 3)), NotARotationError),
     (-np.eye(3), NotARotationError), (np.eye(3) * 1e200, NotARotationError),
 ])
 @pytest.mark.parametrize("which", ["R1", "R2"])
@@ -132,6 +132,15 @@ def test_geodesic_angle_validates_rotations(matrix, error, which):
     args = {"R1": np.eye(3), "R2": np.eye(3), which: np.stack([np.eye(3), matrix])}
     with np.errstate(all="raise"), pytest.raises(error, match=rf"{which}.*index \(1"):
         spmkin.geodesic_angle(args["R1"], args["R2"])
+
+
+@pytest.mark.parametrize("value", [np.inf, -np.inf, np.nan])
+def test_geodesic_angle_of_an_unsolved_sample_is_nan():
+    """An all-NaN matrix is a solver's 'not solved' (its R there): NaN, not an error, so a
+    batch with failed samples can be compared whole; a partly NaN matrix is bad input."""
+    R = np.stack([np.eye(3), np.full((3, 3), np.nan)])
+    np.testing.assert_array_equal(spmkin.geodesic_angle(R, np.eye(3)), [0.0, np.nan])
+    np.testing.assert_array_equal(spmkin.geodesic_angle(np.eye(3), R), [0.0, np.nan])
 
 
 @pytest.mark.parametrize("value", [np.inf, -np.inf, np.nan])
