@@ -134,7 +134,6 @@ def test_geodesic_angle_validates_rotations(matrix, error, which):
         spmkin.geodesic_angle(args["R1"], args["R2"])
 
 
-@pytest.mark.parametrize("value", [np.inf, -np.inf, np.nan])
 def test_geodesic_angle_of_an_unsolved_sample_is_nan():
     """An all-NaN matrix is a solver's 'not solved' (its R there): NaN, not an error, so a
     batch with failed samples can be compared whole; a partly NaN matrix is bad input."""
