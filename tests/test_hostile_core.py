@@ -124,7 +124,7 @@ def test_replace_unknown_field():
 # --- finding 6: no silent NaN ---------------------------------------------------------------
 
 @pytest.mark.parametrize(("matrix", "error"), [
-    (np.full((3, 3), np.nan), InputError), (np.zeros((3, 3)), NotARotationError),
+    (np.where(np.eye(3) > 0, np.nan, 0.0), InputError), (np.zeros((3, 3)), NotARotationError),
     (-np.eye(3), NotARotationError), (np.eye(3) * 1e200, NotARotationError),
 ])
 @pytest.mark.parametrize("which", ["R1", "R2"])
@@ -132,6 +132,14 @@ def test_geodesic_angle_validates_rotations(matrix, error, which):
     args = {"R1": np.eye(3), "R2": np.eye(3), which: np.stack([np.eye(3), matrix])}
     with np.errstate(all="raise"), pytest.raises(error, match=rf"{which}.*index \(1"):
         spmkin.geodesic_angle(args["R1"], args["R2"])
+
+
+def test_geodesic_angle_of_an_unsolved_sample_is_nan():
+    R = np.stack([np.eye(3), np.full((3, 3), np.nan)])
+    out = spmkin.geodesic_angle(R, np.eye(3))
+    assert out[0] == 0.0 and np.isnan(out[1])
+    with pytest.raises(NotARotationError, match=r"R2.*index \(0,\)"):
+        spmkin.geodesic_angle(np.eye(3), np.stack([-np.eye(3), np.full((3, 3), np.nan)]))
 
 
 @pytest.mark.parametrize("value", [np.inf, -np.inf, np.nan])

@@ -91,7 +91,8 @@ ROTATION_CALLS = [
     ("crb", lambda R: spmkin.crb(HAPTIC, R, spmkin.ACTUATED, 1e-3), "R"),
 ]
 
-#: geodesic_angle checks its arguments like every other function taking rotations
+#: geodesic_angle checks its arguments like every other function taking rotations (a matrix
+#: NaN in all nine entries, an unsolved sample, gives NaN; the "nan" case is partly NaN)
 GEODESIC_CASES = list(HOSTILE_ROTATIONS)
 
 ACTUATED_CALLS = [
@@ -220,5 +221,6 @@ def test_valid_inputs_in_other_forms_are_accepted():
     np.testing.assert_array_equal(a.R, b.R)
     assert spmkin.forward_kinematics(HAPTIC, [0, 0, 0]).R.shape == (8, 3, 3)
     assert spmkin.geodesic_angle(np.eye(3).tolist(), np.eye(3, dtype=int)) == 0.0
+    assert np.isnan(spmkin.geodesic_angle(np.full((3, 3), np.nan), np.eye(3)))
     np.testing.assert_allclose(spmkin.rotation_from_euler(np.float32(0.0), 0, np.array(0.0)),
                                np.eye(3))

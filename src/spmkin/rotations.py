@@ -180,10 +180,12 @@ def geodesic_angle(R1, R2) -> np.ndarray:
     """The geodesic angle (rad, in [0, pi]) between rotations, ``2 arcsin(|R1 - R2|_F / sqrt 8)``.
 
     Accurate near zero, unlike ``arccos`` of the trace. Shapes broadcast: (..., 3, 3). Both
-    arguments are checked like every rotation spmkin takes (:func:`as_rotation`): a NaN or
-    infinite entry, or a matrix that is not a proper rotation (zeros, ``-I``, a scaled
-    rotation), raises naming ``R1`` or ``R2`` and the index. The rotation of a sample a solver
-    did not solve is NaN: select the solved ones first (``geodesic_angle(sol.R[sol.ok], ...)``).
+    arguments are checked like every rotation spmkin takes (:func:`as_rotation`): an infinite
+    entry, a matrix partly NaN, or a matrix that is not a proper rotation (zeros, ``-I``, a
+    scaled rotation) raises naming ``R1`` or ``R2`` and the index. The one exception is a
+    matrix that is NaN in all nine entries, the rotation a solver gives for a sample it did not
+    solve (flagged by its ``ok``): its angle is NaN, so that ``geodesic_angle(sol.R, R_true)``
+    works on a whole batch.
 
     Examples
     --------
@@ -193,15 +195,30 @@ def geodesic_angle(R1, R2) -> np.ndarray:
     Traceback (most recent call last):
     ...
     spmkin.errors.NotARotationError: Expected R1 to be a proper rotation matrix ... det = -1 ...
+    >>> bool(np.isnan(geodesic_angle(np.full((3, 3), np.nan), np.eye(3))))  # an unsolved sample
+    True
     """
-    a = as_rotation(R1, name="R1")
-    b = as_rotation(R2, name="R2")
+    a = _rotation_or_unsolved(R1, "R1")
+    b = _rotation_or_unsolved(R2, "R2")
     try:
         np.broadcast_shapes(a.shape, b.shape)
     except ValueError:
         raise InputError(f"Expected R1 and R2 of broadcastable shapes, got {a.shape} and "
                          f"{b.shape}") from None
     return geodesic(a, b)
+
+
+def _rotation_or_unsolved(R, name: str) -> np.ndarray:
+    """``R`` checked by :func:`as_rotation`, except matrices NaN in every entry (unsolved)."""
+    m = as_real_array(R, name)
+    if m.ndim < 2 or m.shape[-2:] != (3, 3):
+        raise InputError(f"Expected {name} as rotation matrices of shape (..., 3, 3), got "
+                         f"shape {m.shape}")
+    unsolved = np.isnan(m).all(axis=(-2, -1))
+    if unsolved.any():
+        as_rotation(np.where(unsolved[..., None, None], np.eye(3), m), name=name)
+        return m
+    return as_rotation(m, name=name)
 
 
 def _index_text(idx) -> str:
