@@ -274,10 +274,14 @@ class Estimate:
         picked = f"mode {mode} of {n_modes}" if mode >= 0 else "the best fit"
         if code == Status.NO_START and m == 3 and n_modes >= 0:
             n_fit = int(self.n_minima[idx]) if self.n_minima is not None else -1
-            return (f"no starting point: {n_fit} solution(s) (of {n_modes} assembly modes) fit "
-                    f"the three readings exactly and no initial was given; a unique one proves "
-                    f"nothing, since near a singularity the true pair of modes may have "
-                    f"vanished ({picked} returned)")
+            if n_fit == 1:
+                return (f"no starting point: 1 solution (of {n_modes} assembly modes) fits the "
+                        f"three readings exactly and no initial was given; a unique one proves "
+                        f"nothing, since near a singularity the true pair of modes may have "
+                        f"vanished ({picked} returned)")
+            return (f"no starting point: {n_fit} solutions (of {n_modes} assembly modes) fit "
+                    f"the three readings exactly and no initial was given to pick one "
+                    f"({picked} returned)")
         if code == Status.NO_START and n_modes > 1:
             n_fit = int(self.n_minima[idx]) if self.n_minima is not None else -1
             return (f"no starting point: {n_fit} solutions (of {n_modes} assembly modes) fit "
