@@ -131,6 +131,7 @@ def test_stdin_and_stdout_through_a_real_process(poses):
     assert len(rows) == 4
 
 
+@pytest.mark.slow  # the bench compiles every kernel variant: 2 min on a fresh machine
 def test_bench_quick_writes_json(tmp_path, capsys):
     out = tmp_path / "bench.json"
     assert main(["bench", "--quick", "--json", str(out)]) == 0
