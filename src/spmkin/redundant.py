@@ -82,8 +82,9 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -195,6 +196,7 @@ class RedundantFKSolution:
     max_nonlinearity: float = MAX_NONLINEARITY
     max_residual: float = MAX_RESIDUAL
     max_consistency: float = 0.0
+    _reason: Any = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def R(self) -> np.ndarray:
@@ -445,7 +447,9 @@ class RedundantFKSolution:
             return (f"inconsistent readings: closure residual {float(self.residual[idx]):.3g}"
                     f" > {self.max_residual:g}")
 
-        return reasons_where(status != OK, describe)
+        if self._reason is None:  # once per result: reason[k] in a loop stays linear
+            self._reason = reasons_where(status != OK, describe)
+        return self._reason
 
 
 def _real_array(x, name: str) -> np.ndarray:

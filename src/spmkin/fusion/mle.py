@@ -50,8 +50,9 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -177,6 +178,7 @@ class Estimate:
     quadratic: np.ndarray | None = None
     p_value: float = P_VALUE
     n_minima: np.ndarray | None = None
+    _reason: Any = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def ok(self) -> np.ndarray:
@@ -257,7 +259,9 @@ class Estimate:
         >>> estimate(d, z, np.radians(0.04)).reason.split(" (")[0]
         'inconsistent readings: chi2 62.33 > 15.14'
         """
-        return reasons_where(~self.ok, self._describe)
+        if self._reason is None:  # once per result: reason[k] in a loop stays linear
+            self._reason = reasons_where(~self.ok, self._describe)
+        return self._reason
 
     def _describe(self, idx) -> str:
         code = Status(int(self.status[idx]))
