@@ -56,15 +56,19 @@ def modules():
         yield ".".join(parts), path, is_init
 
 
+def absolute_target(package: str, node: ast.ImportFrom) -> str:
+    """The absolute module an ``ImportFrom`` in ``package`` reads from."""
+    if not node.level:
+        return node.module or ""
+    base = package.split(".")[: len(package.split(".")) - node.level + 1]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
 def imports(module: str, path: Path, is_init: bool):
     package = module if is_init else module.rsplit(".", 1)[0]
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")[: len(package.split(".")) - node.level + 1]
-                target = ".".join(base + ([node.module] if node.module else []))
-            else:
-                target = node.module or ""
+            target = absolute_target(package, node)
             if not target.startswith("spmkin"):
                 continue
             if node.module is None:  # from . import a, b: the submodules
@@ -119,11 +123,7 @@ def private_imports(module: str, path: Path, is_init: bool):
     package = module if is_init else module.rsplit(".", 1)[0]
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")[: len(package.split(".")) - node.level + 1]
-                target = ".".join(base + ([node.module] if node.module else []))
-            else:
-                target = node.module or ""
+            target = absolute_target(package, node)
             if not target.startswith("spmkin"):
                 continue
             parts = target.split(".")

@@ -215,13 +215,12 @@ def _rotation_or_unsolved(R, name: str) -> tuple[np.ndarray, np.ndarray]:
     """``R`` checked as rotations, where matrices that are entirely NaN (unsolved samples)
     stand for the identity; returns (checked array, mask of the unsolved ones)."""
     arr = as_real_array(R, name)
-    if arr.ndim >= 2 and arr.shape[-2:] == (3, 3):
-        unsolved = np.all(np.isnan(arr), axis=(-2, -1))
-        if np.any(unsolved):
-            arr = np.where(unsolved[..., None, None], np.eye(3), arr)
-            return as_rotation(arr, name=name), unsolved
-        return as_rotation(arr, name=name), unsolved
-    return as_rotation(arr, name=name), np.zeros(arr.shape[:-2], bool)
+    if arr.ndim < 2 or arr.shape[-2:] != (3, 3):
+        return as_rotation(arr, name=name), np.zeros((), bool)  # raises on the shape
+    unsolved = np.all(np.isnan(arr), axis=(-2, -1))
+    if np.any(unsolved):
+        arr = np.where(unsolved[..., None, None], np.eye(3), arr)
+    return as_rotation(arr, name=name), unsolved
 
 
 def _index_text(idx) -> str:
