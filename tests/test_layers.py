@@ -15,6 +15,7 @@ SRC = Path(spmkin.__file__).parent
 #: siblings inside the same package (a package's rooms share a rank).
 LAYERS = [
     ("spmkin.errors", "spmkin._version", "spmkin._special"),
+    ("spmkin.boundary",),
     ("spmkin.status", "spmkin.sensors", "spmkin.timing"),
     ("spmkin._kernels",),
     ("spmkin.rotations",),
