@@ -17,7 +17,7 @@ import numpy as np
 
 from ..status import Status
 from .parse import LineParser, clip
-from .sinks import RecordBatch, RecordWriter, solved_table
+from .sinks import RecordBatch, RecordWriter, solved_table, table_width
 from .solver import UNREACHABLE, Solved, StreamSolver
 from .sources import Batches
 
@@ -181,7 +181,7 @@ def process_lines(lines: list[bytes], parser: LineParser, solver: StreamSolver
     (['ok', 'bad-input'], 1)
     """
     batch = parser.parse_batch(lines)
-    width = 10 if getattr(solver, "unwrap", False) else 9
+    width = table_width(solver)
     if batch.rows.size == batch.n:  # every line a sample (the fast path)
         if batch.n == 0:
             return RecordBatch(np.empty((0, width)), np.empty(0, np.int8), []), 0
@@ -215,13 +215,19 @@ def _solve_safely(solver: StreamSolver, values: np.ndarray) -> Solved:
             except Exception as exc:  # noqa: BLE001
                 parts.append(Solved(np.full((1, 3, 3), np.nan), np.full(1, np.nan),
                                     np.full(1, UNREACHABLE, np.int8),
-                                    [clip(f"solver error: {type(exc).__name__}: {exc}")]))
+                                    [clip(f"solver error: {type(exc).__name__}: {exc}")],
+                                    cov=np.full((1, 3, 3), np.nan)))
         return Solved(np.concatenate([p.R for p in parts]),
                       np.concatenate([p.sigma for p in parts]),
                       np.concatenate([p.status for p in parts]),
                       [e for p in parts for e in p.error],
                       yaw=(np.concatenate([p.yaw if p.yaw is not None else np.full(1, np.nan)
-                                           for p in parts]) if solver.unwrap else None))
+                                           for p in parts]) if solver.unwrap else None),
+                      cov=(np.concatenate([p.cov if p.cov is not None else _NO_COV
+                                           for p in parts]) if solver.covariance else None))
+
+
+_NO_COV = np.full((1, 3, 3), math.nan)
 
 
 def run_stream(batches: Batches, parser: LineParser, solver: StreamSolver,

@@ -22,13 +22,28 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import InputError
-from ..rotations import euler_quaternion_fast
+from ..rotations import euler_quaternion_fast, rotation_from_quaternion, rpy_from_rotation
 from ..status import Status
 from ._compiled import ROW_BYTES, csv_rows
 
 FIELDS = ("t", "psi", "theta", "phi", "qw", "qx", "qy", "qz", "sigma_deg", "status", "error")
 #: The extra field of ``--unwrap``: the continuous rotation about the symmetry axis (deg).
 YAW_FIELD = "yaw_deg"
+#: The extra fields of ``--covariance``: the six unique entries of the 3x3 covariance (rad^2)
+#: of the orientation error in {B}, in the order of the row-major upper triangle of
+#: ``sensor_msgs/Imu.orientation_covariance`` (about x, y, z).
+COV_FIELDS = ("cov_xx", "cov_xy", "cov_xz", "cov_yy", "cov_yz", "cov_zz")
+#: Index of each entry of :data:`COV_FIELDS` in a row-major 3x3 matrix.
+COV_INDEX = (0, 1, 2, 4, 5, 8)
+#: The orientation columns of each ``--orientation`` (angles in deg; rpy extrinsic ``xyz``,
+#: the ROS roll-pitch-yaw; quaternions canonical, w >= 0; the matrix row by row).
+ORIENTATIONS = {
+    "zxz-deg": ("psi", "theta", "phi"),
+    "rpy-deg": ("roll", "pitch", "yaw"),
+    "quat-wxyz": ("qw", "qx", "qy", "qz"),
+    "quat-xyzw": ("qx", "qy", "qz", "qw"),
+    "matrix": tuple(f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)),
+}
 #: The statuses a record can have (labels of :class:`spmkin.status.Status`).
 STATUSES = tuple(Status(c).label for c in (Status.OK, Status.NEAR_SINGULAR, Status.GLITCH,
                                            Status.INCONSISTENT, Status.UNREACHABLE,
@@ -113,6 +128,12 @@ class Record(NamedTuple):
     status: str
     error: str
     yaw_deg: float = _NAN  #: with ``--unwrap`` only: the unwrapped yaw (deg)
+    cov_xx: float = _NAN  #: with ``--covariance`` only: the covariance (rad^2), in {B}
+    cov_xy: float = _NAN
+    cov_xz: float = _NAN
+    cov_yy: float = _NAN
+    cov_yz: float = _NAN
+    cov_zz: float = _NAN
 
 
 def bad_record(t: float, message: str) -> Record:
@@ -185,6 +206,12 @@ def solved_table(ts, solved) -> np.ndarray:
     >>> table.shape, float(table[0, 0]), round(float(np.linalg.norm(table[0, 4:8])), 12)
     ((1, 9), 0.25, 1.0)
     """
+    if solved.cov is not None:  # (n, 16): the yaw column (NaN without unwrap), then the six
+        base = solved_table(ts, solved._replace(cov=None))
+        if base.shape[1] == 9:
+            base = np.column_stack([base, np.full(len(ts), np.nan)])
+        six = np.asarray(solved.cov, dtype=float).reshape(-1, 9)[:, list(COV_INDEX)]
+        return np.column_stack([base, six])
     if solved.yaw is not None:
         return np.column_stack([solved_table(ts, solved._replace(yaw=None)),
                                 np.degrees(solved.yaw)])
@@ -212,6 +239,56 @@ def solved_table(ts, solved) -> np.ndarray:
             table[good, 1:4] = np.degrees(euler)
             table[good, 4:8] = quat
     return table
+
+
+def table_width(solver) -> int:
+    """The columns of a record table: 9, 10 with the unwrapped yaw, 16 with the covariance
+    (the yaw column then always present, NaN without ``unwrap``).
+
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> from spmkin.stream import StreamSolver
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> table_width(StreamSolver(Design.preset("haptic"), sensors, 1e-3, covariance=True))
+    16
+    """
+    if getattr(solver, "covariance", False):
+        return 16
+    return 10 if getattr(solver, "unwrap", False) else 9
+
+
+def orientation_columns(table: np.ndarray, orientation: str) -> np.ndarray:
+    """The columns (n, k) of ``orientation`` (a key of :data:`ORIENTATIONS`) from a record
+    table (its quaternion, columns 4-7); NaN where the record has no orientation.
+
+    Examples
+    --------
+    >>> table = np.zeros((1, 9))
+    >>> table[0, 4:8] = [np.cos(0.25), 0.0, 0.0, np.sin(0.25)]  # 0.5 rad about z
+    >>> orientation_columns(table, "rpy-deg").round(9).tolist()
+    [[0.0, 0.0, 28.647889757]]
+    >>> bool(orientation_columns(table, "quat-xyzw")[0, 3] == np.cos(0.25))
+    True
+    """
+    if orientation not in ORIENTATIONS:
+        raise InputError(f"Expected orientation as one of {', '.join(ORIENTATIONS)}, got "
+                         f"{orientation!r}")
+    if orientation == "zxz-deg":
+        return table[:, 1:4]
+    q = table[:, 4:8]
+    if orientation == "quat-wxyz":
+        return q
+    if orientation == "quat-xyzw":
+        return q[:, [1, 2, 3, 0]]
+    width = len(ORIENTATIONS[orientation])
+    out = np.full((table.shape[0], width), np.nan)
+    good = np.isfinite(q).all(axis=1)
+    if good.any():
+        R = rotation_from_quaternion(q[good])
+        out[good] = (np.degrees(rpy_from_rotation(R)) if orientation == "rpy-deg"
+                     else R.reshape(-1, 9))
+    return out
 
 
 def solved_records(ts, solved) -> list[Record]:
@@ -254,12 +331,22 @@ class RecordWriter:
     """
 
     def __init__(self, fmt: str, stream=None, udp: tuple[str, int] | None = None,
-                 unwrap: bool = False):
+                 unwrap: bool = False, orientation: str | None = None,
+                 covariance: bool = False):
         if fmt not in ("csv", "jsonl"):
             raise InputError(f"expected format csv or jsonl, got {fmt!r}")
+        if orientation is not None and orientation not in ORIENTATIONS:
+            raise InputError(f"Expected orientation as one of {', '.join(ORIENTATIONS)}, got "
+                             f"{orientation!r}")
         self.fmt = fmt
         self.unwrap = unwrap
-        self.fields = FIELDS + ((YAW_FIELD,) if unwrap else ())
+        self.orientation = orientation
+        self.covariance = bool(covariance)
+        #: the default layout (the compiled CSV formatter) or the general one (Python)
+        self.general = orientation is not None or self.covariance
+        middle = FIELDS[1:8] if orientation is None else ORIENTATIONS[orientation]
+        self.fields = (("t", *middle, "sigma_deg", "status", "error")
+                       + ((YAW_FIELD,) if unwrap else ()) + (COV_FIELDS if covariance else ()))
         self.stream = stream
         self.udp = udp
         self.dropped = 0
@@ -328,6 +415,8 @@ class RecordWriter:
         >>> [line.split(b",")[0] for line in lines.splitlines()]
         [b'0.1', b'0.2', b'0.30000000000000004', b'0.4']
         """
+        if self.general:
+            return self._encode_general(records)
         if not isinstance(records, RecordBatch):
             return "".join(self.format(r) + "\n" for r in records).encode()
         if self.fmt == "jsonl" or records.n < 4 or self.unwrap:  # Python's %.16g: same text
@@ -367,6 +456,8 @@ class RecordWriter:
         >>> RecordWriter("csv").format(bad_record(0.5, 'a "quoted", text'))
         '0.5,,,,,,,,,bad-input,"a ""quoted"", text"'
         """
+        if self.general:
+            return self._encode_general([r]).decode()[:-1]
         if self.fmt == "jsonl":
             obj = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                    for k, v in zip(self.fields, r, strict=False)}
@@ -380,6 +471,43 @@ class RecordWriter:
                          r.status, _csv_text(r.error)]) + yaw
 
     _ROW = "," + ",".join(["%.16g"] * 8) + ",%s,%s"
+
+    def _encode_general(self, records: RecordBatch | list[Record]) -> bytes:
+        """Records in the chosen orientation columns, with the covariance when asked."""
+        if isinstance(records, RecordBatch):
+            table, error = records.table, records.error
+            labels = [_LABELS[c] for c in records.status.tolist()]
+        else:
+            table = np.array([r[:9] + (r.yaw_deg,) + tuple(r[12:18]) for r in records],
+                             dtype=float).reshape(-1, 16)
+            error, labels = [r.error for r in records], [r.status for r in records]
+        n = table.shape[0]
+        if n == 0:
+            return b""
+        middle = (table[:, 1:8] if self.orientation is None
+                  else orientation_columns(table, self.orientation))
+        head = np.column_stack([table[:, 0], middle, table[:, 8]]).tolist()
+        tail_cols = []
+        if self.unwrap:
+            tail_cols.append(table[:, 9:10] if table.shape[1] > 9 else np.full((n, 1), np.nan))
+        if self.covariance:
+            tail_cols.append(table[:, 10:16] if table.shape[1] >= 16
+                             else np.full((n, 6), np.nan))
+        tail = np.column_stack(tail_cols).tolist() if tail_cols else [[]] * n
+        lines = []
+        if self.fmt == "jsonl":
+            for h, lab, e, x in zip(head, labels, error, tail, strict=True):
+                values = [*h, lab, e, *x]
+                lines.append(json.dumps({k: (None if isinstance(v, float) and not
+                                             math.isfinite(v) else v)
+                                         for k, v in zip(self.fields, values, strict=True)}))
+        else:
+            for h, lab, e, x in zip(head, labels, error, tail, strict=True):
+                cells = [t_text(h[0]), *(f"{v:.16g}" if math.isfinite(v) else "" for v in h[1:]),
+                         lab, _csv_text(e),
+                         *(f"{v:.16g}" if math.isfinite(v) else "" for v in x)]
+                lines.append(",".join(cells))
+        return ("\n".join(lines) + "\n").encode()
 
     def close(self) -> None:
         """close.

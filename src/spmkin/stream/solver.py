@@ -82,6 +82,7 @@ class Solved(NamedTuple):
     euler: np.ndarray | None = None  #: (n, 3) rad of R when already known
     quat: np.ndarray | None = None  #: (n, 4) of R when already known
     yaw: np.ndarray | None = None  #: (n,) rad, the unwrapped yaw (with ``unwrap``)
+    cov: np.ndarray | None = None  #: (n, 3, 3) rad^2 in {B} (with ``covariance``), NaN if none
 
 
 def largest_sigma(cov: np.ndarray) -> np.ndarray:
@@ -114,6 +115,8 @@ class StreamSolver:
         a passive sensor)
     unwrap : bool, also report the continuous (unwrapped) rotation about the design's
         symmetry axis (:class:`spmkin.unwrap.YawUnwrapper`): no jump at +-180 deg
+    covariance : bool, also report the full 3x3 covariance (rad^2) of the orientation error
+        ``e = log(R_est R^T)`` in {B} (the conventions'; ``Solved.cov``)
 
     Examples
     --------
@@ -129,7 +132,7 @@ class StreamSolver:
 
     def __init__(self, design: Design, sensors: Sequence[str], sigma: float,
                  near_singular: float = 10.0, alpha: float = 1e-4, initial=None,
-                 unwrap: bool = False):
+                 unwrap: bool = False, covariance: bool = False):
         for s in sensors:
             parse_sensor(s)  # UnknownSensorError naming it
         if len(set(sensors)) != len(sensors) or len(sensors) < 3:
@@ -150,6 +153,7 @@ class StreamSolver:
         self.tracker = Tracker(design, self.sensors, self.sigma, initial=self.initial,
                                alpha=alpha)
         self.unwrap = bool(unwrap)
+        self.covariance = bool(covariance)
         self._yaw = YawUnwrapper(design.symmetry_axis) if self.unwrap else None
 
     # ---------------------------------------------------------------- public
@@ -194,7 +198,9 @@ class StreamSolver:
                           np.concatenate([p.sigma for p in parts]),
                           np.concatenate([p.status for p in parts]),
                           [e for p in parts for e in p.error],
-                          yaw=np.concatenate([p.yaw for p in parts]) if self.unwrap else None)
+                          yaw=np.concatenate([p.yaw for p in parts]) if self.unwrap else None,
+                          cov=(np.concatenate([p.cov for p in parts if p.cov is not None])
+                               if self.covariance else None))
         res = self.tracker.run({s: z[:, i] for i, s in enumerate(self.sensors)})
         R = res.R.copy()
         cov = res.covariance
@@ -261,4 +267,9 @@ class StreamSolver:
         yaw = None
         if self._yaw is not None:
             yaw = np.array([self._yaw.update(r) for r in R])
-        return Solved(R, sigma, status, error, yaw=yaw)
+        full = None
+        if self.covariance:
+            full = np.array(cov, dtype=float, copy=True)
+            if none.any():
+                full[none] = np.nan
+        return Solved(R, sigma, status, error, yaw=yaw, cov=full)
