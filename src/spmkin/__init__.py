@@ -37,6 +37,12 @@ from .rotations import (
     rotation_from_rotvec,
     wrap_angle,
 )
+from .rotations import (
+    rotation_from_quaternion,
+    rotation_from_rpy,
+    rotvec_from_rotation,
+    rpy_from_rotation,
+)
 from .sensors import (
     ACTUATED,
     ALL_SENSORS,
@@ -47,6 +53,8 @@ from .sensors import (
 from .status import Status
 
 __all__ = [
+    "rotation_from_quaternion", "rotation_from_rpy", "rotvec_from_rotation",
+    "rpy_from_rotation",
     "__version__",
     "ACTUATED", "ALL_SENSORS", "Calibration", "calibrate", "calibration", "Design",
     "JointLimits", "Legs", "Status", "status", "JacobianResult", "velocity_analysis",

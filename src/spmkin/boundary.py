@@ -18,6 +18,7 @@ as_real_array`` keeps working.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -97,7 +98,7 @@ def as_real_array(value, name: str) -> np.ndarray:
 
 def _refuse_booleans(value, name: str) -> None:
     """Refuse a boolean anywhere in nested lists / tuples, naming its index."""
-    stack = [((), value)]
+    stack: list[tuple[tuple[int, ...], Any]] = [((), value)]
     while stack:
         idx, seq = stack.pop()
         for i, item in enumerate(seq):
