@@ -202,7 +202,7 @@ def test_every_option_states_its_default_and_sweep_tells_the_truth(capsys):
 
 
 def test_a_row_with_more_fields_than_the_header_or_a_repeated_column_is_a_bad_row():
-    from spmkin.tables import read_table
+    from spmkin.cli.tables import read_table
 
     t = read_table(io.BytesIO(b"psi,theta,phi\n150,45,60\n150,45,60,7\n"),
                    ("psi", "theta", "phi"), "poses.csv")

@@ -224,7 +224,7 @@ def test_tables_error_line_is_the_rows_first_line(tmp_path, capsys):
 def test_cli_number_options_refuse_non_ascii_digits(capsys):
     import argparse
 
-    from spmkin.cliargs import finite_float, positive_int
+    from spmkin.cli.args import finite_float, positive_int
 
     for value in ("\uff10.04", "0_1"):  # fullwidth digits, an underscore
         assert main(["stream", "--sigma-deg", value]) == 2

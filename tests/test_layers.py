@@ -15,7 +15,7 @@ SRC = Path(spmkin.__file__).parent
 #: siblings inside the same package (a package's rooms share a rank).
 LAYERS = [
     ("spmkin.errors", "spmkin._version", "spmkin._special"),
-    ("spmkin.status", "spmkin.sensors", "spmkin.timing"),
+    ("spmkin.status", "spmkin.sensors", "spmkin.timing", "spmkin.atomic"),
     ("spmkin._kernels",),
     ("spmkin.rotations",),
     ("spmkin.design",),
@@ -27,9 +27,7 @@ LAYERS = [
     ("spmkin.plotting", "spmkin.report"),
     ("spmkin.calibration", "spmkin.sweep", "spmkin.stream"),
     ("spmkin.studies",),
-    ("spmkin.cliargs", "spmkin.tables", "spmkin.bench"),
-    ("spmkin.design_cli", "spmkin.studies.cli", "spmkin.sweep.cli", "spmkin.calibration.cli",
-     "spmkin.stream.command"),
+    ("spmkin.bench",),
     ("spmkin.cli",),
     ("spmkin.__main__",),
 ]
@@ -205,7 +203,7 @@ def test_the_check_sees_an_upward_import(tmp_path):
     # the checker itself: an import of the command line from the kinematics is caught
     assert RANK[room("spmkin.forward")] < RANK[room("spmkin.cli")]
     assert room("spmkin.studies.reproduce") == "spmkin.studies"
-    assert room("spmkin.studies.cli") == "spmkin.studies.cli"
+    assert room("spmkin.cli.stream") == "spmkin.cli"
     fake = tmp_path / "fake.py"
     fake.write_text("from .cli import main\n")
     found = list(imports("spmkin.forward", fake, False))

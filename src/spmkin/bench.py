@@ -19,6 +19,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from .atomic import atomic_write_text
 from .design import Design
 from .forward import forward_kinematics
 from .fusion.mle import estimate
@@ -324,8 +325,7 @@ def write_json(report: dict, path: str) -> None:
     ...     print(json.load(open(path)))
     {'design': 'haptic', 'rows': []}
     """
-    with open(path, "w") as fh:
-        json.dump(report, fh, indent=2)
+    atomic_write_text(path, json.dumps(report, indent=2))
 
 
 # ------------------------------------------------------------------ the stream command

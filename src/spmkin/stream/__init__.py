@@ -14,11 +14,10 @@ histogram).
 
 Modules: :mod:`.parse` (lines -> readings), :mod:`.solver` (readings -> orientation and
 verdict), :mod:`.sources` and :mod:`.sinks` (where lines come from and records go),
-:mod:`.loop` (the loop), :mod:`.command` (the command line).
+:mod:`.loop` (the loop); the command line is :mod:`spmkin.cli.stream`.
 """
 
 from .._special import chi2_quantile
-from .command import add_command, cmd_stream, parse_address
 from .loop import LatencyHistogram, StopGuard, StreamStats, process_lines, run_stream
 from .parse import MAX_ABS_DEG, MAX_ERROR_CHARS, MAX_LINE_BYTES, BadLine, LineParser, ParsedBatch
 from .sinks import (
@@ -38,8 +37,8 @@ __all__ = [
     "FIELDS", "MAX_ABS_DEG", "MAX_ERROR_CHARS", "MAX_LINE_BYTES", "STATUSES", "BadLine",
     "LatencyHistogram", "LineParser", "LineSplitter", "ParsedBatch", "Record", "RecordBatch",
     "RecordWriter",
-    "Solved", "StopGuard", "StreamSolver", "StreamStats", "add_command", "bad_record",
-    "chi2_quantile", "cmd_stream", "datagram_lines", "fd_batches", "parse_address",
+    "Solved", "StopGuard", "StreamSolver", "StreamStats", "bad_record",
+    "chi2_quantile", "datagram_lines", "fd_batches",
     "process_lines", "replay_batches", "run_stream", "solved_records", "solved_table",
     "udp_batches",
 ]

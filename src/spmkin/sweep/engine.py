@@ -18,6 +18,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from ..atomic import atomic_write_text
 from ..errors import InputError
 from .grid import DesignPoint
 from .metrics import SweepSpec, evaluate_design, solves_per_design
@@ -197,7 +198,7 @@ def _check_spec(out: Path, spec: SweepSpec, resume: bool) -> None:
             raise InputError(f"--resume: {out} was run with other settings ({', '.join(diff)}: "
                              f"{[before.get(k) for k in diff]} then, {[now.get(k) for k in diff]}"
                              " now); use the same settings or another --out")
-    path.write_text(json.dumps(now, indent=1))
+    atomic_write_text(path, json.dumps(now, indent=1))
 
 
 def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: bool = False,

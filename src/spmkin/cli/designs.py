@@ -15,11 +15,11 @@ import math
 
 import numpy as np
 
-from .design import Design
-from .forward import forward_kinematics
-from .inverse import inverse_kinematics
-from .jacobians import dexterity, parallel_dexterity
-from .rotations import sample_rotations
+from ..design import Design
+from ..forward import forward_kinematics
+from ..inverse import inverse_kinematics
+from ..jacobians import dexterity, parallel_dexterity
+from ..rotations import sample_rotations
 
 
 def check_report(design: Design) -> list[str]:

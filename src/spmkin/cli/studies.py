@@ -9,7 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cliargs import (
+from ..atomic import save_figure
+from ..rotations import rotation_from_euler
+from ..sensors import PASSIVE
+from .args import (
     design_arg,
     finite_float,
     float_in,
@@ -20,8 +23,6 @@ from ..cliargs import (
     output_file,
     refuse_same_file,
 )
-from ..rotations import rotation_from_euler
-from ..sensors import PASSIVE
 
 DEG = math.pi / 180.0
 IMAGE_SUFFIXES = (".png", ".svg", ".pdf")
@@ -126,7 +127,7 @@ def cmd_reproduce(args: argparse.Namespace, run=None) -> int:
 
     # start-up: the spmkin parser imports this module for every command (stream too), so
     # the studies load only when one runs
-    from .reproduce import ReproduceOptions, reproduce
+    from ..studies.reproduce import ReproduceOptions, reproduce
 
     run = reproduce if run is None else run
 
@@ -168,7 +169,7 @@ def cmd_reproduce(args: argparse.Namespace, run=None) -> int:
 
 def _fusion_extras() -> dict:
     """The fusion estimators (MLE, tracker) added to the paper's estimators in the studies."""
-    from .fusion_extra import accuracy_extra, trajectory_extra  # start-up (cmd_reproduce)
+    from ..studies.fusion_extra import accuracy_extra, trajectory_extra  # start-up (cmd_reproduce)
 
     return {"accuracy_extra": accuracy_extra, "trajectory_extra": trajectory_extra}
 
@@ -200,8 +201,8 @@ def cmd_study(args: argparse.Namespace) -> int:
               f"{args.sigma_deg} deg")
     if args.study == "accuracy":
         # start-up (see cmd_reproduce): each study loads when it runs
-        from .accuracy import run_accuracy
-        from .estimators import FK3, passive_estimator
+        from ..studies.accuracy import run_accuracy
+        from ..studies.estimators import FK3, passive_estimator
 
         sensors = args.sensors
         acc = run_accuracy(design, n=args.samples, sigma=sigma, seed=args.seed,
@@ -214,15 +215,15 @@ def cmd_study(args: argparse.Namespace) -> int:
                   f"{r['phi_p90_deg']:9.4f} {100 * r['phi_frac_below']:7.1f}% "
                   f"{r['geodesic_p90_deg']:9.4f}")
         if out:
-            from .figures import figure_cdf  # heavy optional: matplotlib
-            from .reproduce import save_figure, write_accuracy  # start-up
+            from ..studies.figures import figure_cdf  # heavy optional: matplotlib
+            from ..studies.reproduce import save_figure, write_accuracy  # start-up
 
             write_accuracy(out / "data", acc)
             save_figure(figure_cdf(acc, list(acc.errors), "Self-rotation error"), out,
                         "accuracy_cdf")
     elif args.study == "trajectory":
-        from .reproduce import trajectory_summary  # start-up (see cmd_reproduce)
-        from .trajectory import run_trajectory  # start-up
+        from ..studies.reproduce import trajectory_summary  # start-up (see cmd_reproduce)
+        from ..studies.trajectory import run_trajectory  # start-up
 
         traj = run_trajectory(design, n=args.samples, sigma=sigma, seed=args.seed,
                               extra=_fusion_extras()["trajectory_extra"])
@@ -230,13 +231,13 @@ def cmd_study(args: argparse.Namespace) -> int:
             print(f"{r['label']:34s} median {r['median_geodesic_deg']:.4f} deg, max "
                   f"{r['max_geodesic_deg']:.4f} deg, mode jumps {r['mode_jumps']}")
         if out:
-            from .figures import figure_trajectory  # heavy optional: matplotlib
-            from .reproduce import save_figure, write_trajectory  # start-up
+            from ..studies.figures import figure_trajectory  # heavy optional: matplotlib
+            from ..studies.reproduce import save_figure, write_trajectory  # start-up
 
             write_trajectory(out / "data" / "trajectory.csv", traj)
             save_figure(figure_trajectory(traj), out, "trajectory")
     else:
-        from .maps import run_maps  # start-up (see cmd_reproduce)
+        from ..studies.maps import run_maps  # start-up (see cmd_reproduce)
 
         maps = run_maps(design, phi=args.phi_deg * DEG, n_psi=args.grid[0],
                         n_theta=args.grid[1])
@@ -244,8 +245,8 @@ def cmd_study(args: argparse.Namespace) -> int:
               f"{np.nanmax(maps.eta):.4f}; eta_A min {np.nanmin(maps.eta_A):.3g}; near "
               f"parallel singular {maps.near_parallel.sum()} points")
         if out:
-            from .figures import figure_maps  # heavy optional: matplotlib
-            from .reproduce import save_figure, write_maps  # start-up
+            from ..studies.figures import figure_maps  # heavy optional: matplotlib
+            from ..studies.reproduce import save_figure, write_maps  # start-up
 
             write_maps(out / "data" / "maps.csv", maps)
             save_figure(figure_maps(maps), out, "maps")
@@ -276,6 +277,6 @@ def cmd_draw(args: argparse.Namespace) -> int:
     refuse_same_file({"-o/--output": args.output}, {"--design": design})
     R = rotation_from_euler(*np.radians(args.euler))
     fig = figure_mechanism(design, R)
-    fig.savefig(args.output)
+    save_figure(fig, args.output)
     print(f"wrote {args.output}")
     return 0

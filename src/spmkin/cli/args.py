@@ -20,14 +20,15 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import sys
 import weakref
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import NoReturn
 
-from .design import PRESETS, Design
-from .errors import InputError, SpmkinError
+from ..design import PRESETS, Design
+from ..errors import InputError, SpmkinError
 
 EXIT_BAD_INPUT = 2
 
@@ -44,11 +45,23 @@ class Parser(argparse.ArgumentParser):
     5
     >>> "(default: 3)" in p.format_help()
     True
+
+    A value that starts with a minus sign and a digit is a value, not an option, also when it
+    is a range (``--eta0 -90:90:30``, ``--phi -10:10``, ``--euler -30 10 5``):
+
+    >>> _ = p.add_argument("--phi")
+    >>> p.parse_args(["--phi", "-10:10"]).phi
+    '-10:10'
     """
+
+    #: what argparse may take for a negative number rather than an option: a minus sign, a
+    #: digit or a point, then anything an option cannot contain (no letters but e, E)
+    NEGATIVE_VALUE = re.compile(r"^-\.?\d[\d.eE+\-:,]*$")
 
     def __init__(self, *args, **kwargs):
         kwargs.setdefault("formatter_class", HelpFormatter)
         super().__init__(*args, **kwargs)
+        self._negative_number_matcher = self.NEGATIVE_VALUE
 
     def error(self, message: str):  # noqa: D102 - argparse's hook
         """Print the error as one line with a pointer to ``--help``; exit with code 2.

@@ -1,56 +1,26 @@
-"""The ``spmkin`` command line. Degrees at the command line and in files; radians inside.
-
-Every option is checked as the command line is parsed (:mod:`spmkin.cliargs`); whatever still
-goes wrong in a command (a bad CSV row, a file that cannot be written) ends it with one line
-on stderr and exit code 2, after the rows before a bad row were written. Exit code 1 is a bug
-of spmkin (its one line asks to report it; ``SPMKIN_TRACEBACK=1`` shows the traceback).
-An output file that is one of the command's inputs (the input, the log, the design file;
-compared as files, so a symlink or another spelling counts) is refused with one line naming
-the option and exit code 2, before anything is written
-(:func:`spmkin.cliargs.refuse_same_file`).
-"""
+"""``spmkin ik`` and ``spmkin fk``: CSV files of poses (ZXZ Euler angles, deg) and joint angles
+(deg) through the inverse and forward kinematics. Degrees in files; radians inside."""
 
 from __future__ import annotations
 
 import argparse
 import contextlib
 import math
-import os
 import sys
 from collections.abc import Iterator
 from typing import IO
 
 import numpy as np
 
-from ._version import __version__
-from .calibration.cli import register as add_calibration
-from .cliargs import (
-    EXIT_BAD_INPUT,
-    Parser,
-    design_arg,
-    float_in,
-    input_file,
-    int_in,
-    nonneg_int,
-    output_file,
-    refuse_same_file,
-)
-from .design import PRESETS
-from .design_cli import add_commands as add_design
-from .errors import SpmkinError
-from .forward import forward_kinematics
-from .inverse import inverse_kinematics
-from .redundant import forward_kinematics_redundant
-from .rotations import euler_from_rotation, rotation_from_euler
-from .sensors import ACTUATED, ALL_SENSORS, PASSIVE
-from .status import Status
-from .stream import add_command as add_stream
-from .studies.cli import add_commands as add_studies
-from .sweep.cli import add_commands as add_sweep
+from ..atomic import atomic_output
+from ..forward import forward_kinematics
+from ..inverse import inverse_kinematics
+from ..redundant import forward_kinematics_redundant
+from ..rotations import euler_from_rotation, rotation_from_euler
+from ..sensors import ACTUATED, ALL_SENSORS, PASSIVE
+from ..status import Status
+from .args import EXIT_BAD_INPUT, design_arg, float_in, input_file, output_file, refuse_same_file
 from .tables import Table, TableError, read_table, write_rows
-
-EXIT_BUG = 1
-MAX_BATCH = 10_000_000
 
 
 @contextlib.contextmanager
@@ -74,7 +44,7 @@ def _open_out(path: str | None) -> Iterator[IO[str]]:
         sys.stdout.flush()
     else:
         try:
-            with open(path, "w", newline="") as fh:
+            with atomic_output(path) as fh:
                 yield fh
         except BrokenPipeError:
             raise
@@ -123,13 +93,14 @@ def cmd_ik(args: argparse.Namespace) -> int:
     Examples
     --------
     >>> import contextlib, io, os, tempfile
+    >>> from .main import main as _main
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     path = os.path.join(tmp, "poses.csv")
     ...     with open(path, "w") as fh:
     ...         _ = fh.write("psi,theta,phi\\n0,0,30\\n")
     ...     out = io.StringIO()
     ...     with contextlib.redirect_stdout(out):
-    ...         code = main(["ik", path])
+    ...         code = _main(["ik", path])
     >>> code, out.getvalue().splitlines()[0].split(",")[:3]
     (0, ['theta1A', 'theta1B', 'theta1C'])
     """
@@ -173,13 +144,14 @@ def cmd_fk(args: argparse.Namespace) -> int:
     Examples
     --------
     >>> import contextlib, io, os, tempfile
+    >>> from .main import main as _main
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     path = os.path.join(tmp, "joints.csv")
     ...     with open(path, "w") as fh:
     ...         _ = fh.write("theta1A,theta1B,theta1C\\n10,20,x\\n")
     ...     err = io.StringIO()
     ...     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
-    ...         code = main(["fk", path])
+    ...         code = _main(["fk", path])
     >>> code, "not a number" in err.getvalue()  # a bad row: one line on stderr, exit code 2
     (2, True)
     """
@@ -247,35 +219,6 @@ def cmd_fk(args: argparse.Namespace) -> int:
     return _finish("fk", table)
 
 
-def cmd_bench(args: argparse.Namespace) -> int:
-    # start-up: bench loads statistics and decimal, needed by this command only
-    """cmd_bench.
-
-    Examples
-    --------
-    >>> args = build_parser().parse_args(["bench", "--quick", "--batch", "300", "--no-stream"])
-    >>> args.func is cmd_bench, args.batch, args.no_stream
-    (True, 300, True)
-    """
-    from .bench import format_report, run_bench, write_json
-
-    design = args.design
-    refuse_same_file({"--json": args.json}, {"--design": design})
-    report = run_bench(design, batch=args.batch, seed=args.seed, quick=args.quick)
-    print(format_report(report))
-    if not args.no_stream:
-        from .bench import format_stream_report, run_stream_bench  # start-up (as above)
-
-        report["stream"] = run_stream_bench(design, quick=args.quick)
-        print()
-        print(format_stream_report(report["stream"]))
-    if args.json:
-        write_json(report, args.json)
-        print(f"wrote {args.json}")
-    return 0
-
-
-# ------------------------------------------------------------------ parser
 IK_EPILOG = """\
 Output: one row per input row, in input order: the nine joint angles theta1A ... theta3C
 (deg) and a status column: ok, or why the row has no solution (unreachable: the pose is
@@ -294,26 +237,15 @@ per input row, its status (ok, ill-posed, ...) and the closed form's condition (
 """
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """build_parser.
+def add_commands(sub, design_help: str) -> None:
+    """Register ``ik`` and ``fk`` on the subparsers ``sub``.
 
     Examples
     --------
-    >>> parser = build_parser()
-    >>> args = parser.parse_args(["fk", "-", "--sensor", "theta3A"])
-    >>> args.command, args.sensor, args.design.name
-    ('fk', 'theta3A', 'haptic')
+    >>> from .main import build_parser
+    >>> build_parser().parse_args(["ik", "-"]).func is cmd_ik
+    True
     """
-    parser = Parser(
-        prog="spmkin",
-        description="Kinematics of 3-RRR spherical parallel manipulators. Angles in degrees. "
-                    "A bad argument, file or CSV row ends a command with one line on stderr "
-                    "and exit code 2.")
-    parser.add_argument("--version", action="version", version=f"spmkin {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
-                                parser_class=Parser)
-    design_help = f"a preset ({', '.join(PRESETS)}) or a TOML design file (angles in degrees)"
-
     p = sub.add_parser("ik", help="inverse kinematics: psi,theta,phi (deg) -> joint angles",
                        epilog=IK_EPILOG)
     p.add_argument("input", type=input_file,
@@ -341,86 +273,3 @@ def build_parser() -> argparse.ArgumentParser:
                         "form's verdicts (its consistency test and uncertainty) (default: "
                         "0.04, the paper's)")
     p.set_defaults(func=cmd_fk)
-
-    p = sub.add_parser("bench", help="latency and throughput against baselines")
-    p.add_argument("--design", type=design_arg, default="haptic", help=design_help)
-    p.add_argument("--batch", type=int_in(300, MAX_BATCH), default=100_000, metavar="N",
-                   help=f"batch size in samples, 300 to {MAX_BATCH} (at most 5000 with "
-                        "--quick)")
-    p.add_argument("--seed", type=nonneg_int, default=0, help="random seed (>= 0)")
-    p.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
-    p.add_argument("--json", metavar="FILE", type=output_file(stdout=False),
-                   help="also write the figures as JSON; its folder must exist "
-                        "(default: none)")
-    p.add_argument("--no-stream", action="store_true",
-                   help="skip the spmkin stream subprocess measurements")
-    p.set_defaults(func=cmd_bench)
-
-
-    add_studies(sub, design_help)
-    add_stream(sub, design_help)
-    add_sweep(sub, design_help)
-    add_design(sub, design_help)
-    add_calibration(sub, design_help)
-    return parser
-
-
-def _one_line(exc: BaseException) -> str:
-    if isinstance(exc, OSError) and exc.strerror:
-        where = f"{exc.filename}: " if exc.filename else ""
-        text = f"{where}{exc.strerror}"
-    else:
-        text = str(exc) or type(exc).__name__
-    return " ".join(text.split())
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit code (0 ok, 2 bad input, 1 a bug, 130 ^C).
-
-    Examples
-    --------
-    >>> import contextlib, io
-    >>> err = io.StringIO()
-    >>> with contextlib.redirect_stderr(err):
-    ...     code = main(["ik", "no-such-file.csv"])
-    >>> code, "does not exist" in err.getvalue()
-    (2, True)
-    """
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # --help, --version, or an argument error (already printed)
-        return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
-    prog = f"spmkin {args.command}"
-    try:
-        return int(args.func(args) or 0)
-    except KeyboardInterrupt:
-        print("spmkin: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:  # the reader of stdout went away: stop quietly
-        with contextlib.suppress(OSError):
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, sys.stdout.fileno())
-        return 0
-    except (SpmkinError, OSError, ValueError) as exc:
-        if os.environ.get("SPMKIN_TRACEBACK"):
-            raise
-        print(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except MemoryError:
-        print(f"{prog}: error: out of memory (try smaller sizes)", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except Exception as exc:  # a bug: one line, and how to report it
-        if os.environ.get("SPMKIN_TRACEBACK"):
-            raise
-        print(f"{prog}: internal error: {type(exc).__name__}: {_one_line(exc)} (a bug in "
-              "spmkin: please report it with the command line; SPMKIN_TRACEBACK=1 shows the "
-              "traceback)", file=sys.stderr)
-        return EXIT_BUG
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
-
-
-__all__ = ["main", "build_parser", "ALL_SENSORS"]

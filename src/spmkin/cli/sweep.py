@@ -7,7 +7,12 @@ import math
 import sys
 from pathlib import Path
 
-from ..cliargs import (
+from ..design import Design
+from ..errors import InputError
+from ..sensors import PASSIVE
+from ..sweep.grid import PER_LEG, design_grid, parse_values, parse_working_modes
+from ..sweep.metrics import SweepSpec, solves_per_design
+from .args import (
     degree_range,
     design_arg,
     existing_dir,
@@ -19,11 +24,6 @@ from ..cliargs import (
     output_dir,
     reject,
 )
-from ..design import Design
-from ..errors import InputError
-from ..sensors import PASSIVE
-from .grid import PER_LEG, design_grid, parse_values, parse_working_modes
-from .metrics import SweepSpec, solves_per_design
 
 MAX_AXIS = 100_000  # values of one swept parameter
 MAX_DESIGNS = 1_000_000  # designs of one sweep
@@ -136,7 +136,7 @@ def add_commands(sub, design_help: str) -> None:
 
     Examples
     --------
-    >>> from ..cliargs import Parser
+    >>> from .args import Parser
     >>> parser = Parser(prog="spmkin")
     >>> add_commands(parser.add_subparsers(dest="command"), "a preset or a TOML file")
     >>> args = parser.parse_args(["sweep", "--alpha1", "50:60:5", "--alpha2", "100", "--out", "x"])
@@ -213,7 +213,7 @@ def build_spec_and_grid(args):
 
     Examples
     --------
-    >>> from ..cliargs import Parser
+    >>> from .args import Parser
     >>> parser = Parser(prog="spmkin")
     >>> add_commands(parser.add_subparsers(dest="command"), "a preset or a TOML file")
     >>> args = parser.parse_args(["sweep", "--alpha1", "50:60:5", "--alpha2", "100,105",
@@ -282,7 +282,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     """
     from tqdm import tqdm  # heavy optional: tqdm
 
-    from .engine import run_sweep  # start-up: only sweep runs need the engine
+    from ..sweep.engine import run_sweep  # start-up: only sweep runs need the engine
 
     spec, points = build_spec_and_grid(args)
     per = solves_per_design(spec)
@@ -329,7 +329,7 @@ def cmd_sweep_report(args: argparse.Namespace) -> int:
     >>> "no sweep results" in err.getvalue()
     True
     """
-    from .report import sweep_report  # start-up: the report loads matplotlib
+    from ..sweep.report import sweep_report  # start-up: the report loads matplotlib
 
     try:
         page = sweep_report(Path(args.sweep_dir))

@@ -15,16 +15,16 @@ import sys
 
 import numpy as np
 
-from ..cliargs import refuse_same_file
 from ..design import PRESETS, Design
 from ..errors import InputError, SpmkinError
 from ..rotations import rotation_from_euler
 from ..sensors import parse_sensor
-from .loop import LatencyHistogram, StopGuard, run_stream
-from .parse import LineParser
-from .sinks import RecordWriter
-from .solver import StreamSolver
-from .sources import bind_udp, fd_batches, replay_batches, udp_batches
+from ..stream.loop import LatencyHistogram, StopGuard, run_stream
+from ..stream.parse import LineParser
+from ..stream.sinks import RecordWriter
+from ..stream.solver import StreamSolver
+from ..stream.sources import bind_udp, fd_batches, replay_batches, udp_batches
+from .args import refuse_same_file
 
 EXIT_USAGE = 2
 
@@ -266,14 +266,14 @@ def _one_line_error(parser: argparse.ArgumentParser):
     return error
 
 
-def add_command(sub, design_help: str) -> None:
+def add_commands(sub, design_help: str) -> None:
     """Register ``spmkin stream`` on the subcommands ``sub`` of the spmkin parser.
 
     Examples
     --------
-    >>> from ..cliargs import Parser
+    >>> from .args import Parser
     >>> parser = Parser(prog="spmkin")
-    >>> add_command(parser.add_subparsers(dest="command"), "a preset or a TOML file")
+    >>> add_commands(parser.add_subparsers(dest="command"), "a preset or a TOML file")
     >>> args = parser.parse_args(["stream", "--format", "jsonl", "--sensors",
     ...                           "theta1A,theta1B,theta1C,theta3A"])
     >>> args.format, args.func is cmd_stream

@@ -10,8 +10,8 @@ from typing import IO, cast
 
 import numpy as np
 
-from .errors import InputError
-from .status import Status
+from ..errors import InputError
+from ..status import Status
 
 
 class TableError(InputError):

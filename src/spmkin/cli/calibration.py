@@ -17,11 +17,15 @@ import argparse
 import csv
 import math
 import sys
-from pathlib import Path
 
 import numpy as np
 
-from ..cliargs import (
+from ..atomic import atomic_output, atomic_write_text
+from ..design import PRESETS, Design
+from ..errors import InputError
+from ..rotations import euler_from_rotation, rotation_from_euler
+from ..sensors import ALL_SENSORS, parse_sensor
+from .args import (
     design_arg,
     float_in,
     input_file,
@@ -32,11 +36,7 @@ from ..cliargs import (
     positive_int,
     refuse_same_file,
 )
-from ..design import PRESETS, Design
-from ..errors import InputError
-from ..rotations import euler_from_rotation, rotation_from_euler
-from ..sensors import ALL_SENSORS, parse_sensor
-from ..tables import TableError, read_table, write_rows
+from .tables import TableError, read_table, write_rows
 
 #: Exit code of ``calibrate`` when the fit ran but its verdict is not ok (not converged, or
 #: the model does not explain the log): 1 is reserved for a bug of spmkin, 2 for bad input.
@@ -45,14 +45,14 @@ EXIT_NOT_OK = 3
 _DESIGN_HELP = f"a preset ({', '.join(PRESETS)}) or a TOML design file (default haptic)"
 
 
-def register(sub, design_help: str | None = None) -> None:
+def add_commands(sub, design_help: str | None = None) -> None:
     """Add ``calibrate`` and ``simulate-log`` to the subparsers of ``spmkin``.
 
     Examples
     --------
-    >>> from ..cliargs import Parser
+    >>> from .args import Parser
     >>> parser = Parser(prog="spmkin")
-    >>> register(parser.add_subparsers(dest="command"))
+    >>> add_commands(parser.add_subparsers(dest="command"))
     >>> args = parser.parse_args(["simulate-log", "-o", "log.csv", "-n", "20"])
     >>> args.samples, args.sensors, args.func is cmd_simulate_log
     (20, 'theta1A,theta1B,theta1C,theta2A,theta3A', True)
@@ -177,7 +177,7 @@ def _read_poses(path: str) -> np.ndarray:
 
 def _write_poses(path: str, R: np.ndarray) -> None:
     e = np.degrees(euler_from_rotation(R))
-    with open(path, "w", newline="") as out:
+    with atomic_output(path) as out:
         write_rows(out, ["t", "psi", "theta", "phi"],
                    ([float(i), *map(float, e[i])] for i in range(len(e))))
 
@@ -202,8 +202,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     >>> code, "| offset_theta3A |" in err.getvalue(), written
     (0, True, True)
     """
-    from .plan import calibration_poses  # start-up: the solver loads scipy.stats
-    from .solve import calibrate  # start-up: the solver loads scipy.stats
+    from ..calibration.plan import calibration_poses  # start-up: the solver loads scipy.stats
+    from ..calibration.solve import calibrate  # start-up: the solver loads scipy.stats
 
     refuse_same_file({"-o/--output": args.output},
                      {"the log": args.log, "--design": args.design, "--truth": args.truth,
@@ -247,9 +247,9 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         if "held at nominal" not in w:
             print(f"spmkin: warning: {w}", file=sys.stderr)
     if args.output:
-        Path(args.output).write_text(cal.design.to_toml())
+        atomic_write_text(args.output, cal.design.to_toml())
     if args.report:
-        from .report import write_report  # start-up: the solver loads scipy.stats
+        from ..calibration.report import write_report  # start-up: the solver loads scipy.stats
 
         path = write_report(cal, args.report, truth=truth, truth_R=truth_R)
         print(f"report: {path}", file=sys.stderr)
@@ -275,7 +275,7 @@ def cmd_simulate_log(args: argparse.Namespace) -> int:
     >>> code, lines[0], len(lines)
     (0, 't,theta1A,theta1B,theta1C,theta3A', 4)
     """
-    from .simulate import perturbed, simulate_log  # start-up: loads scipy.stats
+    from ..calibration.simulate import perturbed, simulate_log  # start-up: loads scipy.stats
 
     refuse_same_file({"-o/--output": args.output, "--truth": args.truth,
                       "--truth-poses": args.truth_poses},
@@ -298,12 +298,12 @@ def cmd_simulate_log(args: argparse.Namespace) -> int:
     log = simulate_log(dev.design, args.samples, math.radians(args.sigma_deg),
                        seed=args.seed + 1, sensors=sensors, poses=poses,
                        counts_per_turn=args.counts_per_turn, outliers=args.outliers)
-    with open(args.output, "w", newline="") as out:
+    with atomic_output(args.output) as out:
         cols = [np.degrees(log.readings[s]) for s in sensors]
         write_rows(out, ["t", *sensors],
                    ([float(log.t[i]), *(float(c[i]) for c in cols)] for i in range(len(log.t))))
     if args.truth:
-        Path(args.truth).write_text(dev.design.to_toml())
+        atomic_write_text(args.truth, dev.design.to_toml())
     if args.truth_poses:
         _write_poses(args.truth_poses, log.R)
     return 0

@@ -1,0 +1,63 @@
+"""``spmkin bench``: latency and throughput against baselines timed in the same run
+(:mod:`spmkin.bench`)."""
+
+from __future__ import annotations
+
+import argparse
+
+from .args import design_arg, int_in, nonneg_int, output_file, refuse_same_file
+
+MAX_BATCH = 10_000_000
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    # start-up: bench loads statistics and decimal, needed by this command only
+    """cmd_bench.
+
+    Examples
+    --------
+    >>> from .main import build_parser
+    >>> args = build_parser().parse_args(["bench", "--quick", "--batch", "300", "--no-stream"])
+    >>> args.func is cmd_bench, args.batch, args.no_stream
+    (True, 300, True)
+    """
+    from ..bench import format_report, run_bench, write_json
+
+    design = args.design
+    refuse_same_file({"--json": args.json}, {"--design": design})
+    report = run_bench(design, batch=args.batch, seed=args.seed, quick=args.quick)
+    print(format_report(report))
+    if not args.no_stream:
+        from ..bench import format_stream_report, run_stream_bench  # start-up (as above)
+
+        report["stream"] = run_stream_bench(design, quick=args.quick)
+        print()
+        print(format_stream_report(report["stream"]))
+    if args.json:
+        write_json(report, args.json)
+        print(f"wrote {args.json}")
+    return 0
+
+
+def add_commands(sub, design_help: str) -> None:
+    """Register ``bench`` on the subparsers ``sub``.
+
+    Examples
+    --------
+    >>> from .main import build_parser
+    >>> build_parser().parse_args(["bench"]).func is cmd_bench
+    True
+    """
+    p = sub.add_parser("bench", help="latency and throughput against baselines")
+    p.add_argument("--design", type=design_arg, default="haptic", help=design_help)
+    p.add_argument("--batch", type=int_in(300, MAX_BATCH), default=100_000, metavar="N",
+                   help=f"batch size in samples, 300 to {MAX_BATCH} (at most 5000 with "
+                        "--quick)")
+    p.add_argument("--seed", type=nonneg_int, default=0, help="random seed (>= 0)")
+    p.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
+    p.add_argument("--json", metavar="FILE", type=output_file(stdout=False),
+                   help="also write the figures as JSON; its folder must exist "
+                        "(default: none)")
+    p.add_argument("--no-stream", action="store_true",
+                   help="skip the spmkin stream subprocess measurements")
+    p.set_defaults(func=cmd_bench)
