@@ -88,7 +88,8 @@ class Parser(argparse.ArgumentParser):
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     """Appends ``(default: X)`` to an option's help unless the help already states its
     default, or the default is None/False (a switch, or an option whose absence the help
-    explains).
+    explains); and the accepted range of a bounded number (:func:`float_in`, :func:`int_in`),
+    taken from the same bounds the check uses, so help and check cannot disagree.
 
     Examples
     --------
@@ -98,10 +99,16 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     >>> text = " ".join(p.format_help().split())
     >>> "random seed (default: 0)" in text, "small sizes (default" in text
     (True, False)
+    >>> _ = p.add_argument("-n", type=int_in(2, 50), default=5, help="how many")
+    >>> "how many (range 2 to 50) (default: 5)" in " ".join(p.format_help().split())
+    True
     """
 
     def _get_help_string(self, action):
         text = action.help or ""
+        accepts = getattr(action.type, "accepts", None)
+        if accepts and accepts not in text and "range" not in text:
+            text = f"{text} (range {accepts})"
         if "default" in text or any(action.default is x for x in (None, False, argparse.SUPPRESS)):
             return text
         if not action.option_strings and action.nargs not in ("?", "*"):
@@ -152,6 +159,7 @@ def int_in(lo: int, hi: int | None = None) -> Callable[[str], int]:
         return value
 
     convert.__name__ = "integer"
+    convert.accepts = f">= {lo}" if hi is None else f"{lo} to {hi}"  # type: ignore[attr-defined]
     return convert
 
 
@@ -213,6 +221,7 @@ def float_in(lo: float, hi: float, *, lo_open: bool = True,
         return value
 
     convert.__name__ = "number"
+    convert.accepts = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"  # type: ignore[attr-defined]
     return convert
 
 

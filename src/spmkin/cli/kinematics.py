@@ -13,6 +13,7 @@ from typing import IO
 import numpy as np
 
 from ..atomic import atomic_output
+from ..errors import InputError
 from ..forward import forward_kinematics
 from ..inverse import inverse_kinematics
 from ..redundant import forward_kinematics_redundant
@@ -21,6 +22,9 @@ from ..sensors import ACTUATED, ALL_SENSORS, PASSIVE
 from ..status import Status
 from .args import EXIT_BAD_INPUT, design_arg, float_in, input_file, output_file, refuse_same_file
 from .tables import Table, TableError, read_table, write_rows
+
+#: the readings' noise of the closed form's verdicts when --sigma-deg is not given (the paper's)
+SIGMA_DEG = 0.04
 
 
 @contextlib.contextmanager
@@ -69,14 +73,37 @@ def _label(code) -> str:
     return Status(int(code)).label
 
 
+#: every angle of a file within this many degrees looks like radians given for degrees
+RADIAN_LIKE_DEG = 2 * math.pi
+
+
+def units_hint(values: np.ndarray) -> str:
+    """A hint when angles given in degrees all look like radians (|value| <= 2 pi, not all 0).
+
+    Examples
+    --------
+    >>> units_hint(np.array([[0.5, 1.2, -0.3]]))
+    ' (the angles are read in degrees; these all lie within +-6.28: radians?)'
+    >>> units_hint(np.array([[30.0, 45.0, 60.0]]))
+    ''
+    """
+    finite = values[np.isfinite(values)]
+    if finite.size and np.all(np.abs(finite) <= RADIAN_LIKE_DEG) and np.any(finite != 0):
+        return (f" (the angles are read in degrees; these all lie within "
+                f"+-{RADIAN_LIKE_DEG:.2f}: radians?)")
+    return ""
+
+
 def _report_unsolved(command: str, table: Table, labels: list[str], reasons: dict) -> None:
-    """One line on stderr when some rows were not solved: how many, and the first one."""
+    """One line on stderr when some rows were not solved: how many, and the first one (with a
+    hint when the file's angles look like radians)."""
     bad = [i for i, lab in enumerate(labels) if lab != "ok"]
     if bad:
         i = bad[0]
         why = reasons.get(i) or labels[i]
         print(f"spmkin {command}: {len(bad)} of {len(labels)} row(s) not solved (see the "
-              f"status column); first: line {table.lines[i]}: {why}", file=sys.stderr)
+              f"status column); first: line {table.lines[i]}: {why}"
+              f"{units_hint(table.values)}", file=sys.stderr)
 
 
 # ------------------------------------------------------------------ ik / fk
@@ -156,6 +183,9 @@ def cmd_fk(args: argparse.Namespace) -> int:
     (2, True)
     """
     design = args.design
+    if args.sigma_deg is not None and not args.sensor:
+        raise InputError("--sigma-deg: only used with --sensor (the closed form's verdicts); "
+                         "without it fk gives every assembly mode and has no noise model")
     columns = ACTUATED + ((args.sensor,) if args.sensor else ())
     refuse_same_file({"-o/--output": args.output},
                      {"the input file": args.input, "--design": design})
@@ -172,7 +202,8 @@ def cmd_fk(args: argparse.Namespace) -> int:
         condition = np.full(n, np.nan)
         if len(rad):
             sol = forward_kinematics_redundant(design, rad[:, :3], args.sensor, rad[:, 3],
-                                               sigma=math.radians(args.sigma_deg))
+                                               sigma=math.radians(args.sigma_deg
+                                                                  or SIGMA_DEG))
             ok = sol.ok
             if ok.any():
                 euler[rows_in[ok]] = np.degrees(euler_from_rotation(sol.R[ok]))
@@ -267,9 +298,9 @@ def add_commands(sub, design_help: str) -> None:
     p.add_argument("--sensor", choices=PASSIVE,
                    help="a fourth sensor on a passive joint (its column in deg): closed form, "
                         "one row per sample (default: none, every assembly mode)")
-    p.add_argument("--sigma-deg", type=float_in(1e-9, 180.0, lo_open=False), default=0.04,
+    p.add_argument("--sigma-deg", type=float_in(1e-9, 180.0, lo_open=False), default=None,
                    metavar="DEG",
                    help="with --sensor: the readings' noise (1-sigma, deg), for the closed "
                         "form's verdicts (its consistency test and uncertainty) (default: "
-                        "0.04, the paper's)")
+                        f"{SIGMA_DEG:g}, the paper's)")
     p.set_defaults(func=cmd_fk)
