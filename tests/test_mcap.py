@@ -145,7 +145,7 @@ def test_topics_files_and_maps_refused_in_one_line(tmp_path):
 
 
 def test_missing_extra_is_a_typed_error(monkeypatch):
-    monkeypatch.setitem(sys.modules, "mcap_ros2.writer", None)
+    monkeypatch.setitem(sys.modules, "mcap_ros2.writer", None)  # as if not installed
     with pytest.raises(smcap.MissingExtraError, match=r"pip install spmkin\[ros\]"):
         smcap.McapRecordWriter(io.BytesIO())
 

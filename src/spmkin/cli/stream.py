@@ -15,16 +15,20 @@ import sys
 
 import numpy as np
 
+from ..atomic import atomic_output
 from ..design import PRESETS, Design
 from ..errors import InputError, SpmkinError
 from ..rotations import rotation_from_euler
 from ..sensors import parse_sensor
 from ..stream.loop import LatencyHistogram, StopGuard, run_stream
 from ..stream.parse import LineParser
-from ..stream.sinks import RecordWriter
+from ..stream.sinks import ORIENTATIONS, RecordWriter
 from ..stream.solver import StreamSolver
 from ..stream.sources import bind_udp, fd_batches, replay_batches, udp_batches
 from .args import refuse_same_file
+
+#: The ROS 2 messages of ``--mcap-out`` (see docs/ROS2.md).
+MCAP_MESSAGES = ("imu", "quaternion")
 
 EXIT_USAGE = 2
 
@@ -125,8 +129,10 @@ def cmd_stream(args: argparse.Namespace) -> int:
 
         initial = rotation_from_euler(*np.radians(args.initial))
     assert sigma_deg is not None and near is not None  # both options have defaults
+    joint_map = _mcap_options(args)
     solver = StreamSolver(design, sensors, math.radians(sigma_deg), near_singular=near,
-                          initial=initial, unwrap=args.unwrap)
+                          initial=initial, unwrap=args.unwrap,
+                          covariance=bool(args.covariance or args.mcap_out))
     if not solver.closed_form and initial is None:
         raise OptionError("--initial: required when --sensors does not include theta1A, "
                           "theta1B, theta1C and a passive joint (it picks the assembly mode)")
@@ -141,13 +147,15 @@ def cmd_stream(args: argparse.Namespace) -> int:
         except OSError as exc:
             raise OptionError(f"--udp-out: cannot resolve {udp_out[0]!r} ({exc})") from None
     sources = [o for o, v in (("--replay", args.replay), ("--udp", args.udp),
+                              ("--mcap-in", args.mcap_in),
                               ("input", args.input not in (None, "-"))) if v]
     if len(sources) > 1:
         raise OptionError(f"{sources[1]}: one input at a time, got {' and '.join(sources)}")
     # an output that is the input (or the design) would be read back as it grows: refuse
     try:
-        refuse_same_file({"-o/--output": args.output},
+        refuse_same_file({"-o/--output": args.output, "--mcap-out": args.mcap_out},
                          {"the input file": args.input, "--replay": args.replay,
+                          "--mcap-in": args.mcap_in, "--joint-map": args.joint_map,
                           "--design": None if args.design in PRESETS else args.design})
     except InputError as exc:
         raise OptionError(str(exc)) from None
@@ -177,9 +185,15 @@ def cmd_stream(args: argparse.Namespace) -> int:
                 out = open(args.output, "wb")
             except OSError as exc:
                 raise _os_error("-o/--output", args.output, exc, "write") from None
-        stream = out if out is not None else (None if udp_out else sys.stdout)
+        stream = out if out is not None else (None if udp_out or args.mcap_out
+                                              else sys.stdout)
         try:
-            return _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle)
+            if args.mcap_out:
+                with atomic_output(args.mcap_out, binary=True) as bag:
+                    return _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle,
+                                bag=bag, joint_map=joint_map)
+            return _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle,
+                        joint_map=joint_map)
         except BrokenPipeError:
             raise
         except OSError as exc:  # a full disk, a vanished device: the records so far stay
@@ -197,9 +211,81 @@ def cmd_stream(args: argparse.Namespace) -> int:
             sock.close()
 
 
-def _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle) -> int:
-    writer = RecordWriter(args.format, stream, udp_out, unwrap=args.unwrap)
+def _mcap_options(args) -> dict[str, str] | None:
+    """The checks of the MCAP options before any input is read; the joint map."""
+    if (args.topic is not None or args.joint_map is not None) and not args.mcap_in:
+        raise OptionError(f"{'--topic' if args.topic is not None else '--joint-map'}: only "
+                          "with --mcap-in")
+    if args.mcap_message is not None and not args.mcap_out:
+        raise OptionError("--mcap-message: only with --mcap-out")
+    if not (args.mcap_in or args.mcap_out):
+        return None
+    from ..stream import mcap  # the optional extra ros, loaded only when asked
+
+    try:
+        mcap.ros_libraries()
+    except mcap.MissingExtraError as exc:
+        raise OptionError(f"{'--mcap-in' if args.mcap_in else '--mcap-out'}: {exc}") from None
+    joint_map = None
+    if args.joint_map is not None:
+        try:
+            joint_map = mcap.load_joint_map(args.joint_map)
+        except SpmkinError as exc:
+            raise OptionError(f"--joint-map: {exc}") from None
+    if args.mcap_in:
+        topic = args.topic or "/joint_states"
+        try:
+            topics = mcap.mcap_topics(args.mcap_in)
+        except SpmkinError as exc:
+            raise OptionError(f"--mcap-in: {exc}") from None
+        if topic not in topics:
+            raise OptionError(f"--topic: expected a topic of {args.mcap_in!r} ("
+                              f"{', '.join(sorted(topics)) or 'none'}), got {topic!r}")
+        if topics[topic] != mcap.JOINT_STATE:
+            raise OptionError(f"--topic: expected a topic of type {mcap.JOINT_STATE}, got "
+                              f"{topic!r} of type {topics[topic]}")
+    return joint_map
+
+
+class _Writers:
+    """Several record writers as one (the text records and the bag)."""
+
+    def __init__(self, writers):
+        self.writers = writers
+
+    @property
+    def dropped(self) -> int:
+        return sum(w.dropped for w in self.writers)
+
+    def write(self, records) -> None:
+        for w in self.writers:
+            w.write(records)
+
+    def warm_up(self) -> None:
+        for w in self.writers:
+            w.warm_up()
+
+    def close(self) -> None:
+        for w in self.writers:
+            w.close()
+
+
+def _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle, bag=None,
+         joint_map=None) -> int:
+    writers = []
+    if stream is not None or udp_out is not None:
+        writers.append(RecordWriter(args.format, stream, udp_out, unwrap=args.unwrap,
+                                    orientation=args.orientation, covariance=args.covariance))
+    if bag is not None:
+        from ..stream.mcap import McapRecordWriter
+
+        writers.append(McapRecordWriter(bag, message=args.mcap_message or "imu"))
+    writer = writers[0] if len(writers) == 1 else _Writers(writers)
     parser = LineParser(sensors)
+    if args.mcap_in:
+        from ..stream.mcap import JointStateParser, joint_state_batches
+
+        parser = JointStateParser(sensors, joint_map)
     latency = LatencyHistogram()
     solver.warm_up()
     writer.warm_up()
@@ -212,7 +298,9 @@ def _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle) -> int:
     if args.stats and not args.udp:
         print("spmkin stream: ready", file=sys.stderr, flush=True)
     try:
-        if args.replay:
+        if args.mcap_in:
+            batches = joint_state_batches(args.mcap_in, args.topic or "/joint_states")
+        elif args.replay:
             batches = replay_batches(fh, rate, sensors)
         elif sock is not None:
             batches = udp_batches(sock, idle, args.busy_poll)
@@ -321,6 +409,29 @@ def add_commands(sub, design_help: str) -> None:
                    help="add a column yaw_deg: the continuous (unwrapped) rotation about the "
                         "design's symmetry axis (deg), with no jump at +-180 deg, for a "
                         "coaxial SPM that turns without limit (default: off)")
+    p.add_argument("--orientation", choices=tuple(ORIENTATIONS), default=None,
+                   help="the orientation columns: zxz-deg (psi, theta, phi), rpy-deg (roll, "
+                   "pitch, yaw: extrinsic xyz, ROS), quat-wxyz, quat-xyzw (ROS order) or matrix "
+                   "(r11..r33), named in the header (default: psi, theta, phi and qw..qz)")
+    p.add_argument("--covariance", action="store_true",
+                   help="add the six unique entries of the 3x3 orientation covariance in {B} "
+                   "(rad^2): cov_xx, cov_xy, cov_xz, cov_yy, cov_yz, cov_zz, the order of "
+                   "sensor_msgs/Imu.orientation_covariance (default off)")
+    p.add_argument("--mcap-in", metavar="BAG",
+                   help="read sensor_msgs/msg/JointState messages from this MCAP file "
+                   "(positions rad, header stamps as t; needs the extra ros; default: off)")
+    p.add_argument("--topic", default=None,
+                   help="with --mcap-in: the JointState topic (default /joint_states)")
+    p.add_argument("--joint-map", metavar="TOML", default=None,
+                   help="with --mcap-in: a TOML file [joints] \"ROS name\" = \"sensor\" "
+                   "(default: the joint names are spmkin's sensor names)")
+    p.add_argument("--mcap-out", metavar="BAG",
+                   help="write each record as ROS 2 messages to this MCAP file: the "
+                   "orientation on /spmkin/orientation, a DiagnosticStatus on /spmkin/status "
+                   "(the text records then go only to -o; default: off)")
+    p.add_argument("--mcap-message", choices=MCAP_MESSAGES, default=None,
+                   help="with --mcap-out: sensor_msgs/msg/Imu (imu, with the covariance) or "
+                   "geometry_msgs/msg/QuaternionStamped (quaternion) (default imu)")
     p.add_argument("--busy-poll", action="store_true",
                    help="spin instead of sleeping between samples: a busy core, lower latency "
                    "(default off)")

@@ -112,8 +112,14 @@ class McapInputError(InputError):
     """
 
 
-def _libraries() -> tuple[Any, Any, Any]:
-    """(mcap.reader, mcap_ros2.decoder, mcap_ros2.writer), or :class:`MissingExtraError`."""
+def ros_libraries() -> tuple[Any, Any, Any]:
+    """(mcap.reader, mcap_ros2.decoder, mcap_ros2.writer), or :class:`MissingExtraError`.
+
+    Examples
+    --------
+    >>> [m.__name__ for m in ros_libraries()]
+    ['mcap.reader', 'mcap_ros2.decoder', 'mcap_ros2.writer']
+    """
     try:
         import mcap.reader as reader
         import mcap_ros2.decoder as decoder
@@ -277,7 +283,7 @@ def mcap_topics(path) -> dict[str, str]:
     ...     mcap_topics(path)
     {'/joint_states': 'sensor_msgs/msg/JointState'}
     """
-    reader_mod, _, _ = _libraries()
+    reader_mod, _, _ = ros_libraries()
     try:
         with open(path, "rb") as fh:
             summary = reader_mod.make_reader(fh).get_summary()
@@ -320,7 +326,7 @@ def joint_state_batches(path, topic: str, batch: int = BATCH) -> Iterator[tuple[
     if topics[topic] != JOINT_STATE:
         raise McapInputError(f"Expected topic {topic!r} of type {JOINT_STATE}, got "
                              f"{topics[topic]}")
-    reader_mod, decoder_mod, _ = _libraries()
+    reader_mod, decoder_mod, _ = ros_libraries()
     count = 0
     with open(path, "rb") as fh:
         reader = reader_mod.make_reader(fh, decoder_factories=[decoder_mod.DecoderFactory()])
@@ -397,7 +403,7 @@ def write_joint_states(path, t, readings: Mapping[str, Sequence[float]],
     ...     mcap_topics(path)
     {'/joint_states': 'sensor_msgs/msg/JointState'}
     """
-    _, _, writer_mod = _libraries()
+    _, _, writer_mod = ros_libraries()
     ts = np.asarray(t, dtype=float)
     sensors = list(readings)
     cols = np.column_stack([np.asarray(readings[s], float) for s in sensors]) if sensors \
@@ -441,7 +447,7 @@ class McapRecordWriter:
         if message not in ORIENTATION_MESSAGES:
             raise InputError(f"Expected message as one of {', '.join(ORIENTATION_MESSAGES)}, "
                              f"got {message!r}")
-        _, _, writer_mod = _libraries()
+        _, _, writer_mod = ros_libraries()
         self.message, self.topic, self.status_topic = message, topic, status_topic
         self.frame_id = frame_id
         self.dropped = 0

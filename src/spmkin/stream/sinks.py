@@ -401,7 +401,7 @@ class RecordWriter:
         >>> w.encode(batch).count(b"\\n")
         4
         """
-        if self.fmt == "csv":
+        if self.fmt == "csv" and not self.general:
             self.encode(RecordBatch(np.ones((4, 9)), np.zeros(4, np.int8), [""] * 4))
 
     def encode(self, records: RecordBatch | list[Record]) -> bytes:
