@@ -114,6 +114,9 @@ def add_commands(sub, design_help: str | None = None) -> None:
                    help="poses with a gross error (default 0)")
     p.add_argument("--seed", type=nonneg_int, default=0, help="random seed (>= 0; default 0)")
     p.add_argument("-o", "--output", required=True, type=output_file(), help="log CSV, required")
+    p.add_argument("--format", choices=("csv", "mcap"), default="csv",
+                   help="csv (t and readings in deg) or mcap (sensor_msgs/msg/JointState on "
+                   "/joint_states, positions rad; needs the extra ros) (default csv)")
     p.add_argument("--truth", type=output_file(),
                    help="write the true device as a design TOML (default: none)")
     p.add_argument("--truth-poses", type=output_file(),
@@ -298,10 +301,16 @@ def cmd_simulate_log(args: argparse.Namespace) -> int:
     log = simulate_log(dev.design, args.samples, math.radians(args.sigma_deg),
                        seed=args.seed + 1, sensors=sensors, poses=poses,
                        counts_per_turn=args.counts_per_turn, outliers=args.outliers)
-    with atomic_output(args.output) as out:
-        cols = [np.degrees(log.readings[s]) for s in sensors]
-        write_rows(out, ["t", *sensors],
-                   ([float(log.t[i]), *(float(c[i]) for c in cols)] for i in range(len(log.t))))
+    if getattr(args, "format", "csv") == "mcap":  # JointState messages, rad (docs/ROS2.md)
+        from ..stream.mcap import write_joint_states
+
+        with atomic_output(args.output, binary=True) as bag:
+            write_joint_states(bag, log.t, {s: log.readings[s] for s in sensors})
+    else:
+        with atomic_output(args.output) as out:
+            cols = [np.degrees(log.readings[s]) for s in sensors]
+            write_rows(out, ["t", *sensors], ([float(log.t[i]), *(float(c[i]) for c in cols)]
+                                              for i in range(len(log.t))))
     if args.truth:
         atomic_write_text(args.truth, dev.design.to_toml())
     if args.truth_poses:

@@ -12,6 +12,7 @@ import gc
 import math
 import socket
 import sys
+from typing import Any
 
 import numpy as np
 
@@ -272,7 +273,7 @@ class _Writers:
 
 def _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle, bag=None,
          joint_map=None) -> int:
-    writers = []
+    writers: list[Any] = []
     if stream is not None or udp_out is not None:
         writers.append(RecordWriter(args.format, stream, udp_out, unwrap=args.unwrap,
                                     orientation=args.orientation, covariance=args.covariance))
@@ -280,8 +281,8 @@ def _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle, bag=None,
         from ..stream.mcap import McapRecordWriter
 
         writers.append(McapRecordWriter(bag, message=args.mcap_message or "imu"))
-    writer = writers[0] if len(writers) == 1 else _Writers(writers)
-    parser = LineParser(sensors)
+    writer: Any = writers[0] if len(writers) == 1 else _Writers(writers)
+    parser: Any = LineParser(sensors)
     if args.mcap_in:
         from ..stream.mcap import JointStateParser, joint_state_batches
 

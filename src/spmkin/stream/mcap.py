@@ -390,7 +390,8 @@ def write_joint_states(path, t, readings: Mapping[str, Sequence[float]],
                        topic: str = "/joint_states", names: Mapping[str, str] | None = None
                        ) -> None:
     """Write joint readings (rad, one array per sensor) as ``sensor_msgs/JointState``
-    messages stamped ``t`` (s, >= 0) to an MCAP file (``spmkin simulate-log --format mcap``).
+    messages stamped ``t`` (s, >= 0) to an MCAP file, a path or an open binary file
+    (``spmkin simulate-log --format mcap``).
 
     ``names`` maps a sensor to the joint name written (default: the sensor name).
 
@@ -412,16 +413,22 @@ def write_joint_states(path, t, readings: Mapping[str, Sequence[float]],
         raise InputError(f"Expected one finite time >= 0 per sample, got {ts.shape[0]} times "
                          f"for {cols.shape[0]} samples")
     label = [(names or {}).get(s, s) for s in sensors]
+    if hasattr(path, "write"):  # an open binary file
+        _write_joint_states(writer_mod.Writer(path), topic, ts, cols, label)
+        return
     with open(path, "wb") as fh:
-        w = writer_mod.Writer(fh)
-        schema = w.register_msgdef(JOINT_STATE, MSGDEFS[JOINT_STATE])
-        for ti, row in zip(ts.tolist(), cols.tolist(), strict=True):
-            sec, nsec = _stamp(ti)
-            w.write_message(topic, schema, {
-                "header": {"stamp": {"sec": sec, "nanosec": nsec}, "frame_id": ""},
-                "name": label, "position": row, "velocity": [], "effort": []},
-                log_time=sec * 10**9 + nsec)
-        w.finish()
+        _write_joint_states(writer_mod.Writer(fh), topic, ts, cols, label)
+
+
+def _write_joint_states(w, topic, ts, cols, label) -> None:
+    schema = w.register_msgdef(JOINT_STATE, MSGDEFS[JOINT_STATE])
+    for ti, row in zip(ts.tolist(), cols.tolist(), strict=True):
+        sec, nsec = _stamp(ti)
+        w.write_message(topic, schema, {
+            "header": {"stamp": {"sec": sec, "nanosec": nsec}, "frame_id": ""},
+            "name": label, "position": row, "velocity": [], "effort": []},
+            log_time=sec * 10**9 + nsec)
+    w.finish()
 
 
 class McapRecordWriter:
