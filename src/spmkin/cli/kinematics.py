@@ -17,10 +17,18 @@ from ..errors import InputError
 from ..forward import forward_kinematics
 from ..inverse import inverse_kinematics
 from ..redundant import forward_kinematics_redundant
-from ..rotations import euler_from_rotation, rotation_from_euler
 from ..sensors import ACTUATED, ALL_SENSORS, PASSIVE
 from ..status import Status
 from .args import EXIT_BAD_INPUT, design_arg, float_in, input_file, output_file, refuse_same_file
+from .orientation import (
+    COV_FIELDS,
+    DEFAULT,
+    ORIENTATIONS,
+    add_orientation_option,
+    columns_from_rotations,
+    covariance_six,
+    rotations_from_columns,
+)
 from .tables import Table, TableError, read_table, write_rows
 
 #: the readings' noise of the closed form's verdicts when --sigma-deg is not given (the paper's)
@@ -134,8 +142,9 @@ def cmd_ik(args: argparse.Namespace) -> int:
     design = args.design
     refuse_same_file({"-o/--output": args.output},
                      {"the input file": args.input, "--design": design})
+    orientation = getattr(args, "orientation", None) or DEFAULT
     with _open_in(args.input) as fh:
-        table = read_table(fh, ("psi", "theta", "phi"), _name(args.input),
+        table = read_table(fh, ORIENTATIONS[orientation], _name(args.input),
                            status_column="status")
     n = len(table.values)
     solve = _carried(table)
@@ -143,9 +152,9 @@ def cmd_ik(args: argparse.Namespace) -> int:
     joints = np.full((n, 9), np.nan)
     reasons: dict[int | np.integer, str] = {}
     if solve.any():
-        rad = np.radians(table.values[solve])
-        sol = inverse_kinematics(design, rotation_from_euler(rad[:, 0], rad[:, 1], rad[:, 2]))
         rows = np.flatnonzero(solve)
+        sol = inverse_kinematics(design, rotations_from_columns(table.values[solve],
+                                                                orientation, rows))
         ok = sol.ok
         # what the encoders of this design read (its sensor model; the joint angles when it
         # has none), so that `spmkin fk` reads the file back as a device log
@@ -186,6 +195,12 @@ def cmd_fk(args: argparse.Namespace) -> int:
     if args.sigma_deg is not None and not args.sensor:
         raise InputError("--sigma-deg: only used with --sensor (the closed form's verdicts); "
                          "without it fk gives every assembly mode and has no noise model")
+    orientation = getattr(args, "orientation", None) or DEFAULT
+    covariance = bool(getattr(args, "covariance", False))
+    if covariance and not args.sensor:
+        raise InputError("--covariance: only with --sensor (the closed form's covariance); "
+                         "without it fk gives every assembly mode and has no noise model")
+    names = list(ORIENTATIONS[orientation])
     columns = ACTUATED + ((args.sensor,) if args.sensor else ())
     refuse_same_file({"-o/--output": args.output},
                      {"the input file": args.input, "--design": design})
@@ -198,7 +213,8 @@ def cmd_fk(args: argparse.Namespace) -> int:
     rows_in = np.flatnonzero(solve)
     rad = np.radians(table.values[solve])
     if args.sensor:
-        euler = np.full((n, 3), np.nan)
+        euler = np.full((n, len(names)), np.nan)
+        six = np.full((n, 6), np.nan)
         condition = np.full(n, np.nan)
         if len(rad):
             sol = forward_kinematics_redundant(design, rad[:, :3], args.sensor, rad[:, 3],
@@ -206,7 +222,8 @@ def cmd_fk(args: argparse.Namespace) -> int:
                                                                   or SIGMA_DEG))
             ok = sol.ok
             if ok.any():
-                euler[rows_in[ok]] = np.degrees(euler_from_rotation(sol.R[ok]))
+                euler[rows_in[ok]] = columns_from_rotations(sol.R[ok], orientation)
+                six[rows_in[ok]] = covariance_six(sol.covariance[ok])
             condition[rows_in] = sol.condition
             status, reason = sol.status, sol.reason  # read once (see cmd_ik)
             for k, i in enumerate(rows_in):
@@ -214,8 +231,10 @@ def cmd_fk(args: argparse.Namespace) -> int:
                 if not ok[k]:
                     reasons[i] = str(reason[k])
         with _open_out(args.output) as out:
-            write_rows(out, ["sample", "psi", "theta", "phi", "status", "condition"],
-                       ([i, *map(float, euler[i]), labels[i], float(condition[i])]
+            extra = list(COV_FIELDS) if covariance else []
+            write_rows(out, ["sample", *names, "status", "condition", *extra],
+                       ([i, *map(float, euler[i]), labels[i], float(condition[i]),
+                         *(map(float, six[i]) if covariance else ())]
                         for i in range(n)))
     else:
         modes_of: dict[int | np.integer, np.ndarray] = {}
@@ -232,9 +251,9 @@ def cmd_fk(args: argparse.Namespace) -> int:
                     reasons[i] = ("no real assembly mode (the actuated angles are not "
                                   "reachable together)")
                 else:
-                    modes_of[i] = np.degrees(euler_from_rotation(fk.R[k, modes]))
+                    modes_of[i] = columns_from_rotations(fk.R[k, modes], orientation)
                     mode_labels[i] = [_label(c) for c in mode_status[k, modes]]
-        nan3 = [float("nan")] * 3
+        nan3 = [float("nan")] * len(names)
 
         def rows():
             for i in range(n):
@@ -245,7 +264,7 @@ def cmd_fk(args: argparse.Namespace) -> int:
                     yield [i, "", *nan3, labels[i]]
 
         with _open_out(args.output) as out:
-            write_rows(out, ["sample", "mode", "psi", "theta", "phi", "status"], rows())
+            write_rows(out, ["sample", "mode", *names, "status"], rows())
     _report_unsolved("fk", table, labels, reasons)
     return _finish("fk", table)
 
@@ -285,6 +304,7 @@ def add_commands(sub, design_help: str) -> None:
     p.add_argument("-o", "--output", type=output_file(), metavar="FILE",
                    help="output CSV; its folder must exist (default: stdout)")
     p.add_argument("--design", type=design_arg, default="haptic", help=design_help)
+    add_orientation_option(p, "the input's orientation columns")
     p.set_defaults(func=cmd_ik)
 
     p = sub.add_parser("fk", help="forward kinematics: actuated angles (deg) -> orientations",
@@ -303,4 +323,9 @@ def add_commands(sub, design_help: str) -> None:
                    help="with --sensor: the readings' noise (1-sigma, deg), for the closed "
                         "form's verdicts (its consistency test and uncertainty) (default: "
                         f"{SIGMA_DEG:g}, the paper's)")
+    add_orientation_option(p, "the output's orientation columns")
+    p.add_argument("--covariance", action="store_true",
+                   help="with --sensor: add the six unique entries of the 3x3 covariance in "
+                   "{B} (rad^2), cov_xx, cov_xy, cov_xz, cov_yy, cov_yz, cov_zz (the order of "
+                   "sensor_msgs/Imu.orientation_covariance) (default off)")
     p.set_defaults(func=cmd_fk)
