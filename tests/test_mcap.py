@@ -285,3 +285,16 @@ def test_csv_writer_covariance_columns_equal_the_table():
     np.testing.assert_allclose([float(c) for c in cells[8:]], records.table[0, 10:16],
                                rtol=1e-15, atol=0)
     assert float(cells[4]) == pytest.approx(records.table[0, 4], rel=1e-15)
+
+
+def test_calibration_log_from_a_library_bag(tmp_path):
+    _, t, joints = samples(5)
+    path = tmp_path / "bag.mcap"
+    library_bag(path, t, np.column_stack([joints, np.zeros(5)]), [*SENSORS, "gripper"])
+    sensors, z = smcap.log_from_bag(path)
+    assert sensors == SENSORS
+    np.testing.assert_array_equal(z, joints)
+    library_bag(path, t, joints[:, :3], SENSORS[:3])
+    with pytest.raises(smcap.McapInputError, match="message 0 of /joint_states .* theta3A is "
+                                                   "missing"):
+        smcap.log_from_bag(path, sensors=SENSORS)

@@ -233,7 +233,12 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     if args.log is None:
         raise InputError("calibrate: expected a log CSV (or --plan N)")
     wanted = _sensor_list(args.sensors) if args.sensors else None
-    sensors, z = read_log(args.log, wanted)
+    if str(args.log).endswith(".mcap"):  # a ROS 2 bag of JointState messages (docs/ROS2.md)
+        from ..stream.mcap import log_from_bag
+
+        sensors, z = log_from_bag(args.log, sensors=wanted)
+    else:
+        sensors, z = read_log(args.log, wanted)
     # the truth of a simulated log is read before the fit: a bad file fails at once
     truth = Design.from_toml(args.truth) if args.truth else None
     truth_R = _read_poses(args.truth_poses) if args.truth_poses else None

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, SpmkinError
-from ..sensors import parse_sensor
+from ..sensors import ALL_SENSORS, parse_sensor
 from ..status import Status
 from .parse import MAX_ABS_DEG, ParsedBatch, clip
 from .sinks import Record, RecordBatch, orientation_columns
@@ -379,6 +379,38 @@ def read_joint_states(path, topic: str, sensors: Sequence[str],
     return ParsedBatch(offset, np.concatenate(rows) if rows else np.empty(0, np.int64),
                        np.concatenate([p.t for p in parts]) if parts else np.empty(0),
                        values, bad)
+
+
+def log_from_bag(path, topic: str = "/joint_states", sensors: Sequence[str] | None = None,
+                 joint_map: Mapping[str, str] | None = None) -> tuple[tuple[str, ...], np.ndarray]:
+    """Sensors and readings (n, m) rad of a JointState topic, as ``spmkin calibrate`` reads a
+    log: every message must be good (the first bad one raises :class:`McapInputError` naming
+    it). Without ``sensors``, the sensors named (or mapped) in the first message.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = os.path.join(tmp, "x.mcap")
+    ...     write_joint_states(path, [0.0], {"theta1A": [0.1], "theta3A": [0.2], "x": [0.0]})
+    ...     log_from_bag(path)
+    (('theta1A', 'theta3A'), array([[0.1, 0.2]]))
+    """
+    if sensors is None:
+        first = next(iter(joint_state_batches(path, topic, batch=1)), ([], 0.0))[0]
+        if not first:
+            raise McapInputError(f"Expected JointState messages on {topic} in {str(path)!r}, "
+                                 "got none")
+        known = {**{s: s for s in ALL_SENSORS}, **dict(joint_map or {})}
+        sensors = tuple(dict.fromkeys(known[n] for n in first[0].name if n in known))
+        if not sensors:
+            raise McapInputError(f"Expected joints named as spmkin sensors (or a joint map) in "
+                                 f"{str(path)!r}, got {list(first[0].name)}")
+    got = read_joint_states(path, topic, sensors, joint_map)
+    if got.bad:
+        pos, t, message = got.bad[0]
+        raise McapInputError(f"{str(path)!r}, message {pos} of {topic} (t = {t!r} s): {message}")
+    return tuple(sensors), got.values
 
 
 def _stamp(t: float) -> tuple[int, int]:
