@@ -298,3 +298,29 @@ def test_calibration_log_from_a_library_bag(tmp_path):
     with pytest.raises(smcap.McapInputError, match="message 0 of /joint_states .* theta3A is "
                                                    "missing"):
         smcap.log_from_bag(path, sensors=SENSORS)
+
+
+def test_cdr_bytes_equal_the_general_encoder():
+    from mcap_ros2._dynamic import serialize_dynamic
+
+    from spmkin.stream import cdr
+    rng = np.random.default_rng(3)
+    enc = {k: serialize_dynamic(k, v)[k] for k, v in smcap.MSGDEFS.items()}
+    for frame in ("", "b", "spmkin_base", "abcdefgh"):
+        v = rng.normal(size=37).tolist()
+        header = {"stamp": {"sec": 5, "nanosec": 7}, "frame_id": frame}
+        imu = {"header": header, "orientation": dict(zip("xyzw", v[:4], strict=True)),
+               "orientation_covariance": v[4:13],
+               "angular_velocity": dict(zip("xyz", v[13:16], strict=True)),
+               "angular_velocity_covariance": v[16:25],
+               "linear_acceleration": dict(zip("xyz", v[25:28], strict=True)),
+               "linear_acceleration_covariance": v[28:37]}
+        assert enc["sensor_msgs/msg/Imu"](imu) == cdr.imu(5, 7, frame, v)
+        q = {"header": header, "quaternion": dict(zip("xyzw", v[:4], strict=True))}
+        assert enc["geometry_msgs/msg/QuaternionStamped"](q) == \
+            cdr.quaternion_stamped(5, 7, frame, v[:4])
+        d = {"level": 2, "name": "spmkin stream", "message": "glitch: é" + frame,
+             "hardware_id": frame, "values": [{"key": "t", "value": "0.1"},
+                                              {"key": "status", "value": frame}]}
+        assert enc["diagnostic_msgs/msg/DiagnosticStatus"](d) == cdr.diagnostic_status(
+            2, "spmkin stream", "glitch: é" + frame, frame, [("t", "0.1"), ("status", frame)])

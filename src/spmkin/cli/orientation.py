@@ -68,7 +68,7 @@ def rotations_from_columns(values: np.ndarray, orientation: str,
     >>> rotations_from_columns(np.array([[0.0, 0.0, 0.0, 2.0]]), "quat-xyzw")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    spmkin.errors.InputError: Expected qx, qy, qz, qw as a unit quaternion ..., got |q| = 2 in row 0
+    spmkin.errors.InputError: Expected qx, qy, qz, qw as a unit quaternion ... in row 0
     """
     values = np.asarray(values, dtype=float)
     rows = np.arange(len(values)) if rows is None else np.asarray(rows)

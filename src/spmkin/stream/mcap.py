@@ -40,6 +40,7 @@ import numpy as np
 from ..errors import InputError, SpmkinError
 from ..sensors import ALL_SENSORS, parse_sensor
 from ..status import Status
+from . import cdr
 from .parse import MAX_ABS_DEG, ParsedBatch, clip
 from .sinks import Record, RecordBatch, orientation_columns
 
@@ -486,17 +487,24 @@ class McapRecordWriter:
         if message not in ORIENTATION_MESSAGES:
             raise InputError(f"Expected message as one of {', '.join(ORIENTATION_MESSAGES)}, "
                              f"got {message!r}")
-        _, _, writer_mod = ros_libraries()
+        ros_libraries()
+        from mcap.writer import Writer  # the container; the messages are encoded by .cdr
+
         self.message, self.topic, self.status_topic = message, topic, status_topic
         self.frame_id = frame_id
         self.dropped = 0
         self.counts = {"orientation": 0, "status": 0}
-        self._w = writer_mod.Writer(stream)
+        self._w = Writer(stream)
+        self._w.start(profile="ros2", library="spmkin")
         kind = "sensor_msgs/msg/Imu" if message == "imu" else "geometry_msgs/msg/QuaternionStamped"
-        self._schema = self._w.register_msgdef(kind, MSGDEFS[kind])
         status = "diagnostic_msgs/msg/DiagnosticStatus"
-        self._status = self._w.register_msgdef(status, MSGDEFS[status])
+        self._channel = self._w.register_channel(
+            topic, "cdr", self._w.register_schema(kind, "ros2msg", MSGDEFS[kind].encode()))
+        self._status = self._w.register_channel(
+            status_topic, "cdr",
+            self._w.register_schema(status, "ros2msg", MSGDEFS[status].encode()))
         self._last_ns = 0
+        self._finished = False
 
     def warm_up(self) -> None:
         """Nothing to load (the encoders are built on the first message).
@@ -536,42 +544,37 @@ class McapRecordWriter:
                 self._last_ns = sec * 10**9 + nsec
             ns = self._last_ns
             sec, nsec = divmod(ns, 10**9)
-            header = {"stamp": {"sec": int(sec), "nanosec": int(nsec)},
-                      "frame_id": self.frame_id}
             q = quat[i]
             sigma = math.radians(table[i, 8])
             if np.isfinite(q).all():
-                self._w.write_message(self.topic, self._schema,
-                                      self._orientation(header, q, table[i], has_cov, sigma),
-                                      log_time=ns)
+                self._w.add_message(self._channel, log_time=ns, publish_time=ns,
+                                    data=self._orientation(sec, nsec, q, table[i], has_cov,
+                                                           sigma))
                 self.counts["orientation"] += 1
             code = labels[i]
             level = (LEVEL_OK if code == "ok" else
                      LEVEL_WARN if code in _WARN else LEVEL_ERROR)
             text = code + (f": {errors[i]}" if errors[i] else "")
-            self._w.write_message(self.status_topic, self._status, {
-                "level": level, "name": "spmkin stream", "message": text,
-                "hardware_id": self.frame_id,
-                "values": [{"key": "t", "value": repr(t)}, {"key": "status", "value": code},
-                           {"key": "sigma_deg", "value": repr(float(table[i, 8]))}]},
-                log_time=ns)
+            self._w.add_message(self._status, log_time=ns, publish_time=ns,
+                                data=cdr.diagnostic_status(
+                                    level, "spmkin stream", text, self.frame_id,
+                                    [("t", repr(t)), ("status", code),
+                                     ("sigma_deg", repr(float(table[i, 8])))]))
             self.counts["status"] += 1
 
-    def _orientation(self, header, q, row, has_cov: bool, sigma: float) -> dict:
-        quaternion = {"x": q[0], "y": q[1], "z": q[2], "w": q[3]}
+    def _orientation(self, sec: int, nsec: int, q, row, has_cov: bool, sigma: float) -> bytes:
+        xyzw = q.tolist()
         if self.message == "quaternion":
-            return {"header": header, "quaternion": quaternion}
+            return cdr.quaternion_stamped(sec, nsec, self.frame_id, xyzw)
         if has_cov and np.isfinite(row[10:16]).all():
             xx, xy, xz, yy, yz, zz = row[10:16].tolist()
             cov = [xx, xy, xz, xy, yy, yz, xz, yz, zz]
         else:  # the scalar sigma only: sigma^2 I bounds the covariance from above
             s2 = sigma * sigma
             cov = [s2, 0.0, 0.0, 0.0, s2, 0.0, 0.0, 0.0, s2]
-        unknown = [-1.0] + [0.0] * 8
-        zero = {"x": 0.0, "y": 0.0, "z": 0.0}
-        return {"header": header, "orientation": quaternion, "orientation_covariance": cov,
-                "angular_velocity": zero, "angular_velocity_covariance": unknown,
-                "linear_acceleration": zero, "linear_acceleration_covariance": unknown}
+        unknown = [-1.0] + [0.0] * 8  # angular velocity, linear acceleration: not estimated
+        return cdr.imu(sec, nsec, self.frame_id,
+                       [*xyzw, *cov, 0.0, 0.0, 0.0, *unknown, 0.0, 0.0, 0.0, *unknown])
 
     def close(self) -> None:
         """Finish the file (its summary and index).
@@ -585,4 +588,6 @@ class McapRecordWriter:
         >>> out.getvalue()[:5]
         b'\\x89MCAP'
         """
-        self._w.finish()
+        if not self._finished:
+            self._w.finish()
+            self._finished = True
