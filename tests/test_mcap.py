@@ -324,3 +324,33 @@ def test_cdr_bytes_equal_the_general_encoder():
                                               {"key": "status", "value": frame}]}
         assert enc["diagnostic_msgs/msg/DiagnosticStatus"](d) == cdr.diagnostic_status(
             2, "spmkin stream", "glitch: é" + frame, frame, [("t", "0.1"), ("status", frame)])
+
+
+def test_joint_state_decoder_equals_the_general_decoder(tmp_path):
+    from spmkin.stream import cdr
+    rng = np.random.default_rng(5)
+    path = tmp_path / "bag.mcap"
+    with open(path, "wb") as fh:
+        w = Writer(fh)
+        schema = w.register_msgdef("sensor_msgs/msg/JointState", JOINT_STATE_DEF)
+        for i in range(40):
+            k = int(rng.integers(0, 6))
+            w.write_message("/j", schema, {
+                "header": {"stamp": {"sec": i, "nanosec": 3 * i}, "frame_id": "f" * (i % 7)},
+                "name": ["n" * int(rng.integers(0, 9)) for _ in range(k)],
+                "position": rng.normal(size=k).tolist(),
+                "velocity": rng.normal(size=int(rng.integers(0, 3))).tolist(),
+                "effort": rng.normal(size=i % 2).tolist()}, log_time=i)
+        w.finish()
+    with open(path, "rb") as fh:
+        for _, _, message, ref in make_reader(
+                fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+            got = cdr.joint_state(message.data)
+            assert (got.header.stamp.sec, got.header.stamp.nanosec, got.header.frame_id) == \
+                (ref.header.stamp.sec, ref.header.stamp.nanosec, ref.header.frame_id)
+            assert got.name == list(ref.name)
+            for f in ("position", "velocity", "effort"):
+                assert getattr(got, f) == list(getattr(ref, f))
+            with pytest.raises(ValueError):
+                cdr.joint_state(message.data[: len(message.data) // 2 + 1] if got.position
+                                else message.data[:6])

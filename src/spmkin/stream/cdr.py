@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Sequence
+from typing import NamedTuple
 
 _HEAD = b"\x00\x01\x00\x00"
 _U32 = struct.Struct("<I")
@@ -102,3 +103,88 @@ def diagnostic_status(level: int, name: str, message: str, hardware_id: str,
         b.string(key)
         b.string(value)
     return b.bytes()
+
+
+class Time(NamedTuple):
+    """``builtin_interfaces/Time``."""
+
+    sec: int
+    nanosec: int
+
+
+class Header(NamedTuple):
+    """``std_msgs/Header``."""
+
+    stamp: Time
+    frame_id: str
+
+
+class JointState(NamedTuple):
+    """``sensor_msgs/JointState``, decoded by :func:`joint_state`."""
+
+    header: Header
+    name: list[str]
+    position: list[float]
+    velocity: list[float]
+    effort: list[float]
+
+
+def joint_state(data: bytes) -> JointState:
+    """Decode a ``sensor_msgs/JointState`` (little-endian CDR); ``ValueError`` for anything
+    else (a big-endian message, a truncated one), so that the caller can fall back to the
+    general decoder.
+
+    Examples
+    --------
+    >>> import struct
+    >>> body = (struct.pack("<iII", 3, 4, 1) + b"\\x00" + b"\\x00" * 3 + struct.pack("<I", 1)
+    ...         + struct.pack("<I", 2) + b"a\\x00" + b"\\x00" * 2 + struct.pack("<I", 1)
+    ...         + struct.pack("<d", 0.5) + struct.pack("<II", 0, 0))
+    >>> m = joint_state(b"\\x00\\x01\\x00\\x00" + body)
+    >>> m.header.stamp, m.name, m.position
+    (Time(sec=3, nanosec=4), ['a'], [0.5])
+    """
+    if data[:2] != b"\x00\x01":
+        raise ValueError("not little-endian CDR")
+    view = memoryview(data)[4:]
+    end = len(view)
+    pos = 0
+
+    def u32() -> int:
+        nonlocal pos
+        pos += -pos % 4
+        if pos + 4 > end:
+            raise ValueError("truncated")
+        (v,) = _U32.unpack_from(view, pos)
+        pos += 4
+        return v
+
+    def string() -> str:
+        nonlocal pos
+        n = u32()
+        if n < 1 or pos + n > end:
+            raise ValueError("bad string")
+        text = bytes(view[pos:pos + n - 1]).decode()
+        pos += n
+        return text
+
+    def doubles() -> list[float]:
+        nonlocal pos
+        n = u32()
+        if n:
+            pos += -pos % 8
+            if pos + 8 * n > end:
+                raise ValueError("truncated")
+            out = list(struct.unpack_from(f"<{n}d", view, pos))
+            pos += 8 * n
+            return out
+        return []
+
+    if end < 8:
+        raise ValueError("truncated")
+    sec, nanosec = _STAMP.unpack_from(view, 0)
+    pos = 8
+    frame = string()
+    names = [string() for _ in range(u32())]
+    return JointState(Header(Time(sec, nanosec), frame), names, doubles(), doubles(),
+                      doubles())

@@ -30,6 +30,7 @@ Out (:class:`McapRecordWriter`), per record, stamped with its ``t``:
 from __future__ import annotations
 
 import math
+import struct
 import time
 import tomllib
 from collections.abc import Iterator, Mapping, Sequence
@@ -329,20 +330,31 @@ def joint_state_batches(path, topic: str, batch: int = BATCH) -> Iterator[tuple[
                              f"{topics[topic]}")
     reader_mod, decoder_mod, _ = ros_libraries()
     count = 0
+    general = decoder_mod.DecoderFactory()
     with open(path, "rb") as fh:
-        reader = reader_mod.make_reader(fh, decoder_factories=[decoder_mod.DecoderFactory()])
-        it = reader.iter_decoded_messages(topics=[topic], log_time_order=False)
+        reader = reader_mod.make_reader(fh)
+        it = reader.iter_messages(topics=[topic], log_time_order=False)
         out: list = []
         while True:
             try:
-                item = next(it)
+                schema, channel, message = next(it)
+                try:  # the fixed layout by struct; anything else by the general decoder
+                    decoded = cdr.joint_state(message.data)
+                except (ValueError, struct.error):
+                    decode = general.decoder_for(channel.message_encoding, schema)
+                    if decode is None:
+                        raise McapInputError(f"Expected {topic} in CDR, got "
+                                             f"{channel.message_encoding!r}") from None
+                    decoded = decode(message.data)
             except StopIteration:
                 break
+            except McapInputError:
+                raise
             except Exception as exc:  # noqa: BLE001 - a corrupt chunk, a bad CRC, ...
                 raise McapInputError(f"Expected {str(path)!r} as a readable MCAP file, got "
                                      f"{type(exc).__name__}: {exc} after {count} messages of "
                                      f"{topic}") from None
-            out.append(item.decoded_message)
+            out.append(decoded)
             count += 1
             if len(out) >= batch:
                 yield out, time.perf_counter()
