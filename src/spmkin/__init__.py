@@ -34,14 +34,12 @@ from .rotations import (
     geodesic_angle,
     quaternion_from_rotation,
     rotation_from_euler,
-    rotation_from_rotvec,
-    wrap_angle,
-)
-from .rotations import (
     rotation_from_quaternion,
+    rotation_from_rotvec,
     rotation_from_rpy,
     rotvec_from_rotation,
     rpy_from_rotation,
+    wrap_angle,
 )
 from .sensors import (
     ACTUATED,

@@ -23,7 +23,7 @@ _F64 = {n: struct.Struct(f"<{n}d") for n in (4, 37)}
 
 
 class _Buffer:
-    def __init__(self):
+    def __init__(self) -> None:
         self.parts: list[bytes] = []
         self.size = 0  # bytes after the encapsulation header
 
