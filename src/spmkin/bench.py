@@ -370,6 +370,22 @@ def run_stream_bench(design: Design, quick: bool = False, busy_poll: bool = True
         s = _stream_stats(done.stderr)
         out["file"] = s | {"samples_per_s": s["records"] / s["seconds"], "target_per_s": 1e5}
         out["startup"] = _stream_startup(cmd, lines[0], rounds=1 if quick else 3)
+        try:  # the same samples from a ROS 2 bag (JointState, rad), next to the CSV file
+            from .stream.mcap import write_joint_states
+
+            bag = f"{tmp}/in.mcap"
+            write_joint_states(bag, np.arange(n_file) / 1000.0,
+                               {s: np.radians(rows[:, k]) for k, s in enumerate(sensors)})
+            done = subprocess.run(cmd + ["--mcap-in", bag, "-o", f"{tmp}/out2.csv"],
+                                  capture_output=True, text=True, check=True)
+            s = _stream_stats(done.stderr)
+            out["mcap_file"] = s | {"samples_per_s": s["records"] / s["seconds"]}
+            done = subprocess.run(cmd + ["--mcap-in", bag, "--mcap-out", f"{tmp}/out.mcap"],
+                                  capture_output=True, text=True, check=True)
+            s = _stream_stats(done.stderr)
+            out["mcap_to_mcap"] = s | {"samples_per_s": s["records"] / s["seconds"]}
+        except ImportError:  # the extra ros is not installed
+            pass
         # 1 kHz through a pipe
         n_live = int(1000 * seconds)
         live = cmd + (["--busy-poll"] if busy_poll else [])
@@ -487,4 +503,8 @@ def format_stream_report(s: dict) -> str:
         f"  UDP at 1 kHz: p50 {u['p50_us']:.0f} us, p99 {u['p99_us']:.0f} us, max "
         f"{u['max_us']:.0f} us; {u['received']}/{u['sent']} received (p99 target 200 us: "
         f"{'met' if u['p99_us'] <= 200 else 'NOT met'})",
-    ])
+    ] + [f"  {label}: {s[key]['samples_per_s']:.3g} samples/s "
+         f"({s[key]['samples_per_s'] / f['samples_per_s']:.2f} x the CSV file)"
+         for key, label in (("mcap_file", "from a ROS 2 bag (JointState) to CSV"),
+                            ("mcap_to_mcap", "from a bag to a bag (Imu + status)"))
+         if key in s])
