@@ -354,3 +354,18 @@ def test_joint_state_decoder_equals_the_general_decoder(tmp_path):
             with pytest.raises(ValueError):
                 cdr.joint_state(message.data[: len(message.data) // 2 + 1] if got.position
                                 else message.data[:6])
+
+
+def test_joint_state_bytes_equal_the_general_encoder():
+    from mcap_ros2._dynamic import serialize_dynamic
+
+    from spmkin.stream import cdr
+    enc = serialize_dynamic("sensor_msgs/msg/JointState", JOINT_STATE_DEF)[
+        "sensor_msgs/msg/JointState"]
+    rng = np.random.default_rng(9)
+    for k in range(6):
+        names = ["j" * int(rng.integers(0, 7)) for _ in range(k)]
+        pos = rng.normal(size=k).tolist()
+        ref = enc({"header": {"stamp": {"sec": k, "nanosec": 9}, "frame_id": "x" * k},
+                   "name": names, "position": pos, "velocity": [], "effort": []})
+        assert cdr.joint_state_bytes(k, 9, "x" * k, names, pos) == ref

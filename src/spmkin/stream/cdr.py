@@ -83,6 +83,33 @@ def quaternion_stamped(sec: int, nanosec: int, frame_id: str, q: Sequence[float]
     return b.bytes()
 
 
+def joint_state_bytes(sec: int, nanosec: int, frame_id: str, names: Sequence[str],
+                      position: Sequence[float]) -> bytes:
+    """``sensor_msgs/JointState`` with ``names`` and ``position`` (velocity and effort
+    empty), the inverse of :func:`joint_state`.
+
+    Examples
+    --------
+    >>> m = joint_state(joint_state_bytes(1, 2, "", ["a", "bc"], [0.5, -1.0]))
+    >>> m.name, m.position, m.velocity
+    (['a', 'bc'], [0.5, -1.0], [])
+    """
+    b = _Buffer()
+    b.header(sec, nanosec, frame_id)
+    b.align(4)
+    b.put(_U32.pack(len(names)))
+    for n in names:
+        b.string(n)
+    b.align(4)
+    b.put(_U32.pack(len(position)))
+    if len(position):
+        b.align(8)
+        b.put(struct.pack(f"<{len(position)}d", *position))
+    b.align(4)
+    b.put(b"\x00" * 8)  # velocity, effort: empty sequences
+    return b.bytes()
+
+
 def diagnostic_status(level: int, name: str, message: str, hardware_id: str,
                       values: Sequence[tuple[str, str]]) -> bytes:
     """``diagnostic_msgs/DiagnosticStatus`` with its ``values`` as (key, value) pairs.

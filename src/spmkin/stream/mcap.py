@@ -449,7 +449,7 @@ def write_joint_states(path, t, readings: Mapping[str, Sequence[float]],
     ...     mcap_topics(path)
     {'/joint_states': 'sensor_msgs/msg/JointState'}
     """
-    _, _, writer_mod = ros_libraries()
+    ros_libraries()
     ts = np.asarray(t, dtype=float)
     sensors = list(readings)
     cols = np.column_stack([np.asarray(readings[s], float) for s in sensors]) if sensors \
@@ -459,20 +459,24 @@ def write_joint_states(path, t, readings: Mapping[str, Sequence[float]],
                          f"for {cols.shape[0]} samples")
     label = [(names or {}).get(s, s) for s in sensors]
     if hasattr(path, "write"):  # an open binary file
-        _write_joint_states(writer_mod.Writer(path), topic, ts, cols, label)
+        _write_joint_states(path, topic, ts, cols, label)
         return
     with open(path, "wb") as fh:
-        _write_joint_states(writer_mod.Writer(fh), topic, ts, cols, label)
+        _write_joint_states(fh, topic, ts, cols, label)
 
 
-def _write_joint_states(w, topic, ts, cols, label) -> None:
-    schema = w.register_msgdef(JOINT_STATE, MSGDEFS[JOINT_STATE])
+def _write_joint_states(stream, topic, ts, cols, label) -> None:
+    from mcap.writer import Writer  # the container; the messages are encoded by .cdr
+
+    w = Writer(stream)
+    w.start(profile="ros2", library="spmkin")
+    channel = w.register_channel(topic, "cdr", w.register_schema(
+        JOINT_STATE, "ros2msg", MSGDEFS[JOINT_STATE].encode()))
     for ti, row in zip(ts.tolist(), cols.tolist(), strict=True):
         sec, nsec = _stamp(ti)
-        w.write_message(topic, schema, {
-            "header": {"stamp": {"sec": sec, "nanosec": nsec}, "frame_id": ""},
-            "name": label, "position": row, "velocity": [], "effort": []},
-            log_time=sec * 10**9 + nsec)
+        ns = sec * 10**9 + nsec
+        w.add_message(channel, log_time=ns, publish_time=ns,
+                      data=cdr.joint_state_bytes(sec, nsec, "", label, row))
     w.finish()
 
 
