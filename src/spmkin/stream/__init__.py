@@ -14,7 +14,14 @@ histogram).
 
 Modules: :mod:`.parse` (lines -> readings), :mod:`.solver` (readings -> orientation and
 verdict), :mod:`.sources` and :mod:`.sinks` (where lines come from and records go),
-:mod:`.loop` (the loop); the command line is :mod:`spmkin.cli.stream`.
+:mod:`.loop` (the loop); the command line is :mod:`spmkin.cli.stream`. ROS 2 messages in
+MCAP files (the optional extra ``ros``, imported only when used): :mod:`.mcap` (JointState in,
+Imu / QuaternionStamped and DiagnosticStatus out) and :mod:`.cdr` (their wire format).
+
+With ``covariance=True`` (``--covariance``) the solver also gives the full 3x3 covariance and
+the records carry its six unique entries ``cov_xx .. cov_zz`` (rad^2, in {B}); a writer's
+``orientation`` (``--orientation``) picks the orientation columns (``zxz-deg``, ``rpy-deg``,
+``quat-wxyz``, ``quat-xyzw``, ``matrix``).
 """
 
 from .._special import chi2_quantile
