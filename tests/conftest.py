@@ -7,6 +7,7 @@ checked against.
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -14,7 +15,11 @@ from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-import spmkin
+# the one-line notice of a first compilation (spmkin._kernels.notice) stays out of the CLI's
+# one-line error contract checked on stderr; tests/test_warmup.py checks the notice itself
+os.environ["SPMKIN_COMPILE_NOTICE"] = "0"
+
+import spmkin  # noqa: E402
 
 settings.register_profile(
     "spmkin", deadline=None, max_examples=60, derandomize=True,

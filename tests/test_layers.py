@@ -27,7 +27,7 @@ LAYERS = [
     ("spmkin.plotting", "spmkin.report"),
     ("spmkin.calibration", "spmkin.sweep", "spmkin.stream"),
     ("spmkin.studies",),
-    ("spmkin.bench",),
+    ("spmkin.bench", "spmkin.warmup"),
     ("spmkin.cli",),
     ("spmkin.__main__",),
 ]

@@ -79,8 +79,9 @@ def atomic_output(path: str | os.PathLike | None, *, binary: bool = False,
     target = Path(os.path.realpath(path))  # through a symlink: replace the file it names
     if target.exists() and not target.is_file():
         # a device, a FIFO, /dev/stdout: there is nothing to replace, only a stream to write
-        with open(target, "wb" if binary else "w", **({} if binary else
-                  {"encoding": "utf-8", "newline": newline})) as direct:
+        direct: IO[Any] = (open(target, "wb") if binary else
+                           open(target, "w", encoding="utf-8", newline=newline))
+        with direct:
             yield direct
         return
     folder = target.parent

@@ -13,5 +13,6 @@ samples live here, so that every room calls them by a public name of this layer 
   :mod:`.global_search`, :mod:`.rotations`: the kernels of each room.
 
 The layer depends only on numpy, numba and :mod:`spmkin.status`. Every kernel is compiled
-lazily (``cache=True``): importing spmkin compiles nothing.
+lazily (``cache=True``): importing spmkin compiles nothing; the first compilation of a process
+says so in one line on stderr (:func:`.jit.install_notice`).
 """

@@ -48,7 +48,11 @@ redundant FK +2.9 % by the same measure. Run on a quiet machine, the crossings m
 
 from __future__ import annotations
 
+import os
+import sys
+
 from numba import njit, prange
+from numba.core import event
 
 #: Batches of at least this many samples run on all cores (see the module docstring).
 PARALLEL_THRESHOLD = 512
@@ -102,5 +106,52 @@ def dispatch(n: int, serial, parallel):
     return parallel if n >= PARALLEL_THRESHOLD else serial
 
 
-__all__ = ["PARALLEL_THRESHOLD", "dispatch", "inline_kernel", "kernel", "parallel_kernel",
-           "prange"]
+__all__ = ["NOTICE", "PARALLEL_THRESHOLD", "dispatch", "inline_kernel", "install_notice",
+           "kernel", "parallel_kernel", "prange"]
+
+
+
+# ------------------------------------------------------------------ the compile notice
+# One line on stderr the first time a process compiles a kernel (a cache miss), so that a new
+# install's slow first call says what it is doing. numba fires its "numba:compile" event only
+# when it compiles a function, not when it loads one from the on-disk cache, so a warm
+# install prints nothing. At most once per process, and never when the environment variable
+# SPMKIN_COMPILE_NOTICE is "0" (the test suite sets it, so that the command line's one-line
+# error contract is checked on a cold cache too).
+NOTICE = ("spmkin: compiling the numba kernels on their first use (once per install, then "
+          "cached on disk; `spmkin warmup` compiles them ahead of time)")
+
+
+class _FirstCompile(event.Listener):
+    """Prints :data:`NOTICE` on the first compilation of the process (it stays registered:
+    numba walks its listener list while notifying, which an unregister would disturb)."""
+
+    said = False
+
+    def on_start(self, ev):
+        if not self.said:
+            self.said = True
+            if os.environ.get("SPMKIN_COMPILE_NOTICE", "1") != "0":
+                print(NOTICE, file=sys.stderr, flush=True)
+
+    def on_end(self, ev):
+        pass
+
+
+def install_notice() -> None:
+    """Listen for the process's first compilation (idempotent; done when this module loads).
+
+    Examples
+    --------
+    >>> install_notice(); install_notice()  # nothing changes
+    """
+    global _installed
+    if not _installed:
+        event.register("numba:compile", _FirstCompile())
+        _installed = True
+
+
+_installed = False
+
+
+install_notice()
