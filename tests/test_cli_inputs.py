@@ -1,5 +1,5 @@
-"""Regression tests for the hostile review's findings on the command line, the stream and
-calibration (/work/wt/findings.md: 2c, 3, 4, 7, 8)."""
+"""Unusual inputs to the command line, the stream and calibration: each is one line naming
+the argument or file and exit code 2, never a traceback or a silent default."""
 
 from __future__ import annotations
 

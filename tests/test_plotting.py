@@ -1,4 +1,4 @@
-"""figure_mechanism with labels but no colours used to raise TypeError (zip over None)."""
+"""The mechanism drawing: labels without colours (used to raise TypeError, zip over None)."""
 
 import spmkin
 from spmkin.plotting.mechanism import figure_mechanism

@@ -1,4 +1,6 @@
-"""Regression tests for the hostile review's findings on the core modules (findings 4-8)."""
+"""Extreme and malformed inputs to the core modules, and result types that stay linear in their
+failed samples: huge integers, deep or BOM TOML, non-finite values, non-rotations, booleans as
+numbers, thresholds out of range (each a typed error naming the argument)."""
 
 from __future__ import annotations
 
