@@ -85,3 +85,14 @@ def test_a_killed_ik_keeps_the_previous_output(tmp_path, sig):
     assert out.read_text() == "previous output\n"
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
     assert len(err.strip().splitlines()) == 1 and "earlier files are as they were" in err
+
+
+def test_a_missing_optional_package_is_one_line_naming_its_extra(tmp_path):
+    # matplotlib made unimportable in a child: `spmkin draw` names the extra, exit code 2
+    code = ("import sys; sys.modules['matplotlib'] = None; from spmkin.cli import main; "
+            f"sys.exit(main(['draw', '--euler', '135', '54.7', '30', '-o', {str(tmp_path / 'm.png')!r}]))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "spmkin[plot]" in lines[0] and "matplotlib" in lines[0]

@@ -25,6 +25,7 @@ import sys
 from .._version import __version__
 from ..design import PRESETS
 from ..errors import SpmkinError
+from ..extras import missing
 from . import bench, calibration, designs, kinematics, stream, studies, sweep, warmup
 from .args import EXIT_BAD_INPUT, Parser
 
@@ -113,6 +114,12 @@ def main(argv: list[str] | None = None) -> int:
             devnull = os.open(os.devnull, os.O_WRONLY)
             os.dup2(devnull, sys.stdout.fileno())
         return 0
+    except ModuleNotFoundError as exc:  # an optional package: name its extra
+        err = missing(exc)
+        if err is None or os.environ.get("SPMKIN_TRACEBACK"):
+            raise
+        print(f"{prog}: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except (SpmkinError, OSError, ValueError) as exc:
         if os.environ.get("SPMKIN_TRACEBACK"):
             raise
