@@ -90,7 +90,8 @@ def test_a_killed_ik_keeps_the_previous_output(tmp_path, sig):
 def test_a_missing_optional_package_is_one_line_naming_its_extra(tmp_path):
     # matplotlib made unimportable in a child: `spmkin draw` names the extra, exit code 2
     code = ("import sys; sys.modules['matplotlib'] = None; from spmkin.cli import main; "
-            f"sys.exit(main(['draw', '--euler', '135', '54.7', '30', '-o', {str(tmp_path / 'm.png')!r}]))")
+            "sys.exit(main(['draw', '--euler', '135', '54.7', '30', '-o', "
+            f"{str(tmp_path / 'm.png')!r}]))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=300)
     assert proc.returncode == 2, proc.stderr
