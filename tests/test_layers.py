@@ -14,8 +14,8 @@ SRC = Path(spmkin.__file__).parent
 #: Rank of each room, lowest first. A module may import only rooms of a lower rank, or its
 #: siblings inside the same package (a package's rooms share a rank).
 LAYERS = [
-    ("spmkin.errors", "spmkin._version", "spmkin._special", "spmkin.extras"),
-    ("spmkin.boundary",),
+    ("spmkin.errors", "spmkin._version", "spmkin._special"),
+    ("spmkin.boundary", "spmkin.extras"),
     ("spmkin.status", "spmkin.sensors", "spmkin.timing", "spmkin.atomic"),
     ("spmkin._kernels",),
     ("spmkin.rotations",),

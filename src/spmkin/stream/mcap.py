@@ -38,7 +38,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError, SpmkinError
+from ..errors import InputError
+from ..extras import MissingDependencyError
 from ..sensors import ALL_SENSORS, parse_sensor
 from ..status import Status
 from . import cdr
@@ -90,8 +91,9 @@ _LABELS = {int(c): c.label for c in Status}
 _WARN = {Status.NEAR_SINGULAR.label, Status.GLITCH.label, Status.INCONSISTENT.label}
 
 
-class MissingExtraError(SpmkinError, ImportError):
-    """The optional packages of an extra are not installed.
+class MissingExtraError(MissingDependencyError):
+    """The packages of the extra ``ros`` are not installed (a
+    :class:`spmkin.extras.MissingDependencyError`).
 
     Examples
     --------
