@@ -109,7 +109,7 @@ def test_bad_design_and_missing_file(tmp_path, poses, capsys):
     assert "does not exist" in capsys.readouterr().err
     toml = tmp_path / "d.toml"
     toml.write_text("alpha1_deg = 90\nalpha2_deg = 90\nbeta_deg = 54.7356103172\n"
-                    "eta0_deg = 90\n")
+                    "eta0_deg = 90\nworking_mode = [1, 1, 1]\n")
     assert main(["ik", "--design", str(toml), str(poses)]) == 0
 
 

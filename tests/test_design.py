@@ -109,9 +109,14 @@ def test_toml_round_trip(tmp_path):
         ("alpha1_deg = 60\nbeta_deg = 50\n", "alpha2_deg"),
         ("alpha1_deg = 60\nalpha2_deg = 90\nbeta_deg = 50\nlength = 3\n", "length"),
         ("alpha1_deg = 'sixty'\nalpha2_deg = 90\nbeta_deg = 50\n", "alpha1_deg"),
-        ("alpha1_deg = 60\nalpha2_deg = 190\nbeta_deg = 50\n", "alpha2"),
-        ("alpha1_deg = 60\nalpha2_deg = 90\nbeta_deg = 50\nworking_mode = [1, 2, 1]\n",
-         "working_mode"),
+        ("alpha1_deg = 60\nalpha2_deg = 190\nbeta_deg = 50\neta0_deg = 0\n"
+         "working_mode = [1, 1, 1]\n", "alpha2"),
+        ("alpha1_deg = 60\nalpha2_deg = 90\nbeta_deg = 50\neta0_deg = 0\n"
+         "working_mode = [1, 2, 1]\n", "working_mode"),
+        ("alpha1_deg = 60\nalpha2_deg = 90\nbeta_deg = 50\nworking_mode = [1, 1, 1]\n",
+         "missing the key 'eta0_deg'"),
+        ("alpha1_deg = 60\nalpha2_deg = 90\nbeta_deg = 50\neta0_deg = 0\n",
+         "missing the key 'working_mode'"),
         ("alpha1_deg = = 60\n", "not valid TOML"),
     ],
 )
