@@ -23,6 +23,7 @@ from ..errors import InputError
 from ..fusion.bound import sigma_array
 from ..inverse import inverse_kinematics
 from ..sensors import ALL_SENSORS
+from .checks import count, real_in, seed_value
 from .model import ALL_PARAMETERS, Chart, resolve_parameters
 from .simulate import DEFAULT_SENSORS, random_poses
 from .solve import Problem, choose_held, evaluate, gauge_spans, information
@@ -131,8 +132,13 @@ def calibration_poses(design: Design, n: int, params="offsets",
     >>> plan.R.shape
     (40, 3, 3)
     """
-    if not isinstance(n, int | np.integer) or n < 1:
-        raise InputError(f"n: expected a positive number of poses, got {n!r}")
+    if not isinstance(design, Design):
+        raise InputError(f"Expected design as a spmkin.Design, got {type(design).__name__}")
+    n = count(n, "n", 1)
+    seed = seed_value(seed)
+    if candidates is not None:
+        candidates = count(candidates, "candidates", 1)
+    max_reach = real_in(max_reach, "max_reach", 0.0, 1.0, low_open=True)
     sensors = tuple(sensors)
     if len(sensors) < 4:
         raise InputError(f"sensors: expected at least 4 sensors, got {list(sensors)}")

@@ -25,7 +25,9 @@ from ..design import Design
 from ..errors import InputError
 from ..fusion import crb
 from ..inverse import inverse_kinematics
+from ..rotations import as_rotation
 from ..sensors import ACTUATED, ALL_SENSORS, readings_from_joints
+from .checks import count, real_in, seed_value
 from .model import ALL_PARAMETERS, Chart, frame_rotated, rodrigues
 
 DEFAULT_SENSORS = ACTUATED + ("theta2A", "theta3A")
@@ -108,8 +110,8 @@ def perturbed(design: Design, scale: float, seed: int = 0) -> AsBuilt:
     """
     if not isinstance(design, Design):
         raise InputError(f"Expected design as a spmkin.Design, got {type(design).__name__}")
-    if not (isinstance(scale, int | float) and math.isfinite(scale) and scale >= 0):
-        raise InputError(f"scale: expected a non-negative number (rad), got {scale!r}")
+    scale = real_in(scale, "scale (rad)", 0.0, math.pi)
+    seed = count(seed, "seed", 0)
     rng = np.random.default_rng(seed)
     full = Chart(design, azimuth=(True, True, True))
     x = rng.normal(scale=scale, size=30)
@@ -134,6 +136,8 @@ def random_poses(design: Design, n: int, seed=0, *, sensors: Sequence[str] = DEF
     (5, 3, 3)
     """
 
+    n = count(n, "n", 1)
+    seed = seed_value(seed)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     out = []
     have = 0
@@ -209,13 +213,26 @@ def simulate_log(design: Design, n: int | None = None, sigma: float = 0.0, seed:
     >>> sorted(log.readings)[:2], log.R.shape
     (['theta1A', 'theta1B'], (10, 3, 3))
     """
-    rng = np.random.default_rng(seed)
+    if not isinstance(design, Design):
+        raise InputError(f"Expected design as a spmkin.Design, got {type(design).__name__}")
+    rng = np.random.default_rng(seed_value(seed))
+    sigma = real_in(sigma, "sigma (rad)", 0.0, math.pi)
+    outliers = count(outliers, "outliers", 0)
+    outlier_size = real_in(outlier_size, "outlier_size (rad)", 0.0, math.pi)
+    if counts_per_turn is not None:
+        counts_per_turn = count(counts_per_turn, "counts_per_turn", 1)
+    if unreachable not in ("raise", "drop"):
+        raise InputError(f"Expected unreachable as 'raise' or 'drop', got {unreachable!r}")
     if poses is None:
         if n is None:
-            raise InputError("simulate_log: expected n or poses, got neither")
-        R = random_poses(design, int(n), rng, sensors=sensors)
+            raise InputError("Expected n or poses, got neither")
+        R = random_poses(design, count(n, "n", 1), rng, sensors=sensors)
     else:
-        R = np.asarray(poses, dtype=float)
+        if n is not None:
+            raise InputError(f"Expected n or poses, got both (n={n!r})")
+        R = as_rotation(poses)
+        if R.ndim != 3:
+            raise InputError(f"Expected poses of shape (n, 3, 3), got {R.shape}")
     ik = inverse_kinematics(design, R)
     if unreachable == "drop" and not ik.ok.all():
         R = R[ik.ok]
@@ -233,6 +250,8 @@ def simulate_log(design: Design, n: int | None = None, sigma: float = 0.0, seed:
             z = np.round(z / q) * q
         out[s] = np.arctan2(np.sin(z), np.cos(z))
     bad = np.zeros(0, dtype=np.int64)
+    if outliers > len(R):
+        raise InputError(f"Expected outliers <= the number of poses ({len(R)}), got {outliers}")
     if outliers:
         bad = np.sort(rng.choice(len(R), size=int(outliers), replace=False))
         for j in bad:

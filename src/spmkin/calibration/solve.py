@@ -54,13 +54,14 @@ from typing import cast
 import numpy as np
 from scipy.stats import chi2 as chi2_dist
 
-from ..design import Design
+from ..design import Design, ParameterCovariance
 from ..errors import InputError
 from ..fusion import estimate
 from ..fusion.bound import sigma_array
-from ..rotations import as_rotation
+from ..rotations import as_real_array, as_rotation
 from ..sensors import ALL_SENSORS, joints_from_readings, parse_sensor
 from ..status import Status, reason_of
+from .checks import count, real_in
 from .model import (
     ALL_PARAMETERS,
     GAUGE_PRIORITY,
@@ -75,6 +76,10 @@ from .model import (
 
 _FD_STEP = 1e-6
 NULL_TOLERANCE = 1e-9
+
+#: The default spread of a parameter held as too weakly determined (rad): a manufacturing
+#: tolerance of 0.5 deg on every angle of the geometry and every sensor offset.
+PRIOR_SIGMA = math.radians(0.5)
 
 
 def _wrap(a):
@@ -479,8 +484,8 @@ class Calibration:
         >>> Calibration.reason.fget(SimpleNamespace(status=Status.NOT_CONVERGED, verdict=""))
         'not converged'
         """
-        if self.status == Status.INCONSISTENT and self.verdict:
-            return f"inconsistent: {self.verdict}"
+        if self.status in (Status.INCONSISTENT, Status.UNOBSERVABLE) and self.verdict:
+            return f"{reason_of(self.status).split(':')[0]}: {self.verdict}"
         return reason_of(self.status)
 
     @property
@@ -565,7 +570,8 @@ class Calibration:
         f = math.degrees if degrees else float
         unit = "deg" if degrees else "rad"
         # a fit that fails its goodness-of-fit test: its 1-sigmas are not the uncertainty
-        untrusted = getattr(self, "status", Status.OK) == Status.INCONSISTENT
+        untrusted = getattr(self, "status", Status.OK) in (Status.INCONSISTENT,
+                                                           Status.UNOBSERVABLE)
         note = "estimated (1-sigma not trustworthy)" if untrusted else "estimated"
         lines = [f"| parameter | nominal ({unit}) | estimate ({unit}) | 1-sigma ({unit}) | "
                  "change (sigmas) | note |", "| --- | --- | --- | --- | --- | --- |"]
@@ -687,6 +693,7 @@ def gauge_spans(chart: Chart, sel: np.ndarray, at: Design | None = None):
     return out
 
 
+_WEAK = "too weakly determined"
 _BASE = "base frame: a gauge freedom (turning the whole base changes no reading)"
 _PLATFORM = "platform frame: a gauge freedom (turning the platform frame changes no reading)"
 
@@ -694,7 +701,7 @@ _PLATFORM = "platform frame: a gauge freedom (turning the platform frame changes
 def _label(v: np.ndarray, names, spans, weak_sigma: float | None, j: int) -> str:
     v = v / np.linalg.norm(v)
     if weak_sigma is not None:
-        return (f"too weakly determined: predicted 1-sigma {math.degrees(weak_sigma):.3g} deg "
+        return (f"{_WEAK}: predicted 1-sigma {math.degrees(weak_sigma):.3g} deg "
                 "exceeds max_sigma")
     fits = [s.shape[1] > 0 and np.linalg.norm(v - s @ (s.T @ v)) < 1e-3 for s in spans]
     if fits[0]:
@@ -833,7 +840,7 @@ def _readings(readings) -> tuple[tuple[str, ...], np.ndarray]:
         parse_sensor(s)
     cols = []
     for s in sensors:
-        a = np.asarray(readings[s], dtype=float)
+        a = as_real_array(readings[s], f"readings[{s!r}]")
         if a.ndim != 1:
             raise InputError(f"readings[{s!r}]: expected a 1-d array (one reading per pose), "
                              f"got shape {a.shape}")
@@ -851,6 +858,49 @@ def _readings(readings) -> tuple[tuple[str, ...], np.ndarray]:
     return sensors, z
 
 
+def _start(design: Design, sensors, z: np.ndarray, sig: np.ndarray):
+    """The per-pose MLE with the nominal design: (estimate, usable poses)."""
+    plain = design.replace(offsets=(0.0,) * 9, directions=(1,) * 9)
+    joints = {s: joints_from_readings(design, s, z[:, q]) for q, s in enumerate(sensors)}
+    est = estimate(plain, joints, dict(zip(sensors, sig.tolist(), strict=True)))
+    # a nominal model that is not the device fails the chi-square test: that is what
+    # calibration is for, so an inconsistent (or ambiguous) best fit is a good start
+    usable = np.isin(est.status, (Status.OK, Status.INCONSISTENT, Status.NEAR_SINGULAR))
+    usable &= np.isfinite(est.R).all(axis=(-2, -1))
+    return est, usable
+
+
+def _start_misfit(design: Design, sensors, z: np.ndarray, sig: np.ndarray) -> float:
+    est, usable = _start(design, sensors, z, sig)
+    c2 = np.where(usable, np.asarray(est.chi2, dtype=float), np.inf)
+    return float(np.median(c2))
+
+
+def _directions(design: Design, sensors, z: np.ndarray, sig: np.ndarray):
+    """The reading directions that explain the log: an encoder that turns the other way than
+    the nominal design makes the start misfit by the whole angle; each sensor's direction is
+    flipped in turn while that lowers the median chi-square of the start tenfold (greedy)."""
+    best = _start_misfit(design, sensors, z, sig)
+    flipped: list[str] = []
+    limit = float(chi2_dist.isf(1e-4, max(len(sensors) - 3, 1)))
+    for _round in range(len(sensors)):
+        if best <= limit:
+            break
+        trials = []
+        for s in sensors:
+            j = ALL_SENSORS.index(s)
+            d = list(design.directions)
+            d[j] = -d[j]
+            cand = design.replace(directions=tuple(d))
+            trials.append((_start_misfit(cand, sensors, z, sig), s, cand))
+        c, s, cand = min(trials, key=lambda t: t[0])
+        if not c < 0.1 * best:
+            break
+        best, design = c, cand
+        flipped = [f for f in flipped if f != s] if s in flipped else flipped + [s]
+    return design, flipped
+
+
 def _misfit_text(c2: np.ndarray, thresh: float, dof: int) -> str:
     bad = c2 > thresh
     return (f"{int(bad.sum())} of {len(c2)} poses ({100 * bad.mean():.0f} %) fail the "
@@ -861,7 +911,8 @@ def _misfit_text(c2: np.ndarray, thresh: float, dof: int) -> str:
 def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params="offsets",
               reference=None, reference_sigma: float | None = None, *, loss: str = "huber",
               huber: float = 3.0, outlier_p: float = 1e-4, max_sigma: float = math.radians(1.0),
-              max_outliers: float = 0.1, max_iterations: int = 100) -> Calibration:
+              max_outliers: float = 0.1, max_iterations: int = 100,
+              prior_sigma: float | None = PRIOR_SIGMA) -> Calibration:
     """Identify the as-built geometry and sensor offsets of an SPM from a log of its readings.
 
     Parameters
@@ -891,12 +942,21 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     outlier_p : float
         A pose is an outlier when its chi-square exceeds the ``1 - outlier_p`` quantile.
     max_outliers : float
-        Largest fraction of poses dropped as outliers; when more fail the test the model is
-        judged wrong (a warning) and none is dropped.
+        Largest fraction of poses dropped as outliers when the bulk of the log does not fit
+        either (the median pose chi-square beyond the 3/4 quantile of its distribution): the
+        model is then judged wrong and none is dropped. When the bulk fits, the poses that
+        fail the test are gross outliers and are dropped, up to half of the log.
     max_sigma : float
         A direction of the parameters whose predicted 1-sigma exceeds this (rad) is not
         estimated (held at nominal, named in ``held``).
     max_iterations : int
+    prior_sigma : float or None
+        The spread (rad, 1-sigma) of a parameter held as too weakly determined about its
+        nominal value: the manufacturing tolerance, by default :data:`PRIOR_SIGMA` (0.5 deg).
+        Such a parameter enters the covariance as a nuisance (a consider covariance: its
+        deviation leaks into the estimated ones through their correlation), so the 1-sigmas
+        stay honest. ``None``: no prior; a weakly determined parameter then makes the fit
+        ``UNOBSERVABLE``, the parameters named in ``reason``.
 
     Returns
     -------
@@ -926,6 +986,14 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     """
     if not isinstance(design, Design):
         raise InputError(f"design: expected a Design, got {type(design).__name__}")
+    huber = real_in(huber, "huber (sigmas)", 0.0, 1e6, low_open=True)
+    outlier_p = real_in(outlier_p, "outlier_p", 0.0, 1.0, low_open=True, high_open=True)
+    max_sigma = real_in(max_sigma, "max_sigma (rad)", 0.0, math.inf, low_open=True) \
+        if max_sigma != math.inf else math.inf
+    max_outliers = real_in(max_outliers, "max_outliers", 0.0, 1.0, high_open=True)
+    max_iterations = count(max_iterations, "max_iterations", 1)
+    if prior_sigma is not None:
+        prior_sigma = real_in(prior_sigma, "prior_sigma (rad)", 0.0, math.pi, low_open=True)
     sensors, z = _readings(readings)
     n, m = z.shape
     ref = None
@@ -933,9 +1001,10 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
         ref = as_rotation(reference)
         if ref.shape != (n, 3, 3):
             raise InputError(f"reference: expected shape ({n}, 3, 3), got {ref.shape}")
-        if reference_sigma is None or not float(reference_sigma) > 0:
-            raise InputError(f"reference_sigma: expected a positive number (rad) with "
-                             f"reference, got {reference_sigma!r}")
+        if reference_sigma is None:
+            raise InputError("Expected reference_sigma (rad) with reference, got None")
+        reference_sigma = real_in(reference_sigma, "reference_sigma (rad)", 0.0, math.pi,
+                                  low_open=True)
     if m < 4 and not (ref is not None and m >= 3):
         raise InputError(f"readings: expected at least 4 sensors (or 3 with a reference), got "
                          f"{len(sensors)} ({', '.join(sensors)})")
@@ -945,6 +1014,12 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     if loss not in ("huber", "linear"):
         raise InputError(f"loss: expected 'huber' or 'linear', got {loss!r}")
     k = huber if loss == "huber" else None
+    nominal = design
+    if m >= 4:  # an encoder may turn the other way than the drawing says: part of the start
+        design, flipped = _directions(design, sensors, z, sig)
+        notes.extend(f"{s} reads the other way than the nominal design (direction "
+                     f"{design.directions[ALL_SENSORS.index(s)]:+d}): kept in the calibrated "
+                     "design" for s in flipped)
     chart = Chart(design, azimuth=[f"azimuth_w0{leg}" in names for leg in "ABC"])
     sel = np.array([ALL_PARAMETERS.index(nm) for nm in names], dtype=np.int64)
     idx = np.array([ALL_SENSORS.index(s) for s in sensors], dtype=np.int64)
@@ -963,13 +1038,7 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     R0 = np.full((n, 3, 3), np.nan)
     start = np.zeros(n, bool)
     if m >= 4:
-        plain = design.replace(offsets=(0.0,) * 9, directions=(1,) * 9)
-        joints = {s: joints_from_readings(design, s, z[:, q]) for q, s in enumerate(sensors)}
-        est = estimate(plain, joints, dict(zip(sensors, sig.tolist(), strict=True)))
-        # a nominal model that is not the device fails the chi-square test: that is what
-        # calibration is for, so an inconsistent (or ambiguous) best fit is a good start
-        usable = np.isin(est.status, (Status.OK, Status.INCONSISTENT, Status.NEAR_SINGULAR))
-        usable &= np.isfinite(est.R).all(axis=(-2, -1))
+        est, usable = _start(design, sensors, z, sig)
         R0[usable] = est.R[usable]
         start |= usable
     if ref is not None:
@@ -1013,7 +1082,11 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
         c2 = np.sum(ev.r ** 2, axis=1)
         bad = c2 > thresh
         misfit = ""
-        if bad.mean() > max_outliers:
+        # the bulk of the log fits (its median chi-square is below the 3/4 quantile): the
+        # poses beyond the threshold are gross outliers, dropped up to half of the log;
+        # otherwise the model does not explain the log and max_outliers bounds the drop
+        bulk_fits = float(np.median(c2)) <= float(chi2_dist.ppf(0.75, dof))
+        if bad.mean() > (0.5 if bulk_fits else max_outliers):
             misfit = _misfit_text(c2, thresh, dof)
             bad[:] = False
         if not bad.any() and _round > 0:
@@ -1032,6 +1105,18 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     assert ev.JR is not None and ev.Jp is not None  # evaluated with jac=True
     S = information(ev.JR, ev.Jp)
     cov = np.linalg.inv(S[np.ix_(free, free)]) if free else np.zeros((0, 0))
+    # the parameters held as too weakly determined: nuisance with the prior spread (their
+    # deviation from nominal leaks into the estimates through S_fh), or UNOBSERVABLE
+    weak = [i for i, nm in enumerate(names) if held.get(nm, "").startswith(_WEAK)]
+    undetermined = ""
+    leak = np.zeros((len(free), len(weak)))
+    if weak and prior_sigma is None:
+        undetermined = (f"the log does not determine {', '.join(names[i] for i in weak)} "
+                        "(held at nominal: their deviation biases the estimated parameters); "
+                        "give prior_sigma (their tolerance) or a log that spans them")
+    elif weak and free:
+        leak = -cov @ S[np.ix_(free, weak)]  # d x_free / d x_weak
+        cov = cov + (prior_sigma ** 2) * leak @ leak.T
     chi2 = np.full(n, np.nan)
     resid_after = np.full((n, m), np.nan)
     kept = np.concatenate([active, outliers]).astype(np.int64)
@@ -1054,16 +1139,46 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
                    "the model is right and are not trustworthy")
     elif misfit:
         warnings.append(f"the robust fit: {misfit}; no pose dropped")
-    status = (Status.NOT_CONVERGED if not converged else
-              Status.INCONSISTENT if verdict else Status.OK)
+    # too small a chi-square: the sigma given overstates the noise (the 1-sigmas with it)
+    total = float(np.sum(c2_active))
+    if not verdict and total < float(chi2_dist.ppf(outlier_p, total_dof)):
+        ratio = total / total_dof
+        warnings.append(f"chi-square / dof = {ratio:.3g} is below its {outlier_p:g} quantile: "
+                        f"the readings' noise is about {math.sqrt(ratio):.3g} x the sigma given "
+                        "(sigma overstated?), and the 1-sigmas are that much too large")
+    if undetermined:
+        verdict = verdict or undetermined
+    if not converged:
+        status = Status.NOT_CONVERGED
+    elif verdict and verdict != undetermined:
+        status = Status.INCONSISTENT  # fails its goodness-of-fit test
+    elif undetermined:
+        status = Status.UNOBSERVABLE
+    else:
+        status = Status.OK
     xfull = prob.full(x)
-    calibrated = chart.design(xfull)
+    # the calibrated design carries the covariance of the estimated and nuisance parameters
+    pc_names = [names[i] for i in free] + ([names[i] for i in weak] if prior_sigma else [])
+    full_cov = np.zeros((len(pc_names), len(pc_names)))
+    nf = len(free)
+    full_cov[:nf, :nf] = cov
+    if prior_sigma and weak:
+        full_cov[:nf, nf:] = prior_sigma ** 2 * leak
+        full_cov[nf:, :nf] = full_cov[:nf, nf:].T
+        full_cov[nf:, nf:] = prior_sigma ** 2 * np.eye(len(weak))
+    full_cov = 0.5 * (full_cov + full_cov.T)
+    pcov = ParameterCovariance(tuple(pc_names), tuple(map(tuple, full_cov))) \
+        if pc_names and np.all(np.isfinite(full_cov)) else None
+    calibrated = chart.design(xfull).replace(covariance=pcov)
     sig_free = {names[i]: math.sqrt(cov[q, q]) for q, i in enumerate(free)}
     table = []
     for i, nm in enumerate(names):
         nom = chart.nominal_value(nm)
         est = nom + x[i]
-        if nm in held:
+        if nm in held and prior_sigma and held[nm].startswith(_WEAK):
+            table.append(ParameterRow(nm, nom, nom, float(prior_sigma), 0.0, held[nm] +
+                                      "; a nuisance of spread prior_sigma"))
+        elif nm in held:
             table.append(ParameterRow(nm, nom, nom, math.nan, math.nan, held[nm]))
         else:
             s = sig_free[nm]
@@ -1076,7 +1191,7 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
         return {s: float(np.sqrt(np.mean(res[rows_, q] ** 2))) for q, s in enumerate(sensors)}
 
     return Calibration(
-        design=calibrated, nominal=design, parameters=tuple(table),
+        design=calibrated, nominal=nominal, parameters=tuple(table),
         estimated=tuple(names[i] for i in free), covariance=cov, held=held, spectrum=spectrum,
         residuals_before=resid_before, residuals_after=resid_after,
         rms_before=rms(resid_before, poses), rms_after=rms(resid_after, active), chi2=chi2,

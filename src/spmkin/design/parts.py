@@ -365,7 +365,7 @@ class ParameterCovariance:
     """The covariance (rad^2) of some calibration parameters of a design, as a calibration
     left it: what is known of the as-built geometry beyond its nominal value.
 
-    The coordinates are the chart of :mod:`spmkin.calibration.model` *about this design*
+    The coordinates are the chart of :mod:`spmkin.design.chart` *about this design*
     (``x = 0`` is the design itself; the names are its ``ALL_PARAMETERS``); a parameter not
     named is known exactly (its covariance is 0), as the gauge rule makes the six frame
     parameters. :func:`spmkin.fusion.model_noise.model_covariance` turns it into the
