@@ -339,3 +339,104 @@ def test_reversed_encoders_and_weak_directions(haptic):
     assert all("too weakly determined" in why for why in cal.held.values())
     assert np.allclose(cal.design.alpha1_legs, nominal.alpha1_legs, atol=1e-14)
     assert np.allclose(cal.design.alpha2_legs, nominal.alpha2_legs, atol=1e-14)
+
+
+# ---------------------------------------------------------------------- honesty (issue 17)
+def _narrow(design, n, rng, tilt=3 * DEG, phi=10 * DEG):
+    from scipy.spatial.transform import Rotation
+    out: list = []
+    while len(out) < n:
+        R = Rotation.from_rotvec(rng.uniform(-tilt, tilt, (n, 3))).as_matrix() @ \
+            design.central_rotation(rng.uniform(-phi, phi, n))
+        out.extend(R[inverse_kinematics(design, R).ok])
+    return np.array(out[:n])
+
+
+def _coverage(cal, truth):
+    from spmkin.calibration.solve import truth_coordinates
+    z = np.array([v[2] for v in cal.compare(truth).values()])
+    idx = [ALL_PARAMETERS.index(n) for n in cal.estimated]
+    e = cal.x[idx] - truth_coordinates(cal, truth)[idx]
+    return z, float(e @ np.linalg.solve(cal.covariance, e)) / len(idx)
+
+
+def test_weakly_determined_parameters_are_nuisance_or_unobservable(haptic):
+    """A narrow log (+-3 deg, phi +-10 deg) with the full model: the parameters it cannot
+    see are held; their deviation must be in the 1-sigmas (nuisance) or the fit is not ok."""
+    dev = perturbed(haptic, 0.2 * DEG, seed=0).design
+    R = _narrow(dev, 60, np.random.default_rng(0))
+    sigma = 0.01 * DEG
+    log = simulate_log(dev, poses=R, sigma=sigma, seed=0, sensors=S5)
+    cal = calibrate(haptic, log.readings, sigma, params=FULL)
+    weak = [n for n, why in cal.held.items() if why.startswith("too weakly")]
+    assert weak and cal.ok
+    z, d2p = _coverage(cal, dev)
+    assert np.abs(z).max() < 4.0 and d2p < 3.0
+    pc = cal.design.covariance
+    assert pc is not None and set(weak) <= set(pc.names)
+    assert set(cal.estimated) <= set(pc.names)
+    bare = calibrate(haptic, log.readings, sigma, params=FULL, prior_sigma=None)
+    assert bare.status == spmkin.Status.UNOBSERVABLE and not bare.ok
+    assert all(n in bare.reason for n in weak)
+    _z, d2p_bare = _coverage(bare, dev)
+    assert d2p_bare > 10  # what the nuisance term hides: the held deviations leak
+
+
+def test_overstated_sigma_is_a_warning_with_the_ratio(haptic):
+    dev = haptic.with_sensor_model(offsets={"theta1A": 0.01, "theta3A": -0.004})
+    log = simulate_log(dev, 60, 0.001 * DEG, seed=3, sensors=S5)
+    cal = calibrate(haptic, log.readings, 0.01 * DEG)
+    assert cal.ok
+    assert any("sigma overstated" in w and "0.1" in w for w in cal.warnings)
+
+
+def test_gross_outliers_found_without_a_flag(haptic):
+    dev = haptic.with_sensor_model(offsets={"theta1A": 0.01, "theta3A": -0.004})
+    log = simulate_log(dev, 80, 0.01 * DEG, seed=5, sensors=S5 + ("theta2B",), outliers=12)
+    cal = calibrate(haptic, log.readings, 0.01 * DEG)
+    assert cal.ok and sorted(cal.outliers.tolist()) == sorted(log.outliers.tolist())
+
+
+@pytest.mark.parametrize("flip", [("theta2A",), ("theta1B",), ("theta3A", "theta1C")])
+def test_reversed_encoders_calibrate(haptic, flip):
+    dev = haptic.with_sensor_model(directions={s: -1 for s in flip},
+                                   offsets={"theta1A": 0.01})
+    log = simulate_log(dev, 40, 0.01 * DEG, seed=1, sensors=S5)
+    cal = calibrate(haptic, log.readings, 0.01 * DEG)
+    assert cal.ok, cal.reason
+    assert cal.design.directions == dev.directions
+    assert all(any(s in note for note in cal.notes) for s in flip)
+    assert abs(cal.estimates["offset_theta1A"] - 0.01) < 5 * cal.sigmas["offset_theta1A"]
+
+
+def test_every_argument_is_checked(haptic):
+    log = simulate_log(haptic, 20, 0.01 * DEG, seed=1, sensors=S5)
+    z = log.readings
+    bad_kwargs = [dict(huber=0), dict(huber=-1), dict(huber=math.nan), dict(max_sigma=0),
+                  dict(max_sigma=-1), dict(max_iterations="10"), dict(max_iterations=0),
+                  dict(max_iterations=2.5), dict(outlier_p=0), dict(outlier_p=2),
+                  dict(outlier_p=math.nan), dict(max_outliers=math.nan),
+                  dict(max_outliers=-0.1), dict(prior_sigma=0), dict(prior_sigma=math.inf),
+                  dict(huber=True)]
+    for kw in bad_kwargs:
+        with pytest.raises(InputError, match=next(iter(kw))):
+            calibrate(haptic, z, 0.01 * DEG, **kw)
+    for value in (np.array(["1"] * 20), z["theta1A"] + 0j):
+        with pytest.raises(InputError, match="theta1A"):
+            calibrate(haptic, {**z, "theta1A": value}, 0.01 * DEG)
+    with pytest.raises(InputError, match="seed"):
+        calibration_poses(haptic, 10, seed=-1, candidates=100)
+    with pytest.raises(InputError, match="n "):
+        calibration_poses(haptic, -1)
+    for kw in (dict(n=-1), dict(n=5, outliers=6), dict(n=5, outliers=-1), dict(n=5, sigma=-1),
+               dict(n=5, sigma=math.nan), dict(n=5, seed=-1), dict(n=5, seed="a"),
+               dict(n=5, outliers=math.nan)):
+        with pytest.raises(InputError):
+            simulate_log(haptic, **kw)
+    for seed in ("a", -1, 1.5):
+        with pytest.raises(InputError, match="seed"):
+            perturbed(haptic, 0.01, seed=seed)
+    with pytest.raises(InputError, match="scale"):
+        perturbed(haptic, -1.0)
+    with pytest.raises(spmkin.DesignError, match="sigma0"):
+        Design.coaxial(2.0, 1.5, 1.5, sigma0=1e300)

@@ -137,3 +137,56 @@ def test_from_spec_rejects_missing_file():
 def test_public_api_is_exported():
     for name in spmkin.__all__:
         assert hasattr(spmkin, name), name
+
+
+def test_toml_round_trips_are_exact():
+    """Every float of a design survives to_toml / from_toml bit for bit (repr floats; angles
+    in degrees written so that they convert back exactly), the first trip included."""
+    import decimal
+
+    from spmkin.design import ParameterCovariance, exact_degrees, from_toml_text, radians_of
+
+    rng = np.random.default_rng(7)
+    for a in rng.uniform(-7, 7, 2000).tolist() + [0.0, -0.0, 1e-300, math.pi, 123.456]:
+        d = exact_degrees(a)
+        text = repr(d) if isinstance(d, float) else str(d)
+        assert radians_of(decimal.Decimal(text)) == a
+    designs = [Design.preset(p) for p in ("haptic", "agile_eye", "orbita3d", "as_built_haptic")]
+    for _ in range(20):
+        u, w0, vp = (rng.normal(size=(3, 3)) for _ in range(3))
+        try:
+            g = Design.from_axes(u, w0, rng.uniform(1.2, 2.0, 3), vp, (1, -1, 1),
+                                 offsets=rng.normal(scale=0.01, size=9).tolist())
+        except DesignError:
+            continue  # a random geometry that cannot close
+        designs.append(g)
+        try:
+            designs.append(Design(rng.uniform(0.5, 2.5), rng.uniform(0.5, 2.5),
+                                  rng.uniform(0.5, 2), rng.uniform(-3, 3),
+                                  ("cone", rng.uniform(0.3, 1.2)), name="cone",
+                                  directions=(1, 1, 1, 1, -1, 1, 1, 1, 1)))
+        except DesignError:
+            continue
+    m = rng.normal(size=(4, 4))
+    cov = ParameterCovariance(("offset_theta1A", "alpha2_B", "tilt2_vC", "alpha1_A"),
+                              tuple(map(tuple, 1e-6 * (m @ m.T))))
+    designs.append(designs[3].replace(covariance=cov))
+    for d in designs:
+        back = from_toml_text(d.to_toml())
+        fields = ("alpha1", "alpha2", "beta", "eta0", "base", "working_mode", "offsets",
+                  "directions", "legs", "limits", "covariance", "name")
+        assert all(getattr(back, f) == getattr(d, f) for f in fields), d
+        assert np.array_equal(back.kernel_params.packed, d.kernel_params.packed)
+        assert back.to_toml() == d.to_toml()
+
+
+def test_parameter_covariance_is_checked():
+    from spmkin.design import ParameterCovariance
+
+    for names, matrix in [((), ()), (("a", "a"), ((1, 0), (0, 1))), (("a",), ((1, 2),)),
+                          (("a", "b"), ((1, 0.5), (0.4, 1))), (("a",), ((math.nan,),)),
+                          (("a b",), ((1,),)), (("a",), "x")]:
+        with pytest.raises(DesignError, match="covariance"):
+            ParameterCovariance(names, matrix)
+    with pytest.raises(DesignError, match="covariance"):
+        Design.preset("haptic").replace(covariance=np.eye(2))

@@ -228,8 +228,6 @@ def simulate_log(design: Design, n: int | None = None, sigma: float = 0.0, seed:
             raise InputError("Expected n or poses, got neither")
         R = random_poses(design, count(n, "n", 1), rng, sensors=sensors)
     else:
-        if n is not None:
-            raise InputError(f"Expected n or poses, got both (n={n!r})")
         R = as_rotation(poses)
         if R.ndim != 3:
             raise InputError(f"Expected poses of shape (n, 3, 3), got {R.shape}")

@@ -20,6 +20,7 @@ from .parts import (
     JointLimits,
     Legs,
     ParameterCovariance,
+    fixed_unit,
     number,
     sensor_values,
     unit_rows,
@@ -118,7 +119,7 @@ def from_axes(u, w0, alpha2, v_platform, working_mode=(1, 1, 1), *, symmetry_axi
            number(a2[2], "alpha2 of leg C"))
     if symmetry_axis is None:
         s = np.sum(np.array(uu), axis=0)
-        zc = s / np.linalg.norm(s) if np.linalg.norm(s) > 1e-9 else np.array([0.0, 0, 1])
+        zc = np.array(fixed_unit(s)) if np.linalg.norm(s) > 1e-9 else np.array([0.0, 0, 1])
     else:
         try:
             zc_row = np.broadcast_to(np.asarray(symmetry_axis, float), (3, 3))
