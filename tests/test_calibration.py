@@ -440,3 +440,29 @@ def test_every_argument_is_checked(haptic):
         perturbed(haptic, -1.0)
     with pytest.raises(spmkin.DesignError, match="sigma0"):
         Design.coaxial(2.0, 1.5, 1.5, sigma0=1e300)
+
+
+def test_readme_calibration_walkthrough_ends_ok_as_written(tmp_path, monkeypatch, capsys):
+    """The README's command-line calibration walkthrough, run as written: exit 0 at every
+    step, the parameter table on stdout; ``-o -`` puts the calibrated TOML on stdout."""
+    import shlex
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = readme.split("### Calibration from the device's own logs", 1)[1]
+    block = section.split("```bash\n", 1)[1].split("```", 1)[0]
+    commands = [shlex.split(line) for line in block.splitlines() if line.strip()]
+    assert [c[:2] for c in commands] == [["spmkin", "simulate-log"], ["spmkin", "calibrate"]]
+    monkeypatch.chdir(tmp_path)
+    for argv in commands:
+        code = _main(*argv[1:])
+        out, err = capsys.readouterr()
+        assert code == 0, err
+    assert "| alpha2_B |" in out and "estimated" in out
+    assert (tmp_path / "calibrated.toml").exists() and (tmp_path / "cal" / "report.md").exists()
+    cal = Design.from_toml(tmp_path / "calibrated.toml")
+    assert cal.covariance is not None and "alpha2_B" in cal.covariance.names
+    code = _main("calibrate", "log.csv", "--params", "offsets", "-o", "-")
+    out, err = capsys.readouterr()
+    assert "| offset_theta1A |" in err and out.startswith('name = "')
+    assert not (tmp_path / "-").exists()

@@ -4,7 +4,9 @@ Log CSV: a header ``t,theta1A,...`` (the input of ``spmkin stream``), readings i
 Pose CSV (``calibrate --plan`` output, ``simulate-log --poses`` input): ``t,psi,theta,phi``
 (ZXZ Euler angles in degrees).
 
-``calibrate`` exits 0 when the fit is ok. When it ran but its verdict is not ok (it did not
+``calibrate`` prints the parameter table on stdout (on stderr with ``-o -``, which writes the
+calibrated design's TOML to stdout) and exits 0 when the fit is ok. When it ran but its
+verdict is not ok (it did not
 converge, or it fails its goodness-of-fit test: the model does not explain the log, and its
 1-sigmas are not the uncertainty) it prints the table, then one line ``spmkin calibrate:
 verdict: not ok: REASON`` on stderr, still writes ``-o`` (and the report) for inspection, and
@@ -194,12 +196,12 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     ...     # a device whose geometry is the drawing's: offsets explain it (else exit code 3)
     ...     assert main(["simulate-log", "-n", "8", "--perturb", "0", "--sigma-deg", "0.01",
     ...                  "-o", log]) == 0
-    ...     err = io.StringIO()  # the parameter table and the fit's warnings go to stderr
-    ...     with contextlib.redirect_stderr(err):
+    ...     out = io.StringIO()  # the parameter table goes to stdout, warnings to stderr
+    ...     with contextlib.redirect_stdout(out):
     ...         code = main(["calibrate", log, "--sigma-deg", "0.01", "-o",
     ...                      os.path.join(tmp, "calibrated.toml")])
     ...     written = os.path.exists(os.path.join(tmp, "calibrated.toml"))
-    >>> code, "| offset_theta3A |" in err.getvalue(), written
+    >>> code, "| offset_theta3A |" in out.getvalue(), written
     (0, True, True)
     """
     from ..calibration.plan import calibration_poses  # start-up: the solver loads scipy.stats
@@ -241,8 +243,11 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         raise InputError("--truth / --truth-poses: only used by the report; give --report DIR")
     readings = {s: z[:, q] for q, s in enumerate(sensors)}
     cal = calibrate(design, readings, sigma, params=params)
-    print(cal.table(), file=sys.stderr)
-    print(cal.message, file=sys.stderr)
+    # the parameter table is the command's result (stdout), unless -o - puts the TOML there
+    table_out = sys.stderr if args.output == "-" else sys.stdout
+    print(cal.table(), file=table_out)
+    print(cal.message, file=table_out)
+    table_out.flush()
     for w in cal.warnings:
         if "held at nominal" not in w:
             print(f"spmkin: warning: {w}", file=sys.stderr)
