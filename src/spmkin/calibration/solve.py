@@ -1114,7 +1114,7 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
         undetermined = (f"the log does not determine {', '.join(names[i] for i in weak)} "
                         "(held at nominal: their deviation biases the estimated parameters); "
                         "give prior_sigma (their tolerance) or a log that spans them")
-    elif weak and free:
+    elif weak and free and prior_sigma is not None:
         leak = -cov @ S[np.ix_(free, weak)]  # d x_free / d x_weak
         cov = cov + (prior_sigma ** 2) * leak @ leak.T
     chi2 = np.full(n, np.nan)
