@@ -82,6 +82,14 @@ def test_model_covariance_checks_its_arguments():
         model_covariance("haptic", R, SENSORS)
     with pytest.raises(spmkin.InputError):
         model_covariance(d, np.ones((3, 3)), SENSORS)
+    with pytest.raises(spmkin.InputError):
+        model_covariance(d, np.ones(3), SENSORS)
+    # an unsolved sample (NaN) gives NaN, the others their covariance
+    good = ParameterCovariance(("offset_theta1A",), ((1e-6,),))
+    R2 = np.stack([R, np.full((3, 3), np.nan)])
+    C = model_covariance(d.replace(covariance=good), R2, SENSORS)
+    assert np.isfinite(C[0]).all() and np.isnan(C[1]).all()
+    assert np.isnan(model_covariance(d, R2, SENSORS)[1]).all()
 
 
 def _d2(e, C):

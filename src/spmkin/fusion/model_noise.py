@@ -43,7 +43,7 @@ import numpy as np
 from ..design import Design
 from ..design.chart import Chart, index_of, joint_angles
 from ..errors import InputError
-from ..rotations import as_rotation
+from ..rotations import as_real_array, as_rotation
 from ..sensors import LEGS
 from .bound import sensor_indices, sensor_names, sigma_array
 
@@ -69,7 +69,8 @@ def model_covariance(design: Design, R, sensors, sigma=None) -> np.ndarray:
     Returns
     -------
     (..., 3, 3) ndarray
-        NaN where a leg cannot close at ``R`` or the sensors do not determine it.
+        NaN where ``R`` is NaN (an unsolved sample), a leg cannot close at ``R`` or the
+        sensors do not determine it.
 
     Examples
     --------
@@ -89,11 +90,16 @@ def model_covariance(design: Design, R, sensors, sigma=None) -> np.ndarray:
         raise InputError(f"Expected at least three sensors, got {list(names)}")
     idx = sensor_indices(names)
     weights = np.ones(len(names)) if sigma is None else sigma_array(names, sigma) ** -2.0
-    Rb = as_rotation(R)
+    Rb = as_real_array(R, "R")
+    if Rb.ndim < 2 or Rb.shape[-2:] != (3, 3):
+        raise InputError(f"Expected R of shape (..., 3, 3), got shape {Rb.shape}")
+    solved = np.isfinite(Rb).all(axis=(-2, -1))  # an unsolved sample (NaN) gives NaN
+    Rb = np.where(solved[..., None, None], Rb, np.eye(3))
+    Rb = as_rotation(Rb)
     shape = Rb.shape[:-2]
     cov = design.covariance
     if cov is None:
-        return np.zeros(shape + (3, 3))
+        return np.where(solved[..., None, None], np.zeros(shape + (3, 3)), np.nan)
     cols = np.array([index_of(n) for n in cov.names], dtype=np.int64)
     chart = Chart(design, azimuth=[f"azimuth_w0{k}" in cov.names for k in LEGS])
     Rf = Rb.reshape(-1, 3, 3)
@@ -125,4 +131,6 @@ def model_covariance(design: Design, R, sensors, sigma=None) -> np.ndarray:
     if good.any():
         A = np.linalg.solve(H[good], B[good])
         out[good] = np.einsum("nip,pq,njq->nij", A, cov.array, A)
-    return out.reshape(shape + (3, 3))
+    out = out.reshape(shape + (3, 3))
+    out[~solved] = np.nan
+    return out

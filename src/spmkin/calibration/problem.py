@@ -1,0 +1,205 @@
+"""The calibration problem: the parameters chosen, the log, and its residuals and Jacobians
+(see :mod:`spmkin.calibration.solve` for the mathematics).
+
+Examples
+--------
+>>> float(wrap(np.array(4.0)))  # doctest: +ELLIPSIS
+-2.28318...
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .model import Chart, joint_angles, log_rotation
+
+#: Central-difference step of the geometric parameter derivatives (rad).
+FD_STEP = 1e-6
+
+
+def wrap(a):
+    """Angles wrapped to (-pi, pi].
+
+    Examples
+    --------
+    >>> float(wrap(np.array(-4.0)))  # doctest: +ELLIPSIS
+    2.28318...
+    """
+    return np.arctan2(np.sin(a), np.cos(a))
+
+
+@dataclass
+class Problem:
+    """Problem.
+
+    Examples
+    --------
+    >>> from spmkin.inverse import inverse_kinematics
+    >>> from spmkin.calibration.simulate import random_poses
+    >>> from spmkin.sensors import ALL_SENSORS
+    >>> d = Design.preset("haptic")
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> chart = Chart(d)
+    >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
+    >>> idx = np.array([ALL_SENSORS.index(s) for s in sensors])
+    >>> R = random_poses(d, 6, seed=0)  # reachable poses
+    >>> z = inverse_kinematics(d, R).joints[:, idx]  # noise-free readings, zero offsets
+    >>> prob = Problem(chart, sel, sensors, idx, np.ones(4), np.full(4, 1e-3), z, None, 1.0)
+    >>> prob.rows, prob.full(np.ones(4))[sel].tolist()
+    (4, [1.0, 1.0, 1.0, 1.0])
+    """
+    chart: Chart
+    sel: np.ndarray  # chart indices of the selected parameters
+    sensors: tuple[str, ...]
+    idx: np.ndarray  # sensor indices (into ALL_SENSORS)
+    d: np.ndarray  # directions of the sensors read
+    sigma: np.ndarray  # (m,)
+    z: np.ndarray  # (n, m) readings
+    reference: np.ndarray | None  # (n, 3, 3)
+    reference_sigma: float
+
+    @property
+    def rows(self) -> int:
+        """rows.
+
+        Examples
+        --------
+        >>> from spmkin.inverse import inverse_kinematics
+        >>> from spmkin.calibration.simulate import random_poses
+        >>> from spmkin.sensors import ALL_SENSORS
+    >>> d = Design.preset("haptic")
+        >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+        >>> chart = Chart(d)
+        >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
+        >>> idx = np.array([ALL_SENSORS.index(s) for s in sensors])
+        >>> R = random_poses(d, 6, seed=0)  # reachable poses
+        >>> z = inverse_kinematics(d, R).joints[:, idx]  # noise-free readings, zero offsets
+        >>> prob = Problem(chart, sel, sensors, idx, np.ones(4), np.full(4, 1e-3), z, None, 1.0)
+        >>> prob.rows  # one residual per sensor (and three with a reference orientation)
+        4
+        """
+        return len(self.sensors) + (3 if self.reference is not None else 0)
+
+    def full(self, x_sel: np.ndarray) -> np.ndarray:
+        """full.
+
+        Examples
+        --------
+        >>> from spmkin.inverse import inverse_kinematics
+        >>> from spmkin.calibration.simulate import random_poses
+        >>> from spmkin.sensors import ALL_SENSORS
+    >>> d = Design.preset("haptic")
+        >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+        >>> chart = Chart(d)
+        >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
+        >>> idx = np.array([ALL_SENSORS.index(s) for s in sensors])
+        >>> R = random_poses(d, 6, seed=0)  # reachable poses
+        >>> z = inverse_kinematics(d, R).joints[:, idx]  # noise-free readings, zero offsets
+        >>> prob = Problem(chart, sel, sensors, idx, np.ones(4), np.full(4, 1e-3), z, None, 1.0)
+        >>> x = prob.full(np.array([0.1, 0.2, 0.3, 0.4]))
+        >>> x.shape, x[sel].tolist(), float(x.sum())
+        ((30,), [0.1, 0.2, 0.3, 0.4], 1.0)
+        """
+        x = np.zeros(30)
+        x[self.sel] = x_sel
+        return x
+
+
+@dataclass
+class Evaluation:
+    """Residuals (sigma units) of the poses evaluated, which are usable, and the Jacobians.
+
+    Examples
+    --------
+    >>> Evaluation(np.zeros((2, 4)), np.ones(2, bool)).JR is None
+    True
+    """
+
+    r: np.ndarray  # (n, M)
+    ok: np.ndarray  # (n,)
+    JR: np.ndarray | None = None  # (n, M, 3)
+    Jp: np.ndarray | None = None  # (n, M, p)
+
+
+def evaluate(prob: Problem, x_sel: np.ndarray, R: np.ndarray, poses: np.ndarray,
+              jac: bool = True) -> Evaluation:
+    """Residuals (sigma units) and Jacobians at the poses ``poses`` (indices).
+
+    Examples
+    --------
+    >>> from spmkin.inverse import inverse_kinematics
+    >>> from spmkin.calibration.simulate import random_poses
+    >>> from spmkin.sensors import ALL_SENSORS
+    >>> d = Design.preset("haptic")
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> chart = Chart(d)
+    >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
+    >>> idx = np.array([ALL_SENSORS.index(s) for s in sensors])
+    >>> R = random_poses(d, 6, seed=0)  # reachable poses
+    >>> z = inverse_kinematics(d, R).joints[:, idx]  # noise-free readings, zero offsets
+    >>> prob = Problem(chart, sel, sensors, idx, np.ones(4), np.full(4, 1e-3), z, None, 1.0)
+    >>> ev = evaluate(prob, np.zeros(4), R, np.arange(6))
+    >>> bool(np.abs(ev.r).max() < 1e-6), bool(ev.ok.all()), ev.JR.shape, ev.Jp.shape
+    (True, True, (6, 4, 3), (6, 4, 4))
+    """
+    chart = prob.chart
+    x = prob.full(x_sel)
+    z = prob.z[poses]
+    Rp = R[poses]
+    n = len(poses)
+    m = len(prob.sensors)
+    g = chart.geometry(x)
+    out = joint_angles(g, Rp, chart.working_mode, derivatives=jac)
+    theta, ok = out[0][0], out[1][0]
+    offsets = g.offsets[0, prob.idx]
+    model = prob.d * theta[:, prob.idx] + offsets
+    r = wrap(z - model) / prob.sigma
+    rows = [r]
+    if prob.reference is not None:
+        e = log_batch(np.einsum("nij,nkj->nik", Rp, prob.reference[poses]))
+        rows.append(e / prob.reference_sigma)
+    res = np.concatenate(rows, axis=1)
+    ok = ok & np.all(np.isfinite(res), axis=1)
+    if not jac:
+        return Evaluation(res, ok)
+    D = out[2][0][:, prob.idx]  # (n, m, 3)
+    scale = (prob.d / prob.sigma)[None, :, None]
+    JR = np.zeros((n, prob.rows, 3))
+    JR[:, :m] = -scale * D
+    if prob.reference is not None:
+        JR[:, m:] = np.eye(3) / prob.reference_sigma
+    p = len(prob.sel)
+    Jp = np.zeros((n, prob.rows, p))
+    geo = [i for i, c in enumerate(prob.sel) if c >= 9]
+    if geo:
+        X = np.tile(x, (1 + 2 * len(geo), 1))
+        for q, i in enumerate(geo):
+            X[1 + 2 * q, prob.sel[i]] += FD_STEP
+            X[2 + 2 * q, prob.sel[i]] -= FD_STEP
+        th, _ = joint_angles(chart.geometry(X[1:]), Rp, chart.working_mode)
+        th = th[:, :, prob.idx]
+        for q, i in enumerate(geo):
+            dth = wrap(th[2 * q] - th[2 * q + 1]) / (2 * FD_STEP)
+            Jp[:, :m, i] = -(prob.d / prob.sigma) * dth
+    for i, c in enumerate(prob.sel):
+        if c < 9:
+            hits = np.flatnonzero(prob.idx == c)
+            for row in hits:
+                Jp[:, row, i] = -1.0 / prob.sigma[row]
+    bad = ~np.all(np.isfinite(JR), axis=(1, 2)) | ~np.all(np.isfinite(Jp), axis=(1, 2))
+    ok = ok & ~bad
+    return Evaluation(res, ok, JR, Jp)
+
+
+
+def log_batch(R: np.ndarray) -> np.ndarray:
+    """Rotation vectors of rotations (..., 3, 3).
+
+    Examples
+    --------
+    >>> log_batch(np.eye(3)[None]).tolist()
+    [[0.0, 0.0, 0.0]]
+    """
+    return log_rotation(R)
