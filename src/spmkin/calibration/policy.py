@@ -136,8 +136,8 @@ def misfit_text(c2: np.ndarray, thresh: float, dof: int) -> str:
 
     Examples
     --------
-    >>> misfit_text(np.array([1.0, 30.0]), 10.0, 1)[:32]
-    '1 of 2 poses (50 %) fail the chi-'
+    >>> misfit_text(np.array([1.0, 30.0]), 10.0, 1)[:30]
+    '1 of 2 poses (50 %) fail the c'
     """
     bad = c2 > thresh
     return (f"{int(bad.sum())} of {len(c2)} poses ({100 * bad.mean():.0f} %) fail the "

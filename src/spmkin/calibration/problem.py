@@ -24,6 +24,10 @@ def wrap(a):
 
     Examples
     --------
+    >>> from spmkin import Design
+    >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+    >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+    >>> from spmkin.sensors import ALL_SENSORS
     >>> float(wrap(np.array(-4.0)))  # doctest: +ELLIPSIS
     2.28318...
     """
@@ -36,6 +40,10 @@ class Problem:
 
     Examples
     --------
+    >>> from spmkin import Design
+    >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+    >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+    >>> from spmkin.sensors import ALL_SENSORS
     >>> from spmkin.inverse import inverse_kinematics
     >>> from spmkin.calibration.simulate import random_poses
     >>> from spmkin.sensors import ALL_SENSORS
@@ -66,10 +74,14 @@ class Problem:
 
         Examples
         --------
+        >>> from spmkin import Design
+        >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+        >>> from spmkin.sensors import ALL_SENSORS
         >>> from spmkin.inverse import inverse_kinematics
         >>> from spmkin.calibration.simulate import random_poses
         >>> from spmkin.sensors import ALL_SENSORS
-    >>> d = Design.preset("haptic")
+        >>> d = Design.preset("haptic")
         >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
         >>> chart = Chart(d)
         >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
@@ -87,10 +99,14 @@ class Problem:
 
         Examples
         --------
+        >>> from spmkin import Design
+        >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+        >>> from spmkin.sensors import ALL_SENSORS
         >>> from spmkin.inverse import inverse_kinematics
         >>> from spmkin.calibration.simulate import random_poses
         >>> from spmkin.sensors import ALL_SENSORS
-    >>> d = Design.preset("haptic")
+        >>> d = Design.preset("haptic")
         >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
         >>> chart = Chart(d)
         >>> sel = np.array([ALL_PARAMETERS.index(f"offset_{s}") for s in sensors])
@@ -113,6 +129,10 @@ class Evaluation:
 
     Examples
     --------
+    >>> from spmkin import Design
+    >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+    >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+    >>> from spmkin.sensors import ALL_SENSORS
     >>> Evaluation(np.zeros((2, 4)), np.ones(2, bool)).JR is None
     True
     """
@@ -129,6 +149,10 @@ def evaluate(prob: Problem, x_sel: np.ndarray, R: np.ndarray, poses: np.ndarray,
 
     Examples
     --------
+    >>> from spmkin import Design
+    >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+    >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+    >>> from spmkin.sensors import ALL_SENSORS
     >>> from spmkin.inverse import inverse_kinematics
     >>> from spmkin.calibration.simulate import random_poses
     >>> from spmkin.sensors import ALL_SENSORS
@@ -199,6 +223,10 @@ def log_batch(R: np.ndarray) -> np.ndarray:
 
     Examples
     --------
+    >>> from spmkin import Design
+    >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+    >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+    >>> from spmkin.sensors import ALL_SENSORS
     >>> log_batch(np.eye(3)[None]).tolist()
     [[0.0, 0.0, 0.0]]
     """

@@ -25,6 +25,10 @@ class ParameterRow:
 
     Examples
     --------
+    >>> from spmkin import Design
+    >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+    >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+    >>> from spmkin.sensors import ALL_SENSORS
     >>> row = ParameterRow("offset_theta3A", nominal=0.0, estimate=0.002, sigma=0.0001,
     ...                    change_sigmas=20.0, held="")
     >>> row.held or "estimated", round(math.degrees(row.estimate - row.nominal), 4)
@@ -50,6 +54,10 @@ class Direction:
 
     Examples
     --------
+    >>> from spmkin import Design
+    >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+    >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+    >>> from spmkin.sensors import ALL_SENSORS
     >>> weak = Direction(sigma=math.radians(0.5),
     ...                  combination=(("offset_theta1A", 0.71), ("offset_theta2A", -0.70)),
     ...                  label="theta1A - theta2A")
@@ -100,6 +108,10 @@ class Calibration:
 
     Examples
     --------
+    >>> from spmkin import Design
+    >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+    >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+    >>> from spmkin.sensors import ALL_SENSORS
     >>> from spmkin.calibration.simulate import simulate_log
     >>> nominal = Design.preset("haptic")
     >>> device = nominal.with_sensor_model(offsets={"theta1A": 0.01, "theta3A": -0.004})
@@ -147,6 +159,10 @@ class Calibration:
 
         Examples
         --------
+        >>> from spmkin import Design
+        >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+        >>> from spmkin.sensors import ALL_SENSORS
         >>> from types import SimpleNamespace
         >>> Calibration.ok.fget(SimpleNamespace(status=Status.OK))
         True
@@ -159,6 +175,10 @@ class Calibration:
 
         Examples
         --------
+        >>> from spmkin import Design
+        >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+        >>> from spmkin.sensors import ALL_SENSORS
         >>> from types import SimpleNamespace
         >>> Calibration.reason.fget(SimpleNamespace(status=Status.NOT_CONVERGED, verdict=""))
         'not converged'
@@ -175,6 +195,10 @@ class Calibration:
 
         Examples
         --------
+        >>> from spmkin import Design
+        >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+        >>> from spmkin.sensors import ALL_SENSORS
         >>> from types import SimpleNamespace
         >>> Calibration.parameter_covariance.fget(SimpleNamespace(
         ...     design=Design.preset("haptic"))) is None
@@ -188,6 +212,10 @@ class Calibration:
 
         Examples
         --------
+        >>> from spmkin import Design
+        >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+        >>> from spmkin.sensors import ALL_SENSORS
         >>> from types import SimpleNamespace
         >>> cov = np.array([[4.0, 1.0], [1.0, 1.0]])
         >>> Calibration.correlation.fget(SimpleNamespace(covariance=cov)).tolist()
@@ -202,6 +230,10 @@ class Calibration:
 
         Examples
         --------
+        >>> from spmkin import Design
+        >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+        >>> from spmkin.sensors import ALL_SENSORS
         >>> from types import SimpleNamespace
         >>> c = SimpleNamespace(covariance=np.diag([4e-6, 1e-6]),
         ...                     estimated=("offset_theta1A", "offset_theta3A"))
@@ -217,6 +249,10 @@ class Calibration:
 
         Examples
         --------
+        >>> from spmkin import Design
+        >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+        >>> from spmkin.sensors import ALL_SENSORS
         >>> from types import SimpleNamespace
         >>> rows = (ParameterRow("offset_theta1A", 0.0, 0.01, 0.001, 10.0, ""),
         ...         ParameterRow("offset_theta1B", 0.0, 0.0, math.nan, math.nan, "the gauge"))
@@ -231,6 +267,10 @@ class Calibration:
 
         Examples
         --------
+        >>> from spmkin import Design
+        >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+        >>> from spmkin.sensors import ALL_SENSORS
         >>> from types import SimpleNamespace
         >>> c = SimpleNamespace(estimated=("offset_theta3A",), chi2=np.ones(10),
         ...                     outliers=np.array([4]), held={"offset_theta1B": "the gauge"},
@@ -255,6 +295,10 @@ class Calibration:
 
         Examples
         --------
+        >>> from spmkin import Design
+        >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+        >>> from spmkin.sensors import ALL_SENSORS
         >>> from types import SimpleNamespace
         >>> rows = (ParameterRow("offset_theta1A", 0.0, math.radians(0.03),
         ...                      math.radians(0.004), 7.5, ""),)
@@ -290,6 +334,10 @@ class Calibration:
 
         Examples
         --------
+        >>> from spmkin import Design
+        >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+        >>> from spmkin.sensors import ALL_SENSORS
         >>> from spmkin.calibration.simulate import perturbed, simulate_log
         >>> nominal = Design.preset("haptic")
         >>> device = perturbed(nominal, math.radians(0.3), seed=1)
@@ -318,6 +366,10 @@ def truth_coordinates(cal: Calibration, truth: Design) -> np.ndarray:
 
     Examples
     --------
+    >>> from spmkin import Design
+    >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+    >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+    >>> from spmkin.sensors import ALL_SENSORS
     >>> from spmkin.calibration.simulate import perturbed, simulate_log
     >>> nominal = Design.preset("haptic")
     >>> device = perturbed(nominal, math.radians(0.3), seed=1)

@@ -58,6 +58,10 @@ def information(JR: np.ndarray, Jp: np.ndarray) -> np.ndarray:
 
     Examples
     --------
+    >>> from spmkin import Design
+    >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
+    >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+    >>> from spmkin.sensors import ALL_SENSORS
     >>> from ..inverse import inverse_kinematics
     >>> from .simulate import random_poses
     >>> d = Design.preset("haptic")
