@@ -25,7 +25,8 @@ import sys
 from .._version import __version__
 from ..design import PRESETS
 from ..errors import SpmkinError
-from . import bench, calibration, designs, kinematics, stream, studies, sweep
+from ..extras import missing
+from . import bench, calibration, designs, kinematics, stream, studies, sweep, warmup
 from .args import EXIT_BAD_INPUT, Parser
 
 EXIT_BUG = 1
@@ -40,7 +41,7 @@ def _on_sigterm(signum, frame):  # pragma: no cover - exercised in a subprocess 
     raise Terminated
 
 #: the command groups, in the order of ``spmkin --help``
-COMMANDS = (kinematics, bench, studies, stream, sweep, designs, calibration)
+COMMANDS = (kinematics, bench, studies, stream, sweep, designs, calibration, warmup)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -113,6 +114,12 @@ def main(argv: list[str] | None = None) -> int:
             devnull = os.open(os.devnull, os.O_WRONLY)
             os.dup2(devnull, sys.stdout.fileno())
         return 0
+    except ModuleNotFoundError as exc:  # an optional package: name its extra
+        err = missing(exc)
+        if err is None or os.environ.get("SPMKIN_TRACEBACK"):
+            raise
+        print(f"{prog}: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except (SpmkinError, OSError, ValueError) as exc:
         if os.environ.get("SPMKIN_TRACEBACK"):
             raise
