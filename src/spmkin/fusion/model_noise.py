@@ -6,7 +6,7 @@ A calibrated design carries the covariance ``C`` (rad^2) of some calibration par
 ``z_j = d_j theta_j(R; x) + o_j``. The estimate ``R_hat`` of :func:`spmkin.fusion.estimate`
 minimises ``sum_j (z_j - h_j(R; 0))^2 / sigma_j^2`` with the design as given, while the
 device is ``x`` away from it: to first order, with ``J_R = dh/domega`` (the serial-chain
-sensitivities, base frame, ``R <- exp(omega) R``) and ``J_x = dh/dx`` (central differences of
+sensitivities, base frame, ``R <- exp(omega) R``) and ``J_x = dh/dx`` (forward differences of
 the chart's forward model; 1 for the offset of a sensor read),
 
     delta omega = -(J_R^T W J_R)^-1 J_R^T W J_x delta x,     W = diag(sigma_j^-2),
@@ -47,8 +47,9 @@ from ..rotations import as_real_array, as_rotation
 from ..sensors import LEGS
 from .bound import sensor_indices, sensor_names, sigma_array
 
-#: Central-difference step of the parameter derivatives (rad).
-FD_STEP = 1e-6
+#: Forward-difference step of the parameter derivatives (rad): the error of the derivative is
+#: about FD_STEP times the second derivative, 1e-7 relative, far below what a covariance needs.
+FD_STEP = 1e-7
 
 
 def model_covariance(design: Design, R, sensors, sigma=None) -> np.ndarray:
@@ -105,10 +106,9 @@ def model_covariance(design: Design, R, sensors, sigma=None) -> np.ndarray:
     Rf = Rb.reshape(-1, 3, 3)
     p = len(cols)
     geo = [q for q, c in enumerate(cols) if c >= 9]
-    X = np.zeros((1 + 2 * len(geo), 30))
+    X = np.zeros((1 + len(geo), 30))
     for q, i in enumerate(geo):
-        X[1 + 2 * q, cols[i]] += FD_STEP
-        X[2 + 2 * q, cols[i]] -= FD_STEP
+        X[1 + q, cols[i]] = FD_STEP
     theta, ok, D = joint_angles(chart.geometry(X[:1]), Rf, chart.working_mode, derivatives=True)
     d = np.array(design.directions, dtype=float)[idx]
     JR = d[None, :, None] * D[0][:, idx]  # (N, m, 3)
@@ -116,9 +116,10 @@ def model_covariance(design: Design, R, sensors, sigma=None) -> np.ndarray:
     if geo:
         th, _ = joint_angles(chart.geometry(X[1:]), Rf, chart.working_mode)
         th = th[:, :, idx]
+        base = theta[0][:, idx]
         for q, i in enumerate(geo):
-            diff = th[2 * q] - th[2 * q + 1]
-            Jx[:, :, i] = d * np.arctan2(np.sin(diff), np.cos(diff)) / (2 * FD_STEP)
+            diff = th[q] - base
+            Jx[:, :, i] = d * np.arctan2(np.sin(diff), np.cos(diff)) / FD_STEP
     for i, c in enumerate(cols):
         if c < 9:
             Jx[:, idx == c, i] = 1.0
