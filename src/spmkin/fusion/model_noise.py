@@ -132,6 +132,6 @@ def model_covariance(design: Design, R, sensors, sigma=None) -> np.ndarray:
     if good.any():
         A = np.linalg.solve(H[good], B[good])
         out[good] = np.einsum("nip,pq,njq->nij", A, cov.array, A)
-    out = out.reshape(shape + (3, 3))
-    out[~solved] = np.nan
-    return out
+    full: np.ndarray = out.reshape(shape + (3, 3))
+    full[~solved] = np.nan
+    return full
