@@ -43,6 +43,8 @@ class Status(IntEnum):
     UNCERTAIN = 10  #: the propagated 1-sigma uncertainty exceeds the caller's max_sigma
     GLITCH = 11  #: a tracker rejected this sample as a glitch of one sensor
     OUT_OF_LIMITS = 12  #: outside the design's joint limits
+    AMBIGUOUS = 13  #: several poses fit and nothing known picks one (a tracker's start-up)
+    LOST = 14  #: a tracker lost the pose (a step beyond its reach) and cannot re-acquire it
 
     @property
     def label(self) -> str:
@@ -73,6 +75,10 @@ REASONS = {
     Status.UNCERTAIN: "uncertain: the propagated 1-sigma error exceeds max_sigma",
     Status.GLITCH: "glitch: a reading disagrees with the others and the motion",
     Status.OUT_OF_LIMITS: "outside the joint limits of the design",
+    Status.AMBIGUOUS: "ambiguous: several assembly modes in the working mode fit the readings "
+                      "and no known pose picks one (reset or home the tracker)",
+    Status.LOST: "lost: the motion stepped beyond the tracker's reach and several assembly "
+                 "modes fit the readings (reset or home the tracker)",
 }
 
 
@@ -101,3 +107,5 @@ INCONSISTENT = int(Status.INCONSISTENT)
 UNCERTAIN = int(Status.UNCERTAIN)
 GLITCH = int(Status.GLITCH)
 OUT_OF_LIMITS = int(Status.OUT_OF_LIMITS)
+AMBIGUOUS = int(Status.AMBIGUOUS)
+LOST = int(Status.LOST)

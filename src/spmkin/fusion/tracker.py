@@ -1,18 +1,45 @@
 """Tracking an orientation along a motion from joint sensors.
 
-Each sample is the global maximum-likelihood estimate of :func:`~spmkin.fusion.estimate`
-(every well-posed closed form and assembly mode, when needed) with the previous estimate as
-one more candidate, so the verdict is the estimator's: chi-square test, convergence,
-ambiguity (the global search). With three sensors the previous estimate picks the assembly
-mode, and a sample where another mode is within ``separation`` sigmas (the modes merging at a
-singularity) is flagged ``NEAR_SINGULAR`` while the tracker follows the nearest one. With five
-or more sensors an inconsistent sample is re-estimated without each sensor in turn; the best
-consistent fit is kept with status ``GLITCH`` and the dropped sensor named. With four (one
-redundant reading) every drop-one subset fits exactly, so no sensor can be blamed and the
-sample stays ``INCONSISTENT``.
+Each sample is decided in one compiled call (:mod:`spmkin._kernels.track`), by the first of
+these paths that applies; the verdicts are those of :func:`~spmkin.fusion.estimate`.
 
-The whole motion runs in one compiled call (:meth:`Tracker.run`), one sample in one
-(:meth:`Tracker.update`).
+**Local path** (four sensors or more, the previous sample ok). Gauss-Newton on SO(3) from the
+previous estimate. Its fit is kept, ok, without any global search only when the estimator's
+own early-exit rule holds there: a chi-square below its 1 - 1e-2 quantile (a jump of the
+chi-square leaves the path), a well-conditioned closed form of a passive sensor and a small
+noise gain of the actuated sensors against that condition (no second minimum can fit the
+readings within noise: no parallel singularity near), a 1-sigma error small enough that the
+chi-square is quadratic over +-3 sigma, and a step from the previous estimate of at most
+``max_step``. Otherwise:
+
+**Global path.** The global maximum-likelihood search of :func:`~spmkin.fusion.estimate`
+with the previous estimate as one more candidate: chi-square test, convergence, ambiguity.
+With five or more sensors an inconsistent sample is re-estimated without each sensor in turn;
+the best consistent fit is kept with status ``GLITCH`` and the dropped sensor named. With four
+(one redundant reading) every drop-one subset fits exactly, so no sensor can be blamed and the
+sample stays ``INCONSISTENT``. With redundant sensors a step beyond ``max_step`` is simply
+re-acquired by this search (its verdict needs no previous estimate).
+
+**Three sensors (theta1A-C): the reach.** Every assembly mode fits exactly, so only the
+motion picks the mode: the estimate is the mode nearest the previous one (the estimator's rule:
+ok only if every other mode is 20 sigmas away and twice as far from the previous estimate).
+The tracker follows a step of at most ``max_step`` (default :data:`MAX_STEP` = 0.1 rad, 5.7
+deg per sample): a pick further than ``max_step`` from the previous estimate is beyond its
+reach and is re-acquired by the start-up rule below, or the sample is ``LOST`` (no
+orientation; the tracker stays lost until the rule finds one candidate, ``reset`` or
+``home``). A second mode in the working mode within ``max_step`` of the previous estimate
+makes the sample ``NEAR_SINGULAR``: a step that size could have gone to either. Once the
+modes could not be told apart (a ``NEAR_SINGULAR`` sample), later samples stay flagged
+(``inherited``) until the start-up rule finds a single candidate.
+
+**Start-up rule** (three actuated sensors, no ``initial``, or lost). The candidates are the
+assembly modes of the actuated readings in the design's working mode (whose inverse kinematics
+in the working mode gives the readings back, within 1e-6 rad) and inside the joint limits.
+One candidate starts the tracker (the estimator's verdict with it as ``initial``, flagged
+``started``); several give ``AMBIGUOUS`` (``LOST`` once the tracker had started), with the
+candidates named in the reason and no orientation, sample after sample until a single one is
+left; none gives ``UNREACHABLE``. ``reset(R)`` or ``home(readings, R)`` start from a known pose.
+With a fourth sensor the closed form starts the tracker (the estimator's global search).
 
 Examples
 --------
@@ -33,6 +60,7 @@ fourth sensor on theta3A:
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -40,11 +68,15 @@ from typing import Any
 import numpy as np
 
 from .._kernels import global_search as G
+from .._kernels import track as T
+from .._special import chi2_quantile
 from ..design import Design
 from ..errors import InputError, UnknownSensorError, reasons_where
-from ..rotations import as_rotation
+from ..forward import forward_kinematics
+from ..inverse import inverse_kinematics, outside_limits
+from ..rotations import as_rotation, euler_from_rotation, wrap_angle
 from ..sensors import joints_from_readings
-from ..status import Status
+from ..status import REASONS, Status
 from .bound import sensor_names
 from .mle import (
     AMBIGUITY,
@@ -60,11 +92,37 @@ from .mle import (
     plan_for,
 )
 
-# the ten arrays of the drop-one-sensor plans (take, idx, sig, has_act, act, leads, joints,
-# cols, n_pass, par), spread into the kernel's ten sub_* arguments: a fixed length lets mypy
-# count the arguments of the call
-_SubPlans = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                  np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+#: Default largest rotation between two samples that a tracker follows (rad): 0.1 rad
+#: (5.7 deg) per sample, 100 rad/s at 1 kHz (see the module docstring for what it means and
+#: what was measured).
+MAX_STEP = 0.1
+
+
+class _Context:
+    """What a lost or ambiguous sample's reason needs: the design and the joint angles."""
+
+    def __init__(self, design: Design, z: np.ndarray, act: np.ndarray):
+        self.design = design
+        self.z = z
+        self.act = act
+
+    def candidates(self, i: int) -> list[tuple[int, np.ndarray]]:
+        """The start-up candidates of sample i: (FK mode index, Euler ZYZ deg)."""
+        d = self.design
+        theta1 = self.z[i, self.act]
+        fk = forward_kinematics(d, theta1)
+        out = []
+        for k in range(int(fk.n_modes)):
+            R = fk.R[k]
+            ik = inverse_kinematics(d, R)
+            if not bool(ik.ok):
+                continue
+            if np.max(np.abs(wrap_angle(ik.theta1 - theta1))) > 1e-6:
+                continue
+            if int(outside_limits(d, ik.joints)) >= 0:
+                continue
+            out.append((k, np.degrees(euler_from_rotation(R))))
+        return out
 
 
 @dataclass(slots=True)
@@ -162,7 +220,54 @@ class TrackResult:
     estimate: Estimate  # the per-sample diagnostics (mode, separation, ...)
     full_chi2: np.ndarray  # chi-square of the fit with every sensor
     inherited: np.ndarray  # (n,) bool: flagged because an earlier sample was ambiguous
+    flags: np.ndarray | None = None  # (n,) int: the paths taken (FL_* of _kernels.track)
+    step: np.ndarray | None = None  # (n,) rad: rotation from the previous estimate (NaN: none)
+    candidates: np.ndarray | None = None  # (n,) int: start-up candidates (-1: not counted)
+    max_step: float = math.nan
+    _context: Any = field(default=None, repr=False, compare=False)
     _reason: Any = field(default=None, init=False, repr=False, compare=False)
+
+    @property
+    def local(self) -> np.ndarray:
+        """(n,) bool: decided by the local fit from the previous estimate (no global search).
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> S = ("theta1A", "theta1B", "theta1C", "theta3A")
+        >>> R = d.central_rotation(np.radians([30.0, 30.5, 31.0]))
+        >>> joints = spmkin.inverse_kinematics(d, R).joints
+        >>> res = Tracker(d, S, np.radians(0.04)).run(
+        ...     {s: joints[:, spmkin.ALL_SENSORS.index(s)] for s in S})
+        >>> res.local.tolist()  # the first sample has no previous estimate
+        [False, True, True]
+        """
+        return self._flag(T.FL_LOCAL)
+
+    @property
+    def started(self) -> np.ndarray:
+        """(n,) bool: the start-up rule picked the pose (the one assembly mode in the working
+        mode within the joint limits), at the start or to re-acquire a lost track.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = spmkin.rotation_from_euler(*np.radians([[151.7, 151.7], [42.6, 42.6],
+        ...                                             [-163.4, -162.4]]))
+        >>> joints = spmkin.inverse_kinematics(d, R).joints
+        >>> res = Tracker(d, spmkin.ACTUATED, np.radians(0.04)).run(
+        ...     {s: joints[:, k] for k, s in enumerate(spmkin.ACTUATED)})
+        >>> res.started.tolist(), res.status.tolist()
+        ([True, False], [0, 0])
+        """
+        return self._flag(T.FL_STARTED | T.FL_REACQUIRED)
+
+    def _flag(self, bit: int) -> np.ndarray:
+        if self.flags is None:
+            return np.zeros(len(self), bool)
+        return (self.flags & bit) != 0
 
     @property
     def ok(self) -> np.ndarray:
@@ -250,6 +355,13 @@ class TrackResult:
         if code == Status.GLITCH:
             return (f"glitch: {self.dropped[i]} disagrees with the others (dropped; chi2 with "
                     f"every sensor {self.full_chi2[i]:.4g} > {self.estimate.threshold:.4g})")
+        if code in (Status.AMBIGUOUS, Status.LOST):
+            return self._lost_reason(i, code)
+        flags = int(self.flags[i]) if self.flags is not None else 0
+        if code == Status.NEAR_SINGULAR and flags & T.FL_REACH:
+            return (f"near-singular: another assembly mode in the working mode lies within "
+                    f"max_step ({math.degrees(self.max_step):.3g} deg) of the previous "
+                    f"estimate: three sensors cannot tell which one the motion went to")
         if self.inherited[i]:
             return ("near-singular: the assembly mode is unknown since an earlier sample "
                     "where two modes merged (three sensors cannot tell which one the motion "
@@ -258,6 +370,20 @@ class TrackResult:
         if code == Status.INCONSISTENT and len(self.sensors) < 5:
             text += "; a fifth sensor is needed to tell which one is wrong"
         return text
+
+    def _lost_reason(self, i: int, code: Status) -> str:
+        ctx = self._context
+        cands = ctx.candidates(i) if ctx is not None else []
+        names = "; ".join(f"mode {k} (Euler ZXZ {e[0]:.1f}, {e[1]:.1f}, {e[2]:.1f} deg)"
+                          for k, e in cands)
+        head = REASONS[code].split(" (reset")[0]
+        if code == Status.LOST and self.flags is not None and self.step is not None and \
+                self.flags[i] & T.FL_BEYOND:
+            head = (f"lost: the nearest assembly mode is {math.degrees(self.step[i]):.3g} deg "
+                    f"from the previous estimate, beyond max_step "
+                    f"({math.degrees(self.max_step):.3g} deg), and several fit")
+        return (f"{head}; {len(cands)} candidates in the working mode within the joint "
+                f"limits: {names}; reset(R) or home(readings, R) with a known pose")
 
     def __len__(self) -> int:
         return self.status.shape[0]
@@ -312,6 +438,46 @@ def _initial(initial) -> np.ndarray | None:
     return R.copy()
 
 
+def _pack_plan(plan) -> tuple[np.ndarray, np.ndarray]:
+    """A plan as the kernel's two arrays (layout in :mod:`spmkin._kernels.track`)."""
+    head = [len(plan.idx), int(plan.has_act), len(plan.leads)]
+    ints = np.concatenate([head, plan.idx, plan.act, plan.leads, plan.joints, plan.cols])
+    return ints.astype(np.int64), np.concatenate([plan.sig, plan.par]).astype(float)
+
+
+def _stacked(rows: list[np.ndarray], dtype) -> np.ndarray:
+    width = max(len(r) for r in rows)
+    out = np.zeros((len(rows), width), dtype)
+    for k, r in enumerate(rows):
+        out[k, :len(r)] = r
+    return out
+
+
+def _config(design: Design, max_step: float) -> np.ndarray:
+    """max_step and the design's joint limits, packed for the kernel's start-up rule."""
+    cfg = np.zeros(T.N_CONFIG)
+    cfg[T.CF_MAX_STEP] = max_step
+    lim = design.limits
+    if lim is not None and lim.any:
+        cfg[T.CF_HAS_LIMITS] = 1.0
+        for j, r in enumerate(lim.ranges):
+            if r is not None:
+                lo, hi = r
+                b = T.CF_LIMITS + 4 * j
+                cfg[b:b + 4] = (1.0, math.atan2(math.sin(lo), math.cos(lo)),
+                                math.atan2(math.sin(hi), math.cos(hi)),
+                                1.0 if hi - lo >= 2 * math.pi else 0.0)
+        if lim.actuator_separation is not None:
+            kp = design.kernel_params
+            s = [math.atan2(float(np.cross(kp.m[0], kp.m[k]) @ kp.u[k]),
+                            float(kp.m[0] @ kp.m[k])) for k in range(3)]
+            cfg[T.CF_SEPARATION:T.CF_SEPARATION + 6] = (1.0, *lim.actuator_separation, *s)
+    return cfg
+
+
+_STATUSES = {int(s): s for s in Status}
+
+
 class Tracker:
     """Follows the platform orientation sample by sample.
 
@@ -320,11 +486,17 @@ class Tracker:
     design : Design
     sensors : sequence of sensor names (three or more)
     sigma : float or mapping name -> float, sensor noise (rad)
-    initial : (3, 3) rotation, optional: where the motion starts (needed when only the
-        actuated sensors are read, to choose the assembly mode)
+    initial : (3, 3) rotation, optional: where the motion starts. With the three actuated
+        sensors only and no ``initial``, the start-up rule picks the pose (see the module
+        docstring): the one assembly mode in the working mode within the joint limits, or
+        AMBIGUOUS while there are several.
     alpha : false-alarm probability of the chi-square test (``p_value`` of
         :func:`~spmkin.fusion.estimate`)
     ambiguity, separation, max_iterations : as in :func:`~spmkin.fusion.estimate`
+    max_step : float, rad
+        The largest rotation between two samples the tracker follows (default
+        :data:`MAX_STEP`). A larger step sends the sample to the global search; with three
+        sensors it is re-acquired by the start-up rule or LOST.
 
     Examples
     --------
@@ -341,7 +513,8 @@ class Tracker:
 
     def __init__(self, design: Design, sensors: Sequence[str], sigma, initial=None,
                  alpha: float = P_VALUE, *, ambiguity: float = AMBIGUITY,
-                 separation: float = SEPARATION, max_iterations: int = MAX_ITERATIONS):
+                 separation: float = SEPARATION, max_iterations: int = MAX_ITERATIONS,
+                 max_step: float = MAX_STEP):
         self.design = design
         self.sensors = sensor_names(sensors)
         if len(self.sensors) < 3:
@@ -352,22 +525,59 @@ class Tracker:
                 or max_iterations < 1:  # as estimate() says
             raise InputError(f"Expected max_iterations as a whole number >= 1, got "
                              f"{max_iterations!r}")
+        if isinstance(max_step, bool) or not isinstance(max_step, numbers.Real) or \
+                not 0.0 < float(max_step) <= math.pi:
+            raise InputError(f"Expected max_step in (0, pi] rad, got {max_step!r}")
+        self.max_step: float = float(max_step)
         options = dict(p_value=alpha, ambiguity=ambiguity, separation=separation,
                        max_iterations=int(max_iterations))
-        self.plan = plan_for(design, self.sensors, sigma, **options)
+        self.plan: Any = plan_for(design, self.sensors, sigma, **options)
         self.threshold = self.plan.threshold
-        self.previous = _initial(initial)
-        self._trusted = np.ones(1, np.bool_)  # the previous estimate identifies the mode
+        self._pi: np.ndarray
+        self._pf: np.ndarray
+        self._pi, self._pf = _pack_plan(self.plan)
         m = len(self.sensors)
         self.drop = m >= 5
-        self._subs: _SubPlans = self._drop_plans(options) if self.drop else self._no_subs()
+        if self.drop:
+            subs = [_pack_plan(make_plan(design, tuple(s for k, s in enumerate(self.sensors)
+                                                       if k != j),
+                                         np.delete(self.plan.sig, j), **options))
+                    for j in range(m)]
+            self._sub_pi: np.ndarray = _stacked([a for a, _ in subs], np.int64)
+            self._sub_pf: np.ndarray = _stacked([b for _, b in subs], float)
+        else:
+            self._sub_pi = np.zeros((0, 1), np.int64)
+            self._sub_pf = np.zeros((0, 1))
+        self._cfg: np.ndarray = _config(design, self.max_step)
+        self._limited: bool = design.limits is not None and design.limits.any
+        self._P: np.ndarray = design.kernel_params.packed
+        self._fast: bool = not self.plan.mapped
+        self._state: np.ndarray = np.zeros(T.N_STATE)
+        self.reset(initial)
 
-    def reset(self, initial=None) -> None:
-        """Start again from ``initial`` (3, 3) (or from nothing).
+    @property
+    def previous(self) -> np.ndarray | None:
+        """The last usable estimate (3, 3), where the next sample starts (None before the
+        first one, after ``reset()`` and while the tracker is lost).
 
         Examples
         --------
-        With the three actuated sensors only, the tracker needs an initial to pick the mode:
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> Tracker(d, spmkin.ACTUATED, 1e-3).previous is None
+        True
+        """
+        if self._state[T.S_HAVE] == 0.0:
+            return None
+        return self._state[:9].reshape(3, 3).copy()
+
+    def reset(self, initial=None) -> None:
+        """Start again from ``initial`` (3, 3) (or from nothing: the start-up rule).
+
+        Examples
+        --------
+        With the three actuated sensors only, two assembly modes of this pose are in the
+        working mode: the start-up rule cannot choose, a known pose can:
 
         >>> import numpy as np, spmkin
         >>> d = spmkin.Design.preset("haptic")
@@ -376,43 +586,63 @@ class Tracker:
         >>> z = {s: float(joints[k]) for k, s in enumerate(spmkin.ACTUATED)}
         >>> tr = Tracker(d, spmkin.ACTUATED, np.radians(0.04))
         >>> tr.update(z).status.label
-        'no-start'
+        'ambiguous'
         >>> tr.reset(R0)
         >>> tr.update(z).status.label
         'ok'
         """
-        self.previous = _initial(initial)
-        self._trusted[0] = True
+        R = _initial(initial)
+        self._state[:] = 0.0
+        self._state[T.S_TRUSTED] = 1.0
+        if R is not None:
+            self._state[:9] = R.reshape(-1)
+            self._state[T.S_HAVE] = 1.0
+            self._state[T.S_STARTED] = 1.0
+            self._state[T.S_LOCAL] = 1.0
 
-    def _drop_plans(self, options):
-        m = len(self.sensors)
-        plans = []
-        for j in range(m):
-            rest = tuple(s for k, s in enumerate(self.sensors) if k != j)
-            plans.append(make_plan(self.design, rest, np.delete(self.plan.sig, j), **options))
-        n_pass = max(1, max(len(p.leads) for p in plans))
+    def home(self, readings: Mapping[str, float], R) -> TrackStep:
+        """Homing: the device is at the known pose ``R`` (a mechanical stop, a jig); check
+        that the readings agree with it and start the tracker there.
 
-        def padded(key):
-            out = np.zeros((m, n_pass), np.int64)
-            for j, p in enumerate(plans):
-                a = getattr(p, key)
-                out[j, :len(a)] = a
-            return out
+        The readings are tested at ``R`` itself (chi-square of every sensor's residual, m
+        degrees of freedom, false-alarm rate ``alpha``): when they disagree the tracker is
+        not started (``previous`` stays None) and the step is INCONSISTENT; otherwise the
+        step is the tracker's first sample from ``R``.
 
-        take = np.array([[k for k in range(m) if k != j] for j in range(m)], np.int64)
-        return (take, np.stack([p.idx for p in plans]), np.stack([p.sig for p in plans]),
-                np.array([p.has_act for p in plans]), np.stack([p.act for p in plans]),
-                padded("leads"), padded("joints"), padded("cols"),
-                np.array([len(p.leads) for p in plans], np.int64),
-                np.stack([p.par for p in plans]))
-
-    def _no_subs(self):
-        m = len(self.sensors)
-        z1 = np.zeros((1, max(m - 1, 1)), np.int64)
-        return (z1, z1.copy(), np.ones((1, max(m - 1, 1))), np.zeros(1, bool),
-                np.zeros((1, 3), np.int64), np.zeros((1, 1), np.int64),
-                np.zeros((1, 1), np.int64), np.zeros((1, 1), np.int64),
-                np.zeros(1, np.int64), np.stack([self.plan.par]))
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("orbita3d")
+        >>> R0 = np.eye(3)
+        >>> joints = spmkin.inverse_kinematics(d, R0).joints
+        >>> z = {s: float(joints[k]) for k, s in enumerate(spmkin.ACTUATED)}
+        >>> tr = Tracker(d, spmkin.ACTUATED, 1e-3)
+        >>> tr.home(z, R0).status.label
+        'ok'
+        >>> tr.home({**z, "theta1A": z["theta1A"] + 0.1}, R0).status.label  # 100 sigmas off
+        'inconsistent'
+        >>> tr.previous is None
+        True
+        """
+        R = _initial(R)
+        assert R is not None
+        z = self._matrix(readings, batch=False)[0]
+        ik = inverse_kinematics(self.design, R)
+        if not bool(ik.ok):
+            raise InputError(f"Expected a home pose R the design reaches, got one it does "
+                             f"not: {ik.reason}")
+        r = np.array([wrap_angle(float(ik.joints[k]) - z[q]) for q, k in
+                      enumerate(self.plan.idx)]) / self.plan.sig
+        chi2 = float(r @ r)
+        limit = chi2_quantile(1.0 - self.plan.p_value, len(self.sensors))
+        if not chi2 <= limit:
+            self.reset(None)
+            nan = np.full((3, 3), np.nan)
+            return TrackStep(nan, nan.copy(), chi2, Status.INCONSISTENT, None,
+                             f"inconsistent readings: chi2 {chi2:.4g} at the home pose > "
+                             f"{limit:.4g} (the device is not at R, or a sensor is off)")
+        self.reset(R)
+        return self._track(z[None, :])[0]
 
     def _matrix(self, readings: Mapping[str, object], batch: bool) -> np.ndarray:
         if not isinstance(readings, Mapping):
@@ -453,7 +683,8 @@ class Tracker:
 
     def run(self, readings: Mapping[str, np.ndarray]) -> TrackResult:
         """Track a batch of samples in time order (one compiled call): readings name ->
-        (n,) arrays; the tracker's ``previous`` is the last usable estimate afterwards.
+        (n,) arrays; the tracker's ``previous`` is the last usable estimate afterwards. The
+        results are those of :meth:`update` called on each sample in turn, bit for bit.
 
         Examples
         --------
@@ -477,6 +708,9 @@ class Tracker:
     def update(self, readings: Mapping[str, float]) -> TrackStep:
         """Estimate one sample from its readings (rad).
 
+        The real-time case (exactly the tracker's sensors as plain finite floats, no reading
+        model) goes straight to the compiled kernel; anything else is checked first.
+
         Examples
         --------
         >>> import numpy as np, spmkin
@@ -487,46 +721,56 @@ class Tracker:
         >>> cols = [spmkin.ALL_SENSORS.index(s) for s in S]
         >>> tr = Tracker(d, S, 1e-3)
         >>> steps = [tr.update(dict(zip(S, j[cols].tolist()))) for j in joints]
-        >>> [step.status.label for step in steps]
+        >>> [step.status.label for step in steps]  # 60 deg steps: each found globally
         ['ok', 'ok', 'ok', 'ok']
         >>> bool(spmkin.geodesic_angle(steps[-1].R, R[-1]) < 1e-9)
         True
         """
-        try:  # the real-time case: exactly our sensors, plain finite floats
-            if len(readings) == len(self.sensors) and not self.plan.mapped:
-                values = [readings[s] for s in self.sensors]
-                if all(type(v) is float and math.isfinite(v) for v in values):
-                    return self._track(np.array([values]))[0]
-        except (KeyError, TypeError):
-            pass
+        if self._fast and len(readings) == len(self.sensors):
+            try:  # the real-time case: exactly our sensors, plain finite floats
+                z = np.array([[readings[s] for s in self.sensors]])
+            except (KeyError, TypeError, ValueError):
+                z = None
+            if z is not None and z.dtype == np.float64 and np.isfinite(z).all() and all(
+                    type(readings[s]) is float for s in self.sensors):
+                return self._one(z)
         return self._track(self._matrix(readings, batch=False))[0]
 
+    def _one(self, z: np.ndarray) -> TrackStep:
+        R = np.empty((1, 3, 3))
+        cov = np.empty((1, 3, 3))
+        aux = np.empty((1, G.N_AUX))
+        info = np.empty((1, T.N_INFO))
+        T.track_run(self._P, self._pi, self._pf, self._sub_pi, self._sub_pf, self._cfg, z,
+                    self._state, R, cov, aux, info)
+        code = int(info[0, T.O_STATUS])
+        if code != 0 or self._limited:
+            return self._result(z, R, cov, aux, info)[0]
+        return TrackStep(R[0], cov[0], float(aux[0, G.A_CHI2]), Status.OK, None, "")
+
     def _track(self, z: np.ndarray) -> TrackResult:
-        p = self.plan
         n = z.shape[0]
         R = np.empty((n, 3, 3))
         cov = np.empty((n, 3, 3))
         aux = np.empty((n, G.N_AUX))
-        status = np.empty(n, np.int8)
-        dropped = np.empty(n, np.int64)
-        full = np.empty(n)
-        inherited = np.empty(n, np.bool_)
-        has = self.previous is not None
-        init = self.previous if has else np.eye(3)
-        G.track_serial(self.design.kernel_params.packed, p.idx, z, p.sig, p.has_act, p.act,
-                       p.leads, p.joints, p.cols, p.par, *self._subs, self.drop, init, has, R,
-                       cov, aux, status, dropped, full, inherited, self._trusted)
-        if self.design.limits is not None and self.design.limits.any:
+        info = np.empty((n, T.N_INFO))
+        T.track_run(self._P, self._pi, self._pf, self._sub_pi, self._sub_pf, self._cfg, z,
+                    self._state, R, cov, aux, info)
+        return self._result(z, R, cov, aux, info)
+
+    def _result(self, z, R, cov, aux, info) -> TrackResult:
+        n = z.shape[0]
+        status = info[:, T.O_STATUS].astype(np.int8)
+        if self._limited:
             mark_out_of_limits(self.design, R, status)
-        use = (status == Status.OK) | (status == Status.GLITCH) | \
-            (status == Status.NEAR_SINGULAR)
-        use &= np.isfinite(R[:, 0, 0])
-        if use.any():
-            self.previous = R[np.flatnonzero(use)[-1]].copy()
+        dropped = info[:, T.O_DROPPED].astype(np.int64)
         names = np.array([None if d < 0 else self.sensors[d] for d in dropped], dtype=object)
-        est = estimate_from_kernel(p, R, cov, aux, status, (n,))
+        est = estimate_from_kernel(self.plan, R, cov, aux, status, (n,))
         return TrackResult(R, cov, aux[:, G.A_CHI2].copy(), status, names, self.sensors, est,
-                           full, inherited)
+                           info[:, T.O_FULL].copy(), info[:, T.O_INHERITED] > 0,
+                           info[:, T.O_FLAGS].astype(np.int64), info[:, T.O_STEP].copy(),
+                           info[:, T.O_CANDIDATES].astype(np.int64), self.max_step,
+                           _Context(self.design, z, self.plan.act))
 
 
 __all__ = ["TrackResult", "TrackStep", "Tracker", "best_without_one"]

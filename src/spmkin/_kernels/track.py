@@ -1,0 +1,498 @@
+"""The compiled tracker: a local fit from the previous estimate first, the global search when
+the fit or the conditioning asks for it, the reach of a step, and the start-up rule
+(the mathematics and the rules: :mod:`spmkin.fusion.tracker`).
+
+Per sample (:func:`track_sample`), with m sensors and ``prev`` the previous estimate:
+
+1. **Local path** (m >= 4, the previous sample ok): Gauss-Newton on SO(3) from ``prev``
+   (no trust region: a step over ``LOCAL_MAX_STEP`` or one that raises the chi-square leaves
+   the sample to the global search), stopped once a step is below ``LOCAL_TOL``. The fit is
+   accepted only under the global estimator's early-exit rule (chi-square below the
+   1 - 1e-2 quantile, the best closed form of a passive sensor well conditioned, the
+   actuated noise gain small against that condition: no second minimum can fit the readings
+   within noise), a 1-sigma error small enough that the quadratic check would not run, and a
+   step from ``prev`` no larger than ``max_step``. Otherwise:
+2. **Global path**: :func:`~spmkin._kernels.global_search.solve_sample` with ``prev`` as a
+   candidate, then (five sensors or more) the drop-one repair of an inconsistent sample.
+3. **Three sensors** (theta1A-C): the minima are the assembly modes in the design's working
+   mode (the candidates: forward-kinematics modes whose inverse kinematics in the working
+   mode gives back the readings, inside the joint limits). A pick more than ``max_step`` from
+   ``prev`` is beyond the reach: the sample is re-acquired by the start-up rule or is LOST.
+   A second candidate within ``max_step`` of ``prev`` makes the pick NEAR_SINGULAR.
+4. **Start-up rule** (three sensors, no previous estimate, lost, or after the modes merged):
+   one candidate starts the tracker (its verdict is the estimator's with that candidate as
+   ``initial``); several give AMBIGUOUS (never started) or LOST (started before) with no
+   orientation; none gives UNREACHABLE.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..status import (
+    AMBIGUOUS,
+    GLITCH,
+    INCONSISTENT,
+    LOST,
+    NEAR_SINGULAR,
+    NOT_CONVERGED,
+    OK,
+    UNOBSERVABLE,
+    UNREACHABLE,
+)
+from .forward import CLOSURE_TOLERANCE, MAX_MODES, fk_sample, fk_workspace
+from .global_search import (
+    A_CHI2,
+    A_ITERS,
+    A_MODE,
+    A_N_MINIMA,
+    A_N_MODES,
+    A_QUAD,
+    A_SEARCHED,
+    A_SECOND,
+    A_SEPARATION,
+    A_SOURCE,
+    N_AUX,
+    N_PARAMS,
+    P_EARLY_CHI2,
+    P_GATE,
+    P_GATE_CONDITION,
+    P_MAX_ITER,
+    P_MAX_RESIDUAL,
+    P_MIN_CONDITION,
+    P_QUAD_GAIN,
+    SRC_INITIAL,
+    invert_spd,
+    make_workspace,
+    rotate_by,
+    solve_sample,
+)
+from .jit import kernel
+from .params import unpack
+from .redundant import RED_OK, redundant_sample
+from .sensitivity import joint_model
+from .vec3 import wrap
+
+#: A local step is final once it is below this (rad): what remains is ~1e-3 of it.
+LOCAL_TOL = 1e-6
+#: A larger local Gauss-Newton step hands the sample to the global search (rad).
+LOCAL_MAX_STEP = 0.2
+#: A forward-kinematics mode is in the working mode when its inverse kinematics gives back
+#: every actuated reading within this (rad).
+WORKING_MODE_TOL = 1e-6
+
+# columns of a sample's ``info`` row
+O_FULL, O_STATUS, O_DROPPED, O_INHERITED, O_FLAGS, O_CANDIDATES, O_STEP = range(7)
+N_INFO = 7
+# flags of a sample
+FL_LOCAL, FL_GLOBAL, FL_STARTED, FL_REACQUIRED, FL_REACH, FL_BEYOND = 1, 2, 4, 8, 16, 32
+# the state kept between calls: prev (9), then
+S_HAVE, S_TRUSTED, S_LOST, S_STARTED, S_LOCAL = 9, 10, 11, 12, 13
+N_STATE = 14
+# the tracker's configuration
+CF_MAX_STEP, CF_HAS_LIMITS, CF_LIMITS = 0, 1, 2
+CF_SEPARATION = CF_LIMITS + 36
+N_CONFIG = CF_SEPARATION + 6
+# a packed plan: ints [m, has_act, n_leads, idx (m), act (3), leads, joints, cols (n_leads)]
+# and floats [sig (m), par (N_PARAMS)]
+PI_HEAD = 3
+
+
+@kernel
+def plan_arrays(pi, pf):
+    """Contiguous copies of a packed plan: (idx, sig, has_act, act, leads, joints, cols,
+    par)."""
+    m = pi[0]
+    nl = pi[2]
+    b = PI_HEAD
+    idx = pi[b:b + m].copy()
+    act = pi[b + m:b + m + 3].copy()
+    leads = pi[b + m + 3:b + m + 3 + nl].copy()
+    joints = pi[b + m + 3 + nl:b + m + 3 + 2 * nl].copy()
+    cols = pi[b + m + 3 + 2 * nl:b + m + 3 + 3 * nl].copy()
+    sig = pf[0:m].copy()
+    par = pf[m:m + N_PARAMS].copy()
+    return idx, sig, pi[1] != 0, act, leads, joints, cols, par
+
+
+@kernel
+def geodesic(Ra, Rb):
+    """The angle (rad) of Ra Rb^T, accurate for small angles."""
+    t = 0.0
+    f = 0.0
+    for i in range(3):
+        for j in range(3):
+            t += Ra[i, j] * Rb[i, j]
+            d = Ra[i, j] - Rb[i, j]
+            f += d * d
+    c = 0.5 * (t - 1.0)
+    if c > 0.0:
+        return 2.0 * math.asin(min(1.0, math.sqrt(f) / (2.0 * math.sqrt(2.0))))
+    return math.acos(max(-1.0, c))
+
+
+@kernel
+def _information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g):
+    """Information H, gradient g and chi-square at R1 (1, 3, 3): (status, chi2)."""
+    status, _det = joint_model(R1, u, m, um, vp, link, wm, angles, D, scratch)
+    if status != OK:
+        return UNREACHABLE, math.inf
+    for i in range(3):
+        g[i] = 0.0
+        for j in range(3):
+            H[i, j] = 0.0
+    chi2 = 0.0
+    for q in range(idx.shape[0]):
+        k = idx[q]
+        w = 1.0 / sig[q]
+        r = wrap(angles[k] - z[q]) * w
+        chi2 += r * r
+        a0 = D[k, 0] * w
+        a1 = D[k, 1] * w
+        a2 = D[k, 2] * w
+        g[0] += a0 * r
+        g[1] += a1 * r
+        g[2] += a2 * r
+        H[0, 0] += a0 * a0
+        H[0, 1] += a0 * a1
+        H[0, 2] += a0 * a2
+        H[1, 1] += a1 * a1
+        H[1, 2] += a1 * a2
+        H[2, 2] += a2 * a2
+    H[1, 0] = H[0, 1]
+    H[2, 0] = H[0, 2]
+    H[2, 1] = H[1, 2]
+    return OK, chi2
+
+
+@kernel
+def local_fit(u, m, um, vp, link, wm, prev, idx, z, sig, max_iter, lw):
+    """Gauss-Newton from prev without a trust region; (status, chi2, iterations). The fit is
+    in lw's R1[0], its information in H and the joint derivatives in D."""
+    angles, D, scratch, H, g, Hinv, R1, Rt = lw
+    R1[0] = prev
+    st, chi2 = _information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
+    if st != OK:
+        return st, math.inf, 0
+    for it in range(1, max_iter + 1):
+        if not invert_spd(H, Hinv):
+            return UNOBSERVABLE, chi2, it
+        d0 = -(Hinv[0, 0] * g[0] + Hinv[0, 1] * g[1] + Hinv[0, 2] * g[2])
+        d1 = -(Hinv[1, 0] * g[0] + Hinv[1, 1] * g[1] + Hinv[1, 2] * g[2])
+        d2 = -(Hinv[2, 0] * g[0] + Hinv[2, 1] * g[1] + Hinv[2, 2] * g[2])
+        step = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        if not step <= LOCAL_MAX_STEP:
+            return NOT_CONVERGED, chi2, it
+        Rt[0] = R1[0]
+        rotate_by(d0, d1, d2, Rt[0], R1[0])
+        st, chi2_new = _information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D,
+                                    scratch, H, g)
+        if st != OK or not chi2_new <= chi2 * (1.0 + 1e-9) + 1e-12:
+            return NOT_CONVERGED, chi2, it
+        chi2 = chi2_new
+        if step < LOCAL_TOL:
+            return OK, chi2, it
+    return NOT_CONVERGED, chi2, max_iter
+
+
+@kernel
+def local_workspace():
+    return (np.empty(9), np.empty((9, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(3),
+            np.empty((3, 3)), np.empty((1, 3, 3)), np.empty((1, 3, 3)))
+
+
+@kernel
+def best_condition(u, m, um, vp, link, pairs, frames, z, act, leads, joints, cols, par, cw):
+    """The condition of the best closed form of a passive sensor whose residual agrees with
+    the readings (0 when none is well posed), as the global search ranks its starts."""
+    theta1, vals, frame, E, cf = cw
+    for k in range(3):
+        theta1[0, k] = z[act[k]]
+    best = 0.0
+    for q in range(leads.shape[0]):
+        vals[0] = z[cols[q]]
+        st = redundant_sample(u, m, um, vp, link, pairs, frames, leads[q], joints[q], theta1,
+                              vals, 0, 1e-9, 1.0, frame, E, cf)
+        if st == RED_OK and cf[0, 10] <= par[P_MAX_RESIDUAL] and cf[0, 9] >= \
+                par[P_MIN_CONDITION] and cf[0, 9] > best:
+            best = cf[0, 9]
+    return best
+
+
+@kernel
+def actuated_gain(D, out_inv, scratch):
+    """sqrt(trace(inv(sum_k D_k^T D_k))) over the actuated rows (rad per rad of noise)."""
+    for i in range(3):
+        for j in range(3):
+            s = 0.0
+            for k in range(3):
+                s += D[k, i] * D[k, j]
+            scratch[i, j] = s
+    if not invert_spd(scratch, out_inv):
+        return math.inf
+    return math.sqrt(out_inv[0, 0] + out_inv[1, 1] + out_inv[2, 2])
+
+
+@kernel
+def inside_limits(angles, cfg):
+    """The joint angles (9,) lie inside the packed limits of ``cfg``."""
+    if cfg[CF_HAS_LIMITS] == 0.0:
+        return True
+    for j in range(9):
+        b = CF_LIMITS + 4 * j
+        if cfg[b] != 0.0 and cfg[b + 3] == 0.0:
+            t = math.atan2(math.sin(angles[j]), math.cos(angles[j]))
+            lo = cfg[b + 1]
+            hi = cfg[b + 2]
+            if lo <= hi:
+                if not (lo - 1e-12 <= t <= hi + 1e-12):
+                    return False
+            elif not (t >= lo - 1e-12 or t <= hi + 1e-12):
+                return False
+    b = CF_SEPARATION
+    if cfg[b] != 0.0:
+        two_pi = 2.0 * math.pi
+        for k in range(3):
+            k1 = (k + 1) % 3
+            sep = (angles[k1] + cfg[b + 3 + k1] - angles[k] - cfg[b + 3 + k]) % two_pi
+            if sep < cfg[b + 1] or sep > cfg[b + 2]:
+                return False
+    return True
+
+
+@kernel
+def working_modes(u, m, um, vp, link, wm, pairs, frames, z, act, cfg, fw, lw, keep):
+    """The assembly modes of the actuated readings in the design's working mode and inside
+    the joint limits: their number; their rotations in keep[:count]."""
+    fkw, fR, fvalid, fF, fms, theta1 = fw
+    angles, D, scratch, H, g, Hinv, R1, Rt = lw
+    for k in range(3):
+        theta1[0, k] = z[act[k]]
+    fk_sample(u, m, um, vp, link, pairs, frames, theta1, 0, CLOSURE_TOLERANCE, fkw, fR, fvalid,
+              fF, fms)
+    count = 0
+    for k in range(MAX_MODES):
+        if not fvalid[0, k]:
+            continue
+        R1[0] = fR[0, k]
+        st, _det = joint_model(R1, u, m, um, vp, link, wm, angles, D, scratch)
+        if st != OK:
+            continue
+        same = True
+        for i in range(3):
+            if not abs(wrap(angles[i] - theta1[0, i])) <= WORKING_MODE_TOL:
+                same = False
+        if same and inside_limits(angles, cfg):
+            keep[count] = fR[0, k]
+            count += 1
+    return count
+
+
+@kernel
+def fk_scratch():
+    return (fk_workspace(), np.empty((1, MAX_MODES, 3, 3)), np.empty((1, MAX_MODES), np.bool_),
+            np.empty((5, 1, MAX_MODES)), np.empty((1, MAX_MODES), np.int8), np.empty((1, 3)))
+
+
+@kernel
+def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out, info_out):
+    """Track the samples z (n, m) (joint angles) in time order from ``state`` (updated in
+    place): R, covariance (n, 3, 3), the diagnostics of the global search (n, N_AUX) and
+    ``info`` (n, N_INFO): the chi-square with every sensor, status, dropped sensor (-1 when
+    none), inherited flag, path flags, number of start-up candidates (-1 when not counted)
+    and the step from the previous estimate (rad)."""
+    u, m, um, vp, link, wm, pairs, frames = unpack(P)
+    wm2 = wm.reshape(1, 3)
+    idx, sig, has_act, act, leads, joints, cols, par = plan_arrays(pi, pf)
+    n_sens = idx.shape[0]
+    dof = n_sens - 3
+    max_iter = int(par[P_MAX_ITER])
+    max_step = cfg[CF_MAX_STEP]
+    smax = 0.0
+    smin = math.inf
+    for q in range(n_sens):
+        smax = max(smax, sig[q])
+        smin = min(smin, sig[q])
+    lw = local_workspace()
+    cw = (np.empty((1, 3)), np.empty(1), np.empty((3, 3)), np.empty((2, 3, 3)),
+          np.empty((1, 12)))
+    inv3 = np.empty((3, 3))
+    sc3 = np.empty((3, 3))
+    prev = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            prev[i, j] = state[3 * i + j]
+    local_allowed = dof >= 1 and has_act and leads.shape[0] > 0
+    three = dof == 0 and has_act
+    ws = make_workspace()  # the global search's scratch (allocated once per call)
+    fw = fk_scratch()
+    keep = np.empty((MAX_MODES, 3, 3))
+    zs = np.empty(max(n_sens - 1, 1))
+    Rj = np.empty((3, 3))
+    covj = np.empty((3, 3))
+    auxj = np.empty(N_AUX)
+    for n in range(z.shape[0]):
+        row = info_out[n]
+        zn = z[n]
+        have = state[S_HAVE] != 0.0
+        R = R_out[n]
+        cov = cov_out[n]
+        aux = aux_out[n]
+        flags = 0
+        row[O_DROPPED] = -1.0
+        row[O_INHERITED] = 0.0
+        row[O_CANDIDATES] = -1.0
+        row[O_STEP] = math.nan
+        st = NOT_CONVERGED
+        done = False
+        # ---- 1. the local path
+        if local_allowed and have and state[S_LOCAL] != 0.0:
+            stl, chi2, iters = local_fit(u, m, um, vp, link, wm2, prev, idx, zn, sig, max_iter,
+                                         lw)
+            Rl = lw[6][0]
+            if stl == OK and chi2 <= par[P_EARLY_CHI2]:
+                step = geodesic(prev, Rl)
+                if step <= max_step and invert_spd(lw[3], cov):
+                    spread = math.sqrt(cov[0, 0] + cov[1, 1] + cov[2, 2])
+                    if spread <= par[P_QUAD_GAIN] * smin:
+                        cond = best_condition(u, m, um, vp, link, pairs, frames, zn, act,
+                                              leads, joints, cols, par, cw)
+                        if cond >= par[P_GATE_CONDITION] and \
+                                actuated_gain(lw[1], inv3, sc3) * smax <= par[P_GATE] * cond:
+                            done = True
+                            st = OK
+                            flags |= FL_LOCAL
+                            R[:, :] = Rl
+                            for i in range(N_AUX):
+                                aux[i] = math.nan
+                            aux[A_CHI2] = chi2
+                            aux[A_ITERS] = iters
+                            aux[A_N_MODES] = -1.0
+                            aux[A_SECOND] = math.inf
+                            aux[A_SEPARATION] = math.inf
+                            aux[A_SEARCHED] = 0.0
+                            aux[A_MODE] = -1.0
+                            aux[A_QUAD] = math.nan
+                            aux[A_N_MINIMA] = 1.0
+                            aux[A_SOURCE] = SRC_INITIAL
+                            row[O_STEP] = step
+                            row[O_FULL] = chi2
+        # ---- 2. the global path
+        if not done:
+            flags |= FL_GLOBAL
+            start_up = three and (not have or state[S_TRUSTED] == 0.0)
+            if not start_up:
+                st = solve_sample(u, m, um, vp, link, wm2, pairs, frames, idx, zn, sig,
+                                  has_act, act, leads, joints, cols, par, prev, have, ws, R,
+                                  cov, aux)
+                if have and math.isfinite(R[0, 0]):
+                    row[O_STEP] = geodesic(prev, R)
+            row[O_FULL] = aux[A_CHI2]
+            if st == INCONSISTENT and sub_pi.shape[0] > 0:
+                best = math.inf
+                for j in range(n_sens):
+                    s_idx, s_sig, s_has, s_act, s_leads, s_joints, s_cols, s_par = \
+                        plan_arrays(sub_pi[j], sub_pf[j])
+                    q2 = 0
+                    for q in range(n_sens):
+                        if q != j:
+                            zs[q2] = zn[q]
+                            q2 += 1
+                    stj = solve_sample(u, m, um, vp, link, wm2, pairs, frames, s_idx, zs,
+                                       s_sig, s_has, s_act, s_leads, s_joints, s_cols, s_par,
+                                       prev, have, ws, Rj, covj, auxj)
+                    if stj == OK and auxj[A_CHI2] < best:
+                        best = auxj[A_CHI2]
+                        row[O_DROPPED] = j
+                        R[:, :] = Rj
+                        cov[:, :] = covj
+                        aux[:] = auxj
+                if row[O_DROPPED] >= 0:
+                    st = GLITCH
+            if three:
+                st, flags = _three_sensors(u, m, um, vp, link, wm2, pairs, frames, idx, zn,
+                                           sig, has_act, act, leads, joints, cols, par, cfg,
+                                           prev, state, start_up, st, flags, ws, fw, lw, keep,
+                                           row, R, cov, aux)
+                row[O_FULL] = aux[A_CHI2]
+        # ---- the state for the next sample
+        row[O_STATUS] = st
+        row[O_FLAGS] = flags
+        state[S_LOCAL] = 1.0 if st == OK else 0.0
+        if (st == OK or st == GLITCH or st == NEAR_SINGULAR) and math.isfinite(R[0, 0]):
+            prev[:, :] = R
+            state[S_HAVE] = 1.0
+            state[S_STARTED] = 1.0
+            state[S_LOST] = 0.0
+    for i in range(3):
+        for j in range(3):
+            state[3 * i + j] = prev[i, j]
+
+
+@kernel
+def _three_sensors(u, m, um, vp, link, wm, pairs, frames, idx, zn, sig, has_act, act, leads,
+                   joints, cols, par, cfg, prev, state, start_up, st, flags, ws, fw, lw, keep,
+                   row, R, cov, aux):
+    """The reach and the start-up rule of a three-sensor sample; (status, flags)."""
+    max_step = cfg[CF_MAX_STEP]
+    count = working_modes(u, m, um, vp, link, wm, pairs, frames, zn, act, cfg, fw, lw, keep)
+    row[O_CANDIDATES] = count
+    reacquire = start_up
+    if not start_up:
+        if math.isfinite(R[0, 0]) and (st == OK or st == NEAR_SINGULAR) and \
+                row[O_STEP] > max_step:
+            flags |= FL_BEYOND
+            reacquire = True
+        elif st == OK:
+            near = 0
+            for k in range(count):
+                if geodesic(keep[k], prev) <= max_step:
+                    near += 1
+            if near >= 2:
+                flags |= FL_REACH
+                st = NEAR_SINGULAR
+    if reacquire:
+        if count == 1:
+            st = solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, zn, sig, has_act,
+                              act, leads, joints, cols, par, keep[0], True, ws, R, cov, aux)
+            flags |= FL_REACQUIRED if state[S_STARTED] != 0.0 else FL_STARTED
+            if st == OK:
+                state[S_TRUSTED] = 1.0
+            row[O_STEP] = geodesic(prev, R) if state[S_HAVE] != 0.0 and \
+                math.isfinite(R[0, 0]) else math.nan
+        elif start_up and state[S_HAVE] != 0.0 and state[S_TRUSTED] == 0.0:
+            # the modes merged earlier and the working mode does not decide: the nearest
+            # mode, flagged (as before the start-up rule)
+            st = solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, zn, sig, has_act,
+                              act, leads, joints, cols, par, prev, True, ws, R, cov, aux)
+            if st == OK:
+                st = NEAR_SINGULAR
+                row[O_INHERITED] = 1.0
+        else:
+            for i in range(N_AUX):
+                aux[i] = math.nan
+            aux[A_N_MINIMA] = count
+            aux[A_ITERS] = 0.0
+            aux[A_MODE] = -1.0
+            aux[A_N_MODES] = -1.0
+            aux[A_SEARCHED] = 1.0
+            aux[A_SECOND] = math.inf
+            aux[A_SEPARATION] = math.inf
+            for i in range(3):
+                for j in range(3):
+                    R[i, j] = math.nan
+                    cov[i, j] = math.nan
+            if count == 0:
+                st = UNREACHABLE
+            elif state[S_STARTED] != 0.0:
+                st = LOST
+            else:
+                st = AMBIGUOUS
+            state[S_HAVE] = 0.0
+            state[S_LOST] = 1.0 if state[S_STARTED] != 0.0 else 0.0
+            return st, flags
+    if st == NEAR_SINGULAR:
+        state[S_TRUSTED] = 0.0
+    return st, flags
