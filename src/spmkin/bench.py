@@ -298,10 +298,13 @@ def tracker_motion(design: Design, n: int, seed: int = 0, rate: float = 1e-3):
     rng = np.random.default_rng(seed)
     t = np.arange(n) * rate
     f = rng.uniform(0.5, 1.0, 3)
-    rv = 0.25 * np.column_stack([np.sin(f[0] * t), np.sin(f[1] * t + 1.0),
-                                 np.sin(f[2] * t + 2.0)])
-    R = rotation_from_rotvec(rv) @ design.central_rotation(0.5 + 0.3 * np.sin(0.7 * t))
-    return R, inverse_kinematics(design, R).joints
+    rv = 0.1 * np.column_stack([np.sin(f[0] * t), np.sin(f[1] * t + 1.0),
+                                np.sin(f[2] * t + 2.0)])
+    R = rotation_from_rotvec(rv) @ design.central_rotation(0.5 + 0.15 * np.sin(0.7 * t))
+    ik = inverse_kinematics(design, R)
+    if not ik.ok.all():
+        raise RuntimeError(f"the tracker's bench motion leaves the workspace of {design.name}")
+    return R, ik.joints
 
 
 def run_tracker_bench(design: Design, quick: bool = False, seed: int = 0,

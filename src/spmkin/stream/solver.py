@@ -52,7 +52,8 @@ UNREACHABLE = int(Status.UNREACHABLE)
 _NO_START = int(Status.NO_START)
 #: The verdicts of a sample without an orientation, each with its own label: the tracker has
 #: no usable fit (another failure of the tracker is reported ``unreachable``).
-NO_ORIENTATION = (UNREACHABLE, int(Status.UNOBSERVABLE), int(Status.NOT_CONVERGED), _NO_START)
+NO_ORIENTATION = (UNREACHABLE, int(Status.UNOBSERVABLE), int(Status.NOT_CONVERGED), _NO_START,
+                  int(Status.AMBIGUOUS), int(Status.LOST))
 #: Samples per compiled call: below the library's parallel thresholds (1024 for maximum
 #: likelihood, 512 for the forward kinematics), so no thread pool is ever started (its start
 #: and a parallel kernel's first load stall a real-time stream for up to seconds).
