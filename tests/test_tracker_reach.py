@@ -53,15 +53,17 @@ def test_update_equals_run_bit_for_bit(name, sensors):
     z = _z(d, R, sensors, rng)
     if len(sensors) == 5:
         z["theta3B"][10] += 0.05  # a glitch
-    batch = Tracker(d, sensors, SIG, initial=R[0]).run(z)
+    tb = Tracker(d, sensors, SIG, initial=R[0])
+    batch = tb.run(z)
     one = Tracker(d, sensors, SIG, initial=R[0])
     for i in range(len(R)):
         step = one.update({s: float(v[i]) for s, v in z.items()})
         assert int(step.status) == int(batch.status[i]), i
         assert _same(step.R, batch.R[i]) and _same(step.covariance, batch.covariance[i])
         assert _same(step.chi2, batch.chi2[i])
-    assert _same(one.previous, batch.R[[i for i in range(len(R)) if
-                                        batch.status[i] in (0, 8, 11)][-1]])
+    assert (one.previous is None) == (tb.previous is None)
+    if tb.previous is not None:
+        assert _same(one.previous, tb.previous)
 
 
 @pytest.mark.parametrize("name", ["haptic", "orbita3d"])
@@ -83,7 +85,7 @@ def test_three_sensors_never_ok_on_another_mode_after_a_jump(name):
         err = spmkin.geodesic_angle(res.R, R)
         wrong += int(np.sum(res.ok & ~(err < 1e-6)))
         flagged += int(np.sum(~res.ok[2:]))
-        assert res.status[2] != Status.OK or res.started[2]  # re-acquired by the rule only
+        assert res.status[2] != Status.OK
     assert wrong == 0
     assert flagged > 0
 
@@ -91,7 +93,7 @@ def test_three_sensors_never_ok_on_another_mode_after_a_jump(name):
 @pytest.mark.parametrize("name", ["haptic", "orbita3d"])
 def test_reach_at_and_beyond_max_step(name):
     """Steps of 0.9 max_step are followed (ok and right, or flagged); steps of 1.5 and 5
-    max_step are never ok on a wrong pose."""
+    max_step are never ok on a wrong pose (LOST or flagged)."""
     d = spmkin.Design.preset(name)
     rng = np.random.default_rng(3)
     for factor in (0.9, 1.5, 5.0):
@@ -109,12 +111,8 @@ def test_reach_at_and_beyond_max_step(name):
             if res.ok[1]:
                 assert err < 1e-6
                 followed += 1
-            elif factor < 1.0:
-                assert res.status[1] == Status.NEAR_SINGULAR
-            else:
+            else:  # near the limit the readings' predicted step may exceed it: LOST
                 assert res.status[1] in (Status.LOST, Status.NEAR_SINGULAR)
-            if factor > 1.0 and res.ok[1]:
-                assert res.started[1]  # only the start-up rule can re-acquire it
         if factor < 1.0:
             assert followed >= 20
 

@@ -17,12 +17,14 @@ Per sample (:func:`track_sample`), with m sensors and ``prev`` the previous esti
 3. **Three sensors** (theta1A-C): the minima are the assembly modes in the design's working
    mode (the candidates: forward-kinematics modes whose inverse kinematics in the working
    mode gives back the readings, inside the joint limits). A pick more than ``max_step`` from
-   ``prev`` is beyond the reach: the sample is re-acquired by the start-up rule or is LOST.
+   ``prev``, or readings whose change predicts a larger step (the length of the first
+   Gauss-Newton step from ``prev``), is beyond the reach: the sample is LOST.
    A second candidate within ``max_step`` of ``prev`` makes the pick NEAR_SINGULAR.
-4. **Start-up rule** (three sensors, no previous estimate, lost, or after the modes merged):
-   one candidate starts the tracker (its verdict is the estimator's with that candidate as
-   ``initial``); several give AMBIGUOUS (never started) or LOST (started before) with no
-   orientation; none gives UNREACHABLE.
+4. **Start-up rule** (three sensors, never started): one candidate starts the tracker (its
+   verdict is the estimator's with that candidate as ``initial``); several give AMBIGUOUS
+   with no orientation; none gives UNREACHABLE. A tracker that had started and lost the
+   pose (or whose modes merged) is not re-acquired by it: LOST (or NEAR_SINGULAR,
+   inherited) until ``reset`` or ``home``.
 """
 
 from __future__ import annotations
@@ -195,6 +197,21 @@ def local_fit(u, m, um, vp, link, wm, prev, idx, z, sig, max_iter, lw):
         if step < LOCAL_TOL:
             return OK, chi2, it
     return NOT_CONVERGED, chi2, max_iter
+
+
+@kernel
+def newton_step(u, m, um, vp, link, wm, prev, idx, z, sig, lw):
+    """The length of the first Gauss-Newton step from prev (rad; inf where it is not
+    defined)."""
+    angles, D, scratch, H, g, Hinv, R1, Rt = lw
+    R1[0] = prev
+    st, _chi2 = _information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
+    if st != OK or not invert_spd(H, Hinv):
+        return math.inf
+    d0 = Hinv[0, 0] * g[0] + Hinv[0, 1] * g[1] + Hinv[0, 2] * g[2]
+    d1 = Hinv[1, 0] * g[0] + Hinv[1, 1] * g[1] + Hinv[1, 2] * g[2]
+    d2 = Hinv[2, 0] * g[0] + Hinv[2, 1] * g[1] + Hinv[2, 2] * g[2]
+    return math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
 
 
 @kernel
@@ -441,8 +458,11 @@ def _three_sensors(u, m, um, vp, link, wm, pairs, frames, idx, zn, sig, has_act,
     row[O_CANDIDATES] = count
     reacquire = start_up
     if not start_up:
+        # the readings' change: the first Gauss-Newton step from prev (J^-1 of the actuated
+        # residuals) predicts the step of the motion, whichever mode is picked
+        predicted = newton_step(u, m, um, vp, link, wm, prev, idx, zn, sig, lw)
         if math.isfinite(R[0, 0]) and (st == OK or st == NEAR_SINGULAR) and \
-                row[O_STEP] > max_step:
+                (row[O_STEP] > max_step or not predicted <= max_step):
             flags |= FL_BEYOND
             reacquire = True
         elif st == OK:
@@ -454,7 +474,11 @@ def _three_sensors(u, m, um, vp, link, wm, pairs, frames, idx, zn, sig, has_act,
                 flags |= FL_REACH
                 st = NEAR_SINGULAR
     if reacquire:
-        if count == 1:
+        # only a tracker that never started takes a single candidate: once started, the
+        # true pair of modes may have left the real line near a fold (noise) and left one
+        # real candidate elsewhere (measured: 29 ok samples 48-94 deg off in 7,700 when a
+        # lost or flagged track was re-acquired so); it stays LOST until reset or home
+        if count == 1 and state[S_STARTED] == 0.0:
             st = solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, zn, sig, has_act,
                               act, leads, joints, cols, par, keep[0], True, ws, R, cov, aux)
             flags |= FL_REACQUIRED if state[S_STARTED] != 0.0 else FL_STARTED

@@ -25,20 +25,22 @@ motion picks the mode: the estimate is the mode nearest the previous one (the es
 ok only if every other mode is 20 sigmas away and twice as far from the previous estimate).
 The tracker follows a step of at most ``max_step`` (default :data:`MAX_STEP` = 0.1 rad, 5.7
 deg per sample): a pick further than ``max_step`` from the previous estimate is beyond its
-reach and is re-acquired by the start-up rule below, or the sample is ``LOST`` (no
-orientation; the tracker stays lost until the rule finds one candidate, ``reset`` or
-``home``). A second mode in the working mode within ``max_step`` of the previous estimate
+reach, and so is a change of the readings that predicts a larger step (the first
+Gauss-Newton step from the previous estimate): the sample is ``LOST`` (no orientation), and
+so is every later one until ``reset`` or ``home``. A second mode in the working mode within ``max_step`` of the previous estimate
 makes the sample ``NEAR_SINGULAR``: a step that size could have gone to either. Once the
 modes could not be told apart (a ``NEAR_SINGULAR`` sample), later samples stay flagged
-(``inherited``) until the start-up rule finds a single candidate.
+(``inherited``) until ``reset`` or ``home``. A started tracker is never re-acquired by
+the start-up rule: near a fold, noise can take the true pair of modes off the real line and
+leave a single real candidate elsewhere (in a campaign that re-acquired so, 29 of 7,700 ok
+samples were 48-94 deg off).
 
-**Start-up rule** (three actuated sensors, no ``initial``, or lost). The candidates are the
+**Start-up rule** (three actuated sensors, no ``initial``, never started). The candidates are the
 assembly modes of the actuated readings in the design's working mode (whose inverse kinematics
 in the working mode gives the readings back, within 1e-6 rad) and inside the joint limits.
 One candidate starts the tracker (the estimator's verdict with it as ``initial``, flagged
-``started``); several give ``AMBIGUOUS`` (``LOST`` once the tracker had started), with the
-candidates named in the reason and no orientation, sample after sample until a single one is
-left; none gives ``UNREACHABLE``. ``reset(R)`` or ``home(readings, R)`` start from a known pose.
+``started``); several give ``AMBIGUOUS``, with the candidates named in the reason and no
+orientation, sample after sample until a single one is left; none gives ``UNREACHABLE``. ``reset(R)`` or ``home(readings, R)`` start from a known pose.
 With a fourth sensor the closed form starts the tracker (the estimator's global search).
 
 Examples
@@ -248,7 +250,7 @@ class TrackResult:
     @property
     def started(self) -> np.ndarray:
         """(n,) bool: the start-up rule picked the pose (the one assembly mode in the working
-        mode within the joint limits), at the start or to re-acquire a lost track.
+        mode within the joint limits) to start the tracker.
 
         Examples
         --------
@@ -382,6 +384,11 @@ class TrackResult:
             head = (f"lost: the nearest assembly mode is {math.degrees(self.step[i]):.3g} deg "
                     f"from the previous estimate, beyond max_step "
                     f"({math.degrees(self.max_step):.3g} deg), and several fit")
+        if len(cands) == 1:
+            return (f"{head}: one real assembly mode in the working mode ({names}), but the "
+                    f"readings nearly fit a pose near the last estimate too (near a fold, "
+                    f"noise can take the true pair of modes off the real line); reset(R) or "
+                    f"home(readings, R) with a known pose")
         return (f"{head}; {len(cands)} candidates in the working mode within the joint "
                 f"limits: {names}; reset(R) or home(readings, R) with a known pose")
 
@@ -496,7 +503,7 @@ class Tracker:
     max_step : float, rad
         The largest rotation between two samples the tracker follows (default
         :data:`MAX_STEP`). A larger step sends the sample to the global search; with three
-        sensors it is re-acquired by the start-up rule or LOST.
+        sensors it is LOST.
 
     Examples
     --------
