@@ -27,9 +27,9 @@ The tracker follows a step of at most ``max_step`` (default :data:`MAX_STEP` = 0
 deg per sample): a pick further than ``max_step`` from the previous estimate is beyond its
 reach, and so is a change of the readings that predicts a larger step (the first
 Gauss-Newton step from the previous estimate): the sample is ``LOST`` (no orientation), and
-so is every later one until ``reset`` or ``home``. A second mode in the working mode within ``max_step`` of the previous estimate
-makes the sample ``NEAR_SINGULAR``: a step that size could have gone to either. Once the
-modes could not be told apart (a ``NEAR_SINGULAR`` sample), later samples stay flagged
+so is every later one until ``reset`` or ``home``. A second mode in the working mode
+within ``max_step`` of the previous estimate makes the sample ``NEAR_SINGULAR``: a step
+that size could have gone to either. Once the modes could not be told apart (a ``NEAR_SINGULAR`` sample), later samples stay flagged
 (``inherited``) until ``reset`` or ``home``. A started tracker is never re-acquired by
 the start-up rule: near a fold, noise can take the true pair of modes off the real line and
 leave a single real candidate elsewhere (in a campaign that re-acquired so, 29 of 7,700 ok
@@ -40,7 +40,8 @@ assembly modes of the actuated readings in the design's working mode (whose inve
 in the working mode gives the readings back, within 1e-6 rad) and inside the joint limits.
 One candidate starts the tracker (the estimator's verdict with it as ``initial``, flagged
 ``started``); several give ``AMBIGUOUS``, with the candidates named in the reason and no
-orientation, sample after sample until a single one is left; none gives ``UNREACHABLE``. ``reset(R)`` or ``home(readings, R)`` start from a known pose.
+orientation, sample after sample until a single one is left; none gives
+``UNREACHABLE``. ``reset(R)`` or ``home(readings, R)`` start from a known pose.
 With a fourth sensor the closed form starts the tracker (the estimator's global search).
 
 Examples
