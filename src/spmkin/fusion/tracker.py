@@ -27,13 +27,21 @@ The tracker follows a step of at most ``max_step`` (default :data:`MAX_STEP` = 0
 deg per sample): a pick further than ``max_step`` from the previous estimate is beyond its
 reach, and so is a change of the readings that predicts a larger step (the first
 Gauss-Newton step from the previous estimate): the sample is ``LOST`` (no orientation), and
-so is every later one until ``reset`` or ``home``. A second mode in the working mode
-within ``max_step`` of the previous estimate makes the sample ``NEAR_SINGULAR``: a step
-that size could have gone to either. Once the modes could not be told apart (a ``NEAR_SINGULAR`` sample), later samples stay flagged
-(``inherited``) until ``reset`` or ``home``. A started tracker is never re-acquired by
-the start-up rule: near a fold, noise can take the true pair of modes off the real line and
-leave a single real candidate elsewhere (in a campaign that re-acquired so, 29 of 7,700 ok
-samples were 48-94 deg off).
+so is every later one until ``reset`` or ``home``. A second mode in the working mode within
+``max_step`` of the previous estimate makes the sample ``NEAR_SINGULAR``: a step that size
+could have gone to either. Once the modes could not be told apart (a ``NEAR_SINGULAR``
+sample), later samples stay flagged (``inherited``) until ``reset`` or ``home``. A started
+tracker is never re-acquired by the start-up rule: near a fold, noise can take the true pair
+of modes off the real line and leave one real candidate elsewhere (in a campaign that
+re-acquired so, 29 of 7,700 ok samples were 48-94 deg off).
+
+Measured (three sensors, noise 0.04 deg, one step in a random direction from 400 random
+poses of the workspace): steps of 0.25 and 0.5 max_step are followed (ok and right) in 95.5 %
+(haptic; the rest flagged) and 100 % (orbita3d); at max_step itself 26 % and 34 % (the
+predicted step often exceeds it: LOST); from 1.5 to 10 max_step none is ok on orbita3d (all
+LOST) and 2 of 760 trials at 1.5-2 max_step were ok on another mode on haptic (0 at 5 and 10
+max_step), the rest LOST or flagged. With four or more sensors a step beyond ``max_step``
+only sends the sample to the global search.
 
 **Start-up rule** (three actuated sensors, no ``initial``, never started). The candidates are the
 assembly modes of the actuated readings in the design's working mode (whose inverse kinematics
