@@ -2,9 +2,9 @@
 ``max_step``, three and four sensors, through haptic's central parallel singularity.
 
 Measured (seed 11/12, 0.04 deg noise; d^2 silent / tail fraction / flagged fraction):
-haptic 3 sensors 13,588 samples: 0 / - / 0.83 (a started three-sensor tracker stays LOST
+haptic 3 sensors 13,588 samples: 0 / 0 / 0.83 (a started three-sensor tracker stays LOST
 after a step beyond its reach), through the singularity 20,000: 0 / 1.7e-4 / 0.71; orbita3d
-3 sensors 27,724: 0 / 4.9e-5 / 0.27; haptic 4 sensors 53,197: 1 / 1.9e-4 / 1.4e-3, through
+3 sensors 27,724: 0 / 0 / 0.91; haptic 4 sensors 53,197: 1 / 1.9e-4 / 1.4e-3, through
 the singularity 20,000: 0 / 0 / 1.5e-4; orbita3d 4 sensors 94,005: 1 / 9.6e-5 / 7.4e-5.
 Both 4-sensor silent failures were decided by the global search (the estimator), none by the
 tracker's local fit.
