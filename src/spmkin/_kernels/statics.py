@@ -39,7 +39,7 @@ def jacobi_pair(p0, p1, p2, q0, q1, q2):
     alpha = p0 * p0 + p1 * p1 + p2 * p2
     beta = q0 * q0 + q1 * q1 + q2 * q2
     gamma = p0 * q0 + p1 * q1 + p2 * q2
-    if not abs(gamma) > 1e-17 * math.sqrt(alpha * beta):
+    if not abs(gamma) > 1e-15 * math.sqrt(alpha * beta):
         return p0, p1, p2, q0, q1, q2, False
     zeta = (beta - alpha) / (2.0 * gamma)
     if abs(zeta) > 1e150:
@@ -69,7 +69,7 @@ def inverse_condition(a):
     x0, x1, x2 = a[0], a[3], a[6]  # the three columns
     y0, y1, y2 = a[1], a[4], a[7]
     z0, z1, z2 = a[2], a[5], a[8]
-    for _sweep in range(60):
+    for _sweep in range(30):
         x0, x1, x2, y0, y1, y2, r1 = jacobi_pair(x0, x1, x2, y0, y1, y2)
         x0, x1, x2, z0, z1, z2, r2 = jacobi_pair(x0, x1, x2, z0, z1, z2)
         y0, y1, y2, z0, z1, z2, r3 = jacobi_pair(y0, y1, y2, z0, z1, z2)
@@ -99,49 +99,67 @@ def cofactors(a):
     return c00, c01, c02, c10, c11, c12, c20, c21, c22
 
 
+@inline_kernel
+def leg_axes(u, m, um, vp, link, r, ct, st, k):
+    """w_K (from cos, sin theta1_K) and v_K = R v_K^P of leg k, as 6 scalars."""
+    ca1 = link[k, 0]
+    sa1 = link[k, 1]
+    w0 = ca1 * u[k, 0] + sa1 * (ct * m[k, 0] + st * um[k, 0])
+    w1 = ca1 * u[k, 1] + sa1 * (ct * m[k, 1] + st * um[k, 1])
+    w2 = ca1 * u[k, 2] + sa1 * (ct * m[k, 2] + st * um[k, 2])
+    v0, v1, v2 = rotate9(r, vp, k)
+    return w0, w1, w2, v0, v1, v2
+
+
+@inline_kernel
+def leg_row(u, m, um, vp, link, r, ct, st, k):
+    """Row k of A (w_K x v_K) and b_K = (u_K x w_K) . v_K."""
+    w0, w1, w2, v0, v1, v2 = leg_axes(u, m, um, vp, link, r, ct, st, k)
+    a0, a1, a2 = cross(w0, w1, w2, v0, v1, v2)
+    c0, c1, c2 = cross(u[k, 0], u[k, 1], u[k, 2], w0, w1, w2)
+    return a0, a1, a2, dot(c0, c1, c2, v0, v1, v2)
+
+
+@inline_kernel
+def matrices(u, m, um, vp, link, r, t2, t3, n):
+    """A (9 entries, row-major) and b (3) of sample n, from the (cos, sin) theta1 that the
+    inverse kinematics left in t2[n], t3[n]."""
+    a0, a1, a2, b0 = leg_row(u, m, um, vp, link, r, t2[n, 0], t3[n, 0], 0)
+    a3, a4, a5, b1 = leg_row(u, m, um, vp, link, r, t2[n, 1], t3[n, 1], 1)
+    a6, a7, a8, b2 = leg_row(u, m, um, vp, link, r, t2[n, 2], t3[n, 2], 2)
+    return (a0, a1, a2, a3, a4, a5, a6, a7, a8), (b0, b1, b2)
+
+
 @kernel
 def map_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3, tol, mode, x, y, aux, cond):
     """Sample n of one map (``mode``); fills t1[n], y[n], cond[n] (and aux[n]); returns the
-    status (OK, NEAR_SINGULAR, or the inverse kinematics' failure)."""
+    status (OK, NEAR_SINGULAR, or the inverse kinematics' failure). t2[n], t3[n] are
+    scratch."""
     status, _worst, _reach = ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3, tol, False)
     if status != OK:
         for k in range(3):
             y[n, k] = math.nan
-        for k in range(aux.shape[1]):
-            if aux.shape[0] > n:
+        if aux.shape[0] > n:
+            for k in range(aux.shape[1]):
                 aux[n, k] = math.nan
         cond[n] = math.nan
         return status
     r = (R[n, 0, 0], R[n, 0, 1], R[n, 0, 2], R[n, 1, 0], R[n, 1, 1], R[n, 1, 2],
          R[n, 2, 0], R[n, 2, 1], R[n, 2, 2])
-    a = np.empty(9)
-    b = np.empty(3)
-    vv = np.empty(9)
-    ww = np.empty(9)
-    for k in range(3):
-        ca1 = link[k, 0]
-        sa1 = link[k, 1]
-        ct = t2[n, k]
-        st = t3[n, k]
-        w0 = ca1 * u[k, 0] + sa1 * (ct * m[k, 0] + st * um[k, 0])
-        w1 = ca1 * u[k, 1] + sa1 * (ct * m[k, 1] + st * um[k, 1])
-        w2 = ca1 * u[k, 2] + sa1 * (ct * m[k, 2] + st * um[k, 2])
-        v0, v1, v2 = rotate9(r, vp, k)
-        a[3 * k], a[3 * k + 1], a[3 * k + 2] = cross(w0, w1, w2, v0, v1, v2)
-        c0, c1, c2 = cross(u[k, 0], u[k, 1], u[k, 2], w0, w1, w2)
-        b[k] = dot(c0, c1, c2, v0, v1, v2)
-        ww[3 * k], ww[3 * k + 1], ww[3 * k + 2] = w0, w1, w2
-        vv[3 * k], vv[3 * k + 1], vv[3 * k + 2] = v0, v1, v2
-        t2[n, k] = math.nan  # scratch no longer needed
-        t3[n, k] = math.nan
+    a, b = matrices(u, m, um, vp, link, r, t2, t3, n)
     if mode == MATRICES:
         for k in range(3):
             y[n, k] = b[k]
+            w0, w1, w2, v0, v1, v2 = leg_axes(u, m, um, vp, link, r, t2[n, k], t3[n, k], k)
+            aux[n, 9 + 3 * k] = w0
+            aux[n, 10 + 3 * k] = w1
+            aux[n, 11 + 3 * k] = w2
+            aux[n, 18 + 3 * k] = v0
+            aux[n, 19 + 3 * k] = v1
+            aux[n, 20 + 3 * k] = v2
         for i in range(9):
             aux[n, i] = a[i]
-            aux[n, 9 + i] = ww[i]
-            aux[n, 18 + i] = vv[i]
-        cond[n] = inverse_condition((a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8]))
+        cond[n] = inverse_condition(a)
         return OK
     if mode == RATES or mode == TAU_PLATFORM:
         serial = math.inf
@@ -169,16 +187,17 @@ def map_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3, tol, mode, x, y, aux, c
                 y[n, i] = a[i] * q0 + a[3 + i] * q1 + a[6 + i] * q2
             return status
         for k in range(3):  # inv(B) A omega, then the passive rates per leg
-            dt1 = dot(a[3 * k], a[3 * k + 1], a[3 * k + 2], x0, x1, x2) / b[k]
+            p0 = a[3 * k]
+            p1 = a[3 * k + 1]
+            p2 = a[3 * k + 2]
+            dt1 = dot(p0, p1, p2, x0, x1, x2) / b[k]
             y[n, k] = dt1
             if aux.shape[0] > n and aux.shape[1] >= 6:
                 # omega - dt1 u = dt2 w + dt3 v: cross with v and with w
+                w0, w1, w2, v0, v1, v2 = leg_axes(u, m, um, vp, link, r, t2[n, k], t3[n, k], k)
                 s0 = x0 - dt1 * u[k, 0]
                 s1 = x1 - dt1 * u[k, 1]
                 s2 = x2 - dt1 * u[k, 2]
-                w0, w1, w2 = ww[3 * k], ww[3 * k + 1], ww[3 * k + 2]
-                v0, v1, v2 = vv[3 * k], vv[3 * k + 1], vv[3 * k + 2]
-                p0, p1, p2 = a[3 * k], a[3 * k + 1], a[3 * k + 2]
                 pp = dot(p0, p1, p2, p0, p1, p2)
                 e0, e1, e2 = cross(s0, s1, s2, v0, v1, v2)
                 f0, f1, f2 = cross(w0, w1, w2, s0, s1, s2)
@@ -186,18 +205,22 @@ def map_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3, tol, mode, x, y, aux, c
                 aux[n, 3 + k] = dot(f0, f1, f2, p0, p1, p2) / pp
         return status
     # the maps through inv(A)
-    eta = inverse_condition((a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8]))
+    eta = inverse_condition(a)
     cond[n] = eta
     status = NEAR_SINGULAR if eta < PARALLEL_TOLERANCE else OK
-    c = cofactors((a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8]))
+    c = cofactors(a)
     det = a[0] * c[0] + a[1] * c[1] + a[2] * c[2]
     if mode == GRAVITY:
-        g = x[0]
-        c0 = r[0] * g[0] + r[1] * g[1] + r[2] * g[2]  # R (m c)
-        c1 = r[3] * g[0] + r[4] * g[1] + r[5] * g[2]
-        c2 = r[6] * g[0] + r[7] * g[1] + r[8] * g[2]
-        h0, h1, h2 = cross(c0, c1, c2, g[3], g[4], g[5])
-        x0, x1, x2 = -h0, -h1, -h2
+        g0 = x[0, 0]
+        g1 = x[0, 1]
+        g2 = x[0, 2]
+        c0 = r[0] * g0 + r[1] * g1 + r[2] * g2  # R (m c)
+        c1 = r[3] * g0 + r[4] * g1 + r[5] * g2
+        c2 = r[6] * g0 + r[7] * g1 + r[8] * g2
+        h0, h1, h2 = cross(c0, c1, c2, x[0, 3], x[0, 4], x[0, 5])
+        x0 = -h0
+        x1 = -h1
+        x2 = -h2
         aux[n, 0] = x0
         aux[n, 1] = x1
         aux[n, 2] = x2
@@ -307,23 +330,9 @@ def capacity_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3, tol, limits, d, ou
         return status
     r = (R[n, 0, 0], R[n, 0, 1], R[n, 0, 2], R[n, 1, 0], R[n, 1, 1], R[n, 1, 2],
          R[n, 2, 0], R[n, 2, 1], R[n, 2, 2])
-    a = np.empty(9)
-    b = np.empty(3)
-    for k in range(3):
-        ca1 = link[k, 0]
-        sa1 = link[k, 1]
-        ct = t2[n, k]
-        st = t3[n, k]
-        w0 = ca1 * u[k, 0] + sa1 * (ct * m[k, 0] + st * um[k, 0])
-        w1 = ca1 * u[k, 1] + sa1 * (ct * m[k, 1] + st * um[k, 1])
-        w2 = ca1 * u[k, 2] + sa1 * (ct * m[k, 2] + st * um[k, 2])
-        v0, v1, v2 = rotate9(r, vp, k)
-        a[3 * k], a[3 * k + 1], a[3 * k + 2] = cross(w0, w1, w2, v0, v1, v2)
-        c0, c1, c2 = cross(u[k, 0], u[k, 1], u[k, 2], w0, w1, w2)
-        b[k] = dot(c0, c1, c2, v0, v1, v2)
-    t = (a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8])
+    t, b = matrices(u, m, um, vp, link, r, t2, t3, n)
     c = cofactors(t)
-    det = abs(a[0] * c[0] + a[1] * c[1] + a[2] * c[2])
+    det = abs(t[0] * c[0] + t[1] * c[1] + t[2] * c[2])
     # column K of J = inv(A) B is b_K C[K, :]^T / det: motor K limits |tau_platform| along it
     iso = math.inf
     best = -1
