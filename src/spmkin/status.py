@@ -43,6 +43,7 @@ class Status(IntEnum):
     UNCERTAIN = 10  #: the propagated 1-sigma uncertainty exceeds the caller's max_sigma
     GLITCH = 11  #: a tracker rejected this sample as a glitch of one sensor
     OUT_OF_LIMITS = 12  #: outside the design's joint limits
+    SATURATED = 15  #: a demanded torque exceeds the motor limits: rendered scaled down
 
     @property
     def label(self) -> str:
@@ -73,6 +74,8 @@ REASONS = {
     Status.UNCERTAIN: "uncertain: the propagated 1-sigma error exceeds max_sigma",
     Status.GLITCH: "glitch: a reading disagrees with the others and the motion",
     Status.OUT_OF_LIMITS: "outside the joint limits of the design",
+    Status.SATURATED: "saturated: the demanded torque exceeds the motor limits; rendered "
+                      "scaled down in the same direction",
 }
 
 
@@ -101,3 +104,4 @@ INCONSISTENT = int(Status.INCONSISTENT)
 UNCERTAIN = int(Status.UNCERTAIN)
 GLITCH = int(Status.GLITCH)
 OUT_OF_LIMITS = int(Status.OUT_OF_LIMITS)
+SATURATED = int(Status.SATURATED)
