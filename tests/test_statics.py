@@ -127,7 +127,7 @@ def test_gravity_torques_are_the_gradient_of_the_potential_energy(name):
         np.testing.assert_allclose(res.tau_platform, -np.cross(R @ com, mass * g), atol=1e-15)
         t1 = res.theta1
 
-        def energy(theta1):
+        def energy(theta1, R=R):
             Rt = spmkin.forward_kinematics(d, theta1).nearest(R).R
             return -mass * g @ (Rt @ com)
 

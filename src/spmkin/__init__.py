@@ -17,6 +17,7 @@ from .errors import (
 )
 from .forward import FKSolution, NearestMode, eliminant, forward_kinematics
 from .fusion import Estimate, Tracker, crb, estimate, safe_sensors
+from .haptics import Renderer, RenderStep, Spring, VelocityEstimator, Wall
 from .inverse import IKSolution, all_working_modes, inverse_kinematics
 from .jacobians import (
     JacobianResult,
@@ -44,6 +45,15 @@ from .sensors import (
     joints_from_readings,
     readings_from_joints,
 )
+from .statics import (
+    actuated_rates,
+    angular_velocity,
+    gravity_torques,
+    joint_rates,
+    motor_torques,
+    platform_torque,
+    torque_capacity,
+)
 from .status import Status
 
 __all__ = [
@@ -60,6 +70,9 @@ __all__ = [
     "inverse_kinematics", "jacobian", "joint_axes", "parallel_dexterity",
     "quaternion_from_rotation", "rotation_from_euler", "rotation_from_rotvec", "safe_sensors",
     "serial_measure", "velocity_matrices", "wrap_angle",
+    "haptics", "statics", "Renderer", "RenderStep", "Spring", "VelocityEstimator", "Wall",
+    "actuated_rates", "angular_velocity", "gravity_torques", "joint_rates", "motor_torques",
+    "platform_torque", "torque_capacity",
 ]
 
 

@@ -40,7 +40,7 @@ Examples
 >>> target = spmkin.rotation_from_rotvec([0.0, 0.0, 0.1]) @ R0
 >>> r = Renderer(d, limits=[1.0, 1.0, 1.0], spring=Spring(target, stiffness=2.0))
 >>> step = r.step(R0, np.zeros(3))
->>> np.round(step.tau_platform, 6).tolist(), step.status.name
+>>> (np.round(step.tau_platform, 6) + 0.0).tolist(), step.status.name
 ([0.0, 0.0, 0.2], 'OK')
 """
 
@@ -272,8 +272,8 @@ class Renderer:
     >>> R0 = d.central_rotation(np.radians(30.0))
     >>> r = Renderer(d, [0.5, 0.5, 0.5], spring=Spring(R0, 2.0, damping=0.05))
     >>> step = r.step(R0, np.array([0.0, 0.0, 1.0]))  # moving at 1 rad/s: the damper brakes
-    >>> np.round(step.demand, 6).tolist(), step.status.name
-    ([-0.0, -0.0, -0.05], 'OK')
+    >>> (np.round(step.demand, 6) + 0.0).tolist(), step.status.name
+    ([0.0, 0.0, -0.05], 'OK')
     """
 
     def __init__(self, design: Design, limits, *, spring: Spring | None = None,

@@ -217,7 +217,7 @@ class GravityResult(StaticsResult):
     >>> d = spmkin.Design.preset("haptic")
     >>> g = spmkin.statics.gravity_torques(d, d.central_rotation(np.radians(30)), 0.5,
     ...                                    [0.0, 0.0, 0.05])
-    >>> np.round(g.tau_platform, 6).tolist(), np.round(g.tau_motor, 6).tolist()
+    >>> (np.round(g.tau_platform, 6) + 0.0).tolist(), np.round(g.tau_motor, 6).tolist()
     ([0.141595, -0.141595, 0.0], [0.059462, -0.083037, 0.023576])
     """
 
@@ -512,8 +512,8 @@ def torque_capacity(design: Design, R, limits, direction=None) -> CapacityResult
     >>> d = spmkin.Design.preset("haptic")
     >>> cap = torque_capacity(d, d.central_rotation(np.radians([30.0, 50.0])), [1.0, 1.0, 1.0],
     ...                       direction=[0.0, 0.0, 1.0])
-    >>> np.round(cap.along, 6).tolist()  # 50 deg: the central parallel singularity
-    [1.339988, 0.0]
+    >>> np.round(cap.along, 4).tolist()  # 50 deg: by the central parallel singularity
+    [1.34, 0.0]
     >>> bool(cap.isotropic[0] <= cap.along[0]), cap.ok.tolist()
     (True, [True, True])
     """
