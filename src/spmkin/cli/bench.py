@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from .args import design_arg, int_in, nonneg_int, output_file, refuse_same_file
+from .args import design_arg, float_in, int_in, nonneg_int, output_file, refuse_same_file
 
 MAX_BATCH = 10_000_000
 
@@ -25,6 +25,15 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     design = args.design
     refuse_same_file({"--json": args.json}, {"--design": design})
+    if args.loop is not None:  # the soak: a real-time loop instead of the table
+        from ..soak import format_loop_report, run_loop  # start-up (as above)
+
+        loop = run_loop(design, args.loop, seed=args.seed)
+        print(format_loop_report(loop))
+        if args.json:
+            write_json({"loop": loop}, args.json)
+            print(f"wrote {args.json}")
+        return 0
     report = run_bench(design, batch=args.batch, seed=args.seed, quick=args.quick)
     print(format_report(report))
     if not args.no_stream:
@@ -58,6 +67,9 @@ def add_commands(sub, design_help: str) -> None:
     p.add_argument("--json", metavar="FILE", type=output_file(stdout=False),
                    help="also write the figures as JSON; its folder must exist "
                         "(default: none)")
+    p.add_argument("--loop", type=float_in(0.0, 3600.0), metavar="SECONDS",
+                   help="instead, run SECONDS (at most 3600) of a 1 kHz read -> track (4 "
+                        "sensors) -> render loop and report its latency and deadline misses")
     p.add_argument("--no-stream", action="store_true",
                    help="skip the spmkin stream subprocess measurements")
     p.set_defaults(func=cmd_bench)
