@@ -270,12 +270,71 @@ def run_bench(design: Design, batch: int = 100_000, seed: int = 0, quick: bool =
         row.targets = {k: {"target": v, "met": (getattr(row, k) <= v) if k == "single_s"
                            else (getattr(row, k) >= v)}
                        for k, v in TARGETS.get(row.name, {}).items()}
+    rows += statics_rows(design, R, budget, batch)  # velocities, torques, rendering
     return {
         "design": design.name,
         "machine": machine_description(),
         "rows": [asdict(r) | {"single_speedup": r.single_speedup,
                               "batch_speedup": r.batch_speedup} for r in rows],
     }
+
+
+#: Targets of issue 18 for the velocity and torque maps: one call at most this many times one
+#: numpy.linalg.solve of a 3x3 system timed in the same run; batches at least this rate.
+STATICS_SINGLE_RATIO = 1.5
+STATICS_BATCH_PER_S = 1e6
+
+
+def statics_rows(design: Design, R: np.ndarray, budget: float, batch: int) -> list[BenchRow]:
+    """Rows of the velocity/torque maps, the Jacobian and the renderer against numpy's solve
+    of one 3x3 system (batch: of a stack of them), timed in the same run.
+
+    Examples
+    --------
+    >>> rows = statics_rows(Design.preset("haptic"), sample_workspace(
+    ...     Design.preset("haptic"), 300)[0], 0.01, 300)  # doctest: +SKIP
+    >>> rows[0].name  # doctest: +SKIP
+    'statics_motor_torques'
+    """
+    from .haptics import Renderer, Spring
+    from .jacobians import velocity_analysis
+    from .statics import Prepared, angular_velocity, motor_torques
+
+    rng = np.random.default_rng(18)
+    A = rng.normal(size=(3, 3)) + 3.0 * np.eye(3)
+    b = rng.normal(size=3)
+    As = rng.normal(size=(batch, 3, 3)) + 3.0 * np.eye(3)
+    bs = rng.normal(size=(batch, 3, 1))
+    solve_one = latency(lambda: np.linalg.solve(A, b), budget)
+    solve_many = throughput(lambda: np.linalg.solve(As, bs), batch)
+    base = "numpy.linalg.solve of one 3x3 system (batch: a stack)"
+    p = Prepared(design)
+    R0 = np.ascontiguousarray(R[0])
+    x = rng.normal(size=(batch, 3))
+    x0 = np.ascontiguousarray(x[0])
+    renderer = Renderer(design, [1.0, 1.0, 1.0], spring=Spring(R0, 2.0, 0.02))
+    rows = [
+        BenchRow("statics_motor_torques", latency(lambda: p.motor_torques(R0, x0), budget),
+                 throughput(lambda: motor_torques(design, R, x), batch), batch, base,
+                 solve_one, solve_many),
+        BenchRow("statics_angular_velocity",
+                 latency(lambda: p.angular_velocity(R0, x0), budget),
+                 throughput(lambda: angular_velocity(design, R, x), batch), batch, base,
+                 solve_one, solve_many),
+        BenchRow("velocity_analysis_J", latency(lambda: velocity_analysis(design, R0).J, budget),
+                 throughput(lambda: velocity_analysis(design, R).J, batch), batch, base,
+                 solve_one, solve_many),
+        BenchRow("haptics_render", latency(lambda: renderer.step(R0, x0), budget),
+                 throughput(lambda: renderer.render(R, x), batch), batch, base,
+                 solve_one, solve_many),
+    ]
+    for row in rows:
+        ratio = row.single_s / row.baseline_single_s
+        row.targets = {"single_ratio": {"target": STATICS_SINGLE_RATIO,
+                                        "met": ratio <= STATICS_SINGLE_RATIO},
+                       "batch_per_s": {"target": STATICS_BATCH_PER_S,
+                                       "met": row.batch_per_s >= STATICS_BATCH_PER_S}}
+    return rows
 
 
 def format_report(report: dict) -> str:
@@ -309,6 +368,8 @@ def format_report(report: dict) -> str:
         for key, t in r["targets"].items():
             what = (f"single call <= {t['target'] * 1e6:g} us" if key == "single_s"
                     else f"batch >= {t['target']:g} /s")
+            if key == "single_ratio":
+                what = f"single call <= {t['target']:g}x the baseline's"
             lines.append(f"{'':30s} target {what}: {'met' if t['met'] else 'NOT met'}")
     return "\n".join(lines)
 
