@@ -44,11 +44,13 @@ from functools import cached_property
 
 import numpy as np
 
+from ._kernels.jit import dispatch
+from ._kernels.statics import matrices_parallel, matrices_serial
 from .design import Design, intermediate_axes_unchecked
 from .errors import InputError, reasons_where
 from .forward import NEAR_SINGULAR_DISTANCE, as_actuated
 from .inverse import IK_DEGENERATE, inverse_kinematics
-from .rotations import as_rotation
+from .rotations import ROTATION_TOLERANCE, as_real_array, as_rotation
 from .status import Status, reason_of
 
 #: Largest loop-closure error ``|w_K . v_K - cos(alpha2)|`` of a consistent (R, theta1).
@@ -304,9 +306,53 @@ def velocity_analysis(design: Design, R, theta1=None) -> JacobianResult:
     >>> res.status.tolist(), res.reason[1]
     ([0, 1], 'unreachable: the pose is outside the workspace of the working mode')
     """
+    if theta1 is None and isinstance(design, Design) and (design.limits is None
+                                                          or not design.limits.any):
+        return _compiled_analysis(design, R)
     R, t1, status, given = _inputs(design, R, theta1)
     u, w, v = _axes(design, R, t1)
     return JacobianResult(design, u, w, v, status, given)
+
+
+def _compiled_analysis(design: Design, R) -> JacobianResult:
+    """velocity_analysis in the working mode through one compiled pass (the inverse
+    kinematics, the axes, A, b and eta_A per sample: spmkin._kernels.statics)."""
+    R = as_real_array(R, "R")
+    if R.ndim < 2 or R.shape[-2:] != (3, 3):
+        raise InputError(f"Expected R as rotation matrices of shape (..., 3, 3), got shape "
+                         f"{R.shape}")
+    shape = R.shape[:-2]
+    flat = np.ascontiguousarray(R.reshape(-1, 3, 3))
+    n = flat.shape[0]
+    t1 = np.empty((n, 3))
+    b = np.empty((n, 3))
+    aux = np.empty((n, 27))
+    eta_a = np.empty(n)
+    status = np.empty(n, np.int8)
+    run = dispatch(n, matrices_serial, matrices_parallel)
+    if run(design.kernel_params.packed, flat, t1, b, aux, eta_a, status, ROTATION_TOLERANCE):
+        as_rotation(R)  # raises with the index and the defect of the first bad matrix
+        raise InputError("Expected R as rotation matrices")  # pragma: no cover
+    aux = aux.reshape(shape + (3, 3, 3))
+    w = aux[..., 1, :, :].reshape(shape + (3, 3))
+    v = np.einsum("...ij,kj->...ki", R, design.platform_axes)  # defined where unreachable too
+    res = JacobianResult.__new__(JacobianResult)
+    res.u = np.broadcast_to(design.base_axes, shape + (3, 3))
+    res.w, res.v = w, v
+    res.A = aux[..., 0, :, :].reshape(shape + (3, 3))
+    res._b = b.reshape(shape + (3,))
+    res.B = res._b[..., :, None] * np.eye(3)
+    with np.errstate(invalid="ignore"):
+        res.closure = np.max(np.abs(np.einsum("...ki,...ki->...k", w, v)
+                                    - np.cos(design.alpha2_legs)), axis=-1)
+    res._sines = _link_sines(design)
+    res.__dict__["eta_A"] = eta_a.reshape(shape)  # the cached property, computed in the pass
+    status = status.reshape(shape)
+    with np.errstate(invalid="ignore"):
+        singular = (res.eta_A < PARALLEL_TOLERANCE) | (res.serial < SINGULAR_TOLERANCE)
+    status[(status == Status.OK) & singular] = Status.NEAR_SINGULAR
+    res.status = status
+    return res
 
 
 def joint_axes(design: Design, R, theta1=None, *, return_status: bool = False):

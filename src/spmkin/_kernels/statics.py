@@ -395,6 +395,80 @@ def capacity_parallel(P, R, limits, d, t1, out, status, tol):
     return bad
 
 
+
+
+
+@kernel
+def matrices_serial(P, R, t1, b, aux, cond, status, tol):
+    """A, b, w, v and eta_A of a batch (the MATRICES mode): b (n, 3), aux (n, 27) = A, w, v
+    (row-major each), cond = eta_A. Returns the number of BAD_INPUT samples."""
+    return map_serial(P, R, MATRICES, np.empty((1, 3)), t1, b, aux, cond, status, tol)
+
+
+@parallel_kernel
+def matrices_parallel(P, R, t1, b, aux, cond, status, tol):
+    u, m, um, vp, link, wmp, _pairs, _frames = unpack(P)
+    wm = wmp.reshape((1, 3))
+    n = R.shape[0]
+    t2 = np.empty((n, 3))
+    t3 = np.empty((n, 3))
+    x = np.empty((1, 3))
+    bad = 0
+    for i in prange(n):
+        status[i] = map_sample(R, i, u, m, um, vp, link, wm, t1, t2, t3, tol, MATRICES, x, b,
+                               aux, cond)
+        bad += status[i] == BAD_INPUT
+    return bad
+
+
+@kernel
+def jacobian_one(P, R, J, info, tol):
+    """One sample: J = inv(A) B (3, 3) of R (3, 3) in the working mode, NaN where A is exactly
+    singular or the pose unreachable; info = (status, eta_A, theta1 (3), serial measure);
+    returns the status (NEAR_SINGULAR by the rule of spmkin.jacobians)."""
+    u, m, um, vp, link, wmp, _pairs, _frames = unpack(P)
+    wm = wmp.reshape((1, 3))
+    R1 = np.empty((1, 3, 3))
+    for i in range(3):
+        for j in range(3):
+            R1[0, i, j] = R[i, j]
+    t1 = np.empty((1, 3))
+    t2 = np.empty((1, 3))
+    t3 = np.empty((1, 3))
+    b = np.empty((1, 3))
+    aux = np.empty((1, 27))
+    cond = np.empty(1)
+    s = map_sample(R1, 0, u, m, um, vp, link, wm, t1, t2, t3, tol, MATRICES, b, b, aux, cond)
+    for k in range(3):
+        info[2 + k] = t1[0, k]
+    info[1] = cond[0]
+    if s != OK:
+        for i in range(3):
+            for j in range(3):
+                J[i, j] = math.nan
+        info[0] = s
+        info[5] = math.nan
+        return s
+    a = (aux[0, 0], aux[0, 1], aux[0, 2], aux[0, 3], aux[0, 4], aux[0, 5], aux[0, 6], aux[0, 7],
+         aux[0, 8])
+    c = cofactors(a)
+    det = a[0] * c[0] + a[1] * c[1] + a[2] * c[2]
+    serial = math.inf
+    for k in range(3):
+        q = abs(b[0, k]) / (link[k, 1] * link[k, 3])
+        if q < serial:
+            serial = q
+    info[5] = serial
+    for i in range(3):
+        for j in range(3):  # inv(A) = C^T / det
+            J[i, j] = c[3 * j + i] * b[0, j] / det if det != 0.0 else math.nan
+    if cond[0] < PARALLEL_TOLERANCE or serial < SERIAL_TOLERANCE:
+        s = NEAR_SINGULAR
+    info[0] = s
+    return s
+
+
 __all__ = ["GRAVITY", "MATRICES", "OMEGA", "PARALLEL_TOLERANCE", "RATES", "SERIAL_TOLERANCE",
            "TAU_MOTOR", "TAU_PLATFORM", "capacity_parallel", "capacity_serial",
-           "inverse_condition", "map_one", "map_parallel", "map_sample", "map_serial"]
+           "inverse_condition", "jacobian_one", "map_one", "map_parallel", "map_sample",
+           "map_serial", "matrices_serial", "matrices_parallel"]
