@@ -269,3 +269,23 @@ def test_a_matrix_that_is_not_a_rotation_is_named():
     R = np.stack([d.central_rotation(0.5), 2 * np.eye(3)])
     with pytest.raises(NotARotationError, match=r"index \(1,\)"):
         statics.motor_torques(d, R, [0.0, 0.0, 1.0])
+
+
+@pytest.mark.parametrize("name", ["haptic", "orbita3d", "as_built_haptic"])
+def test_prepared_jacobian_and_the_compiled_velocity_analysis_match_the_conventions(name):
+    d = spmkin.Design.preset(name)
+    rng = np.random.default_rng(7)
+    R = _poses(d, rng, 6)
+    p = statics.Prepared(d)
+    t1 = spmkin.inverse_kinematics(d, R).theta1
+    ref = spmkin.velocity_analysis(d, R, theta1=t1)  # the numpy path, theta1 given
+    fast = spmkin.velocity_analysis(d, R)  # the compiled path
+    np.testing.assert_allclose(fast.A, ref.A, atol=1e-14)
+    np.testing.assert_allclose(fast.B, ref.B, atol=1e-14)
+    np.testing.assert_allclose(fast.w, ref.w, atol=1e-14)
+    np.testing.assert_allclose(fast.eta_A, ref.eta_A, rtol=1e-9)
+    assert np.array_equal(fast.status, ref.status)
+    for i in range(len(R)):
+        np.testing.assert_allclose(p.jacobian(R[i]), ref.J[i], rtol=1e-10, atol=1e-12)
+        assert p.status == ref.status[i]
+    assert np.isnan(p.jacobian(np.eye(3) if name != "orbita3d" else 2 * np.eye(3))).all()

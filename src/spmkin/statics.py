@@ -88,6 +88,7 @@ from ._kernels.statics import (
     TAU_PLATFORM,
     capacity_parallel,
     capacity_serial,
+    jacobian_one,
     map_one,
     map_parallel,
     map_serial,
@@ -664,6 +665,24 @@ class Prepared:
         self._mode = GRAVITY
         map_one(self._P, R, GRAVITY, self._payload, out, self._info, ROTATION_TOLERANCE)
         return out
+
+    def jacobian(self, R: np.ndarray) -> np.ndarray:
+        """``J = inv(A) B`` (3, 3) at ``R`` (as :func:`spmkin.jacobian`, NaN where A is exactly
+        singular); :attr:`condition` is then ``eta_A`` and the status follows the rule of
+        :mod:`spmkin.jacobians` (parallel or serial).
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("haptic")
+        >>> R = d.central_rotation(np.radians(30.0))
+        >>> bool(np.allclose(Prepared(d).jacobian(R), spmkin.jacobian(d, R), atol=1e-12))
+        True
+        """
+        J = np.empty((3, 3))
+        self._mode = OMEGA
+        jacobian_one(self._P, R, J, self._info, ROTATION_TOLERANCE)
+        return J
 
     @property
     def status(self) -> Status:
