@@ -191,7 +191,7 @@ def format_loop_report(rep: dict) -> str:
     ...        "latency": {"median_s": 1e-4, "p99_s": 2e-4, "p999_s": 3e-4, "max_s": 4e-4},
     ...        "stages": {"read_s": 1e-6, "track_s": 8e-5, "render_s": 1e-5},
     ...        "iterations": 10, "deadline_misses": 0, "skipped_slots": 0,
-...        "tracker_status": {"ok": 10},
+    ...        "tracker_status": {"ok": 10},
     ...        "render_status": {"ok": 10}, "max_error_rad": 1e-4}
     >>> print(format_loop_report(rep).splitlines()[1])
     latency: median 100.0 us, p99 200.0 us, p99.9 300.0 us, max 400.0 us
