@@ -45,6 +45,7 @@ class Status(IntEnum):
     OUT_OF_LIMITS = 12  #: outside the design's joint limits
     AMBIGUOUS = 13  #: several poses fit and nothing known picks one (a tracker's start-up)
     LOST = 14  #: a tracker lost the pose (a step beyond its reach) and cannot re-acquire it
+    SATURATED = 15  #: a demanded torque exceeds the motor limits: rendered scaled down
 
     @property
     def label(self) -> str:
@@ -79,6 +80,8 @@ REASONS = {
                       "and no known pose picks one (reset or home the tracker)",
     Status.LOST: "lost: the motion stepped beyond the tracker's reach and several assembly "
                  "modes fit the readings (reset or home the tracker)",
+    Status.SATURATED: "saturated: the demanded torque exceeds the motor limits; rendered "
+                      "scaled down in the same direction",
 }
 
 
@@ -109,3 +112,4 @@ GLITCH = int(Status.GLITCH)
 OUT_OF_LIMITS = int(Status.OUT_OF_LIMITS)
 AMBIGUOUS = int(Status.AMBIGUOUS)
 LOST = int(Status.LOST)
+SATURATED = int(Status.SATURATED)
