@@ -212,3 +212,21 @@ def test_the_check_sees_an_upward_import(tmp_path):
     fake.write_text("from .cli import main\n")
     found = list(imports("spmkin.forward", fake, False))
     assert found == [("spmkin.cli", 1)]
+
+
+def test_architecture_table_is_the_layer_table():
+    """docs/ARCHITECTURE.md's table of layers says what LAYERS says: one row per rank, in
+    order, numbered from 0, naming the same rooms (a package as ``name/``)."""
+    import re
+
+    text = (Path(__file__).parents[1] / "docs" / "ARCHITECTURE.md").read_text()
+    start = text.index("| rank | rooms | owns |")
+    rows = []
+    for line in text[start:].splitlines()[2:]:
+        if not line.startswith("|"):
+            break
+        rank, rooms = (cell.strip() for cell in line.strip("|").split("|")[:2])
+        names = tuple("spmkin." + n.rstrip("/") for n in re.findall(r"`([^`]+)`", rooms))
+        rows.append((rank, names))
+    expected = [(str(i), names) for i, names in enumerate(LAYERS)]
+    assert rows == expected
