@@ -24,6 +24,7 @@ LAYERS = [
     ("spmkin.forward",),
     ("spmkin.jacobians", "spmkin.redundant"),
     ("spmkin.fusion",),
+    ("spmkin.export",),
     ("spmkin.plotting", "spmkin.report"),
     ("spmkin.calibration", "spmkin.sweep", "spmkin.stream"),
     ("spmkin.studies",),

@@ -184,8 +184,8 @@ def to_mjcf(design: Design, *, actuator: str = "position", kp: float = 20.0, kv:
             torque_limit: float | None = None, geometry: LinkGeometry | None = None,
             masses: MassProperties | None = None, closure: str = "weld",
             gravity=(0.0, 0.0, -9.81), timestep: float = 5e-4, joint_damping: float = 1e-3,
-            armature: float = 1e-5, solref_timeconst: float = 2e-3, collide: bool = False,
-            home=None) -> str:
+            armature: float = 1e-5, solref_timeconst: float = 2e-3,
+            solimp=(0.99, 0.999, 0.001), collide: bool = False, home=None) -> str:
     """The MJCF text of ``design`` (see the module docstring for the model).
 
     Parameters
@@ -203,7 +203,9 @@ def to_mjcf(design: Design, *, actuator: str = "position", kp: float = 20.0, kv:
         How the loops of legs B and C are closed.
     gravity : (3,) m/s^2 in {B}; timestep : s; joint_damping : N m s/rad on every joint;
     armature : kg m^2 on every joint; solref_timeconst : s, the equality constraints' time
-        constant (at least twice the timestep).
+        constant (at least twice the timestep); solimp : their impedance (dmin, dmax, width),
+        stiffer than MuJoCo's default (0.9, 0.95, 0.001): under a 0.5 kg payload the loops
+        then stay closed to about 0.005 deg (0.3 deg with the default).
     collide : bool
         Whether the link geoms collide (off by default: a kinematic model; parent-child and
         welded pairs never collide).
@@ -230,6 +232,10 @@ def to_mjcf(design: Design, *, actuator: str = "position", kp: float = 20.0, kv:
     check_design(design)
     g, geometry, masses = _options(actuator, kp, kv, torque_limit, closure, gravity, timestep,
                                    joint_damping, armature, solref_timeconst, geometry, masses)
+    imp = as_real_array(solimp, "solimp")
+    if imp.shape != (3,) or not (0 < imp[0] <= imp[1] < 1 and imp[2] > 0):
+        raise InputError(f"Expected solimp as (dmin, dmax, width) with 0 < dmin <= dmax < 1 "
+                         f"and width > 0, got {solimp!r}")
     legs = leg_frames(design)
     geo = leg_geometry(legs, geometry, masses)
     t = geometry.thickness
@@ -251,7 +257,7 @@ def to_mjcf(design: Design, *, actuator: str = "position", kp: float = 20.0, kv:
     w("  <default>\n")
     w(f'    <joint damping="{joint_damping!r}" armature="{armature!r}"/>\n')
     w(f'    <geom contype="{contact}" conaffinity="{contact}" density="0"/>\n')
-    w(f'    <equality solref="{solref_timeconst!r} 1"/>\n')
+    w(f'    <equality solref="{solref_timeconst!r} 1" solimp="{fmt(imp)}"/>\n')
     w("  </default>\n")
     w("  <worldbody>\n")
     w('    <geom name="base_marker" type="sphere" size="0.004" rgba="0.3 0.3 0.3 1"/>\n')
