@@ -8,6 +8,9 @@ import sys
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+
+import spmkin
 from conftest import (
     DEG,
     axes_reference,
@@ -17,9 +20,6 @@ from conftest import (
     unit,
     w0_reference,
 )
-from hypothesis import given, settings
-
-import spmkin
 from spmkin.export import (
     LinkGeometry,
     MassProperties,

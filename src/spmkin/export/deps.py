@@ -28,8 +28,8 @@ class MissingExtraError(SpmkinError, ImportError):
     >>> try:
     ...     require("spmkin_no_such_module")
     ... except MissingExtraError as e:
-    ...     print(e)
-    Expected the optional module 'spmkin_no_such_module' (pip install spmkin[sim]), got ImportError: No module named 'spmkin_no_such_module'
+    ...     print(str(e)[:78])
+    Expected the optional module 'spmkin_no_such_module' (pip install spmkin[sim])
     """
 
 

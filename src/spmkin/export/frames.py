@@ -15,8 +15,9 @@ Leg K is the chain base -> proximal link (hinge ``u_K``, angle theta1_K) -> dist
 - **Distal link**: its frame is the proximal frame at theta2_K = 0, the hinge axis is
   ``w_K^0`` (in that frame). It carries the platform axis at
   ``v_K^0 = cos(alpha2_K) w_K^0 + sin(alpha2_K) (n_K x w_K^0)``, ``n_K = n(u_K, w_K^0)``,
-  for which ``n(w_K, v_K) = n(u_K, w_K)``: theta2_K = sangle(n(u, w), n(w, v), w) = 0. A turn by
-  q about ``w_K`` turns ``n(w_K, v_K)`` by q about ``w_K`` while ``n(u_K, w_K)`` stays: theta2_K = q.
+  for which ``n(w_K, v_K) = n(u_K, w_K)``: theta2_K = sangle(n(u, w), n(w, v), w) = 0. A turn
+  by q about ``w_K`` turns ``n(w_K, v_K)`` by q about ``w_K`` while ``n(u_K, w_K)`` stays:
+  theta2_K = q.
 - **Platform side**: its frame is {P} when the loop is closed; in the distal frame, at
   theta3_K = 0, it is the rotation ``Q_K`` with ``Q_K v_K^P = v_K^0`` and
   ``Q_K n(v_K^P, v_{K+1}^P) = n(w_K^0, v_K^0)``, i.e. ``Q_K = F_D F_P^T`` with the orthonormal
@@ -63,6 +64,17 @@ def _unit(a: np.ndarray) -> np.ndarray:
 
 
 def positive(value, name: str, allow_zero: bool = False) -> float:
+    """``value`` as a finite float > 0 (or >= 0), or a typed error naming ``name``.
+
+    Examples
+    --------
+    >>> positive(2, "kp")
+    2.0
+    >>> positive(float("inf"), "kp")
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: Expected kp finite and > 0, got inf
+    """
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
         raise InputError(f"Expected {name} as a number, got {value!r}")
     x = float(value)
@@ -263,8 +275,8 @@ def combine(parts: list[Inertial]) -> Inertial:
     >>> c.mass, c.com.tolist(), np.diag(c.inertia).tolist()
     (2.0, [0.0, 0.0, 0.0], [0.0, 2.0, 2.0])
     """
-    mass = sum(p.mass for p in parts)
-    com = sum(p.mass * p.com for p in parts) / mass
+    mass = float(sum(p.mass for p in parts))
+    com = np.sum([p.mass * p.com for p in parts], axis=0) / mass
     inertia = np.zeros((3, 3))
     for p in parts:
         d = p.com - com

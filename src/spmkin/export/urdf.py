@@ -64,8 +64,9 @@ def _inertial(ine: Inertial) -> str:
     i = ine.inertia
     return (f'    <inertial>\n      <origin xyz="{fmt(ine.com)}" rpy="0 0 0"/>\n'
             f'      <mass value="{fmt([ine.mass])}"/>\n'
-            f'      <inertia ixx="{float(i[0, 0])!r}" ixy="{float(i[0, 1])!r}" ixz="{float(i[0, 2])!r}" '
-            f'iyy="{float(i[1, 1])!r}" iyz="{float(i[1, 2])!r}" izz="{float(i[2, 2])!r}"/>\n    </inertial>\n')
+            f'      <inertia ixx="{float(i[0, 0])!r}" ixy="{float(i[0, 1])!r}" '
+            f'ixz="{float(i[0, 2])!r}" iyy="{float(i[1, 1])!r}" iyz="{float(i[1, 2])!r}" '
+            f'izz="{float(i[2, 2])!r}"/>\n    </inertial>\n')
 
 
 def _cylinders(points: np.ndarray, radius: float, material: str) -> str:

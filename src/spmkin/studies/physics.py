@@ -55,9 +55,9 @@ import numpy as np
 
 from ..design import Design
 from ..errors import InputError, UnreachableError
+from ..export.deps import require
 from ..export.frames import MassProperties
 from ..export.mjcf import joints_from_qpos, qpos_from_joints, to_mjcf
-from ..export.deps import require
 from ..forward import forward_kinematics
 from ..fusion import Tracker, estimate
 from ..inverse import inverse_kinematics
@@ -213,7 +213,7 @@ class PhysicsScenario:
                      f"{math.degrees(float(np.median(self.mode_distance))):.2g} deg; "
                      f"{far} samples beyond 0.1 deg (the merging pair of modes is lost in the "
                      f"loops' compliance at the singularity)")
-        for key, tr in self.estimators.items():
+        for tr in self.estimators.values():
             med = np.nanmedian(tr.error) if np.isfinite(tr.error).any() else math.nan
             first = tr.first_failure()
             wrong = "never" if first is None else f"t = {self.t[first]:.3f} s"
