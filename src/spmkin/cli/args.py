@@ -20,14 +20,15 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import sys
 import weakref
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import NoReturn
 
-from .design import PRESETS, Design
-from .errors import InputError, SpmkinError
+from ..design import PRESETS, Design
+from ..errors import InputError, SpmkinError
 
 EXIT_BAD_INPUT = 2
 
@@ -44,11 +45,23 @@ class Parser(argparse.ArgumentParser):
     5
     >>> "(default: 3)" in p.format_help()
     True
+
+    A value that starts with a minus sign and a digit is a value, not an option, also when it
+    is a range (``--eta0 -90:90:30``, ``--phi -10:10``, ``--euler -30 10 5``):
+
+    >>> _ = p.add_argument("--phi")
+    >>> p.parse_args(["--phi", "-10:10"]).phi
+    '-10:10'
     """
+
+    #: what argparse may take for a negative number rather than an option: a minus sign, a
+    #: digit or a point, then anything an option cannot contain (no letters but e, E)
+    NEGATIVE_VALUE = re.compile(r"^-\.?\d[\d.eE+\-:,]*$")
 
     def __init__(self, *args, **kwargs):
         kwargs.setdefault("formatter_class", HelpFormatter)
         super().__init__(*args, **kwargs)
+        self._negative_number_matcher = self.NEGATIVE_VALUE
 
     def error(self, message: str):  # noqa: D102 - argparse's hook
         """Print the error as one line with a pointer to ``--help``; exit with code 2.
@@ -75,7 +88,8 @@ class Parser(argparse.ArgumentParser):
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     """Appends ``(default: X)`` to an option's help unless the help already states its
     default, or the default is None/False (a switch, or an option whose absence the help
-    explains).
+    explains); and the accepted range of a bounded number (:func:`float_in`, :func:`int_in`),
+    taken from the same bounds the check uses, so help and check cannot disagree.
 
     Examples
     --------
@@ -85,10 +99,16 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     >>> text = " ".join(p.format_help().split())
     >>> "random seed (default: 0)" in text, "small sizes (default" in text
     (True, False)
+    >>> _ = p.add_argument("-n", type=int_in(2, 50), default=5, help="how many")
+    >>> "how many (range 2 to 50) (default: 5)" in " ".join(p.format_help().split())
+    True
     """
 
     def _get_help_string(self, action):
         text = action.help or ""
+        accepts = getattr(action.type, "accepts", None)
+        if accepts and accepts not in text and "range" not in text:
+            text = f"{text} (range {accepts})"
         if "default" in text or any(action.default is x for x in (None, False, argparse.SUPPRESS)):
             return text
         if not action.option_strings and action.nargs not in ("?", "*"):
@@ -139,6 +159,7 @@ def int_in(lo: int, hi: int | None = None) -> Callable[[str], int]:
         return value
 
     convert.__name__ = "integer"
+    convert.accepts = f">= {lo}" if hi is None else f"{lo} to {hi}"  # type: ignore[attr-defined]
     return convert
 
 
@@ -200,6 +221,7 @@ def float_in(lo: float, hi: float, *, lo_open: bool = True,
         return value
 
     convert.__name__ = "number"
+    convert.accepts = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"  # type: ignore[attr-defined]
     return convert
 
 
