@@ -26,6 +26,7 @@ from .._version import __version__
 from ..design import PRESETS
 from ..errors import SpmkinError
 from . import bench, calibration, designs, kinematics, stream, studies, sweep, warmup
+from . import export  # after studies: it adds ``study physics``
 from .args import EXIT_BAD_INPUT, Parser
 
 EXIT_BUG = 1
@@ -41,6 +42,7 @@ def _on_sigterm(signum, frame):  # pragma: no cover - exercised in a subprocess 
 
 #: the command groups, in the order of ``spmkin --help``
 COMMANDS = (kinematics, bench, studies, stream, sweep, designs, calibration, warmup)
+COMMANDS += (export,)
 
 
 def build_parser() -> argparse.ArgumentParser:
