@@ -25,8 +25,7 @@ import sys
 from .._version import __version__
 from ..design import PRESETS
 from ..errors import SpmkinError
-from . import bench, calibration, designs, kinematics, stream, studies, sweep, warmup
-from . import export  # after studies: it adds ``study physics``
+from . import bench, calibration, designs, export, kinematics, stream, studies, sweep, warmup
 from .args import EXIT_BAD_INPUT, Parser
 
 EXIT_BUG = 1
@@ -41,8 +40,8 @@ def _on_sigterm(signum, frame):  # pragma: no cover - exercised in a subprocess 
     raise Terminated
 
 #: the command groups, in the order of ``spmkin --help``
-COMMANDS = (kinematics, bench, studies, stream, sweep, designs, calibration, warmup)
-COMMANDS += (export,)
+#: (export after studies: it adds ``study physics``)
+COMMANDS = (kinematics, bench, studies, stream, sweep, designs, calibration, warmup, export)
 
 
 def build_parser() -> argparse.ArgumentParser:
