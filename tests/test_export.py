@@ -231,7 +231,7 @@ def test_missing_extras_name_the_extra(monkeypatch):
     for module, call in (("mujoco", lambda: compile_mjcf("<mujoco/>")),
                          ("yourdfpy", lambda: load_urdf("<robot/>"))):
         monkeypatch.setitem(sys.modules, module, None)  # import fails as if not installed
-        with pytest.raises(MissingExtraError, match=r"pip install spmkin\[sim\]") as e:
+        with pytest.raises(MissingExtraError, match=r"pip install .spmkin\[sim\]") as e:
             call()
         assert isinstance(e.value, spmkin.SpmkinError) and isinstance(e.value, ImportError)
 

@@ -62,6 +62,11 @@ __all__ = [
     "serial_measure", "velocity_matrices", "wrap_angle",
 ]
 
+# the MJCF and URDF writers (mujoco and yourdfpy are imported only when a model is compiled)
+from . import export  # noqa: E402
+
+__all__ += ["export"]
+
 
 def __getattr__(name: str):
     # calibrate / Calibration load the calibration solver (and scipy.stats) on first use
