@@ -502,18 +502,31 @@ def figure_physics(study: PhysicsStudy, path: str | Path | None = None):
     for r, sc in enumerate(study.scenarios.values()):
         ax, ax2 = axes[r]
         ax.plot(sc.t, np.degrees(sc.phi_command), color="0.6", lw=3, label="commanded phi")
-        ax.plot(sc.t, np.degrees(sc.phi_true), color="k", lw=1.5, label="true phi (MuJoCo)")
+        ax.plot(sc.t, np.degrees(sc.phi_true), color="k", lw=1.2, ls="--", zorder=5,
+                label="true phi (MuJoCo)")
+        lo = math.degrees(float(min(sc.phi_command.min(), sc.phi_true.min()))) - 10
+        hi = math.degrees(float(max(sc.phi_command.max(), sc.phi_true.max()))) + 10
+        off = []
         for key, tr in sc.estimators.items():
             c = colors.get(key, estimator_color(key))
-            good = np.isfinite(tr.R).all(axis=(-2, -1))
-            ph = np.full(len(sc.t), np.nan)
-            ph[good] = euler_from_rotation(tr.R[good])[:, 2]
-            ax.plot(sc.t, np.degrees(ph), color=c, lw=0.9, label=tr.label)
-            ax2.semilogy(sc.t, np.degrees(np.maximum(tr.error, 1e-5)), color=c, lw=0.8)
+            ax2.semilogy(sc.t, np.degrees(np.maximum(tr.error, 1e-5)), color=c, lw=0.8,
+                         label=tr.label)
             bad = ~tr.ok & np.isfinite(tr.error)
             ax2.plot(sc.t[bad], np.degrees(np.maximum(tr.error[bad], 1e-5)), ".", color=c,
                      ms=2)
-        for i in sc.crossings:
+            if key == "fk3_best":  # its mode choice is the truth's: only its error is shown
+                continue
+            good = np.isfinite(tr.R).all(axis=(-2, -1))
+            ph = np.full(len(sc.t), np.nan)
+            ph[good] = np.degrees(euler_from_rotation(tr.R[good])[:, 2])
+            if np.any((ph < lo) | (ph > hi)):
+                off.append(tr.label)
+            ax.plot(sc.t, ph, color=c, lw=0.9)
+        ax.set_ylim(lo, hi)
+        if off:
+            ax.text(0.01, 0.02, "off scale: " + "; ".join(off), transform=ax.transAxes,
+                    fontsize=7, color="0.3")
+        for i in sc.crossings:  # the simulated mechanism changes assembly mode
             for a in (ax, ax2):
                 a.axvline(sc.t[i], color="k", ls="--", lw=0.8)
         ax.axhline(50, color="0.4", ls=":", lw=1)
@@ -526,6 +539,8 @@ def figure_physics(study: PhysicsStudy, path: str | Path | None = None):
             ax.set_xlabel("time (s)")
             ax2.set_xlabel("time (s)")
     handles, labels = axes[0, 0].get_legend_handles_labels()
+    more, more_labels = axes[0, 1].get_legend_handles_labels()
+    handles, labels = handles + more, labels + more_labels
     fig.legend(handles, labels, loc="lower center", ncols=4, fontsize=8, frameon=False)
     fig.subplots_adjust(bottom=0.8 / (3.2 * rows + 0.8) + 0.06, hspace=0.45)
     apply_style(fig)
