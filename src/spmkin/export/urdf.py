@@ -29,6 +29,7 @@ Examples
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 import numpy as np
@@ -57,7 +58,11 @@ LEGS = "ABC"
 
 
 def _rpy(R: np.ndarray) -> str:
-    return fmt(Rotation.from_matrix(R).as_euler("xyz"))
+    # at pitch = +-90 deg scipy warns of gimbal lock and sets one angle to zero: the angles
+    # still rebuild R (the URDF tests check the frames to 1e-9)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        return fmt(Rotation.from_matrix(R).as_euler("xyz"))
 
 
 def _inertial(ine: Inertial) -> str:
