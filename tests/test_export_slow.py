@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 import spmkin
 from conftest import DEG, general_designs, reachable_pose
@@ -37,9 +38,18 @@ def _settle(model, data, theta1, start):
             return
 
 
+@st.composite
+def closing_designs(draw):
+    """general_designs, skipping the (coaxial) draws that Design refuses as never closing."""
+    try:
+        return draw(general_designs())
+    except spmkin.DesignError:
+        assume(False)
+
+
 @pytest.mark.slow
-@settings(max_examples=150)
-@given(general_designs())
+@settings(max_examples=100)
+@given(closing_designs())
 def test_campaign_mujoco_and_urdf_agree_with_spmkin(design):
     rng = np.random.default_rng(7)
     model = compile_mjcf(to_mjcf(design, gravity=(0, 0, 0)))

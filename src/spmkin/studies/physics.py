@@ -53,6 +53,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..atomic import save_figure
 from ..design import Design
 from ..errors import InputError, UnreachableError
 from ..export.deps import require
@@ -545,7 +546,7 @@ def figure_physics(study: PhysicsStudy, path: str | Path | None = None):
     fig.subplots_adjust(bottom=0.8 / (3.2 * rows + 0.8) + 0.06, hspace=0.45)
     apply_style(fig)
     if path is not None:
-        fig.savefig(path)
+        save_figure(fig, path)  # atomically: a temporary sibling renamed over path
     return fig
 
 
