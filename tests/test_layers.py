@@ -27,7 +27,7 @@ LAYERS = [
     ("spmkin.statics",),
     ("spmkin.haptics",),
     ("spmkin.fusion",),
-    ("spmkin.soak",),
+    ("spmkin.soak", "spmkin.export"),
     ("spmkin.plotting", "spmkin.report"),
     ("spmkin.calibration", "spmkin.sweep", "spmkin.stream"),
     ("spmkin.studies",),
