@@ -18,6 +18,7 @@ from .errors import (
 from .forward import FKSolution, NearestMode, eliminant, forward_kinematics
 from .fusion import Estimate, Tracker, crb, estimate, safe_sensors
 from .inverse import IKSolution, all_working_modes, inverse_kinematics
+from .inverse import ContinuousIK, nearest_turn, unwrap_turns
 from .jacobians import (
     JacobianResult,
     dexterity,
@@ -60,6 +61,7 @@ __all__ = [
     "inverse_kinematics", "jacobian", "joint_axes", "parallel_dexterity",
     "quaternion_from_rotation", "rotation_from_euler", "rotation_from_rotvec", "safe_sensors",
     "serial_measure", "velocity_matrices", "wrap_angle",
+    "ContinuousIK", "nearest_turn", "unwrap_turns",
 ]
 
 

@@ -4,6 +4,29 @@ Leg K closes when ``w_K . v_K = cos(alpha2)``. With ``w_K(t)`` on the cone about
 ``a cos t + b sin t = c`` (closed form): ``t = atan2(b, a) - s_K arccos(c / sqrt(a^2 + b^2))``,
 the sign ``s_K`` being the leg's working mode.
 
+Continuous motor commands
+-------------------------
+The closed form gives ``theta1`` on the circle, wrapped to (-pi, pi]. A motor that turns
+without limit (a coaxial design such as Orbita3d turning about its axis) needs the angle on the
+turn nearest its previous command ``p``: ``theta1 = w + 2 pi k`` with ``w`` the wrapped answer
+and ``k = floor((p - w) / (2 pi) + 1/2)`` the integer that brings it nearest ``p``, that is
+``theta1 = p + wrap(w - p)`` with ``wrap`` into (-pi, pi]. **Tie rule**: at exactly half a turn
+from ``p`` the command turns forward, ``theta1 = p + pi`` (the (-pi, pi] convention of every
+angle of the contract). On the first turn (``k = 0``) the command is the wrapped answer bit for
+bit. Along a path (a batch along the first axis, :func:`unwrap_turns`) each sample takes the
+turn nearest the one before: ``k_n = k_{n-1} + floor((w_{n-1} - w_n) / (2 pi) + 1/2)``, in
+integers, so the command is ``w_n + 2 pi k_n`` with no accumulated rounding; this is
+``numpy.unwrap(w, axis=0)`` on any path whose steps are below half a turn (to rounding: numpy
+adds corrections that are multiples of 2 pi only to rounding), and differs from it only on a
+step of exactly -pi, which numpy keeps backward and this rule turns forward. Samples that are
+not solved (NaN) are skipped: the next solved one continues from the last solved one.
+
+**Joint limits** are positions on the circle (:class:`spmkin.JointLimits`, a range through pi
+when ``lo > hi``): they are checked on the wrapped angle, so a pose is OUT_OF_LIMITS or not
+whatever turn its command is on. A theta1 range narrower than a turn is a stop the motor cannot
+pass, so such a motor never turns without limit and its commands stay on one turn; a limit on
+the number of turns (a cable that winds up) is not modelled: bound ``theta1`` yourself.
+
 Examples
 --------
 >>> import numpy as np, spmkin
@@ -25,7 +48,7 @@ from ._kernels.inverse import is_rotation as is_rotation  # re-exported
 from ._kernels.jit import dispatch
 from .design import Design, within_range
 from .errors import InputError, NotARotationError, UnknownSensorError, reasons_where
-from .rotations import ROTATION_TOLERANCE, as_real_array, as_rotation
+from .rotations import ROTATION_TOLERANCE, as_real_array, as_rotation, require_finite
 from .sensors import ALL_SENSORS, readings_from_joints
 from .status import BAD_INPUT, DEGENERATE, OK, OUT_OF_LIMITS, UNREACHABLE
 
@@ -33,6 +56,7 @@ IK_OK = OK
 IK_UNREACHABLE = UNREACHABLE
 IK_DEGENERATE = DEGENERATE  # v_K along u_K: theta1_K undefined
 IK_OUT_OF_LIMITS = OUT_OF_LIMITS  # reachable, but a joint is outside the design's limits
+TWO_PI = 2.0 * math.pi
 
 
 class IKSolution:
@@ -42,9 +66,10 @@ class IKSolution:
     ----------
     theta1, theta2, theta3 : ndarray, shape (..., 3)
         Actuated, first passive and second passive joint angles of legs A, B, C (rad, in
-        (-pi, pi]); NaN where the sample is not ``ok``. The passive angles are finished on
-        first access (a second compiled pass over the batch): callers that need only the
-        actuated angles do not pay for them.
+        (-pi, pi]; ``theta1`` on the turn nearest ``previous`` when it was given); NaN where
+        the sample is unreachable or degenerate (kept where OUT_OF_LIMITS). The passive
+        angles are finished on first access (a second compiled pass over the batch): callers
+        that need only the actuated angles do not pay for them.
     status : ndarray of int8, shape (...)
         A :class:`spmkin.status.Status` code: OK, UNREACHABLE (a leg cannot close),
         DEGENERATE (``v_K`` along ``u_K``) or OUT_OF_LIMITS (reachable, but a joint is outside
@@ -176,7 +201,8 @@ class IKSolution:
                 j = int(self._limit[idx])
                 if j == 9:
                     return "outside the joint limits: actuator separation"
-                value = math.degrees(float(self.joints[idx][j]))
+                x = float(self.joints[idx][j])  # a multi-turn command: on the circle
+                value = math.degrees(math.atan2(math.sin(x), math.cos(x)) if j < 3 else x)
                 lo, hi = (math.degrees(v) for v in self._design.limits.ranges[j])
                 return (f"outside the joint limits: {ALL_SENSORS[j]} = {value:.4f} deg not in "
                         f"[{lo:.4f}, {hi:.4f}] deg")
@@ -224,7 +250,7 @@ class IKSolution:
         return out
 
 
-def inverse_kinematics(design: Design, R, working_mode=None) -> IKSolution:
+def inverse_kinematics(design: Design, R, working_mode=None, previous=None) -> IKSolution:
     """Joint angles of the three legs for platform rotations ``R``.
 
     Parameters
@@ -234,6 +260,11 @@ def inverse_kinematics(design: Design, R, working_mode=None) -> IKSolution:
         Platform rotations (platform to base frame).
     working_mode : None, sequence of 3 ints, or array_like (..., 3)
         The branch ``s_K`` of each leg (+1 or -1); default ``design.working_mode``.
+    previous : None or array_like (..., 3)
+        The previous motor commands (rad, finite, any turn), broadcast against R's leading
+        shape: ``theta1`` is then given on the turn nearest them (continuous motor commands,
+        see the module docstring; at exactly half a turn, forward). Default: wrapped to
+        (-pi, pi]. The joint limits are checked on the wrapped angle either way.
 
     Returns
     -------
@@ -243,7 +274,8 @@ def inverse_kinematics(design: Design, R, working_mode=None) -> IKSolution:
     Raises
     ------
     InputError, NotARotationError
-        Wrong shape, a non-finite value, or a matrix that is not a rotation.
+        Wrong shape, a non-finite value, or a matrix that is not a rotation; ``previous`` not
+        finite real numbers broadcastable to ``R.shape[:-2] + (3,)``.
 
     Examples
     --------
@@ -262,6 +294,17 @@ def inverse_kinematics(design: Design, R, working_mode=None) -> IKSolution:
     >>> ik8 = inverse_kinematics(d, R, working_mode=all_working_modes())
     >>> ik8.theta1.shape, bool(ik8.ok.all())
     ((8, 3), True)
+
+    Orbita3d turned by 190 deg about its axis, the motors last commanded at 170 deg: the
+    command goes on to 190 deg instead of jumping to -170 deg.
+
+    >>> d = spmkin.Design.preset("orbita3d")
+    >>> R = d.central_rotation(np.radians(190.0))
+    >>> np.round(np.degrees(inverse_kinematics(d, R).theta1), 6).tolist()
+    [-170.0, -170.0, -170.0]
+    >>> prev = np.radians([170.0, 170.0, 170.0])
+    >>> np.round(np.degrees(inverse_kinematics(d, R, previous=prev).theta1), 6).tolist()
+    [190.0, 190.0, 190.0]
     """
     if not isinstance(design, Design):
         raise InputError(f"Expected design as a spmkin.Design, got {type(design).__name__}")
@@ -271,6 +314,7 @@ def inverse_kinematics(design: Design, R, working_mode=None) -> IKSolution:
         raise InputError(f"Expected R as rotation matrices of shape (..., 3, 3), got shape "
                          f"{R.shape}")
     shape = R.shape[:-2]
+    prev = None if previous is None else previous_array(previous, shape)
     flat = np.ascontiguousarray(R.reshape(-1, 3, 3))
     n = flat.shape[0]
     wm = working_mode_array(design, working_mode, shape).reshape(-1, 3)
@@ -295,8 +339,241 @@ def inverse_kinematics(design: Design, R, working_mode=None) -> IKSolution:
         (design.kernel_params.packed, own), design,
     )
     if design.limits is not None and design.limits.any:
-        _apply_limits(design, sol)
+        _apply_limits(design, sol)  # on the wrapped angles
+    if prev is not None:
+        sol.theta1 = nearest_turn(sol.theta1, prev)
     return sol
+
+
+def previous_array(previous, shape: tuple) -> np.ndarray:
+    """``previous`` motor commands as finite floats broadcast to ``shape + (3,)``, or a typed
+    error.
+
+    Raises
+    ------
+    InputError
+        Not real numbers, not finite, or not broadcastable to ``shape + (3,)``.
+
+    Examples
+    --------
+    >>> previous_array([0.0, 1.0, 2.0], (2,)).shape
+    (2, 3)
+    >>> previous_array([0.0, 1.0], (2,))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: Expected previous as motor commands of shape (..., 3) that ...
+    """
+    prev = as_real_array(previous, "previous")
+    require_finite(prev, "previous")
+    try:
+        return np.broadcast_to(prev, shape + (3,))
+    except ValueError:
+        raise InputError(f"Expected previous as motor commands of shape (..., 3) that "
+                         f"broadcast to {shape + (3,)}, got shape {prev.shape}") from None
+
+
+def nearest_turn(theta, previous) -> np.ndarray:
+    """``theta + 2 pi k`` (elementwise) with the integer ``k`` that brings it nearest
+    ``previous``: ``previous + wrap(theta - previous)``, wrap into (-pi, pi] (at exactly half a
+    turn the result is ``previous + pi``). ``theta`` itself where ``k = 0``; NaN stays NaN, and
+    a NaN ``previous`` leaves ``theta`` as it is.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> nearest_turn(np.array([-3.0, 0.5]), np.array([3.0, 13.0])).round(6).tolist()
+    [3.283185, 13.066371]
+    >>> float(nearest_turn(0.0, np.pi))  # half a turn: forward
+    6.283185307179586
+    """
+    theta = np.asarray(theta, dtype=float)
+    k = np.floor((np.asarray(previous, dtype=float) - theta) / TWO_PI + 0.5)
+    return theta + TWO_PI * np.where(np.isnan(k), 0.0, k)
+
+
+def unwrap_turns(theta, previous=None) -> np.ndarray:
+    """Continuous angles along the first axis of ``theta`` (n, ...): each sample on the turn
+    nearest the sample before (the first one nearest ``previous`` if given, else as it is).
+
+    ``theta_n + 2 pi k_n`` with integer ``k_n`` (see the module docstring): equal to
+    ``numpy.unwrap(theta, axis=0)`` where every step is below half a turn; a step of exactly
+    half a turn goes forward. NaN samples are skipped (kept NaN, the next one continues from
+    the last finite one).
+
+    Parameters
+    ----------
+    theta : array_like (n, ...)
+        Wrapped angles (rad), NaN where unknown.
+    previous : None or array_like broadcastable to ``theta.shape[1:]``
+        The angle before the first sample (NaN entries: none).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> w = np.radians([170.0, -170.0, np.nan, -100.0, 0.0, 100.0, -100.0])
+    >>> np.round(np.degrees(unwrap_turns(w)), 6).tolist()
+    [170.0, 190.0, nan, 260.0, 360.0, 460.0, 620.0]
+    >>> np.round(np.degrees(unwrap_turns(w[:2], previous=-np.pi)), 6).tolist()
+    [-190.0, -170.0]
+    """
+    theta = np.asarray(theta, dtype=float)
+    if theta.ndim == 0 or theta.shape[0] == 0:
+        return theta.copy()
+    n = theta.shape[0]
+    valid = ~np.isnan(theta)
+    index = np.arange(n).reshape((n,) + (1,) * (theta.ndim - 1))
+    last = np.maximum.accumulate(np.where(valid, index, -1), axis=0)
+    before = np.concatenate([np.full((1,) + theta.shape[1:], -1), last[:-1]], axis=0)
+    prev_w = np.take_along_axis(theta, np.maximum(before, 0), axis=0)
+    with np.errstate(invalid="ignore"):
+        step = np.floor((prev_w - theta) / TWO_PI + 0.5)
+    step = np.where(valid & (before >= 0), step, 0.0)
+    if previous is not None:
+        p = np.broadcast_to(np.asarray(previous, dtype=float), theta.shape[1:])
+        first = np.floor((p - theta) / TWO_PI + 0.5)
+        step = np.where(valid & (before < 0) & ~np.isnan(first), first, step)
+    return theta + TWO_PI * np.cumsum(step, axis=0)
+
+
+class ContinuousIK:
+    """Continuous motor commands for a control loop or a path: the inverse kinematics with
+    ``theta1`` on the turn nearest the last command (see the module docstring).
+
+    The state is the last command of each motor (NaN: none yet); :meth:`command` answers one
+    sample (or a batch of devices) and keeps its solved commands, :meth:`path` a sequence along
+    the first axis and keeps its last solved row. A sample that is not solved (unreachable,
+    degenerate) leaves the state as it was. OUT_OF_LIMITS samples keep their angles, so they
+    are commands too (check ``ok``).
+
+    Parameters
+    ----------
+    design : Design
+    working_mode : optional
+        As for :func:`inverse_kinematics`.
+    previous : None or array_like (..., 3)
+        The motors' present commands (rad), if known.
+
+    Examples
+    --------
+    Five turns of yaw on Orbita3d, a sample every 90 deg, in a loop:
+
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("orbita3d")
+    >>> c = ContinuousIK(d)
+    >>> yaw = np.radians(np.arange(0, 1801, 90))
+    >>> cmd = [c.command(d.central_rotation(a)).theta1[0] for a in yaw]
+    >>> round(float(np.degrees(cmd[-1])), 6), round(float(np.degrees(np.diff(cmd)).max()), 6)
+    (1800.0, 90.0)
+
+    The same path as one batch:
+
+    >>> sol = ContinuousIK(d).path(d.central_rotation(yaw))
+    >>> bool(np.allclose(sol.theta1[:, 0], cmd))
+    True
+    """
+
+    def __init__(self, design: Design, working_mode=None, previous=None) -> None:
+        if not isinstance(design, Design):
+            raise InputError(f"Expected design as a spmkin.Design, got {type(design).__name__}")
+        self.design = design
+        self.working_mode = working_mode
+        self._previous: np.ndarray | None = None
+        if previous is not None:
+            self.reset(previous)
+
+    @property
+    def previous(self) -> np.ndarray | None:
+        """The last command of each motor (rad, NaN where none yet), or None before the first.
+
+        Examples
+        --------
+        >>> import spmkin
+        >>> ContinuousIK(spmkin.Design.preset("orbita3d"), previous=[0.0, 1.0, 2.0]).previous
+        array([0., 1., 2.])
+        """
+        return None if self._previous is None else self._previous.copy()
+
+    def reset(self, previous=None) -> None:
+        """Forget the last commands, or set them (rad, finite, shape (..., 3)).
+
+        Examples
+        --------
+        >>> import spmkin
+        >>> c = ContinuousIK(spmkin.Design.preset("orbita3d"), previous=[7.0, 7.0, 7.0])
+        >>> c.reset(); c.previous is None
+        True
+        """
+        if previous is None:
+            self._previous = None
+            return
+        prev = as_real_array(previous, "previous")
+        require_finite(prev, "previous")
+        if prev.shape[-1:] != (3,):
+            raise InputError(f"Expected previous as motor commands of shape (..., 3), got "
+                             f"shape {prev.shape}")
+        self._previous = prev.copy()
+
+    def command(self, R) -> IKSolution:
+        """The inverse kinematics of ``R`` (..., 3, 3), ``theta1`` nearest the last commands;
+        the solved commands become the new state.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("orbita3d")
+        >>> c = ContinuousIK(d)
+        >>> [round(float(np.degrees(c.command(d.central_rotation(np.radians(a))).theta1[0])), 6)
+        ...  for a in (170, -170, -90)]
+        [170.0, 190.0, 270.0]
+        """
+        sol = inverse_kinematics(self.design, R, self.working_mode)
+        prev = self._previous
+        if prev is not None:
+            try:
+                prev = np.broadcast_to(prev, sol.theta1.shape)
+            except ValueError:
+                raise InputError(f"Expected R with leading shape {prev.shape[:-1]} (as the "
+                                 f"last commands), got shape {np.shape(R)}") from None
+            sol.theta1 = nearest_turn(sol.theta1, prev)
+            self._previous = np.where(np.isnan(sol.theta1), prev, sol.theta1)
+        else:
+            self._previous = sol.theta1.copy()
+        return sol
+
+    def path(self, R) -> IKSolution:
+        """The inverse kinematics along a path ``R`` (n, ..., 3, 3) (the first axis in order),
+        each ``theta1`` on the turn nearest the one before (the first nearest the last
+        commands); the last solved row of each motor becomes the state.
+
+        Examples
+        --------
+        >>> import numpy as np, spmkin
+        >>> d = spmkin.Design.preset("orbita3d")
+        >>> sol = ContinuousIK(d).path(d.central_rotation(np.linspace(0, 6 * np.pi, 61)))
+        >>> round(float(np.degrees(sol.theta1[-1, 0])), 6)
+        1080.0
+        """
+        sol = inverse_kinematics(self.design, R, self.working_mode)
+        t = sol.theta1
+        if t.ndim < 2:
+            raise InputError(f"Expected R as a path of rotations (n, ..., 3, 3), got shape "
+                             f"{np.shape(R)}")
+        prev = self._previous
+        if prev is not None:
+            try:
+                prev = np.broadcast_to(prev, t.shape[1:])
+            except ValueError:
+                raise InputError(f"Expected R of shape (n, {', '.join(map(str, prev.shape[:-1]))}"
+                                 f"{', ' if prev.ndim > 1 else ''}3, 3) (as the last commands), "
+                                 f"got shape {np.shape(R)}") from None
+        sol.theta1 = unwrap_turns(t, prev)
+        if t.shape[0]:
+            index = np.arange(t.shape[0]).reshape((-1,) + (1,) * (t.ndim - 1))
+            last = np.max(np.where(np.isnan(sol.theta1), -1, index), axis=0)
+            kept = np.take_along_axis(sol.theta1, np.maximum(last, 0)[None], axis=0)[0]
+            old = np.full(t.shape[1:], np.nan) if prev is None else prev
+            self._previous = np.where(last >= 0, kept, old)
+        return sol
 
 
 def outside_limits(design: Design, joints: np.ndarray) -> np.ndarray:
@@ -396,4 +673,5 @@ def all_working_modes() -> np.ndarray:
                     dtype=float)
 
 
-__all__ = ["IKSolution", "inverse_kinematics", "all_working_modes"]
+__all__ = ["ContinuousIK", "IKSolution", "inverse_kinematics", "all_working_modes",
+           "nearest_turn", "unwrap_turns"]

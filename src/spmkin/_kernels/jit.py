@@ -44,11 +44,91 @@ IK +5.9 % (n = 256: +31 %), passive IK +17 % (n = 256: +71 %, 0.03 ms), FK 0 %, 
 FK +7.0 % (n = 512: +49 %, 0.3 ms), MLE solve 0 %. The thresholds it replaces (IK 2048, FK
 512, redundant FK 4096, MLE 512; passive IK used IK's) cost IK +21 %, passive IK +30 % and
 redundant FK +2.9 % by the same measure. Run on a quiet machine, the crossings may move.
+
+The threading layer (fork safety)
+---------------------------------
+numba's default layer on Linux is GNU OpenMP when TBB is missing, and GNU OpenMP aborts a
+``fork()``ed child that runs a parallel region after its parent has run one ("fork() called
+from a process already using GNU OpenMP"): a web server's or a multiprocessing pool's worker
+was killed by the first solver call. spmkin therefore chooses the layer itself, once, at
+import (:data:`THREADING_LAYER`):
+
+* ``tbb`` (Intel TBB, the ``tbb`` package from PyPI, a core dependency on x86-64): fork safe
+  and thread safe. The PyPI wheel installs ``libtbb.so.12`` in ``<prefix>/lib``, where
+  numba's ``tbbpool`` extension (which has no run path) does not look: it is loaded first,
+  globally, by :func:`_load_tbb`.
+* ``workqueue`` (numba's own, always there) where TBB cannot be loaded: fork safe, but not
+  safe when two threads launch parallel kernels at once (numba then stops the process).
+
+A user's own ``NUMBA_THREADING_LAYER`` is respected. The choice must precede numba's first
+parallel launch in the process: importing numba and running a parallel kernel before
+importing spmkin keeps the layer numba chose then.
+
+Cost, measured on the project's 2-core machine (shared, load average about 8): the parallel
+batch throughput of ``inverse_kinematics`` (2e5 haptic poses within about 15 deg of the
+central position, best of 7 calls) and ``forward_kinematics`` (5e4 of their theta1, best of
+3), each layer in its own subprocess, the three layers interleaved, three rounds in one run
+(best / median of the rounds, samples per second):
+
+=========  =================  =================
+layer      IK                 FK
+=========  =================  =================
+omp        5.6e5 / 5.3e5      2.1e4 / 1.7e4
+tbb        8.0e5 / 7.0e5      1.9e4 / 1.6e4
+workqueue  6.6e5 / 4.9e5      1.4e4 / 1.2e4
+=========  =================  =================
+
+tbb costs nothing measurable against GNU OpenMP (within the load's noise, which is larger
+than any difference); workqueue is the slowest by 20-30 %, the fallback only.
 """
 
 from __future__ import annotations
 
+import ctypes
+import os
+import sys
+
+import numba
 from numba import njit, prange
+
+
+def _load_tbb() -> bool:
+    """Make numba's TBB layer loadable: load the PyPI wheel's ``libtbb`` globally if numba's
+    ``tbbpool`` does not find it by itself. True when ``tbbpool`` imports."""
+    try:
+        from numba.np.ufunc import tbbpool  # type: ignore[attr-defined]  # noqa: F401
+        return True
+    except ImportError:
+        pass
+    names = {"linux": "libtbb.so.12", "darwin": "libtbb.12.dylib"}
+    name = names.get(sys.platform)
+    if name is None:
+        return False
+    for prefix in dict.fromkeys((sys.prefix, sys.base_prefix)):
+        path = os.path.join(prefix, "lib", name)
+        if os.path.exists(path):
+            try:
+                ctypes.CDLL(path, mode=ctypes.RTLD_GLOBAL)
+                from numba.np.ufunc import tbbpool  # type: ignore[attr-defined]  # noqa: F401, F811
+                return True
+            except (ImportError, OSError):
+                return False
+    return False
+
+
+def _choose_threading_layer() -> str:
+    have_tbb = _load_tbb()  # also for a user who asks for tbb by name
+    chosen = os.environ.get("NUMBA_THREADING_LAYER", "").strip().lower()
+    if chosen:
+        return chosen  # the user's choice
+    layer = "tbb" if have_tbb else "workqueue"
+    numba.config.THREADING_LAYER = layer  # type: ignore[attr-defined]
+    return layer
+
+
+#: The numba threading layer spmkin selected ("tbb", else "workqueue"; or the user's own
+#: ``NUMBA_THREADING_LAYER``): fork safe (see the module docstring).
+THREADING_LAYER = _choose_threading_layer()
 
 #: Batches of at least this many samples run on all cores (see the module docstring).
 PARALLEL_THRESHOLD = 512
@@ -102,5 +182,5 @@ def dispatch(n: int, serial, parallel):
     return parallel if n >= PARALLEL_THRESHOLD else serial
 
 
-__all__ = ["PARALLEL_THRESHOLD", "dispatch", "inline_kernel", "kernel", "parallel_kernel",
-           "prange"]
+__all__ = ["PARALLEL_THRESHOLD", "THREADING_LAYER", "dispatch", "inline_kernel", "kernel",
+           "parallel_kernel", "prange"]
