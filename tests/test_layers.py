@@ -21,6 +21,7 @@ LAYERS = [
     ("spmkin.design",),
     ("spmkin.closure", "spmkin.unwrap"),
     ("spmkin.inverse",),
+    ("spmkin.workspace",),
     ("spmkin.forward",),
     ("spmkin.jacobians", "spmkin.redundant"),
     ("spmkin.fusion",),

@@ -4,7 +4,7 @@ Radians everywhere; conventions in ``docs/CONVENTIONS.md``. Importing compiles n
 numba kernels compile (or load from their on-disk cache) on first use.
 """
 
-from . import calibration, fusion, status, unwrap
+from . import calibration, fusion, status, unwrap, workspace
 from ._version import __version__
 from .design import PRESETS, Design, JointLimits, Legs
 from .errors import (
@@ -17,8 +17,14 @@ from .errors import (
 )
 from .forward import FKSolution, NearestMode, eliminant, forward_kinematics
 from .fusion import Estimate, Tracker, crb, estimate, safe_sensors
-from .inverse import IKSolution, all_working_modes, inverse_kinematics
-from .inverse import ContinuousIK, nearest_turn, unwrap_turns
+from .inverse import (
+    ContinuousIK,
+    IKSolution,
+    all_working_modes,
+    inverse_kinematics,
+    nearest_turn,
+    unwrap_turns,
+)
 from .jacobians import (
     JacobianResult,
     dexterity,
@@ -46,6 +52,7 @@ from .sensors import (
     readings_from_joints,
 )
 from .status import Status
+from .workspace import nearest_reachable, reachable, workspace_boundary
 
 __all__ = [
     "__version__",
@@ -62,6 +69,7 @@ __all__ = [
     "quaternion_from_rotation", "rotation_from_euler", "rotation_from_rotvec", "safe_sensors",
     "serial_measure", "velocity_matrices", "wrap_angle",
     "ContinuousIK", "nearest_turn", "unwrap_turns",
+    "workspace", "reachable", "nearest_reachable", "workspace_boundary",
 ]
 
 

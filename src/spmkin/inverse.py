@@ -195,8 +195,10 @@ class IKSolution:
         """
         def describe(idx):
             if self.status[idx] == IK_UNREACHABLE:
+                r = float(self.reach[idx])
+                text = f"{r:.6g}" if f"{r:.6g}" != "1" else f"1 + {r - 1.0:.2g}"  # just beyond
                 return (f"unreachable: leg {'ABC'[self.leg[idx]]} cannot close "
-                        f"(|c|/rho = {self.reach[idx]:.6g} > 1)")
+                        f"(|c|/rho = {text} > 1)")
             if self.status[idx] == IK_OUT_OF_LIMITS:
                 j = int(self._limit[idx])
                 if j == 9:
