@@ -14,8 +14,8 @@ SRC = Path(spmkin.__file__).parent
 #: Rank of each room, lowest first. A module may import only rooms of a lower rank, or its
 #: siblings inside the same package (a package's rooms share a rank).
 LAYERS = [
-    ("spmkin.errors", "spmkin._version", "spmkin._special"),
-    ("spmkin.status", "spmkin.sensors", "spmkin.timing"),
+    ("spmkin.errors", "spmkin._version", "spmkin._special", "spmkin.extras"),
+    ("spmkin.status", "spmkin.sensors", "spmkin.timing", "spmkin.atomic"),
     ("spmkin._kernels",),
     ("spmkin.rotations",),
     ("spmkin.design",),
@@ -28,9 +28,7 @@ LAYERS = [
     ("spmkin.plotting", "spmkin.report"),
     ("spmkin.calibration", "spmkin.sweep", "spmkin.stream"),
     ("spmkin.studies",),
-    ("spmkin.cliargs", "spmkin.tables", "spmkin.bench"),
-    ("spmkin.design_cli", "spmkin.studies.cli", "spmkin.sweep.cli", "spmkin.calibration.cli",
-     "spmkin.stream.command"),
+    ("spmkin.bench", "spmkin.warmup"),
     ("spmkin.cli",),
     ("spmkin.__main__",),
 ]
@@ -206,7 +204,7 @@ def test_the_check_sees_an_upward_import(tmp_path):
     # the checker itself: an import of the command line from the kinematics is caught
     assert RANK[room("spmkin.forward")] < RANK[room("spmkin.cli")]
     assert room("spmkin.studies.reproduce") == "spmkin.studies"
-    assert room("spmkin.studies.cli") == "spmkin.studies.cli"
+    assert room("spmkin.cli.stream") == "spmkin.cli"
     fake = tmp_path / "fake.py"
     fake.write_text("from .cli import main\n")
     found = list(imports("spmkin.forward", fake, False))
