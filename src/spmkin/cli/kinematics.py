@@ -15,13 +15,21 @@ import numpy as np
 from ..atomic import atomic_output
 from ..errors import InputError
 from ..forward import forward_kinematics
-from ..inverse import inverse_kinematics
+from ..inverse import inverse_kinematics, unwrap_turns
 from ..redundant import forward_kinematics_redundant
 from ..rotations import euler_from_rotation, rotation_from_euler
 from ..sensors import ACTUATED, ALL_SENSORS, PASSIVE
 from ..status import Status
 from .args import EXIT_BAD_INPUT, design_arg, float_in, input_file, output_file, refuse_same_file
-from .tables import Table, TableError, read_table, write_rows
+from .tables import (
+    Table,
+    TableError,
+    float_field,
+    int_field,
+    read_table,
+    text_field,
+    write_fields,
+)
 
 #: the readings' noise of the closed form's verdicts when --sigma-deg is not given (the paper's)
 SIGMA_DEG = 0.04
@@ -94,24 +102,41 @@ def units_hint(values: np.ndarray) -> str:
     return ""
 
 
-def _report_unsolved(command: str, table: Table, labels: list[str], reasons: dict) -> None:
+def _report_unsolved(command: str, table: Table, labels: np.ndarray, reason_of_row) -> None:
     """One line on stderr when some rows were not solved: how many, and the first one (with a
-    hint when the file's angles look like radians)."""
-    bad = [i for i, lab in enumerate(labels) if lab != "ok"]
-    if bad:
-        i = bad[0]
-        why = reasons.get(i) or labels[i]
-        print(f"spmkin {command}: {len(bad)} of {len(labels)} row(s) not solved (see the "
+    hint when the file's angles look like radians). ``reason_of_row(i)`` is the reason of
+    row ``i`` ("" for its label)."""
+    bad = np.flatnonzero(labels != "ok")
+    if bad.size:
+        i = int(bad[0])
+        why = reason_of_row(i) or labels[i]
+        print(f"spmkin {command}: {bad.size} of {labels.size} row(s) not solved (see the "
               f"status column); first: line {table.lines[i]}: {why}"
               f"{units_hint(table.values)}", file=sys.stderr)
 
 
 # ------------------------------------------------------------------ ik / fk
+#: the label of each status code, indexed by the code
+_LABELS = np.array([Status(c).label if c in {int(s) for s in Status} else ""
+                    for c in range(max(int(s) for s in Status) + 1)], dtype=object)
+
+
+def _labels_of(codes) -> np.ndarray:
+    return _LABELS[np.asarray(codes, dtype=np.intp)]
+
+
+def _input_labels(table: Table) -> np.ndarray:
+    n = len(table.values)
+    if table.status is None:
+        return np.full(n, "ok", dtype=object)
+    return np.array(table.status, dtype=object).reshape(n)
+
+
 def _carried(table: Table) -> np.ndarray:
     """The rows to solve: those whose input status (if any) is ok."""
     if table.status is None:
         return np.ones(len(table.values), bool)
-    return np.array([s == "ok" for s in table.status], bool)
+    return _input_labels(table) == "ok"
 
 
 def cmd_ik(args: argparse.Namespace) -> int:
@@ -139,29 +164,38 @@ def cmd_ik(args: argparse.Namespace) -> int:
                            status_column="status")
     n = len(table.values)
     solve = _carried(table)
-    labels = list(table.status) if table.status is not None else ["ok"] * n
+    labels = _input_labels(table)
     joints = np.full((n, 9), np.nan)
-    reasons: dict[int | np.integer, str] = {}
-    if solve.any():
+    rows = np.flatnonzero(solve)
+    if rows.size:
         rad = np.radians(table.values[solve])
-        sol = inverse_kinematics(design, rotation_from_euler(rad[:, 0], rad[:, 1], rad[:, 2]))
-        rows = np.flatnonzero(solve)
+        R = rotation_from_euler(rad[:, 0], rad[:, 1], rad[:, 2])
+        sol = inverse_kinematics(design, R)
         ok = sol.ok
         # what the encoders of this design read (its sensor model; the joint angles when it
         # has none), so that `spmkin fk` reads the file back as a device log
-        readings = np.stack([sol.readings()[s] for s in ALL_SENSORS], axis=-1)
+        got = sol.readings()
+        readings = np.stack([got[s] for s in ALL_SENSORS], axis=-1)
+        if args.continuous:
+            # the rows are a path in order: each actuated reading on the turn nearest the
+            # solved row before it (the first as it is), as ContinuousIK.path does for theta1
+            readings[:, :3] = unwrap_turns(readings[:, :3])
         joints[rows[ok]] = np.degrees(readings[ok])
-        # read once: the result's reason (and status) may be rebuilt on each access, which
-        # would make this loop quadratic in the failed rows
-        status, reason = sol.status, sol.reason
-        for k, i in enumerate(rows):
-            labels[i] = _label(status[k])
-            if not ok[k]:
-                reasons[i] = str(reason[k])
+        labels[rows] = _labels_of(sol.status)
+    position = np.full(n, -1)
+    position[rows] = np.arange(rows.size)
+
+    def reason_of_row(i: int) -> str:
+        # only the first unsolved row is reported: its reason alone (from that row solved
+        # again: the batch's reasons are one Python string per failed row)
+        if position[i] < 0:
+            return ""
+        return str(inverse_kinematics(design, R[position[i]]).reason)
+
     with _open_out(args.output) as out:
-        write_rows(out, list(ALL_SENSORS) + ["status"],
-                   ([*map(float, joints[i]), labels[i]] for i in range(n)))
-    _report_unsolved("ik", table, labels, reasons)
+        write_fields(out, list(ALL_SENSORS) + ["status"],
+                     [float_field(joints[:, j]) for j in range(9)] + [text_field(labels)])
+    _report_unsolved("ik", table, labels, reason_of_row)
     return _finish("ik", table)
 
 
@@ -193,13 +227,15 @@ def cmd_fk(args: argparse.Namespace) -> int:
         table = read_table(fh, columns, _name(args.input), status_column="status")
     n = len(table.values)
     solve = _carried(table)
-    labels = list(table.status) if table.status is not None else ["ok"] * n
-    reasons: dict[int | np.integer, str] = {}
+    labels = _input_labels(table)
     rows_in = np.flatnonzero(solve)
+    position = np.full(n, -1)
+    position[rows_in] = np.arange(rows_in.size)
     rad = np.radians(table.values[solve])
     if args.sensor:
         euler = np.full((n, 3), np.nan)
         condition = np.full(n, np.nan)
+        reason = np.full(0, "", dtype=object)
         if len(rad):
             sol = forward_kinematics_redundant(design, rad[:, :3], args.sensor, rad[:, 3],
                                                sigma=math.radians(args.sigma_deg
@@ -208,45 +244,54 @@ def cmd_fk(args: argparse.Namespace) -> int:
             if ok.any():
                 euler[rows_in[ok]] = np.degrees(euler_from_rotation(sol.R[ok]))
             condition[rows_in] = sol.condition
-            status, reason = sol.status, sol.reason  # read once (see cmd_ik)
-            for k, i in enumerate(rows_in):
-                labels[i] = _label(status[k])
-                if not ok[k]:
-                    reasons[i] = str(reason[k])
+            labels[rows_in] = _labels_of(sol.status)
+            if not ok.all():
+                reason = np.asarray(sol.reason, dtype=object).reshape(-1)
+
+        def reason_of_row(i: int) -> str:
+            return str(reason[position[i]]) if position[i] >= 0 and reason.size else ""
+
         with _open_out(args.output) as out:
-            write_rows(out, ["sample", "psi", "theta", "phi", "status", "condition"],
-                       ([i, *map(float, euler[i]), labels[i], float(condition[i])]
-                        for i in range(n)))
+            write_fields(out, ["sample", "psi", "theta", "phi", "status", "condition"],
+                         [int_field(np.arange(n)), *(float_field(euler[:, j]) for j in range(3)),
+                          text_field(labels), float_field(condition)])
     else:
-        modes_of: dict[int | np.integer, np.ndarray] = {}
-        mode_labels: dict[int | np.integer, list[str]] = {}
+        count = np.zeros(n, dtype=np.int64)  # the real assembly modes of each input row
         if len(rad):
             fk = forward_kinematics(design, rad)
             # each mode's own verdict (near-singular, outside the joint limits); read once
             mode_status = np.asarray(fk.mode_status)
             valid = np.asarray(fk.valid)
-            for k, i in enumerate(rows_in):
-                modes = np.flatnonzero(valid[k])
-                if modes.size == 0:
-                    labels[i] = "unreachable"
-                    reasons[i] = ("no real assembly mode (the actuated angles are not "
-                                  "reachable together)")
-                else:
-                    modes_of[i] = np.degrees(euler_from_rotation(fk.R[k, modes]))
-                    mode_labels[i] = [_label(c) for c in mode_status[k, modes]]
-        nan3 = [float("nan")] * 3
+            count[rows_in] = valid.sum(axis=1)
+            none = rows_in[count[rows_in] == 0]
+            labels[none] = "unreachable"
+            e = np.degrees(euler_from_rotation(fk.R[valid]))  # by row, then by mode
+            mode_labels = _labels_of(mode_status[valid])
+        else:
+            e = np.zeros((0, 3))
+            mode_labels = np.zeros(0, dtype=object)
+        # one output row per mode, or one row with an empty mode where there is none
+        per_row = np.maximum(count, 1)
+        sample = np.repeat(np.arange(n), per_row)
+        first = np.cumsum(per_row) - per_row
+        mode = np.arange(sample.size) - first[sample]
+        has = count[sample] > 0
+        mode = np.where(has, mode, -1)
+        angles = np.full((sample.size, 3), np.nan)
+        angles[has] = e
+        status = labels[sample].copy()
+        status[has] = mode_labels
 
-        def rows():
-            for i in range(n):
-                if i in modes_of:
-                    for m, e in enumerate(modes_of[i]):
-                        yield [i, m, *map(float, e), mode_labels[i][m]]
-                else:
-                    yield [i, "", *nan3, labels[i]]
+        def reason_of_row(i: int) -> str:
+            if position[i] >= 0 and count[i] == 0:
+                return "no real assembly mode (the actuated angles are not reachable together)"
+            return ""
 
         with _open_out(args.output) as out:
-            write_rows(out, ["sample", "mode", "psi", "theta", "phi", "status"], rows())
-    _report_unsolved("fk", table, labels, reasons)
+            write_fields(out, ["sample", "mode", "psi", "theta", "phi", "status"],
+                         [int_field(sample), int_field(mode),
+                          *(float_field(angles[:, j]) for j in range(3)), text_field(status)])
+    _report_unsolved("fk", table, labels, reason_of_row)
     return _finish("fk", table)
 
 
@@ -285,6 +330,11 @@ def add_commands(sub, design_help: str) -> None:
     p.add_argument("-o", "--output", type=output_file(), metavar="FILE",
                    help="output CSV; its folder must exist (default: stdout)")
     p.add_argument("--design", type=design_arg, default="haptic", help=design_help)
+    p.add_argument("--continuous", action="store_true",
+                   help="continuous motor commands: the rows are a path in order, and each "
+                        "row's theta1A-C (deg) is on the turn nearest the row before (no jump "
+                        "at +-180 deg; a half turn exactly goes forward); the passive angles "
+                        "stay wrapped (default: every angle in (-180, 180])")
     p.set_defaults(func=cmd_ik)
 
     p = sub.add_parser("fk", help="forward kinematics: actuated angles (deg) -> orientations",

@@ -26,7 +26,7 @@ from .._version import __version__
 from ..design import PRESETS
 from ..errors import SpmkinError
 from ..extras import missing
-from . import bench, calibration, designs, kinematics, stream, studies, sweep, warmup
+from . import bench, calibration, designs, kinematics, stream, studies, sweep, warmup, workspace
 from .args import EXIT_BAD_INPUT, Parser
 
 EXIT_BUG = 1
@@ -41,7 +41,8 @@ def _on_sigterm(signum, frame):  # pragma: no cover - exercised in a subprocess 
     raise Terminated
 
 #: the command groups, in the order of ``spmkin --help``
-COMMANDS = (kinematics, bench, studies, stream, sweep, designs, calibration, warmup)
+COMMANDS = (kinematics, bench, studies, stream, sweep, designs, calibration, warmup,
+            workspace)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import math
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -80,6 +81,12 @@ def read_table(stream: IO[bytes] | IO[str], columns: Sequence[str], name: str = 
                status_column: str | None = None) -> Table:
     """Read the named numeric columns of a CSV stream with a header row.
 
+    A regular file (UTF-8, no quotes, no blank lines, every row with the header's fields,
+    every cell read a finite ASCII number, every status ok) of at least
+    :data:`FAST_MIN_ROWS` rows is read in bulk by ``numpy.loadtxt``; any other input by the
+    row reader below, which gives the same table and every message (a file with a bad row is
+    read by the row reader from its start). The rules:
+
     ``stream`` is binary (decoded line by line, so a line that is not UTF-8 is one bad row)
     or text. Rows are read up to the first bad one (missing cell, non-number, NaN or
     infinity, not UTF-8); that row's problem is returned in ``Table.error`` and the rows
@@ -99,6 +106,17 @@ def read_table(stream: IO[bytes] | IO[str], columns: Sequence[str], name: str = 
     >>> t.values.tolist(), t.status, t.error
     ([[1.0, 2.0], [nan, nan]], ['ok', 'unreachable'], None)
     """
+    data = stream.read()
+    fast = _fast_table(data, columns, name, status_column)
+    if fast is not None:
+        return fast
+    again = io.BytesIO(data) if isinstance(data, bytes) else io.StringIO(data)
+    return _read_rows(again, columns, name, status_column)
+
+
+def _read_rows(stream: IO[bytes] | IO[str], columns: Sequence[str], name: str,
+               status_column: str | None) -> Table:
+    """The row reader of :func:`read_table` (every rule and message)."""
     failure: list[TableError] = []
     reader = csv.reader(_text_lines(stream, name, failure))
     try:
@@ -110,19 +128,7 @@ def read_table(stream: IO[bytes] | IO[str], columns: Sequence[str], name: str = 
                          1) from None
     except csv.Error as exc:
         raise TableError(f"{name}, line 1: not a CSV header: {exc}", 1) from None
-    header = [h.strip() for h in header]
-    repeated = sorted({h for h in header if h and header.count(h) > 1})
-    if repeated:
-        raise TableError(f"{name}, line 1: column(s) {', '.join(repeated)} appear more than "
-                         "once in the header", 1)
-    missing = [c for c in columns if c not in header]
-    if missing:
-        raise TableError(
-            f"{name}, line 1: missing column(s) {', '.join(missing)} (header has "
-            f"{', '.join(header) or 'nothing'})", 1)
-    index = [header.index(c) for c in columns]
-    status_index = (header.index(status_column)
-                    if status_column is not None and status_column in header else None)
+    index, status_index = _header(header, columns, name, status_column)
     rows: list[list[float]] = []
     lines: list[int] = []
     statuses: list[str] = []
@@ -164,6 +170,87 @@ def read_table(stream: IO[bytes] | IO[str], columns: Sequence[str], name: str = 
     table_values = np.array(rows, dtype=float).reshape(len(rows), len(columns))
     return Table(tuple(columns), table_values, np.array(lines, dtype=int), error,
                  statuses if status_index is not None else None)
+
+
+#: Inputs with fewer data rows than this are read by the row reader (the fast reader's set-up
+#: costs more than it saves; both give the same table, see :func:`read_table`).
+FAST_MIN_ROWS = 64
+
+
+def _fast_table(data: bytes | str, columns: Sequence[str], name: str,
+               status_column: str | None) -> Table | None:
+    """The table of a regular CSV read in bulk (``numpy.loadtxt``), or None where anything is
+    irregular (then the row reader reads it, with its exact messages): not UTF-8, a quote, a
+    lone CR, a blank line, a row whose field count is not the header's, a cell that is not a
+    finite ASCII number, a status other than ok."""
+    if isinstance(data, bytes):
+        try:
+            text = data.decode("utf-8")
+        except UnicodeDecodeError:
+            return None
+    else:
+        text = data
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    if not text.isascii() or '"' in text:
+        return None
+    if "\r" in text:
+        if text.count("\r") != text.count("\r\n"):
+            return None
+        text = text.replace("\r\n", "\n")
+    end = text.find("\n")
+    if end < 0:
+        return None
+    body = text[end + 1:]
+    if body.endswith("\n"):
+        body = body[:-1]
+    if not body or body.startswith("\n") or "\n\n" in body:
+        return None
+    n_rows = body.count("\n") + 1
+    if n_rows < FAST_MIN_ROWS:
+        return None
+    header = next(csv.reader([text[:end]]))
+    index, status_index = _header(header, columns, name, status_column)
+    raw = np.frombuffer(body.encode("ascii"), dtype=np.uint8)
+    newlines = np.flatnonzero(raw == 10)
+    commas = np.flatnonzero(raw == 44)
+    per_line = np.bincount(np.searchsorted(newlines, commas), minlength=n_rows)
+    if per_line.size != n_rows or np.any(per_line != len(header) - 1):
+        return None
+    try:
+        if status_index is not None:
+            status = np.loadtxt(io.StringIO(body), delimiter=",", comments=None,
+                                usecols=(status_index,), dtype=str, ndmin=1, quotechar=None)
+            if not np.all(np.char.strip(status) == "ok"):
+                return None
+        values = np.loadtxt(io.StringIO(body), delimiter=",", comments=None,
+                            usecols=tuple(index), dtype=float, ndmin=2, quotechar=None)
+    except ValueError:
+        return None
+    if values.shape != (n_rows, len(columns)) or not np.isfinite(values).all():
+        return None
+    return Table(tuple(columns), values, np.arange(2, n_rows + 2),
+                 None, ["ok"] * n_rows if status_index is not None else None)
+
+
+def _header(header: list[str], columns: Sequence[str], name: str,
+            status_column: str | None) -> tuple[list[int], int | None]:
+    """The positions of ``columns`` (and of the status column, if any) in a header row, or
+    the header's :class:`TableError`."""
+    header = [h.strip() for h in header]
+    repeated = sorted({h for h in header if h and header.count(h) > 1})
+    if repeated:
+        raise TableError(f"{name}, line 1: column(s) {', '.join(repeated)} appear more than "
+                         "once in the header", 1)
+    missing = [c for c in columns if c not in header]
+    if missing:
+        raise TableError(
+            f"{name}, line 1: missing column(s) {', '.join(missing)} (header has "
+            f"{', '.join(header) or 'nothing'})", 1)
+    index = [header.index(c) for c in columns]
+    status_index = (header.index(status_column)
+                    if status_column is not None and status_column in header else None)
+    return index, status_index
 
 
 def _status(row: list[str], i: int, column: str, name: str, line: int) -> str:
@@ -226,4 +313,182 @@ def write_rows(stream: IO[str], header: Sequence[str], rows: Iterator[Sequence])
     for row in rows:
         writer.writerow([format_number(v) if isinstance(v, float) else v for v in row])
         n += 1
+    return n
+
+
+# ------------------------------------------------------------------ bulk output
+#: Below this magnitude a float's 12-decimal digits fit an int64 exactly (2^53 / 1e12).
+_EXACT_BELOW = 9000.0
+_SPLIT = 134217729.0  # 2^27 + 1 (Dekker's split)
+_SCALE = 1e12  # exactly representable: 2^12 * 244140625
+
+
+def _split(a):
+    c = _SPLIT * a
+    hi = c - (c - a)
+    return hi, a - hi
+
+
+def _scaled_round(a: np.ndarray) -> np.ndarray:
+    """round(a * 1e12) for 0 <= a < 9000, rounded half to even on the exact product (the
+    rounding of ``f"{a:.12f}"``): the product's rounding error by Dekker's two-product."""
+    p = a * _SCALE
+    ah, al = _split(a)
+    bh, bl = _split(np.float64(_SCALE))
+    e = ((ah * bh - p) + ah * bl + al * bh) + al * bl  # p + e = a * 1e12 exactly
+    r = np.rint(p)
+    f = p - r  # exact: p and r are multiples of ulp(p) <= 1
+    up = (f == 0.5) & (e > 0)
+    down = (f == -0.5) & (e < 0)
+    return r.astype(np.int64) + up - down
+
+
+def _digits(value: np.ndarray, width: int) -> np.ndarray:
+    """(n, width) ASCII digits of non-negative int64 values, zero-padded on the left."""
+    powers = 10 ** np.arange(width - 1, -1, -1, dtype=np.int64)
+    return ((value[:, None] // powers) % 10 + 48).astype(np.uint8)
+
+
+_TABLES: dict[int, np.ndarray] = {}
+
+
+def _digit_table(width: int) -> np.ndarray:
+    """(10**width,) the ASCII digits of 0 .. 10**width - 1, each packed in one uint64 (its
+    first ``width`` bytes; built once): a gather of words is much faster than of rows."""
+    if width not in _TABLES:
+        rows = np.zeros((10**width, 8), dtype=np.uint8)
+        rows[:, :width] = _digits(np.arange(10**width, dtype=np.int64), width)
+        _TABLES[width] = rows.view(np.uint64).reshape(-1)
+    return _TABLES[width]
+
+
+def _gather_digits(value: np.ndarray, width: int) -> np.ndarray:
+    """(n, width) ASCII digits of values below 10**width (the packed table gathered)."""
+    return _digit_table(width)[value].view(np.uint8).reshape(-1, 8)[:, :width]
+
+
+def float_field(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The characters (n, w) and the mask of the kept ones of :func:`format_number` of each
+    value of ``x`` (n,), computed for the whole column at once (exactly the same text).
+
+    Examples
+    --------
+    >>> chars, keep = float_field(np.array([0.1, -2.0, np.nan, 0.0, -1e-13, 123.4567]))
+    >>> [bytes(c[k]).decode() for c, k in zip(chars, keep)]
+    ['0.1', '-2', '', '0', '-0', '123.4567']
+    """
+    x = np.asarray(x, dtype=float).reshape(-1)
+    n = x.size
+    finite = np.isfinite(x)
+    a = np.where(finite, np.abs(x), 0.0)
+    small = a < _EXACT_BELOW
+    m = _scaled_round(np.where(small, a, 0.0))
+    ip = m // 10**12
+    fp = m - ip * 10**12
+    hi = fp // 10**6
+    lo = fp - hi * 10**6
+    width = 1 + 4 + 1 + 12
+    chars = np.empty((n, width), dtype=np.uint8)
+    chars[:, 0] = 45  # '-'
+    chars[:, 1:5] = _gather_digits(ip, 4)
+    chars[:, 5] = 46  # '.'
+    chars[:, 6:12] = _gather_digits(hi, 6)
+    chars[:, 12:] = _gather_digits(lo, 6)
+    n_int = 1 + (ip >= 10).astype(np.int64) + (ip >= 100) + (ip >= 1000)
+    # the decimals kept: up to the last non-zero one
+    nonzero = chars[:, 6:] != 48
+    last = np.where(nonzero.any(axis=1), 12 - np.argmax(nonzero[:, ::-1], axis=1), 0)
+    keep = np.zeros((n, width), dtype=bool)
+    keep[:, 0] = finite & (x < 0)
+    keep[:, 1:5] = np.arange(4)[None, :] >= (4 - n_int)[:, None]
+    keep[:, 5] = last > 0
+    keep[:, 6:] = np.arange(12)[None, :] < last[:, None]
+    keep &= finite[:, None]
+    big = finite & ~small
+    if big.any():  # beyond 9000 (deg): the scalar formatter, rows widened to fit
+        texts = [format_number(float(v)) for v in x[big]]
+        w = max(width, max(len(t) for t in texts))
+        wide = np.zeros((n, w), dtype=np.uint8)
+        wide_keep = np.zeros((n, w), dtype=bool)
+        wide[:, :width] = chars
+        wide_keep[:, :width] = keep
+        for i, t in zip(np.flatnonzero(big), texts, strict=True):
+            wide[i, :] = 0
+            wide_keep[i, :] = False
+            wide[i, :len(t)] = np.frombuffer(t.encode("ascii"), dtype=np.uint8)
+            wide_keep[i, :len(t)] = True
+        chars, keep = wide, wide_keep
+    return chars, keep
+
+
+def int_field(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`float_field` for non-negative integers; a negative value is an empty cell.
+
+    Examples
+    --------
+    >>> chars, keep = int_field(np.array([0, 7, 12345, -1]))
+    >>> [bytes(c[k]).decode() for c, k in zip(chars, keep)]
+    ['0', '7', '12345', '']
+    """
+    x = np.asarray(x, dtype=np.int64).reshape(-1)
+    width = max(1, len(str(int(x.max())))) if x.size else 1
+    chars = _digits(np.maximum(x, 0), width)
+    nd = np.ones(x.size, dtype=np.int64)
+    for k in range(1, width):
+        nd += x >= 10**k
+    keep = (np.arange(width)[None, :] >= (width - nd)[:, None]) & (x >= 0)[:, None]
+    return chars, keep
+
+
+def text_field(labels) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`float_field` for ASCII labels (status names: no comma, quote or newline).
+
+    Examples
+    --------
+    >>> chars, keep = text_field(np.array(["ok", "unreachable"]))
+    >>> [bytes(c[k]).decode() for c, k in zip(chars, keep)]
+    ['ok', 'unreachable']
+    """
+    b = np.asarray(labels, dtype="S")
+    w = max(1, b.dtype.itemsize)
+    chars = np.frombuffer(b.astype(f"S{w}").tobytes(), dtype=np.uint8).reshape(b.size, w)
+    return chars, chars != 0
+
+
+def write_fields(stream: IO[str], header: Sequence[str], fields) -> int:
+    """Write a header and the rows made of ``fields`` (a list of :func:`float_field`,
+    :func:`int_field`, :func:`text_field` results of one length), comma-separated, in one
+    write: the same text as :func:`write_rows` of the same values. Returns the row count.
+
+    Examples
+    --------
+    >>> import io
+    >>> out = io.StringIO()
+    >>> write_fields(out, ["psi", "status"], [float_field(np.array([10.5, np.nan])),
+    ...                                       text_field(["ok", "unreachable"])])
+    2
+    >>> print(out.getvalue(), end="")
+    psi,status
+    10.5,ok
+    ,unreachable
+    """
+    csv.writer(stream, lineterminator="\n").writerow(header)
+    n = fields[0][0].shape[0] if fields else 0
+    if n == 0:
+        return 0
+    chars, keeps = [], []
+    comma = np.full((n, 1), 44, dtype=np.uint8)
+    newline = np.full((n, 1), 10, dtype=np.uint8)
+    yes = np.ones((n, 1), dtype=bool)
+    for k, (c, m) in enumerate(fields):
+        if k:
+            chars.append(comma)
+            keeps.append(yes)
+        chars.append(c)
+        keeps.append(m)
+    chars.append(newline)
+    keeps.append(yes)
+    allc = np.concatenate(chars, axis=1)
+    allk = np.concatenate(keeps, axis=1)
+    stream.write(allc[allk].tobytes().decode("ascii"))
     return n
