@@ -188,10 +188,10 @@ def _fast_table(data: bytes | str, columns: Sequence[str], name: str,
             text = data.decode("utf-8")
         except UnicodeDecodeError:
             return None
+        if text.startswith("\ufeff"):  # as the row reader: a BOM is dropped from bytes only
+            text = text[1:]
     else:
         text = data
-    if text.startswith("\ufeff"):
-        text = text[1:]
     if not text.isascii() or '"' in text:
         return None
     if "\r" in text:

@@ -77,7 +77,7 @@ def boundary_figure(b: WorkspaceBoundary, title: str):
     ax.set_title(f"{title}: workspace boundary\nlargest tilt (deg) per azimuth (deg) about "
                  f"axis ({', '.join(f'{v:.3f}' for v in b.axis)}), twist "
                  f"{math.degrees(b.twist):g} deg", fontsize=9)
-    ax.set_rlabel_position(22.5)
+    ax.set_rlabel_position(22.5)  # type: ignore[attr-defined]  # a polar axes
     ax.legend(loc="lower right", fontsize=8)
     return fig
 
