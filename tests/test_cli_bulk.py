@@ -172,7 +172,11 @@ def test_fk_writes_every_mode_of_every_row(tmp_path):
             e = np.degrees(spmkin.euler_from_rotation(fk.R[i, k]))
             expect.append([str(i), str(m), *(format_number(float(v)) for v in e),
                            spmkin.Status(int(fk.mode_status[i, k])).label])
-    assert [line.split(",") for line in lines] == expect
+    got = [line.split(",") for line in lines]
+    assert [[r[0], r[1], r[5]] for r in got] == [[r[0], r[1], r[5]] for r in expect]
+    num = np.array([[float(c) if c else np.nan for c in r[2:5]] for r in got])
+    ref = np.array([[float(c) if c else np.nan for c in r[2:5]] for r in expect])
+    np.testing.assert_allclose(num, ref, rtol=0, atol=1e-10)
 
 
 def test_workspace_command_prints_and_plots(tmp_path):

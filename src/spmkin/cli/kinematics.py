@@ -17,7 +17,7 @@ from ..errors import InputError
 from ..forward import forward_kinematics
 from ..inverse import inverse_kinematics, unwrap_turns
 from ..redundant import forward_kinematics_redundant
-from ..rotations import euler_from_rotation, rotation_from_euler
+from ..rotations import euler_from_rotation, euler_quaternion_fast, rotation_from_euler
 from ..sensors import ACTUATED, ALL_SENSORS, PASSIVE
 from ..status import Status
 from .args import EXIT_BAD_INPUT, design_arg, float_in, input_file, output_file, refuse_same_file
@@ -265,7 +265,9 @@ def cmd_fk(args: argparse.Namespace) -> int:
             count[rows_in] = valid.sum(axis=1)
             none = rows_in[count[rows_in] == 0]
             labels[none] = "unreachable"
-            e = np.degrees(euler_from_rotation(fk.R[valid]))  # by row, then by mode
+            # by row, then by mode; FK's rotations need no check (the unchecked kernel: the
+            # checked euler_from_rotation cost more than the FK itself)
+            e = np.degrees(euler_quaternion_fast(fk.R[valid])[0])
             mode_labels = _labels_of(mode_status[valid])
         else:
             e = np.zeros((0, 3))

@@ -144,5 +144,6 @@ def add_commands(sub, design_help: str) -> None:
                    metavar="DEG",
                    help="the tilt scan's spacing before bisection (deg) (default: 0.5)")
     p.add_argument("-o", "--output", type=output_file((".png", ".svg"), stdout=False),
-                   metavar="FILE", help="also plot the boundary to FILE (.png or .svg)")
+                   metavar="FILE",
+                   help="also plot the boundary to FILE (.png or .svg) (default: none, print only)")
     p.set_defaults(func=cmd_workspace)
