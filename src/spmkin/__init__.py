@@ -41,7 +41,11 @@ from .rotations import (
     geodesic_angle,
     quaternion_from_rotation,
     rotation_from_euler,
+    rotation_from_quaternion,
     rotation_from_rotvec,
+    rotation_from_rpy,
+    rotvec_from_rotation,
+    rpy_from_rotation,
     wrap_angle,
 )
 from .sensors import (
@@ -55,6 +59,8 @@ from .status import Status
 from .workspace import nearest_reachable, reachable, workspace_boundary
 
 __all__ = [
+    "rotation_from_quaternion", "rotation_from_rpy", "rotvec_from_rotation",
+    "rpy_from_rotation",
     "__version__",
     "ACTUATED", "ALL_SENSORS", "Calibration", "calibrate", "calibration", "Design",
     "JointLimits", "Legs", "Status", "status", "JacobianResult", "velocity_analysis",

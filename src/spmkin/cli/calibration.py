@@ -4,7 +4,9 @@ Log CSV: a header ``t,theta1A,...`` (the input of ``spmkin stream``), readings i
 Pose CSV (``calibrate --plan`` output, ``simulate-log --poses`` input): ``t,psi,theta,phi``
 (ZXZ Euler angles in degrees).
 
-``calibrate`` exits 0 when the fit is ok. When it ran but its verdict is not ok (it did not
+``calibrate`` prints the parameter table on stdout (on stderr with ``-o -``, which writes the
+calibrated design's TOML to stdout) and exits 0 when the fit is ok. When it ran but its
+verdict is not ok (it did not
 converge, or it fails its goodness-of-fit test: the model does not explain the log, and its
 1-sigmas are not the uncertainty) it prints the table, then one line ``spmkin calibrate:
 verdict: not ok: REASON`` on stderr, still writes ``-o`` (and the report) for inspection, and
@@ -114,6 +116,9 @@ def add_commands(sub, design_help: str | None = None) -> None:
                    help="poses with a gross error (default 0)")
     p.add_argument("--seed", type=nonneg_int, default=0, help="random seed (>= 0; default 0)")
     p.add_argument("-o", "--output", required=True, type=output_file(), help="log CSV, required")
+    p.add_argument("--format", choices=("csv", "mcap"), default="csv",
+                   help="csv (t and readings in deg) or mcap (sensor_msgs/msg/JointState on "
+                   "/joint_states, positions rad; needs the extra ros) (default csv)")
     p.add_argument("--truth", type=output_file(),
                    help="write the true device as a design TOML (default: none)")
     p.add_argument("--truth-poses", type=output_file(),
@@ -194,12 +199,12 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     ...     # a device whose geometry is the drawing's: offsets explain it (else exit code 3)
     ...     assert main(["simulate-log", "-n", "8", "--perturb", "0", "--sigma-deg", "0.01",
     ...                  "-o", log]) == 0
-    ...     err = io.StringIO()  # the parameter table and the fit's warnings go to stderr
-    ...     with contextlib.redirect_stderr(err):
+    ...     out = io.StringIO()  # the parameter table goes to stdout, warnings to stderr
+    ...     with contextlib.redirect_stdout(out):
     ...         code = main(["calibrate", log, "--sigma-deg", "0.01", "-o",
     ...                      os.path.join(tmp, "calibrated.toml")])
     ...     written = os.path.exists(os.path.join(tmp, "calibrated.toml"))
-    >>> code, "| offset_theta3A |" in err.getvalue(), written
+    >>> code, "| offset_theta3A |" in out.getvalue(), written
     (0, True, True)
     """
     from ..calibration.plan import calibration_poses  # start-up: the solver loads scipy.stats
@@ -230,7 +235,12 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     if args.log is None:
         raise InputError("calibrate: expected a log CSV (or --plan N)")
     wanted = _sensor_list(args.sensors) if args.sensors else None
-    sensors, z = read_log(args.log, wanted)
+    if str(args.log).endswith(".mcap"):  # a ROS 2 bag of JointState messages (docs/ROS2.md)
+        from ..stream.mcap import log_from_bag
+
+        sensors, z = log_from_bag(args.log, sensors=wanted)
+    else:
+        sensors, z = read_log(args.log, wanted)
     # the truth of a simulated log is read before the fit: a bad file fails at once
     truth = Design.from_toml(args.truth) if args.truth else None
     truth_R = _read_poses(args.truth_poses) if args.truth_poses else None
@@ -241,8 +251,11 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         raise InputError("--truth / --truth-poses: only used by the report; give --report DIR")
     readings = {s: z[:, q] for q, s in enumerate(sensors)}
     cal = calibrate(design, readings, sigma, params=params)
-    print(cal.table(), file=sys.stderr)
-    print(cal.message, file=sys.stderr)
+    # the parameter table is the command's result (stdout), unless -o - puts the TOML there
+    table_out = sys.stderr if args.output == "-" else sys.stdout
+    print(cal.table(), file=table_out)
+    print(cal.message, file=table_out)
+    table_out.flush()
     for w in cal.warnings:
         if "held at nominal" not in w:
             print(f"spmkin: warning: {w}", file=sys.stderr)
@@ -298,10 +311,16 @@ def cmd_simulate_log(args: argparse.Namespace) -> int:
     log = simulate_log(dev.design, args.samples, math.radians(args.sigma_deg),
                        seed=args.seed + 1, sensors=sensors, poses=poses,
                        counts_per_turn=args.counts_per_turn, outliers=args.outliers)
-    with atomic_output(args.output) as out:
-        cols = [np.degrees(log.readings[s]) for s in sensors]
-        write_rows(out, ["t", *sensors],
-                   ([float(log.t[i]), *(float(c[i]) for c in cols)] for i in range(len(log.t))))
+    if getattr(args, "format", "csv") == "mcap":  # JointState messages, rad (docs/ROS2.md)
+        from ..stream.mcap import write_joint_states
+
+        with atomic_output(args.output, binary=True) as bag:
+            write_joint_states(bag, log.t, {s: log.readings[s] for s in sensors})
+    else:
+        with atomic_output(args.output) as out:
+            cols = [np.degrees(log.readings[s]) for s in sensors]
+            write_rows(out, ["t", *sensors], ([float(log.t[i]), *(float(c[i]) for c in cols)]
+                                              for i in range(len(log.t))))
     if args.truth:
         atomic_write_text(args.truth, dev.design.to_toml())
     if args.truth_poses:

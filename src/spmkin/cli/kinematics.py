@@ -17,10 +17,18 @@ from ..errors import InputError
 from ..forward import forward_kinematics
 from ..inverse import inverse_kinematics, unwrap_turns
 from ..redundant import forward_kinematics_redundant
-from ..rotations import euler_from_rotation, euler_quaternion_fast, rotation_from_euler
 from ..sensors import ACTUATED, ALL_SENSORS, PASSIVE
 from ..status import Status
 from .args import EXIT_BAD_INPUT, design_arg, float_in, input_file, output_file, refuse_same_file
+from .orientation import (
+    COV_FIELDS,
+    DEFAULT,
+    ORIENTATIONS,
+    add_orientation_option,
+    columns_from_rotations,
+    covariance_six,
+    rotations_from_columns,
+)
 from .tables import (
     Table,
     TableError,
@@ -159,8 +167,9 @@ def cmd_ik(args: argparse.Namespace) -> int:
     design = args.design
     refuse_same_file({"-o/--output": args.output},
                      {"the input file": args.input, "--design": design})
+    orientation = getattr(args, "orientation", None) or DEFAULT
     with _open_in(args.input) as fh:
-        table = read_table(fh, ("psi", "theta", "phi"), _name(args.input),
+        table = read_table(fh, ORIENTATIONS[orientation], _name(args.input),
                            status_column="status")
     n = len(table.values)
     solve = _carried(table)
@@ -168,15 +177,14 @@ def cmd_ik(args: argparse.Namespace) -> int:
     joints = np.full((n, 9), np.nan)
     rows = np.flatnonzero(solve)
     if rows.size:
-        rad = np.radians(table.values[solve])
-        R = rotation_from_euler(rad[:, 0], rad[:, 1], rad[:, 2])
+        R = rotations_from_columns(table.values[solve], orientation, rows)
         sol = inverse_kinematics(design, R)
         ok = sol.ok
         # what the encoders of this design read (its sensor model; the joint angles when it
         # has none), so that `spmkin fk` reads the file back as a device log
         got = sol.readings()
         readings = np.stack([got[s] for s in ALL_SENSORS], axis=-1)
-        if args.continuous:
+        if getattr(args, "continuous", False):
             # the rows are a path in order: each actuated reading on the turn nearest the
             # solved row before it (the first as it is), as ContinuousIK.path does for theta1
             readings[:, :3] = unwrap_turns(readings[:, :3])
@@ -220,6 +228,12 @@ def cmd_fk(args: argparse.Namespace) -> int:
     if args.sigma_deg is not None and not args.sensor:
         raise InputError("--sigma-deg: only used with --sensor (the closed form's verdicts); "
                          "without it fk gives every assembly mode and has no noise model")
+    orientation = getattr(args, "orientation", None) or DEFAULT
+    covariance = bool(getattr(args, "covariance", False))
+    if covariance and not args.sensor:
+        raise InputError("--covariance: only with --sensor (the closed form's covariance); "
+                         "without it fk gives every assembly mode and has no noise model")
+    names = list(ORIENTATIONS[orientation])
     columns = ACTUATED + ((args.sensor,) if args.sensor else ())
     refuse_same_file({"-o/--output": args.output},
                      {"the input file": args.input, "--design": design})
@@ -233,7 +247,8 @@ def cmd_fk(args: argparse.Namespace) -> int:
     position[rows_in] = np.arange(rows_in.size)
     rad = np.radians(table.values[solve])
     if args.sensor:
-        euler = np.full((n, 3), np.nan)
+        euler = np.full((n, len(names)), np.nan)
+        six = np.full((n, 6), np.nan)
         condition = np.full(n, np.nan)
         reason = np.full(0, "", dtype=object)
         if len(rad):
@@ -242,7 +257,8 @@ def cmd_fk(args: argparse.Namespace) -> int:
                                                                   or SIGMA_DEG))
             ok = sol.ok
             if ok.any():
-                euler[rows_in[ok]] = np.degrees(euler_from_rotation(sol.R[ok]))
+                euler[rows_in[ok]] = columns_from_rotations(sol.R[ok], orientation)
+                six[rows_in[ok]] = covariance_six(sol.covariance[ok])
             condition[rows_in] = sol.condition
             labels[rows_in] = _labels_of(sol.status)
             if not ok.all():
@@ -252,9 +268,12 @@ def cmd_fk(args: argparse.Namespace) -> int:
             return str(reason[position[i]]) if position[i] >= 0 and reason.size else ""
 
         with _open_out(args.output) as out:
-            write_fields(out, ["sample", "psi", "theta", "phi", "status", "condition"],
-                         [int_field(np.arange(n)), *(float_field(euler[:, j]) for j in range(3)),
-                          text_field(labels), float_field(condition)])
+            extra = list(COV_FIELDS) if covariance else []
+            write_fields(out, ["sample", *names, "status", "condition", *extra],
+                         [int_field(np.arange(n)),
+                          *(float_field(euler[:, j]) for j in range(len(names))),
+                          text_field(labels), float_field(condition),
+                          *(float_field(six[:, j]) for j in range(len(extra)))])
     else:
         count = np.zeros(n, dtype=np.int64)  # the real assembly modes of each input row
         if len(rad):
@@ -265,12 +284,10 @@ def cmd_fk(args: argparse.Namespace) -> int:
             count[rows_in] = valid.sum(axis=1)
             none = rows_in[count[rows_in] == 0]
             labels[none] = "unreachable"
-            # by row, then by mode; FK's rotations need no check (the unchecked kernel: the
-            # checked euler_from_rotation cost more than the FK itself)
-            e = np.degrees(euler_quaternion_fast(fk.R[valid])[0])
+            e = columns_from_rotations(fk.R[valid], orientation)  # by row, then by mode
             mode_labels = _labels_of(mode_status[valid])
         else:
-            e = np.zeros((0, 3))
+            e = np.zeros((0, len(names)))
             mode_labels = np.zeros(0, dtype=object)
         # one output row per mode, or one row with an empty mode where there is none
         per_row = np.maximum(count, 1)
@@ -279,7 +296,7 @@ def cmd_fk(args: argparse.Namespace) -> int:
         mode = np.arange(sample.size) - first[sample]
         has = count[sample] > 0
         mode = np.where(has, mode, -1)
-        angles = np.full((sample.size, 3), np.nan)
+        angles = np.full((sample.size, len(names)), np.nan)
         angles[has] = e
         status = labels[sample].copy()
         status[has] = mode_labels
@@ -290,9 +307,10 @@ def cmd_fk(args: argparse.Namespace) -> int:
             return ""
 
         with _open_out(args.output) as out:
-            write_fields(out, ["sample", "mode", "psi", "theta", "phi", "status"],
+            write_fields(out, ["sample", "mode", *names, "status"],
                          [int_field(sample), int_field(mode),
-                          *(float_field(angles[:, j]) for j in range(3)), text_field(status)])
+                          *(float_field(angles[:, j]) for j in range(len(names))),
+                          text_field(status)])
     _report_unsolved("fk", table, labels, reason_of_row)
     return _finish("fk", table)
 
@@ -332,6 +350,7 @@ def add_commands(sub, design_help: str) -> None:
     p.add_argument("-o", "--output", type=output_file(), metavar="FILE",
                    help="output CSV; its folder must exist (default: stdout)")
     p.add_argument("--design", type=design_arg, default="haptic", help=design_help)
+    add_orientation_option(p, "the input's orientation columns")
     p.add_argument("--continuous", action="store_true",
                    help="continuous motor commands: the rows are a path in order, and each "
                         "row's theta1A-C (deg) is on the turn nearest the row before (no jump "
@@ -355,4 +374,9 @@ def add_commands(sub, design_help: str) -> None:
                    help="with --sensor: the readings' noise (1-sigma, deg), for the closed "
                         "form's verdicts (its consistency test and uncertainty) (default: "
                         f"{SIGMA_DEG:g}, the paper's)")
+    add_orientation_option(p, "the output's orientation columns")
+    p.add_argument("--covariance", action="store_true",
+                   help="with --sensor: add the six unique entries of the 3x3 covariance in "
+                   "{B} (rad^2), cov_xx, cov_xy, cov_xz, cov_yy, cov_yz, cov_zz (the order of "
+                   "sensor_msgs/Imu.orientation_covariance) (default off)")
     p.set_defaults(func=cmd_fk)
