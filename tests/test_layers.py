@@ -22,6 +22,7 @@ LAYERS = [
     ("spmkin.design",),
     ("spmkin.closure", "spmkin.unwrap"),
     ("spmkin.inverse",),
+    ("spmkin.workspace",),
     ("spmkin.forward",),
     ("spmkin.jacobians", "spmkin.redundant"),
     ("spmkin.statics",),

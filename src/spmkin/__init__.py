@@ -4,7 +4,7 @@ Radians everywhere; conventions in ``docs/CONVENTIONS.md``. Importing compiles n
 numba kernels compile (or load from their on-disk cache) on first use.
 """
 
-from . import calibration, fusion, status, unwrap
+from . import calibration, fusion, status, unwrap, workspace
 from ._version import __version__
 from .design import PRESETS, Design, JointLimits, Legs
 from .errors import (
@@ -18,7 +18,14 @@ from .errors import (
 from .forward import FKSolution, NearestMode, eliminant, forward_kinematics
 from .fusion import Estimate, Tracker, crb, estimate, safe_sensors
 from .haptics import Renderer, RenderStep, Spring, VelocityEstimator, Wall
-from .inverse import IKSolution, all_working_modes, inverse_kinematics
+from .inverse import (
+    ContinuousIK,
+    IKSolution,
+    all_working_modes,
+    inverse_kinematics,
+    nearest_turn,
+    unwrap_turns,
+)
 from .jacobians import (
     JacobianResult,
     dexterity,
@@ -59,6 +66,7 @@ from .statics import (
     torque_capacity,
 )
 from .status import Status
+from .workspace import nearest_reachable, reachable, workspace_boundary
 
 __all__ = [
     "rotation_from_quaternion", "rotation_from_rpy", "rotvec_from_rotation",
@@ -79,6 +87,8 @@ __all__ = [
     "haptics", "statics", "Renderer", "RenderStep", "Spring", "VelocityEstimator", "Wall",
     "actuated_rates", "angular_velocity", "gravity_torques", "joint_rates", "motor_torques",
     "platform_torque", "torque_capacity",
+    "ContinuousIK", "nearest_turn", "unwrap_turns",
+    "workspace", "reachable", "nearest_reachable", "workspace_boundary",
 ]
 
 # the MJCF and URDF writers (mujoco and yourdfpy are imported only when a model is compiled)

@@ -26,7 +26,18 @@ from .._version import __version__
 from ..design import PRESETS
 from ..errors import SpmkinError
 from ..extras import missing
-from . import bench, calibration, designs, export, kinematics, stream, studies, sweep, warmup
+from . import (
+    bench,
+    calibration,
+    designs,
+    export,
+    kinematics,
+    stream,
+    studies,
+    sweep,
+    warmup,
+    workspace,
+)
 from .args import EXIT_BAD_INPUT, Parser
 
 EXIT_BUG = 1
@@ -42,7 +53,8 @@ def _on_sigterm(signum, frame):  # pragma: no cover - exercised in a subprocess 
 
 #: the command groups, in the order of ``spmkin --help``
 #: (export after studies: it adds ``study physics``)
-COMMANDS = (kinematics, bench, studies, stream, sweep, designs, calibration, warmup, export)
+COMMANDS = (kinematics, bench, studies, stream, sweep, designs, calibration, warmup, export,
+            workspace)
 
 
 def build_parser() -> argparse.ArgumentParser:
