@@ -19,7 +19,7 @@ from pathlib import Path
 _NUMBER = re.compile(r"^([<>~] ?)?x?[-+]?(\d[\d.,]*(e[-+]?\d+)?|inf|nan)"
                      r"( ?(%|deg|us|ms|s|x))?( \[[^\]]*\])?$", re.I)
 #: Cells that neither make a column numeric nor stop it from being so.
-_NEUTRAL = {"best", "-", "n/a"}
+_NEUTRAL = {"best", "smallest", "-", "n/a"}
 
 
 @dataclass

@@ -4,6 +4,13 @@ central singularity.
 n orientations at the central position with phi uniform in [phi_min, phi_max]; each sensor
 reads its joint angle plus independent normal noise; the error of an estimator is its
 self-rotation error ``|wrap(phi_est - phi_true)|`` and its geodesic angle to the true pose.
+
+The self-rotation is the ZXZ Euler angle phi, the paper's measure, wherever the central
+position is away from the Euler angles' own singularity (``theta`` = 0 or 180 deg). Where it
+is not (a coaxial design such as ``orbita3d``, whose symmetry axis is the base z axis), phi and
+psi are not defined separately and the ZXZ phi error would mean nothing: the study then
+measures the self-rotation as the twist of the platform about the design's symmetry axis
+(:func:`spmkin.unwrap.twist_angle`), and says so (``AccuracyResult.phi_metric``).
 """
 
 from __future__ import annotations
@@ -21,6 +28,21 @@ from ..sensors import ALL_SENSORS
 from .estimators import ALL_PASSIVE_ESTIMATORS, FK3, Estimator, estimate
 
 DEG = math.pi / 180.0
+#: The two measures of the self-rotation error (see the module docstring).
+ZXZ_PHI = "ZXZ phi"
+TWIST = "twist about the symmetry axis"
+
+
+def phi_metric(design: Design) -> str:
+    """The self-rotation measure of the accuracy study on ``design``.
+
+    Examples
+    --------
+    >>> phi_metric(Design.preset("haptic")), phi_metric(Design.preset("orbita3d"))
+    ('ZXZ phi', 'twist about the symmetry axis')
+    """
+    zc = design.symmetry_axis
+    return TWIST if abs(float(zc[2])) > math.cos(1e-3) else ZXZ_PHI
 
 
 @dataclass
@@ -111,6 +133,8 @@ class AccuracyResult:
     phi_range: tuple[float, float]
     phi_true: np.ndarray
     errors: dict[str, EstimatorErrors] = field(default_factory=dict)
+    #: how the self-rotation error is measured: :data:`ZXZ_PHI` or :data:`TWIST`
+    phi_metric: str = "ZXZ phi"
 
     def table(self) -> list[dict]:
         """:meth:`EstimatorErrors.summary` of every estimator, in order.
@@ -168,21 +192,41 @@ def run_accuracy(design: Design, n: int = 1000, sigma: float = 0.04 * DEG, seed:
     R = design.central_rotation(phi)
     readings = noisy_readings(design, R, sigma, rng)
 
-    result = AccuracyResult(design, seed, n, sigma, phi_range, phi)
+    metric = phi_metric(design)
+    result = AccuracyResult(design, seed, n, sigma, phi_range, phi, phi_metric=metric)
+    axis = design.symmetry_axis if metric == TWIST else None
     for est in estimators:
         R_est, ok = estimate(design, est, readings, R, sigma)
-        result.errors[est.key] = _errors(est, R_est, ok, R, phi)
+        result.errors[est.key] = _errors(est, R_est, ok, R, phi, axis)
     if extra is not None:
         for key, (label, R_est, ok) in extra(design, readings, R, sigma).items():
-            result.errors[key] = _errors(Estimator(key, label), R_est, ok, R, phi)
+            result.errors[key] = _errors(Estimator(key, label), R_est, ok, R, phi, axis)
     return result
 
 
-def _errors(est: Estimator, R_est, ok, R_true, phi_true) -> EstimatorErrors:
+def self_rotation(R: np.ndarray, axis=None) -> np.ndarray:
+    """The self-rotation of orientations ``R`` (..., 3, 3): the ZXZ phi, or with ``axis`` the
+    twist about it (rad).
+
+    Examples
+    --------
+    >>> d = Design.preset("orbita3d")
+    >>> round(float(self_rotation(d.central_rotation(0.3), d.symmetry_axis)), 12)
+    0.3
+    """
+    if axis is None:
+        return euler_from_rotation(R)[..., 2]
+    from ..unwrap import twist_angle
+
+    return twist_angle(R, axis)
+
+
+def _errors(est: Estimator, R_est, ok, R_true, phi_true, axis=None) -> EstimatorErrors:
     phi_err = np.full(ok.shape, np.nan)
     geo = np.full(ok.shape, np.nan)
     if ok.any():
-        phi_est = euler_from_rotation(R_est[ok])[:, 2]
-        phi_err[ok] = np.abs(wrap_angle(phi_est - phi_true[ok]))
+        phi_est = self_rotation(R_est[ok], axis)
+        ref = phi_true[ok] if axis is None else self_rotation(R_true[ok], axis)
+        phi_err[ok] = np.abs(wrap_angle(phi_est - ref))
         geo[ok] = geodesic_angle(R_est[ok], R_true[ok])
     return EstimatorErrors(est, phi_err, geo, ok)

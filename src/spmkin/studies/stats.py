@@ -31,6 +31,11 @@ LEVEL = 0.95
 REPRODUCED = "reproduced"
 INCONCLUSIVE = "inconclusive"
 NOT_REPRODUCED = "not reproduced"
+#: The fourth tier: a claim the paper makes from an experiment on the real device, which a
+#: simulation of the reconstructed design can agree with but not reproduce.
+CONSISTENT_IN_SIMULATION = "consistent in simulation"
+#: Every tier, in the order the report explains them.
+TIERS = (REPRODUCED, CONSISTENT_IN_SIMULATION, INCONCLUSIVE, NOT_REPRODUCED)
 
 
 @dataclass(frozen=True)
@@ -157,15 +162,27 @@ def quantile_interval(errors: np.ndarray, q: float, level: float = LEVEL) -> Int
     return Interval(point, float(e[lo - 1]), float(e[hi - 1]))
 
 
-def _bootstrap_indices(n: int, n_boot: int, seed: int) -> np.ndarray:
-    return np.random.default_rng(seed).integers(0, n, size=(n_boot, n))
+#: Bootstrap resamples are drawn in chunks of at most this many indices (memory stays small
+#: at any n; the resamples are the same whatever the chunk size).
+_CHUNK = 4_000_000
 
 
-def _quantile_rows(x: np.ndarray, q: float) -> np.ndarray:
-    """Per-row ``inverted_cdf`` quantile of a (B, n) array (infinite values allowed)."""
-    n = x.shape[1]
+def _bootstrap_quantiles(arrays, q: float, n_boot: int, seed: int) -> list[np.ndarray]:
+    """The ``inverted_cdf`` q-quantile of each of ``arrays`` (same length n) in each of
+    ``n_boot`` paired resamples (the same indices for every array), drawn in chunks."""
+    n = arrays[0].size
+    rng = np.random.default_rng(seed)
     k = max(int(math.ceil(q * n)) - 1, 0)
-    return np.partition(x, k, axis=1)[:, k]
+    rows = max(1, _CHUNK // n)
+    out: list[list[np.ndarray]] = [[] for _ in arrays]
+    done = 0
+    while done < n_boot:
+        m = min(rows, n_boot - done)
+        idx = rng.integers(0, n, size=(m, n))
+        for o, a in zip(out, arrays, strict=True):
+            o.append(np.partition(a[idx], k, axis=1)[:, k])
+        done += m
+    return [np.concatenate(o) for o in out]
 
 
 def paired_quantile_difference(a: np.ndarray, b: np.ndarray, q: float, n_boot: int = 2000,
@@ -185,9 +202,9 @@ def paired_quantile_difference(a: np.ndarray, b: np.ndarray, q: float, n_boot: i
     if a.shape != b.shape or a.ndim != 1:
         raise InputError(f"Expected two samples of the same length, got {a.shape} and {b.shape}")
     _check_n(a.size)
-    idx = _bootstrap_indices(a.size, n_boot, seed)
+    qa, qb = _bootstrap_quantiles((a, b), q, n_boot, seed)
     with np.errstate(invalid="ignore"):
-        d = _quantile_rows(a[idx], q) - _quantile_rows(b[idx], q)
+        d = qa - qb
         point = (float(np.percentile(a, 100 * q, method="inverted_cdf"))
                  - float(np.percentile(b, 100 * q, method="inverted_cdf")))
     d = np.where(np.isnan(d), np.inf, d)
@@ -209,9 +226,9 @@ def paired_quantile_ratio(a: np.ndarray, b: np.ndarray, q: float, n_boot: int = 
     a = np.where(np.isfinite(a), a, np.inf)
     b = np.where(np.isfinite(b), b, np.inf)
     _check_n(a.size)
-    idx = _bootstrap_indices(a.size, n_boot, seed)
+    qa, qb = _bootstrap_quantiles((a, b), q, n_boot, seed)
     with np.errstate(invalid="ignore", divide="ignore"):
-        r = _quantile_rows(a[idx], q) / _quantile_rows(b[idx], q)
+        r = qa / qb
         point = (float(np.percentile(a, 100 * q, method="inverted_cdf"))
                  / float(np.percentile(b, 100 * q, method="inverted_cdf")))
     al = (1 - level) / 2
@@ -271,3 +288,19 @@ def spread(values) -> dict:
     v = np.asarray(list(values), dtype=float)
     return {"min": float(v.min()), "median": float(np.median(v)), "max": float(v.max()),
             "std": float(v.std(ddof=1)) if v.size > 1 else 0.0, "k": int(v.size)}
+
+
+def median_interval(values, level: float = LEVEL) -> Interval:
+    """The median of repeated measurements (timing rounds) with its distribution-free
+    order-statistic interval (coverage at least ``level``; 15 rounds give ranks 4 and 12).
+
+    Examples
+    --------
+    >>> iv = median_interval(np.arange(1.0, 16.0))
+    >>> iv.value, iv.low, iv.high
+    (8.0, 4.0, 12.0)
+    """
+    v = np.sort(np.asarray(list(values), dtype=float))
+    _check_n(v.size)
+    lo, hi = order_statistic_ranks(v.size, 0.5, level)
+    return Interval(float(np.median(v)), float(v[lo - 1]), float(v[hi - 1]))

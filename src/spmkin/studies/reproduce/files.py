@@ -76,8 +76,8 @@ def json_default(o):
     return str(o)
 
 
-def write_accuracy(data: Path, acc: AccuracyResult) -> None:
-    """``accuracy_errors.csv`` (per-sample errors, deg) and ``accuracy_summary.json`` (the
+def write_accuracy(data: Path, acc: AccuracyResult, prefix: str = "accuracy") -> None:
+    """``{prefix}_errors.csv`` (per-sample errors, deg) and ``{prefix}_summary.json`` (the
     table and the intervals) of an accuracy study, in the folder ``data``.
 
     Examples
@@ -103,9 +103,11 @@ def write_accuracy(data: Path, acc: AccuracyResult) -> None:
             e = acc.errors[k]
             row += [math.degrees(e.phi_error[i]), math.degrees(e.geodesic_error[i])]
         rows.append(row)
-    write_csv(data / "accuracy_errors.csv", header, rows)
-    (data / "accuracy_summary.json").write_text(json.dumps(
+    write_csv(data / f"{prefix}_errors.csv", header, rows)
+    (data / f"{prefix}_summary.json").write_text(json.dumps(
         {"seed": acc.seed, "n": acc.n, "sigma_deg": math.degrees(acc.sigma),
+         "phi_metric": acc.phi_metric,
+         "phi_range_deg": [math.degrees(x) for x in acc.phi_range],
          "estimators": acc.table(),
          "intervals": {k: {m: v.scaled(1 / DEG if "below" not in m else 1).as_dict()
                            for m, v in error_intervals(e).items()}

@@ -10,7 +10,7 @@ import numpy as np
 
 from ...sensors import PASSIVE
 from ..accuracy import AccuracyResult, EstimatorErrors
-from ..stats import Interval, fraction_below, paired_quantile_difference, quantile_interval
+from ..stats import LEVEL, Interval, fraction_below, paired_quantile_difference, quantile_interval
 from ..trajectory import TrajectoryResult
 from .options import DEG, THRESHOLD
 
@@ -139,7 +139,7 @@ def departure_sample(traj: TrajectoryResult, key: str = "fk3",
     return int(hit[0]) if hit.size else None
 
 
-def case1_fraction_above(err: EstimatorErrors) -> Interval:
+def case1_fraction_above(err: EstimatorErrors, level: float = LEVEL) -> Interval:
     """Fraction of the phi errors above :data:`THRESHOLD` (a failure counts as above), with its
     exact interval: the paper's case-1 claim read as written.
 
@@ -151,4 +151,21 @@ def case1_fraction_above(err: EstimatorErrors) -> Interval:
     >>> bool(0.0 <= iv.low <= iv.value <= iv.high <= 1.0)
     True
     """
-    return fraction_below(-np.nan_to_num(err.phi_error, nan=np.inf), -THRESHOLD)
+    return fraction_below(-np.nan_to_num(err.phi_error, nan=np.inf), -THRESHOLD, level)
+
+
+def paired_rms_ratio(a: np.ndarray, b: np.ndarray, n_boot: int, seed: int) -> Interval:
+    """RMS(a) / RMS(b) of two error samples on the same poses (NaN, no fit, dropped from
+    both), with a paired bootstrap interval.
+
+    Examples
+    --------
+    >>> paired_rms_ratio(np.full(10, 2.0), np.ones(10), 20, 0)
+    Interval(value=2.0, low=2.0, high=2.0)
+    """
+    keep = np.isfinite(a) & np.isfinite(b)
+    a, b = np.asarray(a)[keep], np.asarray(b)[keep]
+    idx = np.random.default_rng(seed).integers(0, a.size, (n_boot, a.size))
+    boot = np.sqrt(np.mean(a[idx] ** 2, axis=1) / np.mean(b[idx] ** 2, axis=1))
+    point = float(np.sqrt(np.mean(a ** 2) / np.mean(b ** 2)))
+    return Interval(point, float(np.quantile(boot, 0.025)), float(np.quantile(boot, 0.975)))

@@ -45,10 +45,19 @@ class ReproduceOptions:
     #: the as-built device: planned poses of each calibration log, random test poses
     as_built_calibration: int = 500
     as_built_test: int = 1000
+    #: as-built devices simulated (each its own perturbation, log and test poses)
+    as_built_devices: int = 3
+    #: the largest sample the power calculation may ask for (the closed forms' claims)
+    claims_n_max: int = 50_000
+    #: samples of each variant of the sensitivity section (None: the claims' n)
+    sensitivity_n: int | None = None
+    #: only three of the sensitivity variants (the quick run)
+    sensitivity_few: bool = False
 
     def __post_init__(self) -> None:
         for name in ("n", "seeds", "trajectory_samples", "workspace_samples", "check_samples",
-                     "n_boot", "as_built_calibration", "as_built_test"):
+                     "n_boot", "as_built_calibration", "as_built_test", "as_built_devices",
+                     "claims_n_max"):
             value = getattr(self, name)
             if not isinstance(value, (int, np.integer)) or value < 1:
                 raise InputError(f"Expected {name} >= 1, got {value!r}")
@@ -60,7 +69,8 @@ class ReproduceOptions:
     @classmethod
     def quick(cls, seed: int = 0, n: int = 300, seeds: int = 1,
               sigma: float = 0.04 * DEG) -> ReproduceOptions:
-        """The small sizes of ``spmkin reproduce --quick`` (a smoke test, < 30 s).
+        """The small sizes of ``spmkin reproduce --quick`` (a smoke test, about a minute on
+        a shared 2-core machine with a warm cache).
 
         Examples
         --------
@@ -72,7 +82,8 @@ class ReproduceOptions:
                    map_size=(55, 36),
                    workspace_size=(27, 19), workspace_samples=200, check_samples=500,
                    timing_budget_s=0.1, n_boot=400, as_built_calibration=150,
-                   as_built_test=200)
+                   as_built_test=200, as_built_devices=1, claims_n_max=20_000,
+                   sensitivity_n=3000, sensitivity_few=True)
 
     @classmethod
     def smoke(cls, seed: int = 0) -> ReproduceOptions:
@@ -88,4 +99,5 @@ class ReproduceOptions:
         return cls(n=40, seed=seed, trajectory_samples=21, map_size=(9, 6),
                    workspace_size=(5, 4), workspace_samples=20, check_samples=40,
                    timing_budget_s=0.005, n_boot=50, as_built_calibration=24,
-                   as_built_test=10)
+                   as_built_test=10, as_built_devices=1, claims_n_max=200, sensitivity_n=40,
+                   sensitivity_few=True)

@@ -9,13 +9,14 @@ import math
 
 from ...design import Design
 from ..accuracy import AccuracyResult
-from ..stats import INCONCLUSIVE, NOT_REPRODUCED, REPRODUCED, Interval
+from ..stats import CONSISTENT_IN_SIMULATION, INCONCLUSIVE, NOT_REPRODUCED, REPRODUCED, Interval
 from .measures import error_intervals, in_deg
 from .options import ReproduceOptions
 
 #: The verdict column's words for each tier.
 VERDICT_TEXT = {REPRODUCED: "reproduced", INCONCLUSIVE: "**inconclusive at this n**",
-                NOT_REPRODUCED: "**not reproduced**"}
+                NOT_REPRODUCED: "**not reproduced**",
+                CONSISTENT_IN_SIMULATION: "consistent in simulation"}
 
 
 def fmt(iv: Interval, spec: str = ".4f", unit: str = "") -> str:
@@ -90,28 +91,40 @@ def introduction(design: Design, o: ReproduceOptions) -> str:
 
 
 VERDICT_HEADING = "Verdict: the paper's claims"
-VERDICT_INTRO = ("A claim is **reproduced** when its whole 95 % interval lies on the claim's "
+VERDICT_INTRO = ("Each claim is restated as the paper makes it, its own words quoted beside. "
+                 "A claim is **reproduced** when its whole 95 % interval lies on the claim's "
                  "side of its threshold, **not reproduced** when the whole interval lies on the "
                  "other side, and **inconclusive at this n** when the interval straddles the "
-                 "threshold (more samples, `-n`, or more seeds, `--seeds`, would decide it). "
-                 "spmkin's own results are in their own section below.")
-VERDICT_HEADER = ["claim of the paper", "this run (95 % interval)", "decided by", "verdict"]
+                 "threshold. A claim the paper rests on its experiment with the real device "
+                 "(section 5, Fig. 6b) can at best be **consistent in simulation**: a "
+                 "simulation of the reconstructed design agrees with it, which is not a "
+                 "reproduction of the experiment. The accuracy claims are decided on a sample "
+                 "whose size comes from a power calculation, and section 11 says how each "
+                 "verdict moves with the phi window and the link angles, and what multiplicity "
+                 "does to them. spmkin's own results are in their own section below.")
+VERDICT_HEADER = ["claim of the paper (restated)", "the paper's words",
+                  "this run (95 % interval)", "decided by", "verdict"]
 VERDICT_CAPTION = "The paper's claims, as measured in this run."
 
 
-def verdict_rows(claims: list[dict], strip: str = "") -> list[list[str]]:
-    """Rows (claim, measured, rule, verdict words) of a verdict table; ``strip`` is removed
-    from each claim's text.
+def verdict_rows(claims: list[dict], strip: str = "", quotes: bool = True) -> list[list[str]]:
+    """Rows (claim, the paper's words, measured, rule, verdict words) of a verdict table;
+    ``strip`` is removed from each claim's text; without ``quotes`` no quote column.
 
     Examples
     --------
     >>> from spmkin.studies.reproduce.claims import claim
-    >>> verdict_rows([claim("tracker_no_jump").result("max 0.2 deg", 0.2)], "(spmkin) ")
+    >>> verdict_rows([claim("tracker_no_jump").result("max 0.2 deg", 0.2)], "(spmkin) ",
+    ...              quotes=False)
     [['the tracker follows the singular trajectory with no mode jump', 'max 0.2 deg', \
 'max error vs 1 deg', 'reproduced']]
     """
-    return [[c["claim"].replace(strip, "") if strip else c["claim"], c["measured"], c["rule"],
-             VERDICT_TEXT[c["verdict"]]] for c in claims]
+    rows = []
+    for c in claims:
+        text = c["claim"].replace(strip, "") if strip else c["claim"]
+        quote = [f"\u201c{c['quote']}\u201d" if c.get("quote") else ""] if quotes else []
+        rows.append([text] + quote + [c["measured"], c["rule"], VERDICT_TEXT[c["verdict"]]])
+    return rows
 
 
 DATA_HEADING = "Data and reproducibility"
@@ -138,7 +151,10 @@ def data_and_reproducibility(design: Design, o: ReproduceOptions, seconds: float
 
 
 INTERRUPTED_HEADING = "Interrupted"
-INTERRUPTED = "The run was interrupted; the sections above are complete."
+INTERRUPTED = ("**The run was interrupted: this report is incomplete.** The sections above "
+               "finished; the sections after them, and their claims, are missing, and the "
+               "verdict table lists only the claims decided before the interrupt. The "
+               "previous complete report, if any, is untouched in the output folder.")
 
 BEYOND_HEADING = "spmkin's own results (beyond the paper)"
 BEYOND = ("The sections below are not claims of the paper: they extend its "
@@ -256,25 +272,113 @@ ACCURACY_TABLE_CAPTION = (
     "threshold: their intervals decide the verdict (Table 1).")
 
 
-def accuracy_intro(n: int) -> str:
-    """The accuracy study's set-up and its two error measures.
+def accuracy_intro(n: int, n_pilot: int = 0, separate: bool = False,
+                   metric: str = "ZXZ phi") -> str:
+    """The accuracy study's set-up, its two samples and its two error measures.
 
     Examples
     --------
     >>> accuracy_intro(300)[:40]
     '300 orientations at the central position'
+    >>> "pilot sample of 1000" in accuracy_intro(9500, 1000, True)
+    True
     """
-    return (f"{n} orientations at the central position with phi uniform in [40, 60] deg; "
-            "every sensor gets independent normal noise. The 3-sensor FKM keeps the "
-            "assembly mode nearest the true pose (its best case); the 4-sensor closed forms "
-            "need no choice. Two error measures: the paper's self-rotation error |phi_est - "
-            "phi| and the geodesic angle between the estimated and the true orientation. "
-            "The geodesic angle is the size of the whole orientation error; the phi error is "
-            "one ZXZ Euler component of it, and it is not a symmetric measure: ZXZ angles "
-            "refer to the base z axis, which is leg C's actuated axis, so the 3-fold "
-            "symmetry that maps leg A onto B and C (and the error of a sensor on A onto that "
-            "of the same sensor on B, C) does not map phi onto itself. Equal geodesic "
-            "errors can show as different phi errors for different legs.")
+    samples = ("" if not separate else
+               f" (the deciding sample; a pilot sample of {n_pilot}, another seed, set this "
+               "size by the power calculation of section 11 and serves the MLE of section 8)")
+    twist = ("" if metric == "ZXZ phi" else
+             " On this design the central position lies at the ZXZ angles' own singularity "
+             "(theta = 0), where phi is not defined apart from psi: the self-rotation error "
+             "is measured as the twist about the design's symmetry axis instead.")
+    return (f"{n} orientations at the central position with phi uniform in [40, 60] deg"
+            f"{samples}; every sensor gets independent normal noise. The 3-sensor FKM keeps "
+            "the real root (assembly mode) nearest the true pose, its best case; the "
+            "4-sensor closed forms need no choice. Two error measures: the paper's "
+            "self-rotation error |phi_est - phi| and the geodesic angle between the estimated "
+            "and the true orientation. The geodesic angle is the size of the whole "
+            "orientation error; the phi error is one ZXZ Euler component of it, and it is not "
+            "a symmetric measure: ZXZ angles refer to the base z axis, which is leg C's "
+            "actuated axis, so the 3-fold symmetry that maps leg A onto B and C (and the "
+            "error of a sensor on A onto that of the same sensor on B, C) does not map phi "
+            "onto itself. Equal geodesic errors can show as different phi errors for "
+            "different legs." + twist)
+
+
+def three_sensor_failures(f: dict, n: int) -> str:
+    """The 3-sensor estimates that are far off, from
+    :func:`.decisions.three_sensor_failures`.
+
+    Examples
+    --------
+    >>> f = {"n": 79, "fraction": Interval(0.079, 0.063, 0.097), "median_error_deg": 145.0,
+    ...      "phi_min_deg": 47.8, "phi_max_deg": 52.2}
+    >>> "79 of 1000" in three_sensor_failures(f, 1000)
+    True
+    """
+    if f["n"] == 0:
+        return ("No 3-sensor estimate errs by more than 10 deg in this sample: its errors are "
+                "those of the noise near the singularity.")
+    return (f"**The 3-sensor failures.** {f['n']} of {n} 3-sensor estimates "
+            f"({pct(f['fraction'])}) err by more than 10 deg, by {f['median_error_deg']:.0f} "
+            "deg (median): these are not noise but a different orientation. All of them have "
+            f"a true phi between {f['phi_min_deg']:.1f} and {f['phi_max_deg']:.1f} deg, next "
+            "to the singular phi = 50 deg, where two assembly modes merge; there the noise "
+            "turns the pair of real roots nearest the truth into a complex pair, and the "
+            "nearest real root left is far away. The 3-sensor FKM is given the root nearest "
+            "the truth, which no real device could pick, and still has none near it.")
+
+
+def cdf_crossing(acc: AccuracyResult) -> dict:
+    """Where case 1's and case 2's geodesic CDFs cross and how often case 2 wins a paired
+    sample: ``{"below_deg": error below which case 1's CDF is higher (None if never),
+    "case2_wins": fraction of samples where case 2's error is the smaller}``.
+
+    Examples
+    --------
+    >>> from spmkin.studies.accuracy import run_accuracy
+    >>> c = cdf_crossing(run_accuracy(Design.preset("haptic"), n=200))
+    >>> 0 < c["case2_wins"] < 1
+    True
+    """
+    import numpy as np
+
+    e1 = acc.errors["theta2A"].geodesic_error
+    e2 = acc.errors["theta3A"].geodesic_error
+    x = np.quantile(np.concatenate([e1[np.isfinite(e1)], e2[np.isfinite(e2)]]),
+                    np.linspace(0.01, 0.99, 99))
+    F1 = np.array([np.mean(e1 <= v) for v in x])
+    F2 = np.array([np.mean(e2 <= v) for v in x])
+    above = F1 > F2
+    below = None
+    if above.any() and not above.all():
+        first_not = int(np.argmax(~above)) if above[0] else None
+        below = None if first_not is None else float(np.degrees(x[first_not]))
+    wins = float(np.mean(np.nan_to_num(e2, nan=np.inf) < np.nan_to_num(e1, nan=np.inf)))
+    return {"below_deg": below, "case2_wins": wins}
+
+
+def left_out(acc: AccuracyResult, keys, low_deg: float = 1e-3) -> str:
+    """What the CDF panels' x range (from ``low_deg``) leaves out, in words (empty if
+    nothing).
+
+    Examples
+    --------
+    >>> from spmkin.studies.accuracy import run_accuracy
+    >>> left_out(run_accuracy(Design.preset("haptic"), n=20, sigma=0.0), ["theta3A"])[:30]
+    ' The x axis starts at 0.001 de'
+    """
+    import numpy as np
+
+    parts = []
+    for k in keys:
+        e = np.degrees(acc.errors[k].phi_error)
+        frac = float(np.mean(np.nan_to_num(e, nan=np.inf) < low_deg))
+        if frac > 0:
+            parts.append(f"{100 * frac:.1f} % of {acc.errors[k].estimator.label}")
+    if not parts:
+        return ""
+    return (f" The x axis starts at {low_deg:g} deg; smaller phi errors (" + ", ".join(parts)
+            + ") lie left of it, counted in the curve's starting height.")
 
 
 #: How case 2's CDF compares to case 1's, by the tier of "case 2 is more accurate".
@@ -283,25 +387,42 @@ SAY_BETTER = {REPRODUCED: "lies left of (is better than) case 1's",
               NOT_REPRODUCED: "lies right of (is worse than) case 1's"}
 
 
-def cdf_cases_caption(phi_tier: str, geodesic_tier: str, case2_p90: str) -> str:
-    """Caption of Fig. 5a: the tiers of "case 2 is more accurate" in each metric and case 2's
-    p90 (formatted, deg).
+def cdf_cases_caption(phi_tier: str, geodesic_tier: str, case2_p90: str,
+                      cross: dict | None = None, left: str = "") -> str:
+    """Caption of Fig. 5a: the tiers of "case 2 is more accurate" in each metric, case 2's
+    p90 (formatted, deg), where the geodesic CDFs cross (:func:`cdf_crossing`) and what the
+    x range leaves out (:func:`left_out`).
 
     Examples
     --------
-    >>> text = cdf_cases_caption("reproduced", "inconclusive", "0.1 [0.09, 0.11]")
-    >>> "case 2's CDF lies left of (is better than) case 1's in phi" in text
+    >>> text = cdf_cases_caption("reproduced", "inconclusive", "0.1 [0.09, 0.11]",
+    ...                          {"below_deg": 0.05, "case2_wins": 0.52})
+    >>> "by its p90, case 2's CDF lies left of (is better than) case 1's in phi" in text
+    True
+    >>> "below about 0.05 deg" in text
     True
     """
-    return ("The paper's Fig. 5a with 95 % bands (pointwise exact binomial). By its "
-            f"p90, case 2's CDF {SAY_BETTER[phi_tier]} in phi (left) and "
-            f"{SAY_BETTER[geodesic_tier]} in the geodesic metric (right). The "
-            "dotted lines mark 0.1 deg and 90 %: case 2 crosses 90 % at "
-            f"{case2_p90} deg, which is why the claim '90 % below "
-            "0.1 deg' is decided by its interval.")
+    cross = cross or {}
+    crossing = ""
+    if cross.get("below_deg") is not None:
+        crossing = (f" The geodesic curves cross: case 1's CDF is higher below about "
+                    f"{cross['below_deg']:.2g} deg (case 1 has more small errors), case 2's "
+                    "above it, so 'more accurate' holds for the upper percentiles, not for "
+                    "the whole distribution")
+    if "case2_wins" in cross:
+        crossing += (("." if not crossing else ";") + f" case 2's error is the smaller in "
+                     f"{100 * cross['case2_wins']:.0f} % of the paired samples")
+    if crossing:
+        crossing += "."
+    return ("The paper's Fig. 5a with 95 % bands (pointwise exact binomial); by its p90, "
+            f"case 2's CDF {SAY_BETTER[phi_tier]} in phi (left) and "
+            f"{SAY_BETTER[geodesic_tier]} in the geodesic metric (right)." + crossing
+            + " The dotted lines mark 0.1 deg and 90 %: case 2 crosses 90 % at "
+            f"{case2_p90} deg, which is why the claim '90 % below 0.1 deg' is decided by its "
+            "interval." + left)
 
 
-def cdf_with_without_caption(ratio: str) -> str:
+def cdf_with_without_caption(ratio: str, left: str = "") -> str:
     """Caption of Fig. 5b with the p90 ratio without / with the 4th sensor (formatted).
 
     Examples
@@ -311,8 +432,9 @@ def cdf_with_without_caption(ratio: str) -> str:
     True
     """
     return ("The paper's Fig. 5b with 95 % bands: without the 4th sensor the p90 error is "
-            f"{ratio} times larger near the singularity, even "
-            "though the 3-sensor FKM is given its best assembly mode.")
+            f"{ratio} times larger near the singularity, even though the 3-sensor FKM is "
+            "given the real root nearest the truth; its curve flattens below 1 where the "
+            "far-off failures (the paragraph above) begin." + left)
 
 
 def seed_spread_caption(o: ReproduceOptions, case2_above_90: int) -> str:
@@ -387,46 +509,86 @@ def trajectory_caption(departure_phi: float | None) -> str:
               "follow the motion within the noise (bottom: geodesic error).")
 
 
+def phi_flatness(flat: dict) -> str:
+    """The paper's observation that the 3-sensor phi barely varies, as measured.
+
+    Examples
+    --------
+    >>> flat = {"from_sample": 100, "fk3_low_deg": 74.8, "fk3_high_deg": 77.5,
+    ...         "true_low_deg": 40.0, "true_high_deg": 60.0, "span_ratio": 0.135}
+    >>> "74.8 to 77.5 deg" in phi_flatness(flat)
+    True
+    """
+    return ("The paper's observation is that with three sensors 'the variation of the "
+            "self-rotation is almost zero'. Measured from this sweep (sample "
+            f"{flat['from_sample']} on): the 3-sensor phi stays within "
+            f"{flat['fk3_low_deg']:.1f} to {flat['fk3_high_deg']:.1f} deg (5th to 95th "
+            f"percentile) while the true phi moves from {flat['true_low_deg']:.1f} to "
+            f"{flat['true_high_deg']:.1f} deg, a spread {flat['span_ratio']:.2f} times the "
+            "true one ('almost zero' is read as below 0.2). Once on the wrong branch the "
+            "3-sensor estimate is an orientation the actuated joints cannot tell from the "
+            "truth, and its phi hardly moves.")
+
+
 # ------------------------------------------------------------------ 5. timing
 TIMING_HEADING = "5. Computation time (paper section 5)"
-TIMING_HEADER = ["pose", "3 sensors (all 8 modes)", "4 sensors (case 2)", "ratio"]
-TIMING_CAPTION = "Time of one FKM call, absolute and as a ratio."
+TIMING_HEADER = ["measurement", "3 sensors (all 8 modes)", "4 sensors (case 2)", "ratio"]
+TIMING_CAPTION = ("Time of the FKM with 3 and 4 sensors: one call at a time, and per sample "
+                  "in one batch call; each the median of the rounds with its 95 % interval "
+                  "(order statistics of the rounds).")
 
 
-def timing_intro(machine: dict) -> str:
-    """How the times were measured, on which machine.
+def timing_intro(machine: dict, load: dict | None = None, rounds: int = 15) -> str:
+    """How the times were measured, on which machine, under which load.
 
     Examples
     --------
     >>> m = {"cpu_count": 2, "processor": "x86_64", "python": "3.12", "numba": "0.60"}
     >>> timing_intro(m)[:60]
-    'One call each, measured in this run on 2 cores (x86_64, Pyth'
+    'Measured in this run on 2 cores (x86_64, Python 3.12, numba '
+    >>> "load average 3.1 before" in timing_intro(m, {"before": [3.1, 2, 1], "after": None})
+    True
     """
     m = machine
-    return (f"One call each, measured in this run on {m['cpu_count']} cores "
+    load = load or {}
+    before, after = load.get("before"), load.get("after")
+    busy = ""
+    if before:
+        busy = (f" The machine was shared: load average {before[0]:.1f} before and "
+                + (f"{after[0]:.1f} after" if after else "unknown after")
+                + f" the timing (1-minute, on {m['cpu_count']} cores); above the core count "
+                  "the times are slower and noisier than on a quiet machine, the ratios less "
+                  "so (the two solvers are timed back to back).")
+    return (f"Measured in this run on {m['cpu_count']} cores "
             f"({m['processor']}, Python {m['python']}, numba {m['numba']}), at the singular "
-            "pose and at a generic one (median over 7 rounds, the two solvers timed back "
-            "to back in each round; the ratio's range is that of the per-round ratios).")
+            f"pose and at a generic one: {rounds} rounds of repeated single calls, the two "
+            "solvers back to back in each round, and a few rounds of one batch call each; "
+            "each figure is the median over the rounds with its 95 % interval (order "
+            "statistics, the rounds taken as independent)." + busy)
 
 
-def timing_discussion(generic_ratio: float, singular_ratio: float) -> str:
+def timing_discussion(generic_ratio: float, singular_ratio: float, batch_ratio: float,
+                      fk3_call_s: float, fk3_sample_s: float) -> str:
     """What the measured ratios (3-sensor / 4-sensor time) say against the paper's 100.
 
     Examples
     --------
-    >>> "spmkin 18 (generic) and 22 (singular)" in timing_discussion(18.4, 21.6)
-    True
+    >>> text = timing_discussion(1.46, 0.72, 18.4, 40e-6, 29.5e-6)
+    >>> "1.5 (generic) and 0.7 (singular)" in text, "about 18" in text
+    (True, True)
     """
-    return (f"Both calls are far below the paper's times. The ratio is the part that does "
-            f"not carry over: the paper finds a factor of at least 100, spmkin "
-            f"{generic_ratio:.0f} (generic) and {singular_ratio:.0f} "
-            "(singular). spmkin's 3-sensor FKM is a compiled, non-iterative solver (the "
-            "degree-8 eliminant of eq. (4), its real roots isolated by a derivative cascade, "
-            "each root back-substituted), so it costs a few closed forms; the paper does not "
-            "describe its implementation, and 100 ms on a 3.17 GHz PC points to an "
-            "interpreted or iterative one. The speed-up of the 4th sensor is an "
-            "implementation property more than a property of the method; the method's "
-            "real gain is accuracy and uniqueness.")
+    return (f"Both are far below the paper's times. One call at a time the ratio is "
+            f"{generic_ratio:.1f} (generic) and {singular_ratio:.1f} (singular), because a "
+            f"single call ({fk3_call_s * 1e6:.0f} us for 3 sensors) is mostly the fixed "
+            "overhead of the Python entry point (argument checks, the result object), the "
+            "same for both solvers. Per sample in a batch, where that overhead is shared, "
+            f"the 3-sensor FKM costs {fk3_sample_s * 1e6:.1f} us and the ratio is about "
+            f"{batch_ratio:.0f}: the method's own saving (one closed form against the "
+            "degree-8 eliminant of eq. (4), its real roots isolated and each back-"
+            "substituted), smaller than the paper's 100. spmkin's 3-sensor FKM is compiled "
+            "and non-iterative; the paper does not describe its implementation, and our "
+            "guess (only a guess) is that its 100 ms comes from an interpreted or iterative "
+            "solver.")
 
 
 # ------------------------------------------------------------------ 6. placement
@@ -441,37 +603,43 @@ PLACEMENT_INTRO = (
     "geodesic errors agree within their intervals, while their phi errors differ "
     "because phi is not a symmetric measure (section 3).")
 PLACEMENT_HEADER = ["4th sensor", "leg", "joint", "geodesic p50 (deg)", "geodesic p90 (deg)",
-                    "p90 minus best (deg)", "phi p90 (deg)", "tied with best"]
+                    "p90 minus smallest (deg)", "phi p90 (deg)", "tied with smallest"]
 PLACEMENT_CAPTION = (
     "Single 4th sensors at the central position (phi uniform in [40, 60] deg), with "
-    "95 % intervals; 'p90 minus best' is the paired bootstrap difference of the "
-    "geodesic p90 to the best sensor, tied when its interval reaches 0.")
+    "95 % intervals; 'p90 minus smallest' is the paired bootstrap difference of the "
+    "geodesic p90 to the sensor with the smallest p90 in this sample, tied when its "
+    "interval reaches 0. The smallest is picked from the same data, so these differences are "
+    "biased towards it and decide nothing; the claim is decided leg by leg in the next "
+    "table.")
 #: "Is the second passive joint better?", by the tier of "2nd - 1st < 0".
 SECOND_BETTER_WORD = {REPRODUCED: "yes", NOT_REPRODUCED: "no (1st better)",
                       INCONCLUSIVE: "tied"}
 PER_LEG_HEADER = ["leg", "geodesic p90: 2nd - 1st (deg)", "2nd better (geodesic)",
                   "phi p90: 2nd - 1st (deg)", "2nd better (phi)"]
-PER_LEG_CAPTION = ("Second against first passive joint, leg by leg (paired bootstrap). "
-                   "By the symmetry of the central position the geodesic answer is the "
-                   "same for the three legs up to sampling (their intervals overlap); a "
-                   "leg whose phi answer differs shows the metric artefact, not a leg "
-                   "effect.")
+PER_LEG_CAPTION = ("The paper's placement claim, leg by leg: second against first passive "
+                   "joint (paired bootstrap of the p90 difference; 'yes' when the whole "
+                   "interval is below 0). By the symmetry of the central position the "
+                   "geodesic answer is the same for the three legs up to sampling; a leg "
+                   "whose phi answer differs shows the metric artefact, not a leg effect.")
 
 
 def placement_caption(best: str, tied: list[str]) -> str:
-    """Caption of the placement chart: the best sensor and those tied with it.
+    """Caption of the placement chart: the smallest p90 and those tied with it.
 
     Examples
     --------
     >>> text = placement_caption("theta3B", ["theta3A"])
-    >>> "theta3B has the smallest p90, statistically tied with theta3A;" in text
+    >>> "theta3B has the smallest p90 in this sample, tied with theta3A" in text
     True
     """
-    return (f"Error of each single 4th sensor with 95 % intervals. In the geodesic metric "
-            f"(left) {best} has the smallest p90"
-            + (f", statistically tied with {', '.join(tied)}" if tied else "")
-            + "; the same joint on different legs gives the same error. The phi metric "
-              "(right) separates the legs only because it is not symmetric.")
+    return (f"Error of each single 4th sensor with 95 % intervals, both panels on one scale. "
+            f"In the geodesic metric (left) {best} has the smallest p90 in this sample"
+            + (f", tied with {', '.join(tied)}" if tied else "")
+            + ": by the symmetry of the central position the same joint on the three legs "
+              "has the same error distribution, so which of them comes out smallest is "
+              "noise; what the chart shows is that the second passive joints (plain bars) "
+              "sit below the first (hatched). The phi metric (right) separates the legs only "
+              "because it is not symmetric.")
 
 
 def placement_conclusion(best: str, best_p90: str, tied: list[str], second_better: bool,
@@ -483,13 +651,14 @@ def placement_conclusion(best: str, best_p90: str, tied: list[str], second_bette
     >>> placement_conclusion("theta3A", "0.08 [0.07, 0.09]", [], False, "Table 5")[-33:]
     'is decided leg by leg in Table 5.'
     """
-    return (f"**Conclusion at the central position:** the best single 4th sensor by "
-            f"geodesic p90 is **{best}** ({best_p90} deg)"
-            + (f", tied within the intervals with {', '.join(tied)}" if tied else "")
-            + ". " + ("The second passive joint beats the first on every leg in the "
-                      "geodesic metric." if second_better else
-                      "Second against first joint is decided leg by leg in "
-                      f"{per_leg_table}."))
+    del best, best_p90, tied
+    return ("**Conclusion at the central position:** the paper's choice is between the "
+            "first and the second passive joint ('given the symmetry of the structure, two "
+            "cases could be considered'), and that is the claim tested: "
+            + ("the second passive joint beats the first on every leg in the geodesic "
+               "metric (each leg's interval below 0), as the paper says. Which leg carries it "
+               "does not matter at this position." if second_better else
+               f"second against first joint is decided leg by leg in {per_leg_table}."))
 
 
 # ------------------------------------------------------------------ 7. workspace
@@ -528,17 +697,22 @@ def workspace_caption(broken: list[tuple[str, float, float]]) -> str:
             + "; ".join(parts) + ".")
 
 
-def checks_caption(samples: int, n_ok: int, n_checks: int) -> str:
+def checks_caption(samples: int, n_ok: int, n_checks: int, allowed: int = 0) -> str:
     """Caption of the prediction-against-Monte-Carlo table.
 
     Examples
     --------
-    >>> checks_caption(500, 11, 12).endswith("in 11 of 12 cases.")
+    >>> "11 of 12 predictions lie inside" in checks_caption(500, 11, 12, 2)
     True
     """
-    return (f"The first-order prediction against Monte Carlo ({samples} "
-            "noisy readings per pose): it agrees (within the Monte Carlo interval, "
-            f"+-3 %) in {n_ok} of {n_checks} cases.")
+    return (f"The first-order prediction against Monte Carlo ({samples} noisy readings per "
+            f"pose): {n_ok} of {n_checks} predictions lie inside the Monte Carlo p90's 95 % "
+            "interval, with no slack. Each interval misses a correct prediction 5 % of the "
+            f"time, so with {n_checks} checks chance alone leaves up to {allowed} outside in "
+            "95 % of runs (the 95 % quantile of Binomial"
+            f"({n_checks}, 0.05)); that is the check's stated tolerance. A prediction outside "
+            "its interval by a few per cent is also what the first-order (linear) "
+            "propagation's own error looks like.")
 
 
 def task_placement_caption(n: int) -> str:
@@ -642,7 +816,29 @@ AS_BUILT_HEADING = "9. An as-built device: self-calibration from the redundant s
 AS_BUILT_HEADER = ["model", "sensors", "median (deg)", "RMS (deg)", "95 % (deg)", "flagged",
                    "no fit"]
 AS_BUILT_CAPTION = ("Orientation error of the MLE with the nominal, calibrated and true "
-                    "models of one as-built device.")
+                    "models of the first simulated as-built device.")
+AS_BUILT_DEVICES_HEADER = ["device", "RMS calibrated / true, worse of 4, 5 sensors (95 % "
+                           "paired bootstrap)",
+                           "RMS nominal / calibrated (smaller of 4, 5 sensors)"]
+
+
+def as_built_devices_caption(k: int, ratios, gains) -> str:
+    """Caption of the per-device table: ``k`` devices, their ratios and gains.
+
+    Examples
+    --------
+    >>> as_built_devices_caption(3, [1.01, 1.05, 1.02], [9.0, 12.0, 7.0])[:30]
+    'Every simulated device (3, eac'
+    """
+    import numpy as np
+
+    r, g = np.asarray(ratios), np.asarray(gains)
+    return (f"Every simulated device ({k}, each its own perturbation, calibration log and "
+            f"test poses): calibrated / true from {r.min():.3f} to {r.max():.3f}, nominal / "
+            f"calibrated from {g.min():.1f} to {g.max():.1f}. Each ratio's interval is over "
+            "that device's test poses; the claim is decided on the worst device's point "
+            f"value. {k} devices show the spread between devices but do not bound it (a "
+            "larger campaign: `spmkin.calibration.campaign`).")
 
 
 def as_built_intro(o: ReproduceOptions, scale: float) -> str:
@@ -685,3 +881,137 @@ def as_built_caption(rms: dict[tuple[str, str], float]) -> str:
 CHECKS_HEADING = "10. spmkin's own checks"
 OWN_RESULTS_HEADER = ["spmkin's result", "this run (95 % interval)", "decided by", "verdict"]
 OWN_RESULTS_CAPTION = "spmkin's own results (not claims of the paper), each with its check."
+
+
+# ------------------------------------------------------------------ 11. how verdicts move
+SENSITIVITY_HEADING = "11. Sample sizes, multiplicity and sensitivity of the verdicts"
+POWER_HEADER = ["claim (decided on the accuracy sample)", "smallest effect of interest",
+                "n for 90 % power", "n used", "power at n used"]
+
+
+def power_intro(n_pilot: int, n_max: int) -> str:
+    """How the accuracy sample's size was chosen.
+
+    Examples
+    --------
+    >>> "pilot sample of 1000" in power_intro(1000, 50000)
+    True
+    """
+    return ("**Sample sizes.** Each accuracy claim is decided by whether its 95 % interval "
+            "clears its threshold; the sample must be large enough that a true value a small "
+            "but relevant distance from the threshold (the 'smallest effect of interest', set "
+            "before the run) is decided with 90 % power. For the fractions the power is exact "
+            "(binomial, Clopper-Pearson); for quantiles, differences and ratios it uses the "
+            f"standard error measured on a pilot sample of {n_pilot} (another seed; it "
+            "estimates the spread only, never the effect). The run takes the largest n any "
+            f"claim needs (at most {n_max}) and decides every accuracy claim on one fresh "
+            "sample of that size; the closed forms cost microseconds per sample, so this is "
+            "cheap. Timing, trajectory and spmkin's own checks are not decided by this "
+            "sample.")
+
+
+def power_caption(n: int) -> str:
+    """Caption of the power table.
+
+    Examples
+    --------
+    >>> power_caption(9500)[:40]
+    'Sample size and power of each accuracy c'
+    """
+    return (f"Sample size and power of each accuracy claim (n used = {n}). A power below "
+            "90 % means the run could not afford the n that claim needs: an 'inconclusive' "
+            "verdict there is a want of samples, not evidence either way. The placement "
+            "claim's power is for all three legs at once (the product of the legs').")
+
+
+def multiplicity(m: int, level: float, changed: list[tuple[str, str, str]]) -> str:
+    """The word on multiplicity: ``m`` verdicts, the Bonferroni ``level``, what changes.
+
+    Examples
+    --------
+    >>> "Bonferroni" in multiplicity(12, 1 - 0.05 / 12, [])
+    True
+    """
+    change = ("none of the accuracy verdicts changes." if not changed else
+              "these change: " + "; ".join(f"'{s}' from {a} to {b}" for s, a, b in changed)
+              + ".")
+    return (f"**Multiplicity.** The verdict table holds {m} verdicts, each at 95 %. If every "
+            "interval were independent and every threshold sat exactly at the truth, about "
+            f"{0.05 * m:.1f} of them would come out on the wrong side by chance; most verdicts "
+            "here are far from their thresholds, so the risk is concentrated on the close "
+            f"ones. Decided again at the Bonferroni level {100 * level:.2f} % (family-wise "
+            f"95 % over the {m}), " + change)
+
+
+SENSITIVITY_HEADER = ["variant", "phi window (deg)", "case 2: phi < 0.1 deg",
+                      "3 sensors > 10 deg off"]
+
+
+def sensitivity_intro(n: int) -> str:
+    """The sensitivity table's set-up.
+
+    Examples
+    --------
+    >>> sensitivity_intro(5000)[:30]
+    '**Sensitivity.** Two choices b'
+    """
+    return ("**Sensitivity.** Two choices behind the verdicts are spmkin's, not the paper's: "
+            "the window of phi the accuracy study draws from ([40, 60] deg: the paper says "
+            "only 'near the central singularity') and the link angles of the reconstructed "
+            "design (the paper does not publish them). The accuracy claims are decided again "
+            f"with other windows and other link angles ({n} samples each, another seed). A "
+            "design with other link angles has its central singularity at another phi; its "
+            "window is centred there (the paper's facts are then kept except phi = 50 deg).")
+
+
+def sensitivity_caption() -> str:
+    """Caption of the sensitivity table.
+
+    Examples
+    --------
+    >>> "verdict of each accuracy claim" in sensitivity_caption()
+    True
+    """
+    return ("The verdict of each accuracy claim under other phi windows and link angles. The "
+            "3-sensor statistics depend directly on the window: the far-off failures all lie "
+            "within a few degrees of the singular phi, so their share falls as the window "
+            "widens.")
+
+
+def sensitivity_conclusion(record: list[dict]) -> str:
+    """Which verdicts hold over every variant and which move.
+
+    Examples
+    --------
+    >>> rec = [{"run": True, "tiers": {"a": "reproduced"}}, {"run": True,
+    ...         "tiers": {"a": "inconclusive"}}]
+    >>> "move" in sensitivity_conclusion(rec)
+    True
+    """
+    runs = [r for r in record if r.get("run")]
+    if not runs:
+        return "No variant could be run."
+    ids = list(runs[0]["tiers"])
+    from .claims import claim as _claim
+
+    stable = [c for c in ids if len({r["tiers"][c] for r in runs}) == 1]
+    moving = [c for c in ids if c not in stable]
+    name = {c: (_claim(c).statement if c in {x.id for x in _CLAIMS()} else c) for c in ids}
+    text = (f"Over the {len(runs)} variants run, "
+            + (f"{len(stable)} verdicts hold ("
+               + "; ".join(f"{name[c]}: {runs[0]['tiers'][c]}" for c in stable) + ")"
+               if stable else "no verdict holds throughout"))
+    if moving:
+        text += ("; these move with the window or the link angles: "
+                 + "; ".join(name[c] for c in moving)
+                 + ". Their verdict in Table 1 is a property of spmkin's choices as much as "
+                   "of the method.")
+    else:
+        text += "."
+    return text
+
+
+def _CLAIMS():
+    from .claims import CLAIMS
+
+    return CLAIMS

@@ -1,11 +1,19 @@
 """The run of ``spmkin reproduce``: the order of the sections (:mod:`.sections`) and what each
 passes the next, the verdict table put in front of the body once every claim is decided,
-the closing section, and the files (``report.md``, ``report.html``, ``data/summary.json``);
-an interrupted run still writes what it finished."""
+the closing section, and the files (``report.md``, ``report.html``, ``data/summary.json``).
+
+The output is atomic: the run writes into a fresh temporary folder beside ``out_dir`` and
+only a complete run replaces ``out_dir`` with it (the previous report is moved aside, the new
+one moved in, the old one deleted), so a previous report stays whole until the new one is
+complete, and no file of an earlier run is left among the new ones. An interrupted run
+(Ctrl-C) leaves ``out_dir`` as it was and writes what it finished, marked incomplete, into
+``<out_dir>.interrupted/``."""
 
 from __future__ import annotations
 
 import json
+import shutil
+import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -16,22 +24,24 @@ from . import prose, sections
 from .files import json_default
 from .options import ReproduceOptions
 from .sections import Context
+from .sensitivity import sensitivity
 
 
 def _run_sections(ctx: Context) -> None:
     """Every section in the report's order; the paper's studies first, then spmkin's own."""
     sections.mechanism(ctx)
     maps = sections.maps(ctx)
-    acc = sections.accuracy(ctx)
+    acc, pilot = sections.accuracy(ctx)
     traj = sections.trajectory(ctx)
     sections.timing(ctx)
     ctx.body.heading(prose.BEYOND_HEADING)
     ctx.body.para(prose.BEYOND)
     sections.placement(ctx, acc)
     sections.workspace(ctx)
-    sections.fusion(ctx, acc, traj)
+    sections.fusion(ctx, pilot, traj)
     sections.as_built(ctx)
     sections.checks(ctx)
+    sensitivity(ctx, acc)
     del maps  # the maps section's result is in its data file and the summary
 
 
@@ -71,20 +81,33 @@ def assemble(ctx: Context) -> Report:
     return rep
 
 
+def _replace(new: Path, out: Path) -> None:
+    """Move the complete run ``new`` to ``out``, the previous ``out`` kept until then."""
+    old = None
+    if out.exists():
+        old = out.with_name(f".{out.name}.old-{time.time_ns()}")
+        out.rename(old)
+    new.rename(out)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
 def reproduce(design: Design, out_dir: Path, options: ReproduceOptions,
               progress: Callable[[str], None] | None = None,
               accuracy_extra=None, trajectory_extra=None) -> dict:
     """Run every study, write figures, data and the report; returns a summary dict.
 
-    On KeyboardInterrupt the report is written with the studies already done, then the
-    interrupt is raised again.
+    The run writes into a temporary folder and replaces ``out_dir`` only when complete. On
+    KeyboardInterrupt ``out_dir`` is left as it was, the finished studies are written, marked
+    incomplete, to ``<out_dir>.interrupted/``, and the interrupt is raised again.
 
     Examples
     --------
-    Interrupted as the first study starts (as Ctrl-C would), the report says so:
+    Interrupted as the first study starts (as Ctrl-C would), the report says so, beside the
+    output folder, which is untouched:
 
     >>> import tempfile
-    >>> out = Path(tempfile.mkdtemp())
+    >>> out = Path(tempfile.mkdtemp()) / "rep"
     >>> def stop(message):
     ...     raise KeyboardInterrupt
     >>> try:
@@ -92,27 +115,42 @@ def reproduce(design: Design, out_dir: Path, options: ReproduceOptions,
     ... except KeyboardInterrupt:
     ...     print("interrupted")
     interrupted
-    >>> "The run was interrupted" in (out / "report.md").read_text()
+    >>> out.exists()
+    False
+    >>> part = out.with_name("rep.interrupted")
+    >>> "incomplete" in (part / "report.md").read_text()
     True
-    >>> json.loads((out / "data" / "summary.json").read_text())["interrupted"]
+    >>> json.loads((part / "data" / "summary.json").read_text())["interrupted"]
     True
     """
     t_start = time.perf_counter()
-    ctx = Context.create(design, out_dir, options, progress, accuracy_extra, trajectory_extra)
-    summary = ctx.summary
-    interrupted = False
+    out = Path(out_dir).absolute()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
     try:
-        _run_sections(ctx)
-    except KeyboardInterrupt:
-        interrupted = True
-        ctx.body.heading(prose.INTERRUPTED_HEADING)
-        ctx.body.para(prose.INTERRUPTED)
-    summary["seconds"] = time.perf_counter() - t_start
-    summary["interrupted"] = interrupted
-    rep = assemble(ctx)
-    (ctx.out / "data" / "summary.json").write_text(json.dumps(summary, indent=2,
-                                                              default=json_default))
-    rep.write(ctx.out)
-    if interrupted:
-        raise KeyboardInterrupt
+        ctx = Context.create(design, work, options, progress, accuracy_extra,
+                             trajectory_extra)
+        summary = ctx.summary
+        interrupted = False
+        try:
+            _run_sections(ctx)
+        except KeyboardInterrupt:
+            interrupted = True
+            ctx.body.heading(prose.INTERRUPTED_HEADING)
+            ctx.body.para(prose.INTERRUPTED)
+        summary["seconds"] = time.perf_counter() - t_start
+        summary["interrupted"] = interrupted
+        rep = assemble(ctx)
+        if interrupted:
+            rep.title += " (interrupted, incomplete)"
+        (ctx.out / "data" / "summary.json").write_text(json.dumps(summary, indent=2,
+                                                                  default=json_default))
+        rep.write(ctx.out)
+        if interrupted:
+            _replace(work, out.with_name(out.name + ".interrupted"))
+            raise KeyboardInterrupt
+        _replace(work, out)
+    finally:
+        if work.exists():
+            shutil.rmtree(work, ignore_errors=True)
     return summary

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.stats import binom
 
 from ...calibration.study import as_built_study
 from ...design import Design
@@ -27,7 +28,7 @@ from ...report import Report
 from ...rotations import geodesic_angle, rotation_from_rotvec
 from .. import stats
 from ..accuracy import AccuracyResult, noisy_readings, run_accuracy
-from ..estimators import CASE1, FK3, passive_estimator
+from ..estimators import ALL_PASSIVE_ESTIMATORS, CASE1, FK3, passive_estimator
 from ..estimators import estimate as closed_form
 from ..figures import (
     figure_as_built,
@@ -45,7 +46,6 @@ from ..stats import (
     Interval,
     fraction_below,
     paired_quantile_difference,
-    paired_quantile_ratio,
     quantile_interval,
     verdict,
 )
@@ -58,7 +58,7 @@ from ..workspace import (
     run_workspace_maps,
     task_samples,
 )
-from . import prose
+from . import decisions, prose
 from .claims import claim
 from .files import (
     save_figure,
@@ -69,10 +69,10 @@ from .files import (
     write_workspace,
 )
 from .measures import (
-    case1_fraction_above,
     departure_sample,
     error_intervals,
     in_deg,
+    paired_rms_ratio,
     placement_rows,
     rms_ratio,
     trajectory_summary,
@@ -262,8 +262,10 @@ def maps(ctx: Context) -> MapResult:
     return result
 
 
-def accuracy_claims(acc: AccuracyResult, n_boot: int = 2000, seed: int = 0) -> list[dict]:
-    """The paper's statements of section 4.3, each decided by its 95 % interval.
+def accuracy_claims(acc: AccuracyResult, n_boot: int = 2000, seed: int = 0,
+                    level: float = stats.LEVEL) -> list[dict]:
+    """The paper's statements of section 4.3, each decided by its interval at ``level``
+    (the placement claim, decided on the same sample, is :func:`placement`'s).
 
     Examples
     --------
@@ -272,69 +274,90 @@ def accuracy_claims(acc: AccuracyResult, n_boot: int = 2000, seed: int = 0) -> l
     >>> len(rows), rows[1]["verdict"], rows[-1]["n"]
     (6, 'not reproduced', 40)
     """
-    e = acc.errors
-    c1, c2, f3 = e["theta2A"], e["theta3A"], e["fk3"]
-    i1, i2 = error_intervals(c1), error_intervals(c2)
-    out = [claim("case2_90pct_below").result(
-        f"{pct(i2['phi_below'])} below 0.1 deg; p90 {fmt(in_deg(i2['phi_p90']))} deg",
-        i2["phi_below"])]
-    above = case1_fraction_above(c1)
-    out.append(claim("case1_90pct_above").result(f"{pct(above)} above 0.1 deg", above))
-    out.append(claim("case1_p90_above").result(
-        f"p90 {fmt(in_deg(i1['phi_p90']))} deg; {pct(i1['phi_below'])} below",
-        in_deg(i1["phi_p90"])))
-    for attr, cid in (("phi_error", "case2_better_phi"),
-                      ("geodesic_error", "case2_better_geodesic")):
-        d = in_deg(paired_quantile_difference(getattr(c2, attr), getattr(c1, attr), 0.9,
-                                              n_boot, seed))
-        out.append(claim(cid).result(f"p90 case 2 - case 1 = {fmt(d, '+.4f')} deg", d))
-    r = paired_quantile_ratio(f3.phi_error, c2.phi_error, 0.9, n_boot, seed)
-    out.append(claim("fourth_sensor_gain").result(
-        f"p90 without / with (case 2) = x{fmt(r, '.1f')}", r, n=acc.n))
-    return out
+    v = decisions.accuracy_values(acc, n_boot, seed, level)
+    i2 = error_intervals(acc.errors["theta3A"])
+    i1 = error_intervals(acc.errors["theta2A"])
+    words = {
+        "case2_90pct_below": f"{pct(v['case2_90pct_below'])} below 0.1 deg; p90 "
+                             f"{fmt(in_deg(i2['phi_p90']))} deg",
+        "case1_90pct_above": f"{pct(v['case1_90pct_above'])} above 0.1 deg",
+        "case1_p90_above": f"p90 {fmt(v['case1_p90_above'])} deg; "
+                           f"{pct(i1['phi_below'])} below",
+        "case2_better_phi": f"p90 case 2 - case 1 = {fmt(v['case2_better_phi'], '+.4f')} deg",
+        "case2_better_geodesic": "p90 case 2 - case 1 = "
+                                 f"{fmt(v['case2_better_geodesic'], '+.4f')} deg",
+        "fourth_sensor_gain": "p90 without / with (case 2) = "
+                              f"x{fmt(v['fourth_sensor_gain'], '.1f')}",
+    }
+    return [claim(cid).result(text, v[cid], n=acc.n) for cid, text in words.items()]
 
 
-def accuracy(ctx: Context) -> AccuracyResult:
-    """Section 3: the accuracy near the singularity (paper 4.3, Fig. 5) and its claims;
-    writes ``data/accuracy_errors.csv`` and ``data/accuracy_summary.json``.
+def accuracy(ctx: Context) -> tuple[AccuracyResult, AccuracyResult]:
+    """Section 3: the accuracy near the singularity (paper 4.3, Fig. 5) and its claims.
+
+    A pilot sample of ``options.n`` (with the fusion estimators, for section 8) sets each
+    claim's sample size by a power calculation (:func:`.decisions.sample_sizes`); a fresh
+    sample of that size (seed + 1000, the closed forms and the 3-sensor FKM only) decides the
+    claims. Writes ``data/accuracy_errors.csv`` (the deciding sample),
+    ``data/accuracy_pilot_errors.csv`` and ``data/accuracy_summary.json``; returns
+    (deciding sample, pilot).
 
     Examples
     --------
     >>> ctx = _smoke_context()
-    >>> acc = accuracy(ctx)
-    >>> acc.n, len(ctx.summary["claims"]), ctx.body.n_figures
-    (40, 6, 2)
+    >>> acc, pilot = accuracy(ctx)
+    >>> pilot.n, acc.n >= pilot.n, len(ctx.summary["claims"]), ctx.body.n_figures
+    (40, True, 6, 2)
     """
     d, b, o = ctx.design, ctx.body, ctx.options
-    ctx.say(f"accuracy study (n = {o.n}, seed {o.seed})")
-    acc = run_accuracy(d, n=o.n, sigma=o.sigma, seed=o.seed, extra=ctx.accuracy_extra)
+    ctx.say(f"accuracy study: pilot (n = {o.n}, seed {o.seed})")
+    pilot = run_accuracy(d, n=o.n, sigma=o.sigma, seed=o.seed, extra=ctx.accuracy_extra)
+    plan = decisions.sample_sizes(pilot, o.n_boot, o.seed, o.claims_n_max)
+    n = plan["n"]
+    if n > o.n:
+        ctx.say(f"accuracy study: deciding sample (n = {n}, seed {o.seed + 1000})")
+        acc = run_accuracy(d, n=n, sigma=o.sigma, seed=o.seed + 1000,
+                           estimators=(FK3,) + ALL_PASSIVE_ESTIMATORS)
+    else:
+        acc = pilot
     write_accuracy(ctx.out / "data", acc)
+    if acc is not pilot:
+        write_accuracy(ctx.out / "data", pilot, prefix="accuracy_pilot")
     b.heading(prose.ACCURACY_HEADING)
-    b.para(prose.accuracy_intro(o.n))
+    b.para(prose.accuracy_intro(acc.n, pilot.n, acc is not pilot, acc.phi_metric))
     header, rows = prose.accuracy_table(acc, ["fk3", "theta2A", "theta3A"])
     b.table(header, rows, caption=prose.ACCURACY_TABLE_CAPTION)
+    fails = decisions.three_sensor_failures(acc)
+    b.para(prose.three_sensor_failures(fails, acc.n))
     claims = accuracy_claims(acc, o.n_boot, o.seed)
-    texts = {c["claim"]: c["verdict"] for c in claims}
-    better = {"phi": texts[claim("case2_better_phi").text],
-              "geodesic": texts[claim("case2_better_geodesic").text]}
-    i2 = error_intervals(acc.errors["theta3A"])
+    tiers = {c["id"]: c["verdict"] for c in claims}
+    i1, i2 = error_intervals(acc.errors["theta2A"]), error_intervals(acc.errors["theta3A"])
+    cross = prose.cdf_crossing(acc)
     n5 = ctx.fig(lambda: figure_cdf(acc, ["theta2A", "theta3A"],
                                     "Fig. 5a: case 1 (theta2A) vs case 2 (theta3A)"),
                  "accuracy_cdf_cases",
-                 prose.cdf_cases_caption(better["phi"], better["geodesic"],
-                                         fmt(in_deg(i2["phi_p90"]))))
-    ratio = next(c for c in claims if c["claim"] == claim("fourth_sensor_gain").text)
+                 prose.cdf_cases_caption(tiers["case2_better_phi"],
+                                         tiers["case2_better_geodesic"],
+                                         fmt(in_deg(i2["phi_p90"])), cross,
+                                         prose.left_out(acc, ["theta2A", "theta3A"])))
+    del i1
+    ratio = next(c for c in claims if c["id"] == "fourth_sensor_gain")
     ctx.fig(lambda: figure_cdf(acc, ["fk3", "theta3A"],
                                "Fig. 5b: without (3 sensors) and with the 4th sensor (case 2)"),
             "accuracy_cdf_with_without",
-            prose.cdf_with_without_caption(ratio["measured"].split("= x")[-1]))
+            prose.cdf_with_without_caption(ratio["measured"].split("= x")[-1],
+                                           prose.left_out(acc, ["fk3", "theta3A"])))
     ctx.summary["claims"] += claims
     ctx.summary["accuracy"] = acc.table()
-    ctx.acc_intervals = {k: error_intervals(acc.errors[k]) for k in acc.errors}
+    ctx.summary["accuracy_n"] = {"pilot": pilot.n, "deciding": acc.n,
+                                 "deciding_seed": acc.seed}
+    ctx.summary["sample_sizes"] = plan
+    ctx.summary["three_sensor_failures"] = fails
+    ctx.acc_intervals = {k: error_intervals(pilot.errors[k]) for k in pilot.errors}
     if o.seeds > 1:
-        seed_spread(ctx, acc)
+        seed_spread(ctx, pilot)
     ctx.summary["figure_cdf"] = n5
-    return acc
+    return acc, pilot
 
 
 def seed_spread(ctx: Context, acc0: AccuracyResult) -> None:
@@ -420,9 +443,36 @@ def trajectory(ctx: Context) -> TrajectoryResult:
         f"{c2['max_geodesic_deg']:.3g} deg; 3 sensors leave at phi = "
         + (f"{dep_phi:.1f} deg" if dep_phi is not None else "never"),
         {"fk3_max_deg": fk3["max_geodesic_deg"], "case2_max_deg": c2["max_geodesic_deg"]}))
+    flat = phi_flatness(traj, dep)
+    b.para(prose.phi_flatness(flat))
+    ctx.summary["claims"].append(claim("fk3_phi_flat").result(
+        f"3-sensor phi {flat['fk3_low_deg']:.1f} to {flat['fk3_high_deg']:.1f} deg (p5-p95) "
+        f"while the true phi spans {flat['true_low_deg']:.1f} to {flat['true_high_deg']:.1f} "
+        f"deg: ratio {flat['span_ratio']:.2f}", {"span_ratio": flat["span_ratio"]}))
     ctx.summary["trajectory"] = tsum
     ctx.summary["trajectory_departure_phi_deg"] = dep_phi
+    ctx.summary["trajectory_phi_flatness"] = flat
     return traj
+
+
+def phi_flatness(traj: TrajectoryResult, departure: int | None) -> dict:
+    """How much the 3-sensor phi varies once it has left the motion (from ``departure`` on;
+    the whole sweep if it never leaves) against the true phi over the same samples (deg).
+
+    Examples
+    --------
+    >>> traj = run_trajectory(Design.preset("haptic"), n=21, sigma=0.0)
+    >>> 0 < phi_flatness(traj, None)["span_ratio"] < 1.5
+    True
+    """
+    start = 0 if departure is None else departure
+    est = np.degrees(np.unwrap(np.nan_to_num(traj.tracks["fk3"].phi[start:])))
+    true = np.degrees(traj.phi_true[start:])
+    lo, hi = (float(v) for v in np.percentile(est, [5, 95]))
+    t_lo, t_hi = float(true.min()), float(true.max())
+    span = max(t_hi - t_lo, 1e-12)
+    return {"from_sample": start, "fk3_low_deg": lo, "fk3_high_deg": hi,
+            "true_low_deg": t_lo, "true_high_deg": t_hi, "span_ratio": (hi - lo) / span}
 
 
 def timing(ctx: Context) -> None:
@@ -434,7 +484,7 @@ def timing(ctx: Context) -> None:
     >>> ctx = _smoke_context()
     >>> timing(ctx)
     >>> [c["claim"][:22] for c in ctx.summary["claims"]]
-    ['4-sensor FKM: a single', 'The 3-sensor FKM is ab']
+    ['4-sensor FKM: a single', 'A single 3-sensor FKM ', 'The 4th sensor strongl']
     """
     o, b = ctx.options, ctx.body
     ctx.say("timing")
@@ -442,37 +492,53 @@ def timing(ctx: Context) -> None:
     (ctx.out / "data" / "timing.json").write_text(json.dumps(t, indent=2))
     b.heading(prose.TIMING_HEADING)
     rows = []
-    for pose, label in (("singular", "singular: central, phi = 50 deg"),
-                        ("generic", "generic: psi, theta, phi = {:g}, {:g}, {:g} deg"
+
+    def us(p: dict) -> str:
+        return f"{p['median'] * 1e6:.2f} [{p['low'] * 1e6:.2f}, {p['high'] * 1e6:.2f}] us"
+
+    def ratio(p: dict) -> str:
+        return f"{p['median']:.1f} [{p['low']:.1f}, {p['high']:.1f}]"
+
+    for pose, label in (("singular", "one call, singular: central, phi = 50 deg"),
+                        ("generic", "one call, generic: psi, theta, phi = {:g}, {:g}, {:g} deg"
                          .format(*t["generic_euler_deg"]))):
         p = t["poses"][pose]
-        rows.append([label, f"{p['fk3_s']['median'] * 1e6:.2f} us",
-                     f"{p['fk4_s']['median'] * 1e6:.2f} us",
-                     f"{p['ratio']['median']:.1f} [{p['ratio']['min']:.1f}, "
-                     f"{p['ratio']['max']:.1f}]"])
-    rows.append(["paper (2-core 3.17 GHz PC)", "100 ms", "< 1 ms", "> 100"])
-    b.para(prose.timing_intro(t["machine"]))
+        rows.append([label, us(p["fk3_s"]), us(p["fk4_s"]), ratio(p["ratio"])])
+    bt = t["batch"]
+    rows.append([f"per sample, one batch call of {bt['n']} poses about the generic one",
+                 us(bt["fk3_s"]), us(bt["fk4_s"]), ratio(bt["ratio"])])
+    rows.append(["paper (2-core 3.17 GHz PC), one call", "100 ms", "< 1 ms", "> 100"])
+    b.para(prose.timing_intro(t["machine"], t["load_average"],
+                              t["poses"]["generic"]["ratio"]["rounds"]))
     b.table(prose.TIMING_HEADER, rows, caption=prose.TIMING_CAPTION)
     sing, gen = t["poses"]["singular"], t["poses"]["generic"]
-    b.para(prose.timing_discussion(gen["ratio"]["median"], sing["ratio"]["median"]))
+    b.para(prose.timing_discussion(gen["ratio"]["median"], sing["ratio"]["median"],
+                                   bt["ratio"]["median"], gen["fk3_s"]["median"],
+                                   bt["fk3_s"]["median"]))
     fk4_max = max(p["fk4_s"]["max"] for p in t["poses"].values())
     ctx.summary["claims"].append(claim("fk4_under_1ms").result(
         f"{gen['fk4_s']['median'] * 1e6:.2f} us generic, "
         f"{sing['fk4_s']['median'] * 1e6:.2f} us singular (slowest round "
         f"{fk4_max * 1e6:.2f} us)", fk4_max))
-    lo = min(p["ratio"]["min"] for p in t["poses"].values())
-    hi = max(p["ratio"]["max"] for p in t["poses"].values())
+    g = gen["ratio"]
     ctx.summary["claims"].append(claim("fk3_100x_slower").result(
-        f"x{gen['ratio']['median']:.1f} generic, x{sing['ratio']['median']:.1f} singular "
-        f"(rounds: [{lo:.1f}, {hi:.1f}]); 3 sensors {gen['fk3_s']['median'] * 1e6:.1f} us, "
-        "not 100 ms", Interval(gen["ratio"]["median"], lo, hi)))
+        f"one call: x{ratio(g)} generic, x{ratio(sing['ratio'])} singular; 3 sensors "
+        f"{gen['fk3_s']['median'] * 1e6:.1f} us, not 100 ms",
+        Interval(g["median"], g["low"], g["high"])))
+    r = bt["ratio"]
+    ctx.summary["claims"].append(claim("fourth_sensor_faster").result(
+        f"per sample in a batch: x{ratio(r)} ({bt['fk3_s']['median'] * 1e6:.2f} against "
+        f"{bt['fk4_s']['median'] * 1e6:.2f} us)", Interval(r["median"], r["low"], r["high"])))
     ctx.summary["timing"] = {k: v for k, v in t.items() if k != "machine"}
 
 
 # ------------------------------------------------------------------ beyond the paper
 def placement(ctx: Context, acc: AccuracyResult) -> list[dict]:
     """Section 6: which passive joint for a single 4th sensor, at the central position, and
-    the paper's placement claim; writes ``data/placement.csv``.
+    the paper's placement claim read with the symmetry it invokes (the second passive joint
+    beats the first, on each leg); writes ``data/placement.csv``. The "best" of the six is
+    shown but decides nothing: the three legs are identically distributed at this position,
+    so a best picked from the same data is noise.
 
     Examples
     --------
@@ -496,16 +562,14 @@ def placement(ctx: Context, acc: AccuracyResult) -> list[dict]:
                            if s == "theta3A" else ""), s[6],
                       "1st passive" if s[5] == "2" else "2nd passive",
                       fmt(r["geo_p50"]), fmt(r["geo_p90"]),
-                      "best" if r is best else fmt(r["diff_to_best"], "+.4f"),
+                      "smallest" if r is best else fmt(r["diff_to_best"], "+.4f"),
                       fmt(r["phi_p90"]),
                       "yes" if r["tied_with_best"] and r is not best else
                       ("-" if r is best else "no")])
     b.table(prose.PLACEMENT_HEADER, table, caption=prose.PLACEMENT_CAPTION)
+    legs = decisions.accuracy_values(acc, o.n_boot, o.seed)["second_joint_better"]
     per_leg = []
-    for k in "ABC":
-        d = in_deg(paired_quantile_difference(acc.errors[f"theta3{k}"].geodesic_error,
-                                              acc.errors[f"theta2{k}"].geodesic_error, 0.9,
-                                              o.n_boot, o.seed))
+    for k, d in zip("ABC", legs, strict=True):
         dphi = in_deg(paired_quantile_difference(acc.errors[f"theta3{k}"].phi_error,
                                                  acc.errors[f"theta2{k}"].phi_error, 0.9,
                                                  o.n_boot, o.seed))
@@ -518,18 +582,13 @@ def placement(ctx: Context, acc: AccuracyResult) -> list[dict]:
             caption=prose.PER_LEG_CAPTION)
     ctx.fig(lambda: figure_placement(rows, "Single 4th sensor at the central position"),
             "placement", prose.placement_caption(best["sensor"], tied))
-    second_better = all(verdict(d, 0.0, claim_above=False) == REPRODUCED
-                        for _, d, _ in per_leg)
+    tier = claim("second_joint_better").decide({"legs": legs})
     b.para(prose.placement_conclusion(best["sensor"], fmt(best["geo_p90"]), tied,
-                                      second_better, ctx.last_table()))
-    c3a = next(r for r in rows if r["sensor"] == "theta3A")
-    ctx.summary["claims"].append(claim("theta3A_best").result(
-        f"best {best['sensor']} (geodesic p90 {fmt(best['geo_p90'])} deg); theta3A "
-        + ("is the best" if c3a is best else
-           f"p90 {fmt(c3a['diff_to_best'], '+.4f')} deg from it")
-        + (f"; tied: {', '.join(tied)}" if tied else ""),
-        {"theta3A_best": c3a is best, "others_tied": bool(tied),
-         "theta3A_tied": bool(c3a["tied_with_best"])}))
+                                      tier == REPRODUCED, ctx.last_table()))
+    ctx.summary["claims"].append(claim("second_joint_better").result(
+        "geodesic p90 2nd - 1st: " + "; ".join(f"leg {k} {fmt(d, '+.4f')}"
+                                                for k, d, _ in per_leg) + " deg",
+        {"legs": legs}, n=acc.n))
     write_csv(ctx.out / "data" / "placement.csv",
               ["sensor", "geo_p50_deg", "geo_p50_low", "geo_p50_high", "geo_p90_deg",
                "geo_p90_low", "geo_p90_high", "phi_p90_deg", "phi_p90_low", "phi_p90_high",
@@ -597,12 +656,15 @@ def workspace(ctx: Context) -> None:
             e = monte_carlo_p90(d, R, key, o.sigma, o.check_samples, seed=o.seed + 17)
             iv = quantile_interval(e, 0.9)
             checks.append([name, labels.get(key, key), pred / DEG, fmt(in_deg(iv)),
-                           "yes" if 0.97 * iv.low <= pred <= 1.03 * iv.high else "no"])
+                           "yes" if iv.low <= pred <= iv.high else "no"])
     n_ok = sum(c[-1] == "yes" for c in checks)
+    allowed = int(binom.ppf(0.95, len(checks), 0.05))
     b.table(prose.CHECKS_HEADER, checks,
-            caption=prose.checks_caption(o.check_samples, n_ok, len(checks)))
+            caption=prose.checks_caption(o.check_samples, n_ok, len(checks), allowed))
     ctx.summary["spmkin_claims"].append(claim("mc_prediction").result(
-        f"{n_ok} of {len(checks)} checks within the Monte Carlo interval", (n_ok, len(checks))))
+        f"{n_ok} of {len(checks)} predictions inside the Monte Carlo 95 % interval; "
+        f"{len(checks) - n_ok} outside, chance alone gives up to {allowed}",
+        {"outside": len(checks) - n_ok, "total": len(checks), "allowed": allowed}))
     rows = []
     for r in summ:
         rows.append([r["sensor"], r["cf_median_p90_deg"], r["cf_worst10_p90_deg"],
@@ -712,23 +774,46 @@ def as_built(ctx: Context) -> None:
     ['calibrated', 'nominal', 'true']
     """
     o, b = ctx.options, ctx.body
-    ctx.say("as-built device")
     scale = 0.2 * DEG
-    study = as_built_study(Design.preset("haptic"), scale=scale, sigma=o.sigma,
-                           n_calibration=o.as_built_calibration, n_test=o.as_built_test,
-                           seed=o.seed)
+    studies = []
+    for i in range(o.as_built_devices):
+        ctx.say(f"as-built device {i + 1} of {o.as_built_devices}")
+        studies.append(as_built_study(Design.preset("haptic"), scale=scale, sigma=o.sigma,
+                                      n_calibration=o.as_built_calibration,
+                                      n_test=o.as_built_test, seed=o.seed + 10 * i))
+    study = studies[0]
     b.heading(prose.AS_BUILT_HEADING)
     b.para(prose.as_built_intro(o, scale))
     rows = [[r["model"], r["sensors"], r["median_deg"], r["rms_deg"], r["p95_deg"],
              r["flagged"], r["failed"]] for r in study.rows]
     b.table(prose.AS_BUILT_HEADER, rows, caption=prose.AS_BUILT_CAPTION)
-    rms = {(r["model"], r["sensors"]): r["rms_deg"] for r in study.rows}
-    ctx.fig(lambda: figure_as_built(study.errors), "as_built_cdf", prose.as_built_caption(rms))
-    ratio = max(rms[("calibrated", k)] / rms[("true", k)] for k in ("4", "5"))
-    gain = min(rms[("nominal", k)] / rms[("calibrated", k)] for k in ("4", "5"))
-    ctx.summary["as_built"] = {"rows": study.rows, "seconds": study.seconds}
+    per_device = []
+    intervals = []
+    for st in studies:
+        rms = {(r["model"], r["sensors"]): r["rms_deg"] for r in st.rows}
+        per_device.append((max(rms[("calibrated", k)] / rms[("true", k)] for k in ("4", "5")),
+                           min(rms[("nominal", k)] / rms[("calibrated", k)]
+                               for k in ("4", "5"))))
+        intervals.append(max((paired_rms_ratio(st.errors[f"calibrated ({k})"],
+                                               st.errors[f"true ({k})"], o.n_boot, o.seed)
+                              for k in ("4", "5")), key=lambda iv: iv.value))
+    ratios = np.array([r for r, _ in per_device])
+    gains = np.array([g for _, g in per_device])
+    b.table(prose.AS_BUILT_DEVICES_HEADER,
+            [[f"device {i + 1} (seed {o.seed + 10 * i})", fmt(iv, ".3f"), f"{g:.1f}"]
+             for i, (iv, (_, g)) in enumerate(zip(intervals, per_device, strict=True))],
+            caption=prose.as_built_devices_caption(len(studies), ratios, gains))
+    rms0 = {(r["model"], r["sensors"]): r["rms_deg"] for r in study.rows}
+    ctx.fig(lambda: figure_as_built(study.errors), "as_built_cdf",
+            prose.as_built_caption(rms0))
+    ratio, gain = float(ratios.max()), float(gains.min())
+    ctx.summary["as_built"] = {"rows": study.rows, "seconds": study.seconds,
+                               "devices": [{"calibrated_over_true": r,
+                                            "nominal_over_calibrated": g}
+                                           for r, g in per_device]}
     ctx.summary["spmkin_claims"].append(claim("self_calibration").result(
-        f"RMS calibrated / true <= {ratio:.3f}; nominal / calibrated >= {gain:.1f}",
+        f"RMS calibrated / true <= {ratio:.3f}; nominal / calibrated >= {gain:.1f} (worst of "
+        f"{len(studies)} simulated device{'s' if len(studies) > 1 else ''})",
         {"calibrated_over_true": ratio, "nominal_over_calibrated": gain}))
 
 
@@ -747,5 +832,5 @@ def checks(ctx: Context) -> None:
     b = ctx.body
     b.heading(prose.CHECKS_HEADING)
     b.table(prose.OWN_RESULTS_HEADER, prose.verdict_rows(ctx.summary["spmkin_claims"],
-                                                         "(spmkin) "),
+                                                         "(spmkin) ", quotes=False),
             caption=prose.OWN_RESULTS_CAPTION)
