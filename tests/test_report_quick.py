@@ -44,7 +44,7 @@ def test_quick_claims_have_intervals_and_three_tier_verdicts(quick):
     out, _ = quick
     summary = json.loads((out / "data" / "summary.json").read_text())
     assert not summary["interrupted"]
-    tiers = {"reproduced", "inconclusive", "not reproduced"}
+    tiers = {"reproduced", "inconclusive", "not reproduced", "consistent in simulation"}
     assert len(summary["claims"]) >= 10 and len(summary["spmkin_claims"]) >= 3
     for c in summary["claims"] + summary["spmkin_claims"]:
         assert c["verdict"] in tiers, c
@@ -57,8 +57,18 @@ def test_quick_claims_have_intervals_and_three_tier_verdicts(quick):
     case2 = next(c for k, c in claims.items() if k.startswith("Case 2 (theta3A)"))
     assert re.search(r"\[\d+\.\d, \d+\.\d\] below", case2["measured"])
     # the timing claim states the ratio, at the singular and a generic pose
-    ratio = next(c for k, c in claims.items() if "100 times slower" in k)
+    ratio = next(c for k, c in claims.items() if "about 100 times" in k)
     assert "singular" in ratio["measured"] and "generic" in ratio["measured"]
+    # every paper claim quotes the paper's words
+    assert all(c["quote"] for c in summary["claims"])
+    # the simulated experiment (Fig. 6b) is never "reproduced" by a simulation
+    for cid in ("trajectory_follow", "fk3_phi_flat"):
+        c = next(c for c in summary["claims"] if c["id"] == cid)
+        assert c["verdict"] != "reproduced", c
+    # the accuracy claims are decided on a sample sized by the power calculation
+    power = summary["power"]
+    assert power["case2_90pct_below"]["n"] >= power["case2_90pct_below"]["n_required"]
+    assert power["case2_90pct_below"]["power"] >= 0.9
     # the trajectory's departure is measured, not assumed
     dep = summary["trajectory_departure_phi_deg"]
     assert dep is None or 40 <= dep <= 60

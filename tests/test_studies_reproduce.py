@@ -12,6 +12,7 @@ from spmkin.errors import InputError
 from spmkin.studies.reproduce import CLAIMS, Claim, ReproduceOptions, claim, reproduce
 from spmkin.studies.reproduce.claims import COMPARISONS, PAPER, RULES, SPMKIN
 from spmkin.studies.stats import INCONCLUSIVE, NOT_REPRODUCED, REPRODUCED, Interval
+from spmkin.studies.stats import CONSISTENT_IN_SIMULATION as CONSISTENT
 
 
 def test_claims_are_unique_ordered_and_decidable():
@@ -48,20 +49,26 @@ def test_verdict_rules_keep_their_edges():
     assert band.decide(Interval(1.0, 0.95, 1.05)) == REPRODUCED
     assert band.decide(Interval(0.9, 0.85, 0.94)) == NOT_REPRODUCED
     assert band.decide(Interval(1.0, 0.9, 1.0)) == INCONCLUSIVE
-    assert claim("mc_prediction").decide((12, 12)) == REPRODUCED
     traj = claim("trajectory_follow")
-    assert traj.decide({"fk3_max_deg": 148.0, "case2_max_deg": 0.16}) == REPRODUCED
     assert traj.decide({"fk3_max_deg": 0.5, "case2_max_deg": 2.0}) == NOT_REPRODUCED
     assert traj.decide({"fk3_max_deg": 3.0, "case2_max_deg": 2.0}) == INCONCLUSIVE
-    place = claim("theta3A_best")
-    assert place.decide({"theta3A_best": True, "others_tied": False,
-                         "theta3A_tied": True}) == REPRODUCED
-    assert place.decide({"theta3A_best": True, "others_tied": True,
-                         "theta3A_tied": True}) == INCONCLUSIVE
-    assert place.decide({"theta3A_best": False, "others_tied": True,
-                         "theta3A_tied": True}) == INCONCLUSIVE
-    assert place.decide({"theta3A_best": False, "others_tied": True,
-                         "theta3A_tied": False}) == NOT_REPRODUCED
+    # the simulated experiment is at best consistent in simulation, never reproduced
+    assert traj.decide({"fk3_max_deg": 148.0, "case2_max_deg": 0.16}) == CONSISTENT
+    flat = claim("fk3_phi_flat")
+    assert flat.decide({"span_ratio": 0.13}) == CONSISTENT
+    assert flat.decide({"span_ratio": 0.3}) == INCONCLUSIVE
+    assert flat.decide({"span_ratio": 0.9}) == NOT_REPRODUCED
+    # placement: the second passive joint beats the first on every leg
+    place = claim("second_joint_better")
+    below, straddle, above = (Interval(-0.009, -0.01, -0.008), Interval(0.0, -0.001, 0.001),
+                              Interval(0.01, 0.008, 0.012))
+    assert place.decide({"legs": [below] * 3}) == REPRODUCED
+    assert place.decide({"legs": [below, below, straddle]}) == INCONCLUSIVE
+    assert place.decide({"legs": [below, above, straddle]}) == NOT_REPRODUCED
+    # chance: up to the 95 % quantile of Binomial(m, 0.05) checks may fail
+    mc = claim("mc_prediction")
+    assert mc.decide({"outside": 1, "total": 12, "allowed": 2}) == REPRODUCED
+    assert mc.decide({"outside": 3, "total": 12, "allowed": 2}) == NOT_REPRODUCED
     built = claim("self_calibration")
     assert built.decide({"calibrated_over_true": 1.09,
                          "nominal_over_calibrated": 14.9}) == REPRODUCED
@@ -76,7 +83,11 @@ def test_verdict_rules_keep_their_edges():
                        "rms_over_bound": Interval(1.0, 0.95, 1.05)}) == REPRODUCED
 
 
-def test_an_interrupted_run_writes_the_report_and_raises_again(tmp_path):
+def test_an_interrupted_run_keeps_the_previous_report_and_says_incomplete(tmp_path):
+    out = tmp_path / "rep"
+    out.mkdir()
+    (out / "report.md").write_text("the previous, complete report")
+    (out / "stale.csv").write_text("a file of an earlier run")
     started = []
 
     def progress(message):
@@ -84,13 +95,29 @@ def test_an_interrupted_run_writes_the_report_and_raises_again(tmp_path):
         raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        reproduce(Design.preset("haptic"), tmp_path, ReproduceOptions.smoke(),
-                  progress=progress)
+        reproduce(Design.preset("haptic"), out, ReproduceOptions.smoke(), progress=progress)
     assert started == ["mechanism pictures"]
-    md = (tmp_path / "report.md").read_text()
-    assert "The run was interrupted" in md and "**Table 1.**" in md
-    summary = json.loads((tmp_path / "data" / "summary.json").read_text())
+    # the previous report is untouched
+    assert (out / "report.md").read_text() == "the previous, complete report"
+    part = tmp_path / "rep.interrupted"
+    md = (part / "report.md").read_text()
+    assert "interrupted, incomplete" in md.splitlines()[0]
+    assert "this report is incomplete" in md and "**Table 1.**" in md
+    assert "the sections above are complete" not in md
+    summary = json.loads((part / "data" / "summary.json").read_text())
     assert summary["interrupted"] and summary["claims"] == []
+    # no temporary folder is left behind
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rep", "rep.interrupted"]
+
+
+def test_a_complete_run_replaces_the_previous_report_whole(tmp_path):
+    out = tmp_path / "rep"
+    out.mkdir()
+    (out / "stale.csv").write_text("a file of an earlier run")
+    reproduce(Design.preset("haptic"), out, ReproduceOptions.smoke())
+    assert not (out / "stale.csv").exists()  # nothing of the earlier run is listed as new
+    assert (out / "report.md").exists() and (out / "data" / "summary.json").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]
 
 
 def test_import_spmkin_does_not_load_the_studies():

@@ -95,15 +95,14 @@ class Report:
         Examples
         --------
         >>> rep = Report("r")
-        >>> rep.image(Path("fig.png"), "The error grows near the singularity. Blue: MLE.")
+        >>> rep.image(Path("fig.png"), "The paper's Fig. 5: the **error** grows. Blue: MLE [x].")
         1
-        >>> rep.blocks[0][4]  # the alt text: the caption's first sentence
-        'The error grows near the singularity'
+        >>> rep.blocks[0][4]  # the alt text: the whole caption, as plain text
+        "The paper's Fig. 5: the error grows. Blue: MLE (x)."
         """
         self.n_figures += 1
-        if alt is None:  # the first sentence, without brackets (they would end a Markdown alt)
-            alt = re.split(r"(?<=[a-z0-9)])\. ", caption, maxsplit=1)[0]
-            alt = re.sub(r"[\[\]]", "", alt)
+        if alt is None:  # the whole caption as plain text (no brackets: they end a Markdown alt)
+            alt = re.sub(r"\*\*|`", "", caption).replace("[", "(").replace("]", ")")
         self.blocks.append(("img", Path(path), caption, self.n_figures, alt))
         return self.n_figures
 
@@ -187,9 +186,14 @@ class Report:
                 body.append(f"<p>{_inline(b[1])}</p>")
             elif b[0] == "img":
                 data = base64.b64encode(b[1].read_bytes()).decode()
-                body.append(f'<figure id="fig-{b[3]}"><img src="data:image/png;base64,{data}" '
-                            f'alt="{html.escape(b[4])}"><figcaption><b>Figure {b[3]}.</b> '
-                            f"{_inline(b[2])}</figcaption></figure>")
+                n = b[3]
+                body.append(f'<figure id="fig-{n}"><a class="zoom" href="#fig-{n}" '
+                            f'title="enlarge"><img src="data:image/png;base64,{data}" '
+                            f'alt="{html.escape(b[4])}"></a>'
+                            f'<a class="close" href="#fig-{n}-back">close</a>'
+                            f'<figcaption id="fig-{n}-back"><b>Figure {n}.</b> '
+                            f"{_inline(b[2])} <span class=\"hint\">(Click the figure to "
+                            "enlarge it.)</span></figcaption></figure>")
             else:
                 numeric = _numeric(b[2], len(b[1]))
                 head = "".join(f'<th class="{"n" if a else "t"}">{html.escape(h)}</th>'
@@ -204,6 +208,15 @@ class Report:
         style = ("body{font-family:sans-serif;max-width:68rem;margin:1.5rem auto;padding:0 1rem;"
                  "line-height:1.5;color:#222}img{max-width:100%;height:auto}"
                  "figure{margin:1.2rem 0}figcaption{font-size:.92em;color:#333;margin-top:.3rem}"
+                 "a.zoom{cursor:zoom-in;display:block}a.close{display:none}"
+                 ".hint{color:#666;font-size:.9em}"
+                 "figure:target{position:fixed;top:0;left:0;right:0;bottom:0;margin:0;"
+                 "z-index:9;background:#fff;overflow:auto;padding:2.2rem .5rem .5rem}"
+                 "figure:target img{max-width:none;width:auto}"
+                 "figure:target a.zoom{cursor:default}"
+                 "figure:target a.close{display:block;position:fixed;top:.4rem;right:.8rem;"
+                 "background:#222;color:#fff;padding:.2rem .7rem;border-radius:.3rem}"
+                 "figure:target figcaption{max-width:68rem}"
                  ".tw{overflow-x:auto;margin:1rem 0}table{border-collapse:collapse;"
                  "font-size:.88em}p.tcap{font-size:.9em;margin:1.2rem 0 .3rem}"
                  "td,th{border:1px solid #ccc;padding:.25rem .5rem;"

@@ -82,9 +82,14 @@ def _figures(cal: Calibration, out: Path, truth_R=None) -> dict[str, str]:
     acc = _accuracy(cal, truth_R)
     if acc is not None:
         fig, ax = plt.subplots(figsize=(5, 3))
-        for label, e in acc.items():
-            e = np.degrees(e[np.isfinite(e)])
-            ax.hist(e, 40, alpha=0.6, label=label)
+        for label in ("nominal", "calibrated", "correction"):
+            if label not in acc:
+                continue
+            e = np.degrees(acc[label][np.isfinite(acc[label])])
+            if e.size:
+                ax.hist(e, 40, alpha=0.6, label=label)
+            else:
+                ax.plot([], [], label=f"{label}: no fit")
         ax.set_xlabel("orientation error (deg)" if truth_R is not None else
                       "orientation change nominal -> calibrated (deg)")
         ax.legend(fontsize=8)
@@ -96,7 +101,14 @@ def _figures(cal: Calibration, out: Path, truth_R=None) -> dict[str, str]:
 
 
 def _accuracy(cal: Calibration, truth_R=None):
-    """Orientation errors before/after against the truth, or the correction's size."""
+    """Orientation errors before/after against the truth, or the correction's size.
+
+    Each model's best fit counts at every pose where it has one, whatever its verdict: a
+    nominal model that is not the device fails the chi-square test at most poses, and
+    keeping only the poses it calls ok would leave the few where it happens to fit (a biased
+    "before"). The fits a model's estimator did not call ok are counted apart
+    (``out["flagged"]``), and both models are compared on the same poses.
+    """
 
     rows = np.flatnonzero(np.all(np.isfinite(cal.residuals_before), axis=1))
     if not len(rows) or len(cal.sensors) < 4:
@@ -106,19 +118,54 @@ def _accuracy(cal: Calibration, truth_R=None):
     sig = dict(zip(cal.sensors, cal.sigma.tolist(), strict=True))
     R0, ok0 = estimate_with(cal.nominal, readings, sig)
     R1, ok1 = estimate_with(cal.design, readings, sig)
-    out = {}
+    fit0 = np.isfinite(R0).all(axis=(-2, -1))
+    fit1 = np.isfinite(R1).all(axis=(-2, -1))
+    both = fit0 & fit1
+    out: dict = {"flagged": {"nominal": int(np.sum(fit0 & ~ok0)),
+                             "calibrated": int(np.sum(fit1 & ~ok1))},
+                 "poses": len(rows), "no_fit": int(np.sum(~both))}
     if truth_R is not None:
         T = np.asarray(truth_R)[rows]
-        for label, R, ok in (("nominal", R0, ok0), ("calibrated", R1, ok1)):
+        for label, R in (("nominal", R0), ("calibrated", R1)):
             e = np.full(len(rows), np.nan)
-            e[ok] = geodesic_angle(R[ok], T[ok])
+            e[both] = geodesic_angle(R[both], T[both])
             out[label] = e
     else:
-        both = ok0 & ok1
         e = np.full(len(rows), np.nan)
         e[both] = geodesic_angle(R0[both], R1[both])
         out["correction"] = e
     return out
+
+
+def accuracy_lines(acc: dict) -> list[str]:
+    """The Markdown lines of the accuracy section from :func:`_accuracy`'s result, saying
+    in words what could not be computed.
+
+    Examples
+    --------
+    >>> acc = {"flagged": {"nominal": 3, "calibrated": 0}, "poses": 4, "no_fit": 4,
+    ...        "nominal": np.full(4, np.nan)}
+    >>> accuracy_lines(acc)[0]
+    '- nominal: not computed: no pose of the 4 has a fit with both models'
+    """
+    lines = []
+    for label in ("nominal", "calibrated", "correction"):
+        if label not in acc:
+            continue
+        e = acc[label][np.isfinite(acc[label])]
+        if e.size == 0:
+            lines.append(f"- {label}: not computed: no pose of the {acc['poses']} has a fit "
+                         "with both models")
+            continue
+        flagged = acc["flagged"].get(label)
+        lines.append(f"- {label}: median {np.degrees(np.median(e)):.4f} deg, RMS "
+                     f"{np.degrees(np.sqrt(np.mean(e * e))):.4f} deg over {e.size} poses"
+                     + (f" ({flagged} of them flagged inconsistent by the estimator)"
+                        if flagged else ""))
+    if acc["no_fit"]:
+        lines.append(f"- {acc['no_fit']} of {acc['poses']} poses are left out: one of the "
+                     "models has no fit there")
+    return lines
 
 
 def write_report(cal: Calibration, out_dir, truth: Design | None = None, truth_R=None,
@@ -175,7 +222,8 @@ def write_report(cal: Calibration, out_dir, truth: Design | None = None, truth_R
         md.append(f"| {s} | {math.degrees(cal.rms_before[s]):.5f} | "
                   f"{math.degrees(cal.rms_after[s]):.5f} |")
     c2 = cal.chi2[np.isfinite(cal.chi2)]
-    md += ["", f"Per-pose chi-square ({cal.dof} dof): mean {np.mean(c2):.3g}; "
+    mean_c2 = f"mean {np.mean(c2):.3g}" if c2.size else "not computed (no pose was fitted)"
+    md += ["", f"Per-pose chi-square ({cal.dof} dof): {mean_c2}; "
            f"{len(cal.outliers)} outlier pose(s) dropped"
            + (f" ({', '.join(map(str, cal.outliers[:20].tolist()))}"
               f"{' ...' if len(cal.outliers) > 20 else ''})" if len(cal.outliers) else "")
@@ -193,10 +241,7 @@ def write_report(cal: Calibration, out_dir, truth: Design | None = None, truth_R
     if "accuracy" in figs:
         acc = _accuracy(cal, truth_R)
         md += ["## Accuracy before / after", ""]
-        for label, e in acc.items():
-            e = e[np.isfinite(e)]
-            md.append(f"- {label}: median {np.degrees(np.median(e)):.4f} deg, RMS "
-                      f"{np.degrees(np.sqrt(np.mean(e * e))):.4f} deg over {len(e)} poses")
+        md += accuracy_lines(acc)
         md += ["", f"![accuracy]({figs['accuracy']})", ""]
     if cal.warnings:
         md += ["## Warnings", ""] + [f"- {w}" for w in cal.warnings] + [""]

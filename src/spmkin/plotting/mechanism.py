@@ -22,6 +22,8 @@ if TYPE_CHECKING:
 
 #: Markers of the joints in the drawings (actuated, first passive, second passive).
 JOINT_MARKERS = {1: "o", 2: "s", 3: "^"}
+#: Labels sit on a white box so no line crosses their text.
+_LABEL_BOX = {"facecolor": "white", "edgecolor": "none", "alpha": 0.85, "pad": 1.5}
 
 
 def arc(a: np.ndarray, b: np.ndarray, radius: float = 1.0, n: int = 40) -> np.ndarray:
@@ -65,10 +67,10 @@ def draw_mechanism(ax, design: Design, R: np.ndarray, theta1=None, color=None, a
         c = color or LEG_COLORS[k]
         if show_axes and not (coaxial and k > 0):
             ax.plot(*np.stack([np.zeros(3), 1.35 * u[k]]).T, color="0.25", lw=2.5, alpha=alpha)
-            ax.text(*(1.45 * u[k]), "uA = uB = uC (coaxial)" if coaxial else "u" + "ABC"[k],
-                    fontsize=9, color="0.25")
+            ax.text(*(1.5 * u[k]), "uA = uB = uC (coaxial)" if coaxial else "u" + "ABC"[k],
+                    fontsize=10, color="0.15", bbox=_LABEL_BOX, zorder=10)
         ax.plot(*arc(u[k], w[k], 1.0).T, color=c, lw=3.0, alpha=alpha)        # proximal
-        ax.plot(*arc(w[k], v[k], 0.92).T, color=c, lw=2.0, alpha=alpha, ls="-")  # distal
+        ax.plot(*arc(w[k], v[k], 0.92).T, color=c, lw=1.2, alpha=alpha, ls="-")  # distal
         ax.plot(*np.stack([0.92 * w[k], 1.0 * w[k]]).T, color=c, lw=1.0, alpha=alpha)
         for joint, p, size in ((1, u[k], 34), (2, w[k], 34), (3, 0.92 * v[k], 40)):
             ax.scatter(*p, color=c, s=size, alpha=alpha, depthshade=False,
@@ -78,8 +80,10 @@ def draw_mechanism(ax, design: Design, R: np.ndarray, theta1=None, color=None, a
         p = w[k] if joint == 2 else 0.92 * v[k]
         ax.scatter(*p, s=260, facecolors="none", edgecolors="k", linewidths=2.0,
                    depthshade=False)
-        ax.text(*(p + np.array([0.0, 0.0, 0.22])), f"4th sensor: {sensor}", fontsize=9,
-                color="k", ha="center")
+        tip = p + 0.42 * p / max(float(np.linalg.norm(p)), 1e-9) + np.array([0.0, 0.0, 0.12])
+        ax.plot(*np.stack([p, tip]).T, color="k", lw=0.8)
+        ax.text(*tip, f"4th sensor: {sensor}", fontsize=10, color="k", ha="center",
+                va="bottom", bbox=_LABEL_BOX, zorder=10)
     tri = 0.92 * np.vstack([v, v[:1]])
     ax.plot(*tri.T, color=color or "0.1", lw=1.5, alpha=alpha, label=label)
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # heavy optional: matplotlib 3-D
@@ -108,7 +112,9 @@ def _key_handles(sensor: str | None, legs: bool):
     if legs:
         h += [Line2D([], [], color=c, lw=3, label=f"leg {k}")
               for k, c in zip("ABC", LEG_COLORS, strict=True)]
-    h += [Line2D([], [], ls="", marker=JOINT_MARKERS[1], color="0.5", mec="k",
+    h += [Line2D([], [], color="0.3", lw=3.0, label="thick arc: proximal link (u_K to w_K)"),
+          Line2D([], [], color="0.3", lw=1.2, label="thin arc: distal link (w_K to v_K)"),
+          Line2D([], [], ls="", marker=JOINT_MARKERS[1], color="0.5", mec="k",
                  label="actuated joint (theta1K, sensor)"),
           Line2D([], [], ls="", marker=JOINT_MARKERS[2], color="0.5", mec="k",
                  label="1st passive joint (theta2K)"),
@@ -151,6 +157,8 @@ def figure_mechanism(design: Design, rotations, labels=None, colors=None, title=
                    for c, lab in zip(key, labels, strict=False)] + handles
     fig.legend(handles=handles, loc="center left", bbox_to_anchor=(0.67, 0.5), fontsize=9,
                frameon=False)
+    if sensor is not None:
+        azim = _clear_view(design, rotations[0], sensor, elev, azim)
     if title is None:
         psi, theta, phi = np.degrees(euler_from_rotation(rotations[0]))
         title = (f"{design.name}: psi = {psi:.1f} deg, theta = {theta:.1f} deg, "
@@ -158,6 +166,31 @@ def figure_mechanism(design: Design, rotations, labels=None, colors=None, title=
     ax.set_title(title, fontsize=11)
     ax.view_init(elev=elev, azim=azim)
     return fig
+
+
+def _clear_view(design: Design, R: np.ndarray, sensor: str, elev: float,
+                azim: float) -> float:
+    """The azimuth (deg) near ``azim`` at which the 4th sensor's joint lies farthest, on the
+    picture, from every other joint marker and base-axis label (so its ring covers none)."""
+    from mpl_toolkits.mplot3d import proj3d  # heavy optional: matplotlib 3-D
+
+    u, w, v = (np.asarray(x) for x in joint_axes(design, R))
+    joint, k = int(sensor[5]), "ABC".index(sensor[6])
+    target = w[k] if joint == 2 else 0.92 * v[k]
+    others = [p for p in list(u) + list(w) + list(0.92 * v) + list(1.5 * u)
+              if np.linalg.norm(p - target) > 1e-9]
+    best, best_gap = azim, -1.0
+    fig = Figure()
+    ax = fig.add_subplot(projection="3d")
+    _sphere(ax)
+    for a in azim + np.arange(-60.0, 61.0, 5.0):
+        ax.view_init(elev=elev, azim=a)
+        M = ax.get_proj()
+        pts = np.array([proj3d.proj_transform(*p, M)[:2] for p in [target] + others])
+        gap = float(np.min(np.linalg.norm(pts[1:] - pts[0], axis=1)))
+        if gap > best_gap + 1e-3 * (abs(a - azim) > 0):
+            best, best_gap = float(a), gap
+    return best
 
 
 def figure_singular_joints(design: Design, phi_center: float = 50 * math.pi / 180,

@@ -1,7 +1,8 @@
 """Two palettes shared by every figure: one for estimators, one for legs (never mixed).
 
 Estimators: the 3-sensor FKM red, case 1 (theta2A) orange, case 2 (theta3A) blue, maximum
-likelihood greens, the bound grey. Legs A, B, C: purple, brown, magenta; a figure that
+likelihood with 4 sensors green, 5 brown, 9 navy (three hues, not three greens), the bound
+grey. Legs A, B, C: purple, brown, magenta; a figure that
 compares placements colours a sensor by its leg and tells the joint by hatching
 (first passive joint hatched, second plain).
 """
@@ -17,8 +18,8 @@ ESTIMATOR_COLORS = {
     "theta3B": "#17becf",
     "theta3C": "#9467bd",
     "mle4": "#2ca02c",     # green: maximum likelihood, 4 sensors
-    "mle5": "#006400",     # dark green: 5 sensors
-    "mle9": "#7fbf7b",     # light green: every sensor
+    "mle5": "#8c510a",     # brown: maximum likelihood, 5 sensors
+    "mle9": "#000080",     # navy: maximum likelihood, every sensor
     "tracker4": "#2ca02c",  # green: tracker (MLE, 4 sensors)
     "crb4": "#7f7f7f",     # grey: bound
     "truth": "#000000",

@@ -42,19 +42,21 @@ def _cdf_panel(ax, result: AccuracyResult, keys, metric: str, threshold_deg: flo
         top = max(top, float(np.nanmax(np.where(np.isfinite(e), e, np.nan), initial=0.0)))
     top = min(max(3.0 * top, 0.3), 200.0)
     x = np.logspace(-3, np.log10(top), 400)
-    for key in keys:
+    styles = ("-", "--", "-.", ":")
+    for i, key in enumerate(keys):
         err = result.errors[key]
         e = np.degrees(err.phi_error if metric == "phi" else err.geodesic_error)
         c = estimator_color(key)
         F, lo, hi = cdf_band(e, x)
         if band:
             ax.fill_between(x, lo, hi, color=c, alpha=0.22, lw=0, step="post")
-        ax.step(x, F, where="post", color=c, lw=1.8, label=err.estimator.label)
+        ax.step(x, F, where="post", color=c, lw=1.8, ls=styles[i % len(styles)],
+                label=err.estimator.label)
     if threshold_deg is not None:
         ax.axvline(threshold_deg, color="0.3", ls=":", lw=1)
     ax.axhline(0.9, color="0.3", ls=":", lw=1)
     ax.set_xscale("log")
-    ax.set_xlim(3e-3, top)
+    ax.set_xlim(1e-3, top)
     ax.set_ylim(0, 1.02)
     ax.set_xlabel("self-rotation error |phi_est - phi| (deg)" if metric == "phi"
                   else "geodesic error (deg)")
@@ -105,7 +107,7 @@ def figure_placement(rows: list[dict], title: str) -> Figure:
     ['geodesic error (deg)', 'self-rotation (phi) error (deg)']
     """
     fig = Figure(figsize=(10.0, 4.4), dpi=130)
-    axes = fig.subplots(1, 2)
+    axes = fig.subplots(1, 2, sharey=True)
     names = [r["sensor"] for r in rows]
     x = np.arange(len(names))
     for ax, metric, what in ((axes[0], "geo", "geodesic error"),
@@ -125,6 +127,7 @@ def figure_placement(rows: list[dict], title: str) -> Figure:
                       rotation=25, ha="right", fontsize=8)
         ax.set_ylabel(f"{what} (deg)")
         ax.set_ylim(0, None)
+        ax.yaxis.set_tick_params(labelleft=True)
         ax.set_title(f"{what}: p90 (bar), median (dot), 95 % intervals", fontsize=9)
     handles = [Patch(facecolor=leg_color(k), edgecolor="k", label=f"leg {k}") for k in "ABC"]
     handles += [Patch(facecolor="w", edgecolor="k", hatch=JOINT_HATCH[2],
@@ -200,9 +203,9 @@ def figure_maps(result: MapResult) -> Figure:
     theta = np.degrees(result.theta)
     tilt = _tilt_deg(result.design, result.psi, result.theta)
     center = _center_deg(result.design)
-    panels = ((result.serial, "(a) serial singularity: min over legs of |(u_K x w_K) . v_K|"
-               " (normalised)",
-               "serial measure", NEAR_SERIAL, "orange"),
+    panels = ((result.serial, "(a) serial singularity: min over legs of\n|(u_K x w_K) . v_K| / "
+               "(sin alpha1 sin alpha2), in [0, 1]",
+               "serial measure", NEAR_SERIAL, "#ff00ff"),
               (result.eta_A, "(b) parallel singularity: eta_A = 1/cond(A)", "eta_A",
                NEAR_PARALLEL, "red"))
     handles = []
@@ -212,14 +215,15 @@ def figure_maps(result: MapResult) -> Figure:
                              vmax=np.nanmax(values), shading="auto", rasterized=True)
         fig.colorbar(mesh, ax=ax, label=cbar)
         _unreachable(ax, psi, theta, result.reachable)
-        ax.contour(psi, theta, np.nan_to_num(values, nan=1.0), levels=[level],
-                   colors=[color], linewidths=1.4)
+        cs = ax.contour(psi, theta, np.nan_to_num(values, nan=1.0), levels=[level],
+                        colors=[color], linewidths=2.2)
+        cs.set_path_effects(_halo())
         h = _mark_task(ax, psi, theta, tilt, center)
         ax.set_xlabel("psi (deg)")
         ax.set_ylabel("theta (deg)")
         ax.set_title(f"{name}\n{result.design.name}, phi = {np.degrees(result.phi):.0f} deg",
                      fontsize=9)
-        handles.append(Line2D([], [], color=color, lw=1.4,
+        handles.append(Line2D([], [], color=color, lw=2.2, path_effects=_halo(),
                               label=f"{cbar} = {level} (near singular)"))
     handles += h + [Patch(facecolor="0.85", hatch="//", label="unreachable")]
     _legend_below(fig, handles, ncols=5)
@@ -251,7 +255,8 @@ def figure_condition_maps(result: MapResult, sensors=("theta2A", "theta3A"),
         cond = result.condition[sensor]
         mesh = ax.pcolormesh(psi, theta, cond, cmap="magma", vmin=0, vmax=1, shading="auto",
                              rasterized=True)
-        fig.colorbar(mesh, ax=ax, label="condition of the 2x2 system")
+        fig.colorbar(mesh, ax=ax, label="condition |det| / (|row 1| |row 2|)\n"
+                                        "1 = well posed, 0 = singular")
         _unreachable(ax, psi, theta, result.reachable)
         _ill_posed(ax, psi, theta, cond, min_condition)
         h = _mark_task(ax, psi, theta, tilt, center)
@@ -279,15 +284,19 @@ def figure_trajectory(result: TrajectoryResult, departure: int | None = None) ->
     >>> len(fig.axes)
     2
     """
-    fig = Figure(figsize=(8.0, 6.6), dpi=130)
+    fig = Figure(figsize=(8.0, 7.4), dpi=130)
     ax, ax2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 2]})
     t = np.arange(result.phi_true.size)
-    ax.plot(t, np.degrees(result.phi_true), color="k", lw=2.5, label="true phi")
-    for key, track in result.tracks.items():
-        ax.plot(t, np.degrees(track.phi), color=estimator_color(key), lw=1.2,
-                label=track.estimator.label)
-        ax2.semilogy(t, np.degrees(np.maximum(track.geodesic_error, 1e-6)),
-                     color=estimator_color(key), lw=1.0)
+    phi_true = np.degrees(result.phi_true)
+    ax.plot(t, phi_true, color="k", lw=2.5, label="true phi")
+    styles = {"fk3": ("-", None), "theta2A": ("--", "s"), "theta3A": (":", "^")}
+    every = max(1, t.size // 16)
+    for i, (key, track) in enumerate(result.tracks.items()):
+        ls, marker = styles.get(key, (("-.", "--", ":")[i % 3], "o"))
+        kw = {"color": estimator_color(key), "ls": ls, "marker": marker, "markevery": every,
+              "ms": 4, "zorder": 3 + i}
+        ax.plot(t, np.degrees(track.phi), lw=1.4, label=track.estimator.label, **kw)
+        ax2.semilogy(t, np.degrees(np.maximum(track.geodesic_error, 1e-6)), lw=1.1, **kw)
     if departure is not None:
         for a in (ax, ax2):
             a.axvline(departure, color=estimator_color("fk3"), ls="--", lw=1)
@@ -301,10 +310,14 @@ def figure_trajectory(result: TrajectoryResult, departure: int | None = None) ->
     ax.set_title(f"{result.design.name}, simulated: phi swept through the central singularity "
                  f"(sigma = {np.degrees(result.sigma):.3g} deg)", fontsize=10)
     ax2.set_ylabel("geodesic error (deg)")
-    ax2.set_xlabel("sample")
-    _legend_below(fig, ax, ncols=3)
+    # the x axis is the sample; the true phi at ticks of it is written under each
+    ticks = np.linspace(0, t.size - 1, 9).round().astype(int)
+    ax2.set_xticks(ticks, [f"{i}\n{phi_true[i]:.0f}" for i in ticks])
+    ax2.set_xlabel("sample (upper line) and true phi in deg (lower line): "
+                   "phi goes 40 -> 60 -> 40 deg")
+    _legend_below(fig, ax, ncols=2)
     apply_style(fig)
-    fig.tight_layout(rect=(0, 0.08, 1, 1))
+    fig.tight_layout(rect=(0, 0.09, 1, 1))
     return fig
 
 
@@ -323,7 +336,7 @@ def figure_workspace(ws, order, best: str) -> Figure:
     True
     """
     n_r, n_c = len(order), ws.phis.size
-    fig = Figure(figsize=(3.6 * n_c + 1.2, 2.9 * n_r + 1.0), dpi=110)
+    fig = Figure(figsize=(3.6 * n_c + 1.6, 2.9 * n_r + 1.2), dpi=130)
     axes = fig.subplots(n_r, n_c, squeeze=False, sharex=True, sharey=True)
     psi, theta = np.degrees(ws.psi), np.degrees(ws.theta)
     tilt = np.degrees(ws.tilt)
@@ -344,11 +357,12 @@ def figure_workspace(ws, order, best: str) -> Figure:
                 _ill_posed(ax, psi, theta, ws.condition[sensor][c], 0.05)
             _mark_task(ax, psi, theta, tilt, center)
             if r == 0:
-                ax.set_title(f"phi = {np.degrees(ws.phis[c]):.0f} deg", fontsize=10)
+                ax.set_title(f"phi = {np.degrees(ws.phis[c]):.0f} deg", fontsize=12)
             if c == 0:
-                ax.set_ylabel(f"{ws.labels[key]}\ntheta (deg)", fontsize=8)
+                ax.set_ylabel(f"{ws.labels[key]}\ntheta (deg)", fontsize=11)
             if r == n_r - 1:
-                ax.set_xlabel("psi (deg)")
+                ax.set_xlabel("psi (deg)", fontsize=11)
+            ax.tick_params(labelsize=10)
     cax = fig.add_axes((0.885, 0.3, 0.022, 0.5))
     assert mesh is not None  # order is not empty: subplots refuses zero rows
     fig.colorbar(mesh, cax=cax, label="predicted p90 geodesic error (deg), "
@@ -359,9 +373,11 @@ def figure_workspace(ws, order, best: str) -> Figure:
                _cone_handle(),
                Line2D([], [], color="w", mec="k", marker="*", ms=10, ls="",
                       label="central position"),
-               Patch(facecolor="0.85", hatch="//", label="unreachable")]
-    fig.legend(handles=handles, loc="lower center", ncols=3, fontsize=8, frameon=False)
-    fig.subplots_adjust(left=0.09, right=0.86, bottom=0.11, top=0.95, wspace=0.08, hspace=0.12)
+               Patch(facecolor="0.85", hatch="//", label="unreachable"),
+               Patch(facecolor="white", edgecolor="0.5",
+                     label="white: no prediction (the closed form fails there)")]
+    fig.legend(handles=handles, loc="lower center", ncols=3, fontsize=10, frameon=False)
+    fig.subplots_adjust(left=0.11, right=0.85, bottom=0.12, top=0.95, wspace=0.08, hspace=0.12)
     return fig
 
 
@@ -376,20 +392,37 @@ def figure_as_built(errors: dict) -> Figure:
     >>> len(figure_as_built(errors).axes[0].lines)
     2
     """
-    fig = Figure(figsize=(6.4, 4.6), dpi=130)
+    fig = Figure(figsize=(6.8, 5.0), dpi=130)
     ax = fig.subplots()
     colors = {"nominal": "#b2182b", "calibrated": "#2166ac", "true": "#1b7837"}
-    for key, err in errors.items():
-        e = np.sort(np.degrees(err[np.isfinite(err)]))
-        if e.size == 0:
+    # calibrated drawn last and dashed-dotted over the true model's thick line, so a
+    # calibrated curve on top of the true one still shows
+    order = {"true": 0, "nominal": 1, "calibrated": 2}
+    width = {"true": 3.2, "nominal": 1.6, "calibrated": 1.4}
+    finite = [np.degrees(e[np.isfinite(e)]) for e in errors.values()]
+    finite = [e for e in finite if e.size]
+    if finite:
+        lo = max(min(float(e.min()) for e in finite), 1e-6)
+        hi = max(float(e.max()) for e in finite)
+        x = np.logspace(np.log10(lo), np.log10(hi) + 0.05, 300)
+    for key in sorted(errors, key=lambda k: order.get(k.split(" ")[0], 3)):
+        err = errors[key]
+        e = np.degrees(err)
+        if not np.isfinite(e).any():
             continue
         model = key.split(" ")[0]
-        ax.step(e, np.arange(1, e.size + 1) / e.size, where="post",
-                color=colors.get(model, "k"), ls="-" if "(4)" in key else "--", lw=1.4,
+        c = colors.get(model, "k")
+        F, flo, fhi = cdf_band(e, x)
+        ax.fill_between(x, flo, fhi, color=c, alpha=0.15, lw=0, step="post")
+        ls = "-" if "(4)" in key else "--"
+        if model == "calibrated":
+            ls = "-." if "(4)" in key else ":"
+        ax.step(x, F, where="post", color=c, ls=ls, lw=width.get(model, 1.4),
+                zorder=2 + order.get(model, 3),
                 label=key.replace("(4)", "(4 sensors)").replace("(5)", "(5 sensors)"))
     ax.set_xscale("log")
     ax.set_xlabel("geodesic error (deg)")
-    ax.set_ylabel("fraction of test poses")
+    ax.set_ylabel("fraction of test poses (CDF, 95 % bands)")
     ax.grid(alpha=0.3)
     _legend_below(fig, ax, ncols=3)
     apply_style(fig)

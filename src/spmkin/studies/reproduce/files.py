@@ -29,15 +29,19 @@ def save_figure(fig, out_dir: Path, name: str) -> Path:
     >>> out = Path(tempfile.mkdtemp()); (out / "figures").mkdir()
     >>> save_figure(Figure(figsize=(1, 1), dpi=20), out, "blank").name
     'blank.png'
-    >>> (out / "figures" / "blank.svg").exists()
+    >>> first = (out / "figures" / "blank.svg").read_bytes()
+    >>> _ = save_figure(Figure(figsize=(1, 1), dpi=20), out, "blank")
+    >>> (out / "figures" / "blank.svg").read_bytes() == first  # reproducible
     True
     """
     import matplotlib  # heavy optional: only a run that draws needs it
 
     png = out_dir / "figures" / f"{name}.png"
     fig.savefig(png)
-    with matplotlib.rc_context({"svg.fonttype": "none"}):  # text as text: small and fast
-        fig.savefig(out_dir / "figures" / f"{name}.svg")
+    # text as text (small and fast); a fixed hash salt and no date stamp, so that the same
+    # run writes the same SVG bytes
+    with matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": "spmkin"}):
+        fig.savefig(out_dir / "figures" / f"{name}.svg", metadata={"Date": None})
     return png
 
 

@@ -109,13 +109,43 @@ def trajectory_summary(traj: TrajectoryResult) -> list[dict]:
     """
     rows = []
     for key, tr in traj.tracks.items():
-        step = np.abs(np.diff(np.unwrap(np.nan_to_num(tr.phi))))
+        e = tr.geodesic_error[np.isfinite(tr.geodesic_error)]
+        ok = np.isfinite(tr.phi)
+        step = np.abs(np.diff(np.unwrap(tr.phi[ok]))) if ok.sum() > 1 else np.zeros(0)
         jumps = int(np.sum(step > 5 * DEG))
         rows.append({"estimator": key, "label": tr.estimator.label,
-                     "median_geodesic_deg": float(np.degrees(np.nanmedian(tr.geodesic_error))),
-                     "max_geodesic_deg": float(np.degrees(np.nanmax(tr.geodesic_error))),
-                     "mode_jumps": jumps, "lost_samples": int(tr.lost.sum())})
+                     "median_geodesic_deg": float(np.degrees(np.median(e))) if e.size
+                     else float("nan"),
+                     "max_geodesic_deg": float(np.degrees(e.max())) if e.size
+                     else float("nan"),
+                     "mode_jumps": jumps, "lost_samples": int(tr.lost.sum()),
+                     "estimated_samples": int(e.size)})
     return rows
+
+
+def trajectory_lines(rows: list[dict], n: int) -> list[str]:
+    """One line per estimator of :func:`trajectory_summary`, saying in words what it could
+    not compute (no NaN printed).
+
+    Examples
+    --------
+    >>> rows = [{"label": "case 1: theta2A", "median_geodesic_deg": float("nan"),
+    ...          "max_geodesic_deg": float("nan"), "mode_jumps": 0, "lost_samples": 11,
+    ...          "estimated_samples": 0}]
+    >>> trajectory_lines(rows, 11)[0]
+    'case 1: theta2A                    no estimate at any of the 11 samples (every one lost)'
+    """
+    out = []
+    for r in rows:
+        k = r.get("estimated_samples", n)
+        if k == 0:
+            out.append(f"{r['label']:34s} no estimate at any of the {n} samples (every one "
+                       "lost)")
+            continue
+        partial = "" if k == n else f" (over the {k} of {n} samples it estimated)"
+        out.append(f"{r['label']:34s} median {r['median_geodesic_deg']:.4f} deg, max "
+                   f"{r['max_geodesic_deg']:.4f} deg, mode jumps {r['mode_jumps']}{partial}")
+    return out
 
 
 def departure_sample(traj: TrajectoryResult, key: str = "fk3",

@@ -172,11 +172,16 @@ MECHANISM_CENTRAL_CAPTION = (
     "The central singular configuration (phi = 50 deg). Each leg has one actuated "
     "joint (circle, the three sensors of the paper's FKM) and two passive joints: "
     "the first (square, theta2K) and the second (triangle, theta3K). The ring "
-    "marks the paper's case-2 4th sensor, theta3A; case 1 is the square of leg A.")
+    "marks the paper's case-2 4th sensor, theta3A; case 1 is the square of leg A. "
+    "Thick arcs: proximal links; thin arcs: distal links. The view is turned so that the "
+    "ring covers no other joint.")
 MECHANISM_THREE_PHI_CAPTION = (
-    "The paper's Fig. 3b: phi = 40 (green), 50 (black) and 60 deg (blue). The "
-    "proximal links (on the base axes) barely move between the three; the platform "
-    "and the distal links turn.")
+    "The paper's Fig. 3b: phi = 40 (green), 50 (black) and 60 deg (blue). Thick arcs are "
+    "the proximal links (base axis u_K to the first passive joint w_K), thin arcs the distal "
+    "links (w_K to the platform axis v_K). The three proximal links of each leg lie on top "
+    "of one another, so only the last drawn (blue) shows: they barely move, the actuated "
+    "angles changing by the fraction of a degree of the next figure, while the platform and "
+    "the distal links turn.")
 
 
 def singular_joints_caption(actuated_deg: float, passive_deg: float) -> str:
@@ -206,15 +211,19 @@ def maps_caption(near_parallel_cone: float) -> str:
 
     Examples
     --------
-    >>> maps_caption(0.314)[-40:]
-    '31 % of the cone is within eta_A < 0.05.'
+    >>> "31 % of the cone is within eta_A < 0.05" in maps_caption(0.314)
+    True
     """
     return ("The paper's Fig. 2 at phi = 50 deg: (a) the serial-singularity measure "
             "(smallest |(u_K x w_K) . v_K| over the legs; zero where a leg is stretched "
             "or folded), which vanishes only at the border of the reachable region; (b) "
             "the parallel dexterity eta_A, whose near-singular band (red) runs through the "
             f"middle of the 26 deg task cone and through the central position (star): "
-            f"{100 * near_parallel_cone:.0f} % of the cone is within eta_A < 0.05.")
+            f"{100 * near_parallel_cone:.0f} % of the cone is within eta_A < 0.05"
+            + (" (a share of the cone's solid angle: each grid cell weighted by sin(theta)). "
+               "The serial measure of (a) is normalised by sin(alpha1) sin(alpha2), its "
+               "largest possible value, so it runs from 0 (a leg stretched or folded) to 1; "
+               "its near-serial contour is magenta."))
 
 
 def condition_maps_caption(min_condition: float, case2: tuple, case1: tuple) -> str:
@@ -236,8 +245,11 @@ def condition_maps_caption(min_condition: float, case2: tuple, case1: tuple) -> 
                     f"{c_min:.3f})")
         return f"{name} ({sensor}) has none at this phi (minimum condition {c_min:.3f})"
 
-    return ("Condition of the two closed forms at phi = 50 deg (1 = well posed; below "
-            f"{min_condition} the solver reports the pose ill-posed). "
+    return ("Condition of the two closed forms at phi = 50 deg: condition = |det M| / (|row "
+            "1| |row 2|) of the 2x2 system M, the sine of the angle between its two "
+            "equations, so 1 = well posed (orthogonal rows) and 0 = singular (parallel rows), "
+            f"the reverse of a condition number's usual sense; below {min_condition} the "
+            "solver reports the pose ill-posed. "
             + describe(*case2) + "; " + describe(*case1) + ".")
 
 
@@ -502,11 +514,14 @@ def trajectory_caption(departure_phi: float | None) -> str:
     >>> "(black) at phi = 49.6 deg and" in trajectory_caption(49.61)
     True
     """
-    return ("Simulated sweep through the singularity (the paper's Fig. 6b is measured): "
+    return ("Simulated sweep through the singularity (the paper's Fig. 6b is measured on the "
+            "real device; this simulation can only be consistent with it): "
             "the 3-sensor estimate (red) leaves the true phi (black)"
             + (f" at phi = {departure_phi:.1f} deg" if departure_phi is not None else "")
             + " and stays on a wrong branch; the 4-sensor closed forms and the tracker "
-              "follow the motion within the noise (bottom: geodesic error).")
+              "follow the motion within the noise (bottom: geodesic error, log scale; the "
+              "two closed forms overlap there, told apart by line style and marker). The "
+              "x axis is the sample, with the true phi at each tick below it.")
 
 
 def phi_flatness(flat: dict) -> str:
@@ -727,7 +742,11 @@ def task_placement_caption(n: int) -> str:
             "the 26 deg cone, phi uniform in [40, 60] deg): the predicted p90 at "
             "each pose, summarised over the poses, for the closed form (CF) and "
             "the MLE with the same four sensors. 'Best at': the share of poses "
-            "where that sensor is the best.")
+            "where that sensor is the best. These shares are over random poses uniform in "
+            "the cone; the workspace maps and the maps of section 2 count the cells of a "
+            "(psi, theta) grid at three values of phi (and section 2 at phi = 50 deg only), "
+            "so the same quantity differs between them by a few tenths of a per cent: they "
+            "sample differently, they do not disagree.")
 
 
 def task_placement(best: str, rows: list[dict]) -> str:
@@ -789,10 +808,11 @@ def three_sensor_bound(bound_rms_deg: float, rms_deg: float) -> str:
             " deg RMS here, and it means nothing. A Cramer-Rao bound linearises the "
             "measurement at the true pose; at the singularity the actuated angles are "
             "stationary in phi, the linearisation has (almost) no information and the "
-            "bound explodes, while the real 3-sensor estimate (given its true mode) errs "
-            f"by {rms_deg:.3g}"
-            " deg RMS: second-order terms still inform it, and its likelihood is "
-            "multi-modal (two assembly modes merge), so no unbiased linear bound applies.")
+            "bound explodes, while the real 3-sensor estimate (given the real root nearest "
+            f"the truth) errs by {rms_deg:.3g}"
+            " deg RMS, most of it from the far-off failures of section 3, where no real root "
+            "is near the truth at all: second-order terms still inform it, and its likelihood "
+            "is multi-modal (two assembly modes merge), so no unbiased linear bound applies.")
 
 
 def agile_eye(n: int, closed_form_ok: float, mle_ok: str, rms_over_bound: str) -> str:

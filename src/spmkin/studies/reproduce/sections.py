@@ -236,7 +236,10 @@ def maps(ctx: Context) -> MapResult:
     reach = result.reachable
     tilt = _tilt(d, result.psi, result.theta)
     cone = reach & (tilt <= 26 * DEG)
-    near_par_cone = float(np.mean(result.near_parallel[cone])) if cone.any() else 0.0
+    # a share of solid angle, not of grid cells: a (psi, theta) cell covers sin(theta)
+    weight = np.broadcast_to(np.abs(np.sin(result.theta))[:, None], cone.shape)
+    near_par_cone = (float(np.sum(weight[cone] * result.near_parallel[cone])
+                           / np.sum(weight[cone])) if cone.any() else 0.0)
     ctx.fig(lambda: figure_maps(result), "maps", prose.maps_caption(near_par_cone))
     c2, c3 = result.condition["theta2A"], result.condition["theta3A"]
     ill2 = float(np.mean(c2[reach] < MIN_CONDITION))
