@@ -11,8 +11,8 @@ from spmkin import Design
 from spmkin.errors import InputError
 from spmkin.studies.reproduce import CLAIMS, Claim, ReproduceOptions, claim, reproduce
 from spmkin.studies.reproduce.claims import COMPARISONS, PAPER, RULES, SPMKIN
-from spmkin.studies.stats import INCONCLUSIVE, NOT_REPRODUCED, REPRODUCED, Interval
 from spmkin.studies.stats import CONSISTENT_IN_SIMULATION as CONSISTENT
+from spmkin.studies.stats import INCONCLUSIVE, NOT_REPRODUCED, REPRODUCED, Interval
 
 
 def test_claims_are_unique_ordered_and_decidable():
