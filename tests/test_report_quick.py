@@ -126,6 +126,18 @@ CHECK_SCRIPT = """<script>
       view_width: window.innerWidth,
       widest_img: Math.max.apply(null, imgs.map(function (i) {
         return i.getBoundingClientRect().right; })),
+      min_scale: Math.min.apply(null, imgs.map(function (i) {
+        return i.getBoundingClientRect().width / i.naturalWidth; })),
+      target_scale: (function () {
+        var f = document.querySelector('figure:target img');
+        return f ? f.getBoundingClientRect().width / f.naturalWidth : null; })(),
+      target_fixed: (function () {
+        var f = document.querySelector('figure:target');
+        return f ? getComputedStyle(f).position : null; })(),
+      alts: imgs.map(function (i) { return i.alt; }),
+      captions_text: Array.prototype.slice.call(
+          document.querySelectorAll('figure figcaption')).map(function (c) {
+            return c.textContent; }),
       left_text_cells: document.querySelectorAll('td.t').length,
       right_text_cells: Array.prototype.slice.call(document.querySelectorAll('td.t'))
                   .filter(function (c) { return getComputedStyle(c).textAlign === 'right'; })
@@ -149,11 +161,11 @@ def _chromium():
     return exe
 
 
-def _render(exe, page, width):
+def _render(exe, page, width, fragment=""):
     cmd = [exe, "--headless=new", "--no-sandbox", "--disable-gpu", "--no-first-run",
            "--disable-extensions", "--host-resolver-rules=MAP * ~NOTFOUND",
            f"--window-size={width},2000", "--virtual-time-budget=10000",
-           "--enable-logging=stderr", "--v=0", "--dump-dom", page.as_uri()]
+           "--enable-logging=stderr", "--v=0", "--dump-dom", page.as_uri() + fragment]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     m = re.search(r'<pre id="__check">(.*?)</pre>', proc.stdout, re.S)
     assert m, f"no check output from chromium: {proc.stderr[-2000:]}"
@@ -187,6 +199,16 @@ def test_report_html_in_headless_chromium(quick, tmp_path, width):
     # readable at this width: no horizontal scrolling of the page, images fit
     assert check["page_width"] <= check["view_width"] + 1, check
     assert check["widest_img"] <= check["view_width"] + 1, check
+    # alt texts are whole captions, not cut at the first full stop ("The paper's Fig")
+    for alt, cap in zip(check["alts"], check["captions_text"], strict=True):
+        assert len(alt) > 40 and alt.rstrip(".")[-20:].strip() in cap.replace("[", "(")\
+            .replace("]", ")"), (alt, cap)
+    if width >= 1200:  # figures shown at 60 % of their size or more: 9 pt text >= 9 px
+        assert check["min_scale"] >= 0.6, check["min_scale"]
+    # click to enlarge: the figure targeted by its link is shown at its full size
+    zoomed, _ = _render(exe, page, width, fragment="#fig-4")
+    assert zoomed["target_fixed"] == "fixed", zoomed["target_fixed"]
+    assert zoomed["target_scale"] is not None and zoomed["target_scale"] >= 0.99
 
 
 def test_reproduce_refuses_bad_sizes(tmp_path, capsys):

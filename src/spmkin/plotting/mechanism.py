@@ -43,7 +43,8 @@ def arc(a: np.ndarray, b: np.ndarray, radius: float = 1.0, n: int = 40) -> np.nd
 
 
 def draw_mechanism(ax, design: Design, R: np.ndarray, theta1=None, color=None, alpha=1.0,
-                   label=None, show_axes=True, sensor: str | None = None) -> None:
+                   label=None, show_axes=True, sensor: str | None = None,
+                   label_sensor: bool = True) -> None:
     """Draw one configuration on a 3D axes. ``color`` None colours the legs A, B, C apart
     (leg palette); joints are marked by kind (circle actuated, square first passive, triangle
     second passive) and ``sensor`` (a passive joint name) gets a ring: the 4th sensor.
@@ -78,12 +79,13 @@ def draw_mechanism(ax, design: Design, R: np.ndarray, theta1=None, color=None, a
     if sensor is not None:
         joint, k = int(sensor[5]), "ABC".index(sensor[6])
         p = w[k] if joint == 2 else 0.92 * v[k]
-        ax.scatter(*p, s=260, facecolors="none", edgecolors="k", linewidths=2.0,
+        ax.scatter(*p, s=150, facecolors="none", edgecolors="k", linewidths=1.8,
                    depthshade=False)
-        tip = p + 0.42 * p / max(float(np.linalg.norm(p)), 1e-9) + np.array([0.0, 0.0, 0.12])
-        ax.plot(*np.stack([p, tip]).T, color="k", lw=0.8)
-        ax.text(*tip, f"4th sensor: {sensor}", fontsize=10, color="k", ha="center",
-                va="bottom", bbox=_LABEL_BOX, zorder=10)
+        if label_sensor:
+            tip = p + 0.42 * p / max(float(np.linalg.norm(p)), 1e-9) + np.array([0, 0, 0.12])
+            ax.plot(*np.stack([p, tip]).T, color="k", lw=0.8)
+            ax.text(*tip, f"4th sensor: {sensor}", fontsize=10, color="k", ha="center",
+                    va="bottom", bbox=_LABEL_BOX, zorder=10)
     tri = 0.92 * np.vstack([v, v[:1]])
     ax.plot(*tri.T, color=color or "0.1", lw=1.5, alpha=alpha, label=label)
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # heavy optional: matplotlib 3-D
@@ -149,7 +151,7 @@ def figure_mechanism(design: Design, rotations, labels=None, colors=None, title=
         draw_mechanism(ax, design, R, color=None if colors is None else colors[i],
                        label=None if labels is None else labels[i], show_axes=(i == 0),
                        alpha=1.0 if len(rotations) == 1 else 0.85,
-                       sensor=sensor if i == 0 else None)
+                       sensor=sensor if i == 0 else None, label_sensor=False)
     handles = _key_handles(sensor, legs=colors is None)
     if labels is not None:  # without colours the legs are coloured apart: a neutral key line
         key = colors if colors is not None else ["#444444"] * len(labels)
@@ -157,40 +159,36 @@ def figure_mechanism(design: Design, rotations, labels=None, colors=None, title=
                    for c, lab in zip(key, labels, strict=False)] + handles
     fig.legend(handles=handles, loc="center left", bbox_to_anchor=(0.67, 0.5), fontsize=9,
                frameon=False)
-    if sensor is not None:
-        azim = _clear_view(design, rotations[0], sensor, elev, azim)
     if title is None:
         psi, theta, phi = np.degrees(euler_from_rotation(rotations[0]))
         title = (f"{design.name}: psi = {psi:.1f} deg, theta = {theta:.1f} deg, "
                  f"phi = {phi:.1f} deg")
     ax.set_title(title, fontsize=11)
     ax.view_init(elev=elev, azim=azim)
+    if sensor is not None:
+        _label_sensor(ax, design, rotations[0], sensor)
     return fig
 
 
-def _clear_view(design: Design, R: np.ndarray, sensor: str, elev: float,
-                azim: float) -> float:
-    """The azimuth (deg) near ``azim`` at which the 4th sensor's joint lies farthest, on the
-    picture, from every other joint marker and base-axis label (so its ring covers none)."""
+def _label_sensor(ax, design: Design, R: np.ndarray, sensor: str) -> None:
+    """The 4th sensor's label, in the picture's plane, pointing at its joint from the side
+    with no other joint (its leader line and text cross no marker)."""
     from mpl_toolkits.mplot3d import proj3d  # heavy optional: matplotlib 3-D
 
     u, w, v = (np.asarray(x) for x in joint_axes(design, R))
     joint, k = int(sensor[5]), "ABC".index(sensor[6])
     target = w[k] if joint == 2 else 0.92 * v[k]
-    others = [p for p in list(u) + list(w) + list(0.92 * v) + list(1.5 * u)
-              if np.linalg.norm(p - target) > 1e-9]
-    best, best_gap = azim, -1.0
-    fig = Figure()
-    ax = fig.add_subplot(projection="3d")
-    _sphere(ax)
-    for a in azim + np.arange(-60.0, 61.0, 5.0):
-        ax.view_init(elev=elev, azim=a)
-        M = ax.get_proj()
-        pts = np.array([proj3d.proj_transform(*p, M)[:2] for p in [target] + others])
-        gap = float(np.min(np.linalg.norm(pts[1:] - pts[0], axis=1)))
-        if gap > best_gap + 1e-3 * (abs(a - azim) > 0):
-            best, best_gap = float(a), gap
-    return best
+    M = ax.get_proj()
+    xy = np.array(proj3d.proj_transform(*target, M)[:2])
+    pts = np.array([proj3d.proj_transform(*p, M)[:2]
+                    for p in list(u) + list(w) + list(0.92 * v) + list(1.5 * u)])
+    away = xy - pts[np.linalg.norm(pts - xy, axis=1) > 1e-9].mean(axis=0)
+    away = away / max(float(np.linalg.norm(away)), 1e-12)
+    ax.annotate(f"4th sensor: {sensor}", xy=tuple(xy), xytext=tuple(70 * away),
+                textcoords="offset points", fontsize=10, ha="center", va="center",
+                bbox=_LABEL_BOX, zorder=10,
+                arrowprops={"arrowstyle": "-", "lw": 0.9, "color": "k",
+                            "shrinkA": 2, "shrinkB": 9})
 
 
 def figure_singular_joints(design: Design, phi_center: float = 50 * math.pi / 180,

@@ -50,7 +50,7 @@ class ReproduceOptions:
     #: the largest sample the power calculation may ask for (the closed forms' claims)
     claims_n_max: int = 50_000
     #: samples of each variant of the sensitivity section (None: the claims' n)
-    sensitivity_n: int | None = None
+    sensitivity_n: int | None = 10_000
     #: only three of the sensitivity variants (the quick run)
     sensitivity_few: bool = False
 

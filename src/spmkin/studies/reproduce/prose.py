@@ -139,9 +139,12 @@ def data_and_reproducibility(design: Design, o: ReproduceOptions, seconds: float
     >>> text.split("`")[-2]
     'spmkin reproduce --design haptic --seed 0 -n 300'
     """
-    return (f"Raw numbers in `data/` (per-sample errors `accuracy_errors.csv`, "
+    return (f"Raw numbers in `data/` (per-sample errors `accuracy_errors.csv` of the "
+            "deciding sample and `accuracy_pilot_errors.csv` of the pilot, "
             "`trajectory.csv`, `maps.csv`, `workspace.csv`, `placement.csv`, `timing.json`, "
-            "`summary.json`), every figure as PNG and SVG in `figures/`. The run took "
+            "`summary.json` with every verdict, sample size, power and sensitivity row), every "
+            "figure as PNG and SVG in `figures/` (the SVGs are byte for byte reproducible). "
+            "The run took "
             f"{seconds:.1f} s. `spmkin reproduce --design "
             f"{design.name} --seed {o.seed} -n {o.n}"
             + (f" --seeds {o.seeds}" if o.seeds > 1 else "")
@@ -173,8 +176,9 @@ MECHANISM_CENTRAL_CAPTION = (
     "joint (circle, the three sensors of the paper's FKM) and two passive joints: "
     "the first (square, theta2K) and the second (triangle, theta3K). The ring "
     "marks the paper's case-2 4th sensor, theta3A; case 1 is the square of leg A. "
-    "Thick arcs: proximal links; thin arcs: distal links. The view is turned so that the "
-    "ring covers no other joint.")
+    "Thick arcs: proximal links; thin arcs: distal links. In this configuration leg A's "
+    "second passive joint lies, on the picture, next to leg B's actuated joint; the ring and "
+    "its label mark the one on the platform triangle.")
 MECHANISM_THREE_PHI_CAPTION = (
     "The paper's Fig. 3b: phi = 40 (green), 50 (black) and 60 deg (blue). Thick arcs are "
     "the proximal links (base axis u_K to the first passive joint w_K), thin arcs the distal "
