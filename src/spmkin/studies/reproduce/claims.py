@@ -234,7 +234,7 @@ CLAIMS: tuple[Claim, ...] = (
           "paired p90 ratio (phi) 3 sensors / case 2",
           "ratio of p90 (phi) vs 3 ('highly' read as more than 3 times)", "above", 3.0,
           quote="adding a 4th sensor highly increase the accuracy of solving the FKM",
-          effect=0.5),
+          effect=0.2),
     Claim("fk3_phi_flat", 4,
           "With 3 sensors the estimated phi barely varies while the platform's phi is varied "
           "about the singular position",

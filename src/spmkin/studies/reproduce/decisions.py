@@ -106,6 +106,14 @@ def sample_sizes(pilot: AccuracyResult, n_boot: int, seed: int, n_max: int) -> d
             assert isinstance(c.threshold, float)
             need = power.n_for_fraction(c.threshold, effect)
             se1 = math.sqrt(c.threshold * (1 - c.threshold))
+        elif cid == "fourth_sensor_gain":
+            # a ratio: its effect is relative (ratio 3 (1 + effect) against 3), on the log
+            # scale where its standard error does not grow with the ratio
+            v = values[cid]
+            log_iv = Interval(math.log(v.value), math.log(max(v.low, 1e-300)),
+                              math.log(v.high)) if v.low > 0 else Interval(0, -math.inf, 0)
+            se1 = power.standard_error(log_iv, pilot.n)
+            need = power.n_for_se(se1, math.log1p(effect))
         else:
             v = values[cid]
             ivs = v if isinstance(v, list) else [v]
@@ -129,7 +137,10 @@ def power_at(claim_id: str, plan_row: dict, n: int) -> float:
     if claim_id in ("case2_90pct_below", "case1_90pct_above"):
         assert isinstance(c.threshold, float)
         return power.fraction_power(n, c.threshold, c.threshold + plan_row["effect"])
-    p = power.normal_power(plan_row["se1"], n, plan_row["effect"])
+    effect = plan_row["effect"]
+    if claim_id == "fourth_sensor_gain":
+        effect = math.log1p(effect)
+    p = power.normal_power(plan_row["se1"], n, effect)
     return p ** 3 if claim_id == "second_joint_better" else p
 
 

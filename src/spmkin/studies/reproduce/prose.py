@@ -861,8 +861,10 @@ def as_built_devices_caption(k: int, ratios, gains) -> str:
             f"test poses): calibrated / true from {r.min():.3f} to {r.max():.3f}, nominal / "
             f"calibrated from {g.min():.1f} to {g.max():.1f}. Each ratio's interval is over "
             "that device's test poses; the claim is decided on the worst device's point "
-            f"value. {k} devices show the spread between devices but do not bound it (a "
-            "larger campaign: `spmkin.calibration.campaign`).")
+            "value. "
+            + (f"{k} devices show the spread between devices but do not bound it"
+               if k > 1 else "One device says nothing of the spread between devices")
+            + " (a larger campaign: `spmkin.calibration.campaign`).")
 
 
 def as_built_intro(o: ReproduceOptions, scale: float) -> str:
@@ -1002,40 +1004,32 @@ def sensitivity_caption() -> str:
             "widens.")
 
 
-def sensitivity_conclusion(record: list[dict]) -> str:
-    """Which verdicts hold over every variant and which move.
+def sensitivity_conclusion(record: list[dict], short: dict[str, str]) -> str:
+    """Which verdicts hold over every variant and which move (``short``: claim id -> its
+    short name).
 
     Examples
     --------
     >>> rec = [{"run": True, "tiers": {"a": "reproduced"}}, {"run": True,
     ...         "tiers": {"a": "inconclusive"}}]
-    >>> "move" in sensitivity_conclusion(rec)
+    >>> "move" in sensitivity_conclusion(rec, {"a": "claim a"})
     True
     """
     runs = [r for r in record if r.get("run")]
     if not runs:
         return "No variant could be run."
     ids = list(runs[0]["tiers"])
-    from .claims import claim as _claim
-
     stable = [c for c in ids if len({r["tiers"][c] for r in runs}) == 1]
     moving = [c for c in ids if c not in stable]
-    name = {c: (_claim(c).statement if c in {x.id for x in _CLAIMS()} else c) for c in ids}
     text = (f"Over the {len(runs)} variants run, "
-            + (f"{len(stable)} verdicts hold ("
-               + "; ".join(f"{name[c]}: {runs[0]['tiers'][c]}" for c in stable) + ")"
+            + (f"{len(stable)} of the {len(ids)} verdicts hold ("
+               + "; ".join(f"{short.get(c, c)}: {runs[0]['tiers'][c]}" for c in stable) + ")"
                if stable else "no verdict holds throughout"))
     if moving:
         text += ("; these move with the window or the link angles: "
-                 + "; ".join(name[c] for c in moving)
+                 + "; ".join(short.get(c, c) for c in moving)
                  + ". Their verdict in Table 1 is a property of spmkin's choices as much as "
                    "of the method.")
     else:
-        text += "."
+        text += ": none depends on the window or the link angles tried."
     return text
-
-
-def _CLAIMS():
-    from .claims import CLAIMS
-
-    return CLAIMS

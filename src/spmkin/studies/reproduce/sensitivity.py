@@ -55,7 +55,8 @@ def sensitivity(ctx: Context, acc: AccuracyResult) -> None:
         unit = "" if cid in ("case2_90pct_below", "case1_90pct_above",
                              "fourth_sensor_gain") else " deg"
         eff = (f"{100 * row['effect']:.1f} points" if unit == "" and cid != "fourth_sensor_gain"
-               else f"{row['effect']:g}{unit}")
+               else f"{100 * row['effect']:.0f} % (ratio 3.6 against 3)"
+               if cid == "fourth_sensor_gain" else f"{row['effect']:g}{unit}")
         rows.append([claim(cid).statement, eff, row["n_required"], n, f"{100 * p:.1f} %"])
     b.para(prose.power_intro(ctx.summary.get("accuracy_n", {}).get("pilot", o.n),
                              o.claims_n_max))
@@ -105,5 +106,5 @@ def sensitivity(ctx: Context, acc: AccuracyResult) -> None:
     b.para(prose.sensitivity_intro(n_s))
     b.table(prose.SENSITIVITY_HEADER + [SHORT[c] for c in SHORT], table,
             caption=prose.sensitivity_caption())
-    b.para(prose.sensitivity_conclusion(record))
+    b.para(prose.sensitivity_conclusion(record, SHORT))
     ctx.summary["sensitivity"] = record
