@@ -345,8 +345,9 @@ def three_sensor_failures(f: dict, n: int) -> str:
 
 
 def cdf_crossing(acc: AccuracyResult) -> dict:
-    """Where case 1's and case 2's geodesic CDFs cross and how often case 2 wins a paired
-    sample: ``{"below_deg": error below which case 1's CDF is higher (None if never),
+    """Where case 2's geodesic CDF separates from case 1's and how often case 2 wins a
+    paired sample: ``{"below_deg": the error below which the two CDFs are within two
+    standard errors of each other somewhere (None if they are apart everywhere),
     "case2_wins": fraction of samples where case 2's error is the smaller}``.
 
     Examples
@@ -358,18 +359,18 @@ def cdf_crossing(acc: AccuracyResult) -> dict:
     """
     import numpy as np
 
-    e1 = acc.errors["theta2A"].geodesic_error
-    e2 = acc.errors["theta3A"].geodesic_error
-    x = np.quantile(np.concatenate([e1[np.isfinite(e1)], e2[np.isfinite(e2)]]),
+    e1 = np.nan_to_num(acc.errors["theta2A"].geodesic_error, nan=np.inf)
+    e2 = np.nan_to_num(acc.errors["theta3A"].geodesic_error, nan=np.inf)
+    n = e1.size
+    x = np.quantile(np.concatenate([e1, e2])[np.isfinite(np.concatenate([e1, e2]))],
                     np.linspace(0.01, 0.99, 99))
     F1 = np.array([np.mean(e1 <= v) for v in x])
     F2 = np.array([np.mean(e2 <= v) for v in x])
-    above = F1 > F2
-    below = None
-    if above.any() and not above.all():
-        first_not = int(np.argmax(~above)) if above[0] else None
-        below = None if first_not is None else float(np.degrees(x[first_not]))
-    wins = float(np.mean(np.nan_to_num(e2, nan=np.inf) < np.nan_to_num(e1, nan=np.inf)))
+    F = (F1 + F2) / 2
+    apart = (F2 - F1) > 2 * np.sqrt(2 * F * (1 - F) / n)
+    close = np.flatnonzero(~apart)
+    below = None if close.size == 0 else float(np.degrees(x[close[-1]]))
+    wins = float(np.mean(e2 < e1))
     return {"below_deg": below, "case2_wins": wins}
 
 
@@ -415,21 +416,20 @@ def cdf_cases_caption(phi_tier: str, geodesic_tier: str, case2_p90: str,
     ...                          {"below_deg": 0.05, "case2_wins": 0.52})
     >>> "by its p90, case 2's CDF lies left of (is better than) case 1's in phi" in text
     True
-    >>> "below about 0.05 deg" in text
+    >>> "up to about 0.05 deg" in text
     True
     """
     cross = cross or {}
     crossing = ""
     if cross.get("below_deg") is not None:
-        crossing = (f" The geodesic curves cross: case 1's CDF is higher below about "
-                    f"{cross['below_deg']:.2g} deg (case 1 has more small errors), case 2's "
-                    "above it, so 'more accurate' holds for the upper percentiles, not for "
-                    "the whole distribution")
+        crossing = (" The geodesic curves are not apart everywhere: up to about "
+                    f"{cross['below_deg']:.2g} deg they lie within two standard errors of "
+                    "each other, and case 2 "
+                    "leads only above it: 'more accurate' holds for the upper percentiles, "
+                    "not for the whole distribution.")
     if "case2_wins" in cross:
-        crossing += (("." if not crossing else ";") + f" case 2's error is the smaller in "
-                     f"{100 * cross['case2_wins']:.0f} % of the paired samples")
-    if crossing:
-        crossing += "."
+        crossing += (f" Case 2's error is the smaller in {100 * cross['case2_wins']:.0f} % "
+                     "of the paired samples.")
     return ("The paper's Fig. 5a with 95 % bands (pointwise exact binomial); by its p90, "
             f"case 2's CDF {SAY_BETTER[phi_tier]} in phi (left) and "
             f"{SAY_BETTER[geodesic_tier]} in the geodesic metric (right)." + crossing
