@@ -24,7 +24,7 @@ from .trajectory import TrajectoryResult
 TASK_CONE_DEG = 26.0
 
 
-def _legend_below(fig, ax_or_handles, ncols: int = 2, y: float = 0.0, fontsize: int = 8):
+def _legend_below(fig, ax_or_handles, ncols: int = 2, y: float = 0.0, fontsize: int = 9):
     if isinstance(ax_or_handles, list):
         handles = ax_or_handles
     else:
@@ -126,7 +126,9 @@ def figure_placement(rows: list[dict], title: str) -> Figure:
                                if n == "theta3A" else "") for n in names],
                       rotation=25, ha="right", fontsize=8)
         ax.set_ylabel(f"{what} (deg)")
-        ax.set_ylim(0, None)
+        top = max(float(r[f"{m}_p90"].high) for r in rows for m in ("geo", "phi")
+                  if np.isfinite(r[f"{m}_p90"].high))
+        ax.set_ylim(0, 1.08 * top)  # both panels on one scale, every bar whole
         ax.yaxis.set_tick_params(labelleft=True)
         ax.set_title(f"{what}: p90 (bar), median (dot), 95 % intervals", fontsize=9)
     handles = [Patch(facecolor=leg_color(k), edgecolor="k", label=f"leg {k}") for k in "ABC"]
