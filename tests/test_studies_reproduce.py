@@ -110,6 +110,20 @@ def test_an_interrupted_run_keeps_the_previous_report_and_says_incomplete(tmp_pa
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rep", "rep.interrupted"]
 
 
+def test_replace_moves_the_new_run_in_and_the_old_one_out(tmp_path):
+    from spmkin.studies.reproduce.run import _replace
+
+    out, new = tmp_path / "rep", tmp_path / ".new"
+    out.mkdir()
+    (out / "stale.csv").write_text("old")
+    new.mkdir()
+    (new / "report.md").write_text("new")
+    _replace(new, out)
+    assert sorted(p.name for p in out.iterdir()) == ["report.md"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]
+
+
+@pytest.mark.slow  # a whole smoke run: about a minute on a shared machine
 def test_a_complete_run_replaces_the_previous_report_whole(tmp_path):
     out = tmp_path / "rep"
     out.mkdir()
