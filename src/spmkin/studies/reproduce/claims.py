@@ -213,8 +213,7 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("case1_p90_above", 3,
           "Case 1 (theta2A), lenient reading: its 90th percentile is above 0.1 deg",
           "p90 of the case-1 phi errors (deg)", "p90 vs 0.1 deg", "above", 0.1,
-          quote="the error in 90% of sample of case 1 is bigger than 0.1° (read as: 10 % of "
-                "the samples err by more than 0.1°)", effect=0.005),
+          quote="the error in 90% of sample of case 1 is bigger than 0.1°", effect=0.005),
     Claim("case2_better_phi", 3,
           "The second passive joint (case 2) is more accurate than the first (case 1), in the "
           "paper's self-rotation error",

@@ -84,7 +84,9 @@ def introduction(design: Design, o: ReproduceOptions) -> str:
         f"Seed {o.seed}"
         + (f" (and {o.seeds - 1} more seeds, {o.seed}..{o.seed + o.seeds - 1})"
            if o.seeds > 1 else "")
-        + f", n = {o.n} samples, sensor noise normal with sigma = "
+        + f", n = {o.n} samples (the pilot; the accuracy claims are decided on a larger "
+        "sample, its size from a power calculation: sections 3 and 11), sensor noise normal "
+        "with sigma = "
         f"{math.degrees(o.sigma):.4g} deg. Angles in degrees. Every fraction and quantile "
         "carries its 95 % interval in brackets (exact binomial for fractions, order "
         "statistics for quantiles, paired bootstrap for differences and ratios).")
@@ -338,8 +340,8 @@ def three_sensor_failures(f: dict, n: int) -> str:
             f"({pct(f['fraction'])}) err by more than 10 deg, by {f['median_error_deg']:.0f} "
             "deg (median): these are not noise but a different orientation. All of them have "
             f"a true phi between {f['phi_min_deg']:.1f} and {f['phi_max_deg']:.1f} deg, next "
-            "to the singular phi = 50 deg, where two assembly modes merge; there the noise "
-            "turns the pair of real roots nearest the truth into a complex pair, and the "
+            "to the singular phi = 50 deg, where two assembly modes merge; there the noise can "
+            "turn the pair of real roots nearest the truth into a complex pair, and the "
             "nearest real root left is far away. The 3-sensor FKM is given the root nearest "
             "the truth, which no real device could pick, and still has none near it.")
 
