@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -57,7 +58,10 @@ def add_commands(sub, design_help: str) -> None:
                    help=f"accuracy-study samples, 10 to {MAX_SAMPLES} (default: 1000, "
                         "or 300 with --quick)")
     p.add_argument("--sigma-deg", type=sigma, default=0.04, help=sigma_help)
-    p.add_argument("--quick", action="store_true", help="small sizes (a smoke test, < 30 s)")
+    p.add_argument("--quick", action="store_true",
+                   help="small sizes: a smoke test whose verdicts decide less (about 1-4 min "
+                        "on a shared 2-core machine with a warm compile cache; the first run "
+                        "compiles every kernel first, minutes more)")
     # h-report: repeat the accuracy Monte Carlo over K seeds (seed .. seed + K - 1)
     p.add_argument("--seeds", type=int_in(1, 1000), default=1, metavar="K",
                    help="repeat the accuracy study over K seeds (seed .. seed + K - 1) and "
@@ -140,26 +144,33 @@ def cmd_reproduce(args: argparse.Namespace, run=None) -> int:
                                      sigma=args.sigma_deg * DEG))
     print(f"spmkin reproduce: design {design.name}, seed {options.seed}, "
           f"n = {options.n}, sigma = {args.sigma_deg} deg -> {args.out}/")
-    bar = tqdm(total=7, unit="study", file=sys.stderr, disable=None)
+    # a terminal gets a progress bar; anything else (a log, a pipe, CI) a line per step with
+    # the elapsed time, flushed, so a long first run (kernels compiling) is never silent
+    tty = sys.stderr.isatty()
+    bar = tqdm(unit="step", file=sys.stderr, disable=not tty)
     started: list[str] = []
+    t0 = time.perf_counter()
 
-    def progress(msg: str) -> None:  # called as each study starts
+    def progress(msg: str) -> None:  # called as each step starts
         if started:
             bar.update(1)
         started.append(msg)
         bar.set_description(msg)
+        if not tty:
+            print(f"[{len(started)}] {time.perf_counter() - t0:7.1f} s  {msg}",
+                  file=sys.stderr, flush=True)
 
     try:
         summary = run(design, Path(args.out), options, progress=progress,
                       **_fusion_extras())
     except KeyboardInterrupt:
         bar.close()
-        print(f"interrupted: the finished studies are in {args.out}/report.md",
-              file=sys.stderr)
+        print(f"interrupted: {args.out}/ is left as it was; the finished studies are in "
+              f"{args.out}.interrupted/report.md, marked incomplete", file=sys.stderr)
         return 130
-    bar.update(bar.total - bar.n)
+    bar.update(1)
     bar.close()
-    for c in summary["claims"] + summary.get("spmkin_claims", []):  # h-report: 3 tiers
+    for c in summary["claims"] + summary.get("spmkin_claims", []):  # h-report: 4 tiers
         print(f"  [{c.get('verdict', 'reproduced' if c['reproduced'] else 'not reproduced')}] "
               f"{c['claim']}: {c['measured']}")
     print(f"report: {args.out}/report.md and {args.out}/report.html "
@@ -208,12 +219,10 @@ def cmd_study(args: argparse.Namespace) -> int:
         acc = run_accuracy(design, n=args.samples, sigma=sigma, seed=args.seed,
                            estimators=(FK3,) + tuple(passive_estimator(s) for s in sensors),
                            extra=_fusion_extras()["accuracy_extra"])
-        print(f"{'estimator':34s} {'fails':>5s} {'phi p50':>9s} {'phi p90':>9s} "
-              f"{'<0.1deg':>8s} {'geo p90':>9s}  (deg)")
-        for r in acc.table():
-            print(f"{r['label']:34s} {r['failures']:5d} {r['phi_p50_deg']:9.4f} "
-                  f"{r['phi_p90_deg']:9.4f} {100 * r['phi_frac_below']:7.1f}% "
-                  f"{r['geodesic_p90_deg']:9.4f}")
+        from ..studies.reproduce.measures import accuracy_lines  # start-up
+
+        for line in accuracy_lines(acc):
+            print(line)
         if out:
             from ..studies.figures import figure_cdf  # heavy optional: matplotlib
             from ..studies.reproduce import save_figure, write_accuracy  # start-up
@@ -227,9 +236,10 @@ def cmd_study(args: argparse.Namespace) -> int:
 
         traj = run_trajectory(design, n=args.samples, sigma=sigma, seed=args.seed,
                               extra=_fusion_extras()["trajectory_extra"])
-        for r in trajectory_summary(traj):
-            print(f"{r['label']:34s} median {r['median_geodesic_deg']:.4f} deg, max "
-                  f"{r['max_geodesic_deg']:.4f} deg, mode jumps {r['mode_jumps']}")
+        from ..studies.reproduce.measures import trajectory_lines  # start-up
+
+        for line in trajectory_lines(trajectory_summary(traj), traj.phi_true.size):
+            print(line)
         if out:
             from ..studies.figures import figure_trajectory  # heavy optional: matplotlib
             from ..studies.reproduce import save_figure, write_trajectory  # start-up

@@ -199,3 +199,43 @@ def paired_rms_ratio(a: np.ndarray, b: np.ndarray, n_boot: int, seed: int) -> In
     boot = np.sqrt(np.mean(a[idx] ** 2, axis=1) / np.mean(b[idx] ** 2, axis=1))
     point = float(np.sqrt(np.mean(a ** 2) / np.mean(b ** 2)))
     return Interval(point, float(np.quantile(boot, 0.025)), float(np.quantile(boot, 0.975)))
+
+
+def _cell(v: float, failures: int) -> str:
+    return f"{v:9.4f}" if np.isfinite(v) else f"{'> ' + str(failures):>9s}"
+
+
+def accuracy_lines(acc: AccuracyResult) -> list[str]:
+    """The lines ``spmkin study accuracy`` prints: how phi is measured on this design, a
+    header, one row per estimator, and in words what an estimator could not compute.
+
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> from spmkin.studies.accuracy import run_accuracy
+    >>> lines = accuracy_lines(run_accuracy(Design.preset("orbita3d"), n=20))
+    >>> "twist about the design's symmetry axis" in lines[0], any("nan" in ln for ln in lines)
+    (True, False)
+    """
+    if acc.phi_metric == "ZXZ phi":
+        out = ["self-rotation error: the ZXZ Euler angle phi (the paper's measure)"]
+    else:
+        out = ["self-rotation error: the twist about the design's symmetry axis (the central "
+               "position is at the ZXZ angles' own singularity, theta = 0, where the ZXZ phi "
+               "means nothing)"]
+    out.append(f"{'estimator':34s} {'fails':>5s} {'phi p50':>9s} {'phi p90':>9s} "
+               f"{'<0.1deg':>8s} {'geo p90':>9s}  (deg)")
+    for r in acc.table():
+        if r["failures"] == r["n"]:
+            out.append(f"{r['label']:34s} {r['failures']:5d}  no estimate at any of the "
+                       f"{r['n']} samples (the estimator failed everywhere)")
+            continue
+
+        k = int(r["failures"])
+        out.append(f"{r['label']:34s} {k:5d} {_cell(r['phi_p50_deg'], k)} "
+                   f"{_cell(r['phi_p90_deg'], k)} {100 * r['phi_frac_below']:7.1f}% "
+                   f"{_cell(r['geodesic_p90_deg'], k)}")
+    if any(0 < r["failures"] < r["n"] for r in acc.table()):
+        out.append("a quantile shown as '> k' is not computed: the k failures, counted as "
+                   "infinite errors, reach it")
+    return out
