@@ -114,12 +114,17 @@ def test_replace_moves_the_new_run_in_and_the_old_one_out(tmp_path):
     from spmkin.studies.reproduce.run import _replace
 
     out, new = tmp_path / "rep", tmp_path / ".new"
-    out.mkdir()
-    (out / "stale.csv").write_text("old")
-    new.mkdir()
+    (out / "data").mkdir(parents=True)
+    (out / "data" / "stale.csv").write_text("a file of an earlier run")
+    (out / "report.md").write_text("old")
+    (out / "notes.txt").write_text("the user's own file")
+    (new / "data").mkdir(parents=True)
+    (new / "data" / "summary.json").write_text("{}")
     (new / "report.md").write_text("new")
     _replace(new, out)
-    assert sorted(p.name for p in out.iterdir()) == ["report.md"]
+    assert sorted(p.name for p in out.iterdir()) == ["data", "notes.txt", "report.md"]
+    assert [p.name for p in (out / "data").iterdir()] == ["summary.json"]
+    assert (out / "report.md").read_text() == "new"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]
 
 
@@ -127,9 +132,10 @@ def test_replace_moves_the_new_run_in_and_the_old_one_out(tmp_path):
 def test_a_complete_run_replaces_the_previous_report_whole(tmp_path):
     out = tmp_path / "rep"
     out.mkdir()
-    (out / "stale.csv").write_text("a file of an earlier run")
+    (out / "data").mkdir()
+    (out / "data" / "stale.csv").write_text("a file of an earlier run")
     reproduce(Design.preset("haptic"), out, ReproduceOptions.smoke())
-    assert not (out / "stale.csv").exists()  # nothing of the earlier run is listed as new
+    assert not (out / "data" / "stale.csv").exists()  # nothing of the earlier run is left
     assert (out / "report.md").exists() and (out / "data" / "summary.json").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]
 

@@ -5,7 +5,8 @@ the closing section, and the files (``report.md``, ``report.html``, ``data/summa
 The output is atomic: the run writes into a fresh temporary folder beside ``out_dir`` and
 only a complete run replaces ``out_dir`` with it (the previous report is moved aside, the new
 one moved in, the old one deleted), so a previous report stays whole until the new one is
-complete, and no file of an earlier run is left among the new ones. An interrupted run
+complete, and no file of an earlier run is left among the new ones (files of the user's
+beside the report's own are kept). An interrupted run
 (Ctrl-C) leaves ``out_dir`` as it was and writes what it finished, marked incomplete, into
 ``<out_dir>.interrupted/``."""
 
@@ -81,15 +82,31 @@ def assemble(ctx: Context) -> Report:
     return rep
 
 
+#: What a run writes into its folder (replaced whole; anything else there is left alone).
+OUTPUTS = ("figures", "data", "report.html", "report.md")
+
+
 def _replace(new: Path, out: Path) -> None:
-    """Move the complete run ``new`` to ``out``, the previous ``out`` kept until then."""
-    old = None
-    if out.exists():
-        old = out.with_name(f".{out.name}.old-{time.time_ns()}")
-        out.rename(old)
-    new.rename(out)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+    """Move the complete run ``new`` to ``out``. A missing ``out`` becomes ``new``; else each
+    of :data:`OUTPUTS` is replaced whole (the previous one moved aside until the new one is
+    in, ``report.md`` last), so nothing of an earlier run is left in ``figures/`` or
+    ``data/``, and files of the user's beside them are kept."""
+    if not out.exists():
+        new.rename(out)
+        return
+    stamp = time.time_ns()
+    old = []
+    for name in OUTPUTS:
+        if not (new / name).exists():
+            continue
+        if (out / name).exists():
+            aside = out / f".{name}.old-{stamp}"
+            (out / name).rename(aside)
+            old.append(aside)
+        (new / name).rename(out / name)
+    for p in old:
+        shutil.rmtree(p) if p.is_dir() else p.unlink()
+    shutil.rmtree(new, ignore_errors=True)
 
 
 def reproduce(design: Design, out_dir: Path, options: ReproduceOptions,
