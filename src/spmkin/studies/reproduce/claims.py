@@ -249,7 +249,8 @@ CLAIMS: tuple[Claim, ...] = (
           "max error vs 1 deg (one simulated sweep)", "rule",
           quote="[...] the variation of φ is noted.", experimental=True),
     Claim("fk4_under_1ms", 5, "4-sensor FKM: a single call takes less than 1 ms",
-          "slowest round's time of one 4-sensor call (s)", "slowest round vs 1 ms",
+          "time of one 4-sensor call (s): the upper 95 % bound of the median over the rounds, "
+          "the larger of the two poses", "upper bound vs 1 ms",
           "value_below", 1e-3,
           quote="The duration of a single call on a PC (2 core 3.17 GHz) is less than 1 ms"),
     Claim("fk3_100x_slower", 5,

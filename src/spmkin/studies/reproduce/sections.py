@@ -518,11 +518,12 @@ def timing(ctx: Context) -> None:
     b.para(prose.timing_discussion(gen["ratio"]["median"], sing["ratio"]["median"],
                                    bt["ratio"]["median"], gen["fk3_s"]["median"],
                                    bt["fk3_s"]["median"]))
+    fk4_high = max(p["fk4_s"]["high"] for p in t["poses"].values())
     fk4_max = max(p["fk4_s"]["max"] for p in t["poses"].values())
     ctx.summary["claims"].append(claim("fk4_under_1ms").result(
         f"{gen['fk4_s']['median'] * 1e6:.2f} us generic, "
-        f"{sing['fk4_s']['median'] * 1e6:.2f} us singular (slowest round "
-        f"{fk4_max * 1e6:.2f} us)", fk4_max))
+        f"{sing['fk4_s']['median'] * 1e6:.2f} us singular (upper 95 % bound "
+        f"{fk4_high * 1e6:.2f} us; slowest round {fk4_max * 1e6:.2f} us)", fk4_high))
     g = gen["ratio"]
     ctx.summary["claims"].append(claim("fk3_100x_slower").result(
         f"one call: x{ratio(g)} generic, x{ratio(sing['ratio'])} singular; 3 sensors "
