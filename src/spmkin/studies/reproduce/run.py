@@ -24,6 +24,7 @@ from ...report import Report
 from . import prose, sections
 from .files import json_default
 from .options import ReproduceOptions
+from .physics_section import physics
 from .sections import Context
 from .sensitivity import sensitivity
 
@@ -34,6 +35,7 @@ def _run_sections(ctx: Context) -> None:
     maps = sections.maps(ctx)
     acc, pilot = sections.accuracy(ctx)
     traj = sections.trajectory(ctx)
+    physics(ctx)
     sections.timing(ctx)
     ctx.body.heading(prose.BEYOND_HEADING)
     ctx.body.para(prose.BEYOND)
