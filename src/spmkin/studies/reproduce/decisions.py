@@ -184,7 +184,7 @@ def variant_design(alpha1_deg: float, alpha2_deg: float) -> Design:
 #: The variants of the sensitivity section: (label, alpha1, alpha2 (deg), half-width of the
 #: phi window (deg), its centre: "50" or "singular" (the variant's own singular phi)).
 VARIANTS = (
-    ("reconstruction, phi in [40, 60] (the run)", 50.0, 105.0, 10.0, "50"),
+    ("reconstruction, phi in [40, 60] (the run's choices)", 50.0, 105.0, 10.0, "50"),
     ("phi in [45, 55]", 50.0, 105.0, 5.0, "50"),
     ("phi in [48, 52]", 50.0, 105.0, 2.0, "50"),
     ("phi in [30, 70]", 50.0, 105.0, 20.0, "50"),
