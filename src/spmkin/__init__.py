@@ -34,7 +34,11 @@ from .rotations import (
     geodesic_angle,
     quaternion_from_rotation,
     rotation_from_euler,
+    rotation_from_quaternion,
     rotation_from_rotvec,
+    rotation_from_rpy,
+    rotvec_from_rotation,
+    rpy_from_rotation,
     wrap_angle,
 )
 from .sensors import (
@@ -47,6 +51,8 @@ from .sensors import (
 from .status import Status
 
 __all__ = [
+    "rotation_from_quaternion", "rotation_from_rpy", "rotvec_from_rotation",
+    "rpy_from_rotation",
     "__version__",
     "ACTUATED", "ALL_SENSORS", "Calibration", "calibrate", "calibration", "Design",
     "JointLimits", "Legs", "Status", "status", "JacobianResult", "velocity_analysis",
