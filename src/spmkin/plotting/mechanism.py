@@ -22,6 +22,8 @@ if TYPE_CHECKING:
 
 #: Markers of the joints in the drawings (actuated, first passive, second passive).
 JOINT_MARKERS = {1: "o", 2: "s", 3: "^"}
+#: Labels sit on a white box so no line crosses their text.
+_LABEL_BOX = {"facecolor": "white", "edgecolor": "none", "alpha": 0.85, "pad": 1.5}
 
 
 def arc(a: np.ndarray, b: np.ndarray, radius: float = 1.0, n: int = 40) -> np.ndarray:
@@ -41,7 +43,8 @@ def arc(a: np.ndarray, b: np.ndarray, radius: float = 1.0, n: int = 40) -> np.nd
 
 
 def draw_mechanism(ax, design: Design, R: np.ndarray, theta1=None, color=None, alpha=1.0,
-                   label=None, show_axes=True, sensor: str | None = None) -> None:
+                   label=None, show_axes=True, sensor: str | None = None,
+                   label_sensor: bool = True) -> None:
     """Draw one configuration on a 3D axes. ``color`` None colours the legs A, B, C apart
     (leg palette); joints are marked by kind (circle actuated, square first passive, triangle
     second passive) and ``sensor`` (a passive joint name) gets a ring: the 4th sensor.
@@ -65,10 +68,10 @@ def draw_mechanism(ax, design: Design, R: np.ndarray, theta1=None, color=None, a
         c = color or LEG_COLORS[k]
         if show_axes and not (coaxial and k > 0):
             ax.plot(*np.stack([np.zeros(3), 1.35 * u[k]]).T, color="0.25", lw=2.5, alpha=alpha)
-            ax.text(*(1.45 * u[k]), "uA = uB = uC (coaxial)" if coaxial else "u" + "ABC"[k],
-                    fontsize=9, color="0.25")
+            ax.text(*(1.5 * u[k]), "uA = uB = uC (coaxial)" if coaxial else "u" + "ABC"[k],
+                    fontsize=10, color="0.15", bbox=_LABEL_BOX, zorder=10)
         ax.plot(*arc(u[k], w[k], 1.0).T, color=c, lw=3.0, alpha=alpha)        # proximal
-        ax.plot(*arc(w[k], v[k], 0.92).T, color=c, lw=2.0, alpha=alpha, ls="-")  # distal
+        ax.plot(*arc(w[k], v[k], 0.92).T, color=c, lw=1.2, alpha=alpha, ls="-")  # distal
         ax.plot(*np.stack([0.92 * w[k], 1.0 * w[k]]).T, color=c, lw=1.0, alpha=alpha)
         for joint, p, size in ((1, u[k], 34), (2, w[k], 34), (3, 0.92 * v[k], 40)):
             ax.scatter(*p, color=c, s=size, alpha=alpha, depthshade=False,
@@ -76,10 +79,13 @@ def draw_mechanism(ax, design: Design, R: np.ndarray, theta1=None, color=None, a
     if sensor is not None:
         joint, k = int(sensor[5]), "ABC".index(sensor[6])
         p = w[k] if joint == 2 else 0.92 * v[k]
-        ax.scatter(*p, s=260, facecolors="none", edgecolors="k", linewidths=2.0,
+        ax.scatter(*p, s=150, facecolors="none", edgecolors="k", linewidths=1.8,
                    depthshade=False)
-        ax.text(*(p + np.array([0.0, 0.0, 0.22])), f"4th sensor: {sensor}", fontsize=9,
-                color="k", ha="center")
+        if label_sensor:
+            tip = p + 0.42 * p / max(float(np.linalg.norm(p)), 1e-9) + np.array([0, 0, 0.12])
+            ax.plot(*np.stack([p, tip]).T, color="k", lw=0.8)
+            ax.text(*tip, f"4th sensor: {sensor}", fontsize=10, color="k", ha="center",
+                    va="bottom", bbox=_LABEL_BOX, zorder=10)
     tri = 0.92 * np.vstack([v, v[:1]])
     ax.plot(*tri.T, color=color or "0.1", lw=1.5, alpha=alpha, label=label)
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # heavy optional: matplotlib 3-D
@@ -108,7 +114,9 @@ def _key_handles(sensor: str | None, legs: bool):
     if legs:
         h += [Line2D([], [], color=c, lw=3, label=f"leg {k}")
               for k, c in zip("ABC", LEG_COLORS, strict=True)]
-    h += [Line2D([], [], ls="", marker=JOINT_MARKERS[1], color="0.5", mec="k",
+    h += [Line2D([], [], color="0.3", lw=3.0, label="thick arc: proximal link (u_K to w_K)"),
+          Line2D([], [], color="0.3", lw=1.2, label="thin arc: distal link (w_K to v_K)"),
+          Line2D([], [], ls="", marker=JOINT_MARKERS[1], color="0.5", mec="k",
                  label="actuated joint (theta1K, sensor)"),
           Line2D([], [], ls="", marker=JOINT_MARKERS[2], color="0.5", mec="k",
                  label="1st passive joint (theta2K)"),
@@ -143,7 +151,7 @@ def figure_mechanism(design: Design, rotations, labels=None, colors=None, title=
         draw_mechanism(ax, design, R, color=None if colors is None else colors[i],
                        label=None if labels is None else labels[i], show_axes=(i == 0),
                        alpha=1.0 if len(rotations) == 1 else 0.85,
-                       sensor=sensor if i == 0 else None)
+                       sensor=sensor if i == 0 else None, label_sensor=False)
     handles = _key_handles(sensor, legs=colors is None)
     if labels is not None:  # without colours the legs are coloured apart: a neutral key line
         key = colors if colors is not None else ["#444444"] * len(labels)
@@ -157,7 +165,30 @@ def figure_mechanism(design: Design, rotations, labels=None, colors=None, title=
                  f"phi = {phi:.1f} deg")
     ax.set_title(title, fontsize=11)
     ax.view_init(elev=elev, azim=azim)
+    if sensor is not None:
+        _label_sensor(ax, design, rotations[0], sensor)
     return fig
+
+
+def _label_sensor(ax, design: Design, R: np.ndarray, sensor: str) -> None:
+    """The 4th sensor's label, in the picture's plane, pointing at its joint from the side
+    with no other joint (its leader line and text cross no marker)."""
+    from mpl_toolkits.mplot3d import proj3d  # heavy optional: matplotlib 3-D
+
+    u, w, v = (np.asarray(x) for x in joint_axes(design, R))
+    joint, k = int(sensor[5]), "ABC".index(sensor[6])
+    target = w[k] if joint == 2 else 0.92 * v[k]
+    M = ax.get_proj()
+    xy = np.array(proj3d.proj_transform(*target, M)[:2])
+    pts = np.array([proj3d.proj_transform(*p, M)[:2]
+                    for p in list(u) + list(w) + list(0.92 * v) + list(1.5 * u)])
+    away = xy - pts[np.linalg.norm(pts - xy, axis=1) > 1e-9].mean(axis=0)
+    away = away / max(float(np.linalg.norm(away)), 1e-12)
+    ax.annotate(f"4th sensor: {sensor}", xy=tuple(xy), xytext=tuple(70 * away),
+                textcoords="offset points", fontsize=10, ha="center", va="center",
+                bbox=_LABEL_BOX, zorder=10,
+                arrowprops={"arrowstyle": "-", "lw": 0.9, "color": "k",
+                            "shrinkA": 2, "shrinkB": 9})
 
 
 def figure_singular_joints(design: Design, phi_center: float = 50 * math.pi / 180,

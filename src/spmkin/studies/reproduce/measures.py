@@ -10,7 +10,7 @@ import numpy as np
 
 from ...sensors import PASSIVE
 from ..accuracy import AccuracyResult, EstimatorErrors
-from ..stats import Interval, fraction_below, paired_quantile_difference, quantile_interval
+from ..stats import LEVEL, Interval, fraction_below, paired_quantile_difference, quantile_interval
 from ..trajectory import TrajectoryResult
 from .options import DEG, THRESHOLD
 
@@ -109,13 +109,43 @@ def trajectory_summary(traj: TrajectoryResult) -> list[dict]:
     """
     rows = []
     for key, tr in traj.tracks.items():
-        step = np.abs(np.diff(np.unwrap(np.nan_to_num(tr.phi))))
+        e = tr.geodesic_error[np.isfinite(tr.geodesic_error)]
+        ok = np.isfinite(tr.phi)
+        step = np.abs(np.diff(np.unwrap(tr.phi[ok]))) if ok.sum() > 1 else np.zeros(0)
         jumps = int(np.sum(step > 5 * DEG))
         rows.append({"estimator": key, "label": tr.estimator.label,
-                     "median_geodesic_deg": float(np.degrees(np.nanmedian(tr.geodesic_error))),
-                     "max_geodesic_deg": float(np.degrees(np.nanmax(tr.geodesic_error))),
-                     "mode_jumps": jumps, "lost_samples": int(tr.lost.sum())})
+                     "median_geodesic_deg": float(np.degrees(np.median(e))) if e.size
+                     else float("nan"),
+                     "max_geodesic_deg": float(np.degrees(e.max())) if e.size
+                     else float("nan"),
+                     "mode_jumps": jumps, "lost_samples": int(tr.lost.sum()),
+                     "estimated_samples": int(e.size)})
     return rows
+
+
+def trajectory_lines(rows: list[dict], n: int) -> list[str]:
+    """One line per estimator of :func:`trajectory_summary`, saying in words what it could
+    not compute (no NaN printed).
+
+    Examples
+    --------
+    >>> rows = [{"label": "case 1: theta2A", "median_geodesic_deg": float("nan"),
+    ...          "max_geodesic_deg": float("nan"), "mode_jumps": 0, "lost_samples": 11,
+    ...          "estimated_samples": 0}]
+    >>> trajectory_lines(rows, 11)[0]
+    'case 1: theta2A                    no estimate at any of the 11 samples (every one lost)'
+    """
+    out = []
+    for r in rows:
+        k = r.get("estimated_samples", n)
+        if k == 0:
+            out.append(f"{r['label']:34s} no estimate at any of the {n} samples (every one "
+                       "lost)")
+            continue
+        partial = "" if k == n else f" (over the {k} of {n} samples it estimated)"
+        out.append(f"{r['label']:34s} median {r['median_geodesic_deg']:.4f} deg, max "
+                   f"{r['max_geodesic_deg']:.4f} deg, mode jumps {r['mode_jumps']}{partial}")
+    return out
 
 
 def departure_sample(traj: TrajectoryResult, key: str = "fk3",
@@ -139,7 +169,7 @@ def departure_sample(traj: TrajectoryResult, key: str = "fk3",
     return int(hit[0]) if hit.size else None
 
 
-def case1_fraction_above(err: EstimatorErrors) -> Interval:
+def case1_fraction_above(err: EstimatorErrors, level: float = LEVEL) -> Interval:
     """Fraction of the phi errors above :data:`THRESHOLD` (a failure counts as above), with its
     exact interval: the paper's case-1 claim read as written.
 
@@ -151,4 +181,61 @@ def case1_fraction_above(err: EstimatorErrors) -> Interval:
     >>> bool(0.0 <= iv.low <= iv.value <= iv.high <= 1.0)
     True
     """
-    return fraction_below(-np.nan_to_num(err.phi_error, nan=np.inf), -THRESHOLD)
+    return fraction_below(-np.nan_to_num(err.phi_error, nan=np.inf), -THRESHOLD, level)
+
+
+def paired_rms_ratio(a: np.ndarray, b: np.ndarray, n_boot: int, seed: int) -> Interval:
+    """RMS(a) / RMS(b) of two error samples on the same poses (NaN, no fit, dropped from
+    both), with a paired bootstrap interval.
+
+    Examples
+    --------
+    >>> paired_rms_ratio(np.full(10, 2.0), np.ones(10), 20, 0)
+    Interval(value=2.0, low=2.0, high=2.0)
+    """
+    keep = np.isfinite(a) & np.isfinite(b)
+    a, b = np.asarray(a)[keep], np.asarray(b)[keep]
+    idx = np.random.default_rng(seed).integers(0, a.size, (n_boot, a.size))
+    boot = np.sqrt(np.mean(a[idx] ** 2, axis=1) / np.mean(b[idx] ** 2, axis=1))
+    point = float(np.sqrt(np.mean(a ** 2) / np.mean(b ** 2)))
+    return Interval(point, float(np.quantile(boot, 0.025)), float(np.quantile(boot, 0.975)))
+
+
+def _cell(v: float, failures: int) -> str:
+    return f"{v:9.4f}" if np.isfinite(v) else f"{'> ' + str(failures):>9s}"
+
+
+def accuracy_lines(acc: AccuracyResult) -> list[str]:
+    """The lines ``spmkin study accuracy`` prints: how phi is measured on this design, a
+    header, one row per estimator, and in words what an estimator could not compute.
+
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> from spmkin.studies.accuracy import run_accuracy
+    >>> lines = accuracy_lines(run_accuracy(Design.preset("orbita3d"), n=20))
+    >>> "twist about the design's symmetry axis" in lines[0], any("nan" in ln for ln in lines)
+    (True, False)
+    """
+    if acc.phi_metric == "ZXZ phi":
+        out = ["self-rotation error: the ZXZ Euler angle phi (the paper's measure)"]
+    else:
+        out = ["self-rotation error: the twist about the design's symmetry axis (the central "
+               "position is at the ZXZ angles' own singularity, theta = 0, where the ZXZ phi "
+               "means nothing)"]
+    out.append(f"{'estimator':34s} {'fails':>5s} {'phi p50':>9s} {'phi p90':>9s} "
+               f"{'<0.1deg':>8s} {'geo p90':>9s}  (deg)")
+    for r in acc.table():
+        if r["failures"] == r["n"]:
+            out.append(f"{r['label']:34s} {r['failures']:5d}  no estimate at any of the "
+                       f"{r['n']} samples (the estimator failed everywhere)")
+            continue
+
+        k = int(r["failures"])
+        out.append(f"{r['label']:34s} {k:5d} {_cell(r['phi_p50_deg'], k)} "
+                   f"{_cell(r['phi_p90_deg'], k)} {100 * r['phi_frac_below']:7.1f}% "
+                   f"{_cell(r['geodesic_p90_deg'], k)}")
+    if any(0 < r["failures"] < r["n"] for r in acc.table()):
+        out.append("a quantile shown as '> k' is not computed: the k failures, counted as "
+                   "infinite errors, reach it")
+    return out
