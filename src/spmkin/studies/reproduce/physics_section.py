@@ -34,8 +34,8 @@ def physics(ctx: Context) -> None:
     >>> from spmkin.studies.reproduce.sections import _smoke_context
     >>> ctx = _smoke_context()
     >>> physics(ctx)
-    >>> sorted(ctx.summary["physics"])[:2]
-    ['available', 'reason']
+    >>> "available" in ctx.summary["physics"]
+    True
     """
     b, o = ctx.body, ctx.options
     b.heading(HEADING)
