@@ -128,7 +128,7 @@ def test_lines_split_on_newline_only_with_flat_memory():
     assert s.feed(b"0123456789ABCDEF") == []  # over the cap: kept as its head only
     assert len(s.pending) == 0 and len(s.overlong) == 11
     assert s.feed(b"more" * 100) == []
-    assert s.feed(b"tail\nnext\n") == [b"0123456789A", b"next"]
+    assert s.feed(b"tail\nnext\n") == [b"0123456789\x00", b"next"]  # head + NUL: cap + 1
     assert s.feed(b"last") == [] and s.finish() == [b"last"]
     assert datagram_lines(b"1\r\n2\x0b3\x1c\n") == [b"1\r", b"2\x0b3\x1c"]
     assert datagram_lines(b"1\n\n2") == [b"1", b"", b"2"]
@@ -257,3 +257,27 @@ def test_compiled_csv_numbers_are_exactly_percent_16g_and_sigma_is_the_largest_e
     got = largest_sigma(cov)
     assert np.isnan(got[1]) and got[0] == pytest.approx(math.sqrt(3.0), rel=1e-15)
     np.testing.assert_allclose(got[2:], ref[2:], rtol=1e-12)
+
+
+def test_an_overlong_line_of_blanks_then_a_sample_is_one_bad_record():
+    # 1 MB of spaces then a valid sample: one bad-input record, so later records stay in step
+    from spmkin.stream.sources import LineSplitter
+
+    s = LineSplitter()
+    lines = s.feed(b" " * 1_000_000 + b"0,1,2,3\n")
+    lines += s.feed(b"1,1,2,3\n") + s.finish()
+    p = LineParser(("theta1A", "theta1B", "theta1C"))
+    batch = p.parse_batch(lines)
+    assert batch.n == 2 and batch.rows.tolist() == [1]
+    assert "longer than" in batch.bad[0][2]
+
+
+def test_a_header_after_a_bad_first_line_is_still_the_header():
+    p = LineParser(("theta1A", "theta1B", "theta1C"))
+    batch = p.parse_batch([b"0,1,x", b"theta1C,t,theta1B,theta1A", b"0.5,1,20,30"])
+    assert batch.n == 2 and batch.bad[0][0] == 0
+    assert batch.t.tolist() == [1.0] and batch.values.tolist() == [[30.0, 20.0, 0.5]]
+    # after a sample has been read, a header-like line is a bad record, not a new header
+    q = LineParser(("theta1A", "theta1B", "theta1C"))
+    b2 = q.parse_batch([b"0,1,2,3", b"theta1C,t,theta1B,theta1A", b"1,4,5,6"])
+    assert b2.n == 3 and [r[0] for r in b2.bad] == [1] and b2.values[-1].tolist() == [4, 5, 6]

@@ -4,9 +4,10 @@ A line is the bytes between two ``b"\\n"`` (a trailing ``b"\\r"`` is dropped), w
 source. A line is one of:
 
 - blank (only spaces, tabs or ``\\r``): skipped, no record;
-- the CSV header (the first non-blank line of the stream, when none of its cells is a
-  number): it names the columns, no record; a header that lacks a sensor or repeats a
-  column raises :class:`HeaderError` (the stream stops: its rows would be misread);
+- the CSV header (a line none of whose cells is a number, before the first line read as a
+  sample: blank and bad lines before it do not count): it names the columns, no record; a
+  header that lacks a sensor or repeats a column raises :class:`HeaderError` (the stream
+  stops: its rows would be misread);
 - a CSV row: exactly as many fields as the header (without a header: ``t`` then the sensors
   in the order given, so ``1 + len(sensors)`` fields); numbers are read by Python's
   ``float`` on the raw bytes (ASCII only, and no ``_``: ``1_0`` is not a number);
@@ -153,7 +154,7 @@ class LineParser:
     def __init__(self, sensors: Sequence[str]):
         self.sensors = tuple(sensors)
         self.m = len(self.sensors)
-        self.started = False  # the first non-blank line has been seen
+        self.started = False  # a header or a sample has been read (no header after that)
         self.header = False
         self.n_fields = self.m + 1
         self.t_col: int | None = 0
@@ -174,8 +175,9 @@ class LineParser:
         """
         if _is_blank(line):
             return None
+        # the header may come until the first line that was read as a sample: a bad first
+        # line does not make a later header a row
         first = not self.started
-        self.started = True
         if len(line) > MAX_LINE_BYTES:
             raise BadLine(f"line longer than {MAX_LINE_BYTES} bytes")
         if line.endswith(b"\r"):
@@ -185,10 +187,13 @@ class LineParser:
         except UnicodeDecodeError as exc:
             raise BadLine(f"not valid UTF-8 (byte {exc.start})", self._csv_time(line)) from None
         if text.lstrip().startswith("{"):
-            return self._json(text)
+            got = self._json(text)
+            self.started = True
+            return got
         cells = line.split(b",")
         if first and not any(map(_is_number, cells)):
             self._read_header(text)
+            self.started = True
             return None
         if len(cells) != self.n_fields:
             what = ("the header's columns" if self.header else
@@ -199,7 +204,9 @@ class LineParser:
         if self.t_col is not None:
             t = _number(cells[self.t_col], "t", math.nan)
         values = [_number(cells[c], s, t) for c, s in zip(self.cols, self.sensors, strict=True)]
-        return t, _check_range(values, self.sensors, t)
+        got = t, _check_range(values, self.sensors, t)
+        self.started = True
+        return got
 
     def _csv_time(self, line: bytes) -> float:
         if self.t_col is None:

@@ -45,8 +45,10 @@ class LineSplitter:
         >>> s = LineSplitter(cap=8)
         >>> s.feed(b"0,1,2\\n0,1,2,3,4,5,6")  # the second line is already over the cap
         [b'0,1,2']
-        >>> s.feed(b"\\n1,2\\n")  # an overlong line comes out cut to cap + 1 bytes
-        [b'0,1,2,3,4', b'1,2']
+        >>> s.feed(b"\\n1,2\\n")  # an overlong line: its head and a NUL, cap + 1 bytes
+        [b'0,1,2,3,\\x00', b'1,2']
+        >>> s.feed(b" " * 20), s.feed(b"0,1,2\\n")  # blanks, then a sample, in one line:
+        ([], [b'        \\x00'])
         """
         if self.overlong is not None:
             cut = chunk.find(b"\n")
@@ -60,7 +62,9 @@ class LineSplitter:
         parts = (self.pending + chunk).split(b"\n")
         self.pending = parts.pop()
         if len(self.pending) > self.cap:
-            self.overlong = self.pending[: self.cap + 1]
+            # cap + 1 bytes, so the parser reports the line as too long; ended by a NUL so
+            # that a head of blanks is not taken for a blank line (which has no record)
+            self.overlong = self.pending[: self.cap] + b"\x00"
             self.pending = b""
         lines += parts
         return lines
