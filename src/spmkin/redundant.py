@@ -90,6 +90,7 @@ import numpy as np
 
 from ._kernels.jit import dispatch
 from ._kernels.redundant import (  # the result codes of the closed form are public here
+    DETECTION_SIGMAS,
     NCOL,
     redundant_cov_parallel,
     redundant_cov_serial,
@@ -196,7 +197,10 @@ class RedundantFKSolution:
     max_nonlinearity: float = MAX_NONLINEARITY
     max_residual: float = MAX_RESIDUAL
     max_consistency: float = 0.0
+    #: (design, theta1 (n, 3), value (n,), sig, lim, code) for :attr:`hidden_fault`
+    inputs: Any = field(default=None, repr=False, compare=False)
     _reason: Any = field(default=None, init=False, repr=False, compare=False)
+    _hidden: Any = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def R(self) -> np.ndarray:
@@ -351,10 +355,21 @@ class RedundantFKSolution:
 
     @property
     def hidden_fault(self) -> np.ndarray:
-        """(...) the largest fault on one reading (rad) that the consistency test misses
-        with 80 % probability (internal reliability): ``4.73 std(|q|) / |d|q|/d reading|``,
-        the largest over the four readings, at most pi (any fault can hide: at a parallel
-        singularity); NaN where the 2x2 system is exactly singular.
+        """(...) the largest fault on one reading (rad) that can pass as ok with more than
+        20 % probability (internal reliability): every larger fault on any of the four
+        readings, of either sign, is caught (not ok) with at least 80 % probability, at
+        most pi (any fault can hide: at a parallel singularity); NaN where the 2x2 system
+        is exactly singular.
+
+        Computed, on first access, from the closed form itself (not its linearisation, which
+        overstates the power where a fault of that size moves the answer far): each reading
+        is faulted by +-f on a geometric grid (ratio ``HIDDEN_RATIO``) from twice the
+        smallest sigma to pi; a fault passes when the faulty readings still give an ok
+        answer (every test but the consistency one, the branch check included) and move the
+        consistency by less than 4.73 of its noise sigmas (the two-sided 1 - 1e-4 test's
+        80 % power point). The result is the grid point above the largest fault that
+        passes (the first-order ``4.73 std(|q|) / |d|q|/d reading|`` where no input is
+        kept).
 
         ``ok`` covers the readings' noise (``covariance``), not sensor faults: a fault
         smaller than this can pass the test and moves the answer by up to its own size
@@ -376,7 +391,10 @@ class RedundantFKSolution:
         >>> bool(near.hidden_fault > sol.hidden_fault)
         True
         """
-        return self.buffer[..., 25]
+        if self._hidden is None:
+            self._hidden = self.buffer[..., 25] if self.inputs is None else \
+                _hidden_fault(self.buffer, *self.inputs)
+        return self._hidden
 
     @property
     def ok(self) -> np.ndarray:
@@ -462,7 +480,8 @@ def _real_array(x, name: str) -> np.ndarray:
     except ValueError:
         raise InputError(f"Expected {name} to be an array of angles (rad), got a ragged "
                          f"sequence {x!r}") from None
-    if arr.dtype.kind in "iuf":
+    if arr.dtype.kind in "iuf" and (isinstance(x, np.ndarray) or arr.ndim == 0
+                                    or not _has_bool(x)):
         return arr.astype(float, copy=False)
     if arr.dtype.kind == "c":  # name the first value with an imaginary part
         where = np.argwhere(arr.imag != 0)
@@ -482,6 +501,11 @@ def _real_array(x, name: str) -> np.ndarray:
         return obj.astype(float)
     at = f" at index {idx}" if obj.ndim else ""
     raise InputError(f"Expected {name} to be real numbers (rad), got {v!r}{at}")
+
+
+def _has_bool(x) -> bool:
+    """A (nested) sequence holds a boolean (numpy turns [0.5, True] into [0.5, 1.0])."""
+    return any(isinstance(v, (bool, np.bool_)) for v in np.asarray(x, dtype=object).flat)
 
 
 def _sigmas(sigma, sensor: str) -> np.ndarray:
@@ -672,7 +696,51 @@ def forward_kinematics_redundant(
         raise InputError(f"{sensor} must be finite: value {float(val[idx])!r} at index {idx}")
     _check_branch(design, t1f, out.reshape(-1, NCOL), sig)
     return RedundantFKSolution(out, sensor, checked[3], checked[0], checked[1], checked[2],
-                               checked[4], checked[5])
+                               checked[4], checked[5], (design, t1f, vf, sig, lim, code))
+
+
+#: Ratio of the geometric grid of faults on which :attr:`RedundantFKSolution.hidden_fault`
+#: is found.
+HIDDEN_RATIO = 1.12
+
+
+def _hidden_fault(buffer, design, t1f, vf, sig, lim, code) -> np.ndarray:
+    """The nonlinear hidden fault (see :attr:`RedundantFKSolution.hidden_fault`), shape of
+    ``buffer[..., 25]``."""
+    flat = buffer.reshape(-1, NCOL)
+    out = flat[:, 25].copy()
+    todo = np.flatnonzero(np.isfinite(flat[:, 23]) & np.isfinite(out))
+    if todo.size == 0:
+        return out.reshape(buffer.shape[:-1])
+    faults = 2.0 * float(np.min(sig)) * HIDDEN_RATIO ** np.arange(
+        int(math.log(math.pi / (2.0 * float(np.min(sig)))) / math.log(HIDDEN_RATIO)) + 1)
+    for c in range(0, todo.size, 256):  # a bounded work buffer
+        out[todo[c:c + 256]] = _hidden_chunk(flat, todo[c:c + 256], design, t1f, vf, sig,
+                                             lim, code, faults)
+    return out.reshape(buffer.shape[:-1])
+
+
+def _hidden_chunk(flat, todo, design, t1f, vf, sig, lim, code, faults) -> np.ndarray:
+    n, k = todo.size, faults.size
+    t1 = np.broadcast_to(t1f[todo][:, None, None, None, :], (n, 4, 2, k, 3)).copy()
+    val = np.broadcast_to(vf[todo][:, None, None, None], (n, 4, 2, k)).copy()
+    step = np.array([-1.0, 1.0])[:, None] * faults  # (2, k)
+    for i in range(3):
+        t1[:, i, :, :, i] += step
+    val[:, 3] += step
+    lim_off = np.array(lim, float)
+    lim_off[5] = math.inf  # the consistency shift is judged here, not its noisy value
+    res = np.empty((t1[..., 0].size, NCOL))
+    run = dispatch(res.shape[0], redundant_cov_serial, redundant_cov_parallel)
+    t1r = t1.reshape(-1, 3)
+    run(design.kernel_params.packed, code[0], code[1], t1r, val.reshape(-1), sig, lim_off, res)
+    _check_branch(design, t1r, res, sig)
+    shift = np.abs(res[:, 23].reshape(n, 4, 2, k) - flat[todo, 23][:, None, None, None])
+    passes = (res[:, 11].reshape(n, 4, 2, k) == OK) & (shift < DETECTION_SIGMAS)
+    passes = passes.any(axis=(1, 2))  # (n, k)
+    last = np.where(passes.any(axis=1), k - 1 - np.argmax(passes[:, ::-1], axis=1), -1)
+    above = np.where(last + 1 < k, faults[np.minimum(last + 1, k - 1)], math.pi)
+    return np.minimum(above, math.pi)
 
 
 #: Status column values set after the kernel (see :func:`_check_branch`).

@@ -533,6 +533,97 @@ def fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid,
     return status
 
 
+#: At most this many fold starts (critical points of the eliminant and of its reverse).
+MAX_FOLDS = 14
+
+
+@kernel
+def fold_starts(E, frame, link, frames, coeffs, out):
+    """Starting rotations at the folds of the eliminant ``coeffs`` (ascending in tan(x/2),
+    x = theta2A), for closure coefficients ``E`` of leading leg A: one per local minimum of
+    ``|p|`` that is not a root (a critical point where ``p * p'' > 0``, of the polynomial for
+    ``|tau| <= 1`` and of its reverse beyond). There a pair of assembly modes has just turned
+    complex: the readings are within noise of a pose the real modes miss. ``y`` (theta3A)
+    comes from the 2x2 closure system at ``x`` (both circle angles of each equation when it
+    is ill-conditioned), polished to the least-squares closure point. Fills ``out`` (k, 3, 3)
+    and returns k (at most ``MAX_FOLDS``; further ones are dropped).
+
+    Examples
+    --------
+    Three actuated angles just beyond the fold of haptic's central singularity: the pair of
+    modes there is complex, yet a fold start lies within 2 deg of the singular pose.
+
+    >>> import numpy as np, spmkin
+    >>> from spmkin.closure import io_coefficients
+    >>> d = spmkin.Design.preset("haptic")
+    >>> p = d.kernel_params
+    >>> R0 = d.central_rotation(np.radians(50.0))
+    >>> t1 = tuple((spmkin.inverse_kinematics(d, R0).theta1 + 1e-3).tolist())
+    >>> frame, E, c = np.empty((3, 3)), np.empty((2, 3, 3)), np.empty(9)
+    >>> io_coefficients(p.u, p.m, p.um, p.link, p.platform_pairs, 0, t1, frame, E)
+    >>> eliminant_from_io(E, c)
+    >>> out = np.empty((MAX_FOLDS, 3, 3))
+    >>> k = fold_starts(E, frame, p.link, p.platform_frames, c, out)
+    >>> bool(min(spmkin.geodesic_angle(out[i], R0) for i in range(k)) < np.radians(2.0))
+    True
+    """
+    derivs = np.empty((9, 9))
+    crit = np.empty(9)
+    nxt = np.empty(9)
+    dc = np.empty(9)
+    xs = np.empty(9)
+    poly = np.empty(9)
+    count = 0
+    for rev in range(2):
+        for i in range(9):
+            poly[i] = coeffs[8 - i] if rev == 1 else coeffs[i]
+        for i in range(8):
+            dc[i] = poly[i + 1] * (i + 1)
+        dc[8] = 0.0
+        n_x = _real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, 0, False)
+        for i in range(n_x):
+            t = math.tan(0.5 * xs[i])
+            f, _d, _b = _horner(poly, 8, t)
+            f2 = 0.0
+            for j in range(7, 0, -1):  # p'' by Horner on the second-derivative coefficients
+                f2 = f2 * t + poly[j + 1] * (j + 1) * j
+            if not f * f2 > 0.0:
+                continue
+            x = _angle_from(t, rev == 1)
+            cx = math.cos(x)
+            sx = math.sin(x)
+            L1, M1, N1, L2, M2, N2 = equations_at_x(E, cx, sx)
+            D = L1 * M2 - L2 * M1
+            norm = math.sqrt((L1 * L1 + M1 * M1) * (L2 * L2 + M2 * M2))
+            ys = np.empty(4)
+            ny = 0
+            if norm > 0.0 and abs(D) / norm >= CIRCLE_CONDITION:
+                ys[0] = math.atan2(-(L1 * N2 - L2 * N1) / D, (M1 * N2 - M2 * N1) / D)
+                ny = 1
+            else:
+                for (a, b, r) in ((L1, M1, N1), (L2, M2, N2)):
+                    rho = math.sqrt(a * a + b * b)
+                    if rho > 0.0:  # the nearest points of the circle even when it misses
+                        base = math.atan2(b, a)
+                        d = math.acos(min(1.0, max(-1.0, -r / rho)))
+                        ys[ny] = base + d
+                        ys[ny + 1] = base - d
+                        ny += 2
+            for k in range(ny):
+                if count >= out.shape[0]:
+                    return count
+                xp, yp, _sig = _polish(E, x, ys[k], 1.0, 1.0)
+                r9 = rotation_from_leading(frame, link, frames, 0, math.cos(xp), math.sin(xp),
+                                           math.cos(yp), math.sin(yp))
+                ok = True
+                for j in range(9):
+                    ok = ok and math.isfinite(r9[j])
+                if ok:
+                    store_rotation(r9, out, count)
+                    count += 1
+    return count
+
+
 @kernel
 def fk_workspace():
     """The scratch arrays of :func:`_fk_sample` (one set per thread).

@@ -54,23 +54,30 @@ from ..status import (
     UNOBSERVABLE,
     UNREACHABLE,
 )
-from .forward import CLOSURE_TOLERANCE, MAX_MODES, fk_sample, fk_workspace
+from .forward import (
+    CLOSURE_TOLERANCE,
+    MAX_FOLDS,
+    MAX_MODES,
+    fk_sample,
+    fk_workspace,
+    fold_starts,
+)
 from .jit import inline_kernel, kernel, parallel_kernel, prange
 from .params import unpack
 from .redundant import RED_OK, redundant_sample
 from .sensitivity import joint_model
 from .vec3 import wrap
 
-MAX_CANDIDATES = 6 + MAX_MODES + 1
+MAX_CANDIDATES = 6 + MAX_MODES + MAX_FOLDS + 1
 # parameters (a float array, one per plan)
 P_THRESHOLD, P_AMBIGUITY, P_SEPARATION, P_EARLY_CHI2, P_GATE, P_QUAD_GAIN, P_MAX_ITER, \
     P_MIN_CONDITION, P_GATE_CONDITION, P_MAX_RESIDUAL = range(10)
 N_PARAMS = 10
 # per-sample auxiliary outputs
 A_CHI2, A_ITERS, A_N_MODES, A_SECOND, A_SEPARATION, A_SEARCHED, A_MODE, A_QUAD, A_N_MINIMA, \
-    A_SOURCE = range(10)
-N_AUX = 10
-SRC_CLOSED_FORM, SRC_MODE, SRC_INITIAL = 0, 1, 2
+    A_SOURCE, A_REPAIRS, A_PROFILE = range(12)
+N_AUX = 12
+SRC_CLOSED_FORM, SRC_MODE, SRC_INITIAL, SRC_FOLD = 0, 1, 2, 3
 #: Two converged minima closer than this (rad) are the same minimum.
 SAME_MINIMUM = 1e-7
 #: A minimum is labelled with the assembly mode it lies this close to (rad).
@@ -383,13 +390,149 @@ def _quadratic_ratio(u, m, um, vp, link, wm, R, cov, chi2, idx, z, sig, work, pr
     return worst
 
 
+#: The profile of the chi-square along the weakest direction is walked to PROFILE_SIGMAS
+#: sigmas in steps of PROFILE_STEP sigmas; its rise there must reach PROFILE_SIGMAS^2 /
+#: QUAD_RATIO (the quadratic model's rise, within the factor).
+PROFILE_SIGMAS = 6.0
+PROFILE_STEP = 1.5
+
+
+@kernel
+def _weakest_direction(cov):
+    """Unit eigenvector of the largest eigenvalue of a 3x3 SPD cov and that eigenvalue
+    (power iteration from its largest column)."""
+    k = 0
+    for i in range(1, 3):
+        if cov[i, i] > cov[k, k]:
+            k = i
+    e0, e1, e2 = cov[0, k], cov[1, k], cov[2, k]
+    lam = 0.0
+    for _ in range(60):
+        f0 = cov[0, 0] * e0 + cov[0, 1] * e1 + cov[0, 2] * e2
+        f1 = cov[1, 0] * e0 + cov[1, 1] * e1 + cov[1, 2] * e2
+        f2 = cov[2, 0] * e0 + cov[2, 1] * e1 + cov[2, 2] * e2
+        nf = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+        if not nf > 0.0:
+            break
+        lam = nf / math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+        e0, e1, e2 = f0 / nf, f1 / nf, f2 / nf
+    ne = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+    return e0 / ne, e1 / ne, e2 / ne, lam
+
+
+@kernel
+def _profile_min(u, m, um, vp, link, wm, R, e0, e1, e2, idx, z, sig, work):
+    """Minimise the chi-square over the rotations exp(d) R with d orthogonal to e (in place):
+    Gauss-Newton in that plane with step halving. Returns the chi-square (inf where R is
+    unreachable)."""
+    angles, D, scratch, H, g, R1, Rt, Hinv = work
+    # an orthonormal basis (a, b) of the plane orthogonal to e
+    if abs(e0) < 0.9:  # e x e_x, else e x e_y
+        a0, a1, a2 = 0.0, e2, -e1
+    else:
+        a0, a1, a2 = -e2, 0.0, e0
+    na = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    a0, a1, a2 = a0 / na, a1 / na, a2 / na
+    b0, b1, b2 = e1 * a2 - e2 * a1, e2 * a0 - e0 * a2, e0 * a1 - e1 * a0
+    R1[0] = R
+    st, chi2 = _information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
+    if st != OK:
+        return math.inf
+    for _ in range(10):
+        # projected system in the basis (a, b)
+        haa = a0 * (H[0, 0] * a0 + H[0, 1] * a1 + H[0, 2] * a2) + \
+            a1 * (H[1, 0] * a0 + H[1, 1] * a1 + H[1, 2] * a2) + \
+            a2 * (H[2, 0] * a0 + H[2, 1] * a1 + H[2, 2] * a2)
+        hbb = b0 * (H[0, 0] * b0 + H[0, 1] * b1 + H[0, 2] * b2) + \
+            b1 * (H[1, 0] * b0 + H[1, 1] * b1 + H[1, 2] * b2) + \
+            b2 * (H[2, 0] * b0 + H[2, 1] * b1 + H[2, 2] * b2)
+        hab = a0 * (H[0, 0] * b0 + H[0, 1] * b1 + H[0, 2] * b2) + \
+            a1 * (H[1, 0] * b0 + H[1, 1] * b1 + H[1, 2] * b2) + \
+            a2 * (H[2, 0] * b0 + H[2, 1] * b1 + H[2, 2] * b2)
+        ga = a0 * g[0] + a1 * g[1] + a2 * g[2]
+        gb = b0 * g[0] + b1 * g[1] + b2 * g[2]
+        det = haa * hbb - hab * hab
+        if not det > 1e-300:
+            break
+        ca = -(hbb * ga - hab * gb) / det
+        cb = -(haa * gb - hab * ga) / det
+        d0, d1, d2 = ca * a0 + cb * b0, ca * a1 + cb * b1, ca * a2 + cb * b2
+        step = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        if not math.isfinite(step):
+            break
+        if step > MAX_STEP:
+            f = MAX_STEP / step
+            d0, d1, d2, step = d0 * f, d1 * f, d2 * f, MAX_STEP
+        Rt[0] = R1[0]
+        accepted = False
+        for _h in range(6):
+            rotate_by(d0, d1, d2, Rt[0], R1[0])
+            st, c = _information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch,
+                                 H, g)
+            if st == OK and c <= chi2:
+                accepted = True
+                break
+            d0, d1, d2 = 0.5 * d0, 0.5 * d1, 0.5 * d2
+        if not accepted:
+            R1[0] = Rt[0]
+            _information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
+            break
+        done = chi2 - c < 1e-6 * (1.0 + chi2) or step < 1e-9
+        chi2 = c
+        if done:
+            break
+    R[:, :] = R1[0]
+    return chi2
+
+
+@kernel
+def profile_rise(u, m, um, vp, link, wm, R, cov, chi2, idx, z, sig, work, probe):
+    """The smallest rise of the chi-square profile along the weakest direction of ``cov``
+    (its largest eigenvector, 1-sigma ``s``) at PROFILE_SIGMAS sigmas, on either side, over
+    the quadratic model's PROFILE_SIGMAS^2: 1 where the covariance describes the chi-square
+    that far out, well below 1 in a flat or curved valley (near a parallel singularity, where
+    the true pose can lie many stated sigmas away, or a second basin along it). The profile is
+    walked in steps of PROFILE_STEP sigmas, each step minimising over the orthogonal plane
+    and following the valley's weakest direction; a side that runs out of the workspace
+    counts as steep. Returns the ratio (inf when no side could be walked)."""
+    w0, w1, w2, lam = _weakest_direction(cov)
+    s = math.sqrt(lam)
+    target = PROFILE_SIGMAS * PROFILE_SIGMAS
+    worst = math.inf
+    n_steps = int(PROFILE_SIGMAS / PROFILE_STEP + 0.5)
+    for side in (-1.0, 1.0):
+        probe[:, :] = R
+        e0, e1, e2 = side * w0, side * w1, side * w2
+        c = chi2
+        ok = True
+        for _k in range(n_steps):
+            rotate_by(PROFILE_STEP * s * e0, PROFILE_STEP * s * e1, PROFILE_STEP * s * e2,
+                      probe, probe)
+            c = _profile_min(u, m, um, vp, link, wm, probe, e0, e1, e2, idx, z, sig, work)
+            if not math.isfinite(c):
+                ok = False
+                break
+            # follow the valley: the weakest direction of the information there
+            Hw = work[3]
+            Hinv = work[7]
+            if invert_spd(Hw, Hinv):
+                f0, f1, f2, _l = _weakest_direction(Hinv)
+                if f0 * e0 + f1 * e1 + f2 * e2 < 0.0:
+                    f0, f1, f2 = -f0, -f1, -f2
+                e0, e1, e2 = f0, f1, f2
+        if ok:
+            worst = min(worst, (c - chi2) / target)
+    return worst
+
+
 @kernel
 def make_workspace():
     gn = (np.empty(9), np.empty((9, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(3),
           np.empty((1, 3, 3)), np.empty((1, 3, 3)), np.empty((3, 3)))
     fk = fk_workspace()
     fk_out = (np.empty((1, MAX_MODES, 3, 3)), np.empty((1, MAX_MODES), np.bool_),
-              np.empty((5, 1, MAX_MODES)), np.empty((1, MAX_MODES), np.int8))
+              np.empty((5, 1, MAX_MODES)), np.empty((1, MAX_MODES), np.int8),
+              np.empty((MAX_FOLDS, 3, 3)))
     red = (np.empty((1, 3)), np.empty(1), np.empty((3, 3)), np.empty((2, 3, 3)),
            np.empty((1, 12)))
     cand = (np.empty((MAX_CANDIDATES, 3, 3)), np.empty(MAX_CANDIDATES),
@@ -494,7 +637,7 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
     aux[A_SEARCHED] = 1.0
     n_modes = 0
     if has_act:
-        fR, fvalid, fF, fms = fk_out
+        fR, fvalid, fF, fms, folds = fk_out
         fk_sample(u, m, um, vp, link, pairs, frames, theta1, 0, CLOSURE_TOLERANCE, fk, fR,
                   fvalid, fF, fms)
         for k in range(MAX_MODES):  # the real modes come first
@@ -505,6 +648,15 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
             cR[nc] = fR[0, k]
             csrc[nc] = SRC_MODE
             cmode[nc] = k
+            ccond[nc] = math.nan
+            nc += 1
+        # where a pair of modes has just turned complex (the readings beyond a fold of the
+        # actuated map, by noise), the true pose has no real mode near it: a start there
+        n_folds = fold_starts(fk[1], fk[0], link, frames, fk[2], folds)
+        for k in range(n_folds):
+            cR[nc] = folds[k]
+            csrc[nc] = SRC_FOLD
+            cmode[nc] = -1
             ccond[nc] = math.nan
             nc += 1
     # the Gauss-Newton model at each start: its chi-square, the model's minimum and where
@@ -655,6 +807,14 @@ def _finish(u, m, um, vp, link, wm, idx, z, sig, par, mR, mH, mchi2, msrc, mmode
         aux[A_QUAD] = ratio
         if not ratio <= QUAD_RATIO and status == OK:
             status = NEAR_SINGULAR
+        if status == OK and dof >= 1:
+            # the covariance must also describe the tail: the chi-square along the weakest
+            # direction, followed where the valley curves, rises as the quadratic model says
+            rise = profile_rise(u, m, um, vp, link, wm, R_out, cov_out, chi2, idx, z, sig, gn,
+                                Rtmp)
+            aux[A_PROFILE] = rise
+            if rise < 1.0 / QUAD_RATIO:
+                status = NEAR_SINGULAR
     return status
 
 
@@ -688,6 +848,63 @@ def solve_parallel(P, idx, z, sig, has_act, act, leads, joints, cols, par, init,
 
 
 @kernel
+def repair_sample(u, m, um, vp, link, wm2, pairs, frames, zn, sub_take, sub_idx, sub_sig,
+                  sub_has_act, sub_act, sub_leads, sub_joints, sub_cols, sub_np, sub_par,
+                  margin, prev, have, ws, zs, Rj, covj, auxj, R, cov, aux):
+    """An inconsistent sample zn (m,) re-estimated without each sensor in turn (plan j of the
+    ``sub_*`` arrays leaves out sensor j): returns (status, dropped).
+
+    Sensor j is dropped (``GLITCH``, R, cov, aux the fit without it) only when that fit is
+    ``OK`` and every other repair that fits (converged with a chi-square within its own
+    threshold, ``OK`` or ``NEAR_SINGULAR``) has a chi-square at least ``margin`` above it: the
+    repair is significantly better than every other single-sensor repair. Otherwise the
+    sample stays ``INCONSISTENT`` (R, cov, aux unchanged, dropped -1), and
+    ``aux[A_REPAIRS]`` holds the bit mask (bit j: sensor j at position j) of the repairs that
+    fit within ``margin`` of the best one (0 when none fits).
+    """
+    n_sens = zn.shape[0]
+    best = math.inf
+    best_j = -1
+    best_ok = False
+    chis = np.full(n_sens, math.inf)
+    R0 = R.copy()
+    cov0 = cov.copy()
+    aux0 = aux.copy()
+    for j in range(n_sens):
+        for q in range(n_sens - 1):
+            zs[q] = zn[sub_take[j, q]]
+        stj = solve_sample(u, m, um, vp, link, wm2, pairs, frames, sub_idx[j], zs,
+                           sub_sig[j], sub_has_act[j], sub_act[j],
+                           sub_leads[j, :sub_np[j]], sub_joints[j, :sub_np[j]],
+                           sub_cols[j, :sub_np[j]], sub_par[j], prev, have, ws, Rj, covj, auxj)
+        c = auxj[A_CHI2]
+        if (stj == OK or stj == NEAR_SINGULAR) and c <= sub_par[j, P_THRESHOLD]:
+            chis[j] = c
+            if c < best:
+                best = c
+                best_j = j
+                best_ok = stj == OK
+                if best_ok:
+                    R[:, :] = Rj
+                    cov[:, :] = covj
+                    aux[:] = auxj
+    mask = 0
+    n_close = 0
+    for j in range(n_sens):
+        if chis[j] < best + margin:
+            mask += 1 << j
+            n_close += 1
+    if best_j >= 0 and best_ok and n_close == 1:
+        aux[A_REPAIRS] = mask
+        return GLITCH, best_j
+    R[:, :] = R0  # no repair stands out: the full fit, and the candidates named
+    cov[:, :] = cov0
+    aux[:] = aux0
+    aux[A_REPAIRS] = mask
+    return INCONSISTENT, -1
+
+
+@kernel
 def track_serial(P, idx, z, sig, has_act, act, leads, joints, cols, par, sub_take, sub_idx,
                  sub_sig, sub_has_act, sub_act, sub_leads, sub_joints, sub_cols, sub_np,
                  sub_par, drop, init, has_init, R, cov, aux, status, dropped, full_chi2,
@@ -718,23 +935,11 @@ def track_serial(P, idx, z, sig, has_act, act, leads, joints, cols, par, sub_tak
         dropped[n] = -1
         full_chi2[n] = aux[n, A_CHI2]
         if st == INCONSISTENT and drop:
-            best = math.inf
-            for j in range(n_sens):
-                for q in range(n_sens - 1):
-                    zs[q] = z[n, sub_take[j, q]]
-                stj = solve_sample(u, m, um, vp, link, wm2, pairs, frames, sub_idx[j], zs,
-                                   sub_sig[j], sub_has_act[j], sub_act[j],
-                                   sub_leads[j, :sub_np[j]], sub_joints[j, :sub_np[j]],
-                                   sub_cols[j, :sub_np[j]], sub_par[j], prev, have, ws, Rj,
-                                   covj, auxj)
-                if stj == OK and auxj[A_CHI2] < best:
-                    best = auxj[A_CHI2]
-                    dropped[n] = j
-                    R[n] = Rj
-                    cov[n] = covj
-                    aux[n] = auxj
-            if dropped[n] >= 0:
-                st = GLITCH
+            st, dropped[n] = repair_sample(u, m, um, vp, link, wm2, pairs, frames, z[n],
+                                           sub_take, sub_idx, sub_sig, sub_has_act, sub_act,
+                                           sub_leads, sub_joints, sub_cols, sub_np, sub_par,
+                                           par[P_AMBIGUITY], prev, have, ws, zs, Rj, covj,
+                                           auxj, R[n], cov[n], aux[n])
         inherited[n] = False
         if n_sens == 3:
             if st == NEAR_SINGULAR:

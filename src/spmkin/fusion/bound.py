@@ -116,15 +116,16 @@ def sigma_array(sensors: Sequence[str], sigma) -> np.ndarray:
         values = [sigma[s] for s in sensors]
     else:
         values = [sigma] * len(sensors)
-    for v in values:
-        if isinstance(v, (str, bytes, complex, np.complexfloating)) or \
+    keyed = isinstance(sigma, Mapping)
+    for s, v in zip(sensors, values, strict=True):
+        label = f"sigma[{s!r}]" if keyed else "sigma"
+        if isinstance(v, (str, bytes, complex, np.complexfloating, bool, np.bool_)) or \
                 not isinstance(v, (numbers.Real, np.number)):
-            raise InputError(f"Expected sigma as a finite positive number (rad), got {v!r}")
-    out = np.array([float(v) for v in values])
-    if not np.all(np.isfinite(out)) or np.any(out < MIN_SIGMA) or np.any(out > MAX_SIGMA):
-        raise InputError(f"Expected sigma positive, in [{MIN_SIGMA:g}, pi] rad (a sensor's "
-                         f"noise), got {sigma!r}")
-    return out
+            raise InputError(f"Expected {label} as a finite positive number (rad), got {v!r}")
+        if not MIN_SIGMA <= float(v) <= MAX_SIGMA:
+            raise InputError(f"Expected {label} positive, in [{MIN_SIGMA:g}, pi] rad (a "
+                             f"sensor's noise), got {v!r}")
+    return np.array([float(v) for v in values])
 
 
 #: The range of a sensor's noise (rad): below it the information overflows double precision,

@@ -145,6 +145,15 @@ class Estimate:
         The false-alarm probability of the chi-square test.
     n_minima : ndarray of int, shape (...)
         Number of minima within ``ambiguity`` of the best (the plausible ones).
+    repairs : ndarray of int, shape (...)
+        With five or more sensors in a :class:`~spmkin.fusion.Tracker`: the bit mask (bit j:
+        ``sensors[j]``) of the single-sensor repairs of an inconsistent sample that fit within
+        ``ambiguity`` of the best repair (0 elsewhere). More than one bit: no sensor can be
+        blamed, and the sample stays inconsistent with those candidates named.
+    profile : ndarray, shape (...)
+        Where ``quadratic`` was checked: the rise of the chi-square profile along the
+        least-determined direction at 6 sigmas, over the quadratic model's 36 (NaN where not
+        checked); below 1 / 1.5 the estimate is ``NEAR_SINGULAR``.
     ok, sigma, reason : ndarray, shape (...)
         Properties: ``status == OK``, the 1-sigma orientation uncertainty (rad) and a
         sentence per sample that is not ok.
@@ -178,6 +187,8 @@ class Estimate:
     quadratic: np.ndarray | None = None
     p_value: float = P_VALUE
     n_minima: np.ndarray | None = None
+    repairs: np.ndarray | None = None
+    profile: np.ndarray | None = None
     _reason: Any = field(default=None, init=False, repr=False, compare=False)
 
     @property
@@ -268,8 +279,15 @@ class Estimate:
         m = len(self.sensors)
         chi2 = float(self.chi2[idx])
         if code == Status.INCONSISTENT:
-            return (f"inconsistent readings: chi2 {chi2:.4g} > {self.threshold:.4g} "
+            text = (f"inconsistent readings: chi2 {chi2:.4g} > {self.threshold:.4g} "
                     f"(chi-square test with {m - 3} dof at p = {self.p_value:g})")
+            mask = int(self.repairs[idx]) if self.repairs is not None else 0
+            names = [s for j, s in enumerate(self.sensors) if mask >> j & 1]
+            if len(names) > 1:
+                text += (f"; dropping any one of {', '.join(names)} fits about as well (chi2 "
+                         "within the ambiguity margin of the best repair): the faulty sensor "
+                         "cannot be told")
+            return text
         mode = int(self.mode[idx]) if self.mode is not None else -1
         n_modes = int(self.n_modes[idx]) if self.n_modes is not None else -1
         second = float(self.second_chi2[idx]) if self.second_chi2 is not None else math.inf
@@ -304,6 +322,13 @@ class Estimate:
                 return (f"near-singular: ambiguous, {picked} (chi2 {chi2:.3g}) picked but "
                         f"another minimum with chi2 {second:.3g} lies {sep:.3g} sigma away"
                         + (" or about as close to the initial" if m == 3 else ""))
+            prof = float(self.profile[idx]) if self.profile is not None else math.nan
+            if quad <= G.QUAD_RATIO and prof < 1.0 / G.QUAD_RATIO:
+                return (f"near-singular: the chi-square along the least-determined direction "
+                        f"rises only {prof * G.PROFILE_SIGMAS ** 2:.3g} at "
+                        f"{G.PROFILE_SIGMAS:g} sigma (the covariance says "
+                        f"{G.PROFILE_SIGMAS ** 2:g}): a flat or curved valley, the true pose "
+                        "may lie many stated sigmas away")
             return (f"near-singular: the chi-square is not quadratic over +-3 sigma (worst "
                     f"ratio {quad:.3g}): the linearised covariance does not describe the error")
         if code == Status.UNOBSERVABLE and m == 3 and not all(s in self.sensors
@@ -640,10 +665,12 @@ def estimate_from_kernel(plan: _Plan, R, cov, aux, status, shape) -> Estimate:
     cols = aux.T.reshape((G.N_AUX,) + shape)  # views, one per diagnostic
     ints = aux[:, [G.A_ITERS, G.A_MODE, G.A_N_MODES, G.A_N_MINIMA]].T.astype(np.int64)
     ints = ints.reshape((4,) + shape)
+    rep = aux[:, G.A_REPAIRS]
+    repairs = np.where(np.isfinite(rep), rep, 0.0).astype(np.int64).reshape(shape)
     return Estimate(R.reshape(shape + (3, 3)), cov.reshape(shape + (3, 3)), cols[G.A_CHI2],
                     ints[0], status.reshape(shape), plan.sensors, plan.threshold, ints[1],
                     ints[2], cols[G.A_SECOND], cols[G.A_SEPARATION], cols[G.A_SEARCHED] > 0,
-                    cols[G.A_QUAD], plan.p_value, ints[3])
+                    cols[G.A_QUAD], plan.p_value, ints[3], repairs, cols[G.A_PROFILE])
 
 
 class PreparedEstimator:
