@@ -534,16 +534,19 @@ def fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid,
 
 
 #: At most this many fold starts (critical points of the eliminant and of its reverse).
-MAX_FOLDS = 14
+MAX_FOLDS = 20
 
 
 @kernel
-def fold_starts(E, frame, link, frames, coeffs, out):
+def fold_starts(E, frame, link, frames, coeffs, reach, out):
     """Starting rotations at the folds of the eliminant ``coeffs`` (ascending in tan(x/2),
     x = theta2A), for closure coefficients ``E`` of leading leg A: one per local minimum of
     ``|p|`` that is not a root (a critical point where ``p * p'' > 0``, of the polynomial for
     ``|tau| <= 1`` and of its reverse beyond). There a pair of assembly modes has just turned
-    complex: the readings are within noise of a pose the real modes miss. ``y`` (theta3A)
+    complex: the readings are within noise of a pose the real modes miss. Also one per
+    inflection point (a root of ``p''``) where ``|p| <= reach`` times its absolute-value bound:
+    a near-triple root (a cusp, where three modes merge, as on coaxial designs), whose pair
+    may have left the real line with no extremum of ``|p|`` to show it. ``y`` (theta3A)
     comes from the 2x2 closure system at ``x`` (both circle angles of each equation when it
     is ill-conditioned), polished to the least-squares closure point. Fills ``out`` (k, 3, 3)
     and returns k (at most ``MAX_FOLDS``; further ones are dropped).
@@ -563,7 +566,7 @@ def fold_starts(E, frame, link, frames, coeffs, out):
     >>> io_coefficients(p.u, p.m, p.um, p.link, p.platform_pairs, 0, t1, frame, E)
     >>> eliminant_from_io(E, c)
     >>> out = np.empty((MAX_FOLDS, 3, 3))
-    >>> k = fold_starts(E, frame, p.link, p.platform_frames, c, out)
+    >>> k = fold_starts(E, frame, p.link, p.platform_frames, c, 0.01, out)
     >>> bool(min(spmkin.geodesic_angle(out[i], R0) for i in range(k)) < np.radians(2.0))
     True
     """
@@ -571,7 +574,8 @@ def fold_starts(E, frame, link, frames, coeffs, out):
     crit = np.empty(9)
     nxt = np.empty(9)
     dc = np.empty(9)
-    xs = np.empty(9)
+    xs = np.empty(40)
+    kinds = np.empty(40, np.int64)
     poly = np.empty(9)
     count = 0
     for rev in range(2):
@@ -582,13 +586,24 @@ def fold_starts(E, frame, link, frames, coeffs, out):
         dc[8] = 0.0
         n_x = _real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, 0, False)
         for i in range(n_x):
+            kinds[i] = 1
+        for i in range(8):  # p'' (the derivative of dc)
+            dc[i] = dc[i + 1] * (i + 1) if i < 7 else 0.0
+        n_inf = _real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, n_x, False)
+        for i in range(n_x, n_inf):
+            kinds[i] = 2
+        for i in range(n_inf):
             t = math.tan(0.5 * xs[i])
-            f, _d, _b = _horner(poly, 8, t)
-            f2 = 0.0
-            for j in range(7, 0, -1):  # p'' by Horner on the second-derivative coefficients
-                f2 = f2 * t + poly[j + 1] * (j + 1) * j
-            if not f * f2 > 0.0:
-                continue
+            f, _d, bound = _horner(poly, 8, t)
+            if kinds[i] == 2:
+                if not abs(f) <= reach * bound:
+                    continue
+            else:
+                f2 = 0.0
+                for j in range(7, 0, -1):  # p'' by Horner on the second-derivative coefficients
+                    f2 = f2 * t + poly[j + 1] * (j + 1) * j
+                if not f * f2 > 0.0:
+                    continue
             x = _angle_from(t, rev == 1)
             cx = math.cos(x)
             sx = math.sin(x)

@@ -652,7 +652,10 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
             nc += 1
         # where a pair of modes has just turned complex (the readings beyond a fold of the
         # actuated map, by noise), the true pose has no real mode near it: a start there
-        n_folds = fold_starts(fk[1], fk[0], link, frames, fk[2], folds)
+        smax = 0.0
+        for q in range(n_sens):
+            smax = max(smax, sig[q])
+        n_folds = fold_starts(fk[1], fk[0], link, frames, fk[2], min(0.05, 50.0 * smax), folds)
         for k in range(n_folds):
             cR[nc] = folds[k]
             csrc[nc] = SRC_FOLD
