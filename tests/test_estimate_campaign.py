@@ -24,7 +24,12 @@ import spmkin
 from spmkin.fusion import estimate
 
 sys.path.insert(0, os.path.dirname(__file__))
-from test_fusion_calibration import near_singular_poses, random_cone_design  # noqa: E402
+from test_fusion_calibration import (  # noqa: E402
+    _det_a,
+    _reachable,
+    random_cone_design,
+    regular_poses,
+)
 
 DEG = math.pi / 180
 SIG = 0.04 * DEG
@@ -85,6 +90,40 @@ def random_general_design(rng):
             return d
 
 
+def near_singular_poses(design, n, rng, within=1 * DEG, per_bracket=8):
+    """Poses within ``within`` (rad, along the path) of a parallel singularity: from regular
+    poses along random directions, the first sign change of det(A) bracketed and bisected,
+    then ``per_bracket`` poses drawn uniformly within +-within of it."""
+    out = []
+    steps = np.linspace(0.0, 2.0, 81)
+    for _attempt in range(6):  # a design may have no singularity within reach
+        if len(out) >= n:
+            break
+        R0 = regular_poses(design, 32, rng)
+        axis = _unit(rng.normal(size=(32, 3)))
+        for k in range(32):
+            path = Rotation.from_rotvec(steps[:, None] * axis[k]).as_matrix() @ R0[k]
+            ok = _reachable(design, path)
+            det = _det_a(design, path)
+            flips = np.flatnonzero(ok[:-1] & ok[1:] & (np.sign(det[:-1]) != np.sign(det[1:])))
+            if flips.size == 0:
+                continue
+            lo, hi = steps[flips[0]], steps[flips[0] + 1]
+            f_lo = det[flips[0]]
+            for _ in range(40):
+                mid = 0.5 * (lo + hi)
+                f = _det_a(design, Rotation.from_rotvec(mid * axis[k]).as_matrix() @ R0[k])
+                if np.sign(f) == np.sign(f_lo):
+                    lo, f_lo = mid, f
+                else:
+                    hi = mid
+            for t in 0.5 * (lo + hi) + rng.uniform(-within, within, per_bracket):
+                R = Rotation.from_rotvec(t * axis[k]).as_matrix() @ R0[k]
+                if _reachable(design, R[None])[0]:
+                    out.append(R)
+    return np.array(out[:n]).reshape(-1, 3, 3)
+
+
 def sensor_sets(rng, n5=2):
     """The actuated three plus each passive sensor (four), plus ``n5`` random pairs (five)."""
     sets = [spmkin.ACTUATED + (p,) for p in spmkin.PASSIVE]
@@ -93,14 +132,15 @@ def sensor_sets(rng, n5=2):
     return sets
 
 
-def run(design, R_true, sets, rng, spread=2 * DEG):
-    """Per sample and sensor set (with and without an initial): d^2 of the ok ones."""
+def run(design, R_true, sets, rng, spread=2 * DEG, reps=1):
+    """Per sample and sensor set (``reps`` noise draws, with and without an initial): d^2 of
+    the ok ones."""
     res = {"cases": 0, "ok": 0, "flagged": 0, "silent": 0, "tail": 0, "worst": []}
     if R_true.shape[0] == 0:
         return res
     n = R_true.shape[0]
     joints = spmkin.inverse_kinematics(design, R_true).joints
-    for sensors in sets:
+    for sensors in [s for s in sets for _ in range(reps)]:
         cols = [spmkin.ALL_SENSORS.index(s) for s in sensors]
         z = joints[:, cols] + rng.normal(scale=SIG, size=(n, len(sensors)))
         readings = {s: np.angle(np.exp(1j * z[:, i])) for i, s in enumerate(sensors)}
@@ -136,16 +176,20 @@ def make_design(cls, rng):
     return random_cone_design(rng)
 
 
-def campaign(seed, n_designs=3, per=40, n5=2):
+def campaign(seed, n_designs=3, per=40, n5=2, within=1 * DEG, reps=1, classes=CLASSES):
+    """Per design class: cases, ok, flagged, silent failures, tail (see the module doc).
+    orbita3d has no parallel singularity in its working mode's workspace (det(A) changes sign
+    only across unreachable regions; 1 / cond(A) >= 0.32 over 20,000 random poses): its poses
+    come back empty and its class counts nothing."""
     rng = np.random.default_rng(seed)
     out = {}
-    for cls in CLASSES:
+    for cls in classes:
         tot = {"cases": 0, "ok": 0, "flagged": 0, "silent": 0, "tail": 0, "worst": []}
         for _ in range(1 if cls == "orbita3d" else n_designs):
             design = make_design(cls, rng)
             poses = near_singular_poses(design, per * (n_designs if cls == "orbita3d" else 1),
-                                        rng)
-            r = run(design, poses, sensor_sets(rng, n5), rng)
+                                        rng, within)
+            r = run(design, poses, sensor_sets(rng, n5), rng, reps=reps)
             for k in tot:
                 tot[k] += r[k]
         out[cls] = tot
@@ -162,7 +206,7 @@ def _report(stats_):
 
 
 def test_near_singular_campaign_has_no_silent_failure():
-    st = campaign(17, n_designs=1, per=12, n5=1)
+    st = campaign(17, n_designs=1, per=12, n5=1, within=1e-3)
     print("\n" + _report(st))
     assert sum(s["ok"] for s in st.values()) > 300
     for s in st.values():
@@ -175,11 +219,13 @@ def test_long_near_singular_campaign(seed, request):
     expr = request.config.getoption("markexpr") or ""
     if not (os.environ.get("SPMKIN_SLOW") or ("slow" in expr and "not slow" not in expr)):
         pytest.skip("long campaign: run with -m slow or SPMKIN_SLOW=1")
-    st = campaign(seed, n_designs=4, per=60, n5=2)
-    print("\n" + _report(st))
-    for s in st.values():
-        assert s["silent"] == 0, s["worst"][:2]
-        assert s["tail"] <= max(3, 5e-4 * s["ok"])
+    for within in (1e-3, 1 * DEG):
+        st = campaign(seed, n_designs=3, per=150, n5=2, within=within, reps=2,
+                      classes=CLASSES[1:])
+        print(f"\nwithin {within:g} rad\n" + _report(st))
+        for s in st.values():
+            assert s["silent"] == 0, s["worst"][:2]
+            assert s["tail"] <= max(3, 5e-4 * s["ok"])
 
 
 if __name__ == "__main__":
@@ -187,8 +233,10 @@ if __name__ == "__main__":
 
     seed = int(sys.argv[1]) if len(sys.argv) > 1 else 0
     scale = float(sys.argv[2]) if len(sys.argv) > 2 else 1.0
+    within = float(sys.argv[3]) if len(sys.argv) > 3 else DEG
     t0 = time.perf_counter()
-    st = campaign(seed, n_designs=max(1, int(2 * scale)), per=int(30 * scale))
+    st = campaign(seed, n_designs=max(1, int(3 * scale)), per=int(100 * scale), within=within,
+                  reps=2, classes=CLASSES[1:])
     print(_report(st))
     for cls, s in st.items():
         for w in s["worst"][:3]:

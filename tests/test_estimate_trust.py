@@ -47,9 +47,13 @@ def test_repair_blames_a_sensor_only_when_it_stands_out(haptic, through):
     res = Tracker(haptic, S5, SIG, initial=R[0]).run(z)
     glitch = res.status == Status.GLITCH
     assert glitch.sum() > (100 if through else 290)
-    assert set(res.dropped[glitch]) == {"theta3A"}
-    err = spmkin.geodesic_angle(res.R[glitch], R[glitch])
-    assert np.all(err < 6 * np.sqrt(np.linalg.eigvalsh(res.covariance[glitch])[:, -1]))
+    right = glitch & (res.dropped == "theta3A")
+    # before: 60 of 1000 GLITCH samples through the singularity dropped theta3B; now a wrong
+    # drop needs the right repair to fit at least `ambiguity` worse (a chi-square-1 of ~17
+    # at 4 sigma of noise, here once in 300 samples)
+    assert glitch.sum() - right.sum() <= (2 if through else 0)
+    err = spmkin.geodesic_angle(res.R[right], R[right])
+    assert np.all(err < 6 * np.sqrt(np.linalg.eigvalsh(res.covariance[right])[:, -1]))
     inc = np.flatnonzero(res.status == Status.INCONSISTENT)
     named = [i for i in inc if "theta3A" in res.reason[i] and "theta3B" in res.reason[i]]
     if through:

@@ -8,6 +8,13 @@ Candidates (starting rotations), when the three actuated sensors are read:
 * every redundant closed form (:mod:`spmkin.redundant`) that is well posed among the passive
   sensors read,
 * every real assembly mode of the 3-sensor forward kinematics (:mod:`spmkin.forward`),
+* every fold of its eliminant (:func:`spmkin._kernels.forward.fold_starts`): a local minimum
+  of ``|p|`` that is not a root, or an inflection point where ``|p|`` is within noise of 0
+  (a near-triple root: the cusps of coaxial designs). There a pair of modes has just turned
+  complex, so the true pose, whose actuated readings noise pushed beyond the fold, has no
+  real mode near it; without these starts its basin was missed (issue 17: coaxial, general
+  and cone designs 1e-3 rad from a parallel singularity, 1.3e-3 of the ok four-sensor
+  estimates beyond the 1 - 1e-4 quantile, some 40 deg off),
 
 and ``initial`` (or a tracker's previous estimate) when given. Gauss-Newton on SO(3) runs from
 the best start first. When the best closed form was well conditioned, the fit is well inside
@@ -19,6 +26,11 @@ singular) and the search stops there ("early exit"). Otherwise the forward kinem
 every assembly mode, Gauss-Newton runs from every distinct candidate, equal minima are merged
 and the lowest chi-square wins.
 
+Five or more sensors in a tracker (:func:`repair_sample`): an inconsistent sample is refitted
+without each sensor in turn; the sensor is dropped (``GLITCH``) only when its repair is ``OK``
+and every other repair that fits has a chi-square at least ``ambiguity`` higher; otherwise it
+stays ``INCONSISTENT`` with the close repairs in ``aux[A_REPAIRS]`` (a bit mask).
+
 Verdict, per sample (codes of :mod:`spmkin.status`):
 
 * ``NOT_CONVERGED`` / ``UNREACHABLE`` / ``UNOBSERVABLE`` when no candidate converged,
@@ -27,8 +39,12 @@ Verdict, per sample (codes of :mod:`spmkin.status`):
   estimate's covariance) has a chi-square within ``ambiguity`` of the best, or when the
   chi-square is not quadratic over +-3 sigma along the principal directions of the
   covariance by more than a factor QUAD_RATIO (checked where the 1-sigma error exceeds
-  ``quad_gain`` times the sensor noise):
-  the linearised covariance does not describe the error there,
+  ``quad_gain`` times the sensor noise), or (with redundant sensors) when the profile of the
+  chi-square along the least-determined direction (:func:`profile_rise`: minimised over the
+  orthogonal plane, following the valley where it curves) rises by less than
+  PROFILE_SIGMAS^2 / QUAD_RATIO at PROFILE_SIGMAS sigmas on either side: the linearised
+  covariance does not describe the error there (a flat or curved valley whose far end, or a
+  second basin along it, fits the readings about as well),
 * with exactly three sensors (0 degrees of freedom every assembly mode fits exactly): the mode
   nearest ``initial`` is picked and is ``OK`` only if every other plausible minimum is at
   least ``separation`` sigmas from it and at least twice as far from ``initial``;

@@ -11,15 +11,18 @@ at the estimate (the Cramer-Rao bound there).
 
 The search is global, not local (:mod:`spmkin._kernels.global_search`): Gauss-Newton runs
 from every candidate (each well-posed redundant closed form, each real assembly mode of the
-3-sensor forward kinematics, ``initial``) unless the first fit provably has no competitor, and
-the lowest chi-square wins. The verdict is a :class:`~spmkin.status.Status` per sample:
+3-sensor forward kinematics, each fold of its eliminant where a pair of modes has just turned
+complex, ``initial``) unless the first fit provably has no competitor, and the lowest
+chi-square wins. The verdict is a :class:`~spmkin.status.Status` per sample:
 
 * ``OK``: converged, ``chi2 <= chi2_{m-3}.ppf(1 - p_value)`` (m sensors), no other minimum
   with a chi-square within ``ambiguity`` of it, and the chi-square quadratic over +-3 sigma
   where the covariance is large,
 * ``INCONSISTENT``: the chi-square test rejects the fit (the value is in the reason),
 * ``NEAR_SINGULAR``: another distinct minimum fits nearly as well, or the linearised
-  covariance does not describe the chi-square (near a singularity),
+  covariance does not describe the chi-square (near a singularity): not quadratic over +-3
+  sigma, or its profile along the least-determined direction rises less than 36 / 1.5 at 6
+  sigma (a flat or curved valley in which the true pose may lie many stated sigmas away),
 * with three sensors (0 degrees of freedom: every assembly mode fits exactly) the mode
   nearest ``initial`` is chosen and is ``OK`` only when Gauss-Newton from ``initial`` ends on
   it and every other mode is at least ``separation`` sigmas away and at least twice as far
