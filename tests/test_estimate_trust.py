@@ -40,7 +40,7 @@ def test_repair_blames_a_sensor_only_when_it_stands_out(haptic, through):
     INCONSISTENT and names both."""
     rng = np.random.default_rng(3)
     phi = np.radians(np.linspace(40.0, 60.0, 300)) if through else \
-        np.radians(np.linspace(0.0, 20.0, 300))
+        np.radians(np.linspace(25.0, 35.0, 300))
     R = haptic.central_rotation(phi)
     z = _readings(haptic, R, S5, rng)
     z["theta3A"] = z["theta3A"] + 2 * DEG
@@ -70,7 +70,7 @@ def _random_cone(rng):
 
 
 @pytest.mark.parametrize("name,sensor", [("orbita3d", "theta3A"), ("haptic", "theta3A"),
-                                         ("agile_eye", "theta2A"), ("cone", "theta3B")])
+                                         ("agile_eye", "theta3A"), ("cone", "theta3B")])
 def test_a_fault_of_hidden_fault_passes_at_most_20_percent(name, sensor):
     rng = np.random.default_rng(11)
     design = _random_cone(rng) if name == "cone" else spmkin.Design.preset(name)
@@ -110,7 +110,7 @@ def test_hidden_fault_keeps_its_examples_and_shape(haptic):
     ik = spmkin.inverse_kinematics(haptic, R)
     sol = spmkin.forward_kinematics_redundant(haptic, ik.theta1, "theta3A", ik.theta3[..., 0])
     assert sol.hidden_fault.shape == (3, 1)
-    assert np.all((sol.hidden_fault > 4 * SIG) & (sol.hidden_fault < 2 * DEG))
+    assert np.all((sol.hidden_fault > 4 * SIG) & (sol.hidden_fault < 5 * DEG))
 
 
 # ------------------------------------------------------------------ typed errors

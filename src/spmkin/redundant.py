@@ -357,9 +357,9 @@ class RedundantFKSolution:
     def hidden_fault(self) -> np.ndarray:
         """(...) the largest fault on one reading (rad) that can pass as ok with more than
         20 % probability (internal reliability): every larger fault on any of the four
-        readings, of either sign, is caught (not ok) with at least 80 % probability, at
-        most pi (any fault can hide: at a parallel singularity); NaN where the 2x2 system
-        is exactly singular.
+        readings, of either sign, up to about 3 times it, is caught (not ok) with at least
+        80 % probability, at most pi (any fault can hide: at a parallel singularity); NaN
+        where the 2x2 system is exactly singular.
 
         Computed, on first access, from the closed form itself (not its linearisation, which
         overstates the power where a fault of that size moves the answer far): each reading
@@ -367,9 +367,11 @@ class RedundantFKSolution:
         smallest sigma to pi; a fault passes when the faulty readings still give an ok
         answer (every test but the consistency one, the branch check included) and move the
         consistency by less than 4.73 of its noise sigmas (the two-sided 1 - 1e-4 test's
-        80 % power point). The result is the grid point above the largest fault that
-        passes (the first-order ``4.73 std(|q|) / |d|q|/d reading|`` where no input is
-        kept).
+        80 % power point). The result is the smallest grid fault from which on every fault
+        up to about 3 times it (``HIDDEN_RUN`` grid points) is caught: far larger faults can
+        pass again where they mimic the readings of another assembly mode as a whole (a
+        different pose, which no single-sample test can tell). The first-order
+        ``4.73 std(|q|) / |d|q|/d reading|`` where no input is kept.
 
         ``ok`` covers the readings' noise (``covariance``), not sensor faults: a fault
         smaller than this can pass the test and moves the answer by up to its own size
@@ -702,6 +704,9 @@ def forward_kinematics_redundant(
 #: Ratio of the geometric grid of faults on which :attr:`RedundantFKSolution.hidden_fault`
 #: is found.
 HIDDEN_RATIO = 1.12
+#: ... and the number of consecutive grid faults (a factor 1.12^10 = 3.1) that must all be
+#: caught above it.
+HIDDEN_RUN = 10
 
 
 def _hidden_fault(buffer, design, t1f, vf, sig, lim, code) -> np.ndarray:
@@ -737,10 +742,16 @@ def _hidden_chunk(flat, todo, design, t1f, vf, sig, lim, code, faults) -> np.nda
     _check_branch(design, t1r, res, sig)
     shift = np.abs(res[:, 23].reshape(n, 4, 2, k) - flat[todo, 23][:, None, None, None])
     passes = (res[:, 11].reshape(n, 4, 2, k) == OK) & (shift < DETECTION_SIGMAS)
-    passes = passes.any(axis=(1, 2))  # (n, k)
-    last = np.where(passes.any(axis=1), k - 1 - np.argmax(passes[:, ::-1], axis=1), -1)
-    above = np.where(last + 1 < k, faults[np.minimum(last + 1, k - 1)], math.pi)
-    return np.minimum(above, math.pi)
+    caught = ~passes.any(axis=(1, 2))  # (n, k)
+    # the start of the first run of HIDDEN_RUN caught grid faults (a factor of about 3):
+    # beyond it lie only faults that mimic another assembly mode's readings as a whole
+    run_len = HIDDEN_RUN
+    c = np.concatenate([np.zeros((n, 1)), np.cumsum(caught, axis=1)], axis=1)
+    if k < run_len:
+        return np.full(n, math.pi)
+    full = (c[:, run_len:] - c[:, :-run_len]) == run_len  # (n, k - run_len + 1)
+    first = np.where(full.any(axis=1), np.argmax(full, axis=1), -1)
+    return np.where(first >= 0, faults[np.maximum(first, 0)], math.pi)
 
 
 #: Status column values set after the kernel (see :func:`_check_branch`).
