@@ -305,4 +305,6 @@ def test_a_fault_of_the_stated_hidden_size_is_caught_on_every_reading(k):
     Rs = d.central_rotation(np.radians(50.0))
     iks = spmkin.inverse_kinematics(d, Rs)
     near = spmkin.forward_kinematics_redundant(d, iks.theta1, "theta3A", iks.theta3[0])
-    assert float(near.hidden_fault) == pytest.approx(np.pi)
+    # the first order sees nothing there (pi); the closed form itself catches faults of a
+    # few degrees (issue 17: hidden_fault from the nonlinear closed form)
+    assert float(near.hidden_fault) > 4 * b

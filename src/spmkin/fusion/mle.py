@@ -392,6 +392,8 @@ def make_plan(design: Design, sensors: tuple[str, ...], sig: np.ndarray, *,
         raise InputError(f"Expected distinct sensors, got {list(sensors)}")
     dof = len(sensors) - 3
     if chi2_threshold is not None:
+        if isinstance(chi2_threshold, bool) or not isinstance(chi2_threshold, numbers.Real):
+            raise InputError(f"Expected chi2_threshold > 0, got {chi2_threshold!r}")
         threshold = float(chi2_threshold)
         if not threshold > 0:
             raise InputError(f"Expected chi2_threshold > 0, got {chi2_threshold!r}")
