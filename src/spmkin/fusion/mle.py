@@ -11,15 +11,18 @@ at the estimate (the Cramer-Rao bound there).
 
 The search is global, not local (:mod:`spmkin._kernels.global_search`): Gauss-Newton runs
 from every candidate (each well-posed redundant closed form, each real assembly mode of the
-3-sensor forward kinematics, ``initial``) unless the first fit provably has no competitor, and
-the lowest chi-square wins. The verdict is a :class:`~spmkin.status.Status` per sample:
+3-sensor forward kinematics, each fold of its eliminant where a pair of modes has just turned
+complex, ``initial``) unless the first fit provably has no competitor, and the lowest
+chi-square wins. The verdict is a :class:`~spmkin.status.Status` per sample:
 
 * ``OK``: converged, ``chi2 <= chi2_{m-3}.ppf(1 - p_value)`` (m sensors), no other minimum
   with a chi-square within ``ambiguity`` of it, and the chi-square quadratic over +-3 sigma
   where the covariance is large,
 * ``INCONSISTENT``: the chi-square test rejects the fit (the value is in the reason),
 * ``NEAR_SINGULAR``: another distinct minimum fits nearly as well, or the linearised
-  covariance does not describe the chi-square (near a singularity),
+  covariance does not describe the chi-square (near a singularity): not quadratic over +-3
+  sigma, or its profile along the least-determined direction rises less than 36 / 1.5 at 6
+  sigma (a flat or curved valley in which the true pose may lie many stated sigmas away),
 * with three sensors (0 degrees of freedom: every assembly mode fits exactly) the mode
   nearest ``initial`` is chosen and is ``OK`` only when Gauss-Newton from ``initial`` ends on
   it and every other mode is at least ``separation`` sigmas away and at least twice as far
@@ -145,6 +148,15 @@ class Estimate:
         The false-alarm probability of the chi-square test.
     n_minima : ndarray of int, shape (...)
         Number of minima within ``ambiguity`` of the best (the plausible ones).
+    repairs : ndarray of int, shape (...)
+        With five or more sensors in a :class:`~spmkin.fusion.Tracker`: the bit mask (bit j:
+        ``sensors[j]``) of the single-sensor repairs of an inconsistent sample that fit within
+        ``ambiguity`` of the best repair (0 elsewhere). More than one bit: no sensor can be
+        blamed, and the sample stays inconsistent with those candidates named.
+    profile : ndarray, shape (...)
+        Where ``quadratic`` was checked: the rise of the chi-square profile along the
+        least-determined direction at 6 sigmas, over the quadratic model's 36 (NaN where not
+        checked); below 1 / 1.5 the estimate is ``NEAR_SINGULAR``.
     ok, sigma, reason : ndarray, shape (...)
         Properties: ``status == OK``, the 1-sigma orientation uncertainty (rad) and a
         sentence per sample that is not ok.
@@ -178,6 +190,8 @@ class Estimate:
     quadratic: np.ndarray | None = None
     p_value: float = P_VALUE
     n_minima: np.ndarray | None = None
+    repairs: np.ndarray | None = None
+    profile: np.ndarray | None = None
     _reason: Any = field(default=None, init=False, repr=False, compare=False)
 
     @property
@@ -268,8 +282,15 @@ class Estimate:
         m = len(self.sensors)
         chi2 = float(self.chi2[idx])
         if code == Status.INCONSISTENT:
-            return (f"inconsistent readings: chi2 {chi2:.4g} > {self.threshold:.4g} "
+            text = (f"inconsistent readings: chi2 {chi2:.4g} > {self.threshold:.4g} "
                     f"(chi-square test with {m - 3} dof at p = {self.p_value:g})")
+            mask = int(self.repairs[idx]) if self.repairs is not None else 0
+            names = [s for j, s in enumerate(self.sensors) if mask >> j & 1]
+            if len(names) > 1:
+                text += (f"; dropping any one of {', '.join(names)} fits about as well (chi2 "
+                         "within the ambiguity margin of the best repair): the faulty sensor "
+                         "cannot be told")
+            return text
         mode = int(self.mode[idx]) if self.mode is not None else -1
         n_modes = int(self.n_modes[idx]) if self.n_modes is not None else -1
         second = float(self.second_chi2[idx]) if self.second_chi2 is not None else math.inf
@@ -304,6 +325,13 @@ class Estimate:
                 return (f"near-singular: ambiguous, {picked} (chi2 {chi2:.3g}) picked but "
                         f"another minimum with chi2 {second:.3g} lies {sep:.3g} sigma away"
                         + (" or about as close to the initial" if m == 3 else ""))
+            prof = float(self.profile[idx]) if self.profile is not None else math.nan
+            if quad <= G.QUAD_RATIO and prof < 1.0 / G.QUAD_RATIO:
+                return (f"near-singular: the chi-square along the least-determined direction "
+                        f"rises only {prof * G.PROFILE_SIGMAS ** 2:.3g} at "
+                        f"{G.PROFILE_SIGMAS:g} sigma (the covariance says "
+                        f"{G.PROFILE_SIGMAS ** 2:g}): a flat or curved valley, the true pose "
+                        "may lie many stated sigmas away")
             return (f"near-singular: the chi-square is not quadratic over +-3 sigma (worst "
                     f"ratio {quad:.3g}): the linearised covariance does not describe the error")
         if code == Status.UNOBSERVABLE and m == 3 and not all(s in self.sensors
@@ -364,6 +392,8 @@ def make_plan(design: Design, sensors: tuple[str, ...], sig: np.ndarray, *,
         raise InputError(f"Expected distinct sensors, got {list(sensors)}")
     dof = len(sensors) - 3
     if chi2_threshold is not None:
+        if isinstance(chi2_threshold, bool) or not isinstance(chi2_threshold, numbers.Real):
+            raise InputError(f"Expected chi2_threshold > 0, got {chi2_threshold!r}")
         threshold = float(chi2_threshold)
         if not threshold > 0:
             raise InputError(f"Expected chi2_threshold > 0, got {chi2_threshold!r}")
@@ -640,10 +670,12 @@ def estimate_from_kernel(plan: _Plan, R, cov, aux, status, shape) -> Estimate:
     cols = aux.T.reshape((G.N_AUX,) + shape)  # views, one per diagnostic
     ints = aux[:, [G.A_ITERS, G.A_MODE, G.A_N_MODES, G.A_N_MINIMA]].T.astype(np.int64)
     ints = ints.reshape((4,) + shape)
+    rep = aux[:, G.A_REPAIRS]
+    repairs = np.where(np.isfinite(rep), rep, 0.0).astype(np.int64).reshape(shape)
     return Estimate(R.reshape(shape + (3, 3)), cov.reshape(shape + (3, 3)), cols[G.A_CHI2],
                     ints[0], status.reshape(shape), plan.sensors, plan.threshold, ints[1],
                     ints[2], cols[G.A_SECOND], cols[G.A_SEPARATION], cols[G.A_SEARCHED] > 0,
-                    cols[G.A_QUAD], plan.p_value, ints[3])
+                    cols[G.A_QUAD], plan.p_value, ints[3], repairs, cols[G.A_PROFILE])
 
 
 class PreparedEstimator:
