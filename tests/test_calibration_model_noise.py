@@ -109,12 +109,18 @@ def calibrated_d2(seeds, n_log=40, n_test=40, sigma=0.01 * DEG, scale=0.2 * DEG)
         rng = np.random.default_rng(1000 + seed)
         R = _poses(device, n_test, rng)
         # readings in the device's frames: the calibration's gauge is the device frames
-        est = estimate(cal.design, _readings(device, R, SENSORS, sigma, rng), sigma)
-        ok = est.ok
+        z = _readings(device, R, SENSORS, sigma, rng)
+        bare = estimate(cal.design.replace(covariance=None), z, sigma)
+        est = estimate(cal.design, z, sigma)  # adds the model covariance itself
+        ok = est.ok & bare.ok
+        assert np.array_equal(est.R[ok], bare.R[ok])  # the same fit, a wider covariance
+        added = model_covariance(cal.design, est.R[ok], SENSORS, sigma)
+        fine = np.isfinite(added).all(axis=(1, 2))
+        assert np.allclose(est.covariance[ok][fine], bare.covariance[ok][fine] + added[fine],
+                           rtol=1e-12, atol=0)
         e = Rotation.from_matrix(np.einsum("nij,nkj->nik", est.R[ok], R[ok])).as_rotvec()
-        C = est.covariance[ok]
-        without.append(_d2(e, C))
-        with_model.append(_d2(e, C + model_covariance(cal.design, est.R[ok], SENSORS, sigma)))
+        without.append(_d2(e, bare.covariance[ok]))
+        with_model.append(_d2(e, est.covariance[ok]))
     return np.concatenate(without), np.concatenate(with_model)
 
 

@@ -585,7 +585,11 @@ def estimate(design: Design, readings: Mapping[str, object], sigma, initial=None
     -------
     Estimate
         ``R``, ``covariance``, ``chi2``, ``status``, ``ok``, ``reason`` and the diagnostics of
-        the search (``mode``, ``n_modes``, ``second_chi2``, ``separation``).
+        the search (``mode``, ``n_modes``, ``second_chi2``, ``separation``). With a calibrated
+        design (``design.covariance`` set) the covariance also holds the model's own
+        uncertainty, :func:`spmkin.fusion.model_noise.model_covariance` (first order); the
+        chi-square test stays that of the readings' noise. The tracker and the stream do not
+        add it (it costs milliseconds per sample): add ``model_covariance`` to theirs.
 
     Examples
     --------
@@ -629,6 +633,12 @@ def estimate(design: Design, readings: Mapping[str, object], sigma, initial=None
     R, cov, aux, status = run_plan(design, plan, z, init)
     if design.limits is not None and design.limits.any:
         mark_out_of_limits(design, R, status)
+    if design.covariance is not None:  # a calibrated design: its own uncertainty too
+        from .model_noise import model_covariance  # start-up: only calibrated designs
+
+        extra = model_covariance(design, R, plan.sensors, sigma)
+        add = np.isfinite(extra).all(axis=(-2, -1))
+        cov[add] += extra[add]
     return estimate_from_kernel(plan, R, cov, aux, status, shape)
 
 
