@@ -130,6 +130,17 @@ def cmd_stream(args: argparse.Namespace) -> int:
 
         initial = rotation_from_euler(*np.radians(args.initial))
     assert sigma_deg is not None and near is not None  # both options have defaults
+    render = None
+    if args.render is not None:
+        if args.mcap_out:
+            raise OptionError("--render: not with --mcap-out (the ROS 2 messages carry no "
+                              "torques); write the records with -o instead")
+        from ..stream.render import RenderSpecError, StreamRenderer, load_render_spec
+
+        try:
+            render = StreamRenderer(*load_render_spec(args.render, design))
+        except RenderSpecError as exc:
+            raise OptionError(f"--render: {exc}") from None
     joint_map = _mcap_options(args)
     solver = StreamSolver(design, sensors, math.radians(sigma_deg), near_singular=near,
                           initial=initial, unwrap=args.unwrap,
@@ -157,6 +168,7 @@ def cmd_stream(args: argparse.Namespace) -> int:
         refuse_same_file({"-o/--output": args.output, "--mcap-out": args.mcap_out},
                          {"the input file": args.input, "--replay": args.replay,
                           "--mcap-in": args.mcap_in, "--joint-map": args.joint_map,
+                          "--render": args.render,
                           "--design": None if args.design in PRESETS else args.design})
     except InputError as exc:
         raise OptionError(str(exc)) from None
@@ -194,7 +206,7 @@ def cmd_stream(args: argparse.Namespace) -> int:
                     return _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle,
                                 bag=bag, joint_map=joint_map)
             return _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle,
-                        joint_map=joint_map)
+                        joint_map=joint_map, render=render)
         except BrokenPipeError:
             raise
         except OSError as exc:  # a full disk, a vanished device: the records so far stay
@@ -272,11 +284,12 @@ class _Writers:
 
 
 def _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle, bag=None,
-         joint_map=None) -> int:
+         joint_map=None, render=None) -> int:
     writers: list[Any] = []
     if stream is not None or udp_out is not None:
         writers.append(RecordWriter(args.format, stream, udp_out, unwrap=args.unwrap,
-                                    orientation=args.orientation, covariance=args.covariance))
+                                    orientation=args.orientation, covariance=args.covariance,
+                                    render=render is not None))
     if bag is not None:
         from ..stream.mcap import McapRecordWriter
 
@@ -290,6 +303,8 @@ def _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle, bag=None,
     latency = LatencyHistogram()
     solver.warm_up()
     writer.warm_up()
+    if render is not None:
+        render.warm_up()
     # long-lived objects out of the collector's way, and fewer collections: shorter pauses
     gc.collect()
     gc.freeze()
@@ -309,7 +324,7 @@ def _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle, bag=None,
             batches = fd_batches(fh.fileno())
         else:
             batches = fd_batches(sys.stdin.fileno(), busy_poll=args.busy_poll)
-        stats = run_stream(batches, parser, solver, writer, latency, guard)
+        stats = run_stream(batches, parser, solver, writer, latency, guard, render=render)
     finally:
         writer.close()
         guard.uninstall()
@@ -433,6 +448,11 @@ def add_commands(sub, design_help: str) -> None:
     p.add_argument("--mcap-message", choices=MCAP_MESSAGES, default=None,
                    help="with --mcap-out: sensor_msgs/msg/Imu (imu, with the covariance) or "
                    "geometry_msgs/msg/QuaternionStamped (quaternion) (default imu)")
+    p.add_argument("--render", metavar="SPEC",
+                   help="haptic rendering: a TOML file (limits_nm, optional torque_nm, [spring], "
+                   "[wall]; angles in deg) whose motor torques each record gains as tau_A, "
+                   "tau_B, tau_C (N m) with a render_status (default: off; not with "
+                   "--mcap-out)")
     p.add_argument("--busy-poll", action="store_true",
                    help="spin instead of sleeping between samples: a busy core, lower latency "
                    "(default off)")

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..status import Status
 from .parse import LineParser, clip
+from .render import StreamRenderer
 from .sinks import RecordBatch, RecordWriter, solved_table, table_width
 from .solver import UNREACHABLE, Solved, StreamSolver
 from .sources import Batches
@@ -162,10 +163,11 @@ class StopGuard:
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
-def process_lines(lines: list[bytes], parser: LineParser, solver: StreamSolver
-                  ) -> tuple[RecordBatch, int]:
+def process_lines(lines: list[bytes], parser: LineParser, solver: StreamSolver,
+                  render: StreamRenderer | None = None) -> tuple[RecordBatch, int]:
     """The records of a batch of lines (one per non-blank, non-header line, in order) and
-    the number of bad-input records among them.
+    the number of bad-input records among them; with ``render`` (``--render``), each record's
+    motor torques and render status in ``RecordBatch.render``.
 
     Examples
     --------
@@ -180,6 +182,8 @@ def process_lines(lines: list[bytes], parser: LineParser, solver: StreamSolver
     >>> [r.status for r in records.records()], bad
     (['ok', 'bad-input'], 1)
     """
+    if render is not None:
+        return _rendered(lines, parser, solver, render)
     batch = parser.parse_batch(lines)
     width = table_width(solver)
     if batch.rows.size == batch.n:  # every line a sample (the fast path)
@@ -200,6 +204,29 @@ def process_lines(lines: list[bytes], parser: LineParser, solver: StreamSolver
         table[pos, 0] = t
         error[pos] = message
     return RecordBatch(table, status, error), len(batch.bad)
+
+
+def _rendered(lines, parser, solver, render: StreamRenderer) -> tuple[RecordBatch, int]:
+    """process_lines with the render columns: the tracker's orientation of every record (NaN
+    where none) goes to ``render``."""
+    batch = parser.parse_batch(lines)
+    width = table_width(solver)
+    table = np.full((batch.n, width), np.nan)
+    status = np.full(batch.n, BAD_INPUT, np.int8)
+    error = [""] * batch.n
+    R = np.full((batch.n, 3, 3), np.nan)
+    if batch.rows.size:
+        solved = _solve_safely(solver, batch.values)
+        table[batch.rows] = solved_table(batch.t, solved)
+        status[batch.rows] = solved.status
+        R[batch.rows] = solved.R
+        for pos, e in zip(batch.rows.tolist(), solved.error, strict=True):
+            error[pos] = e
+    for pos, t, message in batch.bad:
+        table[pos, 0] = t
+        error[pos] = message
+    return (RecordBatch(table, status, error, render=render.apply(table[:, 0], R, status)),
+            len(batch.bad))
 
 
 def _solve_safely(solver: StreamSolver, values: np.ndarray) -> Solved:
@@ -232,9 +259,11 @@ _NO_COV = np.full((1, 3, 3), math.nan)
 
 def run_stream(batches: Batches, parser: LineParser, solver: StreamSolver,
                writer: RecordWriter, latency: LatencyHistogram,
-               guard: StopGuard | None = None) -> StreamStats:
+               guard: StopGuard | None = None, render: StreamRenderer | None = None
+               ) -> StreamStats:
     """Process batches of lines until the source ends or a stop is requested; every record
-    is written (in input order) before the next batch is read.
+    is written (in input order) before the next batch is read; ``render`` adds the motor
+    torques of each record (:mod:`.render`).
 
     Examples
     --------
@@ -264,7 +293,7 @@ def run_stream(batches: Batches, parser: LineParser, solver: StreamSolver,
                 break
             finally:
                 guard.waiting = False
-            records, bad = process_lines(lines, parser, solver)
+            records, bad = process_lines(lines, parser, solver, render)
             if records.n:
                 writer.write(records)
                 stats.samples += records.n

@@ -25,6 +25,7 @@ from ..errors import InputError
 from ..rotations import euler_quaternion_fast, rotation_from_quaternion, rpy_from_rotation
 from ..status import Status
 from ._compiled import ROW_BYTES, csv_rows
+from .render import RENDER_FIELDS
 
 FIELDS = ("t", "psi", "theta", "phi", "qw", "qx", "qy", "qz", "sigma_deg", "status", "error")
 #: The extra field of ``--unwrap``: the continuous rotation about the symmetry axis (deg).
@@ -50,6 +51,7 @@ STATUSES = tuple(Status(c).label for c in (Status.OK, Status.NEAR_SINGULAR, Stat
                                            Status.BAD_INPUT, Status.UNOBSERVABLE,
                                            Status.NOT_CONVERGED, Status.NO_START))
 _LABELS = {int(c): c.label for c in Status}
+_CODES = {c.label: int(c) for c in Status}
 BAD_INPUT = Status.BAD_INPUT.label
 _NAN = math.nan
 #: Exact powers of ten 10^0 .. 10^22 (the test of :func:`t_round_trips`).
@@ -163,6 +165,8 @@ class RecordBatch(NamedTuple):
     table: np.ndarray
     status: np.ndarray
     error: list[str]
+    #: with ``--render`` only: (n, 4) ``tau_A, tau_B, tau_C`` (N m) and the render status code
+    render: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -332,7 +336,7 @@ class RecordWriter:
 
     def __init__(self, fmt: str, stream=None, udp: tuple[str, int] | None = None,
                  unwrap: bool = False, orientation: str | None = None,
-                 covariance: bool = False):
+                 covariance: bool = False, render: bool = False):
         if fmt not in ("csv", "jsonl"):
             raise InputError(f"expected format csv or jsonl, got {fmt!r}")
         if orientation is not None and orientation not in ORIENTATIONS:
@@ -342,11 +346,13 @@ class RecordWriter:
         self.unwrap = unwrap
         self.orientation = orientation
         self.covariance = bool(covariance)
+        self.render = bool(render)
         #: the default layout (the compiled CSV formatter) or the general one (Python)
-        self.general = orientation is not None or self.covariance
+        self.general = orientation is not None or self.covariance or self.render
         middle = FIELDS[1:8] if orientation is None else ORIENTATIONS[orientation]
         self.fields = (("t", *middle, "sigma_deg", "status", "error")
-                       + ((YAW_FIELD,) if unwrap else ()) + (COV_FIELDS if covariance else ()))
+                       + ((YAW_FIELD,) if unwrap else ()) + (COV_FIELDS if covariance else ())
+                       + (RENDER_FIELDS if self.render else ()))
         self.stream = stream
         self.udp = udp
         self.dropped = 0
@@ -474,9 +480,11 @@ class RecordWriter:
 
     def _encode_general(self, records: RecordBatch | list[Record]) -> bytes:
         """Records in the chosen orientation columns, with the covariance when asked."""
+        render = None
         if isinstance(records, RecordBatch):
             table, error = records.table, records.error
             labels = [_LABELS[c] for c in records.status.tolist()]
+            render = records.render
         else:
             table = np.array([r[:9] + (r.yaw_deg,) + tuple(r[12:18]) for r in records],
                              dtype=float).reshape(-1, 16)
@@ -494,18 +502,29 @@ class RecordWriter:
             tail_cols.append(table[:, 10:16] if table.shape[1] >= 16
                              else np.full((n, 6), np.nan))
         tail = np.column_stack(tail_cols).tolist() if tail_cols else [[]] * n
+        if self.render:  # the torques (N m), then the render status label
+            if render is None:
+                render = np.full((n, 4), np.nan)
+                render[:, 3] = [_CODES[lab] for lab in labels]
+            tau = render[:, :3].tolist()
+            rlabels = [_LABELS[c] for c in render[:, 3].astype(np.int64).tolist()]
+            tail = [[*x, *tq] for x, tq in zip(tail, tau, strict=True)]
+        else:
+            rlabels = [None] * n
         lines = []
         if self.fmt == "jsonl":
-            for h, lab, e, x in zip(head, labels, error, tail, strict=True):
-                values = [*h, lab, e, *x]
+            for h, lab, e, x, rl in zip(head, labels, error, tail, rlabels, strict=True):
+                values = [*h, lab, e, *x] + ([rl] if self.render else [])
                 lines.append(json.dumps({k: (None if isinstance(v, float) and not
                                              math.isfinite(v) else v)
                                          for k, v in zip(self.fields, values, strict=True)}))
         else:
-            for h, lab, e, x in zip(head, labels, error, tail, strict=True):
+            for h, lab, e, x, rl in zip(head, labels, error, tail, rlabels, strict=True):
                 cells = [t_text(h[0]), *(f"{v:.16g}" if math.isfinite(v) else "" for v in h[1:]),
                          lab, _csv_text(e),
                          *(f"{v:.16g}" if math.isfinite(v) else "" for v in x)]
+                if self.render:
+                    cells.append(rl)
                 lines.append(",".join(cells))
         return ("\n".join(lines) + "\n").encode()
 
