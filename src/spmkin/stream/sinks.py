@@ -510,7 +510,7 @@ class RecordWriter:
             rlabels = [_LABELS[c] for c in render[:, 3].astype(np.int64).tolist()]
             tail = [[*x, *tq] for x, tq in zip(tail, tau, strict=True)]
         else:
-            rlabels = [None] * n
+            rlabels = [""] * n
         lines = []
         if self.fmt == "jsonl":
             for h, lab, e, x, rl in zip(head, labels, error, tail, rlabels, strict=True):
