@@ -230,3 +230,29 @@ def test_readme_render_example_runs_as_written(tmp_path, monkeypatch, capsys):
     rows = list(csv.DictReader(io.StringIO((tmp_path / "torques.csv").read_text())))
     assert rows and all(re.fullmatch(r"[a-z-]+", r["render_status"]) for r in rows)
     assert any(r["tau_A"] for r in rows)
+
+
+@pytest.mark.parametrize("extra", [[], ["--covariance"], ["--orientation", "rpy-deg"],
+                                   ["--unwrap"]])
+def test_csv_and_jsonl_carry_the_same_render_columns(tmp_path, capsys, extra):
+    """The compiled CSV layout (render cells appended) and the general one agree with JSON."""
+    _, lines = _lines()
+    lines[10] = lines[10].split(b",")[0] + b',1,"2,3",4'  # an error text with quotes, commas
+    (tmp_path / "in.csv").write_bytes(b"\n".join(lines) + b"\n")
+    (tmp_path / "r.toml").write_text(SPEC)
+    base = ["stream", str(tmp_path / "in.csv"), "--render", str(tmp_path / "r.toml"), *extra]
+    assert main([*base, "-o", str(tmp_path / "o.csv")]) == 0
+    assert main([*base, "--format", "jsonl", "-o", str(tmp_path / "o.jsonl")]) == 0
+    capsys.readouterr()
+    rows = list(csv.DictReader(io.StringIO((tmp_path / "o.csv").read_text())))
+    recs = [json.loads(x) for x in (tmp_path / "o.jsonl").read_text().splitlines()]
+    assert len(rows) == len(recs) == len(lines) - 1
+    for row, rec in zip(rows, recs, strict=True):
+        assert list(row)[-4:] == list(rec)[-4:] == ["tau_A", "tau_B", "tau_C", "render_status"]
+        assert row["render_status"] == rec["render_status"] and row["status"] == rec["status"]
+        for k in ("tau_A", "tau_B", "tau_C"):
+            if rec[k] is None:
+                assert row[k] == ""
+            else:  # CSV numbers are %.16g (the stream's format), JSON's the shortest repr
+                assert float(row[k]) == pytest.approx(rec[k], rel=1e-15, abs=0)
+    assert any(r["status"] == "bad-input" and '"' in r["error"] for r in rows)

@@ -17,7 +17,8 @@ The spec (TOML, angles in degrees, torques in N m)::
     pointer = [0.0, 0.0, 1.0]             # in {P} (optional)
     damping_nms_per_rad = 0.0             # (optional)
 
-Each record gets ``tau_A, tau_B, tau_C`` (N m) = :meth:`spmkin.haptics.Renderer.step` at the
+Each record gets ``tau_A, tau_B, tau_C`` (N m) = :meth:`spmkin.haptics.Renderer.step` (computed
+by :meth:`~spmkin.haptics.Renderer.render` on the batch, equal to it) at the
 record's orientation ``R_k`` (the tracker's) with the angular velocity of
 :class:`spmkin.haptics.VelocityEstimator`: ``omega_k = log(R_k R_{k-1}^T) / (t_k - t_{k-1})``
 (rad/s, {B}; low-passed with ``velocity_cutoff_hz``). ``omega = 0`` (the estimator restarts)
@@ -42,6 +43,7 @@ from ..design import Design
 from ..errors import InputError, SpmkinError
 from ..haptics import Renderer, Spring, VelocityEstimator, Wall
 from ..rotations import rotation_from_euler
+from .solver import CHUNK
 
 #: The extra record fields of ``--render``.
 RENDER_FIELDS = ("tau_A", "tau_B", "tau_C", "render_status")
@@ -209,20 +211,23 @@ class StreamRenderer:
         n = len(t)
         out = np.full((n, 4), np.nan)
         out[:, 3] = status
-        good = np.isfinite(R).all(axis=(1, 2)).tolist()
-        step, est = self.renderer.step, self.estimator
-        for i, (ti, has) in enumerate(zip(t.tolist(), good, strict=True)):
+        good = np.isfinite(R).all(axis=(1, 2))
+        omega = np.zeros((n, 3))
+        est = self.estimator
+        for i, (ti, has) in enumerate(zip(t.tolist(), good.tolist(), strict=True)):
             if not has:
                 self._t = None
                 continue
             if self._t is None or not ti > self._t:
                 est.reset()  # the first sample, after a gap or a time that does not increase
-            Ri = np.ascontiguousarray(R[i])
-            omega = est.update(Ri, ti)
+            omega[i] = est.update(R[i], ti)
             self._t = ti if math.isfinite(ti) else None
-            s = step(Ri, omega)
-            out[i, :3] = s.tau_motor
-            out[i, 3] = int(s.status)
+        rows = np.flatnonzero(good)
+        for a in range(0, rows.size, CHUNK):  # serial kernel calls: no thread pool is started
+            idx = rows[a:a + CHUNK]
+            done = self.renderer.render(R[idx], omega[idx])
+            out[idx, :3] = done.tau_motor
+            out[idx, 3] = done.status
         return out
 
     def warm_up(self) -> None:

@@ -348,7 +348,7 @@ class RecordWriter:
         self.covariance = bool(covariance)
         self.render = bool(render)
         #: the default layout (the compiled CSV formatter) or the general one (Python)
-        self.general = orientation is not None or self.covariance or self.render
+        self.general = orientation is not None or self.covariance
         middle = FIELDS[1:8] if orientation is None else ORIENTATIONS[orientation]
         self.fields = (("t", *middle, "sigma_deg", "status", "error")
                        + ((YAW_FIELD,) if unwrap else ()) + (COV_FIELDS if covariance else ())
@@ -421,8 +421,17 @@ class RecordWriter:
         >>> [line.split(b",")[0] for line in lines.splitlines()]
         [b'0.1', b'0.2', b'0.30000000000000004', b'0.4']
         """
+        if self.render:
+            if (self.fmt == "csv" and not self.general and isinstance(records, RecordBatch)
+                    and not any("\n" in e or "\r" in e for e in records.error)):
+                return _append_render(self._encode_plain(records), records)
+            return self._encode_general(records)
         if self.general:
             return self._encode_general(records)
+        return self._encode_plain(records)
+
+    def _encode_plain(self, records: RecordBatch | list[Record]) -> bytes:
+        """The default layout: the compiled CSV formatter for batches of 4 or more."""
         if not isinstance(records, RecordBatch):
             return "".join(self.format(r) + "\n" for r in records).encode()
         if self.fmt == "jsonl" or records.n < 4 or self.unwrap:  # Python's %.16g: same text
@@ -541,6 +550,24 @@ class RecordWriter:
         """
         if self.sock is not None:
             self.sock.close()
+
+
+def _render_cells(records: RecordBatch) -> list[str]:
+    """The CSV cells ``tau_A,tau_B,tau_C,render_status`` of each record."""
+    render = records.render
+    if render is None:
+        return [",,," + _LABELS[c] for c in records.status.tolist()]
+    return [",".join([*(f"{v:.16g}" if math.isfinite(v) else "" for v in row[:3]),
+                      _LABELS[int(row[3])]]) for row in render.tolist()]
+
+
+def _append_render(data: bytes, records: RecordBatch) -> bytes:
+    """CSV lines (no newline inside a cell) with the render cells appended to each."""
+    lines = data.split(b"\n")
+    cells = _render_cells(records)
+    assert len(lines) == len(cells) + 1
+    return b"".join(line + b"," + c.encode() + b"\n"
+                    for line, c in zip(lines, cells, strict=False))
 
 
 def _plain(text: str) -> bool:
