@@ -205,7 +205,7 @@ class StreamRenderer:
         >>> d = Design.preset("haptic")
         >>> r = StreamRenderer(Renderer(d, [1, 1, 1]))
         >>> out = r.apply(np.array([0.0]), np.full((1, 3, 3), np.nan), np.ones(1, np.int8))
-        >>> np.isnan(out[0, :3]).all(), int(out[0, 3])  # no orientation: its own status
+        >>> bool(np.isnan(out[0, :3]).all()), int(out[0, 3])  # no orientation: its own status
         (True, 1)
         """
         n = len(t)
