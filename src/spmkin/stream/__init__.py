@@ -22,6 +22,9 @@ With ``covariance=True`` (``--covariance``) the solver also gives the full 3x3 c
 the records carry its six unique entries ``cov_xx .. cov_zz`` (rad^2, in {B}); a writer's
 ``orientation`` (``--orientation``) picks the orientation columns (``zxz-deg``, ``rpy-deg``,
 ``quat-wxyz``, ``quat-xyzw``, ``matrix``).
+
+With a render spec (``--render``, :mod:`.render`) each record also carries the motor torques
+``tau_A, tau_B, tau_C`` (N m) of a haptic rendering at its orientation and a ``render_status``.
 """
 
 from .._special import chi2_quantile
