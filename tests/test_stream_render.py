@@ -256,3 +256,21 @@ def test_csv_and_jsonl_carry_the_same_render_columns(tmp_path, capsys, extra):
             else:  # CSV numbers are %.16g (the stream's format), JSON's the shortest repr
                 assert float(row[k]) == pytest.approx(rec[k], rel=1e-15, abs=0)
     assert any(r["status"] == "bad-input" and '"' in r["error"] for r in rows)
+
+
+@pytest.mark.parametrize("fmt", ["csv", "jsonl"])
+def test_writer_text_does_not_depend_on_the_batch_size(fmt):
+    """A record's text is the same from a large batch (compiled CSV) and alone (Python)."""
+    from spmkin.stream import RecordBatch, RecordWriter
+
+    d, lines = _lines(50, seed=2)
+    render = StreamRenderer(*load_render_spec_text(d))
+    rec, _ = process_lines(lines, LineParser(SENSORS), StreamSolver(d, SENSORS, 7e-4), render)
+    writer = RecordWriter(fmt, render=True)
+    whole = writer.encode(rec)
+    parts = b"".join(writer.encode(RecordBatch(rec.table[i:i + 1], rec.status[i:i + 1],
+                                               rec.error[i:i + 1], rec.render[i:i + 1]))
+                     for i in range(rec.n))
+    assert whole == parts
+    assert whole.count(b"\n") == rec.n == len(lines) - 1
+    assert b"saturated" in whole or b"ok" in whole
