@@ -274,3 +274,34 @@ def test_writer_text_does_not_depend_on_the_batch_size(fmt):
     assert whole == parts
     assert whole.count(b"\n") == rec.n == len(lines) - 1
     assert b"saturated" in whole or b"ok" in whole
+
+
+@pytest.mark.parametrize("name", ["orbita3d", "as_built_haptic"])
+def test_apply_equals_step_on_other_designs(name):
+    """StreamRenderer.apply (one batched render call) equals Renderer.step per sample with the
+    omega of log(R_k R_{k-1}^T) / dt, on a coaxial and a general per-leg design."""
+    d = Design.preset(name)
+    rng = np.random.default_rng(5)
+    n = 40
+    t = np.cumsum(rng.uniform(5e-4, 2e-3, n))
+    R0 = d.central_rotation(0.3) if name != "orbita3d" else np.eye(3)
+    R = np.stack([rotation_from_rotvec([0.2 * s, -0.1 * s, 2.0 * s]) @ R0 for s in t])
+    R[7] = np.nan  # a record without an orientation
+    status = np.zeros(n, np.int8)
+    status[7] = 1
+    renderer = Renderer(d, [0.05, 0.05, 0.05], torque=[0.01, 0.0, 0.02],
+                        spring=Spring(R0, 0.5, 0.01))
+    out = StreamRenderer(renderer).apply(t, R, status)
+    prev = None
+    for k in range(n):
+        if k == 7:
+            assert np.isnan(out[k, :3]).all() and out[k, 3] == 1
+            prev = None
+            continue
+        omega = (np.zeros(3) if prev is None
+                 else rotvec_from_rotation(R[k] @ R[prev].T) / (t[k] - t[prev]))
+        step = renderer.step(np.ascontiguousarray(R[k]), omega)
+        np.testing.assert_allclose(out[k, :3], step.tau_motor, rtol=1e-9, atol=1e-13)
+        assert int(out[k, 3]) == int(step.status)
+        prev = k
+    assert np.isfinite(out[:, :3]).sum() == 3 * (n - 1)
