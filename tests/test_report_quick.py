@@ -2,6 +2,7 @@
 and the HTML report rendered in a real headless Chromium (no broken image, no console error,
 no network request, every figure and table present, readable at 600 px)."""
 
+import importlib.util
 import json
 import re
 import shutil
@@ -14,7 +15,9 @@ from spmkin.cli import main
 
 FIGURES = ("mechanism_central", "singular_joints", "mechanism_three_phi", "maps",
            "maps_closed_forms", "accuracy_cdf_cases", "accuracy_cdf_with_without", "trajectory",
-           "placement", "workspace", "accuracy_cdf_fusion", "as_built_cdf")
+           "placement", "workspace", "accuracy_cdf_fusion", "as_built_cdf") + (
+    # the physics simulation's figure, where MuJoCo is installed (the sim extra)
+    ("physics",) if importlib.util.find_spec("mujoco") is not None else ())
 
 
 @pytest.fixture(scope="module")

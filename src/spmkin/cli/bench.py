@@ -69,7 +69,8 @@ def add_commands(sub, design_help: str) -> None:
                         "(default: none)")
     p.add_argument("--loop", type=float_in(0.0, 3600.0), metavar="SECONDS",
                    help="instead, run SECONDS (at most 3600) of a 1 kHz read -> track (4 "
-                        "sensors) -> render loop and report its latency and deadline misses")
+                        "sensors) -> render loop and report its latency and deadline misses "
+                        "(default: off, the benchmarks instead)")
     p.add_argument("--no-stream", action="store_true",
                    help="skip the spmkin stream subprocess measurements")
     p.set_defaults(func=cmd_bench)
