@@ -52,12 +52,14 @@ from .global_search import (
     A_N_MINIMA,
     A_N_MODES,
     A_QUAD,
+    A_REPAIRS,
     A_SEARCHED,
     A_SECOND,
     A_SEPARATION,
     A_SOURCE,
     N_AUX,
     N_PARAMS,
+    P_AMBIGUITY,
     P_EARLY_CHI2,
     P_GATE,
     P_GATE_CONDITION,
@@ -65,6 +67,7 @@ from .global_search import (
     P_MAX_RESIDUAL,
     P_MIN_CONDITION,
     P_QUAD_GAIN,
+    P_THRESHOLD,
     SRC_INITIAL,
     invert_spd,
     make_workspace,
@@ -350,6 +353,10 @@ def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out,
     Rj = np.empty((3, 3))
     covj = np.empty((3, 3))
     auxj = np.empty(N_AUX)
+    chis = np.empty(max(n_sens, 1))
+    Rbest = np.empty((3, 3))
+    covbest = np.empty((3, 3))
+    auxbest = np.empty(N_AUX)
     for n in range(z.shape[0]):
         row = info_out[n]
         zn = z[n]
@@ -408,8 +415,15 @@ def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out,
                     row[O_STEP] = geodesic(prev, R)
             row[O_FULL] = aux[A_CHI2]
             if st == INCONSISTENT and sub_pi.shape[0] > 0:
+                # the estimator's repair rule (global_search.repair_sample): drop sensor j
+                # only when its fit is OK and every other repair that fits (OK or
+                # NEAR_SINGULAR within its own threshold) is at least `ambiguity` worse;
+                # otherwise INCONSISTENT, the close candidates in aux[A_REPAIRS]
                 best = math.inf
+                best_j = -1
+                best_ok = False
                 for j in range(n_sens):
+                    chis[j] = math.inf
                     s_idx, s_sig, s_has, s_act, s_leads, s_joints, s_cols, s_par = \
                         plan_arrays(sub_pi[j], sub_pf[j])
                     q2 = 0
@@ -420,14 +434,30 @@ def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out,
                     stj = solve_sample(u, m, um, vp, link, wm2, pairs, frames, s_idx, zs,
                                        s_sig, s_has, s_act, s_leads, s_joints, s_cols, s_par,
                                        prev, have, ws, Rj, covj, auxj)
-                    if stj == OK and auxj[A_CHI2] < best:
-                        best = auxj[A_CHI2]
-                        row[O_DROPPED] = j
-                        R[:, :] = Rj
-                        cov[:, :] = covj
-                        aux[:] = auxj
-                if row[O_DROPPED] >= 0:
+                    c = auxj[A_CHI2]
+                    if (stj == OK or stj == NEAR_SINGULAR) and c <= s_par[P_THRESHOLD]:
+                        chis[j] = c
+                        if c < best:
+                            best = c
+                            best_j = j
+                            best_ok = stj == OK
+                            if best_ok:
+                                Rbest[:, :] = Rj
+                                covbest[:, :] = covj
+                                auxbest[:] = auxj
+                mask = 0
+                n_close = 0
+                for j in range(n_sens):
+                    if chis[j] < best + par[P_AMBIGUITY]:
+                        mask += 1 << j
+                        n_close += 1
+                if best_j >= 0 and best_ok and n_close == 1:
+                    row[O_DROPPED] = best_j
+                    R[:, :] = Rbest
+                    cov[:, :] = covbest
+                    aux[:] = auxbest
                     st = GLITCH
+                aux[A_REPAIRS] = mask
             if three:
                 st, flags = _three_sensors(u, m, um, vp, link, wm2, pairs, frames, idx, zn,
                                            sig, has_act, act, leads, joints, cols, par, cfg,
