@@ -302,3 +302,20 @@ def test_jacobian_is_near_singular_where_fk_is_at_the_haptic_centre():
     assert res.status == spmkin.Status.NEAR_SINGULAR and "1/cond(A)" in res.reason
     assert spmkin.forward_kinematics(HAPTIC, spmkin.inverse_kinematics(HAPTIC, R).theta1
                                      ).nearest(R).status == spmkin.Status.NEAR_SINGULAR
+
+
+def test_twist_angle_and_yaw_unwrapper_refuse_non_rotations():
+    from spmkin.unwrap import YawUnwrapper, twist_angle
+
+    R = spmkin.rotation_from_euler(0.3, 0.2, 0.1)
+    with pytest.raises(spmkin.NotARotationError):
+        twist_angle(2.0 * R, [0, 0, 1])
+    with pytest.raises(spmkin.NotARotationError):
+        YawUnwrapper([0, 0, 1]).update(np.ones((3, 3)))
+    with pytest.raises(spmkin.InputError, match="shape"):
+        YawUnwrapper([0, 0, 1]).update(np.eye(2))
+    # an unsolved sample (NaN) is NaN in a batch and in the unwrapper, which keeps its state
+    out = twist_angle(np.stack([R, np.full((3, 3), np.nan)]), [0, 0, 1])
+    assert np.isfinite(out[0]) and np.isnan(out[1])
+    u = YawUnwrapper([0, 0, 1])
+    assert np.isfinite(u.update(R)) and np.isnan(u.update(np.full((3, 3), np.nan)))

@@ -30,6 +30,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .errors import InputError
+from .rotations import as_rotation
 
 
 def twist_angle(R, axis) -> np.ndarray:
@@ -42,20 +43,32 @@ def twist_angle(R, axis) -> np.ndarray:
     >>> R = Rotation.from_euler("zx", [0.7, 0.2]).as_matrix()  # yaw, then a tilt
     >>> round(float(twist_angle(R, [0, 0, 1])), 12)
     0.7
+
+    An unsolved sample (all NaN) gives NaN; a matrix that is no rotation is an error:
+
+    >>> twist_angle(np.stack([R, np.full((3, 3), np.nan)]), [0, 0, 1]).round(12).tolist()
+    [0.7, nan]
+    >>> twist_angle(2 * R, [0, 0, 1])
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.NotARotationError: ...
     """
     R = np.asarray(R, dtype=float)
     if R.ndim < 2 or R.shape[-2:] != (3, 3):
         raise InputError(f"R: expected shape (..., 3, 3), got {R.shape}")
+    solved = ~np.isnan(R).all(axis=(-2, -1))  # an all-NaN matrix: an unsolved sample
+    if solved.any():  # the others must be rotations (scipy would orthonormalise anything)
+        as_rotation(np.where(solved[..., None, None], R, np.eye(3)), name="R")
     a = np.asarray(axis, dtype=float)
     if a.shape != (3,) or not np.all(np.isfinite(a)) or np.linalg.norm(a) == 0:
         raise InputError(f"axis: expected a finite non-zero 3-vector, got {axis!r}")
     a = a / np.linalg.norm(a)
     # the unit quaternion (w, x) by scipy's robust extraction (also at a half-turn, where
     # 1 + trace and R - R^T both vanish)
-    flat = R.reshape(-1, 3, 3)
+    flat = np.where(solved[..., None, None], R, np.eye(3)).reshape(-1, 3, 3)
     q = Rotation.from_matrix(flat).as_quat(scalar_first=True).reshape(R.shape[:-2] + (4,))
     yaw = 2.0 * np.arctan2(q[..., 1:] @ a, q[..., 0])
-    return np.arctan2(np.sin(yaw), np.cos(yaw))
+    return np.where(solved, np.arctan2(np.sin(yaw), np.cos(yaw)), np.nan)
 
 
 class YawUnwrapper:
@@ -101,9 +114,11 @@ class YawUnwrapper:
         350.0
         """
         R = np.asarray(R, dtype=float)
-        if not np.all(np.isfinite(R)):
+        if R.shape != (3, 3):
+            raise InputError(f"Expected R of shape (3, 3), got {R.shape}")
+        if not np.all(np.isfinite(R)):  # an unsolved sample
             return math.nan
-        t = float(twist_angle(R, self.axis))
+        t = float(twist_angle(R, self.axis))  # a matrix that is no rotation is an error
         if self._last is None:
             self._total = t
         else:
