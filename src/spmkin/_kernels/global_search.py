@@ -203,7 +203,7 @@ def log_relative(Ra, Rb):
 
 
 @kernel
-def _information(u, m, um, vp, link, wm, R, idx, z, sig, angles, D, scratch, H, g):
+def information(u, m, um, vp, link, wm, R, idx, z, sig, angles, D, scratch, H, g):
     """Information H (3, 3), gradient g (3,) and chi-square at R (1, 3, 3): (status, chi2)."""
     status, _det = joint_model(R, u, m, um, vp, link, wm, angles, D, scratch)
     if status != OK:
@@ -257,7 +257,7 @@ def _predict(u, m, um, vp, link, wm, R, idx, z, sig, work, end):
     ``end``): (chi2, predicted minimum); inf where R is unreachable or unobservable."""
     angles, D, scratch, H, g, R1, Rt, Hinv = work
     R1[0] = R
-    st, chi2 = _information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
+    st, chi2 = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
     if st != OK:
         return math.inf, math.inf
     if not invert_spd(H, Hinv):
@@ -278,7 +278,7 @@ def gauss_newton(u, m, um, vp, link, wm, R0, idx, z, sig, max_iter, R_out, H_out
     returns (status, chi2, iterations)."""
     angles, D, scratch, H, g, R1, Rt, Hinv = work
     R1[0] = R0
-    st, chi2 = _information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
+    st, chi2 = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
     if st != OK:
         for i in range(3):
             for j in range(3):
@@ -302,7 +302,7 @@ def gauss_newton(u, m, um, vp, link, wm, R0, idx, z, sig, max_iter, R_out, H_out
             break
         if step < 1e-7:  # quadratic convergence: what remains is ~step^2
             rotate_by(d0, d1, d2, R1[0], R1[0])
-            st, chi2 = _information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D,
+            st, chi2 = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D,
                                     scratch, H, g)
             status = st
             break
@@ -313,14 +313,14 @@ def gauss_newton(u, m, um, vp, link, wm, R0, idx, z, sig, max_iter, R_out, H_out
             for j in range(3):
                 Rt[0, i, j] = R1[0, i, j]
         rotate_by(d0, d1, d2, Rt[0], R1[0])
-        st, chi2_new = _information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D,
+        st, chi2_new = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D,
                                     scratch, H, g)
         if st == OK and chi2_new <= chi2 * (1.0 + 1e-12) + 1e-300:
             chi2 = chi2_new
             radius = min(MAX_STEP, 2.0 * radius)
         else:  # refuse the step: back to the previous rotation, smaller region
             R1[0] = Rt[0]
-            _information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
+            information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
             radius = 0.25 * min(radius, step)
             if radius < 1e-9:
                 break
@@ -451,7 +451,7 @@ def _profile_min(u, m, um, vp, link, wm, R, e0, e1, e2, idx, z, sig, work):
     a0, a1, a2 = a0 / na, a1 / na, a2 / na
     b0, b1, b2 = e1 * a2 - e2 * a1, e2 * a0 - e0 * a2, e0 * a1 - e1 * a0
     R1[0] = R
-    st, chi2 = _information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
+    st, chi2 = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
     if st != OK:
         return math.inf
     for _ in range(10):
@@ -483,7 +483,7 @@ def _profile_min(u, m, um, vp, link, wm, R, e0, e1, e2, idx, z, sig, work):
         accepted = False
         for _h in range(6):
             rotate_by(d0, d1, d2, Rt[0], R1[0])
-            st, c = _information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch,
+            st, c = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch,
                                  H, g)
             if st == OK and c <= chi2:
                 accepted = True
@@ -491,7 +491,7 @@ def _profile_min(u, m, um, vp, link, wm, R, e0, e1, e2, idx, z, sig, work):
             d0, d1, d2 = 0.5 * d0, 0.5 * d1, 0.5 * d2
         if not accepted:
             R1[0] = Rt[0]
-            _information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
+            information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
             break
         done = chi2 - c < 1e-6 * (1.0 + chi2) or step < 1e-9
         chi2 = c

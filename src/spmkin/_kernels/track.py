@@ -69,6 +69,7 @@ from .global_search import (
     P_QUAD_GAIN,
     P_THRESHOLD,
     SRC_INITIAL,
+    information,
     invert_spd,
     make_workspace,
     rotate_by,
@@ -139,46 +140,12 @@ def geodesic(Ra, Rb):
 
 
 @kernel
-def _information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g):
-    """Information H, gradient g and chi-square at R1 (1, 3, 3): (status, chi2)."""
-    status, _det = joint_model(R1, u, m, um, vp, link, wm, angles, D, scratch)
-    if status != OK:
-        return UNREACHABLE, math.inf
-    for i in range(3):
-        g[i] = 0.0
-        for j in range(3):
-            H[i, j] = 0.0
-    chi2 = 0.0
-    for q in range(idx.shape[0]):
-        k = idx[q]
-        w = 1.0 / sig[q]
-        r = wrap(angles[k] - z[q]) * w
-        chi2 += r * r
-        a0 = D[k, 0] * w
-        a1 = D[k, 1] * w
-        a2 = D[k, 2] * w
-        g[0] += a0 * r
-        g[1] += a1 * r
-        g[2] += a2 * r
-        H[0, 0] += a0 * a0
-        H[0, 1] += a0 * a1
-        H[0, 2] += a0 * a2
-        H[1, 1] += a1 * a1
-        H[1, 2] += a1 * a2
-        H[2, 2] += a2 * a2
-    H[1, 0] = H[0, 1]
-    H[2, 0] = H[0, 2]
-    H[2, 1] = H[1, 2]
-    return OK, chi2
-
-
-@kernel
 def local_fit(u, m, um, vp, link, wm, prev, idx, z, sig, max_iter, lw):
     """Gauss-Newton from prev without a trust region; (status, chi2, iterations). The fit is
     in lw's R1[0], its information in H and the joint derivatives in D."""
     angles, D, scratch, H, g, Hinv, R1, Rt = lw
     R1[0] = prev
-    st, chi2 = _information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
+    st, chi2 = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
     if st != OK:
         return st, math.inf, 0
     for it in range(1, max_iter + 1):
@@ -192,7 +159,7 @@ def local_fit(u, m, um, vp, link, wm, prev, idx, z, sig, max_iter, lw):
             return NOT_CONVERGED, chi2, it
         Rt[0] = R1[0]
         rotate_by(d0, d1, d2, Rt[0], R1[0])
-        st, chi2_new = _information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D,
+        st, chi2_new = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D,
                                     scratch, H, g)
         if st != OK or not chi2_new <= chi2 * (1.0 + 1e-9) + 1e-12:
             return NOT_CONVERGED, chi2, it
@@ -208,7 +175,7 @@ def newton_step(u, m, um, vp, link, wm, prev, idx, z, sig, lw):
     defined)."""
     angles, D, scratch, H, g, Hinv, R1, Rt = lw
     R1[0] = prev
-    st, _chi2 = _information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
+    st, _chi2 = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
     if st != OK or not invert_spd(H, Hinv):
         return math.inf
     d0 = Hinv[0, 0] * g[0] + Hinv[0, 1] * g[1] + Hinv[0, 2] * g[2]
