@@ -21,6 +21,30 @@ os.environ["SPMKIN_COMPILE_NOTICE"] = "0"
 
 import spmkin  # noqa: E402
 
+
+def pytest_sessionstart(session):
+    """Compile every kernel once, up front, one process per core, before the tests start.
+
+    A clean clone has an empty numba cache: without this, the first test of each solver (on
+    each xdist worker) compiles it alone on one core. Only the controlling process does it
+    (not the xdist workers, which start after it and load the cache), and only for a run of
+    the whole suite (``python -m pytest`` with no paths); ``SPMKIN_TEST_WARMUP=0`` skips it.
+    A warm cache makes it a few seconds of loading.
+    """
+    config = session.config
+    if hasattr(config, "workerinput") or os.environ.get("SPMKIN_TEST_WARMUP", "1") == "0":
+        return
+    if config.args_source is not pytest.Config.ArgsSource.TESTPATHS:
+        return
+    import time
+
+    from spmkin.warmup import warmup
+
+    start = time.perf_counter()
+    warmup()
+    print(f"\nspmkin warm-up: kernels compiled or loaded in "
+          f"{time.perf_counter() - start:.0f} s ({os.cpu_count()} processes)", flush=True)
+
 settings.register_profile(
     "spmkin", deadline=None, max_examples=60, derandomize=True,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
