@@ -26,8 +26,10 @@ sines ``(cos alpha1_K, sin alpha1_K, cos alpha2_K, sin alpha2_K)``, so that
 
 The package's rooms: :mod:`~spmkin.design.parts` (the small values and checks: legs, limits,
 kernel parameters, the parameter covariance), :mod:`~spmkin.design.value` (the :class:`Design`
-value, its validation and derived geometry), :mod:`~spmkin.design.presets` (the built-in and
-per-leg constructors) and :mod:`~spmkin.design.files` (the TOML format, exact on round trips).
+value and its derived geometry), :mod:`~spmkin.design.validation` (the checks of its
+constructor arguments, and that the legs can close), :mod:`~spmkin.design.presets` (the
+built-in and per-leg constructors), :mod:`~spmkin.design.files` (the TOML format, exact on
+round trips) and :mod:`~spmkin.design.chart` (the 30 calibration coordinates about a design).
 
 Examples
 --------

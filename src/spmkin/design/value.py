@@ -1,8 +1,9 @@
-"""The design as a value: its fields, their validation and the geometry derived from them.
+"""The design as a value: its fields and the geometry derived from them.
 
-:class:`Design` is immutable; its constructors live in :mod:`spmkin.design.presets`, its files
-in :mod:`spmkin.design.files` (the classmethods here call them). The mathematics of a design is
-described in :mod:`spmkin.design`.
+:class:`Design` is immutable; the checks of its fields live in :mod:`spmkin.design.validation`,
+its constructors in :mod:`spmkin.design.presets`, its files in :mod:`spmkin.design.files` (the
+classmethods here call them). The mathematics of a design is described in
+:mod:`spmkin.design`.
 
 Examples
 --------
@@ -22,23 +23,19 @@ import numpy as np
 
 from .._kernels.params import pack
 from ..errors import DesignError, InputError
-from ..rotations import as_real_array, require_finite, sample_rotations
+from ..rotations import as_real_array, require_finite
 from ..sensors import ALL_SENSORS, LEGS
 from .parts import (
-    BASES,
-    MAX_ETA0,
-    MIN_ANGLE,
     TWO_PI_3,
     JointLimits,
     KernelParams,
     Legs,
     ParameterCovariance,
     angle_between,
-    check_angle,
-    number,
     sensor_values,
     unit,
 )
+from .validation import validate_geometry, validate_rest
 
 
 @dataclass(frozen=True)
@@ -106,10 +103,7 @@ class Design:
     covariance: ParameterCovariance | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
-        if self.legs is None:
-            self._check_symmetric()
-        else:
-            self._check_general()
+        validate_geometry(self)
         try:
             if any(isinstance(s, bool | np.bool_) for s in self.working_mode):
                 raise TypeError("a boolean is not a working mode")
@@ -130,152 +124,8 @@ class Design:
         if not self.name.isprintable():
             raise DesignError(f"name: expected printable text (no control characters such as "
                               f"NUL or a newline), got {self.name!r}")
-        self._check_sensor_model()
-        if self.limits is not None and not isinstance(self.limits, JointLimits):
-            raise DesignError(f"limits: expected a JointLimits, got {self.limits!r}")
-        if self.covariance is not None and not isinstance(self.covariance, ParameterCovariance):
-            raise DesignError(f"covariance: expected a ParameterCovariance, got "
-                              f"{self.covariance!r}")
-        self._check_platform()
-        if self.limits is not None and self.limits.actuator_separation is not None \
-                and not self.is_coaxial:
-            raise DesignError("limits: actuator_separation is for a coaxial design (its arms "
-                              "turn about one axis); this design's base axes differ")
-        self._check_closes()
+        validate_rest(self)
 
-    # ------------------------------------------------------------------ validation
-    def _check_symmetric(self) -> None:
-        for fname in ("alpha1", "alpha2", "beta", "eta0"):
-            value = getattr(self, fname)
-            if value is None:
-                raise DesignError(f"{fname}: expected a number (radians), got None "
-                                  "(a general design is built with Design.from_axes)")
-            object.__setattr__(self, fname, number(value, fname))
-        for fname in ("alpha1", "alpha2", "beta"):
-            check_angle(getattr(self, fname), fname)
-        if abs(self.eta0) > MAX_ETA0:
-            raise DesignError(f"eta0 = {self.eta0!r} rad: too large to place the platform axes "
-                              f"(eta0 + 2 pi/3 loses its digits); expected an angle of at most "
-                              f"{MAX_ETA0:g} rad in magnitude (reduce it mod 2 pi)")
-        base = self.base
-        if isinstance(base, str):
-            if base != "orthogonal":
-                raise DesignError(f"base: expected {BASES}, got {base!r}")
-            return
-        try:
-            kind, value = base
-        except (TypeError, ValueError):
-            raise DesignError(f"base: expected {BASES}, got {base!r}") from None
-        if kind == "cone":
-            gamma = number(value, "gamma")
-            check_angle(gamma, "gamma")
-            object.__setattr__(self, "base", ("cone", gamma))
-        elif kind == "coaxial":
-            sigma0 = number(value, "sigma0")
-            if abs(sigma0) > MAX_ETA0:
-                raise DesignError(
-                    f"sigma0 = {sigma0!r} rad: too large to place the proximal links (sigma0 + "
-                    f"2 pi/3 loses its digits and the three links coincide); expected an angle "
-                    f"of at most {MAX_ETA0:g} rad in magnitude (reduce it mod 2 pi)")
-            object.__setattr__(self, "base", ("coaxial", sigma0))
-        else:
-            raise DesignError(f"base: expected {BASES}, got {base!r}")
-
-    def _check_general(self) -> None:
-        if not isinstance(self.legs, Legs):
-            raise DesignError(f"legs: expected a Legs value (use Design.from_axes), got "
-                              f"{self.legs!r}")
-        for fname in ("alpha1", "alpha2", "beta"):
-            if getattr(self, fname) is not None:
-                raise DesignError(f"{fname}: a general design (legs given) has per-leg angles; "
-                                  f"expected None, got {getattr(self, fname)!r}")
-        object.__setattr__(self, "base", "general")
-        object.__setattr__(self, "eta0", 0.0)
-        u = np.array(self.legs.u)
-        w0 = np.array(self.legs.w0)
-        for k in range(3):
-            a1 = angle_between(u[k], w0[k])
-            if not MIN_ANGLE <= a1 <= math.pi - MIN_ANGLE:
-                raise DesignError(
-                    f"w0 of leg {LEGS[k]} is parallel to u (alpha1 = {math.degrees(a1):.6g} "
-                    f"deg): expected an angle in [{MIN_ANGLE:g}, pi - {MIN_ANGLE:g}] rad")
-            check_angle(self.legs.alpha2[k], f"alpha2 of leg {LEGS[k]}")
-
-    def _check_platform(self) -> None:
-        vp = self.platform_axes
-        for k in range(3):
-            j = (k + 1) % 3
-            a = angle_between(vp[k], vp[j])
-            if not MIN_ANGLE <= a <= math.pi - MIN_ANGLE:
-                raise DesignError(
-                    f"v_platform of legs {LEGS[k]} and {LEGS[j]} are parallel (angle "
-                    f"{math.degrees(a):.6g} deg): the platform would not be determined")
-
-    def _check_sensor_model(self) -> None:
-        """Validate and normalise ``offsets`` (9 finite rad) and ``directions`` (9 of +-1)."""
-        try:
-            raw = tuple(self.offsets)
-        except TypeError:
-            raise DesignError(f"offsets: expected 9 numbers (rad), one per sensor, got "
-                              f"{self.offsets!r}") from None
-        if len(raw) != 9:
-            raise DesignError(f"offsets: expected 9 numbers (rad), got {len(raw)}")
-        offsets = tuple(number(o, f"offset of {n}") for n, o in zip(ALL_SENSORS, raw,
-                                                                     strict=True))
-        try:
-            raw_d = tuple(self.directions)
-        except TypeError:
-            raise DesignError(f"directions: expected 9 values of +1 or -1, got "
-                              f"{self.directions!r}") from None
-        if len(raw_d) != 9:
-            raise DesignError(f"directions: expected 9 values of +1 or -1, got {len(raw_d)}")
-        directions = []
-        for name, d in zip(ALL_SENSORS, raw_d, strict=True):
-            if isinstance(d, bool) or not isinstance(d, int | float | np.integer | np.floating) \
-                    or float(d) not in (-1.0, 1.0):
-                raise DesignError(f"direction of {name}: expected +1 or -1, got {d!r}")
-            directions.append(int(d))
-        object.__setattr__(self, "offsets", offsets)
-        object.__setattr__(self, "directions", tuple(directions))
-
-    def _check_closes(self) -> None:
-        """Reject a geometry whose three legs cannot close at any orientation.
-
-        Leg K closes at R iff the angle between ``u_K`` and ``R v_K^P`` lies in
-        ``[|alpha1_K - alpha2_K|, min(alpha1_K + alpha2_K, 2 pi - alpha1_K - alpha2_K)]``;
-        4096 fixed quasi-random rotations are tried, then a local search from the best ones.
-        """
-        lo, hi, u, vp = self._closure_bands()
-        R = sample_rotations()
-        viol = _band_violation(R, lo, hi, u, vp)
-        if float(viol.min()) <= 0.0:
-            return
-        from scipy.optimize import minimize
-        from scipy.spatial.transform import Rotation
-
-        for i in np.argsort(viol)[:8]:
-            x0 = Rotation.from_matrix(R[i]).as_rotvec()
-
-            def cost(x):
-                Rx = Rotation.from_rotvec(x).as_matrix()[None]
-                return float(_band_violation(Rx, lo, hi, u, vp)[0])
-
-            res = minimize(cost, x0, method="Nelder-Mead",
-                           options={"xatol": 1e-10, "fatol": 1e-14, "maxiter": 2000})
-            if res.fun <= 0.0:
-                return
-        raise DesignError(
-            "the three legs cannot close at any orientation: no rotation puts every R v_K^P "
-            "within the reach of its leg (check alpha1, alpha2 and the axes)")
-
-    def _closure_bands(self):
-        a1 = self.alpha1_legs
-        a2 = self.alpha2_legs
-        lo = np.abs(a1 - a2)
-        hi = np.minimum(a1 + a2, 2 * math.pi - a1 - a2)
-        return lo, hi, np.array(self.base_axes), np.array(self.platform_axes)
-
-    # ------------------------------------------------------------------ constructors
     # ------------------------------------------------------------------ constructors
     @classmethod
     def preset(cls, name: str = "haptic") -> Design:
@@ -550,11 +400,7 @@ class Design:
         elif self.base[0] == "coaxial":
             u = np.tile([0.0, 0.0, 1.0], (3, 1))
         else:
-            gamma = self.base[1]
-            lam = np.array([0.0, TWO_PI_3, 2 * TWO_PI_3])
-            u = np.stack(
-                [np.sin(gamma) * np.cos(lam), np.sin(gamma) * np.sin(lam),
-                 np.full(3, np.cos(gamma))], axis=-1)
+            u = _on_cone(float(self.base[1]), 0.0)
         u.setflags(write=False)
         return u
 
@@ -592,11 +438,7 @@ class Design:
         if self.legs is not None:
             v = np.array(self.legs.v_platform)
         else:
-            beta = self.symmetric_angles()[2]
-            e = self.eta0 + np.array([0.0, TWO_PI_3, 2 * TWO_PI_3])
-            v = np.stack(
-                [np.sin(beta) * np.cos(e), np.sin(beta) * np.sin(e),
-                 np.full(3, np.cos(beta))], axis=-1)
+            v = _on_cone(self.symmetric_angles()[2], self.eta0)
         v.setflags(write=False)
         return v
 
@@ -818,8 +660,6 @@ class Design:
                              f"{math.degrees(hi):.4f}] deg")
         return "\n".join(lines)
 
-
-
 # ---------------------------------------------------------------------- helpers
 def intermediate_axes_unchecked(design: Design, theta1: np.ndarray) -> np.ndarray:
     """:meth:`Design.intermediate_axes` without the checks, for the solvers' own float arrays
@@ -838,8 +678,9 @@ def intermediate_axes_unchecked(design: Design, theta1: np.ndarray) -> np.ndarra
             + p.link[:, 1:2] * (np.cos(t) * p.m + np.sin(t) * p.um))
 
 
-def _band_violation(R, lo, hi, u, vp) -> np.ndarray:
-    """Per rotation, the largest distance (rad) of angle(u_K, R v_K^P) outside its band."""
-    v = np.einsum("nij,kj->nki", R, vp)
-    delta = np.arccos(np.clip(np.einsum("nki,ki->nk", v, u), -1.0, 1.0))
-    return np.max(np.maximum(lo - delta, delta - hi), axis=-1)
+def _on_cone(half_angle: float, azimuth0: float) -> np.ndarray:
+    """(3, 3) unit vectors on the cone of ``half_angle`` about ``e_z``, at the azimuths
+    ``azimuth0 + (0, 120, 240) deg`` (the base cone and the platform cone)."""
+    e = azimuth0 + np.array([0.0, TWO_PI_3, 2 * TWO_PI_3])
+    return np.stack([np.sin(half_angle) * np.cos(e), np.sin(half_angle) * np.sin(e),
+                     np.full(3, np.cos(half_angle))], axis=-1)

@@ -1,0 +1,225 @@
+"""The checks of a design's constructor arguments: each field validated and normalised (a
+number to a float, a base to its canonical tuple), then the geometry as a whole (the platform
+determined, the three legs able to close).
+
+:func:`validate` is what ``Design.__post_init__`` runs (the working mode and the name, checked
+there, excepted); it sets the normalised fields on the frozen value with
+``object.__setattr__``, as a frozen dataclass's own ``__post_init__`` would.
+
+Leg K closes at R iff the angle between ``u_K`` and ``R v_K^P`` lies in the band
+``[|alpha1_K - alpha2_K|, min(alpha1_K + alpha2_K, 2 pi - alpha1_K - alpha2_K)]`` (the two
+links of the leg span every angle between their difference and their sum); a design none of
+whose orientations puts all three legs in their bands is refused.
+
+Examples
+--------
+>>> import math
+>>> from spmkin import Design
+>>> Design(math.radians(50), math.radians(105), 1.0, base=("cone", 1)).base
+('cone', 1.0)
+>>> Design(math.radians(10), math.radians(10), math.radians(80))  # doctest: +ELLIPSIS
+Traceback (most recent call last):
+...
+spmkin.errors.DesignError: the three legs cannot close at any orientation: ...
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..errors import DesignError
+from ..rotations import sample_rotations
+from ..sensors import ALL_SENSORS, LEGS
+from .parts import (
+    BASES,
+    MAX_ETA0,
+    MIN_ANGLE,
+    JointLimits,
+    Legs,
+    ParameterCovariance,
+    angle_between,
+    check_angle,
+    number,
+)
+
+if TYPE_CHECKING:
+    from .value import Design
+
+
+def validate_geometry(design: Design) -> None:
+    """Check and normalise the geometric fields: the symmetric angles and base, or the per-leg
+    geometry of a general design (``legs``), which sets ``base = "general"``, ``eta0 = 0``.
+
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> Design(1.0, 2.0, 1.0, eta0=1).eta0
+    1.0
+    """
+    if design.legs is None:
+        _check_symmetric(design)
+    else:
+        _check_general(design)
+
+
+def validate_rest(design: Design) -> None:
+    """Check and normalise the sensor model, the limits and the covariance, then the geometry
+    as a whole: the platform axes pairwise non-parallel and the legs able to close.
+
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> Design.preset("haptic").replace(directions=(1.0,) * 9).directions == (1,) * 9
+    True
+    """
+    _check_sensor_model(design)
+    if design.limits is not None and not isinstance(design.limits, JointLimits):
+        raise DesignError(f"limits: expected a JointLimits, got {design.limits!r}")
+    if design.covariance is not None and not isinstance(design.covariance,
+                                                        ParameterCovariance):
+        raise DesignError(f"covariance: expected a ParameterCovariance, got "
+                          f"{design.covariance!r}")
+    _check_platform(design)
+    if design.limits is not None and design.limits.actuator_separation is not None \
+            and not design.is_coaxial:
+        raise DesignError("limits: actuator_separation is for a coaxial design (its arms "
+                          "turn about one axis); this design's base axes differ")
+    _check_closes(design)
+
+
+def _check_symmetric(design: Design) -> None:
+    for fname in ("alpha1", "alpha2", "beta", "eta0"):
+        value = getattr(design, fname)
+        if value is None:
+            raise DesignError(f"{fname}: expected a number (radians), got None "
+                              "(a general design is built with Design.from_axes)")
+        object.__setattr__(design, fname, number(value, fname))
+    for fname in ("alpha1", "alpha2", "beta"):
+        check_angle(getattr(design, fname), fname)
+    if abs(design.eta0) > MAX_ETA0:
+        raise DesignError(f"eta0 = {design.eta0!r} rad: too large to place the platform axes "
+                          f"(eta0 + 2 pi/3 loses its digits); expected an angle of at most "
+                          f"{MAX_ETA0:g} rad in magnitude (reduce it mod 2 pi)")
+    base = design.base
+    if isinstance(base, str):
+        if base != "orthogonal":
+            raise DesignError(f"base: expected {BASES}, got {base!r}")
+        return
+    try:
+        kind, value = base
+    except (TypeError, ValueError):
+        raise DesignError(f"base: expected {BASES}, got {base!r}") from None
+    if kind == "cone":
+        gamma = number(value, "gamma")
+        check_angle(gamma, "gamma")
+        object.__setattr__(design, "base", ("cone", gamma))
+    elif kind == "coaxial":
+        sigma0 = number(value, "sigma0")
+        if abs(sigma0) > MAX_ETA0:
+            raise DesignError(
+                f"sigma0 = {sigma0!r} rad: too large to place the proximal links (sigma0 + "
+                f"2 pi/3 loses its digits and the three links coincide); expected an angle "
+                f"of at most {MAX_ETA0:g} rad in magnitude (reduce it mod 2 pi)")
+        object.__setattr__(design, "base", ("coaxial", sigma0))
+    else:
+        raise DesignError(f"base: expected {BASES}, got {base!r}")
+
+
+def _check_general(design: Design) -> None:
+    legs = design.legs
+    if not isinstance(legs, Legs):
+        raise DesignError(f"legs: expected a Legs value (use Design.from_axes), got {legs!r}")
+    for fname in ("alpha1", "alpha2", "beta"):
+        if getattr(design, fname) is not None:
+            raise DesignError(f"{fname}: a general design (legs given) has per-leg angles; "
+                              f"expected None, got {getattr(design, fname)!r}")
+    object.__setattr__(design, "base", "general")
+    object.__setattr__(design, "eta0", 0.0)
+    u = np.array(legs.u)
+    w0 = np.array(legs.w0)
+    for k in range(3):
+        a1 = angle_between(u[k], w0[k])
+        if not MIN_ANGLE <= a1 <= math.pi - MIN_ANGLE:
+            raise DesignError(
+                f"w0 of leg {LEGS[k]} is parallel to u (alpha1 = {math.degrees(a1):.6g} "
+                f"deg): expected an angle in [{MIN_ANGLE:g}, pi - {MIN_ANGLE:g}] rad")
+        check_angle(legs.alpha2[k], f"alpha2 of leg {LEGS[k]}")
+
+
+def _check_platform(design: Design) -> None:
+    vp = design.platform_axes
+    for k in range(3):
+        j = (k + 1) % 3
+        a = angle_between(vp[k], vp[j])
+        if not MIN_ANGLE <= a <= math.pi - MIN_ANGLE:
+            raise DesignError(
+                f"v_platform of legs {LEGS[k]} and {LEGS[j]} are parallel (angle "
+                f"{math.degrees(a):.6g} deg): the platform would not be determined")
+
+
+def _check_sensor_model(design: Design) -> None:
+    """Validate and normalise ``offsets`` (9 finite rad) and ``directions`` (9 of +-1)."""
+    try:
+        raw = tuple(design.offsets)
+    except TypeError:
+        raise DesignError(f"offsets: expected 9 numbers (rad), one per sensor, got "
+                          f"{design.offsets!r}") from None
+    if len(raw) != 9:
+        raise DesignError(f"offsets: expected 9 numbers (rad), got {len(raw)}")
+    offsets = tuple(number(o, f"offset of {n}") for n, o in zip(ALL_SENSORS, raw, strict=True))
+    try:
+        raw_d = tuple(design.directions)
+    except TypeError:
+        raise DesignError(f"directions: expected 9 values of +1 or -1, got "
+                          f"{design.directions!r}") from None
+    if len(raw_d) != 9:
+        raise DesignError(f"directions: expected 9 values of +1 or -1, got {len(raw_d)}")
+    directions = []
+    for name, d in zip(ALL_SENSORS, raw_d, strict=True):
+        if isinstance(d, bool) or not isinstance(d, int | float | np.integer | np.floating) \
+                or float(d) not in (-1.0, 1.0):
+            raise DesignError(f"direction of {name}: expected +1 or -1, got {d!r}")
+        directions.append(int(d))
+    object.__setattr__(design, "offsets", offsets)
+    object.__setattr__(design, "directions", tuple(directions))
+
+
+def _check_closes(design: Design) -> None:
+    """Reject a geometry whose three legs cannot close at any orientation: 4096 fixed
+    quasi-random rotations are tried against the bands, then a local search from the best."""
+    a1 = design.alpha1_legs
+    a2 = design.alpha2_legs
+    lo = np.abs(a1 - a2)
+    hi = np.minimum(a1 + a2, 2 * math.pi - a1 - a2)
+    u, vp = np.array(design.base_axes), np.array(design.platform_axes)
+    R = sample_rotations()
+    viol = _band_violation(R, lo, hi, u, vp)
+    if float(viol.min()) <= 0.0:
+        return
+    from scipy.optimize import minimize
+    from scipy.spatial.transform import Rotation
+
+    for i in np.argsort(viol)[:8]:
+        x0 = Rotation.from_matrix(R[i]).as_rotvec()
+
+        def cost(x):
+            Rx = Rotation.from_rotvec(x).as_matrix()[None]
+            return float(_band_violation(Rx, lo, hi, u, vp)[0])
+
+        res = minimize(cost, x0, method="Nelder-Mead",
+                       options={"xatol": 1e-10, "fatol": 1e-14, "maxiter": 2000})
+        if res.fun <= 0.0:
+            return
+    raise DesignError(
+        "the three legs cannot close at any orientation: no rotation puts every R v_K^P "
+        "within the reach of its leg (check alpha1, alpha2 and the axes)")
+
+
+def _band_violation(R, lo, hi, u, vp) -> np.ndarray:
+    """Per rotation, the largest distance (rad) of angle(u_K, R v_K^P) outside its band."""
+    v = np.einsum("nij,kj->nki", R, vp)
+    delta = np.arccos(np.clip(np.einsum("nki,ki->nk", v, u), -1.0, 1.0))
+    return np.max(np.maximum(lo - delta, delta - hi), axis=-1)
