@@ -1,5 +1,5 @@
-"""The checks of the calibration's scalar arguments (one message style: "Expected ..., got ...",
-naming the argument).
+"""The checks of the calibration's arguments (one message style: "Expected ..., got ...",
+naming the argument): its scalars, its options and the reference orientations.
 
 Examples
 --------
@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import math
 import numbers
+from typing import NamedTuple
 
 import numpy as np
 
 from ..errors import InputError
+from ..rotations import as_rotation
 
 
 def real_in(value, name: str, low: float, high: float, *, low_open: bool = False,
@@ -71,3 +73,68 @@ def seed_value(seed, name: str = "seed"):
     if isinstance(seed, np.random.Generator):
         return seed
     return count(seed, name, 0)
+
+
+class FitOptions(NamedTuple):
+    """The checked options of :func:`spmkin.calibration.calibrate` (see it for their meaning)."""
+
+    huber: float
+    outlier_p: float
+    max_sigma: float
+    max_outliers: float
+    max_iterations: int
+    prior_sigma: float | None
+
+
+def fit_options(huber, outlier_p, max_sigma, max_outliers, max_iterations,
+                prior_sigma) -> FitOptions:
+    """The options of a calibration checked, in the order of its signature.
+
+    Examples
+    --------
+    >>> fit_options(3.0, 1e-4, math.inf, 0.1, 100, None).max_sigma
+    inf
+    >>> fit_options(3.0, 1e-4, 0.1, 1.0, 100, None)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: Expected max_outliers in [0, 1), got 1.0
+    """
+    huber = real_in(huber, "huber (sigmas)", 0.0, 1e6, low_open=True)
+    outlier_p = real_in(outlier_p, "outlier_p", 0.0, 1.0, low_open=True, high_open=True)
+    max_sigma = real_in(max_sigma, "max_sigma (rad)", 0.0, math.inf, low_open=True) \
+        if max_sigma != math.inf else math.inf
+    max_outliers = real_in(max_outliers, "max_outliers", 0.0, 1.0, high_open=True)
+    max_iterations = count(max_iterations, "max_iterations", 1)
+    if prior_sigma is not None:
+        prior_sigma = real_in(prior_sigma, "prior_sigma (rad)", 0.0, math.pi, low_open=True)
+    return FitOptions(huber, outlier_p, max_sigma, max_outliers, max_iterations, prior_sigma)
+
+
+def checked_reference(reference, reference_sigma, sensors: tuple[str, ...],
+                      n: int) -> tuple[np.ndarray | None, float]:
+    """The reference orientations (n, 3, 3) or None, with their noise (rad; 1.0 without), and
+    the check that the log has enough sensors: four, or three with a reference.
+
+    Examples
+    --------
+    >>> checked_reference(None, None, ("theta1A", "theta1B", "theta1C", "theta2A"), 5)
+    (None, 1.0)
+    >>> checked_reference(None, None, ("theta1A", "theta1B", "theta1C"), 5)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: readings: expected at least 4 sensors (or 3 with a reference), ...
+    """
+    ref = None
+    if reference is not None:
+        ref = as_rotation(reference)
+        if ref.shape != (n, 3, 3):
+            raise InputError(f"reference: expected shape ({n}, 3, 3), got {ref.shape}")
+        if reference_sigma is None:
+            raise InputError("Expected reference_sigma (rad) with reference, got None")
+        reference_sigma = real_in(reference_sigma, "reference_sigma (rad)", 0.0, math.pi,
+                                  low_open=True)
+    m = len(sensors)
+    if m < 4 and not (ref is not None and m >= 3):
+        raise InputError(f"readings: expected at least 4 sensors (or 3 with a reference), got "
+                         f"{len(sensors)} ({', '.join(sensors)})")
+    return ref, float(reference_sigma) if ref is not None else 1.0

@@ -207,3 +207,51 @@ def spectrum(S: np.ndarray, names: Sequence[str], spans) -> tuple[Direction, ...
         out.append(Direction(sig, comb, label))
     return tuple(out)
 
+
+
+def held_parameters(chart: Chart, sel: np.ndarray, S: np.ndarray, names: Sequence[str],
+                    max_sigma: float) -> tuple[dict[str, str], list[int]]:
+    """The parameters held at nominal (name -> reason, in the order of ``names``) and the
+    positions of those estimated, from the information ``S`` at the start.
+
+    Examples
+    --------
+    >>> chart = Chart(Design.preset("haptic"))
+    >>> S = np.diag([1e8, 1e-8])  # the second offset barely seen
+    >>> held, free = held_parameters(chart, np.array([0, 6]), S,
+    ...                              ["offset_theta1A", "offset_theta3A"], math.radians(1))
+    >>> list(held), free
+    (['offset_theta3A'], [0])
+    """
+    held_pos, free = choose_held(S, list(names), max_sigma, gauge_spans(chart, sel))
+    return {names[i]: why for i, why in sorted(held_pos.items())}, free
+
+
+def consider_covariance(S: np.ndarray, free: list[int], weak: list[int], names: Sequence[str],
+                        prior_sigma: float | None) -> tuple[np.ndarray, np.ndarray, str]:
+    """The covariance of the estimated parameters ``S_ff^-1``, with the leak of the weakly
+    determined ones ``h = weak`` as nuisances of spread ``prior_sigma``:
+    ``S_ff^-1 S_fh P S_hf S_ff^-1``, ``P = prior_sigma^2 I``. Returns the covariance, the
+    leak ``d x_f / d x_h = -S_ff^-1 S_fh`` and, without a prior, why the fit is
+    ``UNOBSERVABLE`` ("" otherwise).
+
+    Examples
+    --------
+    >>> S = np.array([[4.0, 1.0], [1.0, 1e-6]])
+    >>> cov, leak, why = consider_covariance(S, [0], [1], ["a", "b"], 0.01)
+    >>> round(float(cov[0, 0]), 8), leak.tolist(), why
+    (0.25000625, [[-0.25]], '')
+    >>> consider_covariance(S, [0], [1], ["a", "b"], None)[2][:31]
+    'the log does not determine b (h'
+    """
+    cov = np.linalg.inv(S[np.ix_(free, free)]) if free else np.zeros((0, 0))
+    undetermined = ""
+    leak = np.zeros((len(free), len(weak)))
+    if weak and prior_sigma is None:
+        undetermined = (f"the log does not determine {', '.join(names[i] for i in weak)} "
+                        "(held at nominal: their deviation biases the estimated parameters); "
+                        "give prior_sigma (their tolerance) or a log that spans them")
+    elif weak and free and prior_sigma is not None:
+        leak = -cov @ S[np.ix_(free, weak)]  # d x_free / d x_weak
+        cov = cov + (prior_sigma ** 2) * leak @ leak.T
+    return cov, leak, undetermined

@@ -1,5 +1,6 @@
-"""The policies around the fit: the log as a matrix, the starting orientations and reading
-directions, and the goodness-of-fit text.
+"""The start of a calibration: the log as a matrix, the reading directions that explain it, and
+the starting orientations (the per-pose maximum-likelihood estimate with the nominal design,
+or the reference orientation where there is none).
 
 Examples
 --------
@@ -20,6 +21,7 @@ from ..fusion import estimate
 from ..rotations import as_real_array
 from ..sensors import ALL_SENSORS, joints_from_readings, parse_sensor
 from ..status import Status
+from .problem import Evaluation, Problem, evaluate
 
 
 def readings_matrix(readings) -> tuple[tuple[str, ...], np.ndarray]:
@@ -131,16 +133,69 @@ def reading_directions(design: Design, sensors, z: np.ndarray, sig: np.ndarray):
     return design, flipped
 
 
-def misfit_text(c2: np.ndarray, thresh: float, dof: int) -> str:
-    """The goodness-of-fit failure in words.
+def directions_of_log(design: Design, sensors, z: np.ndarray,
+                      sig: np.ndarray) -> tuple[Design, list[str]]:
+    """The design with the reading directions that explain the log (:func:`reading_directions`,
+    with four sensors or more; three read too little to tell) and a note per sensor flipped.
 
     Examples
     --------
-    >>> misfit_text(np.array([1.0, 30.0]), 10.0, 1)[:30]
-    '1 of 2 poses (50 %) fail the c'
+    >>> d = Design.preset("haptic")
+    >>> from spmkin.calibration import simulate_log
+    >>> dev = d.with_sensor_model(directions={"theta3A": -1})
+    >>> log = simulate_log(dev, 8, 0.0, sensors=("theta1A", "theta1B", "theta1C", "theta3A"))
+    >>> s, z = readings_matrix(log.readings)
+    >>> directions_of_log(d, s, z, np.full(4, 1e-3))[1][0][:40]
+    'theta3A reads the other way than the nom'
     """
-    bad = c2 > thresh
-    return (f"{int(bad.sum())} of {len(c2)} poses ({100 * bad.mean():.0f} %) fail the "
-            f"chi-square test (mean chi-square / dof {np.mean(c2) / dof:.3g}): the model does "
-            "not explain this log (calibrate more parameters?)")
+    if len(sensors) < 4:
+        return design, []
+    design, flipped = reading_directions(design, sensors, z, sig)
+    return design, [f"{s} reads the other way than the nominal design (direction "
+                    f"{design.directions[ALL_SENSORS.index(s)]:+d}): kept in the calibrated "
+                    "design" for s in flipped]
 
+
+def starting_orientations(prob: Problem, design: Design,
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Evaluation]:
+    """The starting orientations (n, 3, 3), the poses that have one (sorted), those without,
+    and the evaluation (with Jacobians) at ``x = 0`` over the poses that have one.
+
+    A pose starts from its per-pose MLE with ``design`` (four sensors or more) or else from
+    the reference; a pose whose start does not evaluate (a leg that does not close) is
+    dropped. An InputError when fewer than :attr:`Problem.need` poses are left.
+
+    Examples
+    --------
+    >>> d = Design.preset("haptic")
+    >>> from spmkin.calibration import simulate_log
+    >>> from spmkin.calibration.problem import build_problem
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> log = simulate_log(d, 6, 1e-4, seed=0, sensors=sensors)
+    >>> s, z = readings_matrix(log.readings)
+    >>> prob = build_problem(d, ["offset_theta3A"], s, z, np.full(4, 1e-4), None, 1.0)
+    >>> R0, poses, no_start, ev0 = starting_orientations(prob, d)
+    >>> poses.tolist(), no_start.tolist(), ev0.Jp.shape
+    ([0, 1, 2, 3, 4, 5], [], (6, 4, 1))
+    """
+    z, ref = prob.z, prob.reference
+    n = len(z)
+    R0 = np.full((n, 3, 3), np.nan)
+    start = np.zeros(n, bool)
+    if len(prob.sensors) >= 4:
+        est, usable = start_orientations(design, prob.sensors, z, prob.sigma)
+        R0[usable] = est.R[usable]
+        start |= usable
+    if ref is not None:
+        R0[~start] = ref[~start]
+        start[:] = True
+    poses = np.flatnonzero(start)
+    x0 = np.zeros(len(prob.sel))
+    ev0 = evaluate(prob, x0, R0, poses)
+    poses = poses[ev0.ok]
+    no_start = np.flatnonzero(~np.isin(np.arange(n), poses))
+    if len(poses) < prob.need:
+        raise InputError(f"readings: only {len(poses)} pose(s) have a starting orientation "
+                         f"with the nominal design, expected at least {prob.need}")
+    ev0 = evaluate(prob, x0, R0, poses)
+    return R0, poses, no_start, ev0

@@ -9,11 +9,16 @@ Examples
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from .model import Chart, joint_angles, log_rotation
+from ..design import Design
+from ..errors import InputError
+from ..sensors import ALL_SENSORS
+from .model import ALL_PARAMETERS, Chart, joint_angles, log_rotation
 
 #: Central-difference step of the geometric parameter derivatives (rad).
 FD_STEP = 1e-6
@@ -94,6 +99,24 @@ class Problem:
         """
         return len(self.sensors) + (3 if self.reference is not None else 0)
 
+    @property
+    def need(self) -> int:
+        """The fewest poses that identify the parameters: ``ceil((p + 1) / (rows - 3))``
+        (each pose gives ``rows - 3`` equations once its orientation is solved).
+
+        Examples
+        --------
+        >>> from spmkin import Design
+        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
+        >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+        >>> sel = np.arange(9, 30)  # the 21 geometric coordinates
+        >>> prob = Problem(Chart(Design.preset("haptic")), sel, sensors, np.arange(4),
+        ...                np.ones(4), np.ones(4), np.zeros((0, 4)), None, 1.0)
+        >>> prob.need  # 22 equations at one per pose
+        22
+        """
+        return math.ceil((len(self.sel) + 1) / (self.rows - 3))
+
     def full(self, x_sel: np.ndarray) -> np.ndarray:
         """full.
 
@@ -121,6 +144,33 @@ class Problem:
         x = np.zeros(30)
         x[self.sel] = x_sel
         return x
+
+
+def build_problem(design: Design, names: Sequence[str], sensors: tuple[str, ...], z: np.ndarray,
+                  sigma: np.ndarray, reference: np.ndarray | None,
+                  reference_sigma: float) -> Problem:
+    """The problem of the parameters ``names`` about ``design`` for the log ``z`` (n, m) of
+    ``sensors``; an InputError when the log has fewer poses than :attr:`Problem.need`.
+
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
+    >>> prob = build_problem(Design.preset("haptic"), ["offset_theta3A"], sensors,
+    ...                      np.zeros((5, 4)), np.ones(4), None, 1.0)
+    >>> prob.sel.tolist(), prob.need
+    ([6], 2)
+    """
+    chart = Chart(design, azimuth=[f"azimuth_w0{leg}" in names for leg in "ABC"])
+    sel = np.array([ALL_PARAMETERS.index(nm) for nm in names], dtype=np.int64)
+    idx = np.array([ALL_SENSORS.index(s) for s in sensors], dtype=np.int64)
+    d = np.array(design.directions, dtype=float)[idx]
+    prob = Problem(chart, sel, sensors, idx, d, sigma, z, reference, reference_sigma)
+    if len(z) < prob.need:
+        raise InputError(f"readings: expected at least {prob.need} poses to identify "
+                         f"{len(names)} parameter(s) ({prob.rows - 3} equation(s) per pose), "
+                         f"got {len(z)}")
+    return prob
 
 
 @dataclass

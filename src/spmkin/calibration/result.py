@@ -9,11 +9,12 @@ Examples
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..design import Design
+from ..design import Design, ParameterCovariance
 from ..status import Status, reason_of
 from .model import ALL_PARAMETERS, Chart, frame_rotated, rodrigues
 from .problem import wrap
@@ -380,7 +381,7 @@ def truth_coordinates(cal: Calibration, truth: Design) -> np.ndarray:
     >>> x.shape, bool(np.all(np.isfinite(x)))
     ((30,), True)
     """
-    from scipy.optimize import least_squares  # heavy optional: scipy.optimize
+    from scipy.optimize import least_squares  # loaded on first use (start-up time)
 
     chart = cal.chart
     gauge_held = [ALL_PARAMETERS.index(n) for n, why in cal.held.items() if "frame" in why]
@@ -396,3 +397,92 @@ def truth_coordinates(cal: Calibration, truth: Design) -> np.ndarray:
     return chart.coordinates(frame_rotated(truth, base=rodrigues(sol.x[:3]),
                                            platform=rodrigues(sol.x[3:])))
 
+
+
+def parameter_table(chart: Chart, names: Sequence[str], x: np.ndarray, held: dict[str, str],
+                    free: list[int], cov: np.ndarray,
+                    prior_sigma: float | None) -> tuple[ParameterRow, ...]:
+    """The rows of every requested parameter: estimated (with its 1-sigma from ``cov``), held
+    as a nuisance of spread ``prior_sigma``, or held with its reason.
+
+    Examples
+    --------
+    >>> from spmkin import Design
+    >>> chart = Chart(Design.preset("haptic"))
+    >>> rows = parameter_table(chart, ["offset_theta1A", "offset_theta3A"], np.array([2e-3, 0]),
+    ...                        {"offset_theta3A": "not seen"}, [0], np.array([[1e-8]]), None)
+    >>> [(r.name, round(r.change_sigmas, 6), r.held) for r in rows]
+    [('offset_theta1A', 20.0, ''), ('offset_theta3A', nan, 'not seen')]
+    """
+    from .identifiability import WEAK
+
+    sig_free = {names[i]: math.sqrt(cov[q, q]) for q, i in enumerate(free)}
+    table = []
+    for i, nm in enumerate(names):
+        nom = chart.nominal_value(nm)
+        est = nom + x[i]
+        if nm in held and prior_sigma and held[nm].startswith(WEAK):
+            table.append(ParameterRow(nm, nom, nom, float(prior_sigma), 0.0, held[nm] +
+                                      "; a nuisance of spread prior_sigma"))
+        elif nm in held:
+            table.append(ParameterRow(nm, nom, nom, math.nan, math.nan, held[nm]))
+        else:
+            s = sig_free[nm]
+            table.append(ParameterRow(nm, nom, float(est), s, float(x[i] / s), ""))
+    return tuple(table)
+
+
+def design_covariance(names: Sequence[str], free: list[int], weak: list[int], cov: np.ndarray,
+                      leak: np.ndarray, prior_sigma: float | None) -> ParameterCovariance | None:
+    """The joint covariance of the estimated parameters and the nuisances (the weakly
+    determined, with a prior) that the calibrated design carries; None when there is none or
+    it is not finite.
+
+    Examples
+    --------
+    >>> pc = design_covariance(["a", "b"], [0], [1], np.array([[2.0]]), np.array([[-0.5]]), 1.0)
+    >>> pc.names, pc.array.tolist()
+    (('a', 'b'), [[2.0, -0.5], [-0.5, 1.0]])
+    """
+    pc_names = [names[i] for i in free] + ([names[i] for i in weak] if prior_sigma else [])
+    full_cov = np.zeros((len(pc_names), len(pc_names)))
+    nf = len(free)
+    full_cov[:nf, :nf] = cov
+    if prior_sigma and weak:
+        full_cov[:nf, nf:] = prior_sigma ** 2 * leak
+        full_cov[nf:, :nf] = full_cov[:nf, nf:].T
+        full_cov[nf:, nf:] = prior_sigma ** 2 * np.eye(len(weak))
+    full_cov = 0.5 * (full_cov + full_cov.T)
+    return ParameterCovariance(tuple(pc_names), tuple(map(tuple, full_cov))) \
+        if pc_names and np.all(np.isfinite(full_cov)) else None
+
+
+def status_of(converged: bool, inconsistent: bool, undetermined: bool) -> Status:
+    """The status of a fit: not converged, else inconsistent (fails its goodness-of-fit
+    test), else unobservable (a weak parameter without a prior), else OK.
+
+    Examples
+    --------
+    >>> status_of(True, False, True).name
+    'UNOBSERVABLE'
+    """
+    if not converged:
+        return Status.NOT_CONVERGED
+    if inconsistent:
+        return Status.INCONSISTENT
+    if undetermined:
+        return Status.UNOBSERVABLE
+    return Status.OK
+
+
+def rms_by_sensor(residuals: np.ndarray, poses: np.ndarray,
+                  sensors: tuple[str, ...]) -> dict[str, float]:
+    """The RMS of each sensor's residuals (columns of ``residuals``) over ``poses``.
+
+    Examples
+    --------
+    >>> rms_by_sensor(np.array([[3.0], [4.0], [np.nan]]), np.array([0, 1]), ("theta1A",))
+    {'theta1A': 3.5355339059327378}
+    """
+    return {s: float(np.sqrt(np.mean(residuals[poses, q] ** 2)))
+            for q, s in enumerate(sensors)}
