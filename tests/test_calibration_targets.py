@@ -1,5 +1,5 @@
 """The calibration targets, measured over many simulated devices (slow: run with
-``SPMKIN_SLOW=1 pytest -m slow tests/test_calibration_slow.py``)."""
+``SPMKIN_SLOW=1 pytest -m slow tests/test_calibration_targets.py``)."""
 
 from __future__ import annotations
 

@@ -1,3 +1,7 @@
+"""The design value (spmkin.design): the presets and axes against the conventions, immutability,
+named errors for bad fields and files, exact TOML round trips, the parameter covariance; and
+that every name of ``spmkin.__all__`` is exported."""
+
 import dataclasses
 import math
 

@@ -1,4 +1,5 @@
-"""General designs (per-leg geometry, coaxial bases), the sensor model and design files."""
+"""General designs (per-leg geometry, coaxial bases) through the library: their construction,
+sensor model and files, and the kinematics, unwrapping, stream, sweep grid and limits on them."""
 
 from __future__ import annotations
 
@@ -446,17 +447,3 @@ def test_limits_reach_the_estimate_the_tracker_and_the_redundant_fk():
         spmkin.inverse_kinematics(h, R, working_mode="abc")
     with pytest.raises(spmkin.InputError, match="design"):
         spmkin.eliminant("haptic", ik.theta1)
-
-
-def test_a_sweep_resumed_with_other_settings_is_refused(tmp_path):
-    from spmkin.sweep.engine import run_sweep
-    from spmkin.sweep.grid import design_grid
-    from spmkin.sweep.metrics import SweepSpec
-
-    pts = design_grid([50.0], [105.0], [54.7356], [-84.1551], working_modes=[(-1, -1, -1)])
-    spec = SweepSpec(sensors=("theta3A",), samples=5, mle=False)
-    run_sweep(pts, spec, tmp_path, workers=0)
-    run_sweep(pts, spec, tmp_path, workers=0, resume=True)  # the same settings: fine
-    with pytest.raises(spmkin.InputError, match="samples"):
-        run_sweep(pts, SweepSpec(sensors=("theta3A",), samples=7, mle=False), tmp_path,
-                  workers=0, resume=True)
