@@ -23,10 +23,10 @@ from .study import estimate_with
 
 
 def _figures(cal: Calibration, out: Path, truth_R=None) -> dict[str, str]:
-    import matplotlib  # heavy optional: matplotlib
+    import matplotlib  # an optional package (extra plot): only the figures need it
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # heavy optional: matplotlib
+    import matplotlib.pyplot as plt
 
     figs = {}
     m = len(cal.sensors)

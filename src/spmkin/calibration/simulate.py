@@ -76,7 +76,7 @@ def device_frames(nominal: Design, device: Design) -> Design:
     >>> bool(np.allclose(a.design.base_axes[0], [1, 0, 0]))
     True
     """
-    from scipy.optimize import least_squares  # heavy optional: scipy.optimize
+    from scipy.optimize import least_squares  # core, loaded on first use (start-up time)
 
     chart = Chart(nominal)
     base = ["tilt1_uA", "tilt2_uA", "offset_theta1A" if nominal.is_coaxial else "tilt1_uB"]

@@ -54,10 +54,13 @@ the other way than the nominal design is found at the start (each direction flip
 that lowers the start's median chi-square tenfold). A total chi-square below its
 ``outlier_p`` quantile is a warning (sigma overstated, with the ratio).
 
-The rooms: :mod:`.problem` (the problem, residuals and Jacobians), :mod:`.solver`
-(Levenberg-Marquardt on the Schur complement), :mod:`.identifiability` (held parameters and
-the spectrum), :mod:`.result` (:class:`Calibration`), :mod:`.policy` (the log, the start,
-the reading directions); this module holds :func:`calibrate`, which joins them.
+The rooms: :mod:`.problem` (the problem, residuals and Jacobians), :mod:`.policy` (the log, the
+reading directions, the starting orientations), :mod:`.identifiability` (held parameters, the
+consider covariance, the spectrum), :mod:`.outliers` (the robust pass, the outlier rule, the
+goodness of fit), :mod:`.solver` (Levenberg-Marquardt on the Schur complement),
+:mod:`.result` (:class:`Calibration`, its table and status), :mod:`.checks` (the arguments);
+this module holds :func:`calibrate`, which joins them: problem -> start -> held parameters ->
+robust pass and outlier rounds -> covariance -> goodness of fit -> result.
 """
 
 

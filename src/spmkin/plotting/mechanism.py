@@ -88,7 +88,7 @@ def draw_mechanism(ax, design: Design, R: np.ndarray, theta1=None, color=None, a
                     va="bottom", bbox=_LABEL_BOX, zorder=10)
     tri = 0.92 * np.vstack([v, v[:1]])
     ax.plot(*tri.T, color=color or "0.1", lw=1.5, alpha=alpha, label=label)
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # heavy optional: matplotlib 3-D
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # matplotlib's 3-D toolkit
 
     ax.add_collection3d(Poly3DCollection([0.92 * v], facecolor=color or "0.6",
                                          alpha=0.18 * alpha, edgecolor="none"))
@@ -173,7 +173,7 @@ def figure_mechanism(design: Design, rotations, labels=None, colors=None, title=
 def _label_sensor(ax, design: Design, R: np.ndarray, sensor: str) -> None:
     """The 4th sensor's label, in the picture's plane, pointing at its joint from the side
     with no other joint (its leader line and text cross no marker)."""
-    from mpl_toolkits.mplot3d import proj3d  # heavy optional: matplotlib 3-D
+    from mpl_toolkits.mplot3d import proj3d  # matplotlib's 3-D toolkit
 
     u, w, v = (np.asarray(x) for x in joint_axes(design, R))
     joint, k = int(sensor[5]), "ABC".index(sensor[6])

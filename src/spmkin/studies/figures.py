@@ -236,7 +236,9 @@ def figure_maps(result: MapResult) -> Figure:
 def figure_condition_maps(result: MapResult, sensors=("theta2A", "theta3A"),
                           min_condition: float = 0.05) -> Figure:
     """Where each redundant closed form is well posed: the condition of its 2x2 system over
-    (psi, theta), its ill-posed curve (condition < ``min_condition``) in red.
+    (psi, theta), its ill-posed curve (condition < ``min_condition``; the default 0.05 is
+    :data:`spmkin.redundant.MIN_CONDITION`, the estimator's threshold for a closed-form start)
+    in red.
 
     Examples
     --------

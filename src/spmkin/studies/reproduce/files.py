@@ -34,7 +34,7 @@ def save_figure(fig, out_dir: Path, name: str) -> Path:
     >>> (out / "figures" / "blank.svg").read_bytes() == first  # reproducible
     True
     """
-    import matplotlib  # heavy optional: only a run that draws needs it
+    import matplotlib  # an optional package (extra plot): only a run that draws needs it
 
     png = out_dir / "figures" / f"{name}.png"
     fig.savefig(png)

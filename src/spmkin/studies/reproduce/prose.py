@@ -254,8 +254,9 @@ def condition_maps_caption(min_condition: float, case2: tuple, case1: tuple) -> 
     return ("Condition of the two closed forms at phi = 50 deg: condition = |det M| / (|row "
             "1| |row 2|) of the 2x2 system M, the sine of the angle between its two "
             "equations, so 1 = well posed (orthogonal rows) and 0 = singular (parallel rows), "
-            f"the reverse of a condition number's usual sense; below {min_condition} the "
-            "solver reports the pose ill-posed. "
+            f"the reverse of a condition number's usual sense; below {min_condition} "
+            "(spmkin.redundant.MIN_CONDITION) a pose counts as ill-posed here and the "
+            "estimator does not start from that closed form. "
             + describe(*case2) + "; " + describe(*case1) + ".")
 
 
