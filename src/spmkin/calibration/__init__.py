@@ -1,6 +1,7 @@
 """Self-calibration of an SPM from its redundant sensors: the as-built geometry and encoder
 offsets identified from the device's own readings (bundle adjustment), experiment design,
-simulated devices and logs, reports, and the ``calibrate`` / ``simulate-log`` commands.
+simulated devices and logs, and reports. The ``calibrate`` / ``simulate-log`` commands live in
+:mod:`spmkin.cli.calibration`.
 
 The names below are loaded on first use (the solver needs ``scipy.stats``, which the
 command line's start-up should not pay for).

@@ -1,6 +1,6 @@
 """A design's file: the TOML format (angles in degrees) and the mapping behind it.
 
-The format is described in :meth:`spmkin.Design.from_dict`. Writing uses ``tomli-w``; every
+The format is described in :func:`from_dict`. Writing uses ``tomli-w``; every
 float is written so that reading it back gives the same float: a float ``x`` (not an angle) is
 written as ``repr(x)``; an angle ``a`` (rad) as the shortest decimal ``d`` (degrees) with
 ``math.radians(float(d)) == a`` when ``repr(math.degrees(a))`` or a neighbour of it is one, and
@@ -39,9 +39,9 @@ from .value import Design
 def from_dict(data: dict[str, Any], name: str = "custom") -> Design:
     """Build a design from a mapping whose angles are in degrees (the TOML format).
 
-    Symmetric form: ``alpha1_deg``, ``alpha2_deg``, ``beta_deg``, optional ``eta0_deg``
-    (0), optional ``gamma_deg`` (a cone base) or ``base = "coaxial"`` with optional
-    ``sigma0_deg``; without either the base is orthogonal. Per-leg form: three ``[[leg]]``
+    Symmetric form: ``alpha1_deg``, ``alpha2_deg``, ``beta_deg``, ``eta0_deg`` (required: 0
+    would be another robot), optional ``gamma_deg`` (a cone base) or ``base = "coaxial"`` with
+    optional ``sigma0_deg``; without either the base is orthogonal. Per-leg form: three ``[[leg]]``
     tables with ``u``, ``w0``, ``alpha2_deg``, ``v_platform`` and optional ``offset_deg``,
     ``direction`` (three values each: joints 1, 2, 3 of the leg) and ``limits_deg`` (three
     ``[lo, hi]`` or empty ``[]``), and optional ``symmetry_axis``. Both forms take
@@ -49,8 +49,7 @@ def from_dict(data: dict[str, Any], name: str = "custom") -> Design:
     ``directions`` / ``limits_deg`` tables keyed by sensor name,
     ``actuator_separation_deg = [lo, hi]`` and a ``[covariance]`` table (``parameters``, a list
     of names, and ``matrix_rad2``, the rows of the matrix in rad^2; see
-    :class:`spmkin.design.ParameterCovariance`). ``eta0_deg`` is required in the symmetric
-    form.
+    :class:`spmkin.design.ParameterCovariance`).
 
     Examples
     --------
