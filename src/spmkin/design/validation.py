@@ -162,21 +162,9 @@ def _check_platform(design: Design) -> None:
 
 def _check_sensor_model(design: Design) -> None:
     """Validate and normalise ``offsets`` (9 finite rad) and ``directions`` (9 of +-1)."""
-    try:
-        raw = tuple(design.offsets)
-    except TypeError:
-        raise DesignError(f"offsets: expected 9 numbers (rad), one per sensor, got "
-                          f"{design.offsets!r}") from None
-    if len(raw) != 9:
-        raise DesignError(f"offsets: expected 9 numbers (rad), got {len(raw)}")
+    raw = _nine(design.offsets, "offsets", "9 numbers (rad)", ", one per sensor")
     offsets = tuple(number(o, f"offset of {n}") for n, o in zip(ALL_SENSORS, raw, strict=True))
-    try:
-        raw_d = tuple(design.directions)
-    except TypeError:
-        raise DesignError(f"directions: expected 9 values of +1 or -1, got "
-                          f"{design.directions!r}") from None
-    if len(raw_d) != 9:
-        raise DesignError(f"directions: expected 9 values of +1 or -1, got {len(raw_d)}")
+    raw_d = _nine(design.directions, "directions", "9 values of +1 or -1")
     directions = []
     for name, d in zip(ALL_SENSORS, raw_d, strict=True):
         if isinstance(d, bool) or not isinstance(d, int | float | np.integer | np.floating) \
@@ -185,6 +173,17 @@ def _check_sensor_model(design: Design) -> None:
         directions.append(int(d))
     object.__setattr__(design, "offsets", offsets)
     object.__setattr__(design, "directions", tuple(directions))
+
+
+def _nine(values, field: str, what: str, per_sensor: str = "") -> tuple:
+    """``values`` as a tuple of nine (one per sensor), or a DesignError naming ``field``."""
+    try:
+        raw = tuple(values)
+    except TypeError:
+        raise DesignError(f"{field}: expected {what}{per_sensor}, got {values!r}") from None
+    if len(raw) != 9:
+        raise DesignError(f"{field}: expected {what}, got {len(raw)}")
+    return raw
 
 
 def _check_closes(design: Design) -> None:
