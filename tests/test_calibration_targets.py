@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 import os
-import time
 
 import numpy as np
 import pytest
@@ -36,22 +35,22 @@ def test_as_built_haptic_accuracy():
         assert rms[f"nominal ({k})"] > 3 * rms[f"true ({k})"]
 
 
-def test_offsets_from_four_sensors_and_speed():
+def test_offsets_from_four_sensors_and_the_geometry_from_five():
+    # (how long these take is measured by spmkin bench, not asserted here)
     haptic = Design.preset("haptic")
     rng = np.random.default_rng(5)
     offsets = rng.normal(scale=0.3 * DEG, size=9)
     dev = haptic.with_sensor_model(offsets=tuple(offsets))
     plan = calibration_poses(haptic, 500, "offsets", SENSORS_4, 0.04 * DEG)
     log = simulate_log(dev, poses=plan.R, sigma=0.04 * DEG, seed=1, sensors=SENSORS_4)
-    t0 = time.perf_counter()
     cal = calibrate(haptic, log.readings, 0.04 * DEG, params="offsets")
-    assert time.perf_counter() - t0 < 1.0
     for i, name in enumerate(SENSORS_4):
         assert abs(cal.estimates[f"offset_{name}"] - offsets[i]) < 0.01 * DEG
     device = perturbed(haptic, 0.3 * DEG, seed=2)
     plan = calibration_poses(haptic, 500, ["offsets", "links", "axes"], SENSORS_5, 0.04 * DEG)
     log = simulate_log(device.design, poses=plan.R, sigma=0.04 * DEG, seed=3,
                        sensors=SENSORS_5, unreachable="drop")
-    t0 = time.perf_counter()
-    calibrate(haptic, log.readings, 0.04 * DEG, params=["offsets", "links", "axes"])
-    assert time.perf_counter() - t0 < 10.0
+    cal = calibrate(haptic, log.readings, 0.04 * DEG, params=["offsets", "links", "axes"])
+    assert cal.ok, cal.reason
+    errors = cal.compare(device.design)
+    assert max(abs(z) for _truth, _diff, z in errors.values()) < 5.0, errors
