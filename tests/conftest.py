@@ -41,7 +41,11 @@ def pytest_sessionstart(session):
     from spmkin.warmup import warmup
 
     start = time.perf_counter()
-    warmup()
+    try:
+        warmup()
+    except Exception as exc:  # tests/test_warmup_groups.py fails on it; the tests still run
+        print(f"\nspmkin warm-up failed ({exc}); the tests compile as they go", flush=True)
+        return
     print(f"\nspmkin warm-up: kernels compiled or loaded in "
           f"{time.perf_counter() - start:.0f} s ({os.cpu_count()} processes)", flush=True)
 

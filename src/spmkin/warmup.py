@@ -42,11 +42,17 @@ def _poses(n: int, seed: int = 0):
     from .design import Design
     from .rotations import rotation_from_euler
 
+    from .inverse import inverse_kinematics
+
     design = Design.preset("haptic")
     rng = np.random.default_rng(seed)
-    e = np.column_stack([rng.uniform(120, 150, n), rng.uniform(40, 65, n),
-                         rng.uniform(20, 40, n)])
+    m = 4 * n  # some draws fall outside the joint limits: keep the first n reachable ones
+    e = np.column_stack([rng.uniform(120, 150, m), rng.uniform(40, 65, m),
+                         rng.uniform(20, 40, m)])
     R = rotation_from_euler(*np.radians(e).T)
+    R = R[inverse_kinematics(design, R).ok][:n]
+    if len(R) < n:
+        raise RuntimeError(f"warm-up: only {len(R)} of {m} poses reachable, expected {n}")
     return design, R
 
 
