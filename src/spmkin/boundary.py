@@ -9,7 +9,15 @@ nothing of a design: it sits just above :mod:`spmkin.errors`, so every room may 
   (None, strings, booleans, complex numbers, ragged sequences are refused);
 - :func:`require_finite`: no NaN or infinity (the first bad index named);
 - :func:`as_positive`: one positive finite number;
+- :func:`as_actuated`: actuated angles (rad) of shape (..., 3), finite;
+- :func:`as_sigma`: the readings' noise (rad), one for all or one per sensor, within
+  [:data:`MIN_SIGMA`, :data:`MAX_SIGMA`] (the one meaning of those names in spmkin);
+- :func:`as_working_mode`, :func:`working_mode_tuple`: working modes, each entry exactly +1
+  or -1 (booleans refused everywhere: Design and the solvers agree);
 - :func:`index_text`, :func:`describe`, :func:`is_real_number`: the pieces of the messages.
+
+Sensor names (:func:`spmkin.sensors.sensor_names`, :func:`spmkin.sensors.sensor_indices`)
+live with the names in :mod:`spmkin.sensors`, one layer up.
 
 :mod:`spmkin.rotations` re-exports these names, so ``from spmkin.rotations import
 as_real_array`` keeps working.
@@ -18,11 +26,13 @@ as_real_array`` keeps working.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, UnknownSensorError
 
 
 def index_text(idx) -> str:
@@ -153,20 +163,31 @@ def require_finite(a: np.ndarray, name: str) -> None:
 
     Examples
     --------
-    >>> require_finite(np.array([0.0, np.nan]), "theta")  # doctest: +ELLIPSIS
+    >>> require_finite(np.array([0.0, np.nan]), "theta")
     Traceback (most recent call last):
     ...
-    spmkin.errors.InputError: theta must be finite: value nan at index (1,) ...
+    spmkin.errors.InputError: Expected theta finite, got nan at index (1,)
     """
     if math.isfinite(a.sum()):  # fast path: a sum of finite values is finite (or overflows)
         return
     bad = ~np.isfinite(a)
     if bad.any():
         idx = np.argwhere(bad)[0]
-        raise InputError(
-            f"{name} must be finite: value {float(a[tuple(idx)])!r} at index "
-            f"{index_text(idx)} (expected finite numbers)"
-        )
+        raise InputError(finite_message(name, float(a[tuple(idx)]), idx))
+
+
+def finite_message(name: str, value: float, idx=()) -> str:
+    """The message of a non-finite value: "Expected <name> finite, got <value> at index (i,)".
+
+    Examples
+    --------
+    >>> finite_message("theta1B", float("inf"), (3,))
+    'Expected theta1B finite, got inf at index (3,)'
+    >>> finite_message("sigma", float("nan"))
+    'Expected sigma finite, got nan'
+    """
+    where = f" at index {index_text(idx)}" if len(idx) else ""
+    return f"Expected {name} finite, got {value!r}{where}"
 
 
 def as_positive(value, name: str) -> float:
@@ -184,3 +205,159 @@ def as_positive(value, name: str) -> float:
     if not (math.isfinite(v) and v > 0.0):
         raise InputError(f"Expected {name} as a positive finite number, got {v!r}")
     return v
+
+
+def as_actuated(theta1, name: str = "theta1") -> np.ndarray:
+    """Actuated angles (rad): real numbers of shape (..., 3) (legs A, B, C), finite.
+
+    Raises
+    ------
+    InputError
+        Naming ``name`` and, in a batch, the first offending index.
+
+    Examples
+    --------
+    >>> as_actuated([0.1, 0.2, 0.3]).shape
+    (3,)
+    >>> as_actuated([0.1, 0.2])
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: Expected theta1 of shape (..., 3) (legs A, B, C), got shape (2,)
+    """
+    t1 = as_real_array(theta1, name)
+    if t1.ndim < 1 or t1.shape[-1] != 3:
+        raise InputError(f"Expected {name} of shape (..., 3) (legs A, B, C), got shape "
+                         f"{t1.shape}")
+    require_finite(t1, name)
+    return t1
+
+
+#: The range of a reading's noise sigma (rad), for every solver, the bound and the tracker:
+#: below it the information overflows double precision, above it a reading says nothing.
+#: (A solver's verdict limit on the *propagated* error is another thing, with another name:
+#: :data:`spmkin.redundant.MAX_PROPAGATED_SIGMA`.)
+MIN_SIGMA = 1e-12
+MAX_SIGMA = math.pi
+
+
+def _sigma_value(v, label: str) -> float:
+    if isinstance(v, bool | np.bool_) or not is_real_number(v):
+        raise InputError(f"Expected {label} in [{MIN_SIGMA:g}, pi] rad (a reading's noise), "
+                         f"got {describe(v)}")
+    f = float(v)
+    if not MIN_SIGMA <= f <= MAX_SIGMA:
+        raise InputError(f"Expected {label} in [{MIN_SIGMA:g}, pi] rad (a reading's noise), "
+                         f"got {v!r}")
+    return f
+
+
+def as_sigma(sigma, sensors, name: str = "sigma") -> np.ndarray:
+    """The readings' noise (rad) per sensor, as a float array of ``len(sensors)``.
+
+    ``sigma`` is one real number for every sensor, a mapping sensor name -> number covering
+    exactly ``sensors``, or a sequence of numbers in the order of ``sensors``. Every value
+    must lie in [:data:`MIN_SIGMA`, :data:`MAX_SIGMA`]; booleans, strings, None, complex and
+    non-finite numbers are refused with :class:`~spmkin.errors.InputError` ("Expected
+    sigma ..., got ..."); a key that is not a sensor read raises
+    :class:`~spmkin.errors.UnknownSensorError`. The result of one float may be a cached
+    read-only array.
+
+    Examples
+    --------
+    >>> as_sigma(1e-3, ("theta1A", "theta3A")).tolist()
+    [0.001, 0.001]
+    >>> as_sigma({"theta1A": 1e-3, "theta3A": 2e-3}, ("theta1A", "theta3A")).tolist()
+    [0.001, 0.002]
+    >>> as_sigma(True, ("theta1A",))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: Expected sigma in [1e-12, pi] rad (...), got a boolean True
+    >>> as_sigma({"theta1A": 1e-3}, ("theta1A", "theta3A"))
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: Expected sigma for every sensor, got no value for ['theta3A']
+    """
+    n = len(sensors)
+    if type(sigma) is float and MIN_SIGMA <= sigma <= MAX_SIGMA:  # the common case, fast
+        return _uniform(n, sigma)
+    if isinstance(sigma, Mapping):
+        missing = [s for s in sensors if s not in sigma]
+        if missing:
+            raise InputError(f"Expected {name} for every sensor, got no value for {missing}")
+        extra = [k for k in sigma if k not in sensors]
+        if extra:
+            raise UnknownSensorError(f"Expected {name} for the sensors read {list(sensors)} "
+                                     f"only, got {extra} too")
+        return np.array([_sigma_value(sigma[s], f"{name}[{s!r}]") for s in sensors])
+    if isinstance(sigma, list | tuple | np.ndarray):
+        if np.ndim(sigma) != 1 or len(sigma) != n:
+            raise InputError(f"Expected {name} as one number or {n} (one per sensor of "
+                             f"{list(sensors)}), got shape {np.shape(sigma)}")
+        return np.array([_sigma_value(v, f"{name}[{i}]") for i, v in enumerate(sigma)])
+    f = _sigma_value(sigma, name)
+    return _uniform(n, f)
+
+
+@lru_cache(maxsize=64)
+def _uniform(n: int, sigma: float) -> np.ndarray:
+    out = np.full(n, sigma)
+    out.setflags(write=False)
+    return out
+
+
+def as_working_mode(working_mode, name: str = "working_mode") -> np.ndarray:
+    """Working modes as a float array of shape (..., 3), each entry exactly +1 or -1.
+
+    Integers and floats equal to +-1 are accepted; booleans (``(True, True, True)``),
+    strings, None and any other value are refused with :class:`~spmkin.errors.InputError`,
+    the same rule as :class:`spmkin.Design`'s (:func:`working_mode_tuple`).
+
+    Examples
+    --------
+    >>> as_working_mode((1, -1.0, 1)).tolist()
+    [1.0, -1.0, 1.0]
+    >>> as_working_mode((True, True, True))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: Expected working_mode as +1/-1 ..., got a boolean True at index (0,)
+    >>> as_working_mode((1, 0, 1))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: Expected working_mode as +1/-1 values ..., got 0.0 at index (1,)
+    """
+    what = f"{name} as +1/-1 values of shape (..., 3)"
+    if isinstance(working_mode, np.ndarray) and working_mode.dtype.kind == "b":
+        raise InputError(f"Expected {what}, got a boolean array")
+    try:
+        wm = as_real_array(working_mode, name)
+    except InputError as exc:
+        text = str(exc)
+        head = f"Expected {name} as real numbers, "
+        raise InputError(f"Expected {what}, {text[len(head):]}" if text.startswith(head)
+                         else text) from None
+    if wm.ndim < 1 or wm.shape[-1] != 3:
+        raise InputError(f"Expected {what}, got shape {wm.shape}")
+    bad = (wm != 1.0) & (wm != -1.0)
+    if bad.any():
+        idx = np.argwhere(bad)[0]
+        raise InputError(f"Expected {what}, got {float(wm[tuple(idx)])!r} at index "
+                         f"{index_text(idx)}")
+    return wm
+
+
+def working_mode_tuple(working_mode, name: str = "working_mode") -> tuple[int, int, int]:
+    """One working mode as a tuple of three ints +-1 (the form :class:`spmkin.Design` keeps).
+
+    Examples
+    --------
+    >>> working_mode_tuple([1.0, -1, 1])
+    (1, -1, 1)
+    >>> working_mode_tuple([[1, 1, 1]])
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: Expected working_mode as three values +1/-1, got shape (1, 3)
+    """
+    wm = as_working_mode(working_mode, name)
+    if wm.shape != (3,):
+        raise InputError(f"Expected {name} as three values +1/-1, got shape {wm.shape}")
+    return (int(wm[0]), int(wm[1]), int(wm[2]))

@@ -91,8 +91,9 @@ class UnreachableError(SpmkinError, ValueError):
     """
 
 
-class UnknownSensorError(SpmkinError, KeyError):
-    """A sensor name is not one of ``theta1A ... theta3C``.
+class UnknownSensorError(InputError, KeyError):
+    """A sensor name is not one of ``theta1A ... theta3C`` (an :class:`InputError`, and a
+    ``KeyError`` as a lookup of a name).
 
     Examples
     --------
@@ -100,8 +101,8 @@ class UnknownSensorError(SpmkinError, KeyError):
     >>> try:
     ...     parse_sensor("theta1D")
     ... except UnknownSensorError as e:
-    ...     print(str(e).split(";")[0], isinstance(e, KeyError))
-    unknown sensor 'theta1D' True
+    ...     print(str(e).split(" (")[0], isinstance(e, KeyError), isinstance(e, InputError))
+    Expected sensor as a sensor name True True
     """
 
     def __str__(self) -> str:  # KeyError quotes its message; keep it readable

@@ -81,39 +81,19 @@ from ._kernels.forward import eliminant_from_io as eliminant_from_io  # re-expor
 from ._kernels.forward import fk_workspace as fk_workspace  # re-exported
 from ._kernels.jit import dispatch
 from ._kernels.rotations import geodesic
+from .boundary import as_actuated as as_actuated  # re-exported
 from .design import Design, intermediate_axes_unchecked
 from .errors import InputError, reasons_where
 from .inverse import outside_limits
-from .rotations import as_positive, as_real_array, as_rotation, require_finite
+from .rotations import as_positive, as_rotation
 from .sensors import ACTUATED, joints_from_readings
 from .status import Status, reason_of
 
 
 # ----------------------------------------------------------------- public API
-def as_actuated(theta1, name: str = "theta1") -> np.ndarray:
-    """Check actuated angles: real numbers of shape (..., 3), finite; returns a float array.
-
-    Raises
-    ------
-    InputError
-        Naming ``name`` and, in a batch, the first offending index.
-
-    Examples
-    --------
-    >>> as_actuated([0.1, 0.2, 0.3]).shape
-    (3,)
-    """
-    t1 = as_real_array(theta1, name)
-    if t1.ndim < 1 or t1.shape[-1] != 3:
-        raise InputError(f"Expected {name} of shape (..., 3) (legs A, B, C), got shape "
-                         f"{t1.shape}")
-    require_finite(t1, name)
-    return t1
-
-
 def _check_design(design) -> None:
     if not isinstance(design, Design):
-        raise InputError(f"Expected design to be a spmkin.Design, got {type(design).__name__}")
+        raise InputError(f"Expected design as a spmkin.Design, got {type(design).__name__}")
 
 
 @dataclass(slots=True)

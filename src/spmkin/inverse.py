@@ -46,10 +46,11 @@ import numpy as np
 from ._kernels.inverse import ik_parallel, ik_serial, passive_parallel, passive_serial
 from ._kernels.inverse import is_rotation as is_rotation  # re-exported
 from ._kernels.jit import dispatch
+from .boundary import as_working_mode
 from .design import Design, within_range
-from .errors import InputError, NotARotationError, UnknownSensorError, reasons_where
+from .errors import InputError, NotARotationError, reasons_where
 from .rotations import ROTATION_TOLERANCE, as_real_array, as_rotation, require_finite
-from .sensors import ALL_SENSORS, readings_from_joints
+from .sensors import ALL_SENSORS, readings_from_joints, sensor_names
 from .status import BAD_INPUT, DEGENERATE, OK, OUT_OF_LIMITS, UNREACHABLE
 
 IK_OK = OK
@@ -237,16 +238,13 @@ class IKSolution:
         True
         """
         design = design if design is not None else self._design
-        names = ALL_SENSORS if sensors is None else tuple(sensors)
+        names = ALL_SENSORS if sensors is None else sensor_names(sensors)
         joints = self.joints
         solved = np.isfinite(joints).all(axis=-1)
         joints = np.where(solved[..., None], joints, 0.0)  # the model refuses NaN
         out = {}
         for name in names:
-            j = ALL_SENSORS.index(name) if name in ALL_SENSORS else None
-            if j is None:
-                raise UnknownSensorError(f"sensors: unknown sensor {name!r}; expected one of "
-                                         f"{', '.join(ALL_SENSORS)}")
+            j = ALL_SENSORS.index(name)
             out[name] = np.where(solved, readings_from_joints(design, name, joints[..., j]),
                                  np.nan)
         return out
@@ -332,7 +330,8 @@ def inverse_kinematics(design: Design, R, working_mode=None, previous=None) -> I
     if bad:
         as_rotation(R)  # raises with the index and the defect of the first bad matrix
         idx = np.unravel_index(int(np.argmax(status == BAD_INPUT)), shape)
-        raise NotARotationError(f"matrix at index {tuple(map(int, idx))} is not a rotation")
+        raise NotARotationError(f"Expected R as rotation matrices, got one that is not at index "
+                            f"{tuple(map(int, idx))}")
     # the passive pass reads R later: keep a private copy unless it is already our own
     own = flat.copy() if np.may_share_memory(flat, given) else flat
     sol = IKSolution(
@@ -645,21 +644,14 @@ def working_mode_array(design: Design, working_mode, shape) -> np.ndarray:
     if working_mode is None:
         wm = design.kernel_params.working_mode
     else:
-        try:
-            wm = np.asarray(working_mode, dtype=float)
-        except (TypeError, ValueError):
-            raise InputError(f"Expected working_mode as +1/-1 values of shape (..., 3), got "
-                             f"{working_mode!r}") from None
-        if wm.shape[-1:] != (3,) or not np.all(np.isin(wm, (-1.0, 1.0))):
-            raise InputError(
-                f"working_mode must be +1/-1 values of shape (..., 3), got {working_mode!r}")
+        wm = as_working_mode(working_mode)
     if wm.ndim == 1:
         return wm.reshape(1, 3)  # one working mode for the whole batch: no copy
     try:
         return np.ascontiguousarray(np.broadcast_to(wm, shape + (3,)))
     except ValueError:
-        raise InputError(
-            f"working_mode of shape {wm.shape} does not broadcast to {shape + (3,)}") from None
+        raise InputError(f"Expected working_mode of a shape that broadcasts to {shape + (3,)}, "
+                         f"got shape {wm.shape}") from None
 
 
 def all_working_modes() -> np.ndarray:

@@ -46,9 +46,10 @@ import numpy as np
 
 from ._kernels.jit import dispatch
 from ._kernels.statics import matrices_parallel, matrices_serial
+from .boundary import as_actuated
 from .design import Design, intermediate_axes_unchecked
 from .errors import InputError, reasons_where
-from .forward import NEAR_SINGULAR_DISTANCE, as_actuated
+from .forward import NEAR_SINGULAR_DISTANCE
 from .inverse import IK_DEGENERATE, inverse_kinematics
 from .rotations import ROTATION_TOLERANCE, as_real_array, as_rotation
 from .status import Status, reason_of
@@ -65,7 +66,7 @@ PARALLEL_TOLERANCE = NEAR_SINGULAR_DISTANCE
 
 def _check_design(design) -> None:
     if not isinstance(design, Design):
-        raise InputError(f"Expected design to be a spmkin.Design, got {type(design).__name__}")
+        raise InputError(f"Expected design as a spmkin.Design, got {type(design).__name__}")
 
 
 def _inputs(design: Design, R, theta1):

@@ -81,7 +81,6 @@ sensors cannot tell two modes apart; with theta3A the closed form is unique and 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
@@ -90,6 +89,16 @@ import numpy as np
 
 from ._kernels.jit import dispatch
 from ._kernels.redundant import (  # the result codes of the closed form are public here
+    COL_CONDITION,
+    COL_CONSISTENCY,
+    COL_COVARIANCE,
+    COL_HIDDEN,
+    COL_MARGIN,
+    COL_NONLINEARITY,
+    COL_R,
+    COL_RESIDUAL,
+    COL_SIGMA,
+    COL_STATUS,
     DETECTION_SIGMAS,
     NCOL,
     redundant_cov_parallel,
@@ -99,9 +108,10 @@ from ._kernels.redundant import RED_ILL_POSED as RED_ILL_POSED  # re-exported
 from ._kernels.redundant import RED_INCONSISTENT as RED_INCONSISTENT  # re-exported
 from ._kernels.redundant import RED_OK as RED_OK  # re-exported
 from ._special import chi2_quantile
+from .boundary import as_actuated, as_real_array, as_sigma, finite_message
 from .design import Design
 from .errors import InputError, reasons_where
-from .forward import as_actuated, mode_joints
+from .forward import mode_joints
 from .inverse import inverse_kinematics, outside_limits
 from .sensors import ACTUATED, PASSIVE, joints_from_readings, parse_sensor
 from .status import ILL_POSED, INCONSISTENT, OK, OUT_OF_LIMITS, UNCERTAIN
@@ -115,14 +125,14 @@ MAX_RESIDUAL = 0.05
 #: Default largest accepted ``|consistency|`` (noise sigmas of the one redundancy): the
 #: two-sided 1 - 1e-4 test, sqrt of chi-square 1's quantile (3.8906).
 MAX_CONSISTENCY = math.sqrt(chi2_quantile(1.0 - 1e-4, 1))
-#: Accepted range of a reading's noise sigma (rad), as for the estimator.
-SIGMA_RANGE = (1e-12, math.pi)
 
 
 #: Default noise of every reading (rad): the paper's 0.04 deg.
 DEFAULT_SIGMA = math.radians(0.04)
-#: Default largest accepted propagated 1-sigma error (rad), see the module docstring.
-MAX_SIGMA = math.radians(1.0)
+#: Default largest accepted propagated 1-sigma error (rad), see the module docstring: a
+#: verdict limit on the answer (``max_sigma=``), not the range of a reading's noise, which is
+#: :data:`spmkin.boundary.MIN_SIGMA` ... :data:`spmkin.boundary.MAX_SIGMA` as everywhere.
+MAX_PROPAGATED_SIGMA = math.radians(1.0)
 #: Default smallest accepted distance of the 2x2 system to the singular set, in units of its
 #: noise (``margin``), see the module docstring.
 MIN_MARGIN = 8.0
@@ -193,7 +203,7 @@ class RedundantFKSolution:
     sensor: str
     min_condition: float = 0.0
     min_margin: float = MIN_MARGIN
-    max_sigma: float = MAX_SIGMA
+    max_sigma: float = MAX_PROPAGATED_SIGMA
     max_nonlinearity: float = MAX_NONLINEARITY
     max_residual: float = MAX_RESIDUAL
     max_consistency: float = 0.0
@@ -216,7 +226,7 @@ class RedundantFKSolution:
         >>> sol.R.shape, bool(spmkin.geodesic_angle(sol.R, R) < 1e-12)
         ((3, 3), True)
         """
-        return self.buffer[..., :9].reshape(self.buffer.shape[:-1] + (3, 3))
+        return self.buffer[..., COL_R].reshape(self.buffer.shape[:-1] + (3, 3))
 
     @property
     def condition(self) -> np.ndarray:
@@ -232,7 +242,7 @@ class RedundantFKSolution:
         >>> round(float(sol.condition), 6)
         0.921631
         """
-        return self.buffer[..., 9]
+        return self.buffer[..., COL_CONDITION]
 
     @property
     def residual(self) -> np.ndarray:
@@ -248,7 +258,7 @@ class RedundantFKSolution:
         >>> bool(sol.residual < 1e-12)  # exact readings
         True
         """
-        return self.buffer[..., 10]
+        return self.buffer[..., COL_RESIDUAL]
 
     @property
     def status(self) -> np.ndarray:
@@ -268,7 +278,7 @@ class RedundantFKSolution:
         >>> spmkin.Status(int(tight.status)).label
         'uncertain'
         """
-        return self.buffer[..., 11].astype(np.int8)
+        return self.buffer[..., COL_STATUS].astype(np.int8)
 
     @property
     def covariance(self) -> np.ndarray:
@@ -284,7 +294,7 @@ class RedundantFKSolution:
         >>> np.round(np.degrees(np.sqrt(np.linalg.eigvalsh(sol.covariance))), 4).tolist()
         [0.0213, 0.032, 0.0559]
         """
-        return self.buffer[..., 12:21].reshape(self.buffer.shape[:-1] + (3, 3))
+        return self.buffer[..., COL_COVARIANCE].reshape(self.buffer.shape[:-1] + (3, 3))
 
     @property
     def margin(self) -> np.ndarray:
@@ -300,7 +310,7 @@ class RedundantFKSolution:
         >>> bool(sol.margin > 8.0)  # far from ill-posed (min_margin = 8)
         True
         """
-        return self.buffer[..., 21]
+        return self.buffer[..., COL_MARGIN]
 
     @property
     def sigma(self) -> np.ndarray:
@@ -316,7 +326,7 @@ class RedundantFKSolution:
         >>> round(float(np.degrees(sol.sigma)), 4)  # deg, for readings of 0.04 deg noise
         0.0559
         """
-        return self.buffer[..., 22]
+        return self.buffer[..., COL_SIGMA]
 
     @property
     def consistency(self) -> np.ndarray:
@@ -335,7 +345,7 @@ class RedundantFKSolution:
         >>> bool(off.consistency > 5)  # a 0.57 deg error on theta3A stands out
         True
         """
-        return self.buffer[..., 23]
+        return self.buffer[..., COL_CONSISTENCY]
 
     @property
     def nonlinearity(self) -> np.ndarray:
@@ -351,7 +361,7 @@ class RedundantFKSolution:
         >>> bool(sol.nonlinearity < 0.2)  # max_nonlinearity: the covariance holds
         True
         """
-        return self.buffer[..., 24]
+        return self.buffer[..., COL_NONLINEARITY]
 
     @property
     def hidden_fault(self) -> np.ndarray:
@@ -394,7 +404,7 @@ class RedundantFKSolution:
         True
         """
         if self._hidden is None:
-            self._hidden = self.buffer[..., 25] if self.inputs is None else \
+            self._hidden = self.buffer[..., COL_HIDDEN] if self.inputs is None else \
                 _hidden_fault(self.buffer, *self.inputs)
         return self._hidden
 
@@ -412,7 +422,7 @@ class RedundantFKSolution:
         >>> bool(sol.ok)
         True
         """
-        return self.buffer[..., 11] == OK
+        return self.buffer[..., COL_STATUS] == OK
 
     @property
     def reason(self) -> np.ndarray:
@@ -455,7 +465,7 @@ class RedundantFKSolution:
                         "first-order covariance)")
             if st == OUT_OF_LIMITS:
                 return "outside the joint limits of the design"
-            if self.buffer[idx + (23,)] == _OTHER_BRANCH:
+            if self.buffer[idx + (COL_CONSISTENCY,)] == _OTHER_BRANCH:
                 return ("inconsistent readings: the closed form's answer is on another branch "
                         "(another working mode, or it does not give back the actuated readings "
                         f"to {MAX_ACTUATED_SIGMAS:g} sigmas)")
@@ -472,78 +482,13 @@ class RedundantFKSolution:
         return self._reason
 
 
-def _real_array(x, name: str) -> np.ndarray:
-    """``x`` as a float array, or an InputError naming ``name`` and the first bad index."""
+def _angles(x, name: str) -> np.ndarray:
+    """``x`` as a float array (:func:`spmkin.boundary.as_real_array`), naming a Design given in
+    the wrong place."""
     if isinstance(x, Design):
-        raise InputError(f"Expected {name} to be angles (rad), got a Design (arguments are "
+        raise InputError(f"Expected {name} as angles (rad), got a Design (arguments are "
                          "design, theta1, sensor, value)")
-    try:
-        arr = np.asarray(x)
-    except ValueError:
-        raise InputError(f"Expected {name} to be an array of angles (rad), got a ragged "
-                         f"sequence {x!r}") from None
-    if arr.dtype.kind in "iuf" and (isinstance(x, np.ndarray) or arr.ndim == 0
-                                    or not _has_bool(x)):
-        return arr.astype(float, copy=False)
-    if arr.dtype.kind == "c":  # name the first value with an imaginary part
-        where = np.argwhere(arr.imag != 0)
-        idx = tuple(int(i) for i in where[0]) if len(where) else (0,) * arr.ndim
-        at = f" at index {idx}" if arr.ndim else ""
-        raise InputError(f"Expected {name} to be real numbers (rad), got {arr[idx]!r}{at}")
-    obj = np.asarray(x, dtype=object)  # the objects as given (a list of numbers and a str)
-    for idx in np.ndindex(obj.shape):
-        v = obj[idx]
-        if isinstance(v, (bool, np.bool_, str, bytes, complex, np.complexfloating)):
-            break
-        try:
-            float(v)
-        except (TypeError, ValueError):
-            break
-    else:
-        return obj.astype(float)
-    at = f" at index {idx}" if obj.ndim else ""
-    raise InputError(f"Expected {name} to be real numbers (rad), got {v!r}{at}")
-
-
-def _has_bool(x) -> bool:
-    """A (nested) sequence holds a boolean (numpy turns [0.5, True] into [0.5, 1.0])."""
-    return any(isinstance(v, (bool, np.bool_)) for v in np.asarray(x, dtype=object).flat)
-
-
-def _sigmas(sigma, sensor: str) -> np.ndarray:
-    """Noise (rad) of theta1A, theta1B, theta1C and the 4th sensor from a scalar or a dict."""
-    if type(sigma) is float and SIGMA_RANGE[0] <= sigma <= SIGMA_RANGE[1]:  # common, fast
-        return _uniform_sigma(sigma)
-    names = ACTUATED + (sensor,)
-    if isinstance(sigma, Mapping):
-        for key in sigma:
-            parse_sensor(key)  # raises UnknownSensorError naming it
-        missing = [s for s in names if s not in sigma]
-        if missing:
-            raise InputError(f"Expected sigma to give a value for each of {list(names)}, "
-                             f"missing {missing}")
-        raw = [(f"sigma[{s!r}]", sigma[s]) for s in names]
-    else:
-        raw = [("sigma", sigma)] * 4
-    out = np.empty(4)
-    for i, (label, v) in enumerate(raw):
-        ok = not isinstance(v, (bool, np.bool_, str, bytes, complex, np.complexfloating))
-        try:
-            f = float(v) if ok else math.nan
-        except (TypeError, ValueError):
-            f = math.nan
-        if not SIGMA_RANGE[0] <= f <= SIGMA_RANGE[1]:
-            raise InputError(f"Expected {label} in [1e-12, pi] rad (a reading's noise), "
-                             f"got {v!r}")
-        out[i] = f
-    return out
-
-
-@lru_cache(maxsize=16)
-def _uniform_sigma(sigma: float) -> np.ndarray:
-    out = np.full(4, sigma)
-    out.setflags(write=False)
-    return out
+    return as_real_array(x, name)
 
 
 @lru_cache(maxsize=64)
@@ -569,7 +514,7 @@ def _positive(x, name: str, allow_inf: bool = False, allow_zero: bool = False) -
     if isinstance(x, (bool, np.bool_, str, bytes)) or math.isnan(f) or f < 0.0 or (
             f == 0.0 and not allow_zero) or (math.isinf(f) and not allow_inf):
         what = "a number >= 0" if allow_zero else "a positive number"
-        raise InputError(f"Expected {name} to be {what}, got {x!r}")
+        raise InputError(f"Expected {name} as {what}, got {x!r}")
     return f
 
 
@@ -580,7 +525,7 @@ def forward_kinematics_redundant(
     value,
     *,
     sigma=DEFAULT_SIGMA,
-    max_sigma: float = MAX_SIGMA,
+    max_sigma: float = MAX_PROPAGATED_SIGMA,
     min_margin: float = MIN_MARGIN,
     max_nonlinearity: float = MAX_NONLINEARITY,
     min_condition: float = 0.0,
@@ -652,19 +597,19 @@ def forward_kinematics_redundant(
     (3, 3)
     """
     if not isinstance(design, Design):
-        raise InputError(f"Expected design to be a spmkin Design, got {type(design).__name__}")
-    if not isinstance(sensor, str):
-        what = "a Design" if isinstance(sensor, Design) else repr(sensor)
-        raise InputError(f"Expected sensor to be a passive sensor name (theta2A ... theta3C), "
-                         f"got {what}")
-    code = PASSIVE_CODES.get(sensor)
+        raise InputError(f"Expected design as a spmkin.Design, got {type(design).__name__}")
+    code = PASSIVE_CODES.get(sensor) if isinstance(sensor, str) else None
     if code is None:
+        if not isinstance(sensor, str):
+            what = "a Design" if isinstance(sensor, Design) else repr(sensor)
+            raise InputError(f"Expected sensor as a passive sensor name (theta2A ... theta3C), "
+                             f"got {what}")
         info = parse_sensor(sensor)  # raises for an unknown name
-        raise InputError(f"Expected sensor to be a passive joint (theta2A ... theta3C), got "
+        raise InputError(f"Expected sensor as a passive joint (theta2A ... theta3C), got "
                          f"the actuated {info.name}")
-    t1 = _real_array(theta1, "theta1")
-    val = _real_array(value, sensor)
-    sig = _sigmas(sigma, sensor)
+    t1 = _angles(theta1, "theta1")
+    val = _angles(value, sensor)
+    sig = as_sigma(sigma, _READ[sensor])
     try:
         lim, checked = _limits(min_margin, max_sigma, max_nonlinearity, min_condition,
                                max_residual, max_consistency)
@@ -672,14 +617,15 @@ def forward_kinematics_redundant(
         lim, checked = _limits.__wrapped__(min_margin, max_sigma, max_nonlinearity,
                                            min_condition, max_residual, max_consistency)
     if t1.ndim < 1 or t1.shape[-1] != 3:
-        raise InputError(f"Expected theta1 of shape (..., 3) (legs A, B, C), got {t1.shape}")
+        raise InputError(f"Expected theta1 of shape (..., 3) (legs A, B, C), got shape "
+                         f"{t1.shape}")
     shape = t1.shape[:-1]
     if val.shape != shape:
         try:
             shape = np.broadcast_shapes(shape, val.shape)
         except ValueError:
             raise InputError(f"Expected {sensor} of a shape that broadcasts with theta1 of "
-                             f"shape {t1.shape}, got {val.shape}") from None
+                             f"shape {t1.shape}, got shape {val.shape}") from None
         t1 = np.broadcast_to(t1, shape + (3,))
         val = np.broadcast_to(val, shape)
     if design.offsets != _NO_OFFSETS or design.directions != _NO_DIRECTIONS:
@@ -695,7 +641,7 @@ def forward_kinematics_redundant(
     if bad:
         as_actuated(t1)  # raises, naming the first non-finite actuated angle
         idx = tuple(int(i) for i in np.argwhere(~np.isfinite(val))[0])
-        raise InputError(f"{sensor} must be finite: value {float(val[idx])!r} at index {idx}")
+        raise InputError(finite_message(sensor, float(val[idx]), idx))
     _check_branch(design, t1f, out.reshape(-1, NCOL), sig)
     return RedundantFKSolution(out, sensor, checked[3], checked[0], checked[1], checked[2],
                                checked[4], checked[5], (design, t1f, vf, sig, lim, code))
@@ -711,10 +657,10 @@ HIDDEN_RUN = 10
 
 def _hidden_fault(buffer, design, t1f, vf, sig, lim, code) -> np.ndarray:
     """The nonlinear hidden fault (see :attr:`RedundantFKSolution.hidden_fault`), shape of
-    ``buffer[..., 25]``."""
+    ``buffer[..., COL_HIDDEN]``."""
     flat = buffer.reshape(-1, NCOL)
-    out = flat[:, 25].copy()
-    todo = np.flatnonzero(np.isfinite(flat[:, 23]) & np.isfinite(out))
+    out = flat[:, COL_HIDDEN].copy()
+    todo = np.flatnonzero(np.isfinite(flat[:, COL_CONSISTENCY]) & np.isfinite(out))
     if todo.size == 0:
         return out.reshape(buffer.shape[:-1])
     faults = 2.0 * float(np.min(sig)) * HIDDEN_RATIO ** np.arange(
@@ -740,8 +686,9 @@ def _hidden_chunk(flat, todo, design, t1f, vf, sig, lim, code, faults) -> np.nda
     t1r = t1.reshape(-1, 3)
     run(design.kernel_params.packed, code[0], code[1], t1r, val.reshape(-1), sig, lim_off, res)
     _check_branch(design, t1r, res, sig)
-    shift = np.abs(res[:, 23].reshape(n, 4, 2, k) - flat[todo, 23][:, None, None, None])
-    passes = (res[:, 11].reshape(n, 4, 2, k) == OK) & (shift < DETECTION_SIGMAS)
+    shift = np.abs(res[:, COL_CONSISTENCY].reshape(n, 4, 2, k)
+                   - flat[todo, COL_CONSISTENCY][:, None, None, None])
+    passes = (res[:, COL_STATUS].reshape(n, 4, 2, k) == OK) & (shift < DETECTION_SIGMAS)
     caught = ~passes.any(axis=(1, 2))  # (n, k)
     # the start of the first run of HIDDEN_RUN caught grid faults (a factor of about 3):
     # beyond it lie only faults that mimic another assembly mode's readings as a whole
@@ -775,10 +722,10 @@ def _check_branch(design: Design, theta1: np.ndarray, out: np.ndarray, sig) -> N
     readings through the inverse kinematics to ``MAX_ACTUATED_SIGMAS`` noise sigmas (another
     branch of the mechanism, often about half a turn away), and wherever the answer lies
     outside the design's joint limits, the sample is not ok (in place)."""
-    status = out[:, 11]
-    okk = np.flatnonzero((status == OK) & (out[:, 9] < BRANCH_CONDITION))
+    status = out[:, COL_STATUS]
+    okk = np.flatnonzero((status == OK) & (out[:, COL_CONDITION] < BRANCH_CONDITION))
     if okk.size:
-        R = out[okk, :9].reshape(-1, 3, 3)
+        R = out[okk, COL_R].reshape(-1, 3, 3)
         w = design.intermediate_axes(theta1[okk])
         v = np.einsum("nij,kj->nki", R, design.platform_axes)
         s = np.einsum("nki,nki->nk", np.cross(design.base_axes, w), v)
@@ -786,15 +733,15 @@ def _check_branch(design: Design, theta1: np.ndarray, out: np.ndarray, sig) -> N
         ik = inverse_kinematics(design, R)
         d = np.abs(np.angle(np.exp(1j * (ik.theta1 - theta1[okk]))))
         other |= ~ik.ok | np.any(~(d <= MAX_ACTUATED_SIGMAS * np.asarray(sig)[:3]), axis=-1)
-        out[okk[other], 11] = INCONSISTENT
-        out[okk[other], 23] = _OTHER_BRANCH
+        out[okk[other], COL_STATUS] = INCONSISTENT
+        out[okk[other], COL_CONSISTENCY] = _OTHER_BRANCH
     if design.limits is not None and design.limits.any:
         rest = np.flatnonzero(status == OK)
         if rest.size:
-            Rr = out[rest, :9].reshape(-1, 3, 3)
+            Rr = out[rest, COL_R].reshape(-1, 3, 3)
             bad = outside_limits(design, mode_joints(design, Rr, theta1[rest])) >= 0
-            out[rest[bad], 11] = OUT_OF_LIMITS
-            out[rest[bad], 23] = _LIMITS
+            out[rest[bad], COL_STATUS] = OUT_OF_LIMITS
+            out[rest[bad], COL_CONSISTENCY] = _LIMITS
 
 
 _NO_OFFSETS = (0.0,) * 9
@@ -803,3 +750,5 @@ _NO_DIRECTIONS = (1,) * 9
 #: sensor name -> (leading leg, joint) of the passive joints
 #: Passive sensor name -> (leading leg, joint 2 or 3) of its closed form.
 PASSIVE_CODES = {name: (parse_sensor(name).leg, parse_sensor(name).joint) for name in PASSIVE}
+#: Passive sensor name -> the four sensors read with it (the order of ``sigma``'s values).
+_READ = {name: ACTUATED + (name,) for name in PASSIVE}

@@ -20,6 +20,7 @@ LEGS = ("A", "B", "C")
 ACTUATED = ("theta1A", "theta1B", "theta1C")
 PASSIVE = ("theta2A", "theta2B", "theta2C", "theta3A", "theta3B", "theta3C")
 ALL_SENSORS = ACTUATED + PASSIVE
+_INDEX = {s: k for k, s in enumerate(ALL_SENSORS)}
 
 
 class Sensor(NamedTuple):
@@ -47,13 +48,15 @@ class Sensor(NamedTuple):
         return f"theta{self.joint}{LEGS[self.leg]}"
 
 
-def parse_sensor(name: str) -> Sensor:
+_CODES = {s: Sensor(int(s[5]), LEGS.index(s[6])) for s in ALL_SENSORS}
+
+def parse_sensor(name: str, argument: str = "sensor") -> Sensor:
     """Parse a sensor name such as ``"theta3A"``.
 
     Raises
     ------
     UnknownSensorError
-        If ``name`` is not one of ``theta1A ... theta3C``.
+        If ``name`` is not one of ``theta1A ... theta3C`` (the message names ``argument``).
 
     Examples
     --------
@@ -62,13 +65,72 @@ def parse_sensor(name: str) -> Sensor:
     >>> parse_sensor("theta9A")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    spmkin.errors.UnknownSensorError: unknown sensor 'theta9A'; expected one of theta1A, ...
+    spmkin.errors.UnknownSensorError: Expected sensor as a sensor name (theta1A, ...), got 'theta9A'
     """
-    if name not in ALL_SENSORS:
-        raise UnknownSensorError(
-            f"unknown sensor {name!r}; expected one of {', '.join(ALL_SENSORS)}"
-        )
-    return Sensor(int(name[5]), LEGS.index(name[6]))
+    if name not in _CODES:
+        raise UnknownSensorError(f"Expected {argument} as a sensor name "
+                                 f"({', '.join(ALL_SENSORS)}), got {_what(name)}")
+    return _CODES[name]
+
+
+def _what(value) -> str:
+    if isinstance(value, str):
+        return repr(value)
+    return f"{type(value).__name__} {value!r}"
+
+
+def sensor_names(sensors, argument: str = "sensors") -> tuple[str, ...]:
+    """Validated, distinct sensor names from a sequence of names or a mapping (readings)
+    keyed by them: the one check of a set of sensors.
+
+    Raises :class:`~spmkin.errors.InputError` for a single string, a design or anything else
+    that is not a collection of names, or a name given twice, and
+    :class:`~spmkin.errors.UnknownSensorError` for a name that is not one of ``theta1A ...
+    theta3C``.
+
+    Examples
+    --------
+    >>> sensor_names({"theta1A": 0.1, "theta3A": 0.2})
+    ('theta1A', 'theta3A')
+    >>> sensor_names("theta1A")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: Expected sensors as a sequence ..., got the string 'theta1A'
+    """
+    from .errors import InputError
+
+    if isinstance(sensors, str | bytes):
+        raise InputError(f"Expected {argument} as a sequence of sensor names, got the string "
+                         f"{sensors!r}")
+    if hasattr(sensors, "kernel_params"):  # a Design (sensors sits below design)
+        raise InputError(f"Expected {argument} as a sequence of sensor names, got a Design")
+    try:
+        names = tuple(sensors)
+    except TypeError:
+        raise InputError(f"Expected {argument} as a sequence of sensor names, got "
+                         f"{type(sensors).__name__}") from None
+    for s in names:
+        if not isinstance(s, str):
+            raise UnknownSensorError(f"Expected {argument} as sensor names "
+                                     f"({', '.join(ALL_SENSORS)}), got {_what(s)}")
+        parse_sensor(s, argument)
+    if len(set(names)) != len(names):
+        raise InputError(f"Expected {argument} distinct, got {list(names)}")
+    return names
+
+
+def sensor_indices(sensors, argument: str = "sensors"):
+    """Positions (int64 array) of sensor names in ``ALL_SENSORS`` (theta1A..C, theta2A..C,
+    theta3A..C), after :func:`sensor_names`.
+
+    Examples
+    --------
+    >>> sensor_indices(("theta1A", "theta3A", "theta2C")).tolist()
+    [0, 6, 5]
+    """
+    import numpy as np
+
+    return np.array([_INDEX[s] for s in sensor_names(sensors, argument)], dtype=np.int64)
 
 
 def _wrap(a):
@@ -80,25 +142,10 @@ def _wrap(a):
 def _angles(z, name: str):
     """``z`` as a float array of finite angles, or an InputError naming the sensor (and the
     first non-finite index)."""
-    import numpy as np
+    from .boundary import as_real_array, require_finite
 
-    from .errors import InputError
-
-    if isinstance(z, str | bytes) or z is None:
-        raise InputError(f"Expected {name} as angles (rad), got {z!r}")
-    try:
-        arr = np.asarray(z)
-    except (TypeError, ValueError):
-        raise InputError(f"Expected {name} as an array of angles (rad), got "
-                         f"{type(z).__name__}") from None
-    if arr.dtype.kind not in "iuf":
-        raise InputError(f"Expected {name} as real angles (rad), got dtype {arr.dtype}")
-    arr = arr.astype(float, copy=False)
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        idx = tuple(int(i) for i in np.argwhere(bad)[0])
-        raise InputError(f"{name} must be finite: value {float(arr[idx])!r} at index {idx} "
-                         "(expected finite angles in rad)")
+    arr = as_real_array(z, name)
+    require_finite(arr, name)
     return arr
 
 

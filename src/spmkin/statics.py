@@ -252,7 +252,8 @@ def _rotations(R) -> np.ndarray:
 def _raise_bad(R: np.ndarray, status: np.ndarray, shape) -> None:
     as_rotation(R)  # raises with the index and the defect of the first bad matrix
     idx = np.unravel_index(int(np.argmax(status == BAD_INPUT)), shape)
-    raise NotARotationError(f"matrix at index {tuple(map(int, idx))} is not a rotation")
+    raise NotARotationError(f"Expected R as rotation matrices, got one that is not at index "
+                            f"{tuple(map(int, idx))}")
 
 
 def _run(design: Design, R, mode: int, x, name: str):

@@ -20,8 +20,19 @@ from .params import unpack
 from .vec3 import cross, dot, intermediate_axis, rotate9
 
 #: Columns of a result buffer: R (9, row-major), condition, residual, status, covariance (9),
-#: margin, sigma, consistency, nonlinearity, hidden fault.
+#: margin, sigma, consistency, nonlinearity, hidden fault (named once below; the rooms read
+#: the buffer by these names).
 NCOL = 26
+COL_R = slice(0, 9)  #: the rotation, row-major
+COL_CONDITION = 9
+COL_RESIDUAL = 10
+COL_STATUS = 11
+COL_COVARIANCE = slice(12, 21)  #: the covariance, row-major
+COL_MARGIN = 21
+COL_SIGMA = 22
+COL_CONSISTENCY = 23
+COL_NONLINEARITY = 24
+COL_HIDDEN = 25
 #: Non-centrality (noise sigmas of the redundancy) a fault must reach to be detected by the
 #: two-sided 1 - 1e-4 consistency test with 80 % power: 3.8906 + 0.8416.
 DETECTION_SIGMAS = 4.7322

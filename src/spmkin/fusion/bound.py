@@ -26,112 +26,35 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
 from .._kernels.sensitivity import sensitivities_batch
+from ..boundary import MAX_SIGMA as MAX_SIGMA  # re-exported: the one meaning
+from ..boundary import MIN_SIGMA as MIN_SIGMA
+from ..boundary import as_sigma
 from ..design import Design
-from ..errors import InputError, UnknownSensorError, UnreachableError
+from ..errors import InputError, UnreachableError
 from ..inverse import working_mode_array
 from ..redundant import forward_kinematics_redundant
 from ..rotations import as_rotation
-from ..sensors import ACTUATED, ALL_SENSORS, PASSIVE, parse_sensor
+from ..sensors import ACTUATED, ALL_SENSORS, PASSIVE
+from ..sensors import sensor_indices as sensor_indices  # re-exported
+from ..sensors import sensor_names as sensor_names
 from ..status import OK
 
 
-def sensor_names(sensors) -> tuple[str, ...]:
-    """Validated sensor names from a sequence of names or a mapping (readings) keyed by them.
-
-    Raises :class:`~spmkin.errors.InputError` for a single string, a design or anything else
-    that is not a collection of names, and :class:`~spmkin.errors.UnknownSensorError` for a
-    name that is not one of ``theta1A ... theta3C``.
-
-    Examples
-    --------
-    >>> sensor_names({"theta1A": 0.1, "theta3A": 0.2})
-    ('theta1A', 'theta3A')
-    """
-    if isinstance(sensors, (str, bytes)):
-        raise InputError(f"Expected a sequence of sensor names, got the string {sensors!r}")
-    if isinstance(sensors, Design):
-        raise InputError("Expected a sequence of sensor names, got a Design")
-    if isinstance(sensors, Mapping):
-        sensors = tuple(sensors)
-    try:
-        names = tuple(sensors)
-    except TypeError:
-        raise InputError(f"Expected a sequence of sensor names, got "
-                         f"{type(sensors).__name__}") from None
-    for s in names:
-        if not isinstance(s, str):
-            raise UnknownSensorError(f"Expected a sensor name (one of {', '.join(ALL_SENSORS)}"
-                                     f"), got {type(s).__name__} {s!r}")
-        parse_sensor(s)
-    if len(set(names)) != len(names):
-        raise InputError(f"Expected distinct sensors, got {list(names)}")
-    return names
-
-
-def sensor_indices(sensors: Sequence[str]) -> np.ndarray:
-    """Positions of sensor names in ``ALL_SENSORS`` (theta1A..C, theta2A..C, theta3A..C).
-
-    Examples
-    --------
-    >>> sensor_indices(("theta1A", "theta3A", "theta2C")).tolist()
-    [0, 6, 5]
-    """
-    out = []
-    for s in sensor_names(sensors):
-        info = parse_sensor(s)
-        out.append((info.joint - 1) * 3 + info.leg)
-    if len(set(out)) != len(out):
-        raise InputError(f"a sensor is named twice in {list(sensors)}")
-    return np.array(out, dtype=np.int64)
-
-
 def sigma_array(sensors: Sequence[str], sigma) -> np.ndarray:
-    """Per-sensor noise (rad) from a scalar or a mapping name -> sigma.
+    """Per-sensor noise (rad): :func:`spmkin.boundary.as_sigma` with the sensors first (kept
+    for the calibration's callers).
 
     Examples
     --------
-    >>> sigma_array(("theta1A", "theta3A"), 1e-3).tolist()
-    [0.001, 0.001]
     >>> sigma_array(("theta1A", "theta3A"), {"theta1A": 1e-3, "theta3A": 2e-3}).tolist()
     [0.001, 0.002]
-    >>> sigma_array(("theta1A", "theta3A"), {"theta1A": 1e-3})  # doctest: +ELLIPSIS
-    Traceback (most recent call last):
-    ...
-    spmkin.errors.InputError: Expected a sigma for every sensor, got no value for ['theta3A']
     """
-    if isinstance(sigma, Mapping):
-        missing = [s for s in sensors if s not in sigma]
-        if missing:
-            raise InputError(f"Expected a sigma for every sensor, got no value for {missing}")
-        extra = [k for k in sigma if k not in sensors]
-        if extra:
-            sensor_names([k for k in extra if isinstance(k, str)] or ["?"])  # unknown names
-            raise UnknownSensorError(f"Expected sigma for the sensors read {list(sensors)} "
-                                     f"only, got {extra} too")
-        values = [sigma[s] for s in sensors]
-    else:
-        values = [sigma] * len(sensors)
-    keyed = isinstance(sigma, Mapping)
-    for s, v in zip(sensors, values, strict=True):
-        label = f"sigma[{s!r}]" if keyed else "sigma"
-        if isinstance(v, (str, bytes, complex, np.complexfloating, bool, np.bool_)) or \
-                not isinstance(v, (numbers.Real, np.number)):
-            raise InputError(f"Expected {label} as a finite positive number (rad), got {v!r}")
-        if not MIN_SIGMA <= float(v) <= MAX_SIGMA:
-            raise InputError(f"Expected {label} positive, in [{MIN_SIGMA:g}, pi] rad (a "
-                             f"sensor's noise), got {v!r}")
-    return np.array([float(v) for v in values])
-
-
-#: The range of a sensor's noise (rad): below it the information overflows double precision,
-#: above it a reading says nothing.
-MIN_SIGMA = 1e-12
-MAX_SIGMA = math.pi
+    return as_sigma(sigma, sensors)
 
 
 def joint_sensitivities(design: Design, R, working_mode=None):
@@ -242,7 +165,7 @@ def crb(design: Design, R, sensors: Sequence[str], sigma, *,
         raise InputError(f"Expected three or more sensors (three unknown angles), got "
                          f"{list(sensors)}")
     idx = sensor_indices(sensors)
-    sig = sigma_array(sensors, sigma)
+    sig = as_sigma(sigma, sensors)
     _, D, ok = joint_sensitivities(design, R)
     if unreachable == "raise" and not np.all(ok):
         where = tuple(int(i) for i in np.argwhere(~np.asarray(ok))[0])
