@@ -17,7 +17,7 @@ LAYERS = [
     ("spmkin.errors", "spmkin._version", "spmkin._special"),
     ("spmkin.boundary", "spmkin.extras"),
     ("spmkin.status", "spmkin.sensors", "spmkin.timing", "spmkin.atomic"),
-    ("spmkin._kernels",),
+    ("spmkin._kernels", "spmkin.results"),
     ("spmkin.rotations",),
     ("spmkin.design",),
     ("spmkin.closure", "spmkin.unwrap"),

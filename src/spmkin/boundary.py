@@ -10,8 +10,8 @@ nothing of a design: it sits just above :mod:`spmkin.errors`, so every room may 
 - :func:`require_finite`: no NaN or infinity (the first bad index named);
 - :func:`as_positive`: one positive finite number;
 - :func:`as_actuated`: actuated angles (rad) of shape (..., 3), finite;
-- :func:`as_sigma`: the readings' noise (rad), one for all or one per sensor, within
-  [:data:`MIN_SIGMA`, :data:`MAX_SIGMA`] (the one meaning of those names in spmkin);
+- :func:`as_sigma`, :func:`as_sigma_value`: the readings' noise (rad), one for all or one
+  per sensor, within [:data:`MIN_SIGMA`, :data:`MAX_SIGMA`] (their one meaning in spmkin);
 - :func:`as_working_mode`, :func:`working_mode_tuple`: working modes, each entry exactly +1
   or -1 (booleans refused everywhere: Design and the solvers agree);
 - :func:`index_text`, :func:`describe`, :func:`is_real_number`: the pieces of the messages.
@@ -240,7 +240,21 @@ MIN_SIGMA = 1e-12
 MAX_SIGMA = math.pi
 
 
-def _sigma_value(v, label: str) -> float:
+def as_sigma_value(v, label: str = "sigma") -> float:
+    """One reading's noise sigma (rad) in [:data:`MIN_SIGMA`, :data:`MAX_SIGMA`], or
+    :class:`~spmkin.errors.InputError` naming ``label``.
+
+    Examples
+    --------
+    >>> asas_sigma_value(0.001)
+    0.001
+    >>> asas_sigma_value("x")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: Expected sigma in [1e-12, pi] rad (...), got a string 'x'
+    """
+    if type(v) is float and MIN_SIGMA <= v <= MAX_SIGMA:
+        return v
     if isinstance(v, bool | np.bool_) or not is_real_number(v):
         raise InputError(f"Expected {label} in [{MIN_SIGMA:g}, pi] rad (a reading's noise), "
                          f"got {describe(v)}")
@@ -288,13 +302,13 @@ def as_sigma(sigma, sensors, name: str = "sigma") -> np.ndarray:
         if extra:
             raise UnknownSensorError(f"Expected {name} for the sensors read {list(sensors)} "
                                      f"only, got {extra} too")
-        return np.array([_sigma_value(sigma[s], f"{name}[{s!r}]") for s in sensors])
+        return np.array([as_sigma_value(sigma[s], f"{name}[{s!r}]") for s in sensors])
     if isinstance(sigma, list | tuple | np.ndarray):
         if np.ndim(sigma) != 1 or len(sigma) != n:
             raise InputError(f"Expected {name} as one number or {n} (one per sensor of "
                              f"{list(sensors)}), got shape {np.shape(sigma)}")
-        return np.array([_sigma_value(v, f"{name}[{i}]") for i, v in enumerate(sigma)])
-    f = _sigma_value(sigma, name)
+        return np.array([as_sigma_value(v, f"{name}[{i}]") for i, v in enumerate(sigma)])
+    f = as_sigma_value(sigma, name)
     return _uniform(n, f)
 
 

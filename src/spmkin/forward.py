@@ -83,8 +83,9 @@ from ._kernels.jit import dispatch
 from ._kernels.rotations import geodesic
 from .boundary import as_actuated as as_actuated  # re-exported
 from .design import Design, intermediate_axes_unchecked
-from .errors import InputError, reasons_where
+from .errors import InputError
 from .inverse import outside_limits
+from .results import Verdict
 from .rotations import as_positive, as_rotation
 from .sensors import ACTUATED, joints_from_readings
 from .status import Status, reason_of
@@ -97,7 +98,7 @@ def _check_design(design) -> None:
 
 
 @dataclass(slots=True)
-class NearestMode:
+class NearestMode(Verdict):
     """The assembly mode nearest a reference orientation, per sample.
 
     Parameters
@@ -150,44 +151,9 @@ class NearestMode:
         """
         return self.index >= 0
 
-    @property
-    def ok(self) -> np.ndarray:
-        """(...) bool: a mode exists and is trustworthy (``status == OK``).
-
-        Examples
-        --------
-        At the haptic design's central singularity (phi = 50 deg) the nearest mode is found but it
-        may be its merged neighbour:
-
-        >>> import numpy as np, spmkin
-        >>> d = spmkin.Design.preset("haptic")
-        >>> R = d.central_rotation(np.radians(50.0))
-        >>> near = spmkin.forward_kinematics(d, spmkin.inverse_kinematics(d, R).theta1).nearest(R)
-        >>> bool(near.found), bool(near.ok), spmkin.Status(int(near.status)).label
-        (True, False, 'near-singular')
-        """
-        return self.status == Status.OK
-
-    @property
-    def reason(self):
-        """A sentence per sample that is not ok ("" where ok).
-
-        Examples
-        --------
-        >>> import numpy as np, spmkin
-        >>> d = spmkin.Design.preset("haptic")
-        >>> fk = spmkin.forward_kinematics(d, np.zeros(3))
-        >>> fk.nearest(np.eye(3)).reason
-        'unreachable: the pose is outside the workspace of the working mode'
-        """
-        if self._reason is None:  # once per result: reason[k] in a loop stays linear
-            self._reason = reasons_where(self.status != Status.OK,
-                                         lambda idx: reason_of(self.status[idx]))
-        return self._reason
-
 
 @dataclass(slots=True)
-class FKSolution:
+class FKSolution(Verdict):
     """Result of :func:`forward_kinematics`: up to 8 assembly modes per sample.
 
     Attributes
@@ -271,25 +237,8 @@ class FKSolution:
         """
         return self.valid.any(axis=-1)
 
-    @property
-    def ok(self) -> np.ndarray:
-        """(...) bool: ``status == OK``: real modes exist and none is near-singular.
-
-        Examples
-        --------
-        >>> import numpy as np, spmkin
-        >>> d = spmkin.Design.preset("haptic")
-        >>> t1 = spmkin.inverse_kinematics(d, d.central_rotation(np.radians([40.0, 50.0]))).theta1
-        >>> fk = spmkin.forward_kinematics(d, t1)
-        >>> fk.ok.tolist(), fk.mode_status[1].tolist().count(spmkin.Status.NEAR_SINGULAR)
-        ([True, False], 2)
-        """
-        # status (like mode_status) is always set by forward_kinematics
-        return cast(np.ndarray, self.status) == Status.OK
-
-    @property
-    def reason(self):
-        """A sentence per sample that is not ok ("" where ok); a str for a single sample.
+    def _describe(self, idx) -> str:
+        """Why sample ``idx`` is not ok: the ``reason`` (see :class:`spmkin.results.Verdict`).
 
         Examples
         --------
@@ -301,27 +250,21 @@ class FKSolution:
         >>> spmkin.forward_kinematics(d, t1).reason.split(" (")[1].split(" rad")[0]
         '2 of 8 modes within 2e-06'
         """
-
-        def describe(idx):
-            code = int(self.status[idx])
-            if code == Status.NEAR_SINGULAR:
-                near = int(np.sum(self.mode_status[idx] == Status.NEAR_SINGULAR))
-                if near == 0:
-                    return (f"{reason_of(code)} (a pair of modes about to merge: one of them "
-                            "may be missing)")
-                return (f"{reason_of(code)} ({near} of {int(self.n_modes[idx])} modes within "
-                        f"{NEAR_SINGULAR_DISTANCE:g} rad of a parallel singularity, or resolved "
-                        "to worse than 1e-8 rad)")
-            if code == Status.UNREACHABLE:
-                return ("unreachable: no real assembly mode (the actuated angles cannot be "
-                        "reached together)")
-            if code == Status.DEGENERATE:
-                return f"{reason_of(code)} (the eliminant vanishes identically)"
-            return reason_of(code)
-
-        if self._reason is None:  # once per result: reason[k] in a loop stays linear
-            self._reason = reasons_where(self.status != Status.OK, describe)
-        return self._reason
+        code = int(cast(np.ndarray, self.status)[idx])
+        if code == Status.NEAR_SINGULAR:
+            near = int(np.sum(cast(np.ndarray, self.mode_status)[idx] == Status.NEAR_SINGULAR))
+            if near == 0:
+                return (f"{reason_of(code)} (a pair of modes about to merge: one of them "
+                        "may be missing)")
+            return (f"{reason_of(code)} ({near} of {int(self.n_modes[idx])} modes within "
+                    f"{NEAR_SINGULAR_DISTANCE:g} rad of a parallel singularity, or resolved "
+                    "to worse than 1e-8 rad)")
+        if code == Status.UNREACHABLE:
+            return ("unreachable: no real assembly mode (the actuated angles cannot be "
+                    "reached together)")
+        if code == Status.DEGENERATE:
+            return f"{reason_of(code)} (the eliminant vanishes identically)"
+        return reason_of(code)
 
     def nearest(self, R_ref) -> NearestMode:
         """Per sample, the mode closest (geodesic angle) to ``R_ref`` (..., 3, 3).

@@ -48,7 +48,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cached_property
 
 import numpy as np
 
@@ -62,8 +61,9 @@ from ._kernels.haptics import (
 )
 from ._kernels.jit import dispatch
 from .design import Design
-from .errors import InputError, NotARotationError, reasons_where
+from .errors import InputError, NotARotationError
 from .jacobians import PARALLEL_TOLERANCE
+from .results import Verdict
 from .rotations import ROTATION_TOLERANCE, as_positive, as_real_array, as_rotation, require_finite
 from .status import BAD_INPUT, Status, reason_of
 
@@ -198,7 +198,7 @@ def _describe(code: int, scale: float, condition: float) -> str:
     return reason_of(code)
 
 
-class Rendering:
+class Rendering(Verdict):
     """A rendered batch: the attributes of :class:`RenderStep` with a leading batch shape, and
     ``status`` (int8), ``ok`` and ``reason`` per sample.
 
@@ -220,9 +220,8 @@ class Rendering:
         self.theta1 = theta1
         self.status = status
 
-    @property
-    def ok(self) -> np.ndarray:
-        """(...) bool: ``status == OK``.
+    def _describe(self, idx) -> str:
+        """Why sample ``idx`` is not ok: the ``reason`` (see :class:`spmkin.results.Verdict`).
 
         Examples
         --------
@@ -230,22 +229,11 @@ class Rendering:
         >>> r = Renderer(spmkin.Design.preset("haptic"), [1.0, 1.0, 1.0])
         >>> r.render(np.stack([np.eye(3)] * 2), np.zeros(3)).ok.tolist()
         [False, False]
-        """
-        return self.status == Status.OK
-
-    @cached_property
-    def reason(self):
-        """A sentence per sample that is not ok ("" where ok); a str for a single sample.
-
-        Examples
-        --------
-        >>> import numpy as np, spmkin
-        >>> r = Renderer(spmkin.Design.preset("haptic"), [1.0, 1.0, 1.0])
         >>> r.render(np.eye(3), np.zeros(3)).reason
         'unreachable: the pose is outside the workspace of the working mode'
         """
-        return reasons_where(self.status != Status.OK, lambda idx: _describe(
-            int(self.status[idx]), float(self.scale[idx]), float(self.condition[idx])))
+        return _describe(int(self.status[idx]), float(self.scale[idx]),
+                         float(self.condition[idx]))
 
 
 class Renderer:
@@ -396,7 +384,8 @@ class Renderer:
         if bad:
             as_rotation(R)
             idx = np.unravel_index(int(np.argmax(status == BAD_INPUT)), shape)
-            raise NotARotationError(f"matrix at index {tuple(map(int, idx))} is not a rotation")
+            raise NotARotationError(f"Expected R as rotation matrices, got one that is not at "
+                                    f"index {tuple(map(int, idx))}")
         return Rendering(out.reshape(shape + (NOUT,)), t1.reshape(shape + (3,)),
                          status.reshape(shape))
 

@@ -48,7 +48,8 @@ from ._kernels.inverse import is_rotation as is_rotation  # re-exported
 from ._kernels.jit import dispatch
 from .boundary import as_working_mode
 from .design import Design, within_range
-from .errors import InputError, NotARotationError, reasons_where
+from .errors import InputError, NotARotationError
+from .results import Verdict
 from .rotations import ROTATION_TOLERANCE, as_real_array, as_rotation, require_finite
 from .sensors import ALL_SENSORS, readings_from_joints, sensor_names
 from .status import BAD_INPUT, DEGENERATE, OK, OUT_OF_LIMITS, UNREACHABLE
@@ -60,7 +61,7 @@ IK_OUT_OF_LIMITS = OUT_OF_LIMITS  # reachable, but a joint is outside the design
 TWO_PI = 2.0 * math.pi
 
 
-class IKSolution:
+class IKSolution(Verdict):
     """Result of :func:`inverse_kinematics`.
 
     Attributes
@@ -152,19 +153,6 @@ class IKSolution:
         return self._theta3
 
     @property
-    def ok(self) -> np.ndarray:
-        """(...) bool: the pose is reachable in the requested working mode.
-
-        Examples
-        --------
-        >>> import numpy as np, spmkin
-        >>> d = spmkin.Design.preset("haptic")
-        >>> spmkin.inverse_kinematics(d, np.stack([d.central_rotation(0.5), np.eye(3)])).ok.tolist()
-        [True, False]
-        """
-        return self.status == IK_OK
-
-    @property
     def joints(self) -> np.ndarray:
         """(..., 9) all joint angles in sensor order theta1A..C, theta2A..C, theta3A..C.
 
@@ -180,9 +168,8 @@ class IKSolution:
         """
         return np.concatenate([self.theta1, self.theta2, self.theta3], axis=-1)
 
-    @property
-    def reason(self) -> np.ndarray:
-        """(...) str: why a sample failed, "" where it is ok.
+    def _describe(self, idx) -> str:
+        """Why sample ``idx`` is not ok: the ``reason`` (see :class:`spmkin.results.Verdict`).
 
         Examples
         --------
@@ -194,26 +181,21 @@ class IKSolution:
         >>> spmkin.inverse_kinematics(d.with_limits({"theta2A": (-0.1, 0.1)}), R).reason
         'outside the joint limits: theta2A = -77.7836 deg not in [-5.7296, 5.7296] deg'
         """
-        def describe(idx):
-            if self.status[idx] == IK_UNREACHABLE:
-                r = float(self.reach[idx])
-                text = f"{r:.6g}" if f"{r:.6g}" != "1" else f"1 + {r - 1.0:.2g}"  # just beyond
-                return (f"unreachable: leg {'ABC'[self.leg[idx]]} cannot close "
-                        f"(|c|/rho = {text} > 1)")
-            if self.status[idx] == IK_OUT_OF_LIMITS:
-                j = int(self._limit[idx])
-                if j == 9:
-                    return "outside the joint limits: actuator separation"
-                x = float(self.joints[idx][j])  # a multi-turn command: on the circle
-                value = math.degrees(math.atan2(math.sin(x), math.cos(x)) if j < 3 else x)
-                lo, hi = (math.degrees(v) for v in self._design.limits.ranges[j])
-                return (f"outside the joint limits: {ALL_SENSORS[j]} = {value:.4f} deg not in "
-                        f"[{lo:.4f}, {hi:.4f}] deg")
-            return "degenerate: a platform axis lies along its base axis"
-
-        if self._reason is None:  # once per result: sol.reason[k] in a loop stays linear
-            self._reason = reasons_where(self.status != IK_OK, describe)
-        return self._reason
+        if self.status[idx] == IK_UNREACHABLE:
+            r = float(self.reach[idx])
+            text = f"{r:.6g}" if f"{r:.6g}" != "1" else f"1 + {r - 1.0:.2g}"  # just beyond
+            return (f"unreachable: leg {'ABC'[self.leg[idx]]} cannot close "
+                    f"(|c|/rho = {text} > 1)")
+        if self.status[idx] == IK_OUT_OF_LIMITS:
+            j = int(self._limit[idx])
+            if j == 9:
+                return "outside the joint limits: actuator separation"
+            x = float(self.joints[idx][j])  # a multi-turn command: on the circle
+            value = math.degrees(math.atan2(math.sin(x), math.cos(x)) if j < 3 else x)
+            lo, hi = (math.degrees(v) for v in self._design.limits.ranges[j])
+            return (f"outside the joint limits: {ALL_SENSORS[j]} = {value:.4f} deg not in "
+                    f"[{lo:.4f}, {hi:.4f}] deg")
+        return "degenerate: a platform axis lies along its base axis"
 
     def readings(self, design: Design | None = None, sensors=None) -> dict[str, np.ndarray]:
         """The readings a real device would give at these joint angles.

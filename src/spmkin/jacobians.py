@@ -48,9 +48,10 @@ from ._kernels.jit import dispatch
 from ._kernels.statics import matrices_parallel, matrices_serial
 from .boundary import as_actuated
 from .design import Design, intermediate_axes_unchecked
-from .errors import InputError, reasons_where
+from .errors import InputError
 from .forward import NEAR_SINGULAR_DISTANCE
 from .inverse import IK_DEGENERATE, inverse_kinematics
+from .results import Verdict
 from .rotations import ROTATION_TOLERANCE, as_real_array, as_rotation
 from .status import Status, reason_of
 
@@ -116,7 +117,7 @@ def _link_sines(design: Design) -> np.ndarray:
     return np.sin(design.alpha1_legs) * np.sin(design.alpha2_legs)
 
 
-class JacobianResult:
+class JacobianResult(Verdict):
     """Velocity analysis of a batch of poses, with a per-sample status.
 
     Attributes
@@ -163,24 +164,8 @@ class JacobianResult:
         status[good & singular] = Status.NEAR_SINGULAR
         self.status = status
 
-    @property
-    def ok(self) -> np.ndarray:
-        """(...) bool: ``status == OK``.
-
-        Examples
-        --------
-        >>> import numpy as np, spmkin
-        >>> from spmkin.jacobians import velocity_analysis
-        >>> d = spmkin.Design.preset("haptic")
-        >>> res = velocity_analysis(d, np.stack([d.central_rotation(0.5), np.eye(3)]))
-        >>> res.ok.tolist()
-        [True, False]
-        """
-        return self.status == Status.OK
-
-    @cached_property  # once per result: reason[k] in a loop stays linear
-    def reason(self):
-        """A sentence per sample that is not ok ("" where ok); a str for a single sample.
+    def _describe(self, idx) -> str:
+        """Why sample ``idx`` is not ok: the ``reason`` (see :class:`spmkin.results.Verdict`).
 
         Examples
         --------
@@ -191,23 +176,19 @@ class JacobianResult:
         >>> res.reason
         'inconsistent: theta1 does not close the loops with R (closure error 0.829 > 1e-09)'
         """
-
-        def describe(idx):
-            code = int(self.status[idx])
-            if code == Status.NEAR_SINGULAR:
-                eta_a = float(self.eta_A[idx])
-                if float(self.serial[idx]) >= SINGULAR_TOLERANCE:
-                    return (f"near-singular: parallel singularity, 1/cond(A) = {eta_a:.3g} "
-                            f"< {PARALLEL_TOLERANCE:g} (J is not defined there)")
-                leg = "ABC"[int(np.argmin(np.abs(self._b[idx]) / self._sines))]
-                return (f"near-singular: serial singularity of leg {leg}, serial measure "
-                        f"{float(self.serial[idx]):.3g}")
-            if code == Status.INCONSISTENT:
-                return (f"inconsistent: theta1 does not close the loops with R (closure error "
-                        f"{float(self.closure[idx]):.3g} > {CLOSURE_TOLERANCE:g})")
-            return reason_of(code)
-
-        return reasons_where(self.status != Status.OK, describe)
+        code = int(self.status[idx])
+        if code == Status.NEAR_SINGULAR:
+            eta_a = float(self.eta_A[idx])
+            if float(self.serial[idx]) >= SINGULAR_TOLERANCE:
+                return (f"near-singular: parallel singularity, 1/cond(A) = {eta_a:.3g} "
+                        f"< {PARALLEL_TOLERANCE:g} (J is not defined there)")
+            leg = "ABC"[int(np.argmin(np.abs(self._b[idx]) / self._sines))]
+            return (f"near-singular: serial singularity of leg {leg}, serial measure "
+                    f"{float(self.serial[idx]):.3g}")
+        if code == Status.INCONSISTENT:
+            return (f"inconsistent: theta1 does not close the loops with R (closure error "
+                    f"{float(self.closure[idx]):.3g} > {CLOSURE_TOLERANCE:g})")
+        return reason_of(code)
 
     @cached_property
     def J(self) -> np.ndarray:

@@ -110,9 +110,10 @@ from ._kernels.redundant import RED_OK as RED_OK  # re-exported
 from ._special import chi2_quantile
 from .boundary import as_actuated, as_real_array, as_sigma, finite_message
 from .design import Design
-from .errors import InputError, reasons_where
+from .errors import InputError
 from .forward import mode_joints
 from .inverse import inverse_kinematics, outside_limits
+from .results import Verdict
 from .sensors import ACTUATED, PASSIVE, joints_from_readings, parse_sensor
 from .status import ILL_POSED, INCONSISTENT, OK, OUT_OF_LIMITS, UNCERTAIN
 
@@ -141,7 +142,7 @@ MAX_NONLINEARITY = 0.2
 
 
 @dataclass(slots=True)
-class RedundantFKSolution:
+class RedundantFKSolution(Verdict):
     """Result of :func:`forward_kinematics_redundant` (views of one result buffer).
 
     Attributes
@@ -408,25 +409,8 @@ class RedundantFKSolution:
                 _hidden_fault(self.buffer, *self.inputs)
         return self._hidden
 
-    @property
-    def ok(self) -> np.ndarray:
-        """(...) bool: ``status == OK``.
-
-        Examples
-        --------
-        >>> import numpy as np, spmkin
-        >>> d = spmkin.Design.preset("haptic")
-        >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
-        >>> ik = spmkin.inverse_kinematics(d, R)
-        >>> sol = spmkin.forward_kinematics_redundant(d, ik.theta1, "theta3A", ik.theta3[0])
-        >>> bool(sol.ok)
-        True
-        """
-        return self.buffer[..., COL_STATUS] == OK
-
-    @property
-    def reason(self) -> np.ndarray:
-        """(...) str: why a sample failed, "" where it is ok.
+    def _describe(self, idx) -> str:
+        """Why sample ``idx`` is not ok: the ``reason`` (see :class:`spmkin.results.Verdict`).
 
         Examples
         --------
@@ -443,43 +427,36 @@ class RedundantFKSolution:
         >>> bad.reason.split(" closed form")[0]  # the Agile Eye's theta2A: ill-posed everywhere
         'ill-posed: theta2A'
         """
-        status = self.status
-
-        def describe(idx):
-            st = status[idx]
-            if st == ILL_POSED:
-                cond = float(self.condition[idx])
-                if cond < self.min_condition:
-                    return (f"ill-posed: {self.sensor} closed form has condition {cond:.3g} "
-                            f"< {self.min_condition:g}")
-                return (f"ill-posed: {self.sensor} closed form is {float(self.margin[idx]):.3g}"
-                        f" noise-sigmas from singular (< {self.min_margin:g}; condition "
-                        f"{cond:.3g})")
-            if st == UNCERTAIN:
-                if not self.sigma[idx] <= self.max_sigma:
-                    return (f"uncertain: propagated 1-sigma {math.degrees(self.sigma[idx]):.3g}"
-                            f" deg > max_sigma {math.degrees(self.max_sigma):.3g} deg")
-                sig = math.degrees(self.sigma[idx])
-                return (f"uncertain: nonlinearity {float(self.nonlinearity[idx]):.3g} > "
-                        f"{self.max_nonlinearity:g} (a 1-sigma of {sig:.3g} deg is beyond the "
-                        "first-order covariance)")
-            if st == OUT_OF_LIMITS:
-                return "outside the joint limits of the design"
-            if self.buffer[idx + (COL_CONSISTENCY,)] == _OTHER_BRANCH:
-                return ("inconsistent readings: the closed form's answer is on another branch "
-                        "(another working mode, or it does not give back the actuated readings "
-                        f"to {MAX_ACTUATED_SIGMAS:g} sigmas)")
-            if not abs(self.consistency[idx]) <= self.max_consistency:
-                return (f"inconsistent readings: the redundancy |q| = 1 is off by "
-                        f"{float(self.consistency[idx]):.3g} noise sigmas (> "
-                        f"{self.max_consistency:.3g}): a reading is faulty or its sigma too "
-                        "small")
-            return (f"inconsistent readings: closure residual {float(self.residual[idx]):.3g}"
-                    f" > {self.max_residual:g}")
-
-        if self._reason is None:  # once per result: reason[k] in a loop stays linear
-            self._reason = reasons_where(status != OK, describe)
-        return self._reason
+        st = self.buffer[idx + (COL_STATUS,)]
+        if st == ILL_POSED:
+            cond = float(self.condition[idx])
+            if cond < self.min_condition:
+                return (f"ill-posed: {self.sensor} closed form has condition {cond:.3g} "
+                        f"< {self.min_condition:g}")
+            return (f"ill-posed: {self.sensor} closed form is {float(self.margin[idx]):.3g}"
+                    f" noise-sigmas from singular (< {self.min_margin:g}; condition "
+                    f"{cond:.3g})")
+        if st == UNCERTAIN:
+            if not self.sigma[idx] <= self.max_sigma:
+                return (f"uncertain: propagated 1-sigma {math.degrees(self.sigma[idx]):.3g}"
+                        f" deg > max_sigma {math.degrees(self.max_sigma):.3g} deg")
+            sig = math.degrees(self.sigma[idx])
+            return (f"uncertain: nonlinearity {float(self.nonlinearity[idx]):.3g} > "
+                    f"{self.max_nonlinearity:g} (a 1-sigma of {sig:.3g} deg is beyond the "
+                    "first-order covariance)")
+        if st == OUT_OF_LIMITS:
+            return "outside the joint limits of the design"
+        if self.buffer[idx + (COL_CONSISTENCY,)] == _OTHER_BRANCH:
+            return ("inconsistent readings: the closed form's answer is on another branch "
+                    "(another working mode, or it does not give back the actuated readings "
+                    f"to {MAX_ACTUATED_SIGMAS:g} sigmas)")
+        if not abs(self.consistency[idx]) <= self.max_consistency:
+            return (f"inconsistent readings: the redundancy |q| = 1 is off by "
+                    f"{float(self.consistency[idx]):.3g} noise sigmas (> "
+                    f"{self.max_consistency:.3g}): a reading is faulty or its sigma too "
+                    "small")
+        return (f"inconsistent readings: closure residual {float(self.residual[idx]):.3g}"
+                f" > {self.max_residual:g}")
 
 
 def _angles(x, name: str) -> np.ndarray:

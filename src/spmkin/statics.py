@@ -75,8 +75,6 @@ Examples
 
 from __future__ import annotations
 
-from functools import cached_property
-
 import numpy as np
 
 from ._kernels.jit import dispatch
@@ -94,8 +92,9 @@ from ._kernels.statics import (
     map_serial,
 )
 from .design import Design
-from .errors import InputError, NotARotationError, reasons_where
+from .errors import InputError, NotARotationError
 from .jacobians import PARALLEL_TOLERANCE, SINGULAR_TOLERANCE
+from .results import Verdict
 from .rotations import ROTATION_TOLERANCE, as_real_array, as_rotation, require_finite
 from .status import BAD_INPUT, Status, reason_of
 
@@ -114,7 +113,7 @@ def _near_reason(inverts: str, condition: float) -> str:
             f"{SINGULAR_TOLERANCE:g} (this map needs inv(B))")
 
 
-class StaticsResult:
+class StaticsResult(Verdict):
     """One velocity or torque map over a batch, with a per-sample status.
 
     Attributes
@@ -151,23 +150,8 @@ class StaticsResult:
         self.status = status
         self.inverts = inverts
 
-    @property
-    def ok(self) -> np.ndarray:
-        """(...) bool: ``status == OK``.
-
-        Examples
-        --------
-        >>> import numpy as np, spmkin
-        >>> d = spmkin.Design.preset("haptic")
-        >>> R = np.stack([d.central_rotation(0.5), np.eye(3)])
-        >>> spmkin.statics.motor_torques(d, R, [0.0, 0.0, 1.0]).ok.tolist()
-        [True, False]
-        """
-        return self.status == Status.OK
-
-    @cached_property
-    def reason(self):
-        """A sentence per sample that is not ok ("" where ok); a str for a single sample.
+    def _describe(self, idx) -> str:
+        """Why sample ``idx`` is not ok: the ``reason`` (see :class:`spmkin.results.Verdict`).
 
         Examples
         --------
@@ -177,14 +161,10 @@ class StaticsResult:
         >>> res.reason  # doctest: +ELLIPSIS
         'near-singular: parallel singularity, 1/cond(A) = ... < 2e-06 (this map needs inv(A))'
         """
-
-        def describe(idx):
-            code = int(self.status[idx])
-            if code == Status.NEAR_SINGULAR:
-                return _near_reason(self.inverts, float(self.condition[idx]))
-            return reason_of(code)
-
-        return reasons_where(self.status != Status.OK, describe)
+        code = int(self.status[idx])
+        if code == Status.NEAR_SINGULAR:
+            return _near_reason(self.inverts, float(self.condition[idx]))
+        return reason_of(code)
 
 
 class JointRates(StaticsResult):
@@ -430,7 +410,7 @@ def gravity_torques(design: Design, R, mass, com, gravity=DEFAULT_GRAVITY) -> Gr
     return GravityResult(y, aux, t1, cond, status)
 
 
-class CapacityResult:
+class CapacityResult(Verdict):
     """Torque capacity over a batch of poses for given motor torque limits.
 
     Attributes
@@ -464,32 +444,6 @@ class CapacityResult:
         self.eta_A = eta_A
         self.theta1 = theta1
         self.status = status
-
-    @property
-    def ok(self) -> np.ndarray:
-        """(...) bool: ``status == OK``.
-
-        Examples
-        --------
-        >>> import numpy as np, spmkin
-        >>> d = spmkin.Design.preset("haptic")
-        >>> spmkin.statics.torque_capacity(d, np.eye(3), [1.0, 1.0, 1.0]).ok.tolist()
-        False
-        """
-        return self.status == Status.OK
-
-    @cached_property
-    def reason(self):
-        """A sentence per sample that is not ok ("" where ok); a str for a single sample.
-
-        Examples
-        --------
-        >>> import numpy as np, spmkin
-        >>> d = spmkin.Design.preset("haptic")
-        >>> spmkin.statics.torque_capacity(d, np.eye(3), [1.0, 1.0, 1.0]).reason
-        'unreachable: the pose is outside the workspace of the working mode'
-        """
-        return reasons_where(self.status != Status.OK, lambda idx: reason_of(self.status[idx]))
 
 
 def torque_capacity(design: Design, R, limits, direction=None) -> CapacityResult:

@@ -16,8 +16,8 @@ True
 """
 
 from .bound import crb, joint_sensitivities, rms_bound, safe_sensors
-from .mle import Estimate, PreparedEstimator, estimate
+from .mle import Estimate, estimate
 from .tracker import Tracker, TrackResult, TrackStep
 
-__all__ = ["Estimate", "PreparedEstimator", "TrackResult", "TrackStep", "Tracker", "crb",
+__all__ = ["Estimate", "TrackResult", "TrackStep", "Tracker", "crb",
            "estimate", "joint_sensitivities", "rms_bound", "safe_sensors"]

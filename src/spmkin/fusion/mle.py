@@ -61,16 +61,22 @@ import numpy as np
 
 from .._kernels import global_search as G
 from .._kernels.jit import dispatch
-from .._kernels.rotations import euler_quaternion_kernel
 from .._special import chi2_quantile
+from ..boundary import as_sigma
 from ..design import Design
-from ..errors import InputError, reasons_where
+from ..errors import InputError
 from ..inverse import inverse_kinematics, outside_limits
 from ..redundant import MAX_RESIDUAL, MIN_CONDITION, PASSIVE_CODES
+from ..results import Verdict, largest_sigma
 from ..rotations import as_real_array, as_rotation
-from ..sensors import ACTUATED, ALL_SENSORS, PASSIVE, joints_from_readings, parse_sensor
+from ..sensors import (
+    ACTUATED,
+    PASSIVE,
+    joints_from_readings,
+    sensor_indices,
+    sensor_names,
+)
 from ..status import REASONS, Status
-from .bound import sensor_names, sigma_array
 
 MAX_ITERATIONS = 30
 #: Default false-alarm probability of the chi-square test.
@@ -100,7 +106,7 @@ _REASONS = {int(k): v for k, v in REASONS.items()}
 
 
 @dataclass(slots=True)
-class Estimate:
+class Estimate(Verdict):
     """Result of :func:`estimate`.
 
     Parameters
@@ -195,23 +201,6 @@ class Estimate:
     _reason: Any = field(default=None, init=False, repr=False, compare=False)
 
     @property
-    def ok(self) -> np.ndarray:
-        """(...) bool: ``status == OK``.
-
-        Examples
-        --------
-        >>> import numpy as np, spmkin
-        >>> d = spmkin.Design.preset("haptic")
-        >>> joints = spmkin.inverse_kinematics(d, d.central_rotation(np.radians(30.0))).joints
-        >>> z = {s: joints[spmkin.ALL_SENSORS.index(s)] for s in ("theta1A", "theta1B", "theta1C")}
-        >>> bool(estimate(d, z, np.radians(0.04)).ok)  # three sensors, no initial: which mode?
-        False
-        >>> bool(estimate(d, z, np.radians(0.04), initial=d.central_rotation(np.radians(30.0))).ok)
-        True
-        """
-        return self.status == Status.OK
-
-    @property
     def sigma(self) -> np.ndarray:
         """(...) 1-sigma orientation uncertainty (rad): sqrt of the largest eigenvalue of
         ``covariance`` (the conventions' sigma, as for every solver); NaN where there is no
@@ -233,7 +222,7 @@ class Estimate:
         >>> bool(np.isclose(est.sigma, np.sqrt(lam[-1])))
         True
         """
-        return _largest_sigma(self.covariance)
+        return largest_sigma(self.covariance)
 
     @property
     def rms(self) -> np.ndarray:
@@ -255,27 +244,6 @@ class Estimate:
         0.0463
         """
         return np.sqrt(np.trace(self.covariance, axis1=-2, axis2=-1))
-
-    @property
-    def reason(self):
-        """(...) str: why a sample is not ok ("" where it is).
-
-        Examples
-        --------
-        A 0.57 deg error on theta3A (readings of 0.04 deg noise) fails the chi-square test:
-
-        >>> import numpy as np, spmkin
-        >>> d = spmkin.Design.preset("haptic")
-        >>> S = ("theta1A", "theta1B", "theta1C", "theta3A")
-        >>> joints = spmkin.inverse_kinematics(d, d.central_rotation(np.radians(30.0))).joints
-        >>> z = {s: joints[spmkin.ALL_SENSORS.index(s)] for s in S}
-        >>> z["theta3A"] += 0.01
-        >>> estimate(d, z, np.radians(0.04)).reason.split(" (")[0]
-        'inconsistent readings: chi2 62.33 > 15.14'
-        """
-        if self._reason is None:  # once per result: reason[k] in a loop stays linear
-            self._reason = reasons_where(~self.ok, self._describe)
-        return self._reason
 
     def _describe(self, idx) -> str:
         code = Status(int(self.status[idx]))
@@ -359,17 +327,6 @@ class _Plan:
     mapped: bool  # the design has a reading model to undo
 
 
-def _largest_sigma(cov: np.ndarray) -> np.ndarray:
-    """sqrt of the largest eigenvalue of each (3, 3) covariance; NaN where it is not finite."""
-    cov = np.asarray(cov, dtype=float)
-    out = np.full(cov.shape[:-2], np.nan)
-    good = np.all(np.isfinite(cov), axis=(-2, -1))
-    if np.any(good):
-        lam = np.linalg.eigvalsh(cov[good])[..., -1]
-        out[good] = np.sqrt(np.maximum(lam, 0.0))
-    return out
-
-
 def make_plan(design: Design, sensors: tuple[str, ...], sig: np.ndarray, *,
               p_value: float = P_VALUE, chi2_threshold: float | None = None,
               ambiguity: float = AMBIGUITY, separation: float = SEPARATION,
@@ -387,9 +344,7 @@ def make_plan(design: Design, sensors: tuple[str, ...], sig: np.ndarray, *,
     ...                 p_value=0.01).threshold, 4)
     6.6349
     """
-    idx = np.array([ALL_SENSORS.index(parse_sensor(s).name) for s in sensors], np.int64)
-    if len(set(idx.tolist())) != len(idx):
-        raise InputError(f"Expected distinct sensors, got {list(sensors)}")
+    idx = sensor_indices(sensors)
     dof = len(sensors) - 3
     if chi2_threshold is not None:
         if isinstance(chi2_threshold, bool) or not isinstance(chi2_threshold, numbers.Real):
@@ -459,7 +414,7 @@ def plan_for(design: Design, sensors: tuple[str, ...], sigma, **options) -> _Pla
     sensors = sensor_names(sensors)
     if len(sensors) < 3:
         raise InputError(f"Expected at least three sensors, got {list(sensors)}")
-    sig = sigma_array(sensors, sigma)
+    sig = as_sigma(sigma, sensors)
     return _cached_plan(design, sensors, sig.tobytes(), tuple(sorted(options.items())))
 
 
@@ -686,137 +641,3 @@ def estimate_from_kernel(plan: _Plan, R, cov, aux, status, shape) -> Estimate:
                     ints[0], status.reshape(shape), plan.sensors, plan.threshold, ints[1],
                     ints[2], cols[G.A_SECOND], cols[G.A_SEPARATION], cols[G.A_SEARCHED] > 0,
                     cols[G.A_QUAD], plan.p_value, ints[3], repairs, cols[G.A_PROFILE])
-
-
-class PreparedEstimator:
-    """The estimate for a fixed design, sensor set and noise, with the checks and set-up done
-    once: for real-time loops (``spmkin stream``). Same kernel as :func:`estimate`.
-
-    ``solve(z)`` takes joint angles (n, m) in radians, in the order of ``sensors``, and returns
-    ``R (n, 3, 3), covariance (n, 3, 3), chi2 (n,), status (n,)``.
-
-    ``verdicts=False`` (the default, for ``spmkin stream``, which applies its own chi-square
-    and near-singular rules until it tracks with :class:`~spmkin.fusion.Tracker`) reports
-    ``INCONSISTENT`` and ``NEAR_SINGULAR`` fits as ``OK``; ``verdicts=True`` gives the codes
-    of :func:`estimate`.
-
-    Examples
-    --------
-    >>> import numpy as np, spmkin
-    >>> d = spmkin.Design.preset("haptic")
-    >>> ik = spmkin.inverse_kinematics(d, d.central_rotation(0.5))
-    >>> p = PreparedEstimator(d, ("theta1A", "theta1B", "theta1C", "theta3A"), 1e-3)
-    >>> code, chi2, R, cov, euler, quat = p.solve_one(ik.joints[[0, 1, 2, 6]])
-    >>> int(code)
-    0
-    """
-
-    def __init__(self, design: Design, sensors, sigma, max_iterations: int = MAX_ITERATIONS,
-                 verdicts: bool = False, **options):
-        self.design = design
-        self.verdicts = bool(verdicts)
-        self._limited = design.limits is not None and design.limits.any
-        self.plan = plan_for(design, tuple(sensors), sigma, max_iterations=int(max_iterations),
-                             **options)
-        self.sensors = self.plan.sensors
-        self.idx, self.sig = self.plan.idx, self.plan.sig
-        self._R = np.empty((1, 3, 3))
-        self._cov = np.empty((1, 3, 3))
-        self._aux = np.empty((1, G.N_AUX))
-        self._status = np.empty(1, np.int8)
-
-    def solve_one(self, z: np.ndarray, fallback: np.ndarray | None = None):
-        """One sample (m,) rad, one compiled call: returns (status, chi2, R (3, 3), covariance
-        (3, 3), euler (3,) rad, quaternion (4,)); ``fallback`` (3, 3) is an extra candidate
-        (e.g. the previous estimate of a stream).
-
-        Examples
-        --------
-        >>> import numpy as np, spmkin
-        >>> d = spmkin.Design.preset("orbita3d")
-        >>> R = d.central_rotation(np.radians(100.0))
-        >>> joints = spmkin.inverse_kinematics(d, R).joints
-        >>> p = PreparedEstimator(d, ("theta1A", "theta1B", "theta1C", "theta2A"), 1e-3)
-        >>> code, chi2, R_fit, cov, euler, quat = p.solve_one(joints[[0, 1, 2, 3]])
-        >>> code, bool(spmkin.geodesic_angle(R_fit, R) < 1e-9), euler.shape, quat.shape
-        (0, True, (3,), (4,))
-        """
-        p = self.plan
-        zz = np.ascontiguousarray(z, float).reshape(1, -1)
-        has = fallback is not None
-        init = np.ascontiguousarray(fallback, float).reshape(1, 3, 3) if has else \
-            np.eye(3)[None]
-        G.solve_serial(self.design.kernel_params.packed, p.idx, zz, p.sig, p.has_act, p.act,
-                       p.leads, p.joints, p.cols, p.par, init, has, self._R, self._cov,
-                       self._aux, self._status)
-        R = self._R[0].copy()
-        cov = self._cov[0].copy()
-        euler = np.full((1, 3), np.nan)
-        quat = np.full((1, 4), np.nan)
-        code = int(self._legacy(self._status, self._R)[0])
-        if np.isfinite(R).all():
-            euler_quaternion_kernel(R.reshape(1, 3, 3), euler, quat)
-        return code, float(self._aux[0, G.A_CHI2]), R, cov, euler[0], quat[0]
-
-    def solve(self, z: np.ndarray, initial: np.ndarray | None = None):
-        """A batch of samples in one compiled call (the batch path of :func:`estimate`).
-
-        Parameters
-        ----------
-        z : array_like, shape (n, m)
-            Joint angles (rad), one row per sample, the columns in the order of ``sensors``.
-            They are used as given: no reading model (offsets, directions) is undone and no
-            check is made (finite values, shape): the checks are done once, by the caller.
-        initial : array_like, shape (3, 3) or (n, 3, 3), optional
-            A prior orientation, broadcast over the batch: one more start, and with three
-            sensors the one that picks the assembly mode.
-
-        Returns
-        -------
-        R : ndarray, shape (n, 3, 3)
-            The best fit of each sample (NaN where none).
-        covariance : ndarray, shape (n, 3, 3)
-            The inverse information at ``R`` (rad^2, base frame).
-        chi2 : ndarray, shape (n,)
-            The chi-square of the fit (``m - 3`` degrees of freedom).
-        status : ndarray of int8, shape (n,)
-            :class:`~spmkin.status.Status` codes: those of :func:`estimate` with
-            ``verdicts=True`` (joint limits included: OUT_OF_LIMITS); with ``verdicts=False``
-            INCONSISTENT and NEAR_SINGULAR fits are reported as OK (judge ``chi2`` yourself)
-            and the joint limits are not applied.
-
-        Examples
-        --------
-        >>> import numpy as np, spmkin
-        >>> d = spmkin.Design.preset("haptic")
-        >>> R = d.central_rotation(np.radians([30.0, 40.0]))
-        >>> z = spmkin.inverse_kinematics(d, R).joints[:, [0, 1, 2, 6]]
-        >>> z[1, 3] += 0.01  # a 0.57 deg error on theta3A of the second sample
-        >>> sensors = ("theta1A", "theta1B", "theta1C", "theta3A")
-        >>> R_fit, cov, chi2, status = PreparedEstimator(d, sensors, np.radians(0.04)).solve(z)
-        >>> R_fit.shape, cov.shape, status.tolist(), bool(chi2[1] > 15.14)
-        ((2, 3, 3), (2, 3, 3), [0, 0], True)
-        >>> strict = PreparedEstimator(d, sensors, np.radians(0.04), verdicts=True)
-        >>> [spmkin.Status(int(c)).label for c in strict.solve(z)[3]]
-        ['ok', 'inconsistent']
-
-        With the three actuated sensors only, ``initial`` picks the assembly mode:
-
-        >>> p3 = PreparedEstimator(d, sensors[:3], np.radians(0.04), verdicts=True)
-        >>> p3.solve(z[:, :3])[3].tolist(), p3.solve(z[:, :3], initial=R)[3].tolist()
-        ([4, 4], [0, 0])
-        """
-        z = np.ascontiguousarray(z, dtype=float)
-        init = None if initial is None else np.ascontiguousarray(
-            np.broadcast_to(initial, (z.shape[0], 3, 3)))
-        R, cov, aux, status = run_plan(self.design, self.plan, z, init)
-        return R, cov, aux[:, G.A_CHI2].copy(), self._legacy(status, R)
-
-    def _legacy(self, status: np.ndarray, R: np.ndarray) -> np.ndarray:
-        if self.verdicts:
-            status = np.array(status, dtype=np.int8)
-            if self._limited:
-                mark_out_of_limits(self.design, R, status)
-            return status
-        fit = (status == Status.INCONSISTENT) | (status == Status.NEAR_SINGULAR)
-        return np.where(fit, np.int8(Status.OK), status).astype(np.int8)

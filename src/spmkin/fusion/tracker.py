@@ -87,9 +87,10 @@ from .._kernels import global_search as G
 from .._kernels import track as T
 from .._special import chi2_quantile
 from ..design import Design
-from ..errors import InputError, UnknownSensorError, reasons_where
+from ..errors import InputError, UnknownSensorError
 from ..forward import forward_kinematics
 from ..inverse import inverse_kinematics, outside_limits
+from ..results import Verdict, largest_sigma
 from ..rotations import as_rotation, euler_from_rotation, wrap_angle
 from ..sensors import joints_from_readings
 from ..status import REASONS, Status
@@ -209,7 +210,7 @@ class TrackStep:
 
 
 @dataclass(slots=True)
-class TrackResult:
+class TrackResult(Verdict):
     """A tracked motion (n samples): arrays, and :class:`TrackStep` by index or iteration.
 
     Examples
@@ -286,25 +287,6 @@ class TrackResult:
         return (self.flags & bit) != 0
 
     @property
-    def ok(self) -> np.ndarray:
-        """(n,) bool: ``status == OK``.
-
-        Examples
-        --------
-        >>> import numpy as np, spmkin
-        >>> d = spmkin.Design.preset("haptic")
-        >>> S = ("theta1A", "theta1B", "theta1C", "theta3A", "theta3B")
-        >>> R = d.central_rotation(np.radians([30.0, 33.0, 36.0]))
-        >>> joints = spmkin.inverse_kinematics(d, R).joints
-        >>> z = {s: joints[:, spmkin.ALL_SENSORS.index(s)].copy() for s in S}
-        >>> z["theta3B"][1] += 0.05  # a 2.9 deg glitch of theta3B at the second sample
-        >>> res = Tracker(d, S, np.radians(0.04)).run(z)
-        >>> res.ok.tolist()
-        [True, False, True]
-        """
-        return self.status == Status.OK
-
-    @property
     def lost(self) -> np.ndarray:
         """(n,) bool: no usable estimate (neither ok nor a repaired glitch).
 
@@ -340,30 +322,7 @@ class TrackResult:
         >>> np.round(np.degrees(res.sigma), 4).tolist()  # one sensor less at the glitch
         [0.0283, 0.0406, 0.0324]
         """
-        cov = np.nan_to_num(self.covariance, nan=0.0)
-        out = np.sqrt(np.maximum(np.linalg.eigvalsh(cov)[..., -1], 0.0))
-        return np.where(np.isfinite(self.covariance).all(axis=(-2, -1)), out, np.nan)
-
-    @property
-    def reason(self) -> np.ndarray:
-        """(n,) str: why a sample is not ok ("" where it is).
-
-        Examples
-        --------
-        >>> import numpy as np, spmkin
-        >>> d = spmkin.Design.preset("haptic")
-        >>> S = ("theta1A", "theta1B", "theta1C", "theta3A")
-        >>> R = d.central_rotation(np.radians([30.0, 33.0, 36.0]))
-        >>> joints = spmkin.inverse_kinematics(d, R).joints
-        >>> z = {s: joints[:, spmkin.ALL_SENSORS.index(s)].copy() for s in S}
-        >>> z["theta3A"][1] += 0.05  # with four sensors a bad reading cannot be blamed on one
-        >>> res = Tracker(d, S, np.radians(0.04)).run(z)
-        >>> res.reason[0], res.reason[1].split("; ")[1]
-        ('', 'a fifth sensor is needed to tell which one is wrong')
-        """
-        if self._reason is None:  # once per result: reason[k] in a loop stays linear
-            self._reason = reasons_where(self.status != Status.OK, self._describe)
-        return self._reason
+        return largest_sigma(self.covariance)
 
     def _describe(self, idx) -> str:
         i = idx[0] if isinstance(idx, tuple) else idx

@@ -27,6 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..boundary import as_positive, as_sigma_value
 from ..design import Design
 from ..errors import InputError
 from ..fusion.bound import joint_sensitivities
@@ -37,8 +38,8 @@ from ..sensors import (
     ALL_SENSORS,
     PASSIVE,
     joints_from_readings,
-    parse_sensor,
     readings_from_joints,
+    sensor_names,
 )
 from ..status import Status, reason_of
 from ..unwrap import YawUnwrapper
@@ -134,19 +135,15 @@ class StreamSolver:
     def __init__(self, design: Design, sensors: Sequence[str], sigma: float,
                  near_singular: float = 10.0, alpha: float = 1e-4, initial=None,
                  unwrap: bool = False, covariance: bool = False):
-        for s in sensors:
-            parse_sensor(s)  # UnknownSensorError naming it
-        if len(set(sensors)) != len(sensors) or len(sensors) < 3:
-            raise InputError(f"expected three or more distinct sensors, got {list(sensors)}")
-        if not (math.isfinite(sigma) and sigma > 0):
-            raise InputError(f"expected a sensor noise sigma > 0, got {sigma!r}")
-        if not (math.isfinite(near_singular) and near_singular > 0):
-            raise InputError(f"expected near_singular > 0, got {near_singular!r}")
+        sensors = sensor_names(sensors)
+        if len(sensors) < 3:
+            raise InputError(f"Expected sensors as three or more distinct sensors, got "
+                             f"{list(sensors)}")
         self.design = design
-        self.sensors = tuple(sensors)
+        self.sensors = sensors
         self.m = len(self.sensors)
-        self.sigma = float(sigma)
-        self.near_singular = float(near_singular)
+        self.sigma = as_sigma_value(sigma)
+        self.near_singular = as_positive(near_singular, "near_singular")
         self.limit = self.near_singular * self.sigma
         self.initial = None if initial is None else np.asarray(initial, float)
         self.closed_form = all(s in self.sensors for s in ACTUATED) and \
