@@ -34,7 +34,7 @@ def test_as_real_array_accepts_real_numbers():
 
 def test_require_finite_names_the_first_bad_index():
     boundary.require_finite(np.zeros((2, 2)), "a")
-    with pytest.raises(InputError, match=r"a must be finite: value -inf at index \(1, 0\)"):
+    with pytest.raises(InputError, match=r"Expected a finite, got -inf at index \(1, 0\)"):
         boundary.require_finite(np.array([[0.0, 1.0], [-np.inf, np.nan]]), "a")
 
 

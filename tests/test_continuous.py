@@ -204,7 +204,7 @@ def test_bad_previous_is_a_typed_error():
     R = d.central_rotation(np.zeros(4))
     with pytest.raises(InputError, match="previous"):
         spmkin.inverse_kinematics(d, R, previous=[0.0, 1.0])
-    with pytest.raises(InputError, match="previous must be finite"):
+    with pytest.raises(InputError, match="Expected previous finite"):
         spmkin.inverse_kinematics(d, R, previous=[0.0, np.nan, 1.0])
     with pytest.raises(InputError, match="previous"):
         spmkin.inverse_kinematics(d, R, previous="0")

@@ -165,7 +165,7 @@ def test_filtered_estimator_converges_to_the_true_rate():
     (dict(limits=[1.0] * 3, spring=Spring(np.eye(3), -1.0)), "spring.stiffness"),
     (dict(limits=[1.0] * 3, wall=Wall(half_angle=0.0, stiffness=1.0)), "wall.half_angle"),
     (dict(limits=[1.0] * 3, wall=Wall(0.3, 1.0, axis=[0, 0, 0])), "wall.axis"),
-    (dict(limits=[1.0] * 3, torque=[0.0, np.inf, 0.0]), "torque must be finite"),
+    (dict(limits=[1.0] * 3, torque=[0.0, np.inf, 0.0]), "Expected torque finite"),
     (dict(limits=[1.0] * 3, spring="soft"), "Expected spring"),
 ])
 def test_bad_renderer_arguments_raise_typed_errors(kwargs, message):

@@ -19,14 +19,23 @@ HAPTIC = spmkin.Design.preset("haptic")
 # --- finding 4: reason is built once per result -------------------------------------------
 
 def _count_reasons(monkeypatch, module):
+    """Count the reasons built: every result type builds them through spmkin.results (the
+    Verdict mixin), whichever room (``module``) made the result."""
+    import spmkin.results
+
+    assert issubclass(module.__dict__[_RESULT[module.__name__]], spmkin.results.Verdict)
     calls = []
 
     def counting(failed, describe):
         calls.append(1)
         return errors.reasons_where(failed, describe)
 
-    monkeypatch.setattr(module, "reasons_where", counting)
+    monkeypatch.setattr(spmkin.results, "reasons_where", counting)
     return calls
+
+
+_RESULT = {"spmkin.inverse": "IKSolution", "spmkin.forward": "FKSolution",
+           "spmkin.jacobians": "JacobianResult", "spmkin.fusion.tracker": "TrackResult"}
 
 
 def test_ik_reason_built_once(monkeypatch):
@@ -146,7 +155,7 @@ def test_geodesic_angle_of_an_unsolved_sample_is_nan():
 
 @pytest.mark.parametrize("value", [np.inf, -np.inf, np.nan])
 def test_wrap_angle_refuses_non_finite(value):
-    with pytest.raises(InputError, match=r"angle must be finite: value .* at index \(1,\)"):
+    with pytest.raises(InputError, match=r"Expected angle finite, got .* at index \(1,\)"):
         spmkin.wrap_angle([0.0, value])
 
 
@@ -155,7 +164,7 @@ def test_wrap_angle_refuses_non_finite(value):
 @pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
 def test_reading_model_refuses_non_finite(design, fn, value):
     with np.errstate(all="raise"), pytest.raises(
-            InputError, match=r"theta1A must be finite: value .* at index \(2,\)"):
+            InputError, match=r"Expected theta1A finite, got .* at index \(2,\)"):
         fn(design, "theta1A", [0.0, 0.1, value])
 
 

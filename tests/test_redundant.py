@@ -205,33 +205,34 @@ def test_bad_inputs(haptic):
         fk(haptic, t1, "theta4A", 0.0)
     with pytest.raises(InputError, match="passive joint.*actuated theta1B"):
         fk(haptic, t1, "theta1B", 0.0)
-    with pytest.raises(InputError, match="Expected sensor to be a passive sensor name.*Design"):
+    with pytest.raises(InputError, match="Expected sensor as a passive sensor name.*Design"):
         fk(haptic, t1, haptic, 0.0)
-    with pytest.raises(InputError, match="Expected design to be a spmkin Design, got str"):
+    with pytest.raises(InputError, match="Expected design as a spmkin.Design, got str"):
         fk("haptic", t1, "theta3A", 0.0)
     bad = t1.copy()
     bad[2, 1] = np.nan
-    with pytest.raises(InputError, match=r"theta1 must be finite: value nan at index \(2, 1\)"):
+    with pytest.raises(InputError, match=r"Expected theta1 finite, got nan at index \(2, 1\)"):
         fk(haptic, bad, "theta3A", np.zeros(4))
-    with pytest.raises(InputError, match=r"theta3A must be finite: value inf at index \(3,\)"):
+    with pytest.raises(InputError, match=r"Expected theta3A finite, got inf at index \(3,\)"):
         fk(haptic, t1, "theta3A", [0, 0, 0, math.inf])
     with pytest.raises(InputError, match="theta3A of a shape that broadcasts"):
         fk(haptic, t1, "theta3A", np.zeros(3))
     with pytest.raises(InputError, match=r"theta1 of shape \(\.\.\., 3\)"):
         fk(haptic, np.zeros(2), "theta3A", 0.0)
-    with pytest.raises(InputError, match=r"Expected theta1 to be real numbers.*'a' at index \(1,"
+    with pytest.raises(InputError, match=r"Expected theta1 as real numbers.*'a' at index \(1,"
                                           r" 2\)"):
         fk(haptic, [[0, 0, 0], [0, 0, "a"]], "theta3A", 0.0)
-    with pytest.raises(InputError, match=r"Expected theta3A to be real numbers.*1j.*\(1,\)"):
+    with pytest.raises(InputError, match=r"Expected theta3A as real numbers.*1j.*\(1,\)"):
         fk(haptic, t1, "theta3A", np.array([0, 1j, 0, 0]))
-    with pytest.raises(InputError, match="Expected theta1 to be angles.*got a Design"):
+    with pytest.raises(InputError, match="Expected theta1 as angles.*got a Design"):
         fk(haptic, haptic, "theta3A", 0.0)
-    with pytest.raises(InputError, match="ragged"):
+    with pytest.raises(InputError, match="with one shape"):
         fk(haptic, [[0, 0, 0], [0, 0]], "theta3A", 0.0)
     with pytest.raises(InputError, match=r"sigma\['theta3A'\] in \[1e-12, pi\] rad"):
         fk(haptic, t1, "theta3A", 0.0, sigma={"theta1A": 1e-3, "theta1B": 1e-3,
                                                "theta1C": 1e-3, "theta3A": -1.0})
-    with pytest.raises(InputError, match=r"missing \['theta3A'\]"):
+    with pytest.raises(InputError, match=r"only, got \['theta2A'\] too; and no value for "
+                                          r"\['theta3A'\]"):
         fk(haptic, t1, "theta3A", 0.0, sigma={"theta1A": 1e-3, "theta1B": 1e-3,
                                                "theta1C": 1e-3, "theta2A": 1e-3})
     with pytest.raises(UnknownSensorError, match="theta9Z"):
@@ -239,7 +240,7 @@ def test_bad_inputs(haptic):
     for bad_sigma in (0.0, math.nan, "0.1", 1j):
         with pytest.raises(InputError, match=r"Expected sigma in \[1e-12, pi\] rad"):
             fk(haptic, t1, "theta3A", 0.0, sigma=bad_sigma)
-    with pytest.raises(InputError, match="Expected max_sigma to be a positive number"):
+    with pytest.raises(InputError, match="Expected max_sigma as a positive number"):
         fk(haptic, t1, "theta3A", 0.0, max_sigma=-1.0)
 
 

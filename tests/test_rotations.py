@@ -67,7 +67,7 @@ def test_quaternion_is_scalar_first():
 
 
 def test_bad_inputs_name_the_index():
-    with pytest.raises(InputError, match=r"theta must be finite: value nan at index \(1,\)"):
+    with pytest.raises(InputError, match=r"Expected theta finite, got nan at index \(1,\)"):
         spmkin.rotation_from_euler([0.0, 1.0], [0.0, float("nan")], 0.0)
     R = np.stack([np.eye(3), 2 * np.eye(3)])
     with pytest.raises(NotARotationError, match=r"index \(1,\)"):
@@ -120,7 +120,7 @@ def test_quaternion_normalised_within_the_bound_only():
                       ([0.1, 0.2, 0.3], "shape (..., 4), got shape (3,)")):
         with pytest.raises(InputError, match=r"Expected q as .*" + re.escape(what)):
             rot.rotation_from_quaternion(bad)
-    with pytest.raises(InputError, match=r"q must be finite: value nan at index \(2,\)"):
+    with pytest.raises(InputError, match=r"Expected q finite, got nan at index \(2,\)"):
         rot.rotation_from_quaternion([1.0, 0.0, np.nan, 0.0])
     with pytest.raises(InputError, match="Expected q as real numbers, got a string"):
         rot.rotation_from_quaternion("1,0,0,0")
@@ -155,7 +155,7 @@ def test_rpy_matches_its_definition():
     assert rot.geodesic_angle(rot.rotation_from_rpy(*rpy), R) < 1e-12
     with pytest.raises(InputError, match="Expected extrinsic as True or False, got 'xyz'"):
         rot.rotation_from_rpy(0.0, 0.0, 0.0, extrinsic="xyz")
-    with pytest.raises(InputError, match=r"pitch must be finite: value inf at index \(1,\)"):
+    with pytest.raises(InputError, match=r"Expected pitch finite, got inf at index \(1,\)"):
         rot.rotation_from_rpy([0, 0], [0, np.inf], 0)
     assert rot.rotation_from_rpy(np.zeros((2, 3)), 0.0, 0.0).shape == (2, 3, 3, 3)
 

@@ -249,7 +249,7 @@ def test_capacity_against_brute_force():
 
 @pytest.mark.parametrize("call, message", [
     (lambda d: statics.motor_torques(d, np.eye(3), [1.0, 2.0]), "tau_platform of shape"),
-    (lambda d: statics.angular_velocity(d, np.eye(3), [np.nan, 0, 0]), "dtheta1 must be finite"),
+    (lambda d: statics.angular_velocity(d, np.eye(3), [np.nan, 0, 0]), "Expected dtheta1 finite"),
     (lambda d: statics.actuated_rates(d, np.eye(2), [0, 0, 0]), "Expected R as rotation"),
     (lambda d: statics.motor_torques(d, np.zeros((2, 3, 3)), np.zeros((3, 3))),
      "broadcastable"),

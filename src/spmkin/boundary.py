@@ -80,6 +80,16 @@ def as_real_array(value, name: str) -> np.ndarray:
     if kind in "iuf":
         return arr.astype(float, copy=False)
     if kind == "O" or kind in "bcUSVMm":
+        if kind in "US" and not isinstance(value, np.ndarray):  # a string among numbers:
+            try:  # name it, not the first number turned into a string
+                arr = np.asarray(value, dtype=object)
+            except (ValueError, TypeError):  # pragma: no cover - stacked above
+                pass
+        if kind == "c" and np.any(arr.imag != 0):  # name the first value with an imaginary part
+            idx = np.argwhere(arr.imag != 0)[0]
+            where = f" at index {index_text(idx)}" if arr.ndim else ""
+            raise InputError(f"Expected {name} as real numbers, got "
+                             f"{describe(complex(arr[tuple(idx)]))}{where}")
         flat = arr.reshape(-1)
         for i, item in enumerate(flat):
             if not is_real_number(item):
@@ -296,12 +306,13 @@ def as_sigma(sigma, sensors, name: str = "sigma") -> np.ndarray:
         return _uniform(n, sigma)
     if isinstance(sigma, Mapping):
         missing = [s for s in sensors if s not in sigma]
-        if missing:
-            raise InputError(f"Expected {name} for every sensor, got no value for {missing}")
         extra = [k for k in sigma if k not in sensors]
         if extra:
+            also = f"; and no value for {missing}" if missing else ""
             raise UnknownSensorError(f"Expected {name} for the sensors read {list(sensors)} "
-                                     f"only, got {extra} too")
+                                     f"only, got {extra} too{also}")
+        if missing:
+            raise InputError(f"Expected {name} for every sensor, got no value for {missing}")
         return np.array([as_sigma_value(sigma[s], f"{name}[{s!r}]") for s in sensors])
     if isinstance(sigma, list | tuple | np.ndarray):
         if np.ndim(sigma) != 1 or len(sigma) != n:

@@ -62,7 +62,7 @@ import numpy as np
 from .._kernels import global_search as G
 from .._kernels.jit import dispatch
 from .._special import chi2_quantile
-from ..boundary import as_sigma
+from ..boundary import as_sigma, finite_message
 from ..design import Design
 from ..errors import InputError
 from ..inverse import inverse_kinematics, outside_limits
@@ -494,8 +494,7 @@ def readings_matrix(design: Design, plan: _Plan, readings: Mapping[str, object])
     if not np.isfinite(z).all():
         n, q = np.argwhere(~np.isfinite(z))[0]
         where = tuple(map(int, np.unravel_index(int(n), shape))) if shape else ()
-        raise InputError(f"{sensors[q]} must be finite: value {float(z[n, q])!r} at index "
-                         f"{where}")
+        raise InputError(finite_message(sensors[q], float(z[n, q]), where))
     if plan.mapped:
         z = np.column_stack([joints_from_readings(design, s, z[:, q])
                              for q, s in enumerate(sensors)])

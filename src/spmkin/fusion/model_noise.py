@@ -40,12 +40,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..boundary import as_sigma
 from ..design import Design
 from ..design.chart import Chart, index_of, joint_angles
 from ..errors import InputError
 from ..rotations import as_real_array, as_rotation
-from ..sensors import LEGS
-from .bound import sensor_indices, sensor_names, sigma_array
+from ..sensors import LEGS, sensor_indices, sensor_names
 
 #: Forward-difference step of the parameter derivatives (rad): the error of the derivative is
 #: about FD_STEP times the second derivative, 1e-7 relative, far below what a covariance needs.
@@ -90,7 +90,7 @@ def model_covariance(design: Design, R, sensors, sigma=None) -> np.ndarray:
     if len(names) < 3:
         raise InputError(f"Expected at least three sensors, got {list(names)}")
     idx = sensor_indices(names)
-    weights = np.ones(len(names)) if sigma is None else sigma_array(names, sigma) ** -2.0
+    weights = np.ones(len(names)) if sigma is None else as_sigma(sigma, names) ** -2.0
     Rb = as_real_array(R, "R")
     if Rb.ndim < 2 or Rb.shape[-2:] != (3, 3):
         raise InputError(f"Expected R of shape (..., 3, 3), got shape {Rb.shape}")

@@ -86,15 +86,15 @@ import numpy as np
 from .._kernels import global_search as G
 from .._kernels import track as T
 from .._special import chi2_quantile
+from ..boundary import finite_message
 from ..design import Design
 from ..errors import InputError, UnknownSensorError
 from ..forward import forward_kinematics
 from ..inverse import inverse_kinematics, outside_limits
 from ..results import Verdict, largest_sigma
 from ..rotations import as_rotation, euler_from_rotation, wrap_angle
-from ..sensors import joints_from_readings
+from ..sensors import joints_from_readings, sensor_names
 from ..status import REASONS, Status
-from .bound import sensor_names
 from .mle import (
     AMBIGUITY,
     MAX_ITERATIONS,
@@ -656,8 +656,7 @@ class Tracker:
             bad = ~np.isfinite(v)
             if bad.any():
                 i = int(np.argmax(bad))
-                raise InputError(f"{s} must be finite: value {float(v[i])!r} at index "
-                                 f"{(i,) if batch else ()}")
+                raise InputError(finite_message(s, float(v[i]), (i,) if batch else ()))
             cols.append(joints_from_readings(self.design, s, v) if self.plan.mapped else v)
         return np.ascontiguousarray(np.column_stack(cols))
 

@@ -26,10 +26,10 @@ def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
     --------
     >>> float(wrap_angle(3 * np.pi / 2))
     -1.5707963267948966
-    >>> wrap_angle([0.0, np.inf])  # doctest: +ELLIPSIS
+    >>> wrap_angle([0.0, np.inf])
     Traceback (most recent call last):
     ...
-    spmkin.errors.InputError: angle must be finite: value inf at index (1,) ...
+    spmkin.errors.InputError: Expected angle finite, got inf at index (1,)
     """
     a = as_real_array(angle, "angle")
     require_finite(a, "angle")
