@@ -12,7 +12,6 @@ from scipy.spatial.transform import Rotation
 import spmkin
 from spmkin import InputError, UnknownSensorError
 from spmkin.fusion import Tracker, crb, estimate
-from spmkin.fusion.mle import PreparedEstimator
 from spmkin.status import Status
 from test_fusion_calibration import near_singular_poses, regular_poses
 
@@ -40,7 +39,6 @@ def test_one_sample_and_batch_give_identical_results(haptic, sensors):
         if initial is None and len(sensors) == 4 and "theta1C" not in sensors:
             continue
         batch = estimate(haptic, z, SIG, initial=initial)
-        prepared = PreparedEstimator(haptic, sensors, SIG, verdicts=True)
         for i in range(len(R)):
             one = estimate(haptic, {s: float(v[i]) for s, v in z.items()}, SIG,
                            initial=None if initial is None else initial[i])
@@ -48,10 +46,6 @@ def test_one_sample_and_batch_give_identical_results(haptic, sensors):
             np.testing.assert_array_equal(one.R, batch.R[i])
             np.testing.assert_array_equal(one.covariance, batch.covariance[i])
             assert one.chi2 == batch.chi2[i] or (np.isnan(one.chi2) and np.isnan(batch.chi2[i]))
-            code, chi2, R1, cov1, _e, _q = prepared.solve_one(
-                np.array([v[i] for v in z.values()]), None if initial is None else initial[i])
-            assert code == int(batch.status[i])
-            np.testing.assert_array_equal(R1, batch.R[i])
 
 
 def test_three_sensors_pick_the_mode_nearest_initial_not_a_gauss_newton_drift(haptic):
@@ -284,12 +278,11 @@ def test_three_sensor_estimates_near_the_singularity_are_not_overconfident(hapti
     assert ok.mean() < 0.005
 
 
-def test_prepared_estimator_with_verdicts_applies_the_joint_limits(haptic):
+def test_estimate_applies_the_joint_limits_one_sample_and_batch(haptic):
     dl = haptic.with_limits({"theta2A": (-0.1, 0.1)})
     R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))  # theta2A = -77.8 deg
     j = spmkin.inverse_kinematics(dl, R).joints[[0, 1, 2, 6]]
     assert estimate(dl, dict(zip(S4, j, strict=True)), 1e-3).status == Status.OUT_OF_LIMITS
-    p = PreparedEstimator(dl, S4, 1e-3, verdicts=True)
-    assert p.solve(j[None])[3].tolist() == [Status.OUT_OF_LIMITS]
-    assert p.solve_one(j)[0] == Status.OUT_OF_LIMITS
-    assert PreparedEstimator(dl, S4, 1e-3).solve_one(j)[0] == Status.OK  # no verdicts asked
+    batch = estimate(dl, {s: np.array([v]) for s, v in zip(S4, j, strict=True)}, 1e-3)
+    assert batch.status.tolist() == [Status.OUT_OF_LIMITS]
+    assert estimate(haptic, dict(zip(S4, j, strict=True)), 1e-3).ok  # no limits: ok

@@ -166,7 +166,7 @@ def test_rotvec_both_ways_equal_scipy():
     back = rot.rotation_from_rotvec(v)
     np.testing.assert_allclose(back, Rotation.from_rotvec(v).as_matrix(), atol=1e-15, rtol=0)
     assert np.linalg.norm(v, axis=-1).max() <= np.pi
-    with pytest.raises(NotARotationError, match="Expected R to be a proper rotation"):
+    with pytest.raises(NotARotationError, match="Expected R as a proper rotation"):
         rot.rotvec_from_rotation(2 * np.eye(3))
 
 

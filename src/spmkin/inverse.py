@@ -369,8 +369,8 @@ def nearest_turn(theta, previous) -> np.ndarray:
     >>> float(nearest_turn(0.0, np.pi))  # half a turn: forward
     6.283185307179586
     """
-    theta = np.asarray(theta, dtype=float)
-    k = np.floor((np.asarray(previous, dtype=float) - theta) / TWO_PI + 0.5)
+    theta = as_real_array(theta, "theta")  # NaN allowed: unknown
+    k = np.floor((as_real_array(previous, "previous") - theta) / TWO_PI + 0.5)
     return theta + TWO_PI * np.where(np.isnan(k), 0.0, k)
 
 
@@ -399,7 +399,7 @@ def unwrap_turns(theta, previous=None) -> np.ndarray:
     >>> np.round(np.degrees(unwrap_turns(w[:2], previous=-np.pi)), 6).tolist()
     [-190.0, -170.0]
     """
-    theta = np.asarray(theta, dtype=float)
+    theta = as_real_array(theta, "theta")  # NaN allowed: unknown
     if theta.ndim == 0 or theta.shape[0] == 0:
         return theta.copy()
     n = theta.shape[0]
@@ -412,7 +412,7 @@ def unwrap_turns(theta, previous=None) -> np.ndarray:
         step = np.floor((prev_w - theta) / TWO_PI + 0.5)
     step = np.where(valid & (before >= 0), step, 0.0)
     if previous is not None:
-        p = np.broadcast_to(np.asarray(previous, dtype=float), theta.shape[1:])
+        p = np.broadcast_to(as_real_array(previous, "previous"), theta.shape[1:])
         first = np.floor((p - theta) / TWO_PI + 0.5)
         step = np.where(valid & (before < 0) & ~np.isnan(first), first, step)
     return theta + TWO_PI * np.cumsum(step, axis=0)
@@ -459,6 +459,8 @@ class ContinuousIK:
         if not isinstance(design, Design):
             raise InputError(f"Expected design as a spmkin.Design, got {type(design).__name__}")
         self.design = design
+        if working_mode is not None:
+            as_working_mode(working_mode)  # refused now, not at the first command
         self.working_mode = working_mode
         self._previous: np.ndarray | None = None
         if previous is not None:

@@ -31,7 +31,7 @@ def as_rotation(R, tolerance: float = ROTATION_TOLERANCE, name: str = "R") -> np
     >>> as_rotation(2 * np.eye(3))  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    spmkin.errors.NotARotationError: Expected R to be a proper rotation matrix ... det = 8 ...
+    spmkin.errors.NotARotationError: Expected R as a proper rotation matrix ... det = 8 ...
     """
     R = as_real_array(R, name)
     if R.ndim < 2 or R.shape[-2:] != (3, 3):
@@ -46,7 +46,7 @@ def as_rotation(R, tolerance: float = ROTATION_TOLERANCE, name: str = "R") -> np
     if bad.any():
         idx = tuple(int(i) for i in np.argwhere(bad)[0]) if R.ndim > 2 else ()
         raise NotARotationError(
-            f"Expected {name} to be a proper rotation matrix (R^T R = I, det R = +1 within "
+            f"Expected {name} as a proper rotation matrix (R^T R = I, det R = +1 within "
             f"{tolerance:g}), got max|R^T R - I| = {ortho[idx]:.3g}, det = {det[idx]:.6g} at "
             f"index {idx}"
         )
