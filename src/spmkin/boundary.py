@@ -8,7 +8,8 @@ nothing of a design: it sits just above :mod:`spmkin.errors`, so every room may 
 - :func:`as_real_array`: numbers, sequences and arrays of real numbers as a float array
   (None, strings, booleans, complex numbers, ragged sequences are refused);
 - :func:`require_finite`: no NaN or infinity (the first bad index named);
-- :func:`as_positive`: one positive finite number;
+- :func:`as_positive`: one positive finite number; :func:`as_limit`: a threshold (zero or
+  infinity allowed on request);
 - :func:`as_actuated`: actuated angles (rad) of shape (..., 3), finite;
 - :func:`as_sigma`, :func:`as_sigma_value`: the readings' noise (rad), one for all or one
   per sensor, within [:data:`MIN_SIGMA`, :data:`MAX_SIGMA`] (their one meaning in spmkin);
@@ -240,6 +241,31 @@ def as_actuated(theta1, name: str = "theta1") -> np.ndarray:
                          f"{t1.shape}")
     require_finite(t1, name)
     return t1
+
+
+def as_limit(value, name: str, *, allow_zero: bool = False, allow_inf: bool = False) -> float:
+    """A threshold: one real number > 0 (>= 0 with ``allow_zero``), finite unless
+    ``allow_inf``; booleans, strings and NaN refused with :class:`~spmkin.errors.InputError`.
+
+    Examples
+    --------
+    >>> as_limit(float("inf"), "max_sigma", allow_inf=True), as_limit(0, "m", allow_zero=True)
+    (inf, 0.0)
+    >>> as_limit(-1.0, "max_sigma")
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: Expected max_sigma as a positive number, got -1.0
+    """
+    what = "a number >= 0" if allow_zero else "a positive number"
+    if not allow_inf:
+        what = "a finite number >= 0" if allow_zero else "a positive finite number"
+    if isinstance(value, bool | np.bool_) or not is_real_number(value):
+        raise InputError(f"Expected {name} as {what}, got {describe(value)}")
+    v = float(value)
+    if math.isnan(v) or v < 0.0 or (v == 0.0 and not allow_zero) or (
+            math.isinf(v) and not allow_inf):
+        raise InputError(f"Expected {name} as {what}, got {value!r}")
+    return v
 
 
 #: The range of a reading's noise sigma (rad), for every solver, the bound and the tracker:

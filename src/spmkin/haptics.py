@@ -60,6 +60,7 @@ from ._kernels.haptics import (
     render_serial,
 )
 from ._kernels.jit import dispatch
+from .boundary import as_limit
 from .design import Design
 from .errors import InputError, NotARotationError
 from .jacobians import PARALLEL_TOLERANCE
@@ -69,10 +70,7 @@ from .status import BAD_INPUT, Status, reason_of
 
 
 def _nonnegative(value, name: str) -> float:
-    arr = as_real_array(value, name)
-    if arr.ndim != 0 or not (math.isfinite(float(arr)) and float(arr) >= 0.0):
-        raise InputError(f"Expected {name} as one finite number >= 0, got {value!r}")
-    return float(arr)
+    return as_limit(value, name, allow_zero=True)
 
 
 def _unit3(value, name: str) -> np.ndarray:

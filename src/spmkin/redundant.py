@@ -108,7 +108,7 @@ from ._kernels.redundant import RED_ILL_POSED as RED_ILL_POSED  # re-exported
 from ._kernels.redundant import RED_INCONSISTENT as RED_INCONSISTENT  # re-exported
 from ._kernels.redundant import RED_OK as RED_OK  # re-exported
 from ._special import chi2_quantile
-from .boundary import as_actuated, as_real_array, as_sigma, finite_message
+from .boundary import as_actuated, as_limit, as_real_array, as_sigma, finite_message
 from .design import Design
 from .errors import InputError
 from .forward import mode_joints
@@ -472,27 +472,15 @@ def _angles(x, name: str) -> np.ndarray:
 def _limits(min_margin, max_sigma, max_nonlinearity, min_condition, max_residual,
             max_consistency) -> tuple[np.ndarray, tuple[float, ...]]:
     """The checked thresholds: (the kernels' ``lim`` array (read-only), the same as floats)."""
-    values = (_positive(min_margin, "min_margin", allow_zero=True),
-              _positive(max_sigma, "max_sigma", allow_inf=True),
-              _positive(max_nonlinearity, "max_nonlinearity", allow_inf=True),
-              _positive(min_condition, "min_condition", allow_zero=True),
-              _positive(max_residual, "max_residual", allow_inf=True),
-              _positive(max_consistency, "max_consistency", allow_inf=True))
+    values = (as_limit(min_margin, "min_margin", allow_zero=True),
+              as_limit(max_sigma, "max_sigma", allow_inf=True),
+              as_limit(max_nonlinearity, "max_nonlinearity", allow_inf=True),
+              as_limit(min_condition, "min_condition", allow_zero=True),
+              as_limit(max_residual, "max_residual", allow_inf=True),
+              as_limit(max_consistency, "max_consistency", allow_inf=True))
     lim = np.array(values)
     lim.setflags(write=False)
     return lim, values
-
-
-def _positive(x, name: str, allow_inf: bool = False, allow_zero: bool = False) -> float:
-    try:
-        f = float(x)
-    except (TypeError, ValueError):
-        f = math.nan
-    if isinstance(x, (bool, np.bool_, str, bytes)) or math.isnan(f) or f < 0.0 or (
-            f == 0.0 and not allow_zero) or (math.isinf(f) and not allow_inf):
-        what = "a number >= 0" if allow_zero else "a positive number"
-        raise InputError(f"Expected {name} as {what}, got {x!r}")
-    return f
 
 
 def forward_kinematics_redundant(

@@ -30,7 +30,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .errors import InputError
-from .rotations import as_rotation
+from .rotations import as_real_array, as_rotation
 
 
 def twist_angle(R, axis) -> np.ndarray:
@@ -53,15 +53,16 @@ def twist_angle(R, axis) -> np.ndarray:
     ...
     spmkin.errors.NotARotationError: ...
     """
-    R = np.asarray(R, dtype=float)
+    R = as_real_array(R, "R")
     if R.ndim < 2 or R.shape[-2:] != (3, 3):
-        raise InputError(f"R: expected shape (..., 3, 3), got {R.shape}")
+        raise InputError(f"Expected R as rotation matrices of shape (..., 3, 3), got shape "
+                         f"{R.shape}")
     solved = ~np.isnan(R).all(axis=(-2, -1))  # an all-NaN matrix: an unsolved sample
     if solved.any():  # the others must be rotations (scipy would orthonormalise anything)
         as_rotation(np.where(solved[..., None, None], R, np.eye(3)), name="R")
-    a = np.asarray(axis, dtype=float)
+    a = as_real_array(axis, "axis")
     if a.shape != (3,) or not np.all(np.isfinite(a)) or np.linalg.norm(a) == 0:
-        raise InputError(f"axis: expected a finite non-zero 3-vector, got {axis!r}")
+        raise InputError(f"Expected axis as a finite non-zero 3-vector, got {axis!r}")
     a = a / np.linalg.norm(a)
     # the unit quaternion (w, x) by scipy's robust extraction (also at a half-turn, where
     # 1 + trace and R - R^T both vanish)

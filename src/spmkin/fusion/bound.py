@@ -24,8 +24,6 @@ True
 
 from __future__ import annotations
 
-import math
-import numbers
 from collections.abc import Sequence
 
 import numpy as np
@@ -33,7 +31,7 @@ import numpy as np
 from .._kernels.sensitivity import sensitivities_batch
 from ..boundary import MAX_SIGMA as MAX_SIGMA  # re-exported: the one meaning
 from ..boundary import MIN_SIGMA as MIN_SIGMA
-from ..boundary import as_sigma
+from ..boundary import as_limit, as_sigma
 from ..design import Design
 from ..errors import InputError, UnreachableError
 from ..inverse import working_mode_array
@@ -203,16 +201,6 @@ def rms_bound(cov: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.trace(cov, axis1=-2, axis2=-1))))
 
 
-def _threshold(value, name: str, what: str, low: float, strict: bool) -> float:
-    """A real number above ``low`` (``inf`` allowed), or an InputError naming ``name``."""
-    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
-        raise InputError(f"Expected {name} as {what}, got {value!r}")
-    v = float(value)
-    if math.isnan(v) or v < low or (strict and v == low):
-        raise InputError(f"Expected {name} as {what}, got {v!r}")
-    return v
-
-
 def safe_sensors(design: Design, R, *, min_condition: float = 1e-2,
                  max_gain: float = 50.0) -> dict[str, np.ndarray]:
     """Which solvers are safe at poses R (...): ``{solver: (...) bool}``.
@@ -235,8 +223,8 @@ def safe_sensors(design: Design, R, *, min_condition: float = 1e-2,
     >>> len(safe)  # fk3, and each of the six passive joints alone and with theta1A-C
     13
     """
-    min_condition = _threshold(min_condition, "min_condition", "a number >= 0", 0.0, False)
-    max_gain = _threshold(max_gain, "max_gain", "a positive number", 0.0, True)
+    min_condition = as_limit(min_condition, "min_condition", allow_zero=True, allow_inf=True)
+    max_gain = as_limit(max_gain, "max_gain", allow_inf=True)
     angles, _, ok = joint_sensitivities(design, R)
     out: dict[str, np.ndarray] = {}
     gain3 = np.sqrt(np.trace(crb(design, R, ACTUATED, 1.0, unreachable="nan"), axis1=-2,

@@ -19,10 +19,10 @@ def parse_values(text: str, name: str) -> list[float]:
     --------
     >>> parse_values("30:45:5", "alpha1"), parse_values("54.7356,70", "beta")
     ([30.0, 35.0, 40.0, 45.0], [54.7356, 70.0])
-    >>> parse_values("nan", "beta")
+    >>> parse_values("nan", "beta")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    spmkin.errors.InputError: --beta: expected start:stop:step or a comma list of degrees, got 'nan'
+    spmkin.errors.InputError: Expected --beta as start:stop:step or a comma list ..., got 'nan'
     """
     text = str(text).strip()
     try:
@@ -44,7 +44,7 @@ def parse_values(text: str, name: str) -> list[float]:
             raise ValueError
         return values
     except ValueError:
-        raise InputError(f"--{name}: expected start:stop:step or a comma list of degrees, "
+        raise InputError(f"Expected --{name} as start:stop:step or a comma list of degrees, "
                          f"got {text!r}") from None
 
 
@@ -144,12 +144,12 @@ def design_grid(alpha1, alpha2, beta, eta0=(0.0,), gamma=(None,), working_modes=
     per_leg = dict(per_leg or {})
     for name in per_leg:
         if name not in PER_LEG:
-            raise InputError(f"per-leg parameter {name!r}: expected one of {', '.join(PER_LEG)}")
+            raise InputError(f"Expected per_leg keys among {', '.join(PER_LEG)}, got {name!r}")
     for name, values in [("alpha1", alpha1), ("alpha2", alpha2), ("beta", beta),
                          *per_leg.items()]:
         bad = [v for v in values if not 0 < v < 180]
         if bad:
-            raise InputError(f"--{name}: {bad[0]} deg is outside (0, 180)")
+            raise InputError(f"Expected --{name} in (0, 180) deg, got {bad[0]}")
     bases = [(None, float(s)) for s in sigma0] if sigma0 is not None else \
         [(g, None) for g in gamma]
     names = sorted(per_leg)
@@ -173,7 +173,7 @@ def parse_working_modes(text: str) -> list[tuple[int, ...]]:
     if text == "all":
         return [tuple(int(s) for s in row) for row in
                 np.array([[1 - 2 * ((i >> (2 - k)) & 1) for k in range(3)] for i in range(8)])]
-    bad = InputError(f"--working-mode: expected all, +++ style, or -1,-1,-1; got {text!r}")
+    bad = InputError(f"Expected --working-mode as all, +++ style or -1,-1,-1, got {text!r}")
     if text and all(c in "+-," for c in text):
         parts = text.split(",")
         if any(len(part) != 3 for part in parts):  # "++" or "+++," is no mode
