@@ -173,7 +173,7 @@ def test_bad_inputs(haptic):
         estimate(haptic, {"theta1A": 0.1, "theta1B": 0.2, "theta9Z": 0.3}, SIG)
     with pytest.raises(InputError, match=r"Expected theta1B finite, got nan at index \(1,\)"):
         estimate(haptic, {"theta1A": [0.1, 0.1], "theta1B": [0.2, np.nan], "theta1C": 0.3}, SIG)
-    with pytest.raises(InputError, match="positive"):
+    with pytest.raises(InputError, match=r"^Expected sigma in \[1e-12, pi\] rad"):
         estimate(haptic, {"theta1A": 0.1, "theta1B": 0.2, "theta1C": 0.3}, -1.0)
     with pytest.raises(InputError, match="no value"):
         estimate(haptic, {"theta1A": 0.1, "theta1B": 0.2, "theta1C": 0.3}, {"theta1A": 1e-3})

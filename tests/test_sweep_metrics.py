@@ -55,7 +55,7 @@ def test_flagged_fraction_is_stored_and_bounds_the_ill_posed_one(tmp_path):
 
 @pytest.mark.parametrize("text", ["nan", "30,inf", "nan:90:5", "30:inf:5"])
 def test_grid_values_refuse_nan_and_inf(text):
-    with pytest.raises(InputError, match="expected start:stop:step"):
+    with pytest.raises(InputError, match="Expected --.* as start:stop:step"):
         parse_values(text, "beta")
 
 

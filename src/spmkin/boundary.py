@@ -251,7 +251,7 @@ def as_limit(value, name: str, *, allow_zero: bool = False, allow_inf: bool = Fa
     --------
     >>> as_limit(float("inf"), "max_sigma", allow_inf=True), as_limit(0, "m", allow_zero=True)
     (inf, 0.0)
-    >>> as_limit(-1.0, "max_sigma")
+    >>> as_limit(-1.0, "max_sigma", allow_inf=True)
     Traceback (most recent call last):
     ...
     spmkin.errors.InputError: Expected max_sigma as a positive number, got -1.0
@@ -282,9 +282,9 @@ def as_sigma_value(v, label: str = "sigma") -> float:
 
     Examples
     --------
-    >>> asas_sigma_value(0.001)
+    >>> as_sigma_value(0.001)
     0.001
-    >>> asas_sigma_value("x")  # doctest: +ELLIPSIS
+    >>> as_sigma_value("x")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
     spmkin.errors.InputError: Expected sigma in [1e-12, pi] rad (...), got a string 'x'

@@ -44,9 +44,9 @@ class Verdict:
     --------
     >>> import numpy as np, spmkin
     >>> d = spmkin.Design.preset("haptic")
-    >>> sol = spmkin.inverse_kinematics(d, d.central_rotation(np.radians([30.0, 170.0])))
-    >>> isinstance(sol, Verdict), sol.ok.tolist(), sol.reason[1].split(" (")[0]
-    (True, [True, False], 'unreachable: leg A cannot close')
+    >>> sol = spmkin.inverse_kinematics(d, np.stack([d.central_rotation(0.5), np.eye(3)]))
+    >>> isinstance(sol, Verdict), sol.ok.tolist(), sol.reason[1].split(" cannot")[0]
+    (True, [True, False], 'unreachable: leg C')
     """
 
     __slots__ = ()
@@ -59,7 +59,7 @@ class Verdict:
         --------
         >>> import numpy as np, spmkin
         >>> d = spmkin.Design.preset("haptic")
-        >>> spmkin.inverse_kinematics(d, d.central_rotation(np.radians([30.0, 170.0]))).ok
+        >>> spmkin.inverse_kinematics(d, np.stack([d.central_rotation(0.5), np.eye(3)])).ok
         array([ True, False])
         """
         return self.status == OK  # type: ignore[attr-defined]
