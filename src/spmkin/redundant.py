@@ -459,13 +459,9 @@ class RedundantFKSolution(Verdict):
                 f" > {self.max_residual:g}")
 
 
-def _angles(x, name: str) -> np.ndarray:
-    """``x`` as a float array (:func:`spmkin.boundary.as_real_array`), naming a Design given in
-    the wrong place."""
-    if isinstance(x, Design):
-        raise InputError(f"Expected {name} as angles (rad), got a Design (arguments are "
-                         "design, theta1, sensor, value)")
-    return as_real_array(x, name)
+def _given_a_design(name: str) -> np.ndarray:
+    raise InputError(f"Expected {name} as angles (rad), got a Design (arguments are design, "
+                     "theta1, sensor, value)")
 
 
 @lru_cache(maxsize=64)
@@ -572,8 +568,9 @@ def forward_kinematics_redundant(
         info = parse_sensor(sensor)  # raises for an unknown name
         raise InputError(f"Expected sensor as a passive joint (theta2A ... theta3C), got "
                          f"the actuated {info.name}")
-    t1 = _angles(theta1, "theta1")
-    val = _angles(value, sensor)
+    t1 = _given_a_design("theta1") if isinstance(theta1, Design) else \
+        as_real_array(theta1, "theta1")
+    val = _given_a_design(sensor) if isinstance(value, Design) else as_real_array(value, sensor)
     sig = as_sigma(sigma, _READ[sensor])
     try:
         lim, checked = _limits(min_margin, max_sigma, max_nonlinearity, min_condition,

@@ -8,8 +8,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..boundary import working_mode_tuple
 from ..design import Design
 from ..errors import InputError
+from ..inverse import all_working_modes
 
 
 def parse_values(text: str, name: str) -> list[float]:
@@ -171,8 +173,7 @@ def parse_working_modes(text: str) -> list[tuple[int, ...]]:
     8
     """
     if text == "all":
-        return [tuple(int(s) for s in row) for row in
-                np.array([[1 - 2 * ((i >> (2 - k)) & 1) for k in range(3)] for i in range(8)])]
+        return [working_mode_tuple(row) for row in all_working_modes()]
     bad = InputError(f"Expected --working-mode as all, +++ style or -1,-1,-1, got {text!r}")
     if text and all(c in "+-," for c in text):
         parts = text.split(",")
@@ -183,6 +184,7 @@ def parse_working_modes(text: str) -> list[tuple[int, ...]]:
         vals = [int(v) for v in text.split(",")]
     except ValueError:
         raise bad from None
-    if len(vals) != 3 or any(v not in (-1, 1) for v in vals):
-        raise bad
-    return [tuple(vals)]
+    try:
+        return [working_mode_tuple(vals, "--working-mode")]
+    except InputError:
+        raise bad from None
