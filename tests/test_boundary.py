@@ -131,9 +131,20 @@ def _entry_points():
     return out
 
 
+#: Functions whose angles may be NaN (unknown) by contract: only non-numbers are refused.
+NAN_IS_UNKNOWN = {"nearest_turn", "unwrap_turns"}
+
+
+def _applies(name: str, params, arg: str, bad) -> bool:
+    if bad is None and params[arg].default is None:
+        return False  # None is the documented default (jacobians' theta1: solved for)
+    return not (name in NAN_IS_UNKNOWN and not isinstance(bad, str | bool | type(None)))
+
+
 ENTRY = _entry_points()
 CASES = [(name, arg, i) for name, _obj, params in ENTRY if name not in NOT_WALKED
-         for arg in params if arg in BAD for i in range(len(BAD[arg]))]
+         for arg in params if arg in BAD for i in range(len(BAD[arg]))
+         if _applies(name, params, arg, BAD[arg][i])]
 
 
 def test_every_public_function_is_walked():
@@ -156,19 +167,11 @@ def _call(obj, params, arg, bad):
     return obj(**kwargs)
 
 
-#: Functions whose angles may be NaN (unknown) by contract: only non-numbers are refused.
-NAN_IS_UNKNOWN = {"nearest_turn", "unwrap_turns"}
-
-
 @pytest.mark.parametrize("name,arg,i", CASES, ids=[f"{n}-{a}-{i}" for n, a, i in CASES])
 def test_bad_value_is_refused_naming_the_argument(name, arg, i):
     obj = getattr(spmkin, name)
     params = inspect.signature(obj).parameters
     bad = BAD[arg][i]
-    if bad is None and params[arg].default is None:
-        pytest.skip(f"None is {name}'s default for {arg}")  # the documented default
-    if name in NAN_IS_UNKNOWN and not isinstance(bad, str | bool | type(None)):
-        pytest.skip(f"{name} keeps NaN as unknown")
     with pytest.raises(InputError) as info:
         _call(obj, params, arg, bad)
     text = str(info.value)
