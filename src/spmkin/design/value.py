@@ -718,7 +718,7 @@ class Design:
         >>> d.intermediate_axes([0.1, np.nan, 0.2])  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...
-        spmkin.errors.InputError: theta1 must be finite: value nan at index (1,) ...
+        spmkin.errors.InputError: Expected theta1 finite, got nan at index (1,)
         """
         t = as_real_array(theta1, "theta1")
         if t.ndim < 1 or t.shape[-1] != 3:
