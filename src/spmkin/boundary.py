@@ -64,6 +64,11 @@ def as_real_array(value, name: str) -> np.ndarray:
     ...
     spmkin.errors.InputError: Expected x as real numbers, got a string '1.0'
     """
+    kind_of = type(value)  # the common cases first, by exact type (one-sample hot paths)
+    if kind_of is np.ndarray and value.dtype.kind in "iuf":
+        return value.astype(float, copy=False)
+    if kind_of is float:
+        return np.array(value)
     if value is None:
         raise InputError(f"Expected {name} as real numbers, got None")
     if isinstance(value, str | bytes):
