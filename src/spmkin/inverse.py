@@ -46,10 +46,12 @@ import numpy as np
 from ._kernels.inverse import ik_parallel, ik_serial, passive_parallel, passive_serial
 from ._kernels.inverse import is_rotation as is_rotation  # re-exported
 from ._kernels.jit import dispatch
+from .boundary import as_working_mode
 from .design import Design, within_range
-from .errors import InputError, NotARotationError, UnknownSensorError, reasons_where
+from .errors import InputError, NotARotationError
+from .results import Verdict
 from .rotations import ROTATION_TOLERANCE, as_real_array, as_rotation, require_finite
-from .sensors import ALL_SENSORS, readings_from_joints
+from .sensors import ALL_SENSORS, readings_from_joints, sensor_names
 from .status import BAD_INPUT, DEGENERATE, OK, OUT_OF_LIMITS, UNREACHABLE
 
 IK_OK = OK
@@ -59,7 +61,7 @@ IK_OUT_OF_LIMITS = OUT_OF_LIMITS  # reachable, but a joint is outside the design
 TWO_PI = 2.0 * math.pi
 
 
-class IKSolution:
+class IKSolution(Verdict):
     """Result of :func:`inverse_kinematics`.
 
     Attributes
@@ -151,19 +153,6 @@ class IKSolution:
         return self._theta3
 
     @property
-    def ok(self) -> np.ndarray:
-        """(...) bool: the pose is reachable in the requested working mode.
-
-        Examples
-        --------
-        >>> import numpy as np, spmkin
-        >>> d = spmkin.Design.preset("haptic")
-        >>> spmkin.inverse_kinematics(d, np.stack([d.central_rotation(0.5), np.eye(3)])).ok.tolist()
-        [True, False]
-        """
-        return self.status == IK_OK
-
-    @property
     def joints(self) -> np.ndarray:
         """(..., 9) all joint angles in sensor order theta1A..C, theta2A..C, theta3A..C.
 
@@ -179,9 +168,8 @@ class IKSolution:
         """
         return np.concatenate([self.theta1, self.theta2, self.theta3], axis=-1)
 
-    @property
-    def reason(self) -> np.ndarray:
-        """(...) str: why a sample failed, "" where it is ok.
+    def _describe(self, idx) -> str:
+        """Why sample ``idx`` is not ok: the ``reason`` (see :class:`spmkin.results.Verdict`).
 
         Examples
         --------
@@ -193,26 +181,21 @@ class IKSolution:
         >>> spmkin.inverse_kinematics(d.with_limits({"theta2A": (-0.1, 0.1)}), R).reason
         'outside the joint limits: theta2A = -77.7836 deg not in [-5.7296, 5.7296] deg'
         """
-        def describe(idx):
-            if self.status[idx] == IK_UNREACHABLE:
-                r = float(self.reach[idx])
-                text = f"{r:.6g}" if f"{r:.6g}" != "1" else f"1 + {r - 1.0:.2g}"  # just beyond
-                return (f"unreachable: leg {'ABC'[self.leg[idx]]} cannot close "
-                        f"(|c|/rho = {text} > 1)")
-            if self.status[idx] == IK_OUT_OF_LIMITS:
-                j = int(self._limit[idx])
-                if j == 9:
-                    return "outside the joint limits: actuator separation"
-                x = float(self.joints[idx][j])  # a multi-turn command: on the circle
-                value = math.degrees(math.atan2(math.sin(x), math.cos(x)) if j < 3 else x)
-                lo, hi = (math.degrees(v) for v in self._design.limits.ranges[j])
-                return (f"outside the joint limits: {ALL_SENSORS[j]} = {value:.4f} deg not in "
-                        f"[{lo:.4f}, {hi:.4f}] deg")
-            return "degenerate: a platform axis lies along its base axis"
-
-        if self._reason is None:  # once per result: sol.reason[k] in a loop stays linear
-            self._reason = reasons_where(self.status != IK_OK, describe)
-        return self._reason
+        if self.status[idx] == IK_UNREACHABLE:
+            r = float(self.reach[idx])
+            text = f"{r:.6g}" if f"{r:.6g}" != "1" else f"1 + {r - 1.0:.2g}"  # just beyond
+            return (f"unreachable: leg {'ABC'[self.leg[idx]]} cannot close "
+                    f"(|c|/rho = {text} > 1)")
+        if self.status[idx] == IK_OUT_OF_LIMITS:
+            j = int(self._limit[idx])
+            if j == 9:
+                return "outside the joint limits: actuator separation"
+            x = float(self.joints[idx][j])  # a multi-turn command: on the circle
+            value = math.degrees(math.atan2(math.sin(x), math.cos(x)) if j < 3 else x)
+            lo, hi = (math.degrees(v) for v in self._design.limits.ranges[j])
+            return (f"outside the joint limits: {ALL_SENSORS[j]} = {value:.4f} deg not in "
+                    f"[{lo:.4f}, {hi:.4f}] deg")
+        return "degenerate: a platform axis lies along its base axis"
 
     def readings(self, design: Design | None = None, sensors=None) -> dict[str, np.ndarray]:
         """The readings a real device would give at these joint angles.
@@ -237,16 +220,13 @@ class IKSolution:
         True
         """
         design = design if design is not None else self._design
-        names = ALL_SENSORS if sensors is None else tuple(sensors)
+        names = ALL_SENSORS if sensors is None else sensor_names(sensors)
         joints = self.joints
         solved = np.isfinite(joints).all(axis=-1)
         joints = np.where(solved[..., None], joints, 0.0)  # the model refuses NaN
         out = {}
         for name in names:
-            j = ALL_SENSORS.index(name) if name in ALL_SENSORS else None
-            if j is None:
-                raise UnknownSensorError(f"sensors: unknown sensor {name!r}; expected one of "
-                                         f"{', '.join(ALL_SENSORS)}")
+            j = ALL_SENSORS.index(name)
             out[name] = np.where(solved, readings_from_joints(design, name, joints[..., j]),
                                  np.nan)
         return out
@@ -332,7 +312,8 @@ def inverse_kinematics(design: Design, R, working_mode=None, previous=None) -> I
     if bad:
         as_rotation(R)  # raises with the index and the defect of the first bad matrix
         idx = np.unravel_index(int(np.argmax(status == BAD_INPUT)), shape)
-        raise NotARotationError(f"matrix at index {tuple(map(int, idx))} is not a rotation")
+        raise NotARotationError(f"Expected R as rotation matrices, got one that is not at index "
+                            f"{tuple(map(int, idx))}")
     # the passive pass reads R later: keep a private copy unless it is already our own
     own = flat.copy() if np.may_share_memory(flat, given) else flat
     sol = IKSolution(
@@ -388,8 +369,8 @@ def nearest_turn(theta, previous) -> np.ndarray:
     >>> float(nearest_turn(0.0, np.pi))  # half a turn: forward
     6.283185307179586
     """
-    theta = np.asarray(theta, dtype=float)
-    k = np.floor((np.asarray(previous, dtype=float) - theta) / TWO_PI + 0.5)
+    theta = as_real_array(theta, "theta")  # NaN allowed: unknown
+    k = np.floor((as_real_array(previous, "previous") - theta) / TWO_PI + 0.5)
     return theta + TWO_PI * np.where(np.isnan(k), 0.0, k)
 
 
@@ -418,7 +399,7 @@ def unwrap_turns(theta, previous=None) -> np.ndarray:
     >>> np.round(np.degrees(unwrap_turns(w[:2], previous=-np.pi)), 6).tolist()
     [-190.0, -170.0]
     """
-    theta = np.asarray(theta, dtype=float)
+    theta = as_real_array(theta, "theta")  # NaN allowed: unknown
     if theta.ndim == 0 or theta.shape[0] == 0:
         return theta.copy()
     n = theta.shape[0]
@@ -431,7 +412,7 @@ def unwrap_turns(theta, previous=None) -> np.ndarray:
         step = np.floor((prev_w - theta) / TWO_PI + 0.5)
     step = np.where(valid & (before >= 0), step, 0.0)
     if previous is not None:
-        p = np.broadcast_to(np.asarray(previous, dtype=float), theta.shape[1:])
+        p = np.broadcast_to(as_real_array(previous, "previous"), theta.shape[1:])
         first = np.floor((p - theta) / TWO_PI + 0.5)
         step = np.where(valid & (before < 0) & ~np.isnan(first), first, step)
     return theta + TWO_PI * np.cumsum(step, axis=0)
@@ -478,6 +459,8 @@ class ContinuousIK:
         if not isinstance(design, Design):
             raise InputError(f"Expected design as a spmkin.Design, got {type(design).__name__}")
         self.design = design
+        if working_mode is not None:
+            as_working_mode(working_mode)  # refused now, not at the first command
         self.working_mode = working_mode
         self._previous: np.ndarray | None = None
         if previous is not None:
@@ -645,21 +628,14 @@ def working_mode_array(design: Design, working_mode, shape) -> np.ndarray:
     if working_mode is None:
         wm = design.kernel_params.working_mode
     else:
-        try:
-            wm = np.asarray(working_mode, dtype=float)
-        except (TypeError, ValueError):
-            raise InputError(f"Expected working_mode as +1/-1 values of shape (..., 3), got "
-                             f"{working_mode!r}") from None
-        if wm.shape[-1:] != (3,) or not np.all(np.isin(wm, (-1.0, 1.0))):
-            raise InputError(
-                f"working_mode must be +1/-1 values of shape (..., 3), got {working_mode!r}")
+        wm = as_working_mode(working_mode)
     if wm.ndim == 1:
         return wm.reshape(1, 3)  # one working mode for the whole batch: no copy
     try:
         return np.ascontiguousarray(np.broadcast_to(wm, shape + (3,)))
     except ValueError:
-        raise InputError(
-            f"working_mode of shape {wm.shape} does not broadcast to {shape + (3,)}") from None
+        raise InputError(f"Expected working_mode of a shape that broadcasts to {shape + (3,)}, "
+                         f"got shape {wm.shape}") from None
 
 
 def all_working_modes() -> np.ndarray:
