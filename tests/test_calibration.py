@@ -314,7 +314,7 @@ def test_cli_bad_logs(tmp_path, monkeypatch, capsys):
     (tmp_path / "nan.csv").write_text("t,theta1A,theta1B,theta1C,theta2A\n0,1,2,3,4\n"
                                       "1,1,nan,3,4\n")
     (tmp_path / "cols.csv").write_text("t,theta1A,theta1B\n0,1,2\n")
-    cases = [("few.csv", [], "expected at least"), ("nan.csv", [], "line 3"),
+    cases = [("few.csv", [], "with at least 5 poses"), ("nan.csv", [], "line 3"),
              ("cols.csv", [], "at least 4 sensors"),
              ("cols.csv", ["--sensors", "theta1A,theta1B,theta1C,theta2A"], "missing column"),
              ("nope.csv", [], "argument log: file 'nope.csv' does not exist")]

@@ -240,13 +240,13 @@ def test_per_leg_toml_form(tmp_path):
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"u": [[0, 0, 0], [0, 1, 0], [0, 0, 1]]}, "u of leg A: expected a non-zero vector"),
-        ({"u": [[1, 0, 0], [0, np.nan, 0], [0, 0, 1]]}, "u of leg B: expected finite"),
+        ({"u": [[0, 0, 0], [0, 1, 0], [0, 0, 1]]}, "Expected u of leg A as a non-zero vector"),
+        ({"u": [[1, 0, 0], [0, np.nan, 0], [0, 0, 1]]}, "Expected u of leg B as finite"),
         ({"w0": [[0.6, 0.5, 0.5], [0.5, 0.6, 0.5], [0, 0, 3]]}, "w0 of leg C is parallel to u"),
         ({"alpha2": [1.8, 0.0, 1.8]}, "alpha2 of leg B"),
         ({"alpha2": [1.8, 1.8, math.pi]}, "alpha2 of leg C"),
         ({"v_platform": [[1, 0, 0], [1, 0, 0], [0, 1, 0]]}, "v_platform of legs A and B"),
-        ({"u": [[1, 0, 0], [0, 1, 0]]}, r"u: expected shape \(3, 3\)"),
+        ({"u": [[1, 0, 0], [0, 1, 0]]}, r"Expected u of shape \(3, 3\)"),
         ({"alpha2": "wide"}, "alpha2"),
     ],
 )
@@ -273,7 +273,7 @@ def unit_rows(a):
 
 
 def test_tiny_angles_are_refused_with_a_clear_bound():
-    with pytest.raises(DesignError, match=r"beta = 1e-300 rad.*\[1e-06, pi - 1e-06\]"):
+    with pytest.raises(DesignError, match=r"Expected beta in \[1e-06, pi - 1e-06\] rad.*got 1e-300 rad"):
         Design(1.0, 1.2, 1e-300)
     with pytest.raises(DesignError, match="gamma"):
         Design(1.0, 1.2, 0.9, base=("cone", 1e-9))
@@ -306,7 +306,7 @@ def test_design_files_give_clear_errors(tmp_path):
         Design.from_toml(bad)
     with pytest.raises(DesignError, match="empty string"):
         Design.from_spec("")
-    with pytest.raises(DesignError, match="expected a preset name"):
+    with pytest.raises(DesignError, match="Expected design as a preset name"):
         Design.from_spec(3.5)
     bad.write_text("[[leg]]\nu = [1, 0, 0]\n")
     with pytest.raises(DesignError, match="three"):
@@ -441,7 +441,7 @@ def test_limits_reach_the_estimate_the_tracker_and_the_redundant_fk():
         h.with_limits(actuator_separation=(0.5, 3.5))
     with pytest.raises(DesignError, match="expected a path"):
         Design.from_toml(None)
-    with pytest.raises(DesignError, match="expected a name"):
+    with pytest.raises(DesignError, match="Expected preset as a name"):
         Design.preset(np.array([1.0]))
     with pytest.raises(spmkin.InputError, match="working_mode"):
         spmkin.inverse_kinematics(h, R, working_mode="abc")

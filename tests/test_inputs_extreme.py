@@ -127,8 +127,8 @@ def test_intermediate_axes_names_theta1(theta1):
 
 
 def test_replace_unknown_field():
-    with pytest.raises(DesignError, match=r"unknown design field 'foo': expected one of "
-                                          r"alpha1, .*working_mode"):
+    with pytest.raises(DesignError, match=r"Expected a design field among alpha1, .*working_mode.*, "
+                                          r"got 'foo'"):
         HAPTIC.replace(foo=1)
 
 
@@ -256,10 +256,10 @@ def test_huge_eta0_is_named():
 
 
 def test_symmetry_axis_errors_do_not_name_a_leg():
-    with pytest.raises(DesignError, match=r"^symmetry_axis: expected a non-zero vector") as info:
+    with pytest.raises(DesignError, match=r"^Expected symmetry_axis as a non-zero vector") as info:
         spmkin.Design.from_axes(*_general_args(), symmetry_axis=[0, 0, 0])
     assert "leg" not in str(info.value)
-    with pytest.raises(DesignError, match=r"^symmetry_axis: expected finite"):
+    with pytest.raises(DesignError, match=r"^Expected symmetry_axis as finite"):
         spmkin.Design.from_axes(*_general_args(), symmetry_axis=[0, np.nan, 1])
 
 
@@ -273,7 +273,7 @@ def test_toml_with_a_byte_order_mark(tmp_path):
 
 @pytest.mark.parametrize("name", ["a\x00b", "two\nlines", "tab\there", "\x1b[31mred"])
 def test_design_name_with_control_characters(name, tmp_path):
-    with pytest.raises(DesignError, match="name: expected printable text"):
+    with pytest.raises(DesignError, match="Expected name as printable text"):
         HAPTIC.replace(name=name)
     path = tmp_path / "n.toml"
     path.write_text(HAPTIC.to_toml().replace('name = "haptic"', 'name = "\\u0000"'))

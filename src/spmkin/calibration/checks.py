@@ -122,19 +122,19 @@ def checked_reference(reference, reference_sigma, sensors: tuple[str, ...],
     >>> checked_reference(None, None, ("theta1A", "theta1B", "theta1C"), 5)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    spmkin.errors.InputError: readings: expected at least 4 sensors (or 3 with a reference), ...
+    spmkin.errors.InputError: Expected readings with at least 4 sensors (or 3 with a reference), ...
     """
     ref = None
     if reference is not None:
         ref = as_rotation(reference)
         if ref.shape != (n, 3, 3):
-            raise InputError(f"reference: expected shape ({n}, 3, 3), got {ref.shape}")
+            raise InputError(f"Expected reference of shape ({n}, 3, 3), got {ref.shape}")
         if reference_sigma is None:
             raise InputError("Expected reference_sigma (rad) with reference, got None")
         reference_sigma = real_in(reference_sigma, "reference_sigma (rad)", 0.0, math.pi,
                                   low_open=True)
     m = len(sensors)
     if m < 4 and not (ref is not None and m >= 3):
-        raise InputError(f"readings: expected at least 4 sensors (or 3 with a reference), got "
+        raise InputError(f"Expected readings with at least 4 sensors (or 3 with a reference), got "
                          f"{len(sensors)} ({', '.join(sensors)})")
     return ref, float(reference_sigma) if ref is not None else 1.0

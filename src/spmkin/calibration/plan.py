@@ -141,12 +141,12 @@ def calibration_poses(design: Design, n: int, params="offsets",
     max_reach = real_in(max_reach, "max_reach", 0.0, 1.0, low_open=True)
     sensors = tuple(sensors)
     if len(sensors) < 4:
-        raise InputError(f"sensors: expected at least 4 sensors, got {list(sensors)}")
+        raise InputError(f"Expected sensors with at least 4 sensors, got {list(sensors)}")
     sig = sigma_array(sensors, sigma)
     names, _notes = resolve_parameters(params, sensors)
     pool = int(candidates or max(2000, 4 * n))
     if pool < n:
-        raise InputError(f"candidates: expected at least n = {n}, got {pool}")
+        raise InputError(f"Expected candidates with at least n = {n}, got {pool}")
     R = random_poses(design, pool, seed, sensors=sensors, max_reach=max_reach)
     U, keep, chart, sel, JR, Jp = _contributions(design, R, names, sensors, sig)
     R = R[keep]

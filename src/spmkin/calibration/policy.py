@@ -33,7 +33,7 @@ def readings_matrix(readings) -> tuple[tuple[str, ...], np.ndarray]:
     (2, 1)
     """
     if not isinstance(readings, Mapping):
-        raise InputError(f"readings: expected a mapping sensor name -> (n,) array, got "
+        raise InputError(f"Expected readings as a mapping sensor name -> (n,) array, got "
                          f"{type(readings).__name__}")
     sensors = tuple(readings)
     for s in sensors:
@@ -47,7 +47,7 @@ def readings_matrix(readings) -> tuple[tuple[str, ...], np.ndarray]:
         cols.append(a)
     n = {len(a) for a in cols}
     if len(n) != 1:
-        raise InputError(f"readings: expected the same number of poses for every sensor, got "
+        raise InputError(f"Expected readings with the same number of poses for every sensor, got "
                          f"{ {s: len(a) for s, a in zip(sensors, cols, strict=True)} }")
     z = np.stack(cols, axis=1) if cols else np.zeros((0, 0))
     bad = np.argwhere(~np.isfinite(z))

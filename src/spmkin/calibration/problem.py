@@ -167,7 +167,7 @@ def build_problem(design: Design, names: Sequence[str], sensors: tuple[str, ...]
     d = np.array(design.directions, dtype=float)[idx]
     prob = Problem(chart, sel, sensors, idx, d, sigma, z, reference, reference_sigma)
     if len(z) < prob.need:
-        raise InputError(f"readings: expected at least {prob.need} poses to identify "
+        raise InputError(f"Expected readings with at least {prob.need} poses to identify "
                          f"{len(names)} parameter(s) ({prob.rows - 3} equation(s) per pose), "
                          f"got {len(z)}")
     return prob

@@ -187,14 +187,14 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     ('inconsistent', True)
     """
     if not isinstance(design, Design):
-        raise InputError(f"design: expected a Design, got {type(design).__name__}")
+        raise InputError(f"Expected design as a Design, got {type(design).__name__}")
     opts = fit_options(huber, outlier_p, max_sigma, max_outliers, max_iterations, prior_sigma)
     sensors, z = readings_matrix(readings)
     ref, ref_sigma = checked_reference(reference, reference_sigma, sensors, len(z))
     sig = sigma_array(sensors, sigma)
     names, notes = resolve_parameters(params, sensors)
     if loss not in ("huber", "linear"):
-        raise InputError(f"loss: expected 'huber' or 'linear', got {loss!r}")
+        raise InputError(f"Expected loss as 'huber' or 'linear', got {loss!r}")
     # an encoder may turn the other way than the drawing says: part of the start
     start_design, flipped = directions_of_log(design, sensors, z, sig)
     notes.extend(flipped)

@@ -111,15 +111,15 @@ def resolve_parameters(params, sensors: Sequence[str]) -> tuple[tuple[str, ...],
         try:
             items = list(params)
         except TypeError:
-            raise InputError(f"params: expected a group name or a list of names, got "
+            raise InputError(f"Expected params as a group name or a list of names, got "
                              f"{params!r}") from None
     if not items:
-        raise InputError("params: expected at least one parameter or group, got none")
+        raise InputError("Expected params with at least one parameter or group, got none")
     chosen: set[str] = set()
     groups: set[str] = set()
     for item in items:
         if not isinstance(item, str):
-            raise InputError(f"params: expected names (str), got {item!r}")
+            raise InputError(f"Expected params as names (str), got {item!r}")
         item = item.strip()
         if item in GROUPS:
             groups.add(item)

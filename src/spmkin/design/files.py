@@ -77,7 +77,7 @@ def from_dict(data: dict[str, Any], name: str = "custom") -> Design:
         raise DesignError(f"unknown design key(s) {unknown}; expected {sorted(known)}")
     name = data.get("name", name)
     if not isinstance(name, str):
-        raise DesignError(f"name: expected a string, got {name!r}")
+        raise DesignError(f"Expected name as a string, got {name!r}")
     offsets: list[float] = [0.0] * 9
     directions: list[Any] = [1] * 9
     ranges: list[Any] = [None] * 9
@@ -86,7 +86,7 @@ def from_dict(data: dict[str, Any], name: str = "custom") -> Design:
     for key, table in tables:
         given = data.get(key, {})
         if not isinstance(given, dict):
-            raise DesignError(f"{key}: expected a table keyed by sensor name, got {given!r}")
+            raise DesignError(f"Expected {key} as a table keyed by sensor name, got {given!r}")
         for sensor, value in given.items():
             if sensor not in ALL_SENSORS:
                 raise DesignError(f"{key}: unknown sensor {sensor!r}; expected one of "
@@ -112,7 +112,7 @@ def from_dict(data: dict[str, Any], name: str = "custom") -> Design:
         for k, leg in enumerate(legs):
             where = f"leg {LEGS[k]}"
             if not isinstance(leg, dict):
-                raise DesignError(f"{where}: expected a table, got {leg!r}")
+                raise DesignError(f"Expected {where} as a table, got {leg!r}")
             bad = sorted(set(leg) - leg_keys)
             if bad:
                 raise DesignError(f"{where}: unknown key(s) {bad}; expected "
@@ -164,7 +164,7 @@ def from_dict(data: dict[str, Any], name: str = "custom") -> Design:
         if "gamma_deg" in data or "sigma0_deg" in data:
             raise DesignError("gamma_deg / sigma0_deg given but base is 'orthogonal'")
     else:
-        raise DesignError(f"base: expected 'orthogonal', 'cone' or 'coaxial', got {kind!r}")
+        raise DesignError(f"Expected base as 'orthogonal', 'cone' or 'coaxial', got {kind!r}")
     alpha1 = _rad(data["alpha1_deg"], "alpha1_deg")
     alpha2 = _rad(data["alpha2_deg"], "alpha2_deg")
     beta = _rad(data["beta_deg"], "beta_deg")
@@ -253,10 +253,10 @@ def from_spec(spec: str | Path | Design) -> Design:
     if isinstance(spec, Design):
         return spec
     if not isinstance(spec, str | Path):
-        raise DesignError(f"design: expected a preset name, a TOML path or a Design, got "
+        raise DesignError(f"Expected design as a preset name, a TOML path or a Design, got "
                           f"{type(spec).__name__}")
     if str(spec).strip() == "":
-        raise DesignError(f"design: expected a preset ({', '.join(PRESETS)}) or a TOML "
+        raise DesignError(f"Expected design as a preset ({', '.join(PRESETS)}) or a TOML "
                           "file, got an empty string")
     if str(spec) in PRESETS:
         return preset(str(spec))
@@ -390,16 +390,16 @@ def exact_degrees(angle: float) -> float | decimal.Decimal:
 
 def _checked(value, what: str, unit: str = "degrees"):
     if isinstance(value, bool) or not isinstance(value, int | float | decimal.Decimal):
-        raise DesignError(f"{what}: expected a number ({unit}), got {value!r}")
+        raise DesignError(f"Expected {what} as a number ({unit}), got {value!r}")
     if isinstance(value, int) and abs(value) > 10 ** 308:
-        raise DesignError(f"{what}: expected a finite number ({unit}), got an integer too "
+        raise DesignError(f"Expected {what} as a finite number ({unit}), got an integer too "
                           "large for a float")
     if isinstance(value, decimal.Decimal):
         if not value.is_finite() or not math.isfinite(float(value)):
-            raise DesignError(f"{what}: expected a finite number ({unit}), got {value}")
+            raise DesignError(f"Expected {what} as a finite number ({unit}), got {value}")
         return value
     if not math.isfinite(value):
-        raise DesignError(f"{what}: expected a finite number ({unit}), got {value!r}")
+        raise DesignError(f"Expected {what} as a finite number ({unit}), got {value!r}")
     return value
 
 
@@ -409,13 +409,13 @@ def _rad(value, what: str) -> float:
 
 def _deg_pair(value, what: str) -> tuple[float, float]:
     if not isinstance(value, list | tuple) or len(value) != 2:
-        raise DesignError(f"{what}: expected [lo, hi] (degrees), got {value!r}")
+        raise DesignError(f"Expected {what} as [lo, hi] (degrees), got {value!r}")
     return (_rad(value[0], what), _rad(value[1], what))
 
 
 def _vector(value, what: str) -> list[float]:
     if not isinstance(value, list) or len(value) != 3:
-        raise DesignError(f"{what}: expected three numbers, got {value!r}")
+        raise DesignError(f"Expected {what} as three numbers, got {value!r}")
     return [float(_checked(v, what, "a coordinate")) for v in value]
 
 
@@ -426,7 +426,7 @@ def _working_mode(data: dict) -> tuple:
                           "robot")
     wm = data["working_mode"]
     if not isinstance(wm, list | tuple):
-        raise DesignError(f"working_mode: expected three values of +1 or -1, got {wm!r}")
+        raise DesignError(f"Expected working_mode as three values +1/-1, got {wm!r}")
     return tuple(wm)
 
 
@@ -444,7 +444,7 @@ def _covariance(data: dict) -> ParameterCovariance | None:
     if table is None:
         return None
     if not isinstance(table, dict) or set(table) != {"parameters", "matrix_rad2"}:
-        raise DesignError(f"covariance: expected a table with the keys 'parameters' and "
+        raise DesignError(f"Expected covariance as a table with the keys 'parameters' and "
                           f"'matrix_rad2', got {table!r}")
     rows = table["matrix_rad2"]
     if not isinstance(rows, list) or not all(isinstance(r, list) for r in rows):

@@ -125,18 +125,18 @@ def unit_rows(value, what: str, per_leg: bool = True) -> tuple[tuple[float, floa
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError, OverflowError):
-        raise DesignError(f"{what}: expected a (3, 3) array of numbers, got {value!r}") from None
+        raise DesignError(f"Expected {what} as a (3, 3) array of numbers, got {value!r}") from None
     if arr.shape != (3, 3):
-        raise DesignError(f"{what}: expected shape (3, 3) (row K = leg K), got {arr.shape}")
+        raise DesignError(f"Expected {what} of shape (3, 3) (row K = leg K), got {arr.shape}")
     rows = []
     for k in range(3):
         where = f"{what} of leg {LEGS[k]}" if per_leg else what
         if not np.all(np.isfinite(arr[k])):
-            raise DesignError(f"{where}: expected finite numbers, got {arr[k]}")
+            raise DesignError(f"Expected {where} as finite numbers, got {arr[k]}")
         with np.errstate(over="ignore", under="ignore"):
             norm = float(np.linalg.norm(arr[k]))
         if norm < 1e-9:
-            raise DesignError(f"{where}: expected a non-zero vector, got {arr[k]} (norm "
+            raise DesignError(f"Expected {where} as a non-zero vector, got {arr[k]} (norm "
                               f"{norm:.3g})")
         if math.isfinite(norm):
             rows.append(fixed_unit(arr[k]))
@@ -165,13 +165,13 @@ def sensor_values(current, given, what: str) -> tuple:
             out[ALL_SENSORS.index(key)] = value
         return tuple(out)
     if isinstance(given, str | bytes):
-        raise DesignError(f"{what}: expected 9 values or a mapping sensor name -> value, got "
+        raise DesignError(f"Expected {what} as 9 values or a mapping sensor name -> value, got "
                           f"{given!r}")
     try:
         return tuple(np.asarray(given).tolist()) if isinstance(given, np.ndarray) \
             else tuple(given)
     except TypeError:
-        raise DesignError(f"{what}: expected 9 values or a mapping sensor name -> value, got "
+        raise DesignError(f"Expected {what} as 9 values or a mapping sensor name -> value, got "
                           f"{given!r}") from None
 
 
@@ -194,12 +194,12 @@ def check_angle(value: float, what: str) -> None:
     >>> check_angle(3.2, "alpha1")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    spmkin.errors.DesignError: alpha1 = 3.2 rad (183.346 deg): expected a value in ...
+    spmkin.errors.DesignError: Expected alpha1 in [...
     """
     if not MIN_ANGLE <= value <= math.pi - MIN_ANGLE:
         raise DesignError(
-            f"{what} = {value!r} rad ({math.degrees(value):.6g} deg): expected a value in "
-            f"[{MIN_ANGLE:g}, pi - {MIN_ANGLE:g}] rad (0 or pi is a degenerate mechanism)")
+            f"Expected {what} in [{MIN_ANGLE:g}, pi - {MIN_ANGLE:g}] rad (0 or pi is a "
+            f"degenerate mechanism), got {value!r} rad ({math.degrees(value):.6g} deg)")
 
 
 def number(value, what: str) -> float:
@@ -211,16 +211,16 @@ def number(value, what: str) -> float:
     1.0
     """
     if isinstance(value, bool | str | bytes) or value is None:
-        raise DesignError(f"{what}: expected a number (radians), got {value!r}")
+        raise DesignError(f"Expected {what} as a number (radians), got {value!r}")
     try:
         out = float(value)
     except OverflowError:
-        raise DesignError(f"{what}: expected a finite number (radians), got an integer too "
+        raise DesignError(f"Expected {what} as a finite number (radians), got an integer too "
                           "large for a float") from None
     except (TypeError, ValueError):
-        raise DesignError(f"{what}: expected a number (radians), got {value!r}") from None
+        raise DesignError(f"Expected {what} as a number (radians), got {value!r}") from None
     if isinstance(value, complex) or not math.isfinite(out):
-        raise DesignError(f"{what}: expected a finite number (radians), got {value!r}")
+        raise DesignError(f"Expected {what} as a finite number (radians), got {value!r}")
     return out
 
 
@@ -278,7 +278,7 @@ class JointLimits:
     def __post_init__(self) -> None:
         ranges = tuple(self.ranges)
         if len(ranges) != 9:
-            raise DesignError(f"limits: expected 9 ranges (one per joint), got {len(ranges)}")
+            raise DesignError(f"Expected limits as 9 ranges (one per joint), got {len(ranges)}")
         out: list[tuple[float, float] | None] = []
         for name, r in zip(ALL_SENSORS, ranges, strict=True):
             if r is None:
@@ -294,12 +294,12 @@ class JointLimits:
             try:
                 lo, hi = self.actuator_separation
             except (TypeError, ValueError):
-                raise DesignError("actuator_separation: expected (lo, hi), got "
+                raise DesignError("Expected actuator_separation as (lo, hi), got "
                                   f"{self.actuator_separation!r}") from None
             lo = number(lo, "actuator_separation")
             hi = number(hi, "actuator_separation")
             if not 0.0 <= lo < hi <= 2 * math.pi:
-                raise DesignError(f"actuator_separation: expected 0 <= lo < hi <= 2 pi rad, "
+                raise DesignError(f"Expected actuator_separation as 0 <= lo < hi <= 2 pi rad, "
                                   f"got ({lo!r}, {hi!r})")
             object.__setattr__(self, "actuator_separation", (lo, hi))
 
@@ -386,7 +386,7 @@ class ParameterCovariance:
     >>> ParameterCovariance(("a",), ((-1.0,),))  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    spmkin.errors.DesignError: covariance: expected a positive semi-definite matrix, ...
+    spmkin.errors.DesignError: Expected covariance as a positive semi-definite matrix, ...
     """
 
     names: tuple[str, ...]
@@ -396,29 +396,29 @@ class ParameterCovariance:
         try:
             names = tuple(self.names)
         except TypeError:
-            raise DesignError(f"covariance: expected a tuple of parameter names, got "
+            raise DesignError(f"Expected covariance as a tuple of parameter names, got "
                               f"{self.names!r}") from None
         if not names or not all(isinstance(n, str) and n.isidentifier() for n in names):
-            raise DesignError(f"covariance: expected parameter names (identifiers), got "
+            raise DesignError(f"Expected covariance as parameter names (identifiers), got "
                               f"{names!r}")
         if len(set(names)) != len(names):
-            raise DesignError(f"covariance: expected distinct parameter names, got {names!r}")
+            raise DesignError(f"Expected covariance with distinct parameter names, got {names!r}")
         p = len(names)
         try:
             m = np.array(self.matrix, dtype=float)
         except (TypeError, ValueError, OverflowError):
-            raise DesignError(f"covariance: expected a ({p}, {p}) matrix of numbers, got "
+            raise DesignError(f"Expected covariance as a ({p}, {p}) matrix of numbers, got "
                               f"{self.matrix!r}") from None
         if m.shape != (p, p):
-            raise DesignError(f"covariance: expected a ({p}, {p}) matrix (one row per "
+            raise DesignError(f"Expected covariance as a ({p}, {p}) matrix (one row per "
                               f"parameter), got shape {m.shape}")
         if not np.all(np.isfinite(m)):
-            raise DesignError("covariance: expected finite numbers, got a NaN or infinity")
+            raise DesignError("Expected covariance as finite numbers, got a NaN or infinity")
         if not np.array_equal(m, m.T):
-            raise DesignError("covariance: expected a symmetric matrix")
+            raise DesignError("Expected covariance as a symmetric matrix")
         eig = np.linalg.eigvalsh(m)
         if eig[0] < -1e-9 * max(float(eig[-1]), 0.0) - 1e-300:
-            raise DesignError(f"covariance: expected a positive semi-definite matrix, got an "
+            raise DesignError(f"Expected covariance as a positive semi-definite matrix, got an "
                               f"eigenvalue {eig[0]:.3g}")
         object.__setattr__(self, "names", names)
         object.__setattr__(self, "matrix", tuple(tuple(float(v) for v in row) for row in m))

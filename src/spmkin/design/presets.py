@@ -46,7 +46,7 @@ def preset(name: str = "haptic") -> Design:
     (1, 1, 1)
     """
     if not isinstance(name, str):
-        raise DesignError(f"preset: expected a name ({', '.join(PRESETS)}), got "
+        raise DesignError(f"Expected preset as a name ({', '.join(PRESETS)}), got "
                           f"{type(name).__name__}")
     if name == "haptic":
         return Design(alpha1=math.radians(50.0), alpha2=math.radians(105.0), beta=MAGIC_BETA,
@@ -113,7 +113,7 @@ def from_axes(u, w0, alpha2, v_platform, working_mode=(1, 1, 1), *, symmetry_axi
     try:
         a2 = np.broadcast_to(np.asarray(alpha2, dtype=float), (3,))
     except (TypeError, ValueError):
-        raise DesignError(f"alpha2: expected a number or 3 numbers (rad), got "
+        raise DesignError(f"Expected alpha2 as a number or 3 numbers (rad), got "
                           f"{alpha2!r}") from None
     a2t = (number(a2[0], "alpha2 of leg A"), number(a2[1], "alpha2 of leg B"),
            number(a2[2], "alpha2 of leg C"))
@@ -124,7 +124,7 @@ def from_axes(u, w0, alpha2, v_platform, working_mode=(1, 1, 1), *, symmetry_axi
         try:
             zc_row = np.broadcast_to(np.asarray(symmetry_axis, float), (3, 3))
         except (TypeError, ValueError, OverflowError):
-            raise DesignError(f"symmetry_axis: expected 3 numbers, got "
+            raise DesignError(f"Expected symmetry_axis as 3 numbers, got "
                               f"{symmetry_axis!r}") from None
         zc = np.array(unit_rows(zc_row, "symmetry_axis", per_leg=False)[0])
     kwargs: dict[str, Any] = {}

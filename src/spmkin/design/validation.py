@@ -77,10 +77,10 @@ def validate_rest(design: Design) -> None:
     """
     _check_sensor_model(design)
     if design.limits is not None and not isinstance(design.limits, JointLimits):
-        raise DesignError(f"limits: expected a JointLimits, got {design.limits!r}")
+        raise DesignError(f"Expected limits as a JointLimits, got {design.limits!r}")
     if design.covariance is not None and not isinstance(design.covariance,
                                                         ParameterCovariance):
-        raise DesignError(f"covariance: expected a ParameterCovariance, got "
+        raise DesignError(f"Expected covariance as a ParameterCovariance, got "
                           f"{design.covariance!r}")
     _check_platform(design)
     if design.limits is not None and design.limits.actuator_separation is not None \
@@ -94,7 +94,7 @@ def _check_symmetric(design: Design) -> None:
     for fname in ("alpha1", "alpha2", "beta", "eta0"):
         value = getattr(design, fname)
         if value is None:
-            raise DesignError(f"{fname}: expected a number (radians), got None "
+            raise DesignError(f"Expected {fname} as a number (radians), got None "
                               "(a general design is built with Design.from_axes)")
         object.__setattr__(design, fname, number(value, fname))
     for fname in ("alpha1", "alpha2", "beta"):
@@ -106,12 +106,12 @@ def _check_symmetric(design: Design) -> None:
     base = design.base
     if isinstance(base, str):
         if base != "orthogonal":
-            raise DesignError(f"base: expected {BASES}, got {base!r}")
+            raise DesignError(f"Expected base as {BASES}, got {base!r}")
         return
     try:
         kind, value = base
     except (TypeError, ValueError):
-        raise DesignError(f"base: expected {BASES}, got {base!r}") from None
+        raise DesignError(f"Expected base as {BASES}, got {base!r}") from None
     if kind == "cone":
         gamma = number(value, "gamma")
         check_angle(gamma, "gamma")
@@ -125,13 +125,13 @@ def _check_symmetric(design: Design) -> None:
                 f"of at most {MAX_ETA0:g} rad in magnitude (reduce it mod 2 pi)")
         object.__setattr__(design, "base", ("coaxial", sigma0))
     else:
-        raise DesignError(f"base: expected {BASES}, got {base!r}")
+        raise DesignError(f"Expected base as {BASES}, got {base!r}")
 
 
 def _check_general(design: Design) -> None:
     legs = design.legs
     if not isinstance(legs, Legs):
-        raise DesignError(f"legs: expected a Legs value (use Design.from_axes), got {legs!r}")
+        raise DesignError(f"Expected legs as a Legs value (use Design.from_axes), got {legs!r}")
     for fname in ("alpha1", "alpha2", "beta"):
         if getattr(design, fname) is not None:
             raise DesignError(f"{fname}: a general design (legs given) has per-leg angles; "
@@ -144,8 +144,9 @@ def _check_general(design: Design) -> None:
         a1 = angle_between(u[k], w0[k])
         if not MIN_ANGLE <= a1 <= math.pi - MIN_ANGLE:
             raise DesignError(
-                f"w0 of leg {LEGS[k]} is parallel to u (alpha1 = {math.degrees(a1):.6g} "
-                f"deg): expected an angle in [{MIN_ANGLE:g}, pi - {MIN_ANGLE:g}] rad")
+                f"Expected the angle between w0 and u of leg {LEGS[k]} in [{MIN_ANGLE:g}, pi - "
+                f"{MIN_ANGLE:g}] rad, got {math.degrees(a1):.6g} deg (w0 of leg {LEGS[k]} "
+                f"is parallel to u)")
         check_angle(legs.alpha2[k], f"alpha2 of leg {LEGS[k]}")
 
 
@@ -180,9 +181,9 @@ def _nine(values, field: str, what: str, per_sensor: str = "") -> tuple:
     try:
         raw = tuple(values)
     except TypeError:
-        raise DesignError(f"{field}: expected {what}{per_sensor}, got {values!r}") from None
+        raise DesignError(f"Expected {field} as {what}{per_sensor}, got {values!r}") from None
     if len(raw) != 9:
-        raise DesignError(f"{field}: expected {what}, got {len(raw)}")
+        raise DesignError(f"Expected {field} as {what}, got {len(raw)}")
     return raw
 
 

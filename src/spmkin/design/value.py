@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from .._kernels.params import pack
+from ..boundary import working_mode_tuple
 from ..errors import DesignError, InputError
 from ..rotations import as_real_array, require_finite
 from ..sensors import ALL_SENSORS, LEGS
@@ -105,25 +106,15 @@ class Design:
     def __post_init__(self) -> None:
         validate_geometry(self)
         try:
-            if any(isinstance(s, bool | np.bool_) for s in self.working_mode):
-                raise TypeError("a boolean is not a working mode")
-            modes = tuple(int(s) for s in self.working_mode)
-        except (TypeError, ValueError, OverflowError):
-            raise DesignError(
-                f"working_mode: expected three values of +1 or -1, got {self.working_mode!r}"
-            ) from None
-        if len(modes) != 3 or any(s not in (-1, 1) for s in modes) or any(
-            float(s) != float(t) for s, t in zip(modes, self.working_mode, strict=True)
-        ):
-            raise DesignError(
-                f"working_mode: expected three values of +1 or -1, got {self.working_mode!r}"
-            )
+            modes = working_mode_tuple(self.working_mode)
+        except InputError as exc:
+            raise DesignError(str(exc)) from None
         object.__setattr__(self, "working_mode", modes)
         if not isinstance(self.name, str):
-            raise DesignError(f"name: expected a string, got {self.name!r}")
+            raise DesignError(f"Expected name as a string, got {self.name!r}")
         if not self.name.isprintable():
-            raise DesignError(f"name: expected printable text (no control characters such as "
-                              f"NUL or a newline), got {self.name!r}")
+            raise DesignError(f"Expected name as printable text (no control characters such "
+                              f"as NUL or a newline), got {self.name!r}")
         validate_rest(self)
 
     # ------------------------------------------------------------------ constructors
@@ -285,8 +276,8 @@ class Design:
         }
         unknown = sorted(set(changes) - set(fields))
         if unknown:
-            raise DesignError(f"unknown design field {unknown[0]!r}: expected one of "
-                              f"{', '.join(fields)}")
+            raise DesignError(f"Expected a design field among {', '.join(fields)}, got "
+                              f"{unknown[0]!r} (unknown design field)")
         if self.legs is not None:
             symmetric = {"alpha1", "alpha2", "beta", "eta0", "base"} & set(changes)
             if symmetric:
