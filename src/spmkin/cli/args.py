@@ -27,10 +27,27 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import NoReturn
 
-from ..design import PRESETS, Design
 from ..errors import InputError, SpmkinError
 
 EXIT_BAD_INPUT = 2
+
+# The names the parser shows before any command runs. They are copies, so that building the
+# parser (``spmkin --help``) imports neither numpy nor the library; tests/test_cli_startup.py
+# checks each against the library's own table.
+#: the design presets (:data:`spmkin.design.PRESETS`)
+PRESET_NAMES = ("haptic", "agile_eye", "orbita3d", "as_built_haptic")
+#: the orientation columns of ``--orientation`` (:data:`spmkin.stream.sinks.ORIENTATIONS`)
+ORIENTATION_COLUMNS: dict[str, tuple[str, ...]] = {
+    "zxz-deg": ("psi", "theta", "phi"),
+    "rpy-deg": ("roll", "pitch", "yaw"),
+    "quat-wxyz": ("qw", "qx", "qy", "qz"),
+    "quat-xyzw": ("qx", "qy", "qz", "qw"),
+    "matrix": ("r11", "r12", "r13", "r21", "r22", "r23", "r31", "r32", "r33"),
+}
+#: the solver groups of ``spmkin warmup`` (:data:`spmkin.warmup.GROUPS`)
+WARMUP_GROUPS = ("estimate", "tracker", "forward", "redundant", "inverse")
+#: the per-leg design parameters of ``spmkin sweep`` (:data:`spmkin.sweep.grid.PER_LEG`)
+SWEEP_PER_LEG = ("alpha1_A", "alpha1_B", "alpha1_C", "alpha2_A", "alpha2_B", "alpha2_C")
 
 
 class Parser(argparse.ArgumentParser):
@@ -394,6 +411,8 @@ def design_arg(text: str):
     True
     """
 
+    from ..design import PRESETS, Design  # start-up: the library loads when a command runs
+
     expected = f"a preset ({', '.join(PRESETS)}) or a TOML design file"
     if not str(text).strip():
         reject(f"expected {expected}, got ''")
@@ -464,6 +483,8 @@ def refuse_same_file(outputs: Mapping[str, str | None], inputs: Mapping[str, obj
     ...         print(str(exc).split(" (")[0])
     -o/--output: expected a file other than the log, got the same file
     """
+    from ..design import Design  # start-up: the library loads when a command runs
+
     def path_of(value) -> str | None:
         if isinstance(value, Design):
             return design_file(value)
@@ -508,7 +529,25 @@ def name_list(allowed: tuple[str, ...], what: str) -> Callable[[str], tuple[str,
     return convert
 
 
-__all__ = ["Parser", "HelpFormatter", "EXIT_BAD_INPUT", "reject", "int_in", "positive_int",
+def add_orientation_option(p, what: str) -> None:
+    """Add ``--orientation`` to the subparser ``p``.
+
+    Examples
+    --------
+    >>> import argparse
+    >>> p = argparse.ArgumentParser()
+    >>> add_orientation_option(p, "the columns")
+    >>> p.parse_args(["--orientation", "quat-xyzw"]).orientation
+    'quat-xyzw'
+    """
+    p.add_argument("--orientation", choices=tuple(ORIENTATION_COLUMNS), default="zxz-deg",
+                   help=f"{what}: zxz-deg (psi, theta, phi), rpy-deg (roll, pitch, yaw; "
+                   "extrinsic xyz as ROS), quat-wxyz (qw..qz), quat-xyzw (qx, qy, qz, qw: ROS "
+                   "order) or matrix (r11..r33), named in the header (default %(default)s)")
+
+
+__all__ = ["PRESET_NAMES", "ORIENTATION_COLUMNS", "WARMUP_GROUPS", "SWEEP_PER_LEG", "Parser",
+           "HelpFormatter", "EXIT_BAD_INPUT", "reject", "int_in", "positive_int",
            "nonneg_int", "finite_float", "float_in", "degree_range", "input_file",
            "existing_dir", "output_file", "output_dir", "design_arg", "design_file",
-           "refuse_same_file", "name_list"]
+           "refuse_same_file", "name_list", "add_orientation_option"]

@@ -20,14 +20,10 @@ import csv
 import math
 import sys
 
-import numpy as np
-
-from ..atomic import atomic_output, atomic_write_text
-from ..design import PRESETS, Design
 from ..errors import InputError
-from ..rotations import euler_from_rotation, rotation_from_euler
 from ..sensors import ALL_SENSORS, parse_sensor
 from .args import (
+    PRESET_NAMES,
     design_arg,
     float_in,
     input_file,
@@ -38,13 +34,17 @@ from .args import (
     positive_int,
     refuse_same_file,
 )
-from .tables import TableError, read_table, write_rows
+
+TYPE_CHECKING = False  # (typing.TYPE_CHECKING, see spmkin/__init__.py)
+if TYPE_CHECKING:  # start-up: the library and numpy load when a command runs
+    import numpy as np
+
 
 #: Exit code of ``calibrate`` when the fit ran but its verdict is not ok (not converged, or
 #: the model does not explain the log): 1 is reserved for a bug of spmkin, 2 for bad input.
 EXIT_NOT_OK = 3
 
-_DESIGN_HELP = f"a preset ({', '.join(PRESETS)}) or a TOML design file (default haptic)"
+_DESIGN_HELP = f"a preset ({', '.join(PRESET_NAMES)}) or a TOML design file (default haptic)"
 
 
 def add_commands(sub, design_help: str | None = None) -> None:
@@ -147,6 +147,10 @@ def read_log(path: str, sensors=None) -> tuple[tuple[str, ...], np.ndarray]:
     >>> sensors, np.round(np.degrees(z), 9).tolist()
     (('theta1A', 'theta1B', 'theta1C', 'theta3A'), [[10.0, 20.0, 30.0, 5.0]])
     """
+    import numpy as np
+
+    from .tables import TableError, read_table
+
     try:
         fh = open(path, newline="")
     except OSError as exc:
@@ -168,6 +172,11 @@ def read_log(path: str, sensors=None) -> tuple[tuple[str, ...], np.ndarray]:
 
 
 def _read_poses(path: str) -> np.ndarray:
+    import numpy as np
+
+    from ..rotations import rotation_from_euler
+    from .tables import TableError, read_table
+
     try:
         fh = open(path, newline="")
     except OSError as exc:
@@ -181,6 +190,12 @@ def _read_poses(path: str) -> np.ndarray:
 
 
 def _write_poses(path: str, R: np.ndarray) -> None:
+    import numpy as np
+
+    from ..atomic import atomic_output
+    from ..rotations import euler_from_rotation
+    from .tables import write_rows
+
     e = np.degrees(euler_from_rotation(R))
     with atomic_output(path) as out:
         write_rows(out, ["t", "psi", "theta", "phi"],
@@ -207,8 +222,14 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     >>> code, "| offset_theta3A |" in out.getvalue(), written
     (0, True, True)
     """
+    import numpy as np
+
+    from ..atomic import atomic_write_text
     from ..calibration.plan import calibration_poses  # start-up: the solver loads scipy.stats
     from ..calibration.solve import calibrate  # start-up: the solver loads scipy.stats
+    from ..design import Design
+    from ..rotations import euler_from_rotation
+    from .tables import write_rows
 
     refuse_same_file({"-o/--output": args.output},
                      {"the log": args.log, "--design": args.design, "--truth": args.truth,
@@ -288,7 +309,12 @@ def cmd_simulate_log(args: argparse.Namespace) -> int:
     >>> code, lines[0], len(lines)
     (0, 't,theta1A,theta1B,theta1C,theta3A', 4)
     """
+    import numpy as np
+
+    from ..atomic import atomic_output, atomic_write_text
     from ..calibration.simulate import perturbed, simulate_log  # start-up: loads scipy.stats
+    from ..design import Design
+    from .tables import write_rows
 
     refuse_same_file({"-o/--output": args.output, "--truth": args.truth,
                       "--truth-poses": args.truth_poses},

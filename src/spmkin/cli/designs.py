@@ -13,13 +13,10 @@ from __future__ import annotations
 import argparse
 import math
 
-import numpy as np
+TYPE_CHECKING = False  # (typing.TYPE_CHECKING, see spmkin/__init__.py)
+if TYPE_CHECKING:  # start-up: the library and numpy load when a command runs
+    from ..design import Design
 
-from ..design import Design
-from ..forward import forward_kinematics
-from ..inverse import inverse_kinematics
-from ..jacobians import dexterity, parallel_dexterity
-from ..rotations import sample_rotations
 
 
 def check_report(design: Design) -> list[str]:
@@ -31,6 +28,13 @@ def check_report(design: Design) -> list[str]:
     >>> lines[1].startswith("central position")
     True
     """
+    import numpy as np
+
+    from ..forward import forward_kinematics
+    from ..inverse import inverse_kinematics
+    from ..jacobians import dexterity, parallel_dexterity
+    from ..rotations import sample_rotations
+
     R = sample_rotations()
     ik = inverse_kinematics(design, R)
     lines = [f"reachable: {100 * float(np.mean(ik.ok)):.1f} % of 4096 uniformly spread "
@@ -68,6 +72,8 @@ def cmd_design_show(args: argparse.Namespace) -> int:
     >>> code
     0
     """
+    from ..design import Design
+
     design = Design.from_spec(args.design_file)
     print(design.summary())
     if not args.no_check:

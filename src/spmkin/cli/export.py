@@ -13,8 +13,6 @@ import argparse
 import math
 from pathlib import Path
 
-from ..atomic import atomic_write_text, save_figure
-from ..design import Design
 from .args import (
     design_arg,
     finite_float,
@@ -24,6 +22,11 @@ from .args import (
     output_dir,
     output_file,
 )
+
+TYPE_CHECKING = False  # (typing.TYPE_CHECKING, see spmkin/__init__.py)
+if TYPE_CHECKING:  # start-up: the library and numpy load when a command runs
+    from ..design import Design
+
 
 DEG = math.pi / 180.0
 SCENARIOS = ("zero-g", "gravity", "gravity+payload")
@@ -115,6 +118,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     >>> code, out.getvalue().count("<joint ")
     (0, 13)
     """
+    from ..atomic import atomic_write_text
     from ..export import to_mjcf, to_urdf
 
     design: Design = args.design
@@ -144,6 +148,7 @@ def cmd_study_physics(args: argparse.Namespace) -> int:
     >>> code, out.getvalue().startswith("physics simulation of the singular trajectory")
     (0, True)
     """
+    from ..atomic import atomic_write_text, save_figure
     from ..studies.physics import figure_physics, run_physics
 
     study = run_physics(args.design, seed=args.seed, sigma=args.sigma_deg * DEG,

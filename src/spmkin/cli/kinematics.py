@@ -1,150 +1,16 @@
-"""``spmkin ik`` and ``spmkin fk``: CSV files of poses (ZXZ Euler angles, deg) and joint angles
+"""``spmkin ik`` and ``spmkin fk``: their options (the runs are in :mod:`spmkin.cli.ikfk`,
+imported when one of them runs). CSV files of poses (ZXZ Euler angles, deg) and joint angles
 (deg) through the inverse and forward kinematics. Degrees in files; radians inside."""
 
 from __future__ import annotations
 
 import argparse
-import contextlib
-import math
-import sys
-from collections.abc import Iterator
-from typing import IO
 
-import numpy as np
-
-from ..atomic import atomic_output
-from ..errors import InputError
-from ..forward import forward_kinematics
-from ..inverse import inverse_kinematics, unwrap_turns
-from ..redundant import forward_kinematics_redundant
-from ..sensors import ACTUATED, ALL_SENSORS, PASSIVE
-from ..status import Status
-from .args import EXIT_BAD_INPUT, design_arg, float_in, input_file, output_file, refuse_same_file
-from .orientation import (
-    COV_FIELDS,
-    DEFAULT,
-    ORIENTATIONS,
-    add_orientation_option,
-    columns_from_rotations,
-    covariance_six,
-    rotations_from_columns,
-)
-from .tables import (
-    Table,
-    TableError,
-    float_field,
-    int_field,
-    read_table,
-    text_field,
-    write_fields,
-)
+from ..sensors import PASSIVE
+from .args import add_orientation_option, design_arg, float_in, input_file, output_file
 
 #: the readings' noise of the closed form's verdicts when --sigma-deg is not given (the paper's)
 SIGMA_DEG = 0.04
-
-
-@contextlib.contextmanager
-def _open_in(path: str) -> Iterator[IO[bytes]]:
-    """The input as bytes (decoded line by line by :func:`read_table`)."""
-    if path == "-":
-        yield sys.stdin.buffer
-    else:
-        try:
-            fh = open(path, "rb")
-        except OSError as exc:
-            raise TableError(f"cannot read {path}: {exc.strerror}") from None
-        with fh:
-            yield fh
-
-
-@contextlib.contextmanager
-def _open_out(path: str | None) -> Iterator[IO[str]]:
-    if path is None or path == "-":
-        yield sys.stdout
-        sys.stdout.flush()
-    else:
-        try:
-            with atomic_output(path) as fh:
-                yield fh
-        except BrokenPipeError:
-            raise
-        except OSError as exc:
-            raise TableError(f"cannot write {path}: {exc.strerror or exc}") from None
-
-
-def _finish(command: str, table: Table) -> int:
-    """Report a bad row after the good rows were written: non-zero exit."""
-    if table.error is not None:
-        print(f"spmkin {command}: error: {table.error} ({len(table.values)} row(s) before it were "
-              "processed and written)", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    return 0
-
-
-def _name(path: str) -> str:
-    return "<stdin>" if path == "-" else path
-
-
-def _label(code) -> str:
-    return Status(int(code)).label
-
-
-#: every angle of a file within this many degrees looks like radians given for degrees
-RADIAN_LIKE_DEG = 2 * math.pi
-
-
-def units_hint(values: np.ndarray) -> str:
-    """A hint when angles given in degrees all look like radians (|value| <= 2 pi, not all 0).
-
-    Examples
-    --------
-    >>> units_hint(np.array([[0.5, 1.2, -0.3]]))
-    ' (the angles are read in degrees; these all lie within +-6.28: radians?)'
-    >>> units_hint(np.array([[30.0, 45.0, 60.0]]))
-    ''
-    """
-    finite = values[np.isfinite(values)]
-    if finite.size and np.all(np.abs(finite) <= RADIAN_LIKE_DEG) and np.any(finite != 0):
-        return (f" (the angles are read in degrees; these all lie within "
-                f"+-{RADIAN_LIKE_DEG:.2f}: radians?)")
-    return ""
-
-
-def _report_unsolved(command: str, table: Table, labels: np.ndarray, reason_of_row) -> None:
-    """One line on stderr when some rows were not solved: how many, and the first one (with a
-    hint when the file's angles look like radians). ``reason_of_row(i)`` is the reason of
-    row ``i`` ("" for its label)."""
-    bad = np.flatnonzero(labels != "ok")
-    if bad.size:
-        i = int(bad[0])
-        why = reason_of_row(i) or labels[i]
-        print(f"spmkin {command}: {bad.size} of {labels.size} row(s) not solved (see the "
-              f"status column); first: line {table.lines[i]}: {why}"
-              f"{units_hint(table.values)}", file=sys.stderr)
-
-
-# ------------------------------------------------------------------ ik / fk
-#: the label of each status code, indexed by the code
-_LABELS = np.array([Status(c).label if c in {int(s) for s in Status} else ""
-                    for c in range(max(int(s) for s in Status) + 1)], dtype=object)
-
-
-def _labels_of(codes) -> np.ndarray:
-    return _LABELS[np.asarray(codes, dtype=np.intp)]
-
-
-def _input_labels(table: Table) -> np.ndarray:
-    n = len(table.values)
-    if table.status is None:
-        return np.full(n, "ok", dtype=object)
-    return np.array(table.status, dtype=object).reshape(n)
-
-
-def _carried(table: Table) -> np.ndarray:
-    """The rows to solve: those whose input status (if any) is ok."""
-    if table.status is None:
-        return np.ones(len(table.values), bool)
-    return _input_labels(table) == "ok"
 
 
 def cmd_ik(args: argparse.Namespace) -> int:
@@ -164,47 +30,9 @@ def cmd_ik(args: argparse.Namespace) -> int:
     >>> code, out.getvalue().splitlines()[0].split(",")[:3]
     (0, ['theta1A', 'theta1B', 'theta1C'])
     """
-    design = args.design
-    refuse_same_file({"-o/--output": args.output},
-                     {"the input file": args.input, "--design": design})
-    orientation = getattr(args, "orientation", None) or DEFAULT
-    with _open_in(args.input) as fh:
-        table = read_table(fh, ORIENTATIONS[orientation], _name(args.input),
-                           status_column="status")
-    n = len(table.values)
-    solve = _carried(table)
-    labels = _input_labels(table)
-    joints = np.full((n, 9), np.nan)
-    rows = np.flatnonzero(solve)
-    if rows.size:
-        R = rotations_from_columns(table.values[solve], orientation, rows)
-        sol = inverse_kinematics(design, R)
-        ok = sol.ok
-        # what the encoders of this design read (its sensor model; the joint angles when it
-        # has none), so that `spmkin fk` reads the file back as a device log
-        got = sol.readings()
-        readings = np.stack([got[s] for s in ALL_SENSORS], axis=-1)
-        if getattr(args, "continuous", False):
-            # the rows are a path in order: each actuated reading on the turn nearest the
-            # solved row before it (the first as it is), as ContinuousIK.path does for theta1
-            readings[:, :3] = unwrap_turns(readings[:, :3])
-        joints[rows[ok]] = np.degrees(readings[ok])
-        labels[rows] = _labels_of(sol.status)
-    position = np.full(n, -1)
-    position[rows] = np.arange(rows.size)
+    from .ikfk import run_ik  # start-up: the library loads when the command runs
 
-    def reason_of_row(i: int) -> str:
-        # only the first unsolved row is reported: its reason alone (from that row solved
-        # again: the batch's reasons are one Python string per failed row)
-        if position[i] < 0:
-            return ""
-        return str(inverse_kinematics(design, R[position[i]]).reason)
-
-    with _open_out(args.output) as out:
-        write_fields(out, list(ALL_SENSORS) + ["status"],
-                     [float_field(joints[:, j]) for j in range(9)] + [text_field(labels)])
-    _report_unsolved("ik", table, labels, reason_of_row)
-    return _finish("ik", table)
+    return run_ik(args)
 
 
 def cmd_fk(args: argparse.Namespace) -> int:
@@ -224,95 +52,9 @@ def cmd_fk(args: argparse.Namespace) -> int:
     >>> code, "not a number" in err.getvalue()  # a bad row: one line on stderr, exit code 2
     (2, True)
     """
-    design = args.design
-    if args.sigma_deg is not None and not args.sensor:
-        raise InputError("--sigma-deg: only used with --sensor (the closed form's verdicts); "
-                         "without it fk gives every assembly mode and has no noise model")
-    orientation = getattr(args, "orientation", None) or DEFAULT
-    covariance = bool(getattr(args, "covariance", False))
-    if covariance and not args.sensor:
-        raise InputError("--covariance: only with --sensor (the closed form's covariance); "
-                         "without it fk gives every assembly mode and has no noise model")
-    names = list(ORIENTATIONS[orientation])
-    columns = ACTUATED + ((args.sensor,) if args.sensor else ())
-    refuse_same_file({"-o/--output": args.output},
-                     {"the input file": args.input, "--design": design})
-    with _open_in(args.input) as fh:
-        table = read_table(fh, columns, _name(args.input), status_column="status")
-    n = len(table.values)
-    solve = _carried(table)
-    labels = _input_labels(table)
-    rows_in = np.flatnonzero(solve)
-    position = np.full(n, -1)
-    position[rows_in] = np.arange(rows_in.size)
-    rad = np.radians(table.values[solve])
-    if args.sensor:
-        euler = np.full((n, len(names)), np.nan)
-        six = np.full((n, 6), np.nan)
-        condition = np.full(n, np.nan)
-        reason = np.full(0, "", dtype=object)
-        if len(rad):
-            sol = forward_kinematics_redundant(design, rad[:, :3], args.sensor, rad[:, 3],
-                                               sigma=math.radians(args.sigma_deg
-                                                                  or SIGMA_DEG))
-            ok = sol.ok
-            if ok.any():
-                euler[rows_in[ok]] = columns_from_rotations(sol.R[ok], orientation)
-                six[rows_in[ok]] = covariance_six(sol.covariance[ok])
-            condition[rows_in] = sol.condition
-            labels[rows_in] = _labels_of(sol.status)
-            if not ok.all():
-                reason = np.asarray(sol.reason, dtype=object).reshape(-1)
+    from .ikfk import run_fk  # start-up: the library loads when the command runs
 
-        def reason_of_row(i: int) -> str:
-            return str(reason[position[i]]) if position[i] >= 0 and reason.size else ""
-
-        with _open_out(args.output) as out:
-            extra = list(COV_FIELDS) if covariance else []
-            write_fields(out, ["sample", *names, "status", "condition", *extra],
-                         [int_field(np.arange(n)),
-                          *(float_field(euler[:, j]) for j in range(len(names))),
-                          text_field(labels), float_field(condition),
-                          *(float_field(six[:, j]) for j in range(len(extra)))])
-    else:
-        count = np.zeros(n, dtype=np.int64)  # the real assembly modes of each input row
-        if len(rad):
-            fk = forward_kinematics(design, rad)
-            # each mode's own verdict (near-singular, outside the joint limits); read once
-            mode_status = np.asarray(fk.mode_status)
-            valid = np.asarray(fk.valid)
-            count[rows_in] = valid.sum(axis=1)
-            none = rows_in[count[rows_in] == 0]
-            labels[none] = "unreachable"
-            e = columns_from_rotations(fk.R[valid], orientation)  # by row, then by mode
-            mode_labels = _labels_of(mode_status[valid])
-        else:
-            e = np.zeros((0, len(names)))
-            mode_labels = np.zeros(0, dtype=object)
-        # one output row per mode, or one row with an empty mode where there is none
-        per_row = np.maximum(count, 1)
-        sample = np.repeat(np.arange(n), per_row)
-        first = np.cumsum(per_row) - per_row
-        mode = np.arange(sample.size) - first[sample]
-        has = count[sample] > 0
-        mode = np.where(has, mode, -1)
-        angles = np.full((sample.size, len(names)), np.nan)
-        angles[has] = e
-        status = labels[sample].copy()
-        status[has] = mode_labels
-
-        def reason_of_row(i: int) -> str:
-            if position[i] >= 0 and count[i] == 0:
-                return "no real assembly mode (the actuated angles are not reachable together)"
-            return ""
-
-        with _open_out(args.output) as out:
-            write_fields(out, ["sample", "mode", *names, "status"],
-                         [int_field(sample), int_field(mode),
-                          *(float_field(angles[:, j]) for j in range(len(names))),
-                          text_field(status)])
-    _report_unsolved("fk", table, labels, reason_of_row)
-    return _finish("fk", table)
+    return run_fk(args)
 
 
 IK_EPILOG = """\

@@ -23,7 +23,6 @@ import signal
 import sys
 
 from .._version import __version__
-from ..design import PRESETS
 from ..errors import SpmkinError
 from ..extras import missing
 from . import (
@@ -38,7 +37,7 @@ from . import (
     warmup,
     workspace,
 )
-from .args import EXIT_BAD_INPUT, Parser
+from .args import EXIT_BAD_INPUT, PRESET_NAMES, Parser
 
 EXIT_BUG = 1
 EXIT_TERMINATED = 128 + signal.SIGTERM
@@ -75,7 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"spmkin {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
                                 parser_class=Parser)
-    design_help = f"a preset ({', '.join(PRESETS)}) or a TOML design file (angles in degrees)"
+    design_help = f"a preset ({', '.join(PRESET_NAMES)}) or a TOML design file (angles in degrees)"
 
     for group in COMMANDS:
         group.add_commands(sub, design_help)

@@ -29,27 +29,11 @@ from ..rotations import (
     rpy_from_rotation,
 )
 from ..stream.sinks import COV_FIELDS, COV_INDEX, ORIENTATIONS
+from .args import add_orientation_option
 
 DEFAULT = "zxz-deg"
 __all__ = ["COV_FIELDS", "DEFAULT", "ORIENTATIONS", "add_orientation_option",
            "columns_from_rotations", "covariance_six", "rotations_from_columns"]
-
-
-def add_orientation_option(p, what: str) -> None:
-    """Add ``--orientation`` to the subparser ``p``.
-
-    Examples
-    --------
-    >>> import argparse
-    >>> p = argparse.ArgumentParser()
-    >>> add_orientation_option(p, "the columns")
-    >>> p.parse_args(["--orientation", "quat-xyzw"]).orientation
-    'quat-xyzw'
-    """
-    p.add_argument("--orientation", choices=tuple(ORIENTATIONS), default=DEFAULT,
-                   help=f"{what}: zxz-deg (psi, theta, phi), rpy-deg (roll, pitch, yaw; "
-                   "extrinsic xyz as ROS), quat-wxyz (qw..qz), quat-xyzw (qx, qy, qz, qw: ROS "
-                   "order) or matrix (r11..r33), named in the header (default %(default)s)")
 
 
 def rotations_from_columns(values: np.ndarray, orientation: str,

@@ -14,19 +14,9 @@ import socket
 import sys
 from typing import Any
 
-import numpy as np
-
-from ..atomic import atomic_output
-from ..design import PRESETS, Design
 from ..errors import InputError, SpmkinError
-from ..rotations import rotation_from_euler
 from ..sensors import parse_sensor
-from ..stream.loop import LatencyHistogram, StopGuard, run_stream
-from ..stream.parse import LineParser
-from ..stream.sinks import ORIENTATIONS, RecordWriter
-from ..stream.solver import StreamSolver
-from ..stream.sources import bind_udp, fd_batches, replay_batches, udp_batches
-from .args import refuse_same_file
+from .args import ORIENTATION_COLUMNS, refuse_same_file
 
 #: The ROS 2 messages of ``--mcap-out`` (see docs/ROS2.md).
 MCAP_MESSAGES = ("imu", "quaternion")
@@ -103,6 +93,15 @@ def cmd_stream(args: argparse.Namespace) -> int:
     >>> code, out.getvalue().count('"status": "unreachable"')
     (0, 1)
     """
+    # start-up: the library and numpy load when the command runs, not when it is parsed
+    import numpy as np
+
+    from ..atomic import atomic_output
+    from ..design import PRESETS, Design
+    from ..rotations import rotation_from_euler
+    from ..stream.solver import StreamSolver
+    from ..stream.sources import bind_udp
+
     sensors = _sensors(args.sensors)
     sigma_deg = _positive(args.sigma_deg, "--sigma-deg", "deg")
     lo_deg = math.degrees(1e-12)  # the tracker's bound on a sensor's noise: [1e-12, pi] rad
@@ -285,6 +284,11 @@ class _Writers:
 
 def _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle, bag=None,
          joint_map=None, render=None) -> int:
+    from ..stream.loop import LatencyHistogram, StopGuard, run_stream
+    from ..stream.parse import LineParser
+    from ..stream.sinks import RecordWriter
+    from ..stream.sources import fd_batches, replay_batches, udp_batches
+
     writers: list[Any] = []
     if stream is not None or udp_out is not None:
         writers.append(RecordWriter(args.format, stream, udp_out, unwrap=args.unwrap,
@@ -425,7 +429,7 @@ def add_commands(sub, design_help: str) -> None:
                    help="add a column yaw_deg: the continuous (unwrapped) rotation about the "
                         "design's symmetry axis (deg), with no jump at +-180 deg, for a "
                         "coaxial SPM that turns without limit (default: off)")
-    p.add_argument("--orientation", choices=tuple(ORIENTATIONS), default=None,
+    p.add_argument("--orientation", choices=tuple(ORIENTATION_COLUMNS), default=None,
                    help="the orientation columns: zxz-deg (psi, theta, phi), rpy-deg (roll, "
                    "pitch, yaw: extrinsic xyz, ROS), quat-wxyz, quat-xyzw (ROS order) or matrix "
                    "(r11..r33), named in the header (default: psi, theta, phi and qw..qz)")

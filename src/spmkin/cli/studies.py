@@ -8,10 +8,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
-from ..atomic import save_figure
-from ..rotations import rotation_from_euler
 from ..sensors import PASSIVE
 from .args import (
     design_arg,
@@ -199,6 +195,8 @@ def cmd_study(args: argparse.Namespace) -> int:
     reachable ... % of the grid; eta max ...; eta_A min ...; near parallel singular ... points
     0
     """
+    import numpy as np
+
     design = args.design
     out = Path(args.out) if args.out else None
     if out:
@@ -281,7 +279,11 @@ def cmd_draw(args: argparse.Namespace) -> int:
     >>> out.stat().st_size > 10_000
     True
     """
+    import numpy as np
+
+    from ..atomic import save_figure
     from ..plotting.mechanism import figure_mechanism  # heavy optional: matplotlib
+    from ..rotations import rotation_from_euler
 
     design = args.design
     refuse_same_file({"-o/--output": args.output}, {"--design": design})

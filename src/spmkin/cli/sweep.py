@@ -7,11 +7,8 @@ import math
 import sys
 from pathlib import Path
 
-from ..design import Design
 from ..errors import InputError
 from ..sensors import PASSIVE
-from ..sweep.grid import PER_LEG, design_grid, parse_values, parse_working_modes
-from ..sweep.metrics import SweepSpec, solves_per_design
 from .args import (
     degree_range,
     design_arg,
@@ -43,6 +40,8 @@ def degree_values(name: str, lo: float | None = None, hi: float | None = None):
     [30.0, 35.0, 40.0]
     """
     def convert(text: str) -> list[float]:
+        from ..sweep.grid import parse_values  # start-up: only when a value is given
+
         text = str(text).strip()
         form = "START:STOP:STEP, START:STOP or a comma list of degrees"
         parts = text.split(":") if ":" in text else text.split(",")
@@ -82,6 +81,8 @@ def working_modes_arg(text: str) -> list[tuple[int, ...]]:
     >>> working_modes_arg("+-+,---")
     [(1, -1, 1), (-1, -1, -1)]
     """
+    from ..sweep.grid import parse_working_modes
+
     text = str(text).strip()
     form = "all, +++ style modes (comma separated) or -1,-1,-1"
     if text == "all":
@@ -222,6 +223,9 @@ def build_spec_and_grid(args):
     >>> spec.samples, len(points), points[0].alpha1_deg
     (20, 6, 50.0)
     """
+    from ..sweep.grid import PER_LEG, design_grid
+    from ..sweep.metrics import SweepSpec
+
     spec = SweepSpec(sensors=tuple(args.sensors), cone_deg=args.workspace,
                      phi_deg=tuple(args.phi), samples=args.samples, draws=args.draws,
                      sigma_deg=args.sigma_deg, seed=args.seed, mle=not args.no_mle)
@@ -250,6 +254,8 @@ def build_spec_and_grid(args):
 
 def _fixed_parts(spec) -> dict:
     """Degrees of a design (preset or TOML) for the parts a sweep does not vary."""
+    from ..design import Design
+
     if spec is None:
         return {"beta": math.degrees(math.acos(1 / math.sqrt(3))), "eta0": 0.0}
     d = Design.from_spec(spec)
@@ -283,6 +289,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from tqdm import tqdm  # heavy optional: tqdm
 
     from ..sweep.engine import run_sweep  # start-up: only sweep runs need the engine
+    from ..sweep.metrics import solves_per_design
 
     spec, points = build_spec_and_grid(args)
     per = solves_per_design(spec)

@@ -7,8 +7,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..warmup import GROUPS
-from .args import int_in
+from .args import WARMUP_GROUPS, int_in
 
 
 def cmd_warmup(args: argparse.Namespace) -> int:
@@ -22,6 +21,7 @@ def cmd_warmup(args: argparse.Namespace) -> int:
     (True, 1, ['inverse'])
     """
     from .. import warmup as w  # start-up: the solvers are imported only when warming up
+    from ..warmup import GROUPS
 
     groups = tuple(args.group or GROUPS)
     if args.cold_start:
@@ -50,7 +50,7 @@ def add_commands(sub, design_help: str) -> None:
     p = sub.add_parser("warmup", help="compile every kernel ahead of time (once per install)")
     p.add_argument("--jobs", type=int_in(1, 64), default=None,
                    help="worker processes (default: the number of cores)")
-    p.add_argument("--group", action="append", choices=GROUPS,
+    p.add_argument("--group", action="append", choices=WARMUP_GROUPS,
                    help="only this solver group (repeatable; default: all)")
     p.add_argument("--cold-start", action="store_true",
                    help="measure instead: each group's first call in a fresh process with an "

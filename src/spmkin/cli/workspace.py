@@ -8,13 +8,16 @@ import argparse
 import math
 import sys
 
-import numpy as np
-
-from ..atomic import save_figure
 from ..errors import InputError
 from ..status import Status
-from ..workspace import WorkspaceBoundary, workspace_boundary
 from .args import design_arg, float_in, output_file
+
+TYPE_CHECKING = False  # (typing.TYPE_CHECKING, see spmkin/__init__.py)
+if TYPE_CHECKING:  # start-up: the library and numpy load when a command runs
+    import numpy as np
+
+    from ..workspace import WorkspaceBoundary
+
 
 
 def _axis(text: str) -> np.ndarray:
@@ -25,6 +28,8 @@ def _axis(text: str) -> np.ndarray:
     >>> _axis("0,0,1").tolist()
     [0.0, 0.0, 1.0]
     """
+    import numpy as np
+
     parts = text.split(",")
     try:
         v = np.array([float(p) for p in parts])
@@ -66,6 +71,7 @@ def boundary_figure(b: WorkspaceBoundary, title: str):
     >>> len(fig.axes)
     1
     """
+    import numpy as np
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(5.5, 5.5))
@@ -95,6 +101,11 @@ def cmd_workspace(args: argparse.Namespace) -> int:
     >>> code, out.getvalue().splitlines()[:2]
     (0, ['azimuth_deg,max_tilt_deg,status', '0,54.0000,unreachable'])
     """
+    import numpy as np
+
+    from ..atomic import save_figure
+    from ..workspace import workspace_boundary
+
     design = args.design
     step = args.azimuth_step_deg
     azimuths = np.radians(np.arange(0.0, 360.0 - 1e-9, step))
