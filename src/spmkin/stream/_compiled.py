@@ -211,3 +211,265 @@ def largest_sigma(cov, out):
                    + b02 * (b01 * b12 - b11 * b02))
         r = min(1.0, max(-1.0, r))
         out[n] = math.sqrt(max(0.0, q + 2.0 * p * math.cos(math.acos(r) / 3.0)))
+
+
+# ------------------------------------------------------------------ bulk CSV tables
+#: column kinds of :func:`table_rows`
+FIXED12, INTEGER, LABEL, G16 = 0, 1, 2, 3
+#: below this magnitude a float's 12-decimal digits fit a double's integer range exactly
+_FIXED_BELOW = 9000.0
+
+
+@inline_kernel
+def _write_fixed12(x, buf, pos):
+    """Write x as ``f"{x:.12f}"`` with trailing zeros (and a trailing point) dropped, and 0
+    for a zero of either sign; NaN is an empty cell. Returns the new position, or -1 when
+    Python must format it (|x| >= 9000, or infinite)."""
+    if x != x:
+        return pos
+    if x == 0.0:
+        buf[pos] = _ZERO
+        return pos + 1
+    a = abs(x)
+    if not a < _FIXED_BELOW:
+        return -1
+    # round-half-even(a * 1e12) on the exact product (Dekker), as %.12f rounds
+    p, err = _two_product(a, 1e12)
+    r = np.rint(p)
+    f = p - r
+    m = np.int64(r)
+    if f == 0.5 and err > 0.0:
+        m += 1
+    elif f == -0.5 and err < 0.0:
+        m -= 1
+    if x < 0:
+        buf[pos] = 45
+        pos += 1
+    ip = m // 1_000_000_000_000
+    fp = m - ip * 1_000_000_000_000
+    if ip >= 1000:
+        buf[pos] = _ZERO + ip // 1000
+        pos += 1
+    if ip >= 100:
+        buf[pos] = _ZERO + (ip // 100) % 10
+        pos += 1
+    if ip >= 10:
+        buf[pos] = _ZERO + (ip // 10) % 10
+        pos += 1
+    buf[pos] = _ZERO + ip % 10
+    pos += 1
+    if fp:
+        buf[pos] = 46
+        pos += 1
+        last = pos + 11
+        for k in range(11, -1, -1):
+            buf[pos + k] = _ZERO + fp % 10
+            fp //= 10
+        while buf[last] == _ZERO:
+            last -= 1
+        pos = last + 1
+    return pos
+
+
+@kernel
+def table_rows(table, kinds, labels, label_len, buf, ends, python):
+    """CSV rows of ``table`` (n, c): column j is written by its kind ``kinds[j]``:
+    :data:`FIXED12` (``%.12f`` without trailing zeros, NaN empty), :data:`INTEGER` (a
+    non-negative integer; negative: empty), :data:`LABEL` (``labels[int(value)]``, of length
+    ``label_len``), :data:`G16` (``%.16g``, NaN empty). ``ends[i]`` is where row i ends in
+    ``buf``; ``python[i]`` is set when row i holds a number Python must format (the row is
+    then left out). Returns the bytes used."""
+    pos = 0
+    digits = np.empty(20, np.int64)
+    for i in range(table.shape[0]):
+        start = pos
+        python[i] = False
+        for j in range(table.shape[1]):
+            if j:
+                buf[pos] = 44
+                pos += 1
+            x = table[i, j]
+            kind = kinds[j]
+            if kind == 0:
+                p = _write_fixed12(x, buf, pos)
+            elif kind == 1:
+                p = pos
+                if x >= 0:
+                    v = np.int64(x)
+                    nd = 0
+                    while True:
+                        digits[nd] = v % 10
+                        v //= 10
+                        nd += 1
+                        if v == 0:
+                            break
+                    for k in range(nd - 1, -1, -1):
+                        buf[p] = _ZERO + digits[k]
+                        p += 1
+            elif kind == 2:
+                s = np.int64(x)
+                p = pos
+                for c in range(label_len[s]):
+                    buf[p] = labels[s, c]
+                    p += 1
+            else:
+                p = _write_number(x, buf, pos, digits)
+            if p < 0:
+                python[i] = True
+                break
+            pos = p
+        if python[i]:
+            pos = start
+        else:
+            buf[pos] = 10
+            pos += 1
+        ends[i] = pos
+    return pos
+
+
+@inline_kernel
+def _is_digit(c):
+    return 48 <= c <= 57
+
+
+@kernel
+def parse_table(data, n_fields, wanted, status_col, status_labels, status_len, ok_code,
+                values, codes, hard):
+    """Parse the rows of ``data`` (uint8: the CSV body after the header, ASCII, one row per
+    ``\\n``, an optional ``\\r`` before it): ``n_fields`` comma-separated fields a row;
+    ``values[i, k]`` the number in field ``wanted[k]`` of row i; ``codes[i]`` the index in
+    ``status_labels`` of field ``status_col`` (when >= 0; a row whose status is not
+    ``ok_code`` gets NaN values and its cells are not read). A number is
+    ``[+-]digits[.digits][(e|E)[+-]digits]``, read exactly (Clinger's fast path: at most 18
+    significant digits and a value ``m * 10**e`` with ``m < 2**53`` and ``|e| <= 22``);
+    one outside that fast path is NaN with ``hard[i, k]`` set (Python reads it). Returns
+    the row count, or ``-(line + 1)`` for the first data line (0-based) with anything else
+    (an empty or odd cell, a quote, a blank line, another field count, an unknown status):
+    the caller's row reader then gives its exact message."""
+    n = 0
+    pos = 0
+    size = data.shape[0]
+    nw = wanted.shape[0]
+    field_of = np.full(n_fields, -1, np.int64)
+    for k in range(nw):
+        field_of[wanted[k]] = k
+    while pos < size:
+        if n >= values.shape[0]:
+            return -(n + 1)
+        # the status first (it decides whether the numbers are read)
+        code = ok_code
+        end = pos
+        while end < size and data[end] != 10:
+            end += 1
+        stop = end
+        if stop > pos and data[stop - 1] == 13:
+            stop -= 1
+        if status_col >= 0:
+            f = 0
+            a = pos
+            while f < status_col and a < stop:
+                if data[a] == 44:
+                    f += 1
+                a += 1
+            b = a
+            while b < stop and data[b] != 44:
+                b += 1
+            code = -1
+            for s in range(status_labels.shape[0]):
+                if status_len[s] == b - a:
+                    same = True
+                    for c in range(b - a):
+                        if data[a + c] != status_labels[s, c]:
+                            same = False
+                            break
+                    if same:
+                        code = s
+                        break
+            if code < 0:
+                return -(n + 1)
+        codes[n] = code
+        f = 0
+        a = pos
+        while True:
+            b = a
+            while b < stop and data[b] != 44:
+                b += 1
+            k = field_of[f] if f < n_fields else -1
+            if f >= n_fields:
+                return -(n + 1)
+            if k >= 0:
+                if code != ok_code:
+                    values[n, k] = math.nan
+                else:
+                    # [+-]digits[.digits][(e|E)[+-]digits]
+                    c = a
+                    neg = False
+                    if c < b and (data[c] == 43 or data[c] == 45):
+                        neg = data[c] == 45
+                        c += 1
+                    m = np.int64(0)
+                    nd = 0  # significant digits kept in m (at most 18: m < 2**63)
+                    dropped = False  # a non-zero digit beyond them
+                    scale = 0  # the value is m * 10**scale
+                    seen = 0
+                    while c < b and _is_digit(data[c]):
+                        seen += 1
+                        d = data[c] - 48
+                        if nd < 18:
+                            if m or d:
+                                m = m * 10 + d
+                                nd += 1
+                        else:
+                            scale += 1
+                            dropped = dropped or d != 0
+                        c += 1
+                    if c < b and data[c] == 46:
+                        c += 1
+                        while c < b and _is_digit(data[c]):
+                            seen += 1
+                            d = data[c] - 48
+                            if nd < 18:
+                                if m or d:
+                                    m = m * 10 + d
+                                    nd += 1
+                                scale -= 1
+                            else:
+                                dropped = dropped or d != 0
+                            c += 1
+                    if seen == 0:
+                        return -(n + 1)
+                    if c < b and (data[c] == 101 or data[c] == 69):
+                        c += 1
+                        eneg = False
+                        if c < b and (data[c] == 43 or data[c] == 45):
+                            eneg = data[c] == 45
+                            c += 1
+                        if not (c < b and _is_digit(data[c])):
+                            return -(n + 1)
+                        ex = 0
+                        while c < b and _is_digit(data[c]):
+                            if ex < 100000:
+                                ex = ex * 10 + (data[c] - 48)
+                            c += 1
+                        scale += -ex if eneg else ex
+                    if c != b:
+                        return -(n + 1)
+                    if m == 0 and not dropped:
+                        v = 0.0
+                    elif dropped or m >= 9007199254740992 or scale > 22 or scale < -22:
+                        v = math.nan
+                        hard[n, k] = True
+                    elif scale >= 0:
+                        v = float(m) * 10.0 ** scale
+                    else:
+                        v = float(m) / 10.0 ** (-scale)
+                    values[n, k] = -v if neg else v
+            f += 1
+            if b >= stop:
+                break
+            a = b + 1
+        if f != n_fields:
+            return -(n + 1)
+        n += 1
+        pos = end + 1
+    return n
