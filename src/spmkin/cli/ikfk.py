@@ -32,13 +32,15 @@ from .orientation import (
     rotations_from_columns,
 )
 from .tables import (
+    COUNT,
+    FIXED,
+    SIGNIFICANT,
+    TEXT,
     Table,
     TableError,
-    float_field,
-    int_field,
+    label_codes,
     read_table,
-    text_field,
-    write_fields,
+    write_table,
 )
 
 
@@ -128,6 +130,15 @@ _LABELS = np.array([Status(c).label if c in {int(s) for s in Status} else ""
                     for c in range(max(int(s) for s in Status) + 1)], dtype=object)
 
 
+#: the labels a status code indexes (a code that is no status: "")
+_KNOWN = tuple(_LABELS.tolist())
+
+
+def _codes(labels) -> np.ndarray:
+    """The status code of each label (the index of :data:`_KNOWN`)."""
+    return label_codes(labels, _KNOWN)
+
+
 def _labels_of(codes) -> np.ndarray:
     return _LABELS[np.asarray(codes, dtype=np.intp)]
 
@@ -200,8 +211,9 @@ def run_ik(args: argparse.Namespace) -> int:
         return str(inverse_kinematics(design, R[position[i]]).reason)
 
     with _open_out(args.output) as out:
-        write_fields(out, list(ALL_SENSORS) + ["status"],
-                     [float_field(joints[:, j]) for j in range(9)] + [text_field(labels)])
+        write_table(out, list(ALL_SENSORS) + ["status"],
+                    [*((FIXED, joints[:, j]) for j in range(9)), (TEXT, _codes(labels))],
+                    _KNOWN)
     _report_unsolved("ik", table, labels, reason_of_row)
     return _finish("ik", table)
 
@@ -268,11 +280,12 @@ def run_fk(args: argparse.Namespace) -> int:
 
         with _open_out(args.output) as out:
             extra = list(COV_FIELDS) if covariance else []
-            write_fields(out, ["sample", *names, "status", "condition", *extra],
-                         [int_field(np.arange(n)),
-                          *(float_field(euler[:, j]) for j in range(len(names))),
-                          text_field(labels), float_field(condition),
-                          *(float_field(six[:, j]) for j in range(len(extra)))])
+            # the covariance (rad^2, of any scale): 16 significant digits, as spmkin stream
+            write_table(out, ["sample", *names, "status", "condition", *extra],
+                        [(COUNT, np.arange(n)),
+                         *((FIXED, euler[:, j]) for j in range(len(names))),
+                         (TEXT, _codes(labels)), (FIXED, condition),
+                         *((SIGNIFICANT, six[:, j]) for j in range(len(extra)))], _KNOWN)
     else:
         count = np.zeros(n, dtype=np.int64)  # the real assembly modes of each input row
         if len(rad):
@@ -306,10 +319,10 @@ def run_fk(args: argparse.Namespace) -> int:
             return ""
 
         with _open_out(args.output) as out:
-            write_fields(out, ["sample", "mode", *names, "status"],
-                         [int_field(sample), int_field(mode),
-                          *(float_field(angles[:, j]) for j in range(len(names))),
-                          text_field(status)])
+            write_table(out, ["sample", "mode", *names, "status"],
+                        [(COUNT, sample), (COUNT, mode),
+                         *((FIXED, angles[:, j]) for j in range(len(names))),
+                         (TEXT, _codes(status))], _KNOWN)
     _report_unsolved("fk", table, labels, reason_of_row)
     return _finish("fk", table)
 

@@ -179,58 +179,47 @@ FAST_MIN_ROWS = 64
 
 def _fast_table(data: bytes | str, columns: Sequence[str], name: str,
                status_column: str | None) -> Table | None:
-    """The table of a regular CSV read in bulk (``numpy.loadtxt``), or None where anything is
-    irregular (then the row reader reads it, with its exact messages): not UTF-8, a quote, a
-    lone CR, a blank line, a row whose field count is not the header's, a cell that is not a
-    finite ASCII number, a status other than ok."""
-    if isinstance(data, bytes):
-        try:
-            text = data.decode("utf-8")
-        except UnicodeDecodeError:
+    """The table of a regular CSV read in bulk (:func:`spmkin.stream.csvio.parse_table`,
+    compiled), or None where anything is irregular (then the row reader reads it, with its
+    exact messages): not UTF-8, a quote, a lone CR, a blank line, a row whose field count is
+    not the header's, a cell that is not a plain finite ASCII number, a status that is not a
+    label of :class:`~spmkin.status.Status`."""
+    from ..stream.csvio import parse_table  # the compiled reader (numba)
+
+    if isinstance(data, str):
+        if data.startswith("\ufeff"):  # as the row reader: a BOM is dropped from bytes only
             return None
-        if text.startswith("\ufeff"):  # as the row reader: a BOM is dropped from bytes only
-            text = text[1:]
-    else:
-        text = data
-    if not text.isascii() or '"' in text:
+        data = data.encode("utf-8")
+    elif data.startswith(b"\xef\xbb\xbf"):
+        data = data[3:]
+    if not data.isascii() or b'"' in data:
         return None
-    if "\r" in text:
-        if text.count("\r") != text.count("\r\n"):
-            return None
-        text = text.replace("\r\n", "\n")
-    end = text.find("\n")
+    if b"\r" in data and data.count(b"\r") != data.count(b"\r\n"):
+        return None
+    end = data.find(b"\n")
     if end < 0:
         return None
-    body = text[end + 1:]
-    if body.endswith("\n"):
+    body = data[end + 1:]
+    if body.endswith(b"\n"):
         body = body[:-1]
-    if not body or body.startswith("\n") or "\n\n" in body:
+    if not body:
         return None
-    n_rows = body.count("\n") + 1
+    n_rows = body.count(b"\n") + 1
     if n_rows < FAST_MIN_ROWS:
         return None
-    header = next(csv.reader([text[:end]]))
+    header = next(csv.reader([data[:end].decode("ascii").rstrip("\r")]))
     index, status_index = _header(header, columns, name, status_column)
-    raw = np.frombuffer(body.encode("ascii"), dtype=np.uint8)
-    newlines = np.flatnonzero(raw == 10)
-    commas = np.flatnonzero(raw == 44)
-    per_line = np.bincount(np.searchsorted(newlines, commas), minlength=n_rows)
-    if per_line.size != n_rows or np.any(per_line != len(header) - 1):
+    got = parse_table(body, len(header), index, status_index, _STATUS_LABELS)
+    if got.stop is not None:
         return None
-    try:
-        if status_index is not None:
-            status = np.loadtxt(io.StringIO(body), delimiter=",", comments=None,
-                                usecols=(status_index,), dtype=str, ndmin=1, quotechar=None)
-            if not np.all(np.char.strip(status) == "ok"):
-                return None
-        values = np.loadtxt(io.StringIO(body), delimiter=",", comments=None,
-                            usecols=tuple(index), dtype=float, ndmin=2, quotechar=None)
-    except ValueError:
-        return None
-    if values.shape != (n_rows, len(columns)) or not np.isfinite(values).all():
-        return None
-    return Table(tuple(columns), values, np.arange(2, n_rows + 2),
-                 None, ["ok"] * n_rows if status_index is not None else None)
+    status = None
+    if status_index is not None:
+        status = np.asarray(_STATUS_LABELS, dtype=object)[got.codes].tolist()
+    return Table(tuple(columns), got.values, np.arange(2, n_rows + 2), None, status)
+
+
+#: the labels a status column may hold
+_STATUS_LABELS = tuple(s.label for s in Status)
 
 
 def _header(header: list[str], columns: Sequence[str], name: str,
@@ -492,3 +481,69 @@ def write_fields(stream: IO[str], header: Sequence[str], fields) -> int:
     allk = np.concatenate(keeps, axis=1)
     stream.write(allc[allk].tobytes().decode("ascii"))
     return n
+
+
+# ------------------------------------------------------------------ compiled output
+#: the column kinds of :func:`write_table` (see :mod:`spmkin.stream.csvio`): an angle or a
+#: ratio with 12 decimals (:func:`format_number`), a count, a status label, and a number of
+#: any scale with 16 significant digits (``%.16g``: a covariance in rad^2)
+FIXED, COUNT, TEXT, SIGNIFICANT = 0, 1, 2, 3
+
+
+def _python_cell(value: float, kind: int, labels: Sequence[str]) -> str:
+    if kind == FIXED:
+        return format_number(value)
+    if kind == COUNT:
+        return str(int(value)) if value >= 0 else ""
+    if kind == TEXT:
+        return labels[int(value)]
+    return "" if math.isnan(value) else f"{value:.16g}"
+
+
+def write_table(stream: IO[str], header: Sequence[str], columns: Sequence[tuple[int, object]],
+                labels: Sequence[str] = ()) -> int:
+    """Write a header and the rows of ``columns``, each ``(kind, values)`` of one length: a
+    :data:`FIXED` column as :func:`format_number` (the text of :func:`write_rows`), a
+    :data:`COUNT` column as integers (negative: empty), a :data:`TEXT` column as the
+    ``labels`` its values index, a :data:`SIGNIFICANT` column as ``%.16g`` (NaN: empty), in
+    one compiled pass (:func:`spmkin.stream.csvio.format_table`). Returns the row count.
+
+    Examples
+    --------
+    >>> import io
+    >>> out = io.StringIO()
+    >>> write_table(out, ["psi", "status", "cov"], [(FIXED, [10.5, np.nan, 12345.5]),
+    ...                                             (TEXT, [0, 1, 0]),
+    ...                                             (SIGNIFICANT, [1.25e-7, np.nan, 0.0])],
+    ...             ["ok", "unreachable"])
+    3
+    >>> print(out.getvalue(), end="")
+    psi,status,cov
+    10.5,ok,1.25e-07
+    ,unreachable,
+    12345.5,ok,0
+    """
+    from ..stream.csvio import format_table  # the compiled writer (numba)
+
+    csv.writer(stream, lineterminator="\n").writerow(header)
+    kinds = [int(k) for k, _ in columns]
+    table = np.column_stack([np.asarray(v, dtype=float).reshape(-1) for _, v in columns])
+
+    def python(i: int) -> str:
+        return ",".join(_python_cell(float(v), k, labels)
+                        for v, k in zip(table[i], kinds, strict=True)) + "\n"
+
+    stream.write(format_table(table, kinds, labels, python).decode("ascii"))
+    return len(table)
+
+
+def label_codes(labels, known: Sequence[str]) -> np.ndarray:
+    """The index in ``known`` of each label (an unknown one raises KeyError).
+
+    Examples
+    --------
+    >>> label_codes(["ok", "unreachable", "ok"], ("ok", "unreachable")).tolist()
+    [0, 1, 0]
+    """
+    index = {s: i for i, s in enumerate(known)}
+    return np.fromiter((index[s] for s in labels), dtype=np.int64, count=len(labels))

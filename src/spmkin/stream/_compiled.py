@@ -3,9 +3,15 @@ of 3x3 covariances.
 
 Number format: C's ``%.16g`` exactly (16 significant digits, correctly rounded, trailing zeros
 dropped, fixed notation for decimal exponents -4..15, else ``d.ddde-XX``), NaN as an empty
-cell. The digits are ``round(|x| 10^k)`` for an exact power of ten ``10^k`` (k <= 22), computed
-exactly with Dekker's two-product. Numbers outside 1e-7 <= |x| < 1e15 (or infinite) are left
-to Python: their row is flagged.
+cell. The digits are ``round(|x| 10^k)``: for an exact power of ten ``10^k`` (k <= 22, |x| >=
+1e-7) computed exactly with Dekker's two-product; for 22 < k <= 44 (1e-28 <= |x| < 1e-7) as
+``(x 1e22) 10^(k-22)``, exact but for a term of a relative 1e-32, which can change a digit only
+when the exact product lies within about 2e-16 of a rounding tie (no product is a tie there).
+Numbers outside 1e-28 <= |x| < 1e15 (or infinite) are left to Python: their row is flagged.
+
+Bulk tables (:mod:`spmkin.stream.csvio`): :func:`table_rows` writes rows of numbers as
+``%.12f`` trimmed, ``%.16g``, integers and labels; :func:`parse_table` reads the numbers of
+CSV rows exactly (Clinger's fast path).
 """
 
 from __future__ import annotations
@@ -34,9 +40,22 @@ def _two_product(a, b):
 
 
 @inline_kernel
+def _scaled(a, k):
+    """p + err == a * 10**k: exactly for k <= 22 (10**k exact), and for 22 < k <= 44 up to
+    a relative 1e-32 (a * 1e22 exactly, then times the exact 10**(k - 22))."""
+    if k <= 22:
+        return _two_product(a, 10.0 ** k)
+    p1, e1 = _two_product(a, 1e22)
+    scale = 10.0 ** (k - 22)
+    p, err = _two_product(p1, scale)
+    return p, err + e1 * scale
+
+
+@inline_kernel
 def _round_scaled(a, k):
-    """round-half-even(a * 10**k) for 0 <= k <= 22 (10**k exact), computed exactly."""
-    p, err = _two_product(a, 10.0 ** k)
+    """round-half-even(a * 10**k) for 0 <= k <= 44 (see :func:`_scaled`; for k > 22 no
+    product is a tie, so the 1e-32 cannot change a rounding)."""
+    p, err = _scaled(a, k)
     mi = np.int64(math.floor(p))
     frac = (p - mi) + err
     if frac > 0.5:
@@ -47,6 +66,8 @@ def _round_scaled(a, k):
         mi += mi & 1
     elif frac < -0.5:
         mi -= 1
+        if frac < -1.5:  # (only for k > 22: err then reaches 2)
+            mi -= 1
     elif frac == -0.5:
         mi -= mi & 1
     return mi
@@ -58,8 +79,8 @@ _HIGH = 10_000_000_000_000_000
 
 @inline_kernel
 def _below(a, k):
-    """a * 10**k < 1e15 exactly."""
-    p, err = _two_product(a, 10.0 ** k)
+    """a * 10**k < 1e15 (exactly for k <= 22)."""
+    p, err = _scaled(a, k)
     return p < 1e15 or (p == 1e15 and err < 0.0)
 
 
@@ -76,13 +97,13 @@ def _write_number(x, buf, pos, digits):
         buf[pos] = _ZERO
         return pos + 1
     a = abs(x)
-    if not (1e-7 <= a < 1e15):
+    if not (1e-28 <= a < 1e15):
         return -1
     e = int(math.floor(math.log10(a)))
     m = np.int64(0)
     for _ in range(3):  # log10 may be one off near a power of ten
         k = 15 - e
-        if k < 0 or k > 22:
+        if k < 0 or k > 44:
             return -1
         m = _round_scaled(a, k)
         if m >= _HIGH:
@@ -90,7 +111,7 @@ def _write_number(x, buf, pos, digits):
         elif m < _LOW:
             e -= 1
         else:
-            if m == _LOW and k < 22 and _below(a, k):
+            if m == _LOW and k < 44 and _below(a, k):
                 # rounded up to 1e15 from below: the exponent is one less, unless its 16
                 # digits round up to 1e16 again (then 1e15 at this exponent is right)
                 m2 = _round_scaled(a, k + 1)

@@ -101,7 +101,7 @@ def format_table(table: np.ndarray, kinds: Sequence[int], labels: Sequence[str] 
                  python: Callable[[int], str] | None = None) -> bytes:
     """The CSV rows (one ``\\n`` each, no header) of ``table`` (n, c), column j written as
     ``kinds[j]`` says (a :data:`LABEL` column holds label indices); a row the kernel cannot
-    write (a :data:`FIXED12` number of 9000 or more, a :data:`G16` number outside 1e-7 to
+    write (a :data:`FIXED12` number of 9000 or more, a :data:`G16` number outside 1e-28 to
     1e15) is ``python(i)``, the text of row i with its newline (required when such a row
     may occur).
 
