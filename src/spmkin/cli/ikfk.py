@@ -111,15 +111,15 @@ def units_hint(values: np.ndarray) -> str:
     return ""
 
 
-def _report_unsolved(command: str, table: Table, labels: np.ndarray, reason_of_row) -> None:
-    """One line on stderr when some rows were not solved: how many, and the first one (with a
-    hint when the file's angles look like radians). ``reason_of_row(i)`` is the reason of
-    row ``i`` ("" for its label)."""
-    bad = np.flatnonzero(labels != "ok")
+def _report_unsolved(command: str, table: Table, codes: np.ndarray, reason_of_row) -> None:
+    """One line on stderr when some rows were not solved (their status ``codes`` not ok): how
+    many, and the first one (with a hint when the file's angles look like radians).
+    ``reason_of_row(i)`` is the reason of row ``i`` ("" for its label)."""
+    bad = np.flatnonzero(codes != int(Status.OK))
     if bad.size:
         i = int(bad[0])
-        why = reason_of_row(i) or labels[i]
-        print(f"spmkin {command}: {bad.size} of {labels.size} row(s) not solved (see the "
+        why = reason_of_row(i) or _KNOWN[codes[i]]
+        print(f"spmkin {command}: {bad.size} of {codes.size} row(s) not solved (see the "
               f"status column); first: line {table.lines[i]}: {why}"
               f"{units_hint(table.values)}", file=sys.stderr)
 
@@ -134,27 +134,19 @@ _LABELS = np.array([Status(c).label if c in {int(s) for s in Status} else ""
 _KNOWN = tuple(_LABELS.tolist())
 
 
-def _codes(labels) -> np.ndarray:
-    """The status code of each label (the index of :data:`_KNOWN`)."""
-    return label_codes(labels, _KNOWN)
-
-
-def _labels_of(codes) -> np.ndarray:
-    return _LABELS[np.asarray(codes, dtype=np.intp)]
-
-
-def _input_labels(table: Table) -> np.ndarray:
+def _input_codes(table: Table) -> np.ndarray:
+    """The status code of each input row (ok where the input has no status column)."""
     n = len(table.values)
     if table.status is None:
-        return np.full(n, "ok", dtype=object)
-    return np.array(table.status, dtype=object).reshape(n)
+        return np.full(n, int(Status.OK), dtype=np.int64)
+    if table.codes is not None:
+        return table.codes.copy()
+    return label_codes(table.status, _KNOWN)
 
 
 def _carried(table: Table) -> np.ndarray:
     """The rows to solve: those whose input status (if any) is ok."""
-    if table.status is None:
-        return np.ones(len(table.values), bool)
-    return _input_labels(table) == "ok"
+    return _input_codes(table) == int(Status.OK)
 
 
 def run_ik(args: argparse.Namespace) -> int:
@@ -183,7 +175,7 @@ def run_ik(args: argparse.Namespace) -> int:
                            status_column="status")
     n = len(table.values)
     solve = _carried(table)
-    labels = _input_labels(table)
+    codes = _input_codes(table)
     joints = np.full((n, 9), np.nan)
     rows = np.flatnonzero(solve)
     if rows.size:
@@ -199,7 +191,7 @@ def run_ik(args: argparse.Namespace) -> int:
             # solved row before it (the first as it is), as ContinuousIK.path does for theta1
             readings[:, :3] = unwrap_turns(readings[:, :3])
         joints[rows[ok]] = np.degrees(readings[ok])
-        labels[rows] = _labels_of(sol.status)
+        codes[rows] = sol.status
     position = np.full(n, -1)
     position[rows] = np.arange(rows.size)
 
@@ -212,9 +204,9 @@ def run_ik(args: argparse.Namespace) -> int:
 
     with _open_out(args.output) as out:
         write_table(out, list(ALL_SENSORS) + ["status"],
-                    [*((FIXED, joints[:, j]) for j in range(9)), (TEXT, _codes(labels))],
+                    [*((FIXED, joints[:, j]) for j in range(9)), (TEXT, codes)],
                     _KNOWN)
-    _report_unsolved("ik", table, labels, reason_of_row)
+    _report_unsolved("ik", table, codes, reason_of_row)
     return _finish("ik", table)
 
 
@@ -252,7 +244,7 @@ def run_fk(args: argparse.Namespace) -> int:
         table = read_table(fh, columns, _name(args.input), status_column="status")
     n = len(table.values)
     solve = _carried(table)
-    labels = _input_labels(table)
+    codes = _input_codes(table)
     rows_in = np.flatnonzero(solve)
     position = np.full(n, -1)
     position[rows_in] = np.arange(rows_in.size)
@@ -269,9 +261,10 @@ def run_fk(args: argparse.Namespace) -> int:
             ok = sol.ok
             if ok.any():
                 euler[rows_in[ok]] = columns_from_rotations(sol.R[ok], orientation)
-                six[rows_in[ok]] = covariance_six(sol.covariance[ok])
+                if covariance:
+                    six[rows_in[ok]] = covariance_six(sol.covariance[ok])
             condition[rows_in] = sol.condition
-            labels[rows_in] = _labels_of(sol.status)
+            codes[rows_in] = sol.status
             if not ok.all():
                 reason = np.asarray(sol.reason, dtype=object).reshape(-1)
 
@@ -284,7 +277,7 @@ def run_fk(args: argparse.Namespace) -> int:
             write_table(out, ["sample", *names, "status", "condition", *extra],
                         [(COUNT, np.arange(n)),
                          *((FIXED, euler[:, j]) for j in range(len(names))),
-                         (TEXT, _codes(labels)), (FIXED, condition),
+                         (TEXT, codes), (FIXED, condition),
                          *((SIGNIFICANT, six[:, j]) for j in range(len(extra)))], _KNOWN)
     else:
         count = np.zeros(n, dtype=np.int64)  # the real assembly modes of each input row
@@ -295,12 +288,12 @@ def run_fk(args: argparse.Namespace) -> int:
             valid = np.asarray(fk.valid)
             count[rows_in] = valid.sum(axis=1)
             none = rows_in[count[rows_in] == 0]
-            labels[none] = "unreachable"
+            codes[none] = int(Status.UNREACHABLE)
             e = columns_from_rotations(fk.R[valid], orientation)  # by row, then by mode
-            mode_labels = _labels_of(mode_status[valid])
+            mode_codes = mode_status[valid]
         else:
             e = np.zeros((0, len(names)))
-            mode_labels = np.zeros(0, dtype=object)
+            mode_codes = np.zeros(0, dtype=np.int64)
         # one output row per mode, or one row with an empty mode where there is none
         per_row = np.maximum(count, 1)
         sample = np.repeat(np.arange(n), per_row)
@@ -310,8 +303,8 @@ def run_fk(args: argparse.Namespace) -> int:
         mode = np.where(has, mode, -1)
         angles = np.full((sample.size, len(names)), np.nan)
         angles[has] = e
-        status = labels[sample].copy()
-        status[has] = mode_labels
+        status = codes[sample]
+        status[has] = mode_codes
 
         def reason_of_row(i: int) -> str:
             if position[i] >= 0 and count[i] == 0:
@@ -322,8 +315,8 @@ def run_fk(args: argparse.Namespace) -> int:
             write_table(out, ["sample", "mode", *names, "status"],
                         [(COUNT, sample), (COUNT, mode),
                          *((FIXED, angles[:, j]) for j in range(len(names))),
-                         (TEXT, _codes(status))], _KNOWN)
-    _report_unsolved("fk", table, labels, reason_of_row)
+                         (TEXT, status)], _KNOWN)
+    _report_unsolved("fk", table, codes, reason_of_row)
     return _finish("fk", table)
 
 

@@ -37,7 +37,8 @@ class Table:
     ``values`` is (n, len(columns)) in the order of ``columns``; ``lines`` the file line of
     each row; ``error`` the first malformed row (rows before it are kept), or None;
     ``status`` the status label of each row when the input has a status column (rows not
-    ``ok`` hold NaN), else None.
+    ``ok`` hold NaN), else None; ``codes`` the same statuses as :class:`Status` codes, when
+    the bulk reader read them (else None: derive them from ``status``).
 
     Examples
     --------
@@ -53,6 +54,7 @@ class Table:
     lines: np.ndarray
     error: TableError | None = None
     status: list[str] | None = None
+    codes: np.ndarray | None = None
 
 
 def _text_lines(stream: IO[bytes] | IO[str], name: str, failure: list) -> Iterator[str]:
@@ -212,14 +214,16 @@ def _fast_table(data: bytes | str, columns: Sequence[str], name: str,
     got = parse_table(body, len(header), index, status_index, _STATUS_LABELS)
     if got.stop is not None:
         return None
-    status = None
+    status = codes = None
     if status_index is not None:
         status = np.asarray(_STATUS_LABELS, dtype=object)[got.codes].tolist()
-    return Table(tuple(columns), got.values, np.arange(2, n_rows + 2), None, status)
+        codes = _STATUS_CODES[got.codes]
+    return Table(tuple(columns), got.values, np.arange(2, n_rows + 2), None, status, codes)
 
 
-#: the labels a status column may hold
+#: the labels a status column may hold, and their status codes
 _STATUS_LABELS = tuple(s.label for s in Status)
+_STATUS_CODES = np.array([int(s) for s in Status], dtype=np.int64)
 
 
 def _header(header: list[str], columns: Sequence[str], name: str,
@@ -527,13 +531,21 @@ def write_table(stream: IO[str], header: Sequence[str], columns: Sequence[tuple[
 
     csv.writer(stream, lineterminator="\n").writerow(header)
     kinds = [int(k) for k, _ in columns]
+    if not columns:
+        return 0
     table = np.column_stack([np.asarray(v, dtype=float).reshape(-1) for _, v in columns])
 
     def python(i: int) -> str:
         return ",".join(_python_cell(float(v), k, labels)
                         for v, k in zip(table[i], kinds, strict=True)) + "\n"
 
-    stream.write(format_table(table, kinds, labels, python).decode("ascii"))
+    text = format_table(table, kinds, labels, python)
+    binary = getattr(stream, "buffer", None)
+    if binary is not None:  # a text file: its bytes directly (the text flushed first)
+        stream.flush()
+        binary.write(text)
+    else:
+        stream.write(text.decode("ascii"))
     return len(table)
 
 

@@ -39,14 +39,18 @@ def _two_product(a, b):
     return p, err
 
 
+#: the exact powers of ten 10**0 .. 10**22 (a table: no pow() per number)
+_POW10 = np.array([float(10**k) for k in range(23)])
+
+
 @inline_kernel
 def _scaled(a, k):
     """p + err == a * 10**k: exactly for k <= 22 (10**k exact), and for 22 < k <= 44 up to
     a relative 1e-32 (a * 1e22 exactly, then times the exact 10**(k - 22))."""
     if k <= 22:
-        return _two_product(a, 10.0 ** k)
+        return _two_product(a, _POW10[k])
     p1, e1 = _two_product(a, 1e22)
-    scale = 10.0 ** (k - 22)
+    scale = _POW10[k - 22]
     p, err = _two_product(p1, scale)
     return p, err + e1 * scale
 
@@ -241,6 +245,11 @@ FIXED12, INTEGER, LABEL, G16 = 0, 1, 2, 3
 _FIXED_BELOW = 9000.0
 
 
+#: the ASCII digits of 00 .. 99, two bytes each
+_PAIRS = np.array([
+    48 + (k // 10 if j == 0 else k % 10) for k in range(100) for j in range(2)], dtype=np.uint8)
+
+
 @inline_kernel
 def _write_fixed12(x, buf, pos):
     """Write x as ``f"{x:.12f}"`` with trailing zeros (and a trailing point) dropped, and 0
@@ -282,10 +291,13 @@ def _write_fixed12(x, buf, pos):
     if fp:
         buf[pos] = 46
         pos += 1
+        for k in range(10, -1, -2):  # two digits at a time
+            q = fp // 100
+            d = fp - q * 100
+            buf[pos + k] = _PAIRS[2 * d]
+            buf[pos + k + 1] = _PAIRS[2 * d + 1]
+            fp = q
         last = pos + 11
-        for k in range(11, -1, -1):
-            buf[pos + k] = _ZERO + fp % 10
-            fp //= 10
         while buf[last] == _ZERO:
             last -= 1
         pos = last + 1
@@ -481,9 +493,9 @@ def parse_table(data, n_fields, wanted, status_col, status_labels, status_len, o
                         v = math.nan
                         hard[n, k] = True
                     elif scale >= 0:
-                        v = float(m) * 10.0 ** scale
+                        v = float(m) * _POW10[scale]
                     else:
-                        v = float(m) / 10.0 ** (-scale)
+                        v = float(m) / _POW10[-scale]
                     values[n, k] = -v if neg else v
             f += 1
             if b >= stop:
