@@ -149,6 +149,40 @@ def _carried(table: Table) -> np.ndarray:
     return _input_codes(table) == int(Status.OK)
 
 
+#: The largest angle (deg) of an input file: beyond it a double no longer pins the angle
+#: modulo 360 deg (its spacing is 1.9e-9 deg at 1e7 deg, and 360 deg from about 4e18), so
+#: such a row is bad-input, not solved (a motor angle that turned 27 000 times is still read)
+MAX_ANGLE_DEG = 1e7
+
+
+def _huge_rows(values: np.ndarray, degrees: bool = True) -> np.ndarray:
+    """The rows with an angle beyond :data:`MAX_ANGLE_DEG` (none when the columns are not
+    angles).
+
+    Examples
+    --------
+    >>> _huge_rows(np.array([[10.0, 1e308], [720.0, -30.0], [np.nan, 0.0]])).tolist()
+    [True, False, False]
+    """
+    if not degrees or not len(values):
+        return np.zeros(len(values), dtype=bool)
+    with np.errstate(invalid="ignore"):
+        return (np.abs(values) > MAX_ANGLE_DEG).any(axis=1)
+
+
+def _or_huge(table: Table, huge: np.ndarray, reason_of_row):
+    """``reason_of_row`` with the reason of a row of :func:`_huge_rows`."""
+    def reason(i: int) -> str:
+        if huge[i]:
+            j = int(np.argmax(np.abs(table.values[i]) > MAX_ANGLE_DEG))
+            return (f"bad-input: column {table.columns[j]} = {table.values[i, j]:g} deg, "
+                    f"expected |angle| <= {MAX_ANGLE_DEG:g} deg (beyond it the angle modulo "
+                    "360 deg is lost to rounding)")
+        return reason_of_row(i)
+
+    return reason
+
+
 def run_ik(args: argparse.Namespace) -> int:
     """Run ``spmkin ik`` (see :func:`spmkin.cli.kinematics.cmd_ik`).
 
@@ -176,6 +210,9 @@ def run_ik(args: argparse.Namespace) -> int:
     n = len(table.values)
     solve = _carried(table)
     codes = _input_codes(table)
+    huge = _huge_rows(table.values, orientation in ("zxz-deg", "rpy-deg"))
+    solve &= ~huge
+    codes[huge] = int(Status.BAD_INPUT)
     joints = np.full((n, 9), np.nan)
     rows = np.flatnonzero(solve)
     if rows.size:
@@ -206,7 +243,7 @@ def run_ik(args: argparse.Namespace) -> int:
         write_table(out, list(ALL_SENSORS) + ["status"],
                     [*((FIXED, joints[:, j]) for j in range(9)), (TEXT, codes)],
                     _KNOWN)
-    _report_unsolved("ik", table, codes, reason_of_row)
+    _report_unsolved("ik", table, codes, _or_huge(table, huge, reason_of_row))
     return _finish("ik", table)
 
 
@@ -245,6 +282,9 @@ def run_fk(args: argparse.Namespace) -> int:
     n = len(table.values)
     solve = _carried(table)
     codes = _input_codes(table)
+    huge = _huge_rows(table.values)
+    solve &= ~huge
+    codes[huge] = int(Status.BAD_INPUT)
     rows_in = np.flatnonzero(solve)
     position = np.full(n, -1)
     position[rows_in] = np.arange(rows_in.size)
@@ -316,7 +356,7 @@ def run_fk(args: argparse.Namespace) -> int:
                         [(COUNT, sample), (COUNT, mode),
                          *((FIXED, angles[:, j]) for j in range(len(names))),
                          (TEXT, status)], _KNOWN)
-    _report_unsolved("fk", table, codes, reason_of_row)
+    _report_unsolved("fk", table, codes, _or_huge(table, huge, reason_of_row))
     return _finish("fk", table)
 
 

@@ -113,6 +113,9 @@ def cmd_stream(args: argparse.Namespace) -> int:
     idle = _positive(args.idle_timeout, "--idle-timeout", "s")
     if args.rate is not None and not args.replay:
         raise OptionError("--rate: only with --replay")
+    if args.idle_timeout is not None and not args.udp:
+        raise OptionError("--idle-timeout: only with --udp (a file or standard input ends "
+                          "at its end)")
     try:
         design = Design.from_spec(args.design)
     except SpmkinError as exc:
@@ -287,7 +290,7 @@ def _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle, bag=None,
     from ..stream.loop import LatencyHistogram, StopGuard, run_stream
     from ..stream.parse import LineParser
     from ..stream.sinks import RecordWriter
-    from ..stream.sources import fd_batches, replay_batches, udp_batches
+    from ..stream.sources import MAX_REPLAY_GAP, fd_batches, replay_batches, udp_batches
 
     writers: list[Any] = []
     if stream is not None or udp_out is not None:
@@ -321,7 +324,12 @@ def _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle, bag=None,
         if args.mcap_in:
             batches = joint_state_batches(args.mcap_in, args.topic or "/joint_states")
         elif args.replay:
-            batches = replay_batches(fh, rate, sensors)
+            def on_gap(line: int, step: float) -> None:
+                print(f"spmkin stream: --replay: t steps by {step:g} s at line {line}: "
+                      f"replayed after {MAX_REPLAY_GAP:g} s (every gap over "
+                      f"{MAX_REPLAY_GAP:g} s is shortened to it)", file=sys.stderr, flush=True)
+
+            batches = replay_batches(fh, rate, sensors, on_gap)
         elif sock is not None:
             batches = udp_batches(sock, idle, args.busy_poll)
         elif fh is not None:
@@ -413,7 +421,9 @@ def add_commands(sub, design_help: str) -> None:
                    help="with --udp: stop after this many seconds without data (s, > 0; "
                    "default: never)")
     p.add_argument("--replay", metavar="LOG",
-                   help="replay a recorded log file of sample lines (default: off)")
+                   help="replay a recorded log file of sample lines at its own pace (its t "
+                   "column, s; a gap of t over 1 s is replayed as 1 s, noted on stderr) or at "
+                   "--rate (default: off)")
     p.add_argument("--rate", type=_number,
                    help="with --replay: samples per second (samples/s, > 0; default: the "
                    "log's own pace, from its t column in seconds)")

@@ -47,8 +47,9 @@ def boundary_lines(b: WorkspaceBoundary) -> list[str]:
 
     Examples
     --------
-    >>> import spmkin
-    >>> b = workspace_boundary(spmkin.Design.preset("orbita3d"), azimuths=np.radians([0.0]))
+    >>> import numpy as np, spmkin
+    >>> b = spmkin.workspace_boundary(spmkin.Design.preset("orbita3d"),
+    ...                               azimuths=np.radians([0.0]))
     >>> boundary_lines(b)
     ['azimuth_deg,max_tilt_deg,status', '0,69.0948,unreachable']
     """
@@ -64,9 +65,9 @@ def boundary_figure(b: WorkspaceBoundary, title: str):
 
     Examples
     --------
-    >>> import spmkin
-    >>> b = workspace_boundary(spmkin.Design.preset("orbita3d"),
-    ...                        azimuths=np.radians([0.0, 120.0, 240.0]))
+    >>> import numpy as np, spmkin
+    >>> b = spmkin.workspace_boundary(spmkin.Design.preset("orbita3d"),
+    ...                               azimuths=np.radians([0.0, 120.0, 240.0]))
     >>> fig = boundary_figure(b, "orbita3d")
     >>> len(fig.axes)
     1

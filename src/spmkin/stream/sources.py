@@ -221,10 +221,18 @@ def capped_lines(fh, cap: int = MAX_LINE_BYTES) -> Iterator[bytes]:
         yield line
 
 
-def replay_batches(fh, rate: float | None, sensors) -> Batches:
+#: The longest pause (s) of a replay at the log's own pace: a longer gap in its t column (a
+#: pause in the recording, or t in another unit) is replayed as this long, and noted.
+MAX_REPLAY_GAP = 1.0
+
+
+def replay_batches(fh, rate: float | None, sensors, on_gap=None,
+                   max_gap: float = MAX_REPLAY_GAP) -> Batches:
     """A recorded log (binary file), line by line, at ``rate`` samples per second or, without
     a rate, at its original pace (from its t column, seconds; a line without a readable t is
-    sent at once).
+    sent at once). At its own pace, a step of t longer than ``max_gap`` seconds is replayed
+    as ``max_gap`` (the log is not waited for silently): ``on_gap(line, step)`` is called at
+    the first such step (``line`` counts from 1).
 
     Examples
     --------
@@ -233,10 +241,19 @@ def replay_batches(fh, rate: float | None, sensors) -> Batches:
     >>> [lines for lines, _ in replay_batches(log, rate=1000.0, sensors=("theta1A", "theta1B",
     ...                                                                 "theta1C"))]
     [[b't,theta1A,theta1B,theta1C'], [b'0,1,2,3'], [b'0.01,1,2,3']]
+    >>> gap = io.BytesIO(b"0,1,2,3\\n1e6,1,2,3\\n")
+    >>> got = []
+    >>> _ = list(replay_batches(gap, None, ("theta1A", "theta1B", "theta1C"),
+    ...                         on_gap=lambda line, step: got.append((line, step)),
+    ...                         max_gap=0.01))
+    >>> got
+    [(2, 1000000.0)]
     """
     timing = LineParser(sensors)
     start = time.perf_counter()
     t0 = None
+    t_prev = None
+    noted = False
     for i, line in enumerate(capped_lines(fh)):
         if rate:
             due = start + i / rate
@@ -250,6 +267,12 @@ def replay_batches(fh, rate: float | None, sensors) -> Batches:
                 due = time.perf_counter()
             else:
                 t0 = t if t0 is None else t0
+                if t_prev is not None and t - t_prev > max_gap:
+                    if on_gap is not None and not noted:
+                        on_gap(i + 1, t - t_prev)
+                    noted = True
+                    start -= (t - t_prev) - max_gap  # the rest of the log moves up
+                t_prev = t
                 due = start + (t - t0)
         while (wait := due - time.perf_counter()) > 0:
             time.sleep(min(wait, 0.01) if wait > 2e-3 else 0)
