@@ -139,6 +139,7 @@ def read_log(path: str, sensors=None) -> tuple[tuple[str, ...], np.ndarray]:
     Examples
     --------
     >>> import os, tempfile
+    >>> import numpy as np
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     path = os.path.join(tmp, "log.csv")
     ...     with open(path, "w") as fh:
