@@ -222,19 +222,26 @@ def finite_float(text: str) -> float:
 
 
 def float_in(lo: float, hi: float, *, lo_open: bool = True,
-             hi_open: bool = False) -> Callable[[str], float]:
-    """A finite float in ``(lo, hi]`` (by default; the ends' openness can be chosen).
+             hi_open: bool = False, unit: str = "") -> Callable[[str], float]:
+    """A finite float in ``(lo, hi]`` (by default; the ends' openness can be chosen); the
+    message of a value outside names the ``unit`` when given.
 
     Examples
     --------
     >>> float_in(0, 180)("0.04")
     0.04
+    >>> try:
+    ...     float_in(0, 180, unit="deg")("181")
+    ... except argparse.ArgumentTypeError as exc:
+    ...     print(exc)
+    expected a number in (0, 180] (deg), got '181'
     """
     def convert(text: str) -> float:
         value = finite_float(text)
         if value < lo or value > hi or (lo_open and value == lo) or (hi_open and value == hi):
             interval = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
-            reject(f"expected a number in {interval}, got {text!r}")
+            reject(f"expected a number in {interval}{f' ({unit})' if unit else ''}, "
+                   f"got {text!r}")
         return value
 
     convert.__name__ = "number"
@@ -546,7 +553,64 @@ def add_orientation_option(p, what: str) -> None:
                    "order) or matrix (r11..r33), named in the header (default %(default)s)")
 
 
-__all__ = ["PRESET_NAMES", "ORIENTATION_COLUMNS", "WARMUP_GROUPS", "SWEEP_PER_LEG", "Parser",
+# ------------------------------------------------------------------ shared options
+# One definition per concept, used by every subcommand that has it (the help and the check
+# of --sigma-deg, --design and -o cannot drift apart between commands).
+
+#: The smallest sensor noise (deg) a solver accepts: 1e-12 rad (the trackers' and the
+#: estimator's bound); the largest is 180 deg.
+SIGMA_MIN_DEG = math.degrees(1e-12)
+
+
+def add_sigma_option(p, help: str = "sensor noise, 1-sigma (deg)", *,
+                     default: float | None = 0.04, zero: bool = False) -> None:
+    """Add ``--sigma-deg`` (deg) to the subparser ``p``: a number in [:data:`SIGMA_MIN_DEG`,
+    180], or in [0, 180] with ``zero`` (a noise-free simulation).
+
+    Examples
+    --------
+    >>> p = Parser(prog="x")
+    >>> add_sigma_option(p)
+    >>> p.parse_args(["--sigma-deg", "0.1"]).sigma_deg, p.parse_args([]).sigma_deg
+    (0.1, 0.04)
+    """
+    p.add_argument("--sigma-deg", metavar="DEG", default=default, help=help,
+                   type=float_in(0.0 if zero else SIGMA_MIN_DEG, 180.0, lo_open=False,
+                                 unit="deg"))
+
+
+def add_design_option(p, help: str, *, default: str | None = "haptic") -> None:
+    """Add ``--design`` (a preset or a TOML design file, loaded by :func:`design_arg`).
+
+    Examples
+    --------
+    >>> p = Parser(prog="x")
+    >>> add_design_option(p, "the design")
+    >>> p.parse_args(["--design", "orbita3d"]).design.name
+    'orbita3d'
+    """
+    p.add_argument("--design", type=design_arg, default=default, help=help)
+
+
+def add_output_option(p, help: str, *, suffixes: tuple[str, ...] | None = None,
+                      stdout: bool = True, required: bool = False,
+                      default: str | None = None) -> None:
+    """Add ``-o/--output`` (a file to write, checked by :func:`output_file`; ``-`` is
+    standard output when ``stdout``).
+
+    Examples
+    --------
+    >>> p = Parser(prog="x")
+    >>> add_output_option(p, "output CSV (default: stdout)")
+    >>> p.parse_args(["-o", "-"]).output
+    '-'
+    """
+    p.add_argument("-o", "--output", type=output_file(suffixes, stdout=stdout),
+                   metavar="FILE", required=required, default=default, help=help)
+
+
+__all__ = ["SIGMA_MIN_DEG", "add_sigma_option", "add_design_option", "add_output_option",
+           "PRESET_NAMES", "ORIENTATION_COLUMNS", "WARMUP_GROUPS", "SWEEP_PER_LEG", "Parser",
            "HelpFormatter", "EXIT_BAD_INPUT", "reject", "int_in", "positive_int",
            "nonneg_int", "finite_float", "float_in", "degree_range", "input_file",
            "existing_dir", "output_file", "output_dir", "design_arg", "design_file",

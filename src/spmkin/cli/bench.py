@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from .args import design_arg, float_in, int_in, nonneg_int, output_file, refuse_same_file
+from .args import add_design_option, float_in, int_in, nonneg_int, output_file, refuse_same_file
 
 MAX_BATCH = 10_000_000
 
@@ -58,7 +58,7 @@ def add_commands(sub, design_help: str) -> None:
     True
     """
     p = sub.add_parser("bench", help="latency and throughput against baselines")
-    p.add_argument("--design", type=design_arg, default="haptic", help=design_help)
+    add_design_option(p, design_help)
     p.add_argument("--batch", type=int_in(300, MAX_BATCH), default=100_000, metavar="N",
                    help=f"batch size in samples, 300 to {MAX_BATCH} (at most 5000 with "
                         "--quick)")

@@ -24,7 +24,9 @@ from ..errors import InputError
 from ..sensors import ALL_SENSORS, parse_sensor
 from .args import (
     PRESET_NAMES,
-    design_arg,
+    add_design_option,
+    add_output_option,
+    add_sigma_option,
     float_in,
     input_file,
     int_in,
@@ -68,17 +70,14 @@ def add_commands(sub, design_help: str | None = None) -> None:
                        "stderr and -o still written; 2 bad input.")
     p.add_argument("log", nargs="?", type=input_file,
                    help="log CSV: t,theta1A,... in degrees (required unless --plan)")
-    p.add_argument("--design", type=design_arg, default="haptic",
-                   help=f"{design_help}: the nominal model (default haptic)")
+    add_design_option(p, f"{design_help}: the nominal model (default haptic)")
     p.add_argument("--sensors", help="comma-separated sensors to use (default: every sensor "
                    "column of the log)")
     p.add_argument("--params", default="offsets",
                    help="comma-separated groups (offsets, links, axes) and/or parameter names "
                    "(default offsets)")
-    p.add_argument("--sigma-deg", type=float_in(0.0, 180.0), default=0.04,
-                   help="sensor noise, 1-sigma (deg, > 0; default 0.04)")
-    p.add_argument("-o", "--output", type=output_file(),
-                   help="calibrated design TOML (or poses CSV with --plan); default: none "
+    add_sigma_option(p)
+    add_output_option(p, "calibrated design TOML (or poses CSV with --plan); default: none "
                         "(print the parameter table only)")
     p.add_argument("--report", metavar="DIR", type=output_dir,
                    help="write a report (Markdown, HTML, PNG) into DIR; default: none")
@@ -96,8 +95,7 @@ def add_commands(sub, design_help: str | None = None) -> None:
     p.set_defaults(func=cmd_calibrate)
 
     p = sub.add_parser("simulate-log", help="readings of a simulated as-built device")
-    p.add_argument("--design", type=design_arg, default="haptic",
-                   help=f"{design_help}: the drawing (default haptic)")
+    add_design_option(p, f"{design_help}: the drawing (default haptic)")
     p.add_argument("--perturb", type=float_in(0.0, 90.0, lo_open=False), default=0.2,
                    metavar="SCALE_DEG",
                    help="1-sigma error of every parameter (deg, >= 0; default 0.2)")
@@ -108,14 +106,13 @@ def add_commands(sub, design_help: str | None = None) -> None:
     p.add_argument("--sensors", default="theta1A,theta1B,theta1C,theta2A,theta3A",
                    help="comma-separated sensors of the log (default "
                         "theta1A,theta1B,theta1C,theta2A,theta3A)")
-    p.add_argument("--sigma-deg", type=float_in(0.0, 180.0, lo_open=False), default=0.04,
-                   help="sensor noise, 1-sigma (deg, >= 0; default 0.04)")
+    add_sigma_option(p, zero=True)
     p.add_argument("--counts-per-turn", type=positive_int,
                    help="quantise the readings to this many counts per turn (default: none)")
     p.add_argument("--outliers", type=nonneg_int, default=0,
                    help="poses with a gross error (default 0)")
     p.add_argument("--seed", type=nonneg_int, default=0, help="random seed (>= 0; default 0)")
-    p.add_argument("-o", "--output", required=True, type=output_file(), help="log CSV, required")
+    add_output_option(p, "log CSV, required", required=True)
     p.add_argument("--format", choices=("csv", "mcap"), default="csv",
                    help="csv (t and readings in deg) or mcap (sensor_msgs/msg/JointState on "
                    "/joint_states, positions rad; needs the extra ros) (default csv)")

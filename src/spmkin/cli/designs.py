@@ -24,6 +24,7 @@ def check_report(design: Design) -> list[str]:
 
     Examples
     --------
+    >>> from spmkin import Design
     >>> lines = check_report(Design.preset("haptic"))
     >>> lines[1].startswith("central position")
     True

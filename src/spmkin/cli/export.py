@@ -14,13 +14,15 @@ import math
 from pathlib import Path
 
 from .args import (
+    add_design_option,
+    add_output_option,
+    add_sigma_option,
     design_arg,
     finite_float,
     float_in,
     name_list,
     nonneg_int,
     output_dir,
-    output_file,
 )
 
 TYPE_CHECKING = False  # (typing.TYPE_CHECKING, see spmkin/__init__.py)
@@ -54,9 +56,8 @@ def add_commands(sub, design_help: str) -> None:
              "pairs of frames")):
         q = esub.add_parser(fmt, help=helptext)
         q.add_argument("design", type=design_arg, metavar="DESIGN", help=design_help)
-        q.add_argument("-o", "--output", type=output_file(suffixes), default="-",
-                       metavar="FILE", help=f"output file ({', '.join(suffixes)}) or - for "
-                                            "stdout (default)")
+        add_output_option(q, f"output file ({', '.join(suffixes)}) or - for "
+                                            "stdout (default)", suffixes=suffixes, default="-")
         q.add_argument("--platform-mass", type=float_in(0.0, 1e6), default=0.1,
                        help="platform mass (kg, default 0.1)")
         q.add_argument("--link-mass", type=float_in(0.0, 1e6), default=0.05,
@@ -84,10 +85,9 @@ def add_commands(sub, design_help: str) -> None:
     ssub = next(a for a in study._actions if isinstance(a, argparse._SubParsersAction))
     q = ssub.add_parser("physics", help="the singular trajectory (Fig. 6) driven through "
                         "MuJoCo's model: mode changes and every estimator (needs spmkin[sim])")
-    q.add_argument("--design", type=design_arg, default="haptic", help=design_help)
+    add_design_option(q, design_help)
     q.add_argument("--seed", type=nonneg_int, default=0, help="random seed (>= 0)")
-    q.add_argument("--sigma-deg", type=float_in(0.0, 180.0), default=0.04,
-                   help="sensor noise, 1-sigma (deg, > 0 and <= 180)")
+    add_sigma_option(q)
     q.add_argument("--duration", type=float_in(0.0, 3600.0), default=2.0,
                    help="seconds for phi 40 -> 60 -> 40 deg (default 2; readings at 1 kHz)")
     q.add_argument("--scenarios", type=name_list(SCENARIOS, "scenario"),

@@ -7,7 +7,13 @@ from __future__ import annotations
 import argparse
 
 from ..sensors import PASSIVE
-from .args import add_orientation_option, design_arg, float_in, input_file, output_file
+from .args import (
+    add_design_option,
+    add_orientation_option,
+    add_output_option,
+    add_sigma_option,
+    input_file,
+)
 
 #: the readings' noise of the closed form's verdicts when --sigma-deg is not given (the paper's)
 SIGMA_DEG = 0.04
@@ -89,9 +95,8 @@ def add_commands(sub, design_help: str) -> None:
     p.add_argument("input", type=input_file,
                    help="CSV with columns psi,theta,phi (ZXZ Euler angles, deg) and a header "
                         "row; '-' for stdin")
-    p.add_argument("-o", "--output", type=output_file(), metavar="FILE",
-                   help="output CSV; its folder must exist (default: stdout)")
-    p.add_argument("--design", type=design_arg, default="haptic", help=design_help)
+    add_output_option(p, "output CSV; its folder must exist (default: stdout)")
+    add_design_option(p, design_help)
     add_orientation_option(p, "the input's orientation columns")
     p.add_argument("--continuous", action="store_true",
                    help="continuous motor commands: the rows are a path in order, and each "
@@ -105,17 +110,14 @@ def add_commands(sub, design_help: str) -> None:
     p.add_argument("input", type=input_file,
                    help="CSV with columns theta1A,theta1B,theta1C (deg), the --sensor column "
                         "and optionally status, with a header row; '-' for stdin")
-    p.add_argument("-o", "--output", type=output_file(), metavar="FILE",
-                   help="output CSV; its folder must exist (default: stdout)")
-    p.add_argument("--design", type=design_arg, default="haptic", help=design_help)
+    add_output_option(p, "output CSV; its folder must exist (default: stdout)")
+    add_design_option(p, design_help)
     p.add_argument("--sensor", choices=PASSIVE,
                    help="a fourth sensor on a passive joint (its column in deg): closed form, "
                         "one row per sample (default: none, every assembly mode)")
-    p.add_argument("--sigma-deg", type=float_in(1e-9, 180.0, lo_open=False), default=None,
-                   metavar="DEG",
-                   help="with --sensor: the readings' noise (1-sigma, deg), for the closed "
+    add_sigma_option(p, "with --sensor: the readings' noise (1-sigma, deg), for the closed "
                         "form's verdicts (its consistency test and uncertainty) (default: "
-                        f"{SIGMA_DEG:g}, the paper's)")
+                        f"{SIGMA_DEG:g}, the paper's)", default=None)
     add_orientation_option(p, "the output's orientation columns")
     p.add_argument("--covariance", action="store_true",
                    help="with --sensor: add the six unique entries of the 3x3 covariance in "

@@ -16,7 +16,13 @@ from typing import Any
 
 from ..errors import InputError, SpmkinError
 from ..sensors import parse_sensor
-from .args import ORIENTATION_COLUMNS, refuse_same_file
+from .args import (
+    ORIENTATION_COLUMNS,
+    add_design_option,
+    add_output_option,
+    add_sigma_option,
+    refuse_same_file,
+)
 
 #: The ROS 2 messages of ``--mcap-out`` (see docs/ROS2.md).
 MCAP_MESSAGES = ("imu", "quaternion")
@@ -97,17 +103,12 @@ def cmd_stream(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..atomic import atomic_output
-    from ..design import PRESETS, Design
     from ..rotations import rotation_from_euler
     from ..stream.solver import StreamSolver
     from ..stream.sources import bind_udp
 
     sensors = _sensors(args.sensors)
-    sigma_deg = _positive(args.sigma_deg, "--sigma-deg", "deg")
-    lo_deg = math.degrees(1e-12)  # the tracker's bound on a sensor's noise: [1e-12, pi] rad
-    if sigma_deg is not None and not lo_deg <= sigma_deg <= 180.0:
-        raise OptionError(f"--sigma-deg: expected a number in [{lo_deg:.3g}, 180] (deg, a "
-                          f"sensor's noise), got {args.sigma_deg!r}")
+    sigma_deg = float(args.sigma_deg)  # in [SIGMA_MIN_DEG, 180] (checked by the parser)
     near = _positive(args.near_singular, "--near-singular", "sensor sigmas")
     rate = _positive(args.rate, "--rate", "samples/s")
     idle = _positive(args.idle_timeout, "--idle-timeout", "s")
@@ -116,14 +117,7 @@ def cmd_stream(args: argparse.Namespace) -> int:
     if args.idle_timeout is not None and not args.udp:
         raise OptionError("--idle-timeout: only with --udp (a file or standard input ends "
                           "at its end)")
-    try:
-        design = Design.from_spec(args.design)
-    except SpmkinError as exc:
-        raise OptionError(f"--design: {exc}") from None
-    except RecursionError:  # tomllib recurses once per nesting level
-        raise OptionError(f"--design: {args.design}: not valid TOML (nested too deeply)") from None
-    except OSError as exc:
-        raise _os_error("--design", args.design, exc, "read") from None
+    design = args.design  # loaded (and checked) as the command line was parsed
     initial = None
     if args.initial is not None:
         if not all(map(math.isfinite, args.initial)):
@@ -131,7 +125,7 @@ def cmd_stream(args: argparse.Namespace) -> int:
                               f"{args.initial}")
 
         initial = rotation_from_euler(*np.radians(args.initial))
-    assert sigma_deg is not None and near is not None  # both options have defaults
+    assert near is not None  # the option has a default
     render = None
     if args.render is not None:
         if args.mcap_out:
@@ -171,7 +165,7 @@ def cmd_stream(args: argparse.Namespace) -> int:
                          {"the input file": args.input, "--replay": args.replay,
                           "--mcap-in": args.mcap_in, "--joint-map": args.joint_map,
                           "--render": args.render,
-                          "--design": None if args.design in PRESETS else args.design})
+                          "--design": design})
     except InputError as exc:
         raise OptionError(str(exc)) from None
     # open the input first, then the output: a bad option leaves no half-written file
@@ -404,15 +398,14 @@ def add_commands(sub, design_help: str) -> None:
     p.error = _one_line_error(p)  # one line, exit code 2, for every bad option
     p.add_argument("input", nargs="?", default="-",
                    help="input file of sample lines (default '-': standard input)")
-    p.add_argument("--design", default="haptic", help=f"{design_help} (default haptic)")
+    add_design_option(p, f"{design_help} (default haptic)")
     p.add_argument("--sensors", default="theta1A,theta1B,theta1C,theta3A",
                    help="comma-separated sensor names, in the input's column order (default "
                    "%(default)s)")
-    p.add_argument("--sigma-deg", type=_number, default=0.04,
-                   help="sensor noise, 1 sigma (deg, > 0; default %(default)s)")
+    add_sigma_option(p)
     p.add_argument("--format", choices=("csv", "jsonl"), default="csv",
                    help="output format (default %(default)s)")
-    p.add_argument("-o", "--output", help="output file (default: standard output)")
+    add_output_option(p, "output file (default: standard output)")
     p.add_argument("--udp", metavar="HOST:PORT",
                    help="read datagrams on this local address (default: off)")
     p.add_argument("--udp-out", metavar="HOST:PORT",

@@ -10,14 +10,14 @@ from pathlib import Path
 
 from ..sensors import PASSIVE
 from .args import (
-    design_arg,
+    add_design_option,
+    add_output_option,
+    add_sigma_option,
     finite_float,
-    float_in,
     int_in,
     name_list,
     nonneg_int,
     output_dir,
-    output_file,
     refuse_same_file,
 )
 
@@ -43,17 +43,16 @@ def add_commands(sub, design_help: str) -> None:
     ('maps', [5, 4], 'haptic', True)
     """
     seed_help = "random seed (>= 0)"
-    sigma_help = "sensor noise, 1-sigma (deg, > 0 and <= 180)"
-    sigma = float_in(0.0, 180.0)
+    sigma_help = "sensor noise, 1-sigma (deg)"
     p = sub.add_parser("reproduce", help="the paper's studies, figures and claims, in a report")
     p.add_argument("--out", type=output_dir, default="reproduce", metavar="DIR",
                    help="output folder, created with its parents if missing")
-    p.add_argument("--design", type=design_arg, default="haptic", help=design_help)
+    add_design_option(p, design_help)
     p.add_argument("--seed", type=nonneg_int, default=0, help=seed_help)
     p.add_argument("-n", "--samples", type=int_in(10, MAX_SAMPLES), default=None, metavar="N",
                    help=f"accuracy-study samples, 10 to {MAX_SAMPLES} (default: 1000, "
                         "or 300 with --quick)")
-    p.add_argument("--sigma-deg", type=sigma, default=0.04, help=sigma_help)
+    add_sigma_option(p, sigma_help)
     p.add_argument("--quick", action="store_true",
                    help="small sizes: a smoke test whose verdicts decide less (about 1-4 min "
                         "on a shared 2-core machine with a warm compile cache; the first run "
@@ -70,13 +69,13 @@ def add_commands(sub, design_help: str) -> None:
                            ("trajectory", "phi swept through the singularity (Fig. 6b)"),
                            ("maps", "dexterity and singularity maps (Fig. 2)")):
         q = ssub.add_parser(name, help=helptext)
-        q.add_argument("--design", type=design_arg, default="haptic", help=design_help)
+        add_design_option(q, design_help)
         q.add_argument("--out", type=output_dir, metavar="DIR",
                        help="folder for its figure and data, created with its parents if "
                             "missing (default: print only)")
         if name != "maps":  # the maps have no noise
             q.add_argument("--seed", type=nonneg_int, default=0, help=seed_help)
-            q.add_argument("--sigma-deg", type=sigma, default=0.04, help=sigma_help)
+            add_sigma_option(q, sigma_help)
         if name == "accuracy":
             q.add_argument("-n", "--samples", type=int_in(10, MAX_SAMPLES), default=1000,
                            metavar="N",
@@ -97,12 +96,11 @@ def add_commands(sub, design_help: str) -> None:
         q.set_defaults(func=cmd_study)
 
     p = sub.add_parser("draw", help="a 3D picture of the mechanism at an orientation")
-    p.add_argument("--design", type=design_arg, default="haptic", help=design_help)
+    add_design_option(p, design_help)
     p.add_argument("--euler", type=finite_float, nargs=3, metavar=("PSI", "THETA", "PHI"),
                    required=True, help="ZXZ Euler angles (deg), required")
-    p.add_argument("-o", "--output", required=True, metavar="FILE",
-                   type=output_file(IMAGE_SUFFIXES, stdout=False),
-                   help="image file, required: .png, .svg or .pdf (its folder must exist)")
+    add_output_option(p, "image file, required: .png, .svg or .pdf (its folder must exist)",
+                      suffixes=IMAGE_SUFFIXES, stdout=False, required=True)
     p.set_defaults(func=cmd_draw)
 
 

@@ -10,8 +10,9 @@ from pathlib import Path
 from ..errors import InputError
 from ..sensors import PASSIVE
 from .args import (
+    add_design_option,
+    add_sigma_option,
     degree_range,
-    design_arg,
     existing_dir,
     finite_float,
     float_in,
@@ -148,11 +149,10 @@ def add_commands(sub, design_help: str) -> None:
                        description="Evaluate every design of a grid over a task workspace. "
                        "Ranges are START:STOP:STEP (STOP included when on the grid), "
                        "START:STOP (step 1), a comma list or one value, in degrees.")
-    p.add_argument("--design", type=design_arg, default=None,
-                   help=f"{design_help}: the parts that are not swept; each option below "
+    add_design_option(p, f"{design_help}: the parts that are not swept; each option below "
                         "overrides one (default: none: --alpha1 and --alpha2 are then "
                         "required, beta = arccos(1/sqrt 3) = 54.7356 deg, eta0 = 0, "
-                        "orthogonal base, working mode +++)")
+                        "orthogonal base, working mode +++)", default=None)
     angle = degree_values
     p.add_argument("--alpha1", type=angle("alpha1", 0, 180), metavar="RANGE",
                    help="proximal link angles (deg, in (0, 180); default: the design's)")
@@ -186,8 +186,7 @@ def add_commands(sub, design_help: str) -> None:
                    help=f"orientations per design (1 to {MAX_SAMPLES})")
     p.add_argument("--draws", type=int_in(1, MAX_DRAWS), default=1, metavar="N",
                    help=f"noise draws per orientation (1 to {MAX_DRAWS})")
-    p.add_argument("--sigma-deg", type=float_in(0.0, 180.0), default=0.04,
-                   help="sensor noise, 1-sigma (deg, > 0 and <= 180)")
+    add_sigma_option(p)
     p.add_argument("--seed", type=nonneg_int, default=0, help="random seed (>= 0)")
     p.add_argument("--no-mle", action="store_true", help="closed forms only (faster)")
     p.add_argument("--out", type=output_dir, required=True, metavar="DIR",

@@ -10,7 +10,7 @@ import sys
 
 from ..errors import InputError
 from ..status import Status
-from .args import design_arg, float_in, output_file
+from .args import add_design_option, add_output_option, float_in
 
 TYPE_CHECKING = False  # (typing.TYPE_CHECKING, see spmkin/__init__.py)
 if TYPE_CHECKING:  # start-up: the library and numpy load when a command runs
@@ -142,7 +142,7 @@ def add_commands(sub, design_help: str) -> None:
                "tilt reaches 180 deg). The reference pose is the central pose with the given "
                "self-rotation, turned onto --axis; azimuth 0 is toward e_x projected (e_y if "
                "the axis is near e_x).")
-    p.add_argument("--design", type=design_arg, default="haptic", help=design_help)
+    add_design_option(p, design_help)
     p.add_argument("--axis", type=_axis, default=None, metavar="X,Y,Z",
                    help="the tilt axis in the base frame (default: the design's symmetry "
                         "axis z_c)")
@@ -155,7 +155,6 @@ def add_commands(sub, design_help: str) -> None:
     p.add_argument("--tilt-step-deg", type=float_in(0.01, 10.0, lo_open=False), default=0.5,
                    metavar="DEG",
                    help="the tilt scan's spacing before bisection (deg) (default: 0.5)")
-    p.add_argument("-o", "--output", type=output_file((".png", ".svg"), stdout=False),
-                   metavar="FILE",
-                   help="also plot the boundary to FILE (.png or .svg) (default: none, print only)")
+    add_output_option(p, "also plot the boundary to FILE (.png or .svg) (default: none, print "
+                      "only)", suffixes=(".png", ".svg"), stdout=False)
     p.set_defaults(func=cmd_workspace)
