@@ -8,9 +8,7 @@ message naming the option and exit code 2.
 from __future__ import annotations
 
 import argparse
-import gc
 import math
-import socket
 import sys
 from typing import Any
 
@@ -100,6 +98,8 @@ def cmd_stream(args: argparse.Namespace) -> int:
     (0, 1)
     """
     # start-up: the library and numpy load when the command runs, not when it is parsed
+    import socket
+
     import numpy as np
 
     from ..atomic import atomic_output
@@ -281,6 +281,8 @@ class _Writers:
 
 def _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle, bag=None,
          joint_map=None, render=None) -> int:
+    import gc
+
     from ..stream.loop import LatencyHistogram, StopGuard, run_stream
     from ..stream.parse import LineParser
     from ..stream.sinks import RecordWriter
