@@ -32,7 +32,6 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
@@ -85,8 +84,17 @@ def atomic_output(path: str | os.PathLike | None, *, binary: bool = False,
             yield direct
         return
     folder = target.parent
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=folder)
+    # the name first, then the file, inside the try: a signal (^C, SIGTERM) that lands
+    # while the file is created still removes it (mkstemp creates it before it returns)
+    tmp = ""
     try:
+        while True:
+            tmp = str(folder / f".{target.name}.{os.urandom(6).hex()}.part")
+            try:
+                fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+                break
+            except FileExistsError:
+                continue
         if binary:
             fh: IO[Any] = os.fdopen(fd, "wb")
         else:
@@ -97,7 +105,8 @@ def atomic_output(path: str | os.PathLike | None, *, binary: bool = False,
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(OSError):
-            os.unlink(tmp)
+            if tmp:
+                os.unlink(tmp)
         raise
 
 

@@ -574,6 +574,8 @@ def add_sigma_option(p, help: str = "sensor noise, 1-sigma (deg)", *,
     >>> p.parse_args(["--sigma-deg", "0.1"]).sigma_deg, p.parse_args([]).sigma_deg
     (0.1, 0.04)
     """
+    if default is not None and "default" not in help:
+        help = f"{help} (default: {default:g})"
     p.add_argument("--sigma-deg", metavar="DEG", default=default, help=help,
                    type=float_in(0.0 if zero else SIGMA_MIN_DEG, 180.0, lo_open=False,
                                  unit="deg"))
@@ -609,7 +611,37 @@ def add_output_option(p, help: str, *, suffixes: tuple[str, ...] | None = None,
                    metavar="FILE", required=required, default=default, help=help)
 
 
-__all__ = ["SIGMA_MIN_DEG", "add_sigma_option", "add_design_option", "add_output_option",
+def add_sensors_option(p, help: str, *, allowed: tuple[str, ...] | None = None,
+                       what: str = "sensor", default: str | None = None,
+                       minimum: int = 1) -> None:
+    """Add ``--sensors``: a comma-separated list of at least ``minimum`` distinct sensor
+    names from ``allowed`` (every sensor by default), read as a tuple (:func:`name_list`).
+
+    Examples
+    --------
+    >>> p = Parser(prog="x")
+    >>> add_sensors_option(p, "the sensors", default="theta1A,theta3A")
+    >>> p.parse_args([]).sensors
+    ('theta1A', 'theta3A')
+    """
+    from ..sensors import ALL_SENSORS
+
+    names = name_list(allowed or ALL_SENSORS, what)
+
+    def convert(text: str) -> tuple[str, ...]:
+        got = names(text)
+        if len(got) < minimum:
+            reject(f"expected at least {minimum} distinct {what}s, got {text!r}")
+        return got
+
+    convert.__name__ = "list"
+    if default is not None and "default" not in help:
+        help = f"{help} (default: {default})"
+    p.add_argument("--sensors", type=convert, default=default, metavar="LIST", help=help)
+
+
+__all__ = ["SIGMA_MIN_DEG", "add_sensors_option", "add_sigma_option", "add_design_option",
+           "add_output_option",
            "PRESET_NAMES", "ORIENTATION_COLUMNS", "WARMUP_GROUPS", "SWEEP_PER_LEG", "Parser",
            "HelpFormatter", "EXIT_BAD_INPUT", "reject", "int_in", "positive_int",
            "nonneg_int", "finite_float", "float_in", "degree_range", "input_file",

@@ -21,11 +21,12 @@ import math
 import sys
 
 from ..errors import InputError
-from ..sensors import ALL_SENSORS, parse_sensor
+from ..sensors import ALL_SENSORS
 from .args import (
     PRESET_NAMES,
     add_design_option,
     add_output_option,
+    add_sensors_option,
     add_sigma_option,
     float_in,
     input_file,
@@ -59,7 +60,7 @@ def add_commands(sub, design_help: str | None = None) -> None:
     >>> add_commands(parser.add_subparsers(dest="command"))
     >>> args = parser.parse_args(["simulate-log", "-o", "log.csv", "-n", "20"])
     >>> args.samples, args.sensors, args.func is cmd_simulate_log
-    (20, 'theta1A,theta1B,theta1C,theta2A,theta3A', True)
+    (20, ('theta1A', 'theta1B', 'theta1C', 'theta2A', 'theta3A'), True)
     """
     design_help = design_help or _DESIGN_HELP
     p = sub.add_parser("calibrate", help="identify the as-built geometry and encoder offsets "
@@ -71,8 +72,8 @@ def add_commands(sub, design_help: str | None = None) -> None:
     p.add_argument("log", nargs="?", type=input_file,
                    help="log CSV: t,theta1A,... in degrees (required unless --plan)")
     add_design_option(p, f"{design_help}: the nominal model (default haptic)")
-    p.add_argument("--sensors", help="comma-separated sensors to use (default: every sensor "
-                   "column of the log)")
+    add_sensors_option(p, "comma-separated sensors to use (default: every sensor column of "
+                          "the log)")
     p.add_argument("--params", default="offsets",
                    help="comma-separated groups (offsets, links, axes) and/or parameter names "
                    "(default offsets)")
@@ -103,9 +104,8 @@ def add_commands(sub, design_help: str | None = None) -> None:
                    help="random poses (default 500)")
     p.add_argument("--poses", type=input_file,
                    help="poses CSV t,psi,theta,phi (deg) instead of random ones (default none)")
-    p.add_argument("--sensors", default="theta1A,theta1B,theta1C,theta2A,theta3A",
-                   help="comma-separated sensors of the log (default "
-                        "theta1A,theta1B,theta1C,theta2A,theta3A)")
+    add_sensors_option(p, "comma-separated sensors of the log",
+                       default="theta1A,theta1B,theta1C,theta2A,theta3A")
     add_sigma_option(p, zero=True)
     p.add_argument("--counts-per-turn", type=positive_int,
                    help="quantise the readings to this many counts per turn (default: none)")
@@ -121,13 +121,6 @@ def add_commands(sub, design_help: str | None = None) -> None:
     p.add_argument("--truth-poses", type=output_file(),
                    help="write the true orientations as a poses CSV (default: none)")
     p.set_defaults(func=cmd_simulate_log)
-
-
-def _sensor_list(text: str) -> tuple[str, ...]:
-    names = tuple(s.strip() for s in text.split(",") if s.strip())
-    for s in names:
-        parse_sensor(s)
-    return names
 
 
 def read_log(path: str, sensors=None) -> tuple[tuple[str, ...], np.ndarray]:
@@ -240,7 +233,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     if args.plan is not None:
         if args.log is not None:
             raise InputError("calibrate --plan takes no log (it plans the poses of one)")
-        sensors = _sensor_list(args.sensors or "theta1A,theta1B,theta1C,theta2A,theta3A")
+        sensors = args.sensors or ("theta1A", "theta1B", "theta1C", "theta2A", "theta3A")
         plan = calibration_poses(design, args.plan, params, sensors, sigma, seed=args.seed,
                                  candidates=args.candidates)
         if args.output:
@@ -253,7 +246,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         return 0
     if args.log is None:
         raise InputError("calibrate: expected a log CSV (or --plan N)")
-    wanted = _sensor_list(args.sensors) if args.sensors else None
+    wanted = args.sensors
     if str(args.log).endswith(".mcap"):  # a ROS 2 bag of JointState messages (docs/ROS2.md)
         from ..stream.mcap import log_from_bag
 
@@ -318,7 +311,7 @@ def cmd_simulate_log(args: argparse.Namespace) -> int:
                       "--truth-poses": args.truth_poses},
                      {"--design": args.design, "--poses": args.poses})
     design = Design.from_spec(args.design)
-    sensors = _sensor_list(args.sensors)
+    sensors = args.sensors
     if not (math.isfinite(args.perturb) and args.perturb >= 0):
         raise InputError(f"--perturb: expected a non-negative number (deg), got {args.perturb}")
     if args.samples < 1:

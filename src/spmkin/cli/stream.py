@@ -13,11 +13,11 @@ import sys
 from typing import Any
 
 from ..errors import InputError, SpmkinError
-from ..sensors import parse_sensor
 from .args import (
     ORIENTATION_COLUMNS,
     add_design_option,
     add_output_option,
+    add_sensors_option,
     add_sigma_option,
     refuse_same_file,
 )
@@ -63,19 +63,6 @@ def _positive(value, option: str, unit: str) -> float | None:
     return float(value)
 
 
-def _sensors(text: str) -> list[str]:
-    names = [s.strip() for s in text.split(",") if s.strip()]
-    for s in names:
-        try:
-            parse_sensor(s)
-        except SpmkinError as exc:
-            raise OptionError(f"--sensors: {exc}") from None
-    if len(set(names)) != len(names) or len(names) < 3:
-        raise OptionError(f"--sensors: expected three or more distinct sensor names, got "
-                          f"{text!r}")
-    return names
-
-
 def _os_error(option: str, path: str, exc: OSError, what: str) -> OptionError:
     return OptionError(f"{option}: cannot {what} {path!r}: {exc.strerror or exc}")
 
@@ -107,7 +94,7 @@ def cmd_stream(args: argparse.Namespace) -> int:
     from ..stream.solver import StreamSolver
     from ..stream.sources import bind_udp
 
-    sensors = _sensors(args.sensors)
+    sensors = list(args.sensors)  # checked by the parser
     sigma_deg = float(args.sigma_deg)  # in [SIGMA_MIN_DEG, 180] (checked by the parser)
     near = _positive(args.near_singular, "--near-singular", "sensor sigmas")
     rate = _positive(args.rate, "--rate", "samples/s")
@@ -401,9 +388,8 @@ def add_commands(sub, design_help: str) -> None:
     p.add_argument("input", nargs="?", default="-",
                    help="input file of sample lines (default '-': standard input)")
     add_design_option(p, f"{design_help} (default haptic)")
-    p.add_argument("--sensors", default="theta1A,theta1B,theta1C,theta3A",
-                   help="comma-separated sensor names, in the input's column order (default "
-                   "%(default)s)")
+    add_sensors_option(p, "comma-separated sensor names, in the input's column order",
+                       default="theta1A,theta1B,theta1C,theta3A", minimum=3)
     add_sigma_option(p)
     p.add_argument("--format", choices=("csv", "jsonl"), default="csv",
                    help="output format (default %(default)s)")

@@ -12,10 +12,10 @@ from ..sensors import PASSIVE
 from .args import (
     add_design_option,
     add_output_option,
+    add_sensors_option,
     add_sigma_option,
     finite_float,
     int_in,
-    name_list,
     nonneg_int,
     output_dir,
     refuse_same_file,
@@ -80,9 +80,9 @@ def add_commands(sub, design_help: str) -> None:
             q.add_argument("-n", "--samples", type=int_in(10, MAX_SAMPLES), default=1000,
                            metavar="N",
                            help=f"Monte Carlo samples, 10 to {MAX_SAMPLES}")
-            q.add_argument("--sensors", type=name_list(PASSIVE, "passive sensor"),
-                           default=",".join(PASSIVE),
-                           help="4th-sensor placements to compare (comma separated)")
+            add_sensors_option(q, "4th-sensor placements to compare (comma separated)",
+                               allowed=PASSIVE, what="passive sensor",
+                               default=",".join(PASSIVE))
         if name == "trajectory":
             q.add_argument("-n", "--samples", type=int_in(2, MAX_TRAJECTORY), default=401,
                            metavar="N",

@@ -11,13 +11,13 @@ from ..errors import InputError
 from ..sensors import PASSIVE
 from .args import (
     add_design_option,
+    add_sensors_option,
     add_sigma_option,
     degree_range,
     existing_dir,
     finite_float,
     float_in,
     int_in,
-    name_list,
     nonneg_int,
     output_dir,
     reject,
@@ -175,9 +175,8 @@ def add_commands(sub, design_help: str) -> None:
     p.add_argument("--working-mode", type=working_modes_arg, default=None, metavar="MODES",
                    help="+++, ---, a comma list, or all (write --working-mode=--- for a "
                         "leading '-'; default: the design's, else +++)")
-    p.add_argument("--sensors", type=name_list(PASSIVE, "passive sensor"),
-                   default="theta2A,theta3A",
-                   help="4th-sensor placements (comma separated passive joints)")
+    add_sensors_option(p, "4th-sensor placements (comma separated passive joints)",
+                       allowed=PASSIVE, what="passive sensor", default="theta2A,theta3A")
     p.add_argument("--workspace", type=cone_arg, default="cone:26",
                    help="task workspace: cone:HALF_ANGLE_DEG about z_c (deg, in (0, 180])")
     p.add_argument("--phi", type=degree_range, default="40:60", metavar="LO:HI",
