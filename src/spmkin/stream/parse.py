@@ -36,6 +36,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import InputError
+from .csvio import parse_table
 
 #: Longest line read (bytes); a longer one is a bad-input record (the rest of it is skipped).
 MAX_LINE_BYTES = 1 << 16
@@ -300,16 +301,24 @@ class LineParser:
         if list(map(bytes.count, lines, repeat(b","))).count(commas) != n or \
                 max(map(len, lines)) > MAX_LINE_BYTES:
             return None
-        joined = b",".join(lines)
-        if b"_" in joined:  # float() reads 1_0 as 10: the line-by-line path refuses it
-            return None
-        try:
-            flat = list(map(float, joined.split(b",")))
-        except ValueError:
-            return None
-        table = np.array(flat).reshape(n, self.n_fields)
-        values = table[:, self.cols]
-        t = table[:, self.t_col] if self.t_col is not None else np.full(n, math.nan)
+        wanted = ([self.t_col] if self.t_col is not None else []) + self.cols
+        # the compiled reader (plain numbers, read exactly as float() reads them); a batch
+        # with anything else is read cell by cell by float() below
+        got = parse_table(b"\n".join(lines), self.n_fields, wanted)
+        if got.stop is None and len(got.values) == n:
+            values = got.values[:, len(wanted) - self.m:]
+            t = got.values[:, 0] if self.t_col is not None else np.full(n, math.nan)
+        else:
+            joined = b",".join(lines)
+            if b"_" in joined:  # float() reads 1_0 as 10: the line-by-line path refuses it
+                return None
+            try:
+                flat = list(map(float, joined.split(b",")))
+            except ValueError:
+                return None
+            table = np.array(flat).reshape(n, self.n_fields)
+            values = table[:, self.cols]
+            t = table[:, self.t_col] if self.t_col is not None else np.full(n, math.nan)
         good = np.isfinite(values).all(axis=1) & (np.abs(values) <= MAX_ABS_DEG).all(axis=1)
         if self.t_col is not None:
             good &= np.isfinite(t)
