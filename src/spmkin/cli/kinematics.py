@@ -68,7 +68,8 @@ Output: one row per input row, in input order: the nine joint angles theta1A ...
 (deg) and a status column: ok, or why the row has no solution (unreachable: the pose is
 outside the workspace of the design's working mode; bad-input, degenerate); the angles of
 such a row are empty. An input that has a status column (the output of fk) is read the same
-way: a row whose status is not ok is passed through unsolved.
+way: a row whose status is not ok is passed through unsolved. Angles with 12 decimals
+(trailing zeros dropped); a row with an angle beyond 1e7 deg is bad-input.
 """
 
 FK_EPILOG = """\
@@ -78,6 +79,9 @@ status and empty angles, and fk goes on. Output without --sensor: one row per re
 mode (sample = input row from 0, mode from 0, psi, theta, phi in deg, status ok), or one row
 with an empty mode and a status (unreachable: no real assembly mode). With --sensor: one row
 per input row, its status (ok, ill-posed, ...) and the closed form's condition (0 to 1).
+Numbers: angles and the condition with 12 decimals (trailing zeros dropped: 1e-12 deg, far
+below any encoder), the covariance (--covariance) with 16 significant digits (%.16g). A row
+with an angle beyond 1e7 deg is bad-input (its angle modulo 360 deg is lost to rounding).
 """
 
 
@@ -122,5 +126,7 @@ def add_commands(sub, design_help: str) -> None:
     p.add_argument("--covariance", action="store_true",
                    help="with --sensor: add the six unique entries of the 3x3 covariance in "
                    "{B} (rad^2), cov_xx, cov_xy, cov_xz, cov_yy, cov_yz, cov_zz (the order of "
-                   "sensor_msgs/Imu.orientation_covariance) (default off)")
+                   "sensor_msgs/Imu.orientation_covariance), with 16 significant digits "
+                   "(%%.16g, as spmkin stream: a covariance of 1e-9 rad^2 keeps its digits; "
+                   "the angles have 12 decimals, 1e-12 deg) (default off)")
     p.set_defaults(func=cmd_fk)
