@@ -544,6 +544,7 @@ def write_table(stream: IO[str], header: Sequence[str], columns: Sequence[tuple[
     if binary is not None:  # a text file: its bytes directly (the text flushed first)
         stream.flush()
         binary.write(text)
+        binary.flush()  # (standard output: before any message on stderr; a closed pipe here)
     else:
         stream.write(text.decode("ascii"))
     return len(table)
