@@ -27,10 +27,27 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import NoReturn
 
-from ..design import PRESETS, Design
 from ..errors import InputError, SpmkinError
 
 EXIT_BAD_INPUT = 2
+
+# The names the parser shows before any command runs. They are copies, so that building the
+# parser (``spmkin --help``) imports neither numpy nor the library; tests/test_cli_startup.py
+# checks each against the library's own table.
+#: the design presets (:data:`spmkin.design.PRESETS`)
+PRESET_NAMES = ("haptic", "agile_eye", "orbita3d", "as_built_haptic")
+#: the orientation columns of ``--orientation`` (:data:`spmkin.stream.sinks.ORIENTATIONS`)
+ORIENTATION_COLUMNS: dict[str, tuple[str, ...]] = {
+    "zxz-deg": ("psi", "theta", "phi"),
+    "rpy-deg": ("roll", "pitch", "yaw"),
+    "quat-wxyz": ("qw", "qx", "qy", "qz"),
+    "quat-xyzw": ("qx", "qy", "qz", "qw"),
+    "matrix": ("r11", "r12", "r13", "r21", "r22", "r23", "r31", "r32", "r33"),
+}
+#: the solver groups of ``spmkin warmup`` (:data:`spmkin.warmup.GROUPS`)
+WARMUP_GROUPS = ("estimate", "tracker", "forward", "redundant", "inverse")
+#: the per-leg design parameters of ``spmkin sweep`` (:data:`spmkin.sweep.grid.PER_LEG`)
+SWEEP_PER_LEG = ("alpha1_A", "alpha1_B", "alpha1_C", "alpha2_A", "alpha2_B", "alpha2_C")
 
 
 class Parser(argparse.ArgumentParser):
@@ -205,19 +222,26 @@ def finite_float(text: str) -> float:
 
 
 def float_in(lo: float, hi: float, *, lo_open: bool = True,
-             hi_open: bool = False) -> Callable[[str], float]:
-    """A finite float in ``(lo, hi]`` (by default; the ends' openness can be chosen).
+             hi_open: bool = False, unit: str = "") -> Callable[[str], float]:
+    """A finite float in ``(lo, hi]`` (by default; the ends' openness can be chosen); the
+    message of a value outside names the ``unit`` when given.
 
     Examples
     --------
     >>> float_in(0, 180)("0.04")
     0.04
+    >>> try:
+    ...     float_in(0, 180, unit="deg")("181")
+    ... except argparse.ArgumentTypeError as exc:
+    ...     print(exc)
+    expected a number in (0, 180] (deg), got '181'
     """
     def convert(text: str) -> float:
         value = finite_float(text)
         if value < lo or value > hi or (lo_open and value == lo) or (hi_open and value == hi):
             interval = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
-            reject(f"expected a number in {interval}, got {text!r}")
+            reject(f"expected a number in {interval}{f' ({unit})' if unit else ''}, "
+                   f"got {text!r}")
         return value
 
     convert.__name__ = "number"
@@ -394,6 +418,8 @@ def design_arg(text: str):
     True
     """
 
+    from ..design import PRESETS, Design  # start-up: the library loads when a command runs
+
     expected = f"a preset ({', '.join(PRESETS)}) or a TOML design file"
     if not str(text).strip():
         reject(f"expected {expected}, got ''")
@@ -464,6 +490,8 @@ def refuse_same_file(outputs: Mapping[str, str | None], inputs: Mapping[str, obj
     ...         print(str(exc).split(" (")[0])
     -o/--output: expected a file other than the log, got the same file
     """
+    from ..design import Design  # start-up: the library loads when a command runs
+
     def path_of(value) -> str | None:
         if isinstance(value, Design):
             return design_file(value)
@@ -508,7 +536,114 @@ def name_list(allowed: tuple[str, ...], what: str) -> Callable[[str], tuple[str,
     return convert
 
 
-__all__ = ["Parser", "HelpFormatter", "EXIT_BAD_INPUT", "reject", "int_in", "positive_int",
+def add_orientation_option(p, what: str) -> None:
+    """Add ``--orientation`` to the subparser ``p``.
+
+    Examples
+    --------
+    >>> import argparse
+    >>> p = argparse.ArgumentParser()
+    >>> add_orientation_option(p, "the columns")
+    >>> p.parse_args(["--orientation", "quat-xyzw"]).orientation
+    'quat-xyzw'
+    """
+    p.add_argument("--orientation", choices=tuple(ORIENTATION_COLUMNS), default="zxz-deg",
+                   help=f"{what}: zxz-deg (psi, theta, phi), rpy-deg (roll, pitch, yaw; "
+                   "extrinsic xyz as ROS), quat-wxyz (qw..qz), quat-xyzw (qx, qy, qz, qw: ROS "
+                   "order) or matrix (r11..r33), named in the header (default %(default)s)")
+
+
+# ------------------------------------------------------------------ shared options
+# One definition per concept, used by every subcommand that has it (the help and the check
+# of --sigma-deg, --design and -o cannot drift apart between commands).
+
+#: The smallest sensor noise (deg) a solver accepts: 1e-12 rad (the trackers' and the
+#: estimator's bound); the largest is 180 deg.
+SIGMA_MIN_DEG = math.degrees(1e-12)
+
+
+def add_sigma_option(p, help: str = "sensor noise, 1-sigma (deg)", *,
+                     default: float | None = 0.04, zero: bool = False) -> None:
+    """Add ``--sigma-deg`` (deg) to the subparser ``p``: a number in [:data:`SIGMA_MIN_DEG`,
+    180], or in [0, 180] with ``zero`` (a noise-free simulation).
+
+    Examples
+    --------
+    >>> p = Parser(prog="x")
+    >>> add_sigma_option(p)
+    >>> p.parse_args(["--sigma-deg", "0.1"]).sigma_deg, p.parse_args([]).sigma_deg
+    (0.1, 0.04)
+    """
+    if default is not None and "default" not in help:
+        help = f"{help} (default: {default:g})"
+    p.add_argument("--sigma-deg", metavar="DEG", default=default, help=help,
+                   type=float_in(0.0 if zero else SIGMA_MIN_DEG, 180.0, lo_open=False,
+                                 unit="deg"))
+
+
+def add_design_option(p, help: str, *, default: str | None = "haptic") -> None:
+    """Add ``--design`` (a preset or a TOML design file, loaded by :func:`design_arg`).
+
+    Examples
+    --------
+    >>> p = Parser(prog="x")
+    >>> add_design_option(p, "the design")
+    >>> p.parse_args(["--design", "orbita3d"]).design.name
+    'orbita3d'
+    """
+    p.add_argument("--design", type=design_arg, default=default, help=help)
+
+
+def add_output_option(p, help: str, *, suffixes: tuple[str, ...] | None = None,
+                      stdout: bool = True, required: bool = False,
+                      default: str | None = None) -> None:
+    """Add ``-o/--output`` (a file to write, checked by :func:`output_file`; ``-`` is
+    standard output when ``stdout``).
+
+    Examples
+    --------
+    >>> p = Parser(prog="x")
+    >>> add_output_option(p, "output CSV (default: stdout)")
+    >>> p.parse_args(["-o", "-"]).output
+    '-'
+    """
+    p.add_argument("-o", "--output", type=output_file(suffixes, stdout=stdout),
+                   metavar="FILE", required=required, default=default, help=help)
+
+
+def add_sensors_option(p, help: str, *, allowed: tuple[str, ...] | None = None,
+                       what: str = "sensor", default: str | None = None,
+                       minimum: int = 1) -> None:
+    """Add ``--sensors``: a comma-separated list of at least ``minimum`` distinct sensor
+    names from ``allowed`` (every sensor by default), read as a tuple (:func:`name_list`).
+
+    Examples
+    --------
+    >>> p = Parser(prog="x")
+    >>> add_sensors_option(p, "the sensors", default="theta1A,theta3A")
+    >>> p.parse_args([]).sensors
+    ('theta1A', 'theta3A')
+    """
+    from ..sensors import ALL_SENSORS
+
+    names = name_list(allowed or ALL_SENSORS, what)
+
+    def convert(text: str) -> tuple[str, ...]:
+        got = names(text)
+        if len(got) < minimum:
+            reject(f"expected at least {minimum} distinct {what}s, got {text!r}")
+        return got
+
+    convert.__name__ = "list"
+    if default is not None and "default" not in help:
+        help = f"{help} (default: {default})"
+    p.add_argument("--sensors", type=convert, default=default, metavar="LIST", help=help)
+
+
+__all__ = ["SIGMA_MIN_DEG", "add_sensors_option", "add_sigma_option", "add_design_option",
+           "add_output_option",
+           "PRESET_NAMES", "ORIENTATION_COLUMNS", "WARMUP_GROUPS", "SWEEP_PER_LEG", "Parser",
+           "HelpFormatter", "EXIT_BAD_INPUT", "reject", "int_in", "positive_int",
            "nonneg_int", "finite_float", "float_in", "degree_range", "input_file",
            "existing_dir", "output_file", "output_dir", "design_arg", "design_file",
-           "refuse_same_file", "name_list"]
+           "refuse_same_file", "name_list", "add_orientation_option"]

@@ -20,15 +20,14 @@ import csv
 import math
 import sys
 
-import numpy as np
-
-from ..atomic import atomic_output, atomic_write_text
-from ..design import PRESETS, Design
 from ..errors import InputError
-from ..rotations import euler_from_rotation, rotation_from_euler
-from ..sensors import ALL_SENSORS, parse_sensor
+from ..sensors import ALL_SENSORS
 from .args import (
-    design_arg,
+    PRESET_NAMES,
+    add_design_option,
+    add_output_option,
+    add_sensors_option,
+    add_sigma_option,
     float_in,
     input_file,
     int_in,
@@ -38,13 +37,17 @@ from .args import (
     positive_int,
     refuse_same_file,
 )
-from .tables import TableError, read_table, write_rows
+
+TYPE_CHECKING = False  # (typing.TYPE_CHECKING, see spmkin/__init__.py)
+if TYPE_CHECKING:  # start-up: the library and numpy load when a command runs
+    import numpy as np
+
 
 #: Exit code of ``calibrate`` when the fit ran but its verdict is not ok (not converged, or
 #: the model does not explain the log): 1 is reserved for a bug of spmkin, 2 for bad input.
 EXIT_NOT_OK = 3
 
-_DESIGN_HELP = f"a preset ({', '.join(PRESETS)}) or a TOML design file (default haptic)"
+_DESIGN_HELP = f"a preset ({', '.join(PRESET_NAMES)}) or a TOML design file (default haptic)"
 
 
 def add_commands(sub, design_help: str | None = None) -> None:
@@ -57,7 +60,7 @@ def add_commands(sub, design_help: str | None = None) -> None:
     >>> add_commands(parser.add_subparsers(dest="command"))
     >>> args = parser.parse_args(["simulate-log", "-o", "log.csv", "-n", "20"])
     >>> args.samples, args.sensors, args.func is cmd_simulate_log
-    (20, 'theta1A,theta1B,theta1C,theta2A,theta3A', True)
+    (20, ('theta1A', 'theta1B', 'theta1C', 'theta2A', 'theta3A'), True)
     """
     design_help = design_help or _DESIGN_HELP
     p = sub.add_parser("calibrate", help="identify the as-built geometry and encoder offsets "
@@ -68,17 +71,14 @@ def add_commands(sub, design_help: str | None = None) -> None:
                        "stderr and -o still written; 2 bad input.")
     p.add_argument("log", nargs="?", type=input_file,
                    help="log CSV: t,theta1A,... in degrees (required unless --plan)")
-    p.add_argument("--design", type=design_arg, default="haptic",
-                   help=f"{design_help}: the nominal model (default haptic)")
-    p.add_argument("--sensors", help="comma-separated sensors to use (default: every sensor "
-                   "column of the log)")
+    add_design_option(p, f"{design_help}: the nominal model (default haptic)")
+    add_sensors_option(p, "comma-separated sensors to use (default: every sensor column of "
+                          "the log)")
     p.add_argument("--params", default="offsets",
                    help="comma-separated groups (offsets, links, axes) and/or parameter names "
                    "(default offsets)")
-    p.add_argument("--sigma-deg", type=float_in(0.0, 180.0), default=0.04,
-                   help="sensor noise, 1-sigma (deg, > 0; default 0.04)")
-    p.add_argument("-o", "--output", type=output_file(),
-                   help="calibrated design TOML (or poses CSV with --plan); default: none "
+    add_sigma_option(p)
+    add_output_option(p, "calibrated design TOML (or poses CSV with --plan); default: none "
                         "(print the parameter table only)")
     p.add_argument("--report", metavar="DIR", type=output_dir,
                    help="write a report (Markdown, HTML, PNG) into DIR; default: none")
@@ -96,8 +96,7 @@ def add_commands(sub, design_help: str | None = None) -> None:
     p.set_defaults(func=cmd_calibrate)
 
     p = sub.add_parser("simulate-log", help="readings of a simulated as-built device")
-    p.add_argument("--design", type=design_arg, default="haptic",
-                   help=f"{design_help}: the drawing (default haptic)")
+    add_design_option(p, f"{design_help}: the drawing (default haptic)")
     p.add_argument("--perturb", type=float_in(0.0, 90.0, lo_open=False), default=0.2,
                    metavar="SCALE_DEG",
                    help="1-sigma error of every parameter (deg, >= 0; default 0.2)")
@@ -105,17 +104,15 @@ def add_commands(sub, design_help: str | None = None) -> None:
                    help="random poses (default 500)")
     p.add_argument("--poses", type=input_file,
                    help="poses CSV t,psi,theta,phi (deg) instead of random ones (default none)")
-    p.add_argument("--sensors", default="theta1A,theta1B,theta1C,theta2A,theta3A",
-                   help="comma-separated sensors of the log (default "
-                        "theta1A,theta1B,theta1C,theta2A,theta3A)")
-    p.add_argument("--sigma-deg", type=float_in(0.0, 180.0, lo_open=False), default=0.04,
-                   help="sensor noise, 1-sigma (deg, >= 0; default 0.04)")
+    add_sensors_option(p, "comma-separated sensors of the log",
+                       default="theta1A,theta1B,theta1C,theta2A,theta3A")
+    add_sigma_option(p, zero=True)
     p.add_argument("--counts-per-turn", type=positive_int,
                    help="quantise the readings to this many counts per turn (default: none)")
     p.add_argument("--outliers", type=nonneg_int, default=0,
                    help="poses with a gross error (default 0)")
     p.add_argument("--seed", type=nonneg_int, default=0, help="random seed (>= 0; default 0)")
-    p.add_argument("-o", "--output", required=True, type=output_file(), help="log CSV, required")
+    add_output_option(p, "log CSV, required", required=True)
     p.add_argument("--format", choices=("csv", "mcap"), default="csv",
                    help="csv (t and readings in deg) or mcap (sensor_msgs/msg/JointState on "
                    "/joint_states, positions rad; needs the extra ros) (default csv)")
@@ -126,19 +123,13 @@ def add_commands(sub, design_help: str | None = None) -> None:
     p.set_defaults(func=cmd_simulate_log)
 
 
-def _sensor_list(text: str) -> tuple[str, ...]:
-    names = tuple(s.strip() for s in text.split(",") if s.strip())
-    for s in names:
-        parse_sensor(s)
-    return names
-
-
 def read_log(path: str, sensors=None) -> tuple[tuple[str, ...], np.ndarray]:
     """Sensors and readings (n, m) in rad of a log CSV (degrees).
 
     Examples
     --------
     >>> import os, tempfile
+    >>> import numpy as np
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     path = os.path.join(tmp, "log.csv")
     ...     with open(path, "w") as fh:
@@ -147,6 +138,10 @@ def read_log(path: str, sensors=None) -> tuple[tuple[str, ...], np.ndarray]:
     >>> sensors, np.round(np.degrees(z), 9).tolist()
     (('theta1A', 'theta1B', 'theta1C', 'theta3A'), [[10.0, 20.0, 30.0, 5.0]])
     """
+    import numpy as np
+
+    from .tables import TableError, read_table
+
     try:
         fh = open(path, newline="")
     except OSError as exc:
@@ -168,6 +163,11 @@ def read_log(path: str, sensors=None) -> tuple[tuple[str, ...], np.ndarray]:
 
 
 def _read_poses(path: str) -> np.ndarray:
+    import numpy as np
+
+    from ..rotations import rotation_from_euler
+    from .tables import TableError, read_table
+
     try:
         fh = open(path, newline="")
     except OSError as exc:
@@ -181,6 +181,12 @@ def _read_poses(path: str) -> np.ndarray:
 
 
 def _write_poses(path: str, R: np.ndarray) -> None:
+    import numpy as np
+
+    from ..atomic import atomic_output
+    from ..rotations import euler_from_rotation
+    from .tables import write_rows
+
     e = np.degrees(euler_from_rotation(R))
     with atomic_output(path) as out:
         write_rows(out, ["t", "psi", "theta", "phi"],
@@ -207,8 +213,14 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     >>> code, "| offset_theta3A |" in out.getvalue(), written
     (0, True, True)
     """
+    import numpy as np
+
+    from ..atomic import atomic_write_text
     from ..calibration.plan import calibration_poses  # start-up: the solver loads scipy.stats
     from ..calibration.solve import calibrate  # start-up: the solver loads scipy.stats
+    from ..design import Design
+    from ..rotations import euler_from_rotation
+    from .tables import write_rows
 
     refuse_same_file({"-o/--output": args.output},
                      {"the log": args.log, "--design": args.design, "--truth": args.truth,
@@ -221,7 +233,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     if args.plan is not None:
         if args.log is not None:
             raise InputError("calibrate --plan takes no log (it plans the poses of one)")
-        sensors = _sensor_list(args.sensors or "theta1A,theta1B,theta1C,theta2A,theta3A")
+        sensors = args.sensors or ("theta1A", "theta1B", "theta1C", "theta2A", "theta3A")
         plan = calibration_poses(design, args.plan, params, sensors, sigma, seed=args.seed,
                                  candidates=args.candidates)
         if args.output:
@@ -234,7 +246,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         return 0
     if args.log is None:
         raise InputError("calibrate: expected a log CSV (or --plan N)")
-    wanted = _sensor_list(args.sensors) if args.sensors else None
+    wanted = args.sensors
     if str(args.log).endswith(".mcap"):  # a ROS 2 bag of JointState messages (docs/ROS2.md)
         from ..stream.mcap import log_from_bag
 
@@ -288,13 +300,18 @@ def cmd_simulate_log(args: argparse.Namespace) -> int:
     >>> code, lines[0], len(lines)
     (0, 't,theta1A,theta1B,theta1C,theta3A', 4)
     """
+    import numpy as np
+
+    from ..atomic import atomic_output, atomic_write_text
     from ..calibration.simulate import perturbed, simulate_log  # start-up: loads scipy.stats
+    from ..design import Design
+    from .tables import write_rows
 
     refuse_same_file({"-o/--output": args.output, "--truth": args.truth,
                       "--truth-poses": args.truth_poses},
                      {"--design": args.design, "--poses": args.poses})
     design = Design.from_spec(args.design)
-    sensors = _sensor_list(args.sensors)
+    sensors = args.sensors
     if not (math.isfinite(args.perturb) and args.perturb >= 0):
         raise InputError(f"--perturb: expected a non-negative number (deg), got {args.perturb}")
     if args.samples < 1:

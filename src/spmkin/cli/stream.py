@@ -8,25 +8,19 @@ message naming the option and exit code 2.
 from __future__ import annotations
 
 import argparse
-import gc
 import math
-import socket
 import sys
 from typing import Any
 
-import numpy as np
-
-from ..atomic import atomic_output
-from ..design import PRESETS, Design
 from ..errors import InputError, SpmkinError
-from ..rotations import rotation_from_euler
-from ..sensors import parse_sensor
-from ..stream.loop import LatencyHistogram, StopGuard, run_stream
-from ..stream.parse import LineParser
-from ..stream.sinks import ORIENTATIONS, RecordWriter
-from ..stream.solver import StreamSolver
-from ..stream.sources import bind_udp, fd_batches, replay_batches, udp_batches
-from .args import refuse_same_file
+from .args import (
+    ORIENTATION_COLUMNS,
+    add_design_option,
+    add_output_option,
+    add_sensors_option,
+    add_sigma_option,
+    refuse_same_file,
+)
 
 #: The ROS 2 messages of ``--mcap-out`` (see docs/ROS2.md).
 MCAP_MESSAGES = ("imu", "quaternion")
@@ -69,19 +63,6 @@ def _positive(value, option: str, unit: str) -> float | None:
     return float(value)
 
 
-def _sensors(text: str) -> list[str]:
-    names = [s.strip() for s in text.split(",") if s.strip()]
-    for s in names:
-        try:
-            parse_sensor(s)
-        except SpmkinError as exc:
-            raise OptionError(f"--sensors: {exc}") from None
-    if len(set(names)) != len(names) or len(names) < 3:
-        raise OptionError(f"--sensors: expected three or more distinct sensor names, got "
-                          f"{text!r}")
-    return names
-
-
 def _os_error(option: str, path: str, exc: OSError, what: str) -> OptionError:
     return OptionError(f"{option}: cannot {what} {path!r}: {exc.strerror or exc}")
 
@@ -103,25 +84,27 @@ def cmd_stream(args: argparse.Namespace) -> int:
     >>> code, out.getvalue().count('"status": "unreachable"')
     (0, 1)
     """
-    sensors = _sensors(args.sensors)
-    sigma_deg = _positive(args.sigma_deg, "--sigma-deg", "deg")
-    lo_deg = math.degrees(1e-12)  # the tracker's bound on a sensor's noise: [1e-12, pi] rad
-    if sigma_deg is not None and not lo_deg <= sigma_deg <= 180.0:
-        raise OptionError(f"--sigma-deg: expected a number in [{lo_deg:.3g}, 180] (deg, a "
-                          f"sensor's noise), got {args.sigma_deg!r}")
+    # start-up: the library and numpy load when the command runs, not when it is parsed
+    import socket
+
+    import numpy as np
+
+    from ..atomic import atomic_output
+    from ..rotations import rotation_from_euler
+    from ..stream.solver import StreamSolver
+    from ..stream.sources import bind_udp
+
+    sensors = list(args.sensors)  # checked by the parser
+    sigma_deg = float(args.sigma_deg)  # in [SIGMA_MIN_DEG, 180] (checked by the parser)
     near = _positive(args.near_singular, "--near-singular", "sensor sigmas")
     rate = _positive(args.rate, "--rate", "samples/s")
     idle = _positive(args.idle_timeout, "--idle-timeout", "s")
     if args.rate is not None and not args.replay:
         raise OptionError("--rate: only with --replay")
-    try:
-        design = Design.from_spec(args.design)
-    except SpmkinError as exc:
-        raise OptionError(f"--design: {exc}") from None
-    except RecursionError:  # tomllib recurses once per nesting level
-        raise OptionError(f"--design: {args.design}: not valid TOML (nested too deeply)") from None
-    except OSError as exc:
-        raise _os_error("--design", args.design, exc, "read") from None
+    if args.idle_timeout is not None and not args.udp:
+        raise OptionError("--idle-timeout: only with --udp (a file or standard input ends "
+                          "at its end)")
+    design = args.design  # loaded (and checked) as the command line was parsed
     initial = None
     if args.initial is not None:
         if not all(map(math.isfinite, args.initial)):
@@ -129,7 +112,7 @@ def cmd_stream(args: argparse.Namespace) -> int:
                               f"{args.initial}")
 
         initial = rotation_from_euler(*np.radians(args.initial))
-    assert sigma_deg is not None and near is not None  # both options have defaults
+    assert near is not None  # the option has a default
     render = None
     if args.render is not None:
         if args.mcap_out:
@@ -169,7 +152,7 @@ def cmd_stream(args: argparse.Namespace) -> int:
                          {"the input file": args.input, "--replay": args.replay,
                           "--mcap-in": args.mcap_in, "--joint-map": args.joint_map,
                           "--render": args.render,
-                          "--design": None if args.design in PRESETS else args.design})
+                          "--design": design})
     except InputError as exc:
         raise OptionError(str(exc)) from None
     # open the input first, then the output: a bad option leaves no half-written file
@@ -285,6 +268,13 @@ class _Writers:
 
 def _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle, bag=None,
          joint_map=None, render=None) -> int:
+    import gc
+
+    from ..stream.loop import LatencyHistogram, StopGuard, run_stream
+    from ..stream.parse import LineParser
+    from ..stream.sinks import RecordWriter
+    from ..stream.sources import MAX_REPLAY_GAP, fd_batches, replay_batches, udp_batches
+
     writers: list[Any] = []
     if stream is not None or udp_out is not None:
         writers.append(RecordWriter(args.format, stream, udp_out, unwrap=args.unwrap,
@@ -317,7 +307,12 @@ def _run(args, sensors, solver, stream, udp_out, fh, sock, rate, idle, bag=None,
         if args.mcap_in:
             batches = joint_state_batches(args.mcap_in, args.topic or "/joint_states")
         elif args.replay:
-            batches = replay_batches(fh, rate, sensors)
+            def on_gap(line: int, step: float) -> None:
+                print(f"spmkin stream: --replay: t steps by {step:g} s at line {line}: "
+                      f"replayed after {MAX_REPLAY_GAP:g} s (every gap over "
+                      f"{MAX_REPLAY_GAP:g} s is shortened to it)", file=sys.stderr, flush=True)
+
+            batches = replay_batches(fh, rate, sensors, on_gap)
         elif sock is not None:
             batches = udp_batches(sock, idle, args.busy_poll)
         elif fh is not None:
@@ -392,15 +387,13 @@ def add_commands(sub, design_help: str) -> None:
     p.error = _one_line_error(p)  # one line, exit code 2, for every bad option
     p.add_argument("input", nargs="?", default="-",
                    help="input file of sample lines (default '-': standard input)")
-    p.add_argument("--design", default="haptic", help=f"{design_help} (default haptic)")
-    p.add_argument("--sensors", default="theta1A,theta1B,theta1C,theta3A",
-                   help="comma-separated sensor names, in the input's column order (default "
-                   "%(default)s)")
-    p.add_argument("--sigma-deg", type=_number, default=0.04,
-                   help="sensor noise, 1 sigma (deg, > 0; default %(default)s)")
+    add_design_option(p, f"{design_help} (default haptic)")
+    add_sensors_option(p, "comma-separated sensor names, in the input's column order",
+                       default="theta1A,theta1B,theta1C,theta3A", minimum=3)
+    add_sigma_option(p)
     p.add_argument("--format", choices=("csv", "jsonl"), default="csv",
                    help="output format (default %(default)s)")
-    p.add_argument("-o", "--output", help="output file (default: standard output)")
+    add_output_option(p, "output file (default: standard output)")
     p.add_argument("--udp", metavar="HOST:PORT",
                    help="read datagrams on this local address (default: off)")
     p.add_argument("--udp-out", metavar="HOST:PORT",
@@ -409,7 +402,9 @@ def add_commands(sub, design_help: str) -> None:
                    help="with --udp: stop after this many seconds without data (s, > 0; "
                    "default: never)")
     p.add_argument("--replay", metavar="LOG",
-                   help="replay a recorded log file of sample lines (default: off)")
+                   help="replay a recorded log file of sample lines at its own pace (its t "
+                   "column, s; a gap of t over 1 s is replayed as 1 s, noted on stderr) or at "
+                   "--rate (default: off)")
     p.add_argument("--rate", type=_number,
                    help="with --replay: samples per second (samples/s, > 0; default: the "
                    "log's own pace, from its t column in seconds)")
@@ -425,7 +420,7 @@ def add_commands(sub, design_help: str) -> None:
                    help="add a column yaw_deg: the continuous (unwrapped) rotation about the "
                         "design's symmetry axis (deg), with no jump at +-180 deg, for a "
                         "coaxial SPM that turns without limit (default: off)")
-    p.add_argument("--orientation", choices=tuple(ORIENTATIONS), default=None,
+    p.add_argument("--orientation", choices=tuple(ORIENTATION_COLUMNS), default=None,
                    help="the orientation columns: zxz-deg (psi, theta, phi), rpy-deg (roll, "
                    "pitch, yaw: extrinsic xyz, ROS), quat-wxyz, quat-xyzw (ROS order) or matrix "
                    "(r11..r33), named in the header (default: psi, theta, phi and qw..qz)")

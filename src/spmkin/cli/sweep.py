@@ -7,19 +7,17 @@ import math
 import sys
 from pathlib import Path
 
-from ..design import Design
 from ..errors import InputError
 from ..sensors import PASSIVE
-from ..sweep.grid import PER_LEG, design_grid, parse_values, parse_working_modes
-from ..sweep.metrics import SweepSpec, solves_per_design
 from .args import (
+    add_design_option,
+    add_sensors_option,
+    add_sigma_option,
     degree_range,
-    design_arg,
     existing_dir,
     finite_float,
     float_in,
     int_in,
-    name_list,
     nonneg_int,
     output_dir,
     reject,
@@ -43,6 +41,8 @@ def degree_values(name: str, lo: float | None = None, hi: float | None = None):
     [30.0, 35.0, 40.0]
     """
     def convert(text: str) -> list[float]:
+        from ..sweep.grid import parse_values  # start-up: only when a value is given
+
         text = str(text).strip()
         form = "START:STOP:STEP, START:STOP or a comma list of degrees"
         parts = text.split(":") if ":" in text else text.split(",")
@@ -82,6 +82,8 @@ def working_modes_arg(text: str) -> list[tuple[int, ...]]:
     >>> working_modes_arg("+-+,---")
     [(1, -1, 1), (-1, -1, -1)]
     """
+    from ..sweep.grid import parse_working_modes
+
     text = str(text).strip()
     form = "all, +++ style modes (comma separated) or -1,-1,-1"
     if text == "all":
@@ -147,11 +149,10 @@ def add_commands(sub, design_help: str) -> None:
                        description="Evaluate every design of a grid over a task workspace. "
                        "Ranges are START:STOP:STEP (STOP included when on the grid), "
                        "START:STOP (step 1), a comma list or one value, in degrees.")
-    p.add_argument("--design", type=design_arg, default=None,
-                   help=f"{design_help}: the parts that are not swept; each option below "
+    add_design_option(p, f"{design_help}: the parts that are not swept; each option below "
                         "overrides one (default: none: --alpha1 and --alpha2 are then "
                         "required, beta = arccos(1/sqrt 3) = 54.7356 deg, eta0 = 0, "
-                        "orthogonal base, working mode +++)")
+                        "orthogonal base, working mode +++)", default=None)
     angle = degree_values
     p.add_argument("--alpha1", type=angle("alpha1", 0, 180), metavar="RANGE",
                    help="proximal link angles (deg, in (0, 180); default: the design's)")
@@ -174,9 +175,8 @@ def add_commands(sub, design_help: str) -> None:
     p.add_argument("--working-mode", type=working_modes_arg, default=None, metavar="MODES",
                    help="+++, ---, a comma list, or all (write --working-mode=--- for a "
                         "leading '-'; default: the design's, else +++)")
-    p.add_argument("--sensors", type=name_list(PASSIVE, "passive sensor"),
-                   default="theta2A,theta3A",
-                   help="4th-sensor placements (comma separated passive joints)")
+    add_sensors_option(p, "4th-sensor placements (comma separated passive joints)",
+                       allowed=PASSIVE, what="passive sensor", default="theta2A,theta3A")
     p.add_argument("--workspace", type=cone_arg, default="cone:26",
                    help="task workspace: cone:HALF_ANGLE_DEG about z_c (deg, in (0, 180])")
     p.add_argument("--phi", type=degree_range, default="40:60", metavar="LO:HI",
@@ -185,8 +185,7 @@ def add_commands(sub, design_help: str) -> None:
                    help=f"orientations per design (1 to {MAX_SAMPLES})")
     p.add_argument("--draws", type=int_in(1, MAX_DRAWS), default=1, metavar="N",
                    help=f"noise draws per orientation (1 to {MAX_DRAWS})")
-    p.add_argument("--sigma-deg", type=float_in(0.0, 180.0), default=0.04,
-                   help="sensor noise, 1-sigma (deg, > 0 and <= 180)")
+    add_sigma_option(p)
     p.add_argument("--seed", type=nonneg_int, default=0, help="random seed (>= 0)")
     p.add_argument("--no-mle", action="store_true", help="closed forms only (faster)")
     p.add_argument("--out", type=output_dir, required=True, metavar="DIR",
@@ -222,6 +221,9 @@ def build_spec_and_grid(args):
     >>> spec.samples, len(points), points[0].alpha1_deg
     (20, 6, 50.0)
     """
+    from ..sweep.grid import PER_LEG, design_grid
+    from ..sweep.metrics import SweepSpec
+
     spec = SweepSpec(sensors=tuple(args.sensors), cone_deg=args.workspace,
                      phi_deg=tuple(args.phi), samples=args.samples, draws=args.draws,
                      sigma_deg=args.sigma_deg, seed=args.seed, mle=not args.no_mle)
@@ -250,6 +252,8 @@ def build_spec_and_grid(args):
 
 def _fixed_parts(spec) -> dict:
     """Degrees of a design (preset or TOML) for the parts a sweep does not vary."""
+    from ..design import Design
+
     if spec is None:
         return {"beta": math.degrees(math.acos(1 / math.sqrt(3))), "eta0": 0.0}
     d = Design.from_spec(spec)
@@ -283,6 +287,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from tqdm import tqdm  # heavy optional: tqdm
 
     from ..sweep.engine import run_sweep  # start-up: only sweep runs need the engine
+    from ..sweep.metrics import solves_per_design
 
     spec, points = build_spec_and_grid(args)
     per = solves_per_design(spec)

@@ -8,13 +8,16 @@ import argparse
 import math
 import sys
 
-import numpy as np
-
-from ..atomic import save_figure
 from ..errors import InputError
 from ..status import Status
-from ..workspace import WorkspaceBoundary, workspace_boundary
-from .args import design_arg, float_in, output_file
+from .args import add_design_option, add_output_option, float_in
+
+TYPE_CHECKING = False  # (typing.TYPE_CHECKING, see spmkin/__init__.py)
+if TYPE_CHECKING:  # start-up: the library and numpy load when a command runs
+    import numpy as np
+
+    from ..workspace import WorkspaceBoundary
+
 
 
 def _axis(text: str) -> np.ndarray:
@@ -25,6 +28,8 @@ def _axis(text: str) -> np.ndarray:
     >>> _axis("0,0,1").tolist()
     [0.0, 0.0, 1.0]
     """
+    import numpy as np
+
     parts = text.split(",")
     try:
         v = np.array([float(p) for p in parts])
@@ -42,8 +47,9 @@ def boundary_lines(b: WorkspaceBoundary) -> list[str]:
 
     Examples
     --------
-    >>> import spmkin
-    >>> b = workspace_boundary(spmkin.Design.preset("orbita3d"), azimuths=np.radians([0.0]))
+    >>> import numpy as np, spmkin
+    >>> b = spmkin.workspace_boundary(spmkin.Design.preset("orbita3d"),
+    ...                               azimuths=np.radians([0.0]))
     >>> boundary_lines(b)
     ['azimuth_deg,max_tilt_deg,status', '0,69.0948,unreachable']
     """
@@ -59,13 +65,14 @@ def boundary_figure(b: WorkspaceBoundary, title: str):
 
     Examples
     --------
-    >>> import spmkin
-    >>> b = workspace_boundary(spmkin.Design.preset("orbita3d"),
-    ...                        azimuths=np.radians([0.0, 120.0, 240.0]))
+    >>> import numpy as np, spmkin
+    >>> b = spmkin.workspace_boundary(spmkin.Design.preset("orbita3d"),
+    ...                               azimuths=np.radians([0.0, 120.0, 240.0]))
     >>> fig = boundary_figure(b, "orbita3d")
     >>> len(fig.axes)
     1
     """
+    import numpy as np
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(5.5, 5.5))
@@ -95,6 +102,11 @@ def cmd_workspace(args: argparse.Namespace) -> int:
     >>> code, out.getvalue().splitlines()[:2]
     (0, ['azimuth_deg,max_tilt_deg,status', '0,54.0000,unreachable'])
     """
+    import numpy as np
+
+    from ..atomic import save_figure
+    from ..workspace import workspace_boundary
+
     design = args.design
     step = args.azimuth_step_deg
     azimuths = np.radians(np.arange(0.0, 360.0 - 1e-9, step))
@@ -130,7 +142,7 @@ def add_commands(sub, design_help: str) -> None:
                "tilt reaches 180 deg). The reference pose is the central pose with the given "
                "self-rotation, turned onto --axis; azimuth 0 is toward e_x projected (e_y if "
                "the axis is near e_x).")
-    p.add_argument("--design", type=design_arg, default="haptic", help=design_help)
+    add_design_option(p, design_help)
     p.add_argument("--axis", type=_axis, default=None, metavar="X,Y,Z",
                    help="the tilt axis in the base frame (default: the design's symmetry "
                         "axis z_c)")
@@ -143,7 +155,6 @@ def add_commands(sub, design_help: str) -> None:
     p.add_argument("--tilt-step-deg", type=float_in(0.01, 10.0, lo_open=False), default=0.5,
                    metavar="DEG",
                    help="the tilt scan's spacing before bisection (deg) (default: 0.5)")
-    p.add_argument("-o", "--output", type=output_file((".png", ".svg"), stdout=False),
-                   metavar="FILE",
-                   help="also plot the boundary to FILE (.png or .svg) (default: none, print only)")
+    add_output_option(p, "also plot the boundary to FILE (.png or .svg) (default: none, print "
+                      "only)", suffixes=(".png", ".svg"), stdout=False)
     p.set_defaults(func=cmd_workspace)

@@ -3,9 +3,15 @@ of 3x3 covariances.
 
 Number format: C's ``%.16g`` exactly (16 significant digits, correctly rounded, trailing zeros
 dropped, fixed notation for decimal exponents -4..15, else ``d.ddde-XX``), NaN as an empty
-cell. The digits are ``round(|x| 10^k)`` for an exact power of ten ``10^k`` (k <= 22), computed
-exactly with Dekker's two-product. Numbers outside 1e-7 <= |x| < 1e15 (or infinite) are left
-to Python: their row is flagged.
+cell. The digits are ``round(|x| 10^k)``: for an exact power of ten ``10^k`` (k <= 22, |x| >=
+1e-7) computed exactly with Dekker's two-product; for 22 < k <= 44 (1e-28 <= |x| < 1e-7) as
+``(x 1e22) 10^(k-22)``, exact but for a term of a relative 1e-32, which can change a digit only
+when the exact product lies within about 2e-16 of a rounding tie (no product is a tie there).
+Numbers outside 1e-28 <= |x| < 1e15 (or infinite) are left to Python: their row is flagged.
+
+Bulk tables (:mod:`spmkin.stream.csvio`): :func:`table_rows` writes rows of numbers as
+``%.12f`` trimmed, ``%.16g``, integers and labels; :func:`parse_table` reads the numbers of
+CSV rows exactly (Clinger's fast path).
 """
 
 from __future__ import annotations
@@ -33,10 +39,27 @@ def _two_product(a, b):
     return p, err
 
 
+#: the exact powers of ten 10**0 .. 10**22 (a table: no pow() per number)
+_POW10 = np.array([float(10**k) for k in range(23)])
+
+
+@inline_kernel
+def _scaled(a, k):
+    """p + err == a * 10**k: exactly for k <= 22 (10**k exact), and for 22 < k <= 44 up to
+    a relative 1e-32 (a * 1e22 exactly, then times the exact 10**(k - 22))."""
+    if k <= 22:
+        return _two_product(a, _POW10[k])
+    p1, e1 = _two_product(a, 1e22)
+    scale = _POW10[k - 22]
+    p, err = _two_product(p1, scale)
+    return p, err + e1 * scale
+
+
 @inline_kernel
 def _round_scaled(a, k):
-    """round-half-even(a * 10**k) for 0 <= k <= 22 (10**k exact), computed exactly."""
-    p, err = _two_product(a, 10.0 ** k)
+    """round-half-even(a * 10**k) for 0 <= k <= 44 (see :func:`_scaled`; for k > 22 no
+    product is a tie, so the 1e-32 cannot change a rounding)."""
+    p, err = _scaled(a, k)
     mi = np.int64(math.floor(p))
     frac = (p - mi) + err
     if frac > 0.5:
@@ -47,6 +70,8 @@ def _round_scaled(a, k):
         mi += mi & 1
     elif frac < -0.5:
         mi -= 1
+        if frac < -1.5:  # (only for k > 22: err then reaches 2)
+            mi -= 1
     elif frac == -0.5:
         mi -= mi & 1
     return mi
@@ -58,8 +83,8 @@ _HIGH = 10_000_000_000_000_000
 
 @inline_kernel
 def _below(a, k):
-    """a * 10**k < 1e15 exactly."""
-    p, err = _two_product(a, 10.0 ** k)
+    """a * 10**k < 1e15 (exactly for k <= 22)."""
+    p, err = _scaled(a, k)
     return p < 1e15 or (p == 1e15 and err < 0.0)
 
 
@@ -76,13 +101,13 @@ def _write_number(x, buf, pos, digits):
         buf[pos] = _ZERO
         return pos + 1
     a = abs(x)
-    if not (1e-7 <= a < 1e15):
+    if not (1e-28 <= a < 1e15):
         return -1
     e = int(math.floor(math.log10(a)))
     m = np.int64(0)
     for _ in range(3):  # log10 may be one off near a power of ten
         k = 15 - e
-        if k < 0 or k > 22:
+        if k < 0 or k > 44:
             return -1
         m = _round_scaled(a, k)
         if m >= _HIGH:
@@ -90,7 +115,7 @@ def _write_number(x, buf, pos, digits):
         elif m < _LOW:
             e -= 1
         else:
-            if m == _LOW and k < 22 and _below(a, k):
+            if m == _LOW and k < 44 and _below(a, k):
                 # rounded up to 1e15 from below: the exponent is one less, unless its 16
                 # digits round up to 1e16 again (then 1e15 at this exponent is right)
                 m2 = _round_scaled(a, k + 1)
@@ -211,3 +236,273 @@ def largest_sigma(cov, out):
                    + b02 * (b01 * b12 - b11 * b02))
         r = min(1.0, max(-1.0, r))
         out[n] = math.sqrt(max(0.0, q + 2.0 * p * math.cos(math.acos(r) / 3.0)))
+
+
+# ------------------------------------------------------------------ bulk CSV tables
+#: column kinds of :func:`table_rows`
+FIXED12, INTEGER, LABEL, G16 = 0, 1, 2, 3
+#: below this magnitude a float's 12-decimal digits fit a double's integer range exactly
+_FIXED_BELOW = 9000.0
+
+
+#: the ASCII digits of 00 .. 99, two bytes each
+_PAIRS = np.array([
+    48 + (k // 10 if j == 0 else k % 10) for k in range(100) for j in range(2)], dtype=np.uint8)
+
+
+@inline_kernel
+def _write_fixed12(x, buf, pos):
+    """Write x as ``f"{x:.12f}"`` with trailing zeros (and a trailing point) dropped, and 0
+    for a zero of either sign; NaN is an empty cell. Returns the new position, or -1 when
+    Python must format it (|x| >= 9000, or infinite)."""
+    if x != x:
+        return pos
+    if x == 0.0:
+        buf[pos] = _ZERO
+        return pos + 1
+    a = abs(x)
+    if not a < _FIXED_BELOW:
+        return -1
+    # round-half-even(a * 1e12) on the exact product (Dekker), as %.12f rounds
+    p, err = _two_product(a, 1e12)
+    r = np.rint(p)
+    f = p - r
+    m = np.int64(r)
+    if f == 0.5 and err > 0.0:
+        m += 1
+    elif f == -0.5 and err < 0.0:
+        m -= 1
+    if x < 0:
+        buf[pos] = 45
+        pos += 1
+    ip = m // 1_000_000_000_000
+    fp = m - ip * 1_000_000_000_000
+    if ip >= 1000:
+        buf[pos] = _ZERO + ip // 1000
+        pos += 1
+    if ip >= 100:
+        buf[pos] = _ZERO + (ip // 100) % 10
+        pos += 1
+    if ip >= 10:
+        buf[pos] = _ZERO + (ip // 10) % 10
+        pos += 1
+    buf[pos] = _ZERO + ip % 10
+    pos += 1
+    if fp:
+        buf[pos] = 46
+        pos += 1
+        for k in range(10, -1, -2):  # two digits at a time
+            q = fp // 100
+            d = fp - q * 100
+            buf[pos + k] = _PAIRS[2 * d]
+            buf[pos + k + 1] = _PAIRS[2 * d + 1]
+            fp = q
+        last = pos + 11
+        while buf[last] == _ZERO:
+            last -= 1
+        pos = last + 1
+    return pos
+
+
+@kernel
+def table_rows(table, kinds, labels, label_len, buf, ends, python):
+    """CSV rows of ``table`` (n, c): column j is written by its kind ``kinds[j]``:
+    :data:`FIXED12` (``%.12f`` without trailing zeros, NaN empty), :data:`INTEGER` (a
+    non-negative integer; negative: empty), :data:`LABEL` (``labels[int(value)]``, of length
+    ``label_len``), :data:`G16` (``%.16g``, NaN empty). ``ends[i]`` is where row i ends in
+    ``buf``; ``python[i]`` is set when row i holds a number Python must format (the row is
+    then left out). Returns the bytes used."""
+    pos = 0
+    digits = np.empty(20, np.int64)
+    for i in range(table.shape[0]):
+        start = pos
+        python[i] = False
+        for j in range(table.shape[1]):
+            if j:
+                buf[pos] = 44
+                pos += 1
+            x = table[i, j]
+            kind = kinds[j]
+            if kind == 0:
+                p = _write_fixed12(x, buf, pos)
+            elif kind == 1:
+                p = pos
+                if x >= 0:
+                    v = np.int64(x)
+                    nd = 0
+                    while True:
+                        digits[nd] = v % 10
+                        v //= 10
+                        nd += 1
+                        if v == 0:
+                            break
+                    for k in range(nd - 1, -1, -1):
+                        buf[p] = _ZERO + digits[k]
+                        p += 1
+            elif kind == 2:
+                s = np.int64(x)
+                p = pos
+                for c in range(label_len[s]):
+                    buf[p] = labels[s, c]
+                    p += 1
+            else:
+                p = _write_number(x, buf, pos, digits)
+            if p < 0:
+                python[i] = True
+                break
+            pos = p
+        if python[i]:
+            pos = start
+        else:
+            buf[pos] = 10
+            pos += 1
+        ends[i] = pos
+    return pos
+
+
+@inline_kernel
+def _is_digit(c):
+    return 48 <= c <= 57
+
+
+@kernel
+def parse_table(data, n_fields, wanted, status_col, status_labels, status_len, ok_code,
+                values, codes, hard):
+    """Parse the rows of ``data`` (uint8: the CSV body after the header, ASCII, one row per
+    ``\\n``, an optional ``\\r`` before it): ``n_fields`` comma-separated fields a row;
+    ``values[i, k]`` the number in field ``wanted[k]`` of row i; ``codes[i]`` the index in
+    ``status_labels`` of field ``status_col`` (when >= 0; a row whose status is not
+    ``ok_code`` gets NaN values and its cells are not read). A number is
+    ``[+-]digits[.digits][(e|E)[+-]digits]``, read exactly (Clinger's fast path: at most 18
+    significant digits and a value ``m * 10**e`` with ``m < 2**53`` and ``|e| <= 22``);
+    one outside that fast path is NaN with ``hard[i, k]`` set (Python reads it). Returns
+    the row count, or ``-(line + 1)`` for the first data line (0-based) with anything else
+    (an empty or odd cell, a quote, a blank line, another field count, an unknown status):
+    the caller's row reader then gives its exact message."""
+    n = 0
+    pos = 0
+    size = data.shape[0]
+    nw = wanted.shape[0]
+    field_of = np.full(n_fields, -1, np.int64)
+    for k in range(nw):
+        field_of[wanted[k]] = k
+    while pos < size:
+        if n >= values.shape[0]:
+            return -(n + 1)
+        # the status first (it decides whether the numbers are read)
+        code = ok_code
+        end = pos
+        while end < size and data[end] != 10:
+            end += 1
+        stop = end
+        if stop > pos and data[stop - 1] == 13:
+            stop -= 1
+        if status_col >= 0:
+            f = 0
+            a = pos
+            while f < status_col and a < stop:
+                if data[a] == 44:
+                    f += 1
+                a += 1
+            b = a
+            while b < stop and data[b] != 44:
+                b += 1
+            code = -1
+            for s in range(status_labels.shape[0]):
+                if status_len[s] == b - a:
+                    same = True
+                    for c in range(b - a):
+                        if data[a + c] != status_labels[s, c]:
+                            same = False
+                            break
+                    if same:
+                        code = s
+                        break
+            if code < 0:
+                return -(n + 1)
+        codes[n] = code
+        f = 0
+        a = pos
+        while True:
+            b = a
+            while b < stop and data[b] != 44:
+                b += 1
+            k = field_of[f] if f < n_fields else -1
+            if f >= n_fields:
+                return -(n + 1)
+            if k >= 0:
+                if code != ok_code:
+                    values[n, k] = math.nan
+                else:
+                    # [+-]digits[.digits][(e|E)[+-]digits]
+                    c = a
+                    neg = False
+                    if c < b and (data[c] == 43 or data[c] == 45):
+                        neg = data[c] == 45
+                        c += 1
+                    m = np.int64(0)
+                    nd = 0  # significant digits kept in m (at most 18: m < 2**63)
+                    dropped = False  # a non-zero digit beyond them
+                    scale = 0  # the value is m * 10**scale
+                    seen = 0
+                    while c < b and _is_digit(data[c]):
+                        seen += 1
+                        d = data[c] - 48
+                        if nd < 18:
+                            if m or d:
+                                m = m * 10 + d
+                                nd += 1
+                        else:
+                            scale += 1
+                            dropped = dropped or d != 0
+                        c += 1
+                    if c < b and data[c] == 46:
+                        c += 1
+                        while c < b and _is_digit(data[c]):
+                            seen += 1
+                            d = data[c] - 48
+                            if nd < 18:
+                                if m or d:
+                                    m = m * 10 + d
+                                    nd += 1
+                                scale -= 1
+                            else:
+                                dropped = dropped or d != 0
+                            c += 1
+                    if seen == 0:
+                        return -(n + 1)
+                    if c < b and (data[c] == 101 or data[c] == 69):
+                        c += 1
+                        eneg = False
+                        if c < b and (data[c] == 43 or data[c] == 45):
+                            eneg = data[c] == 45
+                            c += 1
+                        if not (c < b and _is_digit(data[c])):
+                            return -(n + 1)
+                        ex = 0
+                        while c < b and _is_digit(data[c]):
+                            if ex < 100000:
+                                ex = ex * 10 + (data[c] - 48)
+                            c += 1
+                        scale += -ex if eneg else ex
+                    if c != b:
+                        return -(n + 1)
+                    if m == 0 and not dropped:
+                        v = 0.0
+                    elif dropped or m >= 9007199254740992 or scale > 22 or scale < -22:
+                        v = math.nan
+                        hard[n, k] = True
+                    elif scale >= 0:
+                        v = float(m) * _POW10[scale]
+                    else:
+                        v = float(m) / _POW10[-scale]
+                    values[n, k] = -v if neg else v
+            f += 1
+            if b >= stop:
+                break
+            a = b + 1
+        if f != n_fields:
+            return -(n + 1)
+        n += 1
+        pos = end + 1
+    return n
