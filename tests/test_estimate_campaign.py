@@ -24,7 +24,7 @@ import spmkin
 from spmkin.fusion import estimate
 
 sys.path.insert(0, os.path.dirname(__file__))
-from test_fusion_calibration import (  # noqa: E402
+from test_fusion_coverage import (  # noqa: E402
     _det_a,
     _reachable,
     random_cone_design,

@@ -13,7 +13,7 @@ import spmkin
 from spmkin import InputError, UnknownSensorError
 from spmkin.fusion import Tracker, crb, estimate
 from spmkin.status import Status
-from test_fusion_calibration import near_singular_poses, regular_poses
+from test_fusion_coverage import near_singular_poses, regular_poses
 
 DEG = math.pi / 180
 SIG = 0.04 * DEG
@@ -216,7 +216,7 @@ def test_early_exit_agrees_with_the_full_search(haptic):
 
     from spmkin._kernels import global_search as G
     from spmkin.fusion.mle import plan_for, run_plan
-    from test_fusion_calibration import random_cone_design, sensor_sets
+    from test_fusion_coverage import random_cone_design, sensor_sets
 
     rng = np.random.default_rng(3)
     early = 0

@@ -1,4 +1,4 @@
-"""Hostile inputs at the library boundary: every public function raises a typed spmkin error
+"""Bad inputs at the library boundary: every public function raises a typed spmkin error
 (a SpmkinError subclass) whose message names the offending argument (and, in a batch, the
 index), never a bare numpy/scipy/numba exception or a silent NaN."""
 

@@ -57,7 +57,7 @@ square root of its largest eigenvalue. All of it is computed in the same compile
 
 The defaults were chosen on a Monte Carlo campaign (haptic, agile_eye and random cone designs,
 regular poses and poses within 1 deg of a parallel singularity, all six sensors, noise 0.04 and
-0.2 deg; see ``tests/test_redundant_calibration.py``): for the ok samples the Mahalanobis
+0.2 deg; see ``tests/test_redundant_coverage.py``): for the ok samples the Mahalanobis
 ``d^2 = e^T Sigma^-1 e`` follows chi-square 3 (KS p > 1e-3 in every group) and the fraction
 above the 1 - 1e-4 quantile is 1.0e-4 to 1.1e-4. Without the margin and nonlinearity checks the
 same campaign has 1.2 % of the ok samples above that quantile and errors up to 180 deg.
@@ -117,9 +117,11 @@ from .results import Verdict
 from .sensors import ACTUATED, PASSIVE, joints_from_readings, parse_sensor
 from .status import ILL_POSED, INCONSISTENT, OK, OUT_OF_LIMITS, UNCERTAIN
 
-#: Default smallest accepted ``condition`` of the 2x2 system: below it sensor noise is
-#: amplified more than about 20 times (with noisy readings an ill-posed system shows a
-#: condition of the order of the noise, not 0).
+#: The smallest ``condition`` of the 2x2 system from which the estimator (fusion.mle) starts
+#: at a closed form: below it sensor noise is amplified more than about 20 times (with noisy
+#: readings an ill-posed system shows a condition of the order of the noise, not 0).
+#: ``forward_kinematics_redundant``'s own ``min_condition`` defaults to 0 (its noise margin
+#: decides).
 MIN_CONDITION = 0.05
 #: Default largest accepted closure residual of the estimate (readings that no pose explains).
 MAX_RESIDUAL = 0.05

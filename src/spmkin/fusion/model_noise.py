@@ -18,7 +18,7 @@ so that the orientation error gains the covariance
 independent of the readings' noise, which adds the estimate's own covariance (the inverse
 information): ``estimate.covariance + model_covariance(...)`` is the covariance of
 ``rotvec(R_hat R_true^T)`` with a calibrated design (measured in
-``tests/test_fusion_calibration.py``). With equal ``sigma`` for every sensor (the default,
+``tests/test_fusion_coverage.py``). With equal ``sigma`` for every sensor (the default,
 ``sigma=None``) ``W`` cancels.
 
 Examples

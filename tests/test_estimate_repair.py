@@ -65,7 +65,7 @@ def test_repair_blames_a_sensor_only_when_it_stands_out(haptic, through):
 
 # ------------------------------------------------------------------ hidden_fault's power
 def _random_cone(rng):
-    from test_fusion_calibration import random_cone_design
+    from test_fusion_coverage import random_cone_design
     return random_cone_design(rng)
 
 
