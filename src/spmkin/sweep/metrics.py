@@ -19,15 +19,17 @@ from __future__ import annotations
 import math
 import zlib
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
+from .._kernels.rotations import geodesic
 from ..errors import DesignError, InputError
 from ..fusion.mle import estimate
 from ..inverse import inverse_kinematics
-from ..jacobians import dexterity, parallel_dexterity, serial_measure, velocity_matrices
+from ..jacobians import velocity_analysis
 from ..redundant import forward_kinematics_redundant
-from ..rotations import geodesic_angle, rotation_from_euler, rotation_from_rotvec, wrap_angle
+from ..rotations import rotation_from_euler, rotation_from_rotvec, wrap_angle
 from ..sensors import ACTUATED, ALL_SENSORS
 from ..status import Status
 from .grid import DesignPoint
@@ -90,12 +92,7 @@ def task_orientations(design, spec: SweepSpec) -> np.ndarray:
     >>> R.shape, bool(np.allclose(R @ R.transpose(0, 2, 1), np.eye(3)))
     ((4, 3, 3), True)
     """
-    rng = np.random.default_rng([spec.seed, 1])
-    n = spec.samples
-    cos_t = rng.uniform(math.cos(spec.cone_deg * DEG), 1.0, n)
-    tilt = np.arccos(cos_t)
-    azimuth = rng.uniform(-math.pi, math.pi, n)
-    phi = rng.uniform(spec.phi_deg[0] * DEG, spec.phi_deg[1] * DEG, n)
+    tilt, azimuth, phi = _workspace_draws(spec)
     zc = np.asarray(design.symmetry_axis)
     theta_c = math.acos(float(np.clip(zc[2], -1, 1)))
     psi_c = math.atan2(zc[0], -zc[1]) if theta_c > 0 else 0.0
@@ -105,6 +102,21 @@ def task_orientations(design, spec: SweepSpec) -> np.ndarray:
     e2 = Rc[:, :, 1]
     axis = np.cos(azimuth)[:, None] * e1 + np.sin(azimuth)[:, None] * e2
     return rotation_from_rotvec(axis * tilt[:, None]) @ Rc
+
+
+@lru_cache(maxsize=8)
+def _workspace_draws(spec: SweepSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The tilts, azimuths and self-rotations (rad) of :func:`task_orientations`, drawn once
+    per sweep (read-only: they are shared by every design of the sweep)."""
+    rng = np.random.default_rng([spec.seed, 1])
+    n = spec.samples
+    cos_t = rng.uniform(math.cos(spec.cone_deg * DEG), 1.0, n)
+    tilt = np.arccos(cos_t)
+    azimuth = rng.uniform(-math.pi, math.pi, n)
+    phi = rng.uniform(spec.phi_deg[0] * DEG, spec.phi_deg[1] * DEG, n)
+    for a in (tilt, azimuth, phi):
+        a.setflags(write=False)
+    return tilt, azimuth, phi
 
 
 def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
@@ -138,20 +150,21 @@ def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
             "legs": ";".join(f"{n}={v:g}" for n, v in point.legs_deg),
             "working_mode": "".join("+" if s > 0 else "-" for s in point.working_mode),
             "samples": int(R.shape[0]), "reachable_fraction": float(ok.mean())}
+    R_ok = R[ok]
     if ok.any():
         assert design is not None  # without a design ``ok`` is all False
-        Rk, t1 = R[ok], ik.theta1[ok]
-        eta = dexterity(design, Rk, t1)
-        A, _ = velocity_matrices(design, Rk, t1)
-        det = np.linalg.det(A)
-        eta_A = parallel_dexterity(design, Rk, t1)
+        # one velocity analysis of the reachable poses gives every measure below
+        va = velocity_analysis(design, R_ok, ik.theta1[ok])
+        eta = va.eta
+        det = np.linalg.det(va.A)
+        eta_A = va.eta_A
         # a sign change of det(A) inside the workspace means a parallel singularity crossed
         crossed = bool((det > 0).any() and (det < 0).any())
         base |= {"eta_min": float(eta.min()), "eta_mean": float(eta.mean()),
                  "eta_p10": float(np.percentile(eta, 10)), "eta_max": float(eta.max()),
                  "parallel_closest": 0.0 if crossed else float(eta_A.min()),
                  "parallel_crossed": crossed,
-                 "serial_closest": float(serial_measure(design, Rk, t1).min())}
+                 "serial_closest": float(va.serial.min())}
     else:
         base |= {k: math.nan for k in ("eta_min", "eta_mean", "eta_p10", "eta_max",
                                        "parallel_closest", "serial_closest")}
@@ -160,7 +173,6 @@ def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
     rng = np.random.default_rng([spec.seed, 2, zlib.crc32(point.key.encode())])
     sigma = spec.sigma_deg * DEG
     joints = ik.joints[ok] if design is not None else np.empty((0, 9))
-    R_ok = R[ok]
     noisy = None
     if ok.any():
         reps = spec.draws
@@ -179,18 +191,17 @@ def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
         col = ALL_SENSORS.index(sensor)
         cf = forward_kinematics_redundant(design, noisy[:, :3], sensor, noisy[:, col],
                                           sigma=sigma)
-        err = np.where(cf.ok, geodesic_angle(np.where(cf.ok[:, None, None], cf.R, np.eye(3)),
-                                             R_r), np.inf)
-        row |= {"cf_p50_deg": _q(err, 50), "cf_p90_deg": _q(err, 90),
+        err = _errors(cf.ok, cf.R, R_r)
+        cf_p50, cf_p90 = _q(err)
+        row |= {"cf_p50_deg": cf_p50, "cf_p90_deg": cf_p90,
                 "cf_ill_posed_fraction": float((cf.status == Status.ILL_POSED).mean()),
                 "cf_flagged_fraction": float((~cf.ok).mean())}
         if spec.mle:
             sensors = ACTUATED + (sensor,)
             # started from the closed form, else the mode that best fits every reading
             est = estimate(design, {s: noisy[:, ALL_SENSORS.index(s)] for s in sensors}, sigma)
-            e = np.where(est.ok, geodesic_angle(np.where(est.ok[:, None, None], est.R,
-                                                         np.eye(3)), R_r), np.inf)
-            row |= {"mle_p50_deg": _q(e, 50), "mle_p90_deg": _q(e, 90),
+            mle_p50, mle_p90 = _q(_errors(est.ok, est.R, R_r))
+            row |= {"mle_p50_deg": mle_p50, "mle_p90_deg": mle_p90,
                     "mle_flagged_fraction": float((~est.ok).mean())}
         else:
             row |= {"mle_p50_deg": math.nan, "mle_p90_deg": math.nan,
@@ -199,8 +210,18 @@ def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
     return rows
 
 
-def _q(err: np.ndarray, q: float) -> float:
-    return float(np.degrees(np.percentile(err, q, method="inverted_cdf")))
+def _errors(ok: np.ndarray, R: np.ndarray, R_true: np.ndarray) -> np.ndarray:
+    """The geodesic angle (rad) of each solved sample to the truth, ``inf`` where flagged.
+
+    The solvers return proper rotations where ok and the truths are built as rotations, so
+    the unchecked kernel of :func:`spmkin.geodesic_angle` is used (the same arithmetic)."""
+    return np.where(ok, geodesic(np.where(ok[:, None, None], R, np.eye(3)), R_true), np.inf)
+
+
+def _q(err: np.ndarray) -> tuple[float, float]:
+    """The p50 and p90 (deg) of the errors, each the sample's own value (``inverted_cdf``)."""
+    p50, p90 = np.degrees(np.percentile(err, [50, 90], method="inverted_cdf"))
+    return float(p50), float(p90)
 
 
 def solves_per_design(spec: SweepSpec) -> int:
