@@ -195,3 +195,18 @@ def test_sweep_cli_takes_fixed_parts_from_a_design(tmp_path, capsys):
     assert "--alpha1 is needed" in capsys.readouterr().err
     assert main(["sweep", "--alpha1", "50", "--alpha2", "100", "--sensors", "theta1A",
                  "--workers", "0", "--out", str(tmp_path / "y")]) == 2
+
+
+def test_a_sweep_reports_its_rate_per_worker_against_a_baseline_of_the_same_run(tmp_path):
+    import json
+
+    points = design_grid([50.0, 60.0], [100.0], [54.7356103172])
+    summary = run_sweep(points, SweepSpec(sensors=("theta3A",), samples=10), tmp_path,
+                        workers=0)
+    assert summary["workers"] == 1 and summary["solves"] == 2 * 10 * 2
+    assert 0 < summary["busy_seconds"] <= summary["seconds"]
+    assert summary["baseline_per_s"] > 0
+    assert "per worker (1 workers" in summary["rate"] and "baseline" in summary["rate"]
+    assert json.loads((tmp_path / "timing.json").read_text())["rate"] == summary["rate"]
+    assert main(["sweep-report", str(tmp_path)]) == 0
+    assert "einsum" in (tmp_path / "report.md").read_text()

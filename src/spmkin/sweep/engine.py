@@ -5,6 +5,11 @@ Each finished chunk becomes one file ``part-<hash of its design keys>.parquet``,
 temporary name then renamed, so a crash never leaves half a part; on resume the designs of the
 stored parts are skipped before chunking, so a rerun never duplicates a row. Tasks are pure
 functions of their designs, so a task lost with a worker is simply run again elsewhere.
+
+The summary of a run gives its rate per worker against a baseline timed in the same run
+(numpy ``einsum('nij,nj->ni')`` over a batch of 3x3 matrix-vector products, best of a few
+repeats before and after the sweep), so the figure holds on a loaded machine; it is also
+stored as ``timing.json`` next to the parts and shown by ``spmkin sweep-report``.
 """
 
 from __future__ import annotations
@@ -17,6 +22,8 @@ import os
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+
+import numpy as np
 
 from ..atomic import atomic_write_text
 from ..errors import InputError
@@ -39,6 +46,55 @@ def evaluate_chunk(points: Sequence[DesignPoint], spec: SweepSpec) -> list[dict]
     for p in points:
         rows.extend(evaluate_design(p, spec))
     return rows
+
+
+def _timed_chunk(points: Sequence[DesignPoint], spec: SweepSpec) -> tuple[list[dict], float]:
+    """The rows of :func:`evaluate_chunk` and the seconds the task spent computing them."""
+    t0 = time.perf_counter()
+    rows = evaluate_chunk(points, spec)
+    return rows, time.perf_counter() - t0
+
+
+def einsum_baseline(n: int = 100_000, repeats: int = 5) -> float:
+    """Products per second of ``np.einsum('nij,nj->ni')`` over a batch of ``n`` (best of
+    ``repeats``): the yardstick of a sweep's solves per second per worker.
+
+    Examples
+    --------
+    >>> einsum_baseline(n=1000, repeats=2) > 0
+    True
+    """
+    rng = np.random.default_rng(0)
+    A = rng.normal(size=(n, 3, 3))
+    x = rng.normal(size=(n, 3))
+    np.einsum("nij,nj->ni", A, x)  # first touch of the pages
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        np.einsum("nij,nj->ni", A, x)
+        best = min(best, time.perf_counter() - t0)
+    return n / max(best, 1e-9)
+
+
+def rate_line(summary: dict) -> str:
+    """One line on the rate of a run: solves/s in all and per worker, and per worker over the
+    einsum baseline of the same run.
+
+    Examples
+    --------
+    >>> print(rate_line({"solves": 4000, "seconds": 0.5, "workers": 2, "busy_seconds": 0.8,
+    ...                  "baseline_per_s": 2e7}))  # doctest: +NORMALIZE_WHITESPACE
+    8e+03 solves/s, 4e+03 per worker (2 workers; 5e+03/s while computing); einsum('nij,nj->ni')
+    baseline 2e+07/s in this run: 0.0002 per worker
+    """
+    seconds = max(summary["seconds"], 1e-9)
+    rate = summary["solves"] / seconds
+    per_worker = rate / summary["workers"]
+    busy = summary["solves"] / max(summary["busy_seconds"], 1e-9)
+    base = summary["baseline_per_s"]
+    return (f"{rate:.3g} solves/s, {per_worker:.3g} per worker ({summary['workers']} workers; "
+            f"{busy:.3g}/s while computing); einsum('nij,nj->ni') baseline {base:.3g}/s in "
+            f"this run: {per_worker / base:.3g} per worker")
 
 
 def part_name(points: Sequence[DesignPoint]) -> str:
@@ -235,19 +291,23 @@ def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: 
     size = chunk_size or max(1, min(calibrate(todo, spec),
                                     math.ceil(len(todo) / (4 * n_workers))))
     chunks = chunk(todo, size)
+    baseline = einsum_baseline()  # while no worker is busy
     t0 = time.perf_counter()
     finished = 0
+    busy = 0.0
 
-    def record(ch, rows):
-        nonlocal finished
+    def record(ch, result):
+        nonlocal finished, busy
+        rows, seconds = result
         write_part(out, part_name(ch), rows)
         finished += len(ch)
+        busy += seconds
         if progress:
             progress(finished, len(todo), time.perf_counter() - t0)
 
     if workers == 0:
         for ch in chunks:
-            record(ch, evaluate_chunk(ch, spec))
+            record(ch, _timed_chunk(ch, spec))
     else:
         from dask.distributed import Client, LocalCluster, as_completed  # heavy optional: dask
 
@@ -263,16 +323,21 @@ def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: 
         try:
             futures = {}
             for ch in chunks:
-                fut = client.submit(evaluate_chunk, ch, spec, key=part_name(ch)[:-8],
+                fut = client.submit(_timed_chunk, ch, spec, key=part_name(ch)[:-8],
                                     pure=True, retries=3)
                 futures[fut] = ch
             for fut in as_completed(futures):
                 record(futures[fut], fut.result())
+            n_workers = max(1, len(client.scheduler_info().get("workers", {})))
         finally:
             client.close()
             if cluster is not None:
                 cluster.close()
     seconds = time.perf_counter() - t0
-    return {"designs": len(todo), "skipped": len(points) - len(todo), "chunks": len(chunks),
-            "chunk_size": size, "seconds": seconds,
-            "solves": len(todo) * solves_per_design(spec)}
+    summary = {"designs": len(todo), "skipped": len(points) - len(todo), "chunks": len(chunks),
+               "chunk_size": size, "seconds": seconds,
+               "solves": len(todo) * solves_per_design(spec), "workers": n_workers,
+               "busy_seconds": busy, "baseline_per_s": max(baseline, einsum_baseline())}
+    summary["rate"] = rate_line(summary)
+    atomic_write_text(out / "timing.json", json.dumps(summary, indent=1))
+    return summary

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -11,7 +12,7 @@ from matplotlib.figure import Figure
 
 from ..plotting.style import apply_style, estimator_color
 from ..report import Report
-from .engine import read_dataset
+from .engine import rate_line, read_dataset
 
 
 def _accuracy(data: dict, i: int) -> float:
@@ -170,6 +171,11 @@ def sweep_report(sweep_dir: Path) -> Path:
     n_el = sum(eligible(data, i) for i in range(len(data["key"])))
     rep.para(f"{len(data['key'])} rows (design x sensor), {n_el} eligible: the whole task "
              "workspace reachable and no parallel singularity inside it.")
+    timing = sweep_dir / "timing.json"
+    if timing.exists():  # the last run (of a resumed sweep: its last part)
+        summary = json.loads(timing.read_text())
+        rep.para(f"Last run: {summary['designs']} designs in {summary['seconds']:.1f} s, "
+                 f"{rate_line(summary)}.")
     for name, fig, caption in (("pareto", figure_pareto(data), "Dexterity against accuracy"),
                                ("heatmaps", figure_heatmaps(data), "Accuracy over the grid")):
         png = sweep_dir / "figures" / f"{name}.png"
