@@ -58,6 +58,9 @@ from ..design import Design
 from ..errors import InputError
 from ..rotations import as_real_array, require_finite
 
+#: The legs' letters, in the order of the trees the writers emit.
+LEGS = "ABC"
+
 
 def _unit(a: np.ndarray) -> np.ndarray:
     return a / np.linalg.norm(a)
@@ -82,6 +85,12 @@ def positive(value, name: str, allow_zero: bool = False) -> float:
         bound = ">= 0" if allow_zero else "> 0"
         raise InputError(f"Expected {name} finite and {bound}, got {value!r}")
     return x
+
+
+def _positive_fields(options, names: tuple[str, ...], prefix: str) -> None:
+    """Every field ``names`` of ``options`` checked by :func:`positive` as ``prefix.name``."""
+    for name in names:
+        positive(getattr(options, name), f"{prefix}.{name}")
 
 
 def check_design(design) -> Design:
@@ -121,8 +130,8 @@ class LinkGeometry:
     segments: int = 8
 
     def __post_init__(self) -> None:
-        for name in ("proximal_radius", "distal_radius", "platform_radius", "thickness"):
-            positive(getattr(self, name), f"geometry.{name}")
+        _positive_fields(self, ("proximal_radius", "distal_radius", "platform_radius",
+                                "thickness"), "geometry")
         if isinstance(self.segments, bool) or not isinstance(self.segments, int | np.integer) \
                 or not 1 <= self.segments <= 64:
             raise InputError(f"Expected geometry.segments as a whole number in 1..64, got "
@@ -155,8 +164,8 @@ class MassProperties:
     payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
-        for name in ("proximal_mass", "distal_mass", "platform_mass", "bearing_mass"):
-            positive(getattr(self, name), f"masses.{name}")
+        _positive_fields(self, ("proximal_mass", "distal_mass", "platform_mass",
+                                "bearing_mass"), "masses")
         positive(self.payload_mass, "masses.payload_mass", allow_zero=True)
         c = as_real_array(self.payload_com, "masses.payload_com")
         if c.shape != (3,):
@@ -363,6 +372,60 @@ def bearing_inertial(legs, k: int, geometry: LinkGeometry, masses: MassPropertie
     r = 2 * geometry.thickness
     return Inertial(masses.bearing_mass, geometry.platform_radius * legs[k].v_p,
                     np.eye(3) * 0.4 * masses.bearing_mass * r * r)
+
+
+def geometry_and_masses(geometry, masses) -> tuple[LinkGeometry, MassProperties]:
+    """The writers' options ``geometry`` and ``masses``, checked, with their defaults for None.
+
+    Examples
+    --------
+    >>> geometry_and_masses(None, None)[0] == LinkGeometry()
+    True
+    >>> geometry_and_masses(0.06, None)
+    Traceback (most recent call last):
+    ...
+    spmkin.errors.InputError: Expected geometry as a LinkGeometry, got float
+    """
+    if geometry is not None and not isinstance(geometry, LinkGeometry):
+        raise InputError(f"Expected geometry as a LinkGeometry, got {type(geometry).__name__}")
+    if masses is not None and not isinstance(masses, MassProperties):
+        raise InputError(f"Expected masses as a MassProperties, got {type(masses).__name__}")
+    return geometry or LinkGeometry(), masses or MassProperties()
+
+
+@dataclass(frozen=True)
+class ModelParts:
+    """Everything the writers draw, for one design: the options, the legs' frames and
+    geometry, the platform's arcs and inertial, and the inertials of the bearings of legs B
+    and C (leg A's platform side is the platform itself)."""
+
+    geometry: LinkGeometry
+    masses: MassProperties
+    legs: tuple[LegFrames, LegFrames, LegFrames]
+    geo: list[LegGeometry]
+    platform_arcs: list[np.ndarray]
+    platform_inertial: Inertial
+    bearing_inertials: tuple[Inertial, Inertial]
+
+
+def model_parts(design: Design, geometry=None, masses=None) -> ModelParts:
+    """The :class:`ModelParts` of ``design`` (``geometry`` and ``masses`` checked as by
+    :func:`geometry_and_masses`).
+
+    Examples
+    --------
+    >>> import spmkin
+    >>> parts = model_parts(spmkin.Design.preset("haptic"))
+    >>> len(parts.platform_arcs), [b.mass for b in parts.bearing_inertials]
+    (3, [0.001, 0.001])
+    """
+    geometry, masses = geometry_and_masses(geometry, masses)
+    legs = leg_frames(design)
+    return ModelParts(geometry, masses, legs, leg_geometry(legs, geometry, masses),
+                      platform_arcs(design, geometry),
+                      platform_inertial(design, geometry, masses),
+                      (bearing_inertial(legs, 1, geometry, masses),
+                       bearing_inertial(legs, 2, geometry, masses)))
 
 
 def fmt(x) -> str:

@@ -46,20 +46,17 @@ from ..rotations import as_real_array, as_rotation, require_finite
 from ..sensors import ALL_SENSORS
 from .deps import require
 from .frames import (
+    LEGS,
     Inertial,
     LinkGeometry,
     MassProperties,
-    bearing_inertial,
     check_design,
     fmt,
-    leg_frames,
-    leg_geometry,
-    platform_arcs,
-    platform_inertial,
+    geometry_and_masses,
+    model_parts,
     positive,
 )
 
-LEGS = "ABC"
 #: MuJoCo's qpos (and qvel) order: leg by leg, the tree's order.
 QPOS_ORDER = tuple(f"theta{j}{k}" for k in LEGS for j in (1, 2, 3))
 #: ``joints[..., QPOS_INDEX]`` reorders spmkin's joints (ALL_SENSORS order) into qpos order.
@@ -173,11 +170,7 @@ def _options(actuator, kp, kv, torque_limit, closure, gravity, timestep, joint_d
     if g.shape != (3,):
         raise InputError(f"Expected gravity of shape (3,), got shape {g.shape}")
     require_finite(g, "gravity")
-    if geometry is not None and not isinstance(geometry, LinkGeometry):
-        raise InputError(f"Expected geometry as a LinkGeometry, got {type(geometry).__name__}")
-    if masses is not None and not isinstance(masses, MassProperties):
-        raise InputError(f"Expected masses as a MassProperties, got {type(masses).__name__}")
-    return g, geometry or LinkGeometry(), masses or MassProperties()
+    return (g, *geometry_and_masses(geometry, masses))
 
 
 def to_mjcf(design: Design, *, actuator: str = "position", kp: float = 20.0, kv: float = 0.5,
@@ -236,8 +229,8 @@ def to_mjcf(design: Design, *, actuator: str = "position", kp: float = 20.0, kv:
     if imp.shape != (3,) or not (0 < imp[0] <= imp[1] < 1 and imp[2] > 0):
         raise InputError(f"Expected solimp as (dmin, dmax, width) with 0 < dmin <= dmax < 1 "
                          f"and width > 0, got {solimp!r}")
-    legs = leg_frames(design)
-    geo = leg_geometry(legs, geometry, masses)
+    parts = model_parts(design, geometry, masses)
+    legs, geo = parts.legs, parts.geo
     t = geometry.thickness
     contact = "1" if collide else "0"
     out: list[str] = []
@@ -277,15 +270,15 @@ def to_mjcf(design: Design, *, actuator: str = "position", kp: float = 20.0, kv:
         w(f'{i3}<body name="{end}" xyaxes="{_xyaxes(leg.q_end)}">\n')
         w(_joint(design, f"theta3{K}", leg.v_p, i4))
         if k == 0:
-            w(_inertial(platform_inertial(design, geometry, masses), i4))
-            for j, pts in enumerate(platform_arcs(design, geometry)):
+            w(_inertial(parts.platform_inertial, i4))
+            for j, pts in enumerate(parts.platform_arcs):
                 w(_capsules(pts, f"platform_{j}", "0.7 0.7 0.2 1", t, i4))
             w(f'{i4}<site name="platform_origin" size="{t!r}"/>\n')
             for j in (1, 2):
                 for s, p in _closure_sites(design, geometry, j, closure):
                     w(f'{i4}<site name="platform_{s}" pos="{fmt(p)}" size="{t!r}"/>\n')
         else:
-            w(_inertial(bearing_inertial(legs, k, geometry, masses), i4))
+            w(_inertial(parts.bearing_inertials[k - 1], i4))
             w(f'{i4}<geom name="bearing_{K}" type="sphere" size="{2 * t!r}" '
               f'pos="{fmt(geometry.platform_radius * leg.v_p)}" rgba="{colors[k]}"/>\n')
             for s, p in _closure_sites(design, geometry, k, closure):

@@ -41,20 +41,15 @@ from ..rotations import as_real_array, require_finite
 from ..sensors import ALL_SENSORS
 from .deps import require
 from .frames import (
+    LEGS,
     Inertial,
     LinkGeometry,
     MassProperties,
-    bearing_inertial,
     check_design,
     fmt,
-    leg_frames,
-    leg_geometry,
-    platform_arcs,
-    platform_inertial,
+    model_parts,
     positive,
 )
-
-LEGS = "ABC"
 
 
 def _rpy(R: np.ndarray) -> str:
@@ -141,15 +136,9 @@ def to_urdf(design: Design, *, geometry: LinkGeometry | None = None,
     check_design(design)
     positive(effort, "effort")
     positive(velocity, "velocity")
-    if geometry is not None and not isinstance(geometry, LinkGeometry):
-        raise InputError(f"Expected geometry as a LinkGeometry, got {type(geometry).__name__}")
-    if masses is not None and not isinstance(masses, MassProperties):
-        raise InputError(f"Expected masses as a MassProperties, got {type(masses).__name__}")
-    geometry = geometry or LinkGeometry()
-    masses = masses or MassProperties()
-    legs = leg_frames(design)
-    geo = leg_geometry(legs, geometry, masses)
-    t = geometry.thickness
+    parts = model_parts(design, geometry, masses)
+    legs, geo = parts.legs, parts.geo
+    t = parts.geometry.thickness
     out: list[str] = []
     w = out.append
     w('<?xml version="1.0"?>\n')
@@ -183,14 +172,13 @@ def to_urdf(design: Design, *, geometry: LinkGeometry | None = None,
                  velocity))
         if k == 0:
             visuals = "".join(_cylinders(p, t, "yellow")
-                              for p in platform_arcs(design, geometry))
+                              for p in parts.platform_arcs)
             w(f'  <link name="platform">\n'
-              f"{_inertial(platform_inertial(design, geometry, masses))}{visuals}  </link>\n")
+              f"{_inertial(parts.platform_inertial)}{visuals}  </link>\n")
             end = "platform"
         else:
             end = f"bearing_{K}"
-            w(f'  <link name="{end}">\n{_inertial(bearing_inertial(legs, k, geometry, masses))}'
-              "  </link>\n")
+            w(f'  <link name="{end}">\n{_inertial(parts.bearing_inertials[k - 1])}  </link>\n')
         w(_joint(design, f"theta3{K}", f"distal_{K}", end, leg.q_end, leg.v_p, effort,
                  velocity))
     for K in "BC":

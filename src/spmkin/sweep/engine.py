@@ -334,10 +334,10 @@ def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: 
             if cluster is not None:
                 cluster.close()
     seconds = time.perf_counter() - t0
-    summary = {"designs": len(todo), "skipped": len(points) - len(todo), "chunks": len(chunks),
-               "chunk_size": size, "seconds": seconds,
-               "solves": len(todo) * solves_per_design(spec), "workers": n_workers,
-               "busy_seconds": busy, "baseline_per_s": max(baseline, einsum_baseline())}
+    summary: dict = {"designs": len(todo), "skipped": len(points) - len(todo),
+                     "chunks": len(chunks), "chunk_size": size, "seconds": seconds,
+                     "solves": len(todo) * solves_per_design(spec), "workers": n_workers,
+                     "busy_seconds": busy, "baseline_per_s": max(baseline, einsum_baseline())}
     summary["rate"] = rate_line(summary)
     atomic_write_text(out / "timing.json", json.dumps(summary, indent=1))
     return summary
