@@ -314,10 +314,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 130
     bar.close()
-    rate = summary["solves"] / max(summary["seconds"], 1e-9)
     print(f"{summary['designs']} designs evaluated ({summary['skipped']} already stored) in "
-          f"{summary['chunks']} tasks of {summary['chunk_size']}: {summary['seconds']:.1f} s, "
-          f"{rate:.3g} solves/s")
+          f"{summary['chunks']} tasks of {summary['chunk_size']}: {summary['seconds']:.1f} s")
+    print(summary["rate"])
     return 0
 
 
