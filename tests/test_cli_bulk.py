@@ -12,15 +12,16 @@ import pytest
 import spmkin
 from spmkin.cli.main import main
 from spmkin.cli.tables import (
+    COUNT,
     FAST_MIN_ROWS,
+    FIXED,
+    TEXT,
     TableError,
-    float_field,
     format_number,
-    int_field,
+    label_codes,
     read_table,
-    text_field,
-    write_fields,
     write_rows,
+    write_table,
 )
 from spmkin.cli.tables import _read_rows as row_reader  # the reference: the row reader
 
@@ -96,7 +97,7 @@ def test_not_utf8_goes_to_the_row_reader():
     assert len(got.values) == N
 
 
-def test_the_bulk_writer_writes_the_row_writers_text():
+def test_the_compiled_writer_writes_the_row_writers_text():
     rng = np.random.default_rng(6)
     x = np.concatenate([rng.uniform(-400, 400, 500), rng.normal(size=200) * 1e-9,
                         (np.arange(200) + 0.5) / 1e12, rng.uniform(-2e4, 2e4, 50),
@@ -110,12 +111,11 @@ def test_the_bulk_writer_writes_the_row_writers_text():
                iter([int(i), float(a), float(b), str(s)]
                     for i, a, b, s in zip(ints, x, x[::-1], labels, strict=True)))
     new = io.StringIO()
-    write_fields(new, ["i", "x", "y", "s"],
-                 [int_field(ints), float_field(x), float_field(x[::-1]), text_field(labels)])
+    known = ["ok", "unreachable", "near-singular"]
+    write_table(new, ["i", "x", "y", "s"],
+                [(COUNT, ints), (FIXED, x), (FIXED, x[::-1]), (TEXT, label_codes(labels, known))],
+                known)
     assert new.getvalue() == old.getvalue()
-    chars, keep = float_field(x)
-    assert [bytes(c[k]).decode() for c, k in zip(chars, keep, strict=True)] == \
-        [format_number(float(v)) for v in x]
 
 
 def run(argv):
