@@ -273,7 +273,8 @@ def unit_rows(a):
 
 
 def test_tiny_angles_are_refused_with_a_clear_bound():
-    with pytest.raises(DesignError, match=r"Expected beta in \[1e-06, pi - 1e-06\] rad.*got 1e-300 rad"):
+    with pytest.raises(DesignError,
+                       match=r"Expected beta in \[1e-06, pi - 1e-06\] rad.*got 1e-300 rad"):
         Design(1.0, 1.2, 1e-300)
     with pytest.raises(DesignError, match="gamma"):
         Design(1.0, 1.2, 0.9, base=("cone", 1e-9))

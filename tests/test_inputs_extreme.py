@@ -127,8 +127,8 @@ def test_intermediate_axes_names_theta1(theta1):
 
 
 def test_replace_unknown_field():
-    with pytest.raises(DesignError, match=r"Expected a design field among alpha1, .*working_mode.*, "
-                                          r"got 'foo'"):
+    with pytest.raises(DesignError,
+                       match=r"Expected a design field among alpha1, .*working_mode.*, got 'foo'"):
         HAPTIC.replace(foo=1)
 
 

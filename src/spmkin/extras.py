@@ -3,8 +3,9 @@ and one clear error when a feature's package is missing.
 
 The kinematics (IK, FK, the closed forms, the estimator, the tracker, statics) need only the
 core dependencies: numpy, scipy, numba and tomli-w (tbb on x86-64). Drawing, the studies and
-the report, sweeps, physics export and ROS 2 logs each need more; their modules import those packages where they are used, and a missing one
-is reported by :func:`missing` (the command line turns it into one line and exit code 2).
+the report, sweeps, physics export and ROS 2 logs each need more; their modules import those
+packages where they are used, and a missing one is reported by :func:`missing` (the command
+line turns it into one line and exit code 2).
 
 Examples
 --------

@@ -40,9 +40,8 @@ BATCH = 600
 
 def _poses(n: int, seed: int = 0):
     from .design import Design
-    from .rotations import rotation_from_euler
-
     from .inverse import inverse_kinematics
+    from .rotations import rotation_from_euler
 
     design = Design.preset("haptic")
     rng = np.random.default_rng(seed)
