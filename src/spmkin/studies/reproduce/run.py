@@ -21,7 +21,7 @@ from pathlib import Path
 
 from ...design import Design
 from ...report import Report
-from . import prose, sections
+from . import beyond, prose, sections
 from .files import json_default
 from .options import ReproduceOptions
 from .physics_section import physics
@@ -39,11 +39,11 @@ def _run_sections(ctx: Context) -> None:
     sections.timing(ctx)
     ctx.body.heading(prose.BEYOND_HEADING)
     ctx.body.para(prose.BEYOND)
-    sections.placement(ctx, acc)
-    sections.workspace(ctx)
-    sections.fusion(ctx, pilot, traj)
-    sections.as_built(ctx)
-    sections.checks(ctx)
+    beyond.placement(ctx, acc)
+    beyond.workspace(ctx)
+    beyond.fusion(ctx, pilot, traj)
+    beyond.as_built(ctx)
+    beyond.checks(ctx)
     sensitivity(ctx, acc)
     del maps  # the maps section's result is in its data file and the summary
 

@@ -12,7 +12,7 @@ import math
 from ..accuracy import AccuracyResult, run_accuracy
 from ..estimators import ALL_PASSIVE_ESTIMATORS, FK3
 from ..stats import LEVEL
-from . import decisions, prose
+from . import beyond_prose, decisions, prose
 from .claims import claim
 from .sections import Context
 
@@ -42,7 +42,7 @@ def sensitivity(ctx: Context, acc: AccuracyResult) -> None:
     (3, ['changed', 'claims'])
     """
     o, b = ctx.options, ctx.body
-    b.heading(prose.SENSITIVITY_HEADING)
+    b.heading(beyond_prose.SENSITIVITY_HEADING)
     # sample sizes and power
     plan = ctx.summary.get("sample_sizes") or decisions.sample_sizes(acc, o.n_boot, o.seed,
                                                                    o.claims_n_max)
@@ -58,9 +58,9 @@ def sensitivity(ctx: Context, acc: AccuracyResult) -> None:
                else f"{100 * row['effect']:.0f} % (ratio 3.6 against 3)"
                if cid == "fourth_sensor_gain" else f"{row['effect']:g}{unit}")
         rows.append([claim(cid).statement, eff, row["n_required"], n, f"{100 * p:.1f} %"])
-    b.para(prose.power_intro(ctx.summary.get("accuracy_n", {}).get("pilot", o.n),
+    b.para(beyond_prose.power_intro(ctx.summary.get("accuracy_n", {}).get("pilot", o.n),
                              o.claims_n_max))
-    b.table(prose.POWER_HEADER, rows, caption=prose.power_caption(n))
+    b.table(beyond_prose.POWER_HEADER, rows, caption=beyond_prose.power_caption(n))
     ctx.summary["power"] = {cid: {**plan["claims"][cid], "n": n, "power": powers[cid]}
                             for cid in plan["claims"]}
     # multiplicity
@@ -74,7 +74,7 @@ def sensitivity(ctx: Context, acc: AccuracyResult) -> None:
             t = decisions.decide(cid, strict[cid])
             if t != base[cid]:
                 changed.append((claim(cid).statement, base[cid], t))
-    b.para(prose.multiplicity(m, level, changed))
+    b.para(beyond_prose.multiplicity(m, level, changed))
     ctx.summary["multiplicity"] = {"claims": m, "level": level,
                                    "changed": [list(c) for c in changed]}
     # sensitivity to the phi window and the link angles
@@ -103,8 +103,8 @@ def sensitivity(ctx: Context, acc: AccuracyResult) -> None:
             math.degrees(w) for w in window], "tiers": tiers,
             "case2_below": values["case2_90pct_below"].as_dict(),
             "fk3_far_off": fails["fraction"].as_dict(), "n": n_s})
-    b.para(prose.sensitivity_intro(n_s))
-    b.table(prose.SENSITIVITY_HEADER + [SHORT[c] for c in SHORT], table,
-            caption=prose.sensitivity_caption())
-    b.para(prose.sensitivity_conclusion(record, SHORT))
+    b.para(beyond_prose.sensitivity_intro(n_s))
+    b.table(beyond_prose.SENSITIVITY_HEADER + [SHORT[c] for c in SHORT], table,
+            caption=beyond_prose.sensitivity_caption())
+    b.para(beyond_prose.sensitivity_conclusion(record, SHORT))
     ctx.summary["sensitivity"] = record
