@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..boundary import as_sigma
 from ..design import Design
 from ..errors import InputError
-from ..fusion.bound import sigma_array
 from ..inverse import inverse_kinematics
 from ..sensors import ALL_SENSORS
 from .checks import count, real_in, seed_value
@@ -142,7 +142,7 @@ def calibration_poses(design: Design, n: int, params="offsets",
     sensors = tuple(sensors)
     if len(sensors) < 4:
         raise InputError(f"Expected sensors with at least 4 sensors, got {list(sensors)}")
-    sig = sigma_array(sensors, sigma)
+    sig = as_sigma(sigma, sensors)
     names, _notes = resolve_parameters(params, sensors)
     pool = int(candidates or max(2000, 4 * n))
     if pool < n:

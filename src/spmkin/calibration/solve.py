@@ -71,9 +71,9 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from ..boundary import as_sigma
 from ..design import Design
 from ..errors import InputError
-from ..fusion.bound import sigma_array
 from .checks import checked_reference, fit_options
 from .identifiability import (
     NULL_TOLERANCE,
@@ -191,7 +191,7 @@ def calibrate(design: Design, readings: Mapping[str, np.ndarray], sigma, params=
     opts = fit_options(huber, outlier_p, max_sigma, max_outliers, max_iterations, prior_sigma)
     sensors, z = readings_matrix(readings)
     ref, ref_sigma = checked_reference(reference, reference_sigma, sensors, len(z))
-    sig = sigma_array(sensors, sigma)
+    sig = as_sigma(sigma, sensors)
     names, notes = resolve_parameters(params, sensors)
     if loss not in ("huber", "linear"):
         raise InputError(f"Expected loss as 'huber' or 'linear', got {loss!r}")

@@ -43,18 +43,6 @@ from ..sensors import sensor_names as sensor_names
 from ..status import OK
 
 
-def sigma_array(sensors: Sequence[str], sigma) -> np.ndarray:
-    """Per-sensor noise (rad): :func:`spmkin.boundary.as_sigma` with the sensors first (kept
-    for the calibration's callers).
-
-    Examples
-    --------
-    >>> sigma_array(("theta1A", "theta3A"), {"theta1A": 1e-3, "theta3A": 2e-3}).tolist()
-    [0.001, 0.002]
-    """
-    return as_sigma(sigma, sensors)
-
-
 def joint_sensitivities(design: Design, R, working_mode=None):
     """All nine joint angles and their derivatives with respect to the platform rotation.
 
