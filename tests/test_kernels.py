@@ -55,8 +55,29 @@ def test_every_kernel_follows_the_policy():
     for name, d in found.items():
         assert type(d._cache).__name__ == "FunctionCache", name  # cache=True
         assert d.targetoptions.get("error_model") == "numpy", name
-    assert found["inverse.ik_parallel"].targetoptions.get("parallel") is True
-    assert not found["inverse.ik_serial"].targetoptions.get("parallel", False)
+    for name, d in found.items():
+        assert isinstance(d, jit.Kernel), name  # one specialisation per argument types
+    # a batch loop compiles once, for its serial and its parallel twin, and releases the GIL
+    assert found["inverse.ik_chunk"].targetoptions.get("nogil") is True
+    assert "inverse.ik_serial" not in found and "inverse.ik_parallel" not in found
+
+
+def test_a_constant_argument_does_not_respecialise_a_kernel():
+    # numba types a constant argument as a literal: without jit.Kernel, the two calls below
+    # compiled the callee twice (for Literal[int](0) and for int64), and everything it calls
+    # with it (ik_sample was compiled once per caller passing a constant)
+    from spmkin._kernels.closure import leading_frame
+
+    kp = spmkin.Design.preset("haptic").kernel_params
+
+    @jit.kernel
+    def twice(u, m, um, link, lead, frame):
+        leading_frame(u, m, um, link, 0, (0.1, 0.2, 0.3), frame)
+        leading_frame(u, m, um, link, lead, (0.1, 0.2, 0.3), frame)
+
+    frame = np.empty((3, 3))
+    twice(kp.u, kp.m, kp.um, kp.link, 1, frame)
+    assert not any("Literal" in str(sig) for sig in leading_frame.signatures)
 
 
 def test_dispatch_uses_the_one_threshold(monkeypatch):

@@ -39,15 +39,19 @@ BATCH = 600
 
 
 def _poses(n: int, seed: int = 0):
+    """n reachable poses of haptic (drawn from a box of Euler angles, the unreachable ones
+    left out: the solvers refuse NaN inputs)."""
     from .design import Design
+    from .inverse import inverse_kinematics
     from .rotations import rotation_from_euler
 
     design = Design.preset("haptic")
     rng = np.random.default_rng(seed)
-    e = np.column_stack([rng.uniform(120, 150, n), rng.uniform(40, 65, n),
-                         rng.uniform(20, 40, n)])
+    m = 2 * n
+    e = np.column_stack([rng.uniform(120, 150, m), rng.uniform(40, 65, m),
+                         rng.uniform(20, 40, m)])
     R = rotation_from_euler(*np.radians(e).T)
-    return design, R
+    return design, R[inverse_kinematics(design, R).ok][:n]
 
 
 def _inverse() -> None:

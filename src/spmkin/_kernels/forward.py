@@ -16,7 +16,7 @@ from .closure import (
     rotation_from_leading,
     store_rotation,
 )
-from .jit import inline_kernel, kernel, parallel_kernel, prange
+from .jit import chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
 from .params import unpack
 from .vec3 import wrap
 
@@ -427,10 +427,39 @@ def _circle_angles(a, b, r):
 
 
 @kernel
+def sort_order(a, count, order):
+    """order[:count] = the indices sorting a[:count] ascending, NaN last, ties in index order
+    (a stable insertion sort: numba's ``np.argsort`` for up to 16 values, without its
+    allocation per call and without compiling numba's quicksort).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> order = np.empty(4, np.int64)
+    >>> sort_order(np.array([3.0, np.nan, 1.0, 3.0]), 4, order)
+    >>> order.tolist()
+    [2, 0, 3, 1]
+    """
+    for i in range(count):
+        order[i] = i
+    for i in range(1, count):
+        k = order[i]
+        v = a[k]
+        j = i
+        while j > 0:
+            w = a[order[j - 1]]
+            if not (v < w or (math.isnan(w) and not math.isnan(v))):
+                break
+            order[j] = order[j - 1]
+            j -= 1
+        order[j] = k
+
+
+@kernel
 def fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid, F, ms):
     """All assembly modes of sample n, written to R[n], valid[n], ...; returns the sample's
     status (spmkin.status codes) and fills ms[n] with each mode's status."""
-    frame, E, coeffs, xc, xs, ys, res, sig, Rs, flags, stalls = work
+    frame, E, coeffs, xc, xs, ys, res, sig, Rs, flags, stalls, order = work
     flags[0] = 0
     flags[1] = 0
     th = (theta1[n, 0], theta1[n, 1], theta1[n, 2])
@@ -504,7 +533,7 @@ def fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid,
     else:
         status = DEGENERATE  # the eliminant vanishes identically
     # sort the modes by theta2A, then write them out
-    order = np.argsort(xs[:count])
+    sort_order(xs, count, order)
     for i in range(MAX_MODES):
         if i < count:
             k = order[i]
@@ -646,35 +675,32 @@ def fk_workspace():
     --------
     >>> work = fk_workspace()
     >>> len(work), work[0].shape, work[8].shape
-    (11, (3, 3), (8, 3, 3))
+    (12, (3, 3), (8, 3, 3))
     """
     return (np.empty((3, 3)), np.empty((2, 3, 3)), np.empty(9), np.empty(40),
             np.empty(MAX_MODES), np.empty(MAX_MODES), np.empty(MAX_MODES),
             np.empty(MAX_MODES), np.empty((MAX_MODES, 3, 3)), np.zeros(2, np.int64),
-            np.empty((MAX_MODES, 3, 3)))
+            np.empty((MAX_MODES, 3, 3)), np.empty(MAX_MODES, np.int64))
 
 
-@kernel
-def fk_chunk(P, theta1, tol, start, stop, R, valid, F, ms, status):
+@chunk_kernel
+def fk_chunk(P, theta1, tol, R, valid, F, ms, status, lo, hi):
     u, m, um, vp, link, _wm, pairs, frames = unpack(P)
-    work = fk_workspace()
-    for n in range(start, stop):
+    work = fk_workspace()  # once per range, not per sample
+    for n in range(lo, hi):
         status[n] = fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R,
                               valid, F, ms)
 
 
-@kernel
 def fk_serial(P, theta1, tol, R, valid, F, ms, status):
-    fk_chunk(P, theta1, tol, 0, theta1.shape[0], R, valid, F, ms, status)
+    """Every assembly mode of a batch theta1 (n, 3), into R, valid, F, ms, status."""
+    run_serial(fk_chunk, theta1.shape[0], (P, theta1, float(tol), R, valid, F, ms, status))
 
 
-@parallel_kernel
 def fk_parallel(P, theta1, tol, R, valid, F, ms, status):
-    n_total = theta1.shape[0]
-    chunk = 256
-    for c in prange((n_total + chunk - 1) // chunk):
-        fk_chunk(P, theta1, tol, c * chunk, min(n_total, (c + 1) * chunk), R, valid, F, ms,
-                  status)
+    """:func:`fk_serial` on every core."""
+    run_parallel(fk_chunk, theta1.shape[0], (P, theta1, float(tol), R, valid, F, ms, status),
+                 16)
 
 
 @kernel

@@ -26,10 +26,11 @@ singular) and the search stops there ("early exit"). Otherwise the forward kinem
 every assembly mode, Gauss-Newton runs from every distinct candidate, equal minima are merged
 and the lowest chi-square wins.
 
-Five or more sensors in a tracker (:func:`repair_sample`): an inconsistent sample is refitted
-without each sensor in turn; the sensor is dropped (``GLITCH``) only when its repair is ``OK``
-and every other repair that fits has a chi-square at least ``ambiguity`` higher; otherwise it
-stays ``INCONSISTENT`` with the close repairs in ``aux[A_REPAIRS]`` (a bit mask).
+Five or more sensors in a tracker (:func:`spmkin._kernels.track.track_run`): an inconsistent
+sample is refitted without each sensor in turn; the sensor is dropped (``GLITCH``) only when
+its repair is ``OK`` and every other repair that fits has a chi-square at least ``ambiguity``
+higher; otherwise it stays ``INCONSISTENT`` with the close repairs in ``aux[A_REPAIRS]`` (a bit
+mask).
 
 Verdict, per sample (codes of :mod:`spmkin.status`):
 
@@ -61,7 +62,6 @@ import math
 import numpy as np
 
 from ..status import (
-    GLITCH,
     INCONSISTENT,
     NEAR_SINGULAR,
     NO_START,
@@ -77,8 +77,9 @@ from .forward import (
     fk_sample,
     fk_workspace,
     fold_starts,
+    sort_order,
 )
-from .jit import inline_kernel, kernel, parallel_kernel, prange
+from .jit import chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
 from .params import unpack
 from .redundant import RED_OK, redundant_sample
 from .sensitivity import joint_model
@@ -554,7 +555,7 @@ def make_workspace():
     cand = (np.empty((MAX_CANDIDATES, 3, 3)), np.empty(MAX_CANDIDATES),
             np.empty(MAX_CANDIDATES, np.int64), np.empty(MAX_CANDIDATES, np.int64),
             np.empty(MAX_CANDIDATES), np.empty(MAX_CANDIDATES),
-            np.empty((MAX_CANDIDATES, 3, 3)))
+            np.empty((MAX_CANDIDATES, 3, 3)), np.empty(MAX_CANDIDATES, np.int64))
     mins = (np.empty((MAX_CANDIDATES, 3, 3)), np.empty((MAX_CANDIDATES, 3, 3)),
             np.empty(MAX_CANDIDATES), np.empty(MAX_CANDIDATES, np.int64),
             np.empty(MAX_CANDIDATES, np.int64), np.empty(MAX_CANDIDATES, np.int64))
@@ -569,7 +570,7 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
     (3, 3) and aux (N_AUX,); returns the status code."""
     gn, fk, fk_out, red, cand, mins, small = ws
     theta1, vals, frame, E, cf = red
-    cR, ccost, csrc, cmode, ccond, cpred, cend = cand
+    cR, ccost, csrc, cmode, ccond, cpred, cend, corder = cand
     mR, mH, mchi2, mstat, msrc, mmode = mins
     Rtmp, Htmp, inv3, sc3 = small
     n_sens = idx.shape[0]
@@ -684,8 +685,9 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
             cpred[c] = math.inf
             continue
         ccost[c], cpred[c] = _predict(u, m, um, vp, link, wm, cR[c], idx, z, sig, gn, cend[c])
-    order = np.argsort(cpred[:nc])
-    for c in order:
+    sort_order(cpred, nc, corder)
+    for i_c in range(nc):
+        c = corder[i_c]
         if c == b or not math.isfinite(cpred[c]):
             continue
         best_now = math.inf
@@ -837,140 +839,28 @@ def _finish(u, m, um, vp, link, wm, idx, z, sig, par, mR, mH, mchi2, msrc, mmode
     return status
 
 
-@kernel
-def solve_chunk(P, idx, z, sig, has_act, act, leads, joints, cols, par, init, has_init, lo, hi,
-                R, cov, aux, status):
+@chunk_kernel
+def solve_chunk(P, idx, z, sig, has_act, act, leads, joints, cols, par, init, has_init, R, cov,
+                aux, status, lo, hi):
     u, m, um, vp, link, wm, pairs, frames = unpack(P)
     wm2 = wm.reshape(1, 3)
-    ws = make_workspace()
+    ws = make_workspace()  # once per range, not per sample
     for n in range(lo, hi):
         status[n] = solve_sample(u, m, um, vp, link, wm2, pairs, frames, idx, z[n], sig,
                                  has_act, act, leads, joints, cols, par,
                                  init[n % init.shape[0]], has_init, ws, R[n], cov[n], aux[n])
 
 
-@kernel
 def solve_serial(P, idx, z, sig, has_act, act, leads, joints, cols, par, init, has_init, R,
                  cov, aux, status):
-    solve_chunk(P, idx, z, sig, has_act, act, leads, joints, cols, par, init, has_init, 0,
-                z.shape[0], R, cov, aux, status)
+    """The estimate of every sample of z (n, m) into R, cov, aux, status."""
+    run_serial(solve_chunk, z.shape[0], (P, idx, z, sig, bool(has_act), act, leads, joints,
+                                         cols, par, init, bool(has_init), R, cov, aux, status))
 
 
-@parallel_kernel
 def solve_parallel(P, idx, z, sig, has_act, act, leads, joints, cols, par, init, has_init, R,
                    cov, aux, status):
-    n_total = z.shape[0]
-    chunk = 256
-    for c in prange((n_total + chunk - 1) // chunk):
-        solve_chunk(P, idx, z, sig, has_act, act, leads, joints, cols, par, init, has_init,
-                    c * chunk, min(n_total, (c + 1) * chunk), R, cov, aux, status)
-
-
-@kernel
-def repair_sample(u, m, um, vp, link, wm2, pairs, frames, zn, sub_take, sub_idx, sub_sig,
-                  sub_has_act, sub_act, sub_leads, sub_joints, sub_cols, sub_np, sub_par,
-                  margin, prev, have, ws, zs, Rj, covj, auxj, R, cov, aux):
-    """An inconsistent sample zn (m,) re-estimated without each sensor in turn (plan j of the
-    ``sub_*`` arrays leaves out sensor j): returns (status, dropped).
-
-    Sensor j is dropped (``GLITCH``, R, cov, aux the fit without it) only when that fit is
-    ``OK`` and every other repair that fits (converged with a chi-square within its own
-    threshold, ``OK`` or ``NEAR_SINGULAR``) has a chi-square at least ``margin`` above it: the
-    repair is significantly better than every other single-sensor repair. Otherwise the
-    sample stays ``INCONSISTENT`` (R, cov, aux unchanged, dropped -1), and
-    ``aux[A_REPAIRS]`` holds the bit mask (bit j: sensor j at position j) of the repairs that
-    fit within ``margin`` of the best one (0 when none fits).
-    """
-    n_sens = zn.shape[0]
-    best = math.inf
-    best_j = -1
-    best_ok = False
-    chis = np.full(n_sens, math.inf)
-    R0 = R.copy()
-    cov0 = cov.copy()
-    aux0 = aux.copy()
-    for j in range(n_sens):
-        for q in range(n_sens - 1):
-            zs[q] = zn[sub_take[j, q]]
-        stj = solve_sample(u, m, um, vp, link, wm2, pairs, frames, sub_idx[j], zs,
-                           sub_sig[j], sub_has_act[j], sub_act[j],
-                           sub_leads[j, :sub_np[j]], sub_joints[j, :sub_np[j]],
-                           sub_cols[j, :sub_np[j]], sub_par[j], prev, have, ws, Rj, covj, auxj)
-        c = auxj[A_CHI2]
-        if (stj == OK or stj == NEAR_SINGULAR) and c <= sub_par[j, P_THRESHOLD]:
-            chis[j] = c
-            if c < best:
-                best = c
-                best_j = j
-                best_ok = stj == OK
-                if best_ok:
-                    R[:, :] = Rj
-                    cov[:, :] = covj
-                    aux[:] = auxj
-    mask = 0
-    n_close = 0
-    for j in range(n_sens):
-        if chis[j] < best + margin:
-            mask += 1 << j
-            n_close += 1
-    if best_j >= 0 and best_ok and n_close == 1:
-        aux[A_REPAIRS] = mask
-        return GLITCH, best_j
-    R[:, :] = R0  # no repair stands out: the full fit, and the candidates named
-    cov[:, :] = cov0
-    aux[:] = aux0
-    aux[A_REPAIRS] = mask
-    return INCONSISTENT, -1
-
-
-@kernel
-def track_serial(P, idx, z, sig, has_act, act, leads, joints, cols, par, sub_take, sub_idx,
-                 sub_sig, sub_has_act, sub_act, sub_leads, sub_joints, sub_cols, sub_np,
-                 sub_par, drop, init, has_init, R, cov, aux, status, dropped, full_chi2,
-                 inherited, state):
-    """A motion, in time order: each sample with the previous estimate as an extra candidate;
-    with ``drop`` (five or more sensors) an inconsistent sample is re-estimated without each
-    sensor in turn and the best consistent fit is kept as a GLITCH with ``dropped`` its
-    sensor (position in ``idx``, -1 when none). With three sensors, once the modes could
-    not be told apart (a NEAR_SINGULAR sample) the previous estimate no longer identifies
-    the mode: later samples stay NEAR_SINGULAR with ``inherited`` set until one is decided
-    by redundant readings (never, with three sensors). Returns whether a previous estimate
-    exists."""
-    u, m, um, vp, link, wm, pairs, frames = unpack(P)
-    wm2 = wm.reshape(1, 3)
-    ws = make_workspace()
-    prev = np.empty((3, 3))
-    prev[:, :] = init
-    have = has_init
-    n_sens = idx.shape[0]
-    zs = np.empty(max(n_sens - 1, 1))
-    Rj = np.empty((3, 3))
-    covj = np.empty((3, 3))
-    auxj = np.empty(N_AUX)
-    trusted = state[0]
-    for n in range(z.shape[0]):
-        st = solve_sample(u, m, um, vp, link, wm2, pairs, frames, idx, z[n], sig, has_act,
-                          act, leads, joints, cols, par, prev, have, ws, R[n], cov[n], aux[n])
-        dropped[n] = -1
-        full_chi2[n] = aux[n, A_CHI2]
-        if st == INCONSISTENT and drop:
-            st, dropped[n] = repair_sample(u, m, um, vp, link, wm2, pairs, frames, z[n],
-                                           sub_take, sub_idx, sub_sig, sub_has_act, sub_act,
-                                           sub_leads, sub_joints, sub_cols, sub_np, sub_par,
-                                           par[P_AMBIGUITY], prev, have, ws, zs, Rj, covj,
-                                           auxj, R[n], cov[n], aux[n])
-        inherited[n] = False
-        if n_sens == 3:
-            if st == NEAR_SINGULAR:
-                trusted = False
-            elif st == OK and not trusted:
-                st = NEAR_SINGULAR
-                inherited[n] = True
-        elif st == OK:
-            trusted = True
-        status[n] = st
-        if (st == OK or st == GLITCH or st == NEAR_SINGULAR) and math.isfinite(R[n, 0, 0]):
-            prev[:, :] = R[n]
-            have = True
-    state[0] = trusted
-    return have
+    """:func:`solve_serial` on every core."""
+    run_parallel(solve_chunk, z.shape[0], (P, idx, z, sig, bool(has_act), act, leads, joints,
+                                           cols, par, init, bool(has_init), R, cov, aux,
+                                           status), 16)

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from ..status import BAD_INPUT, NEAR_SINGULAR, OK, SATURATED
-from .jit import inline_kernel, kernel, parallel_kernel, prange
+from .jit import chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
 from .params import unpack
 from .statics import TAU_MOTOR, map_sample
 from .vec3 import cross, dot
@@ -157,42 +157,37 @@ def render_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3, tol, omega, p, x, y,
     return status
 
 
-@kernel
+@chunk_kernel
+def render_chunk(P, R, omega, p, t1, out, status, tol, scratch, cond, lo, hi):
+    """Samples lo..hi-1 (scratch (4, n, 3): theta2, theta3, x, y; cond (n,)); returns the number
+    of BAD_INPUT samples."""
+    u, m, um, vp, link, wmp, _pairs, _frames = unpack(P)
+    wm = wmp.reshape((1, 3))
+    t2 = scratch[0]
+    t3 = scratch[1]
+    x = scratch[2]
+    y = scratch[3]
+    aux = np.empty((0, 3))
+    bad = 0
+    for i in range(lo, hi):
+        status[i] = render_sample(R, i, u, m, um, vp, link, wm, t1, t2, t3, tol, omega, p, x,
+                                  y, aux, cond, out)
+        bad += status[i] == BAD_INPUT
+    return bad
+
+
 def render_serial(P, R, omega, p, t1, out, status, tol):
-    u, m, um, vp, link, wmp, _pairs, _frames = unpack(P)
-    wm = wmp.reshape((1, 3))
+    """The rendering of a batch; returns the number of BAD_INPUT samples."""
     n = R.shape[0]
-    t2 = np.empty((n, 3))
-    t3 = np.empty((n, 3))
-    x = np.empty((n, 3))
-    y = np.empty((n, 3))
-    aux = np.empty((0, 3))
-    cond = np.empty(n)
-    bad = 0
-    for i in range(n):
-        status[i] = render_sample(R, i, u, m, um, vp, link, wm, t1, t2, t3, tol, omega, p, x,
-                                  y, aux, cond, out)
-        bad += status[i] == BAD_INPUT
-    return bad
+    return run_serial(render_chunk, n, (P, R, omega, p, t1, out, status, float(tol),
+                                        np.empty((4, n, 3)), np.empty(n)))
 
 
-@parallel_kernel
 def render_parallel(P, R, omega, p, t1, out, status, tol):
-    u, m, um, vp, link, wmp, _pairs, _frames = unpack(P)
-    wm = wmp.reshape((1, 3))
+    """:func:`render_serial` on every core."""
     n = R.shape[0]
-    t2 = np.empty((n, 3))
-    t3 = np.empty((n, 3))
-    x = np.empty((n, 3))
-    y = np.empty((n, 3))
-    aux = np.empty((0, 3))
-    cond = np.empty(n)
-    bad = 0
-    for i in prange(n):
-        status[i] = render_sample(R, i, u, m, um, vp, link, wm, t1, t2, t3, tol, omega, p, x,
-                                  y, aux, cond, out)
-        bad += status[i] == BAD_INPUT
-    return bad
+    return run_parallel(render_chunk, n, (P, R, omega, p, t1, out, status, float(tol),
+                                          np.empty((4, n, 3)), np.empty(n)))
 
 
 @kernel
@@ -236,5 +231,5 @@ def render_one(P, R, omega, p, out, tol):
     return s
 
 
-__all__ = ["NOUT", "NPARAM", "relative_rotvec", "render_one", "render_parallel",
+__all__ = ["NOUT", "NPARAM", "relative_rotvec", "render_chunk", "render_one", "render_parallel",
            "render_sample", "render_serial", "rotvec"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from ..status import BAD_INPUT, DEGENERATE, OK, UNREACHABLE
-from .jit import inline_kernel, kernel, parallel_kernel, prange
+from .jit import chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
 from .params import unpack
 from .vec3 import cross, dot, rotate9, signed_angle
 
@@ -96,20 +96,22 @@ def passive_angles(r, n, u, m, um, vp, link, t2, t3):
         t3[n, k] = signed_angle(wv0, wv1, wv2, vv0, vv1, vv2, v0, v1, v2)
 
 
-@kernel
+@chunk_kernel
+def passive_chunk(P, R, t2, t3, lo, hi):
+    u, m, um, vp, link, _wm, _pairs, _frames = unpack(P)
+    for n in range(lo, hi):
+        r = entries(R, n)
+        passive_angles(r, n, u, m, um, vp, link, t2, t3)
+
+
 def passive_serial(P, R, t2, t3):
-    u, m, um, vp, link, _wm, _pairs, _frames = unpack(P)
-    for n in range(R.shape[0]):
-        r = entries(R, n)
-        passive_angles(r, n, u, m, um, vp, link, t2, t3)
+    """theta2, theta3 of a batch from (cos, sin) of theta1 in t2, t3 (in place)."""
+    run_serial(passive_chunk, R.shape[0], (P, R, t2, t3))
 
 
-@parallel_kernel
 def passive_parallel(P, R, t2, t3):
-    u, m, um, vp, link, _wm, _pairs, _frames = unpack(P)
-    for n in prange(R.shape[0]):
-        r = entries(R, n)
-        passive_angles(r, n, u, m, um, vp, link, t2, t3)
+    """:func:`passive_serial` on every core."""
+    run_parallel(passive_chunk, R.shape[0], (P, R, t2, t3))
 
 
 @inline_kernel
@@ -137,23 +139,25 @@ def is_rotation(r, tol):
     return abs(det - 1.0) <= tol
 
 
-@kernel
+@chunk_kernel
+def ik_chunk(P, R, wm, t1, t2, t3, status, worst, reach, tol, lo, hi):
+    u, m, um, vp, link, _wm, _pairs, _frames = unpack(P)
+    bad = 0
+    for n in range(lo, hi):
+        status[n], worst[n], reach[n] = ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3,
+                                                  tol, False)
+        bad += status[n] == BAD_INPUT
+    return bad
+
+
 def ik_serial(P, R, wm, t1, t2, t3, status, worst, reach, tol):
-    u, m, um, vp, link, _wm, _pairs, _frames = unpack(P)
-    bad = 0
-    for n in range(R.shape[0]):
-        status[n], worst[n], reach[n] = ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3,
-                                                  tol, False)
-        bad += status[n] == BAD_INPUT
-    return bad
+    """theta1 of a batch (t2, t3 left holding cos and sin of theta1 for the passive pass);
+    returns the number of BAD_INPUT samples."""
+    return run_serial(ik_chunk, R.shape[0], (P, R, wm, t1, t2, t3, status, worst, reach,
+                                             float(tol)))
 
 
-@parallel_kernel
 def ik_parallel(P, R, wm, t1, t2, t3, status, worst, reach, tol):
-    u, m, um, vp, link, _wm, _pairs, _frames = unpack(P)
-    bad = 0
-    for n in prange(R.shape[0]):
-        status[n], worst[n], reach[n] = ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3,
-                                                  tol, False)
-        bad += status[n] == BAD_INPUT
-    return bad
+    """:func:`ik_serial` on every core."""
+    return run_parallel(ik_chunk, R.shape[0], (P, R, wm, t1, t2, t3, status, worst, reach,
+                                               float(tol)))

@@ -89,8 +89,9 @@ import os
 import sys
 
 import numba
-from numba import njit, prange
-from numba.core import event
+from numba import prange
+from numba.core import event, types
+from numba.core.registry import CPUDispatcher
 
 
 def _load_tbb() -> bool:
@@ -135,6 +136,36 @@ THREADING_LAYER = _choose_threading_layer()
 PARALLEL_THRESHOLD = 512
 
 
+class Kernel(CPUDispatcher):
+    """numba's CPU dispatcher, but a call from another kernel is compiled for the types of its
+    arguments without their values: numba types a constant argument (``0``, ``True``) as a
+    literal and compiled a separate specialisation of the callee for each one (and, down the
+    call tree, of everything it calls); every kernel here gets one specialisation per
+    argument types instead (the cold start of the tracker compiled 136 functions, of which
+    ``_finish`` five times).
+
+    Examples
+    --------
+    >>> from spmkin._kernels.forward import fk_sample
+    >>> isinstance(fk_sample, Kernel)
+    True
+    """
+
+    def get_call_template(self, args, kws):
+        args = tuple(types.unliteral(a) for a in args)
+        kws = {k: types.unliteral(v) for k, v in kws.items()}
+        return super().get_call_template(args, kws)
+
+
+def _compiled(fn, **options):
+    """A cached :class:`Kernel` of fn with the one error model and ``options``."""
+    disp = Kernel(py_func=fn, locals={},
+                  targetoptions={"nopython": True, "boundscheck": None,
+                                 "error_model": "numpy", **options})
+    disp.enable_caching()
+    return disp
+
+
 def kernel(fn):
     """A compiled function under the policy: ``njit(cache=True, error_model="numpy")``.
 
@@ -144,7 +175,7 @@ def kernel(fn):
     >>> closure_residual.targetoptions["error_model"]
     'numpy'
     """
-    return njit(cache=True, error_model="numpy")(fn)
+    return _compiled(fn)
 
 
 def inline_kernel(fn):
@@ -156,19 +187,106 @@ def inline_kernel(fn):
     >>> dot(1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
     32.0
     """
-    return njit(cache=True, inline="always", error_model="numpy")(fn)
+    return _compiled(fn, inline="always")
 
 
 def parallel_kernel(fn):
-    """A compiled batch loop whose ``prange`` runs on all cores.
+    """A compiled batch loop whose ``prange`` runs on all cores (numba's threading layer).
 
     Examples
     --------
-    >>> from spmkin._kernels.inverse import ik_parallel
-    >>> ik_parallel.targetoptions["parallel"]
+    >>> parallel_kernel(lambda x: x).targetoptions["parallel"]  # doctest: +SKIP
     True
     """
-    return njit(cache=True, parallel=True, error_model="numpy")(fn)
+    return _compiled(fn, parallel=True)
+
+
+def chunk_kernel(fn):
+    """A compiled batch loop over the samples ``lo`` to ``hi - 1`` (its last two arguments) that
+    releases the GIL (``nogil=True``): its serial and parallel twins (:func:`run_serial`,
+    :func:`run_parallel`) call this one compiled function, so a batch kernel compiles once.
+
+    Examples
+    --------
+    >>> from spmkin._kernels.inverse import ik_chunk
+    >>> ik_chunk.targetoptions["nogil"]
+    True
+    """
+    return _compiled(fn, nogil=True)
+
+
+def _sum(results) -> int | None:
+    total = None
+    for r in results:
+        if r is not None:
+            total = r if total is None else total + r
+    return total
+
+
+def run_serial(chunk, n: int, args: tuple):
+    """``chunk(*args, 0, n)``: the whole batch in this thread.
+
+    Examples
+    --------
+    >>> run_serial(lambda lo, hi: hi - lo, 7, ())
+    7
+    """
+    return chunk(*args, 0, n)
+
+
+#: A thread of a parallel batch gets at least this many samples.
+MIN_CHUNK = 64
+
+
+def run_parallel(chunk, n: int, args: tuple, min_chunk: int = MIN_CHUNK):
+    """``chunk(*args, lo, hi)`` over ranges covering [0, n), on :data:`THREADS` threads at once
+    (the calling one included); the sum of the returns (None when the chunk returns nothing).
+
+    The compiled loop releases the GIL, so the threads run on every core; the ranges are
+    contiguous and each sample is computed by the same code as in the serial twin, so the
+    result is the serial one bit for bit. Up to 4 ranges per thread balance a machine shared
+    with other processes (a stalled thread leaves its ranges to the others).
+
+    Examples
+    --------
+    >>> run_parallel(lambda lo, hi: hi - lo, 1000, ())
+    1000
+    """
+    workers = THREADS
+    pieces = max(1, min(4 * workers, n // max(1, min_chunk)))
+    if workers <= 1 or pieces <= 1:
+        return chunk(*args, 0, n)
+    bounds = [n * i // pieces for i in range(pieces + 1)]
+    pool = _pool()
+    futs = [pool.submit(chunk, *args, bounds[i], bounds[i + 1]) for i in range(1, pieces)]
+    first = chunk(*args, bounds[0], bounds[1])
+    return _sum([first] + [f.result() for f in futs])
+
+
+#: Threads of a parallel batch (numba's thread count: ``NUMBA_NUM_THREADS``, else the cores).
+THREADS = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+
+_POOL = None
+
+
+def _pool():
+    """The process's worker threads (created on first use, again in a forked child)."""
+    global _POOL
+    if _POOL is None:
+        import concurrent.futures
+
+        _POOL = concurrent.futures.ThreadPoolExecutor(max(1, THREADS - 1),
+                                                      thread_name_prefix="spmkin")
+    return _POOL
+
+
+def _forget_pool() -> None:
+    global _POOL
+    _POOL = None  # a forked child has none of its parent's threads
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_pool)
 
 
 def dispatch(n: int, serial, parallel):
@@ -183,8 +301,9 @@ def dispatch(n: int, serial, parallel):
     return parallel if n >= PARALLEL_THRESHOLD else serial
 
 
-__all__ = ["NOTICE", "PARALLEL_THRESHOLD", "THREADING_LAYER", "dispatch", "inline_kernel",
-           "install_notice", "kernel", "parallel_kernel", "prange"]
+__all__ = ["Kernel", "MIN_CHUNK", "NOTICE", "PARALLEL_THRESHOLD", "THREADING_LAYER", "THREADS",
+           "chunk_kernel", "dispatch", "inline_kernel", "install_notice", "kernel",
+           "parallel_kernel", "prange", "run_parallel", "run_serial"]
 
 
 

@@ -15,7 +15,7 @@ from .closure import (
     io_coefficients,
     rotation_from_leading,
 )
-from .jit import inline_kernel, kernel, parallel_kernel, prange
+from .jit import chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
 from .params import unpack
 from .vec3 import cross, dot, intermediate_axis, rotate9
 
@@ -282,13 +282,13 @@ def redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1,
     return OK
 
 
-@kernel
-def redundant_cov_serial(P, lead, joint, theta1, value, sig, lim, out):
+@chunk_kernel
+def redundant_cov_chunk(P, lead, joint, theta1, value, sig, lim, out, lo, hi):
     u, m, um, vp, link, _wm, pairs, frames = unpack(P)
     frame = np.empty((3, 3))
     E = np.empty((2, 3, 3))
     bad = 0
-    for n in range(theta1.shape[0]):
+    for n in range(lo, hi):
         st = redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1,
                                   value, n, sig, lim, frame, E, out)
         out[n, 11] = st
@@ -296,18 +296,14 @@ def redundant_cov_serial(P, lead, joint, theta1, value, sig, lim, out):
     return bad
 
 
-@parallel_kernel
+def redundant_cov_serial(P, lead, joint, theta1, value, sig, lim, out):
+    """The closed form with its covariance over a batch (rows of out, see ``NCOL``); returns
+    the number of BAD_INPUT samples."""
+    return run_serial(redundant_cov_chunk, theta1.shape[0],
+                      (P, int(lead), int(joint), theta1, value, sig, lim, out))
+
+
 def redundant_cov_parallel(P, lead, joint, theta1, value, sig, lim, out):
-    u, m, um, vp, link, _wm, pairs, frames = unpack(P)
-    n_total = theta1.shape[0]
-    chunk = 1024
-    bad = 0
-    for c in prange((n_total + chunk - 1) // chunk):
-        frame = np.empty((3, 3))
-        E = np.empty((2, 3, 3))
-        for n in range(c * chunk, min(n_total, (c + 1) * chunk)):
-            st = redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1,
-                                      value, n, sig, lim, frame, E, out)
-            out[n, 11] = st
-            bad += st == BAD_INPUT
-    return bad
+    """:func:`redundant_cov_serial` on every core."""
+    return run_parallel(redundant_cov_chunk, theta1.shape[0],
+                        (P, int(lead), int(joint), theta1, value, sig, lim, out))

@@ -28,7 +28,7 @@ def joint_model(R, u, m, um, vp, link, wm, angles, D, scratch):
     t1 = scratch[0:1]
     t2 = scratch[1:2]
     t3 = scratch[2:3]
-    status, _leg, _reach = ik_sample(R, 0, u, m, um, vp, link, wm, t1, t2, t3, 1e-6)
+    status, _leg, _reach = ik_sample(R, 0, u, m, um, vp, link, wm, t1, t2, t3, 1e-6, True)
     if status != OK:
         return status, 0.0
     smallest = math.inf

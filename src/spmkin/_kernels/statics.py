@@ -15,7 +15,7 @@ import numpy as np
 
 from ..status import BAD_INPUT, NEAR_SINGULAR, OK
 from .inverse import ik_sample
-from .jit import inline_kernel, kernel, parallel_kernel, prange
+from .jit import chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
 from .params import unpack
 from .vec3 import cross, dot, rotate9
 
@@ -250,35 +250,36 @@ PARALLEL_TOLERANCE = 2e-6
 SERIAL_TOLERANCE = 1e-10
 
 
-@kernel
+@chunk_kernel
+def map_chunk(P, R, mode, x, t1, y, aux, cond, status, tol, t2, t3, lo, hi):
+    """The map ``mode`` over samples lo..hi-1 (t2, t3 (n, 3) scratch); returns the number of
+    BAD_INPUT samples."""
+    u, m, um, vp, link, wmp, _pairs, _frames = unpack(P)
+    wm = wmp.reshape((1, 3))
+    bad = 0
+    for i in range(lo, hi):
+        status[i] = map_sample(R, i, u, m, um, vp, link, wm, t1, t2, t3, tol, mode, x, y, aux,
+                               cond)
+        bad += status[i] == BAD_INPUT
+    return bad
+
+
+def _map_args(P, R, mode, x, t1, y, aux, cond, status, tol):
+    n = R.shape[0]
+    return (P, R, int(mode), x, t1, y, aux, cond, status, float(tol), np.empty((n, 3)),
+            np.empty((n, 3)))
+
+
 def map_serial(P, R, mode, x, t1, y, aux, cond, status, tol):
     """The map ``mode`` over a batch; returns the number of BAD_INPUT samples."""
-    u, m, um, vp, link, wmp, _pairs, _frames = unpack(P)
-    wm = wmp.reshape((1, 3))
-    n = R.shape[0]
-    t2 = np.empty((n, 3))
-    t3 = np.empty((n, 3))
-    bad = 0
-    for i in range(n):
-        status[i] = map_sample(R, i, u, m, um, vp, link, wm, t1, t2, t3, tol, mode, x, y, aux,
-                               cond)
-        bad += status[i] == BAD_INPUT
-    return bad
+    return run_serial(map_chunk, R.shape[0], _map_args(P, R, mode, x, t1, y, aux, cond, status,
+                                                       tol))
 
 
-@parallel_kernel
 def map_parallel(P, R, mode, x, t1, y, aux, cond, status, tol):
-    u, m, um, vp, link, wmp, _pairs, _frames = unpack(P)
-    wm = wmp.reshape((1, 3))
-    n = R.shape[0]
-    t2 = np.empty((n, 3))
-    t3 = np.empty((n, 3))
-    bad = 0
-    for i in prange(n):
-        status[i] = map_sample(R, i, u, m, um, vp, link, wm, t1, t2, t3, tol, mode, x, y, aux,
-                               cond)
-        bad += status[i] == BAD_INPUT
-    return bad
+    """:func:`map_serial` on every core."""
+    return run_parallel(map_chunk, R.shape[0], _map_args(P, R, mode, x, t1, y, aux, cond,
+                                                         status, tol))
 
 
 @kernel
@@ -365,60 +366,41 @@ def capacity_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3, tol, limits, d, ou
     return OK
 
 
-@kernel
+@chunk_kernel
+def capacity_chunk(P, R, limits, d, t1, out, status, tol, t2, t3, lo, hi):
+    u, m, um, vp, link, wmp, _pairs, _frames = unpack(P)
+    wm = wmp.reshape((1, 3))
+    bad = 0
+    for i in range(lo, hi):
+        status[i] = capacity_sample(R, i, u, m, um, vp, link, wm, t1, t2, t3, tol, limits, d,
+                                    out)
+        bad += status[i] == BAD_INPUT
+    return bad
+
+
 def capacity_serial(P, R, limits, d, t1, out, status, tol):
-    u, m, um, vp, link, wmp, _pairs, _frames = unpack(P)
-    wm = wmp.reshape((1, 3))
+    """The capacity of a batch; returns the number of BAD_INPUT samples."""
     n = R.shape[0]
-    t2 = np.empty((n, 3))
-    t3 = np.empty((n, 3))
-    bad = 0
-    for i in range(n):
-        status[i] = capacity_sample(R, i, u, m, um, vp, link, wm, t1, t2, t3, tol, limits, d,
-                                    out)
-        bad += status[i] == BAD_INPUT
-    return bad
+    return run_serial(capacity_chunk, n, (P, R, limits, d, t1, out, status, float(tol),
+                                          np.empty((n, 3)), np.empty((n, 3))))
 
 
-@parallel_kernel
 def capacity_parallel(P, R, limits, d, t1, out, status, tol):
-    u, m, um, vp, link, wmp, _pairs, _frames = unpack(P)
-    wm = wmp.reshape((1, 3))
+    """:func:`capacity_serial` on every core."""
     n = R.shape[0]
-    t2 = np.empty((n, 3))
-    t3 = np.empty((n, 3))
-    bad = 0
-    for i in prange(n):
-        status[i] = capacity_sample(R, i, u, m, um, vp, link, wm, t1, t2, t3, tol, limits, d,
-                                    out)
-        bad += status[i] == BAD_INPUT
-    return bad
+    return run_parallel(capacity_chunk, n, (P, R, limits, d, t1, out, status, float(tol),
+                                            np.empty((n, 3)), np.empty((n, 3))))
 
 
-
-
-
-@kernel
 def matrices_serial(P, R, t1, b, aux, cond, status, tol):
     """A, b, w, v and eta_A of a batch (the MATRICES mode): b (n, 3), aux (n, 27) = A, w, v
     (row-major each), cond = eta_A. Returns the number of BAD_INPUT samples."""
     return map_serial(P, R, MATRICES, np.empty((1, 3)), t1, b, aux, cond, status, tol)
 
 
-@parallel_kernel
 def matrices_parallel(P, R, t1, b, aux, cond, status, tol):
-    u, m, um, vp, link, wmp, _pairs, _frames = unpack(P)
-    wm = wmp.reshape((1, 3))
-    n = R.shape[0]
-    t2 = np.empty((n, 3))
-    t3 = np.empty((n, 3))
-    x = np.empty((1, 3))
-    bad = 0
-    for i in prange(n):
-        status[i] = map_sample(R, i, u, m, um, vp, link, wm, t1, t2, t3, tol, MATRICES, x, b,
-                               aux, cond)
-        bad += status[i] == BAD_INPUT
-    return bad
+    """:func:`matrices_serial` on every core."""
+    return map_parallel(P, R, MATRICES, np.empty((1, 3)), t1, b, aux, cond, status, tol)
 
 
 @kernel
@@ -469,6 +451,6 @@ def jacobian_one(P, R, J, info, tol):
 
 
 __all__ = ["GRAVITY", "MATRICES", "OMEGA", "PARALLEL_TOLERANCE", "RATES", "SERIAL_TOLERANCE",
-           "TAU_MOTOR", "TAU_PLATFORM", "capacity_parallel", "capacity_serial",
-           "inverse_condition", "jacobian_one", "map_one", "map_parallel", "map_sample",
-           "map_serial", "matrices_serial", "matrices_parallel"]
+           "TAU_MOTOR", "TAU_PLATFORM", "capacity_chunk", "capacity_parallel",
+           "capacity_serial", "inverse_condition", "jacobian_one", "map_chunk", "map_one",
+           "map_parallel", "map_sample", "map_serial", "matrices_serial", "matrices_parallel"]
