@@ -46,24 +46,33 @@ CIRCLE_CONDITION = 1e-2
 
 # ----------------------------------------------------------------- polynomial tools
 @inline_kernel
-def _quad(E, k, j, out):
+def _quad(E, k, j):
     """(1 + tau^2) * (a + b cos x + d sin x), ascending in tau, for column j of equation k."""
     a = E[k, 0, j]
     b = E[k, 1, j]
     d = E[k, 2, j]
-    out[0] = a + b
-    out[1] = 2.0 * d
-    out[2] = a - b
+    return a + b, 2.0 * d, a - b
 
 
 @kernel
-def _quartic_minor(p1, q2, p2, q1, out):
-    """out = p1 * q2 - p2 * q1 for quadratics (ascending coefficients)."""
-    for i in range(5):
-        out[i] = 0.0
-    for i in range(3):
-        for j in range(3):
-            out[i + j] += p1[i] * q2[j] - p2[i] * q1[j]
+def _quartic_minor(p1, q2, p2, q1):
+    """p1 * q2 - p2 * q1 for quadratics (ascending coefficients, 3-tuples): a 5-tuple, each
+    coefficient summed from 0 in the order of the index of p1 (as an accumulating loop)."""
+    o0 = 0.0
+    o0 += p1[0] * q2[0] - p2[0] * q1[0]
+    o1 = 0.0
+    o1 += p1[0] * q2[1] - p2[0] * q1[1]
+    o1 += p1[1] * q2[0] - p2[1] * q1[0]
+    o2 = 0.0
+    o2 += p1[0] * q2[2] - p2[0] * q1[2]
+    o2 += p1[1] * q2[1] - p2[1] * q1[1]
+    o2 += p1[2] * q2[0] - p2[2] * q1[0]
+    o3 = 0.0
+    o3 += p1[1] * q2[2] - p2[1] * q1[2]
+    o3 += p1[2] * q2[1] - p2[2] * q1[1]
+    o4 = 0.0
+    o4 += p1[2] * q2[2] - p2[2] * q1[2]
+    return o0, o1, o2, o3, o4
 
 
 @kernel
@@ -85,24 +94,15 @@ def eliminant_from_io(E, coeffs):
     >>> bool(np.allclose(coeffs, spmkin.eliminant(d, t1)))
     True
     """
-    L1 = np.empty(3)
-    M1 = np.empty(3)
-    N1 = np.empty(3)
-    L2 = np.empty(3)
-    M2 = np.empty(3)
-    N2 = np.empty(3)
-    _quad(E, 0, 1, L1)
-    _quad(E, 0, 2, M1)
-    _quad(E, 0, 0, N1)
-    _quad(E, 1, 1, L2)
-    _quad(E, 1, 2, M2)
-    _quad(E, 1, 0, N2)
-    X = np.empty(5)
-    Y = np.empty(5)
-    D = np.empty(5)
-    _quartic_minor(M1, N2, M2, N1, X)
-    _quartic_minor(L1, N2, L2, N1, Y)
-    _quartic_minor(L1, M2, L2, M1, D)
+    L1 = _quad(E, 0, 1)
+    M1 = _quad(E, 0, 2)
+    N1 = _quad(E, 0, 0)
+    L2 = _quad(E, 1, 1)
+    M2 = _quad(E, 1, 2)
+    N2 = _quad(E, 1, 0)
+    X = _quartic_minor(M1, N2, M2, N1)
+    Y = _quartic_minor(L1, N2, L2, N1)
+    D = _quartic_minor(L1, M2, L2, M1)
     for i in range(9):
         coeffs[i] = 0.0
     for i in range(5):
@@ -203,14 +203,14 @@ def _angle_from(t, reverse):
 
 
 @kernel
-def _eliminant_roots(c, out):
+def _eliminant_roots(c, out, derivs, roots):
     """x = theta2A of every real root of the eliminant c (ascending in tan(x/2)); returns the
     count (duplicates possible near tau = +-1). Roots with |tau| <= 1 come from the polynomial,
-    the others from its reverse in 1/tau, so a root at x = pi is an ordinary root there."""
-    derivs = np.empty((9, 9))
-    crit = np.empty(9)
-    nxt = np.empty(9)
-    rev = np.empty(9)
+    the others from its reverse in 1/tau, so a root at x = pi is an ordinary root there.
+    derivs (9, 9) and roots (3, 9) are scratch."""
+    crit = roots[0]
+    nxt = roots[1]
+    rev = roots[2]
     for i in range(9):
         rev[i] = c[8 - i]
     n = _real_roots_in(c, -1.001, 1.001, derivs, crit, nxt, out, 0, False)
@@ -459,7 +459,7 @@ def sort_order(a, count, order):
 def fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid, F, ms):
     """All assembly modes of sample n, written to R[n], valid[n], ...; returns the sample's
     status (spmkin.status codes) and fills ms[n] with each mode's status."""
-    frame, E, coeffs, xc, xs, ys, res, sig, Rs, flags, stalls, order = work
+    frame, E, coeffs, xc, xs, ys, res, sig, Rs, flags, stalls, order, derivs, roots = work
     flags[0] = 0
     flags[1] = 0
     th = (theta1[n, 0], theta1[n, 1], theta1[n, 2])
@@ -475,7 +475,7 @@ def fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid,
     if not finite:
         status = DEGENERATE
     elif scale > 0.0:
-        n_cand = _eliminant_roots(coeffs, xc)
+        n_cand = _eliminant_roots(coeffs, xc, derivs, roots)
         # the closure equations are w_K . v_K - cos(alpha2): absolute, O(1) units
         scale1 = 1.0
         scale2 = 1.0
@@ -675,12 +675,13 @@ def fk_workspace():
     --------
     >>> work = fk_workspace()
     >>> len(work), work[0].shape, work[8].shape
-    (12, (3, 3), (8, 3, 3))
+    (14, (3, 3), (8, 3, 3))
     """
     return (np.empty((3, 3)), np.empty((2, 3, 3)), np.empty(9), np.empty(40),
             np.empty(MAX_MODES), np.empty(MAX_MODES), np.empty(MAX_MODES),
             np.empty(MAX_MODES), np.empty((MAX_MODES, 3, 3)), np.zeros(2, np.int64),
-            np.empty((MAX_MODES, 3, 3)), np.empty(MAX_MODES, np.int64))
+            np.empty((MAX_MODES, 3, 3)), np.empty(MAX_MODES, np.int64), np.empty((9, 9)),
+            np.empty((3, 9)))
 
 
 @chunk_kernel

@@ -168,16 +168,21 @@ def rotate_by(d0, d1, d2, src, dst):
 @kernel
 def log_relative(Ra, Rb):
     """The rotation vector e (base frame) with Ra = exp([e]x) Rb, and its angle."""
-    # M = Ra Rb^T
-    m = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            m[i, j] = Ra[i, 0] * Rb[j, 0] + Ra[i, 1] * Rb[j, 1] + Ra[i, 2] * Rb[j, 2]
-    s0 = 0.5 * (m[2, 1] - m[1, 2])
-    s1 = 0.5 * (m[0, 2] - m[2, 0])
-    s2 = 0.5 * (m[1, 0] - m[0, 1])
+    # M = Ra Rb^T (its entries as scalars: no allocation per call)
+    m00 = Ra[0, 0] * Rb[0, 0] + Ra[0, 1] * Rb[0, 1] + Ra[0, 2] * Rb[0, 2]
+    m01 = Ra[0, 0] * Rb[1, 0] + Ra[0, 1] * Rb[1, 1] + Ra[0, 2] * Rb[1, 2]
+    m02 = Ra[0, 0] * Rb[2, 0] + Ra[0, 1] * Rb[2, 1] + Ra[0, 2] * Rb[2, 2]
+    m10 = Ra[1, 0] * Rb[0, 0] + Ra[1, 1] * Rb[0, 1] + Ra[1, 2] * Rb[0, 2]
+    m11 = Ra[1, 0] * Rb[1, 0] + Ra[1, 1] * Rb[1, 1] + Ra[1, 2] * Rb[1, 2]
+    m12 = Ra[1, 0] * Rb[2, 0] + Ra[1, 1] * Rb[2, 1] + Ra[1, 2] * Rb[2, 2]
+    m20 = Ra[2, 0] * Rb[0, 0] + Ra[2, 1] * Rb[0, 1] + Ra[2, 2] * Rb[0, 2]
+    m21 = Ra[2, 0] * Rb[1, 0] + Ra[2, 1] * Rb[1, 1] + Ra[2, 2] * Rb[1, 2]
+    m22 = Ra[2, 0] * Rb[2, 0] + Ra[2, 1] * Rb[2, 1] + Ra[2, 2] * Rb[2, 2]
+    s0 = 0.5 * (m21 - m12)
+    s1 = 0.5 * (m02 - m20)
+    s2 = 0.5 * (m10 - m01)
     sn = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
-    c = 0.5 * (m[0, 0] + m[1, 1] + m[2, 2] - 1.0)
+    c = 0.5 * (m00 + m11 + m22 - 1.0)
     th = math.atan2(sn, c)
     if sn > 1e-9 and c > -0.99:
         f = th / sn
@@ -185,18 +190,18 @@ def log_relative(Ra, Rb):
     if c >= 0.0:  # tiny angle
         return s0, s1, s2, sn
     # near pi: the axis from the symmetric part (R + I) / 2 = k k^T (for th = pi)
-    b0 = math.sqrt(max(0.0, 0.5 * (m[0, 0] + 1.0)))
-    b1 = math.sqrt(max(0.0, 0.5 * (m[1, 1] + 1.0)))
-    b2 = math.sqrt(max(0.0, 0.5 * (m[2, 2] + 1.0)))
+    b0 = math.sqrt(max(0.0, 0.5 * (m00 + 1.0)))
+    b1 = math.sqrt(max(0.0, 0.5 * (m11 + 1.0)))
+    b2 = math.sqrt(max(0.0, 0.5 * (m22 + 1.0)))
     if b0 >= b1 and b0 >= b2:
-        b1 = math.copysign(b1, m[0, 1] + m[1, 0])
-        b2 = math.copysign(b2, m[0, 2] + m[2, 0])
+        b1 = math.copysign(b1, m01 + m10)
+        b2 = math.copysign(b2, m02 + m20)
     elif b1 >= b2:
-        b0 = math.copysign(b0, m[0, 1] + m[1, 0])
-        b2 = math.copysign(b2, m[1, 2] + m[2, 1])
+        b0 = math.copysign(b0, m01 + m10)
+        b2 = math.copysign(b2, m12 + m21)
     else:
-        b0 = math.copysign(b0, m[0, 2] + m[2, 0])
-        b1 = math.copysign(b1, m[1, 2] + m[2, 1])
+        b0 = math.copysign(b0, m02 + m20)
+        b1 = math.copysign(b1, m12 + m21)
     nb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
     if s0 * b0 + s1 * b1 + s2 * b2 < 0.0:
         nb = -nb
