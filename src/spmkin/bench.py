@@ -7,6 +7,7 @@ shared machine even when the absolute times wander.
 from __future__ import annotations
 
 import json
+import math
 import re
 import socket
 import statistics
@@ -38,6 +39,10 @@ TARGETS = {
     "forward_kinematics_redundant": {"single_s": 10e-6, "batch_per_s": 2e6},
     "estimate_mle_4_sensors": {"single_s": 50e-6, "batch_per_s": 2e5},
 }
+#: Batch throughput as a fraction of numpy's ``einsum('nij,nj->ni')`` (a 3x3 matrix times a
+#: 3-vector per sample) over the same batch size, timed in the same run (issue 20).
+EINSUM_TARGETS = {"inverse_kinematics": 0.75, "forward_kinematics_redundant": 0.4,
+                  "forward_kinematics": 0.04, "estimate_mle_4_sensors": 0.04}
 
 
 @dataclass
@@ -272,10 +277,17 @@ def run_bench(design: Design, batch: int = 100_000, seed: int = 0, quick: bool =
         row.targets = {k: {"target": v, "met": (getattr(row, k) <= v) if k == "single_s"
                            else (getattr(row, k) >= v)}
                        for k, v in TARGETS.get(row.name, {}).items()}
+    einsum = throughput(lambda: np.einsum("nij,nj->ni", R, t1), batch, rounds=5)
+    for row in rows:
+        if row.name in EINSUM_TARGETS:
+            ratio = row.batch_per_s / einsum
+            row.targets["einsum_ratio"] = {"target": EINSUM_TARGETS[row.name], "ratio": ratio,
+                                           "met": ratio >= EINSUM_TARGETS[row.name]}
     rows += statics_rows(design, R, budget, batch)  # velocities, torques, rendering
     return {
         "design": design.name,
         "machine": machine_description(),
+        "einsum_per_s": einsum,
         "rows": [asdict(r) | {"single_speedup": r.single_speedup,
                               "batch_speedup": r.batch_speedup} for r in rows],
         "tracker": run_tracker_bench(design, quick=quick, seed=seed),
@@ -486,6 +498,9 @@ def format_report(report: dict) -> str:
                     else f"batch >= {t['target']:g} /s")
             if key == "single_ratio":
                 what = f"single call <= {t['target']:g}x the baseline's"
+            if key == "einsum_ratio":
+                what = (f"batch >= {t['target']:g}x numpy einsum('nij,nj->ni') "
+                        f"({report['einsum_per_s']:.3g} /s): {t['ratio']:.3g}x")
             lines.append(f"{'':30s} target {what}: {'met' if t['met'] else 'NOT met'}")
     if "tracker" in report:
         lines += ["", format_tracker_report(report["tracker"])]
@@ -548,6 +563,9 @@ def run_stream_bench(design: Design, quick: bool = False, busy_poll: bool = True
                               text=True, check=True)
         s = _stream_stats(done.stderr)
         out["file"] = s | {"samples_per_s": s["records"] / s["seconds"], "target_per_s": 1e5}
+        loadtxt = n_file / _wall(lambda: np.loadtxt(path, delimiter=",", skiprows=1), 3)
+        out["file"] |= {"loadtxt_per_s": loadtxt, "loadtxt_ratio": out["file"]["samples_per_s"]
+                        / loadtxt, "target_loadtxt_ratio": STREAM_LOADTXT_RATIO}
         out["startup"] = _stream_startup(cmd, lines[0], rounds=1 if quick else 3)
         try:  # the same samples from a ROS 2 bag (JointState, rad), next to the CSV file
             from .stream.mcap import write_joint_states
@@ -620,6 +638,96 @@ def run_stream_bench(design: Design, quick: bool = False, busy_poll: bool = True
     return out
 
 
+#: Command-line targets (issue 20): ``spmkin ik`` and ``spmkin fk --sensor theta3A`` on a file
+#: take at most CLI_RATIO x (numpy.loadtxt of the same file + the library call); ``spmkin
+#: stream`` from a file runs at least STREAM_LOADTXT_RATIO x numpy.loadtxt's rate on the same
+#: lines; ``spmkin --help`` returns within HELP_S seconds.
+CLI_RATIO = 2.0
+STREAM_LOADTXT_RATIO = 0.4
+HELP_S = 0.5
+
+
+def _wall(fn, rounds: int) -> float:
+    """The best wall time (s) of ``rounds`` calls of fn."""
+    best = math.inf
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def run_cli_bench(design: Design, quick: bool = False) -> dict:
+    """The command line as real subprocesses against the library plus numpy.loadtxt of the
+    same CSV in this process; ``spmkin --help``'s start-up.
+
+    Examples
+    --------
+    >>> c = run_cli_bench(Design.preset("haptic"), quick=True)  # doctest: +SKIP
+    >>> sorted(c)  # doctest: +SKIP
+    ['fk', 'help', 'ik']
+    """
+    from .rotations import euler_from_rotation, rotation_from_euler
+
+    n = 20_000 if quick else 200_000
+    rounds = 1 if quick else 3
+    R, _t1, _t2, _t3 = sample_workspace(design, n, seed=4)
+    name = design.name if design.name in ("haptic", "agile_eye") else "haptic"
+    if name != design.name:
+        design = Design.preset(name)
+    cli = [sys.executable, "-m", "spmkin.cli"]
+    out: dict = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        ik_in, ik_out, fk_out = f"{tmp}/ik.csv", f"{tmp}/joints.csv", f"{tmp}/fk.csv"
+        np.savetxt(ik_in, np.degrees(np.column_stack(euler_from_rotation(R))), delimiter=",",
+                   header="psi,theta,phi", comments="", fmt="%.17g")
+
+        def ik_lib():
+            e = np.radians(np.loadtxt(ik_in, delimiter=",", skiprows=1))
+            return inverse_kinematics(design, rotation_from_euler(*e.T)).joints
+
+        def fk_lib():
+            t = np.radians(np.loadtxt(ik_out, delimiter=",", skiprows=1, usecols=(0, 1, 2, 6)))
+            return forward_kinematics_redundant(design, t[:, :3], "theta3A", t[:, 3]).R
+
+        runs = {"ik": (cli + ["ik", "--design", name, ik_in, "-o", ik_out], ik_lib),
+                "fk": (cli + ["fk", "--design", name, "--sensor", "theta3A", ik_out, "-o",
+                              fk_out], fk_lib)}
+        for key, (cmd, lib) in runs.items():
+            sec = _wall(lambda cmd=cmd: subprocess.run(cmd, check=True, capture_output=True),
+                        rounds)
+            base = _wall(lib, rounds)
+            out[key] = {"rows": n, "cli_s": sec, "library_loadtxt_s": base,
+                        "ratio": sec / base, "target_ratio": CLI_RATIO}
+    sec = _wall(lambda: subprocess.run(cli + ["--help"], check=True, capture_output=True),
+                3 if quick else 5)
+    out["help"] = {"seconds": sec, "target_s": HELP_S}
+    return out
+
+
+def format_cli_report(c: dict) -> str:
+    """format_cli_report.
+
+    Examples
+    --------
+    >>> one = {"rows": 10, "cli_s": 1.0, "library_loadtxt_s": 0.8, "ratio": 1.25,
+    ...        "target_ratio": 2.0}
+    >>> print(format_cli_report({"ik": one, "fk": one,
+    ...                          "help": {"seconds": 0.3, "target_s": 0.5}}).splitlines()[1])
+      spmkin ik on 10 rows: 1 s, 1.25x numpy.loadtxt + the library (target <= 2x: met)
+    """
+    lines = ["command line (real subprocesses, best of the rounds):"]
+    for key, what in (("ik", "spmkin ik"), ("fk", "spmkin fk --sensor theta3A")):
+        r = c[key]
+        lines.append(f"  {what} on {r['rows']} rows: {r['cli_s']:.3g} s, {r['ratio']:.3g}x "
+                     f"numpy.loadtxt + the library (target <= {r['target_ratio']:g}x: "
+                     f"{'met' if r['ratio'] <= r['target_ratio'] else 'NOT met'})")
+    h = c["help"]
+    lines.append(f"  spmkin --help: {h['seconds']:.2f} s (target <= {h['target_s']:g} s: "
+                 f"{'met' if h['seconds'] <= h['target_s'] else 'NOT met'})")
+    return "\n".join(lines)
+
+
 def _stream_startup(cmd, line: str, rounds: int = 3) -> dict:
     """Start-up of ``spmkin stream``: seconds from the spawn to its "ready" line (imports,
     design, compiled kernels loaded) and to the exit after one sample through a pipe (the
@@ -673,6 +781,10 @@ def format_stream_report(s: dict) -> str:
         "spmkin stream (a real subprocess; at 1 kHz with --busy-poll):",
         f"  from a file: {f['samples_per_s']:.3g} samples/s (target >= 100000: "
         f"{'met' if f['samples_per_s'] >= f['target_per_s'] else 'NOT met'})",
+    ] + ([f"  from a file: {f['loadtxt_ratio']:.3g}x numpy.loadtxt's rate on the same lines "
+          f"({f['loadtxt_per_s']:.3g} /s; target >= {f['target_loadtxt_ratio']:g}x: "
+          f"{'met' if f['loadtxt_ratio'] >= f['target_loadtxt_ratio'] else 'NOT met'})"]
+         if "loadtxt_ratio" in f else []) + [
         f"  start-up: ready after {st['ready_s']:.2f} s, one sample in and out in "
         f"{st['one_sample_s']:.2f} s (target < {st['target_s']:g} s: "
         f"{'met' if st['one_sample_s'] < st['target_s'] else 'NOT met'})",

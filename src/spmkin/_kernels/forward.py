@@ -16,7 +16,7 @@ from .closure import (
     rotation_from_leading,
     store_rotation,
 )
-from .jit import chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
+from .jit import canonical, chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
 from .params import unpack
 from .vec3 import wrap
 
@@ -695,13 +695,14 @@ def fk_chunk(P, theta1, tol, R, valid, F, ms, status, lo, hi):
 
 def fk_serial(P, theta1, tol, R, valid, F, ms, status):
     """Every assembly mode of a batch theta1 (n, 3), into R, valid, F, ms, status."""
-    run_serial(fk_chunk, theta1.shape[0], (P, theta1, float(tol), R, valid, F, ms, status))
+    run_serial(fk_chunk, theta1.shape[0], (P, canonical(theta1), float(tol), R, valid, F, ms,
+                                           status))
 
 
 def fk_parallel(P, theta1, tol, R, valid, F, ms, status):
     """:func:`fk_serial` on every core."""
-    run_parallel(fk_chunk, theta1.shape[0], (P, theta1, float(tol), R, valid, F, ms, status),
-                 16)
+    run_parallel(fk_chunk, theta1.shape[0], (P, canonical(theta1), float(tol), R, valid, F, ms,
+                                             status), 16)
 
 
 @kernel

@@ -79,7 +79,7 @@ from .forward import (
     fold_starts,
     sort_order,
 )
-from .jit import chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
+from .jit import canonical, chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
 from .params import unpack
 from .redundant import RED_OK, redundant_sample
 from .sensitivity import joint_model
@@ -848,7 +848,7 @@ def _finish(u, m, um, vp, link, wm, idx, z, sig, par, mR, mH, mchi2, msrc, mmode
 def solve_chunk(P, idx, z, sig, has_act, act, leads, joints, cols, par, init, has_init, R, cov,
                 aux, status, lo, hi):
     u, m, um, vp, link, wm, pairs, frames = unpack(P)
-    wm2 = wm.reshape(1, 3)
+    wm2 = wm.reshape(1, 3).copy()  # writable, as every other caller of joint_model passes
     ws = make_workspace()  # once per range, not per sample
     for n in range(lo, hi):
         status[n] = solve_sample(u, m, um, vp, link, wm2, pairs, frames, idx, z[n], sig,
@@ -856,16 +856,24 @@ def solve_chunk(P, idx, z, sig, has_act, act, leads, joints, cols, par, init, ha
                                  init[n % init.shape[0]], has_init, ws, R[n], cov[n], aux[n])
 
 
+def _solve_args(P, idx, z, sig, has_act, act, leads, joints, cols, par, init, has_init, R,
+                cov, aux, status):
+    c = canonical
+    return (P, c(idx), c(z), c(sig), bool(has_act), c(act), c(leads), c(joints), c(cols), c(par),
+            c(init), bool(has_init), R, cov, aux, status)
+
+
 def solve_serial(P, idx, z, sig, has_act, act, leads, joints, cols, par, init, has_init, R,
                  cov, aux, status):
     """The estimate of every sample of z (n, m) into R, cov, aux, status."""
-    run_serial(solve_chunk, z.shape[0], (P, idx, z, sig, bool(has_act), act, leads, joints,
-                                         cols, par, init, bool(has_init), R, cov, aux, status))
+    run_serial(solve_chunk, z.shape[0], _solve_args(P, idx, z, sig, has_act, act, leads, joints,
+                                                    cols, par, init, has_init, R, cov, aux,
+                                                    status))
 
 
 def solve_parallel(P, idx, z, sig, has_act, act, leads, joints, cols, par, init, has_init, R,
                    cov, aux, status):
     """:func:`solve_serial` on every core."""
-    run_parallel(solve_chunk, z.shape[0], (P, idx, z, sig, bool(has_act), act, leads, joints,
-                                           cols, par, init, bool(has_init), R, cov, aux,
-                                           status), 16)
+    run_parallel(solve_chunk, z.shape[0], _solve_args(P, idx, z, sig, has_act, act, leads,
+                                                      joints, cols, par, init, has_init, R,
+                                                      cov, aux, status), 16)

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from ..status import BAD_INPUT, NEAR_SINGULAR, OK, SATURATED
-from .jit import chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
+from .jit import canonical, chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
 from .params import unpack
 from .statics import TAU_MOTOR, map_sample
 from .vec3 import cross, dot
@@ -162,7 +162,7 @@ def render_chunk(P, R, omega, p, t1, out, status, tol, scratch, cond, lo, hi):
     """Samples lo..hi-1 (scratch (4, n, 3): theta2, theta3, x, y; cond (n,)); returns the number
     of BAD_INPUT samples."""
     u, m, um, vp, link, wmp, _pairs, _frames = unpack(P)
-    wm = wmp.reshape((1, 3))
+    wm = wmp.reshape((1, 3)).copy()  # writable, as ik_chunk gets it
     t2 = scratch[0]
     t3 = scratch[1]
     x = scratch[2]
@@ -179,14 +179,16 @@ def render_chunk(P, R, omega, p, t1, out, status, tol, scratch, cond, lo, hi):
 def render_serial(P, R, omega, p, t1, out, status, tol):
     """The rendering of a batch; returns the number of BAD_INPUT samples."""
     n = R.shape[0]
-    return run_serial(render_chunk, n, (P, R, omega, p, t1, out, status, float(tol),
+    return run_serial(render_chunk, n, (P, canonical(R), canonical(omega), canonical(p), t1,
+                                        out, status, float(tol),
                                         np.empty((4, n, 3)), np.empty(n)))
 
 
 def render_parallel(P, R, omega, p, t1, out, status, tol):
     """:func:`render_serial` on every core."""
     n = R.shape[0]
-    return run_parallel(render_chunk, n, (P, R, omega, p, t1, out, status, float(tol),
+    return run_parallel(render_chunk, n, (P, canonical(R), canonical(omega), canonical(p), t1,
+                                          out, status, float(tol),
                                           np.empty((4, n, 3)), np.empty(n)))
 
 
@@ -195,7 +197,7 @@ def render_one(P, R, omega, p, out, tol):
     """One sample: R (3, 3) and omega (3,) of any layout; fills out (NOUT + 4,) = (the output
     row, theta1 (3), status) and returns the status (BAD_INPUT for non-finite omega)."""
     u, m, um, vp, link, wmp, _pairs, _frames = unpack(P)
-    wm = wmp.reshape((1, 3))
+    wm = wmp.reshape((1, 3)).copy()  # writable, as ik_chunk gets it
     R1 = np.empty((1, 3, 3))
     for i in range(3):
         for j in range(3):

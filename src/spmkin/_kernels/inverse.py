@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from ..status import BAD_INPUT, DEGENERATE, OK, UNREACHABLE
-from .jit import chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
+from .jit import canonical, chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
 from .params import unpack
 from .vec3 import cross, dot, rotate9, signed_angle
 
@@ -106,12 +106,12 @@ def passive_chunk(P, R, t2, t3, lo, hi):
 
 def passive_serial(P, R, t2, t3):
     """theta2, theta3 of a batch from (cos, sin) of theta1 in t2, t3 (in place)."""
-    run_serial(passive_chunk, R.shape[0], (P, R, t2, t3))
+    run_serial(passive_chunk, R.shape[0], (P, canonical(R), t2, t3))
 
 
 def passive_parallel(P, R, t2, t3):
     """:func:`passive_serial` on every core."""
-    run_parallel(passive_chunk, R.shape[0], (P, R, t2, t3))
+    run_parallel(passive_chunk, R.shape[0], (P, canonical(R), t2, t3))
 
 
 @inline_kernel
@@ -153,11 +153,11 @@ def ik_chunk(P, R, wm, t1, t2, t3, status, worst, reach, tol, lo, hi):
 def ik_serial(P, R, wm, t1, t2, t3, status, worst, reach, tol):
     """theta1 of a batch (t2, t3 left holding cos and sin of theta1 for the passive pass);
     returns the number of BAD_INPUT samples."""
-    return run_serial(ik_chunk, R.shape[0], (P, R, wm, t1, t2, t3, status, worst, reach,
-                                             float(tol)))
+    return run_serial(ik_chunk, R.shape[0], (P, canonical(R), canonical(wm), t1, t2, t3,
+                                             status, worst, reach, float(tol)))
 
 
 def ik_parallel(P, R, wm, t1, t2, t3, status, worst, reach, tol):
     """:func:`ik_serial` on every core."""
-    return run_parallel(ik_chunk, R.shape[0], (P, R, wm, t1, t2, t3, status, worst, reach,
-                                               float(tol)))
+    return run_parallel(ik_chunk, R.shape[0], (P, canonical(R), canonical(wm), t1, t2, t3,
+                                               status, worst, reach, float(tol)))

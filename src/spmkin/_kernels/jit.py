@@ -89,6 +89,7 @@ import os
 import sys
 
 import numba
+import numpy as np
 from numba import prange
 from numba.core import event, types
 from numba.core.registry import CPUDispatcher
@@ -215,6 +216,27 @@ def chunk_kernel(fn):
     return _compiled(fn, nogil=True)
 
 
+def canonical(a):
+    """``a`` as a C-contiguous, writable array of its own dtype (a copy only when it is not):
+    numba compiles a kernel once per argument type, and layout and read-only are part of it,
+    so every batch entry passes its inputs through this and each chunk kernel has one
+    signature however the caller's arrays were made.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x = np.zeros((4, 3))
+    >>> canonical(x) is x
+    True
+    >>> x.flags.writeable = False
+    >>> canonical(x).flags.writeable, canonical(x[:, :2]).flags.c_contiguous
+    (True, True)
+    """
+    if not isinstance(a, np.ndarray) or (a.flags.c_contiguous and a.flags.writeable):
+        return a
+    return np.require(a, a.dtype, ["C", "W"])
+
+
 def _sum(results) -> int | None:
     total = None
     for r in results:
@@ -302,7 +324,7 @@ def dispatch(n: int, serial, parallel):
 
 
 __all__ = ["Kernel", "MIN_CHUNK", "NOTICE", "PARALLEL_THRESHOLD", "THREADING_LAYER", "THREADS",
-           "chunk_kernel", "dispatch", "inline_kernel", "install_notice", "kernel",
+           "canonical", "chunk_kernel", "dispatch", "inline_kernel", "install_notice", "kernel",
            "parallel_kernel", "prange", "run_parallel", "run_serial"]
 
 

@@ -15,7 +15,7 @@ from .closure import (
     io_coefficients,
     rotation_from_leading,
 )
-from .jit import chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
+from .jit import canonical, chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
 from .params import unpack
 from .vec3 import cross, dot, intermediate_axis, rotate9
 
@@ -300,10 +300,12 @@ def redundant_cov_serial(P, lead, joint, theta1, value, sig, lim, out):
     """The closed form with its covariance over a batch (rows of out, see ``NCOL``); returns
     the number of BAD_INPUT samples."""
     return run_serial(redundant_cov_chunk, theta1.shape[0],
-                      (P, int(lead), int(joint), theta1, value, sig, lim, out))
+                      (P, int(lead), int(joint), canonical(theta1), canonical(value),
+                       canonical(sig), canonical(lim), out))
 
 
 def redundant_cov_parallel(P, lead, joint, theta1, value, sig, lim, out):
     """:func:`redundant_cov_serial` on every core."""
     return run_parallel(redundant_cov_chunk, theta1.shape[0],
-                        (P, int(lead), int(joint), theta1, value, sig, lim, out))
+                        (P, int(lead), int(joint), canonical(theta1), canonical(value),
+                       canonical(sig), canonical(lim), out))

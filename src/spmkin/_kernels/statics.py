@@ -15,7 +15,7 @@ import numpy as np
 
 from ..status import BAD_INPUT, NEAR_SINGULAR, OK
 from .inverse import ik_sample
-from .jit import chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
+from .jit import canonical, chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
 from .params import unpack
 from .vec3 import cross, dot, rotate9
 
@@ -255,7 +255,7 @@ def map_chunk(P, R, mode, x, t1, y, aux, cond, status, tol, t2, t3, lo, hi):
     """The map ``mode`` over samples lo..hi-1 (t2, t3 (n, 3) scratch); returns the number of
     BAD_INPUT samples."""
     u, m, um, vp, link, wmp, _pairs, _frames = unpack(P)
-    wm = wmp.reshape((1, 3))
+    wm = wmp.reshape((1, 3)).copy()  # writable, as ik_chunk gets it
     bad = 0
     for i in range(lo, hi):
         status[i] = map_sample(R, i, u, m, um, vp, link, wm, t1, t2, t3, tol, mode, x, y, aux,
@@ -266,8 +266,8 @@ def map_chunk(P, R, mode, x, t1, y, aux, cond, status, tol, t2, t3, lo, hi):
 
 def _map_args(P, R, mode, x, t1, y, aux, cond, status, tol):
     n = R.shape[0]
-    return (P, R, int(mode), x, t1, y, aux, cond, status, float(tol), np.empty((n, 3)),
-            np.empty((n, 3)))
+    return (P, canonical(R), int(mode), canonical(x), t1, y, aux, cond, status, float(tol),
+            np.empty((n, 3)), np.empty((n, 3)))
 
 
 def map_serial(P, R, mode, x, t1, y, aux, cond, status, tol):
@@ -288,7 +288,7 @@ def map_one(P, R, mode, x, out, info, tol):
     (3,) and info = (status, condition, theta1 (3), tau_platform (3) for GRAVITY); returns the
     status (BAD_INPUT for a non-finite x or a matrix that is not a rotation)."""
     u, m, um, vp, link, wmp, _pairs, _frames = unpack(P)
-    wm = wmp.reshape((1, 3))
+    wm = wmp.reshape((1, 3)).copy()  # writable, as ik_chunk gets it
     R1 = np.empty((1, 3, 3))
     for i in range(3):
         for j in range(3):
@@ -369,7 +369,7 @@ def capacity_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3, tol, limits, d, ou
 @chunk_kernel
 def capacity_chunk(P, R, limits, d, t1, out, status, tol, t2, t3, lo, hi):
     u, m, um, vp, link, wmp, _pairs, _frames = unpack(P)
-    wm = wmp.reshape((1, 3))
+    wm = wmp.reshape((1, 3)).copy()  # writable, as ik_chunk gets it
     bad = 0
     for i in range(lo, hi):
         status[i] = capacity_sample(R, i, u, m, um, vp, link, wm, t1, t2, t3, tol, limits, d,
@@ -381,14 +381,16 @@ def capacity_chunk(P, R, limits, d, t1, out, status, tol, t2, t3, lo, hi):
 def capacity_serial(P, R, limits, d, t1, out, status, tol):
     """The capacity of a batch; returns the number of BAD_INPUT samples."""
     n = R.shape[0]
-    return run_serial(capacity_chunk, n, (P, R, limits, d, t1, out, status, float(tol),
+    return run_serial(capacity_chunk, n, (P, canonical(R), canonical(limits), canonical(d), t1,
+                                          out, status, float(tol),
                                           np.empty((n, 3)), np.empty((n, 3))))
 
 
 def capacity_parallel(P, R, limits, d, t1, out, status, tol):
     """:func:`capacity_serial` on every core."""
     n = R.shape[0]
-    return run_parallel(capacity_chunk, n, (P, R, limits, d, t1, out, status, float(tol),
+    return run_parallel(capacity_chunk, n, (P, canonical(R), canonical(limits), canonical(d),
+                                            t1, out, status, float(tol),
                                             np.empty((n, 3)), np.empty((n, 3))))
 
 
@@ -409,7 +411,7 @@ def jacobian_one(P, R, J, info, tol):
     singular or the pose unreachable; info = (status, eta_A, theta1 (3), serial measure);
     returns the status (NEAR_SINGULAR by the rule of spmkin.jacobians)."""
     u, m, um, vp, link, wmp, _pairs, _frames = unpack(P)
-    wm = wmp.reshape((1, 3))
+    wm = wmp.reshape((1, 3)).copy()  # writable, as ik_chunk gets it
     R1 = np.empty((1, 3, 3))
     for i in range(3):
         for j in range(3):

@@ -291,7 +291,7 @@ def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out,
     none), inherited flag, path flags, number of start-up candidates (-1 when not counted)
     and the step from the previous estimate (rad)."""
     u, m, um, vp, link, wm, pairs, frames = unpack(P)
-    wm2 = wm.reshape(1, 3)
+    wm2 = wm.reshape(1, 3).copy()  # writable, as every other caller of joint_model passes
     idx, sig, has_act, act, leads, joints, cols, par = plan_arrays(pi, pf)
     n_sens = idx.shape[0]
     dof = n_sens - 3
