@@ -1,7 +1,8 @@
 """fork() safety (issue 17, contract item 4): a child forked after a parallel batch runs the
 solvers. With GNU OpenMP as numba's threading layer such a child was killed ("fork() called
 from a process already using GNU OpenMP"); spmkin selects a fork-safe layer
-(spmkin._kernels.jit.THREADING_LAYER)."""
+(spmkin._kernels.jit.THREADING_LAYER), and its batch twins now run on Python threads whose
+pool a forked child re-creates (spmkin._kernels.jit.run_parallel)."""
 
 import os
 import subprocess
@@ -21,7 +22,6 @@ CHILD = textwrap.dedent("""
     R = d.central_rotation(np.linspace(0.3, 0.7, 4 * PARALLEL_THRESHOLD))
     ik = spmkin.inverse_kinematics(d, R)          # a parallel batch in the parent
     assert ik.ok.all()
-    assert numba.threading_layer() == THREADING_LAYER, (numba.threading_layer(), THREADING_LAYER)
     t1 = ik.theta1
     pid = os.fork()
     if pid == 0:

@@ -80,6 +80,17 @@ def test_a_constant_argument_does_not_respecialise_a_kernel():
     assert not any("Literal" in str(sig) for sig in leading_frame.signatures)
 
 
+def test_run_parallel_covers_the_batch_once_and_sums_the_returns(monkeypatch):
+    monkeypatch.setattr(jit, "MIN_CHUNK", 3)
+    monkeypatch.setattr(jit, "THREADS", 3)
+    seen = []
+    assert jit.run_parallel(lambda lo, hi: seen.append((lo, hi)) or hi - lo, 100, ()) == 100
+    assert len(seen) == 12 and sorted(seen)[0][0] == 0 and sorted(seen)[-1][1] == 100
+    assert all(a[1] == b[0] for a, b in zip(sorted(seen), sorted(seen)[1:], strict=False))
+    assert jit.run_parallel(lambda lo, hi: None, 100, ()) is None  # a chunk returning nothing
+    assert jit.run_parallel(lambda lo, hi: hi - lo, 2, ()) == 2  # too small to split
+
+
 def test_dispatch_uses_the_one_threshold(monkeypatch):
     t = jit.PARALLEL_THRESHOLD
     assert jit.dispatch(t - 1, "s", "p") == "s"
@@ -95,6 +106,10 @@ def test_the_serial_and_parallel_twins_agree(monkeypatch):
     assert len(R) > 10
     t1 = spmkin.inverse_kinematics(d, R).theta1
     results = []
+    # ranges of a sample or two on four threads: the parallel twins really split the batch
+    monkeypatch.setattr(jit, "MIN_CHUNK", 1)
+    monkeypatch.setattr(jit, "MIN_CHUNK_HEAVY", 1)
+    monkeypatch.setattr(jit, "THREADS", 4)
     for threshold in (10**9, 0):
         monkeypatch.setattr(jit, "PARALLEL_THRESHOLD", threshold)
         ik = spmkin.inverse_kinematics(d, R)

@@ -679,7 +679,7 @@ def run_cli_bench(design: Design, quick: bool = False) -> dict:
     out: dict = {}
     with tempfile.TemporaryDirectory() as tmp:
         ik_in, ik_out, fk_out = f"{tmp}/ik.csv", f"{tmp}/joints.csv", f"{tmp}/fk.csv"
-        np.savetxt(ik_in, np.degrees(np.column_stack(euler_from_rotation(R))), delimiter=",",
+        np.savetxt(ik_in, np.degrees(euler_from_rotation(R)), delimiter=",",
                    header="psi,theta,phi", comments="", fmt="%.17g")
 
         def ik_lib():

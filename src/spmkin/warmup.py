@@ -219,4 +219,31 @@ def cold_start(groups=GROUPS, timeout: float = 900.0) -> dict[str, float]:
     return out
 
 
-__all__ = ["BATCH", "GROUPS", "cold_start", "run_group", "warmup"]
+#: Cold-start targets (issue 20): the first call of each solver group at most GROUP_TARGET_S
+#: seconds, every kernel compiled (``spmkin warmup``, all cores) in at most TOTAL_TARGET_S.
+GROUP_TARGET_S = 5.0
+TOTAL_TARGET_S = 20.0
+
+
+def cold_warmup(jobs: int | None = None, groups=GROUPS, timeout: float = 1800.0) -> float:
+    """Wall seconds of :func:`warmup` in a fresh process with an empty numba cache (its
+    workers inherit it): what ``spmkin warmup`` costs on a new install.
+
+    Examples
+    --------
+    >>> cold_warmup(1, ("inverse",)) > 0  # doctest: +SKIP
+    True
+    """
+    code = ("import sys, time; import spmkin.warmup as w; t0 = time.perf_counter(); "
+            "w.warmup(None if sys.argv[1] == '-' else int(sys.argv[1]), sys.argv[2:]); "
+            "print(time.perf_counter() - t0)")
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache, SPMKIN_COMPILE_NOTICE="0")
+        done = subprocess.run([sys.executable, "-c", code, "-" if jobs is None else str(jobs),
+                               *groups], env=env, text=True, capture_output=True,
+                              timeout=timeout, check=True)
+    return float(done.stdout.strip().splitlines()[-1])
+
+
+__all__ = ["BATCH", "GROUPS", "GROUP_TARGET_S", "TOTAL_TARGET_S", "cold_start", "cold_warmup",
+           "run_group", "warmup"]

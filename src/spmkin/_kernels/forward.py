@@ -702,7 +702,7 @@ def fk_serial(P, theta1, tol, R, valid, F, ms, status):
 def fk_parallel(P, theta1, tol, R, valid, F, ms, status):
     """:func:`fk_serial` on every core."""
     run_parallel(fk_chunk, theta1.shape[0], (P, canonical(theta1), float(tol), R, valid, F, ms,
-                                             status), 16)
+                                             status), heavy=True)
 
 
 @kernel

@@ -876,4 +876,4 @@ def solve_parallel(P, idx, z, sig, has_act, act, leads, joints, cols, par, init,
     """:func:`solve_serial` on every core."""
     run_parallel(solve_chunk, z.shape[0], _solve_args(P, idx, z, sig, has_act, act, leads,
                                                       joints, cols, par, init, has_init, R,
-                                                      cov, aux, status), 16)
+                                                      cov, aux, status), heavy=True)

@@ -4,7 +4,29 @@ Every compiled function of spmkin is decorated with one of:
 
 * :func:`kernel`: a compiled function (``njit(cache=True, error_model="numpy")``),
 * :func:`inline_kernel`: a small helper inlined into its callers (``inline="always"``),
-* :func:`parallel_kernel`: a batch loop over ``prange`` (``parallel=True``).
+* :func:`chunk_kernel`: a batch loop over the samples ``lo`` to ``hi - 1`` that releases the
+  GIL (``nogil=True``); its serial twin calls it once (:func:`run_serial`), its parallel twin
+  on contiguous ranges in :data:`THREADS` threads (:func:`run_parallel`),
+* :func:`parallel_kernel`: a batch loop over ``prange`` (``parallel=True``; no batch uses it
+  now, see below).
+
+Each is a :class:`Kernel`: numba's dispatcher, except that a call from another kernel is
+compiled for the argument types without their values (numba typed a constant ``0`` or
+``True`` as a literal and compiled the callee, and its callees, once per constant).
+
+Cold start (issue 20). numba compiles every kernel of a call tree on the first call and
+re-optimises, at each level, the machine code of everything below it; a ``prange`` twin
+compiled the whole tree a second time (and its parfor lowering typed the loop index as
+unsigned, a third specialisation of the per-sample kernel). The twins now share one compiled
+chunk loop; the Python-level entries pass their inputs through :func:`canonical`
+(C-contiguous, writable) so that each chunk kernel has one signature. CPU seconds of each
+warm-up group's first call with an empty cache (the project's 2-core machine shared with
+four other sessions, load average 5-9; CPU time, as the wall time doubled or trebled with
+the load): inverse 16-20 -> 9-10, forward (with its IK) 35 -> 21-22, redundant 15 -> 10-13,
+estimate 105 -> 57-58, tracker 96 -> 70. The results are unchanged bit for bit (IK, FK,
+redundant FK, four- and five-sensor estimates on two presets). The serial throughput is
+unchanged within the noise (CPU time per sample: IK, redundant FK equal, FK +8 % from the
+allocations removed per sample, MLE 3 % slower).
 
 One error model for all: ``"numpy"`` (a division by zero gives inf or NaN, as in numpy, and
 no kernel pays for a zero check per division); the kernels test their denominators where a
@@ -47,6 +69,8 @@ redundant FK +2.9 % by the same measure. Run on a quiet machine, the crossings m
 
 The threading layer (fork safety)
 ---------------------------------
+The batch twins run on Python threads (:func:`run_parallel`, a pool re-created in a forked
+child), not on numba's layer; the layer below matters for :func:`parallel_kernel` only.
 numba's default layer on Linux is GNU OpenMP when TBB is missing, and GNU OpenMP aborts a
 ``fork()``ed child that runs a parallel region after its parent has run one ("fork() called
 from a process already using GNU OpenMP"): a web server's or a multiprocessing pool's worker
@@ -256,11 +280,13 @@ def run_serial(chunk, n: int, args: tuple):
     return chunk(*args, 0, n)
 
 
-#: A thread of a parallel batch gets at least this many samples.
+#: A range of a parallel batch has at least this many samples (MIN_CHUNK_HEAVY for the
+#: kernels of some 10 us or more per sample: FK, MLE).
 MIN_CHUNK = 64
+MIN_CHUNK_HEAVY = 16
 
 
-def run_parallel(chunk, n: int, args: tuple, min_chunk: int = MIN_CHUNK):
+def run_parallel(chunk, n: int, args: tuple, heavy: bool = False):
     """``chunk(*args, lo, hi)`` over ranges covering [0, n), on :data:`THREADS` threads at once
     (the calling one included); the sum of the returns (None when the chunk returns nothing).
 
@@ -275,6 +301,7 @@ def run_parallel(chunk, n: int, args: tuple, min_chunk: int = MIN_CHUNK):
     1000
     """
     workers = THREADS
+    min_chunk = MIN_CHUNK_HEAVY if heavy else MIN_CHUNK
     pieces = max(1, min(4 * workers, n // max(1, min_chunk)))
     if workers <= 1 or pieces <= 1:
         return chunk(*args, 0, n)
@@ -323,9 +350,10 @@ def dispatch(n: int, serial, parallel):
     return parallel if n >= PARALLEL_THRESHOLD else serial
 
 
-__all__ = ["Kernel", "MIN_CHUNK", "NOTICE", "PARALLEL_THRESHOLD", "THREADING_LAYER", "THREADS",
-           "canonical", "chunk_kernel", "dispatch", "inline_kernel", "install_notice", "kernel",
-           "parallel_kernel", "prange", "run_parallel", "run_serial"]
+__all__ = ["Kernel", "MIN_CHUNK", "MIN_CHUNK_HEAVY", "NOTICE", "PARALLEL_THRESHOLD",
+           "THREADING_LAYER", "THREADS", "canonical", "chunk_kernel", "dispatch",
+           "inline_kernel", "install_notice", "kernel", "parallel_kernel", "prange",
+           "run_parallel", "run_serial"]
 
 
 

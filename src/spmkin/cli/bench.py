@@ -42,6 +42,27 @@ def cmd_bench(args: argparse.Namespace) -> int:
         report["stream"] = run_stream_bench(design, quick=args.quick)
         print()
         print(format_stream_report(report["stream"]))
+    if not args.no_cli:
+        from ..bench import format_cli_report, run_cli_bench  # start-up (as above)
+
+        report["cli"] = run_cli_bench(design, quick=args.quick)
+        print()
+        print(format_cli_report(report["cli"]))
+    if args.cold_start:
+        from .. import warmup as w  # start-up (as above)
+
+        groups = w.cold_start()
+        total = w.cold_warmup()
+        report["cold_start"] = {"groups_s": groups, "warmup_s": total,
+                                "target_group_s": w.GROUP_TARGET_S,
+                                "target_total_s": w.TOTAL_TARGET_S}
+        print()
+        print("cold start (empty numba cache, a fresh process each):")
+        for g, sec in groups.items():
+            print(f"  first call of {g:10s} {sec:7.1f} s (target <= {w.GROUP_TARGET_S:g} s: "
+                  f"{'met' if sec <= w.GROUP_TARGET_S else 'NOT met'})")
+        print(f"  spmkin warmup, every group on every core: {total:.1f} s (target <= "
+              f"{w.TOTAL_TARGET_S:g} s: {'met' if total <= w.TOTAL_TARGET_S else 'NOT met'})")
     if args.json:
         write_json(report, args.json)
         print(f"wrote {args.json}")
@@ -73,4 +94,11 @@ def add_commands(sub, design_help: str) -> None:
                         "(default: off, the benchmarks instead)")
     p.add_argument("--no-stream", action="store_true",
                    help="skip the spmkin stream subprocess measurements")
+    p.add_argument("--no-cli", action="store_true",
+                   help="skip the command-line measurements (spmkin ik / fk on a file against "
+                        "numpy.loadtxt + the library, spmkin --help's start-up)")
+    p.add_argument("--cold-start", action="store_true",
+                   help="also measure the cold start: each solver group's first call and "
+                        "spmkin warmup, each in a fresh process with an empty numba cache "
+                        "(minutes; default off)")
     p.set_defaults(func=cmd_bench)
