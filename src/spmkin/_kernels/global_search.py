@@ -365,7 +365,7 @@ def _mahalanobis2(Ra, Rb, H):
 
 
 @kernel
-def _actuated_gain(D, out_inv, scratch):
+def actuated_gain(D, out_inv, scratch):
     """sqrt(trace(inv(sum_k D_k^T D_k))) over the actuated rows: the RMS gain (rad of
     orientation per rad of actuated noise) of the 3-sensor forward kinematics."""
     for i in range(3):
@@ -647,7 +647,7 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
             if dof >= 1 and best_cf >= 0 and best_cond >= par[P_GATE_CONDITION] \
                     and chi2 <= par[P_EARLY_CHI2]:
                 D = gn[1]  # the derivatives at the converged rotation
-                gain3 = _actuated_gain(D, inv3, sc3)
+                gain3 = actuated_gain(D, inv3, sc3)
                 smax = 0.0
                 for q in range(n_sens):
                     smax = max(smax, sig[q])

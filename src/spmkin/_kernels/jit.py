@@ -26,7 +26,10 @@ the load): inverse 16-20 -> 9-10, forward (with its IK) 35 -> 21-22, redundant 1
 estimate 105 -> 57-58, tracker 96 -> 70. The results are unchanged bit for bit (IK, FK,
 redundant FK, four- and five-sensor estimates on two presets). The serial throughput is
 unchanged within the noise (CPU time per sample: IK, redundant FK equal, FK +8 % from the
-allocations removed per sample, MLE 3 % slower).
+allocations removed per sample, MLE 3 % slower). Forced inlining stays: without it
+(every ``inline_kernel`` a plain ``kernel``, left to LLVM) the estimate group compiled in 57
+CPU seconds instead of 58, and the serial rates fell by 2 % (IK), 11 % (redundant FK), 12 %
+(FK) and 6 % (MLE).
 
 One error model for all: ``"numpy"`` (a division by zero gives inf or NaN, as in numpy, and
 no kernel pays for a zero check per division); the kernels test their denominators where a

@@ -69,6 +69,7 @@ from .global_search import (
     P_QUAD_GAIN,
     P_THRESHOLD,
     SRC_INITIAL,
+    actuated_gain,
     information,
     invert_spd,
     make_workspace,
@@ -206,20 +207,6 @@ def best_condition(u, m, um, vp, link, pairs, frames, z, act, leads, joints, col
                 par[P_MIN_CONDITION] and cf[0, 9] > best:
             best = cf[0, 9]
     return best
-
-
-@kernel
-def actuated_gain(D, out_inv, scratch):
-    """sqrt(trace(inv(sum_k D_k^T D_k))) over the actuated rows (rad per rad of noise)."""
-    for i in range(3):
-        for j in range(3):
-            s = 0.0
-            for k in range(3):
-                s += D[k, i] * D[k, j]
-            scratch[i, j] = s
-    if not invert_spd(scratch, out_inv):
-        return math.inf
-    return math.sqrt(out_inv[0, 0] + out_inv[1, 1] + out_inv[2, 2])
 
 
 @kernel
