@@ -114,6 +114,7 @@ from __future__ import annotations
 import ctypes
 import os
 import sys
+import threading
 
 import numba
 import numpy as np
@@ -309,10 +310,24 @@ def run_parallel(chunk, n: int, args: tuple, heavy: bool = False):
     if workers <= 1 or pieces <= 1:
         return chunk(*args, 0, n)
     bounds = [n * i // pieces for i in range(pieces + 1)]
+    results: list = [None] * pieces
+    todo = iter(range(pieces))  # shared: each thread takes the next range until none is left
+    lock = threading.Lock()
+
+    def work():
+        while True:
+            with lock:
+                i = next(todo, None)
+            if i is None:
+                return
+            results[i] = chunk(*args, bounds[i], bounds[i + 1])
+
     pool = _pool()
-    futs = [pool.submit(chunk, *args, bounds[i], bounds[i + 1]) for i in range(1, pieces)]
-    first = chunk(*args, bounds[0], bounds[1])
-    return _sum([first] + [f.result() for f in futs])
+    helpers = [pool.submit(work) for _ in range(min(workers, pieces) - 1)]
+    work()  # the calling thread takes its share too
+    for h in helpers:
+        h.result()
+    return _sum(results)
 
 
 #: Threads of a parallel batch (numba's thread count: ``NUMBA_NUM_THREADS``, else the cores).
