@@ -74,6 +74,10 @@ The threading layer (fork safety)
 ---------------------------------
 The batch twins run on Python threads (:func:`run_parallel`, a pool re-created in a forked
 child), not on numba's layer; the layer below matters for :func:`parallel_kernel` only.
+Their batch rates against the ``prange`` twins on TBB they replace (two runs each,
+interleaved, best of 3-5 calls, load average 10 on the 2 cores): IK 0.85-0.92x, redundant
+FK 1.02-1.05x, FK 1.05-1.06x, MLE 0.88-0.98x (100 000 samples for IK and redundant FK, 10 000
+for FK and MLE).
 numba's default layer on Linux is GNU OpenMP when TBB is missing, and GNU OpenMP aborts a
 ``fork()``ed child that runs a parallel region after its parent has run one ("fork() called
 from a process already using GNU OpenMP"): a web server's or a multiprocessing pool's worker
