@@ -55,8 +55,40 @@ def test_every_kernel_follows_the_policy():
     for name, d in found.items():
         assert type(d._cache).__name__ == "FunctionCache", name  # cache=True
         assert d.targetoptions.get("error_model") == "numpy", name
-    assert found["inverse.ik_parallel"].targetoptions.get("parallel") is True
-    assert not found["inverse.ik_serial"].targetoptions.get("parallel", False)
+    for name, d in found.items():
+        assert isinstance(d, jit.Kernel), name  # one specialisation per argument types
+    # a batch loop compiles once, for its serial and its parallel twin, and releases the GIL
+    assert found["inverse.ik_chunk"].targetoptions.get("nogil") is True
+    assert "inverse.ik_serial" not in found and "inverse.ik_parallel" not in found
+
+
+def test_a_constant_argument_does_not_respecialise_a_kernel():
+    # numba types a constant argument as a literal: without jit.Kernel, the two calls below
+    # compiled the callee twice (for Literal[int](0) and for int64), and everything it calls
+    # with it (ik_sample was compiled once per caller passing a constant)
+    from spmkin._kernels.closure import leading_frame
+
+    kp = spmkin.Design.preset("haptic").kernel_params
+
+    @jit.kernel
+    def twice(u, m, um, link, lead, frame):
+        leading_frame(u, m, um, link, 0, (0.1, 0.2, 0.3), frame)
+        leading_frame(u, m, um, link, lead, (0.1, 0.2, 0.3), frame)
+
+    frame = np.empty((3, 3))
+    twice(kp.u, kp.m, kp.um, kp.link, 1, frame)
+    assert not any("Literal" in str(sig) for sig in leading_frame.signatures)
+
+
+def test_run_parallel_covers_the_batch_once_and_sums_the_returns(monkeypatch):
+    monkeypatch.setattr(jit, "MIN_CHUNK", 3)
+    monkeypatch.setattr(jit, "THREADS", 3)
+    seen = []
+    assert jit.run_parallel(lambda lo, hi: seen.append((lo, hi)) or hi - lo, 100, ()) == 100
+    assert len(seen) == 12 and sorted(seen)[0][0] == 0 and sorted(seen)[-1][1] == 100
+    assert all(a[1] == b[0] for a, b in zip(sorted(seen), sorted(seen)[1:], strict=False))
+    assert jit.run_parallel(lambda lo, hi: None, 100, ()) is None  # a chunk returning nothing
+    assert jit.run_parallel(lambda lo, hi: hi - lo, 2, ()) == 2  # too small to split
 
 
 def test_dispatch_uses_the_one_threshold(monkeypatch):
@@ -74,6 +106,10 @@ def test_the_serial_and_parallel_twins_agree(monkeypatch):
     assert len(R) > 10
     t1 = spmkin.inverse_kinematics(d, R).theta1
     results = []
+    # ranges of a sample or two on four threads: the parallel twins really split the batch
+    monkeypatch.setattr(jit, "MIN_CHUNK", 1)
+    monkeypatch.setattr(jit, "MIN_CHUNK_HEAVY", 1)
+    monkeypatch.setattr(jit, "THREADS", 4)
     for threshold in (10**9, 0):
         monkeypatch.setattr(jit, "PARALLEL_THRESHOLD", threshold)
         ik = spmkin.inverse_kinematics(d, R)

@@ -4,7 +4,32 @@ Every compiled function of spmkin is decorated with one of:
 
 * :func:`kernel`: a compiled function (``njit(cache=True, error_model="numpy")``),
 * :func:`inline_kernel`: a small helper inlined into its callers (``inline="always"``),
-* :func:`parallel_kernel`: a batch loop over ``prange`` (``parallel=True``).
+* :func:`chunk_kernel`: a batch loop over the samples ``lo`` to ``hi - 1`` that releases the
+  GIL (``nogil=True``); its serial twin calls it once (:func:`run_serial`), its parallel twin
+  on contiguous ranges in :data:`THREADS` threads (:func:`run_parallel`),
+* :func:`parallel_kernel`: a batch loop over ``prange`` (``parallel=True``; no batch uses it
+  now, see below).
+
+Each is a :class:`Kernel`: numba's dispatcher, except that a call from another kernel is
+compiled for the argument types without their values (numba typed a constant ``0`` or
+``True`` as a literal and compiled the callee, and its callees, once per constant).
+
+Cold start (issue 20). numba compiles every kernel of a call tree on the first call and
+re-optimises, at each level, the machine code of everything below it; a ``prange`` twin
+compiled the whole tree a second time (and its parfor lowering typed the loop index as
+unsigned, a third specialisation of the per-sample kernel). The twins now share one compiled
+chunk loop; the Python-level entries pass their inputs through :func:`canonical`
+(C-contiguous, writable) so that each chunk kernel has one signature. CPU seconds of each
+warm-up group's first call with an empty cache (the project's 2-core machine shared with
+four other sessions, load average 5-9; CPU time, as the wall time doubled or trebled with
+the load): inverse 16-20 -> 9-10, forward (with its IK) 35 -> 21-22, redundant 15 -> 10-13,
+estimate 105 -> 57-58, tracker 96 -> 70. The results are unchanged bit for bit (IK, FK,
+redundant FK, four- and five-sensor estimates on two presets). The serial throughput is
+unchanged within the noise (CPU time per sample: IK, redundant FK equal, FK +8 % from the
+allocations removed per sample, MLE 3 % slower). Forced inlining stays: without it
+(every ``inline_kernel`` a plain ``kernel``, left to LLVM) the estimate group compiled in 57
+CPU seconds instead of 58, and the serial rates fell by 2 % (IK), 11 % (redundant FK), 12 %
+(FK) and 6 % (MLE).
 
 One error model for all: ``"numpy"`` (a division by zero gives inf or NaN, as in numpy, and
 no kernel pays for a zero check per division); the kernels test their denominators where a
@@ -47,6 +72,12 @@ redundant FK +2.9 % by the same measure. Run on a quiet machine, the crossings m
 
 The threading layer (fork safety)
 ---------------------------------
+The batch twins run on Python threads (:func:`run_parallel`, a pool re-created in a forked
+child), not on numba's layer; the layer below matters for :func:`parallel_kernel` only.
+Their batch rates against the ``prange`` twins on TBB they replace (two runs each,
+interleaved, best of 3-5 calls, load average 10 on the 2 cores): IK 0.85-0.92x, redundant
+FK 1.02-1.05x, FK 1.05-1.06x, MLE 0.88-0.98x (100 000 samples for IK and redundant FK, 10 000
+for FK and MLE).
 numba's default layer on Linux is GNU OpenMP when TBB is missing, and GNU OpenMP aborts a
 ``fork()``ed child that runs a parallel region after its parent has run one ("fork() called
 from a process already using GNU OpenMP"): a web server's or a multiprocessing pool's worker
@@ -87,10 +118,13 @@ from __future__ import annotations
 import ctypes
 import os
 import sys
+import threading
 
 import numba
-from numba import njit, prange
-from numba.core import event
+import numpy as np
+from numba import prange
+from numba.core import event, types
+from numba.core.registry import CPUDispatcher
 
 
 def _load_tbb() -> bool:
@@ -135,6 +169,36 @@ THREADING_LAYER = _choose_threading_layer()
 PARALLEL_THRESHOLD = 512
 
 
+class Kernel(CPUDispatcher):
+    """numba's CPU dispatcher, but a call from another kernel is compiled for the types of its
+    arguments without their values: numba types a constant argument (``0``, ``True``) as a
+    literal and compiled a separate specialisation of the callee for each one (and, down the
+    call tree, of everything it calls); every kernel here gets one specialisation per
+    argument types instead (the cold start of the tracker compiled 136 functions, of which
+    ``_finish`` five times).
+
+    Examples
+    --------
+    >>> from spmkin._kernels.forward import fk_sample
+    >>> isinstance(fk_sample, Kernel)
+    True
+    """
+
+    def get_call_template(self, args, kws):
+        args = tuple(types.unliteral(a) for a in args)
+        kws = {k: types.unliteral(v) for k, v in kws.items()}
+        return super().get_call_template(args, kws)
+
+
+def _compiled(fn, **options):
+    """A cached :class:`Kernel` of fn with the one error model and ``options``."""
+    disp = Kernel(py_func=fn, locals={},
+                  targetoptions={"nopython": True, "boundscheck": None,
+                                 "error_model": "numpy", **options})
+    disp.enable_caching()
+    return disp
+
+
 def kernel(fn):
     """A compiled function under the policy: ``njit(cache=True, error_model="numpy")``.
 
@@ -144,7 +208,7 @@ def kernel(fn):
     >>> closure_residual.targetoptions["error_model"]
     'numpy'
     """
-    return njit(cache=True, error_model="numpy")(fn)
+    return _compiled(fn)
 
 
 def inline_kernel(fn):
@@ -156,19 +220,144 @@ def inline_kernel(fn):
     >>> dot(1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
     32.0
     """
-    return njit(cache=True, inline="always", error_model="numpy")(fn)
+    return _compiled(fn, inline="always")
 
 
 def parallel_kernel(fn):
-    """A compiled batch loop whose ``prange`` runs on all cores.
+    """A compiled batch loop whose ``prange`` runs on all cores (numba's threading layer).
 
     Examples
     --------
-    >>> from spmkin._kernels.inverse import ik_parallel
-    >>> ik_parallel.targetoptions["parallel"]
+    >>> parallel_kernel(lambda x: x).targetoptions["parallel"]  # doctest: +SKIP
     True
     """
-    return njit(cache=True, parallel=True, error_model="numpy")(fn)
+    return _compiled(fn, parallel=True)
+
+
+def chunk_kernel(fn):
+    """A compiled batch loop over the samples ``lo`` to ``hi - 1`` (its last two arguments) that
+    releases the GIL (``nogil=True``): its serial and parallel twins (:func:`run_serial`,
+    :func:`run_parallel`) call this one compiled function, so a batch kernel compiles once.
+
+    Examples
+    --------
+    >>> from spmkin._kernels.inverse import ik_chunk
+    >>> ik_chunk.targetoptions["nogil"]
+    True
+    """
+    return _compiled(fn, nogil=True)
+
+
+def canonical(a):
+    """``a`` as a C-contiguous, writable array of its own dtype (a copy only when it is not):
+    numba compiles a kernel once per argument type, and layout and read-only are part of it,
+    so every batch entry passes its inputs through this and each chunk kernel has one
+    signature however the caller's arrays were made.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x = np.zeros((4, 3))
+    >>> canonical(x) is x
+    True
+    >>> x.flags.writeable = False
+    >>> canonical(x).flags.writeable, canonical(x[:, :2]).flags.c_contiguous
+    (True, True)
+    """
+    if not isinstance(a, np.ndarray) or (a.flags.c_contiguous and a.flags.writeable):
+        return a
+    return np.require(a, a.dtype, ["C", "W"])
+
+
+def _sum(results) -> int | None:
+    total = None
+    for r in results:
+        if r is not None:
+            total = r if total is None else total + r
+    return total
+
+
+def run_serial(chunk, n: int, args: tuple):
+    """``chunk(*args, 0, n)``: the whole batch in this thread.
+
+    Examples
+    --------
+    >>> run_serial(lambda lo, hi: hi - lo, 7, ())
+    7
+    """
+    return chunk(*args, 0, n)
+
+
+#: A range of a parallel batch has at least this many samples (MIN_CHUNK_HEAVY for the
+#: kernels of some 10 us or more per sample: FK, MLE).
+MIN_CHUNK = 64
+MIN_CHUNK_HEAVY = 16
+
+
+def run_parallel(chunk, n: int, args: tuple, heavy: bool = False):
+    """``chunk(*args, lo, hi)`` over ranges covering [0, n), on :data:`THREADS` threads at once
+    (the calling one included); the sum of the returns (None when the chunk returns nothing).
+
+    The compiled loop releases the GIL, so the threads run on every core; the ranges are
+    contiguous and each sample is computed by the same code as in the serial twin, so the
+    result is the serial one bit for bit. Up to 4 ranges per thread balance a machine shared
+    with other processes (a stalled thread leaves its ranges to the others).
+
+    Examples
+    --------
+    >>> run_parallel(lambda lo, hi: hi - lo, 1000, ())
+    1000
+    """
+    workers = THREADS
+    min_chunk = MIN_CHUNK_HEAVY if heavy else MIN_CHUNK
+    pieces = max(1, min(4 * workers, n // max(1, min_chunk)))
+    if workers <= 1 or pieces <= 1:
+        return chunk(*args, 0, n)
+    bounds = [n * i // pieces for i in range(pieces + 1)]
+    results: list = [None] * pieces
+    todo = iter(range(pieces))  # shared: each thread takes the next range until none is left
+    lock = threading.Lock()
+
+    def work():
+        while True:
+            with lock:
+                i = next(todo, None)
+            if i is None:
+                return
+            results[i] = chunk(*args, bounds[i], bounds[i + 1])
+
+    pool = _pool()
+    helpers = [pool.submit(work) for _ in range(min(workers, pieces) - 1)]
+    work()  # the calling thread takes its share too
+    for h in helpers:
+        h.result()
+    return _sum(results)
+
+
+#: Threads of a parallel batch (numba's thread count: ``NUMBA_NUM_THREADS``, else the cores).
+THREADS = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+
+_POOL = None
+
+
+def _pool():
+    """The process's worker threads (created on first use, again in a forked child)."""
+    global _POOL
+    if _POOL is None:
+        import concurrent.futures
+
+        _POOL = concurrent.futures.ThreadPoolExecutor(max(1, THREADS - 1),
+                                                      thread_name_prefix="spmkin")
+    return _POOL
+
+
+def _forget_pool() -> None:
+    global _POOL
+    _POOL = None  # a forked child has none of its parent's threads
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_pool)
 
 
 def dispatch(n: int, serial, parallel):
@@ -183,8 +372,10 @@ def dispatch(n: int, serial, parallel):
     return parallel if n >= PARALLEL_THRESHOLD else serial
 
 
-__all__ = ["NOTICE", "PARALLEL_THRESHOLD", "THREADING_LAYER", "dispatch", "inline_kernel",
-           "install_notice", "kernel", "parallel_kernel", "prange"]
+__all__ = ["Kernel", "MIN_CHUNK", "MIN_CHUNK_HEAVY", "NOTICE", "PARALLEL_THRESHOLD",
+           "THREADING_LAYER", "THREADS", "canonical", "chunk_kernel", "dispatch",
+           "inline_kernel", "install_notice", "kernel", "parallel_kernel", "prange",
+           "run_parallel", "run_serial"]
 
 
 

@@ -69,6 +69,7 @@ from .global_search import (
     P_QUAD_GAIN,
     P_THRESHOLD,
     SRC_INITIAL,
+    actuated_gain,
     information,
     invert_spd,
     make_workspace,
@@ -209,20 +210,6 @@ def best_condition(u, m, um, vp, link, pairs, frames, z, act, leads, joints, col
 
 
 @kernel
-def actuated_gain(D, out_inv, scratch):
-    """sqrt(trace(inv(sum_k D_k^T D_k))) over the actuated rows (rad per rad of noise)."""
-    for i in range(3):
-        for j in range(3):
-            s = 0.0
-            for k in range(3):
-                s += D[k, i] * D[k, j]
-            scratch[i, j] = s
-    if not invert_spd(scratch, out_inv):
-        return math.inf
-    return math.sqrt(out_inv[0, 0] + out_inv[1, 1] + out_inv[2, 2])
-
-
-@kernel
 def inside_limits(angles, cfg):
     """The joint angles (9,) lie inside the packed limits of ``cfg``."""
     if cfg[CF_HAS_LIMITS] == 0.0:
@@ -291,7 +278,7 @@ def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out,
     none), inherited flag, path flags, number of start-up candidates (-1 when not counted)
     and the step from the previous estimate (rad)."""
     u, m, um, vp, link, wm, pairs, frames = unpack(P)
-    wm2 = wm.reshape(1, 3)
+    wm2 = wm.reshape(1, 3).copy()  # writable, as every other caller of joint_model passes
     idx, sig, has_act, act, leads, joints, cols, par = plan_arrays(pi, pf)
     n_sens = idx.shape[0]
     dof = n_sens - 3
