@@ -69,14 +69,11 @@ from .global_search import (
     P_QUAD_GAIN,
     P_THRESHOLD,
     SRC_INITIAL,
-    actuated_gain,
-    information,
-    invert_spd,
     make_workspace,
-    rotate_by,
     solve_sample,
 )
 from .jit import kernel
+from .local_fit import actuated_gain, geodesic, information, invert_spd, rotate_by
 from .params import unpack
 from .redundant import RED_OK, redundant_sample
 from .sensitivity import joint_model
@@ -123,21 +120,6 @@ def plan_arrays(pi, pf):
     par = pf[m:m + N_PARAMS].copy()
     return idx, sig, pi[1] != 0, act, leads, joints, cols, par
 
-
-@kernel
-def geodesic(Ra, Rb):
-    """The angle (rad) of Ra Rb^T, accurate for small angles."""
-    t = 0.0
-    f = 0.0
-    for i in range(3):
-        for j in range(3):
-            t += Ra[i, j] * Rb[i, j]
-            d = Ra[i, j] - Rb[i, j]
-            f += d * d
-    c = 0.5 * (t - 1.0)
-    if c > 0.0:
-        return 2.0 * math.asin(min(1.0, math.sqrt(f) / (2.0 * math.sqrt(2.0))))
-    return math.acos(max(-1.0, c))
 
 
 @kernel

@@ -61,6 +61,7 @@ import numpy as np
 
 from .._kernels import global_search as G
 from .._kernels.jit import dispatch
+from .._kernels.local_fit import PROFILE_SIGMAS, QUAD_RATIO
 from .._special import chi2_quantile
 from ..boundary import as_sigma, finite_message
 from ..design import Design
@@ -294,11 +295,11 @@ class Estimate(Verdict):
                         f"another minimum with chi2 {second:.3g} lies {sep:.3g} sigma away"
                         + (" or about as close to the initial" if m == 3 else ""))
             prof = float(self.profile[idx]) if self.profile is not None else math.nan
-            if quad <= G.QUAD_RATIO and prof < 1.0 / G.QUAD_RATIO:
+            if quad <= QUAD_RATIO and prof < 1.0 / QUAD_RATIO:
                 return (f"near-singular: the chi-square along the least-determined direction "
-                        f"rises only {prof * G.PROFILE_SIGMAS ** 2:.3g} at "
-                        f"{G.PROFILE_SIGMAS:g} sigma (the covariance says "
-                        f"{G.PROFILE_SIGMAS ** 2:g}): a flat or curved valley, the true pose "
+                        f"rises only {prof * PROFILE_SIGMAS ** 2:.3g} at "
+                        f"{PROFILE_SIGMAS:g} sigma (the covariance says "
+                        f"{PROFILE_SIGMAS ** 2:g}): a flat or curved valley, the true pose "
                         "may lie many stated sigmas away")
             return (f"near-singular: the chi-square is not quadratic over +-3 sigma (worst "
                     f"ratio {quad:.3g}): the linearised covariance does not describe the error")
