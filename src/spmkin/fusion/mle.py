@@ -60,7 +60,7 @@ from typing import Any
 import numpy as np
 
 from .._kernels import global_search as G
-from .._kernels.jit import dispatch
+from .._kernels.jit import canonical, dispatch
 from .._kernels.local_fit import PROFILE_SIGMAS, QUAD_RATIO
 from .._special import chi2_quantile
 from ..boundary import as_sigma, finite_message
@@ -381,8 +381,9 @@ def make_plan(design: Design, sensors: tuple[str, ...], sig: np.ndarray, *,
                   leads=np.array([PASSIVE_CODES[s][0] for s in passive], np.int64),
                   joints=np.array([PASSIVE_CODES[s][1] for s in passive], np.int64),
                   cols=np.array([sensors.index(s) for s in passive], np.int64), par=par)
-    for a in arrays.values():
-        a.setflags(write=False)
+    # writable (the plan is private and cached; no kernel writes its inputs): the kernels
+    # take C-contiguous writable arrays, so the per-sample path passes them as they are
+    arrays = {k: np.ascontiguousarray(a).copy() for k, a in arrays.items()}
     return _Plan(sensors, has_act=has_act, threshold=threshold, p_value=float(p_value),
                  mapped=mapped, **arrays)
 
@@ -442,6 +443,11 @@ def run_plan(design: Design, plan: _Plan, z: np.ndarray, init: np.ndarray | None
     status = np.empty(n, np.int8)
     has_init = init is not None
     init_arr = np.ascontiguousarray(init, float) if has_init else _EYE
+    if n == 1:  # one sample (a control loop): straight to the compiled loop
+        G.solve_chunk(design.kernel_params.packed, plan.idx, canonical(z), plan.sig,
+                      plan.has_act, plan.act, plan.leads, plan.joints, plan.cols, plan.par,
+                      canonical(init_arr), has_init, R, cov, aux, status, 0, 1)
+        return R, cov, aux, status
     run = dispatch(n, G.solve_serial, G.solve_parallel)
     run(design.kernel_params.packed, plan.idx, z, plan.sig, plan.has_act, plan.act, plan.leads,
         plan.joints, plan.cols, plan.par, init_arr, has_init, R, cov, aux, status)
