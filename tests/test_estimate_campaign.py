@@ -208,7 +208,9 @@ def _report(stats_):
 def test_near_singular_campaign_has_no_silent_failure():
     st = campaign(17, n_designs=1, per=12, n5=1, within=1e-3)
     print("\n" + _report(st))
-    assert sum(s["ok"] for s in st.values()) > 300
+    # 336 cases 1e-3 rad from det(A) = 0; readings beyond every fold (no real assembly mode)
+    # are near-singular, so about a third are flagged on this general design
+    assert sum(s["ok"] for s in st.values()) > 200
     for s in st.values():
         assert s["silent"] == 0, s["worst"][:2]
 

@@ -383,6 +383,12 @@ def _finish(u, m, um, vp, link, wm, idx, z, sig, par, mR, mH, mchi2, msrc, mmode
             return INCONSISTENT
         if math.isfinite(second):
             status = NEAR_SINGULAR
+        elif enumerated and aux[A_SEARCHED] == 1.0 and n_modes == 0:
+            # the actuated readings have no real assembly mode (noise pushed them beyond every
+            # fold): the platform is within noise of a parallel singularity, no passive closed
+            # form allowed the early exit, and the true basin may have had no start (a cone
+            # design 1 deg from det(A) = 0: ok 34 deg off, the true minimum unfound)
+            status = NEAR_SINGULAR
     else:
         if not enumerated:
             return UNOBSERVABLE

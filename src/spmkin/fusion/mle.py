@@ -294,6 +294,13 @@ class Estimate(Verdict):
                 return (f"near-singular: ambiguous, {picked} (chi2 {chi2:.3g}) picked but "
                         f"another minimum with chi2 {second:.3g} lies {sep:.3g} sigma away"
                         + (" or about as close to the initial" if m == 3 else ""))
+            searched = bool(np.asarray(self.searched)[idx]) if self.searched is not None \
+                else False
+            if m > 3 and searched and n_modes == 0 and all(s in self.sensors for s in ACTUATED):
+                return ("near-singular: the actuated readings have no real assembly mode (within "
+                        "noise of a parallel singularity, beyond a fold) and no well-conditioned "
+                        "passive closed form settled it: another basin may fit the readings "
+                        "as well")
             prof = float(self.profile[idx]) if self.profile is not None else math.nan
             if quad <= QUAD_RATIO and prof < 1.0 / QUAD_RATIO:
                 return (f"near-singular: the chi-square along the least-determined direction "
