@@ -4,10 +4,11 @@
 Measured (seed 11/12, 0.04 deg noise; d^2 silent / tail fraction / flagged fraction):
 haptic 3 sensors 13,588 samples: 0 / 0 / 0.83 (a started three-sensor tracker stays LOST
 after a step beyond its reach), through the singularity 20,000: 0 / 1.7e-4 / 0.71; orbita3d
-3 sensors 27,724: 0 / 0 / 0.91; haptic 4 sensors 53,197: 1 / 1.9e-4 / 1.4e-3, through
+3 sensors 27,724: 0 / 0 / 0.91; haptic 4 sensors 53,197: 0 / 1.7e-4 / 2.8e-3, through
 the singularity 20,000: 0 / 0 / 1.5e-4; orbita3d 4 sensors 94,005: 1 / 9.6e-5 / 7.4e-5.
-Both 4-sensor silent failures were decided by the global search (the estimator), none by the
-tracker's local fit.
+The orbita3d one is the estimator's only minimum (found from the truth too; d^2 37.4, 0.19 deg,
+chi2 3.87): a tail event of the linearised covariance (0.09 expected), not a search failure;
+none was decided by the tracker's local fit.
 
 Counted over ok samples: silent failures (d^2 > chi2_3(1 - 1e-6), must be 0) and the tail
 beyond chi2_3(1 - 1e-4) (about 1e-4 expected); d^2 is the squared Mahalanobis distance of the
