@@ -119,7 +119,6 @@ import ctypes
 import os
 import sys
 import threading
-import weakref
 
 import numba
 import numpy as np
@@ -267,19 +266,7 @@ def canonical(a):
     """
     if not isinstance(a, np.ndarray) or (a.flags.c_contiguous and a.flags.writeable):
         return a
-    if a.base is None and not a.flags.writeable:
-        # a frozen array that owns its data (a design's packed parameters, a cached plan or
-        # sigma): nobody writes it, so its writable twin is made once and kept while it lives
-        twin = _TWINS.get(id(a))
-        if twin is None:
-            twin = _TWINS[id(a)] = a.copy(order="C")
-            weakref.finalize(a, _TWINS.pop, id(a), None)
-        return twin
     return a.copy(order="C")  # a C-contiguous writable copy (np.require: 7x slower)
-
-
-#: id of a frozen array -> its writable C-contiguous twin (dropped when the array is freed)
-_TWINS: dict[int, np.ndarray] = {}
 
 
 def _sum(results) -> int | None:

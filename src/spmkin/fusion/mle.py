@@ -384,13 +384,12 @@ def make_plan(design: Design, sensors: tuple[str, ...], sig: np.ndarray, *,
     par[G.P_GATE_CONDITION] = GATE_CONDITION
     par[G.P_MAX_RESIDUAL] = MAX_RESIDUAL
     mapped = any(design.offsets[k] != 0.0 or design.directions[k] != 1 for k in idx)
-    arrays = dict(idx=idx, sig=np.ascontiguousarray(sig, float), act=act,
+    # every array its own writable copy (the plan is cached; no kernel writes its inputs):
+    # the kernels take C-contiguous writable arrays, so nothing is copied per call
+    arrays = dict(idx=np.array(idx), sig=np.array(sig, float), act=act,
                   leads=np.array([PASSIVE_CODES[s][0] for s in passive], np.int64),
                   joints=np.array([PASSIVE_CODES[s][1] for s in passive], np.int64),
                   cols=np.array([sensors.index(s) for s in passive], np.int64), par=par)
-    # writable (the plan is private and cached; no kernel writes its inputs): the kernels
-    # take C-contiguous writable arrays, so the per-sample path passes them as they are
-    arrays = {k: np.ascontiguousarray(a).copy() for k, a in arrays.items()}
     return _Plan(sensors, has_act=has_act, threshold=threshold, p_value=float(p_value),
                  mapped=mapped, **arrays)
 
