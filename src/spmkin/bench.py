@@ -706,7 +706,8 @@ def run_cli_bench(design: Design, quick: bool = False) -> dict:
 
 
 def format_cli_report(c: dict) -> str:
-    """format_cli_report.
+    """The command-line section of the report: ``spmkin ik`` / ``fk`` against the library
+    plus ``numpy.loadtxt`` with the 2x target, and ``spmkin --help``'s start-up.
 
     Examples
     --------

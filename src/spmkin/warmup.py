@@ -210,16 +210,18 @@ def cold_start(groups=GROUPS, timeout: float = 900.0) -> dict[str, float]:
     >>> cold_start(("inverse",))  # doctest: +SKIP
     {'inverse': 2.7}
     """
-    out: dict[str, float] = {}
-    code = ("import sys, time; import spmkin.warmup as w; "
-            "print(w.run_group(sys.argv[1]))")
-    for g in groups:
-        with tempfile.TemporaryDirectory() as cache:
-            env = dict(os.environ, NUMBA_CACHE_DIR=cache, SPMKIN_COMPILE_NOTICE="0")
-            done = subprocess.run([sys.executable, "-c", code, g], env=env, text=True,
-                                  capture_output=True, timeout=timeout, check=True)
-            out[g] = float(done.stdout.strip().splitlines()[-1])
-    return out
+    code = "import sys; import spmkin.warmup as w; print(w.run_group(sys.argv[1]))"
+    return {g: _seconds_in_a_cold_process(code, [g], timeout) for g in groups}
+
+
+def _seconds_in_a_cold_process(code: str, argv: list[str], timeout: float) -> float:
+    """The number ``code`` prints last, run as ``python -c code *argv`` in a fresh process
+    with a new, empty numba cache (``NUMBA_CACHE_DIR``, removed afterwards)."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache, SPMKIN_COMPILE_NOTICE="0")
+        done = subprocess.run([sys.executable, "-c", code, *argv], env=env, text=True,
+                              capture_output=True, timeout=timeout, check=True)
+    return float(done.stdout.strip().splitlines()[-1])
 
 
 #: Cold-start targets (issue 20): the first call of each solver group at most GROUP_TARGET_S
@@ -240,12 +242,8 @@ def cold_warmup(jobs: int | None = None, groups=GROUPS, timeout: float = 1800.0)
     code = ("import sys, time; import spmkin.warmup as w; t0 = time.perf_counter(); "
             "w.warmup(None if sys.argv[1] == '-' else int(sys.argv[1]), sys.argv[2:]); "
             "print(time.perf_counter() - t0)")
-    with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache, SPMKIN_COMPILE_NOTICE="0")
-        done = subprocess.run([sys.executable, "-c", code, "-" if jobs is None else str(jobs),
-                               *groups], env=env, text=True, capture_output=True,
-                              timeout=timeout, check=True)
-    return float(done.stdout.strip().splitlines()[-1])
+    return _seconds_in_a_cold_process(code, ["-" if jobs is None else str(jobs), *groups],
+                                      timeout)
 
 
 __all__ = ["BATCH", "GROUPS", "GROUP_TARGET_S", "TOTAL_TARGET_S", "cold_start", "cold_warmup",
