@@ -300,7 +300,8 @@ def run_fk(args: argparse.Namespace) -> int:
                                                                   or SIGMA_DEG))
             ok = sol.ok
             if ok.any():
-                euler[rows_in[ok]] = columns_from_rotations(sol.R[ok], orientation)
+                euler[rows_in[ok]] = columns_from_rotations(sol.R[ok], orientation,
+                                                            check=False)
                 if covariance:
                     six[rows_in[ok]] = covariance_six(sol.covariance[ok])
             condition[rows_in] = sol.condition
@@ -329,7 +330,8 @@ def run_fk(args: argparse.Namespace) -> int:
             count[rows_in] = valid.sum(axis=1)
             none = rows_in[count[rows_in] == 0]
             codes[none] = int(Status.UNREACHABLE)
-            e = columns_from_rotations(fk.R[valid], orientation)  # by row, then by mode
+            # by row, then by mode; the solver's own rotations: not tested again
+            e = columns_from_rotations(fk.R[valid], orientation, check=False)
             mode_codes = mode_status[valid]
         else:
             e = np.zeros((0, len(names)))

@@ -83,8 +83,11 @@ def rotations_from_columns(values: np.ndarray, orientation: str,
                      f"{orientation!r}")
 
 
-def columns_from_rotations(R: np.ndarray, orientation: str) -> np.ndarray:
-    """The columns (n, k) of ``orientation`` of rotations (n, 3, 3) (angles in deg).
+def columns_from_rotations(R: np.ndarray, orientation: str, *, check: bool = True
+                           ) -> np.ndarray:
+    """The columns (n, k) of ``orientation`` of rotations (n, 3, 3) (angles in deg); ``check``
+    False for a solver's own rotations (no orthonormality test, as in
+    :func:`~spmkin.rotations.as_rotation`).
 
     Examples
     --------
@@ -93,13 +96,13 @@ def columns_from_rotations(R: np.ndarray, orientation: str) -> np.ndarray:
     """
     R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
     if orientation == "zxz-deg":
-        return np.degrees(euler_from_rotation(R))
+        return np.degrees(euler_from_rotation(R, check=check))
     if orientation == "rpy-deg":
-        return np.degrees(rpy_from_rotation(R))
+        return np.degrees(rpy_from_rotation(R, check=check))
     if orientation == "quat-wxyz":
-        return quaternion_from_rotation(R)
+        return quaternion_from_rotation(R, check=check)
     if orientation == "quat-xyzw":
-        return quaternion_from_rotation(R, scalar_first=False)
+        return quaternion_from_rotation(R, scalar_first=False, check=check)
     if orientation == "matrix":
         return R.reshape(-1, 9).copy()
     raise InputError(f"Expected --orientation as one of {', '.join(ORIENTATIONS)}, got "

@@ -13,8 +13,13 @@ from ..errors import InputError, NotARotationError
 ROTATION_TOLERANCE = 1e-6
 
 
-def as_rotation(R, tolerance: float = ROTATION_TOLERANCE, name: str = "R") -> np.ndarray:
+def as_rotation(R, tolerance: float = ROTATION_TOLERANCE, name: str = "R", *,
+                check: bool = True) -> np.ndarray:
     """Check that ``R`` is a batch of proper rotation matrices and return it as floats.
+
+    With ``check`` False only the type and the shape are checked: for matrices known to be
+    rotations (a solver's own output), as the orthonormality test costs about 1 us per matrix
+    (0.2 s for the 200 000 rows of ``spmkin fk``).
 
     Raises
     ------
@@ -28,6 +33,8 @@ def as_rotation(R, tolerance: float = ROTATION_TOLERANCE, name: str = "R") -> np
     --------
     >>> as_rotation(np.eye(3)).shape
     (3, 3)
+    >>> as_rotation(2 * np.eye(3), check=False)[0, 0]  # trusted: not tested
+    np.float64(2.0)
     >>> as_rotation(2 * np.eye(3))  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
@@ -37,6 +44,8 @@ def as_rotation(R, tolerance: float = ROTATION_TOLERANCE, name: str = "R") -> np
     if R.ndim < 2 or R.shape[-2:] != (3, 3):
         raise InputError(f"Expected {name} as rotation matrices of shape (..., 3, 3), got "
                          f"shape {R.shape}")
+    if not check:
+        return R
     require_finite(R, name)
     with np.errstate(over="ignore", invalid="ignore"):  # a huge matrix: inf, refused below
         gram = np.einsum("...ki,...kj->...ij", R, R) - np.eye(3)

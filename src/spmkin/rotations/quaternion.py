@@ -27,7 +27,7 @@ from .checks import as_rotation
 QUATERNION_TOLERANCE = 1e-4
 
 
-def quaternion_from_rotation(R, scalar_first: bool = True) -> np.ndarray:
+def quaternion_from_rotation(R, scalar_first: bool = True, *, check: bool = True) -> np.ndarray:
     """Unit quaternions of rotations (..., 3, 3): ``(w, x, y, z)`` (``scalar_first``, the
     default) or ``(x, y, z, w)``; canonical (``w >= 0``).
 
@@ -37,6 +37,9 @@ def quaternion_from_rotation(R, scalar_first: bool = True) -> np.ndarray:
         Rotation matrices (checked by :func:`~spmkin.rotations.as_rotation`).
     scalar_first : bool, default True
         ``(w, x, y, z)`` when True, ``(x, y, z, w)`` (ROS order) when False.
+    check : bool, default True
+        False for matrices known to be rotations (a solver's output): skips the
+        orthonormality test of :func:`~spmkin.rotations.as_rotation` (about 1 us a matrix).
 
     Returns
     -------
@@ -49,7 +52,7 @@ def quaternion_from_rotation(R, scalar_first: bool = True) -> np.ndarray:
     >>> quaternion_from_rotation(np.diag([1.0, -1.0, -1.0]), scalar_first=False)
     array([1., 0., 0., 0.])
     """
-    R = as_rotation(R)
+    R = as_rotation(R, check=check)
     flat = R.reshape(-1, 3, 3)
     if flat.shape[0] == 0:
         return np.empty(R.shape[:-2] + (4,))

@@ -59,9 +59,21 @@ def rotation_from_rpy(roll, pitch, yaw, extrinsic: bool = True) -> np.ndarray:
     return Rotation.from_euler(seq, flat).as_matrix().reshape(angles.shape[:-1] + (3, 3))
 
 
-def rpy_from_rotation(R, extrinsic: bool = True) -> np.ndarray:
+def rpy_from_rotation(R, extrinsic: bool = True, *, check: bool = True) -> np.ndarray:
     """``(roll, pitch, yaw)`` (..., 3) rad of rotation matrices (..., 3, 3); the inverse of
     :func:`rotation_from_rpy` with the same ``extrinsic``.
+
+    Parameters
+    ----------
+    R : array_like, shape (..., 3, 3)
+    extrinsic : bool, default True
+    check : bool, default True
+        False for matrices known to be rotations (a solver's output): skips the
+        orthonormality test of :func:`~spmkin.rotations.as_rotation` (about 1 us a matrix).
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
 
     Examples
     --------
@@ -72,7 +84,7 @@ def rpy_from_rotation(R, extrinsic: bool = True) -> np.ndarray:
     array([ 0.1, -0.2,  0.3])
     """
     seq = _seq(extrinsic)
-    R = as_rotation(R)
+    R = as_rotation(R, check=check)
     flat = R.reshape(-1, 3, 3)
     if flat.shape[0] == 0:
         return np.empty(R.shape[:-2] + (3,))

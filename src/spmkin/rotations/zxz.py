@@ -70,7 +70,7 @@ def rotation_from_euler(psi, theta, phi) -> np.ndarray:
     return mats.reshape(angles.shape[:-1] + (3, 3))
 
 
-def euler_from_rotation(R) -> np.ndarray:
+def euler_from_rotation(R, *, check: bool = True) -> np.ndarray:
     """ZXZ Euler angles ``(psi, theta, phi)`` of rotation matrices.
 
     ``theta`` is in [0, pi], ``psi`` and ``phi`` in (-pi, pi]. At ``theta = 0`` or ``pi``
@@ -79,6 +79,9 @@ def euler_from_rotation(R) -> np.ndarray:
     Parameters
     ----------
     R : array_like, shape (..., 3, 3)
+    check : bool, default True
+        False for matrices known to be rotations (a solver's output): skips the
+        orthonormality test of :func:`~spmkin.rotations.as_rotation` (about 1 us a matrix).
 
     Returns
     -------
@@ -90,7 +93,7 @@ def euler_from_rotation(R) -> np.ndarray:
     >>> np.round(euler_from_rotation(rotation_from_euler(0.1, 0.2, 0.3)), 12)
     array([0.1, 0.2, 0.3])
     """
-    R = as_rotation(R)
+    R = as_rotation(R, check=check)
     flat = R.reshape(-1, 3, 3)
     if flat.shape[0] == 0:
         return np.empty(R.shape[:-2] + (3,))
