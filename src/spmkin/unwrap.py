@@ -27,7 +27,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .errors import InputError
 from .rotations import as_real_array, as_rotation
@@ -67,6 +66,8 @@ def twist_angle(R, axis) -> np.ndarray:
     # the unit quaternion (w, x) by scipy's robust extraction (also at a half-turn, where
     # 1 + trace and R - R^T both vanish)
     flat = np.where(solved[..., None, None], R, np.eye(3)).reshape(-1, 3, 3)
+    from scipy.spatial.transform import Rotation  # on first use (start-up)
+
     q = Rotation.from_matrix(flat).as_quat(scalar_first=True).reshape(R.shape[:-2] + (4,))
     yaw = 2.0 * np.arctan2(q[..., 1:] @ a, q[..., 0])
     return np.where(solved, np.arctan2(np.sin(yaw), np.cos(yaw)), np.nan)

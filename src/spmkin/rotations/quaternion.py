@@ -17,7 +17,6 @@ Euler angles passed as a quaternion, do not) is refused with
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..boundary import as_positive, as_real_array, require_finite
 from ..errors import InputError
@@ -56,6 +55,8 @@ def quaternion_from_rotation(R, scalar_first: bool = True, *, check: bool = True
     flat = R.reshape(-1, 3, 3)
     if flat.shape[0] == 0:
         return np.empty(R.shape[:-2] + (4,))
+    from scipy.spatial.transform import Rotation  # on first use (start-up)
+
     q = Rotation.from_matrix(flat).as_quat(canonical=True, scalar_first=bool(scalar_first))
     return q.reshape(R.shape[:-2] + (4,))
 
@@ -113,5 +114,7 @@ def rotation_from_quaternion(q, scalar_first: bool = True,
     flat = unit.reshape(-1, 4)
     if flat.shape[0] == 0:
         return np.empty(unit.shape[:-1] + (3, 3))
+    from scipy.spatial.transform import Rotation  # on first use (start-up)
+
     mats = Rotation.from_quat(flat, scalar_first=bool(scalar_first)).as_matrix()
     return mats.reshape(unit.shape[:-1] + (3, 3))

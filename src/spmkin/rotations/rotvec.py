@@ -7,7 +7,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..boundary import as_real_array, require_finite
 from ..errors import InputError
@@ -45,6 +44,8 @@ def rotation_from_rotvec(rotvec) -> np.ndarray:
         flat = flat.copy()
         for i in np.flatnonzero(big):
             flat[i] = _short_rotvec(flat[i])
+    from scipy.spatial.transform import Rotation  # on first use (start-up)
+
     return Rotation.from_rotvec(flat).as_matrix().reshape(rv.shape[:-1] + (3, 3))
 
 
@@ -86,4 +87,6 @@ def rotvec_from_rotation(R) -> np.ndarray:
     flat = R.reshape(-1, 3, 3)
     if flat.shape[0] == 0:
         return np.empty(R.shape[:-2] + (3,))
+    from scipy.spatial.transform import Rotation  # on first use (start-up)
+
     return Rotation.from_matrix(flat).as_rotvec().reshape(R.shape[:-2] + (3,))

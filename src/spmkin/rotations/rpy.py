@@ -15,7 +15,6 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..boundary import as_real_array, require_finite
 from ..errors import InputError
@@ -56,6 +55,8 @@ def rotation_from_rpy(roll, pitch, yaw, extrinsic: bool = True) -> np.ndarray:
     flat = angles.reshape(-1, 3)
     if flat.shape[0] == 0:
         return np.empty(angles.shape[:-1] + (3, 3))
+    from scipy.spatial.transform import Rotation  # on first use (start-up)
+
     return Rotation.from_euler(seq, flat).as_matrix().reshape(angles.shape[:-1] + (3, 3))
 
 
@@ -90,5 +91,7 @@ def rpy_from_rotation(R, extrinsic: bool = True, *, check: bool = True) -> np.nd
         return np.empty(R.shape[:-2] + (3,))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # gimbal lock: documented above
+        from scipy.spatial.transform import Rotation  # on first use (start-up)
+
         angles = Rotation.from_matrix(flat).as_euler(seq)
     return wrap_angle(angles).reshape(R.shape[:-2] + (3,))
