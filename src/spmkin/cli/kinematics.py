@@ -20,21 +20,22 @@ SIGMA_DEG = 0.04
 
 
 def cmd_ik(args: argparse.Namespace) -> int:
-    """cmd_ik.
+    """``spmkin ik``: the nine joint angles (deg) and a status of every pose (ZXZ deg) of a
+    CSV file, to standard output or ``-o`` (written atomically).
 
     Examples
     --------
     >>> import contextlib, io, os, tempfile
     >>> from .main import main as _main
     >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = os.path.join(tmp, "poses.csv")
+    ...     path, out = os.path.join(tmp, "poses.csv"), os.path.join(tmp, "joints.csv")
     ...     with open(path, "w") as fh:
-    ...         _ = fh.write("psi,theta,phi\\n0,0,30\\n")
-    ...     out = io.StringIO()
-    ...     with contextlib.redirect_stdout(out):
-    ...         code = _main(["ik", path])
-    >>> code, out.getvalue().splitlines()[0].split(",")[:3]
-    (0, ['theta1A', 'theta1B', 'theta1C'])
+    ...         _ = fh.write("psi,theta,phi\\n0,170,0\\n0,0,30\\n")
+    ...     with contextlib.redirect_stderr(io.StringIO()):
+    ...         code = _main(["ik", path, "-o", out])
+    ...     rows = open(out).read().splitlines()
+    >>> code, [r.split(",")[-1] for r in rows[1:]]  # out of reach: a status, not an error
+    (0, ['ok', 'unreachable'])
     """
     from .ikfk import run_ik  # start-up: the library loads when the command runs
 
@@ -42,7 +43,9 @@ def cmd_ik(args: argparse.Namespace) -> int:
 
 
 def cmd_fk(args: argparse.Namespace) -> int:
-    """cmd_fk.
+    """``spmkin fk``: the platform orientation of every row of joint angles (deg) of a CSV
+    file: every assembly mode from the three actuated angles, or the closed form with its
+    condition (and ``--covariance``) from a fourth sensor (``--sensor``).
 
     Examples
     --------
@@ -51,12 +54,13 @@ def cmd_fk(args: argparse.Namespace) -> int:
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     path = os.path.join(tmp, "joints.csv")
     ...     with open(path, "w") as fh:
-    ...         _ = fh.write("theta1A,theta1B,theta1C\\n10,20,x\\n")
-    ...     err = io.StringIO()
-    ...     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
-    ...         code = _main(["fk", path])
-    >>> code, "not a number" in err.getvalue()  # a bad row: one line on stderr, exit code 2
-    (2, True)
+    ...         _ = fh.write("theta1A,theta1B,theta1C,theta3A\\n59.523035,55.046119,86.86855,"
+    ...                      "41.23\\n")
+    ...     out = io.StringIO()
+    ...     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
+    ...         code = _main(["fk", path, "--sensor", "theta3A", "--covariance"])
+    >>> out.getvalue().splitlines()[0].split(",")[:6]
+    ['sample', 'psi', 'theta', 'phi', 'status', 'condition']
     """
     from .ikfk import run_fk  # start-up: the library loads when the command runs
 
