@@ -75,7 +75,7 @@ class Problem:
 
     @property
     def rows(self) -> int:
-        """rows.
+        """The number of residual rows (samples times sensors).
 
         Examples
         --------
@@ -118,7 +118,8 @@ class Problem:
         return math.ceil((len(self.sel) + 1) / (self.rows - 3))
 
     def full(self, x_sel: np.ndarray) -> np.ndarray:
-        """full.
+        """The full parameter vector with the selected entries set to ``x_sel`` (the others at
+        their nominal values).
 
         Examples
         --------

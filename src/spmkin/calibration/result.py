@@ -156,14 +156,11 @@ class Calibration:
 
     @property
     def ok(self) -> bool:
-        """ok.
+        """True when the calibration converged, is consistent and every estimated parameter is
+        observable (``status`` is OK).
 
         Examples
         --------
-        >>> from spmkin import Design
-        >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
-        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
-        >>> from spmkin.sensors import ALL_SENSORS
         >>> from types import SimpleNamespace
         >>> Calibration.ok.fget(SimpleNamespace(status=Status.OK))
         True
@@ -172,14 +169,10 @@ class Calibration:
 
     @property
     def reason(self) -> str:
-        """reason.
+        """Why the calibration is not ok, in words (empty when it is), with the verdict's detail.
 
         Examples
         --------
-        >>> from spmkin import Design
-        >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
-        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
-        >>> from spmkin.sensors import ALL_SENSORS
         >>> from types import SimpleNamespace
         >>> Calibration.reason.fget(SimpleNamespace(status=Status.NOT_CONVERGED, verdict=""))
         'not converged'
@@ -196,11 +189,8 @@ class Calibration:
 
         Examples
         --------
-        >>> from spmkin import Design
-        >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
-        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
-        >>> from spmkin.sensors import ALL_SENSORS
         >>> from types import SimpleNamespace
+        >>> from spmkin import Design
         >>> Calibration.parameter_covariance.fget(SimpleNamespace(
         ...     design=Design.preset("haptic"))) is None
         True
@@ -209,14 +199,11 @@ class Calibration:
 
     @property
     def correlation(self) -> np.ndarray:
-        """correlation.
+        """The correlation matrix of the estimated parameters (their covariance scaled to a unit
+        diagonal).
 
         Examples
         --------
-        >>> from spmkin import Design
-        >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
-        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
-        >>> from spmkin.sensors import ALL_SENSORS
         >>> from types import SimpleNamespace
         >>> cov = np.array([[4.0, 1.0], [1.0, 1.0]])
         >>> Calibration.correlation.fget(SimpleNamespace(covariance=cov)).tolist()
@@ -231,10 +218,6 @@ class Calibration:
 
         Examples
         --------
-        >>> from spmkin import Design
-        >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
-        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
-        >>> from spmkin.sensors import ALL_SENSORS
         >>> from types import SimpleNamespace
         >>> c = SimpleNamespace(covariance=np.diag([4e-6, 1e-6]),
         ...                     estimated=("offset_theta1A", "offset_theta3A"))
@@ -250,10 +233,6 @@ class Calibration:
 
         Examples
         --------
-        >>> from spmkin import Design
-        >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
-        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
-        >>> from spmkin.sensors import ALL_SENSORS
         >>> from types import SimpleNamespace
         >>> rows = (ParameterRow("offset_theta1A", 0.0, 0.01, 0.001, 10.0, ""),
         ...         ParameterRow("offset_theta1B", 0.0, 0.0, math.nan, math.nan, "the gauge"))
@@ -268,10 +247,6 @@ class Calibration:
 
         Examples
         --------
-        >>> from spmkin import Design
-        >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
-        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
-        >>> from spmkin.sensors import ALL_SENSORS
         >>> from types import SimpleNamespace
         >>> c = SimpleNamespace(estimated=("offset_theta3A",), chi2=np.ones(10),
         ...                     outliers=np.array([4]), held={"offset_theta1B": "the gauge"},
@@ -296,10 +271,6 @@ class Calibration:
 
         Examples
         --------
-        >>> from spmkin import Design
-        >>> from spmkin.calibration.solve import Problem, calibrate, evaluate, information
-        >>> from spmkin.calibration.model import ALL_PARAMETERS, Chart
-        >>> from spmkin.sensors import ALL_SENSORS
         >>> from types import SimpleNamespace
         >>> rows = (ParameterRow("offset_theta1A", 0.0, math.radians(0.03),
         ...                      math.radians(0.004), 7.5, ""),)

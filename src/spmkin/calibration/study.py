@@ -74,7 +74,7 @@ class AsBuiltStudy:
     seconds: dict
 
     def table(self) -> str:
-        """table.
+        """The study's rows as a Markdown table (angles in deg).
 
         Examples
         --------

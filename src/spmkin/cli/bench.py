@@ -12,7 +12,8 @@ MAX_BATCH = 10_000_000
 
 def cmd_bench(args: argparse.Namespace) -> int:
     # start-up: bench loads statistics and decimal, needed by this command only
-    """cmd_bench.
+    """``spmkin bench``: the solvers, the tracker and (unless ``--no-cli``) the command line
+    against baselines timed in the same run; ``--cold-start``, ``--loop``, ``--json``.
 
     Examples
     --------

@@ -194,7 +194,9 @@ def _write_poses(path: str, R: np.ndarray) -> None:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    """cmd_calibrate.
+    """``spmkin calibrate``: self-calibrate a design from a log of redundant readings: the
+    parameter table on stdout, the calibrated design as TOML (``-o``); exit code 3 when the
+    fit is not ok.
 
     Examples
     --------
@@ -286,7 +288,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate_log(args: argparse.Namespace) -> int:
-    """cmd_simulate_log.
+    """``spmkin simulate-log``: a log of simulated readings of a design (with offsets and noise),
+    the input of ``spmkin calibrate`` for trying it without a device.
 
     Examples
     --------

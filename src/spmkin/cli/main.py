@@ -57,7 +57,7 @@ COMMANDS = (kinematics, bench, studies, stream, sweep, designs, calibration, war
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """build_parser.
+    """The ``spmkin`` argument parser: every subcommand's options (no library is imported).
 
     Examples
     --------

@@ -68,7 +68,8 @@ def _os_error(option: str, path: str, exc: OSError, what: str) -> OptionError:
 
 
 def cmd_stream(args: argparse.Namespace) -> int:
-    """cmd_stream.
+    """``spmkin stream``: solve a stream of readings (a file, stdin, UDP or a ROS 2 bag) sample by
+    sample with the tracker, writing one record per sample in input order.
 
     Examples
     --------

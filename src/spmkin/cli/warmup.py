@@ -11,7 +11,8 @@ from .args import WARMUP_GROUPS, int_in
 
 
 def cmd_warmup(args: argparse.Namespace) -> int:
-    """cmd_warmup.
+    """``spmkin warmup``: compile every kernel ahead of time (one process per core) so that no
+    later first call compiles; prints what each group took.
 
     Examples
     --------

@@ -198,7 +198,9 @@ class StreamRenderer:
         self._t: float | None = None  # the previous record's time, None: no orientation
 
     def apply(self, t: np.ndarray, R: np.ndarray, status: np.ndarray) -> np.ndarray:
-        """apply.
+        """The rendered motor torques (n, 3; N m) and the renderer's status (column 3) of the
+        samples ``t``, ``R``, ``status``, the angular velocity estimated from the stream;
+        NaN torques and the sample's own status where there is no orientation.
 
         Examples
         --------

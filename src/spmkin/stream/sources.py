@@ -38,7 +38,8 @@ class LineSplitter:
         self.overlong: bytes | None = None  # the head of a line being skipped
 
     def feed(self, chunk: bytes) -> list[bytes]:
-        """feed.
+        """The complete lines of ``chunk`` (with what was pending), an overlong line cut to the cap
+        and marked by a NUL.
 
         Examples
         --------
