@@ -281,3 +281,40 @@ def test_a_header_after_a_bad_first_line_is_still_the_header():
     q = LineParser(("theta1A", "theta1B", "theta1C"))
     b2 = q.parse_batch([b"0,1,2,3", b"theta1C,t,theta1B,theta1A", b"1,4,5,6"])
     assert b2.n == 3 and [r[0] for r in b2.bad] == [1] and b2.values[-1].tolist() == [4, 5, 6]
+
+
+def test_compiled_reader_reads_long_decimals_as_float_does_bit_for_bit():
+    # 16 to 18 significant digits (Python's 17-digit repr) are read in the kernel
+    # (_compiled._long_quotient), not by float(); every double must be float()'s
+    from decimal import Decimal
+
+    from spmkin.stream import _compiled
+    from spmkin.stream.csvio import parse_table
+
+    rng = np.random.default_rng(11)
+    x = rng.standard_normal(60_000) * 10.0 ** rng.integers(-6, 5, 60_000)
+    cells = [repr(float(v)) for v in x]
+    for nd in (16, 17, 18):  # random digit strings, the point anywhere
+        digits = rng.integers(10 ** (nd - 1), 10 ** nd, 20_000, dtype=np.int64)
+        points = rng.integers(1, nd, 20_000)
+        cells += [f"-{str(d)[:p]}.{str(d)[p:]}" for d, p in zip(digits, points, strict=True)]
+    for a in rng.uniform(0.5, 1e3, 5_000):  # within 1e-18 relative of a tie of two doubles
+        b = np.nextafter(a, 2.0 * a)
+        mid = (Decimal(float(a)) + Decimal(float(b))) / 2
+        cells += [format(mid, ".17g"), format(mid, ".18g")]
+    cells += ["9007199254740993.0", "0.9007199254740993", "1152921504606846975e-18",
+              "4503599627370496.5", "4503599627370497.5", "36028797018963967.0"]
+    body = "\n".join(cells).encode()
+    n = len(cells)
+    values = np.empty((n, 1))
+    hard = np.zeros((n, 1), dtype=bool)
+    got = _compiled.parse_table(np.frombuffer(body, np.uint8), 1, np.array([0]), -1,
+                                np.zeros((1, 2), np.uint8), np.array([2]), 0, values,
+                                np.zeros(n, np.int64), hard)
+    assert got == n
+    ref = np.array([float(c) for c in cells])
+    kernel = ~hard[:, 0]
+    assert kernel.mean() > 0.95  # the kernel decides nearly all of them itself
+    assert np.array_equal(values[kernel, 0], ref[kernel])
+    # and the table reader (kernel, then float() for the rest) gives float()'s for all
+    assert np.array_equal(parse_table(body, 1, [0]).values[:, 0], ref)

@@ -11,7 +11,7 @@ Numbers outside 1e-28 <= |x| < 1e15 (or infinite) are left to Python: their row 
 
 Bulk tables (:mod:`spmkin.stream.csvio`): :func:`table_rows` writes rows of numbers as
 ``%.12f`` trimmed, ``%.16g``, integers and labels; :func:`parse_table` reads the numbers of
-CSV rows exactly (Clinger's fast path).
+CSV rows exactly (Clinger's fast path, and :func:`_long_quotient` for 16 to 18 digits).
 """
 
 from __future__ import annotations
@@ -361,6 +361,40 @@ def table_rows(table, kinds, labels, label_len, buf, ends, python):
 
 
 @inline_kernel
+def _long_quotient(m, k):
+    """The double nearest ``m / 10**k`` (ties to even) for an integer ``2**53 <= m < 10**18``
+    and ``1 <= k <= 22`` (16 to 18 significant digits, e.g. Python's 17-digit ``repr``), or
+    NaN where this cannot decide (Python's ``float`` reads that cell).
+
+    ``q = fl(fl(m) / 10**k)`` is within 1.01 ulp of the exact quotient ``x``, so the answer is
+    ``q`` or a neighbour: ``t = (m - q 10**k) / (10**k ulp(q))`` (the exact remainder: ``q
+    10**k`` by Dekker's two-product, ``m = fl(m) + (m - fl(m))`` exactly, the difference
+    ``fl(m) - hi`` exact by Sterbenz) is ``(x - q) / ulp(q)`` up to an absolute 1e-15, and
+    ``q +- ulp`` is nearer than ``q`` when ``|t| > 1/2``. Undecided (NaN): ``|t|`` within 1e-6
+    of 1/2 (a tie or near one), ``q`` a power of two (the ulp below it is half the one
+    above)."""
+    p = _POW10[k]
+    mh = float(m)
+    ml = float(m - np.int64(mh))  # exact: |m - fl(m)| <= 64
+    q = mh / p
+    hi, lo = _two_product(q, p)
+    r = ((mh - hi) - lo) + ml
+    f, e = math.frexp(q)
+    if f == 0.5:
+        return math.nan
+    ulp = math.ldexp(1.0, e - 53)
+    t = r / (p * ulp)
+    a = abs(t)
+    if abs(a - 0.5) < 1e-6 or not a < 1.5:
+        return math.nan
+    if t > 0.5:
+        return q + ulp
+    if t < -0.5:
+        return q - ulp
+    return q
+
+
+@inline_kernel
 def _is_digit(c):
     return 48 <= c <= 57
 
@@ -373,9 +407,10 @@ def parse_table(data, n_fields, wanted, status_col, status_labels, status_len, o
     ``values[i, k]`` the number in field ``wanted[k]`` of row i; ``codes[i]`` the index in
     ``status_labels`` of field ``status_col`` (when >= 0; a row whose status is not
     ``ok_code`` gets NaN values and its cells are not read). A number is
-    ``[+-]digits[.digits][(e|E)[+-]digits]``, read exactly (Clinger's fast path: at most 18
-    significant digits and a value ``m * 10**e`` with ``m < 2**53`` and ``|e| <= 22``);
-    one outside that fast path is NaN with ``hard[i, k]`` set (Python reads it). Returns
+    ``[+-]digits[.digits][(e|E)[+-]digits]``, read exactly (at most 18 significant digits,
+    ``m * 10**e`` with ``|e| <= 22``: Clinger's fast path for ``m < 2**53``, else for
+    ``e < 0`` :func:`_long_quotient`); any other number (or one :func:`_long_quotient`
+    cannot decide) is NaN with ``hard[i, k]`` set (Python reads it). Returns
     the row count, or ``-(line + 1)`` for the first data line (0-based) with anything else
     (an empty or odd cell, a quote, a blank line, another field count, an unknown status):
     the caller's row reader then gives its exact message."""
@@ -489,13 +524,19 @@ def parse_table(data, n_fields, wanted, status_col, status_labels, status_len, o
                         return -(n + 1)
                     if m == 0 and not dropped:
                         v = 0.0
-                    elif dropped or m >= 9007199254740992 or scale > 22 or scale < -22:
+                    elif dropped or scale > 22 or scale < -22:
                         v = math.nan
-                        hard[n, k] = True
-                    elif scale >= 0:
-                        v = float(m) * _POW10[scale]
+                    elif m < 9007199254740992:
+                        if scale >= 0:
+                            v = float(m) * _POW10[scale]
+                        else:
+                            v = float(m) / _POW10[-scale]
+                    elif scale < 0:
+                        v = _long_quotient(m, -scale)
                     else:
-                        v = float(m) / _POW10[-scale]
+                        v = math.nan
+                    if v != v:
+                        hard[n, k] = True
                     values[n, k] = -v if neg else v
             f += 1
             if b >= stop:

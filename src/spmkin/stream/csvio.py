@@ -4,8 +4,11 @@ any table of many rows; :mod:`spmkin.stream._compiled` holds the kernels).
 
 Reading: a number is ``[+-]digits[.digits][(e|E)[+-]digits]`` (a subset of what Python's
 ``float`` reads, and the same double: Clinger's exact fast path, ``m * 10**e`` with
-``m < 2**53`` and ``|e| <= 22``, one correctly rounded operation; any other number, e.g. more
-than 15 significant digits, is read by ``float``). Anything else in a row (an empty or odd
+``m < 2**53`` and ``|e| <= 22``, one correctly rounded operation; 16 to 18 significant digits
+with ``-22 <= e < 0``, e.g. Python's 17-digit ``repr``, by an exact remainder test, see
+``_compiled._long_quotient``; any other number, e.g. more than 18 significant digits, is read
+by ``float``: a file of 17-digit cells was read 3x slower when each went through ``float``).
+Anything else in a row (an empty or odd
 cell, another field count, an unknown status) stops the read at that row, so that the caller
 can give the row reader's exact message.
 
