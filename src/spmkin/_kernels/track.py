@@ -94,7 +94,12 @@ N_INFO = 7
 FL_LOCAL, FL_GLOBAL, FL_STARTED, FL_REACQUIRED, FL_REACH, FL_BEYOND = 1, 2, 4, 8, 16, 32
 # the state kept between calls: prev (9), then
 S_HAVE, S_TRUSTED, S_LOST, S_STARTED, S_LOCAL = 9, 10, 11, 12, 13
-N_STATE = 14
+# the joint model at prev, kept when the local path set prev (its last evaluation was there):
+# a flag, the joint angles (9) and their derivatives (9, 3)
+S_MODEL = 14
+S_ANGLES = 15
+S_D = S_ANGLES + 9
+N_STATE = S_D + 27
 # the tracker's configuration
 CF_MAX_STEP, CF_HAS_LIMITS, CF_LIMITS = 0, 1, 2
 CF_SEPARATION = CF_LIMITS + 36
@@ -123,14 +128,56 @@ def plan_arrays(pi, pf):
 
 
 @kernel
-def local_fit(u, m, um, vp, link, wm, prev, idx, z, sig, max_iter, lw):
+def model_information(idx, z, sig, angles, D, H, g):
+    """The chi-square, information H and gradient g of the readings z from the joint model
+    (angles, D) of a rotation: the sums of :func:`~.local_fit.information`, term for term
+    (the same doubles), without recomputing the model."""
+    for i in range(3):
+        g[i] = 0.0
+        for j in range(3):
+            H[i, j] = 0.0
+    chi2 = 0.0
+    for q in range(idx.shape[0]):
+        k = idx[q]
+        w = 1.0 / sig[q]
+        r = wrap(angles[k] - z[q]) * w
+        chi2 += r * r
+        a0 = D[k, 0] * w
+        a1 = D[k, 1] * w
+        a2 = D[k, 2] * w
+        g[0] += a0 * r
+        g[1] += a1 * r
+        g[2] += a2 * r
+        H[0, 0] += a0 * a0
+        H[0, 1] += a0 * a1
+        H[0, 2] += a0 * a2
+        H[1, 1] += a1 * a1
+        H[1, 2] += a1 * a2
+        H[2, 2] += a2 * a2
+    H[1, 0] = H[0, 1]
+    H[2, 0] = H[0, 2]
+    H[2, 1] = H[1, 2]
+    return chi2
+
+
+@kernel
+def local_fit(u, m, um, vp, link, wm, prev, idx, z, sig, max_iter, lw, state):
     """Gauss-Newton from prev without a trust region; (status, chi2, iterations). The fit is
-    in lw's R1[0], its information in H and the joint derivatives in D."""
+    in lw's R1[0], its information in H and the joint derivatives in D. The joint model at
+    prev comes from ``state`` when kept there (the previous sample's last evaluation)."""
     angles, D, scratch, H, g, Hinv, R1, Rt = lw
     R1[0] = prev
-    st, chi2 = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
-    if st != OK:
-        return st, math.inf, 0
+    if state[S_MODEL] != 0.0:
+        for i in range(9):
+            angles[i] = state[S_ANGLES + i]
+            for j in range(3):
+                D[i, j] = state[S_D + 3 * i + j]
+        chi2 = model_information(idx, z, sig, angles, D, H, g)
+    else:
+        st, chi2 = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H,
+                               g)
+        if st != OK:
+            return st, math.inf, 0
     for it in range(1, max_iter + 1):
         if not invert_spd(H, Hinv):
             return UNOBSERVABLE, chi2, it
@@ -310,7 +357,7 @@ def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out,
         # ---- 1. the local path
         if local_allowed and have and state[S_LOCAL] != 0.0:
             stl, chi2, iters = local_fit(u, m, um, vp, link, wm2, prev, idx, zn, sig, max_iter,
-                                         lw)
+                                         lw, state)
             Rl = lw[6][0]
             if stl == OK and chi2 <= par[P_EARLY_CHI2]:
                 step = geodesic(prev, Rl)
@@ -409,6 +456,15 @@ def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out,
             state[S_HAVE] = 1.0
             state[S_STARTED] = 1.0
             state[S_LOST] = 0.0
+            state[S_MODEL] = 0.0
+        if flags & FL_LOCAL:  # prev is the local fit, whose joint model lw holds
+            state[S_MODEL] = 1.0
+            angles = lw[0]
+            D = lw[1]
+            for i in range(9):
+                state[S_ANGLES + i] = angles[i]
+                for j in range(3):
+                    state[S_D + 3 * i + j] = D[i, j]
     for i in range(3):
         for j in range(3):
             state[3 * i + j] = prev[i, j]
