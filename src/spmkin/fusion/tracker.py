@@ -743,7 +743,10 @@ class Tracker:
         if self._limited:
             mark_out_of_limits(self.design, R, status)
         dropped = info[:, T.O_DROPPED].astype(np.int64)
-        names = np.array([None if d < 0 else self.sensors[d] for d in dropped], dtype=object)
+        names = np.full(n, None, dtype=object)
+        some = dropped >= 0
+        if some.any():
+            names[some] = np.array(self.sensors, dtype=object)[dropped[some]]
         est = estimate_from_kernel(self.plan, R, cov, aux, status, (n,))
         return TrackResult(R, cov, aux[:, G.A_CHI2].copy(), status, names, self.sensors, est,
                            info[:, T.O_FULL].copy(), info[:, T.O_INHERITED] > 0,

@@ -55,6 +55,8 @@ _NO_START = int(Status.NO_START)
 #: no usable fit (another failure of the tracker is reported ``unreachable``).
 NO_ORIENTATION = (UNREACHABLE, int(Status.UNOBSERVABLE), int(Status.NOT_CONVERGED), _NO_START,
                   int(Status.AMBIGUOUS), int(Status.LOST))
+_NO_ORIENTATION = np.zeros(128, dtype=bool)  # by status code (non-negative int8)
+_NO_ORIENTATION[list(NO_ORIENTATION)] = True
 #: Samples per compiled call: below the library's parallel thresholds (1024 for maximum
 #: likelihood, 512 for the forward kinematics), so no thread pool is ever started (its start
 #: and a parallel kernel's first load stall a real-time stream for up to seconds).
@@ -206,7 +208,7 @@ class StreamSolver:
         error = [""] * n
         code = res.status
         bad = np.flatnonzero(code != Status.OK)
-        reasons = res.reason
+        reasons = res.reason if bad.size else ()
         for i in bad:
             c = int(code[i])
             if c == Status.GLITCH:
@@ -258,7 +260,7 @@ class StreamSolver:
         for i in near:
             status[i] = NEAR_SINGULAR
             error[i] = self._near_error(sigma[i])
-        none = np.isin(status, NO_ORIENTATION)
+        none = _NO_ORIENTATION[status]
         if none.any():
             R[none] = np.nan
             sigma[none] = np.nan
