@@ -72,12 +72,13 @@ from .global_search import (
     make_workspace,
     solve_sample,
 )
-from .jit import kernel
+from .inverse import entries, is_rotation
+from .jit import inline_kernel, kernel
 from .local_fit import actuated_gain, geodesic, information, invert_spd, rotate_by
 from .params import unpack
 from .redundant import RED_OK, redundant_sample
 from .sensitivity import joint_model
-from .vec3 import wrap
+from .vec3 import cross, dot, rotate9, signed_angle, wrap
 
 #: A local step is final once it is below this (rad): what remains is ~1e-3 of it.
 LOCAL_TOL = 1e-6
@@ -127,11 +128,19 @@ def plan_arrays(pi, pf):
 
 
 
+@inline_kernel
+def _residual(d):
+    """wrap(d) (an angle in (-pi, pi]); d itself when already there (wrap's atan2(sin, cos)
+    gives it back within an ulp), so that a residual costs no libm call."""
+    if -math.pi < d <= math.pi:
+        return d
+    return wrap(d)
+
+
 @kernel
 def model_information(idx, z, sig, angles, D, H, g):
     """The chi-square, information H and gradient g of the readings z from the joint model
-    (angles, D) of a rotation: the sums of :func:`~.local_fit.information`, term for term
-    (the same doubles), without recomputing the model."""
+    (angles, D) of a rotation: the sums of :func:`~.local_fit.information`, term for term."""
     for i in range(3):
         g[i] = 0.0
         for j in range(3):
@@ -140,7 +149,7 @@ def model_information(idx, z, sig, angles, D, H, g):
     for q in range(idx.shape[0]):
         k = idx[q]
         w = 1.0 / sig[q]
-        r = wrap(angles[k] - z[q]) * w
+        r = _residual(angles[k] - z[q]) * w
         chi2 += r * r
         a0 = D[k, 0] * w
         a1 = D[k, 1] * w
@@ -161,7 +170,59 @@ def model_information(idx, z, sig, angles, D, H, g):
 
 
 @kernel
-def local_fit(u, m, um, vp, link, wm, prev, idx, z, sig, max_iter, lw, state):
+def sensed_model(R, u, m, um, vp, link, wm, need, angles, D):
+    """The joint model of :func:`~.sensitivity.joint_model` at R (1, 3, 3) for the local fit:
+    every theta1 and D row (the inverse kinematics of
+    :func:`~.inverse.ik_sample`, its rotation check included), but a passive angle only where
+    ``need`` (9,) asks for it (NaN elsewhere), and w_K from the algebraic cosine and sine of
+    theta1 (no cos/sin call): the same numbers within an ulp, a third of the libm calls.
+    Returns OK or UNREACHABLE (any failure of the inverse kinematics, as ``information``)."""
+    r = entries(R, 0)
+    if not is_rotation(r, 1e-6):
+        return UNREACHABLE
+    for k in range(3):
+        ca1 = link[k, 0]
+        sa1 = link[k, 1]
+        ca2 = link[k, 2]
+        v0, v1, v2 = rotate9(r, vp, k)
+        a = sa1 * dot(m[k, 0], m[k, 1], m[k, 2], v0, v1, v2)
+        b = sa1 * dot(um[k, 0], um[k, 1], um[k, 2], v0, v1, v2)
+        c = ca2 - ca1 * dot(u[k, 0], u[k, 1], u[k, 2], v0, v1, v2)
+        rho = math.sqrt(a * a + b * b)
+        if rho < 1e-14 or abs(c) / rho > 1.0 + 1e-12:
+            return UNREACHABLE
+        cd = min(1.0, max(-1.0, c / rho))
+        sd = -wm[0, k] * math.sqrt(max(0.0, 1.0 - cd * cd))
+        ct = (a * cd - b * sd) / rho
+        st = (b * cd + a * sd) / rho
+        angles[k] = math.atan2(st, ct)
+        w0 = ca1 * u[k, 0] + sa1 * (ct * m[k, 0] + st * um[k, 0])
+        w1 = ca1 * u[k, 1] + sa1 * (ct * m[k, 1] + st * um[k, 1])
+        w2 = ca1 * u[k, 2] + sa1 * (ct * m[k, 2] + st * um[k, 2])
+        wv0, wv1, wv2 = cross(w0, w1, w2, v0, v1, v2)
+        angles[3 + k] = math.nan
+        angles[6 + k] = math.nan
+        if need[3 + k]:
+            uw0, uw1, uw2 = cross(u[k, 0], u[k, 1], u[k, 2], w0, w1, w2)
+            angles[3 + k] = signed_angle(uw0, uw1, uw2, wv0, wv1, wv2, w0, w1, w2)
+        if need[6 + k]:
+            n0, n1, n2 = rotate9(r, vp, (k + 1) % 3)
+            vv0, vv1, vv2 = cross(v0, v1, v2, n0, n1, n2)
+            angles[6 + k] = signed_angle(wv0, wv1, wv2, vv0, vv1, vv2, v0, v1, v2)
+        bx = cross(v0, v1, v2, u[k, 0], u[k, 1], u[k, 2])
+        cx = cross(u[k, 0], u[k, 1], u[k, 2], w0, w1, w2)
+        det = dot(cx[0], cx[1], cx[2], v0, v1, v2)
+        D[k, 0] = wv0 / det
+        D[k, 1] = wv1 / det
+        D[k, 2] = wv2 / det
+        for i in range(3):
+            D[3 + k, i] = bx[i] / det
+            D[6 + k, i] = cx[i] / det
+    return OK
+
+
+@kernel
+def local_fit(u, m, um, vp, link, wm, prev, idx, z, sig, need, max_iter, lw, state):
     """Gauss-Newton from prev without a trust region; (status, chi2, iterations). The fit is
     in lw's R1[0], its information in H and the joint derivatives in D. The joint model at
     prev comes from ``state`` when kept there (the previous sample's last evaluation)."""
@@ -172,12 +233,9 @@ def local_fit(u, m, um, vp, link, wm, prev, idx, z, sig, max_iter, lw, state):
             angles[i] = state[S_ANGLES + i]
             for j in range(3):
                 D[i, j] = state[S_D + 3 * i + j]
-        chi2 = model_information(idx, z, sig, angles, D, H, g)
-    else:
-        st, chi2 = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H,
-                               g)
-        if st != OK:
-            return st, math.inf, 0
+    elif sensed_model(R1, u, m, um, vp, link, wm, need, angles, D) != OK:
+        return UNREACHABLE, math.inf, 0
+    chi2 = model_information(idx, z, sig, angles, D, H, g)
     for it in range(1, max_iter + 1):
         if not invert_spd(H, Hinv):
             return UNOBSERVABLE, chi2, it
@@ -189,9 +247,10 @@ def local_fit(u, m, um, vp, link, wm, prev, idx, z, sig, max_iter, lw, state):
             return NOT_CONVERGED, chi2, it
         Rt[0] = R1[0]
         rotate_by(d0, d1, d2, Rt[0], R1[0])
-        st, chi2_new = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D,
-                                    scratch, H, g)
-        if st != OK or not chi2_new <= chi2 * (1.0 + 1e-9) + 1e-12:
+        if sensed_model(R1, u, m, um, vp, link, wm, need, angles, D) != OK:
+            return NOT_CONVERGED, chi2, it
+        chi2_new = model_information(idx, z, sig, angles, D, H, g)
+        if not chi2_new <= chi2 * (1.0 + 1e-9) + 1e-12:
             return NOT_CONVERGED, chi2, it
         chi2 = chi2_new
         if step < LOCAL_TOL:
@@ -328,6 +387,9 @@ def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out,
         for j in range(3):
             prev[i, j] = state[3 * i + j]
     local_allowed = dof >= 1 and has_act and leads.shape[0] > 0
+    need = np.zeros(9, np.bool_)  # the joints read (the local fit's model computes only them)
+    for q in range(n_sens):
+        need[idx[q]] = True
     three = dof == 0 and has_act
     ws = make_workspace()  # the global search's scratch (allocated once per call)
     fw = fk_scratch()
@@ -356,8 +418,8 @@ def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out,
         done = False
         # ---- 1. the local path
         if local_allowed and have and state[S_LOCAL] != 0.0:
-            stl, chi2, iters = local_fit(u, m, um, vp, link, wm2, prev, idx, zn, sig, max_iter,
-                                         lw, state)
+            stl, chi2, iters = local_fit(u, m, um, vp, link, wm2, prev, idx, zn, sig, need,
+                                         max_iter, lw, state)
             Rl = lw[6][0]
             if stl == OK and chi2 <= par[P_EARLY_CHI2]:
                 step = geodesic(prev, Rl)
