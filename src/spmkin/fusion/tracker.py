@@ -533,6 +533,9 @@ class Tracker:
         self._P: np.ndarray = design.kernel_params.packed
         self._fast: bool = not self.plan.mapped
         self._state: np.ndarray = np.zeros(T.N_STATE)
+        # update()'s outputs, filled by each call (what it returns is copied out)
+        self._out1 = (np.empty((1, 3, 3)), np.empty((1, 3, 3)), np.empty((1, G.N_AUX)),
+                      np.empty((1, T.N_INFO)))
         self.reset(initial)
 
     @property
@@ -707,25 +710,22 @@ class Tracker:
         """
         if self._fast and len(readings) == len(self.sensors):
             try:  # the real-time case: exactly our sensors, plain finite floats
-                z = np.array([[readings[s] for s in self.sensors]])
-            except (KeyError, TypeError, ValueError):
-                z = None
-            if z is not None and z.dtype == np.float64 and np.isfinite(z).all() and all(
-                    type(readings[s]) is float for s in self.sensors):
-                return self._one(z)
+                values = [readings[s] for s in self.sensors]
+            except (KeyError, TypeError):
+                values = None
+            if values is not None and all(type(v) is float and math.isfinite(v)
+                                          for v in values):
+                return self._one(np.array([values]))
         return self._track(self._matrix(readings, batch=False))[0]
 
     def _one(self, z: np.ndarray) -> TrackStep:
-        R = np.empty((1, 3, 3))
-        cov = np.empty((1, 3, 3))
-        aux = np.empty((1, G.N_AUX))
-        info = np.empty((1, T.N_INFO))
+        R, cov, aux, info = self._out1
         T.track_run(self._P, self._pi, self._pf, self._sub_pi, self._sub_pf, self._cfg, z,
                     self._state, R, cov, aux, info)
-        code = int(info[0, T.O_STATUS])
-        if code != 0 or self._limited:
-            return self._result(z, R, cov, aux, info)[0]
-        return TrackStep(R[0], cov[0], float(aux[0, G.A_CHI2]), Status.OK, None, "")
+        if info[0, T.O_STATUS] != 0.0 or self._limited:
+            return self._result(z, R.copy(), cov.copy(), aux.copy(), info.copy())[0]
+        return TrackStep(R[0].copy(), cov[0].copy(), float(aux[0, G.A_CHI2]), Status.OK,
+                         None, "")
 
     def _track(self, z: np.ndarray) -> TrackResult:
         n = z.shape[0]
