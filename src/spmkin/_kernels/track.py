@@ -129,6 +129,15 @@ def plan_arrays(pi, pf):
 
 
 @inline_kernel
+def _copy3(src, dst):
+    """dst[:, :] = src for (3, 3) arrays, element by element (a slice assignment would
+    compile numba's shape-mismatch error formatter)."""
+    for i in range(3):
+        for j in range(3):
+            dst[i, j] = src[i, j]
+
+
+@inline_kernel
 def _residual(d):
     """wrap(d) (an angle in (-pi, pi]); d itself when already there (wrap's atan2(sin, cos)
     gives it back within an ulp), so that a residual costs no libm call."""
@@ -227,7 +236,7 @@ def local_fit(u, m, um, vp, link, wm, prev, idx, z, sig, need, max_iter, lw, sta
     in lw's R1[0], its information in H and the joint derivatives in D. The joint model at
     prev comes from ``state`` when kept there (the previous sample's last evaluation)."""
     angles, D, scratch, H, g, Hinv, R1, Rt = lw
-    R1[0] = prev
+    _copy3(prev, R1[0])
     if state[S_MODEL] != 0.0:
         for i in range(9):
             angles[i] = state[S_ANGLES + i]
@@ -245,7 +254,7 @@ def local_fit(u, m, um, vp, link, wm, prev, idx, z, sig, need, max_iter, lw, sta
         step = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         if not step <= LOCAL_MAX_STEP:
             return NOT_CONVERGED, chi2, it
-        Rt[0] = R1[0]
+        _copy3(R1[0], Rt[0])
         rotate_by(d0, d1, d2, Rt[0], R1[0])
         if sensed_model(R1, u, m, um, vp, link, wm, need, angles, D) != OK:
             return NOT_CONVERGED, chi2, it
@@ -263,7 +272,7 @@ def newton_step(u, m, um, vp, link, wm, prev, idx, z, sig, lw):
     """The length of the first Gauss-Newton step from prev (rad; inf where it is not
     defined)."""
     angles, D, scratch, H, g, Hinv, R1, Rt = lw
-    R1[0] = prev
+    _copy3(prev, R1[0])
     st, _chi2 = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
     if st != OK or not invert_spd(H, Hinv):
         return math.inf
@@ -338,7 +347,7 @@ def working_modes(u, m, um, vp, link, wm, pairs, frames, z, act, cfg, fw, lw, ke
     for k in range(MAX_MODES):
         if not fvalid[0, k]:
             continue
-        R1[0] = fR[0, k]
+        _copy3(fR[0, k], R1[0])
         st, _det = joint_model(R1, u, m, um, vp, link, wm, angles, D, scratch)
         if st != OK:
             continue
@@ -347,7 +356,7 @@ def working_modes(u, m, um, vp, link, wm, pairs, frames, z, act, cfg, fw, lw, ke
             if not abs(wrap(angles[i] - theta1[0, i])) <= WORKING_MODE_TOL:
                 same = False
         if same and inside_limits(angles, cfg):
-            keep[count] = fR[0, k]
+            _copy3(fR[0, k], keep[count])
             count += 1
     return count
 
@@ -433,7 +442,7 @@ def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out,
                             done = True
                             st = OK
                             flags |= FL_LOCAL
-                            R[:, :] = Rl
+                            _copy3(Rl, R)
                             for i in range(N_AUX):
                                 aux[i] = math.nan
                             aux[A_CHI2] = chi2
@@ -487,9 +496,10 @@ def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out,
                             best_j = j
                             best_ok = stj == OK
                             if best_ok:
-                                Rbest[:, :] = Rj
-                                covbest[:, :] = covj
-                                auxbest[:] = auxj
+                                _copy3(Rj, Rbest)
+                                _copy3(covj, covbest)
+                                for i in range(N_AUX):
+                                    auxbest[i] = auxj[i]
                 mask = 0
                 n_close = 0
                 for j in range(n_sens):
@@ -498,9 +508,10 @@ def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out,
                         n_close += 1
                 if best_j >= 0 and best_ok and n_close == 1:
                     row[O_DROPPED] = best_j
-                    R[:, :] = Rbest
-                    cov[:, :] = covbest
-                    aux[:] = auxbest
+                    _copy3(Rbest, R)
+                    _copy3(covbest, cov)
+                    for i in range(N_AUX):
+                        aux[i] = auxbest[i]
                     st = GLITCH
                 aux[A_REPAIRS] = mask
             if three:
@@ -514,7 +525,7 @@ def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out,
         row[O_FLAGS] = flags
         state[S_LOCAL] = 1.0 if st == OK else 0.0
         if (st == OK or st == GLITCH or st == NEAR_SINGULAR) and math.isfinite(R[0, 0]):
-            prev[:, :] = R
+            _copy3(R, prev)
             state[S_HAVE] = 1.0
             state[S_STARTED] = 1.0
             state[S_LOST] = 0.0
