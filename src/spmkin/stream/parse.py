@@ -297,18 +297,19 @@ class LineParser:
         line too long: the parsed batch (lines out of range or non-finite individually
         through :meth:`parse_line`); otherwise None."""
         n = len(lines)
-        commas = self.n_fields - 1
-        if list(map(bytes.count, lines, repeat(b","))).count(commas) != n or \
-                max(map(len, lines)) > MAX_LINE_BYTES:
+        if max(map(len, lines)) > MAX_LINE_BYTES:
             return None
         wanted = ([self.t_col] if self.t_col is not None else []) + self.cols
-        # the compiled reader (plain numbers, read exactly as float() reads them); a batch
-        # with anything else is read cell by cell by float() below
+        # the compiled reader (plain numbers, read exactly as float() reads them; it checks
+        # the field count of every row too); a batch with anything else is read cell by
+        # cell by float() below, once every line has the right number of fields
         got = parse_table(b"\n".join(lines), self.n_fields, wanted)
         if got.stop is None and len(got.values) == n:
             values = got.values[:, len(wanted) - self.m:]
             t = got.values[:, 0] if self.t_col is not None else np.full(n, math.nan)
         else:
+            if list(map(bytes.count, lines, repeat(b","))).count(self.n_fields - 1) != n:
+                return None
             joined = b",".join(lines)
             if b"_" in joined:  # float() reads 1_0 as 10: the line-by-line path refuses it
                 return None
