@@ -103,7 +103,14 @@ def _write_number(x, buf, pos, digits):
     a = abs(x)
     if not (1e-28 <= a < 1e15):
         return -1
-    e = int(math.floor(math.log10(a)))
+    # floor(log10(a)) from the binary exponent (at most one too low), then one comparison
+    # with a power of ten (inexact below 1: the loop below is the exact judge either way)
+    e = int(math.floor((math.frexp(a)[1] - 1) * 0.30102999566398120))
+    if e >= -1:
+        if a >= _POW10[e + 1]:
+            e += 1
+    elif e >= -23 and a * _POW10[-e - 1] >= 1.0:
+        e += 1
     m = np.int64(0)
     for _ in range(3):  # log10 may be one off near a power of ten
         k = 15 - e
