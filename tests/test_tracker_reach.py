@@ -215,3 +215,52 @@ def test_a_chi_square_jump_leaves_the_local_path():
     res = Tracker(d, S4, SIG, initial=R[0]).run(z)
     assert not res.local[10] and res.status[10] == Status.INCONSISTENT
     assert res.ok[11:].all() and not res.local[11] and res.local[12:].all()
+
+
+@pytest.mark.parametrize("name", ["haptic", "orbita3d", "agile_eye"])
+def test_the_local_fits_joint_model_is_the_estimators_within_rounding(name):
+    # the local path's own model (_kernels.track.sensed_model: the joints read only, no
+    # cos/sin of theta1) against the one of the global search (sensitivity.joint_model)
+    from spmkin._kernels import track as T
+    from spmkin._kernels.params import unpack
+    from spmkin._kernels.sensitivity import joint_model
+
+    design = spmkin.Design.preset(name)
+    u, m, um, vp, link, wm, _pairs, _frames = unpack(design.kernel_params.packed)
+    wm2 = wm.reshape(1, 3).copy()
+    rng = np.random.default_rng(5)
+    R = np.concatenate([sample_workspace(design, 300, seed=4)[0],
+                        spmkin.rotation_from_rotvec(rng.normal(scale=1.5, size=(300, 3)))])
+    need = np.zeros(9, np.bool_)
+    need[[0, 1, 2, 6, 4]] = True  # theta1A-C, theta3A and theta2B
+    a1, D1, a2, D2 = np.empty(9), np.empty((9, 3)), np.empty(9), np.empty((9, 3))
+    codes = []
+    for r in R:
+        st1, _det = joint_model(r[None].copy(), u, m, um, vp, link, wm2, a1, D1,
+                                np.empty((3, 3)))
+        st2 = T.sensed_model(r[None].copy(), u, m, um, vp, link, wm2, need, a2, D2)
+        codes.append(st1)
+        assert (st1 == Status.OK) == (st2 == Status.OK)
+        if st1 == Status.OK:
+            assert np.allclose(a2[need], a1[need], rtol=0, atol=1e-13)
+            assert np.isnan(a2[~need]).all()
+            assert np.allclose(D2, D1, rtol=1e-11, atol=1e-12)
+    assert codes.count(Status.OK) >= 300
+    if name != "agile_eye":  # it reaches every orientation; the others fail some of R too
+        assert codes.count(Status.OK) < len(R)
+
+
+def test_the_local_fits_residual_skips_the_wrap_only_inside_minus_pi_pi():
+    from spmkin._kernels import track as T
+
+    idx = np.array([0, 1, 2, 6])
+    sig = np.full(4, 1e-3)
+    angles = np.array([3.0, -3.1, 0.2, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
+    D = np.random.default_rng(2).normal(size=(9, 3))
+    H, g = np.empty((3, 3)), np.empty(3)
+    z = np.array([-3.0, 3.1, 0.2 + 2 * np.pi, 1.0 - 1e-4])  # three differences beyond pi
+    chi2 = T.model_information(idx, z, sig, angles, D, H, g)
+    r = np.angle(np.exp(1j * (angles[idx] - z))) / sig
+    assert np.isclose(chi2, r @ r, rtol=1e-12)
+    a = D[idx] / sig[:, None]
+    assert np.allclose(H, a.T @ a, rtol=1e-12) and np.allclose(g, a.T @ r, rtol=1e-9)
