@@ -2,7 +2,7 @@
 the fit or the conditioning asks for it, the reach of a step, and the start-up rule
 (the mathematics and the rules: :mod:`spmkin.fusion.tracker`).
 
-Per sample (:func:`track_sample`), with m sensors and ``prev`` the previous estimate:
+Per sample (:func:`track_run`), with m sensors and ``prev`` the previous estimate:
 
 1. **Local path** (m >= 4, the previous sample ok): Gauss-Newton on SO(3) from ``prev``
    (no trust region: a step over ``LOCAL_MAX_STEP`` or one that raises the chi-square leaves
@@ -25,6 +25,28 @@ Per sample (:func:`track_sample`), with m sensors and ``prev`` the previous esti
    with no orientation; none gives UNREACHABLE. A tracker that had started and lost the
    pose (or whose modes merged) is not re-acquired by it: LOST (or NEAR_SINGULAR,
    inherited) until ``reset`` or ``home``.
+
+The local path's own joint model (:func:`sensed_model`): the inverse kinematics of every
+theta1 and of the passive joints read only, w_K from theta1's algebraic cosine and sine, a
+residual already in (-pi, pi] not wrapped by atan2(sin, cos): 10 libm calls an evaluation
+instead of 33, the same numbers within rounding (R 8e-15, covariance 4e-21 rad^2 on 10,000 to
+20,000 samples of haptic, orbita3d and agile_eye, four and five sensors, smooth and random;
+statuses and path flags identical). The model at ``prev`` is kept in the state when the
+local path set ``prev``, so a sample's first evaluation reuses it (2.4 evaluations a sample
+on a smooth motion instead of 3.4).
+
+Speed (issue 20; CPU time, best of 5, 2-core znver3 shared, load 3-6; haptic, theta1A-C and
+theta3A, 0.04 deg noise): ``Tracker.run`` on the bench's smooth 1 kHz motion
+(``bench.tracker_motion``) 1.41-1.48e5 -> 2.31-2.33e5 samples/s, on random workspace poses
+(every sample re-acquired globally) 8.7e4 -> 9.2e4/s; ``Tracker.update`` median 23.6 ->
+15.6-16.0 us; agile_eye smooth 1.9e5 -> 4.0e5/s. On the smooth motion 93.3 % of the samples
+take the local path (about 2.1 us each); the other 6.7 % fail the estimator's own early-exit
+gates (5.8 % the actuated gain, gain3 sigma / condition 0.005-0.0065 against 0.005; 1 % a
+chi-square above its 99 % quantile) and take the global search (about 35 us each): over half
+the time. orbita3d with theta3A never takes the local path (its theta3A closed form has
+condition 0 there), 2.2e4/s. Cold start (empty numba cache, ``Tracker.run``, one process,
+load 6-7): 151 s before, 171 s after (``sensed_model`` and ``model_information`` compile in
+about 2 s quiet; the rest is the global search's).
 """
 
 from __future__ import annotations

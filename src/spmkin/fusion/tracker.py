@@ -534,8 +534,9 @@ class Tracker:
         self._fast: bool = not self.plan.mapped
         self._state: np.ndarray = np.zeros(T.N_STATE)
         # update()'s outputs, filled by each call (what it returns is copied out)
-        self._out1 = (np.empty((1, 3, 3)), np.empty((1, 3, 3)), np.empty((1, G.N_AUX)),
-                      np.empty((1, T.N_INFO)))
+        self._out1: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] = (
+            np.empty((1, 3, 3)), np.empty((1, 3, 3)), np.empty((1, G.N_AUX)),
+            np.empty((1, T.N_INFO)))
         self.reset(initial)
 
     @property
