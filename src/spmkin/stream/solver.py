@@ -57,10 +57,14 @@ NO_ORIENTATION = (UNREACHABLE, int(Status.UNOBSERVABLE), int(Status.NOT_CONVERGE
                   int(Status.AMBIGUOUS), int(Status.LOST))
 _NO_ORIENTATION = np.zeros(128, dtype=bool)  # by status code (non-negative int8)
 _NO_ORIENTATION[list(NO_ORIENTATION)] = True
-#: Samples per compiled call: below the library's parallel thresholds (1024 for maximum
-#: likelihood, 512 for the forward kinematics), so no thread pool is ever started (its start
-#: and a parallel kernel's first load stall a real-time stream for up to seconds).
+#: Samples per compiled call for a design with joint limits: below the library's parallel
+#: threshold (512: the inverse kinematics that checks the limits of a batch's ok samples), so
+#: no thread pool is ever started (its start and a parallel kernel's first load stall a
+#: real-time stream for up to seconds).
 CHUNK = 500
+#: Samples per compiled call without joint limits: the tracker's calls are all serial at any
+#: size, so a whole batch in one call (the Python around a call, about 0.1 ms, amortised).
+CHUNK_UNLIMITED = 8192
 
 
 class Solved(NamedTuple):
@@ -152,6 +156,8 @@ class StreamSolver:
             any(s in self.sensors for s in PASSIVE)
         self.tracker = Tracker(design, self.sensors, self.sigma, initial=self.initial,
                                alpha=alpha)
+        limited = design.limits is not None and design.limits.any
+        self._chunk = CHUNK if limited else CHUNK_UNLIMITED
         self.unwrap = bool(unwrap)
         self.covariance = bool(covariance)
         self._yaw = YawUnwrapper(design.symmetry_axis) if self.unwrap else None
@@ -192,8 +198,9 @@ class StreamSolver:
         n = z.shape[0]
         if n == 0:
             return Solved(np.empty((0, 3, 3)), np.empty(0), np.empty(0, np.int8), [])
-        if n > CHUNK:
-            parts = [self.solve(readings_deg[i:i + CHUNK]) for i in range(0, n, CHUNK)]
+        chunk = self._chunk
+        if n > chunk:
+            parts = [self.solve(readings_deg[i:i + chunk]) for i in range(0, n, chunk)]
             return Solved(np.concatenate([p.R for p in parts]),
                           np.concatenate([p.sigma for p in parts]),
                           np.concatenate([p.status for p in parts]),
