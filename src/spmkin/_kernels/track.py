@@ -2,7 +2,7 @@
 the fit or the conditioning asks for it, the reach of a step, and the start-up rule
 (the mathematics and the rules: :mod:`spmkin.fusion.tracker`).
 
-Per sample (:func:`track_sample`), with m sensors and ``prev`` the previous estimate:
+Per sample (:func:`track_run`), with m sensors and ``prev`` the previous estimate:
 
 1. **Local path** (m >= 4, the previous sample ok): Gauss-Newton on SO(3) from ``prev``
    (no trust region: a step over ``LOCAL_MAX_STEP`` or one that raises the chi-square leaves
@@ -25,6 +25,28 @@ Per sample (:func:`track_sample`), with m sensors and ``prev`` the previous esti
    with no orientation; none gives UNREACHABLE. A tracker that had started and lost the
    pose (or whose modes merged) is not re-acquired by it: LOST (or NEAR_SINGULAR,
    inherited) until ``reset`` or ``home``.
+
+The local path's own joint model (:func:`sensed_model`): the inverse kinematics of every
+theta1 and of the passive joints read only, w_K from theta1's algebraic cosine and sine, a
+residual already in (-pi, pi] not wrapped by atan2(sin, cos): 10 libm calls an evaluation
+instead of 33, the same numbers within rounding (R 8e-15, covariance 4e-21 rad^2 on 10,000 to
+20,000 samples of haptic, orbita3d and agile_eye, four and five sensors, smooth and random;
+statuses and path flags identical). The model at ``prev`` is kept in the state when the
+local path set ``prev``, so a sample's first evaluation reuses it (2.4 evaluations a sample
+on a smooth motion instead of 3.4).
+
+Speed (issue 20; CPU time, best of 5, 2-core znver3 shared, load 3-6; haptic, theta1A-C and
+theta3A, 0.04 deg noise): ``Tracker.run`` on the bench's smooth 1 kHz motion
+(``bench.tracker_motion``) 1.41-1.48e5 -> 2.31-2.33e5 samples/s, on random workspace poses
+(every sample re-acquired globally) 8.7e4 -> 9.2e4/s; ``Tracker.update`` median 23.6 ->
+15.6-16.0 us; agile_eye smooth 1.9e5 -> 4.0e5/s. On the smooth motion 93.3 % of the samples
+take the local path (about 2.1 us each); the other 6.7 % fail the estimator's own early-exit
+gates (5.8 % the actuated gain, gain3 sigma / condition 0.005-0.0065 against 0.005; 1 % a
+chi-square above its 99 % quantile) and take the global search (about 35 us each): over half
+the time. orbita3d with theta3A never takes the local path (its theta3A closed form has
+condition 0 there), 2.2e4/s. Cold start (empty numba cache, ``Tracker.run``, one process,
+load 6-7): 151 s before, 171 s after (``sensed_model`` and ``model_information`` compile in
+about 2 s quiet; the rest is the global search's).
 """
 
 from __future__ import annotations
@@ -72,12 +94,13 @@ from .global_search import (
     make_workspace,
     solve_sample,
 )
-from .jit import kernel
+from .inverse import entries, is_rotation
+from .jit import inline_kernel, kernel
 from .local_fit import actuated_gain, geodesic, information, invert_spd, rotate_by
 from .params import unpack
 from .redundant import RED_OK, redundant_sample
 from .sensitivity import joint_model
-from .vec3 import wrap
+from .vec3 import cross, dot, rotate9, signed_angle, wrap
 
 #: A local step is final once it is below this (rad): what remains is ~1e-3 of it.
 LOCAL_TOL = 1e-6
@@ -94,7 +117,12 @@ N_INFO = 7
 FL_LOCAL, FL_GLOBAL, FL_STARTED, FL_REACQUIRED, FL_REACH, FL_BEYOND = 1, 2, 4, 8, 16, 32
 # the state kept between calls: prev (9), then
 S_HAVE, S_TRUSTED, S_LOST, S_STARTED, S_LOCAL = 9, 10, 11, 12, 13
-N_STATE = 14
+# the joint model at prev, kept when the local path set prev (its last evaluation was there):
+# a flag, the joint angles (9) and their derivatives (9, 3)
+S_MODEL = 14
+S_ANGLES = 15
+S_D = S_ANGLES + 9
+N_STATE = S_D + 27
 # the tracker's configuration
 CF_MAX_STEP, CF_HAS_LIMITS, CF_LIMITS = 0, 1, 2
 CF_SEPARATION = CF_LIMITS + 36
@@ -122,15 +150,123 @@ def plan_arrays(pi, pf):
 
 
 
+@inline_kernel
+def _copy3(src, dst):
+    """dst[:, :] = src for (3, 3) arrays, element by element (a slice assignment would
+    compile numba's shape-mismatch error formatter)."""
+    for i in range(3):
+        for j in range(3):
+            dst[i, j] = src[i, j]
+
+
+@inline_kernel
+def _residual(d):
+    """wrap(d) (an angle in (-pi, pi]); d itself when already there (wrap's atan2(sin, cos)
+    gives it back within an ulp), so that a residual costs no libm call."""
+    if -math.pi < d <= math.pi:
+        return d
+    return wrap(d)
+
+
 @kernel
-def local_fit(u, m, um, vp, link, wm, prev, idx, z, sig, max_iter, lw):
+def model_information(idx, z, sig, angles, D, H, g):
+    """The chi-square, information H and gradient g of the readings z from the joint model
+    (angles, D) of a rotation: the sums of :func:`~.local_fit.information`, term for term."""
+    for i in range(3):
+        g[i] = 0.0
+        for j in range(3):
+            H[i, j] = 0.0
+    chi2 = 0.0
+    for q in range(idx.shape[0]):
+        k = idx[q]
+        w = 1.0 / sig[q]
+        r = _residual(angles[k] - z[q]) * w
+        chi2 += r * r
+        a0 = D[k, 0] * w
+        a1 = D[k, 1] * w
+        a2 = D[k, 2] * w
+        g[0] += a0 * r
+        g[1] += a1 * r
+        g[2] += a2 * r
+        H[0, 0] += a0 * a0
+        H[0, 1] += a0 * a1
+        H[0, 2] += a0 * a2
+        H[1, 1] += a1 * a1
+        H[1, 2] += a1 * a2
+        H[2, 2] += a2 * a2
+    H[1, 0] = H[0, 1]
+    H[2, 0] = H[0, 2]
+    H[2, 1] = H[1, 2]
+    return chi2
+
+
+@kernel
+def sensed_model(R, u, m, um, vp, link, wm, need, angles, D):
+    """The joint model of :func:`~.sensitivity.joint_model` at R (1, 3, 3) for the local fit:
+    every theta1 and D row (the inverse kinematics of
+    :func:`~.inverse.ik_sample`, its rotation check included), but a passive angle only where
+    ``need`` (9,) asks for it (NaN elsewhere), and w_K from the algebraic cosine and sine of
+    theta1 (no cos/sin call): the same numbers within an ulp, a third of the libm calls.
+    Returns OK or UNREACHABLE (any failure of the inverse kinematics, as ``information``)."""
+    r = entries(R, 0)
+    if not is_rotation(r, 1e-6):
+        return UNREACHABLE
+    for k in range(3):
+        ca1 = link[k, 0]
+        sa1 = link[k, 1]
+        ca2 = link[k, 2]
+        v0, v1, v2 = rotate9(r, vp, k)
+        a = sa1 * dot(m[k, 0], m[k, 1], m[k, 2], v0, v1, v2)
+        b = sa1 * dot(um[k, 0], um[k, 1], um[k, 2], v0, v1, v2)
+        c = ca2 - ca1 * dot(u[k, 0], u[k, 1], u[k, 2], v0, v1, v2)
+        rho = math.sqrt(a * a + b * b)
+        if rho < 1e-14 or abs(c) / rho > 1.0 + 1e-12:
+            return UNREACHABLE
+        cd = min(1.0, max(-1.0, c / rho))
+        sd = -wm[0, k] * math.sqrt(max(0.0, 1.0 - cd * cd))
+        ct = (a * cd - b * sd) / rho
+        st = (b * cd + a * sd) / rho
+        angles[k] = math.atan2(st, ct)
+        w0 = ca1 * u[k, 0] + sa1 * (ct * m[k, 0] + st * um[k, 0])
+        w1 = ca1 * u[k, 1] + sa1 * (ct * m[k, 1] + st * um[k, 1])
+        w2 = ca1 * u[k, 2] + sa1 * (ct * m[k, 2] + st * um[k, 2])
+        wv0, wv1, wv2 = cross(w0, w1, w2, v0, v1, v2)
+        angles[3 + k] = math.nan
+        angles[6 + k] = math.nan
+        if need[3 + k]:
+            uw0, uw1, uw2 = cross(u[k, 0], u[k, 1], u[k, 2], w0, w1, w2)
+            angles[3 + k] = signed_angle(uw0, uw1, uw2, wv0, wv1, wv2, w0, w1, w2)
+        if need[6 + k]:
+            n0, n1, n2 = rotate9(r, vp, (k + 1) % 3)
+            vv0, vv1, vv2 = cross(v0, v1, v2, n0, n1, n2)
+            angles[6 + k] = signed_angle(wv0, wv1, wv2, vv0, vv1, vv2, v0, v1, v2)
+        bx = cross(v0, v1, v2, u[k, 0], u[k, 1], u[k, 2])
+        cx = cross(u[k, 0], u[k, 1], u[k, 2], w0, w1, w2)
+        det = dot(cx[0], cx[1], cx[2], v0, v1, v2)
+        D[k, 0] = wv0 / det
+        D[k, 1] = wv1 / det
+        D[k, 2] = wv2 / det
+        for i in range(3):
+            D[3 + k, i] = bx[i] / det
+            D[6 + k, i] = cx[i] / det
+    return OK
+
+
+@kernel
+def local_fit(u, m, um, vp, link, wm, prev, idx, z, sig, need, max_iter, lw, state):
     """Gauss-Newton from prev without a trust region; (status, chi2, iterations). The fit is
-    in lw's R1[0], its information in H and the joint derivatives in D."""
+    in lw's R1[0], its information in H and the joint derivatives in D. The joint model at
+    prev comes from ``state`` when kept there (the previous sample's last evaluation)."""
     angles, D, scratch, H, g, Hinv, R1, Rt = lw
-    R1[0] = prev
-    st, chi2 = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
-    if st != OK:
-        return st, math.inf, 0
+    _copy3(prev, R1[0])
+    if state[S_MODEL] != 0.0:
+        for i in range(9):
+            angles[i] = state[S_ANGLES + i]
+            for j in range(3):
+                D[i, j] = state[S_D + 3 * i + j]
+    elif sensed_model(R1, u, m, um, vp, link, wm, need, angles, D) != OK:
+        return UNREACHABLE, math.inf, 0
+    chi2 = model_information(idx, z, sig, angles, D, H, g)
     for it in range(1, max_iter + 1):
         if not invert_spd(H, Hinv):
             return UNOBSERVABLE, chi2, it
@@ -140,11 +276,12 @@ def local_fit(u, m, um, vp, link, wm, prev, idx, z, sig, max_iter, lw):
         step = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         if not step <= LOCAL_MAX_STEP:
             return NOT_CONVERGED, chi2, it
-        Rt[0] = R1[0]
+        _copy3(R1[0], Rt[0])
         rotate_by(d0, d1, d2, Rt[0], R1[0])
-        st, chi2_new = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D,
-                                    scratch, H, g)
-        if st != OK or not chi2_new <= chi2 * (1.0 + 1e-9) + 1e-12:
+        if sensed_model(R1, u, m, um, vp, link, wm, need, angles, D) != OK:
+            return NOT_CONVERGED, chi2, it
+        chi2_new = model_information(idx, z, sig, angles, D, H, g)
+        if not chi2_new <= chi2 * (1.0 + 1e-9) + 1e-12:
             return NOT_CONVERGED, chi2, it
         chi2 = chi2_new
         if step < LOCAL_TOL:
@@ -157,7 +294,7 @@ def newton_step(u, m, um, vp, link, wm, prev, idx, z, sig, lw):
     """The length of the first Gauss-Newton step from prev (rad; inf where it is not
     defined)."""
     angles, D, scratch, H, g, Hinv, R1, Rt = lw
-    R1[0] = prev
+    _copy3(prev, R1[0])
     st, _chi2 = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
     if st != OK or not invert_spd(H, Hinv):
         return math.inf
@@ -232,7 +369,7 @@ def working_modes(u, m, um, vp, link, wm, pairs, frames, z, act, cfg, fw, lw, ke
     for k in range(MAX_MODES):
         if not fvalid[0, k]:
             continue
-        R1[0] = fR[0, k]
+        _copy3(fR[0, k], R1[0])
         st, _det = joint_model(R1, u, m, um, vp, link, wm, angles, D, scratch)
         if st != OK:
             continue
@@ -241,7 +378,7 @@ def working_modes(u, m, um, vp, link, wm, pairs, frames, z, act, cfg, fw, lw, ke
             if not abs(wrap(angles[i] - theta1[0, i])) <= WORKING_MODE_TOL:
                 same = False
         if same and inside_limits(angles, cfg):
-            keep[count] = fR[0, k]
+            _copy3(fR[0, k], keep[count])
             count += 1
     return count
 
@@ -281,6 +418,9 @@ def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out,
         for j in range(3):
             prev[i, j] = state[3 * i + j]
     local_allowed = dof >= 1 and has_act and leads.shape[0] > 0
+    need = np.zeros(9, np.bool_)  # the joints read (the local fit's model computes only them)
+    for q in range(n_sens):
+        need[idx[q]] = True
     three = dof == 0 and has_act
     ws = make_workspace()  # the global search's scratch (allocated once per call)
     fw = fk_scratch()
@@ -309,8 +449,8 @@ def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out,
         done = False
         # ---- 1. the local path
         if local_allowed and have and state[S_LOCAL] != 0.0:
-            stl, chi2, iters = local_fit(u, m, um, vp, link, wm2, prev, idx, zn, sig, max_iter,
-                                         lw)
+            stl, chi2, iters = local_fit(u, m, um, vp, link, wm2, prev, idx, zn, sig, need,
+                                         max_iter, lw, state)
             Rl = lw[6][0]
             if stl == OK and chi2 <= par[P_EARLY_CHI2]:
                 step = geodesic(prev, Rl)
@@ -324,7 +464,7 @@ def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out,
                             done = True
                             st = OK
                             flags |= FL_LOCAL
-                            R[:, :] = Rl
+                            _copy3(Rl, R)
                             for i in range(N_AUX):
                                 aux[i] = math.nan
                             aux[A_CHI2] = chi2
@@ -378,9 +518,10 @@ def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out,
                             best_j = j
                             best_ok = stj == OK
                             if best_ok:
-                                Rbest[:, :] = Rj
-                                covbest[:, :] = covj
-                                auxbest[:] = auxj
+                                _copy3(Rj, Rbest)
+                                _copy3(covj, covbest)
+                                for i in range(N_AUX):
+                                    auxbest[i] = auxj[i]
                 mask = 0
                 n_close = 0
                 for j in range(n_sens):
@@ -389,9 +530,10 @@ def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out,
                         n_close += 1
                 if best_j >= 0 and best_ok and n_close == 1:
                     row[O_DROPPED] = best_j
-                    R[:, :] = Rbest
-                    cov[:, :] = covbest
-                    aux[:] = auxbest
+                    _copy3(Rbest, R)
+                    _copy3(covbest, cov)
+                    for i in range(N_AUX):
+                        aux[i] = auxbest[i]
                     st = GLITCH
                 aux[A_REPAIRS] = mask
             if three:
@@ -405,10 +547,19 @@ def track_run(P, pi, pf, sub_pi, sub_pf, cfg, z, state, R_out, cov_out, aux_out,
         row[O_FLAGS] = flags
         state[S_LOCAL] = 1.0 if st == OK else 0.0
         if (st == OK or st == GLITCH or st == NEAR_SINGULAR) and math.isfinite(R[0, 0]):
-            prev[:, :] = R
+            _copy3(R, prev)
             state[S_HAVE] = 1.0
             state[S_STARTED] = 1.0
             state[S_LOST] = 0.0
+            state[S_MODEL] = 0.0
+        if flags & FL_LOCAL:  # prev is the local fit, whose joint model lw holds
+            state[S_MODEL] = 1.0
+            angles = lw[0]
+            D = lw[1]
+            for i in range(9):
+                state[S_ANGLES + i] = angles[i]
+                for j in range(3):
+                    state[S_D + 3 * i + j] = D[i, j]
     for i in range(3):
         for j in range(3):
             state[3 * i + j] = prev[i, j]

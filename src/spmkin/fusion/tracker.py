@@ -533,6 +533,10 @@ class Tracker:
         self._P: np.ndarray = design.kernel_params.packed
         self._fast: bool = not self.plan.mapped
         self._state: np.ndarray = np.zeros(T.N_STATE)
+        # update()'s outputs, filled by each call (what it returns is copied out)
+        self._out1: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] = (
+            np.empty((1, 3, 3)), np.empty((1, 3, 3)), np.empty((1, G.N_AUX)),
+            np.empty((1, T.N_INFO)))
         self.reset(initial)
 
     @property
@@ -707,25 +711,22 @@ class Tracker:
         """
         if self._fast and len(readings) == len(self.sensors):
             try:  # the real-time case: exactly our sensors, plain finite floats
-                z = np.array([[readings[s] for s in self.sensors]])
-            except (KeyError, TypeError, ValueError):
-                z = None
-            if z is not None and z.dtype == np.float64 and np.isfinite(z).all() and all(
-                    type(readings[s]) is float for s in self.sensors):
-                return self._one(z)
+                values = [readings[s] for s in self.sensors]
+            except (KeyError, TypeError):
+                values = None
+            if values is not None and all(type(v) is float and math.isfinite(v)
+                                          for v in values):
+                return self._one(np.array([values]))
         return self._track(self._matrix(readings, batch=False))[0]
 
     def _one(self, z: np.ndarray) -> TrackStep:
-        R = np.empty((1, 3, 3))
-        cov = np.empty((1, 3, 3))
-        aux = np.empty((1, G.N_AUX))
-        info = np.empty((1, T.N_INFO))
+        R, cov, aux, info = self._out1
         T.track_run(self._P, self._pi, self._pf, self._sub_pi, self._sub_pf, self._cfg, z,
                     self._state, R, cov, aux, info)
-        code = int(info[0, T.O_STATUS])
-        if code != 0 or self._limited:
-            return self._result(z, R, cov, aux, info)[0]
-        return TrackStep(R[0], cov[0], float(aux[0, G.A_CHI2]), Status.OK, None, "")
+        if info[0, T.O_STATUS] != 0.0 or self._limited:
+            return self._result(z, R.copy(), cov.copy(), aux.copy(), info.copy())[0]
+        return TrackStep(R[0].copy(), cov[0].copy(), float(aux[0, G.A_CHI2]), Status.OK,
+                         None, "")
 
     def _track(self, z: np.ndarray) -> TrackResult:
         n = z.shape[0]
@@ -743,7 +744,10 @@ class Tracker:
         if self._limited:
             mark_out_of_limits(self.design, R, status)
         dropped = info[:, T.O_DROPPED].astype(np.int64)
-        names = np.array([None if d < 0 else self.sensors[d] for d in dropped], dtype=object)
+        names = np.full(n, None, dtype=object)
+        some = dropped >= 0
+        if some.any():
+            names[some] = np.array(self.sensors, dtype=object)[dropped[some]]
         est = estimate_from_kernel(self.plan, R, cov, aux, status, (n,))
         return TrackResult(R, cov, aux[:, G.A_CHI2].copy(), status, names, self.sensors, est,
                            info[:, T.O_FULL].copy(), info[:, T.O_INHERITED] > 0,
