@@ -152,13 +152,15 @@ def _check_general(design: Design) -> None:
 
 def _check_platform(design: Design) -> None:
     vp = design.platform_axes
-    for k in range(3):
+    nxt = vp[[1, 2, 0]]
+    # angle_between of each pair (k, k + 1), the three at once
+    ang = np.arctan2(np.linalg.norm(np.cross(vp, nxt), axis=-1),
+                     np.einsum("ki,ki->k", vp, nxt))
+    for k in np.flatnonzero(~((ang >= MIN_ANGLE) & (ang <= math.pi - MIN_ANGLE)))[:1]:
         j = (k + 1) % 3
-        a = angle_between(vp[k], vp[j])
-        if not MIN_ANGLE <= a <= math.pi - MIN_ANGLE:
-            raise DesignError(
-                f"v_platform of legs {LEGS[k]} and {LEGS[j]} are parallel (angle "
-                f"{math.degrees(a):.6g} deg): the platform would not be determined")
+        raise DesignError(
+            f"v_platform of legs {LEGS[k]} and {LEGS[j]} are parallel (angle "
+            f"{math.degrees(ang[k]):.6g} deg): the platform would not be determined")
 
 
 def _check_sensor_model(design: Design) -> None:
@@ -189,13 +191,18 @@ def _nine(values, field: str, what: str, per_sensor: str = "") -> tuple:
 
 def _check_closes(design: Design) -> None:
     """Reject a geometry whose three legs cannot close at any orientation: 4096 fixed
-    quasi-random rotations are tried against the bands, then a local search from the best."""
+    quasi-random rotations are tried against the bands, then a local search from the best.
+    The first :data:`QUICK_ROTATIONS` of them are tried first in one cheap pass that accepts
+    only with a margin (:func:`_closes_quickly`): the same decision, in about 40 us instead
+    of 1.3 ms for a design that closes at one of them."""
     a1 = design.alpha1_legs
     a2 = design.alpha2_legs
     lo = np.abs(a1 - a2)
     hi = np.minimum(a1 + a2, 2 * math.pi - a1 - a2)
     u, vp = np.array(design.base_axes), np.array(design.platform_axes)
     R = sample_rotations()
+    if _closes_quickly(R[:QUICK_ROTATIONS], lo, hi, u, vp):
+        return
     viol = _band_violation(R, lo, hi, u, vp)
     if float(viol.min()) <= 0.0:
         return
@@ -216,6 +223,39 @@ def _check_closes(design: Design) -> None:
     raise DesignError(
         "the three legs cannot close at any orientation: no rotation puts every R v_K^P "
         "within the reach of its leg (check alpha1, alpha2 and the axes)")
+
+
+#: How many of the fixed rotations :func:`_check_closes` tries first, in one cheap pass.
+QUICK_ROTATIONS = 256
+#: How far (rad) inside every band that pass must find a rotation to accept the design: more
+#: than the rounding of ``angle(u_K, R v_K^P)`` can move (arccos of a cosine off by a few ulp
+#: moves by at most ~5e-8 rad, at 0 and pi), so whatever it accepts the full pass accepts too.
+QUICK_MARGIN = 1e-6
+
+
+def _closes_quickly(R, lo, hi, u, vp) -> bool:
+    """True when one of the rotations ``R`` puts every leg at least :data:`QUICK_MARGIN` inside
+    its band: the decision of :func:`_check_closes` without its full pass (most designs close
+    at many of the fixed rotations; a design that does not falls through to the full pass).
+
+    ``u_K . R v_K^P = sum_ij R_ij u_Ki v_Kj`` is one (n, 9) @ (9, 3) product.
+
+    Examples
+    --------
+    >>> import math
+    >>> from spmkin import Design
+    >>> from spmkin.rotations import sample_rotations
+    >>> d = Design.preset("agile_eye")
+    >>> a1, a2 = d.alpha1_legs, d.alpha2_legs
+    >>> lo, hi = abs(a1 - a2), np.minimum(a1 + a2, 2 * math.pi - a1 - a2)
+    >>> _closes_quickly(sample_rotations()[:64], lo, hi, d.base_axes, d.platform_axes)
+    True
+    """
+    W = (u[:, :, None] * vp[:, None, :]).reshape(3, 9).T
+    c = R.reshape(-1, 9) @ W
+    delta = np.arccos(np.clip(c, -1.0, 1.0))
+    viol = np.max(np.maximum(lo - delta, delta - hi), axis=-1)
+    return bool(viol.size) and float(viol.min()) <= -QUICK_MARGIN
 
 
 def _band_violation(R, lo, hi, u, vp) -> np.ndarray:

@@ -519,16 +519,14 @@ class Design:
         m = np.array(self._m)
         um = np.cross(u, m)
         vp = np.array(self.platform_axes)
-        pairs = np.empty((3, 6))
-        frames = np.empty((3, 3, 3))
-        for lead in range(3):
-            a, b, c = vp[lead], vp[(lead + 1) % 3], vp[(lead + 2) % 3]
-            nab = unit(np.cross(a, b))
-            nac = unit(np.cross(a, c))
-            pairs[lead] = (a @ b, np.linalg.norm(np.cross(a, b)),
-                           a @ c, np.linalg.norm(np.cross(a, c)),
-                           nab @ nac, np.cross(nab, nac) @ a)
-            frames[lead] = np.stack([a, nab, np.cross(a, nab)])
+        # per leading leg L (row L): a = v_L, b = v_L+1, c = v_L+2, the three legs at once
+        b, c = vp[[1, 2, 0]], vp[[2, 0, 1]]
+        ab, ac = np.cross(vp, b), np.cross(vp, c)
+        sab, sac = _norms(ab), _norms(ac)
+        nab, nac = ab / sab[:, None], ac / sac[:, None]
+        pairs = np.stack([_dots(vp, b), sab, _dots(vp, c), sac, _dots(nab, nac),
+                          _dots(np.cross(nab, nac), vp)], axis=-1)
+        frames = np.stack([vp, nab, np.cross(vp, nab)], axis=1)
         a1 = self.alpha1_legs
         a2 = self.alpha2_legs
         link = np.stack([np.cos(a1), np.sin(a1), np.cos(a2), np.sin(a2)], axis=-1)
@@ -652,6 +650,18 @@ class Design:
         return "\n".join(lines)
 
 # ---------------------------------------------------------------------- helpers
+def _norms(a: np.ndarray) -> np.ndarray:
+    """The norm of each row of a (3, 3) array, each as ``np.linalg.norm`` of the row alone
+    (the same floats as the per-row loop it replaces)."""
+    return np.sqrt(_dots(a, a))
+
+
+def _dots(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a[k] @ b[k]`` per row of two (3, 3) arrays, summed in the order of ``a[k] @ b[k]``."""
+    p = a * b
+    return (p[:, 0] + p[:, 1]) + p[:, 2]
+
+
 def intermediate_axes_unchecked(design: Design, theta1: np.ndarray) -> np.ndarray:
     """:meth:`Design.intermediate_axes` without the checks, for the solvers' own float arrays
     (..., 3): a NaN angle (a sample that was not solved) gives NaN axes.
