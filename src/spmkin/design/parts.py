@@ -34,6 +34,11 @@ MAGIC_BETA = math.acos(1.0 / math.sqrt(3.0))
 #: (1e-6 rad = 5.7e-5 deg; the forward kinematics is tested down to 1.7e-6 rad).
 MIN_ANGLE = 1e-6
 
+#: The default reading model (no offsets, directions +1), already normalised: a design built
+#: with these very tuples skips their checks.
+NO_OFFSETS: tuple[float, ...] = (0.0,) * 9
+NO_DIRECTIONS: tuple[int, ...] = (1,) * 9
+
 #: The accepted bases of a symmetric design, as the error messages name them.
 BASES = "'orthogonal', ('cone', gamma) or ('coaxial', sigma0)"
 
@@ -76,6 +81,26 @@ def unit(a: np.ndarray) -> np.ndarray:
     [0.6, 0.8, 0.0]
     """
     return a / np.linalg.norm(a)
+
+
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross(a, b)`` of arrays of 3-vectors (..., 3) broadcast together: the same floats
+    (each component one product minus another, as numpy computes it) without its axis
+    handling, which costs ~15 us a call on small arrays.
+
+    Examples
+    --------
+    >>> a, b = np.array([[1.0, 2.0, 3.0]]), np.array([[-4.0, 0.5, 2.0]])
+    >>> cross3(a, b).tolist() == np.cross(a, b).tolist()
+    True
+    """
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    np.subtract(a1 * b2, a2 * b1, out=out[..., 0])
+    np.subtract(a2 * b0, a0 * b2, out=out[..., 1])
+    np.subtract(a0 * b1, a1 * b0, out=out[..., 2])
+    return out
 
 
 def vec3_tuple(a) -> tuple[float, float, float]:

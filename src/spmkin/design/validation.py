@@ -37,11 +37,14 @@ from .parts import (
     BASES,
     MAX_ETA0,
     MIN_ANGLE,
+    NO_DIRECTIONS,
+    NO_OFFSETS,
     JointLimits,
     Legs,
     ParameterCovariance,
     angle_between,
     check_angle,
+    cross3,
     number,
 )
 
@@ -154,7 +157,7 @@ def _check_platform(design: Design) -> None:
     vp = design.platform_axes
     nxt = vp[[1, 2, 0]]
     # angle_between of each pair (k, k + 1), the three at once
-    ang = np.arctan2(np.linalg.norm(np.cross(vp, nxt), axis=-1),
+    ang = np.arctan2(np.linalg.norm(cross3(vp, nxt), axis=-1),
                      np.einsum("ki,ki->k", vp, nxt))
     for k in np.flatnonzero(~((ang >= MIN_ANGLE) & (ang <= math.pi - MIN_ANGLE)))[:1]:
         j = (k + 1) % 3
@@ -165,6 +168,8 @@ def _check_platform(design: Design) -> None:
 
 def _check_sensor_model(design: Design) -> None:
     """Validate and normalise ``offsets`` (9 finite rad) and ``directions`` (9 of +-1)."""
+    if design.offsets is NO_OFFSETS and design.directions is NO_DIRECTIONS:
+        return  # the defaults themselves, normalised already
     raw = _nine(design.offsets, "offsets", "9 numbers (rad)", ", one per sensor")
     offsets = tuple(number(o, f"offset of {n}") for n, o in zip(ALL_SENSORS, raw, strict=True))
     raw_d = _nine(design.directions, "directions", "9 values of +1 or -1")

@@ -27,12 +27,15 @@ from ..errors import DesignError, InputError
 from ..rotations import as_real_array, require_finite
 from ..sensors import ALL_SENSORS, LEGS
 from .parts import (
+    NO_DIRECTIONS,
+    NO_OFFSETS,
     TWO_PI_3,
     JointLimits,
     KernelParams,
     Legs,
     ParameterCovariance,
     angle_between,
+    cross3,
     sensor_values,
     unit,
 )
@@ -97,8 +100,8 @@ class Design:
     base: str | tuple[str, float] = "orthogonal"
     working_mode: tuple[int, int, int] = (1, 1, 1)
     name: str = field(default="custom", compare=False)
-    offsets: tuple[float, ...] = (0.0,) * 9
-    directions: tuple[int, ...] = (1,) * 9
+    offsets: tuple[float, ...] = NO_OFFSETS
+    directions: tuple[int, ...] = NO_DIRECTIONS
     legs: Legs | None = None
     limits: JointLimits | None = None
     covariance: ParameterCovariance | None = field(default=None, compare=False)
@@ -517,16 +520,16 @@ class Design:
         """
         u = np.array(self.base_axes)
         m = np.array(self._m)
-        um = np.cross(u, m)
+        um = cross3(u, m)
         vp = np.array(self.platform_axes)
         # per leading leg L (row L): a = v_L, b = v_L+1, c = v_L+2, the three legs at once
         b, c = vp[[1, 2, 0]], vp[[2, 0, 1]]
-        ab, ac = np.cross(vp, b), np.cross(vp, c)
+        ab, ac = cross3(vp, b), cross3(vp, c)
         sab, sac = _norms(ab), _norms(ac)
         nab, nac = ab / sab[:, None], ac / sac[:, None]
         pairs = np.stack([_dots(vp, b), sab, _dots(vp, c), sac, _dots(nab, nac),
-                          _dots(np.cross(nab, nac), vp)], axis=-1)
-        frames = np.stack([vp, nab, np.cross(vp, nab)], axis=1)
+                          _dots(cross3(nab, nac), vp)], axis=-1)
+        frames = np.stack([vp, nab, cross3(vp, nab)], axis=1)
         a1 = self.alpha1_legs
         a2 = self.alpha2_legs
         link = np.stack([np.cos(a1), np.sin(a1), np.cos(a2), np.sin(a2)], axis=-1)

@@ -25,9 +25,18 @@ import numpy as np
 
 from .._kernels.rotations import geodesic
 from ..errors import DesignError, InputError
-from ..fusion.mle import estimate
+from ..fusion.mle import (
+    AMBIGUITY,
+    MAX_ITERATIONS,
+    P_VALUE,
+    SEPARATION,
+    estimate,
+    plan_for,
+    run_plan,
+)
+from ..design.parts import cross3
+from ..design.value import intermediate_axes_unchecked
 from ..inverse import inverse_kinematics
-from ..jacobians import velocity_analysis
 from ..redundant import forward_kinematics_redundant
 from ..rotations import rotation_from_euler, rotation_from_rotvec, wrap_angle
 from ..sensors import ACTUATED, ALL_SENSORS
@@ -92,8 +101,20 @@ def task_orientations(design, spec: SweepSpec) -> np.ndarray:
     >>> R.shape, bool(np.allclose(R @ R.transpose(0, 2, 1), np.eye(3)))
     ((4, 3, 3), True)
     """
+    return _orientations(spec, _axis_key(design)).copy()
+
+
+def _axis_key(design) -> tuple[float, float, float]:
+    """The design's central axis ``z_c`` as a hashable key of :func:`_orientations`."""
+    zc = design.symmetry_axis
+    return (float(zc[0]), float(zc[1]), float(zc[2]))
+
+
+@lru_cache(maxsize=64)
+def _orientations(spec: SweepSpec, zc: tuple[float, float, float]) -> np.ndarray:
+    """:func:`task_orientations` about the axis ``zc``, built once per sweep and axis (the
+    designs of a grid share one or two axes) and read-only."""
     tilt, azimuth, phi = _workspace_draws(spec)
-    zc = np.asarray(design.symmetry_axis)
     theta_c = math.acos(float(np.clip(zc[2], -1, 1)))
     psi_c = math.atan2(zc[0], -zc[1]) if theta_c > 0 else 0.0
     Rc = rotation_from_euler(psi_c, theta_c, phi)
@@ -101,7 +122,9 @@ def task_orientations(design, spec: SweepSpec) -> np.ndarray:
     e1 = Rc[:, :, 0]
     e2 = Rc[:, :, 1]
     axis = np.cos(azimuth)[:, None] * e1 + np.sin(azimuth)[:, None] * e2
-    return rotation_from_rotvec(axis * tilt[:, None]) @ Rc
+    R = rotation_from_rotvec(axis * tilt[:, None]) @ Rc
+    R.setflags(write=False)
+    return R
 
 
 @lru_cache(maxsize=8)
@@ -143,42 +166,42 @@ def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
     else:
         R = np.broadcast_to(np.eye(3), (spec.samples, 3, 3))
         ok = np.zeros(spec.samples, bool)
+    n_ok = int(np.count_nonzero(ok))
     base = {"key": point.key, "alpha1_deg": point.alpha1_deg, "alpha2_deg": point.alpha2_deg,
             "beta_deg": point.beta_deg, "eta0_deg": point.eta0_deg,
             "gamma_deg": math.nan if point.gamma_deg is None else point.gamma_deg,
             "sigma0_deg": math.nan if point.sigma0_deg is None else point.sigma0_deg,
             "legs": ";".join(f"{n}={v:g}" for n, v in point.legs_deg),
             "working_mode": "".join("+" if s > 0 else "-" for s in point.working_mode),
-            "samples": int(R.shape[0]), "reachable_fraction": float(ok.mean())}
-    R_ok = R[ok]
-    if ok.any():
+            "samples": int(R.shape[0]), "reachable_fraction": n_ok / ok.size}
+    if n_ok:
         assert design is not None  # without a design ``ok`` is all False
-        # one velocity analysis of the reachable poses gives every measure below
-        va = velocity_analysis(design, R_ok, ik.theta1[ok])
-        eta = va.eta
-        det = np.linalg.det(va.A)
-        eta_A = va.eta_A
+        every = n_ok == ok.size
+        R_ok = R if every else R[ok]
+        joints = ik.joints if every else ik.joints[ok]
+        # one pass over the reachable poses gives every measure below
+        eta, eta_A, det, serial = dexterity(design, R_ok, joints[:, :3])
         # a sign change of det(A) inside the workspace means a parallel singularity crossed
         crossed = bool((det > 0).any() and (det < 0).any())
         base |= {"eta_min": float(eta.min()), "eta_mean": float(eta.mean()),
                  "eta_p10": float(np.percentile(eta, 10)), "eta_max": float(eta.max()),
                  "parallel_closest": 0.0 if crossed else float(eta_A.min()),
                  "parallel_crossed": crossed,
-                 "serial_closest": float(va.serial.min())}
+                 "serial_closest": float(serial.min())}
     else:
         base |= {k: math.nan for k in ("eta_min", "eta_mean", "eta_p10", "eta_max",
                                        "parallel_closest", "serial_closest")}
         base["parallel_crossed"] = False
     rows = []
-    rng = np.random.default_rng([spec.seed, 2, zlib.crc32(point.key.encode())])
     sigma = spec.sigma_deg * DEG
-    joints = ik.joints[ok] if design is not None else np.empty((0, 9))
     noisy = None
-    if ok.any():
+    if n_ok:
+        rng = np.random.default_rng([spec.seed, 2, zlib.crc32(point.key.encode())])
         reps = spec.draws
-        joints_r = np.repeat(joints, reps, axis=0)
-        R_r = np.repeat(R_ok, reps, axis=0)
-        noisy = wrap_angle(joints_r + rng.normal(scale=sigma, size=joints_r.shape))
+        joints_r = joints if reps == 1 else np.repeat(joints, reps, axis=0)
+        R_r = R_ok if reps == 1 else np.repeat(R_ok, reps, axis=0)
+        noisy = _wrap(joints_r + rng.normal(scale=sigma, size=joints_r.shape))
+        theta1 = np.ascontiguousarray(noisy[:, :3])
     for sensor in spec.sensors:
         row = dict(base, sensor=sensor)
         if noisy is None:
@@ -189,25 +212,105 @@ def evaluate_design(point: DesignPoint, spec: SweepSpec) -> list[dict]:
             continue
         assert design is not None  # ``noisy`` is only drawn when some pose was reachable
         col = ALL_SENSORS.index(sensor)
-        cf = forward_kinematics_redundant(design, noisy[:, :3], sensor, noisy[:, col],
-                                          sigma=sigma)
-        err = _errors(cf.ok, cf.R, R_r)
-        cf_p50, cf_p90 = _q(err)
+        cf = forward_kinematics_redundant(design, theta1, sensor, noisy[:, col], sigma=sigma)
+        cf_ok = cf.ok
+        cf_p50, cf_p90 = _q(_errors(cf_ok, cf.R, R_r))
         row |= {"cf_p50_deg": cf_p50, "cf_p90_deg": cf_p90,
-                "cf_ill_posed_fraction": float((cf.status == Status.ILL_POSED).mean()),
-                "cf_flagged_fraction": float((~cf.ok).mean())}
+                "cf_ill_posed_fraction": _fraction(cf.status == Status.ILL_POSED),
+                "cf_flagged_fraction": _fraction(~cf_ok)}
         if spec.mle:
-            sensors = ACTUATED + (sensor,)
-            # started from the closed form, else the mode that best fits every reading
-            est = estimate(design, {s: noisy[:, ALL_SENSORS.index(s)] for s in sensors}, sigma)
-            mle_p50, mle_p90 = _q(_errors(est.ok, est.R, R_r))
+            est_ok, est_R = _mle(design, noisy, ACTUATED + (sensor,), sigma)
+            mle_p50, mle_p90 = _q(_errors(est_ok, est_R, R_r))
             row |= {"mle_p50_deg": mle_p50, "mle_p90_deg": mle_p90,
-                    "mle_flagged_fraction": float((~est.ok).mean())}
+                    "mle_flagged_fraction": _fraction(~est_ok)}
         else:
             row |= {"mle_p50_deg": math.nan, "mle_p90_deg": math.nan,
                     "mle_flagged_fraction": math.nan}
         rows.append(row)
     return rows
+
+
+def dexterity(design, R: np.ndarray, theta1: np.ndarray):
+    """eta, eta_A, det(A) and the serial measure (n,) of reachable poses R (n, 3, 3) at their
+    actuated angles theta1 (n, 3): the formulas of :class:`spmkin.jacobians.JacobianResult`
+    (the same floats as ``velocity_analysis(design, R, theta1)``) without its checks and
+    statuses, its two singular-value decompositions in one call.
+
+    ``A`` has rows ``w_K x v_K``, ``b_K = (u_K x w_K) . v_K``; ``eta = 1 / cond(A / b)``
+    (``0`` at a serial singularity, some ``b_K = 0``), ``eta_A = 1 / cond(A)``, the serial
+    measure ``min_K |b_K| / (sin alpha1_K sin alpha2_K)``.
+
+    Examples
+    --------
+    >>> from spmkin import Design, inverse_kinematics
+    >>> from spmkin.jacobians import velocity_analysis
+    >>> d = Design.preset("haptic")
+    >>> R = d.central_rotation(np.radians([10.0, 30.0]))
+    >>> t1 = inverse_kinematics(d, R).theta1
+    >>> va = velocity_analysis(d, R, t1)
+    >>> eta, eta_A, det, serial = dexterity(d, R, t1)
+    >>> [bool(np.array_equal(x, y)) for x, y in
+    ...  [(eta, va.eta), (eta_A, va.eta_A), (det, np.linalg.det(va.A)), (serial, va.serial)]]
+    [True, True, True, True]
+    """
+    n = R.shape[0]
+    w = intermediate_axes_unchecked(design, theta1)
+    v = np.einsum("...ij,kj->...ki", R, design.platform_axes)
+    u = np.broadcast_to(design.base_axes, (n, 3, 3))
+    A = cross3(w, v)
+    b = np.einsum("...ki,...ki->...k", cross3(u, w), v)
+    at_serial = np.any(np.abs(b) < 1e-300, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        M = A / np.where(at_serial[..., None], 1.0, b)[..., :, None]
+    inv = _inverse_condition(np.concatenate([M, A]))
+    eta = np.where(at_serial & np.isfinite(inv[:n]), 0.0, inv[:n])
+    sines = np.sin(design.alpha1_legs) * np.sin(design.alpha2_legs)
+    return eta, inv[n:], np.linalg.det(A), np.min(np.abs(b) / sines, axis=-1)
+
+
+def _inverse_condition(M: np.ndarray) -> np.ndarray:
+    """1 / cond(M) (2-norm) per matrix, NaN for a matrix holding NaN (as the jacobians')."""
+    out = np.full(M.shape[:-2], np.nan)
+    finite = np.isfinite(M).all(axis=(-2, -1))
+    if finite.any():
+        s = np.linalg.svd(M if finite.all() else M[finite], compute_uv=False)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            eta = s[..., -1] / s[..., 0]
+        out[finite] = np.where(s[..., 0] > 0, eta, 0.0)
+    return out
+
+
+def _mle(design, noisy: np.ndarray, sensors: tuple[str, ...], sigma: float):
+    """ok (n,) and R (n, 3, 3) of :func:`spmkin.estimate` with its default settings on the
+    noisy joint angles ``noisy`` (n, 9) read by ``sensors``: the closed form of the fourth
+    sensor as a start, else the mode that best fits every reading.
+
+    A design of the grid has no reading model, limits or calibration covariance and the
+    readings are finite, so the estimator's plan runs straight on the columns (what
+    ``estimate`` does after its checks; the same R and statuses); any other design goes
+    through :func:`spmkin.estimate` itself.
+    """
+    if design.has_sensor_model or design.limits is not None or design.covariance is not None:
+        est = estimate(design, {s: noisy[:, ALL_SENSORS.index(s)] for s in sensors}, sigma)
+        return est.ok, est.R
+    plan = plan_for(design, sensors, sigma, p_value=P_VALUE, chi2_threshold=None,
+                    ambiguity=AMBIGUITY, separation=SEPARATION, max_iterations=MAX_ITERATIONS)
+    z = np.ascontiguousarray(noisy[:, [ALL_SENSORS.index(s) for s in plan.sensors]])
+    R, _cov, _aux, status = run_plan(design, plan, z, None)
+    return status == Status.OK, R
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    """:func:`spmkin.wrap_angle` of the noisy readings (finite: reachable joints plus noise),
+    its checks run only if a value is not finite (then it raises as it would)."""
+    if not np.isfinite(a).all():
+        return wrap_angle(a)
+    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+
+
+def _fraction(mask: np.ndarray) -> float:
+    """The fraction of True in a boolean array (the float ``mask.mean()`` gives)."""
+    return float(np.count_nonzero(mask) / mask.size)
 
 
 def _errors(ok: np.ndarray, R: np.ndarray, R_true: np.ndarray) -> np.ndarray:
@@ -218,10 +321,32 @@ def _errors(ok: np.ndarray, R: np.ndarray, R_true: np.ndarray) -> np.ndarray:
     return np.where(ok, geodesic(np.where(ok[:, None, None], R, np.eye(3)), R_true), np.inf)
 
 
+@lru_cache(maxsize=64)
+def _ranks(n: int) -> tuple[int, int]:
+    """The order statistics (0-based) that ``np.percentile(x, [50, 90], method=
+    "inverted_cdf")`` returns for ``n`` values: it always picks one of the sorted values,
+    whose rank depends on ``n`` only."""
+    k = np.percentile(np.arange(n, dtype=float), [50, 90], method="inverted_cdf")
+    return int(k[0]), int(k[1])
+
+
 def _q(err: np.ndarray) -> tuple[float, float]:
-    """The p50 and p90 (deg) of the errors, each the sample's own value (``inverted_cdf``)."""
-    p50, p90 = np.degrees(np.percentile(err, [50, 90], method="inverted_cdf"))
-    return float(p50), float(p90)
+    """The p50 and p90 (deg) of the errors, each the sample's own value (``inverted_cdf``),
+    by one partial sort.
+
+    Examples
+    --------
+    >>> err = np.random.default_rng(0).exponential(size=37)
+    >>> err[:5] = np.inf
+    >>> _q(err) == tuple(np.degrees(np.percentile(err, [50, 90], method="inverted_cdf")))
+    True
+    """
+    if np.isnan(err).any():  # NaN sorts last in a partition but wins in np.percentile
+        p50, p90 = np.degrees(np.percentile(err, [50, 90], method="inverted_cdf"))
+        return float(p50), float(p90)
+    k = _ranks(err.size)
+    part = np.partition(err, k)
+    return float(np.degrees(part[k[0]])), float(np.degrees(part[k[1]]))
 
 
 def solves_per_design(spec: SweepSpec) -> int:
