@@ -194,3 +194,101 @@ def test_parameter_covariance_is_checked():
             ParameterCovariance(names, matrix)
     with pytest.raises(DesignError, match="covariance"):
         Design.preset("haptic").replace(covariance=np.eye(2))
+
+
+def _designs_for_fast_paths():
+    """The presets, their general twins and random symmetric designs of every base."""
+    from spmkin.design.presets import PRESETS
+
+    rng = np.random.default_rng(7)
+    out = [Design.preset(n) for n in PRESETS]
+    out += [d.to_general() for d in out]
+    while len(out) < 60:
+        a1, a2, b = rng.uniform(0.05, math.pi - 0.05, 3)
+        base = [("cone", rng.uniform(0.1, 3.0)), "orthogonal",
+                ("coaxial", rng.uniform(-3.0, 3.0))][len(out) % 3]
+        try:
+            out.append(Design(a1, a2, b, rng.uniform(-3, 3), base, (1, -1, 1)))
+        except DesignError:
+            pass
+    return out
+
+
+def test_kernel_params_are_the_per_leg_loop_bit_for_bit():
+    # the packed parameters are built for the three leading legs at once: the same floats as
+    # the loop over the leading leg they replace (every kernel reads them)
+    from spmkin.design.parts import unit
+
+    for d in _designs_for_fast_paths():
+        vp = np.array(d.platform_axes)
+        p = d.kernel_params
+        for lead in range(3):
+            a, b, c = vp[lead], vp[(lead + 1) % 3], vp[(lead + 2) % 3]
+            nab, nac = unit(np.cross(a, b)), unit(np.cross(a, c))
+            pairs = [a @ b, np.linalg.norm(np.cross(a, b)), a @ c,
+                     np.linalg.norm(np.cross(a, c)), nab @ nac, np.cross(nab, nac) @ a]
+            assert p.platform_pairs[lead].tolist() == pairs
+            assert p.platform_frames[lead].tolist() == np.stack([a, nab,
+                                                                  np.cross(a, nab)]).tolist()
+        assert p.um.tolist() == np.cross(d.base_axes, p.m).tolist()
+
+
+def test_cross3_is_numpy_cross_bit_for_bit():
+    from spmkin.design.parts import cross3
+
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(50, 3, 3)) * 10.0 ** rng.integers(-8, 8, size=(50, 3, 1))
+    b = rng.normal(size=(50, 3, 3))
+    assert np.array_equal(cross3(a, b), np.cross(a, b))
+    assert np.array_equal(cross3(a, b[0]), np.cross(a, b[0]))  # broadcast
+    assert np.array_equal(cross3(a[0, 0], b[1, 1]), np.cross(a[0, 0], b[1, 1]))
+
+
+def test_quick_closure_pass_only_accepts_what_the_full_pass_accepts():
+    # the cheap first pass over 256 of the rotations accepts a design only 1e-6 rad inside
+    # every band, so the full pass (and the local search) decide every other design as before
+    from spmkin.design.validation import QUICK_ROTATIONS, _band_violation, _closes_quickly
+    from spmkin.rotations import sample_rotations
+
+    R = sample_rotations()
+    rng = np.random.default_rng(11)
+    quick = full = 0
+    for _ in range(300):
+        a1, a2 = rng.uniform(0.02, math.pi - 0.02, 2)
+        a1v, a2v = np.full(3, a1), np.full(3, a2)
+        lo, hi = np.abs(a1v - a2v), np.minimum(a1v + a2v, 2 * math.pi - a1v - a2v)
+        u = Design(1.0, 1.0, 1.0, base=("cone", rng.uniform(0.1, 3.0))).base_axes
+        vp = Design(1.0, 1.0, rng.uniform(0.05, 3.0), eta0=rng.uniform(-3, 3)).platform_axes
+        fast = _closes_quickly(R[:QUICK_ROTATIONS], lo, hi, u, vp)
+        ok = float(_band_violation(R, lo, hi, u, vp).min()) <= 0.0
+        assert ok or not fast
+        quick += fast
+        full += ok
+    assert 0 < quick < full  # both branches were taken: some designs need the full pass
+
+
+def test_designs_that_cannot_close_are_still_refused():
+    with pytest.raises(DesignError, match="cannot close"):
+        Design(math.radians(10), math.radians(10), math.radians(80))
+    with pytest.raises(DesignError, match="cannot close"):
+        Design(math.radians(10), math.radians(15), math.radians(85), base=("coaxial", 0.3))
+
+
+def test_the_default_reading_model_is_shared_and_an_equal_one_is_normalised():
+    from spmkin.design.parts import NO_DIRECTIONS, NO_OFFSETS
+
+    d = Design(1.0, 1.2, 0.9)
+    assert d.offsets is NO_OFFSETS and d.directions is NO_DIRECTIONS
+    e = Design(1.0, 1.2, 0.9, offsets=(0,) * 9, directions=(1.0,) * 9)
+    assert e == d and all(type(o) is float for o in e.offsets)
+    assert all(type(x) is int for x in e.directions)
+    with pytest.raises(DesignError, match="direction of theta1A"):
+        Design(1.0, 1.2, 0.9, directions=(2,) + (1,) * 8)
+
+
+def test_parallel_platform_axes_are_named():
+    h = Design.preset("haptic")
+    v = np.array(h.platform_axes)
+    v[1] = v[0]
+    with pytest.raises(DesignError, match="v_platform of legs A and B are parallel"):
+        Design.from_axes(h.base_axes, h.w0, h.alpha2, v)

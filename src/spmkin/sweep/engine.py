@@ -55,6 +55,27 @@ def _timed_chunk(points: Sequence[DesignPoint], spec: SweepSpec) -> tuple[list[d
     return rows, time.perf_counter() - t0
 
 
+#: A design that reaches the whole default task workspace: :func:`warm_up` evaluates it.
+_WARM_POINT = DesignPoint(90.0, 90.0, math.degrees(math.acos(1.0 / math.sqrt(3.0))), 90.0,
+                          None, (1, 1, 1))
+
+
+def warm_up(spec: SweepSpec) -> float:
+    """Evaluate one design (the agile eye) with ``spec``'s sensors and estimators on a few
+    orientations, so that a worker has loaded every compiled kernel of the sweep before its
+    first task is timed; returns the seconds it took.
+
+    Examples
+    --------
+    >>> warm_up(SweepSpec(sensors=("theta3A",), samples=5, mle=False)) >= 0
+    True
+    """
+    t0 = time.perf_counter()
+    evaluate_design(_WARM_POINT, dataclasses.replace(spec, samples=min(spec.samples, 8),
+                                                     draws=1))
+    return time.perf_counter() - t0
+
+
 def einsum_baseline(n: int = 100_000, repeats: int = 5) -> float:
     """Products per second of ``np.einsum('nij,nj->ni')`` over a batch of ``n`` (best of
     ``repeats``): the yardstick of a sweep's solves per second per worker.
@@ -291,6 +312,8 @@ def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: 
     size = chunk_size or max(1, min(calibrate(todo, spec),
                                     math.ceil(len(todo) / (4 * n_workers))))
     chunks = chunk(todo, size)
+    if workers == 0 and chunks:
+        warm_up(spec)  # the kernels loaded before the clock starts, as on a Dask worker
     baseline = einsum_baseline()  # while no worker is busy
     t0 = time.perf_counter()
     finished = 0
@@ -311,16 +334,24 @@ def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: 
     else:
         from dask.distributed import Client, LocalCluster, as_completed  # heavy optional: dask
 
+        import dask  # heavy optional: dask
+
         cluster = None
         if scheduler:
             client = Client(scheduler)
         else:
-            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
-                                   threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
+            # Dask's sampling profiler walks the task thread's stack every 10 ms under the
+            # GIL, a cost to a sweep's Python-bound tasks: a local cluster runs without it
+            with dask.config.set({"distributed.worker.profile.enabled": False}):
+                cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
+                                       threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
             client = Client(cluster)
-        t0 = time.perf_counter()  # rates exclude the cluster's start-up
         try:
+            if chunks:
+                client.run(warm_up, spec)
+            # rates exclude the cluster's start-up and each worker's first load of the kernels
+            t0 = time.perf_counter()
             futures = {}
             for ch in chunks:
                 fut = client.submit(_timed_chunk, ch, spec, key=part_name(ch)[:-8],

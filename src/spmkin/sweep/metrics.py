@@ -24,6 +24,8 @@ from functools import lru_cache
 import numpy as np
 
 from .._kernels.rotations import geodesic
+from ..design.parts import cross3
+from ..design.value import intermediate_axes_unchecked
 from ..errors import DesignError, InputError
 from ..fusion.mle import (
     AMBIGUITY,
@@ -34,8 +36,6 @@ from ..fusion.mle import (
     plan_for,
     run_plan,
 )
-from ..design.parts import cross3
-from ..design.value import intermediate_axes_unchecked
 from ..inverse import inverse_kinematics
 from ..redundant import forward_kinematics_redundant
 from ..rotations import rotation_from_euler, rotation_from_rotvec, wrap_angle
