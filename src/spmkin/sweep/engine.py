@@ -331,10 +331,10 @@ def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: 
     if workers == 0:
         for ch in chunks:
             record(ch, _timed_chunk(ch, spec))
+        t_end = time.perf_counter()
     else:
-        from dask.distributed import Client, LocalCluster, as_completed  # heavy optional: dask
-
         import dask  # heavy optional: dask
+        from dask.distributed import Client, LocalCluster, as_completed  # heavy optional: dask
 
         cluster = None
         if scheduler:
@@ -359,12 +359,13 @@ def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: 
                 futures[fut] = ch
             for fut in as_completed(futures):
                 record(futures[fut], fut.result())
+            t_end = time.perf_counter()  # the cluster's shut-down is not the sweep's time
             n_workers = max(1, len(client.scheduler_info().get("workers", {})))
         finally:
             client.close()
             if cluster is not None:
                 cluster.close()
-    seconds = time.perf_counter() - t0
+    seconds = t_end - t0
     summary: dict = {"designs": len(todo), "skipped": len(points) - len(todo),
                      "chunks": len(chunks), "chunk_size": size, "seconds": seconds,
                      "solves": len(todo) * solves_per_design(spec), "workers": n_workers,
