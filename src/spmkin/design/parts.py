@@ -208,7 +208,7 @@ def angle_between(a: np.ndarray, b: np.ndarray) -> float:
     >>> round(angle_between(np.array([1.0, 0, 0]), np.array([0.0, 1, 0])), 12)
     1.570796326795
     """
-    return math.atan2(float(np.linalg.norm(np.cross(a, b))), float(a @ b))
+    return math.atan2(float(np.linalg.norm(cross3(a, b))), float(a @ b))
 
 
 def check_angle(value: float, what: str) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -80,9 +81,9 @@ class DesignPoint:
     sigma0_deg: float | None = None
     legs_deg: tuple[tuple[str, float], ...] = ()
 
-    @property
+    @cached_property
     def key(self) -> str:
-        """key.
+        """key (formatted once per point: equality and hashing still compare the fields).
 
         Examples
         --------
