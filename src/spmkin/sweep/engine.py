@@ -9,7 +9,29 @@ functions of their designs, so a task lost with a worker is simply run again els
 The summary of a run gives its rate per worker against a baseline timed in the same run
 (numpy ``einsum('nij,nj->ni')`` over a batch of 3x3 matrix-vector products, best of a few
 repeats before and after the sweep), so the figure holds on a loaded machine; it is also
-stored as ``timing.json`` next to the parts and shown by ``spmkin sweep-report``.
+stored as ``timing.json`` next to the parts and shown by ``spmkin sweep-report``. The clock
+starts once every worker has evaluated one small design (:func:`warm_up`: the compiled
+kernels loaded) and stops with the last part written, before the cluster shuts down.
+
+Throughput (issue 20 asks 1.5e5 solves/s per worker, 5.6e-3 of the einsum baseline). The
+default settings (two sensors, 100 orientations, one draw, closed form and MLE: 400 solves
+per design) over 81 designs (alpha1 40:80:5, alpha2 80:120:5 deg), CPU time of one process
+on the 2-core machine shared with other jobs (load 4-8):
+
+- before (778c7d9): 8.0-9.1 ms per design, 4.4-5.0e4 solves/s, 1.0e-3 of einsum. Building
+  the Design 2.5 ms (its legs-close check 1.3 ms over 4096 rotations), the kernel
+  parameters 1.0 ms (an np.cross loop), the velocity analysis 1.4 ms, orientations, noise,
+  closed forms and percentiles 1.5 ms, the MLE 3.1-3.6 ms.
+- after: 4.6-5.3 ms per design, 7.6-8.8e4 solves/s, 1.6-1.7e-3 of einsum: the Design 0.26
+  ms (the legs-close check tries 256 rotations first), kernel parameters 0.19, IK 0.12,
+  velocity measures 0.83 (two batches of 3x3 LAPACK SVDs, most of it), noisy readings
+  0.12, the two closed forms 0.24, error metrics 0.27, the MLE 2.8 ms: 58 % of the time,
+  for half of the solves. The MLE alone caps a design at 400 / 2.8 ms = 1.4e5 solves/s, so
+  the target needs the MLE's kernel faster (its global search runs on 1-56 % of the samples
+  by design, 7-25 us per sample here).
+- ``spmkin sweep`` (189 designs, alpha1 40:80:2, two local workers, load 7-8, where a worker
+  gets about half a core): 2.8-3.1e3 solves/s per worker before (kernel loading and the
+  cluster's shut-down inside the clock), 1.4e4 after; 5.5-6.0e-5 -> 2.8e-4 of einsum.
 """
 
 from __future__ import annotations

@@ -12,6 +12,13 @@ the maximum-likelihood fusion) are over every noisy sample of the reachable task
   finite exactly when at most 10 % of the samples are flagged (at most ``floor(n / 10)`` of
   ``n``), and then it bounds the error of 90 % of all samples, flagged ones included;
   it is ``inf`` when more than 10 % are flagged (the flagged fraction says how many).
+
+A design's work skips what the sweep itself guarantees, with the same floats as the general
+functions (tests/test_sweep_exact.py): the task orientations are built once per sweep and
+central axis, the velocity measures come from :func:`dexterity` (the formulas of
+``velocity_analysis`` without its checks, one SVD call), the percentiles from one partial
+sort, the MLE from its plan run straight on the finite readings of a design without a
+reading model.
 """
 
 from __future__ import annotations
