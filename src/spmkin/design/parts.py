@@ -84,7 +84,7 @@ def unit(a: np.ndarray) -> np.ndarray:
 
 
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``np.cross(a, b)`` of arrays of 3-vectors (..., 3) broadcast together: the same floats
+    """``np.cross(a, b)`` of float 3-vectors (..., 3) broadcast together: the same floats
     (each component one product minus another, as numpy computes it) without its axis
     handling, which costs ~15 us a call on small arrays.
 
@@ -94,6 +94,7 @@ def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     >>> cross3(a, b).tolist() == np.cross(a, b).tolist()
     True
     """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     out = np.empty(a.shape if a.shape == b.shape else np.broadcast_shapes(a.shape, b.shape))

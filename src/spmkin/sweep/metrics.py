@@ -325,6 +325,8 @@ def _errors(ok: np.ndarray, R: np.ndarray, R_true: np.ndarray) -> np.ndarray:
 
     The solvers return proper rotations where ok and the truths are built as rotations, so
     the unchecked kernel of :func:`spmkin.geodesic_angle` is used (the same arithmetic)."""
+    if ok.all():
+        return geodesic(R, R_true)
     return np.where(ok, geodesic(np.where(ok[:, None, None], R, np.eye(3)), R_true), np.inf)
 
 
