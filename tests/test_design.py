@@ -292,3 +292,30 @@ def test_parallel_platform_axes_are_named():
     v[1] = v[0]
     with pytest.raises(DesignError, match="v_platform of legs A and B are parallel"):
         Design.from_axes(h.base_axes, h.w0, h.alpha2, v)
+
+
+def test_a_proof_that_the_legs_cannot_close_agrees_with_the_search():
+    # the branch and bound refuses a design only where the local search also fails (it
+    # proves every rotation 1e-6 rad outside some band), and never one that closes somewhere
+    from spmkin.design.validation import _band_violation, _cannot_close, _search_closure
+    from spmkin.rotations import sample_rotations
+
+    R = sample_rotations()
+    rng = np.random.default_rng(5)
+    proofs = closes = 0
+    for _ in range(120):
+        a1, a2 = np.full(3, rng.uniform(0.02, 1.2)), np.full(3, rng.uniform(0.02, 1.2))
+        lo, hi = np.abs(a1 - a2), np.minimum(a1 + a2, 2 * math.pi - a1 - a2)
+        u = Design(1.0, 1.0, 1.0, base=("cone", rng.uniform(0.1, 3.0))).base_axes
+        vp = Design(1.0, 1.0, rng.uniform(0.05, 3.0), eta0=rng.uniform(-3, 3)).platform_axes
+        viol = _band_violation(R, lo, hi, u, vp)
+        proof = _cannot_close(lo, hi, u, vp)
+        if float(viol.min()) <= 0.0:
+            assert not proof
+            closes += 1
+        elif proof:
+            proofs += 1
+            if proofs <= 3:  # the eight Nelder-Mead runs take ~0.3 s
+                with pytest.raises(DesignError, match="cannot close"):
+                    _search_closure(R, viol, lo, hi, u, vp)
+    assert proofs >= 3 and closes >= 10

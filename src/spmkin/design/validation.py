@@ -199,7 +199,10 @@ def _check_closes(design: Design) -> None:
     quasi-random rotations are tried against the bands, then a local search from the best.
     The first :data:`QUICK_ROTATIONS` of them are tried first in one cheap pass that accepts
     only with a margin (:func:`_closes_quickly`): the same decision, in about 40 us instead
-    of 1.3 ms for a design that closes at one of them."""
+    of 1.3 ms for a design that closes at one of them. Before the local search, a branch and
+    bound tries to prove that no rotation comes within the margin of closing
+    (:func:`_cannot_close`): the same refusal, in a few ms instead of ~0.3 s (75 of the 76
+    refusals of 400 random designs; the decisions of all 400 unchanged)."""
     a1 = design.alpha1_legs
     a2 = design.alpha2_legs
     lo = np.abs(a1 - a2)
@@ -211,6 +214,17 @@ def _check_closes(design: Design) -> None:
     viol = _band_violation(R, lo, hi, u, vp)
     if float(viol.min()) <= 0.0:
         return
+    if not _cannot_close(lo, hi, u, vp):
+        _search_closure(R, viol, lo, hi, u, vp)
+        return
+    raise DesignError(
+        "the three legs cannot close at any orientation: no rotation puts every R v_K^P "
+        "within the reach of its leg (check alpha1, alpha2 and the axes)")
+
+
+def _search_closure(R, viol, lo, hi, u, vp) -> None:
+    """The local search of :func:`_check_closes` from the 8 best of the fixed rotations;
+    raises its DesignError when none reaches a rotation where the legs close."""
     from scipy.optimize import minimize
     from scipy.spatial.transform import Rotation
 
@@ -256,11 +270,83 @@ def _closes_quickly(R, lo, hi, u, vp) -> bool:
     >>> _closes_quickly(sample_rotations()[:64], lo, hi, d.base_axes, d.platform_axes)
     True
     """
+    viol = _violation(R, lo, hi, u, vp)
+    return bool(viol.size) and float(viol.min()) <= -QUICK_MARGIN
+
+
+def _violation(R, lo, hi, u, vp) -> np.ndarray:
+    """:func:`_band_violation` as one (n, 9) @ (9, 3) product: ``u_K . R v_K^P = sum_ij
+    R_ij u_Ki v_Kj`` (its floats differ by rounding: callers keep :data:`QUICK_MARGIN`)."""
     W = (u[:, :, None] * vp[:, None, :]).reshape(3, 9).T
     c = R.reshape(-1, 9) @ W
     delta = np.arccos(np.clip(c, -1.0, 1.0))
-    viol = np.max(np.maximum(lo - delta, delta - hi), axis=-1)
-    return bool(viol.size) and float(viol.min()) <= -QUICK_MARGIN
+    return np.max(np.maximum(lo - delta, delta - hi), axis=-1)
+
+
+#: Cells per axis of the first level of :func:`_cannot_close` over the cube [-pi, pi]^3 of
+#: rotation vectors, and the most cell centres it evaluates before it leaves the question to
+#: the local search (a proof that needs more is not worth its time).
+BOUND_CELLS = 8
+BOUND_BUDGET = 100_000
+#: The eight children of a cell, as offsets of their centres in units of their half side.
+_CHILDREN = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)
+
+
+def _cannot_close(lo, hi, u, vp) -> bool:
+    """True when it is proven that no rotation puts every leg within :data:`QUICK_MARGIN`
+    rad of its band: then the local search of :func:`_check_closes` cannot succeed either,
+    and the design is refused without it (the same decision, in milliseconds instead of the
+    ~0.3 s of eight Nelder-Mead runs).
+
+    Branch and bound over the rotation vectors ``r`` in the cube ``[-pi, pi]^3`` (which
+    holds the ball ``|r| <= pi``, every rotation): the exponential map is 1-Lipschitz into
+    the rotation angle (the singular values of its differential are 1 and
+    ``2 sin(theta / 2) / theta``) and so is each leg's ``angle(u_K, R v_K^P)``, hence the
+    band violation of every rotation of a cell of half side ``h`` is at least that of its
+    centre minus ``sqrt(3) h``. A cell whose bound exceeds the margin is dropped, the others
+    split in eight. False (not proven) when some centre closes, the cells outgrow
+    :data:`BOUND_BUDGET` or become too small.
+
+    Examples
+    --------
+    >>> lo, hi = np.full(3, 0.0), np.full(3, 0.35)  # legs reaching 20 deg from their axes
+    >>> u, vp = np.eye(3), np.eye(3)[[1, 2, 0]]  # the three v_K must reach u_{K-1}
+    >>> _cannot_close(lo, hi, u, vp), _cannot_close(np.zeros(3), np.full(3, 3.0), u, vp)
+    (False, False)
+    >>> vp_far = -np.eye(3)  # each R v_K near u_K puts two others far: a proof
+    >>> _cannot_close(lo, np.full(3, 0.3), np.eye(3), np.array([[1, 0, 0], [-1, 0, 0],
+    ...                                                          [0, 1, 0.0]]))
+    True
+    """
+    h = math.pi / BOUND_CELLS
+    g = (2.0 * np.arange(BOUND_CELLS) + 1.0 - BOUND_CELLS) * h  # the centres, odd multiples
+    c = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+    spent = 0
+    while len(c):
+        reach = math.sqrt(3.0) * h  # the half diagonal of a cell
+        c = c[np.linalg.norm(c, axis=1) - reach <= math.pi]  # cells meeting the ball
+        spent += len(c)
+        if spent > BOUND_BUDGET or h < 1e-6:
+            return False
+        viol = _violation(_rotations_from_vectors(c), lo, hi, u, vp)
+        if (viol <= 0.0).any():
+            return False  # closes there: the search decides, as before
+        c = c[~(viol > reach + QUICK_MARGIN)]  # NaN stays (never a proof)
+        h *= 0.5
+        c = (c[:, None, :] + h * _CHILDREN[None]).reshape(-1, 3)
+    return True
+
+
+def _rotations_from_vectors(r: np.ndarray) -> np.ndarray:
+    """Rodrigues' formula for rotation vectors r (n, 3), none zero (the cell centres are odd
+    multiples of a half side): (n, 3, 3)."""
+    theta = np.linalg.norm(r, axis=1)
+    k = r / theta[:, None]
+    K = np.zeros((len(r), 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
+    s, c1 = np.sin(theta)[:, None, None], (1.0 - np.cos(theta))[:, None, None]
+    return np.eye(3) + s * K + c1 * (K @ K)
 
 
 def _band_violation(R, lo, hi, u, vp) -> np.ndarray:

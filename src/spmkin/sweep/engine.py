@@ -29,6 +29,10 @@ on the 2-core machine shared with other jobs (load 4-8):
   for half of the solves. The MLE alone caps a design at 400 / 2.8 ms = 1.4e5 solves/s, so
   the target needs the MLE's kernel faster (its global search runs on 1-56 % of the samples
   by design, 7-25 us per sample here).
+- a design whose legs cannot close anywhere (its row: nothing reachable) cost 0.35 s of
+  CPU, 70 designs' worth, in the Nelder-Mead search that confirmed it: now a few ms, proven
+  by a branch and bound (alpha1 10:30:10 x alpha2 10,20,30,150,170 x beta 54.7,80, 11 of
+  30 refused: 129 -> 5.8 ms per design).
 - ``spmkin sweep`` (189 designs, alpha1 40:80:2, two local workers, load 7-8, where a worker
   gets about half a core): 2.8-3.1e3 solves/s per worker before (kernel loading and the
   cluster's shut-down inside the clock), 1.4e4 after; 5.5-6.0e-5 -> 2.8e-4 of einsum.
