@@ -35,7 +35,9 @@ on the 2-core machine shared with other jobs (load 4-8):
   30 refused: 129 -> 5.8 ms per design).
 - ``spmkin sweep`` (189 designs, alpha1 40:80:2, two local workers, load 7-8, where a worker
   gets about half a core): 2.8-3.1e3 solves/s per worker before (kernel loading and the
-  cluster's shut-down inside the clock), 1.4e4 after; 5.5-6.0e-5 -> 2.8e-4 of einsum.
+  cluster's shut-down inside the clock), 1.4e4 after; 5.5-6.0e-5 -> 2.8e-4 of einsum. On a
+  wide grid (alpha1 10:90:10 x alpha2 10:170:20, 38 of 81 designs cannot close; load 3):
+  1.2e3 -> 1.6e4 per worker, the same 162 rows.
 """
 
 from __future__ import annotations
