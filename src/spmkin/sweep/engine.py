@@ -9,7 +9,35 @@ functions of their designs, so a task lost with a worker is simply run again els
 The summary of a run gives its rate per worker against a baseline timed in the same run
 (numpy ``einsum('nij,nj->ni')`` over a batch of 3x3 matrix-vector products, best of a few
 repeats before and after the sweep), so the figure holds on a loaded machine; it is also
-stored as ``timing.json`` next to the parts and shown by ``spmkin sweep-report``.
+stored as ``timing.json`` next to the parts and shown by ``spmkin sweep-report``. The clock
+starts once every worker has evaluated one small design (:func:`warm_up`: the compiled
+kernels loaded) and stops with the last part written, before the cluster shuts down.
+
+Throughput (issue 20 asks 1.5e5 solves/s per worker, 5.6e-3 of the einsum baseline). The
+default settings (two sensors, 100 orientations, one draw, closed form and MLE: 400 solves
+per design) over 81 designs (alpha1 40:80:5, alpha2 80:120:5 deg), CPU time of one process
+on the 2-core machine shared with other jobs (load 4-8):
+
+- before (778c7d9): 8.0-9.1 ms per design, 4.4-5.0e4 solves/s, 1.0e-3 of einsum. Building
+  the Design 2.5 ms (its legs-close check 1.3 ms over 4096 rotations), the kernel
+  parameters 1.0 ms (an np.cross loop), the velocity analysis 1.4 ms, orientations, noise,
+  closed forms and percentiles 1.5 ms, the MLE 3.1-3.6 ms.
+- after: 4.6-5.3 ms per design, 7.6-8.8e4 solves/s, 1.6-1.7e-3 of einsum: the Design 0.26
+  ms (the legs-close check tries 256 rotations first), kernel parameters 0.19, IK 0.12,
+  velocity measures 0.83 (two batches of 3x3 LAPACK SVDs, most of it), noisy readings
+  0.12, the two closed forms 0.24, error metrics 0.27, the MLE 2.8 ms: 58 % of the time,
+  for half of the solves. The MLE alone caps a design at 400 / 2.8 ms = 1.4e5 solves/s, so
+  the target needs the MLE's kernel faster (its global search runs on 1-56 % of the samples
+  by design, 7-25 us per sample here).
+- a design whose legs cannot close anywhere (its row: nothing reachable) cost 0.35 s of
+  CPU, 70 designs' worth, in the Nelder-Mead search that confirmed it: now a few ms, proven
+  by a branch and bound (alpha1 10:30:10 x alpha2 10,20,30,150,170 x beta 54.7,80, 11 of
+  30 refused: 129 -> 5.8 ms per design).
+- ``spmkin sweep`` (189 designs, alpha1 40:80:2, two local workers, load 7-8, where a worker
+  gets about half a core): 2.8-3.1e3 solves/s per worker before (kernel loading and the
+  cluster's shut-down inside the clock), 1.4e4 after; 5.5-6.0e-5 -> 2.8e-4 of einsum. On a
+  wide grid (alpha1 10:90:10 x alpha2 10:170:20, 38 of 81 designs cannot close; load 3):
+  1.2e3 -> 1.6e4 per worker, the same 162 rows.
 """
 
 from __future__ import annotations
@@ -53,6 +81,27 @@ def _timed_chunk(points: Sequence[DesignPoint], spec: SweepSpec) -> tuple[list[d
     t0 = time.perf_counter()
     rows = evaluate_chunk(points, spec)
     return rows, time.perf_counter() - t0
+
+
+#: A design that reaches the whole default task workspace: :func:`warm_up` evaluates it.
+_WARM_POINT = DesignPoint(90.0, 90.0, math.degrees(math.acos(1.0 / math.sqrt(3.0))), 90.0,
+                          None, (1, 1, 1))
+
+
+def warm_up(spec: SweepSpec) -> float:
+    """Evaluate one design (the agile eye) with ``spec``'s sensors and estimators on a few
+    orientations, so that a worker has loaded every compiled kernel of the sweep before its
+    first task is timed; returns the seconds it took.
+
+    Examples
+    --------
+    >>> warm_up(SweepSpec(sensors=("theta3A",), samples=5, mle=False)) >= 0
+    True
+    """
+    t0 = time.perf_counter()
+    evaluate_design(_WARM_POINT, dataclasses.replace(spec, samples=min(spec.samples, 8),
+                                                     draws=1))
+    return time.perf_counter() - t0
 
 
 def einsum_baseline(n: int = 100_000, repeats: int = 5) -> float:
@@ -291,6 +340,8 @@ def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: 
     size = chunk_size or max(1, min(calibrate(todo, spec),
                                     math.ceil(len(todo) / (4 * n_workers))))
     chunks = chunk(todo, size)
+    if workers == 0 and chunks:
+        warm_up(spec)  # the kernels loaded before the clock starts, as on a Dask worker
     baseline = einsum_baseline()  # while no worker is busy
     t0 = time.perf_counter()
     finished = 0
@@ -308,19 +359,27 @@ def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: 
     if workers == 0:
         for ch in chunks:
             record(ch, _timed_chunk(ch, spec))
+        t_end = time.perf_counter()
     else:
+        import dask  # heavy optional: dask
         from dask.distributed import Client, LocalCluster, as_completed  # heavy optional: dask
 
         cluster = None
         if scheduler:
             client = Client(scheduler)
         else:
-            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
-                                   threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
+            # Dask's sampling profiler walks the task thread's stack every 10 ms under the
+            # GIL, a cost to a sweep's Python-bound tasks: a local cluster runs without it
+            with dask.config.set({"distributed.worker.profile.enabled": False}):
+                cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
+                                       threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
             client = Client(cluster)
-        t0 = time.perf_counter()  # rates exclude the cluster's start-up
         try:
+            if chunks:
+                client.run(warm_up, spec)
+            # rates exclude the cluster's start-up and each worker's first load of the kernels
+            t0 = time.perf_counter()
             futures = {}
             for ch in chunks:
                 fut = client.submit(_timed_chunk, ch, spec, key=part_name(ch)[:-8],
@@ -328,12 +387,13 @@ def run_sweep(points: list[DesignPoint], spec: SweepSpec, out: Path, *, resume: 
                 futures[fut] = ch
             for fut in as_completed(futures):
                 record(futures[fut], fut.result())
+            t_end = time.perf_counter()  # the cluster's shut-down is not the sweep's time
             n_workers = max(1, len(client.scheduler_info().get("workers", {})))
         finally:
             client.close()
             if cluster is not None:
                 cluster.close()
-    seconds = time.perf_counter() - t0
+    seconds = t_end - t0
     summary: dict = {"designs": len(todo), "skipped": len(points) - len(todo),
                      "chunks": len(chunks), "chunk_size": size, "seconds": seconds,
                      "solves": len(todo) * solves_per_design(spec), "workers": n_workers,
