@@ -9,7 +9,6 @@ import numpy as np
 
 from ..status import DEGENERATE, NEAR_SINGULAR, OK, UNREACHABLE
 from .closure import (
-    closure_residual,
     equations_at_x,
     io_coefficients,
     io_residual,
@@ -18,7 +17,7 @@ from .closure import (
 )
 from .jit import canonical, chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
 from .params import unpack
-from .vec3 import wrap
+from .vec3 import dot, intermediate_axis, wrap
 
 MAX_MODES = 8
 #: A mode is accepted when its largest closure residual is at most this.
@@ -54,7 +53,7 @@ def _quad(E, k, j):
     return a + b, 2.0 * d, a - b
 
 
-@kernel
+@inline_kernel
 def _quartic_minor(p1, q2, p2, q1):
     """p1 * q2 - p2 * q1 for quadratics (ascending coefficients, 3-tuples): a 5-tuple, each
     coefficient summed from 0 in the order of the index of p1 (as an accumulating loop)."""
@@ -124,7 +123,7 @@ def _horner(c, deg, x):
     return p, dp, bound
 
 
-@kernel
+@inline_kernel
 def _bracketed_root(c, deg, a, b, fa):
     """The root of a polynomial monotone on [a, b] with a sign change (Newton + bisection)."""
     x = 0.5 * (a + b)
@@ -202,7 +201,7 @@ def _angle_from(t, reverse):
     return 2.0 * math.atan(t)
 
 
-@kernel
+@inline_kernel
 def _eliminant_roots(c, out, derivs, roots):
     """x = theta2A of every real root of the eliminant c (ascending in tan(x/2)); returns the
     count (duplicates possible near tau = +-1). Roots with |tau| <= 1 come from the polynomial,
@@ -311,8 +310,8 @@ def _polish(E, x, y, s1, s2):
 
 
 @kernel
-def _add_candidate(E, frame, u, m, um, vp, link, frames, theta1, x, y, tol, s1, s2, xs, ys,
-                   res, sig, Rs, count, flags, stalls):
+def _add_candidate(E, frame, w, vp, link, frames, x, y, tol, s1, s2, xs, ys, res, sig, trig, Rs,
+                   count, flags, stalls):
     """Polish (x, y); if it closes and is a new root, store it; returns the new count.
 
     Two polished candidates are one root when their rotations differ by less than the
@@ -321,12 +320,17 @@ def _add_candidate(E, frame, u, m, um, vp, link, frames, theta1, x, y, tol, s1, 
     are close (near a parallel singularity) stay distinct. A candidate that nearly closes but
     is rejected (the polish stalled between a pair of roots on the verge of turning complex)
     is kept in ``stalls`` (``flags[0]`` counts them); ``flags[1]`` is set when more than
-    ``MAX_MODES`` distinct roots were found.
+    ``MAX_MODES`` distinct roots were found. ``w`` (3, 3): the intermediate axes w_K of the
+    sample (they depend on theta1 only); ``trig`` (4, MAX_MODES): cos x, sin x, cos y, sin y of
+    each root kept (for :func:`_singular_distance`: the same values, not computed again).
     """
     x, y, sigma = _polish(E, x, y, s1, s2)
-    r = rotation_from_leading(frame, link, frames, 0, math.cos(x), math.sin(x),
-                              math.cos(y), math.sin(y))
-    resid = closure_residual(r, u, m, um, vp, link, theta1)
+    cx = math.cos(x)
+    sx = math.sin(x)
+    cy = math.cos(y)
+    sy = math.sin(y)
+    r = rotation_from_leading(frame, link, frames, 0, cx, sx, cy, sy)
+    resid = _closure_residual(r, w, vp, link)
     if not resid <= tol:
         if resid <= NEAR_MISS_RESIDUAL:
             if flags[0] < stalls.shape[0]:
@@ -344,6 +348,7 @@ def _add_candidate(E, frame, u, m, um, vp, link, frames, theta1, x, y, tol, s1, 
         if math.sqrt(d2) < max(radius, _resolution(sig[i])):
             if resid < res[i]:
                 xs[i], ys[i], res[i], sig[i] = x, y, resid, sigma
+                trig[0, i], trig[1, i], trig[2, i], trig[3, i] = cx, sx, cy, sy
                 store_rotation(r, Rs, i)
             return count
     if count >= Rs.shape[0]:
@@ -353,8 +358,26 @@ def _add_candidate(E, frame, u, m, um, vp, link, frames, theta1, x, y, tol, s1, 
     ys[count] = y
     res[count] = resid
     sig[count] = sigma
+    trig[0, count], trig[1, count], trig[2, count], trig[3, count] = cx, sx, cy, sy
     store_rotation(r, Rs, count)
     return count + 1
+
+
+@inline_kernel
+def _closure_residual(r, w, vp, link):
+    """max_K |w_K . (R v_K^P) - cos(alpha2_K)| (:func:`spmkin._kernels.closure.closure_residual`,
+    the same operations) with the intermediate axes w (3, 3) given: they depend on theta1
+    only, so a sample computes them once instead of once per candidate (6 trigonometric calls
+    per candidate)."""
+    worst = 0.0
+    for k in range(3):
+        v0 = r[0] * vp[k, 0] + r[1] * vp[k, 1] + r[2] * vp[k, 2]
+        v1 = r[3] * vp[k, 0] + r[4] * vp[k, 1] + r[5] * vp[k, 2]
+        v2 = r[6] * vp[k, 0] + r[7] * vp[k, 1] + r[8] * vp[k, 2]
+        e = abs(dot(w[k, 0], w[k, 1], w[k, 2], v0, v1, v2) - link[k, 2])
+        if e > worst or math.isnan(e):
+            worst = e
+    return worst
 
 
 @inline_kernel
@@ -365,15 +388,12 @@ def _resolution(sigma):
     return min(MERGE_CAP, max(MERGE_FLOOR, MERGE_FACTOR * 2.2e-16 / sigma))
 
 
-@kernel
-def _singular_distance(E, x, y):
-    """First-order distance (rad, in (theta2A, theta3A)) from (x, y) to the parallel
+@inline_kernel
+def _singular_distance(E, cx, sx, cy, sy):
+    """First-order distance (rad, in (theta2A, theta3A)) from (x, y) (given by cos and sin) to the
+    parallel
     singularity: ``|det J| / |grad det J|`` with ``J`` the 2x2 closure Jacobian (its determinant
     vanishes exactly where det(A) does). inf where det J is locally constant and non-zero."""
-    cx = math.cos(x)
-    sx = math.sin(x)
-    cy = math.cos(y)
-    sy = math.sin(y)
     bx = (1.0, cx, sx)
     dbx = (0.0, -sx, cx)
     ddbx = (0.0, -cx, -sx)
@@ -411,7 +431,7 @@ def _singular_distance(E, x, y):
     return abs(det) / g
 
 
-@kernel
+@inline_kernel
 def _circle_angles(a, b, r):
     """The (up to two) angles z with a cos z + b sin z + r = 0; NaN when none or degenerate."""
     rho = math.sqrt(a * a + b * b)
@@ -459,11 +479,14 @@ def sort_order(a, count, order):
 def fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid, F, ms):
     """All assembly modes of sample n, written to R[n], valid[n], ...; returns the sample's
     status (spmkin.status codes) and fills ms[n] with each mode's status."""
-    frame, E, coeffs, xc, xs, ys, res, sig, Rs, flags, stalls, order, derivs, roots = work
+    frame, E, coeffs, xc, xs, ys, res, sig, Rs, flags, stalls, order, derivs, roots, _y4, w, \
+        trig = work
     flags[0] = 0
     flags[1] = 0
     th = (theta1[n, 0], theta1[n, 1], theta1[n, 2])
     io_coefficients(u, m, um, link, pairs, 0, th, frame, E)
+    for k in range(3):
+        w[k, 0], w[k, 1], w[k, 2] = intermediate_axis(u, m, um, link, k, th[k])
     eliminant_from_io(E, coeffs)
     scale = 0.0
     finite = True
@@ -496,24 +519,30 @@ def fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid,
             D = L1 * M2 - L2 * M1
             norm = math.sqrt((L1 * L1 + M1 * M1) * (L2 * L2 + M2 * M2))
             cond = abs(D) / norm if norm > 0.0 else 0.0
-            if cond > 0.0:  # paper eq. (3)
-                cy = (M1 * N2 - M2 * N1) / D
-                sy = -(L1 * N2 - L2 * N1) / D
-                count = _add_candidate(E, frame, u, m, um, vp, link, frames, th, x,
-                                       math.atan2(sy, cy), tol, scale1, scale2, xs, ys, res,
-                                       sig, Rs, count, flags, stalls)
             # a row far below its equation's scale has no reliable direction: treat as singular
             weak = min(math.sqrt(L1 * L1 + M1 * M1) / e1, math.sqrt(L2 * L2 + M2 * M2) / e2)
-            if cond < CIRCLE_CONDITION or weak < CIRCLE_CONDITION:
-                for (a, b, r) in ((L1, M1, N1), (L2, M2, N2)):
-                    y1, y2 = _circle_angles(a, b, r)
-                    if not math.isnan(y1):
-                        count = _add_candidate(E, frame, u, m, um, vp, link, frames, th, x,
-                                               y1, tol, scale1, scale2, xs, ys, res, sig, Rs,
-                                               count, flags, stalls)
-                        count = _add_candidate(E, frame, u, m, um, vp, link, frames, th, x,
-                                               y2, tol, scale1, scale2, xs, ys, res, sig, Rs,
-                                               count, flags, stalls)
+            circles = cond < CIRCLE_CONDITION or weak < CIRCLE_CONDITION
+            # candidate 0: paper eq. (3); 1-4: both circle angles of each equation. One call
+            # site of _add_candidate (LLVM inlined each of three, with its polish: cold start)
+            for j in range(5):
+                if j == 0:
+                    if not cond > 0.0:
+                        continue
+                    cy = (M1 * N2 - M2 * N1) / D
+                    sy = -(L1 * N2 - L2 * N1) / D
+                    y = math.atan2(sy, cy)
+                else:
+                    if not circles:
+                        break
+                    if j <= 2:
+                        y1, y2 = _circle_angles(L1, M1, N1)
+                    else:
+                        y1, y2 = _circle_angles(L2, M2, N2)
+                    if math.isnan(y1):
+                        continue
+                    y = y1 if j % 2 == 1 else y2
+                count = _add_candidate(E, frame, w, vp, link, frames, x, y, tol, scale1, scale2,
+                                       xs, ys, res, sig, trig, Rs, count, flags, stalls)
         status = OK if count > 0 else UNREACHABLE
         if flags[1]:
             status = NEAR_SINGULAR
@@ -537,13 +566,15 @@ def fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid,
     for i in range(MAX_MODES):
         if i < count:
             k = order[i]
-            R[n, i] = Rs[k]
+            for a in range(3):  # element loops: a slice assignment compiles numba's
+                for b in range(3):  # shape-mismatch error formatter (3 s of cold start)
+                    R[n, i, a, b] = Rs[k, a, b]
             valid[n, i] = True
             F[0, n, i] = xs[k]
             F[1, n, i] = ys[k]
             F[2, n, i] = res[k]
             F[3, n, i] = sig[k]
-            dist = _singular_distance(E, xs[k], ys[k])
+            dist = _singular_distance(E, trig[0, k], trig[1, k], trig[2, k], trig[3, k])
             F[4, n, i] = dist
             if sig[k] < NEAR_SINGULAR_CONDITION or dist < NEAR_SINGULAR_DISTANCE:
                 ms[n, i] = NEAR_SINGULAR
@@ -598,13 +629,19 @@ def fold_starts(E, frame, link, frames, coeffs, reach, out):
     >>> 0 <= k <= MAX_FOLDS, bool(np.all(np.abs(np.linalg.det(out[:k]) - 1.0) < 1e-9))
     (True, True)
     """
-    derivs = np.empty((9, 9))
-    crit = np.empty(9)
-    nxt = np.empty(9)
-    dc = np.empty(9)
-    xs = np.empty(40)
-    kinds = np.empty(40, np.int64)
-    poly = np.empty(9)
+    return fold_starts_into(E, frame, link, frames, coeffs, reach, out, np.empty((9, 9)),
+                            np.empty((5, 9)), np.empty(40), np.empty(4))
+
+
+@kernel
+def fold_starts_into(E, frame, link, frames, coeffs, reach, out, derivs, rows, xs, ys):
+    """:func:`fold_starts` in the caller's scratch (no allocation): derivs (9, 9), rows (>= 5,
+    9), xs (40,), ys (4,); the forward kinematics' workspace (:func:`fk_workspace`) holds them
+    as its items 12, 13, 3 and 14."""
+    crit = rows[0]
+    nxt = rows[1]
+    dc = rows[3]
+    poly = rows[4]
     count = 0
     for rev in range(2):
         for i in range(9):
@@ -613,17 +650,13 @@ def fold_starts(E, frame, link, frames, coeffs, reach, out):
             dc[i] = poly[i + 1] * (i + 1)
         dc[8] = 0.0
         n_x = _real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, 0, False)
-        for i in range(n_x):
-            kinds[i] = 1
         for i in range(8):  # p'' (the derivative of dc)
             dc[i] = dc[i + 1] * (i + 1) if i < 7 else 0.0
         n_inf = _real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, n_x, False)
-        for i in range(n_x, n_inf):
-            kinds[i] = 2
-        for i in range(n_inf):
+        for i in range(n_inf):  # xs[:n_x]: extrema of p, xs[n_x:n_inf]: inflection points
             t = math.tan(0.5 * xs[i])
             f, _d, bound = _horner(poly, 8, t)
-            if kinds[i] == 2:
+            if i >= n_x:
                 if not abs(f) <= reach * bound:
                     continue
             else:
@@ -638,7 +671,6 @@ def fold_starts(E, frame, link, frames, coeffs, reach, out):
             L1, M1, N1, L2, M2, N2 = equations_at_x(E, cx, sx)
             D = L1 * M2 - L2 * M1
             norm = math.sqrt((L1 * L1 + M1 * M1) * (L2 * L2 + M2 * M2))
-            ys = np.empty(4)
             ny = 0
             if norm > 0.0 and abs(D) / norm >= CIRCLE_CONDITION:
                 ys[0] = math.atan2(-(L1 * N2 - L2 * N1) / D, (M1 * N2 - M2 * N1) / D)
@@ -675,13 +707,13 @@ def fk_workspace():
     --------
     >>> work = fk_workspace()
     >>> len(work), work[0].shape, work[8].shape
-    (14, (3, 3), (8, 3, 3))
+    (17, (3, 3), (8, 3, 3))
     """
     return (np.empty((3, 3)), np.empty((2, 3, 3)), np.empty(9), np.empty(40),
             np.empty(MAX_MODES), np.empty(MAX_MODES), np.empty(MAX_MODES),
             np.empty(MAX_MODES), np.empty((MAX_MODES, 3, 3)), np.zeros(2, np.int64),
             np.empty((MAX_MODES, 3, 3)), np.empty(MAX_MODES, np.int64), np.empty((9, 9)),
-            np.empty((3, 9)))
+            np.empty((5, 9)), np.empty(4), np.empty((3, 3)), np.empty((4, MAX_MODES)))
 
 
 @chunk_kernel

@@ -77,13 +77,14 @@ from .forward import (
     MAX_MODES,
     fk_sample,
     fk_workspace,
-    fold_starts,
+    fold_starts_into,
     sort_order,
 )
 from .jit import canonical, chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
 from .local_fit import (
     QUAD_RATIO,
     actuated_gain,
+    copy33,
     gauss_newton,
     geodesic,
     invert_spd,
@@ -128,7 +129,7 @@ def make_workspace():
     fk = fk_workspace()
     fk_out = (np.empty((1, MAX_MODES, 3, 3)), np.empty((1, MAX_MODES), np.bool_),
               np.empty((5, 1, MAX_MODES)), np.empty((1, MAX_MODES), np.int8),
-              np.empty((MAX_FOLDS, 3, 3)))
+              np.empty((1, 3, 3)))  # the last one unused (the folds go straight to cand)
     red = (np.empty((1, 3)), np.empty(1), np.empty((3, 3)), np.empty((2, 3, 3)),
            np.empty((1, 12)))
     cand = (np.empty((MAX_CANDIDATES, 3, 3)), np.empty(MAX_CANDIDATES),
@@ -188,7 +189,7 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
                 ccond[nc] = cf[0, 9] if cf[0, 10] <= par[P_MAX_RESIDUAL] else 0.0
                 nc += 1
     if has_init:
-        cR[nc] = init
+        copy33(init, cR[nc])
         csrc[nc] = SRC_INITIAL
         cmode[nc] = -1
         ccond[nc] = math.nan
@@ -202,6 +203,7 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
     n_min = 0
     first_status = NO_START
     init_min = -1  # the minimum Gauss-Newton reaches from the initial
+    early = False
     b = best_cf if best_cf >= 0 else nc - 1
     if nc > 0:
         st, chi2, iters = gauss_newton(u, m, um, vp, link, wm, cR[b], idx, z, sig, max_iter,
@@ -226,14 +228,13 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
                 for q in range(n_sens):
                     smax = max(smax, sig[q])
                 if gain3 * smax <= par[P_GATE] * best_cond:
-                    return _finish(u, m, um, vp, link, wm, idx, z, sig, par, mR, mH, mchi2,
-                                   msrc, mmode, 1, 0, init, False, gn, small, R_out, cov_out,
-                                   aux, True, -1)
+                    early = True
     # ---- stage 2: every assembly mode; Gauss-Newton from every candidate that could win
-    aux[A_SEARCHED] = 1.0
     n_modes = 0
-    if has_act:
-        fR, fvalid, fF, fms, folds = fk_out
+    if not early:
+        aux[A_SEARCHED] = 1.0
+    if not early and has_act:
+        fR, fvalid, fF, fms, _folds = fk_out
         fk_sample(u, m, um, vp, link, pairs, frames, theta1, 0, CLOSURE_TOLERANCE, fk, fR,
                   fvalid, fF, fms)
         for k in range(MAX_MODES):  # the real modes come first
@@ -241,7 +242,7 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
                 n_modes += 1
         aux[A_N_MODES] = n_modes
         for k in range(n_modes):
-            cR[nc] = fR[0, k]
+            copy33(fR[0, k], cR[nc])
             csrc[nc] = SRC_MODE
             cmode[nc] = k
             ccond[nc] = math.nan
@@ -251,13 +252,16 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
         smax = 0.0
         for q in range(n_sens):
             smax = max(smax, sig[q])
-        n_folds = fold_starts(fk[1], fk[0], link, frames, fk[2], min(0.05, 50.0 * smax), folds)
-        for k in range(n_folds):
-            cR[nc] = folds[k]
+        # written in place after the modes (MAX_CANDIDATES leaves room for MAX_FOLDS)
+        n_folds = fold_starts_into(fk[1], fk[0], link, frames, fk[2], min(0.05, 50.0 * smax),
+                                   cR[nc:nc + MAX_FOLDS], fk[12], fk[13], fk[3], fk[14])
+        for _k in range(n_folds):
             csrc[nc] = SRC_FOLD
             cmode[nc] = -1
             ccond[nc] = math.nan
             nc += 1
+    if early:
+        nc = 0  # no search: straight to the verdict (one call site of _finish)
     # the Gauss-Newton model at each start: its chi-square, the model's minimum and where
     for c in range(nc):
         if c == b:
@@ -313,8 +317,10 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
         if nc == 0:
             return UNREACHABLE if has_act else NO_START
         return first_status if first_status != OK else NOT_CONVERGED
+    # the early exit's verdict: the one minimum, without the initial (as before the search)
     return _finish(u, m, um, vp, link, wm, idx, z, sig, par, mR, mH, mchi2, msrc, mmode, n_min,
-                   n_modes, init, has_init, gn, small, R_out, cov_out, aux, has_act, init_min)
+                   n_modes, init, has_init and not early, gn, small, R_out, cov_out, aux,
+                   has_act or early, init_min)
 
 
 @kernel

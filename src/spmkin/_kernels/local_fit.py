@@ -20,7 +20,7 @@ from ..status import (
     UNOBSERVABLE,
     UNREACHABLE,
 )
-from .jit import kernel
+from .jit import inline_kernel, kernel
 from .sensitivity import joint_model
 from .vec3 import wrap
 
@@ -28,6 +28,24 @@ from .vec3 import wrap
 MAX_STEP = 0.2
 #: The chi-square rise over +-3 sigma may differ from the quadratic model's by this factor.
 QUAD_RATIO = 1.5
+
+
+@inline_kernel
+def copy33(src, dst):
+    """dst[:, :] = src for (3, 3) arrays, as element loops (a slice assignment compiles
+    numba's shape-mismatch error formatter: seconds of cold start).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> dst = np.zeros((3, 3))
+    >>> copy33(np.eye(3), dst)
+    >>> bool((dst == np.eye(3)).all())
+    True
+    """
+    for i in range(3):
+        for j in range(3):
+            dst[i, j] = src[i, j]
 
 
 @kernel
@@ -81,7 +99,7 @@ def rotate_by(d0, d1, d2, src, dst):
         dst[2, j] = e20 * r0 + e21 * r1 + e22 * r2
 
 
-@kernel
+@inline_kernel
 def log_relative(Ra, Rb):
     """The rotation vector e (base frame) with Ra = exp([e]x) Rb, and its angle."""
     # M = Ra Rb^T (its entries as scalars: no allocation per call)
@@ -158,11 +176,11 @@ def information(u, m, um, vp, link, wm, R, idx, z, sig, angles, D, scratch, H, g
     return OK, chi2
 
 
-@kernel
+@inline_kernel
 def chi2_at(u, m, um, vp, link, wm, R, idx, z, sig, work):
     """The chi-square at R (3, 3) (inf where the pose is unreachable)."""
     angles, D, scratch, H, g, R1, Rt, Hinv = work
-    R1[0] = R
+    copy33(R, R1[0])
     status, _det = joint_model(R1, u, m, um, vp, link, wm, angles, D, scratch)
     if status != OK:
         return math.inf
@@ -173,17 +191,17 @@ def chi2_at(u, m, um, vp, link, wm, R, idx, z, sig, work):
     return chi2
 
 
-@kernel
+@inline_kernel
 def predict(u, m, um, vp, link, wm, R, idx, z, sig, work, end):
     """The chi-square at R, the Gauss-Newton model's minimum from R and its minimiser (in
     ``end``): (chi2, predicted minimum); inf where R is unreachable or unobservable."""
     angles, D, scratch, H, g, R1, Rt, Hinv = work
-    R1[0] = R
+    copy33(R, R1[0])
     st, chi2 = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
     if st != OK:
         return math.inf, math.inf
     if not invert_spd(H, Hinv):
-        end[:, :] = R
+        copy33(R, end)
         return chi2, chi2
     d0 = -(Hinv[0, 0] * g[0] + Hinv[0, 1] * g[1] + Hinv[0, 2] * g[2])
     d1 = -(Hinv[1, 0] * g[0] + Hinv[1, 1] * g[1] + Hinv[1, 2] * g[2])
@@ -199,7 +217,7 @@ def gauss_newton(u, m, um, vp, link, wm, R0, idx, z, sig, max_iter, R_out, H_out
     is refused and the region shrinks). Fills R_out and the information H_out at it;
     returns (status, chi2, iterations)."""
     angles, D, scratch, H, g, R1, Rt, Hinv = work
-    R1[0] = R0
+    copy33(R0, R1[0])
     st, chi2 = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
     if st != OK:
         for i in range(3):
@@ -241,7 +259,7 @@ def gauss_newton(u, m, um, vp, link, wm, R0, idx, z, sig, max_iter, R_out, H_out
             chi2 = chi2_new
             radius = min(MAX_STEP, 2.0 * radius)
         else:  # refuse the step: back to the previous rotation, smaller region
-            R1[0] = Rt[0]
+            copy33(Rt[0], R1[0])
             information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
             radius = 0.25 * min(radius, step)
             if radius < 1e-9:
@@ -280,7 +298,7 @@ def mahalanobis2(Ra, Rb, H):
             + 2.0 * (H[0, 1] * e0 * e1 + H[0, 2] * e0 * e2 + H[1, 2] * e1 * e2))
 
 
-@kernel
+@inline_kernel
 def actuated_gain(D, out_inv, scratch):
     """sqrt(trace(inv(sum_k D_k^T D_k))) over the actuated rows: the RMS gain (rad of
     orientation per rad of actuated noise) of the 3-sensor forward kinematics."""
@@ -295,7 +313,7 @@ def actuated_gain(D, out_inv, scratch):
     return math.sqrt(out_inv[0, 0] + out_inv[1, 1] + out_inv[2, 2])
 
 
-@kernel
+@inline_kernel
 def quadratic_ratio(u, m, um, vp, link, wm, R, cov, chi2, idx, z, sig, work, probe):
     """The worst ratio of the chi-square rise at +-3 sigma (along the Cholesky columns of the
     covariance) to the quadratic model's 9, as max(ratio, 1 / ratio); inf where a probe is
@@ -335,7 +353,7 @@ PROFILE_SIGMAS = 6.0
 PROFILE_STEP = 1.5
 
 
-@kernel
+@inline_kernel
 def weakest_direction(cov):
     """Unit eigenvector of the largest eigenvalue of a 3x3 SPD cov and that eigenvalue
     (power iteration from its largest column)."""
@@ -358,7 +376,7 @@ def weakest_direction(cov):
     return e0 / ne, e1 / ne, e2 / ne, lam
 
 
-@kernel
+@inline_kernel
 def profile_min(u, m, um, vp, link, wm, R, e0, e1, e2, idx, z, sig, work):
     """Minimise the chi-square over the rotations exp(d) R with d orthogonal to e (in place):
     Gauss-Newton in that plane with step halving. Returns the chi-square (inf where R is
@@ -372,7 +390,7 @@ def profile_min(u, m, um, vp, link, wm, R, e0, e1, e2, idx, z, sig, work):
     na = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
     a0, a1, a2 = a0 / na, a1 / na, a2 / na
     b0, b1, b2 = e1 * a2 - e2 * a1, e2 * a0 - e0 * a2, e0 * a1 - e1 * a0
-    R1[0] = R
+    copy33(R, R1[0])
     st, chi2 = information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
     if st != OK:
         return math.inf
@@ -401,7 +419,7 @@ def profile_min(u, m, um, vp, link, wm, R, e0, e1, e2, idx, z, sig, work):
         if step > MAX_STEP:
             f = MAX_STEP / step
             d0, d1, d2, step = d0 * f, d1 * f, d2 * f, MAX_STEP
-        Rt[0] = R1[0]
+        copy33(R1[0], Rt[0])
         accepted = False
         for _h in range(6):
             rotate_by(d0, d1, d2, Rt[0], R1[0])
@@ -412,18 +430,18 @@ def profile_min(u, m, um, vp, link, wm, R, e0, e1, e2, idx, z, sig, work):
                 break
             d0, d1, d2 = 0.5 * d0, 0.5 * d1, 0.5 * d2
         if not accepted:
-            R1[0] = Rt[0]
+            copy33(Rt[0], R1[0])
             information(u, m, um, vp, link, wm, R1, idx, z, sig, angles, D, scratch, H, g)
             break
         done = chi2 - c < 1e-6 * (1.0 + chi2) or step < 1e-9
         chi2 = c
         if done:
             break
-    R[:, :] = R1[0]
+    copy33(R1[0], R)
     return chi2
 
 
-@kernel
+@inline_kernel
 def profile_rise(u, m, um, vp, link, wm, R, cov, chi2, idx, z, sig, work, probe):
     """The smallest rise of the chi-square profile along the weakest direction of ``cov``
     (its largest eigenvector, 1-sigma ``s``) at PROFILE_SIGMAS sigmas, on either side, over
@@ -439,7 +457,7 @@ def profile_rise(u, m, um, vp, link, wm, R, cov, chi2, idx, z, sig, work, probe)
     worst = math.inf
     n_steps = int(PROFILE_SIGMAS / PROFILE_STEP + 0.5)
     for side in (-1.0, 1.0):
-        probe[:, :] = R
+        copy33(R, probe)
         e0, e1, e2 = side * w0, side * w1, side * w2
         c = chi2
         ok = True

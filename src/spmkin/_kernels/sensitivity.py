@@ -59,6 +59,9 @@ def sensitivities_batch(P, R, wm, angles, D, status, det):
     Rn = np.empty((1, 3, 3))
     wmn = np.empty((1, 3))
     for n in range(R.shape[0]):
-        Rn[0] = R[n]
-        wmn[0] = wm[n % wm.shape[0]]
+        # element loops: a slice assignment compiles numba's shape-mismatch error formatter
+        for i in range(3):
+            for j in range(3):
+                Rn[0, i, j] = R[n, i, j]
+            wmn[0, i] = wm[n % wm.shape[0], i]
         status[n], det[n] = joint_model(Rn, u, m, um, vp, link, wmn, angles[n], D[n], scratch)
