@@ -53,7 +53,7 @@ def _quad(E, k, j):
     return a + b, 2.0 * d, a - b
 
 
-@inline_kernel
+@kernel
 def _quartic_minor(p1, q2, p2, q1):
     """p1 * q2 - p2 * q1 for quadratics (ascending coefficients, 3-tuples): a 5-tuple, each
     coefficient summed from 0 in the order of the index of p1 (as an accumulating loop)."""
@@ -431,7 +431,7 @@ def _singular_distance(E, cx, sx, cy, sy):
     return abs(det) / g
 
 
-@inline_kernel
+@kernel
 def _circle_angles(a, b, r):
     """The (up to two) angles z with a cos z + b sin z + r = 0; NaN when none or degenerate."""
     rho = math.sqrt(a * a + b * b)

@@ -99,7 +99,7 @@ def rotate_by(d0, d1, d2, src, dst):
         dst[2, j] = e20 * r0 + e21 * r1 + e22 * r2
 
 
-@inline_kernel
+@kernel
 def log_relative(Ra, Rb):
     """The rotation vector e (base frame) with Ra = exp([e]x) Rb, and its angle."""
     # M = Ra Rb^T (its entries as scalars: no allocation per call)
@@ -176,7 +176,7 @@ def information(u, m, um, vp, link, wm, R, idx, z, sig, angles, D, scratch, H, g
     return OK, chi2
 
 
-@inline_kernel
+@kernel
 def chi2_at(u, m, um, vp, link, wm, R, idx, z, sig, work):
     """The chi-square at R (3, 3) (inf where the pose is unreachable)."""
     angles, D, scratch, H, g, R1, Rt, Hinv = work
@@ -191,7 +191,7 @@ def chi2_at(u, m, um, vp, link, wm, R, idx, z, sig, work):
     return chi2
 
 
-@inline_kernel
+@kernel
 def predict(u, m, um, vp, link, wm, R, idx, z, sig, work, end):
     """The chi-square at R, the Gauss-Newton model's minimum from R and its minimiser (in
     ``end``): (chi2, predicted minimum); inf where R is unreachable or unobservable."""
@@ -298,7 +298,7 @@ def mahalanobis2(Ra, Rb, H):
             + 2.0 * (H[0, 1] * e0 * e1 + H[0, 2] * e0 * e2 + H[1, 2] * e1 * e2))
 
 
-@inline_kernel
+@kernel
 def actuated_gain(D, out_inv, scratch):
     """sqrt(trace(inv(sum_k D_k^T D_k))) over the actuated rows: the RMS gain (rad of
     orientation per rad of actuated noise) of the 3-sensor forward kinematics."""
@@ -313,7 +313,7 @@ def actuated_gain(D, out_inv, scratch):
     return math.sqrt(out_inv[0, 0] + out_inv[1, 1] + out_inv[2, 2])
 
 
-@inline_kernel
+@kernel
 def quadratic_ratio(u, m, um, vp, link, wm, R, cov, chi2, idx, z, sig, work, probe):
     """The worst ratio of the chi-square rise at +-3 sigma (along the Cholesky columns of the
     covariance) to the quadratic model's 9, as max(ratio, 1 / ratio); inf where a probe is
@@ -353,7 +353,7 @@ PROFILE_SIGMAS = 6.0
 PROFILE_STEP = 1.5
 
 
-@inline_kernel
+@kernel
 def weakest_direction(cov):
     """Unit eigenvector of the largest eigenvalue of a 3x3 SPD cov and that eigenvalue
     (power iteration from its largest column)."""
@@ -376,7 +376,7 @@ def weakest_direction(cov):
     return e0 / ne, e1 / ne, e2 / ne, lam
 
 
-@inline_kernel
+@kernel
 def profile_min(u, m, um, vp, link, wm, R, e0, e1, e2, idx, z, sig, work):
     """Minimise the chi-square over the rotations exp(d) R with d orthogonal to e (in place):
     Gauss-Newton in that plane with step halving. Returns the chi-square (inf where R is
@@ -441,7 +441,7 @@ def profile_min(u, m, um, vp, link, wm, R, e0, e1, e2, idx, z, sig, work):
     return chi2
 
 
-@inline_kernel
+@kernel
 def profile_rise(u, m, um, vp, link, wm, R, cov, chi2, idx, z, sig, work, probe):
     """The smallest rise of the chi-square profile along the weakest direction of ``cov``
     (its largest eigenvector, 1-sigma ``s``) at PROFILE_SIGMAS sigmas, on either side, over
