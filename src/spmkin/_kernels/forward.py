@@ -216,7 +216,7 @@ def _eliminant_roots(c, out, derivs, roots):
     return _real_roots_in(rev, -1.001, 1.001, derivs, crit, nxt, out, n, True)
 
 
-@inline_kernel
+@kernel
 def _normalised_closure(E, x, y, s1, s2):
     """The two closure equations divided by their scales, and their derivatives in x, y."""
     cx = math.cos(x)
