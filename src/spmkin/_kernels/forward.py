@@ -1,5 +1,30 @@
 """Kernels of the forward kinematics: the eliminant, its real roots, the polish and the
-verdict of each mode (the mathematics and the rules: :mod:`spmkin.forward`)."""
+verdict of each mode (the mathematics and the rules: :mod:`spmkin.forward`).
+
+Cost (issue 20; the project's 2-core machine shared with four other sessions, load average
+4-8, so CPU seconds, not wall time; results bit for bit before and after on 1e5 workspace
+poses of haptic, agile_eye, orbita3d and as_built_haptic)
+
+* Cold start (empty numba cache, one process, compile CPU seconds of the first
+  ``forward_kinematics`` call, ``fk_chunk`` inclusive): 15.4 -> 10.0; 49 -> 24 distinct
+  compiled functions. What paid: no array slice assignment in a kernel (``R[n, i] = Rs[k]``
+  compiled numba's shape-mismatch error formatter, 3.6 s), one call site of
+  :func:`_add_candidate` (it had three), :func:`_normalised_closure` a plain kernel that
+  LLVM inlines (numba's IR inlining of its two copies, each with two ``io_residual``, cost
+  1.4 s more). What did not: IR-inlining helpers with several call sites (``_quartic_minor``,
+  ``_circle_angles``: slower to compile), ``_horner`` as a plain kernel (12.1 CPU s instead of
+  10, and 20 % slower per sample), ``NUMBA_OPT=1`` (LLVM's level is not where the time goes:
+  the estimate's cold start 46.1 against 49.1 CPU s at the default 3).
+* Serial CPU time per sample (haptic, 2e4 workspace poses, best of 5): 9.1 -> 7.8 us. The
+  intermediate axes w_K (:func:`_closure_residual`) and each mode's cos/sin (for
+  :func:`_singular_distance`) are computed once per sample instead of once per candidate.
+  About half of what remains is the root isolation (:func:`_real_roots_in`: the derivative
+  cascade on the polynomial and on its reverse, 33 brackets per sample on haptic, 5.4
+  Newton steps each; 28 brackets of 13 steps on agile_eye, whose symmetric eliminant has
+  double roots), the other half the polish, the rotation and the checks of some 6 candidates
+  (a few dozen libm calls each). The issue's 0.04x of einsum (about 1 us per sample per
+  core) needs a different root isolation, not tuning.
+"""
 
 from __future__ import annotations
 
@@ -147,9 +172,11 @@ def _bracketed_root(c, deg, a, b, fa):
 
 
 @kernel
-def _real_roots_in(c, lo, hi, derivs, crit, nxt, out, n_out, reverse):
+def _real_roots_in(c, lo, hi, derivs, crit, nxt, out, n_out, reverse, keep):
     """Append to out the x = 2 atan(tau) of the real roots tau in [lo, hi] of sum c[i] tau^i
-    (tau = 1 / s for the reversed polynomial when reverse); returns the new count.
+    (tau = 1 / s for the reversed polynomial when reverse); returns the new count. keep (4, 9)
+    receives the roots of p', p'', p''' in [lo, hi] (rows 0-2, ascending) and their counts
+    (row 3), for the fold starts (:func:`fold_starts_from_fk`).
 
     Derivative cascade: the roots of p^(k) split [lo, hi] into intervals where p^(k-1) is
     monotone, so each sign change brackets exactly one root. A double root, where p does not
@@ -191,6 +218,10 @@ def _real_roots_in(c, lo, hi, derivs, crit, nxt, out, n_out, reverse):
             for i in range(n_new):
                 crit[i] = nxt[i]
             n_crit = n_new
+            if k <= 3:
+                for i in range(n_new):
+                    keep[k - 1, i] = nxt[i]
+                keep[3, k - 1] = n_new
     return n_out
 
 
@@ -202,18 +233,19 @@ def _angle_from(t, reverse):
 
 
 @inline_kernel
-def _eliminant_roots(c, out, derivs, roots):
+def _eliminant_roots(c, out, derivs, roots, levels):
     """x = theta2A of every real root of the eliminant c (ascending in tan(x/2)); returns the
     count (duplicates possible near tau = +-1). Roots with |tau| <= 1 come from the polynomial,
     the others from its reverse in 1/tau, so a root at x = pi is an ordinary root there.
-    derivs (9, 9) and roots (3, 9) are scratch."""
+    derivs (9, 9) and roots (3, 9) are scratch; levels (2, 4, 9) receives the derivative roots
+    of the polynomial and of its reverse (see :func:`_real_roots_in`)."""
     crit = roots[0]
     nxt = roots[1]
     rev = roots[2]
     for i in range(9):
         rev[i] = c[8 - i]
-    n = _real_roots_in(c, -1.001, 1.001, derivs, crit, nxt, out, 0, False)
-    return _real_roots_in(rev, -1.001, 1.001, derivs, crit, nxt, out, n, True)
+    n = _real_roots_in(c, -1.001, 1.001, derivs, crit, nxt, out, 0, False, levels[0])
+    return _real_roots_in(rev, -1.001, 1.001, derivs, crit, nxt, out, n, True, levels[1])
 
 
 @kernel
@@ -480,7 +512,11 @@ def fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid,
     """All assembly modes of sample n, written to R[n], valid[n], ...; returns the sample's
     status (spmkin.status codes) and fills ms[n] with each mode's status."""
     frame, E, coeffs, xc, xs, ys, res, sig, Rs, flags, stalls, order, derivs, roots, _y4, w, \
-        trig = work
+        trig, levels = work
+    for k in range(2):
+        levels[k, 3, 0] = 0.0  # none yet (a degenerate sample finds none)
+        levels[k, 3, 1] = 0.0
+        levels[k, 3, 2] = 0.0
     flags[0] = 0
     flags[1] = 0
     th = (theta1[n, 0], theta1[n, 1], theta1[n, 2])
@@ -498,7 +534,7 @@ def fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid,
     if not finite:
         status = DEGENERATE
     elif scale > 0.0:
-        n_cand = _eliminant_roots(coeffs, xc, derivs, roots)
+        n_cand = _eliminant_roots(coeffs, xc, derivs, roots, levels)
         # the closure equations are w_K . v_K - cos(alpha2): absolute, O(1) units
         scale1 = 1.0
         scale2 = 1.0
@@ -630,16 +666,53 @@ def fold_starts(E, frame, link, frames, coeffs, reach, out):
     (True, True)
     """
     return fold_starts_into(E, frame, link, frames, coeffs, reach, out, np.empty((9, 9)),
-                            np.empty((5, 9)), np.empty(40), np.empty(4))
+                            np.empty((9, 9)), np.empty(40), np.empty(4))
 
 
 @kernel
 def fold_starts_into(E, frame, link, frames, coeffs, reach, out, derivs, rows, xs, ys):
-    """:func:`fold_starts` in the caller's scratch (no allocation): derivs (9, 9), rows (>= 5,
-    9), xs (40,), ys (4,); the forward kinematics' workspace (:func:`fk_workspace`) holds them
+    """:func:`fold_starts` in the caller's scratch (no allocation): derivs (9, 9), rows (9, 9),
+    xs (40,), ys (4,); the forward kinematics' workspace (:func:`fk_workspace`) holds them
     as its items 12, 13, 3 and 14."""
     crit = rows[0]
     nxt = rows[1]
+    dc = rows[3]
+    poly = rows[4]
+    keep = rows[5:9]
+    count = 0
+    for rev in range(2):
+        for i in range(9):
+            poly[i] = coeffs[8 - i] if rev == 1 else coeffs[i]
+        for i in range(8):
+            dc[i] = poly[i + 1] * (i + 1)
+        dc[8] = 0.0
+        n_x = _real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, 0, False, keep)
+        for i in range(8):  # p'' (the derivative of dc)
+            dc[i] = dc[i + 1] * (i + 1) if i < 7 else 0.0
+        n_inf = _real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, n_x, False, keep)
+        count = _fold_points(E, frame, link, frames, poly, rev, xs, n_x, n_inf, reach, ys, out,
+                             count)
+    return count
+
+
+@kernel
+def fold_starts_from_fk(E, frame, link, frames, coeffs, reach, out, levels, derivs, rows, xs,
+                        ys):
+    """:func:`fold_starts_into` after :func:`fk_sample` on the same sample: the roots of p' and
+    p'' (and p''' for the tangencies) come from the forward kinematics' derivative cascade
+    (``levels``, its workspace's item 17) instead of two more cascades per polynomial (10.7 us
+    of the estimate's 32 us per searched sample on haptic). They are the same roots, isolated
+    on [-1.001, 1.001] instead of [-1, 1] (those beyond 1 are dropped), so equal to rounding.
+    Where a leading coefficient of the polynomial or of its reverse is exactly zero the two
+    cascades are not the same (the padded derivatives vanish identically), and where a
+    coefficient is not finite the forward kinematics ran no cascade: :func:`fold_starts_into`
+    runs then."""
+    finite = True
+    for i in range(9):
+        finite = finite and math.isfinite(coeffs[i])
+    if not finite or coeffs[0] == 0.0 or coeffs[8] == 0.0:
+        return fold_starts_into(E, frame, link, frames, coeffs, reach, out, derivs, rows, xs,
+                                ys)
     dc = rows[3]
     poly = rows[4]
     count = 0
@@ -649,53 +722,91 @@ def fold_starts_into(E, frame, link, frames, coeffs, reach, out, derivs, rows, x
         for i in range(8):
             dc[i] = poly[i + 1] * (i + 1)
         dc[8] = 0.0
-        n_x = _real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, 0, False)
-        for i in range(8):  # p'' (the derivative of dc)
+        lev = levels[rev]
+        n1 = int(lev[3, 0])
+        n2 = int(lev[3, 1])
+        n3 = int(lev[3, 2])
+        n_x = 0
+        for i in range(n1):  # the roots of p' in [-1, 1]
+            t = lev[0, i]
+            if -1.0 <= t <= 1.0:
+                xs[n_x] = 2.0 * math.atan(t)
+                n_x += 1
+        for i in range(n2):  # its tangencies: roots of p'' where p' vanishes to rounding
+            t = lev[1, i]
+            if -1.0 <= t <= 1.0:
+                f, _d, bound = _horner(dc, 8, t)
+                if abs(f) <= 1e-8 * bound:
+                    xs[n_x] = 2.0 * math.atan(t)
+                    n_x += 1
+        for i in range(8):  # p''
             dc[i] = dc[i + 1] * (i + 1) if i < 7 else 0.0
-        n_inf = _real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, n_x, False)
-        for i in range(n_inf):  # xs[:n_x]: extrema of p, xs[n_x:n_inf]: inflection points
-            t = math.tan(0.5 * xs[i])
-            f, _d, bound = _horner(poly, 8, t)
-            if i >= n_x:
-                if not abs(f) <= reach * bound:
-                    continue
-            else:
-                f2 = 0.0
-                for j in range(7, 0, -1):  # p'' by Horner on the second-derivative coefficients
-                    f2 = f2 * t + poly[j + 1] * (j + 1) * j
-                if not f * f2 > 0.0:
-                    continue
-            x = _angle_from(t, rev == 1)
-            cx = math.cos(x)
-            sx = math.sin(x)
-            L1, M1, N1, L2, M2, N2 = equations_at_x(E, cx, sx)
-            D = L1 * M2 - L2 * M1
-            norm = math.sqrt((L1 * L1 + M1 * M1) * (L2 * L2 + M2 * M2))
-            ny = 0
-            if norm > 0.0 and abs(D) / norm >= CIRCLE_CONDITION:
-                ys[0] = math.atan2(-(L1 * N2 - L2 * N1) / D, (M1 * N2 - M2 * N1) / D)
-                ny = 1
-            else:
-                for (a, b, r) in ((L1, M1, N1), (L2, M2, N2)):
-                    rho = math.sqrt(a * a + b * b)
-                    if rho > 0.0:  # the nearest points of the circle even when it misses
-                        base = math.atan2(b, a)
-                        d = math.acos(min(1.0, max(-1.0, -r / rho)))
-                        ys[ny] = base + d
-                        ys[ny + 1] = base - d
-                        ny += 2
-            for k in range(ny):
-                if count >= out.shape[0]:
-                    return count
-                xp, yp, _sig = _polish(E, x, ys[k], 1.0, 1.0)
-                r9 = rotation_from_leading(frame, link, frames, 0, math.cos(xp), math.sin(xp),
-                                           math.cos(yp), math.sin(yp))
-                ok = True
-                for j in range(9):
-                    ok = ok and math.isfinite(r9[j])
-                if ok:
-                    store_rotation(r9, out, count)
-                    count += 1
+        n_inf = n_x
+        for i in range(n2):
+            t = lev[1, i]
+            if -1.0 <= t <= 1.0:
+                xs[n_inf] = 2.0 * math.atan(t)
+                n_inf += 1
+        for i in range(n3):
+            t = lev[2, i]
+            if -1.0 <= t <= 1.0:
+                f, _d, bound = _horner(dc, 8, t)
+                if abs(f) <= 1e-8 * bound:
+                    xs[n_inf] = 2.0 * math.atan(t)
+                    n_inf += 1
+        count = _fold_points(E, frame, link, frames, poly, rev, xs, n_x, n_inf, reach, ys, out,
+                             count)
+    return count
+
+
+@kernel
+def _fold_points(E, frame, link, frames, poly, rev, xs, n_x, n_inf, reach, ys, out, count):
+    """The fold starts at the candidate points xs[:n_inf] (x = 2 atan(tau); xs[:n_x] extrema
+    of the polynomial poly, xs[n_x:n_inf] its inflection points, of the reverse when rev is 1),
+    appended to out from count; returns the new count."""
+    for i in range(n_inf):  # xs[:n_x]: extrema of p, xs[n_x:n_inf]: inflection points
+        t = math.tan(0.5 * xs[i])
+        f, _d, bound = _horner(poly, 8, t)
+        if i >= n_x:
+            if not abs(f) <= reach * bound:
+                continue
+        else:
+            f2 = 0.0
+            for j in range(7, 0, -1):  # p'' by Horner on the second-derivative coefficients
+                f2 = f2 * t + poly[j + 1] * (j + 1) * j
+            if not f * f2 > 0.0:
+                continue
+        x = _angle_from(t, rev == 1)
+        cx = math.cos(x)
+        sx = math.sin(x)
+        L1, M1, N1, L2, M2, N2 = equations_at_x(E, cx, sx)
+        D = L1 * M2 - L2 * M1
+        norm = math.sqrt((L1 * L1 + M1 * M1) * (L2 * L2 + M2 * M2))
+        ny = 0
+        if norm > 0.0 and abs(D) / norm >= CIRCLE_CONDITION:
+            ys[0] = math.atan2(-(L1 * N2 - L2 * N1) / D, (M1 * N2 - M2 * N1) / D)
+            ny = 1
+        else:
+            for (a, b, r) in ((L1, M1, N1), (L2, M2, N2)):
+                rho = math.sqrt(a * a + b * b)
+                if rho > 0.0:  # the nearest points of the circle even when it misses
+                    base = math.atan2(b, a)
+                    d = math.acos(min(1.0, max(-1.0, -r / rho)))
+                    ys[ny] = base + d
+                    ys[ny + 1] = base - d
+                    ny += 2
+        for k in range(ny):
+            if count >= out.shape[0]:
+                return count
+            xp, yp, _sig = _polish(E, x, ys[k], 1.0, 1.0)
+            r9 = rotation_from_leading(frame, link, frames, 0, math.cos(xp), math.sin(xp),
+                                       math.cos(yp), math.sin(yp))
+            ok = True
+            for j in range(9):
+                ok = ok and math.isfinite(r9[j])
+            if ok:
+                store_rotation(r9, out, count)
+                count += 1
     return count
 
 
@@ -707,13 +818,14 @@ def fk_workspace():
     --------
     >>> work = fk_workspace()
     >>> len(work), work[0].shape, work[8].shape
-    (17, (3, 3), (8, 3, 3))
+    (18, (3, 3), (8, 3, 3))
     """
     return (np.empty((3, 3)), np.empty((2, 3, 3)), np.empty(9), np.empty(40),
             np.empty(MAX_MODES), np.empty(MAX_MODES), np.empty(MAX_MODES),
             np.empty(MAX_MODES), np.empty((MAX_MODES, 3, 3)), np.zeros(2, np.int64),
             np.empty((MAX_MODES, 3, 3)), np.empty(MAX_MODES, np.int64), np.empty((9, 9)),
-            np.empty((5, 9)), np.empty(4), np.empty((3, 3)), np.empty((4, MAX_MODES)))
+            np.empty((9, 9)), np.empty(4), np.empty((3, 3)), np.empty((4, MAX_MODES)),
+            np.empty((2, 4, 9)))
 
 
 @chunk_kernel

@@ -77,7 +77,7 @@ from .forward import (
     MAX_MODES,
     fk_sample,
     fk_workspace,
-    fold_starts_into,
+    fold_starts_from_fk,
     sort_order,
 )
 from .jit import canonical, chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
@@ -253,8 +253,9 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
         for q in range(n_sens):
             smax = max(smax, sig[q])
         # written in place after the modes (MAX_CANDIDATES leaves room for MAX_FOLDS)
-        n_folds = fold_starts_into(fk[1], fk[0], link, frames, fk[2], min(0.05, 50.0 * smax),
-                                   cR[nc:nc + MAX_FOLDS], fk[12], fk[13], fk[3], fk[14])
+        n_folds = fold_starts_from_fk(fk[1], fk[0], link, frames, fk[2],
+                                      min(0.05, 50.0 * smax), cR[nc:nc + MAX_FOLDS], fk[17],
+                                      fk[12], fk[13], fk[3], fk[14])
         for _k in range(n_folds):
             csrc[nc] = SRC_FOLD
             cmode[nc] = -1
