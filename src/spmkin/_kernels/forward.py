@@ -23,7 +23,8 @@ poses of haptic, agile_eye, orbita3d and as_built_haptic)
   Newton steps each; 28 brackets of 13 steps on agile_eye, whose symmetric eliminant has
   double roots), the other half the polish, the rotation and the checks of some 6 candidates
   (a few dozen libm calls each). The issue's 0.04x of einsum (about 1 us per sample per
-  core) needs a different root isolation, not tuning.
+  core) needs a different root isolation, not tuning. The estimate's fold starts reuse this
+  cascade's roots of p', p'' and p''' (:func:`fold_starts_from_fk`).
 """
 
 from __future__ import annotations

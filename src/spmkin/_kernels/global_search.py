@@ -54,6 +54,30 @@ Verdict, per sample (codes of :mod:`spmkin.status`):
   minimum nearest ``initial`` is not an exact fit (the readings are within noise of a fold
   where two modes merge); ``UNOBSERVABLE`` for three sensors other than theta1A-C (their
   exact solutions cannot be enumerated, so no pick can be verified).
+
+Cost (issue 20; the 2-core machine shared with four other sessions, load average 3-8, so CPU
+seconds; every R, covariance and status bit for bit before and after on 2e4 noisy readings of
+four presets, four and five sensors, chi2 within 2e-12):
+
+* Serial CPU time per sample, four sensors (theta1A-C, theta3A), exact readings of 2e4
+  haptic workspace poses: 11.4 -> 9.9 us. 75 % of them take the early exit (closed form,
+  one Gauss-Newton iteration, the verdict: 3.6 us); the other 25 % search (27.9 us, was
+  32.2: the forward kinematics 8 us, then the prediction from every candidate and
+  Gauss-Newton from those that could win), and so cost two thirds of the batch. Poses within
+  1 deg of haptic's central singularity all search: 30.5 -> 26.0 us. The fold starts reuse
+  the forward kinematics' derivative cascade (:func:`~spmkin._kernels.forward.fold_starts_from_fk`;
+  two more cascades per polynomial cost 4 us per searched sample).
+* Cold start (empty cache, compile CPU seconds of the first ``estimate``, ``solve_chunk``
+  inclusive): 52.0 -> 40.1; 69 -> 45 distinct compiled functions. What paid: no array slice
+  assignment in any kernel of the tree (numba's shape-mismatch error formatter: 3.7 s), one
+  call site of ``_finish`` (the early exit sets a flag), the fold starts without allocation,
+  the forward kinematics' own savings (:mod:`.forward`). What did not: IR-inlining the
+  single-call checks of :mod:`.local_fit` into ``_finish`` (``quadratic_ratio``,
+  ``profile_rise`` with ``profile_min``, ``predict``, ...): 47.6 -> 50.9 CPU s, reverted;
+  ``NUMBA_OPT=1``: 46.1 against 49.1 CPU s, not worth a slower runtime. The rest is numba's
+  own cost per function (typing and lowering dominate, not LLVM's optimisation) over a tree
+  of some 45 kernels: the issue's 5 s needs fewer, smaller kernels (or compiled ahead of
+  time), not tuning.
 """
 
 from __future__ import annotations

@@ -29,7 +29,12 @@ unchanged within the noise (CPU time per sample: IK, redundant FK equal, FK +8 %
 allocations removed per sample, MLE 3 % slower). Forced inlining stays: without it
 (every ``inline_kernel`` a plain ``kernel``, left to LLVM) the estimate group compiled in 57
 CPU seconds instead of 58, and the serial rates fell by 2 % (IK), 11 % (redundant FK), 12 %
-(FK) and 6 % (MLE).
+(FK) and 6 % (MLE). Issue 20 (compile CPU seconds of the estimate's first call, empty cache):
+the LLVM level is not where the time goes (``NUMBA_OPT=1`` 46.1 against 49.1 at the default
+3), so the policy keeps 3; numba's IR inlining costs more to compile than a plain kernel
+that LLVM inlines, helper by helper (``_normalised_closure`` of the FK polish: 1.4 s less as a
+plain kernel, no slower; ``_horner`` as a plain kernel: slower both ways), so the choice is
+made per helper with measurements (:mod:`spmkin._kernels.forward`).
 
 One error model for all: ``"numpy"`` (a division by zero gives inf or NaN, as in numpy, and
 no kernel pays for a zero check per division); the kernels test their denominators where a
