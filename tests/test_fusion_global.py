@@ -312,4 +312,11 @@ def test_fold_starts_from_the_forward_cascade_match_the_stand_alone_ones(haptic)
         assert na == nb
         np.testing.assert_allclose(b[:nb], a[:na], atol=1e-8)
         n_total += na
+        # a zero leading coefficient: the stand-alone cascades, the same code bit for bit
+        c = work[2].copy()
+        c[8] = 0.0
+        nb = F.fold_starts_from_fk(work[1], work[0], p.link, p.platform_frames, c, 0.05, b,
+                                   work[17], work[12], work[13], work[3], work[14])
+        na = F.fold_starts(work[1], work[0], p.link, p.platform_frames, c, 0.05, a)
+        assert na == nb and np.array_equal(b[:nb], a[:na])
     assert n_total > len(R) // 2  # the comparison is not vacuous

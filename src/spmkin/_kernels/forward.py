@@ -706,16 +706,19 @@ def fold_starts_from_fk(E, frame, link, frames, coeffs, reach, out, levels, deri
     on [-1.001, 1.001] instead of [-1, 1] (those beyond 1 are dropped), so equal to rounding.
     Where a leading coefficient of the polynomial or of its reverse is exactly zero the two
     cascades are not the same (the padded derivatives vanish identically), and where a
-    coefficient is not finite the forward kinematics ran no cascade: :func:`fold_starts_into`
-    runs then."""
+    coefficient is not finite the forward kinematics ran no cascade: the stand-alone cascades
+    of :func:`fold_starts_into` run then."""
     finite = True
     for i in range(9):
         finite = finite and math.isfinite(coeffs[i])
-    if not finite or coeffs[0] == 0.0 or coeffs[8] == 0.0:
-        return fold_starts_into(E, frame, link, frames, coeffs, reach, out, derivs, rows, xs,
-                                ys)
+    # the stand-alone cascades otherwise (inline, not a call of fold_starts_into: one function
+    # fewer to compile)
+    own = not finite or coeffs[0] == 0.0 or coeffs[8] == 0.0
+    crit = rows[0]
+    nxt = rows[1]
     dc = rows[3]
     poly = rows[4]
+    keep = rows[5:9]
     count = 0
     for rev in range(2):
         for i in range(9):
@@ -723,6 +726,14 @@ def fold_starts_from_fk(E, frame, link, frames, coeffs, reach, out, levels, deri
         for i in range(8):
             dc[i] = poly[i + 1] * (i + 1)
         dc[8] = 0.0
+        if own:  # as fold_starts_into
+            n_x = _real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, 0, False, keep)
+            for i in range(8):
+                dc[i] = dc[i + 1] * (i + 1) if i < 7 else 0.0
+            n_inf = _real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, n_x, False, keep)
+            count = _fold_points(E, frame, link, frames, poly, rev, xs, n_x, n_inf, reach, ys,
+                                 out, count)
+            continue
         lev = levels[rev]
         n1 = int(lev[3, 0])
         n2 = int(lev[3, 1])
