@@ -6,7 +6,7 @@ Cost (issue 20; the project's 2-core machine shared with four other sessions, lo
 poses of haptic, agile_eye, orbita3d and as_built_haptic)
 
 * Cold start (empty numba cache, one process, compile CPU seconds of the first
-  ``forward_kinematics`` call, ``fk_chunk`` inclusive): 15.4 -> 10.0; 49 -> 24 distinct
+  ``forward_kinematics`` call, ``fk_chunk`` inclusive): 15.4 -> 10.0-11.3; 49 -> 24 distinct
   compiled functions. What paid: no array slice assignment in a kernel (``R[n, i] = Rs[k]``
   compiled numba's shape-mismatch error formatter, 3.6 s), one call site of
   :func:`_add_candidate` (it had three), :func:`_normalised_closure` a plain kernel that
@@ -15,7 +15,10 @@ poses of haptic, agile_eye, orbita3d and as_built_haptic)
   ``_circle_angles``: slower to compile), ``_horner`` as a plain kernel (12.1 CPU s instead of
   10, and 20 % slower per sample), ``NUMBA_OPT=1`` (LLVM's level is not where the time goes:
   the estimate's cold start 46.1 against 49.1 CPU s at the default 3).
-* Serial CPU time per sample (haptic, 2e4 workspace poses, best of 5): 9.1 -> 7.8 us. The
+* Serial CPU time per sample (2e4 workspace poses, best of 5): haptic 9.1 -> 7.9 us,
+  orbita3d 10.3 -> 8.7, as_built_haptic 9.0 -> 7.9; the parallel batch of 1e5 haptic poses
+  (load 1.6) 2.2e5 -> 2.5e5 per second, 0.0044x -> 0.0051x einsum; one sample unchanged
+  (22-24 us). The
   intermediate axes w_K (:func:`_closure_residual`) and each mode's cos/sin (for
   :func:`_singular_distance`) are computed once per sample instead of once per candidate.
   About half of what remains is the root isolation (:func:`_real_roots_in`: the derivative

@@ -60,21 +60,25 @@ seconds; every R, covariance and status bit for bit before and after on 2e4 nois
 four presets, four and five sensors, chi2 within 2e-12):
 
 * Serial CPU time per sample, four sensors (theta1A-C, theta3A), exact readings of 2e4
-  haptic workspace poses: 11.4 -> 9.9 us. 75 % of them take the early exit (closed form,
-  one Gauss-Newton iteration, the verdict: 3.6 us); the other 25 % search (27.9 us, was
-  32.2: the forward kinematics 8 us, then the prediction from every candidate and
-  Gauss-Newton from those that could win), and so cost two thirds of the batch. Poses within
+  workspace poses: haptic 11.4 -> 9.7 us, orbita3d 33.2 -> 27.0, as_built_haptic 11.5 -> 9.8;
+  the parallel batch of 1e5 haptic poses (load 1.6) 1.7e5 -> 2.0e5 per second, 0.0034x ->
+  0.0039x einsum; one sample unchanged within the noise (42-46 us). On haptic 75 % of the
+  readings take the early exit (closed form, one Gauss-Newton iteration, the verdict:
+  3.6 us); the other 25 % search (27.9 us, was 32.2: the forward kinematics 8 us, then the
+  prediction from every candidate and Gauss-Newton from those that could win), and so cost
+  two thirds of the batch. Poses within
   1 deg of haptic's central singularity all search: 30.5 -> 26.0 us. The fold starts reuse
   the forward kinematics' derivative cascade (:func:`~spmkin._kernels.forward.fold_starts_from_fk`;
   two more cascades per polynomial cost 4 us per searched sample).
 * Cold start (empty cache, compile CPU seconds of the first ``estimate``, ``solve_chunk``
-  inclusive): 52.0 -> 40.1; 69 -> 45 distinct compiled functions. What paid: no array slice
+  inclusive): 52.0 -> 40-43; 69 -> 45-47 distinct compiled functions. What paid: no array slice
   assignment in any kernel of the tree (numba's shape-mismatch error formatter: 3.7 s), one
   call site of ``_finish`` (the early exit sets a flag), the fold starts without allocation,
   the forward kinematics' own savings (:mod:`.forward`). What did not: IR-inlining the
   single-call checks of :mod:`.local_fit` into ``_finish`` (``quadratic_ratio``,
   ``profile_rise`` with ``profile_min``, ``predict``, ...): 47.6 -> 50.9 CPU s, reverted;
-  ``NUMBA_OPT=1``: 46.1 against 49.1 CPU s, not worth a slower runtime. The rest is numba's
+  ``NUMBA_OPT=1``: 46.1 against 49.1 CPU s, too little to change the policy of every
+  kernel. The rest is numba's
   own cost per function (typing and lowering dominate, not LLVM's optimisation) over a tree
   of some 45 kernels: the issue's 5 s needs fewer, smaller kernels (or compiled ahead of
   time), not tuning.
