@@ -293,6 +293,7 @@ def test_fold_starts_from_the_forward_cascade_match_the_stand_alone_ones(haptic)
     # (on [-1.001, 1.001]); the stand-alone fold starts isolate them again (on [-1, 1]): the
     # same starts to rounding, near haptic's central singularity and on regular poses
     from spmkin._kernels import forward as F
+    from spmkin._kernels import global_search as G
 
     rng = np.random.default_rng(5)
     R = np.concatenate([regular_poses(haptic, 40, rng), near_singular_poses(haptic, 40, rng)])
@@ -301,22 +302,22 @@ def test_fold_starts_from_the_forward_cascade_match_the_stand_alone_ones(haptic)
     work = F.fk_workspace()
     out = (np.empty((1, F.MAX_MODES, 3, 3)), np.empty((1, F.MAX_MODES), np.bool_),
            np.empty((5, 1, F.MAX_MODES)), np.empty((1, F.MAX_MODES), np.int8))
-    a, b = np.empty((F.MAX_FOLDS, 3, 3)), np.empty((F.MAX_FOLDS, 3, 3))
+    a, b = np.empty((G.MAX_FOLDS, 3, 3)), np.empty((G.MAX_FOLDS, 3, 3))
     n_total = 0
     for th in t1:
         F.fk_sample(p.u, p.m, p.um, p.v_platform, p.link, p.platform_pairs, p.platform_frames,
                     th[None], 0, F.CLOSURE_TOLERANCE, work, *out)
-        nb = F.fold_starts_from_fk(work[1], work[0], p.link, p.platform_frames, work[2], 0.05,
+        nb = G.fold_starts_from_fk(work[1], work[0], p.link, p.platform_frames, work[2], 0.05,
                                    b, work[17], work[12], work[13], work[3], work[14])
-        na = F.fold_starts(work[1], work[0], p.link, p.platform_frames, work[2], 0.05, a)
+        na = G.fold_starts(work[1], work[0], p.link, p.platform_frames, work[2], 0.05, a)
         assert na == nb
         np.testing.assert_allclose(b[:nb], a[:na], atol=1e-8)
         n_total += na
         # a zero leading coefficient: the stand-alone cascades, the same code bit for bit
         c = work[2].copy()
         c[8] = 0.0
-        nb = F.fold_starts_from_fk(work[1], work[0], p.link, p.platform_frames, c, 0.05, b,
+        nb = G.fold_starts_from_fk(work[1], work[0], p.link, p.platform_frames, c, 0.05, b,
                                    work[17], work[12], work[13], work[3], work[14])
-        na = F.fold_starts(work[1], work[0], p.link, p.platform_frames, c, 0.05, a)
+        na = G.fold_starts(work[1], work[0], p.link, p.platform_frames, c, 0.05, a)
         assert na == nb and np.array_equal(b[:nb], a[:na])
     assert n_total > len(R) // 2  # the comparison is not vacuous

@@ -12,7 +12,7 @@ poses of haptic, agile_eye, orbita3d and as_built_haptic)
   :func:`_add_candidate` (it had three), :func:`_normalised_closure` a plain kernel that
   LLVM inlines (numba's IR inlining of its two copies, each with two ``io_residual``, cost
   1.4 s more). What did not: IR-inlining helpers with several call sites (``_quartic_minor``,
-  ``_circle_angles``: slower to compile), ``_horner`` as a plain kernel (12.1 CPU s instead of
+  ``_circle_angles``: slower to compile), ``horner`` as a plain kernel (12.1 CPU s instead of
   10, and 20 % slower per sample), ``NUMBA_OPT=1`` (LLVM's level is not where the time goes:
   the estimate's cold start 46.1 against 49.1 CPU s at the default 3).
 * Serial CPU time per sample (2e4 workspace poses, best of 5): haptic 9.1 -> 7.9 us,
@@ -21,13 +21,13 @@ poses of haptic, agile_eye, orbita3d and as_built_haptic)
   (22-24 us). The
   intermediate axes w_K (:func:`_closure_residual`) and each mode's cos/sin (for
   :func:`_singular_distance`) are computed once per sample instead of once per candidate.
-  About half of what remains is the root isolation (:func:`_real_roots_in`: the derivative
+  About half of what remains is the root isolation (:func:`real_roots_in`: the derivative
   cascade on the polynomial and on its reverse, 33 brackets per sample on haptic, 5.4
   Newton steps each; 28 brackets of 13 steps on agile_eye, whose symmetric eliminant has
   double roots), the other half the polish, the rotation and the checks of some 6 candidates
   (a few dozen libm calls each). The issue's 0.04x of einsum (about 1 us per sample per
   core) needs a different root isolation, not tuning. The estimate's fold starts reuse this
-  cascade's roots of p', p'' and p''' (:func:`fold_starts_from_fk`).
+  cascade's roots of p', p'' and p''' (:func:`spmkin._kernels.global_search.fold_starts_from_fk`).
 """
 
 from __future__ import annotations
@@ -139,7 +139,7 @@ def eliminant_from_io(E, coeffs):
 
 
 @inline_kernel
-def _horner(c, deg, x):
+def horner(c, deg, x):
     """Value, derivative and absolute-value bound of sum_i c[i] x^i."""
     p = c[deg]
     dp = 0.0
@@ -157,7 +157,7 @@ def _bracketed_root(c, deg, a, b, fa):
     """The root of a polynomial monotone on [a, b] with a sign change (Newton + bisection)."""
     x = 0.5 * (a + b)
     for _ in range(100):
-        f, df, bound = _horner(c, deg, x)
+        f, df, bound = horner(c, deg, x)
         if abs(f) <= 4e-16 * bound:  # at the rounding level of p: as good as it gets
             return x
         if (f > 0.0) == (fa > 0.0):
@@ -176,11 +176,12 @@ def _bracketed_root(c, deg, a, b, fa):
 
 
 @kernel
-def _real_roots_in(c, lo, hi, derivs, crit, nxt, out, n_out, reverse, keep):
+def real_roots_in(c, lo, hi, derivs, crit, nxt, out, n_out, reverse, keep):
     """Append to out the x = 2 atan(tau) of the real roots tau in [lo, hi] of sum c[i] tau^i
     (tau = 1 / s for the reversed polynomial when reverse); returns the new count. keep (4, 9)
     receives the roots of p', p'', p''' in [lo, hi] (rows 0-2, ascending) and their counts
-    (row 3), for the fold starts (:func:`fold_starts_from_fk`).
+    (row 3), for the fold starts
+    (:func:`spmkin._kernels.global_search.fold_starts_from_fk`).
 
     Derivative cascade: the roots of p^(k) split [lo, hi] into intervals where p^(k-1) is
     monotone, so each sign change brackets exactly one root. A double root, where p does not
@@ -196,10 +197,10 @@ def _real_roots_in(c, lo, hi, derivs, crit, nxt, out, n_out, reverse, keep):
         deg = 8 - k
         n_new = 0
         a = lo
-        fa, _d, _b = _horner(derivs[k], deg, a)
+        fa, _d, _b = horner(derivs[k], deg, a)
         for i in range(n_crit + 1):
             b = crit[i] if i < n_crit else hi
-            fb, _d, _b = _horner(derivs[k], deg, b)
+            fb, _d, _b = horner(derivs[k], deg, b)
             if fa == 0.0:
                 nxt[n_new] = a
                 n_new += 1
@@ -210,13 +211,13 @@ def _real_roots_in(c, lo, hi, derivs, crit, nxt, out, n_out, reverse, keep):
             fa = fb
         if k == 0:
             for i in range(n_new):
-                out[n_out] = _angle_from(nxt[i], reverse)
+                out[n_out] = angle_from(nxt[i], reverse)
                 n_out += 1
             # tangencies: critical points where p vanishes (double roots)
             for i in range(n_crit):
-                f, _d, bound = _horner(derivs[0], 8, crit[i])
+                f, _d, bound = horner(derivs[0], 8, crit[i])
                 if abs(f) <= 1e-8 * bound:
-                    out[n_out] = _angle_from(crit[i], reverse)
+                    out[n_out] = angle_from(crit[i], reverse)
                     n_out += 1
         else:
             for i in range(n_new):
@@ -230,7 +231,7 @@ def _real_roots_in(c, lo, hi, derivs, crit, nxt, out, n_out, reverse, keep):
 
 
 @inline_kernel
-def _angle_from(t, reverse):
+def angle_from(t, reverse):
     if reverse:
         return wrap(2.0 * math.atan2(1.0, t))
     return 2.0 * math.atan(t)
@@ -242,14 +243,14 @@ def _eliminant_roots(c, out, derivs, roots, levels):
     count (duplicates possible near tau = +-1). Roots with |tau| <= 1 come from the polynomial,
     the others from its reverse in 1/tau, so a root at x = pi is an ordinary root there.
     derivs (9, 9) and roots (3, 9) are scratch; levels (2, 4, 9) receives the derivative roots
-    of the polynomial and of its reverse (see :func:`_real_roots_in`)."""
+    of the polynomial and of its reverse (see :func:`real_roots_in`)."""
     crit = roots[0]
     nxt = roots[1]
     rev = roots[2]
     for i in range(9):
         rev[i] = c[8 - i]
-    n = _real_roots_in(c, -1.001, 1.001, derivs, crit, nxt, out, 0, False, levels[0])
-    return _real_roots_in(rev, -1.001, 1.001, derivs, crit, nxt, out, n, True, levels[1])
+    n = real_roots_in(c, -1.001, 1.001, derivs, crit, nxt, out, 0, False, levels[0])
+    return real_roots_in(rev, -1.001, 1.001, derivs, crit, nxt, out, n, True, levels[1])
 
 
 @kernel
@@ -276,7 +277,7 @@ def _smallest_singular_value(a, b, c, d):
 
 
 @kernel
-def _polish(E, x, y, s1, s2):
+def polish(E, x, y, s1, s2):
     """Newton's method on the two closure equations (scaled by s1, s2) from (x, y).
 
     The step is ``J^-1 f`` where the 2x2 Jacobian ``J`` is well conditioned and the
@@ -360,7 +361,7 @@ def _add_candidate(E, frame, w, vp, link, frames, x, y, tol, s1, s2, xs, ys, res
     sample (they depend on theta1 only); ``trig`` (4, MAX_MODES): cos x, sin x, cos y, sin y of
     each root kept (for :func:`_singular_distance`: the same values, not computed again).
     """
-    x, y, sigma = _polish(E, x, y, s1, s2)
+    x, y, sigma = polish(E, x, y, s1, s2)
     cx = math.cos(x)
     sx = math.sin(x)
     cy = math.cos(y)
@@ -631,198 +632,6 @@ def fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid,
             F[4, n, i] = math.nan
             ms[n, i] = UNREACHABLE
     return status
-
-
-#: At most this many fold starts (critical points of the eliminant and of its reverse).
-MAX_FOLDS = 20
-
-
-@kernel
-def fold_starts(E, frame, link, frames, coeffs, reach, out):
-    """Starting rotations at the folds of the eliminant ``coeffs`` (ascending in tan(x/2),
-    x = theta2A), for closure coefficients ``E`` of leading leg A: one per local minimum of
-    ``|p|`` that is not a root (a critical point where ``p * p'' > 0``, of the polynomial for
-    ``|tau| <= 1`` and of its reverse beyond). There a pair of assembly modes has just turned
-    complex: the readings are within noise of a pose the real modes miss. Also one per
-    inflection point (a root of ``p''``) where ``|p| <= reach`` times its absolute-value bound:
-    a near-triple root (a cusp, where three modes merge, as on coaxial designs), whose pair
-    may have left the real line with no extremum of ``|p|`` to show it. ``y`` (theta3A)
-    comes from the 2x2 closure system at ``x`` (both circle angles of each equation when it
-    is ill-conditioned), polished to the least-squares closure point. Fills ``out`` (k, 3, 3)
-    and returns k (at most ``MAX_FOLDS``; further ones are dropped).
-
-    Examples
-    --------
-    The fold starts of the actuated angles of haptic's central singularity, moved by 1e-3:
-
-    >>> import numpy as np, spmkin
-    >>> from spmkin.closure import io_coefficients
-    >>> d = spmkin.Design.preset("haptic")
-    >>> p = d.kernel_params
-    >>> R0 = d.central_rotation(np.radians(50.0))
-    >>> t1 = tuple((spmkin.inverse_kinematics(d, R0).theta1 + 1e-3).tolist())
-    >>> frame, E, c = np.empty((3, 3)), np.empty((2, 3, 3)), np.empty(9)
-    >>> io_coefficients(p.u, p.m, p.um, p.link, p.platform_pairs, 0, t1, frame, E)
-    >>> eliminant_from_io(E, c)
-    >>> out = np.empty((MAX_FOLDS, 3, 3))
-    >>> k = fold_starts(E, frame, p.link, p.platform_frames, c, 0.01, out)
-    >>> 0 <= k <= MAX_FOLDS, bool(np.all(np.abs(np.linalg.det(out[:k]) - 1.0) < 1e-9))
-    (True, True)
-    """
-    return fold_starts_into(E, frame, link, frames, coeffs, reach, out, np.empty((9, 9)),
-                            np.empty((9, 9)), np.empty(40), np.empty(4))
-
-
-@kernel
-def fold_starts_into(E, frame, link, frames, coeffs, reach, out, derivs, rows, xs, ys):
-    """:func:`fold_starts` in the caller's scratch (no allocation): derivs (9, 9), rows (9, 9),
-    xs (40,), ys (4,); the forward kinematics' workspace (:func:`fk_workspace`) holds them
-    as its items 12, 13, 3 and 14."""
-    crit = rows[0]
-    nxt = rows[1]
-    dc = rows[3]
-    poly = rows[4]
-    keep = rows[5:9]
-    count = 0
-    for rev in range(2):
-        for i in range(9):
-            poly[i] = coeffs[8 - i] if rev == 1 else coeffs[i]
-        for i in range(8):
-            dc[i] = poly[i + 1] * (i + 1)
-        dc[8] = 0.0
-        n_x = _real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, 0, False, keep)
-        for i in range(8):  # p'' (the derivative of dc)
-            dc[i] = dc[i + 1] * (i + 1) if i < 7 else 0.0
-        n_inf = _real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, n_x, False, keep)
-        count = _fold_points(E, frame, link, frames, poly, rev, xs, n_x, n_inf, reach, ys, out,
-                             count)
-    return count
-
-
-@kernel
-def fold_starts_from_fk(E, frame, link, frames, coeffs, reach, out, levels, derivs, rows, xs,
-                        ys):
-    """:func:`fold_starts_into` after :func:`fk_sample` on the same sample: the roots of p' and
-    p'' (and p''' for the tangencies) come from the forward kinematics' derivative cascade
-    (``levels``, its workspace's item 17) instead of two more cascades per polynomial (10.7 us
-    of the estimate's 32 us per searched sample on haptic). They are the same roots, isolated
-    on [-1.001, 1.001] instead of [-1, 1] (those beyond 1 are dropped), so equal to rounding.
-    Where a leading coefficient of the polynomial or of its reverse is exactly zero the two
-    cascades are not the same (the padded derivatives vanish identically), and where a
-    coefficient is not finite the forward kinematics ran no cascade: the stand-alone cascades
-    of :func:`fold_starts_into` run then."""
-    finite = True
-    for i in range(9):
-        finite = finite and math.isfinite(coeffs[i])
-    # the stand-alone cascades otherwise (inline, not a call of fold_starts_into: one function
-    # fewer to compile)
-    own = not finite or coeffs[0] == 0.0 or coeffs[8] == 0.0
-    crit = rows[0]
-    nxt = rows[1]
-    dc = rows[3]
-    poly = rows[4]
-    keep = rows[5:9]
-    count = 0
-    for rev in range(2):
-        for i in range(9):
-            poly[i] = coeffs[8 - i] if rev == 1 else coeffs[i]
-        for i in range(8):
-            dc[i] = poly[i + 1] * (i + 1)
-        dc[8] = 0.0
-        if own:  # as fold_starts_into
-            n_x = _real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, 0, False, keep)
-            for i in range(8):
-                dc[i] = dc[i + 1] * (i + 1) if i < 7 else 0.0
-            n_inf = _real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, n_x, False, keep)
-            count = _fold_points(E, frame, link, frames, poly, rev, xs, n_x, n_inf, reach, ys,
-                                 out, count)
-            continue
-        lev = levels[rev]
-        n1 = int(lev[3, 0])
-        n2 = int(lev[3, 1])
-        n3 = int(lev[3, 2])
-        n_x = 0
-        for i in range(n1):  # the roots of p' in [-1, 1]
-            t = lev[0, i]
-            if -1.0 <= t <= 1.0:
-                xs[n_x] = 2.0 * math.atan(t)
-                n_x += 1
-        for i in range(n2):  # its tangencies: roots of p'' where p' vanishes to rounding
-            t = lev[1, i]
-            if -1.0 <= t <= 1.0:
-                f, _d, bound = _horner(dc, 8, t)
-                if abs(f) <= 1e-8 * bound:
-                    xs[n_x] = 2.0 * math.atan(t)
-                    n_x += 1
-        for i in range(8):  # p''
-            dc[i] = dc[i + 1] * (i + 1) if i < 7 else 0.0
-        n_inf = n_x
-        for i in range(n2):
-            t = lev[1, i]
-            if -1.0 <= t <= 1.0:
-                xs[n_inf] = 2.0 * math.atan(t)
-                n_inf += 1
-        for i in range(n3):
-            t = lev[2, i]
-            if -1.0 <= t <= 1.0:
-                f, _d, bound = _horner(dc, 8, t)
-                if abs(f) <= 1e-8 * bound:
-                    xs[n_inf] = 2.0 * math.atan(t)
-                    n_inf += 1
-        count = _fold_points(E, frame, link, frames, poly, rev, xs, n_x, n_inf, reach, ys, out,
-                             count)
-    return count
-
-
-@kernel
-def _fold_points(E, frame, link, frames, poly, rev, xs, n_x, n_inf, reach, ys, out, count):
-    """The fold starts at the candidate points xs[:n_inf] (x = 2 atan(tau); xs[:n_x] extrema
-    of the polynomial poly, xs[n_x:n_inf] its inflection points, of the reverse when rev is 1),
-    appended to out from count; returns the new count."""
-    for i in range(n_inf):  # xs[:n_x]: extrema of p, xs[n_x:n_inf]: inflection points
-        t = math.tan(0.5 * xs[i])
-        f, _d, bound = _horner(poly, 8, t)
-        if i >= n_x:
-            if not abs(f) <= reach * bound:
-                continue
-        else:
-            f2 = 0.0
-            for j in range(7, 0, -1):  # p'' by Horner on the second-derivative coefficients
-                f2 = f2 * t + poly[j + 1] * (j + 1) * j
-            if not f * f2 > 0.0:
-                continue
-        x = _angle_from(t, rev == 1)
-        cx = math.cos(x)
-        sx = math.sin(x)
-        L1, M1, N1, L2, M2, N2 = equations_at_x(E, cx, sx)
-        D = L1 * M2 - L2 * M1
-        norm = math.sqrt((L1 * L1 + M1 * M1) * (L2 * L2 + M2 * M2))
-        ny = 0
-        if norm > 0.0 and abs(D) / norm >= CIRCLE_CONDITION:
-            ys[0] = math.atan2(-(L1 * N2 - L2 * N1) / D, (M1 * N2 - M2 * N1) / D)
-            ny = 1
-        else:
-            for (a, b, r) in ((L1, M1, N1), (L2, M2, N2)):
-                rho = math.sqrt(a * a + b * b)
-                if rho > 0.0:  # the nearest points of the circle even when it misses
-                    base = math.atan2(b, a)
-                    d = math.acos(min(1.0, max(-1.0, -r / rho)))
-                    ys[ny] = base + d
-                    ys[ny + 1] = base - d
-                    ny += 2
-        for k in range(ny):
-            if count >= out.shape[0]:
-                return count
-            xp, yp, _sig = _polish(E, x, ys[k], 1.0, 1.0)
-            r9 = rotation_from_leading(frame, link, frames, 0, math.cos(xp), math.sin(xp),
-                                       math.cos(yp), math.sin(yp))
-            ok = True
-            for j in range(9):
-                ok = ok and math.isfinite(r9[j])
-            if ok:
-                store_rotation(r9, out, count)
-                count += 1
-    return count
 
 
 @kernel

@@ -9,7 +9,7 @@ Candidates (starting rotations), when the three actuated sensors are read:
 * every redundant closed form (:mod:`spmkin.redundant`) that is well posed among the passive
   sensors read,
 * every real assembly mode of the 3-sensor forward kinematics (:mod:`spmkin.forward`),
-* every fold of its eliminant (:func:`spmkin._kernels.forward.fold_starts`): a local minimum
+* every fold of its eliminant (:func:`fold_starts`): a local minimum
   of ``|p|`` that is not a root, or an inflection point where ``|p|`` is within noise of 0
   (a near-triple root: the cusps of coaxial designs). There a pair of modes has just turned
   complex, so the true pose, whose actuated readings noise pushed beyond the fold, has no
@@ -68,7 +68,7 @@ four presets, four and five sensors, chi2 within 2e-12):
   prediction from every candidate and Gauss-Newton from those that could win), and so cost
   two thirds of the batch. Poses within
   1 deg of haptic's central singularity all search: 30.5 -> 26.0 us. The fold starts reuse
-  the forward kinematics' derivative cascade (:func:`~spmkin._kernels.forward.fold_starts_from_fk`;
+  the forward kinematics' derivative cascade (:func:`fold_starts_from_fk`;
   two more cascades per polynomial cost 4 us per searched sample).
 * Cold start (empty cache, compile CPU seconds of the first ``estimate``, ``solve_chunk``
   inclusive): 52.0 -> 40-43; 69 -> 45-47 distinct compiled functions. What paid: no array slice
@@ -99,13 +99,18 @@ from ..status import (
     UNOBSERVABLE,
     UNREACHABLE,
 )
+from .closure import equations_at_x, rotation_from_leading, store_rotation
 from .forward import (
+    CIRCLE_CONDITION,
     CLOSURE_TOLERANCE,
-    MAX_FOLDS,
     MAX_MODES,
+    angle_from,
+    eliminant_from_io,  # noqa: F401  (the doctest of fold_starts)
     fk_sample,
     fk_workspace,
-    fold_starts_from_fk,
+    horner,
+    polish,
+    real_roots_in,
     sort_order,
 )
 from .jit import canonical, chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
@@ -123,6 +128,199 @@ from .local_fit import (
 )
 from .params import unpack
 from .redundant import RED_OK, redundant_sample
+
+#: At most this many fold starts (critical points of the eliminant and of its reverse).
+MAX_FOLDS = 20
+
+
+@kernel
+def fold_starts(E, frame, link, frames, coeffs, reach, out):
+    """Starting rotations at the folds of the eliminant ``coeffs`` (ascending in tan(x/2),
+    x = theta2A), for closure coefficients ``E`` of leading leg A: one per local minimum of
+    ``|p|`` that is not a root (a critical point where ``p * p'' > 0``, of the polynomial for
+    ``|tau| <= 1`` and of its reverse beyond). There a pair of assembly modes has just turned
+    complex: the readings are within noise of a pose the real modes miss. Also one per
+    inflection point (a root of ``p''``) where ``|p| <= reach`` times its absolute-value bound:
+    a near-triple root (a cusp, where three modes merge, as on coaxial designs), whose pair
+    may have left the real line with no extremum of ``|p|`` to show it. ``y`` (theta3A)
+    comes from the 2x2 closure system at ``x`` (both circle angles of each equation when it
+    is ill-conditioned), polished to the least-squares closure point. Fills ``out`` (k, 3, 3)
+    and returns k (at most ``MAX_FOLDS``; further ones are dropped).
+
+    Examples
+    --------
+    The fold starts of the actuated angles of haptic's central singularity, moved by 1e-3:
+
+    >>> import numpy as np, spmkin
+    >>> from spmkin.closure import io_coefficients
+    >>> d = spmkin.Design.preset("haptic")
+    >>> p = d.kernel_params
+    >>> R0 = d.central_rotation(np.radians(50.0))
+    >>> t1 = tuple((spmkin.inverse_kinematics(d, R0).theta1 + 1e-3).tolist())
+    >>> frame, E, c = np.empty((3, 3)), np.empty((2, 3, 3)), np.empty(9)
+    >>> io_coefficients(p.u, p.m, p.um, p.link, p.platform_pairs, 0, t1, frame, E)
+    >>> eliminant_from_io(E, c)
+    >>> out = np.empty((MAX_FOLDS, 3, 3))
+    >>> k = fold_starts(E, frame, p.link, p.platform_frames, c, 0.01, out)
+    >>> 0 <= k <= MAX_FOLDS, bool(np.all(np.abs(np.linalg.det(out[:k]) - 1.0) < 1e-9))
+    (True, True)
+    """
+    return fold_starts_into(E, frame, link, frames, coeffs, reach, out, np.empty((9, 9)),
+                            np.empty((9, 9)), np.empty(40), np.empty(4))
+
+
+@kernel
+def fold_starts_into(E, frame, link, frames, coeffs, reach, out, derivs, rows, xs, ys):
+    """:func:`fold_starts` in the caller's scratch (no allocation): derivs (9, 9), rows (9, 9),
+    xs (40,), ys (4,); the forward kinematics' workspace (:func:`fk_workspace`) holds them
+    as its items 12, 13, 3 and 14."""
+    crit = rows[0]
+    nxt = rows[1]
+    dc = rows[3]
+    poly = rows[4]
+    keep = rows[5:9]
+    count = 0
+    for rev in range(2):
+        for i in range(9):
+            poly[i] = coeffs[8 - i] if rev == 1 else coeffs[i]
+        for i in range(8):
+            dc[i] = poly[i + 1] * (i + 1)
+        dc[8] = 0.0
+        n_x = real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, 0, False, keep)
+        for i in range(8):  # p'' (the derivative of dc)
+            dc[i] = dc[i + 1] * (i + 1) if i < 7 else 0.0
+        n_inf = real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, n_x, False, keep)
+        count = _fold_points(E, frame, link, frames, poly, rev, xs, n_x, n_inf, reach, ys, out,
+                             count)
+    return count
+
+
+@kernel
+def fold_starts_from_fk(E, frame, link, frames, coeffs, reach, out, levels, derivs, rows, xs,
+                        ys):
+    """:func:`fold_starts_into` after :func:`fk_sample` on the same sample: the roots of p' and
+    p'' (and p''' for the tangencies) come from the forward kinematics' derivative cascade
+    (``levels``, its workspace's item 17) instead of two more cascades per polynomial (10.7 us
+    of the estimate's 32 us per searched sample on haptic). They are the same roots, isolated
+    on [-1.001, 1.001] instead of [-1, 1] (those beyond 1 are dropped), so equal to rounding.
+    Where a leading coefficient of the polynomial or of its reverse is exactly zero the two
+    cascades are not the same (the padded derivatives vanish identically), and where a
+    coefficient is not finite the forward kinematics ran no cascade: the stand-alone cascades
+    of :func:`fold_starts_into` run then."""
+    finite = True
+    for i in range(9):
+        finite = finite and math.isfinite(coeffs[i])
+    # the stand-alone cascades otherwise (inline, not a call of fold_starts_into: one function
+    # fewer to compile)
+    own = not finite or coeffs[0] == 0.0 or coeffs[8] == 0.0
+    crit = rows[0]
+    nxt = rows[1]
+    dc = rows[3]
+    poly = rows[4]
+    keep = rows[5:9]
+    count = 0
+    for rev in range(2):
+        for i in range(9):
+            poly[i] = coeffs[8 - i] if rev == 1 else coeffs[i]
+        for i in range(8):
+            dc[i] = poly[i + 1] * (i + 1)
+        dc[8] = 0.0
+        if own:  # as fold_starts_into
+            n_x = real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, 0, False, keep)
+            for i in range(8):
+                dc[i] = dc[i + 1] * (i + 1) if i < 7 else 0.0
+            n_inf = real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, n_x, False, keep)
+            count = _fold_points(E, frame, link, frames, poly, rev, xs, n_x, n_inf, reach, ys,
+                                 out, count)
+            continue
+        lev = levels[rev]
+        n1 = int(lev[3, 0])
+        n2 = int(lev[3, 1])
+        n3 = int(lev[3, 2])
+        n_x = 0
+        for i in range(n1):  # the roots of p' in [-1, 1]
+            t = lev[0, i]
+            if -1.0 <= t <= 1.0:
+                xs[n_x] = 2.0 * math.atan(t)
+                n_x += 1
+        for i in range(n2):  # its tangencies: roots of p'' where p' vanishes to rounding
+            t = lev[1, i]
+            if -1.0 <= t <= 1.0:
+                f, _d, bound = horner(dc, 8, t)
+                if abs(f) <= 1e-8 * bound:
+                    xs[n_x] = 2.0 * math.atan(t)
+                    n_x += 1
+        for i in range(8):  # p''
+            dc[i] = dc[i + 1] * (i + 1) if i < 7 else 0.0
+        n_inf = n_x
+        for i in range(n2):
+            t = lev[1, i]
+            if -1.0 <= t <= 1.0:
+                xs[n_inf] = 2.0 * math.atan(t)
+                n_inf += 1
+        for i in range(n3):
+            t = lev[2, i]
+            if -1.0 <= t <= 1.0:
+                f, _d, bound = horner(dc, 8, t)
+                if abs(f) <= 1e-8 * bound:
+                    xs[n_inf] = 2.0 * math.atan(t)
+                    n_inf += 1
+        count = _fold_points(E, frame, link, frames, poly, rev, xs, n_x, n_inf, reach, ys, out,
+                             count)
+    return count
+
+
+@kernel
+def _fold_points(E, frame, link, frames, poly, rev, xs, n_x, n_inf, reach, ys, out, count):
+    """The fold starts at the candidate points xs[:n_inf] (x = 2 atan(tau); xs[:n_x] extrema
+    of the polynomial poly, xs[n_x:n_inf] its inflection points, of the reverse when rev is 1),
+    appended to out from count; returns the new count."""
+    for i in range(n_inf):  # xs[:n_x]: extrema of p, xs[n_x:n_inf]: inflection points
+        t = math.tan(0.5 * xs[i])
+        f, _d, bound = horner(poly, 8, t)
+        if i >= n_x:
+            if not abs(f) <= reach * bound:
+                continue
+        else:
+            f2 = 0.0
+            for j in range(7, 0, -1):  # p'' by Horner on the second-derivative coefficients
+                f2 = f2 * t + poly[j + 1] * (j + 1) * j
+            if not f * f2 > 0.0:
+                continue
+        x = angle_from(t, rev == 1)
+        cx = math.cos(x)
+        sx = math.sin(x)
+        L1, M1, N1, L2, M2, N2 = equations_at_x(E, cx, sx)
+        D = L1 * M2 - L2 * M1
+        norm = math.sqrt((L1 * L1 + M1 * M1) * (L2 * L2 + M2 * M2))
+        ny = 0
+        if norm > 0.0 and abs(D) / norm >= CIRCLE_CONDITION:
+            ys[0] = math.atan2(-(L1 * N2 - L2 * N1) / D, (M1 * N2 - M2 * N1) / D)
+            ny = 1
+        else:
+            for (a, b, r) in ((L1, M1, N1), (L2, M2, N2)):
+                rho = math.sqrt(a * a + b * b)
+                if rho > 0.0:  # the nearest points of the circle even when it misses
+                    base = math.atan2(b, a)
+                    d = math.acos(min(1.0, max(-1.0, -r / rho)))
+                    ys[ny] = base + d
+                    ys[ny + 1] = base - d
+                    ny += 2
+        for k in range(ny):
+            if count >= out.shape[0]:
+                return count
+            xp, yp, _sig = polish(E, x, ys[k], 1.0, 1.0)
+            r9 = rotation_from_leading(frame, link, frames, 0, math.cos(xp), math.sin(xp),
+                                       math.cos(yp), math.sin(yp))
+            ok = True
+            for j in range(9):
+                ok = ok and math.isfinite(r9[j])
+            if ok:
+                store_rotation(r9, out, count)
+                count += 1
+    return count
+
+
 
 MAX_CANDIDATES = 6 + MAX_MODES + MAX_FOLDS + 1
 # parameters (a float array, one per plan)

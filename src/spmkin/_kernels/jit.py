@@ -33,7 +33,7 @@ CPU seconds instead of 58, and the serial rates fell by 2 % (IK), 11 % (redundan
 the LLVM level is not where the time goes (``NUMBA_OPT=1`` 46.1 against 49.1 at the default
 3), so the policy keeps 3; numba's IR inlining costs more to compile than a plain kernel
 that LLVM inlines, helper by helper (``_normalised_closure`` of the FK polish: 1.4 s less as a
-plain kernel, no slower; ``_horner`` as a plain kernel: slower both ways), so the choice is
+plain kernel, no slower; ``horner`` as a plain kernel: slower both ways), so the choice is
 made per helper with measurements (:mod:`spmkin._kernels.forward`).
 
 One error model for all: ``"numpy"`` (a division by zero gives inf or NaN, as in numpy, and
