@@ -1,5 +1,34 @@
 """Kernels of the forward kinematics: the eliminant, its real roots, the polish and the
-verdict of each mode (the mathematics and the rules: :mod:`spmkin.forward`)."""
+verdict of each mode (the mathematics and the rules: :mod:`spmkin.forward`).
+
+Cost (issue 20; the project's 2-core machine shared with four other sessions, load average
+4-8, so CPU seconds, not wall time; results bit for bit before and after on 1e5 workspace
+poses of haptic, agile_eye, orbita3d and as_built_haptic)
+
+* Cold start (empty numba cache, one process, compile CPU seconds of the first
+  ``forward_kinematics`` call, ``fk_chunk`` inclusive): 15.4 -> 10.0-11.3; 49 -> 24 distinct
+  compiled functions. What paid: no array slice assignment in a kernel (``R[n, i] = Rs[k]``
+  compiled numba's shape-mismatch error formatter, 3.6 s), one call site of
+  :func:`_add_candidate` (it had three), :func:`_normalised_closure` a plain kernel that
+  LLVM inlines (numba's IR inlining of its two copies, each with two ``io_residual``, cost
+  1.4 s more). What did not: IR-inlining helpers with several call sites (``_quartic_minor``,
+  ``_circle_angles``: slower to compile), ``horner`` as a plain kernel (12.1 CPU s instead of
+  10, and 20 % slower per sample), ``NUMBA_OPT=1`` (LLVM's level is not where the time goes:
+  the estimate's cold start 46.1 against 49.1 CPU s at the default 3).
+* Serial CPU time per sample (2e4 workspace poses, best of 5): haptic 9.1 -> 7.9 us,
+  orbita3d 10.3 -> 8.7, as_built_haptic 9.0 -> 7.9; the parallel batch of 1e5 haptic poses
+  (load 1.6) 2.2e5 -> 2.5e5 per second, 0.0044x -> 0.0051x einsum; one sample unchanged
+  (22-24 us). The
+  intermediate axes w_K (:func:`_closure_residual`) and each mode's cos/sin (for
+  :func:`_singular_distance`) are computed once per sample instead of once per candidate.
+  About half of what remains is the root isolation (:func:`real_roots_in`: the derivative
+  cascade on the polynomial and on its reverse, 33 brackets per sample on haptic, 5.4
+  Newton steps each; 28 brackets of 13 steps on agile_eye, whose symmetric eliminant has
+  double roots), the other half the polish, the rotation and the checks of some 6 candidates
+  (a few dozen libm calls each). The issue's 0.04x of einsum (about 1 us per sample per
+  core) needs a different root isolation, not tuning. The estimate's fold starts reuse this
+  cascade's roots of p', p'' and p''' (:func:`spmkin._kernels.global_search.fold_starts_from_fk`).
+"""
 
 from __future__ import annotations
 
@@ -9,7 +38,6 @@ import numpy as np
 
 from ..status import DEGENERATE, NEAR_SINGULAR, OK, UNREACHABLE
 from .closure import (
-    closure_residual,
     equations_at_x,
     io_coefficients,
     io_residual,
@@ -18,7 +46,7 @@ from .closure import (
 )
 from .jit import canonical, chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
 from .params import unpack
-from .vec3 import wrap
+from .vec3 import dot, intermediate_axis, wrap
 
 MAX_MODES = 8
 #: A mode is accepted when its largest closure residual is at most this.
@@ -111,7 +139,7 @@ def eliminant_from_io(E, coeffs):
 
 
 @inline_kernel
-def _horner(c, deg, x):
+def horner(c, deg, x):
     """Value, derivative and absolute-value bound of sum_i c[i] x^i."""
     p = c[deg]
     dp = 0.0
@@ -124,12 +152,12 @@ def _horner(c, deg, x):
     return p, dp, bound
 
 
-@kernel
+@inline_kernel
 def _bracketed_root(c, deg, a, b, fa):
     """The root of a polynomial monotone on [a, b] with a sign change (Newton + bisection)."""
     x = 0.5 * (a + b)
     for _ in range(100):
-        f, df, bound = _horner(c, deg, x)
+        f, df, bound = horner(c, deg, x)
         if abs(f) <= 4e-16 * bound:  # at the rounding level of p: as good as it gets
             return x
         if (f > 0.0) == (fa > 0.0):
@@ -148,9 +176,12 @@ def _bracketed_root(c, deg, a, b, fa):
 
 
 @kernel
-def _real_roots_in(c, lo, hi, derivs, crit, nxt, out, n_out, reverse):
+def real_roots_in(c, lo, hi, derivs, crit, nxt, out, n_out, reverse, keep):
     """Append to out the x = 2 atan(tau) of the real roots tau in [lo, hi] of sum c[i] tau^i
-    (tau = 1 / s for the reversed polynomial when reverse); returns the new count.
+    (tau = 1 / s for the reversed polynomial when reverse); returns the new count. keep (4, 9)
+    receives the roots of p', p'', p''' in [lo, hi] (rows 0-2, ascending) and their counts
+    (row 3), for the fold starts
+    (:func:`spmkin._kernels.global_search.fold_starts_from_fk`).
 
     Derivative cascade: the roots of p^(k) split [lo, hi] into intervals where p^(k-1) is
     monotone, so each sign change brackets exactly one root. A double root, where p does not
@@ -166,10 +197,10 @@ def _real_roots_in(c, lo, hi, derivs, crit, nxt, out, n_out, reverse):
         deg = 8 - k
         n_new = 0
         a = lo
-        fa, _d, _b = _horner(derivs[k], deg, a)
+        fa, _d, _b = horner(derivs[k], deg, a)
         for i in range(n_crit + 1):
             b = crit[i] if i < n_crit else hi
-            fb, _d, _b = _horner(derivs[k], deg, b)
+            fb, _d, _b = horner(derivs[k], deg, b)
             if fa == 0.0:
                 nxt[n_new] = a
                 n_new += 1
@@ -180,44 +211,49 @@ def _real_roots_in(c, lo, hi, derivs, crit, nxt, out, n_out, reverse):
             fa = fb
         if k == 0:
             for i in range(n_new):
-                out[n_out] = _angle_from(nxt[i], reverse)
+                out[n_out] = angle_from(nxt[i], reverse)
                 n_out += 1
             # tangencies: critical points where p vanishes (double roots)
             for i in range(n_crit):
-                f, _d, bound = _horner(derivs[0], 8, crit[i])
+                f, _d, bound = horner(derivs[0], 8, crit[i])
                 if abs(f) <= 1e-8 * bound:
-                    out[n_out] = _angle_from(crit[i], reverse)
+                    out[n_out] = angle_from(crit[i], reverse)
                     n_out += 1
         else:
             for i in range(n_new):
                 crit[i] = nxt[i]
             n_crit = n_new
+            if k <= 3:
+                for i in range(n_new):
+                    keep[k - 1, i] = nxt[i]
+                keep[3, k - 1] = n_new
     return n_out
 
 
 @inline_kernel
-def _angle_from(t, reverse):
+def angle_from(t, reverse):
     if reverse:
         return wrap(2.0 * math.atan2(1.0, t))
     return 2.0 * math.atan(t)
 
 
-@kernel
-def _eliminant_roots(c, out, derivs, roots):
+@inline_kernel
+def _eliminant_roots(c, out, derivs, roots, levels):
     """x = theta2A of every real root of the eliminant c (ascending in tan(x/2)); returns the
     count (duplicates possible near tau = +-1). Roots with |tau| <= 1 come from the polynomial,
     the others from its reverse in 1/tau, so a root at x = pi is an ordinary root there.
-    derivs (9, 9) and roots (3, 9) are scratch."""
+    derivs (9, 9) and roots (3, 9) are scratch; levels (2, 4, 9) receives the derivative roots
+    of the polynomial and of its reverse (see :func:`real_roots_in`)."""
     crit = roots[0]
     nxt = roots[1]
     rev = roots[2]
     for i in range(9):
         rev[i] = c[8 - i]
-    n = _real_roots_in(c, -1.001, 1.001, derivs, crit, nxt, out, 0, False)
-    return _real_roots_in(rev, -1.001, 1.001, derivs, crit, nxt, out, n, True)
+    n = real_roots_in(c, -1.001, 1.001, derivs, crit, nxt, out, 0, False, levels[0])
+    return real_roots_in(rev, -1.001, 1.001, derivs, crit, nxt, out, n, True, levels[1])
 
 
-@inline_kernel
+@kernel
 def _normalised_closure(E, x, y, s1, s2):
     """The two closure equations divided by their scales, and their derivatives in x, y."""
     cx = math.cos(x)
@@ -241,7 +277,7 @@ def _smallest_singular_value(a, b, c, d):
 
 
 @kernel
-def _polish(E, x, y, s1, s2):
+def polish(E, x, y, s1, s2):
     """Newton's method on the two closure equations (scaled by s1, s2) from (x, y).
 
     The step is ``J^-1 f`` where the 2x2 Jacobian ``J`` is well conditioned and the
@@ -311,8 +347,8 @@ def _polish(E, x, y, s1, s2):
 
 
 @kernel
-def _add_candidate(E, frame, u, m, um, vp, link, frames, theta1, x, y, tol, s1, s2, xs, ys,
-                   res, sig, Rs, count, flags, stalls):
+def _add_candidate(E, frame, w, vp, link, frames, x, y, tol, s1, s2, xs, ys, res, sig, trig, Rs,
+                   count, flags, stalls):
     """Polish (x, y); if it closes and is a new root, store it; returns the new count.
 
     Two polished candidates are one root when their rotations differ by less than the
@@ -321,12 +357,17 @@ def _add_candidate(E, frame, u, m, um, vp, link, frames, theta1, x, y, tol, s1, 
     are close (near a parallel singularity) stay distinct. A candidate that nearly closes but
     is rejected (the polish stalled between a pair of roots on the verge of turning complex)
     is kept in ``stalls`` (``flags[0]`` counts them); ``flags[1]`` is set when more than
-    ``MAX_MODES`` distinct roots were found.
+    ``MAX_MODES`` distinct roots were found. ``w`` (3, 3): the intermediate axes w_K of the
+    sample (they depend on theta1 only); ``trig`` (4, MAX_MODES): cos x, sin x, cos y, sin y of
+    each root kept (for :func:`_singular_distance`: the same values, not computed again).
     """
-    x, y, sigma = _polish(E, x, y, s1, s2)
-    r = rotation_from_leading(frame, link, frames, 0, math.cos(x), math.sin(x),
-                              math.cos(y), math.sin(y))
-    resid = closure_residual(r, u, m, um, vp, link, theta1)
+    x, y, sigma = polish(E, x, y, s1, s2)
+    cx = math.cos(x)
+    sx = math.sin(x)
+    cy = math.cos(y)
+    sy = math.sin(y)
+    r = rotation_from_leading(frame, link, frames, 0, cx, sx, cy, sy)
+    resid = _closure_residual(r, w, vp, link)
     if not resid <= tol:
         if resid <= NEAR_MISS_RESIDUAL:
             if flags[0] < stalls.shape[0]:
@@ -344,6 +385,7 @@ def _add_candidate(E, frame, u, m, um, vp, link, frames, theta1, x, y, tol, s1, 
         if math.sqrt(d2) < max(radius, _resolution(sig[i])):
             if resid < res[i]:
                 xs[i], ys[i], res[i], sig[i] = x, y, resid, sigma
+                trig[0, i], trig[1, i], trig[2, i], trig[3, i] = cx, sx, cy, sy
                 store_rotation(r, Rs, i)
             return count
     if count >= Rs.shape[0]:
@@ -353,8 +395,26 @@ def _add_candidate(E, frame, u, m, um, vp, link, frames, theta1, x, y, tol, s1, 
     ys[count] = y
     res[count] = resid
     sig[count] = sigma
+    trig[0, count], trig[1, count], trig[2, count], trig[3, count] = cx, sx, cy, sy
     store_rotation(r, Rs, count)
     return count + 1
+
+
+@inline_kernel
+def _closure_residual(r, w, vp, link):
+    """max_K |w_K . (R v_K^P) - cos(alpha2_K)| (:func:`spmkin._kernels.closure.closure_residual`,
+    the same operations) with the intermediate axes w (3, 3) given: they depend on theta1
+    only, so a sample computes them once instead of once per candidate (6 trigonometric calls
+    per candidate)."""
+    worst = 0.0
+    for k in range(3):
+        v0 = r[0] * vp[k, 0] + r[1] * vp[k, 1] + r[2] * vp[k, 2]
+        v1 = r[3] * vp[k, 0] + r[4] * vp[k, 1] + r[5] * vp[k, 2]
+        v2 = r[6] * vp[k, 0] + r[7] * vp[k, 1] + r[8] * vp[k, 2]
+        e = abs(dot(w[k, 0], w[k, 1], w[k, 2], v0, v1, v2) - link[k, 2])
+        if e > worst or math.isnan(e):
+            worst = e
+    return worst
 
 
 @inline_kernel
@@ -365,15 +425,12 @@ def _resolution(sigma):
     return min(MERGE_CAP, max(MERGE_FLOOR, MERGE_FACTOR * 2.2e-16 / sigma))
 
 
-@kernel
-def _singular_distance(E, x, y):
-    """First-order distance (rad, in (theta2A, theta3A)) from (x, y) to the parallel
+@inline_kernel
+def _singular_distance(E, cx, sx, cy, sy):
+    """First-order distance (rad, in (theta2A, theta3A)) from (x, y) (given by cos and sin) to the
+    parallel
     singularity: ``|det J| / |grad det J|`` with ``J`` the 2x2 closure Jacobian (its determinant
     vanishes exactly where det(A) does). inf where det J is locally constant and non-zero."""
-    cx = math.cos(x)
-    sx = math.sin(x)
-    cy = math.cos(y)
-    sy = math.sin(y)
     bx = (1.0, cx, sx)
     dbx = (0.0, -sx, cx)
     ddbx = (0.0, -cx, -sx)
@@ -459,11 +516,18 @@ def sort_order(a, count, order):
 def fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid, F, ms):
     """All assembly modes of sample n, written to R[n], valid[n], ...; returns the sample's
     status (spmkin.status codes) and fills ms[n] with each mode's status."""
-    frame, E, coeffs, xc, xs, ys, res, sig, Rs, flags, stalls, order, derivs, roots = work
+    frame, E, coeffs, xc, xs, ys, res, sig, Rs, flags, stalls, order, derivs, roots, _y4, w, \
+        trig, levels = work
+    for k in range(2):
+        levels[k, 3, 0] = 0.0  # none yet (a degenerate sample finds none)
+        levels[k, 3, 1] = 0.0
+        levels[k, 3, 2] = 0.0
     flags[0] = 0
     flags[1] = 0
     th = (theta1[n, 0], theta1[n, 1], theta1[n, 2])
     io_coefficients(u, m, um, link, pairs, 0, th, frame, E)
+    for k in range(3):
+        w[k, 0], w[k, 1], w[k, 2] = intermediate_axis(u, m, um, link, k, th[k])
     eliminant_from_io(E, coeffs)
     scale = 0.0
     finite = True
@@ -475,7 +539,7 @@ def fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid,
     if not finite:
         status = DEGENERATE
     elif scale > 0.0:
-        n_cand = _eliminant_roots(coeffs, xc, derivs, roots)
+        n_cand = _eliminant_roots(coeffs, xc, derivs, roots, levels)
         # the closure equations are w_K . v_K - cos(alpha2): absolute, O(1) units
         scale1 = 1.0
         scale2 = 1.0
@@ -496,24 +560,30 @@ def fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid,
             D = L1 * M2 - L2 * M1
             norm = math.sqrt((L1 * L1 + M1 * M1) * (L2 * L2 + M2 * M2))
             cond = abs(D) / norm if norm > 0.0 else 0.0
-            if cond > 0.0:  # paper eq. (3)
-                cy = (M1 * N2 - M2 * N1) / D
-                sy = -(L1 * N2 - L2 * N1) / D
-                count = _add_candidate(E, frame, u, m, um, vp, link, frames, th, x,
-                                       math.atan2(sy, cy), tol, scale1, scale2, xs, ys, res,
-                                       sig, Rs, count, flags, stalls)
             # a row far below its equation's scale has no reliable direction: treat as singular
             weak = min(math.sqrt(L1 * L1 + M1 * M1) / e1, math.sqrt(L2 * L2 + M2 * M2) / e2)
-            if cond < CIRCLE_CONDITION or weak < CIRCLE_CONDITION:
-                for (a, b, r) in ((L1, M1, N1), (L2, M2, N2)):
-                    y1, y2 = _circle_angles(a, b, r)
-                    if not math.isnan(y1):
-                        count = _add_candidate(E, frame, u, m, um, vp, link, frames, th, x,
-                                               y1, tol, scale1, scale2, xs, ys, res, sig, Rs,
-                                               count, flags, stalls)
-                        count = _add_candidate(E, frame, u, m, um, vp, link, frames, th, x,
-                                               y2, tol, scale1, scale2, xs, ys, res, sig, Rs,
-                                               count, flags, stalls)
+            circles = cond < CIRCLE_CONDITION or weak < CIRCLE_CONDITION
+            # candidate 0: paper eq. (3); 1-4: both circle angles of each equation. One call
+            # site of _add_candidate (LLVM inlined each of three, with its polish: cold start)
+            for j in range(5):
+                if j == 0:
+                    if not cond > 0.0:
+                        continue
+                    cy = (M1 * N2 - M2 * N1) / D
+                    sy = -(L1 * N2 - L2 * N1) / D
+                    y = math.atan2(sy, cy)
+                else:
+                    if not circles:
+                        break
+                    if j <= 2:
+                        y1, y2 = _circle_angles(L1, M1, N1)
+                    else:
+                        y1, y2 = _circle_angles(L2, M2, N2)
+                    if math.isnan(y1):
+                        continue
+                    y = y1 if j % 2 == 1 else y2
+                count = _add_candidate(E, frame, w, vp, link, frames, x, y, tol, scale1, scale2,
+                                       xs, ys, res, sig, trig, Rs, count, flags, stalls)
         status = OK if count > 0 else UNREACHABLE
         if flags[1]:
             status = NEAR_SINGULAR
@@ -537,13 +607,15 @@ def fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid,
     for i in range(MAX_MODES):
         if i < count:
             k = order[i]
-            R[n, i] = Rs[k]
+            for a in range(3):  # element loops: a slice assignment compiles numba's
+                for b in range(3):  # shape-mismatch error formatter (3 s of cold start)
+                    R[n, i, a, b] = Rs[k, a, b]
             valid[n, i] = True
             F[0, n, i] = xs[k]
             F[1, n, i] = ys[k]
             F[2, n, i] = res[k]
             F[3, n, i] = sig[k]
-            dist = _singular_distance(E, xs[k], ys[k])
+            dist = _singular_distance(E, trig[0, k], trig[1, k], trig[2, k], trig[3, k])
             F[4, n, i] = dist
             if sig[k] < NEAR_SINGULAR_CONDITION or dist < NEAR_SINGULAR_DISTANCE:
                 ms[n, i] = NEAR_SINGULAR
@@ -562,111 +634,6 @@ def fk_sample(u, m, um, vp, link, pairs, frames, theta1, n, tol, work, R, valid,
     return status
 
 
-#: At most this many fold starts (critical points of the eliminant and of its reverse).
-MAX_FOLDS = 20
-
-
-@kernel
-def fold_starts(E, frame, link, frames, coeffs, reach, out):
-    """Starting rotations at the folds of the eliminant ``coeffs`` (ascending in tan(x/2),
-    x = theta2A), for closure coefficients ``E`` of leading leg A: one per local minimum of
-    ``|p|`` that is not a root (a critical point where ``p * p'' > 0``, of the polynomial for
-    ``|tau| <= 1`` and of its reverse beyond). There a pair of assembly modes has just turned
-    complex: the readings are within noise of a pose the real modes miss. Also one per
-    inflection point (a root of ``p''``) where ``|p| <= reach`` times its absolute-value bound:
-    a near-triple root (a cusp, where three modes merge, as on coaxial designs), whose pair
-    may have left the real line with no extremum of ``|p|`` to show it. ``y`` (theta3A)
-    comes from the 2x2 closure system at ``x`` (both circle angles of each equation when it
-    is ill-conditioned), polished to the least-squares closure point. Fills ``out`` (k, 3, 3)
-    and returns k (at most ``MAX_FOLDS``; further ones are dropped).
-
-    Examples
-    --------
-    The fold starts of the actuated angles of haptic's central singularity, moved by 1e-3:
-
-    >>> import numpy as np, spmkin
-    >>> from spmkin.closure import io_coefficients
-    >>> d = spmkin.Design.preset("haptic")
-    >>> p = d.kernel_params
-    >>> R0 = d.central_rotation(np.radians(50.0))
-    >>> t1 = tuple((spmkin.inverse_kinematics(d, R0).theta1 + 1e-3).tolist())
-    >>> frame, E, c = np.empty((3, 3)), np.empty((2, 3, 3)), np.empty(9)
-    >>> io_coefficients(p.u, p.m, p.um, p.link, p.platform_pairs, 0, t1, frame, E)
-    >>> eliminant_from_io(E, c)
-    >>> out = np.empty((MAX_FOLDS, 3, 3))
-    >>> k = fold_starts(E, frame, p.link, p.platform_frames, c, 0.01, out)
-    >>> 0 <= k <= MAX_FOLDS, bool(np.all(np.abs(np.linalg.det(out[:k]) - 1.0) < 1e-9))
-    (True, True)
-    """
-    derivs = np.empty((9, 9))
-    crit = np.empty(9)
-    nxt = np.empty(9)
-    dc = np.empty(9)
-    xs = np.empty(40)
-    kinds = np.empty(40, np.int64)
-    poly = np.empty(9)
-    count = 0
-    for rev in range(2):
-        for i in range(9):
-            poly[i] = coeffs[8 - i] if rev == 1 else coeffs[i]
-        for i in range(8):
-            dc[i] = poly[i + 1] * (i + 1)
-        dc[8] = 0.0
-        n_x = _real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, 0, False)
-        for i in range(n_x):
-            kinds[i] = 1
-        for i in range(8):  # p'' (the derivative of dc)
-            dc[i] = dc[i + 1] * (i + 1) if i < 7 else 0.0
-        n_inf = _real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, n_x, False)
-        for i in range(n_x, n_inf):
-            kinds[i] = 2
-        for i in range(n_inf):
-            t = math.tan(0.5 * xs[i])
-            f, _d, bound = _horner(poly, 8, t)
-            if kinds[i] == 2:
-                if not abs(f) <= reach * bound:
-                    continue
-            else:
-                f2 = 0.0
-                for j in range(7, 0, -1):  # p'' by Horner on the second-derivative coefficients
-                    f2 = f2 * t + poly[j + 1] * (j + 1) * j
-                if not f * f2 > 0.0:
-                    continue
-            x = _angle_from(t, rev == 1)
-            cx = math.cos(x)
-            sx = math.sin(x)
-            L1, M1, N1, L2, M2, N2 = equations_at_x(E, cx, sx)
-            D = L1 * M2 - L2 * M1
-            norm = math.sqrt((L1 * L1 + M1 * M1) * (L2 * L2 + M2 * M2))
-            ys = np.empty(4)
-            ny = 0
-            if norm > 0.0 and abs(D) / norm >= CIRCLE_CONDITION:
-                ys[0] = math.atan2(-(L1 * N2 - L2 * N1) / D, (M1 * N2 - M2 * N1) / D)
-                ny = 1
-            else:
-                for (a, b, r) in ((L1, M1, N1), (L2, M2, N2)):
-                    rho = math.sqrt(a * a + b * b)
-                    if rho > 0.0:  # the nearest points of the circle even when it misses
-                        base = math.atan2(b, a)
-                        d = math.acos(min(1.0, max(-1.0, -r / rho)))
-                        ys[ny] = base + d
-                        ys[ny + 1] = base - d
-                        ny += 2
-            for k in range(ny):
-                if count >= out.shape[0]:
-                    return count
-                xp, yp, _sig = _polish(E, x, ys[k], 1.0, 1.0)
-                r9 = rotation_from_leading(frame, link, frames, 0, math.cos(xp), math.sin(xp),
-                                           math.cos(yp), math.sin(yp))
-                ok = True
-                for j in range(9):
-                    ok = ok and math.isfinite(r9[j])
-                if ok:
-                    store_rotation(r9, out, count)
-                    count += 1
-    return count
-
-
 @kernel
 def fk_workspace():
     """The scratch arrays of :func:`_fk_sample` (one set per thread).
@@ -675,13 +642,14 @@ def fk_workspace():
     --------
     >>> work = fk_workspace()
     >>> len(work), work[0].shape, work[8].shape
-    (14, (3, 3), (8, 3, 3))
+    (18, (3, 3), (8, 3, 3))
     """
     return (np.empty((3, 3)), np.empty((2, 3, 3)), np.empty(9), np.empty(40),
             np.empty(MAX_MODES), np.empty(MAX_MODES), np.empty(MAX_MODES),
             np.empty(MAX_MODES), np.empty((MAX_MODES, 3, 3)), np.zeros(2, np.int64),
             np.empty((MAX_MODES, 3, 3)), np.empty(MAX_MODES, np.int64), np.empty((9, 9)),
-            np.empty((3, 9)))
+            np.empty((9, 9)), np.empty(4), np.empty((3, 3)), np.empty((4, MAX_MODES)),
+            np.empty((2, 4, 9)))
 
 
 @chunk_kernel

@@ -9,7 +9,7 @@ Candidates (starting rotations), when the three actuated sensors are read:
 * every redundant closed form (:mod:`spmkin.redundant`) that is well posed among the passive
   sensors read,
 * every real assembly mode of the 3-sensor forward kinematics (:mod:`spmkin.forward`),
-* every fold of its eliminant (:func:`spmkin._kernels.forward.fold_starts`): a local minimum
+* every fold of its eliminant (:func:`fold_starts`): a local minimum
   of ``|p|`` that is not a root, or an inflection point where ``|p|`` is within noise of 0
   (a near-triple root: the cusps of coaxial designs). There a pair of modes has just turned
   complex, so the true pose, whose actuated readings noise pushed beyond the fold, has no
@@ -54,6 +54,34 @@ Verdict, per sample (codes of :mod:`spmkin.status`):
   minimum nearest ``initial`` is not an exact fit (the readings are within noise of a fold
   where two modes merge); ``UNOBSERVABLE`` for three sensors other than theta1A-C (their
   exact solutions cannot be enumerated, so no pick can be verified).
+
+Cost (issue 20; the 2-core machine shared with four other sessions, load average 3-8, so CPU
+seconds; every R, covariance and status bit for bit before and after on 2e4 noisy readings of
+four presets, four and five sensors, chi2 within 2e-12):
+
+* Serial CPU time per sample, four sensors (theta1A-C, theta3A), exact readings of 2e4
+  workspace poses: haptic 11.4 -> 9.7 us, orbita3d 33.2 -> 27.0, as_built_haptic 11.5 -> 9.8;
+  the parallel batch of 1e5 haptic poses (load 1.6) 1.7e5 -> 2.0e5 per second, 0.0034x ->
+  0.0039x einsum; one sample unchanged within the noise (42-46 us). On haptic 75 % of the
+  readings take the early exit (closed form, one Gauss-Newton iteration, the verdict:
+  3.6 us); the other 25 % search (27.9 us, was 32.2: the forward kinematics 8 us, then the
+  prediction from every candidate and Gauss-Newton from those that could win), and so cost
+  two thirds of the batch. Poses within
+  1 deg of haptic's central singularity all search: 30.5 -> 26.0 us. The fold starts reuse
+  the forward kinematics' derivative cascade (:func:`fold_starts_from_fk`;
+  two more cascades per polynomial cost 4 us per searched sample).
+* Cold start (empty cache, compile CPU seconds of the first ``estimate``, ``solve_chunk``
+  inclusive): 52.0 -> 40-43; 69 -> 45-47 distinct compiled functions. What paid: no array slice
+  assignment in any kernel of the tree (numba's shape-mismatch error formatter: 3.7 s), one
+  call site of ``_finish`` (the early exit sets a flag), the fold starts without allocation,
+  the forward kinematics' own savings (:mod:`.forward`). What did not: IR-inlining the
+  single-call checks of :mod:`.local_fit` into ``_finish`` (``quadratic_ratio``,
+  ``profile_rise`` with ``profile_min``, ``predict``, ...): 47.6 -> 50.9 CPU s, reverted;
+  ``NUMBA_OPT=1``: 46.1 against 49.1 CPU s, too little to change the policy of every
+  kernel. The rest is numba's
+  own cost per function (typing and lowering dominate, not LLVM's optimisation) over a tree
+  of some 45 kernels: the issue's 5 s needs fewer, smaller kernels (or compiled ahead of
+  time), not tuning.
 """
 
 from __future__ import annotations
@@ -71,19 +99,25 @@ from ..status import (
     UNOBSERVABLE,
     UNREACHABLE,
 )
+from .closure import equations_at_x, rotation_from_leading, store_rotation
 from .forward import (
+    CIRCLE_CONDITION,
     CLOSURE_TOLERANCE,
-    MAX_FOLDS,
     MAX_MODES,
+    angle_from,
+    eliminant_from_io,  # noqa: F401  (the doctest of fold_starts)
     fk_sample,
     fk_workspace,
-    fold_starts,
+    horner,
+    polish,
+    real_roots_in,
     sort_order,
 )
 from .jit import canonical, chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
 from .local_fit import (
     QUAD_RATIO,
     actuated_gain,
+    copy33,
     gauss_newton,
     geodesic,
     invert_spd,
@@ -94,6 +128,199 @@ from .local_fit import (
 )
 from .params import unpack
 from .redundant import RED_OK, redundant_sample
+
+#: At most this many fold starts (critical points of the eliminant and of its reverse).
+MAX_FOLDS = 20
+
+
+@kernel
+def fold_starts(E, frame, link, frames, coeffs, reach, out):
+    """Starting rotations at the folds of the eliminant ``coeffs`` (ascending in tan(x/2),
+    x = theta2A), for closure coefficients ``E`` of leading leg A: one per local minimum of
+    ``|p|`` that is not a root (a critical point where ``p * p'' > 0``, of the polynomial for
+    ``|tau| <= 1`` and of its reverse beyond). There a pair of assembly modes has just turned
+    complex: the readings are within noise of a pose the real modes miss. Also one per
+    inflection point (a root of ``p''``) where ``|p| <= reach`` times its absolute-value bound:
+    a near-triple root (a cusp, where three modes merge, as on coaxial designs), whose pair
+    may have left the real line with no extremum of ``|p|`` to show it. ``y`` (theta3A)
+    comes from the 2x2 closure system at ``x`` (both circle angles of each equation when it
+    is ill-conditioned), polished to the least-squares closure point. Fills ``out`` (k, 3, 3)
+    and returns k (at most ``MAX_FOLDS``; further ones are dropped).
+
+    Examples
+    --------
+    The fold starts of the actuated angles of haptic's central singularity, moved by 1e-3:
+
+    >>> import numpy as np, spmkin
+    >>> from spmkin.closure import io_coefficients
+    >>> d = spmkin.Design.preset("haptic")
+    >>> p = d.kernel_params
+    >>> R0 = d.central_rotation(np.radians(50.0))
+    >>> t1 = tuple((spmkin.inverse_kinematics(d, R0).theta1 + 1e-3).tolist())
+    >>> frame, E, c = np.empty((3, 3)), np.empty((2, 3, 3)), np.empty(9)
+    >>> io_coefficients(p.u, p.m, p.um, p.link, p.platform_pairs, 0, t1, frame, E)
+    >>> eliminant_from_io(E, c)
+    >>> out = np.empty((MAX_FOLDS, 3, 3))
+    >>> k = fold_starts(E, frame, p.link, p.platform_frames, c, 0.01, out)
+    >>> 0 <= k <= MAX_FOLDS, bool(np.all(np.abs(np.linalg.det(out[:k]) - 1.0) < 1e-9))
+    (True, True)
+    """
+    return fold_starts_into(E, frame, link, frames, coeffs, reach, out, np.empty((9, 9)),
+                            np.empty((9, 9)), np.empty(40), np.empty(4))
+
+
+@kernel
+def fold_starts_into(E, frame, link, frames, coeffs, reach, out, derivs, rows, xs, ys):
+    """:func:`fold_starts` in the caller's scratch (no allocation): derivs (9, 9), rows (9, 9),
+    xs (40,), ys (4,); the forward kinematics' workspace (:func:`fk_workspace`) holds them
+    as its items 12, 13, 3 and 14."""
+    crit = rows[0]
+    nxt = rows[1]
+    dc = rows[3]
+    poly = rows[4]
+    keep = rows[5:9]
+    count = 0
+    for rev in range(2):
+        for i in range(9):
+            poly[i] = coeffs[8 - i] if rev == 1 else coeffs[i]
+        for i in range(8):
+            dc[i] = poly[i + 1] * (i + 1)
+        dc[8] = 0.0
+        n_x = real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, 0, False, keep)
+        for i in range(8):  # p'' (the derivative of dc)
+            dc[i] = dc[i + 1] * (i + 1) if i < 7 else 0.0
+        n_inf = real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, n_x, False, keep)
+        count = _fold_points(E, frame, link, frames, poly, rev, xs, n_x, n_inf, reach, ys, out,
+                             count)
+    return count
+
+
+@kernel
+def fold_starts_from_fk(E, frame, link, frames, coeffs, reach, out, levels, derivs, rows, xs,
+                        ys):
+    """:func:`fold_starts_into` after :func:`fk_sample` on the same sample: the roots of p' and
+    p'' (and p''' for the tangencies) come from the forward kinematics' derivative cascade
+    (``levels``, its workspace's item 17) instead of two more cascades per polynomial (10.7 us
+    of the estimate's 32 us per searched sample on haptic). They are the same roots, isolated
+    on [-1.001, 1.001] instead of [-1, 1] (those beyond 1 are dropped), so equal to rounding.
+    Where a leading coefficient of the polynomial or of its reverse is exactly zero the two
+    cascades are not the same (the padded derivatives vanish identically), and where a
+    coefficient is not finite the forward kinematics ran no cascade: the stand-alone cascades
+    of :func:`fold_starts_into` run then."""
+    finite = True
+    for i in range(9):
+        finite = finite and math.isfinite(coeffs[i])
+    # the stand-alone cascades otherwise (inline, not a call of fold_starts_into: one function
+    # fewer to compile)
+    own = not finite or coeffs[0] == 0.0 or coeffs[8] == 0.0
+    crit = rows[0]
+    nxt = rows[1]
+    dc = rows[3]
+    poly = rows[4]
+    keep = rows[5:9]
+    count = 0
+    for rev in range(2):
+        for i in range(9):
+            poly[i] = coeffs[8 - i] if rev == 1 else coeffs[i]
+        for i in range(8):
+            dc[i] = poly[i + 1] * (i + 1)
+        dc[8] = 0.0
+        if own:  # as fold_starts_into
+            n_x = real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, 0, False, keep)
+            for i in range(8):
+                dc[i] = dc[i + 1] * (i + 1) if i < 7 else 0.0
+            n_inf = real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, n_x, False, keep)
+            count = _fold_points(E, frame, link, frames, poly, rev, xs, n_x, n_inf, reach, ys,
+                                 out, count)
+            continue
+        lev = levels[rev]
+        n1 = int(lev[3, 0])
+        n2 = int(lev[3, 1])
+        n3 = int(lev[3, 2])
+        n_x = 0
+        for i in range(n1):  # the roots of p' in [-1, 1]
+            t = lev[0, i]
+            if -1.0 <= t <= 1.0:
+                xs[n_x] = 2.0 * math.atan(t)
+                n_x += 1
+        for i in range(n2):  # its tangencies: roots of p'' where p' vanishes to rounding
+            t = lev[1, i]
+            if -1.0 <= t <= 1.0:
+                f, _d, bound = horner(dc, 8, t)
+                if abs(f) <= 1e-8 * bound:
+                    xs[n_x] = 2.0 * math.atan(t)
+                    n_x += 1
+        for i in range(8):  # p''
+            dc[i] = dc[i + 1] * (i + 1) if i < 7 else 0.0
+        n_inf = n_x
+        for i in range(n2):
+            t = lev[1, i]
+            if -1.0 <= t <= 1.0:
+                xs[n_inf] = 2.0 * math.atan(t)
+                n_inf += 1
+        for i in range(n3):
+            t = lev[2, i]
+            if -1.0 <= t <= 1.0:
+                f, _d, bound = horner(dc, 8, t)
+                if abs(f) <= 1e-8 * bound:
+                    xs[n_inf] = 2.0 * math.atan(t)
+                    n_inf += 1
+        count = _fold_points(E, frame, link, frames, poly, rev, xs, n_x, n_inf, reach, ys, out,
+                             count)
+    return count
+
+
+@kernel
+def _fold_points(E, frame, link, frames, poly, rev, xs, n_x, n_inf, reach, ys, out, count):
+    """The fold starts at the candidate points xs[:n_inf] (x = 2 atan(tau); xs[:n_x] extrema
+    of the polynomial poly, xs[n_x:n_inf] its inflection points, of the reverse when rev is 1),
+    appended to out from count; returns the new count."""
+    for i in range(n_inf):  # xs[:n_x]: extrema of p, xs[n_x:n_inf]: inflection points
+        t = math.tan(0.5 * xs[i])
+        f, _d, bound = horner(poly, 8, t)
+        if i >= n_x:
+            if not abs(f) <= reach * bound:
+                continue
+        else:
+            f2 = 0.0
+            for j in range(7, 0, -1):  # p'' by Horner on the second-derivative coefficients
+                f2 = f2 * t + poly[j + 1] * (j + 1) * j
+            if not f * f2 > 0.0:
+                continue
+        x = angle_from(t, rev == 1)
+        cx = math.cos(x)
+        sx = math.sin(x)
+        L1, M1, N1, L2, M2, N2 = equations_at_x(E, cx, sx)
+        D = L1 * M2 - L2 * M1
+        norm = math.sqrt((L1 * L1 + M1 * M1) * (L2 * L2 + M2 * M2))
+        ny = 0
+        if norm > 0.0 and abs(D) / norm >= CIRCLE_CONDITION:
+            ys[0] = math.atan2(-(L1 * N2 - L2 * N1) / D, (M1 * N2 - M2 * N1) / D)
+            ny = 1
+        else:
+            for (a, b, r) in ((L1, M1, N1), (L2, M2, N2)):
+                rho = math.sqrt(a * a + b * b)
+                if rho > 0.0:  # the nearest points of the circle even when it misses
+                    base = math.atan2(b, a)
+                    d = math.acos(min(1.0, max(-1.0, -r / rho)))
+                    ys[ny] = base + d
+                    ys[ny + 1] = base - d
+                    ny += 2
+        for k in range(ny):
+            if count >= out.shape[0]:
+                return count
+            xp, yp, _sig = polish(E, x, ys[k], 1.0, 1.0)
+            r9 = rotation_from_leading(frame, link, frames, 0, math.cos(xp), math.sin(xp),
+                                       math.cos(yp), math.sin(yp))
+            ok = True
+            for j in range(9):
+                ok = ok and math.isfinite(r9[j])
+            if ok:
+                store_rotation(r9, out, count)
+                count += 1
+    return count
+
+
 
 MAX_CANDIDATES = 6 + MAX_MODES + MAX_FOLDS + 1
 # parameters (a float array, one per plan)
@@ -128,7 +355,7 @@ def make_workspace():
     fk = fk_workspace()
     fk_out = (np.empty((1, MAX_MODES, 3, 3)), np.empty((1, MAX_MODES), np.bool_),
               np.empty((5, 1, MAX_MODES)), np.empty((1, MAX_MODES), np.int8),
-              np.empty((MAX_FOLDS, 3, 3)))
+              np.empty((1, 3, 3)))  # the last one unused (the folds go straight to cand)
     red = (np.empty((1, 3)), np.empty(1), np.empty((3, 3)), np.empty((2, 3, 3)),
            np.empty((1, 12)))
     cand = (np.empty((MAX_CANDIDATES, 3, 3)), np.empty(MAX_CANDIDATES),
@@ -188,7 +415,7 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
                 ccond[nc] = cf[0, 9] if cf[0, 10] <= par[P_MAX_RESIDUAL] else 0.0
                 nc += 1
     if has_init:
-        cR[nc] = init
+        copy33(init, cR[nc])
         csrc[nc] = SRC_INITIAL
         cmode[nc] = -1
         ccond[nc] = math.nan
@@ -202,6 +429,7 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
     n_min = 0
     first_status = NO_START
     init_min = -1  # the minimum Gauss-Newton reaches from the initial
+    early = False
     b = best_cf if best_cf >= 0 else nc - 1
     if nc > 0:
         st, chi2, iters = gauss_newton(u, m, um, vp, link, wm, cR[b], idx, z, sig, max_iter,
@@ -226,14 +454,13 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
                 for q in range(n_sens):
                     smax = max(smax, sig[q])
                 if gain3 * smax <= par[P_GATE] * best_cond:
-                    return _finish(u, m, um, vp, link, wm, idx, z, sig, par, mR, mH, mchi2,
-                                   msrc, mmode, 1, 0, init, False, gn, small, R_out, cov_out,
-                                   aux, True, -1)
+                    early = True
     # ---- stage 2: every assembly mode; Gauss-Newton from every candidate that could win
-    aux[A_SEARCHED] = 1.0
     n_modes = 0
-    if has_act:
-        fR, fvalid, fF, fms, folds = fk_out
+    if not early:
+        aux[A_SEARCHED] = 1.0
+    if not early and has_act:
+        fR, fvalid, fF, fms, _folds = fk_out
         fk_sample(u, m, um, vp, link, pairs, frames, theta1, 0, CLOSURE_TOLERANCE, fk, fR,
                   fvalid, fF, fms)
         for k in range(MAX_MODES):  # the real modes come first
@@ -241,7 +468,7 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
                 n_modes += 1
         aux[A_N_MODES] = n_modes
         for k in range(n_modes):
-            cR[nc] = fR[0, k]
+            copy33(fR[0, k], cR[nc])
             csrc[nc] = SRC_MODE
             cmode[nc] = k
             ccond[nc] = math.nan
@@ -251,13 +478,17 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
         smax = 0.0
         for q in range(n_sens):
             smax = max(smax, sig[q])
-        n_folds = fold_starts(fk[1], fk[0], link, frames, fk[2], min(0.05, 50.0 * smax), folds)
-        for k in range(n_folds):
-            cR[nc] = folds[k]
+        # written in place after the modes (MAX_CANDIDATES leaves room for MAX_FOLDS)
+        n_folds = fold_starts_from_fk(fk[1], fk[0], link, frames, fk[2],
+                                      min(0.05, 50.0 * smax), cR[nc:nc + MAX_FOLDS], fk[17],
+                                      fk[12], fk[13], fk[3], fk[14])
+        for _k in range(n_folds):
             csrc[nc] = SRC_FOLD
             cmode[nc] = -1
             ccond[nc] = math.nan
             nc += 1
+    if early:
+        nc = 0  # no search: straight to the verdict (one call site of _finish)
     # the Gauss-Newton model at each start: its chi-square, the model's minimum and where
     for c in range(nc):
         if c == b:
@@ -313,8 +544,10 @@ def solve_sample(u, m, um, vp, link, wm, pairs, frames, idx, z, sig, has_act, ac
         if nc == 0:
             return UNREACHABLE if has_act else NO_START
         return first_status if first_status != OK else NOT_CONVERGED
+    # the early exit's verdict: the one minimum, without the initial (as before the search)
     return _finish(u, m, um, vp, link, wm, idx, z, sig, par, mR, mH, mchi2, msrc, mmode, n_min,
-                   n_modes, init, has_init, gn, small, R_out, cov_out, aux, has_act, init_min)
+                   n_modes, init, has_init and not early, gn, small, R_out, cov_out, aux,
+                   has_act or early, init_min)
 
 
 @kernel
