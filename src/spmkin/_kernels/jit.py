@@ -195,12 +195,55 @@ class Kernel(CPUDispatcher):
         return super().get_call_template(args, kws)
 
 
+#: The sources whose code or constants the compiled kernels hold: every kernel module, the
+#: stream's compiled CSV code and the status codes they return (see :func:`source_digest`).
+KERNEL_SOURCES = ("_kernels/*.py", "stream/_compiled.py", "status.py")
+
+_DIGEST: str | None = None
+
+
+def source_digest(root=None) -> str:
+    """A digest of every file of :data:`KERNEL_SOURCES` below ``root`` (default: this
+    installation's package), part of each cached kernel's stamp.
+
+    numba keys a cached function by its own file's modification time and size only. A kernel
+    compiles its callees into itself, so a cached kernel whose file did not change but whose
+    callee's file did (a ``git pull`` on an editable install) was loaded stale: machine code
+    built against the callee's old arguments, which crashed the process. With the digest in
+    the stamp, a change to any kernel source recompiles every kernel.
+
+    Examples
+    --------
+    >>> len(source_digest())
+    40
+    """
+    global _DIGEST
+    if root is None and _DIGEST is not None:
+        return _DIGEST
+    import hashlib
+    from pathlib import Path
+
+    base = Path(__file__).resolve().parents[1] if root is None else Path(root)
+    h = hashlib.sha1()
+    for pattern in KERNEL_SOURCES:
+        for path in sorted(base.glob(pattern)):
+            h.update(path.relative_to(base).as_posix().encode())
+            h.update(path.read_bytes())
+    digest = h.hexdigest()
+    if root is None:
+        _DIGEST = digest
+    return digest
+
+
 def _compiled(fn, **options):
-    """A cached :class:`Kernel` of fn with the one error model and ``options``."""
+    """A cached :class:`Kernel` of fn with the one error model and ``options``; its cache
+    entries are valid for this :func:`source_digest` only."""
     disp = Kernel(py_func=fn, locals={},
                   targetoptions={"nopython": True, "boundscheck": None,
                                  "error_model": "numpy", **options})
     disp.enable_caching()
+    cache_file = disp._cache._cache_file
+    cache_file._source_stamp = (cache_file._source_stamp, source_digest())
     return disp
 
 
@@ -377,10 +420,10 @@ def dispatch(n: int, serial, parallel):
     return parallel if n >= PARALLEL_THRESHOLD else serial
 
 
-__all__ = ["Kernel", "MIN_CHUNK", "MIN_CHUNK_HEAVY", "NOTICE", "PARALLEL_THRESHOLD",
-           "THREADING_LAYER", "THREADS", "canonical", "chunk_kernel", "dispatch",
-           "inline_kernel", "install_notice", "kernel", "parallel_kernel", "prange",
-           "run_parallel", "run_serial"]
+__all__ = ["KERNEL_SOURCES", "Kernel", "MIN_CHUNK", "MIN_CHUNK_HEAVY", "NOTICE",
+           "PARALLEL_THRESHOLD", "THREADING_LAYER", "THREADS", "canonical", "chunk_kernel",
+           "dispatch", "inline_kernel", "install_notice", "kernel", "parallel_kernel", "prange",
+           "run_parallel", "run_serial", "source_digest"]
 
 
 
