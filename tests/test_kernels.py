@@ -199,3 +199,68 @@ def test_sample_rotations_is_fixed_and_read_only():
 
     expected = Rotation.from_quat(q, scalar_first=True).as_matrix()
     np.testing.assert_allclose(R[0], expected, atol=1e-15)
+
+
+# --------------------------------------------------------------------- vectorised kernels
+def test_atan2_poly_is_within_one_ulp_of_pi_of_math_atan2():
+    from numba import njit
+
+    from spmkin._kernels.vec3 import atan2_poly
+
+    @njit(error_model="numpy")
+    def both(y, x, a, b):
+        for i in range(y.size):
+            a[i] = atan2_poly(y[i], x[i])
+            b[i] = math.atan2(y[i], x[i])
+
+    rng = np.random.default_rng(3)
+    n = 400_000
+    ang = np.linspace(-math.pi, math.pi, n)
+    mag = 10.0 ** rng.uniform(-300, 300, (2, n)) * rng.choice([-1.0, 1.0], (2, n))
+    cases = [(np.sin(ang), np.cos(ang)), (mag[0], mag[1]),
+             (np.array([0.0, -0.0, 1.0, -1.0, 0.0, -0.0, 1.0, 1.0]),
+              np.array([1.0, 1.0, 0.0, 0.0, -1.0, -1.0, 1.0, -1.0]))]
+    for y, x in cases:
+        a, b = np.empty(y.size), np.empty(y.size)
+        both(y, x, a, b)
+        assert np.max(np.abs(a - b)) <= np.spacing(math.pi)
+        assert np.array_equal(np.signbit(a), np.signbit(b))  # atan2(-0.0, 1) is -0.0
+
+
+def test_the_ik_block_kernel_agrees_with_the_per_sample_kernel():
+    # every status of the vectorised block pass (ik_chunk) against ik_sample, sample by sample,
+    # on a batch that is not a multiple of the block and mixes all the cases
+    from spmkin._kernels.inverse import BLOCK, ik_sample, ik_serial
+    from spmkin.rotations import ROTATION_TOLERANCE
+
+    d = spmkin.Design.preset("haptic")
+    kp = d.kernel_params
+    rng = np.random.default_rng(4)
+    R = rotation_from_rotvec(rng.normal(scale=2.0, size=(3 * BLOCK + 5, 3)))
+    R[3] *= 1.01  # not a rotation
+    R[4] = np.diag([1.0, 1.0, -1.0])
+    R[5, 0, 0] = np.nan
+    R[6] = d.central_rotation(0.3)
+    u, vp = kp.u[0], kp.v_platform[0]  # leg A's platform axis along its base axis
+    k = np.cross(vp, u)
+    R[7] = rotation_from_rotvec(k / np.linalg.norm(k) * math.acos(float(np.clip(vp @ u, -1, 1))))
+    wm = np.ascontiguousarray(spmkin.all_working_modes()[rng.integers(0, 8, len(R))])
+    n = len(R)
+    out = [np.empty((n, 3)) for _ in range(3)] + [np.empty(n, np.int8), np.empty(n, np.int8),
+                                                  np.empty(n)]
+    bad = ik_serial(kp.packed, R, wm, *out, ROTATION_TOLERANCE)
+    ref = [np.empty((n, 3)) for _ in range(3)]
+    codes = []
+    for i in range(n):
+        codes.append(ik_sample(R, i, kp.u, kp.m, kp.um, kp.v_platform, kp.link, wm, *ref,
+                               ROTATION_TOLERANCE, False))
+    status, worst, reach = (np.array(c) for c in zip(*codes, strict=True))
+    assert bad == np.sum(status == 7) == 3
+    assert {0, 1, 6, 7} <= set(status.tolist())  # ok, unreachable, degenerate, bad input
+    np.testing.assert_array_equal(out[3], status)
+    np.testing.assert_array_equal(out[4], worst)
+    np.testing.assert_array_equal(out[5], reach)
+    np.testing.assert_array_equal(out[1], ref[1])  # cos and sin of theta1: to the bit
+    np.testing.assert_array_equal(out[2], ref[2])
+    np.testing.assert_allclose(out[0], ref[0], rtol=0, atol=np.spacing(math.pi))
+    np.testing.assert_array_equal(np.isnan(out[0]), np.isnan(ref[0]))

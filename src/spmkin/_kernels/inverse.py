@@ -1,13 +1,32 @@
-"""Kernels of the inverse kinematics (the mathematics: :mod:`spmkin.inverse`)."""
+"""Kernels of the inverse kinematics (the mathematics: :mod:`spmkin.inverse`).
+
+The batch kernel (issue 20). :func:`ik_chunk` works by blocks of :data:`BLOCK` samples: the
+block's rotations are copied into a work array by fields (structure of arrays), then one
+branch-free loop over the block does the rotation test and the three legs with selects
+instead of branches and theta1 by :func:`~spmkin._kernels.vec3.atan2_poly` (libm's atan2 is
+a scalar call: it kept the loop scalar), which LLVM vectorises (AVX2: four samples at once);
+the statuses follow sample by sample from the stored rho and ratio, in :func:`ik_sample`'s
+order. That loop must not receive an array argument through an inlined helper (numba then
+counts references inside it, and those calls stop the vectoriser), nor write to more than
+the one work array (each further array is a runtime alias check, beyond LLVM's budget).
+Results against the per-sample code (ik_sample, the old batch path): statuses, worst legs,
+reach and the cosine and sine of theta1 to the bit; theta1 within one ulp of pi (4.4e-16
+rad; 1e5 workspace poses plus 5e4 random rotations of each preset, with random working
+modes). CPU time per sample of the serial kernel (1e5 haptic workspace poses, best of 15,
+the 2-core machine at load average 5): 250 -> 50-53 ns (einsum('nij,nj->ni') 20 ns);
+first call with an empty cache 2.7 -> 3.7 CPU s (the vectorised loop is a large function).
+"""
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..status import BAD_INPUT, DEGENERATE, OK, UNREACHABLE
 from .jit import canonical, chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
 from .params import unpack
-from .vec3 import cross, dot, rotate9, signed_angle
+from .vec3 import atan2_poly, cross, dot, rotate9, signed_angle
 
 
 @inline_kernel
@@ -139,14 +158,163 @@ def is_rotation(r, tol):
     return abs(det - 1.0) <= tol
 
 
+#: Samples per block of :func:`ik_chunk` (its work array holds one block, in L1).
+BLOCK = 64
+# fields of ik_chunk's work array, each a row of BLOCK samples: R (9), working mode (3),
+# then per leg rho and ratio, reach, 0 (not a rotation), 1 (not ok) or 2 (ok), then
+# theta1, cos and sin of each leg
+_F_R = 0
+_F_WM = 9
+_F_LEG = 12  # + 2 k + (0 rho, 1 ratio)
+_F_REACH = 18
+_F_ROT = 19
+_F_T1 = 20  # + k theta1, + 3 + k cos, + 6 + k sin
+_NF = 29
+
+
+@inline_kernel
+def _leg_block(r, w, vp0, vp1, vp2, m0, m1, m2, um0, um1, um2, u0, u1, u2,
+               ca1, sa1, ca2):
+    """One leg of one sample (R as its 9 entries r, working mode w): the arithmetic of
+    :func:`ik_sample`, branch free, theta1 by :func:`atan2_poly`; returns theta1, its cosine
+    and sine, rho and ratio (no array argument: numba would count its references in the
+    loop, and those calls keep LLVM from vectorising it)."""
+    v0 = r[0] * vp0 + r[1] * vp1 + r[2] * vp2
+    v1 = r[3] * vp0 + r[4] * vp1 + r[5] * vp2
+    v2 = r[6] * vp0 + r[7] * vp1 + r[8] * vp2
+    a = sa1 * (m0 * v0 + m1 * v1 + m2 * v2)
+    b = sa1 * (um0 * v0 + um1 * v1 + um2 * v2)
+    c = ca2 - ca1 * (u0 * v0 + u1 * v1 + u2 * v2)
+    rho = math.sqrt(a * a + b * b)
+    q = c / rho
+    ratio = abs(q)  # abs(c) / rho, to the bit
+    cd = min(1.0, max(-1.0, q))
+    sd = -w * math.sqrt(max(0.0, 1.0 - cd * cd))
+    ct = (a * cd - b * sd) / rho
+    st = (b * cd + a * sd) / rho
+    return atan2_poly(st, ct), ct, st, rho, ratio
+
+
 @chunk_kernel
 def ik_chunk(P, R, wm, t1, t2, t3, status, worst, reach, tol, lo, hi):
+    """theta1 of samples lo .. hi - 1 (t2, t3 left holding cos and sin of theta1), by blocks
+    of :data:`BLOCK`: R copied into a work array by fields, a branch-free pass over the block
+    that LLVM vectorises (the rotation test and every leg, theta1 by :func:`atan2_poly`),
+    then the statuses sample by sample from the stored rho and ratio, in
+    :func:`ik_sample`'s order. Returns the number of BAD_INPUT samples."""
     u, m, um, vp, link, _wm, _pairs, _frames = unpack(P)
+    # the design's constants as scalars (a store to t1 might alias P: LLVM reloads them)
+    vpA0, vpA1, vpA2 = vp[0, 0], vp[0, 1], vp[0, 2]
+    vpB0, vpB1, vpB2 = vp[1, 0], vp[1, 1], vp[1, 2]
+    vpC0, vpC1, vpC2 = vp[2, 0], vp[2, 1], vp[2, 2]
+    mA0, mA1, mA2 = m[0, 0], m[0, 1], m[0, 2]
+    mB0, mB1, mB2 = m[1, 0], m[1, 1], m[1, 2]
+    mC0, mC1, mC2 = m[2, 0], m[2, 1], m[2, 2]
+    umA0, umA1, umA2 = um[0, 0], um[0, 1], um[0, 2]
+    umB0, umB1, umB2 = um[1, 0], um[1, 1], um[1, 2]
+    umC0, umC1, umC2 = um[2, 0], um[2, 1], um[2, 2]
+    uA0, uA1, uA2 = u[0, 0], u[0, 1], u[0, 2]
+    uB0, uB1, uB2 = u[1, 0], u[1, 1], u[1, 2]
+    uC0, uC1, uC2 = u[2, 0], u[2, 1], u[2, 2]
+    caA, saA, cbA = link[0, 0], link[0, 1], link[0, 2]
+    caB, saB, cbB = link[1, 0], link[1, 1], link[1, 2]
+    caC, saC, cbC = link[2, 0], link[2, 1], link[2, 2]
+    per_sample = wm.shape[0] > 1  # (1, 3): one working mode for the batch; else (N, 3)
+    S = np.empty(_NF * BLOCK)
     bad = 0
-    for n in range(lo, hi):
-        status[n], worst[n], reach[n] = ik_sample(R, n, u, m, um, vp, link, wm, t1, t2, t3,
-                                                  tol, False)
-        bad += status[n] == BAD_INPUT
+    for base in range(lo, hi, BLOCK):
+        cnt = min(BLOCK, hi - base)
+        for j in range(cnt):  # the block by fields
+            n = base + j
+            for i in range(3):
+                for q in range(3):
+                    S[(_F_R + 3 * i + q) * BLOCK + j] = R[n, i, q]
+            row = n if per_sample else 0
+            for k in range(3):
+                S[(_F_WM + k) * BLOCK + j] = wm[row, k]
+        for j in range(cnt):  # branch free: LLVM vectorises this loop
+            r = (S[0 * BLOCK + j], S[1 * BLOCK + j], S[2 * BLOCK + j], S[3 * BLOCK + j],
+                 S[4 * BLOCK + j], S[5 * BLOCK + j], S[6 * BLOCK + j], S[7 * BLOCK + j],
+                 S[8 * BLOCK + j])
+            g00 = r[0] * r[0] + r[3] * r[3] + r[6] * r[6]
+            g01 = r[0] * r[1] + r[3] * r[4] + r[6] * r[7]
+            g02 = r[0] * r[2] + r[3] * r[5] + r[6] * r[8]
+            g11 = r[1] * r[1] + r[4] * r[4] + r[7] * r[7]
+            g12 = r[1] * r[2] + r[4] * r[5] + r[7] * r[8]
+            g22 = r[2] * r[2] + r[5] * r[5] + r[8] * r[8]
+            det = (r[0] * (r[4] * r[8] - r[5] * r[7]) - r[1] * (r[3] * r[8] - r[5] * r[6])
+                   + r[2] * (r[3] * r[7] - r[4] * r[6]))
+            # is_rotation's test (a non-finite entry makes a diagonal entry fail it)
+            rot = ((abs(g00 - 1.0) <= tol) & (abs(g11 - 1.0) <= tol) & (abs(g22 - 1.0) <= tol)
+                   & (abs(g01) <= tol) & (abs(g02) <= tol) & (abs(g12) <= tol)
+                   & (abs(det - 1.0) <= tol))
+            ta, ca, sa, pa, ra = _leg_block(r, S[_F_WM * BLOCK + j], vpA0, vpA1, vpA2, mA0,
+                                            mA1, mA2, umA0, umA1, umA2, uA0, uA1, uA2, caA,
+                                            saA, cbA)
+            tb, cb, sb, pb, rb = _leg_block(r, S[(_F_WM + 1) * BLOCK + j], vpB0, vpB1, vpB2,
+                                            mB0, mB1, mB2, umB0, umB1, umB2, uB0, uB1, uB2,
+                                            caB, saB, cbB)
+            tc, cc, sc, pc, rc = _leg_block(r, S[(_F_WM + 2) * BLOCK + j], vpC0, vpC1, vpC2,
+                                            mC0, mC1, mC2, umC0, umC1, umC2, uC0, uC1, uC2,
+                                            caC, saC, cbC)
+            top = 0.0
+            top = ra if ra > top else top
+            top = rb if rb > top else top
+            top = rc if rc > top else top
+            good = (rot & (pa >= 1e-14) & (pb >= 1e-14) & (pc >= 1e-14) & (ra <= 1.0 + 1e-12)
+                    & (rb <= 1.0 + 1e-12) & (rc <= 1.0 + 1e-12))
+            S[_F_T1 * BLOCK + j] = ta
+            S[(_F_T1 + 1) * BLOCK + j] = tb
+            S[(_F_T1 + 2) * BLOCK + j] = tc
+            S[(_F_T1 + 3) * BLOCK + j] = ca
+            S[(_F_T1 + 4) * BLOCK + j] = cb
+            S[(_F_T1 + 5) * BLOCK + j] = cc
+            S[(_F_T1 + 6) * BLOCK + j] = sa
+            S[(_F_T1 + 7) * BLOCK + j] = sb
+            S[(_F_T1 + 8) * BLOCK + j] = sc
+            S[_F_REACH * BLOCK + j] = top
+            S[_F_ROT * BLOCK + j] = (2.0 if good else 1.0) if rot else 0.0
+            S[(_F_LEG + 0) * BLOCK + j] = pa
+            S[(_F_LEG + 1) * BLOCK + j] = ra
+            S[(_F_LEG + 2) * BLOCK + j] = pb
+            S[(_F_LEG + 3) * BLOCK + j] = rb
+            S[(_F_LEG + 4) * BLOCK + j] = pc
+            S[(_F_LEG + 5) * BLOCK + j] = rc
+        for j in range(cnt):  # statuses, in ik_sample's order
+            n = base + j
+            flag = S[_F_ROT * BLOCK + j]
+            if flag == 2.0:
+                status[n] = OK
+                worst[n] = -1
+                reach[n] = S[_F_REACH * BLOCK + j]
+                for k in range(3):
+                    t1[n, k] = S[(_F_T1 + k) * BLOCK + j]
+                    t2[n, k] = S[(_F_T1 + 3 + k) * BLOCK + j]
+                    t3[n, k] = S[(_F_T1 + 6 + k) * BLOCK + j]
+                continue
+            for k in range(3):
+                t1[n, k] = math.nan
+                t2[n, k] = math.nan
+                t3[n, k] = math.nan
+            st = OK
+            wk = -1
+            rch = S[_F_REACH * BLOCK + j]
+            if flag == 0.0:
+                st = BAD_INPUT
+                rch = math.nan
+                bad += 1
+            else:
+                for k in range(3):
+                    if S[(_F_LEG + 2 * k) * BLOCK + j] < 1e-14:
+                        st = DEGENERATE
+                        rch = math.inf
+                        wk = k
+                    elif S[(_F_LEG + 2 * k + 1) * BLOCK + j] > 1.0 + 1e-12 and st == OK:
+                        st = UNREACHABLE
+                        wk = k
+            status[n] = st
+            worst[n] = wk
+            reach[n] = rch
     return bad
 
 

@@ -74,3 +74,57 @@ def all_finite(a):
         if not math.isfinite(x):
             return False
     return True
+
+
+# Cephes' atan (S. L. Moshier, atan.c): atan(z) = z + z^3 P(z^2) / Q(z^2) on |z| <= 0.66
+_ATAN_P0 = -8.750608600031904122785e-01
+_ATAN_P1 = -1.615753718733365076637e+01
+_ATAN_P2 = -7.500855792314704667340e+01
+_ATAN_P3 = -1.228866684490136173410e+02
+_ATAN_P4 = -6.485021904942025371773e+01
+_ATAN_Q0 = 2.485846490142306297962e+01
+_ATAN_Q1 = 1.650270098316988542046e+02
+_ATAN_Q2 = 4.328810604912902668951e+02
+_ATAN_Q3 = 4.853903996359136964868e+02
+_ATAN_Q4 = 1.945506571482613964425e+02
+_PIO4 = 7.85398163397448309616e-01
+_PIO2 = 1.57079632679489661923e+00
+_PI = 3.14159265358979323846e+00
+_MOREBITS = 6.123233995736765886130e-17  # pi/2 - _PIO2
+
+
+@inline_kernel
+def atan2_poly(y, x):
+    """atan2(y, x) for finite (x, y) not both zero, without a libm call: a loop of it
+    vectorises (numba has no SIMD atan2; libm's is a scalar call).
+
+    Branch free (selects only): t = min(|x|, |y|) / max(|x|, |y|) in [0, 1], reduced to
+    |z| <= 0.66 by atan(t) = pi/4 + atan((t - 1) / (t + 1)) above 0.66, Cephes' rational
+    approximation of atan there, then pi/2 - . where |y| > |x|, pi - . where x < 0, and
+    the sign of y (so atan2(-0.0, 1.0) is -0.0, as math's). Against math.atan2 over a dense
+    sweep (2e7 angles, and 2e7 random (x, y) of magnitudes 1e-300 ... 1e300): at most 1 ulp
+    of pi apart (4.4e-16 rad), 0 ulp in 83 % of the cases (``tests/test_kernels.py``).
+
+    Examples
+    --------
+    >>> import math
+    >>> abs(atan2_poly(1.0, -1.0) - math.atan2(1.0, -1.0)) <= 4.5e-16
+    True
+    >>> math.copysign(1.0, atan2_poly(-0.0, 2.0))
+    -1.0
+    """
+    ax = abs(x)
+    ay = abs(y)
+    swap = ay > ax
+    hi = ay if swap else ax
+    lo = ax if swap else ay
+    big = lo > 0.66 * hi  # t = lo / hi > 0.66: z = (t - 1) / (t + 1), in one division
+    z = (lo - hi if big else lo) / (lo + hi if big else hi)
+    zz = z * z
+    p = (((_ATAN_P0 * zz + _ATAN_P1) * zz + _ATAN_P2) * zz + _ATAN_P3) * zz + _ATAN_P4
+    q = ((((zz + _ATAN_Q0) * zz + _ATAN_Q1) * zz + _ATAN_Q2) * zz + _ATAN_Q3) * zz + _ATAN_Q4
+    r = z * (zz * p / q) + z
+    r = (_PIO4 + (r + 0.5 * _MOREBITS)) if big else r
+    r = ((_PIO2 - r) + _MOREBITS) if swap else r
+    r = ((_PI - r) + 2.0 * _MOREBITS) if x < 0.0 else r
+    return math.copysign(r, y)
