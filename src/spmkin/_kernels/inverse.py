@@ -13,8 +13,10 @@ Results against the per-sample code (ik_sample, the old batch path): statuses, w
 reach and the cosine and sine of theta1 to the bit; theta1 within one ulp of pi (4.4e-16
 rad; 1e5 workspace poses plus 5e4 random rotations of each preset, with random working
 modes). CPU time per sample of the serial kernel (1e5 haptic workspace poses, best of 15,
-the 2-core machine at load average 5): 250 -> 50-53 ns (einsum('nij,nj->ni') 20 ns);
-first call with an empty cache 2.7 -> 3.7 CPU s (the vectorised loop is a large function).
+the 2-core machine at load average 5): 250 -> 50-53 ns (einsum('nij,nj->ni') 20 ns).
+First call with an empty cache (CPU time of ``inverse_kinematics`` on 10 poses): 2.7 -> 2.6
+s; the leg helper and atan2_poly are plain kernels that LLVM inlines (as forced inlines,
+numba's own inlining and typing of three copies took the first call to 3.7 s).
 """
 
 from __future__ import annotations
@@ -172,13 +174,26 @@ _F_T1 = 20  # + k theta1, + 3 + k cos, + 6 + k sin
 _NF = 29
 
 
-@inline_kernel
+@kernel
 def _leg_block(r, w, vp0, vp1, vp2, m0, m1, m2, um0, um1, um2, u0, u1, u2,
                ca1, sa1, ca2):
     """One leg of one sample (R as its 9 entries r, working mode w): the arithmetic of
     :func:`ik_sample`, branch free, theta1 by :func:`atan2_poly`; returns theta1, its cosine
     and sine, rho and ratio (no array argument: numba would count its references in the
-    loop, and those calls keep LLVM from vectorising it)."""
+    loop, and those calls keep LLVM from vectorising it). A plain kernel: LLVM inlines it.
+
+    Examples
+    --------
+    >>> import numpy as np, spmkin
+    >>> d = spmkin.Design.preset("haptic")
+    >>> p = d.kernel_params
+    >>> R = spmkin.rotation_from_euler(*np.radians([150, 45, 60]))
+    >>> k = 1
+    >>> t, c, s, rho, ratio = _leg_block(tuple(R.ravel()), p.working_mode[k], *p.v_platform[k],
+    ...                                  *p.m[k], *p.um[k], *p.u[k], *p.link[k, :3])
+    >>> bool(abs(t - spmkin.inverse_kinematics(d, R).theta1[k]) < 1e-15), ratio < 1.0
+    (True, True)
+    """
     v0 = r[0] * vp0 + r[1] * vp1 + r[2] * vp2
     v1 = r[3] * vp0 + r[4] * vp1 + r[5] * vp2
     v2 = r[6] * vp0 + r[7] * vp1 + r[8] * vp2

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from .jit import inline_kernel
+from .jit import inline_kernel, kernel
 
 
 @inline_kernel
@@ -93,17 +93,21 @@ _PI = 3.14159265358979323846e+00
 _MOREBITS = 6.123233995736765886130e-17  # pi/2 - _PIO2
 
 
-@inline_kernel
+@kernel
 def atan2_poly(y, x):
     """atan2(y, x) for finite (x, y) not both zero, without a libm call: a loop of it
-    vectorises (numba has no SIMD atan2; libm's is a scalar call).
+    vectorises (numba has no SIMD atan2; libm's is a scalar call). A plain kernel, not a
+    forced inline: LLVM inlines it into the loop anyway, and numba's own inlining cost the
+    IK batch kernel 0.4 s of its first compile.
 
     Branch free (selects only): t = min(|x|, |y|) / max(|x|, |y|) in [0, 1], reduced to
     |z| <= 0.66 by atan(t) = pi/4 + atan((t - 1) / (t + 1)) above 0.66, Cephes' rational
     approximation of atan there, then pi/2 - . where |y| > |x|, pi - . where x < 0, and
     the sign of y (so atan2(-0.0, 1.0) is -0.0, as math's). Against math.atan2 over a dense
-    sweep (2e7 angles, and 2e7 random (x, y) of magnitudes 1e-300 ... 1e300): at most 1 ulp
-    of pi apart (4.4e-16 rad), 0 ulp in 83 % of the cases (``tests/test_kernels.py``).
+    sweep (2e7 angles on the unit circle, 2e7 at radii 0.5-2, 2e7 random (x, y) of magnitudes
+    1e-300 ... 1e300): at most 1 ulp of pi apart (4.4e-16 rad; 2 ulp of the result near 0),
+    the same double in 66-77 % of the cases (``tests/test_kernels.py``); 5 ns against libm's
+    38-40 ns per call in a loop.
 
     Examples
     --------
