@@ -17,7 +17,7 @@ from .closure import (
 )
 from .jit import canonical, chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
 from .params import unpack
-from .vec3 import cross, dot, intermediate_axis, rotate9
+from .vec3 import cross, dot, rotate9, unit
 
 #: Columns of a result buffer: R (9, row-major), condition, residual, status, covariance (9),
 #: margin, sigma, consistency, nonlinearity, hidden fault (named once below; the rooms read
@@ -101,13 +101,12 @@ def _eqs(E, joint, c, s):
 
 
 @inline_kernel
-def _leg_partials(r, u, m, um, vp, link, k, tk, lead, a0, a1, a2, cu, su):
+def _leg_partials(r, u, vp, k, w0, w1, w2, lead, a0, a1, a2, cu, su):
     """d(A_k, B_k, C_k) / d theta1_k and / d theta1_L of leg k's closure equation
     ``A_k cos z + B_k sin z + C_k = w_k . v_k(z) - cos(alpha2)``, z the unknown angle about
     the axis a. Both are ``h . v_k(z)`` for a direction h: h = u_k x w_k (w_k turns about
     u_k), h = w_k x u_L (the leading chain turns about u_L, i.e. w_k turns the other way
-    relative to it)."""
-    w0, w1, w2 = intermediate_axis(u, m, um, link, k, tk)
+    relative to it); w = w_k."""
     v0, v1, v2 = rotate9(r, vp, k)
     av = dot(a0, a1, a2, v0, v1, v2)
     p0, p1, p2 = v0 - av * a0, v1 - av * a1, v2 - av * a2
@@ -155,6 +154,84 @@ def _through_solve(da1, db1, dr1, da2, db2, dr2, a1, b1, a2, b2, det, cz, sz, nz
             da1 * da1 + db1 * db1 + da2 * da2 + db2 * db2)
 
 
+@inline_kernel
+def _axes(u, m, um, link, th):
+    """w_A, w_B, w_C (a 9-tuple, row K = w_K) with one cosine and one sine per leg: the
+    arithmetic of :func:`~spmkin._kernels.vec3.intermediate_axis`, which the closed form
+    called eight times per sample."""
+    c0 = math.cos(th[0])
+    s0 = math.sin(th[0])
+    c1 = math.cos(th[1])
+    s1 = math.sin(th[1])
+    c2 = math.cos(th[2])
+    s2 = math.sin(th[2])
+    return (link[0, 0] * u[0, 0] + link[0, 1] * (c0 * m[0, 0] + s0 * um[0, 0]),
+            link[0, 0] * u[0, 1] + link[0, 1] * (c0 * m[0, 1] + s0 * um[0, 1]),
+            link[0, 0] * u[0, 2] + link[0, 1] * (c0 * m[0, 2] + s0 * um[0, 2]),
+            link[1, 0] * u[1, 0] + link[1, 1] * (c1 * m[1, 0] + s1 * um[1, 0]),
+            link[1, 0] * u[1, 1] + link[1, 1] * (c1 * m[1, 1] + s1 * um[1, 1]),
+            link[1, 0] * u[1, 2] + link[1, 1] * (c1 * m[1, 2] + s1 * um[1, 2]),
+            link[2, 0] * u[2, 0] + link[2, 1] * (c2 * m[2, 0] + s2 * um[2, 0]),
+            link[2, 0] * u[2, 1] + link[2, 1] * (c2 * m[2, 1] + s2 * um[2, 1]),
+            link[2, 0] * u[2, 2] + link[2, 1] * (c2 * m[2, 2] + s2 * um[2, 2]))
+
+
+@inline_kernel
+def _io_from_axes(u, link, pairs, lead, W, frame, E):
+    """:func:`~spmkin._kernels.closure.io_coefficients` (with its leading frame) from the
+    axes W of :func:`_axes`, to the bit."""
+    w0, w1, w2 = W[3 * lead], W[3 * lead + 1], W[3 * lead + 2]
+    c0, c1, c2 = cross(u[lead, 0], u[lead, 1], u[lead, 2], w0, w1, w2)
+    a0, a1, a2 = unit(c0, c1, c2)
+    b0, b1, b2 = cross(w0, w1, w2, a0, a1, a2)
+    frame[0, 0], frame[0, 1], frame[0, 2] = w0, w1, w2
+    frame[1, 0], frame[1, 1], frame[1, 2] = a0, a1, a2
+    frame[2, 0], frame[2, 1], frame[2, 2] = b0, b1, b2
+    ca2 = link[lead, 2]
+    sa2 = link[lead, 3]
+    for k in range(2):
+        leg = (lead + 1 + k) % 3
+        g0, g1, g2 = W[3 * leg], W[3 * leg + 1], W[3 * leg + 2]
+        gw = dot(g0, g1, g2, frame[0, 0], frame[0, 1], frame[0, 2])
+        ga = dot(g0, g1, g2, frame[1, 0], frame[1, 1], frame[1, 2])
+        gb = dot(g0, g1, g2, frame[2, 0], frame[2, 1], frame[2, 2])
+        if k == 0:
+            cb, sb, cd, sd = pairs[lead, 0], pairs[lead, 1], 1.0, 0.0
+        else:
+            cb, sb, cd, sd = pairs[lead, 2], pairs[lead, 3], pairs[lead, 4], pairs[lead, 5]
+        dv0, dv1, dv2 = gw * ca2, -sa2 * gb, sa2 * ga
+        dt0, dt1, dt2 = -gw * sa2, -ca2 * gb, ca2 * ga
+        dp0, dp1, dp2 = 0.0, ga, gb
+        E[k, 0, 0] = cb * dv0 - link[leg, 2]
+        E[k, 1, 0] = cb * dv1
+        E[k, 2, 0] = cb * dv2
+        E[k, 0, 1] = sb * (cd * dt0 + sd * dp0)
+        E[k, 1, 1] = sb * (cd * dt1 + sd * dp1)
+        E[k, 2, 1] = sb * (cd * dt2 + sd * dp2)
+        E[k, 0, 2] = sb * (-sd * dt0 + cd * dp0)
+        E[k, 1, 2] = sb * (-sd * dt1 + cd * dp1)
+        E[k, 2, 2] = sb * (-sd * dt2 + cd * dp2)
+
+
+@inline_kernel
+def _residual_from_axes(r, W, vp, link):
+    """:func:`~spmkin._kernels.closure.closure_residual` from the axes W, to the bit."""
+    worst = 0.0
+    for k in range(3):
+        v0 = r[0] * vp[k, 0] + r[1] * vp[k, 1] + r[2] * vp[k, 2]
+        v1 = r[3] * vp[k, 0] + r[4] * vp[k, 1] + r[5] * vp[k, 2]
+        v2 = r[6] * vp[k, 0] + r[7] * vp[k, 1] + r[8] * vp[k, 2]
+        e = abs(dot(W[3 * k], W[3 * k + 1], W[3 * k + 2], v0, v1, v2) - link[k, 2])
+        if e > worst or math.isnan(e):
+            worst = e
+    return worst
+
+
+#: rotation_from_leading compiled into its caller here (the same Python function: one fewer
+#: compiled function on the closed form's first call)
+_rotation_inline = inline_kernel(rotation_from_leading.py_func)
+
+
 @kernel
 def redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1, values, n,
                          sig, lim, frame, E, out):
@@ -174,7 +251,8 @@ def redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1,
     if not (math.isfinite(th[0]) and math.isfinite(th[1]) and math.isfinite(th[2])
             and math.isfinite(value)):
         return BAD_INPUT
-    io_coefficients(u, m, um, link, pairs, lead, th, frame, E)
+    W = _axes(u, m, um, link, th)
+    _io_from_axes(u, link, pairs, lead, W, frame, E)
     c = math.cos(value)
     s = math.sin(value)
     a1, b1, r1, a2, b2, r2 = _eqs(E, joint, c, s)
@@ -198,7 +276,7 @@ def redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1,
         cx, sx, cy, sy = c, s, cu, su
     else:
         cx, sx, cy, sy = cu, su, c, s
-    r = rotation_from_leading(frame, link, frames, lead, cx, sx, cy, sy)
+    r = _rotation_inline(frame, link, frames, lead, cx, sx, cy, sy)
     l1 = (lead + 1) % 3
     l2 = (lead + 2) % 3
     # axis of the unknown angle: w_L (x unknown) or v_L (y unknown)
@@ -207,8 +285,10 @@ def redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1,
     else:
         ax0, ax1, ax2 = frame[0, 0], frame[0, 1], frame[0, 2]
     # coefficients of equation k with respect to theta1_k and theta1_L (see the module doc)
-    o1, q1 = _leg_partials(r, u, m, um, vp, link, l1, th[l1], lead, ax0, ax1, ax2, cu, su)
-    o2, q2 = _leg_partials(r, u, m, um, vp, link, l2, th[l2], lead, ax0, ax1, ax2, cu, su)
+    o1, q1 = _leg_partials(r, u, vp, l1, W[3 * l1], W[3 * l1 + 1], W[3 * l1 + 2], lead,
+                           ax0, ax1, ax2, cu, su)
+    o2, q2 = _leg_partials(r, u, vp, l2, W[3 * l2], W[3 * l2 + 1], W[3 * l2 + 2], lead,
+                           ax0, ax1, ax2, cu, su)
     dl = (q1[0], q1[1], q1[2], q2[0], q2[1], q2[2])
     do = (o1[0], o1[1], o1[2], o2[0], o2[1], o2[2])
     # with respect to the reading: E is linear in (1, cos, sin) of the known angle
@@ -236,7 +316,7 @@ def redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1,
     smin = abs(det) / math.sqrt(smax2)
     margin = smin / math.sqrt(dm2) if dm2 > 0.0 else math.inf
     out[n, 21] = margin
-    residual = closure_residual(r, u, m, um, vp, link, th)
+    residual = _residual_from_axes(r, W, vp, link)
     out[n, 10] = residual
     # rotation-vector Jacobian in {B}: e = u_L d theta1_L + w_L dx + v_L dy
     ul0, ul1, ul2 = u[lead, 0], u[lead, 1], u[lead, 2]
