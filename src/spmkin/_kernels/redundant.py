@@ -1,5 +1,20 @@
 """Kernels of the redundant forward kinematics: the closed form from a fourth sensor and its
-covariance (the mathematics: :mod:`spmkin.redundant`)."""
+covariance (the mathematics: :mod:`spmkin.redundant`).
+
+The batch kernel (issue 20). :func:`redundant_cov_rows` loops over the samples itself (a
+call of a per-sample kernel with thirteen array arguments cost about 100 ns per sample in
+reference counts) and takes one cosine and one sine per actuated angle (:func:`_axes`; the
+axes w_K were recomputed by each helper, eight cosine/sine pairs per sample). Results are
+unchanged to the bit (R, covariance, condition, residual, margin, sigma, consistency,
+nonlinearity, hidden fault, statuses; 1e5 noisy workspace readings of each of four presets,
+sensors theta3A, theta2B, theta3C). CPU time per sample of the serial kernel (1e5 haptic
+readings, best of 7, the 2-core machine at load average 5-6): 624 -> 400-410 ns. First call
+with an empty cache (CPU time of a 600-sample call, the IK of its branch check included,
+load 5-6): 11.5-12.8 -> 11.6 s, not the 5 s of the issue: what is left is LLVM optimising
+one large function (one copy per inlined helper) and typing it; forcing the whole loop
+into the chunk (one compiled function) compiled 2 s slower, and numba inlining the sample
+into its loop 5 s slower.
+"""
 
 from __future__ import annotations
 
@@ -235,142 +250,171 @@ _rotation_inline = inline_kernel(rotation_from_leading.py_func)
 @kernel
 def redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1, values, n,
                          sig, lim, frame, E, out):
-    """Sample n with its covariance: fills out[n] (see ``NCOL``) but the status, returns it.
+    """Sample n with its covariance: fills out[n] (see ``NCOL``) but the status, returns it
+    (:func:`redundant_cov_rows` on the one sample).
 
     sig (4,): noise of theta1A, theta1B, theta1C and the 4th reading; lim (6,): min_margin,
     max_sigma, max_nonlinearity, min_condition, max_residual, max_consistency.
     frame (3, 3) and E (2, 3, 3) are work arrays.
     """
+    keep = out[n, 11]
+    redundant_cov_rows(u, m, um, vp, link, pairs, frames, lead, joint, theta1, values, sig,
+                       lim, frame, E, out, n, n + 1)
+    st = int(out[n, 11])
+    out[n, 11] = keep
+    return st
+
+
+@kernel
+def redundant_cov_rows(u, m, um, vp, link, pairs, frames, lead, joint, theta1, values, sig,
+                       lim, frame, E, out, lo, hi):
+    """Samples lo .. hi - 1 with their covariance: fills out[n] (see ``NCOL``), the status
+    included; returns the number of BAD_INPUT samples. sig (4,): noise of theta1A, theta1B,
+    theta1C and the 4th reading; lim (6,): min_margin, max_sigma, max_nonlinearity,
+    min_condition, max_residual, max_consistency; frame (3, 3) and E (2, 3, 3) are work
+    arrays. The loop is inside, not a call of a per-sample kernel: passing the thirteen
+    arrays to a compiled function cost about 100 ns per sample in reference counts.
+    """
     min_margin, max_sigma, max_nonlinearity, min_condition, max_residual = (
         lim[0], lim[1], lim[2], lim[3], lim[4])
     max_consistency = lim[5]
-    th = (theta1[n, 0], theta1[n, 1], theta1[n, 2])
-    value = values[n]
-    for i in range(NCOL):
-        out[n, i] = math.nan
-    if not (math.isfinite(th[0]) and math.isfinite(th[1]) and math.isfinite(th[2])
-            and math.isfinite(value)):
-        return BAD_INPUT
-    W = _axes(u, m, um, link, th)
-    _io_from_axes(u, link, pairs, lead, W, frame, E)
-    c = math.cos(value)
-    s = math.sin(value)
-    a1, b1, r1, a2, b2, r2 = _eqs(E, joint, c, s)
-    det = a1 * b2 - a2 * b1
-    f2 = a1 * a1 + b1 * b1 + a2 * a2 + b2 * b2
-    scale = math.sqrt((a1 * a1 + b1 * b1) * (a2 * a2 + b2 * b2))
-    condition = abs(det) / scale if scale > 0.0 else 0.0
-    out[n, 9] = condition
-    if det == 0.0:
-        out[n, 21] = 0.0
-        return ILL_POSED
-    cz = (b1 * r2 - b2 * r1) / det
-    sz = -(a1 * r2 - a2 * r1) / det
-    nz2 = cz * cz + sz * sz
-    if nz2 == 0.0:  # both equations are satisfied by no direction: nothing to normalise
-        return INCONSISTENT
-    nz = math.sqrt(nz2)
-    cu = cz / nz
-    su = sz / nz
-    if joint == 2:
-        cx, sx, cy, sy = c, s, cu, su
-    else:
-        cx, sx, cy, sy = cu, su, c, s
-    r = _rotation_inline(frame, link, frames, lead, cx, sx, cy, sy)
-    l1 = (lead + 1) % 3
-    l2 = (lead + 2) % 3
-    # axis of the unknown angle: w_L (x unknown) or v_L (y unknown)
-    if joint == 2:
-        ax0, ax1, ax2 = rotate9(r, vp, lead)
-    else:
-        ax0, ax1, ax2 = frame[0, 0], frame[0, 1], frame[0, 2]
-    # coefficients of equation k with respect to theta1_k and theta1_L (see the module doc)
-    o1, q1 = _leg_partials(r, u, vp, l1, W[3 * l1], W[3 * l1 + 1], W[3 * l1 + 2], lead,
-                           ax0, ax1, ax2, cu, su)
-    o2, q2 = _leg_partials(r, u, vp, l2, W[3 * l2], W[3 * l2 + 1], W[3 * l2 + 2], lead,
-                           ax0, ax1, ax2, cu, su)
-    dl = (q1[0], q1[1], q1[2], q2[0], q2[1], q2[2])
-    do = (o1[0], o1[1], o1[2], o2[0], o2[1], o2[2])
-    # with respect to the reading: E is linear in (1, cos, sin) of the known angle
-    e0 = _eqs(E, joint, 0.0, 0.0)
-    e1 = _eqs(E, joint, -s, c)
-    dv = (e1[0] - e0[0], e1[1] - e0[1], e1[2] - e0[2], e1[3] - e0[3], e1[4] - e0[4],
-          e1[5] - e0[5])
-    # per input (theta1_L, theta1_L+1, theta1_L+2, value): d(equation k)/d input at q, the
-    # change of z through q = -M^-1 r (implicit function), and |dM|_F^2
-    s_l = sig[lead]
-    s_1 = sig[l1]
-    s_2 = sig[l2]
-    s_v = sig[3]
-    dz_l, dn_l, f_l = _through_solve(dl[0], dl[1], dl[2], dl[3], dl[4], dl[5], a1, b1, a2, b2,
-                                     det, cz, sz, nz2)
-    dz_1, dn_1, f_1 = _through_solve(do[0], do[1], do[2], 0.0, 0.0, 0.0, a1, b1, a2, b2, det,
-                                     cz, sz, nz2)
-    dz_2, dn_2, f_2 = _through_solve(0.0, 0.0, 0.0, do[3], do[4], do[5], a1, b1, a2, b2, det,
-                                     cz, sz, nz2)
-    dz_v, dn_v, f_v = _through_solve(dv[0], dv[1], dv[2], dv[3], dv[4], dv[5], a1, b1, a2, b2,
-                                     det, cz, sz, nz2)
-    dm2 = s_l * s_l * f_l + s_1 * s_1 * f_1 + s_2 * s_2 * f_2 + s_v * s_v * f_v
-    # distance of the 2x2 system to the singular set, in units of its noise
-    smax2 = 0.5 * (f2 + math.sqrt(max(f2 * f2 - 4.0 * det * det, 0.0)))
-    smin = abs(det) / math.sqrt(smax2)
-    margin = smin / math.sqrt(dm2) if dm2 > 0.0 else math.inf
-    out[n, 21] = margin
-    residual = _residual_from_axes(r, W, vp, link)
-    out[n, 10] = residual
-    # rotation-vector Jacobian in {B}: e = u_L d theta1_L + w_L dx + v_L dy
-    ul0, ul1, ul2 = u[lead, 0], u[lead, 1], u[lead, 2]
-    w0, w1, w2 = frame[0, 0], frame[0, 1], frame[0, 2]
-    v0, v1, v2 = rotate9(r, vp, lead)
-    if joint == 2:  # z = y about v_L; the value x about w_L
-        z0, z1, z2, k0, k1, k2 = v0, v1, v2, w0, w1, w2
-    else:  # z = x about w_L; the value y about v_L
-        z0, z1, z2, k0, k1, k2 = w0, w1, w2, v0, v1, v2
-    # columns of J (theta1_L, theta1_L+1, theta1_L+2, value), each scaled by its sigma
-    j00, j01, j02 = s_l * (ul0 + z0 * dz_l), s_l * (ul1 + z1 * dz_l), s_l * (ul2 + z2 * dz_l)
-    j10, j11, j12 = s_1 * z0 * dz_1, s_1 * z1 * dz_1, s_1 * z2 * dz_1
-    j20, j21, j22 = s_2 * z0 * dz_2, s_2 * z1 * dz_2, s_2 * z2 * dz_2
-    j30, j31, j32 = s_v * (k0 + z0 * dz_v), s_v * (k1 + z1 * dz_v), s_v * (k2 + z2 * dz_v)
-    c00 = j00 * j00 + j10 * j10 + j20 * j20 + j30 * j30
-    c01 = j00 * j01 + j10 * j11 + j20 * j21 + j30 * j31
-    c02 = j00 * j02 + j10 * j12 + j20 * j22 + j30 * j32
-    c11 = j01 * j01 + j11 * j11 + j21 * j21 + j31 * j31
-    c12 = j01 * j02 + j11 * j12 + j21 * j22 + j31 * j32
-    c22 = j02 * j02 + j12 * j12 + j22 * j22 + j32 * j32
-    var_n = ((s_l * dn_l) ** 2 + (s_1 * dn_1) ** 2 + (s_2 * dn_2) ** 2 + (s_v * dn_v) ** 2)
-    out[n, 12], out[n, 13], out[n, 14] = c00, c01, c02
-    out[n, 15], out[n, 16], out[n, 17] = c01, c11, c12
-    out[n, 18], out[n, 19], out[n, 20] = c02, c12, c22
-    lmax, lmin = _extreme_eigenvalues(c00, c01, c02, c11, c12, c22)
-    sigma = math.sqrt(max(lmax, 0.0))
-    out[n, 22] = sigma
-    # second-order leak of the largest error into the best-known direction
-    nonlinearity = sigma * max(max(s_l, s_1), max(s_2, s_v)) / math.sqrt(lmin) \
-        if lmin > 0.0 else math.inf
-    out[n, 24] = nonlinearity
-    # the one redundancy: |q| = 1 for consistent readings; its normalised deviation
-    # the largest fault on one reading that the consistency test misses (80 % power), rad
-    hidden = 0.0
-    sd_n = math.sqrt(var_n)
-    for dn in (dn_l, dn_1, dn_2, dn_v):
-        b = DETECTION_SIGMAS * sd_n / abs(dn) if dn != 0.0 else math.inf
-        if b > hidden:
-            hidden = b
-    out[n, 25] = min(hidden, math.pi)  # pi: any fault can hide
-    if var_n > 0.0:
-        consistency = (nz - 1.0) / math.sqrt(var_n)
-    else:  # no noise reaches |q|: consistent readings give |q| = 1 to rounding
-        consistency = 0.0 if abs(nz - 1.0) <= 1e-12 else math.inf
-    out[n, 23] = consistency
-    if not (margin >= min_margin and condition >= min_condition):
-        return ILL_POSED
-    for i in range(9):
-        out[n, i] = r[i]
-    if not (residual <= max_residual and abs(consistency) <= max_consistency):
-        return INCONSISTENT
-    if not (sigma <= max_sigma and nonlinearity <= max_nonlinearity):
-        return UNCERTAIN
-    return OK
+    bad = 0
+    for n in range(lo, hi):
+        th = (theta1[n, 0], theta1[n, 1], theta1[n, 2])
+        value = values[n]
+        for i in range(NCOL):
+            out[n, i] = math.nan
+        if not (math.isfinite(th[0]) and math.isfinite(th[1]) and math.isfinite(th[2])
+                and math.isfinite(value)):
+            out[n, 11] = BAD_INPUT
+            bad += 1
+            continue
+        W = _axes(u, m, um, link, th)
+        _io_from_axes(u, link, pairs, lead, W, frame, E)
+        c = math.cos(value)
+        s = math.sin(value)
+        a1, b1, r1, a2, b2, r2 = _eqs(E, joint, c, s)
+        det = a1 * b2 - a2 * b1
+        f2 = a1 * a1 + b1 * b1 + a2 * a2 + b2 * b2
+        scale = math.sqrt((a1 * a1 + b1 * b1) * (a2 * a2 + b2 * b2))
+        condition = abs(det) / scale if scale > 0.0 else 0.0
+        out[n, 9] = condition
+        if det == 0.0:
+            out[n, 21] = 0.0
+            out[n, 11] = ILL_POSED
+            continue
+        cz = (b1 * r2 - b2 * r1) / det
+        sz = -(a1 * r2 - a2 * r1) / det
+        nz2 = cz * cz + sz * sz
+        if nz2 == 0.0:  # both equations are satisfied by no direction: nothing to normalise
+            out[n, 11] = INCONSISTENT
+            continue
+        nz = math.sqrt(nz2)
+        cu = cz / nz
+        su = sz / nz
+        if joint == 2:
+            cx, sx, cy, sy = c, s, cu, su
+        else:
+            cx, sx, cy, sy = cu, su, c, s
+        r = _rotation_inline(frame, link, frames, lead, cx, sx, cy, sy)
+        l1 = (lead + 1) % 3
+        l2 = (lead + 2) % 3
+        # axis of the unknown angle: w_L (x unknown) or v_L (y unknown)
+        if joint == 2:
+            ax0, ax1, ax2 = rotate9(r, vp, lead)
+        else:
+            ax0, ax1, ax2 = frame[0, 0], frame[0, 1], frame[0, 2]
+        # coefficients of equation k with respect to theta1_k and theta1_L (see the module doc)
+        o1, q1 = _leg_partials(r, u, vp, l1, W[3 * l1], W[3 * l1 + 1], W[3 * l1 + 2], lead,
+                               ax0, ax1, ax2, cu, su)
+        o2, q2 = _leg_partials(r, u, vp, l2, W[3 * l2], W[3 * l2 + 1], W[3 * l2 + 2], lead,
+                               ax0, ax1, ax2, cu, su)
+        dl = (q1[0], q1[1], q1[2], q2[0], q2[1], q2[2])
+        do = (o1[0], o1[1], o1[2], o2[0], o2[1], o2[2])
+        # with respect to the reading: E is linear in (1, cos, sin) of the known angle
+        e0 = _eqs(E, joint, 0.0, 0.0)
+        e1 = _eqs(E, joint, -s, c)
+        dv = (e1[0] - e0[0], e1[1] - e0[1], e1[2] - e0[2], e1[3] - e0[3], e1[4] - e0[4],
+              e1[5] - e0[5])
+        # per input (theta1_L, theta1_L+1, theta1_L+2, value): d(equation k)/d input at q, the
+        # change of z through q = -M^-1 r (implicit function), and |dM|_F^2
+        s_l = sig[lead]
+        s_1 = sig[l1]
+        s_2 = sig[l2]
+        s_v = sig[3]
+        dz_l, dn_l, f_l = _through_solve(dl[0], dl[1], dl[2], dl[3], dl[4], dl[5], a1, b1, a2, b2,
+                                         det, cz, sz, nz2)
+        dz_1, dn_1, f_1 = _through_solve(do[0], do[1], do[2], 0.0, 0.0, 0.0, a1, b1, a2, b2, det,
+                                         cz, sz, nz2)
+        dz_2, dn_2, f_2 = _through_solve(0.0, 0.0, 0.0, do[3], do[4], do[5], a1, b1, a2, b2, det,
+                                         cz, sz, nz2)
+        dz_v, dn_v, f_v = _through_solve(dv[0], dv[1], dv[2], dv[3], dv[4], dv[5], a1, b1, a2, b2,
+                                         det, cz, sz, nz2)
+        dm2 = s_l * s_l * f_l + s_1 * s_1 * f_1 + s_2 * s_2 * f_2 + s_v * s_v * f_v
+        # distance of the 2x2 system to the singular set, in units of its noise
+        smax2 = 0.5 * (f2 + math.sqrt(max(f2 * f2 - 4.0 * det * det, 0.0)))
+        smin = abs(det) / math.sqrt(smax2)
+        margin = smin / math.sqrt(dm2) if dm2 > 0.0 else math.inf
+        out[n, 21] = margin
+        residual = _residual_from_axes(r, W, vp, link)
+        out[n, 10] = residual
+        # rotation-vector Jacobian in {B}: e = u_L d theta1_L + w_L dx + v_L dy
+        ul0, ul1, ul2 = u[lead, 0], u[lead, 1], u[lead, 2]
+        w0, w1, w2 = frame[0, 0], frame[0, 1], frame[0, 2]
+        v0, v1, v2 = rotate9(r, vp, lead)
+        if joint == 2:  # z = y about v_L; the value x about w_L
+            z0, z1, z2, k0, k1, k2 = v0, v1, v2, w0, w1, w2
+        else:  # z = x about w_L; the value y about v_L
+            z0, z1, z2, k0, k1, k2 = w0, w1, w2, v0, v1, v2
+        # columns of J (theta1_L, theta1_L+1, theta1_L+2, value), each scaled by its sigma
+        j00, j01, j02 = s_l * (ul0 + z0 * dz_l), s_l * (ul1 + z1 * dz_l), s_l * (ul2 + z2 * dz_l)
+        j10, j11, j12 = s_1 * z0 * dz_1, s_1 * z1 * dz_1, s_1 * z2 * dz_1
+        j20, j21, j22 = s_2 * z0 * dz_2, s_2 * z1 * dz_2, s_2 * z2 * dz_2
+        j30, j31, j32 = s_v * (k0 + z0 * dz_v), s_v * (k1 + z1 * dz_v), s_v * (k2 + z2 * dz_v)
+        c00 = j00 * j00 + j10 * j10 + j20 * j20 + j30 * j30
+        c01 = j00 * j01 + j10 * j11 + j20 * j21 + j30 * j31
+        c02 = j00 * j02 + j10 * j12 + j20 * j22 + j30 * j32
+        c11 = j01 * j01 + j11 * j11 + j21 * j21 + j31 * j31
+        c12 = j01 * j02 + j11 * j12 + j21 * j22 + j31 * j32
+        c22 = j02 * j02 + j12 * j12 + j22 * j22 + j32 * j32
+        var_n = ((s_l * dn_l) ** 2 + (s_1 * dn_1) ** 2 + (s_2 * dn_2) ** 2 + (s_v * dn_v) ** 2)
+        out[n, 12], out[n, 13], out[n, 14] = c00, c01, c02
+        out[n, 15], out[n, 16], out[n, 17] = c01, c11, c12
+        out[n, 18], out[n, 19], out[n, 20] = c02, c12, c22
+        lmax, lmin = _extreme_eigenvalues(c00, c01, c02, c11, c12, c22)
+        sigma = math.sqrt(max(lmax, 0.0))
+        out[n, 22] = sigma
+        # second-order leak of the largest error into the best-known direction
+        nonlinearity = sigma * max(max(s_l, s_1), max(s_2, s_v)) / math.sqrt(lmin) \
+            if lmin > 0.0 else math.inf
+        out[n, 24] = nonlinearity
+        # the one redundancy: |q| = 1 for consistent readings; its normalised deviation
+        # the largest fault on one reading that the consistency test misses (80 % power), rad
+        hidden = 0.0
+        sd_n = math.sqrt(var_n)
+        for dn in (dn_l, dn_1, dn_2, dn_v):
+            b = DETECTION_SIGMAS * sd_n / abs(dn) if dn != 0.0 else math.inf
+            if b > hidden:
+                hidden = b
+        out[n, 25] = min(hidden, math.pi)  # pi: any fault can hide
+        if var_n > 0.0:
+            consistency = (nz - 1.0) / math.sqrt(var_n)
+        else:  # no noise reaches |q|: consistent readings give |q| = 1 to rounding
+            consistency = 0.0 if abs(nz - 1.0) <= 1e-12 else math.inf
+        out[n, 23] = consistency
+        if not (margin >= min_margin and condition >= min_condition):
+            out[n, 11] = ILL_POSED
+            continue
+        for i in range(9):
+            out[n, i] = r[i]
+        if not (residual <= max_residual and abs(consistency) <= max_consistency):
+            out[n, 11] = INCONSISTENT
+            continue
+        if not (sigma <= max_sigma and nonlinearity <= max_nonlinearity):
+            out[n, 11] = UNCERTAIN
+            continue
+        out[n, 11] = OK
+    return bad
 
 
 @chunk_kernel
@@ -378,13 +422,8 @@ def redundant_cov_chunk(P, lead, joint, theta1, value, sig, lim, out, lo, hi):
     u, m, um, vp, link, _wm, pairs, frames = unpack(P)
     frame = np.empty((3, 3))
     E = np.empty((2, 3, 3))
-    bad = 0
-    for n in range(lo, hi):
-        st = redundant_cov_sample(u, m, um, vp, link, pairs, frames, lead, joint, theta1,
-                                  value, n, sig, lim, frame, E, out)
-        out[n, 11] = st
-        bad += st == BAD_INPUT
-    return bad
+    return redundant_cov_rows(u, m, um, vp, link, pairs, frames, lead, joint, theta1, value,
+                              sig, lim, frame, E, out, lo, hi)
 
 
 def redundant_cov_serial(P, lead, joint, theta1, value, sig, lim, out):
