@@ -17,6 +17,12 @@ the 2-core machine at load average 5): 250 -> 50-53 ns (einsum('nij,nj->ni') 20 
 First call with an empty cache (CPU time of ``inverse_kinematics`` on 10 poses): 2.7 -> 2.6
 s; the leg helper and atan2_poly are plain kernels that LLVM inlines (as forced inlines,
 numba's own inlining and typing of three copies took the first call to 3.7 s).
+``inverse_kinematics`` on 1e5 workspace poses against einsum in the same run (best of 7,
+both cores, load average 1-5, old and new interleaved): haptic 0.075-0.18x -> 0.28-0.45x,
+orbita3d 0.075-0.15x -> 0.33-0.46x, agile_eye 0.075-0.094x -> 0.35x. Not yet the 0.75x of
+the issue: 50-57 ns per sample per core against einsum's 20 ns single-threaded, the second
+core mostly taken by other jobs, and the wrapper's private copy of R for the passive pass
+(about 3 ns per sample). One-sample latency unchanged (9.6 us).
 """
 
 from __future__ import annotations

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from .jit import inline_kernel, kernel
 
 
@@ -135,56 +133,3 @@ def atan2_poly(y, x):
     r = ((_PI - r) + 2.0 * _MOREBITS) if x < 0.0 else r
     return math.copysign(r, y)
 
-
-# Cephes' sin/cos (S. L. Moshier, sin.c): polynomials on |z| <= pi/4 after reduction by
-# multiples of pi/4 split in three parts (Cody-Waite)
-_DP1 = 7.85398125648498535156e-1
-_DP2 = 3.77489470793079817668e-8
-_DP3 = 2.69515142907905952645e-15
-_S0 = 1.58962301576546568060e-10
-_S1 = -2.50507477628578072866e-8
-_S2 = 2.75573136213857245213e-6
-_S3 = -1.98412698295895385996e-4
-_S4 = 8.33333333332211858878e-3
-_S5 = -1.66666666666666307295e-1
-_C0 = -1.13585365213876817300e-11
-_C1 = 2.08757008419747316778e-9
-_C2 = -2.75573141792967388112e-7
-_C3 = 2.48015872888517045348e-5
-_C4 = -1.38888888888730564116e-3
-_C5 = 4.16666666666665929218e-2
-_4OPI = 1.27323954473516268615  # 4 / pi
-#: |x| up to which :func:`sincos_poly` is accurate (beyond, the three-part reduction loses
-#: digits: callers use libm there)
-SINCOS_MAX = 1e6
-
-
-@kernel
-def sincos_poly(x):
-    """(cos x, sin x) for |x| <= :data:`SINCOS_MAX` without a libm call (a loop of it
-    vectorises, as :func:`atan2_poly`): Cephes' reduction by the nearest even multiple of
-    pi/4 and its polynomials, branch free (np.floor: math.floor gives an int, and the
-    conversion keeps the loop scalar). Against math.cos and math.sin over 2e7 angles
-    in [-20, 20] and 2e7 in [-1e6, 1e6]: within 1 ulp of 1 (2.2e-16) of each
-    (``tests/test_kernels.py``).
-
-    Examples
-    --------
-    >>> import math
-    >>> c, s = sincos_poly(0.5)
-    >>> abs(c - math.cos(0.5)) < 3e-16, abs(s - math.sin(0.5)) < 3e-16
-    (True, True)
-    """
-    ax = abs(x)
-    y = np.floor(ax * _4OPI)
-    y = y + (y - 2.0 * np.floor(0.5 * y))  # the next even multiple if odd
-    z = ((ax - y * _DP1) - y * _DP2) - y * _DP3
-    q = y - 8.0 * np.floor(0.125 * y)  # octant 0, 2, 4 or 6
-    zz = z * z
-    ps = z + z * (zz * (((((_S0 * zz + _S1) * zz + _S2) * zz + _S3) * zz + _S4) * zz + _S5))
-    pc = 1.0 - 0.5 * zz + zz * zz * (((((_C0 * zz + _C1) * zz + _C2) * zz + _C3) * zz + _C4)
-                                      * zz + _C5)
-    # octant 0: (c, s) = (pc, ps); 2: (-ps, pc); 4: (-pc, -ps); 6: (ps, -pc)
-    c = pc if q == 0.0 else (-ps if q == 2.0 else (-pc if q == 4.0 else ps))
-    s = ps if q == 0.0 else (pc if q == 2.0 else (-ps if q == 4.0 else -pc))
-    return c, math.copysign(1.0, x) * s
