@@ -225,6 +225,15 @@ def test_atan2_poly_is_within_one_ulp_of_pi_of_math_atan2():
         both(y, x, a, b)
         assert np.max(np.abs(a - b)) <= np.spacing(math.pi)
         assert np.array_equal(np.signbit(a), np.signbit(b))  # atan2(-0.0, 1) is -0.0
+    # at a few 1e-17 from the axes (a central pose's exact quarter or half turn) the same
+    # double as math's, so that a half turn is not read as more than half a turn
+    tiny = np.array([1e-17, -1e-17, 6e-17, -6e-17, 1e-30, 0.0])
+    ones = np.ones(tiny.size)
+    for y, x in ((ones, tiny), (-ones, tiny), (tiny, ones), (tiny, -ones),
+                 (np.array([1.0, -1.0, 1.0, -1.0]), np.array([1.0, 1.0, -1.0, -1.0]))):
+        a, b = np.empty(y.size), np.empty(y.size)
+        both(y, x, a, b)
+        assert np.array_equal(a, b), (y, x, a - b)
 
 
 def test_the_ik_block_kernel_agrees_with_the_per_sample_kernel():

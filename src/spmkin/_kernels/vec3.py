@@ -106,8 +106,9 @@ def atan2_poly(y, x):
     the sign of y (so atan2(-0.0, 1.0) is -0.0, as math's). Against math.atan2 over a dense
     sweep (2e7 angles on the unit circle, 2e7 at radii 0.5-2, 2e7 random (x, y) of magnitudes
     1e-300 ... 1e300): at most 1 ulp of pi apart (4.4e-16 rad; 2 ulp of the result near 0),
-    the same double in 66-77 % of the cases (``tests/test_kernels.py``); 5 ns against libm's
-    38-40 ns per call in a loop.
+    the same double in 91 % of 60,000 angles at radii 1, 0.7 and 1e-3, and math's own at the
+    multiples of pi/4 and a few 1e-17 from pi/2 and pi (``tests/test_kernels.py``); 5 ns
+    against libm's 38-40 ns per call in a loop.
 
     Examples
     --------
@@ -128,8 +129,17 @@ def atan2_poly(y, x):
     p = (((_ATAN_P0 * zz + _ATAN_P1) * zz + _ATAN_P2) * zz + _ATAN_P3) * zz + _ATAN_P4
     q = ((((zz + _ATAN_Q0) * zz + _ATAN_Q1) * zz + _ATAN_Q2) * zz + _ATAN_Q3) * zz + _ATAN_Q4
     r = z * (zz * p / q) + z
-    r = (_PIO4 + (r + 0.5 * _MOREBITS)) if big else r
-    r = ((_PIO2 - r) + _MOREBITS) if swap else r
-    r = ((_PI - r) + 2.0 * _MOREBITS) if x < 0.0 else r
+    r = (_PIO4 + (r + 0.5 * _MOREBITS)) if big else r  # atan(t)
+    neg = x < 0.0
+    # pi/2 -+ atan(t) rounded once, so that an angle a few 1e-17 from pi/2 rounds as math's
+    # (pi - (pi/2 - a), rounded twice, was 1 ulp above pi/2 for a tiny a: an exact half turn
+    # from -pi/2 then read as more than half a turn)
+    # (each candidate computed unconditionally and then selected: a conditional expression
+    # with arithmetic in its arms stays a branch, and the loop no longer vectorises)
+    sr = r if neg else -r
+    near_pio2 = _PIO2 + (_MOREBITS + sr)
+    near_pi = (_PI - r) + 2.0 * _MOREBITS
+    other = near_pi if neg else r
+    r = near_pio2 if swap else other
     return math.copysign(r, y)
 
