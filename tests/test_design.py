@@ -319,3 +319,20 @@ def test_a_proof_that_the_legs_cannot_close_agrees_with_the_search():
                 with pytest.raises(DesignError, match="cannot close"):
                     _search_closure(R, viol, lo, hi, u, vp)
     assert proofs >= 3 and closes >= 10
+
+
+def test_fixed_unit_is_a_fixed_point_of_itself():
+    """A unit axis read back from a file is the same floats: normalising again changes nothing,
+    also for the vectors whose plain normalisation walks on by an ulp a step (8 iterations of
+    it had left 55 of 200,000 random vectors 1-2 ulp off, and a calibrated design's TOML round
+    trip broke on one)."""
+    from spmkin.design.parts import fixed_unit
+
+    rng = np.random.default_rng(11)
+    for _ in range(20_000):
+        v = rng.normal(size=3) * 10.0 ** rng.uniform(-5, 5)
+        u = fixed_unit(v)
+        assert fixed_unit(np.array(u)) == u
+        assert abs(np.linalg.norm(u) - 1.0) <= 8 * np.finfo(float).eps
+    walker = np.array([0.734866688153799, 0.678061354579888, -0.014274104775939527])
+    assert fixed_unit(walker) == tuple(walker)  # unit to rounding: kept as it is

@@ -116,8 +116,12 @@ def vec3_tuple(a) -> tuple[float, float, float]:
 
 
 def fixed_unit(v: np.ndarray) -> tuple[float, float, float]:
-    """``v / |v|`` refined to a fixed point of the normalisation: normalising the result again
-    gives the same floats (a stored axis read back from a file stays the same value).
+    """``v / |v|``, a fixed point of itself: ``fixed_unit`` of its result gives the same floats
+    (a stored axis read back from a file stays the same value). A vector already of unit norm
+    to rounding (within 8 ulp) is kept as it is; another is divided by its norm, and the
+    quotient refined a few times towards a fixed point of the division (it is then of unit
+    norm to rounding, so kept by a second call even where the division alone would walk on
+    by an ulp a step).
 
     Examples
     --------
@@ -125,7 +129,10 @@ def fixed_unit(v: np.ndarray) -> tuple[float, float, float]:
     >>> fixed_unit(np.array(u)) == u
     True
     """
-    out = vec3_tuple(v / float(np.linalg.norm(v)))
+    norm = float(np.linalg.norm(v))
+    if abs(norm - 1.0) <= _UNIT_TOLERANCE:
+        return vec3_tuple(v)
+    out = vec3_tuple(v / norm)
     for _ in range(8):
         arr = np.array(out)
         again = vec3_tuple(arr / float(np.linalg.norm(arr)))
@@ -133,6 +140,10 @@ def fixed_unit(v: np.ndarray) -> tuple[float, float, float]:
             break
         out = again
     return out
+
+
+#: A vector whose norm is within this of 1 is a unit vector to rounding (8 ulp of 1).
+_UNIT_TOLERANCE = 8 * 2.220446049250313e-16
 
 
 def unit_rows(value, what: str, per_leg: bool = True) -> tuple[tuple[float, float, float], ...]:
