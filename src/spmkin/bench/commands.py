@@ -75,10 +75,19 @@ def run_stream_bench(design: Design, quick: bool = False, busy_poll: bool = True
            "--sensors", ",".join(sensors)]
     out: dict = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for key, text in (("file", lines), ("file_random", csv_lines(jumps))):
+        files = (("file", lines), ("file_random", csv_lines(jumps)))
+        for key, text in files:
             path = f"{tmp}/{key}.csv"
             with open(path, "w") as fh:
                 fh.write("t," + ",".join(sensors) + "\n" + "\n".join(text) + "\n")
+            # a first run on a few lines, not timed: a kernel that no earlier run of this
+            # installation used compiles now (it had made the first file 4x slower)
+            with open(f"{tmp}/warm.csv", "w") as fh:
+                fh.write("t," + ",".join(sensors) + "\n" + "\n".join(text[:2000]) + "\n")
+            subprocess.run(cmd + [f"{tmp}/warm.csv", "-o", f"{tmp}/warm_out.csv"],
+                           capture_output=True, text=True, check=True)
+        for key, _text in files:
+            path = f"{tmp}/{key}.csv"
             done = subprocess.run(cmd + [path, "-o", f"{tmp}/out.csv"], capture_output=True,
                                   text=True, check=True)
             s = _stream_stats(done.stderr)
