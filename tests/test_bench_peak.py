@@ -35,5 +35,6 @@ def test_flop_counts_current():
     """The stored counts are those of the code: each within 25 % of a fresh count."""
     counts = count_flops()
     for name, by_kernel in counts.items():
-        fresh = max(by_kernel.values())
+        # the IK's batch loop is vectorised: its per-sample twin is one lane's arithmetic
+        fresh = by_kernel["ik_sample"] if name == "inverse_kinematics" else max(by_kernel.values())
         assert fresh == pytest.approx(FLOPS_PER_SOLVE[name], rel=0.25), (name, by_kernel)

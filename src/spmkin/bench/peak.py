@@ -38,13 +38,14 @@ import numpy as np
 #: Floating-point operations counted for one libm call (atan2, acos, sin, cos, exp, log).
 LIBM_FLOPS = 20
 
-#: Floating-point operations of one solve, counted by :func:`count_flops` (commit of
-#: 2026-12-22); "at least" for the iterative kernels (see the module docstring).
+#: Floating-point operations of one solve, counted by :func:`count_flops` (the code of
+#: 2026-12-22, after the IK's vectorised block kernel); "at least" for the iterative
+#: kernels (see the module docstring).
 FLOPS_PER_SOLVE = {
     "inverse_kinematics": 589,
-    "forward_kinematics_redundant": 1118,
-    "forward_kinematics": 2160,
-    "estimate_mle_4_sensors": 4088,
+    "forward_kinematics_redundant": 1010,
+    "forward_kinematics": 2097,
+    "estimate_mle_4_sensors": 4480,
 }
 #: Kernels whose count is a lower bound of their work (loops over roots, starts, iterations).
 LOWER_BOUND = ("forward_kinematics", "estimate_mle_4_sensors")
@@ -129,6 +130,13 @@ else:
             "estimate_mle_4_sensors": lambda: spmkin.estimate(d, z, 7e-4).R}[name]
 before = {id(k): len(k.signatures) for k in kernels}
 call()
+if name == "inverse_kinematics":  # the per-sample twin: one lane of the vectorised block
+    from spmkin._kernels.inverse import ik_sample
+    from spmkin._kernels.params import unpack
+    u, m, um, vp, link, _wm, _pairs, _frames = unpack(d.kernel_params.packed)
+    t = [np.empty((1, 3)) for _ in range(3)]
+    ik_sample(np.ascontiguousarray(R[:1]), 0, u, m, um, vp, link, np.ones((1, 3)), *t, 1e-6,
+              False)
 # the theta1-only IK compiles the passive angles as a callee but does not run them
 skip = {"passive_angles"} if name == "inverse_kinematics" else set()
 counts = {}
@@ -145,7 +153,10 @@ def count_flops(names=None) -> dict:
     """Floating-point operations of each bench row's compiled kernels, by kernel (each
     kernel's IR as numba gives it, with what it linked in), counted in a fresh subprocess per
     row with an empty numba cache (it compiles everything the row uses: a few minutes in
-    all). A row's count in :data:`FLOPS_PER_SOLVE` is its largest kernel's: the batch loop.
+    all). A row's count in :data:`FLOPS_PER_SOLVE` is its largest kernel's, the batch loop,
+    except the IK's: its batch loop is vectorised (one instruction, four samples, and a scalar
+    remainder loop besides), so its count is that of ``ik_sample``, the same arithmetic for
+    one sample (one lane).
 
     The IK kernels are left out of the other rows' counts (their inputs are made with the IK
     first), so the counts of FK and the MLE are lower bounds once more.
