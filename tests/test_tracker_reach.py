@@ -259,7 +259,7 @@ def test_the_local_fits_residual_skips_the_wrap_only_inside_minus_pi_pi():
     D = np.random.default_rng(2).normal(size=(9, 3))
     H, g = np.empty((3, 3)), np.empty(3)
     z = np.array([-3.0, 3.1, 0.2 + 2 * np.pi, 1.0 - 1e-4])  # three differences beyond pi
-    chi2 = T.model_information(idx, z, sig, angles, D, H, g)
+    chi2 = T.model_information(idx, z, sig, angles, D, H, g, False)  # the cheap wrap
     r = np.angle(np.exp(1j * (angles[idx] - z))) / sig
     assert np.isclose(chi2, r @ r, rtol=1e-12)
     a = D[idx] / sig[:, None]

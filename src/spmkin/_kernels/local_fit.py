@@ -148,6 +148,24 @@ def information(u, m, um, vp, link, wm, R, idx, z, sig, angles, D, scratch, H, g
     status, _det = joint_model(R, u, m, um, vp, link, wm, angles, D, scratch)
     if status != OK:
         return UNREACHABLE, math.inf
+    return OK, model_information(idx, z, sig, angles, D, H, g, True)
+
+
+@inline_kernel
+def cheap_wrap(d):
+    """wrap(d) (an angle in (-pi, pi]); d itself when already there (wrap's atan2(sin, cos)
+    gives it back within an ulp), so that a residual costs no libm call."""
+    if -math.pi < d <= math.pi:
+        return d
+    return wrap(d)
+
+
+@kernel
+def model_information(idx, z, sig, angles, D, H, g, exact_wrap):
+    """The chi-square, information H (3, 3) and gradient g (3,) of the readings z (sensors
+    idx, sigmas sig) from a joint model (angles (9,), derivatives D (9, 3)) of a rotation. A
+    residual is wrapped by :func:`~.vec3.wrap` when ``exact_wrap`` (the global search's
+    fits), else by :func:`cheap_wrap` (the tracker's local fit: the same within an ulp)."""
     for i in range(3):
         g[i] = 0.0
         for j in range(3):
@@ -156,7 +174,8 @@ def information(u, m, um, vp, link, wm, R, idx, z, sig, angles, D, scratch, H, g
     for q in range(idx.shape[0]):
         k = idx[q]
         w = 1.0 / sig[q]
-        r = wrap(angles[k] - z[q]) * w
+        d = angles[k] - z[q]
+        r = (wrap(d) if exact_wrap else cheap_wrap(d)) * w
         chi2 += r * r
         a0 = D[k, 0] * w
         a1 = D[k, 1] * w
@@ -173,7 +192,7 @@ def information(u, m, um, vp, link, wm, R, idx, z, sig, angles, D, scratch, H, g
     H[1, 0] = H[0, 1]
     H[2, 0] = H[0, 2]
     H[2, 1] = H[1, 2]
-    return OK, chi2
+    return chi2
 
 
 @kernel

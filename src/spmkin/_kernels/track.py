@@ -96,7 +96,14 @@ from .global_search import (
 )
 from .inverse import entries, is_rotation
 from .jit import inline_kernel, kernel
-from .local_fit import actuated_gain, geodesic, information, invert_spd, rotate_by
+from .local_fit import (
+    actuated_gain,
+    geodesic,
+    information,
+    invert_spd,
+    model_information,
+    rotate_by,
+)
 from .params import unpack
 from .redundant import RED_OK, redundant_sample
 from .sensitivity import joint_model
@@ -157,47 +164,6 @@ def _copy3(src, dst):
     for i in range(3):
         for j in range(3):
             dst[i, j] = src[i, j]
-
-
-@inline_kernel
-def _residual(d):
-    """wrap(d) (an angle in (-pi, pi]); d itself when already there (wrap's atan2(sin, cos)
-    gives it back within an ulp), so that a residual costs no libm call."""
-    if -math.pi < d <= math.pi:
-        return d
-    return wrap(d)
-
-
-@kernel
-def model_information(idx, z, sig, angles, D, H, g):
-    """The chi-square, information H and gradient g of the readings z from the joint model
-    (angles, D) of a rotation: the sums of :func:`~.local_fit.information`, term for term."""
-    for i in range(3):
-        g[i] = 0.0
-        for j in range(3):
-            H[i, j] = 0.0
-    chi2 = 0.0
-    for q in range(idx.shape[0]):
-        k = idx[q]
-        w = 1.0 / sig[q]
-        r = _residual(angles[k] - z[q]) * w
-        chi2 += r * r
-        a0 = D[k, 0] * w
-        a1 = D[k, 1] * w
-        a2 = D[k, 2] * w
-        g[0] += a0 * r
-        g[1] += a1 * r
-        g[2] += a2 * r
-        H[0, 0] += a0 * a0
-        H[0, 1] += a0 * a1
-        H[0, 2] += a0 * a2
-        H[1, 1] += a1 * a1
-        H[1, 2] += a1 * a2
-        H[2, 2] += a2 * a2
-    H[1, 0] = H[0, 1]
-    H[2, 0] = H[0, 2]
-    H[2, 1] = H[1, 2]
-    return chi2
 
 
 @kernel
@@ -266,7 +232,7 @@ def local_fit(u, m, um, vp, link, wm, prev, idx, z, sig, need, max_iter, lw, sta
                 D[i, j] = state[S_D + 3 * i + j]
     elif sensed_model(R1, u, m, um, vp, link, wm, need, angles, D) != OK:
         return UNREACHABLE, math.inf, 0
-    chi2 = model_information(idx, z, sig, angles, D, H, g)
+    chi2 = model_information(idx, z, sig, angles, D, H, g, False)
     for it in range(1, max_iter + 1):
         if not invert_spd(H, Hinv):
             return UNOBSERVABLE, chi2, it
@@ -280,7 +246,7 @@ def local_fit(u, m, um, vp, link, wm, prev, idx, z, sig, need, max_iter, lw, sta
         rotate_by(d0, d1, d2, Rt[0], R1[0])
         if sensed_model(R1, u, m, um, vp, link, wm, need, angles, D) != OK:
             return NOT_CONVERGED, chi2, it
-        chi2_new = model_information(idx, z, sig, angles, D, H, g)
+        chi2_new = model_information(idx, z, sig, angles, D, H, g, False)
         if not chi2_new <= chi2 * (1.0 + 1e-9) + 1e-12:
             return NOT_CONVERGED, chi2, it
         chi2 = chi2_new
