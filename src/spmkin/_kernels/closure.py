@@ -26,6 +26,12 @@ def leading_frame(u, m, um, link, lead, theta1, frame):
     True
     """
     w0, w1, w2 = intermediate_axis(u, m, um, link, lead, theta1[lead])
+    frame_from_axis(u, lead, w0, w1, w2, frame)
+
+
+@inline_kernel
+def frame_from_axis(u, lead, w0, w1, w2, frame):
+    """The leading leg's frame (w_L, a, b) (rows of frame) from its intermediate axis w_L."""
     c0, c1, c2 = cross(u[lead, 0], u[lead, 1], u[lead, 2], w0, w1, w2)
     a0, a1, a2 = unit(c0, c1, c2)
     b0, b1, b2 = cross(w0, w1, w2, a0, a1, a2)
@@ -57,31 +63,38 @@ def io_coefficients(u, m, um, link, pairs, lead, theta1, frame, E):
     [True, True]
     """
     leading_frame(u, m, um, link, lead, theta1, frame)
-    ca2 = link[lead, 2]
-    sa2 = link[lead, 3]
     for k in range(2):
         leg = (lead + 1 + k) % 3
         g0, g1, g2 = intermediate_axis(u, m, um, link, leg, theta1[leg])
-        gw = dot(g0, g1, g2, frame[0, 0], frame[0, 1], frame[0, 2])
-        ga = dot(g0, g1, g2, frame[1, 0], frame[1, 1], frame[1, 2])
-        gb = dot(g0, g1, g2, frame[2, 0], frame[2, 1], frame[2, 2])
-        if k == 0:
-            cb, sb, cd, sd = pairs[lead, 0], pairs[lead, 1], 1.0, 0.0
-        else:
-            cb, sb, cd, sd = pairs[lead, 2], pairs[lead, 3], pairs[lead, 4], pairs[lead, 5]
-        # w_leg . v_L, w_leg . t, w_leg . p in the basis (1, cos x, sin x)
-        dv0, dv1, dv2 = gw * ca2, -sa2 * gb, sa2 * ga
-        dt0, dt1, dt2 = -gw * sa2, -ca2 * gb, ca2 * ga
-        dp0, dp1, dp2 = 0.0, ga, gb
-        E[k, 0, 0] = cb * dv0 - link[leg, 2]
-        E[k, 1, 0] = cb * dv1
-        E[k, 2, 0] = cb * dv2
-        E[k, 0, 1] = sb * (cd * dt0 + sd * dp0)
-        E[k, 1, 1] = sb * (cd * dt1 + sd * dp1)
-        E[k, 2, 1] = sb * (cd * dt2 + sd * dp2)
-        E[k, 0, 2] = sb * (-sd * dt0 + cd * dp0)
-        E[k, 1, 2] = sb * (-sd * dt1 + cd * dp1)
-        E[k, 2, 2] = sb * (-sd * dt2 + cd * dp2)
+        equations_from_axis(link, pairs, lead, k, leg, g0, g1, g2, frame, E)
+
+
+@inline_kernel
+def equations_from_axis(link, pairs, lead, k, leg, g0, g1, g2, frame, E):
+    """Fill E[k], the closure equation of leg ``leg`` (L + 1 + k), from its intermediate axis
+    (g0, g1, g2) and the leading frame."""
+    ca2 = link[lead, 2]
+    sa2 = link[lead, 3]
+    gw = dot(g0, g1, g2, frame[0, 0], frame[0, 1], frame[0, 2])
+    ga = dot(g0, g1, g2, frame[1, 0], frame[1, 1], frame[1, 2])
+    gb = dot(g0, g1, g2, frame[2, 0], frame[2, 1], frame[2, 2])
+    if k == 0:
+        cb, sb, cd, sd = pairs[lead, 0], pairs[lead, 1], 1.0, 0.0
+    else:
+        cb, sb, cd, sd = pairs[lead, 2], pairs[lead, 3], pairs[lead, 4], pairs[lead, 5]
+    # w_leg . v_L, w_leg . t, w_leg . p in the basis (1, cos x, sin x)
+    dv0, dv1, dv2 = gw * ca2, -sa2 * gb, sa2 * ga
+    dt0, dt1, dt2 = -gw * sa2, -ca2 * gb, ca2 * ga
+    dp0, dp1, dp2 = 0.0, ga, gb
+    E[k, 0, 0] = cb * dv0 - link[leg, 2]
+    E[k, 1, 0] = cb * dv1
+    E[k, 2, 0] = cb * dv2
+    E[k, 0, 1] = sb * (cd * dt0 + sd * dp0)
+    E[k, 1, 1] = sb * (cd * dt1 + sd * dp1)
+    E[k, 2, 1] = sb * (cd * dt2 + sd * dp2)
+    E[k, 0, 2] = sb * (-sd * dt0 + cd * dp0)
+    E[k, 1, 2] = sb * (-sd * dt1 + cd * dp1)
+    E[k, 2, 2] = sb * (-sd * dt2 + cd * dp2)
 
 
 @inline_kernel

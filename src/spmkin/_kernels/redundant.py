@@ -27,12 +27,14 @@ from .closure import (
     closure_residual,
     equations_at_x,
     equations_at_y,
+    equations_from_axis,
+    frame_from_axis,
     io_coefficients,
     rotation_from_leading,
 )
 from .jit import canonical, chunk_kernel, inline_kernel, kernel, run_parallel, run_serial
 from .params import unpack
-from .vec3 import cross, dot, rotate9, unit
+from .vec3 import cross, dot, rotate9
 
 #: Columns of a result buffer: R (9, row-major), condition, residual, status, covariance (9),
 #: margin, sigma, consistency, nonlinearity, hidden fault (named once below; the rooms read
@@ -195,37 +197,11 @@ def _axes(u, m, um, link, th):
 def _io_from_axes(u, link, pairs, lead, W, frame, E):
     """:func:`~spmkin._kernels.closure.io_coefficients` (with its leading frame) from the
     axes W of :func:`_axes`, to the bit."""
-    w0, w1, w2 = W[3 * lead], W[3 * lead + 1], W[3 * lead + 2]
-    c0, c1, c2 = cross(u[lead, 0], u[lead, 1], u[lead, 2], w0, w1, w2)
-    a0, a1, a2 = unit(c0, c1, c2)
-    b0, b1, b2 = cross(w0, w1, w2, a0, a1, a2)
-    frame[0, 0], frame[0, 1], frame[0, 2] = w0, w1, w2
-    frame[1, 0], frame[1, 1], frame[1, 2] = a0, a1, a2
-    frame[2, 0], frame[2, 1], frame[2, 2] = b0, b1, b2
-    ca2 = link[lead, 2]
-    sa2 = link[lead, 3]
+    frame_from_axis(u, lead, W[3 * lead], W[3 * lead + 1], W[3 * lead + 2], frame)
     for k in range(2):
         leg = (lead + 1 + k) % 3
-        g0, g1, g2 = W[3 * leg], W[3 * leg + 1], W[3 * leg + 2]
-        gw = dot(g0, g1, g2, frame[0, 0], frame[0, 1], frame[0, 2])
-        ga = dot(g0, g1, g2, frame[1, 0], frame[1, 1], frame[1, 2])
-        gb = dot(g0, g1, g2, frame[2, 0], frame[2, 1], frame[2, 2])
-        if k == 0:
-            cb, sb, cd, sd = pairs[lead, 0], pairs[lead, 1], 1.0, 0.0
-        else:
-            cb, sb, cd, sd = pairs[lead, 2], pairs[lead, 3], pairs[lead, 4], pairs[lead, 5]
-        dv0, dv1, dv2 = gw * ca2, -sa2 * gb, sa2 * ga
-        dt0, dt1, dt2 = -gw * sa2, -ca2 * gb, ca2 * ga
-        dp0, dp1, dp2 = 0.0, ga, gb
-        E[k, 0, 0] = cb * dv0 - link[leg, 2]
-        E[k, 1, 0] = cb * dv1
-        E[k, 2, 0] = cb * dv2
-        E[k, 0, 1] = sb * (cd * dt0 + sd * dp0)
-        E[k, 1, 1] = sb * (cd * dt1 + sd * dp1)
-        E[k, 2, 1] = sb * (cd * dt2 + sd * dp2)
-        E[k, 0, 2] = sb * (-sd * dt0 + cd * dp0)
-        E[k, 1, 2] = sb * (-sd * dt1 + cd * dp1)
-        E[k, 2, 2] = sb * (-sd * dt2 + cd * dp2)
+        equations_from_axis(link, pairs, lead, k, leg, W[3 * leg], W[3 * leg + 1], W[3 * leg + 2],
+                            frame, E)
 
 
 @inline_kernel
