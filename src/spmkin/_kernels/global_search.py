@@ -165,40 +165,16 @@ def fold_starts(E, frame, link, frames, coeffs, reach, out):
     >>> 0 <= k <= MAX_FOLDS, bool(np.all(np.abs(np.linalg.det(out[:k]) - 1.0) < 1e-9))
     (True, True)
     """
-    return fold_starts_into(E, frame, link, frames, coeffs, reach, out, np.empty((9, 9)),
-                            np.empty((9, 9)), np.empty(40), np.empty(4))
+    return _fold_starts(E, frame, link, frames, coeffs, reach, out, np.empty((2, 4, 9)),
+                        np.empty((9, 9)), np.empty((9, 9)), np.empty(40), np.empty(4), True)
 
 
-@kernel
-def fold_starts_into(E, frame, link, frames, coeffs, reach, out, derivs, rows, xs, ys):
-    """:func:`fold_starts` in the caller's scratch (no allocation): derivs (9, 9), rows (9, 9),
-    xs (40,), ys (4,); the forward kinematics' workspace (:func:`fk_workspace`) holds them
-    as its items 12, 13, 3 and 14."""
-    crit = rows[0]
-    nxt = rows[1]
-    dc = rows[3]
-    poly = rows[4]
-    keep = rows[5:9]
-    count = 0
-    for rev in range(2):
-        for i in range(9):
-            poly[i] = coeffs[8 - i] if rev == 1 else coeffs[i]
-        for i in range(8):
-            dc[i] = poly[i + 1] * (i + 1)
-        dc[8] = 0.0
-        n_x = real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, 0, False, keep)
-        for i in range(8):  # p'' (the derivative of dc)
-            dc[i] = dc[i + 1] * (i + 1) if i < 7 else 0.0
-        n_inf = real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, n_x, False, keep)
-        count = _fold_points(E, frame, link, frames, poly, rev, xs, n_x, n_inf, reach, ys, out,
-                             count)
-    return count
-
-
-@kernel
+@inline_kernel
 def fold_starts_from_fk(E, frame, link, frames, coeffs, reach, out, levels, derivs, rows, xs,
                         ys):
-    """:func:`fold_starts_into` after :func:`fk_sample` on the same sample: the roots of p' and
+    """:func:`fold_starts` in the caller's scratch (the forward kinematics' workspace,
+    :func:`fk_workspace`: ``levels``, derivs (9, 9), rows (9, 9), xs (40,), ys (4,) are its
+    items 17, 12, 13, 3 and 14), after :func:`fk_sample` on the same sample: the roots of p' and
     p'' (and p''' for the tangencies) come from the forward kinematics' derivative cascade
     (``levels``, its workspace's item 17) instead of two more cascades per polynomial (10.7 us
     of the estimate's 32 us per searched sample on haptic). They are the same roots, isolated
@@ -206,13 +182,21 @@ def fold_starts_from_fk(E, frame, link, frames, coeffs, reach, out, levels, deri
     Where a leading coefficient of the polynomial or of its reverse is exactly zero the two
     cascades are not the same (the padded derivatives vanish identically), and where a
     coefficient is not finite the forward kinematics ran no cascade: the stand-alone cascades
-    of :func:`fold_starts_into` run then."""
+    of :func:`fold_starts` run then."""
+    return _fold_starts(E, frame, link, frames, coeffs, reach, out, levels, derivs, rows, xs,
+                        ys, False)
+
+
+@kernel
+def _fold_starts(E, frame, link, frames, coeffs, reach, out, levels, derivs, rows, xs, ys,
+                 stand_alone):
+    """The fold starts: the stand-alone cascades of the polynomial and of its reverse when
+    ``stand_alone`` (:func:`fold_starts`), else the roots the forward kinematics left in
+    ``levels`` where they are the same (:func:`fold_starts_from_fk`)."""
     finite = True
     for i in range(9):
         finite = finite and math.isfinite(coeffs[i])
-    # the stand-alone cascades otherwise (inline, not a call of fold_starts_into: one function
-    # fewer to compile)
-    own = not finite or coeffs[0] == 0.0 or coeffs[8] == 0.0
+    own = stand_alone or not finite or coeffs[0] == 0.0 or coeffs[8] == 0.0
     crit = rows[0]
     nxt = rows[1]
     dc = rows[3]
@@ -225,7 +209,7 @@ def fold_starts_from_fk(E, frame, link, frames, coeffs, reach, out, levels, deri
         for i in range(8):
             dc[i] = poly[i + 1] * (i + 1)
         dc[8] = 0.0
-        if own:  # as fold_starts_into
+        if own:  # the stand-alone cascades
             n_x = real_roots_in(dc, -1.0, 1.0, derivs, crit, nxt, xs, 0, False, keep)
             for i in range(8):
                 dc[i] = dc[i + 1] * (i + 1) if i < 7 else 0.0
